@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import itertools
+import sys
 
 import pytest
-import tomllib
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 from armctl.cli import servo_cmds
 from armctl.cli.main import main
