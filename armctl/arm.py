@@ -751,12 +751,18 @@ class Arm:
         return record(self, path, rate_hz=rate_hz, duration=duration, stop=stop,
                       on_sample=on_sample)
 
-    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "refuse",
+    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats:
-        """Replay a recording (path or Recording): move slowly to its first sample, then
-        follow it with its timing (``speed`` x). A recording that would exceed a velocity
-        or acceleration limit is refused (``on_limit="refuse"``) or slowed down just
-        enough (``"slow"``); one outside the soft limits is always refused."""
+        """Replay a recording (path or Recording): move slowly to its start, then follow it
+        with its timing (``speed`` x).
+
+        The samples are fitted first (a smoothing spline over the recorded time base:
+        timestamp jitter, encoder-tick noise and lost samples do not count as motion), at
+        rest at both ends. A fitted motion that would exceed a velocity or acceleration
+        limit is slowed by one factor just enough (``on_limit="slow"``, reported in
+        ``stats.warnings``) or refused (``"refuse"``). A discontinuity (a jump no hand
+        makes, named by time and joint) and a path outside the soft limits are always
+        refused, before anything moves."""
         from armctl.motion.teach_ops import play
 
         return play(self, recording, speed=speed, on_limit=on_limit,

@@ -48,7 +48,7 @@ import math
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, Any
@@ -227,68 +227,6 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
     g_arr = np.array(grips, dtype=float)
     return Recording(header, np.array(ts), np.array(qs, dtype=float), xyz, rpy,
                      None if np.all(np.isnan(g_arr)) else g_arr, p, truncated)
-
-
-@dataclass(frozen=True)
-class PlaybackCheck:
-    """How a recording compares with the limits: ``factor`` > 1 means too fast by that much."""
-
-    factor: float
-    ok: bool
-    message: str
-    outside_limits: list[str] = field(default_factory=list)
-
-
-def smooth(q: np.ndarray, window: int = 5) -> np.ndarray:
-    """Centred moving average along time (edges kept), to judge speed without encoder noise."""
-    if q.shape[0] < window or window < 2:
-        return q.copy()
-    kernel = np.ones(window) / window
-    half = window // 2
-    out = q.copy()
-    for j in range(q.shape[1]):
-        out[half:q.shape[0] - half, j] = np.convolve(q[:, j], kernel, mode="valid")
-    return out
-
-
-def check_playback(rec: Recording, names: Sequence[str], v_max: np.ndarray, a_max: np.ndarray,
-                   lower: np.ndarray, upper: np.ndarray, speed: float = 1.0) -> PlaybackCheck:
-    """Would playing ``rec`` at ``speed`` break a limit? Says which joint, when, how much.
-
-    Velocities and accelerations are judged on a lightly smoothed copy (encoder ticks are
-    noisy); soft-limit violations on the raw samples.
-    """
-    from armctl.kinematics.trajectory import limit_ratios
-
-    if speed <= 0:
-        raise ConfigError(f"playback speed must be > 0, got {speed}", key="speed")
-    bad = []
-    for j, name in enumerate(names):
-        lo, hi = float(rec.q[:, j].min()), float(rec.q[:, j].max())
-        if lo < lower[j] - 1e-9 or hi > upper[j] + 1e-9:
-            bad.append(name)
-    t = (rec.t - rec.t[0]) / speed
-    qs = smooth(rec.q)
-    rv, ra, iv, ia = limit_ratios(t, qs, np.asarray(v_max), np.asarray(a_max))
-    factor = max(rv, math.sqrt(ra), 1.0)
-    if factor <= 1.0 + 1e-9:
-        return PlaybackCheck(1.0, not bad, "within limits", bad)
-    k = iv if rv >= math.sqrt(ra) else ia
-    k = min(k, len(t) - 1)
-    # The joint that is worst at that sample.
-    if rv >= math.sqrt(ra):
-        v = (qs[min(k + 1, len(t) - 1)] - qs[k]) / max(t[min(k + 1, len(t) - 1)] - t[k], 1e-9)
-        j = int(np.argmax(np.abs(v) / v_max))
-        what = f"velocity {abs(v[j]):.2f}/s > limit {v_max[j]:.2f}/s"
-    else:
-        k0, k1 = max(k - 1, 0), min(k + 1, len(t) - 1)
-        h0, h1 = max(t[k] - t[k0], 1e-9), max(t[k1] - t[k], 1e-9)
-        acc = ((qs[k1] - qs[k]) / h1 - (qs[k] - qs[k0]) / h0) / ((h0 + h1) / 2.0)
-        j = int(np.argmax(np.abs(acc) / a_max))
-        what = f"acceleration {abs(acc[j]):.2f}/s^2 > limit {a_max[j]:.2f}/s^2"
-    msg = (f"recording at speed {speed:g} is {factor:.2f}x too fast at t = {t[k]:.2f} s "
-           f"(joint {names[j]}: {what})")
-    return PlaybackCheck(factor, False, msg, bad)
 
 
 # --------------------------------------------------------------------------- keyframe sequences

@@ -354,8 +354,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pl.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
     pl.add_argument("recording", metavar="RECORDING", help="a .jsonl file from `teach record`")
     _speed_arg(pl, default=1.0)
-    pl.add_argument("--on-limit", choices=("refuse", "slow"), default="refuse",
-                    help="a recording too fast for the limits: refuse it (default) or slow it")
+    pl.add_argument("--on-limit", choices=("refuse", "slow"), default="slow",
+                    help="a recording too fast for the limits: slow it just enough (default, "
+                         "says by how much) or refuse it")
     _add_port_args(pl)
     _add_common(pl)
     pl.set_defaults(func=run_play)

@@ -16,15 +16,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, JointLimitError, MotionRefusedError
-from armctl.kinematics.trajectory import PathTrajectory, plan_keyframes
+from armctl.errors import ConfigError, MotionRefusedError
+from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.executor import MotionStats
+from armctl.motion.playback import plan_playback
 from armctl.teach import (
     KeyframeSequence,
     Recording,
     RecordingWriter,
     blendable,
-    check_playback,
     group_keyframes,
     load_recording,
     load_sequence,
@@ -93,7 +93,7 @@ def record(arm: Arm, path: str | Path, *, rate_hz: float = 50.0, duration: float
 # --------------------------------------------------------------------------- play
 
 
-def play(arm: Arm, recording: Any, *, speed: float = 1.0, on_limit: str = "refuse",
+def play(arm: Arm, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
          approach_speed: float = 0.25) -> MotionStats:
     """See :meth:`armctl.arm.Arm.play`."""
     rec = recording if isinstance(recording, Recording) else load_recording(recording)
@@ -105,29 +105,19 @@ def play(arm: Arm, recording: Any, *, speed: float = 1.0, on_limit: str = "refus
                           f"{list(arm.names)}", path=str(rec.path or ""))
     if len(rec) < 2:
         raise ConfigError("recording has fewer than 2 samples", path=str(rec.path or ""))
-    check = check_playback(rec, arm.names, arm.v_max, arm.a_max, arm.soft_lower,
-                           arm.soft_upper, speed=speed)
-    if check.outside_limits:
-        j = arm.names.index(check.outside_limits[0])
-        lo, hi = float(rec.q[:, j].min()), float(rec.q[:, j].max())
-        raise JointLimitError(
-            f"recording refused before moving: joint {arm.names[j]} goes outside its soft "
-            f"limits (recorded {math.degrees(lo):.1f}..{math.degrees(hi):.1f} deg, allowed "
-            f"{math.degrees(arm.soft_lower[j]):.1f}..{math.degrees(arm.soft_upper[j]):.1f} "
-            "deg)", joint=arm.names[j])
-    factor = 1.0
-    if not check.ok:
-        if on_limit == "refuse":
-            raise MotionRefusedError(f"{check.message}: refused before moving (play it at "
-                                     f"speed {speed / check.factor:.2f} or with on_limit='slow')")
-        factor = check.factor * 1.02
+    # Fit the hand-made samples (jitter, tick noise, lost samples) and time the fitted
+    # curve under the limits: all of it before anything moves.
+    plan = plan_playback(rec.t, rec.q, arm.names, arm.v_max, arm.a_max, arm.soft_lower,
+                         arm.soft_upper, speed=speed, joint_types=arm.types)
+    if plan.slowdown > 1.0 and on_limit == "refuse":
+        raise MotionRefusedError(f"{plan.message}: refused before moving (play it at speed "
+                                 f"{speed / plan.slowdown:.2f} or with on_limit='slow')")
     arm._require_torque()
-    arm.move_joints(rec.q[0], speed=approach_speed)
-    times = (rec.t - rec.t[0]) * factor / speed
-    traj = PathTrajectory(times, rec.q.copy())
-    stats = arm.executor.run(traj, each_tick=_gripper_track(arm, rec, times))
-    if factor > 1.0:
-        stats.warnings.append(f"played {factor:.2f}x slower than asked to stay within limits")
+    arm.move_joints(plan.trajectory.start, speed=approach_speed)
+    times = (rec.t - rec.t[0]) * plan.trajectory.time_scale
+    stats = arm.executor.run(plan.trajectory, each_tick=_gripper_track(arm, rec, times))
+    if plan.slowdown > 1.0:
+        stats.warnings.append(plan.message)
     return stats
 
 

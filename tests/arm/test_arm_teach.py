@@ -63,15 +63,15 @@ def test_record_then_play_reproduces_the_path(open_sim, tmp_path):
     assert d.max() < 0.004
 
 
-def test_too_fast_recording_is_refused_or_slowed(open_sim, tmp_path):
+def test_too_fast_recording_is_slowed_or_refused(open_sim, tmp_path):
     arm, tap = open_sim("so101")
     rec = _record_demo(arm, tmp_path / "demo.jsonl")
     arm.torque(True)
     n = len(tap.goal_joints(arm))
-    with pytest.raises(MotionRefusedError, match="too fast"):
-        arm.play(rec, speed=6.0)
+    with pytest.raises(MotionRefusedError, match="slower than speed 6"):
+        arm.play(rec, speed=6.0, on_limit="refuse")
     assert len(tap.goal_joints(arm)) == n  # refused before moving
-    stats = arm.play(rec, speed=6.0, on_limit="slow")
+    stats = arm.play(rec, speed=6.0)  # the default: slowed just enough, and said
     assert any("slower" in w for w in stats.warnings)
     np.testing.assert_allclose(arm.joints(), rec.q[-1], atol=3e-3)
 

@@ -11,7 +11,6 @@ import pytest
 from armctl.errors import ConfigError
 from armctl.teach import (
     RecordingWriter,
-    check_playback,
     group_keyframes,
     load_recording,
     load_sequence,
@@ -75,19 +74,6 @@ def test_bad_recordings_name_file_and_line(tmp_path, content, match):
     with pytest.raises(ConfigError, match=match) as e:
         load_recording(path)
     assert "bad.jsonl" in str(e.value)
-
-
-def test_playback_check_finds_too_fast_recordings(tmp_path):
-    rec = load_recording(_write(tmp_path, n=100, amp=0.5))
-    lo, hi = np.array([-3.0, -3.0]), np.array([3.0, 3.0])
-    ok = check_playback(rec, NAMES, np.array([2.0, 2.0]), np.array([10.0, 10.0]), lo, hi)
-    assert ok.ok and ok.factor == 1.0
-    fast = check_playback(rec, NAMES, np.array([2.0, 2.0]), np.array([10.0, 10.0]), lo, hi,
-                          speed=8.0)
-    assert not fast.ok and fast.factor > 1.5 and "too fast" in fast.message
-    tight = check_playback(rec, NAMES, np.array([2.0, 2.0]), np.array([10.0, 10.0]),
-                           np.array([-3.0, -0.5]), hi)
-    assert tight.outside_limits == ["b"]
 
 
 SEQ = """
