@@ -14,6 +14,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -47,10 +48,12 @@ class LoopStats:
 class JogLoop:
     """Runs ``controller.tick()`` at the controller's rate in a daemon thread until stopped or
     finished (the rate lives in one place, :attr:`JogParams.rate`, since each tick's increment is
-    speed × period)."""
+    speed × period). With a stepped ``clock`` (tests) there is no thread: :meth:`run_for` ticks."""
 
-    def __init__(self, controller: JogController) -> None:
+    def __init__(self, controller: JogController, clock: Any = None) -> None:
         self.controller = controller
+        # a stepped clock (``clock.stepped``) runs no thread: :meth:`run_for` ticks and advances
+        self.clock = clock if clock is not None and getattr(clock, "stepped", False) else None
         self.rate_hz = controller.p.rate
         self.period = 1.0 / self.rate_hz
         self.stats = LoopStats()
@@ -61,8 +64,23 @@ class JogLoop:
         self._thread = threading.Thread(target=self._run, name="armctl-jog-loop", daemon=True)
 
     def start(self) -> JogLoop:
-        self._thread.start()
+        if self.clock is None:  # on a stepped clock the caller ticks with run_for()
+            self._thread.start()
         return self
+
+    def run_for(self, seconds: float) -> int:
+        """Stepped clock only: run ``seconds`` of control ticks, advancing the clock one period
+        after each (deterministic, whatever the machine's speed). Returns the ticks run."""
+        if self.clock is None:
+            raise RuntimeError("run_for needs a stepped clock (the loop thread runs itself)")
+        ticks = max(1, round(seconds * self.rate_hz))
+        for _ in range(ticks):
+            if self.controller.finished:
+                break
+            self.controller.tick()
+            self.stats.add(self.period)
+            self.clock.advance(self.period)
+        return ticks
 
     def stop(self, timeout: float = 2.0) -> None:
         """Ask the loop to end and wait for it (the current tick always completes)."""

@@ -44,8 +44,14 @@ class JogSession:
         self.arm = arm
         self.target = ArmTarget(arm)
         self.params = JogParams.from_config(cfg)
-        self.controller = JogController(arm.chain, self.target, self.params)
-        self.loop = JogLoop(self.controller)
+        clock = getattr(arm, "clock", None)
+        if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock
+            self.controller = JogController(arm.chain, self.target, self.params,
+                                            clock=clock.now)
+            self.loop = JogLoop(self.controller, clock=clock)
+        else:
+            self.controller = JogController(arm.chain, self.target, self.params)
+            self.loop = JogLoop(self.controller)
         self.exit_message = ""
 
     def close(self) -> str:

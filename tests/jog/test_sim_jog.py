@@ -126,15 +126,22 @@ def test_second_ctrl_c_while_parking_holds_where_the_arm_is():
 
 
 def test_joint_mode_moves_only_the_selected_joint():
+    # On the stepped clock: the loop ticks only when the script says so, and the key events
+    # come 40 ms apart in simulated time, so a loaded machine cannot change the outcome.
+    from armctl.sim.clock import SimClock
+
     async def script(pilot, app, s):
-        await settle(pilot, 0.2)
+        s.loop.run_for(0.2)
         q0 = s.arm.joints()
         await pilot.press("3")  # elbow_flex, and joint mode
-        await hold_key(pilot, "right", 0.4)
-        await settle(pilot, 0.5)
+        for _ in range(10):  # 0.4 s of autorepeat
+            await pilot.press("right")
+            s.loop.run_for(0.04)
+        s.loop.run_for(0.5)  # deadman, servos settle
+        app.refresh_view()
         return q0, s.arm.joints(), screen_text(app._w_settings)
 
-    (q0, q1, settings), _tap, _goals, _s = run_on_sim(script)
+    (q0, q1, settings), _tap, _goals, _s = run_on_sim(script, clock=SimClock())
     assert "Joint (elbow_flex)" in settings
     dq = np.degrees(q1 - q0)
     assert dq[2] > 2.0
