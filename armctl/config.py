@@ -261,11 +261,12 @@ class _Builder:
         joints = self._soft_limits(joints, moving_raw, safety.soft_margin)
         poses = self._poses(raw.poses, joints)
         jog = self._jog(raw.jog)
+        lerobot_motors = self._lerobot(raw.lerobot, joints, gripper)
         return ArmConfig(
             name=raw.arm.name, description=raw.arm.description, path=self.path,
             units=self.units, convention=self.convention, chain=chain, joints=tuple(joints),
             bus=bus, gripper=gripper, poses=FrozenDict(poses), safety=safety, jog=jog,
-            geometry=tuple(geometry),
+            geometry=tuple(geometry), lerobot_motors=FrozenDict(lerobot_motors),
         )
 
     # -- small pieces
@@ -639,6 +640,25 @@ class _Builder:
             q.setflags(write=False)
             out[name] = q
         return out
+
+    def _lerobot(self, raw: S.LeRobotRaw | None, joints: list[JointConfig],
+                 gripper: GripperConfig | None) -> dict[str, str]:
+        """[lerobot].motors: every value a servo-driven joint or the gripper, each used once."""
+        if raw is None:
+            return {}
+        driven = [j.name for j in joints if j.servo is not None]
+        if gripper is not None and gripper.servo is not None:
+            driven.append(gripper.name)
+        seen: dict[str, str] = {}
+        for motor, joint in raw.motors.items():
+            key = f"lerobot.motors.{motor}"
+            if joint not in driven:
+                raise self.fail(key, f"{joint!r} is not a servo-driven joint or the gripper "
+                                f"(known: {', '.join(driven)})")
+            if joint in seen:
+                raise self.fail(key, f"joint {joint!r} is already LeRobot motor {seen[joint]!r}")
+            seen[joint] = motor
+        return dict(raw.motors)
 
     def _jog(self, j: S.JogRaw) -> JogConfig:
         d = JogConfig()

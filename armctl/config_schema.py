@@ -146,6 +146,12 @@ class JogRaw(_Model):
     default_frame: str | None = None
 
 
+class LeRobotRaw(_Model):
+    """LeRobot's motor names for this arm: ``motors.<lerobot name> = "<joint or gripper>"``."""
+
+    motors: dict[str, str] = Field(default_factory=dict)
+
+
 class ConfigRaw(_Model):
     schema_version: int
     arm: ArmRaw
@@ -156,12 +162,14 @@ class ConfigRaw(_Model):
     poses: dict[str, list[float]] = Field(default_factory=dict)
     safety: SafetyRaw = Field(default_factory=SafetyRaw)
     jog: JogRaw = Field(default_factory=JogRaw)
+    lerobot: LeRobotRaw | None = None
 
 
 def all_key_names() -> set[str]:
     """Every key the schema knows (for "did you mean" hints on unknown keys)."""
     names: set[str] = set()
     for model in (UnitsRaw, ArmRaw, PoseRaw, KinematicsRaw, LimitsRaw, DHRaw, ShadowRaw, ServoRaw,
-                  JointRaw, BusRaw, GripperRaw, WorkspaceRaw, SafetyRaw, JogRaw, ConfigRaw):
+                  JointRaw, BusRaw, GripperRaw, WorkspaceRaw, SafetyRaw, JogRaw, LeRobotRaw,
+                  ConfigRaw):
         names.update(model.model_fields)
     return names

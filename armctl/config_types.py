@@ -223,6 +223,8 @@ class ArmConfig:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     jog: JogConfig = field(default_factory=JogConfig)
     geometry: tuple[JointGeometry, ...] = ()
+    # LeRobot motor name -> joint (or gripper) name, from [lerobot].motors (empty: not given)
+    lerobot_motors: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def dof(self) -> int:

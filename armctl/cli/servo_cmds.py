@@ -139,6 +139,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--pose", default="zero", help="calibration pose: `zero` or a config pose")
     p.add_argument("--yes", action="store_true", help="write homing offsets without asking")
     p.add_argument("--no-eeprom", action="store_true", help="never write servo EEPROM")
+    p.add_argument("--export-lerobot", nargs="?", const="", default=None, metavar="JSON",
+                   help="also write the calibration as a LeRobot calibration file (default: "
+                   "the output path with .json)")
     p.set_defaults(func=run_calibrate)
 
 
@@ -413,4 +416,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
             out("EEPROM left unchanged" + (f"; joints {seam} cross the encoder seam and need the "
                                           "offset: the file cannot be used until it is written"
                                           if seam else ""))
+        if args.export_lerobot is not None:
+            from armctl.servos.calibration_file import load_calibration
+            from armctl.servos.lerobot_calibration import export_for_lerobot
+
+            target = Path(args.export_lerobot or path.with_suffix(".json"))
+            export_for_lerobot(bus, load_calibration(path), cfg, target)
+            out(f"wrote {target} (LeRobot calibration)")
     return 0

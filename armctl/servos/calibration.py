@@ -261,7 +261,7 @@ class Calibration:
                     ) -> Calibration:
         """From an ArmConfig (``cfg.joints``, ``cfg.gripper``) and an optional calibration file.
 
-        ``calibration`` is a path or a loaded
+        ``calibration`` is a path (armctl's TOML or a LeRobot JSON) or a loaded
         :class:`armctl.servos.calibration_file.CalibrationFile`; its measured encoder zero
         replaces the config offset and its measured range
         narrows the joint limits (never widens them).
@@ -270,7 +270,7 @@ class Calibration:
 
         cal_file = calibration
         if calibration is not None and not isinstance(calibration, CalibrationFile):
-            cal_file = load_calibration(calibration)
+            cal_file = load_calibration(calibration, cfg)
         specs = [(j.name, j.servo, tuple(j.soft_limits)) for j in cfg.joints if j.servo]
         gripper = getattr(cfg, "gripper", None)
         if include_gripper and gripper is not None and gripper.servo is not None:

@@ -105,14 +105,29 @@ def _require(table: dict, key: str, kind: type | tuple, path: str, where: str) -
     return value
 
 
-def load_calibration(path: str | os.PathLike) -> CalibrationFile:
-    """Read and check a calibration file; every problem is a ConfigError naming file and key."""
+def load_calibration(path: str | os.PathLike, cfg: Any = None) -> CalibrationFile:
+    """Read and check a calibration file; every problem is a ConfigError naming file and key.
+
+    A LeRobot calibration (JSON, told apart by its content) is read too; it needs the arm
+    config ``cfg`` to map its motor names to joints (see
+    :mod:`armctl.servos.lerobot_calibration`).
+    """
     p = Path(path)
     sp = str(p)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError("calibration file not found", path=sp) from None
+    from armctl.servos import lerobot_calibration as lerobot
+
+    if lerobot.is_lerobot_text(text):
+        if cfg is None:
+            raise ConfigError("a LeRobot calibration needs its arm config to name the joints",
+                              path=sp)
+        return lerobot.calibration_from_lerobot(lerobot.parse_lerobot_calibration(text, sp),
+                                                cfg, path=p)
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"not valid TOML: {exc}", path=sp) from None
     version = data.get("schema_version")
@@ -182,9 +197,16 @@ def dumps_calibration(cal: CalibrationFile) -> str:
 
 def save_calibration(cal: CalibrationFile, path: str | os.PathLike) -> Path:
     """Write ``cal`` to ``path`` atomically (temp file + fsync + rename); returns the path."""
+    p = write_text_atomically(path, dumps_calibration(cal))
+    cal.path = p
+    return p
+
+
+def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temp file in the same folder, fsync and rename,
+    so a crash never leaves half a file; the folder is created when missing."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    text = dumps_calibration(cal)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -196,5 +218,4 @@ def save_calibration(cal: CalibrationFile, path: str | os.PathLike) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    cal.path = p
     return p
