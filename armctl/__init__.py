@@ -16,6 +16,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     BusError,
     CommError,
     ConfigError,
+    IdClashError,
     JointLimitError,
     MotionRefusedError,
     NotFoundError,

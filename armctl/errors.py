@@ -110,6 +110,20 @@ class ServoFaultError(BusError):
         super().__init__(message, **kw)
 
 
+class IdClashError(ServoFaultError):
+    """Status packets that cannot all be the asked servos' own: two answers carrying one
+    id, or an answer out of its turn (two servos share an id, or one answers with
+    another's). No data of such an exchange is used; a fault, so motion stops.
+
+    ``ids`` lists the ids claimed twice or out of turn.
+    """
+
+    def __init__(self, message: str, *, ids: list[int] | None = None, **kw: Any):
+        self.ids = sorted(set(ids or []))
+        kw.setdefault("flags", ["id_clash"])
+        super().__init__(message, **kw)
+
+
 class NotFoundError(BusError):
     """Configured servos did not answer a ping (``missing`` lists their ids)."""
 

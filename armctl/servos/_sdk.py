@@ -8,9 +8,10 @@ the fix lives here (numbers refer to "SDK quirks and bugs" in the protocol refer
   discards stale input before every transmit (quirk 9: scservo's ``clearPort`` only flushes
   output), the reply timeout is armctl's own (wire time + adapter latency + margin instead
   of a hard-coded 16 ms latency timer), and any baud rate the port accepts can be set.
-* :func:`receive` -- collects status packets for a set of ids in any order, keeps every
-  packet's error byte (quirk 5: the group classes drop it), and remembers packets from
-  ids nobody asked (wrong id / id collision), instead of silently dropping them.
+* :func:`receive` -- collects status packets for a set of ids, keeps every packet's error
+  byte (quirk 5: the group classes drop it), and matches each status to the id it answers
+  strictly (:class:`ReplyMatcher`): a misaddressed reply, a second answer for one id or an
+  answer out of turn is never taken as data, and is reported instead of dropped silently.
 * SDK exceptions (IndexError, TypeError...) and serial errors are turned into
   :class:`SdkFailure` here, so none escapes to the user (quirks 3, 4, 7).
 """
@@ -30,11 +31,12 @@ class SdkFailure(Exception):
     """A transmit or receive that did not complete (internal; the bus turns it into CommError)."""
 
     def __init__(self, words: str, *, kind: str = "comm", foreign: Iterable[int] = (),
-                 partial: dict | None = None):
+                 partial: dict | None = None, clash: Iterable[int] = ()):
         self.words = words
-        self.kind = kind  # "timeout" | "corrupt" | "tx" | "port" | "sdk"
+        self.kind = kind  # "timeout" | "corrupt" | "tx" | "port" | "sdk" | "clash"
         self.foreign = sorted(set(foreign))
         self.partial = partial or {}
+        self.clash = sorted(set(clash))  # ids claimed twice or out of turn
         super().__init__(words)
 
 
@@ -152,35 +154,123 @@ class Layout:
         return Status(pkt[2], pkt[4], bytes(pkt[5:5 + length - 2]))
 
 
+class ReplyMatcher:
+    """Match status packets to the ids asked, strictly (a reply is only its own servo's).
+
+    A status is taken as data only when it carries an id that was asked and has not
+    answered yet. Anything else is a *stray* and never data:
+
+    * an id nobody asked -- a misaddressed reply (``foreign``);
+    * a second status for one id -- two servos claim one id, or one answers with
+      another's: no status of this exchange can be attributed, so :meth:`offer` raises
+      ``SdkFailure(kind="clash")`` and nothing of the exchange is kept.
+
+    Servos answer a sync or bulk read in parameter order, but a late reply may come after
+    a later id's (the project accepts that order, SDK quirk 5). An exchange that came out
+    of turn *and* lacks an answer is not trusted either (:meth:`trusted`): a misaddressed
+    reply could then sit in the silent servo's place, so none of it is kept.
+
+    ``on_stray(id, why)`` is told about every stray (the bus counts them). A broadcast
+    PING, where every servo answers for itself, passes ``strict=False``: a second answer
+    for one id is skipped (the first stays), not a clash.
+    """
+
+    def __init__(self, ids: Iterable[int], *, strict: bool = True,
+                 on_stray: Callable[[int, str], None] | None = None):
+        self.ids = list(ids)
+        self._turn_of = {sid: n for n, sid in enumerate(self.ids)}
+        self.strict = strict
+        self.got: dict[int, Status] = {}
+        self.foreign: list[int] = []
+        self.out_of_turn = False
+        self._turn = -1
+        self._on_stray = on_stray
+
+    @property
+    def complete(self) -> bool:
+        return len(self.got) == len(self._turn_of)
+
+    def missing(self) -> list[int]:
+        return [i for i in self.ids if i not in self.got]
+
+    def offer(self, status: Status) -> bool:
+        """Take ``status`` as its id's answer (True), skip it as a misaddressed reply
+        (False), or raise ``SdkFailure(kind="clash")``."""
+        sid = status.servo_id
+        turn = self._turn_of.get(sid)
+        if turn is None:
+            self._stray(sid, "not asked")
+            self.foreign.append(sid)
+            return False
+        if sid in self.got:
+            self._stray(sid, "second answer")
+            if not self.strict:
+                return False
+            self._clash(f"two status packets carry id {sid}", sid)
+        self.out_of_turn |= turn < self._turn
+        self.got[sid] = status
+        self._turn = max(self._turn, turn)
+        return True
+
+    def trusted(self) -> dict[int, Status]:
+        """The answers of an incomplete exchange that may be kept: all of them, unless
+        they came out of turn (then none)."""
+        return {} if self.out_of_turn and self.strict else dict(self.got)
+
+    def _stray(self, sid: int, why: str) -> None:
+        if self._on_stray is not None:
+            self._on_stray(sid, why)
+
+    def _clash(self, words: str, sid: int) -> None:
+        raise SdkFailure(f"{words} (asked: ids {self.ids})", kind="clash", clash=[sid],
+                         foreign=self.foreign)
+
+
 def receive(port: Any, ph: Any, layout: Layout, ids: list[int], result_words: Callable[[int], str],
             success: int, timeout_code: int,
-            restart: Callable[[], None] | None = None) -> dict[int, Status]:
-    """Collect one status packet per id in ``ids`` (any order) before the port's timeout.
+            restart: Callable[[], None] | None = None, *, strict: bool = True,
+            on_stray: Callable[[int, str], None] | None = None) -> dict[int, Status]:
+    """Collect one status packet per id in ``ids`` before the port's timeout, matched
+    strictly by :class:`ReplyMatcher` (``strict=False`` for a broadcast PING).
 
-    Packets from other ids are remembered (``SdkFailure.foreign``) and skipped; a repeated
-    id keeps its first answer. Raises SdkFailure when anything is missing, with the
-    packets that did arrive in ``partial``.
+    Raises SdkFailure when anything is missing, with the packets that may be kept in
+    ``partial`` and misaddressed ids in ``foreign``; on a clash (two answers for one id)
+    the rest of the exchange is drained and nothing is kept.
     """
-    wanted = set(ids)
-    got: dict[int, Status] = {}
-    foreign: list[int] = []
-    rx = ph.rxPacket
-    while len(got) < len(wanted):
-        if layout.version == 2:
-            pkt, result = call(rx, port, False)
-        else:
-            pkt, result = call(rx, port)
+    match = ReplyMatcher(ids, strict=strict, on_stray=on_stray)
+    while not match.complete:
+        pkt, result = _rx_packet(port, ph, layout)
         if result != success:
-            missing = [i for i in ids if i not in got]
             kind = "timeout" if result == timeout_code else "corrupt"
-            raise SdkFailure(f"{result_words(result)} (no valid answer from id(s) {missing})",
-                             kind=kind, foreign=foreign, partial=got)
-        status = call(layout.parse, pkt)
-        if status.servo_id in wanted and status.servo_id not in got:
-            got[status.servo_id] = status
-            if restart is not None:  # wait afresh for the next answer (quiet-line rule)
-                restart()
-        else:
-            foreign.append(status.servo_id)
+            raise SdkFailure(f"{result_words(result)} (no valid answer from id(s) "
+                             f"{match.missing()})", kind=kind, foreign=match.foreign,
+                             partial=match.trusted())
+        try:
+            taken = match.offer(call(layout.parse, pkt))
+        except SdkFailure as failure:
+            if failure.kind == "clash":
+                _drain(port, ph, layout, success, len(ids))
+            raise
+        if taken and restart is not None:  # wait afresh for the next answer (quiet line)
+            restart()
     port.is_using = False
-    return got
+    return match.got
+
+
+def _rx_packet(port: Any, ph: Any, layout: Layout) -> tuple[list[int], int]:
+    if layout.version == 2:
+        return call(ph.rxPacket, port, False)
+    return call(ph.rxPacket, port)
+
+
+def _drain(port: Any, ph: Any, layout: Layout, success: int, limit: int) -> None:
+    """Read (and drop) what is still coming of this exchange, until the line is quiet, so
+    none of it is taken for the next exchange's answer."""
+    for _ in range(limit + 1):
+        try:
+            _pkt, result = _rx_packet(port, ph, layout)
+        except SdkFailure:
+            break
+        if result != success:
+            break
+    port.is_using = False

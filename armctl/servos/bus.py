@@ -24,10 +24,10 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
-from armctl.errors import BusError, CommError, ConfigError, ServoFaultError
+from armctl.errors import BusError, CommError, ConfigError, IdClashError, ServoFaultError
 from armctl.protocol import tables
 from armctl.protocol.tables import Register, RegisterError
 from armctl.servos._sdk import Layout, SdkFailure, Status, call, receive
@@ -78,11 +78,20 @@ class ServoInfo:
 
 @dataclass
 class BusStats:
-    """Counters a long-running loop can watch."""
+    """Counters a long-running loop can watch.
+
+    ``stray_replies`` counts status packets never taken as data (an id nobody asked, a
+    second answer for one id, an answer out of turn); ``stray_ids`` counts them by the id
+    they carried; ``id_clashes`` counts exchanges thrown away because two statuses
+    claimed one id or one came out of turn.
+    """
 
     exchanges: int = 0
     retries: int = 0
     failures: int = 0
+    stray_replies: int = 0
+    id_clashes: int = 0
+    stray_ids: dict[int, int] = field(default_factory=dict)
 
 
 class ServoBus(SettingsMixin, UpkeepMixin):
@@ -265,7 +274,9 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         return exc
 
     def _comm_error(self, failure: SdkFailure, servo_id: int | None, register: str | None,
-                    tries: int, what: str) -> CommError:
+                    tries: int, what: str, clash: SdkFailure | None = None) -> CommError:
+        if clash is not None:
+            return self._clash_error(clash, servo_id, register, tries, what)
         extra = ""
         if failure.foreign:
             extra = (f"; answers came from id(s) {failure.foreign} instead: two servos may share "
@@ -277,6 +288,23 @@ class ServoBus(SettingsMixin, UpkeepMixin):
                          f"{'try' if tries == 1 else 'tries'}: {failure.words}{extra}",
                          joint=self.names.get(servo_id) if servo_id is not None else None,
                          servo_id=servo_id, register=register, result=failure.words, tries=tries)
+
+    def _clash_error(self, clash: SdkFailure, servo_id: int | None, register: str | None,
+                     tries: int, what: str) -> IdClashError:
+        ids = clash.clash
+        who = ", ".join(self._who(i) for i in ids)
+        sid = ids[0] if len(ids) == 1 else servo_id
+        return IdClashError(
+            f"{what} of {register or 'status'}: replies do not match the servos asked "
+            f"({clash.words}): no data of that exchange is used. {who}: two servos may share "
+            f"id {', '.join(map(str, ids))}, or one answers with another's id; power them one "
+            f"at a time and `armctl scan --port {self.port_name}` to find the double",
+            ids=ids, joint=self.names.get(sid) if sid is not None else None, servo_id=sid,
+            register=register, result="id clash: " + clash.words, tries=tries)
+
+    def _note_stray(self, servo_id: int, why: str) -> None:
+        self.stats.stray_replies += 1
+        self.stats.stray_ids[servo_id] = self.stats.stray_ids.get(servo_id, 0) + 1
 
     # -- the retry loop ----------------------------------------------------------------
     def _begin(self, attempt: int, servo_id: int | None, register: str | None, what: str) -> None:
@@ -295,6 +323,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
     def _attempt(self, fn: Callable[[], Any], *, servo_id: int | None, register: str | None,
                  what: str, attempts: int) -> Any:
         last: SdkFailure | None = None
+        clash: SdkFailure | None = None
         with self._lock:  # one exchange at a time: packets of two threads must not interleave
             for attempt in range(1, attempts + 1):
                 self._begin(attempt, servo_id, register, what)
@@ -302,9 +331,12 @@ class ServoBus(SettingsMixin, UpkeepMixin):
                     return fn()
                 except SdkFailure as failure:
                     last = failure
+                    if failure.kind == "clash":
+                        self.stats.id_clashes += 1
+                        clash = failure
         self.stats.failures += 1
         assert last is not None
-        raise self._comm_error(last, servo_id, register, attempts, what)
+        raise self._comm_error(last, servo_id, register, attempts, what, clash)
 
     def _tx(self, fn: Callable[..., int], *args: Any) -> None:
         result = call(fn, self.port_handler, *args)
@@ -312,10 +344,15 @@ class ServoBus(SettingsMixin, UpkeepMixin):
             self.port_handler.is_using = False
             raise SdkFailure(self._result_words(result), kind="tx")
 
-    def _rx(self, ids: list[int], restart: Callable[[], None] | None = None
-            ) -> dict[int, Status]:
+    def _rx(self, ids: list[int], restart: Callable[[], None] | None = None, *,
+            strict: bool = True) -> dict[int, Status]:
+        """Status packets of ``ids``, matched strictly (see :class:`ReplyMatcher`).
+        Strays are counted in ``stats``, except for a broadcast (``strict=False``), where
+        answers from anyone are expected."""
         return receive(self.port_handler, self.packet_handler, self.layout, ids,
-                       self._result_words, self.success, self.timeout_code, restart)
+                       self._result_words, self.success, self.timeout_code, restart,
+                       strict=strict,
+                       on_stray=self._note_stray if strict else None)
 
     def _check(self, servo_id: int, status: Status, register: str | None, tries: int,
                size: int | None) -> None:
@@ -455,16 +492,30 @@ class ServoBus(SettingsMixin, UpkeepMixin):
 
     def _write_bytes(self, servo_id: int, name: str, data: bytes, *,
                      attempts: int | None = None, accept_ids: Iterable[int] = ()) -> None:
-        reg = self.register(servo_id, name)
         tries = attempts or self.retry.attempts(idempotent=name not in NOT_IDEMPOTENT, read=False)
+        status = self._write_status(servo_id, name, data, tries, accept_ids)
+        self._check(status.servo_id, status, name, tries, None)
+
+    def _write_status(self, servo_id: int, name: str, data: bytes, tries: int,
+                      accept_ids: Iterable[int] = ()) -> Status:
+        """WRITE and its status, error byte unchecked (the caller decides)."""
+        reg = self.register(servo_id, name)
 
         def once() -> Status:
             self._send_write(servo_id, reg.addr, data)
             return self._rx_one_of([servo_id, *accept_ids])
 
-        status = self._attempt(once, servo_id=servo_id, register=name, what="write",
-                               attempts=tries)
-        self._check(status.servo_id, status, name, tries, None)
+        return self._attempt(once, servo_id=servo_id, register=name, what="write",
+                             attempts=tries)
+
+    def write_with_status(self, servo_id: int, name: str, value: int) -> list[str]:
+        """Write ``value`` and return the error flags of the reply instead of raising on
+        them (a servo with a latched fault still takes writes, and says so)."""
+        tries = self.retry.attempts(idempotent=name not in NOT_IDEMPOTENT, read=False)
+        status = self._write_status(servo_id, name, self.encode(servo_id, name, value), tries)
+        if name == "torque_enable":
+            self._torque[int(servo_id)] = bool(value)
+        return self.error_flags(servo_id, status.error) if status.error else []
 
     def _rx_one_of(self, ids: list[int]) -> Status:
         """One status from any of ``ids`` (an id write may be answered by the new id)."""
@@ -534,57 +585,73 @@ class ServoBus(SettingsMixin, UpkeepMixin):
             self._send_sync_read(reg.addr, reg.size, missing)
             return self._rx(missing)
 
-        return self._read_until_all(name, reg, ids, "sync read", exchange)
+        return self._read_until_all({i: self.register(i, name) for i in ids}, "sync read",
+                                    exchange)
 
-    def _read_until_all(self, name: str, reg: Register, ids: list[int], what: str,
+    def _read_until_all(self, regs: Mapping[int, Register], what: str,
                         exchange: Callable[[list[int]], Mapping[int, Status]]) -> dict[int, int]:
-        """Run a multi-servo read ``exchange(ids)`` until every id has answered.
+        """Run a multi-servo read ``exchange(ids)`` until every id of ``regs`` (id ->
+        register asked) has answered.
 
         Only the ids still silent are asked again, within the read retry budget; what a
-        failed exchange did receive (``SdkFailure.partial``) is kept. Decodes the replies
-        (error bytes checked per id) or raises CommError naming the missing ids.
+        failed exchange did receive (``SdkFailure.partial``) is kept, unless its replies
+        clashed (then nothing of it is). A reply without an error whose data is not the
+        register's size counts as not received. Decodes the replies (error bytes checked
+        per id) or raises CommError naming the missing ids -- IdClashError when replies
+        clashed on the way.
         """
+        ids = list(regs)
+        name = ",".join(dict.fromkeys(r.name for r in regs.values()))
         tries = self.retry.attempts(idempotent=True, read=True)
         got: dict[int, Status] = {}
         missing = ids
         last: SdkFailure | None = None
+        clash: SdkFailure | None = None
         for attempt in range(1, tries + 1):
             with self._lock:
                 self._begin(attempt, None, name, what)
                 try:
-                    got.update(exchange(missing))
+                    fresh = dict(exchange(missing))
                 except SdkFailure as failure:
                     # keep what arrived; only the silent ids are asked again
-                    got.update(failure.partial)
+                    fresh = dict(failure.partial)
                     last = failure
+                    if failure.kind == "clash":
+                        self.stats.id_clashes += 1
+                        clash = failure
+            for i in [i for i, st in fresh.items() if not st.error
+                      and len(st.data) != regs[i].size]:
+                last = SdkFailure(f"status packet of id {i} carries {len(fresh.pop(i).data)} "
+                                  f"data byte(s), expected {regs[i].size}", kind="corrupt")
+            got.update(fresh)
             missing = [i for i in ids if i not in got]
             if not missing:
-                return self._decode_many(name, reg, ids, got, tries)
+                return self._decode_many(regs, got, tries, what)
             if last is None:
                 last = SdkFailure(f"no reply from id(s) {missing}", kind="timeout")
         self.stats.failures += 1
         last.words = f"{last.words}; missing id(s) {missing}"
         raise self._comm_error(last, missing[0] if len(missing) == 1 else None, name, tries,
-                               what)
+                               what, clash)
 
     def _send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
         raise NotImplementedError
 
-    def _decode_many(self, name: str, reg: Register, ids: list[int], got: Mapping[int, Status],
-                     tries: int) -> dict[int, int]:
-        faults = {i: self.error_flags(i, got[i].error) for i in ids if got[i].error}
+    def _decode_many(self, regs: Mapping[int, Register], got: Mapping[int, Status],
+                     tries: int, what: str) -> dict[int, int]:
+        faults = {i: self.error_flags(i, got[i].error) for i in regs if got[i].error}
         if faults:
             first = next(iter(faults))
-            exc = self._fault(first, name, sorted({f for fl in faults.values() for f in fl}), tries)
+            exc = self._fault(first, regs[first].name,
+                              sorted({f for fl in faults.values() for f in fl}), tries)
             exc.faults = faults
             raise exc
         out = {}
-        for i in ids:
-            r = self.register(i, name)
-            if len(got[i].data) != r.size:
+        for i, r in regs.items():
+            if len(got[i].data) != r.size:  # a faulted reply is refused above; never here
                 raise self._comm_error(SdkFailure(f"reply carries {len(got[i].data)} byte(s), "
                                                   f"expected {r.size}", kind="corrupt"),
-                                       i, name, tries, "sync read")
+                                       i, r.name, tries, what)
             out[i] = self._decode(i, r, got[i].data)
         return out
 
@@ -598,19 +665,12 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         if not self._can_bulk_read(list(reqs)):
             return {i: self.read(i, n) for i, n in reqs.items()}
         regs = {i: self.register(i, n) for i, n in reqs.items()}
-        tries = self.retry.attempts(idempotent=True, read=True)
 
-        def once() -> dict[int, Status]:
-            self._send_bulk_read([(i, r.addr, r.size) for i, r in regs.items()])
-            return self._rx(list(regs))
+        def exchange(missing: list[int]) -> dict[int, Status]:
+            self._send_bulk_read([(i, regs[i].addr, regs[i].size) for i in missing])
+            return self._rx(missing)
 
-        got = self._attempt(once, servo_id=None, register=",".join(sorted(set(reqs.values()))),
-                            what="bulk read", attempts=tries)
-        out = {}
-        for i, r in regs.items():
-            self._check(i, got[i], r.name, tries, r.size)
-            out[i] = self._decode(i, r, got[i].data)
-        return out
+        return self._read_until_all(regs, "bulk read", exchange)
 
     def _can_bulk_read(self, ids: list[int]) -> bool:
         return False
@@ -701,7 +761,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
             self._tx(self.packet_handler.txPacket, packet)
             self.port_handler.setPacketTimeout(self.status_bytes(0) * 4)
             try:
-                self._rx([BROADCAST_ID])
+                self._rx([BROADCAST_ID], strict=False)
             except SdkFailure as failure:
                 return bool(failure.partial) or failure.kind != "timeout" or bool(failure.foreign)
             return True

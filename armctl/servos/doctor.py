@@ -3,8 +3,8 @@
 Each check yields :class:`Finding` s (``ok`` / ``warn`` / ``fail`` with the fix in words):
 port permission and FTDI latency timer (Linux devices), every configured servo answering
 with its configured model at the configured baud rate (else: where it does answer),
-return delay time, supply voltage, temperature, latched hardware errors, and the time
-of one sync read.
+return delay time, supply voltage, temperature, latched hardware errors, replies that
+carried another servo's id (an id clash), and the time of one sync read.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from armctl.errors import BusError
+from armctl.errors import BusError, IdClashError
 from armctl.servos import make_bus
 from armctl.servos.bus import ServoBus
 from armctl.servos.ports import is_url, latency_fix, permission_fix, read_latency_timer
@@ -101,6 +101,7 @@ def check_servos(bus: ServoBus, expected: dict[int, str], safety: Any = None
     healthy = [sid for sid in answering if health[sid].ok]
     if len(healthy) > 1:
         yield _time_sync_read(bus, healthy)
+    yield from _stray_replies(bus)
 
 
 def _check_registers(bus: ServoBus, sid: int) -> Iterator[Finding]:
@@ -139,13 +140,36 @@ def _find_elsewhere(bus: ServoBus, sid: int, model: str) -> Finding:
 
 def _time_sync_read(bus: ServoBus, ids: list[int], n: int = 20) -> Finding:
     start = time.perf_counter()
-    for _ in range(n):
-        bus.sync_read("present_position", ids)
+    try:
+        for _ in range(n):
+            bus.sync_read("present_position", ids)
+    except IdClashError as exc:
+        return Finding("fail", f"id clash: {exc}", _CLASH_FIX)
+    except BusError as exc:
+        return Finding("fail", f"sync read of {len(ids)} positions: {exc}", "see the message")
     per = (time.perf_counter() - start) / n * 1000.0
     level = "warn" if per > 10.0 else "ok"
     return Finding(level, f"sync read of {len(ids)} positions: {per:.2f} ms",
                    "lower the USB latency timer and return delay times" if level == "warn"
                    else "")
+
+
+_CLASH_FIX = ("two servos answer as one id, or one answers with another's: connect them one "
+              "at a time, `armctl scan` each, and give every servo its own id "
+              "(`armctl servo set-id`)")
+
+
+def _stray_replies(bus: ServoBus) -> Iterator[Finding]:
+    """Status packets of this session that were never taken as data, by the id they carried."""
+    stats = bus.stats
+    if not stats.stray_replies:
+        yield Finding("ok", "every reply carried the id of the servo asked")
+        return
+    ids = ", ".join(f"id {i} ({n}x)" for i, n in sorted(stats.stray_ids.items()))
+    clashes = f"; {stats.id_clashes} exchange(s) had two replies for one id" \
+        if stats.id_clashes else ""
+    yield Finding("fail", f"{stats.stray_replies} reply(ies) carried an id other than the servo "
+                  f"asked: {ids}{clashes} (never used as data)", _CLASH_FIX)
 
 
 def run_doctor(port: str, protocol: str, baudrate: int, expected: dict[int, str],

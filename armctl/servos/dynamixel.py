@@ -23,7 +23,7 @@ from dynamixel_sdk import protocol2_packet_handler as p2
 from armctl.errors import BusError
 from armctl.protocol import framing, tables
 from armctl.protocol.tables import DXL2_ALERT_BIT, DXL2_ERROR_NAMES
-from armctl.servos._sdk import Layout, PortMixin, SdkFailure, Status, call
+from armctl.servos._sdk import Layout, PortMixin, ReplyMatcher, SdkFailure, Status, call
 from armctl.servos.bus import INST_BULK_READ, INST_PING, INST_REBOOT, ServoBus
 
 INST_CLEAR = 0x10
@@ -142,7 +142,7 @@ class DynamixelBus(ServoBus):
             # adapter latency: there a quiet line after the last answer ends the wait.
             restart = (lambda: ph.setPacketTimeout(14)) if ph.latency_ms == 0 else None
             try:
-                got = self._rx(list(range(253)), restart)
+                got = self._rx(list(range(253)), restart, strict=False)
             except SdkFailure as failure:
                 got = failure.partial
             for sid, st in got.items():
@@ -242,9 +242,12 @@ class DynamixelBus(ServoBus):
                      len(missing), True)
             return self._fast_blocks(reg.size, missing)
 
-        return self._read_until_all(name, reg, ids, "fast sync read", exchange)
+        return self._read_until_all({i: self.register(i, name) for i in ids},
+                                    "fast sync read", exchange)
 
     def _fast_blocks(self, size: int, ids: list[int]) -> dict[int, Status]:
+        """The per-servo blocks of one combined reply, matched to the ids asked as strictly
+        as separate status packets are (:class:`ReplyMatcher`)."""
         pkt, result = call(self.packet_handler.rxPacket, self.port_handler, True)
         self.port_handler.is_using = False
         if result != self.success:
@@ -256,11 +259,9 @@ class DynamixelBus(ServoBus):
         length = pkt[p2.PKT_LENGTH_L] | (pkt[p2.PKT_LENGTH_H] << 8)
         # the SDK does not unstuff fast replies; the CRC was checked over the stuffed bytes
         body = framing.unstuff(bytes(pkt[p2.PKT_INSTRUCTION:p2.PKT_INSTRUCTION + length - 2]))
-        out: dict[int, Status] = {}
+        match = ReplyMatcher(ids, on_stray=self._note_stray)
         i = 1  # after INST 0x55; blocks are ERR ID DATA, then CRC except for the last
         while i + 2 + size <= len(body):
-            sid = body[i + 1]
-            if sid in ids:
-                out.setdefault(sid, Status(sid, body[i], body[i + 2:i + 2 + size]))
+            match.offer(Status(body[i + 1], body[i], body[i + 2:i + 2 + size]))
             i += 4 + size
-        return out
+        return match.got if match.complete else match.trusted()

@@ -53,6 +53,7 @@ class UpkeepMixin:
     models: dict[int, Any]
     port_name: str
     baudrate: int
+    protocol: str
     has_reboot: bool
     _torque: dict[int, bool]
 
@@ -107,7 +108,11 @@ class UpkeepMixin:
         """Clear latched faults: reboot (Protocol 2.0) or torque off/on (1.0, Feetech) each
         faulted servo, restore its operating mode, set goal = present so nothing jumps,
         and restore the torque state it had. Returns ``{id: what was done}``; raises
-        ServoFaultError when a servo is still faulted afterwards."""
+        ServoFaultError when a servo is still faulted afterwards (without a reboot
+        instruction the message says that only a power cycle clears the latch).
+
+        A faulted servo answers every packet with its error bits set: the torque cycle's
+        writes and reads take those replies as answers (the cycle always completes)."""
         report: dict[int, str] = {}
         for sid, h in self.health(ids).items():
             if h.ok:
@@ -126,18 +131,41 @@ class UpkeepMixin:
                 self._wait_alive(sid, timeout)
                 action = "rebooted"
             else:
-                self.write(sid, "torque_enable", 0)
+                self.write_with_status(sid, "torque_enable", 0)
                 action = "torque cycled"
-            if mode is not None and self.read(sid, "operating_mode") != mode:
-                self.write(sid, "operating_mode", mode)
+            if mode is not None and self._read_lenient(sid, "operating_mode") != mode:
+                self.write_with_status(sid, "operating_mode", mode)
             if torque_was:
-                self.write(sid, "goal_position", self.read(sid, "present_position"))
-                self.write(sid, "torque_enable", 1)
+                self.write_with_status(sid, "goal_position",
+                                       self._read_lenient(sid, "present_position"))
+                self.write_with_status(sid, "torque_enable", 1)
             after = self._health_one(sid)
             if not after.ok:
-                raise self._fault(sid, None, list(after.errors), 1)
+                raise self._still_faulted(sid, after, action, torque_was)
             report[sid] = action + (", torque restored" if torque_was else "")
         return report
+
+    def _read_lenient(self, servo_id: int, name: str) -> int:
+        """A register of a servo that may carry a latched fault (flags ignored)."""
+        return self.read_with_status(servo_id, [name])[0][name]
+
+    def _still_faulted(self, servo_id: int, after: Health, action: str, torque_was: bool
+                       ) -> ServoFaultError:
+        errors = list(after.errors)
+        done = action + (", torque restored" if torque_was else ", torque left off")
+        if not after.reachable:
+            why = "it stopped answering"
+        elif self.has_reboot:
+            why = ("the reboot did not clear it: the cause is still there (load, heat, "
+                   "supply), or only a power cycle clears it")
+        else:
+            why = (f"{self.protocol} servos have no reboot instruction, so only a power cycle "
+                   "clears this latch: remove the cause (load, heat, supply), switch the "
+                   "servo power off and on, then recover again")
+        return ServoFaultError(f"{self._who(servo_id)}: still reports {', '.join(errors)} "
+                               f"after the recovery ({done}): {why}", flags=errors,
+                               joint=self.names.get(servo_id), servo_id=servo_id,
+                               result="still faulted: " + ", ".join(errors), tries=1)
 
     def _wait_alive(self, servo_id: int, timeout: float) -> None:
         deadline = time.monotonic() + timeout

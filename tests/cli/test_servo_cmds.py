@@ -269,3 +269,13 @@ def test_calibrate_refuses_a_seam_crossing_position_mode_dynamixel(sim, monkeypa
     monkeypatch.setattr(servo_cmds, "poll_enter", _hand_script(sb, steps))
     assert main(["calibrate", "koch", "--port", url, "--output", str(tmp_path / "k.toml")]) == 2
     assert "extended position mode" in capsys.readouterr().err
+
+
+def test_doctor_names_an_id_clash(sim, capsys):
+    sb, url = _koch_sim(sim)
+    sb.servo(3).faults.wrong_id(4, "sync_read")  # the elbow answers as the wrist
+    assert main(["doctor", "koch", "--port", url]) == 4
+    out = capsys.readouterr().out
+    assert "FAIL  id clash:" in out and "two servos may share id 4" in out
+    assert "carried an id other than the servo asked: id 4 (" in out
+    assert "armctl servo set-id" in out

@@ -333,3 +333,30 @@ def test_stuffed_values_survive_every_read_path(sim):
         assert bus.bulk_read({1: "present_position", 2: "present_position"}) == want
         bus.write(2, "homing_offset", -131073)  # a stuffed WRITE the sim must unstuff
         assert bus.read(2, "homing_offset") == -131073
+
+
+@pytest.mark.parametrize("protocol,model", [("sts", "STS3215"), ("scs", "SCS0009"),
+                                            ("dxl1", "AX-12A")])
+def test_recover_without_reboot_finishes_the_torque_cycle_and_names_the_power_cycle(
+        sim, protocol, model):
+    # Issue 16.3: the torque-off write of a latched servo is answered with its error bits;
+    # recover() used to raise there, leaving the cycle half done.
+    ids = {1: model, 2: model}
+    sb, url = sim(protocol, ids)
+    with open_bus(protocol, url, servos=ids) as bus:
+        bus.torque(ids, True)
+        sb.servo(1).faults.hardware_error("overheating")
+        sent = []
+        original = sb.exchange
+        sb.exchange = lambda data, **kw: (sent.append(bytes(data)), original(data, **kw))[1]
+        with pytest.raises(ServoFaultError, match="overheat") as err:
+            bus.recover()
+        assert "only a power cycle clears this latch" in str(err.value)
+        assert err.value.servo_id == 1
+        torque = get_model(model).register("torque_enable").addr
+        writes = [p[5:-1] for p in sent if p[2] == 1 and p[4] == 0x03]  # WRITE to servo 1
+        assert writes[0] == bytes((torque, 0))  # torque off ...
+        assert writes[-1] == bytes((torque, 1))  # ... and on again: the cycle completed
+        assert bus.torque_state()[1] is True
+        sb.servo(1).power_cycle()  # what the message asks for
+        assert bus.health()[1].ok and bus.recover() == {}
