@@ -5,8 +5,10 @@ Every command opens the arm through :meth:`armctl.arm.Arm.open` (handshake, torq
 with goal = present) and leaves it through the config's exit policy. The default port
 is the simulator of the config; a real port is only used when given.
 
-Units on the command line are the human ones: millimetres and degrees (a prismatic
-joint in mm). ``--sim-speed`` runs the simulator faster than real time (``max``: a
+Numbers on the command line follow the CLI's one rule (:mod:`armctl.cli.units`): bare
+numbers are metres and radians, ``--mm`` / ``--deg`` change that for the command, and any
+value may carry its unit (``200mm``, ``90deg``). Output is in mm and deg, each number with
+its unit. ``--sim-speed`` runs the simulator faster than real time (``max``: a
 stepped clock, as fast as the computer goes).
 """
 
@@ -22,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.cli import units
 from armctl.errors import ConfigError
 
 
@@ -86,14 +89,15 @@ def _label(arm: Any) -> str:
 
 
 def format_pose(arm: Any) -> str:
-    """``X .. Y .. Z .. mm  roll .. pitch .. yaw .. deg`` of the tool in the base frame."""
+    """``X .. Y .. Z .. mm  rpy .. .. .. deg`` of the tool in the base frame (roll-pitch-yaw
+    about fixed x y z; not the approach pitch)."""
     from armctl.kinematics.spatial import pose_to_xyz_rpy
 
     T = np.linalg.solve(arm.chain.base, arm.pose())
     xyz, rpy = pose_to_xyz_rpy(T)
     x, y, z = (float(v) * 1000.0 for v in xyz)
     r, p, w = (math.degrees(float(v)) for v in rpy)
-    return (f"X {x:.1f} Y {y:.1f} Z {z:.1f} mm  roll {r:.1f} pitch {p:.1f} yaw {w:.1f} deg")
+    return (f"X {x:.1f} Y {y:.1f} Z {z:.1f} mm  rpy roll {r:.1f} pitch {p:.1f} yaw {w:.1f} deg")
 
 
 def format_joints(arm: Any, q: np.ndarray | None = None) -> str:
@@ -103,14 +107,6 @@ def format_joints(arm: Any, q: np.ndarray | None = None) -> str:
         parts.append(f"{name} {v * 1000:.1f} mm" if kind == "prismatic"
                      else f"{name} {math.degrees(v):.1f} deg")
     return ", ".join(parts)
-
-
-def _joint_values(arm: Any, values: list[float]) -> np.ndarray:
-    if len(values) != arm.dof:
-        raise ConfigError(f"--joints: {arm.cfg.name} has {arm.dof} joints "
-                          f"({', '.join(arm.names)}), got {len(values)} values")
-    return np.array([v / 1000.0 if t == "prismatic" else math.radians(v)
-                     for v, t in zip(values, arm.types)])
 
 
 def _finish(arm: Any, policy: str | None = None) -> None:
@@ -129,22 +125,41 @@ def _session(args: argparse.Namespace) -> Iterator[Any]:
 
 
 # ----------------------------------------------------------------------------- move / home / park
+def _move_target(args: argparse.Namespace) -> dict[str, Any]:
+    """The move's numbers in SI, checked against the arm's size before anything opens."""
+    from armctl.config import load_config
+    from armctl.kinematics.reach import arm_reach
+
+    cfg = load_config(args.config)
+    d = units.Defaults.of(args)
+    if args.joints is not None:
+        types = [j.type for j in cfg.joints]
+        if len(args.joints) != cfg.dof:
+            raise ConfigError(f"--joints: {cfg.name} has {cfg.dof} joints "
+                              f"({', '.join(cfg.joint_names)}), got {len(args.joints)} values")
+        q, _typed = units.joints(args.joints, types, d)
+        units.check_plausible_joints(q, args.joints, types, cfg.joint_names, cfg.chain.limits, d)
+        return {"joints": q}
+    xyz = units.lengths(args.xyz, d, "--xyz")
+    units.check_plausible_position(xyz, args.xyz, arm_reach(cfg.chain), d, cfg.name)
+    rpy = units.angles(args.rpy, d, "--rpy") if args.rpy is not None else None
+    pitch = units.angle(args.pitch, d, "--pitch") if args.pitch is not None else None
+    return {"xyz": xyz, "rpy": rpy, "pitch": pitch}
+
+
 def run_move(args: argparse.Namespace) -> int:
     if (args.joints is None) == (args.xyz is None):
         raise ConfigError("move: give exactly one of --joints or --xyz")
     if args.rpy is not None and args.pitch is not None:
         raise ConfigError("move: give --rpy or --pitch, not both")
+    target = _move_target(args)
     with _session(args) as arm:
         print(f"{arm.cfg.name} on {_label(arm)}: from {format_pose(arm)}")
         if args.joints is not None:
-            arm.move_joints(_joint_values(arm, args.joints), speed=args.speed,
-                            duration=args.duration)
+            arm.move_joints(target["joints"], speed=args.speed, duration=args.duration)
         else:
-            xyz = np.array(args.xyz, dtype=float) / 1000.0
-            rpy = np.radians(args.rpy) if args.rpy is not None else None
-            pitch = math.radians(args.pitch) if args.pitch is not None else None
-            arm.move_to(xyz, rpy=rpy, pitch=pitch, path="line" if args.line else "joint",
-                        speed=args.speed)
+            arm.move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
+                        path="line" if args.line else "joint", speed=args.speed)
         print(f"joints: {format_joints(arm)}")
         print(f"tool:   {format_pose(arm)}")
     return 0
@@ -281,6 +296,7 @@ def run_sequence(args: argparse.Namespace) -> int:
 
     with _session(args) as arm:
         seq = load_sequence(args.sequence, dof=arm.dof, joint_types=arm.types)
+        units.check_plausible_sequence(seq, arm.chain, arm.cfg.name)
         arm.run_sequence(seq, speed=args.speed, on_step=lambda s: print(s, flush=True))
         print(f"done: {format_pose(arm)}")
     return 0
@@ -296,16 +312,20 @@ def _speed_arg(p: argparse.ArgumentParser, default: float | None = None) -> None
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "move", help="move the arm to joints or a tool position (mm, deg)",
-        description="Move to joint values (--joints, deg / mm) or a tool position in the base "
-        "frame (--xyz, mm) with an optional orientation (--rpy or --pitch, deg); --line moves "
-        "the tool on a straight line. Prints the joints and tool pose at the end.")
+        "move", help="move the arm to joints or a tool position (m, rad; --mm, --deg)",
+        description="Move to joint values (--joints) or a tool position in the base frame "
+        "(--xyz) with an optional orientation (--rpy, or --pitch: the approach pitch); --line "
+        "moves the tool on a straight line. Bare numbers are metres and radians; --mm / --deg "
+        "change that, and any value may carry its unit (200mm, 90deg). Prints the joints and "
+        "tool pose at the end.")
     p.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
-    p.add_argument("--joints", type=float, nargs="+", metavar="J", default=None)
-    p.add_argument("--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None)
-    p.add_argument("--rpy", type=float, nargs=3, metavar=("R", "P", "Y"), default=None)
-    p.add_argument("--pitch", type=float, default=None, metavar="DEG",
-                   help="approach pitch: 0 horizontal, 90 pointing down")
+    p.add_argument("--joints", type=units.token, nargs="+", metavar="J", default=None)
+    p.add_argument("--xyz", type=units.token, nargs=3, metavar=("X", "Y", "Z"), default=None)
+    p.add_argument("--rpy", type=units.token, nargs=3, metavar=("R", "P", "Y"), default=None,
+                   help="roll pitch yaw about the fixed x y z axes")
+    p.add_argument("--pitch", type=units.token, default=None, metavar="P",
+                   help="approach pitch (not the rpy pitch): 0 horizontal, 90deg pointing down")
+    units.add_unit_switches(p)
     p.add_argument("--line", action="store_true", help="straight tool line (else joint move)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="take this long (joint moves; lengthened if it would break a limit)")

@@ -3,7 +3,9 @@
 Solves inverse kinematics for one target on a config (path or bundled name) and prints the
 joint values. Exit 0 on success; 3 when the target is unreachable, with the reason on stderr.
 ``--json`` prints ``{"success", "joints", "position_error", "orientation_error", "iterations",
-"method", "message"}`` in SI units (rad, m) whatever ``--deg`` says.
+"method", "message"}`` in SI units (rad, m) whatever ``--deg`` / ``--mm`` say. Bare numbers
+follow the CLI's one rule (armctl.cli.units): metres and radians, ``--mm`` / ``--deg`` for the
+command, or a unit on the value (``200mm``, ``90deg``).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import sys
 from typing import Any
 
+from armctl.cli import units
 from armctl.errors import ConfigError
 
 METHODS = ("auto", "analytic", "lm", "pinv", "jt", "ccd")
@@ -24,23 +27,25 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "ik", help="inverse kinematics: joint values for a tool position / pose",
         description="Joint values (inside the limits) that put the tool at a target, or an "
-        "honest 'unreachable' (exit 3). Lengths in metres; angles in radians unless --deg.")
+        "honest 'unreachable' (exit 3). Bare lengths in metres and angles in radians (--mm / "
+        "--deg change that); any value may carry its unit: 200mm, 0.2m, 90deg.")
     p.add_argument("config", metavar="CONFIG", help="arm config: a TOML path or a bundled name")
-    p.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
-                   help="tool position in the world frame (m)")
+    p.add_argument("--position", nargs=3, type=units.token, required=True,
+                   metavar=("X", "Y", "Z"), help="tool position in the world frame (m)")
     orient = p.add_mutually_exclusive_group()
-    orient.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"),
+    orient.add_argument("--rpy", nargs=3, type=units.token, metavar=("R", "P", "Y"),
                         help="full orientation, roll pitch yaw about fixed x y z (task pose)")
-    orient.add_argument("--pitch", type=float, metavar="P",
-                        help="approach pitch: 0 horizontal, 90 deg straight down "
-                        "(task position+pitch)")
+    orient.add_argument("--pitch", type=units.token, metavar="P",
+                        help="approach pitch (not the rpy pitch): 0 horizontal, 90 deg "
+                        "straight down (task position+pitch)")
     orient.add_argument("--axis", nargs=3, type=float, metavar=("X", "Y", "Z"),
                         help="direction of the tool z axis (task position+axis)")
-    p.add_argument("--roll", type=float, metavar="R",
+    p.add_argument("--roll", type=units.token, metavar="R",
                    help="with --pitch: wrist-roll joint angle (arms with a wrist roll)")
-    p.add_argument("--deg", action="store_true", help="angles (rpy, pitch, roll, seed, output) "
-                   "in degrees")
-    p.add_argument("--seed", nargs="+", type=float, metavar="J",
+    units.add_unit_switches(p, deg_help="bare angles (rpy, pitch, roll, seed) in degrees, and "
+                            "the printed joints", mm_help="bare lengths (position, prismatic "
+                            "seed values) in millimetres")
+    p.add_argument("--seed", nargs="+", type=units.token, metavar="J",
                    help="start joint values (default: middle of the limits); the nearest "
                    "solution to them wins")
     p.add_argument("--method", choices=METHODS, default="auto", help="solver (default auto)")
@@ -49,12 +54,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON (SI units)")
     p.add_argument("--plot", metavar="PNG", help="also draw the answer to this image file")
     p.set_defaults(func=run)
-
-
-def _angles(values: list[float] | None, deg: bool) -> list[float] | None:
-    if values is None:
-        return None
-    return [math.radians(v) for v in values] if deg else list(values)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,16 +66,18 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     chain = cfg.chain
     deg = args.deg
-    pos = np.array(args.position, float)
+    d = units.Defaults.of(args)
+    pos = units.lengths(args.position, d, "--position")
+    _check_plausible(cfg, chain, pos, args.position, d)
     if args.roll is not None and args.pitch is None:
         raise ConfigError("--roll needs --pitch (the wrist roll of a position+pitch target)",
                           key="--roll")
     if args.rpy is not None:
-        r, p_, y = _angles(args.rpy, deg)
+        r, p_, y = units.angles(args.rpy, d, "--rpy")
         target: Any = IKTarget(pos, rotation=rpy_to_matrix(r, p_, y))
     elif args.pitch is not None:
-        (pitch,) = _angles([args.pitch], deg)
-        roll = _angles([args.roll], deg)[0] if args.roll is not None else None
+        pitch = units.angle(args.pitch, d, "--pitch")
+        roll = units.angle(args.roll, d, "--roll") if args.roll is not None else None
         target = IKTarget(pos, pitch=pitch, roll=roll)
     elif args.axis is not None:
         target = IKTarget(pos, axis=np.array(args.axis, float))
@@ -88,9 +89,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--seed needs {chain.dof} values for {cfg.name} "
                               f"({', '.join(chain.joint_names)}), got {len(args.seed)}",
                               key="--seed")
-        seed = np.array(args.seed, float)
-        if deg:
-            seed = np.where(np.array(chain.joint_types) == "revolute", np.radians(seed), seed)
+        seed, _typed = units.joints(args.seed, chain.joint_types, d, "--seed")
     try:
         res = solve_ik(chain, target, seed=seed, task=args.task, method=args.method)
     except IKInputError as exc:
@@ -114,6 +113,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"armctl: unreachable: {res.message}", file=sys.stderr)
         return 3
     return 0
+
+
+def _check_plausible(cfg: Any, chain: Any, pos: Any, toks: Any, d: Any) -> None:
+    """A position whose numbers look like the wrong unit is refused with a hint."""
+    import numpy as np
+
+    from armctl.kinematics.reach import arm_reach
+
+    base_pos = np.linalg.solve(chain.base, np.append(pos, 1.0))[:3]
+    units.check_plausible_position(base_pos, toks, arm_reach(chain), d, cfg.name, "--position")
 
 
 def _print_human(cfg: Any, chain: Any, res: Any, deg: bool) -> None:

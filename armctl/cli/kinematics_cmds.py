@@ -2,6 +2,7 @@
 
     armctl info so101
     armctl fk so101 --joints 0 -45 45 30 0 --deg
+    armctl fk so101 --joints 0 -45deg 0.8 30deg 0
     armctl fk ur5 --pose home --json
     armctl urdf wx250s > wx250s.urdf
 """
@@ -16,26 +17,29 @@ from typing import Any
 
 import numpy as np
 
+from armctl.cli import units
 from armctl.errors import ConfigError, JointLimitError
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("info", help="show an arm config: joints, limits, servos, reach",
                               description="Show an arm config as a table (values in the "
-                              "config's own units), its DOF and a reach estimate.")
+                              "config's own units), its DOF and its reach.")
     p.add_argument("config", metavar="CONFIG", help="config file or bundled name (e.g. so101)")
     p.set_defaults(func=run_info)
 
     p = subparsers.add_parser("fk", help="forward kinematics: tool pose for joint values",
                               description="Tool pose (metres, roll-pitch-yaw radians) for a "
-                              "joint vector. Joint values are radians (metres for prismatic "
-                              "joints) unless --deg is given.")
+                              "joint vector. Bare joint values are radians (metres for "
+                              "prismatic joints); --deg / --mm change that, and each value may "
+                              "carry its unit (45deg, 0.8rad, 20mm).")
     p.add_argument("config", metavar="CONFIG", help="config file or bundled name (e.g. so101)")
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--joints", "-j", nargs="+", type=float, metavar="Q",
+    src.add_argument("--joints", "-j", nargs="+", type=units.token, metavar="Q",
                      help="one value per joint, in chain order")
     src.add_argument("--pose", metavar="NAME", help="a named pose of the config (home, park, ...)")
-    p.add_argument("--deg", action="store_true", help="revolute joint values are in degrees")
+    units.add_unit_switches(p, deg_help="bare revolute joint values in degrees",
+                            mm_help="bare prismatic joint values in millimetres")
     p.add_argument("--json", action="store_true",
                    help='print {"position", "rpy", "matrix", "frames"} as JSON (m, rad)')
     p.add_argument("--strict", action="store_true",
@@ -51,31 +55,28 @@ def register(subparsers: Any) -> None:
 
 
 # ------------------------------------------------------------------------------ fk
-def _joint_vector(cfg: Any, args: argparse.Namespace) -> np.ndarray:
+def _joint_vector(cfg: Any, args: argparse.Namespace) -> tuple[np.ndarray, list[str]]:
+    """The joints (SI) and the unit each is reported in: the unit typed, else the default."""
+    d = units.Defaults.of(args)
+    types = [j.type for j in cfg.joints]
     if args.pose is not None:
-        return cfg.pose(args.pose)
+        return cfg.pose(args.pose), [d.unit_of(t) for t in types]
     values = list(args.joints)
     if len(values) != cfg.dof:
         names = ", ".join(cfg.joint_names)
         raise ConfigError(f"--joints: {cfg.name} has {cfg.dof} joints ({names}), got "
                           f"{len(values)} value(s)")
-    q = np.array(values, dtype=float)
-    if args.deg:
-        for i, j in enumerate(cfg.joints):
-            if j.type == "revolute":
-                q[i] = math.radians(q[i])
-    if not np.all(np.isfinite(q)):
-        raise ConfigError("--joints: values must be finite numbers")
-    return q
+    q, typed = units.joints(values, types, d)
+    units.check_plausible_joints(q, values, types, cfg.joint_names, cfg.chain.limits, d)
+    return q, typed
 
 
-def _check_limits(cfg: Any, q: np.ndarray, strict: bool) -> None:
+def _check_limits(cfg: Any, q: np.ndarray, typed: list[str], strict: bool) -> None:
+    """Warn (or with ``strict`` refuse) a joint outside its limits, in the unit it was typed."""
     for name, value, lo, hi in cfg.chain.limit_violations(q):
-        jtype = cfg.joints[cfg.joint_names.index(name)].type
-        unit = cfg.units.joint_unit(jtype)
-        f = cfg.units.to_file
-        text = (f"joint {name} = {f(value, jtype):g} {unit} is outside its limits "
-                f"[{f(lo, jtype):g}, {f(hi, jtype):g}] {unit}")
+        unit = typed[cfg.joint_names.index(name)]
+        v, a, b = (units.in_unit(x, unit) for x in (value, lo, hi))
+        text = (f"joint {name} = {v:g} {unit} is outside its limits [{a:.4g}, {b:.4g}] {unit}")
         if strict:
             raise JointLimitError(text, joint=name, value=value, limits=(lo, hi))
         print(f"armctl: warning: {text}", file=sys.stderr)
@@ -86,8 +87,8 @@ def run_fk(args: argparse.Namespace) -> int:
     from armctl.kinematics.spatial import matrix_to_rpy
 
     cfg = load_config(args.config)
-    q = _joint_vector(cfg, args)
-    _check_limits(cfg, q, args.strict)
+    q, typed = _joint_vector(cfg, args)
+    _check_limits(cfg, q, typed, args.strict)
     frames = cfg.chain.fk_frames(q)
     T = frames[-1]
     rpy = matrix_to_rpy(T[:3, :3])
@@ -99,29 +100,17 @@ def run_fk(args: argparse.Namespace) -> int:
     x, y, z = T[:3, 3]
     print(f"{cfg.name}: tool pose (world frame)")
     print(f"  position  x {x:+.6f}  y {y:+.6f}  z {z:+.6f}  m")
-    print(f"  rpy       r {rpy[0]:+.6f}  p {rpy[1]:+.6f}  y {rpy[2]:+.6f}  rad"
+    print(f"  rpy       roll {rpy[0]:+.6f}  pitch {rpy[1]:+.6f}  yaw {rpy[2]:+.6f}  rad"
           f"   ({math.degrees(rpy[0]):+.3f}, {math.degrees(rpy[1]):+.3f}, "
           f"{math.degrees(rpy[2]):+.3f} deg)")
-    print("  matrix")
+    print("            (roll-pitch-yaw about the fixed x, y, z axes; not the approach pitch)")
+    print("  matrix    (rotation | position m)")
     for row in T:
         print("    " + "  ".join(f"{v:+.6f}" for v in row))
     return 0
 
 
 # ---------------------------------------------------------------------------- info
-def _reach(cfg: Any, samples: int = 2000) -> tuple[float, float]:
-    """(sampled reach, upper bound) in metres from the first joint's origin."""
-    chain = cfg.chain
-    rng = np.random.default_rng(0)  # deterministic: the same number every time
-    lo, hi = chain.limits[:, 0], chain.limits[:, 1]
-    origin = chain.fk_frames(chain.mid())[1][:3, 3]
-    best = 0.0
-    for _ in range(samples):
-        p = chain.fk(lo + (hi - lo) * rng.random(chain.dof))[:3, 3]
-        best = max(best, float(np.linalg.norm(p - origin)))
-    return best, chain.reach()
-
-
 def _geometry_text(cfg: Any, g: Any) -> str:
     u = cfg.units
     L = u.length_scale
@@ -201,9 +190,10 @@ def run_info(args: argparse.Namespace) -> int:
         for name, q in cfg.poses.items():
             vals = ", ".join(f"{u.to_file(v, j.type):g}" for v, j in zip(q, cfg.joints))
             print(f"  pose {name:<8} [{vals}] {u.angle}")
-    reach, bound = _reach(cfg)
-    print(f"\n  reach       {reach:.3f} m from the first joint (sampled; upper bound "
-          f"{bound:.3f} m)")
+    from armctl.kinematics.reach import arm_reach
+
+    print(f"\n  reach       {arm_reach(cfg.chain):.3f} m from the shoulder "
+          "(docs/kinematics.md: Reach)")
     return 0
 
 

@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from armctl.cli import units
 from armctl.errors import ConfigError
 
 
@@ -64,13 +65,13 @@ def _table_z(cfg) -> float:
     return 0.0 if z is None else float(z)
 
 
-def _angle(value: float, deg: bool) -> float:
-    return math.radians(value) if deg else value
-
-
-def joints_from_args(cfg, joints: list[float] | None, pose: str | None, deg: bool) -> np.ndarray:
-    """The joint vector to draw (SI): ``--joints`` (rad/m, or deg/mm with ``--deg``), a named
-    ``--pose``, else the ``home`` pose, else zeros clipped into the limits."""
+def joints_from_args(cfg, joints: list | None, pose: str | None,
+                     d: units.Defaults | bool = False) -> np.ndarray:
+    """The joint vector to draw (SI): ``--joints`` (bare: rad/m, deg with ``--deg``, mm with
+    ``--mm``; or each with its unit), a named ``--pose``, else the ``home`` pose, else zeros
+    clipped into the limits. ``d=True`` is the old spelling of "degrees and millimetres"."""
+    if isinstance(d, bool):
+        d = units.Defaults(mm=d, deg=d)
     chain = cfg.chain
     if joints is not None and pose is not None:
         raise ConfigError("give either --joints or --pose, not both")
@@ -78,10 +79,9 @@ def joints_from_args(cfg, joints: list[float] | None, pose: str | None, deg: boo
         if len(joints) != chain.dof:
             raise ConfigError(f"--joints: {cfg.name} has {chain.dof} joints "
                               f"({', '.join(chain.joint_names)}), got {len(joints)} values")
-        q = np.array(joints, dtype=float)
-        if deg:
-            for i, kind in enumerate(chain.joint_types):
-                q[i] = q[i] / 1000.0 if kind == "prismatic" else math.radians(q[i])
+        q, _typed = units.joints(joints, chain.joint_types, d)
+        units.check_plausible_joints(q, joints, chain.joint_types, chain.joint_names,
+                                     chain.limits, d)
         return q
     poses = getattr(cfg, "poses", {}) or {}
     if pose is not None:
@@ -94,12 +94,14 @@ def joints_from_args(cfg, joints: list[float] | None, pose: str | None, deg: boo
     return np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
 
 
-def _warn_limits(chain, q: np.ndarray) -> None:
+def _warn_limits(chain, q: np.ndarray, d: units.Defaults) -> None:
     lim = np.asarray(chain.limits)
-    for i, name in enumerate(chain.joint_names):
+    for i, (name, jtype) in enumerate(zip(chain.joint_names, chain.joint_types)):
         if not lim[i, 0] - 1e-9 <= q[i] <= lim[i, 1] + 1e-9:
-            print(f"armctl: warning: {name} = {q[i]:.4f} is outside its limits "
-                  f"[{lim[i, 0]:.4f}, {lim[i, 1]:.4f}] (drawn red)", file=sys.stderr)
+            unit = d.unit_of(jtype)
+            v, a, b = (units.in_unit(x, unit) for x in (q[i], lim[i, 0], lim[i, 1]))
+            print(f"armctl: warning: {name} = {v:.4g} {unit} is outside its limits "
+                  f"[{a:.4g}, {b:.4g}] {unit} (drawn red)", file=sys.stderr)
 
 
 # ----------------------------------------------------------------------------- plot
@@ -120,18 +122,19 @@ def run_plot(args) -> int:
     from armctl.viz.render import DEFAULT_SIZE, output
 
     cfg = _load(args.config)
+    d = units.Defaults.of(args)
     if args.port is not None:
         if args.joints is not None or args.pose is not None:
             raise ConfigError("--port draws the arm's present pose: drop --joints/--pose")
         q = read_present(cfg, args.port)
         label = f"present pose on {args.port}"
     else:
-        q = joints_from_args(cfg, args.joints, args.pose, args.deg)
+        q = joints_from_args(cfg, args.joints, args.pose, d)
         label = f"pose {args.pose}" if args.pose else ("given joints" if args.joints else "home")
-    _warn_limits(cfg.chain, q)
+    _warn_limits(cfg.chain, q, d)
     ghost = None
     if args.compare is not None:
-        ghost = joints_from_args(cfg, None, args.compare, False)
+        ghost = joints_from_args(cfg, None, args.compare, d)
         label += f" (faint: {args.compare})"
     fig = draw_pose(cfg.chain, q, soft_limits=_soft_limits(cfg), table_z=_table_z(cfg),
                     ghost=ghost, ghost_label=args.compare or "compare",
@@ -150,27 +153,36 @@ def run_workspace(args) -> int:
     if args.samples < 100 or args.samples > 2_000_000:
         raise ConfigError(f"--samples: {args.samples} is outside 100..2000000")
     cfg = _load(args.config)
-    if args.pitch is not None and not args.deg and abs(args.pitch) > math.pi:
-        raise ConfigError(f"--pitch {args.pitch:g} is in radians and beyond ±π: add --deg for "
-                          "degrees (e.g. --pitch 90 --deg)")
-    pitch = None if args.pitch is None else _angle(args.pitch, args.deg)
-    tol = _angle(args.pitch_tol, True)
+    d = units.Defaults.of(args)
+    pitch = None if args.pitch is None else units.angle(args.pitch, d, "--pitch")
+    if pitch is not None and args.pitch.unit is None and abs(pitch) > math.pi:
+        raise ConfigError(f"--pitch {args.pitch} is in radians and beyond ±π: add --deg for "
+                          f"degrees or write {args.pitch}deg (e.g. --pitch 90 --deg)")
+    tol = units.angle(args.pitch_tol, d, "--pitch-tol")
     if not 0 < tol <= math.pi:
-        raise ConfigError(f"--pitch-tol: {args.pitch_tol} deg must be in (0, 180]")
+        raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
+                          "are radians unless --deg; e.g. --pitch-tol 5deg)")
     ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed)
-    target = None if args.target is None else np.array(args.target, dtype=float)
-    if target is not None and args.mm:
-        target = target / 1000.0
-    title = cfg.name + (f": reachable at approach pitch {math.degrees(pitch):.0f}°"
+    target = None
+    if args.target is not None:
+        from armctl.kinematics.reach import arm_reach
+
+        target = units.lengths(args.target, d, "--target")
+        units.check_plausible_position(target, args.target, arm_reach(cfg.chain), d, cfg.name,
+                                       "--target")
+    title = cfg.name + (f": reachable at approach pitch {math.degrees(pitch):.0f} deg"
                         if pitch is not None else ": reachable workspace")
     box = getattr(getattr(cfg, "safety", None), "workspace", None)
     fig = draw_workspace(ws, title=title, target=target, table_z=_table_z(cfg), box=box,
                          size=_size(args, DEFAULT_SIZE), window=_window(args))
-    print(f"reach {ws.reach * 1000:.0f} mm from the shoulder, {ws.reach_xy * 1000:.0f} mm "
-          f"horizontally; dead zone {ws.dead_zone * 1000:.0f} mm")
+    from armctl.kinematics.reach import arm_reach
+
+    print(f"reach {arm_reach(cfg.chain) * 1000:.0f} mm from the shoulder; sampled: "
+          f"{ws.reach_xy * 1000:.0f} mm horizontally from the base axis, dead zone "
+          f"{ws.dead_zone * 1000:.0f} mm")
     if pitch is not None:
-        print(f"{len(ws.task_points)} of {ws.drawn} joint samples approach at "
-              f"{math.degrees(pitch):.0f}° ± {args.pitch_tol:g}°")
+        print(f"{len(ws.task_points)} of {ws.drawn} joint samples approach at approach pitch "
+              f"{math.degrees(pitch):.0f} deg ± {math.degrees(tol):g} deg")
     if target is not None:
         print(ws.explain(target)[1])
         if box is not None and not np.all((np.asarray(box[0]) <= target)
@@ -241,9 +253,10 @@ def register(subparsers) -> None:
         "Draw the arm as a 3D stick figure and a side view in its vertical plane, with joint "
         "frames, tool frame, table plane, joints coloured by closeness to their limits, and "
         "the joint values and tool pose written in.")
-    p.add_argument("--joints", nargs="+", type=float, metavar="J",
-                   help="joint values (rad, m for prismatic; deg and mm with --deg)")
-    p.add_argument("--deg", action="store_true", help="--joints in degrees (mm for prismatic)")
+    p.add_argument("--joints", nargs="+", type=units.token, metavar="J",
+                   help="joint values (bare: rad, m for prismatic; or with a unit: 30deg)")
+    units.add_unit_switches(p, deg_help="bare revolute --joints in degrees",
+                            mm_help="bare prismatic --joints in millimetres")
     p.add_argument("--pose", metavar="NAME", help="a named pose of the config (home, park, ...)")
     p.add_argument("--port", default=None, metavar="P",
                    help="draw the present pose of the arm on this port (sim or a serial device; "
@@ -259,16 +272,16 @@ def register(subparsers) -> None:
         "and from the side, with the reach circle and dead zone. --pitch restricts to poses "
         "that approach at that pitch (+90 = straight down): the picture that tells why a "
         "target at that pitch is refused.")
-    w.add_argument("--pitch", type=float, default=None, metavar="P",
-                   help="approach pitch of the tool below horizontal, as `ik --pitch` (rad; deg "
-                        "with --deg)")
-    w.add_argument("--deg", action="store_true", help="--pitch in degrees")
-    w.add_argument("--pitch-tol", type=float, default=5.0, metavar="DEG",
-                   help="pitch tolerance in degrees (default 5)")
-    w.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                   help="mark a target position (m, base frame; mm with --mm) and say if it is "
-                        "inside")
-    w.add_argument("--mm", action="store_true", help="--target in millimetres")
+    w.add_argument("--pitch", type=units.token, default=None, metavar="P",
+                   help="approach pitch of the tool below horizontal (not the rpy pitch), as "
+                        "`ik --pitch` (bare: rad; deg with --deg; or 90deg)")
+    w.add_argument("--pitch-tol", type=units.token, default=units.token("5deg"), metavar="P",
+                   help="pitch tolerance (default 5deg; bare numbers follow --deg)")
+    w.add_argument("--target", type=units.token, nargs=3, metavar=("X", "Y", "Z"),
+                   help="mark a target position (base frame; bare: m, mm with --mm; or 250mm) "
+                        "and say if it is inside")
+    units.add_unit_switches(w, deg_help="bare --pitch / --pitch-tol in degrees",
+                            mm_help="bare --target in millimetres")
     w.add_argument("--samples", type=int, default=40_000, metavar="N",
                    help="joint samples (default 40000)")
     w.add_argument("--seed", type=int, default=0, help="random seed of the sampling (default 0)")

@@ -23,7 +23,7 @@ def _tool_xyz(out: str) -> list[float]:
 
 
 def test_move_xyz_prints_the_reached_pose(capsys):
-    assert main(["move", "so101", "--xyz", "200", "30", "100", *FAST]) == 0
+    assert main(["move", "so101", "--xyz", "200mm", "30mm", "100mm", *FAST]) == 0
     out = capsys.readouterr().out
     x, y, z = _tool_xyz(out)
     assert abs(x - 200) < 1 and abs(y - 30) < 1 and abs(z - 100) < 1
@@ -31,13 +31,13 @@ def test_move_xyz_prints_the_reached_pose(capsys):
 
 
 def test_move_joints_in_degrees(capsys):
-    assert main(["move", "so101", "--joints", "10", "-40", "50", "30", "0", *FAST]) == 0
+    assert main(["move", "so101", "--joints", "10", "-40", "50", "30", "0", "--deg", *FAST]) == 0
     out = capsys.readouterr().out
     assert "shoulder_pan 10.0 deg" in out and "elbow_flex 50.0 deg" in out
 
 
 def test_unreachable_line_exits_3_saying_where(capsys):
-    assert main(["move", "so101", "--xyz", "600", "0", "100", "--line", *FAST]) == 3
+    assert main(["move", "so101", "--xyz", "600", "0", "100", "--mm", "--line", *FAST]) == 3
     err = capsys.readouterr().err
     assert "straight line refused before moving" in err and "% along the line" in err
 
@@ -101,8 +101,8 @@ def test_trace_file_of_a_move_keeps_every_goal_within_limits(tmp_path, capsys):
     from tests.arm.simtap import WireTap, assert_goals_safe
 
     trace = tmp_path / "move.jsonl"
-    assert main(["move", "so101", "--joints", "60", "-80", "80", "60", "100", "--speed", "1",
-                 "--trace", str(trace), *FAST]) == 0
+    assert main(["move", "so101", "--joints", "60", "-80", "80", "60", "100", "--deg",
+                 "--speed", "1", "--trace", str(trace), *FAST]) == 0
     tap = WireTap.from_trace(trace)
     ref = Arm.open("so101", port="sim", clock=SimClock(), torque=False)  # its calibration
     try:

@@ -49,11 +49,13 @@ def test_fk_outside_limits_warns_then_strict_exits_3(capsys):
     args = ["fk", "so101", "--joints", "0", "150", "0", "0", "0", "--deg"]
     assert main(args) == 0
     captured = capsys.readouterr()
-    assert "warning: joint shoulder_lift = 2.61799 rad is outside its limits" in captured.err
+    # in the unit the user typed
+    assert "warning: joint shoulder_lift = 150 deg is outside its limits [-100, 100] deg" \
+        in captured.err
     assert "tool pose" in captured.out
     assert main([*args, "--strict"]) == 3
     captured = capsys.readouterr()
-    assert "error: joint shoulder_lift" in captured.err and captured.out == ""
+    assert "error: joint shoulder_lift = 150 deg" in captured.err and captured.out == ""
 
 
 def test_fk_limits_are_reported_in_the_config_units(capsys):
@@ -78,7 +80,7 @@ def test_info_shows_joints_limits_in_file_units_and_reach(capsys):
     assert "shoulder" in out and "[-108, 114] deg" in out
     assert "xyz=(0, 0, 38.65)" in out and "axis=(0, 1, 0)" in out
     assert "+shadow 3 (secondary-id)" in out
-    assert "reach" in out and "upper bound 0.702 m" in out
+    assert "reach       0.663 m from the shoulder" in out  # the one reach figure
 
 
 def test_info_dh_config(capsys):

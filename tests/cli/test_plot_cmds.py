@@ -14,11 +14,8 @@ from armctl.teach import RecordingWriter
 
 
 @pytest.fixture(autouse=True)
-def _headless(monkeypatch, tmp_path):
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.chdir(tmp_path)
+def _headless(headless):
+    """Pictures go to files in a fresh folder (see conftest.headless)."""
 
 
 def _png(path, size):
@@ -77,7 +74,7 @@ def test_workspace_with_pitch_and_target(tmp_path, capsys):
     assert main(["workspace", "so101", "--samples", "2000", "--pitch", "90", "--deg",
                  "-o", "down.png", "--size", "640x400"]) == 0
     out = capsys.readouterr().out
-    assert "approach at 90°" in out
+    assert "approach at approach pitch 90 deg" in out
     a = _png(tmp_path / "all.png", (640, 400))
     b = _png(tmp_path / "down.png", (640, 400))
     assert _differ(a, b) > 0.02

@@ -61,8 +61,9 @@ class Reach:
         """None when p may be reachable, else a sentence saying why it is not."""
         near, far = self.distance_range(p)
         if near > self.outer + 1e-9:
+            # "reach" itself is one figure (armctl.kinematics.reach); this is its bound
             return (f"the target is out of reach: it is {near - self.outer:.4f} m beyond the "
-                    f"arm's reach of {self.outer:.4f} m")
+                    f"sum of the arm's link lengths ({self.outer:.4f} m)")
         if self.inner > 0.0 and far < self.inner - 1e-9:
             return (f"the target is inside the arm's dead zone: it must be at least "
                     f"{self.inner:.4f} m from the shoulder, it is {far:.4f} m")

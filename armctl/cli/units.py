@@ -1,0 +1,246 @@
+"""Numbers with units on the command line: one rule for every command.
+
+* A bare number is SI: **metres** for lengths (and prismatic joints), **radians** for angles.
+* Any value may carry its unit: ``200mm``, ``0.2m``, ``20cm``, ``90deg`` (or ``90°``),
+  ``1.57rad``. A unit always wins over the defaults.
+* Command-wide switches change the default of bare numbers for that one command: ``--mm``
+  (lengths in millimetres) and ``--deg`` (angles in degrees).
+* ``--json`` output is always SI; text output prints the unit next to every number.
+
+Commands read their options as text (argparse ``type=token``) and convert them here once the
+switches are known, so ``fk``, ``ik``, ``move``, ``jog``, ``workspace``, ``plot`` and ``run``
+cannot disagree. Sequence files keep their own declared ``units``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from armctl.errors import ConfigError
+
+LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
+ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0}
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_TOKEN = re.compile(rf"^\s*({_NUMBER})\s*(mm|cm|m|deg|rad|°)?\s*$")
+# argparse takes "-50mm" for an option unless its negative-number pattern says otherwise
+_NEGATIVE = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?:mm|cm|m|deg|rad|°)?$")
+
+IMPLAUSIBLE_REACHES = 3.0  # this many reaches away, and it fits as mm: a unit slip
+ABSURD_REACHES = 20.0  # this many reaches away: a typo, whatever the unit
+
+
+@dataclass(frozen=True)
+class Token:
+    """One command-line number as typed: its value and the unit written after it (or None)."""
+
+    number: float
+    unit: str | None
+    text: str
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def token(text: str) -> Token:
+    """argparse ``type=``: a number with an optional unit (checked, converted later)."""
+    m = _TOKEN.match(text)
+    if m is None:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a number with an optional unit (m, cm, mm, rad, deg), "
+            "e.g. 0.2, 200mm, 90deg")
+    value = float(m.group(1))
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return Token(value, m.group(2), text)
+
+
+def accept_negative_units(parser: argparse.ArgumentParser) -> None:
+    """Let ``parser`` read ``-50mm`` / ``-90deg`` as values, as it reads ``-50``."""
+    parser._negative_number_matcher = _NEGATIVE  # type: ignore[attr-defined]
+
+
+def add_unit_switches(parser: argparse.ArgumentParser, *, mm: bool = True, deg: bool = True,
+                      mm_help: str | None = None, deg_help: str | None = None) -> None:
+    """Add ``--mm`` / ``--deg`` (bare lengths in mm / bare angles in degrees for this command)."""
+    if mm:
+        parser.add_argument("--mm", action="store_true",
+                            help=mm_help or "bare lengths in millimetres (default metres; "
+                            "a value may carry its unit: 200mm, 0.2m)")
+    if deg:
+        parser.add_argument("--deg", action="store_true",
+                            help=deg_help or "bare angles in degrees (default radians; "
+                            "a value may carry its unit: 90deg, 1.57rad)")
+    accept_negative_units(parser)
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """The units of bare numbers for one command: from its ``--mm`` / ``--deg`` switches."""
+
+    mm: bool = False
+    deg: bool = False
+
+    @classmethod
+    def of(cls, args: argparse.Namespace) -> Defaults:
+        return cls(bool(getattr(args, "mm", False)), bool(getattr(args, "deg", False)))
+
+    @property
+    def length_unit(self) -> str:
+        return "mm" if self.mm else "m"
+
+    @property
+    def angle_unit(self) -> str:
+        return "deg" if self.deg else "rad"
+
+    def unit_of(self, kind: str) -> str:
+        """Default unit of a ``"length"``/``"prismatic"`` or ``"angle"``/``"revolute"`` value."""
+        return self.length_unit if kind in ("length", "prismatic") else self.angle_unit
+
+
+def _value(tok: Token | float | str, kind: str, d: Defaults, what: str) -> tuple[float, str]:
+    """(SI value, unit it was read in) of one token; ``kind`` "length" or "angle"."""
+    if isinstance(tok, str):
+        try:
+            tok = token(tok)
+        except argparse.ArgumentTypeError as exc:
+            raise ConfigError(f"{what}: {exc}") from None
+    if not isinstance(tok, Token):
+        tok = Token(float(tok), None, f"{float(tok):g}")
+    table = LENGTH_UNITS if kind == "length" else ANGLE_UNITS
+    unit = tok.unit or d.unit_of(kind)
+    if unit not in table:
+        want = "a length (m, cm, mm)" if kind == "length" else "an angle (rad, deg)"
+        raise ConfigError(f"{what}: {tok.text!r} has unit {unit!r}, but this value is {want}")
+    return tok.number * table[unit], ("deg" if unit == "°" else unit)
+
+
+def length(tok: Token | float | str, d: Defaults, what: str = "length") -> float:
+    """A length in metres (bare: m, or mm with ``--mm``)."""
+    return _value(tok, "length", d, what)[0]
+
+
+def angle(tok: Token | float | str, d: Defaults, what: str = "angle") -> float:
+    """An angle in radians (bare: rad, or degrees with ``--deg``)."""
+    return _value(tok, "angle", d, what)[0]
+
+
+def lengths(toks: Sequence[Any], d: Defaults, what: str = "position") -> np.ndarray:
+    """Several lengths in metres (e.g. x y z)."""
+    return np.array([length(t, d, what) for t in toks], dtype=float)
+
+
+def angles(toks: Sequence[Any], d: Defaults, what: str = "angles") -> np.ndarray:
+    """Several angles in radians (e.g. roll pitch yaw)."""
+    return np.array([angle(t, d, what) for t in toks], dtype=float)
+
+
+def joints(toks: Sequence[Any], types: Sequence[str], d: Defaults, what: str = "--joints"
+           ) -> tuple[np.ndarray, list[str]]:
+    """Joint values in SI (rad, m for prismatic) and the unit each was typed in."""
+    q, units = [], []
+    for tok, jtype in zip(toks, types):
+        v, unit = _value(tok, "length" if jtype == "prismatic" else "angle", d, what)
+        q.append(v)
+        units.append(unit)
+    return np.array(q, dtype=float), units
+
+
+# ---------------------------------------------------------------------------- printing
+def in_unit(value: float, unit: str) -> float:
+    """An SI ``value`` expressed in ``unit`` (m, cm, mm, rad, deg)."""
+    table = LENGTH_UNITS if unit in LENGTH_UNITS else ANGLE_UNITS
+    return value / table[unit]
+
+
+def fmt(value: float, unit: str, digits: int | None = None) -> str:
+    """``value`` (SI) written in ``unit`` with the unit after it: ``200 mm``, ``90 deg``."""
+    v = in_unit(value, unit)
+    text = f"{v:g}" if digits is None else f"{v:.{digits}f}"
+    return f"{text} {unit}"
+
+
+def fmt_joint(value: float, jtype: str, d: Defaults, digits: int | None = None) -> str:
+    """A joint value (SI) in the command's unit for that joint type."""
+    return fmt(value, d.unit_of(jtype), digits)
+
+
+# ---------------------------------------------------------------------------- plausibility
+def check_plausible_position(p: np.ndarray, toks: Sequence[Any], reach: float, d: Defaults,
+                             name: str, what: str = "--xyz") -> None:
+    """Refuse a target whose numbers look like the wrong unit for an arm of ``reach`` (m).
+
+    Farther than IMPLAUSIBLE_REACHES reaches from the base while the same bare numbers read
+    as millimetres would be a target the arm's size (a tenth of its reach up to 1.5 reaches):
+    "did you mean millimetres?". The other way round, bare numbers with ``--mm`` closer than
+    2 mm that fit as metres: "did you mean metres?". Anything farther than ABSURD_REACHES
+    reaches is refused too. A target merely out of reach is left to the reach checks.
+    """
+    bare = [t for t in toks if not (isinstance(t, Token) and t.unit is not None)]
+    dist = float(np.linalg.norm(p))
+    text = " ".join(str(t) for t in toks)
+    if bare and not d.mm and dist > IMPLAUSIBLE_REACHES * reach and (
+            0.1 * reach <= dist * 1e-3 <= 1.5 * reach):
+        mm = " ".join(f"{t}mm" if t in bare else str(t) for t in toks)
+        raise ConfigError(f"{what} {text} is {dist:g} m from the base, implausible for {name} "
+                          f"(reach {reach:.3f} m): did you mean millimetres? write {mm} or "
+                          "add --mm")
+    if dist > ABSURD_REACHES * reach:
+        raise ConfigError(f"{what} {text} is {dist:g} m from the base, implausible for {name} "
+                          f"(reach {reach:.3f} m): check the numbers and their units")
+    if (bare and d.mm and len(bare) == len(toks) and dist < 2e-3
+            and 0.1 * reach <= dist * 1e3 <= 1.5 * reach):
+        m = " ".join(f"{t}m" for t in toks)
+        raise ConfigError(f"{what} {text} --mm is {dist * 1e3:g} mm from the base, "
+                          f"implausible for {name} (reach {reach * 1e3:.0f} mm): did you "
+                          f"mean metres? write {m} or drop --mm")
+
+
+def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[str],
+                           names: Sequence[str], limits: np.ndarray, d: Defaults,
+                           what: str = "--joints") -> None:
+    """Refuse bare radians that are out of their limits but would fit as degrees, with a hint
+    ("did you mean degrees? write 45deg or add --deg")."""
+    if d.deg:
+        return
+    for i, (tok, jtype) in enumerate(zip(toks, types)):
+        if jtype != "revolute" or (isinstance(tok, Token) and tok.unit is not None):
+            continue
+        lo, hi = float(limits[i][0]), float(limits[i][1])
+        if lo - 1e-9 <= q[i] <= hi + 1e-9:
+            continue
+        as_deg = math.radians(q[i])
+        if lo - 1e-9 <= as_deg <= hi + 1e-9:
+            fixed = " ".join(f"{t}deg" if types[k] == "revolute" and not (
+                isinstance(t, Token) and t.unit is not None) else str(t)
+                for k, t in enumerate(toks))
+            raise ConfigError(f"{what}: {names[i]} = {tok} rad is outside its limits "
+                              f"[{lo:.4g}, {hi:.4g}] rad: did you mean degrees? write "
+                              f"{fixed} (a unit on each value) or add --deg")
+
+
+def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
+    """Refuse a sequence whose tool positions are implausibly far for the arm (a file written
+    in millimetres that declares metres), naming the keyframe."""
+    from armctl.kinematics.reach import arm_reach
+
+    reach = None
+    for kf in seq.keyframes:
+        if kf.xyz is None:
+            continue
+        reach = arm_reach(chain) if reach is None else reach
+        dist = float(np.linalg.norm(kf.xyz))
+        if dist > IMPLAUSIBLE_REACHES * reach:
+            hint = (": the file's numbers look like millimetres: declare "
+                    "units = { length = \"mm\" } (the default) or write metres"
+                    if dist * 1e-3 <= 1.5 * reach else "")
+            raise ConfigError(f"keyframe {kf.index + 1}: xyz is {dist:g} m from the base, "
+                              f"implausible for {name} (reach {reach:.3f} m){hint}",
+                              path=str(seq.path) if seq.path else None)
