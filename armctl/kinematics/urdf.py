@@ -2,14 +2,19 @@
 
 * :func:`chain_from_urdf` reads the serial path ``base_link`` → ``tip_link`` of a URDF:
   revolute, continuous (a revolute joint limited to ±pi), prismatic and fixed joints with
-  their ``origin``, ``axis`` (URDF's default 1 0 0) and ``limit``. Visuals, inertia and side
-  branches off the path are ignored.
+  their ``origin``, ``axis`` (URDF's default 1 0 0) and ``limit``. Files are read as whole
+  robots are written: only the joints on the requested chain must follow these rules (a wheel
+  or leg joint elsewhere may be of any type); the tip defaults to the one leaf reached through
+  a moving joint (leaves behind fixed joints only, like ROS-Industrial's ``base``, are no
+  tips; when several remain, the error lists them). The subtrees hanging off the chain
+  (fingers, tool and sensor frames) are kept as branch frames, so ``fk_all`` names them by
+  their joints. Visuals, inertia and mimic tags are ignored.
 * :func:`chain_to_urdf` writes a chain as a kinematics-only URDF (links without geometry):
   ``world`` (only when the base is not the identity) → ``base_link`` → one link per joint
   (``<joint>_link``) → ``flange`` → ``tool`` (the TCP), plus every side-branch frame. Any URDF
-  viewer shows the frames; reading the file back gives the same FK.
+  viewer shows the frames; reading the file back gives the same FK and the same branches.
 
-Errors are :class:`URDFError` (a ValueError) naming the file and the element.
+Errors are :class:`URDFError` naming the file and the element.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,16 +53,32 @@ def _floats(text: str | None, n: int, default: tuple[float, ...], where: str) ->
     return values
 
 
-def _parse_joint(el: ET.Element, source: str) -> tuple[str, str, Joint]:
+@dataclass(frozen=True)
+class _Edge:
+    """One ``<joint>`` element as the tree sees it: where it hangs, and the joint (or why not).
+
+    A joint that breaks a rule keeps its place in the tree with ``error`` set: the error is
+    raised only when the requested chain runs through that joint.
+    """
+
+    parent: str
+    child: str
+    name: str
+    joint: Joint | None
+    error: str | None = None
+
+    @property
+    def moving(self) -> bool:
+        return self.joint is None or self.joint.type != "fixed"
+
+
+def _parse_joint(el: ET.Element, source: str) -> Joint:
+    """The :class:`Joint` of one ``<joint>`` element; URDFError naming the rule it breaks."""
     name = el.get("name") or "?"
     where = f"{source}: joint {name!r}"
     jtype = el.get("type") or "?"
     if jtype not in _SUPPORTED:
         raise URDFError(f"{where}: type {jtype!r} is not supported (use one of {_SUPPORTED})")
-    parent = el.find("parent")
-    child = el.find("child")
-    if parent is None or child is None or not parent.get("link") or not child.get("link"):
-        raise URDFError(f"{where}: needs <parent link=...> and <child link=...>")
     origin = el.find("origin")
     xyz = _floats(origin.get("xyz") if origin is not None else None, 3, (0.0, 0.0, 0.0),
                   f"{where} origin xyz")
@@ -78,9 +100,88 @@ def _parse_joint(el: ET.Element, source: str) -> tuple[str, str, Joint]:
         limits = (lo, hi)
     if kind != "fixed" and float(np.linalg.norm(axis)) < 1e-12:
         raise URDFError(f"{where}: axis must not be zero")
-    joint = Joint(name, kind, make_pose(xyz, rpy), axis if kind != "fixed" else (0, 0, 1),
-                  limits)
-    return parent.get("link"), child.get("link"), joint  # type: ignore[return-value]
+    return Joint(name, kind, make_pose(xyz, rpy), axis if kind != "fixed" else (0, 0, 1), limits)
+
+
+class _Tree:
+    """The link tree of a URDF: every joint element as an :class:`_Edge`, checked lazily."""
+
+    def __init__(self, root: ET.Element, source: str):
+        self.source = source
+        self.by_child: dict[str, _Edge] = {}
+        self.children: dict[str, list[_Edge]] = {}
+        self.twice: set[str] = set()  # links with two parent joints (an error on the chain)
+        for el in root.findall("joint"):
+            parent, child = el.find("parent"), el.find("child")
+            name = el.get("name") or "?"
+            if parent is None or child is None or not parent.get("link") \
+                    or not child.get("link"):
+                continue  # it has no place in the tree, so no chain can pass through it
+            try:
+                joint, error = _parse_joint(el, source), None
+            except URDFError as exc:
+                joint, error = None, str(exc)
+            edge = _Edge(str(parent.get("link")), str(child.get("link")), name, joint, error)
+            if edge.child in self.by_child:
+                self.twice.add(edge.child)
+                continue
+            self.by_child[edge.child] = edge
+            self.children.setdefault(edge.parent, []).append(edge)
+        named = {str(el.get("name")) for el in root.findall("link") if el.get("name")}
+        self.links = named | set(self.children) | set(self.by_child)
+
+    def path(self, base: str, tip: str) -> list[_Edge] | None:
+        """The edges base → tip, or None when ``tip`` is not below ``base``."""
+        out: list[_Edge] = []
+        link = tip
+        while link != base:
+            edge = self.by_child.get(link)
+            if edge is None:
+                return None
+            out.append(edge)
+            link = edge.parent
+        out.reverse()
+        return out
+
+    def below(self, link: str) -> list[str]:
+        """Every link below ``link``."""
+        out, todo = [], [link]
+        while todo:
+            for e in self.children.get(todo.pop(), []):
+                out.append(e.child)
+                todo.append(e.child)
+        return out
+
+    def tip_below(self, base: str) -> str:
+        """The one tip link below ``base``: a leaf with a moving joint on its path.
+
+        Leaves reached from ``base`` through fixed joints only (ROS-Industrial's ``base``
+        frame, a mount plate) are no tips. Of several tips, the only one whose joints all
+        follow the rules is taken (a broken wheel joint is no rival), else one named ``tool0``
+        (ROS-Industrial's tool frame) or ``tool`` (what :func:`chain_to_urdf` writes).
+        """
+        leaves = sorted(n for n in self.below(base) if n not in self.children)
+        tips: dict[str, int] = {}
+        clean: list[str] = []  # tips whose every joint follows the rules
+        for leaf in leaves:
+            edges = self.path(base, leaf) or []
+            if any(e.moving for e in edges):
+                tips[leaf] = sum(e.moving for e in edges)
+                if all(e.joint is not None for e in edges):
+                    clean.append(leaf)
+        if len(tips) == 1:
+            return next(iter(tips))  # a broken joint on it is reported by the caller
+        if len(clean) == 1:
+            return clean[0]
+        named = [t for t in ("tool0", "tool") if t in clean]
+        if named:
+            return named[0]
+        if not tips:
+            raise URDFError(f"{self.source}: no link below {base!r} is reached through a moving "
+                            f"joint (leaves: {', '.join(leaves) or 'none'}): pass tip_link")
+        counts = ", ".join(str(k) for k in tips.values())
+        raise URDFError(f"{self.source}: several tip links below {base!r}: {', '.join(tips)} "
+                        f"(after {counts} moving joints); pass tip_link to choose one")
 
 
 def chain_from_urdf_string(text: str, base_link: str | None = None, tip_link: str | None = None,
@@ -92,52 +193,65 @@ def chain_from_urdf_string(text: str, base_link: str | None = None, tip_link: st
         raise URDFError(f"{source}: not valid XML: {exc}") from None
     if root.tag != "robot":
         raise URDFError(f"{source}: the root element must be <robot>, got <{root.tag}>")
-    by_child: dict[str, tuple[str, Joint]] = {}
-    parents: set[str] = set()
-    for el in root.findall("joint"):
-        parent, child, joint = _parse_joint(el, source)
-        if child in by_child:
-            raise URDFError(f"{source}: link {child!r} has two parent joints")
-        by_child[child] = (parent, joint)
-        parents.add(parent)
-    links = {el.get("name") for el in root.findall("link")} | parents | set(by_child)
-    links.discard(None)
-    roots = sorted(n for n in links if n not in by_child)  # type: ignore[type-var]
+    tree = _Tree(root, source)
     if base_link is None:
+        roots = sorted(n for n in tree.links if n not in tree.by_child)
         if len(roots) != 1:
             raise URDFError(f"{source}: {len(roots)} root links {roots}: pass base_link")
         base_link = roots[0]
-    if base_link not in links:
+    if base_link not in tree.links:
         raise URDFError(f"{source}: no link named {base_link!r}")
     if tip_link is None:
-        leaves = sorted(n for n in links if n not in parents and _descends(n, base_link, by_child))
-        if len(leaves) != 1:
-            raise URDFError(f"{source}: several tip links below {base_link!r} ({', '.join(leaves)})"
-                            ": pass tip_link")
-        tip_link = leaves[0]
-    if tip_link not in links:
+        tip_link = tree.tip_below(base_link)
+    if tip_link not in tree.links:
         raise URDFError(f"{source}: no link named {tip_link!r}")
-    path: list[Joint] = []
-    link = tip_link
-    while link != base_link:
-        if link not in by_child:
-            raise URDFError(f"{source}: link {tip_link!r} is not below {base_link!r}")
-        link, joint = by_child[link]
-        path.append(joint)
-    path.reverse()
+    edges = tree.path(base_link, tip_link)
+    if edges is None:
+        raise URDFError(f"{source}: link {tip_link!r} is not below {base_link!r}")
+    for e in edges:  # only the joints on the requested chain must follow the rules
+        if e.child in tree.twice:
+            raise URDFError(f"{source}: link {e.child!r} has two parent joints")
+        if e.error is not None:
+            raise URDFError(e.error)
+    path = [e.joint for e in edges if e.joint is not None]
+    tool = np.eye(4)
+    links = [e.child for e in edges]
+    if "flange" in links and all(j.type == "fixed" for j in path[links.index("flange"):]):
+        # a link named flange after the last moving joint (as chain_to_urdf writes it): the
+        # fixed joints past it are the tool, still named as frames by the branches below
+        k = links.index("flange") + 1
+        for j in path[k:]:
+            tool = tool @ j.origin
+        path = path[:k]
     name = root.get("name") or "urdf"
     try:
-        return Chain(path, name=name)
+        return Chain([*path, *_branches(tree, base_link, edges[:len(path)])], tool=tool,
+                     name=name)
     except ValueError as exc:
         raise URDFError(f"{source}: {exc}") from None
 
 
-def _descends(link: str, base: str, by_child: Mapping[str, tuple[str, Joint]]) -> bool:
-    while link in by_child:
-        link = by_child[link][0]
-        if link == base:
-            return True
-    return link == base
+def _branches(tree: _Tree, base_link: str, edges: list[_Edge]) -> list[Joint]:
+    """The subtrees hanging off the chain (fingers, tool and sensor frames) as joints with a
+    ``parent``: the chain frame of the link they hang from (``base`` or a joint's name).
+
+    A subtree whose joint breaks a rule is left out with everything below it: a wheel or a leg
+    elsewhere in the file must not stop the arm from loading.
+    """
+    frame_of = {base_link: "base"} | {e.child: e.name for e in edges}
+    on_path = {e.name for e in edges}
+    out: list[Joint] = []
+    todo = [base_link, *(e.child for e in edges)]
+    while todo:
+        link = todo.pop(0)
+        for e in tree.children.get(link, []):
+            if e.name in on_path or e.joint is None or e.child in tree.twice:
+                continue
+            j = e.joint
+            out.append(Joint(j.name, j.type, j.origin, j.axis, j.limits, parent=frame_of[link]))
+            frame_of[e.child] = e.name
+            todo.append(e.child)
+    return out
 
 
 def chain_from_urdf(path: str | os.PathLike[str], base_link: str | None = None,

@@ -29,6 +29,10 @@ __all__ = ["ArmGeometry", "detect_geometry"]
 
 ANGLE_TOL = 1e-4  # rad: axes this close to parallel/perpendicular count as such (then polished)
 LENGTH_TOL = 1e-4  # m: wrist axes this close to a common point count as intersecting
+# rad / m: geometry this close to a family is exact (no polishing), and a spherical wrist this
+# close to perpendicular axes gets the ZYZ closed form; wide enough for files that write π/2
+# with 9-11 digits (1.570796327 is 2e-10 off), far below any tolerance of the IK itself
+EXACT_TOL = 1e-9
 
 
 @dataclass
@@ -161,13 +165,13 @@ def _build(model: KinModel, family: str, origin, z, y, has_yaw: bool, pitch: lis
         wrist_axes=np.array([Rs.T @ A[i] for i in wrist]).reshape(-1, 3),
         wrist_points=np.array([to_s(P[i]) for i in wrist]).reshape(-1, 3),
         tip_p=to_s(model.tip0[:3, 3]), tip_R=Rs.T @ model.tip0[:3, :3],
-        exact=worst < 1e-9,
+        exact=worst < EXACT_TOL,
     )
     if family == "spherical":
         c, _ = _common_point(geo.wrist_points, geo.wrist_axes)
         geo.centre = c
         u4, u5, u6 = geo.wrist_axes
-        if abs(float(u4 @ u5)) < 1e-12 and abs(float(u5 @ u6)) < 1e-12:
+        if abs(float(u4 @ u5)) < EXACT_TOL and abs(float(u5 @ u6)) < EXACT_TOL:
             # wrist frame W0 (z = u4, y = u5): u6 = (sin δ, 0, cos δ) there, so the wrist
             # rotation is W0 Rz(q4) Ry(q5 + δ) Rz(q6) Ry(-δ) W0ᵀ: ZYZ Euler angles.
             W0 = np.column_stack([np.cross(u5, u4), u5, u4])
