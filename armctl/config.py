@@ -282,17 +282,22 @@ class _Builder:
         return Units(u.length, u.angle)
 
     @property
-    def L(self) -> float:  # metres per file length unit
+    def to_metres(self) -> float:
+        """Metres per length unit of the file (``value * to_metres`` is SI)."""
         return self.units.length_scale
 
     @property
-    def A(self) -> float:  # radians per file angle unit
+    def to_radians(self) -> float:
+        """Radians per angle unit of the file (``value * to_radians`` is SI)."""
         return self.units.angle_scale
+
+    L = to_metres  # the old short names keep working
+    A = to_radians
 
     def _pose(self, key: str, p: S.PoseRaw | None) -> np.ndarray:
         if p is None:
             return np.eye(4)
-        return make_pose(np.array(p.xyz) * self.L, np.array(p.rpy) * self.A)
+        return make_pose(np.array(p.xyz) * self.to_metres, np.array(p.rpy) * self.to_radians)
 
     def _positive(self, key: str, value: float | None, unit: str, *, allow_zero: bool = False
                   ) -> None:
@@ -361,8 +366,8 @@ class _Builder:
                 if j.dh is None:
                     raise self.fail(f"{key}.dh", f"missing required key (convention "
                                     f"{self.convention!r} needs dh = {{ a, alpha, d, theta }})")
-                row = DHRow(j.dh.a * self.L, j.dh.alpha * self.A, j.dh.d * self.L,
-                            j.dh.theta * self.A, jtype)
+                row = DHRow(j.dh.a * self.to_metres, j.dh.alpha * self.to_radians,
+                            j.dh.d * self.to_metres, j.dh.theta * self.to_radians, jtype)
                 geometry.append(JointGeometry(j.name, jtype, dh=(row.a, row.alpha, row.d,
                                                                   row.theta)))
                 fixed = dh_transform(DHRow(row.a, row.alpha, row.d, row.theta, "fixed"), 0.0,
@@ -400,7 +405,8 @@ class _Builder:
                 o = j.origin or S.PoseRaw()
                 geometry.append(JointGeometry(
                     j.name, jtype,
-                    origin=(tuple(v * self.L for v in o.xyz), tuple(v * self.A for v in o.rpy)),
+                    origin=(tuple(v * self.to_metres for v in o.xyz),
+                            tuple(v * self.to_radians for v in o.rpy)),
                     axis=axis if moving else None, parent=parent))
             limits = None
             if moving:
@@ -533,7 +539,7 @@ class _Builder:
             name=g.name, type=jtype, servo=servo, limits=limits, open=g.open * scale,
             closed=g.closed * scale, max_velocity=g.max_velocity * scale,
             max_acceleration=None if g.max_acceleration is None else g.max_acceleration * scale,
-            width=None if g.width is None else g.width * self.L, max_effort=g.max_effort)
+            width=None if g.width is None else g.width * self.to_metres, max_effort=g.max_effort)
         joint = None
         if g.axis is not None or g.origin is not None:
             if g.axis is None:
@@ -580,19 +586,20 @@ class _Builder:
                 if not a < b:
                     raise self.fail("safety.workspace", f"min {axis} ({_fmt(a, lng)}) must be "
                                     f"below max {axis} ({_fmt(b, lng)})")
-            workspace = (tuple(v * self.L for v in lo), tuple(v * self.L for v in hi))
+            workspace = (tuple(v * self.to_metres for v in lo),
+                         tuple(v * self.to_metres for v in hi))
 
         def opt(value: float | None, scale: float, default: float) -> float:
             return default if value is None else value * scale
 
         return SafetyConfig(
             on_exit=s.on_exit, park_timeout=s.park_timeout,
-            soft_margin=opt(s.soft_margin, self.A, d.soft_margin),
-            max_tool_speed=opt(s.max_tool_speed, self.L, d.max_tool_speed),
-            max_step_per_tick=opt(s.max_step_per_tick, self.A, d.max_step_per_tick),
+            soft_margin=opt(s.soft_margin, self.to_radians, d.soft_margin),
+            max_tool_speed=opt(s.max_tool_speed, self.to_metres, d.max_tool_speed),
+            max_step_per_tick=opt(s.max_step_per_tick, self.to_radians, d.max_step_per_tick),
             workspace=workspace,
-            table_z=None if s.table_z is None else s.table_z * self.L,
-            following_error=opt(s.following_error, self.A, d.following_error),
+            table_z=None if s.table_z is None else s.table_z * self.to_metres,
+            following_error=opt(s.following_error, self.to_radians, d.following_error),
             command_timeout=s.command_timeout, control_rate_hz=s.control_rate_hz,
             warn_temperature_c=s.warn_temperature_c, max_temperature_c=s.max_temperature_c,
             min_voltage_v=s.min_voltage_v, max_voltage_v=s.max_voltage_v,
@@ -687,12 +694,15 @@ class _Builder:
 
         return JogConfig(
             initial_speed=j.initial_speed, speed_cap=j.speed_cap,
-            linear_speed=d.linear_speed if j.linear_speed is None else j.linear_speed * self.L,
+            linear_speed=(d.linear_speed if j.linear_speed is None
+                          else j.linear_speed * self.to_metres),
             angular_speed=(d.angular_speed if j.angular_speed is None
-                           else j.angular_speed * self.A),
-            joint_speed=d.joint_speed if j.joint_speed is None else j.joint_speed * self.A,
-            linear_steps=steps("jog.linear_steps", j.linear_steps, self.L, d.linear_steps, lng),
-            angular_steps=steps("jog.angular_steps", j.angular_steps, self.A, d.angular_steps,
-                                ang),
+                           else j.angular_speed * self.to_radians),
+            joint_speed=(d.joint_speed if j.joint_speed is None
+                         else j.joint_speed * self.to_radians),
+            linear_steps=steps("jog.linear_steps", j.linear_steps, self.to_metres,
+                               d.linear_steps, lng),
+            angular_steps=steps("jog.angular_steps", j.angular_steps, self.to_radians,
+                                d.angular_steps, ang),
             default_frame=j.default_frame,
         )

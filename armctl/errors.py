@@ -4,7 +4,7 @@ Every error a user can cause or meet derives from :class:`ArmctlError`. The CLI 
 each into one line on stderr and the exit code named by its ``exit_code`` attribute:
 
 * 1  any other armctl error
-* 2  ConfigError (a config or calibration file, or a bad command-line value)
+* 2  ConfigError (a config or calibration file, or a bad command-line value), KinematicsError
 * 3  UnreachableError, JointLimitError, SafetyError (a target refused)
 * 4  BusError and its children (the servo bus)
 
@@ -41,6 +41,28 @@ class ConfigError(ArmctlError, ValueError):
         if key:
             prefix += f"{key}: "
         super().__init__(prefix + message)
+
+
+class KinematicsError(ArmctlError, ValueError):
+    """A kinematics call got input it cannot use: a joint vector of the wrong size, a branch
+    joint that does not exist, a trajectory request out of its rules.
+
+    Also a ValueError, so code written as ``except ValueError`` keeps catching it.
+    """
+
+    exit_code = 2
+
+
+class ChainError(KinematicsError):
+    """A kinematic chain cannot be built: a joint, DH row, pose matrix or frame is wrong."""
+
+
+class URDFError(ChainError):
+    """A URDF that cannot be read as a chain; the message names the file and the element."""
+
+
+class TrajectoryError(KinematicsError):
+    """A trajectory cannot be planned from what was given (points, times, profile)."""
 
 
 class MotionRefusedError(ArmctlError):

@@ -1,5 +1,11 @@
 """Kinematics: pure numpy, no I/O, no knowledge of servos.
 
+From the rest of armctl it imports only :mod:`armctl.errors`: its errors are
+:class:`~armctl.errors.KinematicsError` (a bad joint vector or request),
+:class:`~armctl.errors.ChainError` (a chain that cannot be built),
+:class:`~armctl.errors.URDFError` and :class:`~armctl.errors.TrajectoryError`, all ArmctlErrors
+and ValueErrors.
+
 * :mod:`armctl.kinematics.spatial` — rotations, rpy, quaternions, pose error, interpolation.
 * :mod:`armctl.kinematics.chain` — :class:`Chain` (fk, fk_frames, jacobian, fk_jacobian).
 * :mod:`armctl.kinematics.urdf` — URDF import/export of a chain (stdlib XML).

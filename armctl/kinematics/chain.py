@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.errors import ChainError, KinematicsError
 from armctl.kinematics.spatial import rotx, rotz, skew
 
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
@@ -45,7 +46,7 @@ def _as_pose(T: Any, what: str) -> np.ndarray:
         return np.eye(4)
     A = np.array(T, dtype=float)
     if A.shape != (4, 4):
-        raise ValueError(f"{what} must be a 4x4 matrix, got shape {A.shape}")
+        raise ChainError(f"{what} must be a 4x4 matrix, got shape {A.shape}")
     return A
 
 
@@ -68,7 +69,7 @@ class Joint:
 
     def __post_init__(self) -> None:
         if self.type not in JOINT_TYPES:
-            raise ValueError(
+            raise ChainError(
                 f"joint {self.name!r}: type must be one of {JOINT_TYPES}, got {self.type!r}"
             )
         origin = _as_pose(self.origin, f"joint {self.name!r} origin")
@@ -78,13 +79,13 @@ class Joint:
         n = float(np.linalg.norm(a))
         if self.type != "fixed":
             if n < 1e-12:
-                raise ValueError(f"joint {self.name!r}: axis must not be zero")
+                raise ChainError(f"joint {self.name!r}: axis must not be zero")
             a = a / n
         object.__setattr__(self, "axis", tuple(float(v) for v in a))
         if self.limits is not None:
             lo, hi = (float(v) for v in self.limits)
             if not lo < hi:
-                raise ValueError(f"joint {self.name!r}: limits min ({lo}) must be below max ({hi})")
+                raise ChainError(f"joint {self.name!r}: limits min ({lo}) must be below max ({hi})")
             object.__setattr__(self, "limits", (lo, hi))
 
     def motion(self, value: float) -> np.ndarray:
@@ -130,7 +131,7 @@ def dh_transform(row: DHRow, q: float, convention: str) -> np.ndarray:
         return Rz @ Tz @ Tx @ Rx
     if convention == "dh-modified":
         return Rx @ Tx @ Rz @ Tz
-    raise ValueError(f"convention must be one of {DH_CONVENTIONS}, got {convention!r}")
+    raise ChainError(f"convention must be one of {DH_CONVENTIONS}, got {convention!r}")
 
 
 def _as_dh_row(row: Any) -> DHRow:
@@ -215,10 +216,10 @@ class Chain:
         names = [j.name for j in self._joints_in]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"duplicate joint names: {dup}")
+            raise ChainError(f"duplicate joint names: {dup}")
         reserved = {"base", "tool", "flange"} & set(names)
         if reserved:
-            raise ValueError(f"joint names {sorted(reserved)} are reserved frame names")
+            raise ChainError(f"joint names {sorted(reserved)} are reserved frame names")
 
         moving: list[Joint] = []
         origins: list[np.ndarray] = []
@@ -245,7 +246,7 @@ class Chain:
         known = {"base", "flange", "tool"} | {j.name for j in self._joints_in}
         for b in branches:
             if b.parent not in known:
-                raise ValueError(f"joint {b.name!r}: parent frame {b.parent!r} does not exist")
+                raise ChainError(f"joint {b.name!r}: parent frame {b.parent!r} does not exist")
 
         n = len(moving)
         self.dof = n
@@ -259,7 +260,7 @@ class Chain:
             elif j.type == "revolute":
                 lim.append((-math.pi, math.pi))
             else:
-                raise ValueError(f"prismatic joint {j.name!r} needs limits")
+                raise ChainError(f"prismatic joint {j.name!r} needs limits")
         self.limits = np.array(lim, dtype=float).reshape(n, 2)
         self.origins = np.array(origins, dtype=float).reshape(n, 4, 4)
         for arr in (self.axes, self.limits, self.origins):
@@ -395,7 +396,8 @@ class Chain:
         if qa.shape != (self.dof,):
             qa = qa.reshape(-1)
             if qa.shape != (self.dof,):
-                raise ValueError(f"{self.name}: expected {self.dof} joint values, got {qa.size}")
+                raise KinematicsError(
+                    f"{self.name}: expected {self.dof} joint values, got {qa.size}")
         return qa
 
     def _frames6(self, q: np.ndarray) -> np.ndarray:
@@ -472,7 +474,7 @@ class Chain:
         movable = {b.name for b in self._branches if b.joint.type != "fixed"}
         unknown = sorted(set(branch_q) - movable)
         if unknown:
-            raise ValueError(f"{self.name}: no moving branch joint named {', '.join(unknown)}")
+            raise KinematicsError(f"{self.name}: no moving branch joint named {', '.join(unknown)}")
         todo = list(self._branches)
         while todo:  # parents may be listed after their children
             progressed = False
@@ -488,7 +490,7 @@ class Chain:
                     todo.remove(b)
                     progressed = True
             if not progressed:
-                raise ValueError(f"branch frames with a parent cycle: {[b.name for b in todo]}")
+                raise ChainError(f"branch frames with a parent cycle: {[b.name for b in todo]}")
         return out
 
     # ------------------------------------------------------------------ limits
@@ -575,15 +577,15 @@ class Chain:
         """
         conv = {"standard": "dh-standard", "modified": "dh-modified"}.get(convention, convention)
         if conv not in DH_CONVENTIONS:
-            raise ValueError(f"convention must be one of {DH_CONVENTIONS}, got {convention!r}")
+            raise ChainError(f"convention must be one of {DH_CONVENTIONS}, got {convention!r}")
         dh = [_as_dh_row(r) for r in rows]
         n = len(dh)
         names = list(names) if names is not None else [f"joint{i + 1}" for i in range(n)]
         if len(names) != n:
-            raise ValueError(f"{len(names)} names for {n} DH rows")
+            raise ChainError(f"{len(names)} names for {n} DH rows")
         lim = [None] * n if limits is None else [None if v is None else tuple(v) for v in limits]
         if len(lim) != n:
-            raise ValueError(f"{len(lim)} limits for {n} DH rows")
+            raise ChainError(f"{len(lim)} limits for {n} DH rows")
         joints: list[Joint] = []
         carry = np.eye(4)  # standard DH: the previous row's fixed part
         for row, nm, lm in zip(dh, names, lim):

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armctl.errors import TrajectoryError
 from armctl.kinematics.spatial import axis_angle_to_matrix, matrix_to_axis_angle
 
 # Peak speed and acceleration of the normalised minimum-jerk profile
@@ -42,15 +43,15 @@ def _as_vector(x: Sequence[float] | np.ndarray, n: int, what: str) -> np.ndarray
     if v.size == 1 and n != 1:
         v = np.full(n, float(v[0]))
     if v.shape != (n,):
-        raise ValueError(f"{what}: expected {n} values, got {v.size}")
+        raise TrajectoryError(f"{what}: expected {n} values, got {v.size}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{what}: values must be finite, got {v.tolist()}")
+        raise TrajectoryError(f"{what}: values must be finite, got {v.tolist()}")
     return v
 
 
 def _check_limits(vmax: np.ndarray, amax: np.ndarray) -> None:
     if np.any(vmax <= 0) or np.any(amax <= 0):
-        raise ValueError(
+        raise TrajectoryError(
             f"velocity and acceleration limits must be > 0, got {vmax.tolist()}, {amax.tolist()}"
         )
 
@@ -112,7 +113,7 @@ def minimum_profile(
     honoured: the limits win (see :attr:`JointMove.limited`).
     """
     if kind not in PROFILES:
-        raise ValueError(f"profile must be one of {PROFILES}, got {kind!r}")
+        raise TrajectoryError(f"profile must be one of {PROFILES}, got {kind!r}")
     if kind == "minjerk":
         t_min = max(MINJERK_PEAK_VELOCITY / v_max, math.sqrt(MINJERK_PEAK_ACCELERATION / a_max))
         return Profile("minjerk", max(t_min, duration or 0.0))
@@ -193,7 +194,7 @@ def plan_joint_move(
     amax = _as_vector(a_max, n, "a_max")
     _check_limits(vmax, amax)
     if duration is not None and not (duration >= 0 and math.isfinite(duration)):
-        raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration}")
+        raise TrajectoryError(f"duration must be a finite number of seconds >= 0, got {duration}")
     delta = np.abs(q1 - q0)
     moving = delta > 1e-12
     if not np.any(moving):
@@ -269,7 +270,7 @@ def time_parameterize_path(
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[0] < 2:
-        raise ValueError(f"a path needs at least 2 points of shape (N, dof), got {pts.shape}")
+        raise TrajectoryError(f"a path needs at least 2 points of shape (N, dof), got {pts.shape}")
     n = pts.shape[1]
     vmax = _as_vector(v_max, n, "v_max")
     amax = _as_vector(a_max, n, "a_max")
@@ -279,7 +280,7 @@ def time_parameterize_path(
     else:
         s = np.asarray(path_lengths, dtype=float).reshape(-1)
         if s.shape != (pts.shape[0],) or np.any(np.diff(s) < 0):
-            raise ValueError("path_lengths must be non-decreasing, one per point")
+            raise TrajectoryError("path_lengths must be non-decreasing, one per point")
     ds = np.diff(s)
     dq = np.diff(pts, axis=0)
     # Segments without path progress (pure joint motion) get a tiny length so their joint
@@ -389,9 +390,9 @@ def plan_keyframes(
     y = np.asarray(knots, dtype=float)
     t = np.asarray(knot_times, dtype=float).reshape(-1)
     if y.ndim != 2 or y.shape[0] != t.size or t.size < 2:
-        raise ValueError("keyframes: need >= 2 knots of shape (M, dof) and M knot times")
+        raise TrajectoryError("keyframes: need >= 2 knots of shape (M, dof) and M knot times")
     if abs(t[0]) > 1e-12 or np.any(np.diff(t) <= 0):
-        raise ValueError(f"keyframe times must start at 0 and increase, got {t.tolist()}")
+        raise TrajectoryError(f"keyframe times must start at 0 and increase, got {t.tolist()}")
     n = y.shape[1]
     vmax = _as_vector(v_max, n, "v_max")
     amax = _as_vector(a_max, n, "a_max")

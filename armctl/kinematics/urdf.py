@@ -29,16 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from armctl.errors import URDFError
 from armctl.kinematics.chain import Chain, Joint
 from armctl.kinematics.spatial import make_pose, matrix_to_rpy
 
 __all__ = ["URDFError", "chain_from_urdf", "chain_from_urdf_string", "chain_to_urdf"]
 
 _SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
-
-
-class URDFError(ValueError):
-    """A URDF that cannot be read as a serial chain."""
 
 
 def _floats(text: str | None, n: int, default: tuple[float, ...], where: str) -> tuple[float, ...]:

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armctl.errors import KinematicsError
+
 _PROBE = 0.5  # rad (or m for prismatic) used to identify each joint's screw axis
 _CHECK_TOL = 1e-7  # m / rad: agreement required between the batched model and chain.fk_frames
 
@@ -124,7 +126,7 @@ class BatchFK:
         """All frames (n, dof+2, 4, 4), world frame, for joint vectors ``Q`` (n, dof) in SI."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         if Q.shape[1] != self.dof:
-            raise ValueError(f"expected {self.dof} joint values per row, got {Q.shape[1]}")
+            raise KinematicsError(f"expected {self.dof} joint values per row, got {Q.shape[1]}")
         if not self.exact:
             return np.stack([np.asarray(self.chain.fk_frames(q), dtype=float) for q in Q])
         parts = [self._frames_model(Q[s : s + chunk]) for s in range(0, Q.shape[0], chunk)]

@@ -332,3 +332,23 @@ def test_with_limits_narrows_and_keeps_the_geometry():
     narrow = chain.with_limits([(-1, 1), (-0.5, 0.5)])
     assert np.allclose(narrow.limits, [[-1, 1], [-0.5, 0.5]])
     assert np.allclose(narrow.fk([0.3, 0.2]), chain.fk([0.3, 0.2]))
+
+
+def test_kinematics_errors_are_armctl_errors_and_value_errors():
+    from armctl.errors import ArmctlError, ChainError, KinematicsError, TrajectoryError, URDFError
+    from armctl.kinematics.trajectory import minimum_profile
+    from armctl.kinematics.urdf import URDFError as URDFErrorFromUrdf
+    from armctl.kinematics.urdf import chain_from_urdf_string
+
+    assert URDFErrorFromUrdf is URDFError  # the old import path keeps working
+    with pytest.raises(KinematicsError) as bad_q:
+        planar_standard().fk([0.0, 0.0, 0.0])
+    with pytest.raises(ChainError) as bad_chain:
+        Chain([Joint("a"), Joint("a")])
+    with pytest.raises(URDFError) as bad_urdf:
+        chain_from_urdf_string("<robt/>")
+    with pytest.raises(TrajectoryError) as bad_profile:
+        minimum_profile("wobbly", 1.0, 1.0)
+    for err in (bad_q, bad_chain, bad_urdf, bad_profile):
+        assert isinstance(err.value, ArmctlError) and isinstance(err.value, ValueError)
+        assert err.value.exit_code == 2  # the CLI prints one line and exits 2, no traceback

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from armctl.errors import ChainError
+
 __all__ = ["KinModel", "approach_axis", "frame_with_z", "rotation_angle", "rotation_error"]
 
 
@@ -175,7 +177,7 @@ class KinModel:
         return model
 
     def check_against(self, fk: Any, samples: int = 3) -> None:
-        """Raise ValueError when this model and ``fk`` disagree (a chain breaking the contract)."""
+        """Raise ChainError when this model and ``fk`` disagree (a chain breaking the contract)."""
         rng = np.random.default_rng(12345)
         lo = np.where(np.isfinite(self.lower), self.lower, -math.pi)
         hi = np.where(np.isfinite(self.upper), self.upper, math.pi)
@@ -183,7 +185,7 @@ class KinModel:
             q = rng.uniform(lo, hi)
             err = np.abs(self.fk(q) - np.asarray(fk(q), float)).max()
             if err > 1e-9:
-                raise ValueError(f"IK model of the chain disagrees with chain.fk by {err:.3g} "
+                raise ChainError(f"IK model of the chain disagrees with chain.fk by {err:.3g} "
                                  "(joint frames are not on their axes?)")
 
     # ------------------------------------------------------------------ kinematics
