@@ -4,6 +4,10 @@ The public face. Names are imported lazily so that ``import armctl`` stays fast 
 script that only needs kinematics never imports the serial stack.
 
     from armctl import Arm, load_config, solve_ik
+
+Also here: what a script meets on the way (``IKTarget``, ``MoveHandle``, ``MotionStats``,
+``ArmState``, ``Plan``), the clocks (``SimClock`` stepped, ``RealTimeClock``,
+``WallClock``) and every error class (all :class:`ArmctlError`, from :mod:`armctl.errors`).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     JointLimitError,
     MotionRefusedError,
     NotFoundError,
+    PortBusyError,
     SafetyError,
     ServoFaultError,
     TraceMismatchError,
@@ -36,6 +41,16 @@ _LAZY = {
     "solve_ik": "armctl.kinematics.ik",
     "IKResult": "armctl.kinematics.ik",
     "Arm": "armctl.arm",
+    "ArmState": "armctl.arm",
+    "IKTarget": "armctl.kinematics.ik",
+    "MoveHandle": "armctl.motion.handle",
+    "MotionStats": "armctl.motion.executor",
+    "TickResult": "armctl.motion.executor",
+    "Plan": "armctl.motion.plan",
+    "Clock": "armctl.clock",
+    "SimClock": "armctl.clock",
+    "RealTimeClock": "armctl.clock",
+    "WallClock": "armctl.clock",
 }
 
 

@@ -17,9 +17,16 @@ plane are checked before moving; a joint that stops following, a servo fault, lo
 communication or over-temperature stop the arm and raise naming the servo; on exit the
 configured policy (hold / release / park_then_release) runs.
 
+Plan fully, then act: every command first validates its input and plans its whole motion
+(IK for every point, limits, workspace and table, speeds, durations) with reads only; a
+refusal raises before the first write. The machinery (held goal, speeds, planning,
+checks, torque state, execution) is the Arm's :class:`~armctl.motion.core.MotionCore`,
+``arm.motion``; the Arm is a facade over it. ``arm.plan_*`` return the checked
+:class:`~armctl.motion.plan.Plan` of a command without moving, ``arm.execute(plan)`` runs it.
+
 Simulation: ``port="sim"`` builds the config's servos on a simulated bus and talks to it
 through ``sim://`` like any port. ``sim_speed=10`` runs the simulator ten times faster
-than real time; ``clock=armctl.sim.SimClock()`` makes it stepped and deterministic (the
+than real time; ``clock=armctl.SimClock()`` makes it stepped and deterministic (the
 control loop advances it), which is what the tests use.
 """
 
@@ -33,29 +40,21 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
-from armctl.errors import (
-    ArmctlError,
-    BusError,
-    ConfigError,
-    JointLimitError,
-    MotionRefusedError,
-    SafetyError,
-    UnreachableError,
-)
-from armctl.kinematics.trajectory import (
-    plan_joint_move,
-)
+from armctl.errors import BusError, ConfigError, SafetyError
+from armctl.motion.core import DEFAULT_SPEED, MotionCore
 from armctl.motion.driver import ServoDriver
-from armctl.motion.executor import Executor, MotionStats, TickResult, WallClock
+from armctl.motion.executor import MotionStats, TickResult
 from armctl.motion.exit_policy import POLICIES, SigtermGuard
 from armctl.motion.handle import MoveHandle
+from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
 
-DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
+__all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
+
 _RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
 
@@ -103,21 +102,13 @@ class Arm:
         if self.on_exit not in POLICIES:
             raise ConfigError(f"on_exit must be one of {POLICIES}, got {self.on_exit!r}",
                               key="safety.on_exit")
-        self.names = tuple(j.name for j in cfg.joints)
-        self.types = tuple(j.type for j in cfg.joints)
-        self.soft_lower = np.array([j.soft_limits[0] for j in cfg.joints], dtype=float)
-        self.soft_upper = np.array([j.soft_limits[1] for j in cfg.joints], dtype=float)
-        self.v_max = np.array([j.max_velocity for j in cfg.joints], dtype=float)
-        self.a_max = np.array([j.max_acceleration for j in cfg.joints], dtype=float)
-        # IK searches inside the soft limits only, so no solution ever needs clamping.
-        self.ik_chain = self.chain.with_limits(np.stack([self.soft_lower, self.soft_upper], 1))
-        self._lock = threading.RLock()
-        self.executor = Executor(driver, cfg, clock, fk=self._base_pose_of, lock=self._lock)
-        self._torque_on = False
-        self._move: MoveHandle | None = None
-        self._gripper_move: MoveHandle | None = None
-        self._closed = False
-        self._last_stream: float | None = None
+        self.motion = MotionCore(cfg, driver, clock)  # the motion machinery's own surface
+        m = self.motion
+        self.names, self.types = m.names, m.types
+        self.soft_lower, self.soft_upper = m.soft_lower, m.soft_upper
+        self.v_max, self.a_max = m.v_max, m.a_max
+        self.ik_chain = m.ik_chain
+        self.executor = m.executor
         self._sigterm = SigtermGuard()
         self._sigterm.install()
         self.warnings: list[str] = []
@@ -146,6 +137,7 @@ class Arm:
         ``trace``: record every exchange on the wire to this JSONL file (through a
         ``record://`` port), to turn a session on real hardware into a test fixture.
         """
+        from armctl.clock import RealTimeClock, WallClock, as_clock
         from armctl.servos import open_bus
         from armctl.servos.calibration import Calibration
 
@@ -154,14 +146,13 @@ class Arm:
         sim = None
         if port == "sim":
             from armctl.motion.sim_factory import build_sim_arm
-            from armctl.sim.clock import RealTimeClock
 
-            clock = clock if clock is not None else RealTimeClock(sim_speed)
+            clock = as_clock(clock) if clock is not None else RealTimeClock(sim_speed)
             sim = build_sim_arm(cfg, cal, clock, start=sim_start)
             url = sim.url
         else:
             url = str(port)
-            clock = clock if clock is not None else WallClock()
+            clock = as_clock(clock) if clock is not None else WallClock()
         lock = PortLock(url)
         if trace is not None:
             from urllib.parse import quote
@@ -202,20 +193,11 @@ class Arm:
                 + " (only motion back toward the range is allowed)")
         if torque:
             try:
-                arm._torque_on_hold()
+                arm.motion.torque_on_hold()
             except BaseException:
-                arm._shutdown(run_policy=False)
+                arm._shutdown()
                 raise
         return arm
-
-    def _torque_on_hold(self) -> None:
-        """Goal = present first, then torque on: nothing jumps."""
-        with self._lock:
-            q = self.driver.hold()
-            self.driver.hold_gripper()
-            self.driver.torque(True)
-            self._torque_on = True
-            self.executor.sync(q)
 
     def __enter__(self) -> Arm:
         return self
@@ -226,17 +208,17 @@ class Arm:
     def close(self, policy: str | None = None) -> str:
         """Run the exit policy (default the configured one), then close the bus and the
         port lock. Safe to call twice. Returns what was done, in words."""
-        if self._closed:
+        if self.motion.closed:
             return "already closed"
         done = "nothing (torque was off)"
         try:
             done = self.run_exit_policy(policy=policy)
         finally:
-            self._shutdown(run_policy=False)
+            self._shutdown()
         return done
 
-    def _shutdown(self, *, run_policy: bool) -> None:
-        self._closed = True
+    def _shutdown(self) -> None:
+        self.motion.close()
         with contextlib.suppress(Exception):
             atexit.unregister(self._atexit)
         self._sigterm.remove()
@@ -254,7 +236,7 @@ class Arm:
         in words. The bus stays open (see :mod:`armctl.motion.exit_policy`)."""
         from armctl.motion.exit_policy import run_exit_policy
 
-        return run_exit_policy(self, abort, policy=policy)
+        return run_exit_policy(self.motion, abort, policy=policy or self.on_exit)
 
     # ------------------------------------------------------------------ reading
     @property
@@ -274,7 +256,7 @@ class Arm:
 
     @property
     def closed(self) -> bool:
-        return self._closed
+        return self.motion.closed
 
     @property
     def simulated(self) -> bool:
@@ -282,30 +264,22 @@ class Arm:
 
     @property
     def moving(self) -> bool:
-        return self._move is not None and not self._move.done
+        return self.motion.moving
 
     def joints(self) -> np.ndarray:
         """Present joint values (rad, m for prismatic), chain order.
 
         While a background move runs this is the latest value the control loop read.
         """
-        if self.moving and self.executor.present is not None:
-            return self.executor.present.copy()
-        with self._lock:
-            q = self.driver.read_q()
-        return q
+        return self.motion.joints()
 
     def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Tool pose (4x4, world frame) at joints ``q``."""
-        return self.chain.fk(np.asarray(q, dtype=float))
+        return self.motion.fk(q)
 
     def pose(self) -> np.ndarray:
         """Present tool pose (4x4, m, world frame)."""
         return self.fk(self.joints())
-
-    def _base_pose_of(self, q: np.ndarray) -> np.ndarray:
-        """Tool pose in the arm's base frame (where the workspace box is given)."""
-        return np.linalg.solve(self.chain.base, self.chain.fk(q))
 
     def state(self) -> ArmState:
         """Joints, pose, goal, temperatures, loads, voltages, torque and errors, now.
@@ -314,7 +288,7 @@ class Arm:
         answer") are in ``errors`` by joint name, which is what a status display needs.
         A few ms on a real bus (positions plus the bus's health reads).
         """
-        with self._lock:
+        with self.motion.lock:
             if self.moving:
                 q, flags = self.joints(), {}
             else:
@@ -336,161 +310,184 @@ class Arm:
             errors.setdefault(self.driver.name_of(sid), ", ".join(f))
         by_name = {self.driver.name_of(i): h for i, h in health.items() if h.reachable}
         return ArmState(
-            time=self.clock.now(), joints=q, pose=self.fk(q),
-            goal=None if self.executor.goal is None else self.executor.goal.copy(),
-            torque=self._torque_on, moving=self.moving,
+            time=self.clock.now(), joints=q, pose=self.fk(q), goal=self.motion.goal(),
+            torque=self.motion.torque_on, moving=self.moving,
             temperatures={k: h.temperature_c for k, h in by_name.items()
                           if h.temperature_c is not None},
             loads={k: h.load for k, h in by_name.items() if h.load is not None},
             voltages={k: h.voltage_v for k, h in by_name.items() if h.voltage_v is not None},
             errors=errors, gripper=grip)
 
-    # ------------------------------------------------------------------ checks and planning
-    def _speed(self, speed: float | None) -> float:
-        s = DEFAULT_SPEED if speed is None else float(speed)
-        if not 0.0 < s <= 1.0 or not math.isfinite(s):
-            raise ConfigError(f"speed is a fraction of the configured limits in (0, 1], got "
-                              f"{speed}", key="speed")
-        return s
+    # ------------------------------------------------------------------ planning (reads only)
+    def plan_move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
+                         duration: float | None = None, *, profile: str = "minjerk") -> Plan:
+        """The checked plan of :meth:`move_joints`, without moving (reads only)."""
+        return self.motion.plan_move_joints(q, speed=speed, duration=duration, profile=profile)
 
-    def _check_target(self, q: np.ndarray, what: str) -> np.ndarray:
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.shape != (self.dof,):
-            raise ConfigError(f"{what}: expected {self.dof} joint values ({', '.join(self.names)}),"
-                              f" got {q.size}")
-        if not np.all(np.isfinite(q)):
-            raise ConfigError(f"{what}: joint values must be finite numbers, got {q.tolist()}")
-        self.executor.soft.check(q, what)
-        return q
+    def plan_go(self, name: str, speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`go` (``home``, ``park``, ...), without moving."""
+        return self.motion.plan_move_joints(self.motion.named_pose(name), speed=speed,
+                                            what=f"pose {name!r}")
 
-    def _start(self) -> np.ndarray:
-        """Where the next move starts: the goal now held (else the present position),
-        inside the soft limits (a joint started outside them is brought back first)."""
-        q = self.executor.goal.copy() if self.executor.goal is not None else self.executor.sync()
-        return np.clip(q, self.soft_lower, self.soft_upper)
+    def plan_move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
+                     pitch: float | None = None, axis: Sequence[float] | None = None,
+                     frame: str = "base", path: str = "joint",
+                     speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`move_to`, without moving (reads only)."""
+        from armctl.motion.cartesian import pose_step, pose_target
 
-    def _plan_joints(self, q: np.ndarray, *, speed: float | None = None,
-                     duration: float | None = None, profile: str = "minjerk") -> Any:
-        s = self._speed(speed)
-        start = self._start()
-        traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s, duration=duration,
-                               profile=profile)
-        # The tool speed limit holds for joint moves too: slow the whole move down until
-        # the fastest point of the tool (sampled) is within it.
-        cap = self.cfg.safety.max_tool_speed * s
-        for _ in range(4):
-            ratio = self._tool_speed(traj) / cap
-            if ratio <= 1.0:
-                break
-            traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s,
-                                   duration=traj.duration * ratio * 1.02, profile=profile)
-        return traj
+        Tw, rotation, pitch, axis = pose_target(self.motion, position, rpy, pitch=pitch,
+                                                axis=axis, frame=frame)
+        step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
+                         speed=speed)
+        return Plan([step], np.asarray(step.traj.end, dtype=float))
 
-    def _tool_speed(self, traj: Any, n: int = 100) -> float:
-        """Largest tool speed (m/s) along a joint trajectory, from ``n`` samples."""
-        if traj.duration <= 0:
-            return 0.0
-        ts = np.linspace(0.0, traj.duration, n + 1)
-        p = np.array([self.fk(q)[:3, 3] for q in traj.sample(ts)])
-        return float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1)) / (ts[1] - ts[0]))
+    def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
+                           drpy: Sequence[float] | None = None, *, frame: str = "base",
+                           path: str = "line", speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`move_relative`, without moving (reads only)."""
+        from armctl.motion.cartesian import pose_step, relative_target
 
-    def _check_workspace(self, qs: np.ndarray, what: str) -> None:
-        ws = self.executor.workspace
-        if not ws.active:
-            return
-        pts = np.array([self._base_pose_of(q)[:3, 3] for q in qs])
-        ws.check_points(pts, what)
+        # Relative to where the tool really is (read back), so repeated small moves do not
+        # accumulate the goals' tick rounding.
+        T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
+        step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
+                         speed=speed)
+        return Plan([step], np.asarray(step.traj.end, dtype=float))
 
-    def _require_torque(self) -> None:
-        if self._closed:
-            raise ArmctlError("this arm is closed")
-        if not self._torque_on:
-            raise MotionRefusedError("torque is off: call arm.torque(True) first (the goal is "
-                                     "set to the present position, so nothing jumps)")
-        if self.moving:
-            raise MotionRefusedError("a move is still running: wait() for it or cancel() it "
-                                     "first (or call arm.stop())")
+    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
+        every move checked (a refusal names the keyframe), without moving."""
+        from armctl.motion.teach_ops import plan_sequence
 
-    def _execute(self, traj: Any, wait: bool) -> MotionStats | MoveHandle:
-        if wait:
-            return self.executor.run(traj)
-        self._move = MoveHandle(lambda cancel: self.executor.run(traj, cancel=cancel))
-        return self._move
+        return plan_sequence(self.motion, sequence, speed=speed)
+
+    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+                  approach_speed: float = 0.25) -> Plan:
+        """The checked plan of :meth:`play`, without moving."""
+        from armctl.motion.teach_ops import plan_play
+
+        return plan_play(self.motion, recording, speed=speed, on_limit=on_limit,
+                         approach_speed=approach_speed)
+
+    def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
+                     speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`gripper`, without moving."""
+        step = self.motion.gripper_step(fraction, width=width, speed=speed)
+        return Plan([step], self.motion.start())
+
+    @overload
+    def execute(self, plan: Plan, wait: Literal[True] = ..., *,
+                on_step: Callable[[str], None] | None = ...) -> MotionStats: ...
+
+    @overload
+    def execute(self, plan: Plan, wait: Literal[False], *,
+                on_step: Callable[[str], None] | None = ...) -> MoveHandle: ...
+
+    def execute(self, plan: Plan, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
+        """Run a plan from ``plan_*`` (torque must be on). ``on_step(note)`` after each
+        step. Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle."""
+        return self.motion.execute(plan, wait, on_step=on_step)
+
+    def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
+                      ) -> np.ndarray:
+        """The joints on the servos' tick grid next to ``q`` whose tool pose is closest
+        to world pose ``Tw`` (see :func:`armctl.motion.cartesian.snap_to_ticks`)."""
+        from armctl.motion.cartesian import snap_to_ticks
+
+        return snap_to_ticks(self.motion, q, Tw, rotation=rotation)
+
+    def plan_line(self, Tw: np.ndarray, *, rotation: bool = True, pitch: float | None = None,
+                  axis: Any = None, speed: float | None = None) -> Any:
+        """Plan a straight tool line from the held goal to world pose ``Tw``: every point
+        solved within the soft limits with no jump and in the workspace, or a refusal
+        naming the first bad point (see :func:`armctl.motion.cartesian.plan_line`)."""
+        from armctl.motion.cartesian import plan_line
+
+        return plan_line(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
+
+    def pose_at_goal(self) -> np.ndarray:
+        """Tool pose (world) of the goal now held: where the arm is commanded to be."""
+        return self.fk(self.motion.start())
+
+    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+        """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
+        return self.motion.solve(target, seed=seed)
 
     # ------------------------------------------------------------------ joint moves
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: Literal[True] = ..., *,
+                    profile: str = ...) -> MotionStats: ...
+
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., *, wait: Literal[False],
+                    profile: str = ...) -> MoveHandle: ...
+
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
                     profile: str = "minjerk") -> MotionStats | MoveHandle:
         """Move to joints ``q`` (rad/m) along a straight joint-space line, all joints
         arriving together, at ``speed`` (fraction of the limits, default 0.5) or taking
         ``duration`` s (lengthened if that would break a limit). Refuses targets outside
-        the soft limits (JointLimitError) and paths leaving the workspace (SafetyError).
+        the soft limits (JointLimitError), paths leaving the workspace (SafetyError) and
+        numbers that are not finite (ConfigError), before anything is written.
 
         Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once.
         """
-        self._require_torque()
-        q = self._check_target(q, "move_joints target")
-        traj = self._plan_joints(q, speed=speed, duration=duration, profile=profile)
-        n = max(2, min(200, int(traj.duration * 50) + 2))
-        self._check_workspace(traj.sample(np.linspace(0, traj.duration, n)), "joint move")
-        return self._execute(traj, wait)
+        self.motion.require_torque()
+        plan = self.plan_move_joints(q, speed=speed, duration=duration, profile=profile)
+        return self.motion.execute(plan, wait)
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: Literal[True] = ...
+           ) -> MotionStats: ...
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., *, wait: Literal[False]
+           ) -> MoveHandle: ...
 
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | MoveHandle:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
-        poses = self.cfg.poses or {}
-        if name not in poses:
-            raise ConfigError(f"no pose named {name!r} in the config (has: "
-                              f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
-        return self.move_joints(poses[name], speed=speed, wait=wait)
+        plan = self.plan_go(name, speed=speed)
+        self.motion.require_torque()
+        return self.motion.execute(plan, wait)
+
+    @overload
+    def home(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def home(self, speed: float | None = ..., *, wait: Literal[False]) -> MoveHandle: ...
 
     def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``home`` pose."""
-        return self.go("home", speed=speed, wait=wait)
+        return self.go("home", speed=speed, wait=wait)  # type: ignore[call-overload]
+
+    @overload
+    def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def park(self, speed: float | None = ..., *, wait: Literal[False]) -> MoveHandle: ...
 
     def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``park`` pose."""
-        return self.go("park", speed=speed, wait=wait)
+        return self.go("park", speed=speed, wait=wait)  # type: ignore[call-overload]
 
     # ------------------------------------------------------------------ Cartesian moves
-    def _to_world(self, T: np.ndarray, frame: str) -> np.ndarray:
-        if frame == "world":
-            return T
-        if frame == "base":
-            return self.chain.base @ T
-        if frame == "tool":
-            return self.pose_at_goal() @ T
-        raise ConfigError(f"frame must be 'base', 'world' or 'tool', got {frame!r}", key="frame")
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[True] = ...) -> MotionStats: ...
 
-    def pose_at_goal(self) -> np.ndarray:
-        """Tool pose (world) of the goal now held: where the arm is commanded to be."""
-        return self.fk(self._start())
-
-    def _ik_target(self, T: np.ndarray, *, rotation: bool, pitch: float | None,
-                   axis: Any) -> Any:
-        from armctl.kinematics.ik import IKTarget
-
-        p = T[:3, 3].copy()
-        if rotation:
-            return T.copy()
-        if pitch is not None:
-            return IKTarget(position=p, pitch=float(pitch))
-        if axis is not None:
-            return IKTarget(position=p, axis=np.asarray(T[:3, :3] @ [0, 0, 1.0]))
-        return p
-
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
-        """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
-        from armctl import solve_ik
-
-        seed = self._start() if seed is None else seed
-        res = solve_ik(self.ik_chain, target, seed=seed)
-        if not res.success:
-            raise UnreachableError(
-                f"target unreachable within the soft limits: {res.message} (closest: "
-                f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
-                " deg away)", result=res)
-        return np.asarray(res.q, dtype=float)
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[False]) -> MoveHandle: ...
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
@@ -505,31 +502,22 @@ class Arm:
         in joint space; ``path="line"`` moves the tool on a straight line (orientation
         slerped) no faster than ``safety.max_tool_speed * speed``, and runs only if every
         point of it solves within the limits without a jump - otherwise it refuses
-        before moving, saying where.
+        before moving, saying where. Numbers that are not finite are refused at the door.
         """
-        self._require_torque()
-        from armctl.kinematics.spatial import rpy_to_matrix
+        self.motion.require_torque()
+        plan = self.plan_move_to(position, rpy, pitch=pitch, axis=axis, frame=frame, path=path,
+                                 speed=speed)
+        return self.motion.execute(plan, wait)
 
-        T = np.eye(4)
-        T[:3, 3] = np.asarray(position, dtype=float).reshape(3)
-        if rpy is not None:
-            T[:3, :3] = rpy_to_matrix(*np.asarray(rpy, dtype=float).reshape(3))
-        elif axis is not None:
-            z = np.asarray(axis, dtype=float).reshape(3)
-            z = z / np.linalg.norm(z)
-            x = np.cross([0, 1.0, 0], z) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0, 0])
-            x /= np.linalg.norm(x)
-            T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-        # Position only on a 6+ DOF arm: keep the tool orientation the arm has now (a
-        # redundant arm would otherwise drift in orientation along the way).
-        keep = rpy is None and pitch is None and axis is None and self.dof >= 6
-        if frame == "tool" and rpy is None and axis is None:
-            T[:3, :3] = np.eye(3)  # relative to the tool: its own orientation
-        Tw = self._to_world(T, frame)
-        if keep and frame != "tool":
-            Tw[:3, :3] = self.pose_at_goal()[:3, :3]
-        return self._move_pose(Tw, rotation=rpy is not None or keep, pitch=pitch, axis=axis,
-                               path=path, speed=speed, wait=wait)
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[False]) -> MoveHandle: ...
 
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -539,136 +527,41 @@ class Arm:
         (axes of the base, about the tool point) or the tool frame; a straight line by
         default. On arms with fewer than 6 joints a rotation keeps what the arm can do
         (position plus approach pitch) and says so if it cannot."""
-        self._require_torque()
-        from armctl.kinematics.spatial import rpy_to_matrix
-
-        # Relative to where the tool really is (read back), so repeated small moves do not
-        # accumulate the goals' tick rounding.
-        T0 = self.pose()
-        d = np.asarray(dxyz, dtype=float).reshape(3)
-        R = rpy_to_matrix(*np.asarray(drpy, dtype=float).reshape(3)) if drpy is not None \
-            else np.eye(3)
-        T1 = T0.copy()
-        if frame == "tool":
-            T1[:3, 3] = T0[:3, 3] + T0[:3, :3] @ d
-            T1[:3, :3] = T0[:3, :3] @ R
-        elif frame in ("base", "world"):
-            Rb = self.chain.base[:3, :3] if frame == "base" else np.eye(3)
-            T1[:3, 3] = T0[:3, 3] + Rb @ d
-            T1[:3, :3] = Rb @ R @ Rb.T @ T0[:3, :3]
-        else:
-            raise ConfigError(f"frame must be 'base', 'world' or 'tool', got {frame!r}",
-                              key="frame")
-        full = self.dof >= 6
-        return self._move_pose(T1, rotation=full, pitch=None, axis=None if full else
-                               (T1[:3, :3] @ [0, 0, 1.0] if drpy is not None else None),
-                               path=path, speed=speed, wait=wait)
-
-    def _move_pose(self, Tw: np.ndarray, *, rotation: bool, pitch: float | None, axis: Any,
-                   path: str, speed: float | None, wait: bool) -> MotionStats | MoveHandle:
-        s = self._speed(speed)
-        if path == "joint":
-            q = self.solve(self._ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis))
-            q = self.snap_to_ticks(q, Tw, rotation=rotation)
-            return self.move_joints(q, speed=s, wait=wait)
-        if path != "line":
-            raise ConfigError(f"path must be 'joint' or 'line', got {path!r}", key="path")
-        traj = self.plan_line(Tw, rotation=rotation, pitch=pitch, axis=axis, speed=s)
-        return self._execute(traj, wait)
-
-    def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
-                      ) -> np.ndarray:
-        """The joints on the servos' tick grid next to ``q`` whose tool pose is closest
-        to world pose ``Tw`` (see :func:`armctl.motion.cartesian.snap_to_ticks`)."""
-        from armctl.motion.cartesian import snap_to_ticks
-
-        return snap_to_ticks(self, q, Tw, rotation=rotation)
-
-    def plan_line(self, Tw: np.ndarray, *, rotation: bool = True, pitch: float | None = None,
-                  axis: Any = None, speed: float | None = None) -> Any:
-        """Plan a straight tool line from the held goal to world pose ``Tw``: every point
-        solved within the soft limits with no jump and in the workspace, or a refusal
-        naming the first bad point (see :func:`armctl.motion.cartesian.plan_line`)."""
-        from armctl.motion.cartesian import plan_line
-
-        return plan_line(self, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
+        self.motion.require_torque()
+        plan = self.plan_move_relative(dxyz, drpy, frame=frame, path=path, speed=speed)
+        return self.motion.execute(plan, wait)
 
     # ------------------------------------------------------------------ gripper
-    def _gripper_q(self, fraction: float | None, width: float | None) -> float:
-        g = self.cfg.gripper
-        if g is None or self.driver.gripper_entry is None:
-            raise ConfigError("this arm has no gripper in its config", key="gripper")
-        if width is not None:
-            if not g.width:
-                raise ConfigError("the config gives no gripper width: use a fraction 0..1",
-                                  key="gripper.width")
-            if not 0.0 <= width <= g.width + 1e-9:
-                raise JointLimitError(f"gripper width {width * 1000:.1f} mm outside 0.."
-                                      f"{g.width * 1000:.1f} mm", joint=g.name, value=width)
-            fraction = width / g.width
-        if fraction is None or not 0.0 <= float(fraction) <= 1.0:
-            raise JointLimitError(f"gripper opening is a fraction 0 (closed) .. 1 (open), got "
-                                  f"{fraction}", joint=g.name, value=fraction)
-        return float(g.closed + (g.open - g.closed) * float(fraction))
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[True] = ..., speed: float | None = ...) -> float: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[False], speed: float | None = ...) -> MoveHandle: ...
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
                 wait: bool = True, speed: float | None = None) -> float | MoveHandle:
         """Open the gripper to ``fraction`` (0 closed .. 1 open), or to ``width`` (m) when
         the config gives the full-open width, never faster than the gripper's
-        ``max_velocity`` times ``speed`` (default 1). Closing on an object simply stops
-        there. Returns the goal (SI); ``wait=False`` returns a MoveHandle at once (a new
-        gripper command replaces one still running). The arm may move meanwhile."""
-        if self._closed or not self._torque_on:
+        ``max_velocity`` times ``speed`` (default 1). The gripper is an axis of the
+        control loop: a servo fault or lost link stops it like a joint, and closing on
+        an object stops there (its goal never runs more than ``safety.following_error``
+        ahead of the fingers). Returns the goal (SI); ``wait=False`` returns a MoveHandle
+        at once (a new gripper command replaces one still running). The arm may move
+        meanwhile."""
+        if self.motion.closed or not self.motion.torque_on:
+            from armctl.errors import MotionRefusedError
+
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
-        target = self._gripper_q(fraction, width)
-        g = self.cfg.gripper
-        s = 1.0 if speed is None else self._speed(speed)
-        self._cancel_gripper()
-        with self._lock:
-            start = self.driver.read_gripper()
-        v = g.max_velocity * s
-        a = (g.max_acceleration or 4.0 * g.max_velocity) * s
-        traj = plan_joint_move([start], [target], [v], [a])
-
-        def run(cancel: threading.Event) -> float:
-            t0 = self.clock.now()
-            while not cancel.is_set():
-                t = self.clock.now() - t0
-                with self._lock:
-                    self.driver.write_gripper(float(traj.sample(min(t, traj.duration))[0]))
-                if t >= traj.duration:
-                    break
-                self.clock.sleep(self.executor.dt)
-            return target
-
-        if wait:
-            return run(threading.Event())
-        self._gripper_move = MoveHandle(run, name="armctl-gripper")
-        return self._gripper_move
-
-    def _cancel_gripper(self) -> None:
-        h = getattr(self, "_gripper_move", None)
-        if h is not None and not h.done:
-            h.cancel()
-            with contextlib.suppress(Exception):
-                h.wait(5.0)
-        self._gripper_move = None
+        step = self.motion.gripper_step(fraction, width=width, speed=speed)
+        return self.motion.move_gripper(step, wait)  # type: ignore[return-value]
 
     # ------------------------------------------------------------------ stop, torque
-    def _cancel_move(self) -> None:
-        self._cancel_gripper()
-        if self._move is not None and not self._move.done:
-            self._move.cancel()
-            with contextlib.suppress(Exception):
-                self._move.wait(5.0)
-        self._move = None
-
     def stop(self) -> None:
-        """Hold where the arm is, now (goal = present for every joint)."""
-        self._cancel_move()
-        if self._torque_on:
-            self.executor.hold()
-        self._last_stream = None
+        """Hold where the arm is, now (goal = present for every joint; the next motion
+        starts from there)."""
+        self.motion.stop()
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
         """Whether torque off would let the arm fall: the tool is more than 3 cm above
@@ -685,31 +578,30 @@ class Arm:
         """Torque on (goal = present first: nothing jumps) or off. Off while the arm is
         raised (see :meth:`is_raised`) needs ``force=True``: it would fall."""
         if on:
-            self._torque_on_hold()
+            self.motion.torque_on_hold()
             return
-        self._cancel_move()
-        if self._torque_on and not force and self.is_raised():
+        self.motion.cancel()
+        if self.motion.torque_on and not force and self.is_raised():
             raise SafetyError("torque off refused: the arm is raised and would fall. Park it "
                               "first (arm.park()), or support it and pass force=True")
-        with self._lock:
-            self.driver.torque(False)
-        self._torque_on = False
+        self.motion.torque_off()
 
     def recover(self) -> dict[int, str]:
         """Clear latched servo faults after a ServoFaultError: reboot (Protocol 2.0) or
         torque-cycle (1.0, Feetech) each faulted servo, then goal = present and torque on
         as before, so nothing jumps. Returns ``{servo id: what was done}``; raises
         ServoFaultError if a servo stays faulted."""
-        self._cancel_move()
-        with self._lock:
+        self.motion.cancel()
+        with self.motion.lock:
             report = self.bus.recover(list(self.driver.all_ids))
-        if self._torque_on:
-            self._torque_on_hold()
+        if self.motion.torque_on:
+            self.motion.torque_on_hold()
         return report
 
     @property
     def torque_enabled(self) -> bool:
-        return self._torque_on
+        """Whether this Arm has switched torque on (the state it commands, not a read)."""
+        return self.motion.torque_on
 
     # ------------------------------------------------------------------ streaming (jog)
     def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0) -> TickResult:
@@ -717,26 +609,12 @@ class Arm:
         limit (``speed`` x velocity/acceleration limits, braking to stop at ``q``), step
         limit, workspace; writes the goal, reads the present. Call once per tick (at
         ``safety.control_rate_hz``); after ``safety.command_timeout`` without a call the
-        next one restarts from rest at the present position.
+        next one restarts from rest at the goal held (after a stop: the present).
 
         Returns a TickResult: ``goal`` written, ``present`` read, ``clamps`` applied,
         ``refused`` (why the workspace stopped it, if it did). Raises like a move on faults.
         """
-        self._require_torque()
-        now = self.clock.now()
-        gap = None if self._last_stream is None else now - self._last_stream
-        if gap is None or gap > self.cfg.safety.command_timeout:
-            with self._lock:
-                self.executor.sync(self.executor.goal)
-        elif gap > 1.5 * self.executor.dt:
-            # The goal stood still for a while: the commanded velocity was zero meanwhile,
-            # so accelerate again from rest rather than resume the old speed at once.
-            self.executor.filter.rate.velocity[:] = 0.0
-        self._last_stream = now
-        wanted = np.asarray(q, dtype=float).reshape(-1)
-        if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
-            raise ConfigError(f"stream_goal: expected {self.dof} finite joint values")
-        return self.executor.tick(wanted, scale=float(min(max(speed, 1e-3), 1.0)), brake=True)
+        return self.motion.stream(q, speed=speed)
 
     # ------------------------------------------------------------------ teach, follow, run
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
@@ -745,10 +623,11 @@ class Arm:
         """Record hand-guided motion to ``path`` (JSONL): torque off, sample joints and the
         tool pose at ``rate_hz``, each sample written and flushed at once. Ends after
         ``duration`` s, when ``stop`` is set, or on Ctrl-C (the file stays complete).
-        Torque stays off afterwards. Returns the loaded Recording."""
+        The file is created first: a path that cannot be written is refused before
+        torque changes. Torque stays off afterwards. Returns the loaded Recording."""
         from armctl.motion.teach_ops import record
 
-        return record(self, path, rate_hz=rate_hz, duration=duration, stop=stop,
+        return record(self.motion, path, rate_hz=rate_hz, duration=duration, stop=stop,
                       on_sample=on_sample)
 
     def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
@@ -765,7 +644,7 @@ class Arm:
         refused, before anything moves."""
         from armctl.motion.teach_ops import play
 
-        return play(self, recording, speed=speed, on_limit=on_limit,
+        return play(self.motion, recording, speed=speed, on_limit=on_limit,
                     approach_speed=approach_speed)
 
     def follow(self, leader: Arm, *, duration: float | None = None,
@@ -778,16 +657,17 @@ class Arm:
         when ``stop`` is set or on Ctrl-C; returns a FollowStatus (rate, lag)."""
         from armctl.motion.teach_ops import follow
 
-        return follow(self, leader, duration=duration, stop=stop,
+        return follow(self.motion, leader, duration=duration, stop=stop,
                       approach_speed=approach_speed, on_status=on_status, mapping=mapping)
 
     def run_sequence(self, sequence: Any, *, speed: float | None = None,
                      on_step: Callable[[str], None] | None = None) -> list[str]:
-        """Run a keyframe sequence (path or KeyframeSequence); returns one line per step."""
+        """Run a keyframe sequence (path or KeyframeSequence); returns one line per step.
+        Every keyframe is solved and every move checked before the arm moves."""
         from armctl.motion.teach_ops import run_sequence
 
-        return run_sequence(self, sequence, speed=speed, on_step=on_step)
+        return run_sequence(self.motion, sequence, speed=speed, on_step=on_step)
 
     def __repr__(self) -> str:
         return (f"<Arm {self.cfg.name} on {self.port}{' (SIMULATED)' if self.sim else ''}, "
-                f"torque {'on' if self._torque_on else 'off'}>")
+                f"torque {'on' if self.motion.torque_on else 'off'}>")

@@ -95,6 +95,21 @@ class Recording:
         return int(self.t.size)
 
 
+def _open_for_writing(path: Path) -> IO[str]:
+    """Create ``path`` for writing, or a ConfigError saying why not and what to do."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ConfigError(f"folder {folder} does not exist: create it or choose another file",
+                          path=str(path))
+    if path.is_dir():
+        raise ConfigError("is a folder: give a file name (e.g. take1.jsonl)", path=str(path))
+    try:
+        return open(path, "w", encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot write here ({exc.strerror or exc}): choose a writable "
+                          "folder", path=str(path)) from None
+
+
 class RecordingWriter:
     """Writes a recording line by line; each sample is flushed to the OS immediately.
 
@@ -105,7 +120,7 @@ class RecordingWriter:
                  joint_types: Sequence[str] | None = None, rate_hz: float | None = None,
                  extra: dict[str, Any] | None = None):
         self.path = Path(path)
-        self._fh: IO[str] = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 (kept open)
+        self._fh: IO[str] = _open_for_writing(self.path)
         self._ndof = len(joints)
         self._last_sync = 0.0
         self.count = 0

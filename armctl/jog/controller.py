@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
+from armctl.clock import as_clock
 from armctl.errors import ArmctlError, BusError, MotionRefusedError
 from armctl.jog.checks import Guard, fmt_joint
 from armctl.jog.frames import FRAMES, azimuth, frame_rotation, next_frame
@@ -66,14 +67,14 @@ class JogController:
     """Turns key intents into limited joint goals for one arm (see the module docstring)."""
 
     def __init__(self, chain: Chain, target: JogTarget, params: JogParams, *,
-                 solver: JogSolver | None = None, clock=time.monotonic) -> None:
+                 solver: JogSolver | None = None, clock: Any = None) -> None:
         if chain.dof != params.dof:
             raise ValueError(f"chain has {chain.dof} joints but the jog params {params.dof}")
         self.chain = chain
         self.target = target
         self.p = params
         self.solver = solver or JogSolver(chain)
-        self.clock = clock
+        self.clock = as_clock(clock)  # the one clock interface (a bare callable still works)
         self._base_inv = inv_pose(np.asarray(chain.base, dtype=float))
         self._served = served_axes(chain.dof)
         self.guard = Guard(chain, params)
@@ -97,6 +98,8 @@ class JogController:
         self.busy: str | None = None
         self.stopped = False
         self._stop_reason = ("STOPPED", "")
+        # (key, time of its last event) of a motion that tripped a safety stop
+        self._tripped: tuple[tuple[str, int, int, bool], float] | None = None
         self.torque_on = True
         self.confirm: str | None = None
         self.gripper: float | None = 1.0 if params.has_gripper else None
@@ -118,13 +121,13 @@ class JogController:
         self.tick_count = 0
         if any(self._served):
             self.solver.warm_up(q0, self._fk_base(q0))
-        self.snapshot = self._make_snapshot(self.clock())
+        self.snapshot = self._make_snapshot(self.clock.now())
 
     # ------------------------------------------------------------ UI thread side
     def press(self, action: KeyAction, t: float | None = None) -> None:
         """Queue one key intent (from any thread); it takes effect at the next tick."""
         with self._lock:
-            self._events.append((self.clock() if t is None else t, action))
+            self._events.append((self.clock.now() if t is None else t, action))
         if self.wake is not None:
             self.wake()
 
@@ -157,7 +160,7 @@ class JogController:
     # ----------------------------------------------------------- loop thread side
     def tick(self, now: float | None = None) -> JogSnapshot:
         """One control step (loop thread only). Returns and publishes the new snapshot."""
-        now = self.clock() if now is None else now
+        now = self.clock.now() if now is None else now
         self.tick_count += 1
         with self._lock:
             events = list(self._events)
@@ -176,11 +179,16 @@ class JogController:
         except ArmctlError as exc:
             # a bus fault, or the Arm's own safety stop (following error, overheating...): it
             # holds already; latch the stop, say why, keep the UI alive
+            code = "COMM_FAULT" if isinstance(exc, BusError) else "SAFETY_STOP"
+            m = self._motion
+            if code == "SAFETY_STOP" and m is not None:
+                # This key pushed into what stopped us: holding it on after `r` must not push
+                # again; only a fresh press of it (or another key) moves (see _motion_event).
+                self._tripped = (m.key, m.last_event)
             self._motion = None
             self._joint_goal = None
             self.busy = None
             self.stopped = True
-            code = "COMM_FAULT" if isinstance(exc, BusError) else "SAFETY_STOP"
             self._stop_reason = (code, f"{exc} — press r to resume")
             self._refuse(*self._stop_reason)
         self.snapshot = self._make_snapshot(now)
@@ -289,6 +297,9 @@ class JogController:
     def _resume(self) -> None:
         if not self.stopped:
             return
+        # Drop whatever the target still meant to send and hold at the present, so the
+        # first goal after `r` is where the arm is (never the goal from before the stop).
+        self.target.stop()
         self._resync()
         self.stopped = False
         self._set_status("OK", "resumed")
@@ -332,8 +343,6 @@ class JogController:
             self.busy = None
             self._set_status("OK", "move cancelled")
             return
-        if self._blocked():
-            return
         if self.mode == "joint":
             sign = arrow_joint_sign(a) if a.kind == "arrow" else a.sign
             joint = self.selected_joint if a.kind == "arrow" else a.axis
@@ -346,6 +355,10 @@ class JogController:
                 self._refuse("DISABLED", unserved_hint(a.axis, self.chain.dof))
                 return
             key = ("cart", a.axis, a.sign, a.coarse)
+        if self._still_held_after_trip(key, t):
+            return
+        if self._blocked():
+            return
         m = self._motion
         if m is not None and m.key == key:
             gap = t - m.last_event
@@ -362,6 +375,25 @@ class JogController:
                 m.remaining = self._step(key)
             return
         self._start_motion(key, t)
+
+    def _still_held_after_trip(self, key: tuple[str, int, int, bool], t: float) -> bool:
+        """Whether this motion event is the key that tripped a safety stop, still held
+        (autorepeat, no gap longer than ``command_timeout``): then it is ignored, before
+        and after `r`, until the key is released and pressed again."""
+        if self._tripped is None:
+            return False
+        tripped_key, last = self._tripped
+        if key != tripped_key:
+            self._tripped = None  # another key: a deliberate new motion
+            return False
+        if t - last > self.p.safety.command_timeout:
+            self._tripped = None  # released and pressed again: a fresh press
+            return False
+        self._tripped = (key, t)
+        if not self.stopped:
+            self._refuse("SAFETY_STOP", "release the key that caused the stop, then press it "
+                         "again to move that way")
+        return True
 
     def _start_motion(self, key: tuple[str, int, int, bool], t: float) -> None:
         m = _Motion(key=key, kind="step", remaining=self._step(key), last_event=t)
@@ -486,7 +518,7 @@ class JogController:
         Returns a Refusal, or ``(q, need, note)``: ``need`` > 1 means "scale the increment down by
         this factor" (joint speed, singularity or soft-limit slow-down), ``note`` a status to show.
         """
-        now = self.clock()
+        now = self.clock.now()
         axis_name = f"{'+' if sign > 0 else '-'}{AXIS_NAMES[axis]}"
         sol = self.solver.solve(cand, self.q_goal)
         if not sol.ok:
@@ -528,7 +560,7 @@ class JogController:
         self.target.send_goal(q)
         self.goals_sent += 1
         if self._unserved_event is not None:
-            self.latencies.append(self.clock() - self._unserved_event)
+            self.latencies.append(self.clock.now() - self._unserved_event)
             self._unserved_event = None
         self.q_goal = q
         self._ref = None if asked is None else self.solver.followed(asked, self._fk_base(q))
@@ -572,7 +604,7 @@ class JogController:
         self.status_message = message
 
     def _refuse(self, code: str, message: str) -> None:
-        self._refusal(Refusal(code, message, self.clock()))
+        self._refusal(Refusal(code, message, self.clock.now()))
 
     def _refusal(self, r: Refusal) -> None:
         self.last_refusal = r

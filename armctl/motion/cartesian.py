@@ -1,55 +1,180 @@
-"""Cartesian motion of the Arm: straight tool lines and tick-grid end goals.
+"""Cartesian motion of one arm: pose targets, straight tool lines and tick-grid end goals.
 
-:func:`plan_line` samples a straight line (position lerp, orientation slerp) every
-``LINE_STEP``, solves every sample with the IK's ``solve_path`` (warm-started, in chunks)
-and refuses the whole line before anything moves at the first unreachable sample or joint
-jump, saying where. :func:`snap_to_ticks` picks the end goal on the servos' tick grid
-whose tool pose is closest to the target. Units: m, rad, 4x4 world poses.
+:func:`pose_step` turns a checked world pose into a planned step: a joint move to the
+solved end, or a straight line. :func:`plan_line` first solves the end of the line (a
+target out of reach is refused before anything is sampled), then samples it every
+``LINE_STEP`` (position lerp, orientation slerp), solves every sample with the IK's
+``solve_path`` (warm-started, in chunks) and refuses the whole line before anything moves
+at the first unreachable sample or joint jump, saying where. :func:`snap_to_ticks` picks
+the end goal on the servos' tick grid whose tool pose is closest to the target.
+Every function takes the arm's :class:`~armctl.motion.core.MotionCore`.
+Units: m, rad, 4x4 world poses.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import MotionRefusedError, UnreachableError
-from armctl.kinematics.trajectory import line_poses, time_parameterize_path
+from armctl.errors import ConfigError, MotionRefusedError, UnreachableError
+from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
+from armctl.motion.core import finite_number, finite_vector
+from armctl.motion.plan import Step
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.arm import Arm
+    from armctl.motion.core import MotionCore
 
 JUMP_LIMIT = math.radians(15.0)  # largest joint change between two samples of a line
 LINE_STEP = 0.002  # m between the IK samples of a straight line
+LINE_ANGLE_STEP = math.radians(1.0)  # rad between them when the tool turns
+MAX_LINE_SAMPLES = 20_000  # 40 m at LINE_STEP: any longer line is a unit mistake
 _PATH_CHUNK = 16  # IK samples solved per solve_path call
+FRAMES = ("base", "world", "tool")
 
 
-def plan_line(arm: Arm, Tw: np.ndarray, *, rotation: bool = True, pitch: float | None = None,
-              axis: Any = None, speed: float | None = None) -> Any:
-    """Plan a straight tool line from the held goal to world pose ``Tw``; every point
-    solved within the soft limits with no jump, in the workspace, or MotionRefusedError
-    naming the first bad point. Returns the timed joint trajectory."""
-    s = arm._speed(speed)
-    q0 = arm._start()
-    T0 = arm.fk(q0)
-    poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP)
-    base_pts = np.array([np.linalg.solve(arm.chain.base, P)[:3, 3] for P in poses])
-    arm.executor.workspace.check_points(base_pts, "straight line")
-    pitch0 = approach_pitch(arm, T0) if pitch is not None else None
+def _frame(frame: str) -> str:
+    if frame not in FRAMES:
+        raise ConfigError(f"frame must be 'base', 'world' or 'tool', got {frame!r}", key="frame")
+    return frame
+
+
+def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float] | None, *,
+                pitch: float | None, axis: Sequence[float] | None, frame: str,
+                start: np.ndarray | None = None
+                ) -> tuple[np.ndarray, bool, float | None, Any]:
+    """The world pose a ``move_to`` asks for, checked at the door (finite numbers, a
+    non-zero axis, a known frame): ``(Tw, rotation, pitch, axis)`` where ``rotation`` says the
+    orientation is part of the target. ``start``: the joints the move starts from
+    (default the held goal), for the tool frame and a 6+ DOF arm's kept orientation."""
+    from armctl.kinematics.spatial import rpy_to_matrix
+
+    _frame(frame)
+    T = np.eye(4)
+    T[:3, 3] = finite_vector(position, 3, "position (m)")
+    if rpy is not None and pitch is not None:
+        raise ConfigError("give rpy or pitch, not both")
+    if pitch is not None:
+        pitch = finite_number(pitch, "pitch (rad)")
+    if rpy is not None:
+        T[:3, :3] = rpy_to_matrix(*finite_vector(rpy, 3, "rpy (rad)"))
+    elif axis is not None:
+        z = finite_vector(axis, 3, "axis")
+        if np.linalg.norm(z) < 1e-9:
+            raise ConfigError("axis: the tool z direction must not be the zero vector")
+        z = z / np.linalg.norm(z)
+        x = np.cross([0, 1.0, 0], z) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0, 0])
+        x /= np.linalg.norm(x)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    # Position only on a 6+ DOF arm: keep the tool orientation the arm has now (a
+    # redundant arm would otherwise drift in orientation along the way).
+    keep = rpy is None and pitch is None and axis is None and core.dof >= 6
+    if frame == "tool" and rpy is None and axis is None:
+        T[:3, :3] = np.eye(3)  # relative to the tool: its own orientation
+    q0 = core.start() if start is None else start
+    if frame == "base":
+        Tw = core.chain.base @ T
+    elif frame == "tool":
+        Tw = core.fk(q0) @ T
+    else:
+        Tw = T
+    if keep and frame != "tool":
+        Tw[:3, :3] = core.fk(q0)[:3, :3]
+    return Tw, rpy is not None or keep, pitch, axis
+
+
+def relative_target(core: MotionCore, T0: np.ndarray, dxyz: Sequence[float],
+                    drpy: Sequence[float] | None, frame: str
+                    ) -> tuple[np.ndarray, bool, Any]:
+    """The world pose ``T0`` moved by ``dxyz`` (m) and rotated by ``drpy`` (rad) in
+    ``frame``, checked at the door: ``(T1, rotation, axis)``."""
+    from armctl.kinematics.spatial import rpy_to_matrix
+
+    _frame(frame)
+    d = finite_vector(dxyz, 3, "dxyz (m)")
+    R = rpy_to_matrix(*finite_vector(drpy, 3, "drpy (rad)")) if drpy is not None else np.eye(3)
+    T1 = T0.copy()
+    if frame == "tool":
+        T1[:3, 3] = T0[:3, 3] + T0[:3, :3] @ d
+        T1[:3, :3] = T0[:3, :3] @ R
+    else:
+        Rb = core.chain.base[:3, :3] if frame == "base" else np.eye(3)
+        T1[:3, 3] = T0[:3, 3] + Rb @ d
+        T1[:3, :3] = Rb @ R @ Rb.T @ T0[:3, :3]
+    full = core.dof >= 6
+    axis = None if full else (T1[:3, :3] @ [0, 0, 1.0] if drpy is not None else None)
+    return T1, full, axis
+
+
+def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float | None,
+              axis: Any, path: str, speed: float | None, start: np.ndarray | None = None,
+              note: str = "") -> Step:
+    """A checked, planned move of the tool to world pose ``Tw``: ``path="joint"`` solves
+    the end and moves in joint space, ``path="line"`` plans a straight tool line."""
+    s = core.speed(speed)
+    if path == "joint":
+        q = core.solve(core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis),
+                       seed=start)
+        q = snap_to_ticks(core, q, Tw, rotation=rotation)
+        return core.joint_step(q, start=start, speed=s, note=note)
+    if path != "line":
+        raise ConfigError(f"path must be 'joint' or 'line', got {path!r}", key="path")
+    traj = plan_line(core, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=s, start=start)
+    return Step("joints", traj, note=note)
+
+
+def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
+              pitch: float | None = None, axis: Any = None, speed: float | None = None,
+              start: np.ndarray | None = None) -> Any:
+    """Plan a straight tool line from ``start`` (default the held goal) to world pose
+    ``Tw``; every point solved within the soft limits with no jump, in the workspace, or
+    a refusal naming the first bad point. Returns the timed joint trajectory."""
+    s = core.speed(speed)
+    Tw = np.asarray(Tw, dtype=float)
+    if Tw.shape != (4, 4) or not np.all(np.isfinite(Tw)):
+        raise ConfigError("straight line: the target pose must be a finite 4x4 transform")
+    q0 = core.start() if start is None else np.asarray(start, dtype=float)
+    T0 = core.fk(q0)
+    pitch0 = approach_pitch(core, T0) if pitch is not None else None
+    # The end first: a target out of reach is refused before a single point is sampled.
+    dist = float(np.linalg.norm(Tw[:3, 3] - T0[:3, 3]))
+    n_end = max(1, math.ceil(dist / LINE_STEP),
+                math.ceil(rotation_angle(T0[:3, :3], Tw[:3, :3]) / LINE_ANGLE_STEP))
+    end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
+    _solve_end(core, end_target, q0, Tw, n_end)
+    if n_end > MAX_LINE_SAMPLES:
+        raise MotionRefusedError(
+            f"straight line refused before moving: {dist:.3g} m long is far beyond this arm "
+            "(are the numbers in metres?)")
+    poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
+    base_pts = np.array([np.linalg.solve(core.chain.base, P)[:3, 3] for P in poses])
+    core.check_points(base_pts, "straight line")
     targets = []
     n = len(poses)
     for k, P in enumerate(poses):
         pk = None if pitch is None else pitch0 + (pitch - pitch0) * k / max(n - 1, 1)
-        targets.append(arm._ik_target(P, rotation=rotation, pitch=pk,
-                                       axis=axis))
-    qs = solve_line(arm, targets, q0, poses)
-    qs[-1] = snap_to_ticks(arm, qs[-1], Tw, rotation=rotation)
-    return time_parameterize_path(qs, arm.v_max * s, arm.a_max * s, path_lengths=lengths,
-                                  max_path_speed=arm.cfg.safety.max_tool_speed * s)
+        targets.append(core.ik_target(P, rotation=rotation, pitch=pk, axis=axis))
+    qs = solve_line(core, targets, q0, poses)
+    qs[-1] = snap_to_ticks(core, qs[-1], Tw, rotation=rotation)
+    return time_parameterize_path(qs, core.v_max * s, core.a_max * s, path_lengths=lengths,
+                                  max_path_speed=core.cfg.safety.max_tool_speed * s)
 
 
-def snap_to_ticks(arm: Arm, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
+def _solve_end(core: MotionCore, target: Any, q0: np.ndarray, Tw: np.ndarray, n: int) -> None:
+    from armctl import solve_ik
+
+    end = solve_ik(core.ik_chain, target, seed=q0)
+    if not end.success:
+        p = Tw[:3, 3] * 1000.0
+        raise UnreachableError(
+            f"straight line refused before moving: its end point {n} of {n} at ({p[0]:.1f}, "
+            f"{p[1]:.1f}, {p[2]:.1f}) mm (100% along the line) cannot be reached within the "
+            f"soft limits ({end.message})", result=end)
+
+
+def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
                   ) -> np.ndarray:
     """The joint vector on the servos' tick grid next to ``q`` whose tool pose is
     closest to ``Tw`` (position, plus orientation at 0.05 m/rad when ``rotation``).
@@ -59,19 +184,19 @@ def snap_to_ticks(arm: Arm, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = F
     for every joint (2^dof candidates, inside the soft limits) picks the best one.
     """
     q = np.asarray(q, dtype=float)
-    if arm.dof > 8:
+    if core.dof > 8:
         return q
     options = []
-    for name, v, lo, hi in zip(arm.names, q, arm.soft_lower, arm.soft_upper):
-        cal = arm.driver.cal[name].calibration
+    for name, v, lo, hi in zip(core.names, q, core.soft_lower, core.soft_upper):
+        cal = core.driver.cal[name].calibration
         x = (v - cal.offset) / cal.q_per_tick + cal.centre
         cands = {cal.to_q(math.floor(x)), cal.to_q(math.ceil(x))}
         inside = [c for c in cands if lo - 1e-12 <= c <= hi + 1e-12]
         options.append(inside or [v])
-    grids = np.array(np.meshgrid(*options, indexing="ij")).reshape(arm.dof, -1).T
+    grids = np.array(np.meshgrid(*options, indexing="ij")).reshape(core.dof, -1).T
     best, best_cost = q, math.inf
     for cand in grids:
-        T = arm.fk(cand)
+        T = core.fk(cand)
         cost = float(np.linalg.norm(T[:3, 3] - Tw[:3, 3]))
         if rotation:
             R = T[:3, :3].T @ Tw[:3, :3]
@@ -81,34 +206,27 @@ def snap_to_ticks(arm: Arm, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = F
     return best
 
 
-def approach_pitch(arm: Arm, T: np.ndarray) -> float:
+def approach_pitch(core: Any, T: np.ndarray) -> float:
     """Approach pitch (rad) of tool pose T, measured exactly as the IK's position+pitch task."""
     from armctl.kinematics.ik.solve import solver_for
     from armctl.kinematics.ik.tasks import make_task
 
-    return float(make_task(solver_for(arm.ik_chain).model, T, "position+pitch").pitch)
+    return float(make_task(solver_for(core.ik_chain).model, T, "position+pitch").pitch)
 
 
-def solve_line(arm: Arm, targets: list[Any], q0: np.ndarray, poses: np.ndarray) -> np.ndarray:
+def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, poses: np.ndarray
+               ) -> np.ndarray:
     """IK for every sample of a line (solve_path, warm-started); refuse at the first
     unreachable point or joint jump, naming where it is along the line."""
-    from armctl import solve_ik
     from armctl.kinematics.ik import solve_path
 
     n = len(targets) - 1
-    end = solve_ik(arm.ik_chain, targets[-1], seed=q0)
-    if not end.success:  # the common case, found quickly: the end itself is out of reach
-        p = poses[-1][:3, 3] * 1000.0
-        raise UnreachableError(
-            f"straight line refused before moving: its end point {n} of {n} at ({p[0]:.1f}, "
-            f"{p[1]:.1f}, {p[2]:.1f}) mm (100% along the line) cannot be reached within the "
-            f"soft limits ({end.message})", result=end)
     # In chunks, so a break is reported without solving (and retrying) the rest.
     qs: list[np.ndarray] = []
     seed = q0
     brk, results, offset = None, [], 0
     for offset in range(0, len(targets), _PATH_CHUNK):
-        res = solve_path(arm.ik_chain, targets[offset:offset + _PATH_CHUNK], seed=seed,
+        res = solve_path(core.ik_chain, targets[offset:offset + _PATH_CHUNK], seed=seed,
                          max_jump=JUMP_LIMIT)
         if not res.ok:
             brk, results = res.discontinuities[0], res.results
@@ -131,6 +249,6 @@ def solve_line(arm: Arm, targets: list[Any], q0: np.ndarray, poses: np.ndarray) 
     prev = qs[-1] if qs else q0
     j = int(np.argmax(np.abs(np.asarray(res_k.q) - prev)))
     raise MotionRefusedError(
-        f"straight line refused before moving: joint {arm.names[j]} would jump "
+        f"straight line refused before moving: joint {core.names[j]} would jump "
         f"{math.degrees(brk.jump):.0f} deg at {where} (a singularity or a branch change): "
         "split the move or use path='joint'")

@@ -14,17 +14,17 @@ Faults stop the arm (goal = present, a category-2 stop) and raise, naming the se
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from armctl.clock import WallClock  # noqa: F401  (old import path)
 from armctl.errors import BusError, CommError, SafetyError, ServoFaultError
+from armctl.motion.gripper_axis import GripperAxis
 from armctl.motion.safety import (
     Clamp,
     FollowingErrorMonitor,
@@ -112,32 +112,61 @@ class Executor:
         self.present: np.ndarray | None = None
         self.failures = 0
         self._tick_count = 0
+        self.last_tick_at = -float("inf")  # clock time of the last control cycle
+        g = getattr(cfg, "gripper", None)
+        # The gripper is one more axis of this loop (see armctl.motion.gripper_axis).
+        self.gripper: GripperAxis | None = (
+            GripperAxis(driver, g, self.dt, s.following_error)
+            if g is not None and getattr(driver, "gripper_entry", None) is not None else None)
         self._warned: set[str] = set()
         self.on_tick: Callable[[TickResult], None] | None = None  # observer (tests, UIs)
 
     # -- state ------------------------------------------------------------------------
     def sync(self, present: np.ndarray | None = None) -> np.ndarray:
-        """Forget any motion in progress: the goal is the present position, at rest."""
+        """Forget any motion in progress: the goal is the present position (read now when
+        not given), at rest; the following-error and failure counters start again."""
         with self.lock:
             if present is None:
                 present = self.driver.read_q()
-            self.present = np.asarray(present, dtype=float).copy()
-            self.goal = self.present.copy()
-            self.filter.reset(self.goal)
+            self._rebuild(np.asarray(present, dtype=float))
+        return self.present  # type: ignore[return-value]
+
+    def _rebuild(self, q: np.ndarray) -> None:
+        """Goal, filter state and counters := ``q`` at rest (after a stop or a sync)."""
+        self.present = q.copy()
+        self.goal = q.copy()
+        self.filter.reset(q.copy())
+        self.following.reset()
+        self.failures = 0
+
+    def forget(self) -> None:
+        """The arm moved without us (by hand, torque off, a lost link): the next motion
+        starts from the present position read back then, never from the old goal."""
+        with self.lock:
+            self.goal = None
+            self.present = None
             self.following.reset()
             self.failures = 0
-        return self.present
+
+    def rest(self) -> None:
+        """The goal stood still for a while: the commanded velocity is zero now, so the
+        next tick accelerates again from rest (rather than resume the old speed at once)."""
+        with self.lock:
+            if self.filter.last is not None:
+                self.filter.rate.reset(self.filter.last.copy())
 
     def hold(self) -> np.ndarray | None:
-        """Stop now: goal = present for every joint. Never raises (used on the way out)."""
+        """Stop now: goal = present for every joint, and the executor's goal, filters and
+        counters rebuilt from that present read back, so the next motion starts where the
+        arm is. Never raises (used on the way out): when the present cannot be read, the
+        goal is forgotten and the next motion reads it first."""
         with self.lock:
             try:
                 q = self.driver.hold()
             except BusError:
+                self.forget()
                 return None
-            self.goal = q
-            self.present = q
-            self.filter.reset(q)
+            self._rebuild(q)
             return q
 
     # -- one cycle ----------------------------------------------------------------------
@@ -184,23 +213,59 @@ class Executor:
                     msg = self.following.error_message(bad, goal, present, self.types[bad])
                     self._stop_quietly()
                     raise SafetyError(msg)
+            self._gripper_cycle()
             warnings = self._health_check()
             self._tick_count += 1
+            self.last_tick_at = self.clock.now()
         result = TickResult(goal.copy(), np.asarray(present).copy(), clamps, refused, warnings)
         if self.on_tick is not None:
             self.on_tick(result)
         return result
 
+    def tick_gripper(self) -> list[str]:
+        """A control cycle for the gripper alone (nothing else is ticking): its goal, its
+        present, the health reads and the same fault stops. Returns new warnings."""
+        with self.lock:
+            self._gripper_cycle()
+            warnings = self._health_check()
+            self._tick_count += 1
+            self.last_tick_at = self.clock.now()
+        return warnings
+
+    def idle_for(self) -> float:
+        """Seconds since the last control cycle (of any kind)."""
+        return self.clock.now() - self.last_tick_at
+
+    def _gripper_cycle(self) -> None:
+        g = self.gripper
+        if g is None or not g.active:
+            return
+        now = self.clock.now()
+        try:
+            goal = g.next_goal(now)
+            if goal is None:
+                return
+            self.driver.write_gripper(goal)
+            present = self.driver.read_gripper()
+        except ServoFaultError:
+            self._stop_quietly()
+            raise
+        except CommError as exc:
+            self._count_failure(exc)
+            return
+        g.wrote(goal, present, now)
+
     def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[Any]) -> np.ndarray:
         """The servo layer clamped some goals to its calibrated limits (a joint that
         started outside them): what was written is the goal now, at rest there."""
         goal = goal.copy()
+        velocity = self.filter.rate.velocity.copy()
         for c in clamps:
             if c.joint in self.names:
                 i = self.names.index(c.joint)
                 goal[i] = float(c.applied)
-                self.filter.rate.velocity[i] = 0.0
-        self.filter.rate.position = goal.copy()
+                velocity[i] = 0.0
+        self.filter.rate.reset(goal.copy(), velocity)
         return goal
 
     def _count_failure(self, exc: CommError) -> None:
@@ -215,8 +280,12 @@ class Executor:
                 result=exc.result, tries=exc.tries) from exc
 
     def _stop_quietly(self) -> None:
-        with contextlib.suppress(BusError):
-            self.driver.hold()
+        """A stop of any kind (fault, following error, lost link, Ctrl-C): hold, and
+        rebuild goal, filters and counters from the present read back (see :meth:`hold`).
+        A gripper motion ends too; its goal is read back before it moves again."""
+        self.hold()
+        if self.gripper is not None:
+            self.gripper.forget()
 
     def _health_check(self) -> list[str]:
         if self._tick_count % self.health_every:
@@ -304,15 +373,3 @@ class Executor:
         stats.duration = self.clock.now() - t0
         return stats
 
-
-class WallClock:
-    """Real time for real hardware: ``now()`` monotonic seconds, ``sleep(dt)``."""
-
-    stepped = False
-
-    def now(self) -> float:
-        return time.monotonic()
-
-    def sleep(self, dt: float) -> None:
-        if dt > 0:
-            time.sleep(dt)

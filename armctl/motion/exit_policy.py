@@ -24,7 +24,7 @@ import numpy as np
 from armctl.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.arm import Arm
+    from armctl.motion.core import MotionCore
 
 POLICIES = ("hold", "release", "park_then_release")
 PARK_SPEED = 0.5  # fraction of the limits for the park move (full speed if that is too slow)
@@ -97,33 +97,31 @@ def _raise_exit(signum: int, frame: object) -> None:
     raise SystemExit(128 + signum)
 
 
-def run_exit_policy(arm: Arm, abort: threading.Event | None = None, *,
-                    policy: str | None = None) -> str:
-    """Run ``policy`` (default ``arm.on_exit``) now; bounded by ``safety.park_timeout``.
+def run_exit_policy(core: MotionCore, abort: threading.Event | None = None, *,
+                    policy: str = "hold") -> str:
+    """Run ``policy`` on the arm of ``core`` now; bounded by ``safety.park_timeout``.
 
     ``abort`` (or a second Ctrl-C while parking) makes it hold where it is at once.
     Returns a short description of what was done. The bus stays open.
     """
-    policy = policy or arm.on_exit
     if policy not in POLICIES:
         raise ConfigError(f"exit policy must be one of {POLICIES}, got {policy!r}")
-    arm._cancel_move()
-    if not arm._torque_on:
+    core.cancel()
+    if not core.torque_on:
         return "nothing (torque was off)"
     if policy == "hold":
-        arm.executor.hold()
+        core.hold()
         return "hold: goal = present, torque on"
     if policy == "release":
-        arm.executor.hold()
-        arm.driver.torque(False)
-        arm._torque_on = False
+        core.hold()
+        core.torque_off()
         return "release: torque off"
     abort = abort or threading.Event()
-    park = arm.cfg.poses.get("park") if arm.cfg.poses else None
+    park = core.cfg.poses.get("park") if core.cfg.poses else None
     if park is None:
-        arm.executor.hold()
+        core.hold()
         return "hold: no park pose in the config"
-    timeout = float(arm.cfg.safety.park_timeout)
+    timeout = float(core.cfg.safety.park_timeout)
     stop = threading.Event()  # set by a second Ctrl-C (abort) or by the deadline
     late = threading.Event()
 
@@ -135,18 +133,17 @@ def run_exit_policy(arm: Arm, abort: threading.Event | None = None, *,
 
     with second_interrupt_sets(abort):
         try:
-            traj = arm._plan_joints(np.asarray(park, float), speed=PARK_SPEED)
+            traj = core.plan_joints(np.asarray(park, float), speed=PARK_SPEED)
             if traj.duration > timeout:
-                traj = arm._plan_joints(np.asarray(park, float), speed=1.0)
-            stats = arm.executor.run(traj, cancel=stop, each_tick=watch,
-                                      settle_timeout=max(0.1, timeout - traj.duration))
+                traj = core.plan_joints(np.asarray(park, float), speed=1.0)
+            stats = core.run(traj, cancel=stop, each_tick=watch,
+                             settle_timeout=max(0.1, timeout - traj.duration))
         except KeyboardInterrupt:
-            arm.executor.hold()
+            core.hold()
             return "hold: interrupted while parking"
     if abort.is_set():
         return "hold: parking interrupted (second Ctrl-C)"
     if late.is_set() or stats.cancelled or not stats.settled:
         return f"hold: park did not finish within park_timeout ({timeout:g} s)"
-    arm.driver.torque(False)
-    arm._torque_on = False
+    core.torque_off()
     return "park_then_release: parked, torque off"

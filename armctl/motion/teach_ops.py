@@ -1,7 +1,9 @@
 """Teach and replay on a live arm: record by hand, play back, follow a leader, run keyframes.
 
-The file formats live in :mod:`armctl.teach`; this module drives the Arm with them. Each
-function is reached through the Arm method of the same name.
+The file formats live in :mod:`armctl.teach`; this module drives one arm's
+:class:`~armctl.motion.core.MotionCore` with them. Each function is reached through the
+Arm method of the same name, and each first checks everything and plans the whole
+motion (files it writes included), with reads only; then it acts.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionRefusedError
+from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
 from armctl.kinematics.trajectory import plan_keyframes
+from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
+from armctl.motion.plan import Plan, Step
 from armctl.motion.playback import plan_playback
 from armctl.teach import (
     KeyframeSequence,
@@ -32,115 +36,145 @@ from armctl.teach import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.arm import Arm
-
-
-def _gripper_fraction(arm: Arm) -> float | None:
-    g = arm.cfg.gripper
-    if g is None or arm.driver.gripper_entry is None:
-        return None
-    q = arm.driver.read_gripper()
-    span = g.open - g.closed
-    return None if q is None or span == 0 else float((q - g.closed) / span)
+    from armctl.motion.core import MotionCore
 
 
 # --------------------------------------------------------------------------- record
 
 
-def record(arm: Arm, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
-           stop: threading.Event | None = None,
+def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
+           duration: float | None = None, stop: threading.Event | None = None,
            on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Recording:
-    """See :meth:`armctl.arm.Arm.record`."""
+    """See :meth:`armctl.arm.Arm.record`. The file is created (its folder checked)
+    before torque changes: a bad path refuses with nothing written to the bus."""
     from armctl.kinematics.spatial import pose_to_xyz_rpy
 
+    rate_hz = finite_number(rate_hz, "record rate (Hz)")
     if not 1.0 <= rate_hz <= 1000.0:
-        raise ConfigError(f"record rate must be 1..1000 Hz, got {rate_hz}", key="rate_hz")
-    arm.stop()
-    with arm._lock:
-        arm.driver.torque(False)
-    arm._torque_on = False
+        raise ConfigError(f"record rate must be 1..1000 Hz, got {rate_hz:g} Hz", key="rate_hz")
+    if duration is not None:
+        duration = finite_number(duration, "record duration (s)")
+        if duration < 0:
+            raise ConfigError(f"record duration is a time in seconds >= 0, got {duration:g} s",
+                              key="duration")
+    writer = RecordingWriter(path, arm=core.cfg.name, joints=core.names,
+                             joint_types=core.types, rate_hz=rate_hz)
+    try:
+        core.stop()
+        core.torque_off()  # the arm moves by hand now; the next move reads where it is
+    except BaseException:
+        writer.close()
+        raise
     dt = 1.0 / rate_hz
-    writer = RecordingWriter(path, arm=arm.cfg.name, joints=arm.names, joint_types=arm.types,
-                             rate_hz=rate_hz)
-    t0 = arm.clock.now()
+    t0 = core.clock.now()
     next_t = t0
     k = 0
     try:
         while True:
-            t = arm.clock.now() - t0
+            t = core.clock.now() - t0
             if duration is not None and t > duration + 1e-9:
                 break
             if stop is not None and stop.is_set():
                 break
-            with arm._lock:
-                q = arm.driver.read_q()
-                grip = _gripper_fraction(arm)
-            xyz, rpy = pose_to_xyz_rpy(arm._base_pose_of(q))
+            with core.lock:
+                q = core.driver.read_q()
+                grip = core.gripper_fraction()
+            xyz, rpy = pose_to_xyz_rpy(core.base_pose_of(q))
             writer.add(t, q, xyz=xyz, rpy=rpy, gripper=grip)
             if on_sample is not None:
                 on_sample(k, t, q)
             k += 1
             next_t += dt
-            now = arm.clock.now()
-            arm.clock.sleep(max(0.0, next_t - now))
+            now = core.clock.now()
+            core.clock.sleep(max(0.0, next_t - now))
     except KeyboardInterrupt:
         pass  # Ctrl-C ends a recording; what was recorded is already on disk
     finally:
         writer.close()
-    arm.executor.goal = None  # the arm moved by hand: the next move starts from present
+    core.executor.forget()  # the arm moved by hand: the next move starts from present
     return load_recording(path)
 
 
 # --------------------------------------------------------------------------- play
 
 
-def play(arm: Arm, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
-         approach_speed: float = 0.25) -> MotionStats:
-    """See :meth:`armctl.arm.Arm.play`."""
-    rec = recording if isinstance(recording, Recording) else load_recording(recording)
+def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
+                      on_limit: str = "slow") -> tuple[Any, np.ndarray, str | None]:
+    """The one place a recording's samples become the joint trajectory to play
+    (fitted and timed by :func:`armctl.motion.playback.plan_playback`):
+    ``(trajectory, sample_times, slowdown_message)`` where ``sample_times`` are the
+    recorded samples' times on the played time base (for the gripper) and the message
+    says how much slower than asked it plays (None: as asked). Refuses, before
+    anything moves, what cannot be followed, and anything too fast with
+    ``on_limit="refuse"``."""
+    speed = finite_number(speed, "playback speed")
     if on_limit not in ("refuse", "slow"):
         raise ConfigError(f"on_limit must be 'refuse' or 'slow', got {on_limit!r}",
                           key="on_limit")
-    if tuple(rec.joint_names) != arm.names:
+    if tuple(rec.joint_names) != core.names:
         raise ConfigError(f"recording is for joints {list(rec.joint_names)}, this arm has "
-                          f"{list(arm.names)}", path=str(rec.path or ""))
+                          f"{list(core.names)}", path=str(rec.path or ""))
     if len(rec) < 2:
         raise ConfigError("recording has fewer than 2 samples", path=str(rec.path or ""))
     # Fit the hand-made samples (jitter, tick noise, lost samples) and time the fitted
     # curve under the limits: all of it before anything moves.
-    plan = plan_playback(rec.t, rec.q, arm.names, arm.v_max, arm.a_max, arm.soft_lower,
-                         arm.soft_upper, speed=speed, joint_types=arm.types)
+    plan = plan_playback(rec.t, rec.q, core.names, core.v_max, core.a_max, core.soft_lower,
+                         core.soft_upper, speed=speed, joint_types=core.types)
     if plan.slowdown > 1.0 and on_limit == "refuse":
         raise MotionRefusedError(f"{plan.message}: refused before moving (play it at speed "
                                  f"{speed / plan.slowdown:.2f} or with on_limit='slow')")
-    arm._require_torque()
-    arm.move_joints(plan.trajectory.start, speed=approach_speed)
     times = (rec.t - rec.t[0]) * plan.trajectory.time_scale
-    stats = arm.executor.run(plan.trajectory, each_tick=_gripper_track(arm, rec, times))
-    if plan.slowdown > 1.0:
-        stats.warnings.append(plan.message)
+    return plan.trajectory, times, plan.message if plan.slowdown > 1.0 else None
+
+
+def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
+              approach_speed: float = 0.25) -> Plan:
+    """Plan a replay: a slow approach to the start of the fitted recording, then the
+    recording with its timing (and its gripper, if recorded). Checks everything
+    before the arm moves."""
+    rec = recording if isinstance(recording, Recording) else load_recording(recording)
+    traj, times, slowed = replay_trajectory(core, rec, speed=speed, on_limit=on_limit)
+    approach = core.joint_step(traj.start, speed=approach_speed, what="recording start")
+    core.check_workspace(traj.sample(np.linspace(0, traj.duration, 200)), "recording")
+    replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
+                  after=core.executor.gripper.finish if core.executor.gripper else None)
+    return Plan([approach, replay], np.asarray(traj.end, dtype=float),
+                [slowed] if slowed else [])
+
+
+def play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
+         approach_speed: float = 0.25) -> MotionStats:
+    """See :meth:`armctl.arm.Arm.play`."""
+    plan = plan_play(core, recording, speed=speed, on_limit=on_limit,
+                     approach_speed=approach_speed)
+    return run_play(core, plan)
+
+
+def run_play(core: MotionCore, plan: Plan) -> MotionStats:
+    """Run a plan from :func:`plan_play`; returns the stats of the replay itself (the
+    approach is only getting there)."""
+    steps = plan.steps
+    core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end)))
+    stats = core.execute(Plan(steps[1:], plan.end, plan.warnings))
+    assert isinstance(stats, MotionStats)
     return stats
 
 
-def _gripper_track(arm: Arm, rec: Recording, times: np.ndarray
+def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
                    ) -> Callable[[float], None] | None:
-    """Per-tick gripper goals replaying the recorded opening, at most the gripper's
-    max velocity per tick (None when there is nothing to replay)."""
-    g = arm.cfg.gripper
-    if rec.gripper is None or g is None or arm.driver.gripper_entry is None:
+    """Per-tick gripper goals replaying the recorded opening through the executor's
+    gripper axis (at most its max velocity per tick); None when there is nothing to replay."""
+    g = core.cfg.gripper
+    axis = core.executor.gripper
+    if rec.gripper is None or g is None or axis is None:
         return None
     ok = ~np.isnan(rec.gripper)
     if ok.sum() < 2:
         return None
     t_ok, frac = times[ok], np.clip(rec.gripper[ok], 0.0, 1.0)
-    lo, hi = sorted((g.closed, g.open))
-    step = g.max_velocity * arm.executor.dt
-    last = {"q": arm.driver.read_gripper()}
 
     def each_tick(t: float) -> None:
-        want = g.closed + (g.open - g.closed) * float(np.interp(t, t_ok, frac))
-        q = float(np.clip(last["q"] + np.clip(want - last["q"], -step, step), lo, hi))
-        arm.driver.write_gripper(q)
-        last["q"] = q
+        axis.track(g.closed + (g.open - g.closed) * float(np.interp(t, t_ok, frac)))
 
     return each_tick
 
@@ -163,7 +197,7 @@ class FollowStatus:
 MAPPINGS = ("auto", "joints", "pose")
 
 
-def same_kinematics(a: Arm, b: Arm, samples: int = 5, tol: float = 1e-3) -> bool:
+def same_kinematics(a: Any, b: Any, samples: int = 5, tol: float = 1e-3) -> bool:
     """Whether two arms have the same joints and the same fk (within ``tol`` m)."""
     if a.dof != b.dof or a.types != b.types:
         return False
@@ -176,7 +210,7 @@ def same_kinematics(a: Arm, b: Arm, samples: int = 5, tol: float = 1e-3) -> bool
     return True
 
 
-def joint_map(leader: Arm, follower: Arm, mapping: str = "auto"
+def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
               ) -> Callable[[np.ndarray], np.ndarray]:
     """Leader joints -> follower joints.
 
@@ -221,11 +255,11 @@ def joint_map(leader: Arm, follower: Arm, mapping: str = "auto"
     return through_pose
 
 
-def follow(arm: Arm, leader: Arm, *, duration: float | None = None,
+def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
            stop: threading.Event | None = None, approach_speed: float = 0.25,
            on_status: Callable[[FollowStatus], None] | None = None,
            mapping: str = "auto") -> FollowStatus:
-    """The follower ``arm`` mirrors the hand-moved ``leader`` live.
+    """The follower (``core``) mirrors the hand-moved ``leader`` live.
 
     ``mapping`` (see :func:`joint_map`): joint to joint for two arms of one design, else
     through the leader's fk and the follower's IK. First a slow approach to the
@@ -234,20 +268,26 @@ def follow(arm: Arm, leader: Arm, *, duration: float | None = None,
     ``on_status`` gets a :class:`FollowStatus` about 5 times a second. Ends after
     ``duration`` s, when ``stop`` is set, or on Ctrl-C (the follower holds).
     """
-    if leader is arm:
+    if leader is core or getattr(leader, "motion", None) is core:
         raise ConfigError("an arm cannot follow itself")
     if leader.torque_enabled:
         raise MotionRefusedError(
             "the leader arm has torque on: a leader is moved by hand, open it with "
             "Arm.open(..., torque=False) (turning torque off here could drop it)")
-    mapping_fn = joint_map(leader, arm, mapping)
-    arm._require_torque()
-    target = np.clip(mapping_fn(leader.joints()), arm.soft_lower, arm.soft_upper)
-    arm.move_joints(target, speed=approach_speed)
-    ex = arm.executor
+    if duration is not None:
+        duration = finite_number(duration, "follow duration (s)")
+        if duration < 0:
+            raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
+                              key="duration")
+    mapping_fn = joint_map(leader, core, mapping)
+    core.require_torque()
+    target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
+    approach = core.joint_step(target, speed=approach_speed, what="leader pose")
+    core.execute(Plan([approach], target))
+    ex = core.executor
     ex.sync(ex.goal)
     dt = ex.dt
-    t0 = arm.clock.now()
+    t0 = core.clock.now()
     next_t = t0
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
@@ -255,7 +295,7 @@ def follow(arm: Arm, leader: Arm, *, duration: float | None = None,
     history: list[tuple[float, np.ndarray]] = []
     try:
         while True:
-            t = arm.clock.now() - t0
+            t = core.clock.now() - t0
             if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
                 break
             wanted = mapping_fn(leader.joints())
@@ -265,7 +305,7 @@ def follow(arm: Arm, leader: Arm, *, duration: float | None = None,
             if len(history) > 200:
                 del history[:100]
             if ticks % report_every == 0:
-                elapsed = max(arm.clock.now() - t0, 1e-9)
+                elapsed = max(core.clock.now() - t0, 1e-9)
                 lag = float(np.max(np.abs(wanted - res.present)))
                 status = FollowStatus(t, ticks, (ticks - 1) / elapsed, lag,
                                       _time_lag(history, res.present),
@@ -273,16 +313,16 @@ def follow(arm: Arm, leader: Arm, *, duration: float | None = None,
                 if on_status is not None:
                     on_status(status)
             next_t += dt
-            now = arm.clock.now()
+            now = core.clock.now()
             if next_t < now - dt:
                 next_t = now
-            arm.clock.sleep(max(0.0, next_t - now))
+            core.clock.sleep(max(0.0, next_t - now))
     except KeyboardInterrupt:
         pass
     finally:
         with contextlib.suppress(Exception):
             ex.hold()
-    elapsed = max(arm.clock.now() - t0, 1e-9)
+    elapsed = max(core.clock.now() - t0, 1e-9)
     status.ticks = ticks
     status.rate_hz = ticks / elapsed
     status.t = elapsed
@@ -305,60 +345,122 @@ def _time_lag(history: list[tuple[float, np.ndarray]], present: np.ndarray) -> f
 # --------------------------------------------------------------------------- keyframes
 
 
-def _keyframe_q(arm: Arm, kf: Any, seed: np.ndarray) -> np.ndarray:
+def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
     from armctl.kinematics.ik import IKTarget
     from armctl.kinematics.spatial import rpy_to_matrix
 
     where = f"keyframe[{kf.index}]"
     if kf.kind == "pose":
-        poses = arm.cfg.poses or {}
+        poses = core.cfg.poses or {}
         if kf.pose not in poses:
             raise ConfigError(f"no pose named {kf.pose!r} in the arm config (has: "
                               f"{', '.join(sorted(poses)) or 'none'})", key=f"{where}.pose")
         q = np.asarray(poses[kf.pose], dtype=float)
     elif kf.kind == "joints":
-        if kf.joints.size != arm.dof:
-            raise ConfigError(f"expected {arm.dof} joint values", key=f"{where}.joints")
+        if kf.joints.size != core.dof:
+            raise ConfigError(f"expected {core.dof} joint values", key=f"{where}.joints")
         q = kf.joints
     else:
         T = np.eye(4)
         T[:3, 3] = kf.xyz
         if kf.rpy is not None:
             T[:3, :3] = rpy_to_matrix(*kf.rpy)
-        Tw = arm.chain.base @ T
+        Tw = core.chain.base @ T
         target: Any = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
-        q = arm.solve(target, seed=seed)
-    arm.executor.soft.check(q, where)
+        q = _named(where, lambda: core.solve(target, seed=seed))
+    core.executor.soft.check(q, where)
     return q
 
 
-def run_sequence(arm: Arm, sequence: Any, *, speed: float | None = None,
-                 on_step: Callable[[str], None] | None = None) -> list[str]:
-    """See :meth:`armctl.arm.Arm.run_sequence`. Every keyframe is resolved (IK
-    included) and checked before the arm moves; then runs are executed in order."""
-    seq = sequence if isinstance(sequence, KeyframeSequence) else load_sequence(
-        sequence, dof=arm.dof, joint_types=arm.types)
-    arm._require_torque()
-    s = arm._speed(speed)
-    # Resolve everything first: a bad keyframe refuses the whole sequence before moving.
-    plan: list[tuple[str, Any]] = []
-    seed = arm._start()
+def _named(where: str, fn: Callable[[], Any]) -> Any:
+    """Run ``fn``; a refusal it raises names the keyframe it is about."""
+    try:
+        return fn()
+    except ArmctlError as exc:
+        if str(exc).startswith(where) or not exc.args:
+            raise
+        exc.args = (f"{where}: {exc}", *exc.args[1:])
+        raise
+
+
+def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndarray
+               ) -> tuple[list[Step], np.ndarray]:
+    """One pass of the sequence from joints ``start``: every keyframe resolved (IK
+    included), every move planned and checked. Returns the steps and where they end."""
+    from armctl.motion.cartesian import pose_step, pose_target
+
+    steps: list[Step] = []
+    at = np.clip(np.asarray(start, dtype=float), core.soft_lower, core.soft_upper)
     for run in group_keyframes(seq):
         kf = run[0]
         if blendable(kf):
             qs = []
+            seed = at
             for k in run:
-                seed = _keyframe_q(arm, k, seed)
+                seed = _keyframe_q(core, k, seed)
                 qs.append(seed)
-            plan.append(("spline", (run, np.array(qs))))
+            knots = np.vstack([at, np.array(qs)])
+            times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
+            span = f"keyframes {run[0].index}..{run[-1].index}"
+            traj = _named(f"keyframe[{run[0].index}]", lambda knots=knots, times=times:
+                          plan_keyframes(knots, times, core.v_max * s, core.a_max * s))
+            core.check_workspace(traj.sample(np.linspace(0, traj.duration, 100)), span)
+            note = (f" (slowed x{traj.scale:.2f} to stay within limits)"
+                    if traj.scale > 1 else "")
+            steps.append(Step("joints", traj, note=f"{span}: spline through {len(run)} "
+                              f"keyframes in {traj.duration:.2f} s{note}"))
+            at = np.asarray(traj.end, dtype=float)
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
-            seed = _keyframe_q(arm, kf, seed)
-            plan.append(("joint", (kf, seed)))
+            q = _keyframe_q(core, kf, at)
+            step = _named(f"keyframe[{kf.index}]", lambda kf=kf, q=q, at=at: core.joint_step(
+                q, start=at, speed=kf.speed or s, what=f"keyframe[{kf.index}]",
+                note=f"keyframe {kf.index}: joint move"))
+            steps.append(step)
+            at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "cartesian":
-            plan.append(("line", kf))
+            mm = np.round(kf.xyz * 1000, 1).tolist()
+
+            def line(kf: Any = kf, mm: Any = mm, at: np.ndarray = at) -> Step:
+                Tw, rotation, pitch, axis = pose_target(core, kf.xyz, kf.rpy, pitch=kf.pitch,
+                                                        axis=None, frame="base", start=at)
+                return pose_step(core, Tw, rotation=rotation, pitch=pitch, axis=axis,
+                                 path="line", speed=kf.speed or s, start=at,
+                                 note=f"keyframe {kf.index}: straight line to {mm} mm")
+
+            step = _named(f"keyframe[{kf.index}]", line)
+            steps.append(step)
+            at = np.asarray(step.traj.end, dtype=float)
+        elif kf.kind == "gripper":
+            gstep = _named(f"keyframe[{kf.index}]", lambda kf=kf: core.gripper_step(kf.gripper))
+            gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
+            steps.append(gstep)
         else:
-            plan.append((kf.kind, kf))
+            steps.append(Step("wait", seconds=float(kf.time or 0.0),
+                              note=f"keyframe {kf.index}: wait {kf.time:.2f} s"))
+    return steps, at
+
+
+def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None) -> Plan:
+    """Plan a whole keyframe sequence (path or KeyframeSequence) from the held goal:
+    parsed, every keyframe solved and every move checked, before anything moves. A
+    refusal names the keyframe. Repeats are planned from where the previous pass ends."""
+    seq = sequence if isinstance(sequence, KeyframeSequence) else load_sequence(
+        sequence, dof=core.dof, joint_types=core.types)
+    s = core.speed(speed)
+    first, end = _plan_runs(core, seq, s, core.start())
+    steps = list(first)
+    if seq.repeat > 1:
+        again, end = _plan_runs(core, seq, s, end)  # every later pass starts where it ends
+        steps += again * (seq.repeat - 1)
+    return Plan(steps, end)
+
+
+def run_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None,
+                 on_step: Callable[[str], None] | None = None) -> list[str]:
+    """See :meth:`armctl.arm.Arm.run_sequence`. Every keyframe is resolved (IK
+    included) and every move planned and checked before the arm moves."""
+    plan = plan_sequence(core, sequence, speed=speed)
     log: list[str] = []
 
     def say(text: str) -> None:
@@ -366,34 +468,5 @@ def run_sequence(arm: Arm, sequence: Any, *, speed: float | None = None,
         if on_step is not None:
             on_step(text)
 
-    for _ in range(seq.repeat):
-        for kind, item in plan:
-            if kind == "spline":
-                run, qs = item
-                start = arm._start()
-                knots = np.vstack([start, qs])
-                times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
-                traj = plan_keyframes(knots, times, arm.v_max * s, arm.a_max * s)
-                arm._check_workspace(traj.sample(np.linspace(0, traj.duration, 100)),
-                                     f"keyframes {run[0].index}..{run[-1].index}")
-                arm.executor.run(traj)
-                note = (f" (slowed x{traj.scale:.2f} to stay within limits)"
-                        if traj.scale > 1 else "")
-                say(f"keyframes {run[0].index}..{run[-1].index}: spline through {len(run)} "
-                    f"keyframes in {traj.duration:.2f} s{note}")
-            elif kind == "joint":
-                kf, q = item
-                arm.move_joints(q, speed=kf.speed or s)
-                say(f"keyframe {kf.index}: joint move")
-            elif kind == "line":
-                kf = item
-                arm.move_to(kf.xyz, rpy=kf.rpy, pitch=kf.pitch, path="line", speed=kf.speed or s)
-                mm = np.round(kf.xyz * 1000, 1).tolist()
-                say(f"keyframe {kf.index}: straight line to {mm} mm")
-            elif kind == "gripper":
-                arm.gripper(item.gripper)
-                say(f"keyframe {item.index}: gripper {item.gripper:.2f}")
-            else:
-                arm.clock.sleep(item.time or 0.0)
-                say(f"keyframe {item.index}: wait {item.time:.2f} s")
+    core.execute(plan, on_step=say)
     return log

@@ -1,0 +1,485 @@
+"""The motion machinery's own surface: one arm's held goal, speeds, planning, checks,
+torque state and execution, owned by the :class:`~armctl.arm.Arm`.
+
+The Arm is a facade over this object; :mod:`armctl.motion.cartesian`,
+:mod:`armctl.motion.teach_ops` and :mod:`armctl.motion.exit_policy` take a
+:class:`MotionCore` and use only its public members. It keeps the rule of
+:mod:`armctl.motion.plan`: every ``plan_*`` method validates and plans with reads only,
+and only :meth:`MotionCore.execute` (and the streaming and torque methods) write.
+
+Units: SI (rad, m for prismatic joints, s); poses are 4x4 arrays in the world frame,
+``base_pose_of`` gives the tool pose in the arm's base frame (where the workspace box
+and the table are given).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from armctl.errors import (
+    ArmctlError,
+    ConfigError,
+    JointLimitError,
+    MotionRefusedError,
+    UnreachableError,
+)
+from armctl.kinematics.trajectory import PROFILES, plan_joint_move
+from armctl.motion.executor import Executor, MotionStats, TickResult
+from armctl.motion.handle import MoveHandle
+from armctl.motion.plan import Plan, Step
+
+DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
+
+
+def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
+    """``values`` as ``n`` finite floats, or a ConfigError saying what is wrong."""
+    try:
+        v = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what}: expected {n} numbers, got {values!r}") from None
+    if v.size != n:
+        raise ConfigError(f"{what}: expected {n} numbers, got {v.size}")
+    if not np.all(np.isfinite(v)):
+        raise ConfigError(f"{what}: every value must be a finite number, got {v.tolist()}")
+    return v
+
+
+def finite_number(value: Any, what: str) -> float:
+    """``value`` as a finite float, or a ConfigError."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ConfigError(f"{what} must be a finite number, got {value!r}")
+    return x
+
+
+class MotionCore:
+    """One arm's motion state and machinery (see module doc).
+
+    ``cfg``: the ArmConfig; ``driver``: its :class:`~armctl.motion.driver.ServoDriver`;
+    ``clock``: the one clock (:mod:`armctl.clock`) of the control loop.
+    """
+
+    def __init__(self, cfg: Any, driver: Any, clock: Any) -> None:
+        self.cfg = cfg
+        self.chain = cfg.chain
+        self.driver = driver
+        self.clock = clock
+        self.names = tuple(j.name for j in cfg.joints)
+        self.types = tuple(j.type for j in cfg.joints)
+        self.soft_lower = np.array([j.soft_limits[0] for j in cfg.joints], dtype=float)
+        self.soft_upper = np.array([j.soft_limits[1] for j in cfg.joints], dtype=float)
+        self.v_max = np.array([j.max_velocity for j in cfg.joints], dtype=float)
+        self.a_max = np.array([j.max_acceleration for j in cfg.joints], dtype=float)
+        # IK searches inside the soft limits only, so no solution ever needs clamping.
+        self.ik_chain = self.chain.with_limits(np.stack([self.soft_lower, self.soft_upper], 1))
+        self.lock = threading.RLock()  # one bus user at a time (background moves, state())
+        self.executor = Executor(driver, cfg, clock, fk=self.base_pose_of, lock=self.lock)
+        self._torque_on = False
+        self._closed = False
+        self._move: MoveHandle | None = None
+        self._gripper_move: MoveHandle | None = None
+        self._last_stream: float | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def dof(self) -> int:
+        return len(self.names)
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.executor.dt
+
+    @property
+    def torque_on(self) -> bool:
+        """Whether this arm has switched torque on (and not off since)."""
+        return self._torque_on
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def moving(self) -> bool:
+        """Whether a background joint motion is running."""
+        return self._move is not None and not self._move.done
+
+    def close(self) -> None:
+        self._closed = True
+
+    def read_q(self) -> np.ndarray:
+        """Present joints read from the bus (rad/m)."""
+        with self.lock:
+            return self.driver.read_q()
+
+    def joints(self) -> np.ndarray:
+        """Present joints: the control loop's latest read while a move runs, else a read."""
+        if self.moving and self.executor.present is not None:
+            return self.executor.present.copy()
+        return self.read_q()
+
+    def start(self) -> np.ndarray:
+        """Where the next motion starts: the goal now held (else the present position),
+        inside the soft limits (a joint started outside them is brought back first)."""
+        q = self.executor.goal.copy() if self.executor.goal is not None else self.executor.sync()
+        return np.clip(q, self.soft_lower, self.soft_upper)
+
+    def goal(self) -> np.ndarray | None:
+        """The goal now held (rad/m), if any."""
+        return None if self.executor.goal is None else self.executor.goal.copy()
+
+    def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Tool pose (4x4, world frame) at joints ``q``."""
+        return self.chain.fk(np.asarray(q, dtype=float))
+
+    def base_pose_of(self, q: np.ndarray) -> np.ndarray:
+        """Tool pose in the arm's base frame (where the workspace box is given)."""
+        return np.linalg.solve(self.chain.base, self.chain.fk(q))
+
+    # ------------------------------------------------------------------ torque
+    def torque_on_hold(self) -> None:
+        """Goal = present first, then torque on: nothing jumps."""
+        with self.lock:
+            q = self.driver.hold()
+            self.driver.hold_gripper()
+            self.driver.torque(True)
+            self._torque_on = True
+            self.executor.sync(q)
+
+    def torque_off(self) -> None:
+        """Torque off on every servo; the next motion starts from the present read back."""
+        with self.lock:
+            self.driver.torque(False)
+            self._torque_on = False
+            self.executor.forget()
+
+    # ------------------------------------------------------------------ checks
+    def speed(self, speed: float | None) -> float:
+        """A speed fraction in (0, 1] (default 0.5), or a ConfigError."""
+        s = DEFAULT_SPEED if speed is None else finite_number(speed, "speed")
+        if not 0.0 < s <= 1.0:
+            raise ConfigError(f"speed is a fraction of the configured limits in (0, 1], got "
+                              f"{speed}", key="speed")
+        return s
+
+    def check_joints(self, q: Any, what: str) -> np.ndarray:
+        """``q`` as dof finite joint values inside the soft limits, or a refusal."""
+        try:
+            v = np.asarray(q, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{what}: expected {self.dof} joint values, got {q!r}") from None
+        if v.shape != (self.dof,):
+            raise ConfigError(f"{what}: expected {self.dof} joint values ({', '.join(self.names)}),"
+                              f" got {v.size}")
+        if not np.all(np.isfinite(v)):
+            raise ConfigError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
+        self.executor.soft.check(v, what)
+        return v
+
+    def check_workspace(self, qs: np.ndarray, what: str) -> None:
+        """Every joint vector of ``qs`` keeps the tool in the workspace and above the table."""
+        ws = self.executor.workspace
+        if not ws.active:
+            return
+        ws.check_points(np.array([self.base_pose_of(q)[:3, 3] for q in qs]), what)
+
+    def check_points(self, base_points: np.ndarray, what: str) -> None:
+        """Tool points (m, base frame) in the workspace and above the table."""
+        self.executor.workspace.check_points(base_points, what)
+
+    def require_torque(self) -> None:
+        """Refuse unless this arm is open, has torque on and runs no background move."""
+        if self._closed:
+            raise ArmctlError("this arm is closed")
+        if not self._torque_on:
+            raise MotionRefusedError("torque is off: call arm.torque(True) first (the goal is "
+                                     "set to the present position, so nothing jumps)")
+        if self.moving:
+            raise MotionRefusedError("a move is still running: wait() for it or cancel() it "
+                                     "first (or call arm.stop())")
+
+    # ------------------------------------------------------------------ IK
+    def ik_target(self, T: np.ndarray, *, rotation: bool, pitch: float | None,
+                  axis: Any) -> Any:
+        """The IK target for world pose ``T``: full pose, position + approach pitch,
+        position + tool axis, or position only."""
+        from armctl.kinematics.ik import IKTarget
+
+        p = T[:3, 3].copy()
+        if rotation:
+            return T.copy()
+        if pitch is not None:
+            return IKTarget(position=p, pitch=float(pitch))
+        if axis is not None:
+            return IKTarget(position=p, axis=np.asarray(T[:3, :3] @ [0, 0, 1.0]))
+        return p
+
+    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+        """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
+        from armctl import solve_ik
+
+        seed = self.start() if seed is None else seed
+        res = solve_ik(self.ik_chain, target, seed=seed)
+        if not res.success:
+            raise UnreachableError(
+                f"target unreachable within the soft limits: {res.message} (closest: "
+                f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
+                " deg away)", result=res)
+        return np.asarray(res.q, dtype=float)
+
+    # ------------------------------------------------------------------ planning
+    def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,
+                    speed: float | None = None, duration: float | None = None,
+                    profile: str = "minjerk") -> Any:
+        """A timed joint move from ``start`` (default: the held goal) to ``q`` within the
+        joint limits times ``speed`` and the tool speed limit; ``duration`` (s) slows it."""
+        s = self.speed(speed)
+        if duration is not None:
+            duration = finite_number(duration, "duration")
+            if duration < 0:
+                raise ConfigError(f"duration is a time in seconds >= 0, got {duration:g} s",
+                                  key="duration")
+        if profile not in PROFILES:
+            raise ConfigError(f"profile must be one of {PROFILES}, got {profile!r}",
+                              key="profile")
+        start = self.start() if start is None else np.asarray(start, dtype=float)
+        traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s, duration=duration,
+                               profile=profile)
+        # The tool speed limit holds for joint moves too: slow the whole move down until
+        # the fastest point of the tool (sampled) is within it.
+        cap = self.cfg.safety.max_tool_speed * s
+        for _ in range(4):
+            ratio = self.tool_speed(traj) / cap
+            if ratio <= 1.0:
+                break
+            traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s,
+                                   duration=traj.duration * ratio * 1.02, profile=profile)
+        return traj
+
+    def tool_speed(self, traj: Any, n: int = 100) -> float:
+        """Largest tool speed (m/s) along a joint trajectory, from ``n`` samples."""
+        if traj.duration <= 0:
+            return 0.0
+        ts = np.linspace(0.0, traj.duration, n + 1)
+        p = np.array([self.fk(q)[:3, 3] for q in traj.sample(ts)])
+        return float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1)) / (ts[1] - ts[0]))
+
+    def joint_step(self, q: Any, *, start: np.ndarray | None = None, speed: float | None = None,
+                   duration: float | None = None, profile: str = "minjerk",
+                   what: str = "move_joints target", note: str = "") -> Step:
+        """A checked joint move to ``q``: finite, inside the soft limits, planned within
+        every speed limit, and the tool in the workspace all along."""
+        q = self.check_joints(q, what)
+        traj = self.plan_joints(q, start=start, speed=speed, duration=duration, profile=profile)
+        n = max(2, min(200, int(traj.duration * 50) + 2))
+        self.check_workspace(traj.sample(np.linspace(0, traj.duration, n)), "joint move")
+        return Step("joints", traj, note=note)
+
+    def plan_move_joints(self, q: Any, *, speed: float | None = None,
+                         duration: float | None = None, profile: str = "minjerk",
+                         what: str = "move_joints target") -> Plan:
+        step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
+        return Plan([step], np.asarray(step.traj.end, dtype=float))
+
+    def named_pose(self, name: str) -> np.ndarray:
+        """The config's pose ``name`` (rad/m), or a ConfigError listing the ones there are."""
+        poses = self.cfg.poses or {}
+        if name not in poses:
+            raise ConfigError(f"no pose named {name!r} in the config (has: "
+                              f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
+        return np.asarray(poses[name], dtype=float)
+
+    # ------------------------------------------------------------------ gripper planning
+    def gripper_q(self, fraction: float | None, width: float | None) -> float:
+        """The gripper joint value (SI) for an opening ``fraction`` (0 closed .. 1 open)
+        or a ``width`` (m), checked."""
+        g = self.cfg.gripper
+        if g is None or self.driver.gripper_entry is None:
+            raise ConfigError("this arm has no gripper in its config", key="gripper")
+        if width is not None:
+            width = finite_number(width, "gripper width")
+            if not g.width:
+                raise ConfigError("the config gives no gripper width: use a fraction 0..1",
+                                  key="gripper.width")
+            if not 0.0 <= width <= g.width + 1e-9:
+                raise JointLimitError(f"gripper width {width * 1000:.1f} mm outside 0.."
+                                      f"{g.width * 1000:.1f} mm", joint=g.name, value=width)
+            fraction = width / g.width
+        f = None if fraction is None else finite_number(fraction, "gripper opening")
+        if f is None or not 0.0 <= f <= 1.0:
+            raise JointLimitError(f"gripper opening is a fraction 0 (closed) .. 1 (open), got "
+                                  f"{fraction}", joint=g.name, value=fraction)
+        return float(g.closed + (g.open - g.closed) * f)
+
+    def gripper_step(self, fraction: float | None = None, *, width: float | None = None,
+                     speed: float | None = None) -> Step:
+        """A checked gripper move to ``fraction`` (or ``width``), no faster than its
+        ``max_velocity`` times ``speed`` (default 1); timed from where it is when it runs."""
+        target = self.gripper_q(fraction, width)
+        s = 1.0 if speed is None else self.speed(speed)
+        return Step("gripper", gripper=target, speed=s)
+
+    def gripper_traj(self, step: Step) -> Any:
+        """The 1-D trajectory of a gripper step from where the gripper is now (a read)."""
+        g = self.cfg.gripper
+        with self.lock:
+            start = self.driver.read_gripper()
+        v = g.max_velocity * step.speed
+        a = (g.max_acceleration or 4.0 * g.max_velocity) * step.speed
+        return plan_joint_move([start], [step.gripper], [v], [a])
+
+    def gripper_fraction(self) -> float | None:
+        """Present gripper opening, 0 closed .. 1 open (None without a gripper)."""
+        g = self.cfg.gripper
+        if g is None or self.driver.gripper_entry is None:
+            return None
+        q = self.driver.read_gripper()
+        span = g.open - g.closed
+        return None if q is None or span == 0 else float((q - g.closed) / span)
+
+    # ------------------------------------------------------------------ executing
+    def execute(self, plan: Plan, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
+        """Run a checked plan: the only place a planned command starts writing.
+        Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once."""
+        self.require_torque()
+        if wait:
+            return self._run_plan(plan, threading.Event(), on_step)
+        self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step))
+        return self._move
+
+    def _run_plan(self, plan: Plan, cancel: threading.Event,
+                  on_step: Callable[[str], None] | None) -> MotionStats:
+        total = MotionStats()
+        runs = 0
+        for step in plan.steps:
+            if cancel.is_set():
+                total.cancelled = True
+                break
+            try:
+                if step.kind == "joints":
+                    st = self.executor.run(step.traj, cancel=cancel, each_tick=step.each_tick)
+                    runs += 1
+                    total = st if runs == 1 else _merge(total, st)
+                elif step.kind == "gripper":
+                    self.run_gripper(step, cancel)
+                else:
+                    self.clock.sleep(step.seconds)
+            finally:
+                if step.after is not None:
+                    step.after()
+            if on_step is not None and step.note:
+                on_step(step.note)
+        total.warnings = list(total.warnings) + list(plan.warnings)
+        return total
+
+    def run_gripper(self, step: Step, cancel: threading.Event | None = None) -> float | None:
+        """Run a gripper step as an axis of the executor; returns the goal it ended at
+        (SI). Whoever ticks the executor (a move, the jog's stream) advances it; when
+        nothing does for 1.5 periods, this loop runs gripper-only cycles."""
+        axis = self.executor.gripper
+        if axis is None:
+            raise ConfigError("this arm has no gripper in its config", key="gripper")
+        axis.aim(self.gripper_traj(step), self.clock.now())
+        dt = self.dt
+        ex = self.executor
+        mine: float | None = None  # clock time of this loop's own last cycle
+        while axis.active:
+            if cancel is not None and cancel.is_set():
+                axis.cancel()
+                break
+            # Tick unless someone else does: nobody ticked since our own last cycle, or
+            # nothing ticked at all for 1.5 periods.
+            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * dt:
+                ex.tick_gripper()
+                mine = ex.last_tick_at
+            if axis.active:
+                self.clock.sleep(dt)
+        return axis.result
+
+    def move_gripper(self, step: Step, wait: bool) -> float | MoveHandle | None:
+        """Run a planned gripper step (see :meth:`run_gripper`); a new one replaces one
+        still running. ``wait=False`` returns a MoveHandle at once."""
+        if self._closed or not self._torque_on:
+            raise MotionRefusedError("torque is off: call arm.torque(True) first")
+        self.cancel_gripper()
+        if wait:
+            return self.run_gripper(step)
+        self._gripper_move = MoveHandle(lambda cancel: self.run_gripper(step, cancel),
+                                        name="armctl-gripper")
+        return self._gripper_move
+
+    def cancel_gripper(self) -> None:
+        h = self._gripper_move
+        if h is not None and not h.done:
+            h.cancel()
+            with contextlib.suppress(Exception):
+                h.wait(5.0)
+        self._gripper_move = None
+
+    def cancel(self) -> None:
+        """Stop every background motion (joints and gripper) and wait for it to end."""
+        self.cancel_gripper()
+        if self._move is not None and not self._move.done:
+            self._move.cancel()
+            with contextlib.suppress(Exception):
+                self._move.wait(5.0)
+        self._move = None
+
+    def stop(self) -> None:
+        """Hold where the arm is, now: goal, filters and counters from the present."""
+        self.cancel()
+        if self._torque_on:
+            self.executor.hold()
+        self._last_stream = None
+
+    def hold(self) -> None:
+        """Goal = present for every joint (never raises)."""
+        self.executor.hold()
+
+    def run(self, traj: Any, *, cancel: threading.Event | None = None,
+            each_tick: Callable[[float], None] | None = None,
+            settle_timeout: float = 1.0) -> MotionStats:
+        """Follow a planned trajectory now (blocking; see Executor.run)."""
+        return self.executor.run(traj, cancel=cancel, each_tick=each_tick,
+                                 settle_timeout=settle_timeout)
+
+    # ------------------------------------------------------------------ streaming
+    def stream(self, q: Any, speed: float = 1.0) -> TickResult:
+        """One control cycle toward joints ``q`` (see :meth:`armctl.arm.Arm.stream_goal`)."""
+        self.require_torque()
+        wanted = np.asarray(q, dtype=float).reshape(-1)
+        if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
+            raise ConfigError(f"stream_goal: expected {self.dof} finite joint values")
+        scale = finite_number(speed, "stream_goal speed")
+        now = self.clock.now()
+        gap = None if self._last_stream is None else now - self._last_stream
+        if gap is None or gap > self.cfg.safety.command_timeout:
+            # A new stream starts at rest from the goal held (after any stop that is the
+            # present read back; after a lost link, a fresh read).
+            self.executor.sync(self.executor.goal)
+        elif gap > 1.5 * self.dt:
+            self.executor.rest()
+        self._last_stream = now
+        return self.executor.tick(wanted, scale=float(min(max(scale, 1e-3), 1.0)), brake=True)
+
+    def end_stream(self) -> None:
+        """The next stream cycle starts afresh from the present position."""
+        self._last_stream = None
+
+
+def _merge(a: MotionStats, b: MotionStats) -> MotionStats:
+    return MotionStats(
+        ticks=a.ticks + b.ticks, duration=a.duration + b.duration,
+        max_following_error=max(a.max_following_error, b.max_following_error),
+        clamps=a.clamps + b.clamps, cancelled=a.cancelled or b.cancelled,
+        settled=b.settled, final_error=b.final_error, warnings=a.warnings + b.warnings)

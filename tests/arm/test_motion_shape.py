@@ -1,0 +1,78 @@
+"""The motion machinery's shape (issue 12): one clock, no reaching into the Arm's
+private state, the gripper as an axis of the executor."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armctl
+from armctl.errors import ServoFaultError
+
+MOTION = Path(armctl.__file__).parent / "motion"
+
+
+@pytest.mark.parametrize("module", ["teach_ops.py", "cartesian.py", "exit_policy.py"])
+def test_motion_helpers_use_the_core_not_the_arms_private_members(module):
+    text = (MOTION / module).read_text(encoding="utf-8")
+    assert not re.findall(r"\barm\._\w+", text)
+    # nobody writes another object's private attribute (self._x = ... is its own)
+    assert not re.findall(r"\b(?!self\b|cls\b)\w+\._[a-z]\w*\s*=(?!=)", text)
+
+
+def test_one_clock_module_below_sim_and_arm():
+    from armctl import clock, sim
+    from armctl.motion import executor
+    from armctl.sim import clock as sim_clock
+
+    assert sim_clock.SimClock is clock.SimClock is armctl.SimClock
+    assert sim_clock.RealTimeClock is clock.RealTimeClock
+    assert executor.WallClock is clock.WallClock is armctl.WallClock
+    assert sim.SimClock is clock.SimClock
+
+
+def test_gripper_fault_stops_like_a_joint(open_sim):
+    arm, _ = open_sim("so101")
+    arm.sim.bus.servo(6).faults.hardware_error("overload")
+    with pytest.raises(ServoFaultError) as e:
+        arm.gripper(0.2)
+    assert e.value.servo_id == 6
+
+
+class _StuckGripper:
+    """A gripper driver whose fingers stopped on an object at 0.4 rad."""
+
+    gripper_entry = object()
+
+    def __init__(self) -> None:
+        self.written: list[float] = []
+
+    def read_gripper(self) -> float:
+        return 0.4
+
+    def write_gripper(self, q: float) -> list:
+        self.written.append(q)
+        return []
+
+
+def test_gripper_goal_never_runs_more_than_the_following_error_ahead():
+    from armctl.config import load_config
+    from armctl.kinematics.trajectory import plan_joint_move
+    from armctl.motion.gripper_axis import GripperAxis
+
+    g = load_config("so101").gripper
+    drv = _StuckGripper()
+    axis = GripperAxis(drv, g, 0.02, following_error=0.1)
+    axis.aim(plan_joint_move([0.4], [g.closed], [g.max_velocity], [4 * g.max_velocity]), 0.0)
+    t = 0.0
+    while axis.active and t < 10:
+        goal = axis.next_goal(t)
+        drv.write_gripper(goal)
+        axis.wrote(goal, drv.read_gripper(), t)
+        t += 0.02
+    assert not axis.active  # the motion ended (an object in the fingers is no fault)
+    assert min(drv.written) >= 0.4 - 0.1 - 1e-12
+    assert np.all(np.abs(np.diff(drv.written)) <= g.max_velocity * 0.02 * 1.5)
