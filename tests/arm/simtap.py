@@ -154,3 +154,20 @@ def assert_goals_safe(arm, tap: WireTap, *, tol_ticks: float = 1.0) -> int:
         worst = np.max(steps / limit)
         assert worst <= 1.0, f"goal step {worst:.2f}x the per-tick limit"
     return len(goals)
+
+
+def home_plus(arm, delta) -> np.ndarray:
+    """The config's home joints plus ``delta`` (rad/m)."""
+    return np.asarray(arm.cfg.poses["home"], dtype=float) + np.asarray(delta, dtype=float)
+
+
+def at_tick(arm, n: int, action) -> None:
+    """Run ``action()`` once, on control tick ``n`` of the next motion."""
+    count = {"k": 0}
+
+    def hook(res):
+        count["k"] += 1
+        if count["k"] == n:
+            action()
+
+    arm.executor.on_tick = hook

@@ -17,21 +17,10 @@ from armctl.errors import (
     ServoFaultError,
 )
 
+from .simtap import at_tick, home_plus
 
-def _home(arm, delta):
-    return np.asarray(arm.cfg.poses["home"], dtype=float) + np.asarray(delta, dtype=float)
-
-
-def _at_tick(arm, n, action):
-    """Run ``action()`` once, on control tick ``n`` of the next motion."""
-    count = {"k": 0}
-
-    def hook(res):
-        count["k"] += 1
-        if count["k"] == n:
-            action()
-
-    arm.executor.on_tick = hook
+_home = home_plus
+_at_tick = at_tick
 
 
 # ---------------------------------------------------------------- handshake

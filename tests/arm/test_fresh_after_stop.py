@@ -16,23 +16,14 @@ import pytest
 
 from armctl.errors import CommError, SafetyError, ServoFaultError
 
+from .simtap import at_tick, home_plus
+
 STOPS = ("following_error", "servo_fault", "lost_link", "user_stop")
 MOVES = ("stream_goal", "move_joints", "line")
 
 
-def _home(arm, delta):
-    return np.asarray(arm.cfg.poses["home"], dtype=float) + np.asarray(delta, dtype=float)
-
-
-def _on_tick(arm, n, action):
-    count = {"k": 0}
-
-    def hook(res):
-        count["k"] += 1
-        if count["k"] == n:
-            action()
-
-    arm.executor.on_tick = hook
+_home = home_plus
+_on_tick = at_tick
 
 
 def _stop(arm, kind):
