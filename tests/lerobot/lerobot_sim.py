@@ -12,6 +12,10 @@ horns "by hand" (in actual, un-offset ticks) where the user would.
 
 from __future__ import annotations
 
+import contextlib
+import json
+from pathlib import Path
+
 from armctl.servos import open_bus
 
 HALF_TURN = 2047  # LeRobot: int((resolution - 1) / 2) on a 4096-step servo
@@ -74,3 +78,24 @@ def lerobot_calibrate(sim_arm, cfg, middle: dict[int, int], sweeps: dict[int, tu
 SO101_MIDDLE = {1: 3000, 2: 1500, 3: 2600, 4: 900, 5: 2048, 6: 3800}
 SO101_SWEEPS = {1: (1900, 4200), 2: (700, 2700), 3: (1500, 3500), 4: (100, 1800),
                 6: (3700, 4900)}
+
+
+@contextlib.contextmanager
+def lerobot_calibrated_so101(folder):
+    """A simulated SO-101 calibrated by LeRobot's procedure, and its LeRobot JSON in
+    ``folder``: yields (cfg, clock, sim_arm, path, data)."""
+    from armctl.config import load_config
+    from armctl.motion.sim_factory import build_sim_arm
+    from armctl.servos.calibration import Calibration
+    from armctl.sim import SimClock
+
+    cfg = load_config("so101")
+    clock = SimClock()
+    sim = build_sim_arm(cfg, Calibration.from_config(cfg), clock)
+    try:
+        data = lerobot_calibrate(sim, cfg, SO101_MIDDLE, SO101_SWEEPS, full_turn=(5,))
+        path = Path(folder) / "follower.json"
+        path.write_text(json.dumps(data, indent=4))
+        yield cfg, clock, sim, path, data
+    finally:
+        sim.close()

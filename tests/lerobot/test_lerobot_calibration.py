@@ -8,12 +8,11 @@ import math
 
 import numpy as np
 import pytest
-from lerobot_sim import SO101_MIDDLE, SO101_SWEEPS, hand_to, lerobot_calibrate
+from lerobot_sim import hand_to, lerobot_calibrated_so101
 
 from armctl import Arm
 from armctl.config import load_config, parse_config
 from armctl.errors import ConfigError
-from armctl.motion.sim_factory import build_sim_arm
 from armctl.servos.calibration import Calibration, JointCalibration
 from armctl.servos.calibration_file import (
     CalibrationFile,
@@ -33,7 +32,6 @@ from armctl.servos.lerobot_calibration import (
     load_lerobot_calibration,
     save_lerobot_calibration,
 )
-from armctl.sim import SimClock
 
 # a file as LeRobot 0.6 writes it for an SO-101 follower
 SO101_FILE = {
@@ -170,13 +168,7 @@ def test_a_lerobot_calibrated_arm_reads_lerobot_angles_and_keeps_its_eeprom(tmp_
     """The SO-101 simulated, calibrated by LeRobot's procedure (offsets and limits written to
     the servos), then held in poses: armctl reads what LeRobot's formulas give, and leaves
     every homing offset and limit as LeRobot wrote it."""
-    cfg = load_config("so101")
-    clock = SimClock()
-    sim = build_sim_arm(cfg, Calibration.from_config(cfg), clock)
-    try:
-        data = lerobot_calibrate(sim, cfg, SO101_MIDDLE, SO101_SWEEPS, full_turn=(5,))
-        path = tmp_path / "follower.json"
-        path.write_text(json.dumps(data, indent=4))
+    with lerobot_calibrated_so101(tmp_path) as (cfg, clock, sim, path, _data):
         motors = load_lerobot_calibration(path)
         eeprom = {sid: {r: sim.bus.servo(sid).get(r) for r in
                         ("homing_offset", "min_position_limit", "max_position_limit")}
@@ -201,8 +193,6 @@ def test_a_lerobot_calibrated_arm_reads_lerobot_angles_and_keeps_its_eeprom(tmp_
             assert eeprom_mismatches(arm.bus, motors) == [
                 f"shoulder_lift (servo 2): homing_offset is 5 in the servo, "
                 f"{motors['shoulder_lift'].homing_offset} in the calibration file"]
-    finally:
-        sim.close()
 
 
 def test_dumps_matches_lerobot_layout():

@@ -1,0 +1,140 @@
+"""The LeRobot robot ``armctl`` without LeRobot: open the arm, stream, observe, act.
+
+:class:`ArmctlFollower` holds everything the LeRobot ``Robot`` subclass in :mod:`.robot` does;
+that class only adapts it to LeRobot's base class, so this logic is tested without LeRobot.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import weakref
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from lerobot_robot_armctl.space import MotorSpace
+from lerobot_robot_armctl.streaming import ArmStreamer
+
+log = logging.getLogger("lerobot_robot_armctl")
+
+# live followers of this process by arm config name: armctl_keyboard jogs from their pose
+_LIVE: weakref.WeakValueDictionary[str, ArmctlFollower] = weakref.WeakValueDictionary()
+_LIVE_LOCK = threading.Lock()
+
+
+def live_follower(arm_name: str) -> ArmctlFollower | None:
+    """The connected follower driving arm config ``arm_name`` in this process, if any."""
+    with _LIVE_LOCK:
+        return _LIVE.get(arm_name)
+
+
+class ArmctlFollower:
+    """One armctl arm as a LeRobot follower: observation = joints (LeRobot units) + tool pose;
+    action = joint goals, through armctl's limits and safety pipeline, streamed by armctl's
+    own control loop (``send_action`` only sets the target)."""
+
+    def __init__(self, arm: str, port: str = "sim", calibration: str | None = None, *,
+                 open_kwargs: Mapping[str, Any] | None = None) -> None:
+        from armctl.config import load_config
+
+        self.cfg = load_config(arm)  # refuses a bad config before anything is opened
+        self.port = port
+        self.calibration = calibration or None
+        self.space = MotorSpace(self.cfg, self.calibration)
+        self.open_kwargs = dict(open_kwargs or {})
+        self.arm: Any = None
+        self.streamer: ArmStreamer | None = None
+        self._warned: set[str] = set()
+
+    # -- features (valid before connect)
+    def observation_features(self) -> dict[str, type]:
+        return {k: float for k in self.space.observation_keys}
+
+    def action_features(self) -> dict[str, type]:
+        return {k: float for k in self.space.action_keys}
+
+    @property
+    def connected(self) -> bool:
+        return self.arm is not None and not self.arm.closed
+
+    # -- life cycle
+    def connect(self, *, start_loop: bool = True) -> None:
+        from armctl import Arm
+
+        self.arm = Arm.open(self.cfg, port=self.port, calibration=self.calibration,
+                            **self.open_kwargs)
+        try:
+            self._check_eeprom()
+            self.streamer = ArmStreamer(self.arm)
+            if start_loop:
+                self.streamer.start()
+        except BaseException:
+            self.arm.close()
+            self.arm = None
+            raise
+        with _LIVE_LOCK:
+            _LIVE[self.cfg.name] = self
+        for w in self.arm.warnings:
+            log.warning("%s", w)
+
+    def _check_eeprom(self) -> None:
+        """A LeRobot calibration must still match the servos (never rewritten here)."""
+        if self.calibration is None:
+            return
+        from armctl.errors import ConfigError
+        from armctl.servos.calibration_file import load_calibration
+        from armctl.servos.lerobot_calibration import eeprom_mismatches, lerobot_motors_of
+
+        motors = lerobot_motors_of(load_calibration(self.calibration, self.cfg))
+        problems = eeprom_mismatches(self.arm.bus, motors) if motors else []
+        if problems:
+            raise ConfigError("the servos do not hold this LeRobot calibration (recalibrated "
+                              "since?): " + "; ".join(problems) + ". Use the arm's current "
+                              "file, or let LeRobot write this one to the motors",
+                              path=str(self.calibration))
+
+    def disconnect(self) -> str:
+        """Stop the loop and leave the arm by its configured exit policy; says what was done."""
+        with _LIVE_LOCK:
+            if _LIVE.get(self.cfg.name) is self:
+                del _LIVE[self.cfg.name]
+        if self.streamer is not None:
+            self.streamer.stop()
+            stats = self.streamer.stats
+            log.info("armctl loop: %d cycles at %.1f Hz (target %.0f Hz), period p50 %.1f ms "
+                     "p99 %.1f ms, %d overruns", stats.ticks, stats.rate_hz,
+                     1.0 / self.streamer.dt, stats.percentile_ms(50), stats.percentile_ms(99),
+                     stats.overruns)
+        done = "not connected"
+        if self.arm is not None:
+            done = self.arm.close()
+            self.arm = None
+        return done
+
+    # -- the loop's two doors
+    def get_observation(self) -> dict[str, float]:
+        assert self.streamer is not None, "connect first"
+        snap = self.streamer.latest()
+        return self.space.observation(snap.present, snap.gripper, self.arm.fk(snap.present))
+
+    def send_action(self, action: Mapping[str, Any]) -> dict[str, float]:
+        """Set the target; returns the action as it will be applied (clamped to the soft
+        limits and the gripper's 0..100), which is what LeRobot records."""
+        assert self.streamer is not None, "connect first"
+        snap = self.streamer.latest()
+        q, grip = self.space.from_action(action, snap.present, self.streamer.gripper_target)
+        lo, hi = self.arm.soft_lower, self.arm.soft_upper
+        applied = np.clip(q, lo, hi)
+        clamped = [self.arm.names[i] for i in np.flatnonzero(applied != q)]
+        for name in clamped:
+            if name not in self._warned:
+                self._warned.add(name)
+                log.warning("%s: goal clamped to its soft limits (reported in the returned "
+                            "action)", name)
+        if snap.refused and "workspace" not in self._warned:
+            self._warned.add("workspace")
+            log.warning("armctl held the arm at the workspace boundary: %s", snap.refused)
+        self.streamer.set_target(applied, grip)
+        return self.space.to_action(applied, grip)

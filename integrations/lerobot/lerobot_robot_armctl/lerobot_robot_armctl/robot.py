@@ -1,0 +1,63 @@
+"""LeRobot's ``Robot`` for type ``armctl``: a thin adapter over :class:`ArmctlFollower`."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+from lerobot.robots.robot import Robot
+
+from lerobot_robot_armctl.config_armctl_robot import ArmctlRobotConfig
+from lerobot_robot_armctl.follower import ArmctlFollower
+
+
+class ArmctlRobot(Robot):
+    """Any armctl arm as a LeRobot robot (see the package README)."""
+
+    config_class = ArmctlRobotConfig
+    name = "armctl"
+
+    def __init__(self, config: ArmctlRobotConfig):
+        super().__init__(config)
+        self.config = config
+        # A LeRobot calibration of this id (HF_LEROBOT_CALIBRATION/robots/armctl/<id>.json)
+        # is used when no calibration is named.
+        calibration = config.calibration
+        if calibration is None and self.calibration_fpath.is_file():
+            calibration = str(self.calibration_fpath)
+        self.follower = ArmctlFollower(config.arm, config.port, calibration)
+
+    @cached_property
+    def observation_features(self) -> dict[str, Any]:
+        return self.follower.observation_features()
+
+    @cached_property
+    def action_features(self) -> dict[str, Any]:
+        return self.follower.action_features()
+
+    @property
+    def is_connected(self) -> bool:
+        return self.follower.connected
+
+    def connect(self, calibrate: bool = True) -> None:
+        self.follower.connect()
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True  # armctl reads the calibration it was given; `armctl calibrate` makes one
+
+    def calibrate(self) -> None:
+        """Nothing to do here: calibrate with `armctl calibrate CONFIG` (or LeRobot's own
+        calibration of the same arm) and pass the file as ``--robot.calibration``."""
+
+    def configure(self) -> None:
+        """armctl configures the servos it needs when it opens the arm."""
+
+    def get_observation(self) -> dict[str, Any]:
+        return self.follower.get_observation()
+
+    def send_action(self, action: dict[str, Any]) -> dict[str, Any]:
+        return self.follower.send_action(action)
+
+    def disconnect(self) -> None:
+        self.follower.disconnect()

@@ -1,0 +1,174 @@
+"""armctl's control loop on its own thread: LeRobot's loop only sets the target.
+
+LeRobot calls ``send_action`` at its own frame rate (30 fps by default) and may stall on
+cameras or dataset writes. Streaming one armctl control cycle per call made the follower lag
+(measured with a prototype: 12 deg behind a 20 deg target). Here :class:`ArmStreamer` runs
+:meth:`armctl.arm.Arm.stream_goal` at the arm's ``safety.control_rate_hz`` on a thread of its
+own, toward the latest target, so every goal still passes armctl's soft limits, rate and
+step limits and workspace checks, and LeRobot's calls never touch the bus. The gripper goal
+moves toward its target at no more than the gripper's ``max_velocity``.
+
+A fault (a servo error, a lost link, the following-error stop) ends the loop with the arm
+holding; the next :meth:`set_target` or :meth:`latest` raises it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class LoopStats:
+    """How well the loop kept its rate (periods in s, measured on the arm's clock)."""
+
+    ticks: int = 0
+    overruns: int = 0  # cycles that started later than one period after their deadline
+    started: float | None = None
+    last: float | None = None
+    periods: list[float] = field(default_factory=list)
+
+    @property
+    def rate_hz(self) -> float:
+        if self.started is None or self.last is None or self.ticks < 2:
+            return 0.0
+        return (self.ticks - 1) / max(self.last - self.started, 1e-9)
+
+    def percentile_ms(self, p: float) -> float:
+        return float(np.percentile(self.periods, p) * 1e3) if self.periods else 0.0
+
+
+@dataclass
+class Snapshot:
+    """The latest cycle: present and goal joints (SI), gripper present (SI), arm time."""
+
+    present: np.ndarray
+    goal: np.ndarray
+    gripper: float | None
+    time: float
+    clamped: tuple[str, ...] = ()
+    refused: str | None = None
+
+
+class ArmStreamer:
+    """Streams the latest target to ``arm`` at its control rate (see the module docstring)."""
+
+    def __init__(self, arm: Any) -> None:
+        self.arm = arm
+        self.dt = 1.0 / float(arm.cfg.safety.control_rate_hz)
+        self.stats = LoopStats()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+        q = np.asarray(arm.joints(), dtype=float)
+        self._grip_entry = getattr(arm.driver, "gripper_entry", None)
+        grip = self._read_gripper()
+        self._target = q.copy()
+        self._grip_target = grip
+        self._grip_goal = grip
+        self._snapshot = Snapshot(q.copy(), q.copy(), grip, arm.clock.now())
+
+    # -- the gripper (its own axis until the Arm streams it with the joints)
+    def _read_gripper(self) -> float | None:
+        return None if self._grip_entry is None else self.arm.driver.read_gripper()
+
+    def _step_gripper(self) -> float | None:
+        if self._grip_entry is None or self._grip_target is None or self._grip_goal is None:
+            return self._snapshot.gripper
+        g = self.arm.cfg.gripper
+        step = g.max_velocity * self.dt
+        delta = float(np.clip(self._grip_target - self._grip_goal, -step, step))
+        if delta:
+            self._grip_goal += delta
+            self.arm.driver.write_gripper(self._grip_goal)
+        return self._read_gripper()
+
+    # -- the caller's side
+    def set_target(self, q: np.ndarray, gripper: float | None = None) -> None:
+        """The joints (SI, chain order) and gripper (SI) to move toward; returns at once."""
+        self._raise_error()
+        with self._lock:
+            self._target = np.asarray(q, dtype=float).copy()
+            if gripper is not None:
+                self._grip_target = float(gripper)
+
+    @property
+    def gripper_target(self) -> float | None:
+        return self._grip_target
+
+    def latest(self) -> Snapshot:
+        self._raise_error()
+        with self._lock:
+            return self._snapshot
+
+    def _raise_error(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    # -- the loop
+    def step(self) -> Snapshot:
+        """One control cycle toward the target (the thread calls it; tests may too)."""
+        with self._lock:
+            target = self._target.copy()
+        result = self.arm.stream_goal(target)
+        grip = self._step_gripper()
+        now = self.arm.clock.now()
+        snap = Snapshot(np.asarray(result.present, dtype=float).copy(),
+                        np.asarray(result.goal, dtype=float).copy(), grip, now,
+                        tuple(c.joint for c in result.clamps), result.refused)
+        with self._lock:
+            self._snapshot = snap
+        s = self.stats
+        if s.last is not None:
+            s.periods.append(now - s.last)
+            if len(s.periods) > 20_000:
+                del s.periods[:10_000]
+        s.started = now if s.started is None else s.started
+        s.last = now
+        s.ticks += 1
+        return snap
+
+    def _run(self) -> None:
+        clock = self.arm.clock
+        deadline = clock.now()
+        while not self._stop.is_set():
+            try:
+                self.step()
+            except BaseException as exc:  # the arm holds already; the caller learns why
+                self.error = exc
+                with contextlib.suppress(Exception):
+                    self.arm.stop()
+                return
+            deadline += self.dt
+            wait = deadline - clock.now()
+            if wait > 0:
+                clock.sleep(wait)
+            elif wait < -self.dt:  # fell a whole period behind: count it, do not catch up
+                self.stats.overruns += 1
+                deadline = clock.now()
+
+    def start(self) -> None:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="armctl-lerobot-stream",
+                                            daemon=True)
+            self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """End the loop (the arm keeps holding its last goal)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    def wait_ticks(self, n: int, timeout: float = 5.0) -> None:
+        """Block until ``n`` more cycles ran (for callers that need a fresh reading)."""
+        goal = self.stats.ticks + n
+        end = time.monotonic() + timeout
+        while self.stats.ticks < goal and self.error is None and time.monotonic() < end:
+            time.sleep(self.dt / 4)
