@@ -7,7 +7,8 @@ from importlib.util import find_spec
 
 __all__: list[str] = []
 
-if find_spec("lerobot") is not None:
+_spec = find_spec("lerobot")
+if _spec is not None and _spec.origin is not None:  # not a bare folder named lerobot
     from lerobot_robot_armctl.config_armctl_robot import ArmctlRobotConfig
     from lerobot_robot_armctl.robot import ArmctlRobot
 
