@@ -47,6 +47,8 @@ from armctl.config_types import (
 from armctl.errors import ConfigError
 from armctl.kinematics.chain import Chain, DHRow, Joint, dh_transform
 from armctl.kinematics.spatial import make_pose
+from armctl.protocol.families import PROTOCOLS as FAMILY_NAMES
+from armctl.protocol.families import family
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -64,7 +66,7 @@ __all__ = [
 SCHEMA_VERSION = 1
 CONVENTIONS = ("dh-standard", "dh-modified", "axis-position")
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
-PROTOCOLS = ("dxl1", "dxl2", "sts", "scs")
+PROTOCOLS = FAMILY_NAMES  # bus.protocol: one of armctl.protocol.families
 ON_EXIT = ("hold", "release", "park_then_release")
 JOG_FRAMES = ("base", "arm", "tool")
 SHADOW_MODES = ("secondary-id", "mirrored")
@@ -480,7 +482,7 @@ class _Builder:
             if s.shadow is not None:
                 ids.append((f"{key}.shadow.id", s.shadow.id, s.shadow.model or s.model))
             for id_key, sid, model_name in ids:
-                limit = 252 if bus.protocol in ("dxl2",) else 253
+                limit = family(bus.protocol).max_id
                 if not 0 <= sid <= limit:
                     raise self.fail(id_key, f"servo id {sid} is outside 0..{limit}")
                 if sid in seen:

@@ -16,8 +16,8 @@ from contextlib import ExitStack
 from typing import Any
 
 from armctl.errors import ArmctlError, BusError, ConfigError
-
-PROTOCOL_CHOICES = ("dxl1", "dxl2", "sts", "scs")
+from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
+from armctl.protocol.families import SCAN_ORDER
 
 
 # -- terminal I/O (tests replace these two) --------------------------------------------------
@@ -206,7 +206,7 @@ def _open_one(args: argparse.Namespace, stack: ExitStack) -> Any:
     from armctl.servos import make_bus
 
     protocols = PROTOCOL_CHOICES if args.protocol == "auto" else (args.protocol,)
-    order = [p for p in ("dxl2", "sts", "scs", "dxl1") if p in protocols]
+    order = [p for p in SCAN_ORDER if p in protocols]
     last: Exception | None = None
     for protocol in order:
         bus = stack.enter_context(make_bus(protocol, args.port, args.baud, {}))

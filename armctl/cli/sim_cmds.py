@@ -16,11 +16,13 @@ Any other command records too when given ``--port "record://OUT.jsonl?port=DEVIC
 from __future__ import annotations
 
 import argparse
+import importlib
 import signal
 import sys
 from urllib.parse import quote
 
 from armctl.errors import ArmctlError, ConfigError
+from armctl.protocol.families import PROTOCOLS, family
 
 _READ_REGISTERS = ("model_number", "firmware_version", "firmware_major_version",
                    "firmware_minor_version", "id", "baud_rate", "return_delay_time",
@@ -55,7 +57,7 @@ def register(subparsers) -> None:
         "official SDK, recording every exchange to OUT. Nothing is written to the servos.")
     rec.add_argument("out", metavar="OUT", help="trace file to write (.jsonl)")
     rec.add_argument("--port", required=True, help="device path or URL (/dev/ttyUSB0, sim://...)")
-    rec.add_argument("--protocol", required=True, choices=("dxl1", "dxl2", "sts", "scs"))
+    rec.add_argument("--protocol", required=True, choices=PROTOCOLS)
     rec.add_argument("--baud", type=int, default=1_000_000, help="bit/s (default 1000000)")
     rec.add_argument("--ids", default="1-6", help="IDs to probe, e.g. 1-6 or 1,3,7 (default 1-6)")
     rec.add_argument("--read", nargs="*", metavar="REGISTER", default=None,
@@ -143,13 +145,10 @@ def parse_ids(text: str) -> list[int]:
 
 
 def _sdk(protocol: str):
-    if protocol in ("dxl1", "dxl2"):
-        import dynamixel_sdk as sdk
-
-        return sdk, sdk.PacketHandler(1.0 if protocol == "dxl1" else 2.0)
-    import scservo_sdk as sdk
-
-    return sdk, sdk.PacketHandler(0 if protocol == "sts" else 1)
+    """The vendor SDK module of ``protocol`` and its packet handler."""
+    fam = family(protocol)
+    sdk = importlib.import_module(fam.sdk_module)
+    return sdk, sdk.PacketHandler(fam.sdk_protocol)
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -205,7 +204,7 @@ def _read_all(ph, port, sid: int, table, names) -> None:
 
 
 def _sync_read_positions(sdk, ph, port, found: dict, protocol: str) -> None:
-    if protocol not in ("dxl2", "sts") or len(found) < 2:
+    if not family(protocol).sync_read or len(found) < 2:
         return
     reg = next(iter(found.values())).register("present_position")
     group = sdk.GroupSyncRead(port, ph, reg.addr, reg.size)

@@ -7,7 +7,13 @@ device ``armctl.sim``) use these tables.
 
 Protocol names are the short ones used across armctl: ``"dxl1"`` (Dynamixel Protocol
 1.0), ``"dxl2"`` (Dynamixel Protocol 2.0), ``"sts"`` (Feetech STS/SMS, little-endian
-words) and ``"scs"`` (Feetech SCS, big-endian words).
+words) and ``"scs"`` (Feetech SCS, big-endian words); the facts of each protocol family
+are in :mod:`armctl.protocol.families` (``ModelTable.family``).
+
+Register *roles* name what a register is for where models call it differently, e.g.
+``"profile_speed"`` is ``profile_velocity`` on the X series, ``moving_speed`` on
+Protocol 1.0 and ``goal_speed`` on Feetech. ``ModelTable.register``/``has`` resolve them
+(:data:`ROLES`), so no call site lists the spellings.
 
 Raw register values are always unsigned integers as stored in the servo; ``decode_value``
 turns them into signed numbers (two's complement for Dynamixel ``int16``/``int32``
@@ -28,28 +34,16 @@ from types import MappingProxyType
 from typing import Any
 
 from armctl.errors import ArmctlError, ConfigError
+from armctl.protocol.families import PROTOCOLS, ProtocolFamily, family  # noqa: F401  (PROTOCOLS re-exported)
 
-PROTOCOLS = ("dxl1", "dxl2", "sts", "scs")
-
-# spelling in the data file -> armctl's short protocol name
-_PROTOCOL_ALIASES = {
-    "dynamixel1": "dxl1",
-    "dynamixel2": "dxl2",
-    "feetech_sts": "sts",
-    "feetech_scs": "scs",
-    "dxl1": "dxl1",
-    "dxl2": "dxl2",
-    "sts": "sts",
-    "scs": "scs",
-    "protocol1": "dxl1",
-    "protocol2": "dxl2",
-}
-
-# First RAM address per protocol family (everything below is EEPROM). From the
-# manuals: X series EEPROM 0..63, RAM from Torque Enable (64); Protocol 1.0 AX/MX
-# EEPROM 0..23, RAM from Torque Enable (24); Feetech STS/SCS EEPROM ("EPROM") 0..39,
-# SRAM from Torque Enable (40).
-EEPROM_END = {"dxl2": 64, "dxl1": 24, "sts": 40, "scs": 40}
+# Register roles -> the register names that fill them, in the order tried (see above).
+ROLES: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    "profile_speed": ("profile_velocity", "goal_speed", "moving_speed"),
+    "profile_accel": ("profile_acceleration", "acceleration", "goal_acceleration"),
+    "supply_voltage": ("present_input_voltage", "present_voltage"),
+    "error_status": ("hardware_error_status", "status"),
+    "firmware": ("firmware_version", "firmware_major_version"),
+})
 
 # Protocol 2.0 status ERR field: bit 7 is the Alert flag, bits 0..6 an error number.
 DXL2_ALERT_BIT = 0x80
@@ -131,16 +125,30 @@ class ModelTable:
     notes: tuple[str, ...] = ()
 
     def register(self, name: str) -> Register:
-        """The register called ``name``; RegisterError naming the model if unknown."""
-        try:
-            return self.registers[name]
-        except KeyError:
+        """The register called ``name`` (or filling the role ``name``, see :data:`ROLES`);
+        RegisterError naming the model if unknown."""
+        real = self.resolve(name)
+        if real is None:
             raise RegisterError(
                 f"{self.name} has no register {name!r} (known: {', '.join(sorted(self.registers))})"
-            ) from None
+            )
+        return self.registers[real]
 
     def has(self, name: str) -> bool:
-        return name in self.registers
+        """Whether the model has register (or role) ``name``."""
+        return self.resolve(name) is not None
+
+    def resolve(self, name: str) -> str | None:
+        """The register name serving ``name``: itself, the model's register for a role,
+        or None."""
+        if name in self.registers:
+            return name
+        return next((n for n in ROLES.get(name, ()) if n in self.registers), None)
+
+    @property
+    def family(self) -> ProtocolFamily:
+        """The facts of the model's protocol family."""
+        return family(self.protocol)
 
     def at(self, addr: int) -> Register | None:
         """The register starting exactly at byte address ``addr`` (or None)."""
@@ -257,13 +265,22 @@ def check_range(reg: Register, value: int) -> bool:
 
 def normalise_protocol(protocol: str) -> str:
     """Accept "dxl1"/"dxl2"/"sts"/"scs" (and the data file's long spellings)."""
-    key = str(protocol).strip().lower()
-    try:
-        return _PROTOCOL_ALIASES[key]
-    except KeyError:
-        raise ConfigError(
-            f"unknown bus protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})"
-        ) from None
+    return family(protocol).name
+
+
+def baud_code(model: ModelTable, baudrate: int) -> int:
+    """Baud register code of ``baudrate`` bit/s for ``model``: a code of its table, or on a
+    family with a baud formula (Protocol 1.0) the nearest code within its tolerance."""
+    fam = model.family
+    base = fam.baud_formula_base
+    if base is None:
+        return model.baud_code(baudrate)
+    if baudrate in fam.special_baud_codes:
+        return fam.special_baud_codes[baudrate]
+    code = round(base / baudrate) - 1
+    if not 0 <= code <= 249 or abs(base / (code + 1) - baudrate) / baudrate > fam.baud_tolerance:
+        raise ConfigError(f"{fam.title} servos cannot run at {baudrate} bit/s")
+    return code
 
 
 def _snake(text: str) -> str:
@@ -279,19 +296,20 @@ def _bits(spec: Mapping[str, str] | None) -> dict[int, str]:
     return out
 
 
-def _baud_rates(spec: Mapping[str, Any], protocol: str) -> dict[int, int]:
+def _baud_rates(spec: Mapping[str, Any], fam: ProtocolFamily) -> dict[int, int]:
     rates = {int(k): int(v) for k, v in spec.items() if k.isdigit()}
-    if protocol == "dxl1" and "formula" in spec:
-        # Protocol 1.0 baud register: bps = 2,000,000 / (value + 1) for every code 1..254
+    if fam.baud_formula_base is not None and "formula" in spec:
+        # Protocol 1.0 baud register: bps = 2,000,000 / (value + 1) for every code 1..249
         # (the table lists the common ones; MX adds 250..252 as special high rates).
         for code in range(1, 250):
-            rates.setdefault(code, round(2_000_000 / (code + 1)))
+            rates.setdefault(code, round(fam.baud_formula_base / (code + 1)))
     return rates
 
 
 def _build_model(name: str, raw: Mapping[str, Any]) -> ModelTable:
-    protocol = normalise_protocol(raw["protocol"])
-    eeprom_end = EEPROM_END[protocol]
+    fam = family(raw["protocol"])
+    protocol = fam.name
+    eeprom_end = fam.eeprom_end
     registers: dict[str, Register] = {}
     for reg_name, r in raw["registers"].items():
         rng = r.get("range")
@@ -330,7 +348,7 @@ def _build_model(name: str, raw: Mapping[str, Any]) -> ModelTable:
         centre=resolution // 2,
         byte_order=str(raw.get("byte_order", "little")),
         registers=MappingProxyType(registers),
-        baud_rates=MappingProxyType(_baud_rates(raw.get("baud_rates", {}), protocol)),
+        baud_rates=MappingProxyType(_baud_rates(raw.get("baud_rates", {}), fam)),
         error_bits=MappingProxyType(error_bits),
         eeprom_end=eeprom_end,
         hardware_error_bits=MappingProxyType(_bits(raw.get("hardware_error_bits"))),

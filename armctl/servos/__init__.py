@@ -12,8 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from armctl.errors import ConfigError
-from armctl.protocol.tables import normalise_protocol
+from armctl.protocol.families import family
 from armctl.servos.bus import BusStats, RetryPolicy, ServoBus, ServoInfo
 from armctl.servos.upkeep import Health
 
@@ -23,18 +22,14 @@ __all__ = ["BusStats", "Health", "RetryPolicy", "ServoBus", "ServoInfo", "make_b
 def make_bus(protocol: str, port: Any, baudrate: int = 1_000_000,
              servos: Mapping[int, str] | None = None, **kw: Any) -> ServoBus:
     """The bus object for ``protocol`` ("dxl1" | "dxl2" | "sts" | "scs"), port not yet open."""
-    try:
-        proto = normalise_protocol(protocol)
-    except ConfigError:
-        raise ConfigError(f"unknown bus protocol {protocol!r} (expected dxl1, dxl2, sts or scs)"
-                          ) from None
-    if proto in ("dxl1", "dxl2"):
+    fam = family(protocol)  # ConfigError naming the known protocols
+    if fam.vendor == "dynamixel":
         from armctl.servos.dynamixel import DynamixelBus
 
-        return DynamixelBus(port, baudrate, servos, protocol=int(proto[-1]), **kw)
+        return DynamixelBus(port, baudrate, servos, protocol=int(fam.sdk_protocol), **kw)
     from armctl.servos.feetech import FeetechBus
 
-    return FeetechBus(port, baudrate, servos, series=proto, **kw)
+    return FeetechBus(port, baudrate, servos, series=fam.name, **kw)
 
 
 def open_bus(protocol: str, port: Any, baudrate: int = 1_000_000,

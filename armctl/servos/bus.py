@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 
 from armctl.errors import BusError, CommError, ConfigError, IdClashError, ServoFaultError
 from armctl.protocol import tables
+from armctl.protocol.families import BROADCAST_ID, ProtocolFamily, family
 from armctl.protocol.tables import Register, RegisterError
 from armctl.servos._sdk import Layout, SdkFailure, Status, call, receive
 from armctl.servos.settings import SettingsMixin
@@ -40,10 +41,9 @@ NOT_IDEMPOTENT = frozenset({"id", "baud_rate"})
 DIRECTIONAL = frozenset({"goal_position"})
 SIGNED_DIRECTIONAL = frozenset({"goal_velocity", "goal_speed", "goal_current", "goal_pwm"})
 
-# Protocol 1.0 speed/load: bit 10 is the direction (CW = 1), bits 0-9 the magnitude.
-_DXL1_SIGN_MAGNITUDE = {"present_speed": ("sm", 10), "present_load": ("sm", 10)}
+# Registers whose direction bit the family may name (ProtocolFamily.speed_load_sign_bit).
+_SPEED_LOAD = frozenset({"present_speed", "present_load"})
 
-BROADCAST_ID = 0xFE
 INST_PING = 0x01
 INST_ACTION = 0x05
 INST_REBOOT = 0x08
@@ -97,10 +97,11 @@ class BusStats:
 class ServoBus(SettingsMixin, UpkeepMixin):
     """Base class of the SDK-backed buses. Use :func:`armctl.servos.open_bus`."""
 
-    protocol: ClassVar[str] = ""
-    layout: ClassVar[Layout]
-    has_sync_read: ClassVar[bool] = True
-    has_reboot: ClassVar[bool] = False
+    protocol: str = ""  # set by the backend before ServoBus.__init__; the rest follows
+    family: ProtocolFamily
+    layout: Layout
+    has_sync_read: bool
+    has_reboot: bool
 
     # set by the backend constructor
     port_handler: Any
@@ -113,6 +114,10 @@ class ServoBus(SettingsMixin, UpkeepMixin):
                  retries: int | RetryPolicy | None = None, timeout: float | None = None,
                  joints: Mapping[int, str] | None = None, shadows: Mapping[int, Any] | None = None,
                  latency_ms: float | None = None):
+        self.family = family(self.protocol)
+        self.layout = Layout(self.family.framing)
+        self.has_sync_read = self.family.sync_read
+        self.has_reboot = self.family.reboot
         self.baudrate = int(baudrate)
         if isinstance(retries, RetryPolicy):
             self.retry = retries
@@ -141,7 +146,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         if table.protocol != self.protocol:
             raise ConfigError(f"servo {servo_id}: model {table.name} speaks {table.protocol}, "
                               f"this bus is {self.protocol}")
-        if not 0 <= int(servo_id) < BROADCAST_ID - (1 if self.layout.version == 2 else 0):
+        if int(servo_id) not in self.family.ids:
             raise ConfigError(f"servo id {servo_id} out of range for {self.protocol}")
         self.models[int(servo_id)] = table
 
@@ -151,7 +156,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         if mode not in ("mirrored", "secondary-id"):
             raise ConfigError(f"shadow of servo {primary}: mode {mode!r} is not "
                               "'mirrored' or 'secondary-id'")
-        if mode == "secondary-id" and self.protocol != "dxl2":
+        if mode == "secondary-id" and not self.family.secondary_id:
             raise ConfigError(f"shadow of servo {primary}: the secondary-id mechanism exists only "
                               "on Dynamixel Protocol 2.0; use mode = 'mirrored'")
         self.add_servo(int(shadow.id), shadow.model)
@@ -172,8 +177,9 @@ class ServoBus(SettingsMixin, UpkeepMixin):
             reg = model.register(name)
         except RegisterError as exc:
             raise RegisterError(f"servo {servo_id} ({model.name}): {exc}") from None
-        if self.protocol == "dxl1" and name in _DXL1_SIGN_MAGNITUDE and reg.signed is None:
-            reg = replace(reg, signed=_DXL1_SIGN_MAGNITUDE[name])
+        bit = self.family.speed_load_sign_bit
+        if bit is not None and reg.name in _SPEED_LOAD and reg.signed is None:
+            reg = replace(reg, signed=("sm", bit))
         return reg
 
     def common_register(self, name: str, ids: Iterable[int]) -> Register:
@@ -372,7 +378,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         self.port_handler.setPacketTimeout(self.status_bytes(0))
 
     def status_bytes(self, data_len: int) -> int:
-        return data_len + (11 if self.layout.version == 2 else 6)
+        return data_len + self.family.status_overhead
 
     def _read_bytes(self, servo_id: int, addr: int, size: int, register: str,
                     *, check: bool = True, attempts: int | None = None) -> Status:
@@ -737,8 +743,9 @@ class ServoBus(SettingsMixin, UpkeepMixin):
 
     def scan(self, ids: Iterable[int] | None = None,
              progress: Callable[[int], None] | None = None) -> list[ServoInfo]:
-        """Every servo answering at the current baud rate (ids 0..252/253 by default)."""
-        ids = list(range(0, 253 if self.layout.version == 2 else 254)) if ids is None else list(ids)
+        """Every servo answering at the current baud rate (every id of the protocol by
+        default)."""
+        ids = list(self.family.ids) if ids is None else list(ids)
         found = []
         for sid in ids:
             if progress is not None:

@@ -106,7 +106,7 @@ class CalibrationSession:
             sid = s.spec.servo_id
             if s.table.has("homing_offset"):
                 s.old_offset = self.bus.read(sid, "homing_offset")
-            if s.table.protocol == "dxl2" and s.table.has("operating_mode"):
+            if s.table.operating_modes and s.table.has("operating_mode"):
                 s.continuous = s.table.operating_modes.get(
                     self.bus.read(sid, "operating_mode")) == "extended_position"
 
@@ -150,8 +150,8 @@ class CalibrationSession:
             shift = (shift + res // 2) % res - res // 2  # the smallest equivalent shift
             offset, shift = _offset_for(s.table, s.old_offset, shift, problems)
             if wrapped and offset is None:
-                fix = ("switch it to extended position mode (operating_mode 4)"
-                       if s.table.protocol == "dxl2" else "remount the horn a few teeth round")
+                fix = (f"switch it to extended position mode (operating_mode {_extended(s.table)})"
+                       if _extended(s.table) is not None else "remount the horn a few teeth round")
                 problems.append(f"its travel crosses the encoder seam (0/{res - 1}) and a "
                                 f"position-mode {s.table.name} cannot cross it: {fix}")
             results.append(JointResult(s.spec, s.zero_raw, (lo, hi), wrapped, shift, offset,
@@ -170,11 +170,17 @@ class CalibrationSession:
         return written
 
 
+def _extended(table: tables.ModelTable) -> int | None:
+    """The model's extended-position operating-mode code (multi-turn), if it has one."""
+    return next((code for code, name in table.operating_modes.items()
+                 if name == "extended_position"), None)
+
+
 def _offset_for(table: tables.ModelTable, old: int, shift: int, problems: list[str]
                 ) -> tuple[int | None, int]:
     """Homing offset register value moving the present frame by ``shift`` ticks, and the
     shift it really gives (one tick less when the exact value does not fit)."""
-    if not table.has("homing_offset") or table.protocol not in ("sts", "scs"):
+    if not table.has("homing_offset") or not table.family.homing_offset_wraps:
         # Dynamixel X adds its homing offset without wrapping into one turn, so an offset
         # cannot move the seam out of a position-mode joint's travel: nothing to write.
         return None, 0

@@ -23,7 +23,7 @@ from dynamixel_sdk import protocol2_packet_handler as p2
 from armctl.errors import BusError
 from armctl.protocol import framing, tables
 from armctl.protocol.tables import DXL2_ALERT_BIT, DXL2_ERROR_NAMES
-from armctl.servos._sdk import Layout, PortMixin, ReplyMatcher, SdkFailure, Status, call
+from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
 from armctl.servos.bus import INST_BULK_READ, INST_PING, INST_REBOOT, ServoBus
 
 INST_CLEAR = 0x10
@@ -81,9 +81,6 @@ class DynamixelBus(ServoBus):
         if protocol not in (1, 2):
             raise ValueError(f"Dynamixel protocol must be 1 or 2, got {protocol!r}")
         self.protocol = f"dxl{protocol}"
-        self.layout = Layout(protocol)
-        self.has_sync_read = protocol == 2
-        self.has_reboot = protocol == 2
         super().__init__(port, baudrate, servos, **kw)
 
     def _open_port(self, port: Any, margin_ms: float | None, latency_ms: float | None) -> None:
@@ -121,7 +118,7 @@ class DynamixelBus(ServoBus):
 
     def broadcast_ping(self, wait_s: float | None = None) -> dict[int, tuple[int, int]]:
         """Protocol 2.0 broadcast PING: ``{id: (model number, firmware)}`` of every answer."""
-        if self.layout.version != 2:
+        if not self.family.broadcast_ping:
             raise NotImplementedError("broadcast ping needs Protocol 2.0")
         packet = [0] * 10
         packet[p2.PKT_ID], packet[p2.PKT_LENGTH_L], packet[p2.PKT_INSTRUCTION] = \
@@ -162,10 +159,8 @@ class DynamixelBus(ServoBus):
         return super()._sync_read_fallback(name, reg, ids)
 
     def _can_bulk_read(self, ids: list[int]) -> bool:
-        if self.layout.version == 2:
-            return True
         # Protocol 1.0: BULK READ exists on the MX series only (not AX).
-        return all(self.model(i).name.upper().startswith("MX") for i in ids)
+        return self.family.can_bulk_read([self.model(i).name for i in ids])
 
     def _send_bulk_read(self, items: list[tuple[int, int, int]]) -> None:
         if self.layout.version == 2:
@@ -196,7 +191,7 @@ class DynamixelBus(ServoBus):
     def bulk_write(self, writes: dict[int, tuple[str, int]]) -> None:
         """Protocol 2.0 BULK WRITE: a different register per id, ``{id: (name, value)}``,
         in one packet (no status packets)."""
-        if self.layout.version != 2:
+        if not self.family.bulk_write:
             raise BusError(f"{self.protocol} has no BULK WRITE: use write() per servo",
                            result="not available")
         param: list[int] = []
@@ -211,7 +206,7 @@ class DynamixelBus(ServoBus):
 
     def clear_multi_turn(self, servo_id: int) -> None:
         """Protocol 2.0 CLEAR: reset the multi-turn count (only while the servo is stopped)."""
-        if self.layout.version != 2:
+        if not self.family.clear_multi_turn:
             raise BusError(f"{self.protocol} has no CLEAR instruction", servo_id=servo_id,
                            result="not available")
         packet = [0] * 15
@@ -232,7 +227,7 @@ class DynamixelBus(ServoBus):
         ``ERR ID DATA CRC`` block per servo, so fewer bytes on the wire than ``sync_read``.
         Needs a firmware that has it (the X series got it in later firmware). Error bytes
         are checked per block; lost blocks are asked again within the retry budget."""
-        if self.layout.version != 2:
+        if not self.family.fast_sync_read:
             raise BusError(f"{self.protocol} has no FAST SYNC READ", result="not available")
         ids = [int(i) for i in ids]
         reg = self.common_register(name, ids)

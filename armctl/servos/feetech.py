@@ -23,11 +23,12 @@ import scservo_sdk as scs
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 
 from armctl.errors import CommError
-from armctl.servos._sdk import Layout, PortMixin
+from armctl.protocol.families import FAMILIES
+from armctl.servos._sdk import PortMixin
 from armctl.servos.bus import ServoBus
 
-SERIES_BYTE_ORDER = {"sts": "little", "scs": "big"}
 MODEL_NUMBER_ADDR = 3
+FEETECH_SERIES = tuple(f.name for f in FAMILIES.values() if f.vendor == "feetech")
 
 
 class ScsPort(PortMixin, scs.PortHandler):
@@ -44,15 +45,12 @@ class FeetechBus(ServoBus):
     sdk_module = scs
     success = scs.COMM_SUCCESS
     timeout_code = scs.COMM_RX_TIMEOUT
-    layout = Layout(1)
-    has_reboot = False
 
     def __init__(self, port: Any, baudrate: int = 1_000_000, servos: dict | None = None, *,
                  series: str = "sts", **kw: Any):
-        if series not in SERIES_BYTE_ORDER:
+        if series not in FEETECH_SERIES:
             raise ValueError(f"Feetech series must be 'sts' or 'scs', got {series!r}")
         self.protocol = series
-        self.has_sync_read = series == "sts"
         super().__init__(port, baudrate, servos, **kw)
 
     def _open_port(self, port: Any, margin_ms: float | None, latency_ms: float | None) -> None:
@@ -64,7 +62,7 @@ class FeetechBus(ServoBus):
         self.packet_handler = protocol_packet_handler()
 
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
-        return self._ping_v1(servo_id, MODEL_NUMBER_ADDR, SERIES_BYTE_ORDER[self.protocol])
+        return self._ping_v1(servo_id, MODEL_NUMBER_ADDR, self.family.byte_order)
 
     def _send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
         self._tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids))

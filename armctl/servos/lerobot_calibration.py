@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from armctl.errors import ConfigError
+from armctl.protocol.families import family
 from armctl.servos.calibration_file import CalibrationFile, JointRecord, write_text_atomically
 
 FIELDS = ("id", "drive_mode", "homing_offset", "range_min", "range_max")
@@ -80,7 +81,7 @@ def lerobot_percent(present: float, motor: LeRobotMotor, *, apply_drive_mode: bo
 
 def applies_drive_mode(protocol: str) -> bool:
     """Whether LeRobot's bus for ``protocol`` mirrors 0..100 values by drive_mode itself."""
-    return protocol in ("sts", "scs")
+    return family(protocol).vendor == "feetech"
 
 
 # -------------------------------------------------------------------------- the file

@@ -11,26 +11,21 @@ from typing import Any
 
 from armctl.errors import BusError
 from armctl.protocol import tables
+from armctl.protocol.families import SCAN_ORDER, family
 from armctl.servos import make_bus
 from armctl.servos.bus import ServoBus, ServoInfo
 
-PROTOCOLS = ("dxl2", "sts", "scs", "dxl1")
-# Dynamixel 1.0 and Feetech share their framing: a servo of one family answers the other's
-# PING, reading some other bytes as its "model number". Such doubles are dropped.
-_SAME_WIRE = {"dxl1", "sts", "scs"}
-# Protocol 1.0 rates worth trying (codes 1, 3, 4, 7, 9, 16, 34, 103, 207 and MX 250-252).
-DXL1_BAUDS = (1_000_000, 500_000, 400_000, 250_000, 200_000, 117_647, 57_142, 19_230, 9_615,
-              2_250_000, 2_500_000, 3_000_000)
-FIRMWARE_REGISTER = {"dxl1": "firmware_version", "dxl2": "firmware_version",
-                     "sts": "firmware_major_version", "scs": "firmware_major_version"}
+# the order a scan tries the protocols (kept under its old name for callers)
+PROTOCOLS = SCAN_ORDER
 
 Progress = Callable[[str, int, int | None, int], None]  # protocol, baud, id (None = done), found
 
 
 def baud_rates(protocol: str) -> list[int]:
-    """Every baud rate the protocol's models support, fastest first."""
-    if protocol == "dxl1":
-        return list(DXL1_BAUDS)
+    """Every baud rate the protocol's models support, fastest first (the family's own list
+    where every code would be too many: Protocol 1.0)."""
+    if family(protocol).scan_baud_rates:
+        return list(family(protocol).scan_baud_rates)
     rates: set[int] = set()
     for model in tables.models_for(protocol):
         rates.update(model.baud_rates.values())
@@ -38,7 +33,7 @@ def baud_rates(protocol: str) -> list[int]:
 
 
 def default_ids(protocol: str) -> list[int]:
-    return list(range(0, 253 if protocol == "dxl2" else 254))
+    return list(family(protocol).ids)
 
 
 def _firmware(bus: ServoBus, info: ServoInfo) -> ServoInfo:
@@ -47,7 +42,7 @@ def _firmware(bus: ServoBus, info: ServoInfo) -> ServoInfo:
         return info
     try:
         bus.add_servo(info.servo_id, info.model)
-        fw = bus.read(info.servo_id, FIRMWARE_REGISTER[bus.protocol])
+        fw = bus.read(info.servo_id, "firmware")  # the register role, per model
     except BusError:
         return info
     return ServoInfo(info.servo_id, info.model_number, info.model, fw, info.baudrate,
@@ -59,7 +54,7 @@ def scan_bus(bus: ServoBus, ids: Iterable[int] | None, progress: Progress | None
     """Every servo answering ``bus`` at its current baud rate."""
     ids = default_ids(bus.protocol) if ids is None else list(ids)
     found: list[ServoInfo] = []
-    if bus.protocol == "dxl2":
+    if bus.family.broadcast_ping:
         if progress:
             progress(bus.protocol, bus.baudrate, 0xFE, found_so_far)
         answers = bus.broadcast_ping(wait_s=None if bus.port_handler.latency_ms == 0
@@ -115,12 +110,18 @@ def scan_port(port: Any, protocols: Iterable[str] = PROTOCOLS,
 
 def _drop_doubles(found: list[ServoInfo]) -> list[ServoInfo]:
     """Drop an unknown-model answer when the same id at ~the same baud rate was identified
-    under another protocol with the same framing (see ``_SAME_WIRE``)."""
+    under another protocol with the same framing: Dynamixel 1.0 and Feetech share theirs,
+    so a servo of one family answers the other's PING, reading some other bytes as its
+    "model number"."""
     known = [f for f in found if f.model is not None]
 
+    def same_wire(a: ServoInfo, b: ServoInfo) -> bool:
+        return a.protocol != b.protocol and family(a.protocol).framing == \
+            family(b.protocol).framing
+
     def double(f: ServoInfo) -> bool:
-        return f.model is None and f.protocol in _SAME_WIRE and any(
-            k.servo_id == f.servo_id and k.protocol in _SAME_WIRE and k.protocol != f.protocol
+        return f.model is None and any(
+            k.servo_id == f.servo_id and same_wire(k, f)
             and abs(k.baudrate - f.baudrate) <= 0.03 * k.baudrate for k in known)
 
     return [f for f in found if not double(f)]

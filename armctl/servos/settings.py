@@ -11,36 +11,23 @@ from armctl.errors import BusError, CommError, ConfigError
 from armctl.protocol import tables
 from armctl.protocol.tables import RegisterError
 
-PROFILE_VELOCITY = ("profile_velocity", "goal_speed", "moving_speed")
-PROFILE_ACCELERATION = ("profile_acceleration", "acceleration", "goal_acceleration")
-
-# Feetech STS modes (register note: 0 position, 1 constant speed, 2 PWM, 3 step);
-# Dynamixel X modes come from the control table.
-_FEETECH_MODES = {"position": 0, "velocity": 1, "wheel": 1, "pwm": 2, "step": 3}
+# register roles (armctl.protocol.tables.ROLES) of a servo-side motion profile
+PROFILE_VELOCITY = "profile_speed"
+PROFILE_ACCELERATION = "profile_accel"
 
 
 def mode_code(model: tables.ModelTable, mode: str | int) -> int:
-    """Operating-mode register code for a mode name ("position", "velocity"...) or code."""
+    """Operating-mode register code for a mode name ("position", "velocity"...) or code.
+
+    Names come from the model's table (Dynamixel X), else from its protocol family
+    (Feetech STS register note: 0 position, 1 constant speed, 2 PWM, 3 step)."""
     if isinstance(mode, int):
         return mode
-    names = {v: k for k, v in model.operating_modes.items()}
-    if not names and model.protocol in ("sts", "scs"):
-        names = _FEETECH_MODES
+    names = {v: k for k, v in model.operating_modes.items()} or dict(model.family.operating_modes)
     if mode not in names:
         raise ConfigError(f"{model.name} has no operating mode {mode!r} "
                           f"(known: {', '.join(sorted(names))})")
     return int(names[mode])
-
-
-def _dxl1_baud_code(baudrate: int) -> int:
-    """Protocol 1.0 baud code: bps = 2,000,000 / (code + 1), nearest code (high rates aside)."""
-    special = {2_250_000: 250, 2_500_000: 251, 3_000_000: 252}
-    if baudrate in special:
-        return special[baudrate]
-    code = round(2_000_000 / baudrate) - 1
-    if not 0 <= code <= 249 or abs(2_000_000 / (code + 1) - baudrate) / baudrate > 0.03:
-        raise ConfigError(f"Protocol 1.0 servos cannot run at {baudrate} bit/s")
-    return code
 
 
 class SettingsMixin:
@@ -71,14 +58,14 @@ class SettingsMixin:
         (and goal_acceleration on MX); Feetech: goal_speed / acceleration.
         """
         ids = [int(i) for i in ids]
-        for value, names in ((velocity, PROFILE_VELOCITY), (acceleration, PROFILE_ACCELERATION)):
+        for value, role in ((velocity, PROFILE_VELOCITY), (acceleration, PROFILE_ACCELERATION)):
             if value is None:
                 continue
             by_reg: dict[str, dict[int, int]] = {}
             for i in ids:
-                reg = next((n for n in names if self.model(i).has(n)), None)
+                reg = self.model(i).resolve(role)
                 if reg is None:
-                    if names is PROFILE_ACCELERATION:
+                    if role == PROFILE_ACCELERATION:
                         continue  # e.g. AX-12A, SCS0009: no acceleration register
                     raise RegisterError(f"{self._who(i)}: {self.model(i).name} has no "
                                         "speed/profile register")
@@ -122,7 +109,7 @@ class SettingsMixin:
     def change_baudrate(self, servo_id: int, baudrate: int) -> None:
         """Set the servo's baud rate (EEPROM), switch the host to it and check the servo."""
         model = self.model(servo_id)
-        code = model.baud_code(baudrate) if self.protocol != "dxl1" else _dxl1_baud_code(baudrate)
+        code = tables.baud_code(model, baudrate)
         if self.read(servo_id, "torque_enable"):
             self.write(servo_id, "torque_enable", 0)
         data = self.encode(servo_id, "baud_rate", code)

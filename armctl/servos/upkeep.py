@@ -18,9 +18,9 @@ from armctl.errors import CommError, ConfigError, NotFoundError, ServoFaultError
 if TYPE_CHECKING:
     from armctl.servos.bus import ServoInfo
 
-HEALTH_REGISTERS = ("torque_enable", "hardware_error_status", "status", "present_load",
-                    "present_current", "present_input_voltage", "present_voltage",
-                    "present_temperature")
+# registers (and register roles, see armctl.protocol.tables.ROLES) health reads
+HEALTH_REGISTERS = ("torque_enable", "error_status", "present_load", "present_current",
+                    "supply_voltage", "present_temperature")
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,8 @@ class UpkeepMixin:
         from armctl.servos.calibration import unit_to_si
 
         model = self.model(servo_id)
-        names = [n for n in HEALTH_REGISTERS if model.has(n)]
+        real = {n: model.resolve(n) for n in HEALTH_REGISTERS if model.has(n)}
+        names = list(real.values())
         shadow_of = next((p for p, s in self.shadows.items() if int(s.id) == servo_id), None)
         try:
             values, flags = self.read_with_status(servo_id, names)
@@ -83,7 +84,8 @@ class UpkeepMixin:
             return Health(servo_id, model.name, self.names.get(servo_id), (str(exc.result),),
                           shadow_of=shadow_of, reachable=False)
         errors = [f for f in flags if f != "hardware_alert"]
-        hw = values.get("hardware_error_status", values.get("status", 0))
+        values = {role: values[name] for role, name in real.items()}
+        hw = values.get("error_status", 0)
         errors += self.hardware_error_flags(servo_id, hw)
         if "hardware_alert" in flags and not hw:
             errors.append("hardware_alert")
@@ -94,9 +96,7 @@ class UpkeepMixin:
             reg = self.register(servo_id, name)
             return round(unit_to_si(values[name], reg.unit or "", model.radians_per_tick), 6)
 
-        voltage = si("present_input_voltage")
-        if voltage is None:
-            voltage = si("present_voltage")
+        voltage = si("supply_voltage")
         return Health(servo_id, model.name, self.names.get(servo_id),
                       tuple(dict.fromkeys(errors)), temperature_c=si("present_temperature"),
                       voltage_v=voltage, load=si("present_load"),
