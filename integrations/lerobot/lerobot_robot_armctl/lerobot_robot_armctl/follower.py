@@ -10,6 +10,7 @@ import logging
 import threading
 import weakref
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,14 @@ def live_follower(arm_name: str) -> ArmctlFollower | None:
     """The connected follower driving arm config ``arm_name`` in this process, if any."""
     with _LIVE_LOCK:
         return _LIVE.get(arm_name)
+
+
+def calibration_or_lerobot_file(named: str | None, lerobot_file: Path) -> str | None:
+    """The calibration to use: the one named, else LeRobot's file for this device id
+    (``HF_LEROBOT_CALIBRATION/<robots|teleoperators>/<type>/<id>.json``) when it exists."""
+    if named:
+        return named
+    return str(lerobot_file) if lerobot_file.is_file() else None
 
 
 class ArmctlFollower:

@@ -8,7 +8,7 @@ from typing import Any
 from lerobot.robots.robot import Robot
 
 from lerobot_robot_armctl.config_armctl_robot import ArmctlRobotConfig
-from lerobot_robot_armctl.follower import ArmctlFollower
+from lerobot_robot_armctl.follower import ArmctlFollower, calibration_or_lerobot_file
 
 
 class ArmctlRobot(Robot):
@@ -20,12 +20,8 @@ class ArmctlRobot(Robot):
     def __init__(self, config: ArmctlRobotConfig):
         super().__init__(config)
         self.config = config
-        # A LeRobot calibration of this id (HF_LEROBOT_CALIBRATION/robots/armctl/<id>.json)
-        # is used when no calibration is named.
-        calibration = config.calibration
-        if calibration is None and self.calibration_fpath.is_file():
-            calibration = str(self.calibration_fpath)
-        self.follower = ArmctlFollower(config.arm, config.port, calibration)
+        self.follower = ArmctlFollower(config.arm, config.port, calibration_or_lerobot_file(
+            config.calibration, self.calibration_fpath))
 
     @cached_property
     def observation_features(self) -> dict[str, Any]:
