@@ -43,6 +43,7 @@ ROLES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "supply_voltage": ("present_input_voltage", "present_voltage"),
     "error_status": ("hardware_error_status", "status"),
     "firmware": ("firmware_version", "firmware_major_version"),
+    "load": ("present_load", "present_current"),  # what says how hard the servo works
 })
 
 # Protocol 2.0 status ERR field: bit 7 is the Alert flag, bits 0..6 an error number.

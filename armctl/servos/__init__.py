@@ -14,9 +14,10 @@ from typing import Any
 
 from armctl.protocol.families import family
 from armctl.servos.bus import BusStats, RetryPolicy, ServoBus, ServoInfo
-from armctl.servos.upkeep import Health
+from armctl.servos.health import Health, ServoHealth
 
-__all__ = ["BusStats", "Health", "RetryPolicy", "ServoBus", "ServoInfo", "make_bus", "open_bus"]
+__all__ = ["BusStats", "Health", "RetryPolicy", "ServoBus", "ServoHealth", "ServoInfo",
+           "make_bus", "open_bus"]
 
 
 def make_bus(protocol: str, port: Any, baudrate: int = 1_000_000,

@@ -1,48 +1,23 @@
 """Health, recovery and the handshake helpers of a ServoBus (mixed into it).
 
 ``health()`` reads each servo's error status, temperature, voltage, load and torque in one
-READ; ``recover()`` clears latched faults without a jump; ``verify()`` pings every declared
-servo (shadows too) and checks its model; ``configure_shadows()`` sets up Dynamixel
-secondary-id shadows.
+READ (a :class:`~armctl.servos.health.ServoHealth` each); ``read_si()`` reads one quantity
+of many servos by SYNC READ; ``recover()`` clears latched faults without a jump;
+``verify()`` pings every declared servo (shadows too) and checks its model;
+``configure_shadows()`` sets up Dynamixel secondary-id shadows.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from armctl.errors import CommError, ConfigError, NotFoundError, ServoFaultError
+from armctl.servos.health import HEALTH_REGISTERS, Health, to_si
 
 if TYPE_CHECKING:
     from armctl.servos.bus import ServoInfo
-
-# registers (and register roles, see armctl.protocol.tables.ROLES) health reads
-HEALTH_REGISTERS = ("torque_enable", "error_status", "present_load", "present_current",
-                    "supply_voltage", "present_temperature")
-
-
-@dataclass(frozen=True)
-class Health:
-    """What a servo reports about itself (SI units; None when the model has no register)."""
-
-    servo_id: int
-    model: str
-    joint: str | None
-    errors: tuple[str, ...]
-    temperature_c: float | None = None
-    voltage_v: float | None = None
-    load: float | None = None  # fraction of full load, signed
-    current_a: float | None = None
-    torque_enabled: bool | None = None
-    shadow_of: int | None = None
-    reachable: bool = True
-
-    @property
-    def ok(self) -> bool:
-        return self.reachable and not self.errors
-
 
 class UpkeepMixin:
     """Health and recovery for :class:`armctl.servos.bus.ServoBus`."""
@@ -71,9 +46,23 @@ class UpkeepMixin:
         shadow_ids = {int(s.id) for s in self.shadows.values()}
         return [i for i in self.models if i not in shadow_ids]
 
-    def _health_one(self, servo_id: int) -> Health:
-        from armctl.servos.calibration import unit_to_si
+    def read_si(self, name: str, ids: Iterable[int]) -> dict[int, float]:
+        """One health quantity of many servos in SI units, ``{id: value}``: temperature
+        (``"present_temperature"``, degC), ``"supply_voltage"`` (V), ``"load"`` (fraction)
+        or any register/role with a unit. One SYNC READ per register it resolves to;
+        servos whose model lacks it are left out."""
+        by_reg: dict[str, list[int]] = {}
+        for i in ids:
+            real = self.model(int(i)).resolve(name)
+            if real is not None:
+                by_reg.setdefault(real, []).append(int(i))
+        out: dict[int, float] = {}
+        for real, group in by_reg.items():
+            for sid, raw in self.sync_read(real, group).items():
+                out[sid] = to_si(self.model(sid), name, raw)
+        return out
 
+    def _health_one(self, servo_id: int) -> Health:
         model = self.model(servo_id)
         real = {n: model.resolve(n) for n in HEALTH_REGISTERS if model.has(n)}
         names = list(real.values())
@@ -90,16 +79,14 @@ class UpkeepMixin:
         if "hardware_alert" in flags and not hw:
             errors.append("hardware_alert")
 
-        def si(name: str) -> float | None:
-            if name not in values:
-                return None
-            reg = self.register(servo_id, name)
-            return round(unit_to_si(values[name], reg.unit or "", model.radians_per_tick), 6)
+        def si(name: str, source: str | None = None) -> float | None:
+            source = source or name
+            return to_si(model, name, values[source]) if source in values else None
 
-        voltage = si("supply_voltage")
+        load_from = "present_load" if "present_load" in values else "present_current"
         return Health(servo_id, model.name, self.names.get(servo_id),
                       tuple(dict.fromkeys(errors)), temperature_c=si("present_temperature"),
-                      voltage_v=voltage, load=si("present_load"),
+                      voltage_v=si("supply_voltage"), load=si("load", load_from),
                       current_a=si("present_current"),
                       torque_enabled=bool(values["torque_enable"]) if "torque_enable" in values
                       else None, shadow_of=shadow_of)

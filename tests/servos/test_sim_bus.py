@@ -360,3 +360,34 @@ def test_recover_without_reboot_finishes_the_torque_cycle_and_names_the_power_cy
         assert bus.torque_state()[1] is True
         sb.servo(1).power_cycle()  # what the message asks for
         assert bus.health()[1].ok and bus.recover() == {}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_one_health_record_and_one_conversion_for_every_model(sim, model):
+    from armctl.servos import ServoHealth
+
+    table = get_model(model)
+    ids = {1: model, 2: model}
+    _sb, url = sim(table.protocol, ids)
+    with open_bus(table.protocol, url, servos=ids) as bus:
+        bus.torque(ids, True)
+        health = bus.health()
+        assert all(isinstance(h, ServoHealth) and h.ok and h.problem is None
+                   for h in health.values())
+        # the control loop's cheap reads give what health gives, through the same formula
+        for name, field in (("present_temperature", "temperature_c"),
+                            ("supply_voltage", "voltage_v"), ("load", "load")):
+            polled = bus.read_si(name, ids)
+            assert polled == {i: getattr(health[i], field) for i in ids}
+        assert health[1].load is not None and abs(health[1].load) <= 1.0
+        assert (health[1].current_a is not None) == table.has("present_current")
+
+
+def test_health_of_a_silent_servo_says_no_answer(sim):
+    ids = {1: "XL330-M288", 2: "XL330-M288"}
+    sb, url = sim("dxl2", ids)
+    sb.servo(2).faults.unplug()
+    with open_bus("dxl2", url, servos=ids) as bus:
+        h = bus.health()[2]
+        assert not h.reachable and not h.ok and "COMM_RX_TIMEOUT" in h.problem
+        assert bus.read_si("present_temperature", [1]) == {1: bus.health([1])[1].temperature_c}
