@@ -39,6 +39,7 @@ from armctl.config_types import (
     JogConfig,
     JointConfig,
     JointGeometry,
+    KeepOut,
     SafetyConfig,
     ServoConfig,
     ShadowConfig,
@@ -70,6 +71,9 @@ PROTOCOLS = FAMILY_NAMES  # bus.protocol: one of armctl.protocol.families
 ON_EXIT = ("hold", "release", "park_then_release")
 JOG_FRAMES = ("base", "arm", "tool")
 SHADOW_MODES = ("secondary-id", "mirrored")
+# An arm whose links add up to less / more than this (m) is written in the wrong length unit
+MIN_ARM_SIZE = 0.01
+MAX_ARM_SIZE = 10.0
 
 # The bundled configs live in configs/ at the repository root; armctl/data/configs is a
 # symlink to it, so they are package data in a wheel and found in an editable checkout.
@@ -259,6 +263,7 @@ class _Builder:
                           name=raw.arm.name)
         except ValueError as exc:
             raise self.fail("joints", str(exc)) from None
+        self._check_size(chain)
         safety = self._safety(raw.safety)
         joints = self._soft_limits(joints, moving_raw, safety.soft_margin)
         poses = self._poses(raw.poses, joints)
@@ -270,6 +275,25 @@ class _Builder:
             bus=bus, gripper=gripper, poses=FrozenDict(poses), safety=safety, jog=jog,
             geometry=tuple(geometry), lerobot_motors=FrozenDict(lerobot_motors),
         )
+
+    def _check_size(self, chain: Chain) -> None:
+        """Refuse an arm whose size says its lengths are in the wrong unit: links adding up
+        to less than MIN_ARM_SIZE or more than MAX_ARM_SIZE (m)."""
+        size = chain.reach()  # the sum of the link lengths: cheap, and the reach's bound
+        unit = self.units.length
+        if MIN_ARM_SIZE <= size <= MAX_ARM_SIZE:
+            return
+        if size < MIN_ARM_SIZE:
+            guess = ("metres" if unit == "mm" else "millimetres"
+                     if unit == "m" else "another unit")
+            hint = (f"are the lengths written in {guess}? [arm].units says length = "
+                    f"\"{unit}\"")
+            raise self.fail("arm.units.length", f"the arm's links add up to {size * 1e3:.3g} mm, "
+                            f"less than {MIN_ARM_SIZE * 1e2:g} cm: {hint}")
+        hint = (f"are the lengths written in millimetres? [arm].units says length = "
+                f"\"{unit}\"" if unit == "m" else "check the lengths and [arm].units")
+        raise self.fail("arm.units.length", f"the arm's links add up to {size:.4g} m, more than "
+                        f"{MAX_ARM_SIZE:g} m: {hint}")
 
     # -- small pieces
     def _choice(self, key: str, value: str, allowed: Sequence[str], what: str) -> str:
@@ -591,6 +615,20 @@ class _Builder:
             workspace = (tuple(v * self.to_metres for v in lo),
                          tuple(v * self.to_metres for v in hi))
 
+        table_z = None if s.table_z is None else s.table_z * self.to_metres
+        keepout = None
+        if s.base_keepout is not None:
+            k = s.base_keepout
+            if not k.radius > 0:
+                raise self.fail("safety.base_keepout.radius", f"must be > 0, got "
+                                f"{_fmt(k.radius, lng)}")
+            top = k.top * self.to_metres
+            if table_z is not None and not top > table_z:
+                raise self.fail("safety.base_keepout.top", f"({_fmt(k.top, lng)}) must be above "
+                                f"table_z ({_fmt(s.table_z, lng)})")
+            keepout = KeepOut((k.center[0] * self.to_metres, k.center[1] * self.to_metres),
+                              k.radius * self.to_metres, top)
+
         def opt(value: float | None, scale: float, default: float) -> float:
             return default if value is None else value * scale
 
@@ -600,7 +638,7 @@ class _Builder:
             max_tool_speed=opt(s.max_tool_speed, self.to_metres, d.max_tool_speed),
             max_step_per_tick=opt(s.max_step_per_tick, self.to_radians, d.max_step_per_tick),
             workspace=workspace,
-            table_z=None if s.table_z is None else s.table_z * self.to_metres,
+            table_z=table_z, base_keepout=keepout,
             following_error=opt(s.following_error, self.to_radians, d.following_error),
             command_timeout=s.command_timeout, control_rate_hz=s.control_rate_hz,
             warn_temperature_c=s.warn_temperature_c, max_temperature_c=s.max_temperature_c,

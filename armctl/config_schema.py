@@ -114,6 +114,14 @@ class WorkspaceRaw(_Model):
     max: Vec3
 
 
+class KeepOutRaw(_Model):
+    """A vertical cylinder around the arm's own base (length unit, base frame)."""
+
+    radius: float
+    top: float  # height of its top; it reaches down to the table
+    center: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
+
+
 # A field left as None takes its default from the SI config type (config_types), the one
 # place defaults are stated; values given in the file's units are converted in config.py.
 class SafetyRaw(_Model):
@@ -123,7 +131,8 @@ class SafetyRaw(_Model):
     max_tool_speed: float | None = None  # length unit / s; default 0.25 m/s
     max_step_per_tick: float | None = None  # angle unit; default radians(5)
     workspace: WorkspaceRaw | None = None
-    table_z: float | None = None
+    table_z: float | None = None  # length unit, base frame
+    base_keepout: KeepOutRaw | None = None
     following_error: float | None = None  # angle unit; default radians(20)
     command_timeout: float | None = None  # s
     control_rate_hz: float | None = None  # Hz
@@ -169,7 +178,7 @@ def all_key_names() -> set[str]:
     """Every key the schema knows (for "did you mean" hints on unknown keys)."""
     names: set[str] = set()
     for model in (UnitsRaw, ArmRaw, PoseRaw, KinematicsRaw, LimitsRaw, DHRaw, ShadowRaw, ServoRaw,
-                  JointRaw, BusRaw, GripperRaw, WorkspaceRaw, SafetyRaw, JogRaw, LeRobotRaw,
-                  ConfigRaw):
+                  JointRaw, BusRaw, GripperRaw, WorkspaceRaw, KeepOutRaw, SafetyRaw, JogRaw,
+                  LeRobotRaw, ConfigRaw):
         names.update(model.model_fields)
     return names

@@ -156,6 +156,16 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
+class KeepOut:
+    """A vertical cylinder around the arm's own base that the TCP may not enter (SI, base
+    frame): axis through ``center`` (x, y), ``radius``, from the table up to height ``top``."""
+
+    center: tuple[float, float]
+    radius: float
+    top: float
+
+
+@dataclass(frozen=True)
 class SafetyConfig:
     """Safety rules (SI). See docs/config.md for what each one guards against."""
 
@@ -165,7 +175,8 @@ class SafetyConfig:
     max_tool_speed: float = 0.25
     max_step_per_tick: float = math.radians(5.0)
     workspace: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
-    table_z: float | None = None
+    table_z: float | None = None  # the table plane (base frame): the TCP stays above it
+    base_keepout: KeepOut | None = None
     following_error: float = math.radians(20.0)
     command_timeout: float = 0.15
     control_rate_hz: float = 50.0

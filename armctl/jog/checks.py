@@ -2,7 +2,9 @@
 
 :class:`Guard` judges one candidate step ``q_old → q_new`` (rad / m; TCP positions in the base
 frame, m). Each check only refuses a step that makes things *worse* — further past a soft
-limit, further out of the workspace, closer to a singularity — so motion away is always allowed.
+limit, further out of the workspace (box, table, base keep-out), closer to a singularity — so
+motion away is always allowed. Soft limits and workspace are the Arm's own rule set
+(:class:`armctl.motion.safety.LimitPolicy`) in its "may only move away" mode.
 Besides refusals it returns how much to slow down (``need`` > 1: scale the increment by
 1 / need): near a soft limit, approaching a singularity, and the joint rate limits.
 """
@@ -16,6 +18,7 @@ import numpy as np
 
 from armctl.jog.params import JogParams
 from armctl.kinematics.chain import Chain
+from armctl.motion.safety import LimitPolicy, SoftLimits, Workspace
 
 LIMIT_SLOW_ZONE = math.radians(8)  # slow down when a joint moving toward a soft limit is this close
 LIMIT_SLOW_FLOOR = 0.2  # ... down to this fraction of the set speed
@@ -53,6 +56,9 @@ class Guard:
         self.p = params
         self.lo = params.soft_limits[:, 0]
         self.hi = params.soft_limits[:, 1]
+        self.policy = LimitPolicy(SoftLimits(params.joint_names, self.lo, self.hi,
+                                             chain.joint_types),
+                                  Workspace.from_safety(params.safety))
         self._L = max(0.5 * float(chain.reach()), 0.05)  # m, scales angular Jacobian rows
         self._cache: tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray]] | None = None
 
@@ -90,29 +96,16 @@ class Guard:
 
     def limit_crossing(self, q_old: np.ndarray, q_new: np.ndarray) -> int | None:
         """The first joint that ``q_new`` puts past a soft limit further than ``q_old`` was."""
-        out_new = np.maximum(self.lo - q_new, 0.0) + np.maximum(q_new - self.hi, 0.0)
-        out_old = np.maximum(self.lo - q_old, 0.0) + np.maximum(q_old - self.hi, 0.0)
-        bad = np.nonzero((out_new > 1e-9) & (out_new > out_old + 1e-12))[0]
-        return int(bad[0]) if bad.size else None
+        return self.policy.joint_violation(q_new, start=q_old)
 
     def clip_goal(self, q_old: np.ndarray, q: np.ndarray) -> np.ndarray:
         """``q`` clipped so no joint is further outside its soft limits than in ``q_old``."""
-        out_old = np.maximum(self.lo - q_old, 0.0) + np.maximum(q_old - self.hi, 0.0)
-        return np.clip(q, self.lo - out_old, self.hi + out_old)
+        return self.policy.clamp(q, start=q_old)[0]
 
     def workspace_violation(self, p_old: np.ndarray, p_new: np.ndarray) -> str:
-        """Words when ``p_new`` leaves the workspace box or goes below the table (further out)."""
-        table_z, box = self.p.safety.table_z, self.p.safety.workspace
-        if table_z is not None and p_new[2] < table_z and p_new[2] < p_old[2]:
-            return f"tool at the table plane (z {table_z * 1000:.0f} mm)"
-        if box is not None:
-            lo, hi = np.asarray(box[0], dtype=float), np.asarray(box[1], dtype=float)
-            out_new = np.maximum(lo - p_new, 0) + np.maximum(p_new - hi, 0)
-            out_old = np.maximum(lo - p_old, 0) + np.maximum(p_old - hi, 0)
-            worse = np.nonzero((out_new > 0) & (out_new > out_old + 1e-12))[0]
-            if worse.size:
-                return f"tool at the workspace box ({'xyz'[int(worse[0])]} bound)"
-        return ""
+        """Words when ``p_new`` leaves the workspace box, goes below the table or into the base
+        keep-out (further than ``p_old`` was); "" when allowed."""
+        return self.policy.tool_violation(p_new, start=p_old) or ""
 
     def singularity(self, q_old: np.ndarray, q_new: np.ndarray, dq: np.ndarray) -> Check:
         """Halt or slow a step that heads into a singularity (condition number rising, and a

@@ -612,10 +612,12 @@ class JogController:
 
     def _make_snapshot(self, now: float) -> JogSnapshot:
         i = self.step_index
+        pose = self._fk_base(self.q_present)
+        table_z = self.p.safety.table_z
         return JogSnapshot(
             t=now, label=self.target.label, joint_names=self.p.joint_names,
             soft_limits=self.p.soft_limits, q=self.q_present.copy(), q_goal=self.q_goal.copy(),
-            pose=self._fk_base(self.q_present), mode=self.mode, frame=self.frame, speed=self.speed,
+            pose=pose, mode=self.mode, frame=self.frame, speed=self.speed,
             continuous=self.continuous, linear_step=self.p.jog.linear_steps[i],
             angular_step=self.p.jog.angular_steps[min(i, len(self.p.jog.angular_steps) - 1)],
             selected_joint=self.selected_joint, served=self._served, stopped=self.stopped,
@@ -624,6 +626,7 @@ class JogController:
             gripper=self.gripper, health=self.health, goals_sent=self.goals_sent,
             warn_temperature_c=float(self.p.safety.warn_temperature_c),
             approach_pitch=self._approach_pitch(),
+            table_clearance=None if table_z is None else float(pose[2, 3] - table_z),
             exiting=self._exit_requested, exit_done=self.exit_done, exit_message=self.exit_message,
         )
 

@@ -53,6 +53,7 @@ class JogSnapshot:
     warn_temperature_c: float
     approach_pitch: float | None  # rad, 4/5-DOF arms: the pitch i/k jog (IK's definition)
     goals_sent: int
+    table_clearance: float | None = None  # m: the TCP's height above the table plane, if set
     exiting: bool = False
     exit_done: bool = False
     exit_message: str = ""

@@ -23,11 +23,14 @@ from armctl.kinematics.spatial import matrix_to_rpy
 POSE_RE = re.compile(r"X (-?\d+\.\d) Y (-?\d+\.\d) Z (-?\d+\.\d) mm +roll (-?\d+\.\d) "
                      r"pitch (-?\d+\.\d) yaw (-?\d+\.\d)")
 BAR_WIDTH = 21
+TABLE_NEAR_MM = 1.0  # the TCP this close to the table plane shows AT TABLE
 NEAR_FRACTION = 0.1  # a joint within this fraction of its range from a soft limit shows yellow
 
 
 def pose_line(T: np.ndarray) -> str:
-    """The one-line TCP pose: ``X <mm> Y <mm> Z <mm> mm  roll <deg> pitch <deg> yaw <deg> deg``."""
+    """The one-line TCP pose: ``X <mm> Y <mm> Z <mm> mm  roll <deg> pitch <deg> yaw <deg> deg``
+    (a contract for scripts: roll-pitch-yaw about the fixed axes; the approach pitch is shown
+    apart, labelled "approach pitch")."""
     x, y, z = (_r1(v * 1000.0) for v in T[:3, 3])
     r, p, w = (_r1(_wrap_deg(math.degrees(v))) for v in matrix_to_rpy(T[:3, :3]))
     return f"X {x} Y {y} Z {z} mm  roll {r} pitch {p} yaw {w} deg"
@@ -101,9 +104,14 @@ def settings_line(s: JogSnapshot) -> str:
 
 
 def pose_text(s: JogSnapshot) -> str:
+    """The pose line (roll pitch yaw are the rpy angles), the approach pitch on arms jogged by
+    it, and the floor: the TCP's height above the table plane (``AT TABLE`` on it)."""
     line = f" POSE base  {pose_line(s.pose)}"
     if s.approach_pitch is not None:  # what i/k change on a 4/5-DOF arm
         line += f"   approach pitch {_r1(math.degrees(s.approach_pitch))}°"
+    if s.table_clearance is not None:
+        mm = s.table_clearance * 1000.0
+        line += "   AT TABLE" if mm < TABLE_NEAR_MM else f"   table {_r1(mm)} mm below"
     return line
 
 

@@ -30,6 +30,7 @@ from armctl.motion.safety import (
     FollowingErrorMonitor,
     GoalFilter,
     HealthMonitor,
+    LimitPolicy,
     RateLimiter,
     SoftLimits,
     StepLimiter,
@@ -100,10 +101,8 @@ class Executor:
         self.health = HealthMonitor(s.warn_temperature_c, s.max_temperature_c,
                                     getattr(s, "min_voltage_v", None),
                                     getattr(s, "max_voltage_v", None))
-        box = getattr(s, "workspace", None)
-        self.workspace = Workspace(
-            (np.asarray(box[0], float), np.asarray(box[1], float)) if box is not None else None,
-            getattr(s, "table_z", None))
+        self.workspace = Workspace.from_safety(s)
+        self.policy = LimitPolicy(self.soft, self.workspace)  # the one rule set (jog's too)
         self.types = types
         self.names = names
         self.max_failures = int(getattr(s, "max_consecutive_failures", 3))
@@ -180,8 +179,9 @@ class Executor:
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
             refused = None
             if self.workspace.active:
-                why = self.workspace.violation(self.fk(goal)[:3, 3])
-                if why and not self.workspace.violation(self.fk(prev)[:3, 3]):
+                # "may only move away": no goal takes the tool further out than it was
+                why = self.policy.tool_violation(self.fk(goal)[:3, 3], self.fk(prev)[:3, 3])
+                if why:
                     # Keep the last good goal; decelerating there is the rate limiter's job
                     # next tick, but a workspace boundary is a wall: stop on it.
                     refused = why

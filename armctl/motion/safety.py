@@ -10,9 +10,14 @@ executor (``armctl.motion.executor``) applies them in this order on every contro
    (rad or m) from the previous goal, whatever happened above.
 4. :class:`SoftLimits` again, so the number written is always inside the soft limits.
 
-Plus checks that stop motion: :class:`Workspace` (tool box and table plane),
-:class:`FollowingErrorMonitor` (a joint not following its goal: stall or collision) and
-:class:`HealthMonitor` (temperature and voltage thresholds). Units: SI (rad, m, s).
+Plus checks that stop motion: :class:`Workspace` (tool box, table plane and the keep-out around
+the arm's own base), :class:`FollowingErrorMonitor` (a joint not following its goal: stall or
+collision) and :class:`HealthMonitor` (temperature and voltage thresholds). Units: SI (rad, m, s).
+
+**One limit policy** (:class:`LimitPolicy`) serves the Arm and the jog alike: the soft limits and
+the workspace, judged either *strictly* (no start given: a target, a planned path) or *from a
+start* ("may only move away from the limit": a goal that starts outside a limit may move back or
+stay, never further out; a goal inside may not cross).
 """
 
 from __future__ import annotations
@@ -20,10 +25,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from armctl.errors import JointLimitError, SafetyError, ServoFaultError
+
+if TYPE_CHECKING:
+    from armctl.config_types import KeepOut
 
 
 @dataclass(frozen=True)
@@ -62,6 +71,28 @@ class SoftLimits:
         """``q`` clamped into the limits, and one :class:`Clamp` per joint that moved."""
         q = np.asarray(q, dtype=float)
         out = np.clip(q, self.lower, self.upper)
+        clamps = [Clamp(self.names[i], "soft_limit", float(q[i]), float(out[i]))
+                  for i in np.flatnonzero(out != q)]
+        return out, clamps
+
+    def excess(self, q: np.ndarray) -> np.ndarray:
+        """How far (rad / m, >= 0) each joint of ``q`` is outside its soft limits."""
+        q = np.asarray(q, dtype=float)
+        return np.maximum(self.lower - q, 0.0) + np.maximum(q - self.upper, 0.0)
+
+    def worse(self, q: np.ndarray, start: np.ndarray) -> int | None:
+        """"May only move away" mode: the first joint that ``q`` puts further outside its soft
+        limits than ``start`` was (by more than 1e-9), else None."""
+        out_new, out_old = self.excess(q), self.excess(start)
+        bad = np.flatnonzero((out_new > 1e-9) & (out_new > out_old + 1e-12))
+        return int(bad[0]) if bad.size else None
+
+    def clamp_from(self, q: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, list[Clamp]]:
+        """"May only move away" clamp: ``q`` inside the soft limits, except that a joint which
+        starts outside them may stay where it is or move back inward (never jump to the limit)."""
+        q = np.asarray(q, dtype=float)
+        start = np.asarray(start, dtype=float)
+        out = np.clip(q, np.minimum(self.lower, start), np.maximum(self.upper, start))
         clamps = [Clamp(self.names[i], "soft_limit", float(q[i]), float(out[i]))
                   for i in np.flatnonzero(out != q)]
         return out, clamps
@@ -174,28 +205,70 @@ class RateLimiter:
 
 @dataclass
 class Workspace:
-    """Where the tool may go: an axis-aligned box in the base frame and a table plane (m).
+    """Where the tool may go (base frame, m): an axis-aligned ``box`` ``(min_xyz, max_xyz)``,
+    the table plane ``table_z`` (the tool stays above it) and ``keepout``, a vertical cylinder
+    around the arm's own base (:class:`armctl.config_types.KeepOut`); each may be None.
 
-    ``box`` is ``(min_xyz, max_xyz)`` or None; ``table_z`` is the height of the table
-    (the tool must stay above it) or None.
+    :meth:`violation` judges one point strictly, or with ``start`` in "may only move away"
+    mode; both measure each rule's *excess* (how far the point is past it) the same way.
     """
 
     box: tuple[np.ndarray, np.ndarray] | None = None
     table_z: float | None = None
+    keepout: KeepOut | None = None
 
-    def violation(self, p: np.ndarray) -> str | None:
-        """Why the tool position ``p`` (m, base frame) is not allowed, or None if it is."""
+    @classmethod
+    def from_safety(cls, safety: Any) -> Workspace:
+        """The workspace of a config's ``[safety]`` (:class:`~armctl.config_types.SafetyConfig`)."""
+        box = getattr(safety, "workspace", None)
+        return cls((np.asarray(box[0], float), np.asarray(box[1], float)) if box is not None
+                   else None, getattr(safety, "table_z", None),
+                   getattr(safety, "base_keepout", None))
+
+    def excess(self, p: np.ndarray) -> np.ndarray:
+        """How far (m, >= 0) ``p`` is past each rule: [table, x/y/z below the box, x/y/z above
+        it, into the base keep-out]."""
         p = np.asarray(p, dtype=float)
-        if self.table_z is not None and p[2] < self.table_z - 1e-9:
-            return (f"tool at z = {p[2] * 1000:.1f} mm is below the table plane "
-                    f"z = {self.table_z * 1000:.1f} mm")
+        out = np.zeros(8)
+        if self.table_z is not None:
+            out[0] = max(self.table_z - p[2], 0.0)
         if self.box is not None:
             lo, hi = (np.asarray(b, dtype=float) for b in self.box)
-            for k, axis in enumerate("xyz"):
-                if p[k] < lo[k] - 1e-9 or p[k] > hi[k] + 1e-9:
-                    return (f"tool {axis} = {p[k] * 1000:.1f} mm is outside the workspace box "
-                            f"[{lo[k] * 1000:.1f}, {hi[k] * 1000:.1f}] mm")
-        return None
+            out[1:4] = np.maximum(lo - p, 0.0)
+            out[4:7] = np.maximum(p - hi, 0.0)
+        k = self.keepout
+        if k is not None:
+            r = math.hypot(p[0] - k.center[0], p[1] - k.center[1])
+            out[7] = max(min(k.radius - r, k.top - p[2]), 0.0)
+        return out
+
+    def violation(self, p: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """Why the tool position ``p`` (m, base frame) is not allowed, or None if it is.
+
+        Strict without ``start``; with ``start`` (where the tool is now) only a rule that ``p``
+        breaks further than ``start`` does counts, so moving back in is always allowed.
+        """
+        over = self.excess(p)
+        if start is None:
+            bad = np.flatnonzero(over > 1e-9)
+        else:
+            bad = np.flatnonzero((over > 1e-9) & (over > self.excess(start) + 1e-12))
+        return None if not bad.size else self._words(int(bad[0]), np.asarray(p, dtype=float))
+
+    def _words(self, rule: int, p: np.ndarray) -> str:
+        if rule == 0:
+            return (f"tool at z = {p[2] * 1000:.1f} mm is below the table plane "
+                    f"z = {self.table_z * 1000:.1f} mm")
+        if rule == 7:
+            k = self.keepout
+            r = math.hypot(p[0] - k.center[0], p[1] - k.center[1])
+            return (f"tool {r * 1000:.1f} mm from the base axis at z = {p[2] * 1000:.1f} mm is "
+                    f"inside the keep-out around the base (radius {k.radius * 1000:.1f} mm, up "
+                    f"to z = {k.top * 1000:.1f} mm)")
+        k = (rule - 1) % 3
+        lo, hi = (np.asarray(b, dtype=float) for b in self.box)
+        return (f"tool {'xyz'[k]} = {p[k] * 1000:.1f} mm is outside the workspace box "
+                f"({'xyz'[k]} bound [{lo[k] * 1000:.1f}, {hi[k] * 1000:.1f}] mm)")
 
     def check_points(self, points: np.ndarray, what: str = "path") -> None:
         """Raise SafetyError at the first point outside (index and position in the message)."""
@@ -207,7 +280,37 @@ class Workspace:
 
     @property
     def active(self) -> bool:
-        return self.box is not None or self.table_z is not None
+        return self.box is not None or self.table_z is not None or self.keepout is not None
+
+
+@dataclass
+class LimitPolicy:
+    """The one rule set for joint soft limits and the tool's workspace, in two modes.
+
+    * strict (``start=None``): nothing outside (targets, planned paths; the Arm's checks);
+    * "may only move away from the limit" (``start`` = where the goal is now): no joint and no
+      tool position further outside than it starts; back in is always allowed (the jog's
+      guard, the Arm's per-tick filter).
+    """
+
+    soft: SoftLimits
+    workspace: Workspace
+
+    def joint_violation(self, q: np.ndarray, start: np.ndarray | None = None) -> int | None:
+        """The first joint of ``q`` that breaks the soft limits (see the modes), else None."""
+        if start is None:
+            bad = self.soft.violations(q)
+            return bad[0] if bad else None
+        return self.soft.worse(q, start)
+
+    def clamp(self, q: np.ndarray, start: np.ndarray | None = None
+              ) -> tuple[np.ndarray, list[Clamp]]:
+        """``q`` brought within the soft limits (see the modes), with the clamps reported."""
+        return self.soft.clamp(q) if start is None else self.soft.clamp_from(q, start)
+
+    def tool_violation(self, p: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """Why the tool at ``p`` (m, base frame) breaks the workspace (see the modes)."""
+        return self.workspace.violation(p, start)
 
 
 @dataclass
@@ -321,13 +424,8 @@ class GoalFilter:
             q, c_soft = self.soft.clamp(q)
         else:
             # Recovery: a joint that starts outside its soft limits may only move inward,
-            # never jump to the limit; so the last clamp's range includes where it is.
-            lo = np.minimum(self.soft.lower, prev)
-            hi = np.maximum(self.soft.upper, prev)
-            out = np.clip(q, lo, hi)
-            c_soft = [Clamp(self.soft.names[i], "soft_limit", float(q[i]), float(out[i]))
-                      for i in np.flatnonzero(out != q)]
-            q = out
+            # never jump to the limit ("may only move away" mode of the one policy).
+            q, c_soft = self.soft.clamp_from(q, prev)
         clamps += c_soft
         # Keep the limiter's state equal to what is really commanded.
         if prev is not None:

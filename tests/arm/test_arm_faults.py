@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import threading
 
@@ -252,8 +253,7 @@ def test_started_outside_soft_limits_moves_back_inward_only(tmp_path, monkeypatc
 def test_stream_goal_stops_at_the_table_plane(open_sim, tmp_path):
     from armctl.config import load_config
 
-    text = load_config("so101").path.read_text().replace(
-        "[safety]\n", "[safety]\ntable_z = 0.06\n")
+    text = re.sub(r"(?m)^table_z = \S+", "table_z = 0.06", load_config("so101").path.read_text())
     path = tmp_path / "so101_table.toml"
     path.write_text(text)
     arm, _ = open_sim(str(path))

@@ -177,11 +177,19 @@ def test_stop_holds(open_sim):
     np.testing.assert_allclose(last_goal, q, atol=2e-3)  # the final packet: goal = present
 
 
+def _with_table(text: str, z: str) -> str:
+    """A config's text with its table plane at ``z`` (file units)."""
+    import re
+
+    out, n = re.subn(r"(?m)^table_z = \S+", f"table_z = {z}", text)
+    assert n == 1
+    return out
+
+
 def test_workspace_refuses_before_moving(open_sim, tmp_path):
     from armctl.config import load_config
 
-    text = load_config("so101").path.read_text().replace(
-        "[safety]\n", "[safety]\ntable_z = 0.05\n")
+    text = _with_table(load_config("so101").path.read_text(), "0.05")
     cfg_path = tmp_path / "so101_table.toml"
     cfg_path.write_text(text)
     arm, tap = open_sim(str(cfg_path))
@@ -195,7 +203,9 @@ def test_workspace_refuses_before_moving(open_sim, tmp_path):
 def test_joint_moves_respect_the_tool_speed_limit_too(open_sim, name):
     arm, tap = open_sim(name)
     n0 = len(tap.goal_joints(arm))
-    q = np.clip(arm.joints() + 0.8, arm.soft_lower, arm.soft_upper)
+    delta = np.full(arm.dof, 0.8)
+    delta[2] = -0.8  # elbow the other way: all +0.8 takes the wx250s tool below its table
+    q = np.clip(arm.joints() + delta, arm.soft_lower, arm.soft_upper)
     arm.move_joints(q, speed=1.0)
     goals = tap.goal_joints(arm)[n0:]
     pts = np.array([arm.fk(g)[:3, 3] for g in goals])

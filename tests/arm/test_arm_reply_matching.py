@@ -16,7 +16,7 @@ def test_stop_never_holds_a_joint_at_another_joints_position(open_sim, config):
     # The elbow servo (3) answers one sync read with the wrist's id (4): before the fix the
     # wrist took the elbow's position as its own and stop() commanded it there at once.
     arm, tap = open_sim(config)
-    arm.move_joints(_home(arm, [0.3, 0.2, -0.6, 0.5, 0]), speed=1.0)
+    arm.move_joints(_home(arm, [0.3, -0.2, -0.6, 0.5, 0]), speed=1.0)  # above the table
     arm.sim.bus.servo(3).faults.wrong_id(4, "sync_read", count=1)
     arm.stop()
     np.testing.assert_allclose(tap.goal_joints(arm)[-1], arm.joints(), atol=2e-3)
@@ -29,7 +29,7 @@ def test_id_clash_mid_move_is_a_fault_and_stop_does_not_jump(open_sim, config, l
     knob = []
     _at_tick(arm, 6, lambda: knob.append(arm.sim.bus.servo(liar).faults.wrong_id(victim)))
     with pytest.raises(IdClashError) as err:
-        arm.move_joints(_home(arm, [0.4, 0.2, -0.5, 0.6, 0]), speed=1.0)
+        arm.move_joints(_home(arm, [0.4, -0.2, -0.5, 0.6, 0]), speed=1.0)
     assert err.value.ids == [victim]
     arm.stop()  # the clash still on: the hold cannot read, and must not write a guess
     arm.sim.bus.servo(liar).faults.clear()

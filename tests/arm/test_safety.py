@@ -145,3 +145,44 @@ def test_health_thresholds():
     assert e.value.servo_id == 3 and e.value.flags == ["over_temperature"]
     with pytest.raises(ServoFaultError, match=r"5\.5 V"):
         hm.check(2, "lift", voltage_v=5.5)
+
+
+def test_one_limit_policy_strict_and_may_only_move_away():
+    from armctl.config_types import KeepOut
+    from armctl.motion.safety import LimitPolicy
+
+    soft = SoftLimits(NAMES, [-1.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+    ws = Workspace(table_z=0.0, keepout=KeepOut((0.0, 0.0), 0.05, 0.06))
+    policy = LimitPolicy(soft, ws)
+    out = np.array([0.0, 1.2, 0.0])
+    assert policy.joint_violation(out) == 1  # strict: outside is outside
+    assert policy.joint_violation(np.array([0.0, 1.1, 0.0]), start=out) is None  # back in
+    assert policy.joint_violation(np.array([0.0, 1.3, 0.0]), start=out) == 1  # further out
+    assert policy.clamp(np.array([0.0, 1.5, 0.0]), start=out)[0][1] == pytest.approx(1.2)
+    assert policy.clamp(np.array([0.0, 1.5, 0.0]))[0][1] == pytest.approx(1.0)
+    below, lower, higher = ([0.2, 0.0, z] for z in (-0.01, -0.02, -0.005))
+    assert "below the table" in policy.tool_violation(below)
+    assert policy.tool_violation(higher, start=below) is None
+    assert "below the table" in policy.tool_violation(lower, start=below)
+    inside, deeper = [0.03, 0.0, 0.03], [0.01, 0.0, 0.03]
+    assert "keep-out around the base" in policy.tool_violation(inside)
+    assert policy.tool_violation(inside, start=deeper) is None  # on the way out
+    assert "keep-out" in policy.tool_violation(deeper, start=inside)
+
+
+def test_the_jog_guard_and_the_arm_judge_with_the_same_policy(open_sim):
+    from armctl.jog.checks import Guard
+    from armctl.jog.params import JogParams
+
+    arm, _tap = open_sim("so101")
+    guard = Guard(arm.chain, JogParams.from_config(arm.cfg))
+    arm_policy = arm.executor.policy
+    rng = np.random.default_rng(3)
+    lo, hi = arm.chain.limits[:, 0], arm.chain.limits[:, 1]
+    for _ in range(300):
+        q0 = lo + (hi - lo) * rng.random(arm.dof)
+        q1 = q0 + rng.normal(0.0, 0.2, arm.dof)
+        assert guard.limit_crossing(q0, q1) == arm_policy.joint_violation(q1, start=q0)
+        np.testing.assert_array_equal(guard.clip_goal(q0, q1), arm_policy.clamp(q1, q0)[0])
+        p0, p1 = (arm.fk(q)[:3, 3] for q in (q0, q1))
+        assert guard.workspace_violation(p0, p1) == (arm_policy.tool_violation(p1, p0) or "")
