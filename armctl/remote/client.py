@@ -1,0 +1,554 @@
+"""The client side: an object with the Arm's API that drives a served arm.
+
+    arm = armctl.Arm.remote("tcp/127.0.0.1:7447", arm="so101")
+    with arm:
+        arm.move_to([0.20, 0.0, 0.12], pitch=1.2)   # same arguments, results, errors
+
+Every call is one Zenoh query with a bounded timeout: a server that is gone raises
+:class:`~armctl.remote.errors.LinkLostError` within ``timeout`` s, never a hang. Moves run
+on the server; ``wait=True`` waits for them in bounded slices, ``wait=False`` returns a
+:class:`RemoteMoveHandle`. While it is open the client says it is alive a few times per
+watchdog time, so the server holds the arm when this program stops or the link breaks.
+Kinematics (``fk``, ``solve``, ``chain``) run locally on the arm's own config.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from armctl.errors import ConfigError, UnreachableError
+from armctl.remote import codec, keys
+from armctl.remote.errors import LinkLostError, RemoteError
+from armctl.remote.link import open_session, split_endpoint
+from armctl.remote.server import PROTOCOL_VERSION, WAIT_SLICE
+from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT
+
+DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
+
+
+@dataclass
+class ServedState:
+    """The state a server publishes at its loop rate (SI; pose 4x4 in the world frame).
+
+    ``driver``: id of the client that drives the arm (None: nobody); ``held``: why the
+    watchdog last held the arm, if it did since the last client took over; ``notes``
+    and ``stream_errors``: by client id, why a streaming target was not taken or what
+    stopped a stream."""
+
+    name: str
+    seq: int
+    time: float
+    stamp: float
+    joints: np.ndarray
+    goal: np.ndarray | None
+    pose: np.ndarray
+    torque: bool
+    moving: bool
+    streaming: bool
+    driver: str | None
+    watchdog_s: float
+    held: str | None
+    rate_hz: float
+    gripper: float | None = None
+    temperatures: dict[str, float] = field(default_factory=dict)
+    loads: dict[str, float] = field(default_factory=dict)
+    voltages: dict[str, float] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
+    stream_errors: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_message(cls, m: dict[str, Any]) -> ServedState:
+        names = set(cls.__dataclass_fields__)
+        kw = {k: v for k, v in m.items() if k in names}
+        kw["joints"] = np.asarray(m["joints"], dtype=float)
+        kw["goal"] = None if m.get("goal") is None else np.asarray(m["goal"], dtype=float)
+        kw["pose"] = np.asarray(m["pose"], dtype=float)
+        return cls(**kw)
+
+
+def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
+    eps = [e.strip() for e in endpoint.split(",")] if isinstance(endpoint, str) \
+        else [str(e) for e in endpoint]
+    eps = [e for e in eps if e]
+    if not eps:
+        raise ConfigError("give the endpoint of a served arm, e.g. tcp/127.0.0.1:7447")
+    for e in eps:
+        split_endpoint(e)
+    return eps
+
+
+def _get(session: Any, key: str, payload: bytes, timeout: float) -> list[Any]:
+    return [codec.loads(r.ok.payload.to_bytes()) for r in
+            session.get(key, payload=payload, timeout=timeout) if r.ok is not None]
+
+
+def _infos(session: Any, key: str, timeout: float) -> list[dict[str, Any]]:
+    out = []
+    for reply in _get(session, key, b"{}", timeout):
+        with contextlib.suppress(Exception):
+            out.append(dict(codec.unwrap(reply)))
+    return out
+
+
+def list_arms(endpoint: str | Sequence[str], *, timeout: float = DEFAULT_TIMEOUT,
+              zenoh_config: Any = None, session: Any = None) -> list[dict[str, Any]]:
+    """The arms served at ``endpoint`` (one or more, comma-separated or a list): one
+    ``info`` dict each (name, config, names, rate_hz, watchdog_s, simulated, endpoint),
+    sorted by name. Waits up to ``timeout`` s for the connections to come up."""
+    own = session is None
+    if own:
+        session = open_session(connect=_endpoints(endpoint), config_file=zenoh_config)
+    try:
+        deadline = time.monotonic() + timeout
+        found: dict[str, dict[str, Any]] = {}
+        want = len(_endpoints(endpoint))
+        while True:
+            for info in _infos(session, keys.ALL_INFO, max(0.1, min(0.5, timeout))):
+                found[str(info.get("name"))] = info
+            if len(found) >= want or time.monotonic() >= deadline:
+                break
+            time.sleep(0.05)
+        return [found[k] for k in sorted(found)]
+    finally:
+        if own:
+            session.close()
+
+
+class RemoteMoveHandle:
+    """A move running on the server (like :class:`armctl.motion.handle.MoveHandle`)."""
+
+    def __init__(self, arm: RemoteArm, move_id: int) -> None:
+        self._arm = arm
+        self.move_id = move_id
+        self._done = False
+        self._cancelled = False
+        self._result: Any = None
+        self._error: BaseException | None = None
+
+    @property
+    def done(self) -> bool:
+        if not self._done:
+            self._poll(0.0)
+        return self._done
+
+    @property
+    def cancelled(self) -> bool:
+        return self._cancelled
+
+    def cancel(self) -> None:
+        """Ask the move to stop where it is (hold); does not wait."""
+        self._cancelled = True
+        self._arm._call("cancel", move=self.move_id)
+
+    def _poll(self, timeout: float) -> None:
+        reply = self._arm._call("wait", _timeout=timeout + self._arm.timeout, move=self.move_id,
+                                timeout=timeout, _raise=False)
+        if isinstance(reply, BaseException):
+            self._done, self._error = True, reply
+        elif "done" in reply:
+            self._done, self._result = True, reply["done"]
+
+    def wait(self, timeout: float | None = None) -> Any:
+        """Wait for the end (``timeout`` s, None = as long as it runs); returns the move's
+        stats (the gripper: its goal), raises its error; LinkLostError if the server goes."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        try:
+            while not self._done:
+                left = WAIT_SLICE if deadline is None else min(WAIT_SLICE,
+                                                               deadline - time.monotonic())
+                if left <= 0:
+                    raise TimeoutError(f"motion still running after {timeout} s")
+                self._poll(left)
+        except KeyboardInterrupt:  # Ctrl-C while waiting: the arm stops, as a local one does
+            with contextlib.suppress(Exception):
+                self._arm.stop()
+            raise
+        if isinstance(self._error, LinkLostError):
+            raise self._error
+        if self._error is not None:
+            raise self._error
+        return self._result
+
+    def __repr__(self) -> str:
+        return f"<RemoteMoveHandle {self.move_id} {'done' if self._done else 'running'}>"
+
+
+class RemoteArm:
+    """A served arm with the :class:`~armctl.arm.Arm` API (see module doc).
+
+    ``endpoint``: where the server listens (``tcp/127.0.0.1:7447``; several,
+    comma-separated, to see several arms); ``arm``: the served name (may be omitted when
+    exactly one arm is served there); ``timeout``: seconds any call may wait for the
+    server; ``zenoh_config``: a Zenoh config file (TLS, user/password)."""
+
+    def __init__(self, endpoint: str | Sequence[str], *, arm: str | None = None,
+                 timeout: float = DEFAULT_TIMEOUT, zenoh_config: Any = None,
+                 scout: bool = False) -> None:
+        if not timeout > 0:
+            raise ConfigError(f"timeout must be > 0 s, got {timeout}")
+        self.endpoints = _endpoints(endpoint)
+        self.timeout = float(timeout)
+        self.client_id = uuid.uuid4().hex[:12]
+        self._closed = False
+        self._latest: dict[str, Any] | None = None
+        self._latest_at = 0.0
+        self._state_event = threading.Event()
+        self._stream_seq = 0
+        self._raised_stream_error: int | None = None
+        self.warnings: list[str] = []
+        self._session = open_session(connect=self.endpoints, config_file=zenoh_config,
+                                     scout=scout)
+        try:
+            self._info = self._find(arm)
+            self.name = str(self._info["name"])
+            self._setup_config()
+            self._subscriber = self._session.declare_subscriber(keys.state(self.name),
+                                                                self._on_state)
+            zenoh = __import__("zenoh")
+            self._target_pub = self._session.declare_publisher(
+                keys.target(self.name), congestion_control=zenoh.CongestionControl.DROP,
+                express=True)
+            self._alive_pub = self._session.declare_publisher(keys.alive(self.name),
+                                                              express=True)
+        except BaseException:
+            self._session.close()
+            raise
+        self._beat_stop = threading.Event()
+        self._beat = threading.Thread(target=self._heartbeat, name="armctl-remote-alive",
+                                      daemon=True)
+        self._beat.start()
+
+    # ------------------------------------------------------------------ connecting
+    def _find(self, arm: str | None) -> dict[str, Any]:
+        where = ", ".join(self.endpoints)
+        if arm is not None:
+            keys.check_name(arm)
+        deadline = time.monotonic() + self.timeout
+        while True:
+            key = keys.info(arm) if arm is not None else keys.ALL_INFO
+            infos = _infos(self._session, key, max(0.1, min(0.5, self.timeout)))
+            if infos:
+                break
+            if time.monotonic() >= deadline:
+                what = f"arm '{arm}'" if arm else "any arm"
+                raise LinkLostError(
+                    f"no answer from {what} at {where} within {self.timeout:g} s: is `armctl "
+                    "serve` running there (same name, port and credentials)?")
+            time.sleep(0.05)
+        if arm is None and len(infos) > 1:
+            names = sorted(str(i.get("name")) for i in infos)
+            raise ConfigError(f"{len(infos)} arms are served at {where} ({', '.join(names)}): "
+                              "name one with arm=NAME")
+        info = infos[0]
+        if info.get("protocol") != PROTOCOL_VERSION:
+            raise RemoteError(f"the server speaks armctl remote protocol {info.get('protocol')}, "
+                              f"this client {PROTOCOL_VERSION}: use the same armctl version")
+        return info
+
+    def _setup_config(self) -> None:
+        from armctl.config import load_config, parse_config
+
+        info = self._info
+        text = info.get("config_text")
+        cfg = None
+        if text:
+            with contextlib.suppress(ConfigError, OSError):
+                cfg = parse_config(text, path=info.get("config_path") or "<served>")
+        if cfg is None:
+            cfg = load_config(info["config"])  # a bundled config of the same name
+        self.cfg = cfg
+        self.chain = cfg.chain
+        self.names = tuple(j.name for j in cfg.joints)
+        self.types = tuple(j.type for j in cfg.joints)
+        if list(self.names) != list(info["names"]):
+            raise RemoteError(f"the served arm's joints {info['names']} differ from its config "
+                              f"here {list(self.names)}")
+        self.soft_lower = np.array([j.soft_limits[0] for j in cfg.joints], dtype=float)
+        self.soft_upper = np.array([j.soft_limits[1] for j in cfg.joints], dtype=float)
+        self.ik_chain = self.chain.with_limits(np.stack([self.soft_lower, self.soft_upper], 1))
+        self.simulated = bool(info.get("simulated"))
+        self.port = f"{self.name}@{self.endpoints[0]}"
+        self.rate_hz = float(info["rate_hz"])
+        self.watchdog = float(info["watchdog_s"])
+        self.on_exit = "hold"  # leaving the link holds; the server runs the exit policy
+
+    def _heartbeat(self) -> None:
+        period = self.watchdog / HEARTBEATS_PER_TIMEOUT
+        beat = codec.dumps({"client": self.client_id})
+        while not self._beat_stop.wait(period):
+            with contextlib.suppress(Exception):
+                self._alive_pub.put(beat)
+
+    def _on_state(self, sample: Any) -> None:
+        with contextlib.suppress(Exception):
+            self._latest = codec.loads(sample.payload.to_bytes())
+            self._latest_at = time.monotonic()
+            self._state_event.set()
+
+    # ------------------------------------------------------------------ calls
+    def _call(self, method: str, *args: Any, _timeout: float | None = None,
+              _raise: bool = True, **kwargs: Any) -> Any:
+        if self._closed:
+            raise RemoteError("this remote arm is closed")
+        body = codec.dumps({"client": self.client_id, "args": list(args), "kwargs": kwargs})
+        timeout = self.timeout if _timeout is None else _timeout
+        replies = _get(self._session, keys.command(self.name, method), body, timeout)
+        if not replies:
+            error = LinkLostError(
+                f"arm '{self.name}' at {', '.join(self.endpoints)} did not answer `{method}` "
+                f"within {timeout:g} s: the server stopped or the link is down")
+            if _raise:
+                raise error
+            return error
+        try:
+            return codec.unwrap(replies[0])
+        except BaseException as exc:
+            if _raise:
+                raise
+            return exc
+
+    def _move(self, method: str, wait: bool, **kwargs: Any) -> Any:
+        started = self._call(method, **kwargs)
+        handle = RemoteMoveHandle(self, int(started["move"]))
+        return handle.wait() if wait else handle
+
+    def last_state(self, max_age: float | None = None) -> ServedState:
+        """The latest state the server published (waits up to ``timeout`` s for a fresh
+        one: no older than ``max_age`` s, default two watchdog times)."""
+        max_age = 2.0 * max(self.watchdog, 1.0 / self.rate_hz) if max_age is None else max_age
+        deadline = time.monotonic() + self.timeout
+        while self._latest is None or time.monotonic() - self._latest_at > max_age:
+            if time.monotonic() >= deadline:
+                raise LinkLostError(f"no state from arm '{self.name}' for {self.timeout:g} s: "
+                                    "the server stopped or the link is down")
+            self._state_event.clear()
+            self._state_event.wait(0.05)
+        return ServedState.from_message(self._latest)
+
+    def list_arms(self) -> list[dict[str, Any]]:
+        """Every arm this client's session sees (see :func:`list_arms`)."""
+        return list_arms(self.endpoints, timeout=self.timeout, session=self._session)
+
+    # ------------------------------------------------------------------ the Arm's API
+    @property
+    def dof(self) -> int:
+        return len(self.names)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def moving(self) -> bool:
+        return bool(self.last_state().moving)
+
+    @property
+    def torque_enabled(self) -> bool:
+        return bool(self.last_state().torque)
+
+    def joints(self) -> np.ndarray:
+        """Present joint values (rad, m), read on the server now."""
+        return np.asarray(self._call("joints"), dtype=float)
+
+    def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Tool pose (4x4, world frame) at joints ``q`` (computed here)."""
+        return self.chain.fk(np.asarray(q, dtype=float))
+
+    def pose(self) -> np.ndarray:
+        """Present tool pose (4x4, m, world frame)."""
+        return np.asarray(self._call("pose"), dtype=float)
+
+    def state(self) -> Any:
+        """An :class:`~armctl.arm.ArmState` read on the server now."""
+        return self._call("state")
+
+    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+        """IK within the soft limits (computed here, seeded at ``seed`` or the present
+        goal); UnreachableError if none."""
+        from armctl import solve_ik
+
+        if seed is None:
+            st = self.last_state()
+            seed = st.goal if st.goal is not None else st.joints
+        res = solve_ik(self.ik_chain, target, seed=np.clip(seed, self.soft_lower,
+                                                           self.soft_upper))
+        if not res.success:
+            raise UnreachableError(
+                f"target unreachable within the soft limits: {res.message} (closest: "
+                f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
+                " deg away)", result=res)
+        return np.asarray(res.q, dtype=float)
+
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
+                    duration: float | None = None, wait: bool = True, *,
+                    profile: str = "minjerk") -> Any:
+        """As :meth:`armctl.arm.Arm.move_joints`, on the server."""
+        return self._move("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
+                          duration=duration, profile=profile)
+
+    def go(self, name: str, speed: float | None = None, wait: bool = True) -> Any:
+        """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
+        return self._move("go", wait, name=name, speed=speed)
+
+    def home(self, speed: float | None = None, wait: bool = True) -> Any:
+        return self._move("home", wait, speed=speed)
+
+    def park(self, speed: float | None = None, wait: bool = True) -> Any:
+        return self._move("park", wait, speed=speed)
+
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
+                pitch: float | None = None, axis: Sequence[float] | None = None,
+                frame: str = "base", path: str = "joint", speed: float | None = None,
+                wait: bool = True) -> Any:
+        """As :meth:`armctl.arm.Arm.move_to`, on the server."""
+        return self._move("move_to", wait, position=np.asarray(position, dtype=float),
+                          rpy=None if rpy is None else np.asarray(rpy, dtype=float),
+                          pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
+                          frame=frame, path=path, speed=speed)
+
+    def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
+                      drpy: Sequence[float] | None = None, *, frame: str = "base",
+                      path: str = "line", speed: float | None = None,
+                      wait: bool = True) -> Any:
+        """As :meth:`armctl.arm.Arm.move_relative`, on the server."""
+        return self._move("move_relative", wait, dxyz=np.asarray(dxyz, dtype=float),
+                          drpy=None if drpy is None else np.asarray(drpy, dtype=float),
+                          frame=frame, path=path, speed=speed)
+
+    def gripper(self, fraction: float | None = None, *, width: float | None = None,
+                wait: bool = True, speed: float | None = None) -> Any:
+        """As :meth:`armctl.arm.Arm.gripper`, on the server."""
+        return self._move("gripper", wait, fraction=fraction, width=width, speed=speed)
+
+    def stop(self) -> None:
+        """Hold where the arm is, now (any client may stop an arm)."""
+        self._call("stop")
+
+    def torque(self, on: bool, *, force: bool = False) -> None:
+        """As :meth:`armctl.arm.Arm.torque`, on the server."""
+        self._call("torque", bool(on), force=bool(force))
+
+    def recover(self) -> dict[int, str]:
+        """As :meth:`armctl.arm.Arm.recover`, on the server."""
+        return {int(k): v for k, v in self._call("recover").items()}
+
+    def is_raised(self, q: np.ndarray | None = None) -> bool:
+        """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
+        park = (self.cfg.poses or {}).get("park")
+        if park is None:
+            return True
+        q = self.joints() if q is None else q
+        if np.max(np.abs(np.asarray(q) - np.asarray(park))) < math.radians(5):
+            return False
+        return bool(self.fk(q)[2, 3] > self.fk(park)[2, 3] + 0.03)
+
+    # ------------------------------------------------------------------ streaming
+    def _publish_target(self, body: dict[str, Any], speed: float) -> Any:
+        if self._closed:
+            raise RemoteError("this remote arm is closed")
+        self._stream_seq += 1
+        body.update(client=self.client_id, seq=self._stream_seq, speed=float(speed))
+        self._target_pub.put(codec.dumps(body))
+        return self._stream_result()
+
+    def _stream_result(self) -> Any:
+        from armctl.motion.executor import TickResult
+
+        st = self.last_state()
+        err = st.stream_errors.get(self.client_id)
+        if err is not None and err.get("n") != self._raised_stream_error:
+            self._raised_stream_error = err.get("n")  # each error is raised once
+            raise codec.error_from_wire(err)
+        goal = st.goal if st.goal is not None else st.joints
+        return TickResult(goal=goal, present=st.joints, clamps=[],
+                          refused=st.notes.get(self.client_id))
+
+    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0) -> Any:
+        """Send joints ``q`` as the streaming target (the latest one wins): the server
+        streams it through the Arm's safety chain every control tick while this client
+        is alive. Returns a TickResult from the latest published state (``refused``:
+        why the server did not take the target, e.g. another client drives)."""
+        wanted = np.asarray(q, dtype=float).reshape(-1)
+        if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
+            raise ConfigError(f"stream_goal: expected {self.dof} finite joint values")
+        return self._publish_target({"joints": wanted}, speed)
+
+    def stream_pose(self, position: Sequence[float], *, pitch: float | None = None,
+                    pose: np.ndarray | None = None, speed: float = 1.0) -> Any:
+        """A Cartesian streaming target: a tool ``position`` (m, world) with an optional
+        approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves it
+        within the soft limits each tick (an unreachable one keeps the last good goal)."""
+        if pose is not None:
+            return self._publish_target({"pose": np.asarray(pose, dtype=float)}, speed)
+        p = np.asarray(position, dtype=float).reshape(3)
+        return self._publish_target({"position": p, "pitch": pitch}, speed)
+
+    def follow(self, leader: Any, *, duration: float | None = None,
+               stop: threading.Event | None = None, approach_speed: float = 0.25,
+               on_status: Any = None, mapping: str = "auto") -> Any:
+        """This served arm mirrors ``leader`` (a local or remote arm, torque off), as
+        :meth:`armctl.arm.Arm.follow`; the targets stream over the link."""
+        from armctl.remote.follow import follow_remote
+
+        return follow_remote(self, leader, duration=duration, stop=stop,
+                             approach_speed=approach_speed, on_status=on_status,
+                             mapping=mapping)
+
+    # ------------------------------------------------------------------ leaving
+    def run_exit_policy(self, abort: threading.Event | None = None, *,
+                        policy: str | None = None) -> str:
+        """A client leaves a served arm holding (goal = present); the server runs the
+        arm's own exit policy when `armctl serve` stops."""
+        self.stop()
+        return f"hold (arm '{self.name}' stays served; its exit policy runs when serve stops)"
+
+    def close(self, policy: str | None = None) -> str:
+        """Stop driving (the arm holds if this client moved it), stop the heartbeat and
+        close the session. Safe to call twice; never raises for a server already gone."""
+        if self._closed:
+            return "already closed"
+        done = f"released arm '{self.name}' (it holds; the server keeps it)"
+        try:
+            self._call("release", _timeout=min(self.timeout, 1.0))
+        except LinkLostError:
+            done = f"arm '{self.name}' was already unreachable"
+        except Exception as exc:  # leaving must not fail: say what happened
+            done = f"release failed: {exc}"
+        finally:
+            self._closed = True
+            self._beat_stop.set()
+            with contextlib.suppress(Exception):
+                self._session.close()
+        return done
+
+    def __enter__(self) -> RemoteArm:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (f"<RemoteArm '{self.name}' ({self.cfg.name}) at {', '.join(self.endpoints)}"
+                f"{' (SIMULATED)' if self.simulated else ''}>")
+
+
+def connect(endpoint: str | Sequence[str], *, arm: str | None = None,
+            timeout: float = DEFAULT_TIMEOUT, zenoh_config: Any = None,
+            scout: bool = False) -> RemoteArm:
+    """A :class:`RemoteArm` for the arm served as ``arm`` at ``endpoint``."""
+    return RemoteArm(endpoint, arm=arm, timeout=timeout, zenoh_config=zenoh_config,
+                     scout=scout)
+
+
+__all__ = ["DEFAULT_TIMEOUT", "RemoteArm", "RemoteMoveHandle",
+           "ServedState", "connect", "list_arms"]

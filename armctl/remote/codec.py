@@ -1,0 +1,143 @@
+"""What crosses the wire, as JSON: values, errors, the published state.
+
+Values: numpy arrays travel as ``{"__nd__": [...]}`` and come back as float arrays;
+armctl's result dataclasses (MotionStats, ArmState, TickResult, Clamp, IKResult) as
+``{"__dc__": name, ...fields}`` and come back as the same class. Errors travel with their
+type, message and structured fields (``joint``, ``servo_id``, ``result`` ...) and are
+raised again on the client as the same armctl type (:func:`raise_error`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+from typing import Any
+
+import numpy as np
+
+from armctl import errors as arm_errors
+from armctl.remote import errors as link_errors
+from armctl.remote.errors import RemoteError
+
+# dataclass name -> module: the only classes a reply may rebuild
+_DATACLASSES = {
+    "MotionStats": "armctl.motion.executor",
+    "TickResult": "armctl.motion.executor",
+    "ArmState": "armctl.arm",
+    "Clamp": "armctl.motion.safety",
+    "IKResult": "armctl.kinematics.ik.solve",
+    "FollowStatus": "armctl.motion.teach_ops",
+}
+# builtin errors an Arm method may raise for a wrong call
+_BUILTIN_ERRORS = {e.__name__: e for e in (ValueError, TypeError, TimeoutError, KeyError)}
+
+
+def _to_wire(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return {"__nd__": obj.tolist()}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        name = type(obj).__name__
+        if name not in _DATACLASSES:
+            raise TypeError(f"cannot send a {name} over the link")
+        out = {"__dc__": name}
+        out.update({f.name: _to_wire(getattr(obj, f.name)) for f in dataclasses.fields(obj)})
+        return out
+    if isinstance(obj, dict):
+        return {str(k): _to_wire(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_to_wire(v) for v in obj]
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    raise TypeError(f"cannot send a {type(obj).__name__} over the link")
+
+
+def _from_wire(obj: Any) -> Any:
+    if isinstance(obj, list):
+        return [_from_wire(v) for v in obj]
+    if not isinstance(obj, dict):
+        return obj
+    if "__nd__" in obj:
+        return np.asarray(obj["__nd__"], dtype=float)
+    if "__dc__" in obj:
+        name = obj["__dc__"]
+        module = _DATACLASSES.get(name)
+        if module is None:
+            raise RemoteError(f"the server sent an unknown type {name!r}: are client and "
+                              "server the same armctl version?")
+        cls = getattr(importlib.import_module(module), name)
+        names = {f.name for f in dataclasses.fields(cls)}
+        kwargs = {k: _from_wire(v) for k, v in obj.items() if k in names}
+        if name == "IKResult" and "solutions" in kwargs:
+            kwargs["solutions"] = tuple(kwargs["solutions"])
+        return cls(**kwargs)
+    return {k: _from_wire(v) for k, v in obj.items()}
+
+
+def dumps(obj: Any) -> bytes:
+    """``obj`` as UTF-8 JSON bytes (arrays and armctl dataclasses tagged)."""
+    return json.dumps(_to_wire(obj), separators=(",", ":"), allow_nan=True).encode()
+
+
+def loads(data: bytes | bytearray | memoryview | None) -> Any:
+    """Inverse of :func:`dumps` (empty payload -> ``{}``)."""
+    if not data:
+        return {}
+    try:
+        return _from_wire(json.loads(bytes(data)))
+    except ValueError as exc:
+        raise RemoteError(f"unreadable message on the link: {exc}") from None
+
+
+# --------------------------------------------------------------------------- errors
+def error_to_wire(exc: BaseException) -> dict[str, Any]:
+    """Type name, message and every field of ``exc`` that can travel."""
+    fields: dict[str, Any] = {}
+    for key, value in vars(exc).items():
+        try:
+            fields[key] = _to_wire(value)
+        except TypeError:
+            continue  # a field that cannot travel stays on the server (it is in the message)
+    return {"type": type(exc).__name__, "message": str(exc), "fields": fields}
+
+
+def _error_class(name: str) -> type[BaseException] | None:
+    for module in (arm_errors, link_errors):
+        cls = getattr(module, name, None)
+        if isinstance(cls, type) and issubclass(cls, arm_errors.ArmctlError):
+            return cls
+    return _BUILTIN_ERRORS.get(name)
+
+
+def error_from_wire(data: dict[str, Any]) -> BaseException:
+    """The exception described by :func:`error_to_wire`, as its own armctl type (a
+    :class:`RemoteError` naming the type when it is not one of armctl's)."""
+    name = str(data.get("type", "Exception"))
+    message = str(data.get("message", ""))
+    cls = _error_class(name)
+    if cls is None:
+        return RemoteError(f"{name} on the server: {message}", remote_type=name)
+    exc = cls.__new__(cls)
+    Exception.__init__(exc, message)  # the message as the server wrote it, prefixes included
+    for key, value in (data.get("fields") or {}).items():
+        setattr(exc, key, _from_wire(value))
+    return exc
+
+
+def reply_ok(value: Any) -> bytes:
+    return dumps({"ok": value})
+
+
+def reply_error(exc: BaseException) -> bytes:
+    return json.dumps({"error": error_to_wire(exc)}, separators=(",", ":")).encode()
+
+
+def unwrap(reply: dict[str, Any]) -> Any:
+    """The value of a reply, or raise the error it carries."""
+    if "error" in reply:
+        raise error_from_wire(reply["error"])
+    if "ok" not in reply:
+        raise RemoteError("the server's reply has neither a value nor an error")
+    return reply["ok"]

@@ -1,0 +1,72 @@
+"""Leader-follower where the follower is a served arm: the targets stream over the link.
+
+The same steps as :func:`armctl.motion.teach_ops.follow`: a slow approach to the leader's
+pose first (a move on the server), then one target per control period, mapped joint to
+joint or through the follower's IK; the server's stream runs every target through the
+follower's own safety chain, and holds it if this loop stops (watchdog).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from armctl.errors import ConfigError, MotionRefusedError
+from armctl.motion.teach_ops import FollowStatus, joint_map
+
+
+def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
+                  stop: threading.Event | None = None, approach_speed: float = 0.25,
+                  on_status: Callable[[FollowStatus], None] | None = None,
+                  mapping: str = "auto") -> FollowStatus:
+    """``follower`` (a RemoteArm) mirrors ``leader`` (an Arm or RemoteArm opened with
+    torque off). Ends after ``duration`` s, when ``stop`` is set or on Ctrl-C; the
+    follower then holds. Returns a FollowStatus (rate in Hz, lag in rad and s)."""
+    if leader is follower:
+        raise ConfigError("an arm cannot follow itself")
+    if leader.torque_enabled:
+        raise MotionRefusedError(
+            "the leader arm has torque on: a leader is moved by hand (serve it with "
+            "`armctl serve ... --no-torque`, or open it with torque=False)")
+    mapping_fn = joint_map(leader, follower, mapping)
+    target = np.clip(mapping_fn(leader.joints()), follower.soft_lower, follower.soft_upper)
+    follower.move_joints(target, speed=approach_speed)
+    period = 1.0 / follower.rate_hz
+    report_every = max(1, round(follower.rate_hz / 5))
+    t0 = time.perf_counter()
+    next_t = t0
+    ticks = 0
+    status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
+    try:
+        while True:
+            t = time.perf_counter() - t0
+            if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
+                break
+            wanted = mapping_fn(leader.joints())
+            res = follower.stream_goal(wanted)
+            ticks += 1
+            if ticks % report_every == 0:
+                lag = float(np.max(np.abs(wanted - res.present)))
+                status = FollowStatus(t, ticks, (ticks - 1) / max(t, 1e-9), lag, 0.0, [])
+                if on_status is not None:
+                    on_status(status)
+            next_t += period
+            now = time.perf_counter()
+            if next_t < now - period:
+                next_t = now
+            time.sleep(max(0.0, next_t - now))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        with contextlib.suppress(Exception):
+            follower.stop()
+    elapsed = max(time.perf_counter() - t0, 1e-9)
+    status.ticks = ticks
+    status.rate_hz = ticks / elapsed
+    status.t = elapsed
+    return status
