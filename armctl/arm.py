@@ -199,6 +199,17 @@ class Arm:
                 raise
         return arm
 
+    @staticmethod
+    def remote(endpoint: str | Sequence[str], *, arm: str | None = None,
+               timeout: float = 2.0, zenoh_config: str | Path | None = None) -> Any:
+        """The arm served as ``arm`` by ``armctl serve`` at Zenoh ``endpoint``
+        (``"tcp/127.0.0.1:7447"``): an object with this class's API whose calls run on the
+        server; a server gone raises LinkLostError within ``timeout`` s. Needs the
+        ``[remote]`` extra; see :mod:`armctl.remote` and docs/remote.md."""
+        from armctl.remote import connect
+
+        return connect(endpoint, arm=arm, timeout=timeout, zenoh_config=zenoh_config)
+
     def __enter__(self) -> Arm:
         return self
 

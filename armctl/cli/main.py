@@ -29,6 +29,7 @@ COMMAND_MODULES: list[str] = [
     "armctl.cli.servo_cmds",  # ports, scan, servo, doctor, calibrate
     "armctl.cli.arm_cmds",  # move, home, teach, follow, run
     "armctl.cli.jog_cmd",  # jog
+    "armctl.cli.serve_cmd",  # serve, arms
     "armctl.cli.plot_cmds",  # plot, workspace, teach plot, view
 ]
 

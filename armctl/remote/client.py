@@ -14,11 +14,13 @@ Kinematics (``fk``, ``solve``, ``chain``) run locally on the arm's own config.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import math
 import threading
 import time
 import uuid
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -212,9 +214,11 @@ class RemoteArm:
             self._info = self._find(arm)
             self.name = str(self._info["name"])
             self._setup_config()
-            self._subscriber = self._session.declare_subscriber(keys.state(self.name),
-                                                                self._on_state)
             zenoh = __import__("zenoh")
+            # the latest state only (a ring of one), read by a daemon thread of ours: zenoh's
+            # own callback threads would keep a script that forgets close() from ending
+            self._subscriber = self._session.declare_subscriber(
+                keys.state(self.name), zenoh.handlers.RingChannel(1))
             self._target_pub = self._session.declare_publisher(
                 keys.target(self.name), congestion_control=zenoh.CongestionControl.DROP,
                 express=True)
@@ -227,6 +231,12 @@ class RemoteArm:
         self._beat = threading.Thread(target=self._heartbeat, name="armctl-remote-alive",
                                       daemon=True)
         self._beat.start()
+        threading.Thread(target=self._read_states, name="armctl-remote-state",
+                         daemon=True).start()
+        # a script that forgets close() still releases the arm and ends cleanly
+        ref = weakref.ref(self)
+        self._atexit = lambda: (a := ref()) is not None and a.close()
+        atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ connecting
     def _find(self, arm: str | None) -> dict[str, Any]:
@@ -234,10 +244,14 @@ class RemoteArm:
         if arm is not None:
             keys.check_name(arm)
         deadline = time.monotonic() + self.timeout
+        key = keys.info(arm) if arm is not None else keys.ALL_INFO
+        found: dict[str, dict[str, Any]] = {}
         while True:
-            key = keys.info(arm) if arm is not None else keys.ALL_INFO
-            infos = _infos(self._session, key, max(0.1, min(0.5, self.timeout)))
-            if infos:
+            for info in _infos(self._session, key, max(0.1, min(0.5, self.timeout))):
+                found[str(info.get("name"))] = info
+            # a named arm: the first answer; any arm: every endpoint's connection, or time out
+            enough = len(found) >= (1 if arm is not None else len(self.endpoints))
+            if enough or (found and time.monotonic() >= deadline):
                 break
             if time.monotonic() >= deadline:
                 what = f"arm '{arm}'" if arm else "any arm"
@@ -245,6 +259,7 @@ class RemoteArm:
                     f"no answer from {what} at {where} within {self.timeout:g} s: is `armctl "
                     "serve` running there (same name, port and credentials)?")
             time.sleep(0.05)
+        infos = [found[k] for k in sorted(found)]
         if arm is None and len(infos) > 1:
             names = sorted(str(i.get("name")) for i in infos)
             raise ConfigError(f"{len(infos)} arms are served at {where} ({', '.join(names)}): "
@@ -289,11 +304,16 @@ class RemoteArm:
             with contextlib.suppress(Exception):
                 self._alive_pub.put(beat)
 
-    def _on_state(self, sample: Any) -> None:
-        with contextlib.suppress(Exception):
-            self._latest = codec.loads(sample.payload.to_bytes())
-            self._latest_at = time.monotonic()
-            self._state_event.set()
+    def _read_states(self) -> None:
+        while not self._closed:
+            try:
+                sample = self._subscriber.recv()
+            except Exception:  # the session closed
+                return
+            with contextlib.suppress(Exception):
+                self._latest = codec.loads(sample.payload.to_bytes())
+                self._latest_at = time.monotonic()
+                self._state_event.set()
 
     # ------------------------------------------------------------------ calls
     def _call(self, method: str, *args: Any, _timeout: float | None = None,
@@ -527,6 +547,8 @@ class RemoteArm:
         finally:
             self._closed = True
             self._beat_stop.set()
+            with contextlib.suppress(Exception):
+                atexit.unregister(self._atexit)
             with contextlib.suppress(Exception):
                 self._session.close()
         return done

@@ -17,7 +17,7 @@ import logging
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,9 +40,22 @@ HEALTH_PERIOD = 0.25  # s between full state reads (temperatures, loads, voltage
 
 @dataclass
 class _Move:
-    handle: Any
+    """A move started over the link: planned in the pool (the reply does not wait for the
+    planning), then run by the Arm in the background."""
+
     client: str
+    handle: Any = None
+    error: BaseException | None = None  # the planning refused it
+    planned: threading.Event = field(default_factory=threading.Event)
     held: str | None = None  # why the watchdog cancelled it, if it did
+
+    @property
+    def done(self) -> bool:
+        return self.planned.is_set() and (self.handle is None or self.handle.done)
+
+    def cancel(self) -> None:
+        if self.handle is not None:
+            self.handle.cancel()
 
 
 class ArmServer:
@@ -179,10 +192,10 @@ class ArmServer:
             return codec.dumps(self._state_message())
 
     def _moving_gripper(self) -> bool:
-        return any(not m.handle.done for m in self._moves.values())
+        return any(not m.done for m in self._moves.values())
 
     def _hold_for_watchdog(self, client: str) -> None:
-        running = [m for m in self._moves.values() if m.client == client and not m.handle.done]
+        running = [m for m in self._moves.values() if m.client == client and not m.done]
         for m in running:
             m.held = self.lease.tripped
         if running or self._target is not None or self.arm.moving:
@@ -194,7 +207,7 @@ class ArmServer:
         log.warning("armctl serve %s: %s", self.name, self.lease.tripped)
 
     def _stream_step(self) -> None:
-        if self._target is None or self.arm.moving:
+        if self._target is None or self.arm.moving or self._moving_gripper():
             return
         client, kind, value, speed = self._target
         if self.lease.owner != client:
@@ -233,27 +246,31 @@ class ArmServer:
         return self.arm.solve(target, seed=seed)
 
     # ------------------------------------------------------------------ state
-    def _refresh(self) -> None:
+    def _refresh(self) -> np.ndarray:
+        """Read the whole state (goal, health) now; returns the joints read."""
         st = self.arm.state()
         self._cached = {
             "goal": None if st.goal is None else np.asarray(st.goal, dtype=float),
             "temperatures": st.temperatures, "loads": st.loads, "voltages": st.voltages,
             "errors": st.errors, "gripper": st.gripper}
         self._cached_at = time.monotonic()
+        return np.asarray(st.joints, dtype=float)
 
     def _state_message(self) -> dict[str, Any]:
         moving = self.arm.moving
         now = time.monotonic()
-        if (self._was_moving and not moving) or now - self._cached_at > HEALTH_PERIOD:
-            self._refresh()
-        self._was_moving = moving
         tick = self._last_tick
-        if self._ticks != self._published_ticks and tick is not None:
+        if (self._was_moving and not moving) or now - self._cached_at > HEALTH_PERIOD:
+            ticks = self._ticks
+            q = self._refresh()  # newer than any tick before it (a hold resets the goal)
+            self._published_ticks = ticks
+        elif self._ticks != self._published_ticks and tick is not None:
             self._published_ticks = self._ticks
             q = np.asarray(tick.present, dtype=float)
             self._cached["goal"] = np.asarray(tick.goal, dtype=float)
         else:
             q = np.asarray(self.arm.joints(), dtype=float)
+        self._was_moving = moving
         goal = self._cached.get("goal")
         self._seq += 1
         return {
@@ -371,7 +388,7 @@ class ArmServer:
             with self._lock:
                 move = self._moves.get(int(kwargs["move"]))
                 if move is not None:
-                    move.handle.cancel()
+                    move.cancel()
             return None
         if method in MOVES or method in DRIVES or method == "claim":
             with self._lock:
@@ -385,21 +402,41 @@ class ArmServer:
                     out = getattr(arm, method)(*args, **kwargs)
                     self._cached_at = -1.0
                     return out
-                kwargs = dict(kwargs, wait=False)
-                handle = getattr(arm, method)(*args, **kwargs)
                 move_id = next(self._ids)
-                self._moves = {k: m for k, m in self._moves.items() if not m.handle.done
+                self._moves = {k: m for k, m in self._moves.items() if not m.done
                                or k > move_id - 32}  # finished moves are kept a while
-                self._moves[move_id] = _Move(handle, client)
-                return {"move": move_id}
+                move = self._moves[move_id] = _Move(client)
+            # planning (IK, a line of IK solves) may take a while: the reply does not wait
+            self._pool.submit(self._plan, move, method, args, dict(kwargs, wait=False))
+            return {"move": move_id}
         raise ConfigError(f"unknown command {method!r} for a served arm")
+
+    def _plan(self, move: _Move, method: str, args: list[Any], kwargs: dict[str, Any]) -> None:
+        try:
+            # not under the server lock: the control loop keeps publishing and watching
+            # (it streams nothing while a move is pending)
+            if move.held is None:
+                move.handle = getattr(self.arm, method)(*args, **kwargs)
+                if move.held is not None:  # the watchdog held the arm while this planned
+                    move.handle.cancel()
+        except BaseException as exc:  # a refusal: the client's wait raises it
+            move.error = exc
+        finally:
+            move.planned.set()
 
     def _wait(self, move_id: int, timeout: float) -> dict[str, Any]:
         move = self._moves.get(move_id)
         if move is None:
             raise MotionRefusedError(f"no move {move_id} on this server (finished long ago?)")
+        t_end = time.monotonic() + min(max(timeout, 0.0), WAIT_SLICE)
+        if not move.planned.wait(max(0.0, t_end - time.monotonic())):
+            return {"running": True}
+        if move.error is not None:
+            raise move.error
+        if move.handle is None:  # held by the watchdog before it started
+            raise SafetyError(move.held or "the move was held before it started")
         try:
-            result = move.handle.wait(min(max(timeout, 0.0), WAIT_SLICE))
+            result = move.handle.wait(max(0.0, t_end - time.monotonic()))
         except TimeoutError:
             return {"running": True}
         finally:

@@ -82,6 +82,6 @@ class Lease:
         if silent <= self.timeout:
             return None
         gone, self.owner = self.owner, None
-        self.tripped = (f"watchdog: client {gone} silent for {silent:.2f} s (> {self.timeout:.2f}"
-                        " s): the arm holds where it is (goal = present)")
+        self.tripped = (f"watchdog: client {gone} silent for more than {self.timeout:.2f} s: "
+                        "the arm holds where it is (goal = present)")
         return gone

@@ -1,0 +1,93 @@
+"""Served arms for the remote tests: `armctl serve` subprocesses on 127.0.0.1 only, each on a
+free port with an explicit endpoint (multicast scouting is off by default)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("zenoh", reason="the remote link needs eclipse-zenoh (the [remote] extra)")
+
+ROOT = Path(__file__).resolve().parents[2]
+READY_TIMEOUT = 60.0  # s: generous, a loaded 2-core machine starts Python slowly
+
+
+def free_endpoint() -> str:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def env() -> dict[str, str]:
+    e = dict(os.environ)
+    e["PYTHONPATH"] = os.pathsep.join([str(ROOT), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return e
+
+
+class Served:
+    """A running `armctl serve`: its endpoint, process and collected output."""
+
+    def __init__(self, proc: subprocess.Popen, endpoint: str, name: str) -> None:
+        self.proc = proc
+        self.endpoint = endpoint
+        self.name = name
+        self.lines: list[str] = []
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+            if line.startswith("serving "):
+                self.ready.set()
+        self.ready.set()  # ended: wait() returns, the caller sees the output
+
+    @property
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            return self.proc.wait(10)
+
+
+@contextmanager
+def serve(*extra: str, config: str = "so101", name: str | None = None,
+          watchdog: float = 1.0) -> Iterator[Served]:
+    """`armctl serve CONFIG --listen tcp/127.0.0.1:<free>` until the block ends (SIGTERM).
+    The watchdog is generous (1 s) unless a test is about the watchdog."""
+    endpoint = free_endpoint()
+    cmd = [sys.executable, "-m", "armctl.cli.main", "serve", config, "--listen", endpoint,
+           "--watchdog", str(watchdog), *extra]
+    if name:
+        cmd += ["--name", name]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env(), cwd=ROOT)
+    served = Served(proc, endpoint, name or config)
+    try:
+        assert served.ready.wait(READY_TIMEOUT), "serve did not get ready"
+        assert proc.poll() is None, f"serve ended early:\n{served.output}"
+        yield served
+    finally:
+        served.stop()
+
+
+@pytest.fixture(scope="module")
+def served() -> Iterator[Served]:
+    with serve() as s:
+        yield s

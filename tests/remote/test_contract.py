@@ -1,0 +1,139 @@
+"""The remote contract across two processes: an `armctl serve` subprocess and this client."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from armctl import Arm, ConfigError, JointLimitError, MotionRefusedError, UnreachableError
+from armctl.arm import ArmState
+from armctl.motion.executor import MotionStats
+from tests.remote.conftest import Served, serve
+
+HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
+PAN = np.array([1.0, 0.0, 0.0, 0.0, 0.0])  # shoulder_pan only
+
+
+def test_serve_prints_one_ready_line_with_endpoint_and_name(served: Served) -> None:
+    ready = [ln for ln in served.lines if ln.startswith("serving ")]
+    assert len(ready) == 1
+    assert served.endpoint in ready[0] and "'so101'" in ready[0] and "SIMULATED" in ready[0]
+
+
+def test_reads_and_moves_return_what_a_local_arm_returns(served: Served) -> None:
+    with Arm.remote(served.endpoint, arm="so101") as arm:
+        q0 = arm.joints()
+        assert q0.shape == (5,)
+        np.testing.assert_allclose(arm.pose(), arm.fk(q0), atol=1e-3)
+        target = q0 + 0.1 * PAN
+        stats = arm.move_joints(target, speed=1.0)
+        assert isinstance(stats, MotionStats) and stats.settled and not stats.cancelled
+        np.testing.assert_allclose(arm.joints(), target, atol=0.01)
+        st = arm.state()
+        assert isinstance(st, ArmState) and st.torque and not st.moving
+        np.testing.assert_allclose(st.goal, target, atol=1e-6)
+        assert set(st.temperatures) >= set(arm.names)
+        handle = arm.home(speed=1.0, wait=False)
+        assert isinstance(handle.wait(), MotionStats) and handle.done
+        np.testing.assert_allclose(arm.joints(), HOME, atol=0.01)
+        assert arm.gripper(0.5) == pytest.approx(0.75)  # halfway between closed 0 and open 1.5
+        stats = arm.move_relative(dxyz=(0.0, 0.0, 0.01), speed=1.0)
+        assert stats.settled
+        arm.go("home", speed=1.0)
+
+
+def test_errors_cross_the_wire_with_type_message_and_fields(served: Served) -> None:
+    with Arm.remote(served.endpoint, arm="so101") as arm:
+        with pytest.raises(UnreachableError, match="unreachable within the soft limits") as ei:
+            arm.move_to([1.0, 0.0, 0.1])
+        assert ei.value.result is not None and ei.value.result.position_error > 0.3
+        assert ei.value.result.q.shape == (5,)
+        with pytest.raises(JointLimitError) as ji:
+            arm.move_joints([3.0, -1.0, 1.0, 0.8, 0.0])
+        assert ji.value.joint == "shoulder_pan" and ji.value.value == pytest.approx(3.0)
+        with pytest.raises(ConfigError, match="no pose named 'nowhere'") as ci:
+            arm.go("nowhere")
+        assert ci.value.key == "poses.nowhere"
+        with pytest.raises(ConfigError, match="speed is a fraction"):
+            arm.move_joints(HOME, speed=2.0)
+        np.testing.assert_allclose(arm.state().goal, HOME, atol=0.02)  # nothing moved
+
+
+def test_one_client_drives_others_watch_and_take_over_after_it_leaves(served: Served) -> None:
+    a = Arm.remote(served.endpoint, arm="so101")
+    b = Arm.remote(served.endpoint, arm="so101")
+    try:
+        a.move_joints(HOME + 0.05 * PAN, speed=1.0)
+        with pytest.raises(MotionRefusedError, match="another client"):
+            b.move_joints(HOME, speed=1.0)
+        r = b.stream_goal(HOME)  # a streaming target from a watcher is not taken either
+        assert b.last_state().driver == a.client_id
+        assert b.joints().shape == (5,) and b.state().torque  # watching is fine
+        b.stop()  # and anyone may stop the arm
+        assert a.close().startswith("released")
+        assert b.move_joints(HOME, speed=1.0).settled  # the arm is free: b takes over
+        assert b.last_state().driver == b.client_id
+        assert r.refused is None or "another client" in r.refused
+    finally:
+        a.close()
+        b.close()
+
+
+def test_streaming_targets_reach_the_arm_through_its_limits(served: Served) -> None:
+    import time
+
+    with Arm.remote(served.endpoint, arm="so101") as arm:
+        arm.home(speed=1.0)
+        target = HOME + 0.05 * PAN
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            res = arm.stream_goal(target)
+            if np.max(np.abs(res.present - target)) < 0.01:
+                break
+            time.sleep(1.0 / arm.rate_hz)
+        np.testing.assert_allclose(arm.joints(), target, atol=0.01)
+        with pytest.raises(ConfigError, match="expected 5 finite joint values"):
+            arm.stream_goal([0.0, math.nan, 0, 0, 0])
+        arm.home(speed=1.0)
+
+
+def test_a_server_that_goes_away_raises_link_lost_and_never_hangs() -> None:
+    from armctl.remote import LinkLostError
+
+    with serve() as s:
+        arm = Arm.remote(s.endpoint, arm="so101", timeout=2.0)
+        handle = arm.move_joints(HOME + 0.5 * PAN, speed=0.05, wait=False)  # slow
+        s.proc.kill()
+        s.proc.wait(30)
+        with pytest.raises(LinkLostError, match="did not answer"):
+            handle.wait()
+        with pytest.raises(LinkLostError):
+            arm.joints()
+        assert "unreachable" in arm.close()
+
+
+def test_no_arm_at_an_endpoint_is_a_clear_error() -> None:
+    from armctl.remote import LinkLostError
+    from tests.remote.conftest import free_endpoint
+
+    with pytest.raises(LinkLostError, match=r"no answer from arm .so101. .* `armctl serve`"):
+        Arm.remote(free_endpoint(), arm="so101", timeout=0.5)
+
+
+def test_several_arms_each_served_under_its_own_name() -> None:
+    from armctl.remote import list_arms
+
+    with serve(name="left") as left, serve(name="right") as right:
+        eps = [left.endpoint, right.endpoint]
+        arms = list_arms(eps)
+        assert [a["name"] for a in arms] == ["left", "right"]
+        with pytest.raises(ConfigError, match=re.escape("2 arms are served")):
+            Arm.remote(",".join(eps))
+        with Arm.remote(",".join(eps), arm="right") as r, Arm.remote(eps, arm="left") as lf:
+            r.move_joints(HOME + 0.05 * PAN, speed=1.0)
+            lf.move_joints(HOME - 0.05 * PAN, speed=1.0)  # each arm its own driver
+            assert r.joints()[0] == pytest.approx(0.05, abs=0.01)
+            assert lf.joints()[0] == pytest.approx(-0.05, abs=0.01)
