@@ -9,6 +9,7 @@ reproduces.
 
 from __future__ import annotations
 
+import os
 import random
 
 import pytest
@@ -21,7 +22,8 @@ from armctl.servos import open_bus
 IDS = [1, 2, 3]
 FAMILIES = [("dxl2", "XL430-W250"), ("dxl1", "MX-28"), ("dxl1", "AX-12A"),
             ("sts", "STS3215"), ("scs", "SCS0009")]
-ROUNDS = 40
+# rounds of every call per family; ARMCTL_FUZZ_ROUNDS=1000 for a long run
+ROUNDS = int(os.environ.get("ARMCTL_FUZZ_ROUNDS", "25"))
 
 
 class FuzzPort(ScriptedPort):
@@ -30,6 +32,7 @@ class FuzzPort(ScriptedPort):
     def __init__(self, version: int, rng: random.Random):
         super().__init__([])
         self.version, self.rng = version, rng
+        self.replies = 0
         self.port = "fuzz://"
 
     def _status(self) -> bytes:
@@ -56,6 +59,7 @@ class FuzzPort(ScriptedPort):
         return out
 
     def write(self, data) -> int:
+        self.replies += 1
         self.input += self._reply()
         return len(bytes(data))
 
@@ -67,11 +71,17 @@ def _calls(bus, protocol: str):
     yield lambda: bus.write(3, "goal_position", 512)
     yield lambda: bus.ping(2)
     yield lambda: bus.health([1])
+    yield lambda: bus.recover([2], timeout=0.002)
+    yield lambda: bus.verify()
+    yield lambda: bus.anyone_there()
+    yield lambda: bus.identify_unknown(7)
     if protocol == "dxl2" or bus.model(1).name == "MX-28":
         yield lambda: bus.bulk_read({1: "present_position", 2: "present_temperature",
                                      3: "torque_enable"})
     if protocol == "dxl2":
         yield lambda: bus.fast_sync_read("present_position", IDS)
+        yield lambda: bus.broadcast_ping(wait_s=0.0005)
+        yield lambda: bus.reboot(3)
 
 
 @pytest.mark.parametrize("protocol,model", FAMILIES)
@@ -88,5 +98,7 @@ def test_only_armctl_errors_escape_random_replies(protocol, model):
                     outcomes["ok"] += 1
                 except ArmctlError:
                     outcomes["armctl error"] += 1
+    print(f"\n{protocol} {model}: {port.replies} fuzzed replies, {outcomes['ok']} calls ok, "
+          f"{outcomes['armctl error']} armctl errors, nothing else escaped")  # pytest -s
     # both outcomes happen: the fuzzing reaches the decoding, not only the timeouts
     assert outcomes["ok"] > 0 and outcomes["armctl error"] > 0
