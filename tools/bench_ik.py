@@ -238,6 +238,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-peers", action="store_true", help="skip ikpy and RTB")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    if any(not m.endswith("-numpy") for m in args.methods):
+        from armctl.kinematics import kernels  # compiled rows: load the kernels first
+
+        kernels.load(progress=lambda line: print(f"# {line}", file=sys.stderr, flush=True))
 
     have_rtb = have_ikpy = False
     if not args.no_peers:

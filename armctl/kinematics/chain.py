@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ChainError, KinematicsError
+from armctl.kinematics.kernels import note_numpy_calls
 from armctl.kinematics.spatial import rotx, rotz, skew
 
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
@@ -382,6 +383,7 @@ class Chain:
 
     def _locals(self, q: np.ndarray, ws: _Workspace) -> None:
         """Fill ``ws.flat``: per joint the 4x4 internal frame i-1 ← internal frame i."""
+        note_numpy_calls()
         if self._has_prismatic:
             th = q * self._rev
             np.multiply(q, 1.0 - self._rev, out=ws.slide)

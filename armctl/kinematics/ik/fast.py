@@ -10,70 +10,47 @@ the adaptive damping — into one function, and runs all restarts in one call.
 closed forms' success path (see ``_cf_kernel``); a miss falls back to the numpy code, which
 also writes the failure messages.
 
-They are used only when numba is importable (``pip install 'armctl[fast]'``) and the environment
-variable ``ARMCTL_IK_NUMBA`` is not ``0``; otherwise the numpy path runs, with identical
-semantics (limits respected inside the iteration, the same acceptance rules, the same
-deterministic restart points). The first call compiles (cached on disk afterwards).
+They run once :mod:`armctl.kinematics.kernels` has loaded them (in the background, never
+in a caller's way: see there); until then, without numba (``pip install 'armctl[fast]'``) or
+with ``ARMCTL_IK_NUMBA=0``, the numpy path runs, with identical semantics (limits respected
+inside the iteration, the same acceptance rules, the same deterministic restart points).
+``AVAILABLE`` is read at each solve: True once the kernels are loaded.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import os
-
 import numpy as np
 
-__all__ = ["AVAILABLE", "lm_multi"]
+from armctl.kinematics import kernels
+
+__all__ = ["lm_multi"]  # and AVAILABLE (module __getattr__)
 
 KIND = {"pose": 0, "position": 1, "position+axis": 2, "position+pitch": 3}
 
-# numba is imported (and the kernel compiled or loaded from its cache) on the first numeric
-# solve, not on ``import armctl``: a CLI call that never iterates pays nothing for it.
-# numba compiles numpy.linalg calls against SciPy's BLAS bindings: without SciPy the
-# kernels cannot compile, so both must be there (the ``[fast]`` extra installs both).
-AVAILABLE = (os.environ.get("ARMCTL_IK_NUMBA", "1") != "0"
-             and importlib.util.find_spec("numba") is not None
-             and importlib.util.find_spec("scipy") is not None)
-_KERNEL = None
+
+def __getattr__(name: str):
+    if name == "AVAILABLE":  # read at each solve: the kernels may have become ready since
+        return kernels.ready()
+    raise AttributeError(name)
 
 
 def lm_multi(model, task, starts: np.ndarray, prm) -> tuple:
     """Run LM from each row of ``starts`` until one meets the tolerances.
 
-    Returns (q, pe, oe, total iterations, index of the last start used, success).
+    Returns (q, pe, oe, total iterations, index of the last start used, success). Every array
+    goes in C-contiguous float64: the one signature the kernel is compiled for.
     """
-    global _KERNEL
-    if _KERNEL is None:
-        _KERNEL = _build()
+    c = np.ascontiguousarray
     I3 = np.eye(3)
     z3 = np.zeros(3)
-    return _KERNEL(
-        model.F, model.revolute, model.lower, model.upper, np.asarray(prm.w, float),
-        KIND[task.kind], task.p, task.R if task.R is not None else I3,
-        task.tool_axis if task.tool_axis is not None else z3,
-        task.axis if task.axis is not None else z3, task.up, task.base_point,
-        float(task.pitch or 0.0), float(prm.scale), float(prm.tol_p), float(prm.tol_o),
-        int(prm.max_iter), np.ascontiguousarray(starts, dtype=float))
-
-
-def _build():
-    """Import the compiled kernel (compiles on the very first use, then loads from cache)."""
-    from armctl.kinematics.ik._lm_kernel import lm_multi as kernel
-
-    return kernel
-
-
-_KERNELS: dict[str, object] = {}
-
-
-def _cf_kernel(name: str):
-    """A compiled closed-form kernel of ``_cf_kernel``, imported (and compiled) on first use."""
-    kernel = _KERNELS.get(name)
-    if kernel is None:
-        from armctl.kinematics.ik import _cf_kernel
-
-        kernel = _KERNELS[name] = getattr(_cf_kernel, name)
-    return kernel
+    return kernels.get("lm_multi")(
+        model.F, model.revolute, model.lower, model.upper, c(prm.w, dtype=float),
+        KIND[task.kind], c(task.p, dtype=float), c(task.R if task.R is not None else I3,
+                                                     dtype=float),
+        c(task.tool_axis if task.tool_axis is not None else z3, dtype=float),
+        c(task.axis if task.axis is not None else z3, dtype=float), c(task.up, dtype=float),
+        c(task.base_point, dtype=float), float(task.pitch or 0.0), float(prm.scale),
+        float(prm.tol_p), float(prm.tol_o), int(prm.max_iter), c(starts, dtype=float))
 
 
 def _geo_pack(geo, attr: str, build) -> np.ndarray:
@@ -119,8 +96,9 @@ def closed_form_yaw_planar(model, geo, task, seed: np.ndarray, prm) -> tuple:
     Tp[12] = task.pitch or 0.0
     Tp[13] = np.nan if task.roll is None else task.roll
     Tp[14], Tp[15] = prm.tol_p, prm.tol_o
-    return _cf_kernel("solve_packed")(G, model.F, model.revolute, _joint_pack(model, prm, seed),
-                                      Tp, KIND[task.kind])
+    return kernels.get("closed_form_yaw_planar")(G, model.F, model.revolute,
+                                                 _joint_pack(model, prm, seed), Tp,
+                                                 KIND[task.kind])
 
 
 def closed_form_spherical(model, geo, task, seed: np.ndarray, prm) -> tuple:
@@ -133,7 +111,7 @@ def closed_form_spherical(model, geo, task, seed: np.ndarray, prm) -> tuple:
                 W0.ravel(), Ryd.ravel(), [delta, 1.0 if geo.exact else 0.0]]
 
     G = _geo_pack(geo, "_sph_pack", build)
-    return _cf_kernel("solve_spherical_packed")(G, model.F, model.revolute,
+    return kernels.get("closed_form_spherical")(G, model.F, model.revolute,
                                                 _joint_pack(model, prm, seed),
                                                 _pose_pack(task, prm))
 
@@ -147,5 +125,5 @@ def closed_form_ur(model, geo, task, seed: np.ndarray, prm) -> tuple:
                 geo.wrist_axes[0], geo.wrist_axes[1], [1.0 if geo.exact else 0.0]]
 
     G = _geo_pack(geo, "_ur_pack", build)
-    return _cf_kernel("solve_ur_packed")(G, model.F, model.revolute,
+    return kernels.get("closed_form_ur")(G, model.F, model.revolute,
                                          _joint_pack(model, prm, seed), _pose_pack(task, prm))

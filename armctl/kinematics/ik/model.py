@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ChainError
+from armctl.kinematics.kernels import note_numpy_calls
 
 __all__ = ["KinModel", "approach_axis", "frame_with_z", "rotation_angle", "rotation_error"]
 
@@ -195,6 +196,7 @@ class KinModel:
         F·Rz(q) = C + cos(q)·Dc + sin(q)·Ds (+ q·Pz for prismatic joints), with the three
         constant parts precomputed, so one call is a handful of array operations.
         """
+        note_numpy_calls()
         c = np.cos(q * self._rev_f)
         s = np.sin(q * self._rev_f)
         L = self._C + c[:, None, None] * self._Dc

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from ik_helpers import check_errors, random_q, shipped, target_for
 
+from armctl.kinematics import kernels
 from armctl.kinematics.ik import fast, solve_ik
 
 pytest.importorskip("numba")
@@ -19,6 +20,11 @@ pytestmark = [
     pytest.mark.skipif(os.environ.get("ARMCTL_IK_NUMBA") == "0",
                        reason="compiled IK kernels switched off by ARMCTL_IK_NUMBA=0"),
 ]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled():
+    assert kernels.load()  # compiles, or loads from numba's on-disk cache
 
 
 @pytest.mark.parametrize("task", ["pose", "position", "position+axis", "position+pitch"])
