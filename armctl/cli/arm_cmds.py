@@ -251,6 +251,17 @@ def run_play(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- follow
+def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> Any:
+    """The leader or follower: served elsewhere (``--leader-remote`` / ``--follower-remote``:
+    the positional is then the served name) or opened here on its ``--*-port``."""
+    endpoint = getattr(args, f"{which}_remote", None)
+    if endpoint:
+        from armctl.remote import connect
+
+        return connect(endpoint, arm=getattr(args, which))
+    return _open(args, getattr(args, which), getattr(args, f"{which}_port"), **kw)
+
+
 def run_follow(args: argparse.Namespace) -> int:
     kw = _clock_kwargs(args)
     clock = kw.get("clock")
@@ -258,11 +269,11 @@ def run_follow(args: argparse.Namespace) -> int:
         from armctl.sim.clock import RealTimeClock
 
         clock = RealTimeClock(kw["sim_speed"])
-    leader = _open(args, args.leader, args.leader_port, clock=clock, torque=False,
-                   calibration=args.leader_calibration, trace=None)
+    leader = _remote_or_open(args, "leader", clock=clock, torque=False,
+                             calibration=args.leader_calibration, trace=None)
     try:
-        follower = _open(args, args.follower, args.follower_port, clock=clock,
-                         calibration=args.follower_calibration)
+        follower = _remote_or_open(args, "follower", clock=clock,
+                                   calibration=args.follower_calibration)
     except BaseException:
         leader.close()
         raise
@@ -396,6 +407,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     f.add_argument("follower", metavar="FOLLOWER_CONFIG")
     _add_port_args(f, port_flag="--leader-port", dest="leader_port", calibration=False)
     _add_port_args(f, port_flag="--follower-port", dest="follower_port", calibration=False)
+    f.add_argument("--leader-remote", default=None, metavar="ENDPOINT",
+                   help="the leader is served (`armctl serve ... --no-torque`) at this Zenoh "
+                   "endpoint; LEADER_CONFIG is then its served name")
+    f.add_argument("--follower-remote", default=None, metavar="ENDPOINT",
+                   help="the follower is served at this Zenoh endpoint; FOLLOWER_CONFIG is "
+                   "then its served name")
     f.add_argument("--leader-calibration", default=None, metavar="FILE")
     f.add_argument("--follower-calibration", default=None, metavar="FILE")
     f.add_argument("--duration", type=float, default=None, metavar="S",

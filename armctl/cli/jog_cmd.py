@@ -31,6 +31,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="control loop rate (default: the config's safety.control_rate_hz)")
     p.add_argument("--calibration", default=None, metavar="FILE",
                    help="calibration file for this arm (from `armctl calibrate`)")
+    p.add_argument("--remote", default=None, metavar="ENDPOINT",
+                   help="jog the arm served as CONFIG (its name) by `armctl serve` at this "
+                   "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (the [remote] extra)")
+    p.add_argument("--zenoh-config", default=None, metavar="FILE",
+                   help="with --remote: Zenoh config file (TLS, user/password)")
     p.set_defaults(func=run)
 
 
@@ -46,8 +51,14 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from armctl.jog.session import open_session
 
-    session = open_session(args.config, port=args.port, rate_hz=args.rate,
-                           calibration=args.calibration)
+    if getattr(args, "remote", None):
+        from armctl.remote.jog import open_remote_session
+
+        session = open_remote_session(args.config, args.remote, rate_hz=args.rate,
+                                      zenoh_config=args.zenoh_config)
+    else:
+        session = open_session(args.config, port=args.port, rate_hz=args.rate,
+                               calibration=args.calibration)
     code = 1
     # SIGTERM / SIGHUP (terminal closed) quit like Ctrl+Q: the exit policy runs, the UI closes
     previous = {}

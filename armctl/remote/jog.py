@@ -1,0 +1,28 @@
+"""``armctl jog NAME --remote ENDPOINT``: the jog (controller, loop, UI) on this machine,
+the arm served elsewhere. Every jog goal becomes a streaming target (the latest wins); the
+server runs it through the arm's own safety chain at its loop rate and holds the arm when
+this jog goes silent (watchdog)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from armctl.errors import ConfigError
+
+
+def open_remote_session(name: str, endpoint: str, *, rate_hz: float | None = None,
+                        zenoh_config: Any = None, timeout: float = 2.0) -> Any:
+    """A :class:`~armctl.jog.session.JogSession` on the arm served as ``name`` at
+    ``endpoint``; closing it releases the arm (it holds, still served)."""
+    from armctl.jog.session import JogSession
+    from armctl.remote import connect
+
+    if rate_hz is not None:
+        raise ConfigError("--rate: a served arm's loop rate is set where it is served "
+                          "(`armctl serve ... --rate HZ`)")
+    arm = connect(endpoint, arm=name, timeout=timeout, zenoh_config=zenoh_config)
+    try:
+        return JogSession(arm.cfg, arm)
+    except BaseException:
+        arm.close()
+        raise
