@@ -50,6 +50,16 @@ INST_REBOOT = 0x08
 INST_BULK_READ = 0x92
 
 
+def sdk_packet(framing: int, servo_id: int, inst: int, params: Iterable[int] = ()) -> list[int]:
+    """An instruction packet as an SDK's ``txPacket`` takes it: ID, LEN, INST and the
+    parameters in place; header and checksum / CRC bytes are left for it to fill in."""
+    params = list(params)
+    if framing == 2:
+        length = len(params) + 3
+        return [0, 0, 0, 0, servo_id, length & 0xFF, length >> 8, inst, *params, 0, 0]
+    return [0, 0, servo_id, len(params) + 2, inst, *params, 0]
+
+
 @dataclass(frozen=True)
 class RetryPolicy:
     """How often a failed exchange is tried again (attempts = 1 + retries)."""
@@ -437,8 +447,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
     def _ping_v1(self, servo_id: int, model_addr: int, byte_order: str) -> tuple[int, None]:
         """Protocol 1.0 framing (Dynamixel 1.0, Feetech): PING (no data), then READ the
         model number -- two exchanges, as the SDKs' ping() makes."""
-        packet = [0] * 6
-        packet[2], packet[3], packet[4] = servo_id, 2, INST_PING
+        packet = sdk_packet(1, servo_id, INST_PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
         self._rx([servo_id])
@@ -713,11 +722,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         """ACTION: apply the registered writes, all servos at once (broadcast, the default)
         or one. A single servo answers with a status, which is read here (SDK quirk 12:
         the 2.0 SDK leaves it in the input buffer)."""
-        if self.layout.version == 2:
-            packet = [0] * 10
-            packet[4], packet[5], packet[7] = servo_id, 3, INST_ACTION
-        else:
-            packet = [0, 0, servo_id, 2, INST_ACTION, 0]
+        packet = sdk_packet(self.family.framing, servo_id, INST_ACTION)
 
         def once() -> None:
             self._tx(self.packet_handler.txPacket, packet)
@@ -762,7 +767,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         Several servos answering at once collide, so the answers are not parsed: this only
         tells a scan whether an id-by-id sweep at this baud rate is worth it.
         """
-        packet = [0, 0, BROADCAST_ID, 2, INST_PING, 0]
+        packet = sdk_packet(1, BROADCAST_ID, INST_PING)
 
         def once() -> bool:
             self._tx(self.packet_handler.txPacket, packet)

@@ -24,7 +24,14 @@ from armctl.errors import BusError
 from armctl.protocol import framing, tables
 from armctl.protocol.tables import DXL2_ALERT_BIT, DXL2_ERROR_NAMES
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
-from armctl.servos.bus import INST_BULK_READ, INST_PING, INST_REBOOT, ServoBus
+from armctl.servos.bus import (
+    BROADCAST_ID,
+    INST_BULK_READ,
+    INST_PING,
+    INST_REBOOT,
+    ServoBus,
+    sdk_packet,
+)
 
 INST_CLEAR = 0x10
 
@@ -105,9 +112,7 @@ class DynamixelBus(ServoBus):
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
         if self.layout.version == 1:
             return self._ping_v1(servo_id, 0, "little")
-        packet = [0] * 10
-        packet[p2.PKT_ID], packet[p2.PKT_LENGTH_L], packet[p2.PKT_INSTRUCTION] = \
-            servo_id, 3, INST_PING
+        packet = sdk_packet(2, servo_id, INST_PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(3))
         status = self._rx([servo_id])[servo_id]
@@ -120,9 +125,7 @@ class DynamixelBus(ServoBus):
         """Protocol 2.0 broadcast PING: ``{id: (model number, firmware)}`` of every answer."""
         if not self.family.broadcast_ping:
             raise NotImplementedError("broadcast ping needs Protocol 2.0")
-        packet = [0] * 10
-        packet[p2.PKT_ID], packet[p2.PKT_LENGTH_L], packet[p2.PKT_INSTRUCTION] = \
-            0xFE, 3, INST_PING
+        packet = sdk_packet(2, 0xFE, INST_PING)
         found: dict[int, tuple[int, int]] = {}
 
         def once() -> None:
@@ -171,17 +174,15 @@ class DynamixelBus(ServoBus):
             return
         # SDK quirk 3: GroupBulkRead/bulkReadTx crash on Protocol 1.0, so frame it here:
         # FF FF FE LEN 92 00 (L, ID, ADDR)*N CHK with LEN = 3N + 3.
-        packet = [0, 0, 0xFE, 3 * len(items) + 3, INST_BULK_READ, 0x00]
+        params = [0x00]
         for sid, addr, size in items:
-            packet += [size, sid, addr]
-        packet.append(0)
+            params += [size, sid, addr]
+        packet = sdk_packet(1, BROADCAST_ID, INST_BULK_READ, params)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(sum(self.status_bytes(size) for _, _, size in items))
 
     def _reboot_once(self, servo_id: int) -> None:
-        packet = [0] * 10
-        packet[p2.PKT_ID], packet[p2.PKT_LENGTH_L], packet[p2.PKT_INSTRUCTION] = \
-            servo_id, 3, INST_REBOOT
+        packet = sdk_packet(2, servo_id, INST_REBOOT)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
         status = self._rx([servo_id])[servo_id]
@@ -209,10 +210,7 @@ class DynamixelBus(ServoBus):
         if not self.family.clear_multi_turn:
             raise BusError(f"{self.protocol} has no CLEAR instruction", servo_id=servo_id,
                            result="not available")
-        packet = [0] * 15
-        packet[p2.PKT_ID], packet[p2.PKT_LENGTH_L], packet[p2.PKT_INSTRUCTION] = \
-            servo_id, 8, INST_CLEAR
-        packet[8:13] = [0x01, 0x44, 0x58, 0x4C, 0x22]
+        packet = sdk_packet(2, servo_id, INST_CLEAR, (0x01, 0x44, 0x58, 0x4C, 0x22))
 
         def once() -> None:
             self._tx(self.packet_handler.txPacket, packet)
