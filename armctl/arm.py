@@ -381,6 +381,14 @@ class Arm:
         return plan_play(self.motion, recording, speed=speed, on_limit=on_limit,
                          approach_speed=approach_speed)
 
+    def plan_follow(self, leader: Arm, *, duration: float | None = None,
+                    approach_speed: float = 0.25, mapping: str = "auto") -> Plan:
+        """Check a :meth:`follow` session and plan its approach, without moving."""
+        from armctl.motion.teach_ops import plan_follow
+
+        return plan_follow(self.motion, leader, duration=duration,
+                           approach_speed=approach_speed, mapping=mapping)[0]
+
     def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
                      speed: float | None = None) -> Plan:
         """The checked plan of :meth:`gripper`, without moving."""

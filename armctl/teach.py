@@ -95,14 +95,26 @@ class Recording:
         return int(self.t.size)
 
 
-def _open_for_writing(path: Path) -> IO[str]:
-    """Create ``path`` for writing, or a ConfigError saying why not and what to do."""
-    folder = path.parent if str(path.parent) else Path(".")
+def check_writable(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a file that can be created or overwritten (its folder exists and is
+    writable, it is no folder itself), or a ConfigError saying why not and what to do.
+    Creates nothing."""
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise ConfigError(f"folder {folder} does not exist: create it or choose another file",
-                          path=str(path))
-    if path.is_dir():
-        raise ConfigError("is a folder: give a file name (e.g. take1.jsonl)", path=str(path))
+                          path=str(p))
+    if p.is_dir():
+        raise ConfigError("is a folder: give a file name (e.g. take1.jsonl)", path=str(p))
+    if not os.access(folder, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ConfigError("cannot write here (permission denied): choose a writable folder",
+                          path=str(p))
+    return p
+
+
+def _open_for_writing(path: Path) -> IO[str]:
+    """Create ``path`` for writing, or a ConfigError saying why not and what to do."""
+    check_writable(path)
     try:
         return open(path, "w", encoding="utf-8")
     except OSError as exc:

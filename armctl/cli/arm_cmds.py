@@ -1,9 +1,13 @@
 """Arm commands: ``move``, ``home``, ``park``, ``torque``, ``teach record|play|plot``,
 ``follow``, ``run``.
 
-Every command opens the arm through :meth:`armctl.arm.Arm.open` (handshake, torque on
-with goal = present) and leaves it through the config's exit policy. The default port
-is the simulator of the config; a real port is only used when given.
+Plan fully, then act: every command checks its numbers and files, opens the arm without
+touching torque (the handshake and present-position reads only), plans and checks its
+whole motion (IK for every point, limits, workspace and table, speeds), and only then
+switches torque on (goal = present) and moves. A refused command has written nothing
+to the bus, says why and exits non-zero. The arm is left through the config's exit
+policy. The default port is the simulator of the config; a real port is only used
+when given.
 
 Numbers on the command line follow the CLI's one rule (:mod:`armctl.cli.units`): bare
 numbers are metres and radians, ``--mm`` / ``--deg`` change that for the command, and any
@@ -19,7 +23,7 @@ import contextlib
 import math
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -114,12 +118,33 @@ def _finish(arm: Any, policy: str | None = None) -> None:
     print(f"exit policy: {done}")
 
 
+def _check_outputs(args: argparse.Namespace, *names: str) -> None:
+    """Every output file the command will write (``--trace`` and ``names``) can be
+    written, before anything opens."""
+    from armctl.teach import check_writable
+
+    for name in ("trace", *names):
+        path = getattr(args, name, None)
+        if path is not None:
+            check_writable(path)
+
+
 @contextlib.contextmanager
-def _session(args: argparse.Namespace) -> Iterator[Any]:
-    """The arm of ``args``, closed with its exit policy however the command ends."""
-    arm = _open(args)
+def _planned(args: argparse.Namespace, plan: Callable[[Any], Any]) -> Iterator[tuple[Any, Any]]:
+    """Open the arm of ``args`` without touching torque, build the command's whole plan
+    with ``plan(arm)`` (reads only), and only then switch torque on (goal = present) and
+    hand over ``(arm, plan)``; the arm is closed with its exit policy however the command
+    ends. A refusal while planning closes the arm with nothing written."""
+    _check_outputs(args)
+    arm = _open(args, torque=False)
     try:
-        yield arm
+        planned = plan(arm)
+    except BaseException:
+        arm.close()  # torque untouched: the exit policy has nothing to do, nothing is written
+        raise
+    try:
+        arm.torque(True)
+        yield arm, planned
     finally:
         _finish(arm)
 
@@ -152,22 +177,44 @@ def run_move(args: argparse.Namespace) -> int:
         raise ConfigError("move: give exactly one of --joints or --xyz")
     if args.rpy is not None and args.pitch is not None:
         raise ConfigError("move: give --rpy or --pitch, not both")
+    _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
+    _check_number(args.duration, "--duration", low=0.0, unit="s")
     target = _move_target(args)
-    with _session(args) as arm:
-        print(f"{arm.cfg.name} on {_label(arm)}: from {format_pose(arm)}")
+
+    def plan(arm: Any) -> Any:
         if args.joints is not None:
-            arm.move_joints(target["joints"], speed=args.speed, duration=args.duration)
-        else:
-            arm.move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
-                        path="line" if args.line else "joint", speed=args.speed)
+            return arm.plan_move_joints(target["joints"], speed=args.speed,
+                                        duration=args.duration)
+        return arm.plan_move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
+                                path="line" if args.line else "joint", speed=args.speed)
+
+    with _planned(args, plan) as (arm, p):
+        print(f"{arm.cfg.name} on {_label(arm)}: from {format_pose(arm)}")
+        arm.execute(p)
         print(f"joints: {format_joints(arm)}")
         print(f"tool:   {format_pose(arm)}")
     return 0
 
 
+def _check_number(value: float | None, flag: str, *, low: float | None = None,
+                  high: float | None = None, low_open: bool = False, unit: str = "") -> None:
+    """A command-line number is finite and in range, or a ConfigError naming the flag."""
+    if value is None:
+        return
+    u = f" {unit}" if unit else ""
+    if not math.isfinite(value):
+        raise ConfigError(f"{flag} must be a finite number, got {value}")
+    if low is not None and (value <= low if low_open else value < low):
+        raise ConfigError(f"{flag} must be {'>' if low_open else '>='} {low:g}{u}, got "
+                          f"{value:g}{u}")
+    if high is not None and value > high:
+        raise ConfigError(f"{flag} must be <= {high:g}{u}, got {value:g}{u}")
+
+
 def run_named(args: argparse.Namespace) -> int:
-    with _session(args) as arm:
-        arm.go(args.pose_name, speed=args.speed)
+    _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
+    with _planned(args, lambda arm: arm.plan_go(args.pose_name, speed=args.speed)) as (arm, p):
+        arm.execute(p)
         print(f"{arm.cfg.name} on {_label(arm)}: at {args.pose_name}: {format_joints(arm)}")
         print(f"tool:   {format_pose(arm)}")
     return 0
@@ -212,6 +259,11 @@ def _enter_stops(stop: threading.Event) -> None:
 
 
 def run_record(args: argparse.Namespace) -> int:
+    # Everything the recording needs is checked before the arm opens: the file (so a
+    # missing folder never leaves a limp arm behind), the rate and the duration.
+    _check_outputs(args, "out")
+    _check_number(args.rate, "--rate", low=1.0, high=1000.0, unit="Hz")
+    _check_number(args.duration, "--duration", low=0.0, unit="s")
     arm = _open(args, torque=False)
     try:
         interactive = sys.stdin is not None and sys.stdin.isatty()
@@ -238,11 +290,14 @@ def run_record(args: argparse.Namespace) -> int:
 
 
 def run_play(args: argparse.Namespace) -> int:
+    from armctl.motion.teach_ops import run_play
     from armctl.teach import load_recording
 
+    _check_number(args.speed, "--speed", low=0.0, low_open=True)
     rec = load_recording(args.recording)
-    with _session(args) as arm:
-        stats = arm.play(rec, speed=args.speed, on_limit=args.on_limit)
+    with _planned(args, lambda arm: arm.plan_play(rec, speed=args.speed,
+                                                  on_limit=args.on_limit)) as (arm, p):
+        stats = run_play(arm.motion, p)
         for w in stats.warnings:
             print(f"warning: {w}", file=sys.stderr)
         print(f"played {len(rec)} samples ({rec.duration:.2f} s recorded) in "
@@ -263,6 +318,8 @@ def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> Any:
 
 
 def run_follow(args: argparse.Namespace) -> int:
+    _check_number(args.duration, "--duration", low=0.0, unit="s")
+    _check_outputs(args)
     kw = _clock_kwargs(args)
     clock = kw.get("clock")
     if clock is None and (args.leader_port == "sim" or args.follower_port == "sim"):
@@ -272,12 +329,27 @@ def run_follow(args: argparse.Namespace) -> int:
     leader = _remote_or_open(args, "leader", clock=clock, torque=False,
                              calibration=args.leader_calibration, trace=None)
     try:
-        follower = _remote_or_open(args, "follower", clock=clock,
+        # A follower opened here keeps its torque as it is until the session is checked.
+        follower = _remote_or_open(args, "follower", clock=clock, torque=False,
                                    calibration=args.follower_calibration)
     except BaseException:
         leader.close()
         raise
+    local = not getattr(args, "follower_remote", None)  # a served follower checks itself
     try:
+        # The whole session is checked (leader torque, mapping, the approach) before the
+        # follower's torque comes on.
+        if local:
+            follower.plan_follow(leader, duration=args.duration, mapping=args.mapping)
+    except BaseException:
+        try:
+            follower.close()
+        finally:
+            leader.close()
+        raise
+    try:
+        if local:
+            follower.torque(True)
         print(f"follow: {leader.cfg.name} ({_label(leader)}) -> {follower.cfg.name} "
               f"({_label(follower)}); move the leader by hand, Ctrl-C to stop", file=sys.stderr)
         stop = threading.Event()
@@ -303,12 +375,17 @@ def run_follow(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- run
 def run_sequence(args: argparse.Namespace) -> int:
+    from armctl.config import load_config
     from armctl.teach import load_sequence
 
-    with _session(args) as arm:
-        seq = load_sequence(args.sequence, dof=arm.dof, joint_types=arm.types)
-        units.check_plausible_sequence(seq, arm.chain, arm.cfg.name)
-        arm.run_sequence(seq, speed=args.speed, on_step=lambda s: print(s, flush=True))
+    _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
+    # Parsed and checked against the arm's size before the arm opens; every keyframe
+    # solved and every move planned before torque comes on.
+    cfg = load_config(args.config)
+    seq = load_sequence(args.sequence, dof=cfg.dof, joint_types=[j.type for j in cfg.joints])
+    units.check_plausible_sequence(seq, cfg.chain, cfg.name)
+    with _planned(args, lambda arm: arm.plan_sequence(seq, speed=args.speed)) as (arm, p):
+        arm.execute(p, on_step=lambda s: print(s, flush=True))
         print(f"done: {format_pose(arm)}")
     return 0
 

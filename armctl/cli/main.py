@@ -7,7 +7,9 @@ imports (Textual, matplotlib) happen inside ``run`` so ``armctl --help`` stays f
 works without the extras.
 
 Errors: an :class:`armctl.errors.ArmctlError` becomes one line on stderr and its
-``exit_code``; Ctrl-C exits 130. A traceback means a bug in armctl, never a user mistake.
+``exit_code``; a file or device the system refuses (``OSError``) one line and exit 2;
+Ctrl-C exits 130. Anything else is a bug in armctl: one line saying so and where to
+report it, exit 1 (``--debug`` or ``ARMCTL_DEBUG=1`` shows the traceback).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from collections.abc import Sequence
 
 from armctl import __version__
 from armctl.errors import ArmctlError
+
+REPORT_TO = "the armctl issue tracker (include the command and `armctl --debug ...` output)"
 
 # Subcommand modules, in the order their commands appear in --help.
 COMMAND_MODULES: list[str] = [
@@ -75,6 +79,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a file, folder or device the system refused: the user can fix it
+        if debug:
+            raise
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"armctl: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: say so in one line, never a wall of traceback
+        if debug:
+            raise
+        print(f"armctl: internal error ({type(exc).__name__}: {exc}). This is a bug in armctl, "
+              f"not your mistake: please report it to {REPORT_TO}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

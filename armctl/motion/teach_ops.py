@@ -255,6 +255,28 @@ def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
     return through_pose
 
 
+def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
+                approach_speed: float = 0.25, mapping: str = "auto"
+                ) -> tuple[Plan, Callable[[np.ndarray], np.ndarray]]:
+    """Check a leader-follower session and plan its approach (reads only):
+    ``(approach plan, leader joints -> follower joints)``."""
+    if leader is core or getattr(leader, "motion", None) is core:
+        raise ConfigError("an arm cannot follow itself")
+    if leader.torque_enabled:
+        raise MotionRefusedError(
+            "the leader arm has torque on: a leader is moved by hand, open it with "
+            "Arm.open(..., torque=False) (turning torque off here could drop it)")
+    if duration is not None:
+        duration = finite_number(duration, "follow duration (s)")
+        if duration < 0:
+            raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
+                              key="duration")
+    mapping_fn = joint_map(leader, core, mapping)
+    target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
+    approach = core.joint_step(target, speed=approach_speed, what="leader pose")
+    return Plan([approach], target), mapping_fn
+
+
 def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
            stop: threading.Event | None = None, approach_speed: float = 0.25,
            on_status: Callable[[FollowStatus], None] | None = None,
@@ -268,22 +290,9 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     ``on_status`` gets a :class:`FollowStatus` about 5 times a second. Ends after
     ``duration`` s, when ``stop`` is set, or on Ctrl-C (the follower holds).
     """
-    if leader is core or getattr(leader, "motion", None) is core:
-        raise ConfigError("an arm cannot follow itself")
-    if leader.torque_enabled:
-        raise MotionRefusedError(
-            "the leader arm has torque on: a leader is moved by hand, open it with "
-            "Arm.open(..., torque=False) (turning torque off here could drop it)")
-    if duration is not None:
-        duration = finite_number(duration, "follow duration (s)")
-        if duration < 0:
-            raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
-                              key="duration")
-    mapping_fn = joint_map(leader, core, mapping)
-    core.require_torque()
-    target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
-    approach = core.joint_step(target, speed=approach_speed, what="leader pose")
-    core.execute(Plan([approach], target))
+    plan, mapping_fn = plan_follow(core, leader, duration=duration,
+                                   approach_speed=approach_speed, mapping=mapping)
+    core.execute(plan)
     ex = core.executor
     ex.sync(ex.goal)
     dt = ex.dt
