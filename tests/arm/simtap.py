@@ -175,11 +175,13 @@ def at_tick(arm, n: int, action) -> None:
 
 def guarded_config(tmp_path) -> str:
     """so101 with a table plane 2 cm up and a workspace box that ends at x = 0.25 m."""
+    import re
+
     from armctl.config import load_config
 
-    text = load_config("so101").path.read_text().replace(
-        "[safety]\n", "[safety]\ntable_z = 0.02\n"
-        "workspace = { min = [-0.5, -0.5, -0.2], max = [0.25, 0.5, 0.6] }\n")
+    text = re.sub(r"(?m)^table_z = .*$", "table_z = 0.02", load_config("so101").path.read_text())
+    text = text.replace("[safety]\n", "[safety]\n"
+                        "workspace = { min = [-0.5, -0.5, -0.2], max = [0.25, 0.5, 0.6] }\n")
     path = tmp_path / "so101_guarded.toml"
     path.write_text(text)
     return str(path)
