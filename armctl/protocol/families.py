@@ -42,6 +42,9 @@ class ProtocolFamily:
     secondary_id: bool = False  # a servo can obey a second id (shadows)
     broadcast_ping: bool = False  # every servo answers a broadcast PING in its own slot
     status_overhead: int = 6  # bytes of a status packet carrying no data
+    # where the 2-byte model number sits (what a ping reads when the reply does not carry
+    # it: Protocol 1.0 framing); Feetech keeps its version bytes there
+    model_number_addr: int = 0
     # bit 10 of present speed/load is the direction (sign-magnitude) where the table says
     # nothing (Protocol 1.0)
     speed_load_sign_bit: int | None = None
@@ -79,6 +82,7 @@ class ProtocolFamily:
 
 
 _FEETECH = {"vendor": "feetech", "framing": 1, "eeprom_end": 40, "max_id": 253,
+            "model_number_addr": 3,
             "bulk_read": False, "fast_sync_read": False, "homing_offset_wraps": True,
             "sdk_module": "scservo_sdk",
             "operating_modes": MappingProxyType({"position": 0, "velocity": 1, "wheel": 1,

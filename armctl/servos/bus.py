@@ -442,11 +442,13 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         return ServoInfo(servo_id, number, name, firmware, self.baudrate, self.protocol)
 
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
-        raise NotImplementedError
+        """Protocol 1.0 framing (Dynamixel 1.0, Feetech): PING (no data), then READ the
+        model number -- two exchanges, as the SDKs' ping() makes (a 2.0 backend
+        overrides this: its PING reply carries the number)."""
+        return self._ping_v1(servo_id, self.family.model_number_addr, self.family.byte_order)
 
     def _ping_v1(self, servo_id: int, model_addr: int, byte_order: str) -> tuple[int, None]:
-        """Protocol 1.0 framing (Dynamixel 1.0, Feetech): PING (no data), then READ the
-        model number -- two exchanges, as the SDKs' ping() makes."""
+        """PING, then READ the 2-byte model number at ``model_addr`` in ``byte_order``."""
         packet = sdk_packet(1, servo_id, INST_PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))

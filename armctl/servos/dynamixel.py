@@ -111,7 +111,7 @@ class DynamixelBus(ServoBus):
 
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
         if self.layout.version == 1:
-            return self._ping_v1(servo_id, 0, "little")
+            return super()._ping_once(servo_id)
         packet = sdk_packet(2, servo_id, INST_PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(3))

@@ -27,7 +27,6 @@ from armctl.protocol.families import FAMILIES
 from armctl.servos._sdk import PortMixin
 from armctl.servos.bus import ServoBus
 
-MODEL_NUMBER_ADDR = 3
 FEETECH_SERIES = tuple(f.name for f in FAMILIES.values() if f.vendor == "feetech")
 
 
@@ -60,9 +59,6 @@ class FeetechBus(ServoBus):
         self.port_handler.baudrate = self.baudrate
         # Not scs.PacketHandler(...): that would set the SDK's global byte order (quirk 8).
         self.packet_handler = protocol_packet_handler()
-
-    def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
-        return self._ping_v1(servo_id, MODEL_NUMBER_ADDR, self.family.byte_order)
 
     def _send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
         self._tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids))

@@ -23,6 +23,7 @@ def test_every_model_belongs_to_a_family_that_agrees_with_its_table():
         assert model.byte_order == fam.byte_order, model.name
         assert model.eeprom_end == fam.eeprom_end
         assert model.register("torque_enable").addr == fam.eeprom_end  # RAM starts there
+        assert model.register("model_number").addr == fam.model_number_addr
     assert sorted(SCAN_ORDER) == sorted(PROTOCOLS)
 
 
