@@ -42,6 +42,10 @@ class ProtocolFamily:
     secondary_id: bool = False  # a servo can obey a second id (shadows)
     broadcast_ping: bool = False  # every servo answers a broadcast PING in its own slot
     status_overhead: int = 6  # bytes of a status packet carrying no data
+    # status ERR byte: None = one flag per bit (names in the model's table); else this bit
+    # is the Alert flag and the other bits an error number named by ``error_numbers``
+    alert_bit: int | None = None
+    error_numbers: Mapping[int, str] = field(default_factory=dict)
     # where the 2-byte model number sits (what a ping reads when the reply does not carry
     # it: Protocol 1.0 framing); Feetech keeps its version bytes there
     model_number_addr: int = 0
@@ -107,6 +111,9 @@ FAMILIES: Mapping[str, ProtocolFamily] = MappingProxyType({f.name: f for f in (
         byte_order="little", eeprom_end=64, max_id=252, sync_read=True,
         fast_sync_read=True, bulk_read=True, bulk_write=True, reboot=True,
         clear_multi_turn=True, secondary_id=True, broadcast_ping=True, status_overhead=11,
+        alert_bit=0x80, error_numbers=MappingProxyType({
+            1: "result_fail", 2: "instruction_error", 3: "crc_error", 4: "data_range_error",
+            5: "data_length_error", 6: "data_limit_error", 7: "access_error"}),
         sdk_module="dynamixel_sdk", sdk_protocol=2.0, aliases=("dynamixel2", "protocol2")),
     # Feetech ("EPROM" 0..39, SRAM from Torque Enable (40)): STS/SMS words little-endian,
     # SCS big-endian; SYNC READ treated as unsupported on SCS (see the protocol notes).

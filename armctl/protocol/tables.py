@@ -46,17 +46,9 @@ ROLES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "load": ("present_load", "present_current"),  # what says how hard the servo works
 })
 
-# Protocol 2.0 status ERR field: bit 7 is the Alert flag, bits 0..6 an error number.
-DXL2_ALERT_BIT = 0x80
-DXL2_ERROR_NAMES = MappingProxyType({
-    1: "result_fail",
-    2: "instruction_error",
-    3: "crc_error",
-    4: "data_range_error",
-    5: "data_length_error",
-    6: "data_limit_error",
-    7: "access_error",
-})
+# Protocol 2.0 status ERR field (kept under these names; the family record holds them)
+DXL2_ALERT_BIT = family("dxl2").alert_bit
+DXL2_ERROR_NAMES = family("dxl2").error_numbers
 
 # Span assumed for a potentiometer model whose table gives no angle per tick (SCS0009):
 # the usual 300 degrees of 10-bit potentiometer servos. Flagged by ModelTable.span_assumed.

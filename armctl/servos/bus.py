@@ -259,9 +259,17 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         return f"{name} ({text.rstrip('!')})" if text else name
 
     def error_flags(self, servo_id: int, error: int) -> list[str]:
-        """Names of the bits set in a status packet's error byte."""
-        names = self.model(servo_id).error_bits
-        return [names.get(b, f"bit{b}") for b in range(8) if error & (1 << b)]
+        """Names of what a status packet's error byte says: one flag per bit, or (2.0) the
+        Alert flag ("hardware_alert") and the error number's name."""
+        alert = self.family.alert_bit
+        if alert is None:
+            names = self.model(servo_id).error_bits
+            return [names.get(b, f"bit{b}") for b in range(8) if error & (1 << b)]
+        flags = ["hardware_alert"] if error & alert else []
+        number = error & ~alert & 0xFF
+        if number:
+            flags.append(self.family.error_numbers.get(number, f"error_number_{number}"))
+        return flags
 
     def hardware_error_flags(self, servo_id: int, value: int) -> list[str]:
         """Names of the bits set in a hardware error status (Dynamixel 70, Feetech 65)."""

@@ -22,7 +22,6 @@ from dynamixel_sdk import protocol2_packet_handler as p2
 
 from armctl.errors import BusError
 from armctl.protocol import framing, tables
-from armctl.protocol.tables import DXL2_ALERT_BIT, DXL2_ERROR_NAMES
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
 from armctl.servos.bus import (
     BROADCAST_ID,
@@ -99,15 +98,6 @@ class DynamixelBus(ServoBus):
             self.packet_handler = Protocol2Handler()
         else:
             self.packet_handler = dxl.Protocol1PacketHandler()
-
-    def error_flags(self, servo_id: int, error: int) -> list[str]:
-        if self.layout.version == 1:
-            return super().error_flags(servo_id, error)
-        flags = ["hardware_alert"] if error & DXL2_ALERT_BIT else []
-        number = error & 0x7F
-        if number:
-            flags.append(DXL2_ERROR_NAMES.get(number, f"error_number_{number}"))
-        return flags
 
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
         if self.layout.version == 1:
@@ -186,7 +176,7 @@ class DynamixelBus(ServoBus):
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
         status = self._rx([servo_id])[servo_id]
-        if status.error & 0x7F:
+        if status.error & ~(self.family.alert_bit or 0) & 0xFF:  # an error number, not the alert
             raise self._fault(servo_id, None, self.error_flags(servo_id, status.error), 1)
 
     def bulk_write(self, writes: dict[int, tuple[str, int]]) -> None:
