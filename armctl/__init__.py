@@ -18,17 +18,27 @@ from typing import Any
 from armctl.errors import (  # noqa: F401  (re-exported)
     ArmctlError,
     BusError,
+    ChainError,
     CommError,
     ConfigError,
     IdClashError,
+    IKInputError,
     JointLimitError,
+    KinematicsError,
+    LinkLostError,
     MotionRefusedError,
+    MotionTimeoutError,
     NotFoundError,
     PortBusyError,
+    RegisterError,
+    RemoteError,
     SafetyError,
     ServoFaultError,
     TraceMismatchError,
+    TrajectoryError,
+    UnknownModelError,
     UnreachableError,
+    URDFError,
 )
 
 __version__ = "0.1.0"

@@ -65,6 +65,20 @@ class TrajectoryError(KinematicsError):
     """A trajectory cannot be planned from what was given (points, times, profile)."""
 
 
+class UnknownModelError(ConfigError):
+    """A servo model name or model number that the control tables do not know."""
+
+
+class RegisterError(ArmctlError, ValueError):
+    """An unknown register name, or a value that does not fit a register."""
+
+
+class IKInputError(ArmctlError, ValueError):
+    """A malformed IK request (target shape, task, seed length, weights...)."""
+
+    exit_code = 2
+
+
 class MotionRefusedError(ArmctlError):
     """A requested motion was refused before anything moved."""
 
@@ -156,6 +170,26 @@ class NotFoundError(BusError):
 
 class PortBusyError(BusError):
     """Another process already owns this port (one writer per port)."""
+
+
+class MotionTimeoutError(ArmctlError, TimeoutError):
+    """``MoveHandle.wait(timeout)`` ran out of time: the motion is still running."""
+
+
+class RemoteError(ArmctlError):
+    """An error on the server that is not one of armctl's own types (``remote_type`` names
+    it), or a protocol mismatch between client and server."""
+
+    def __init__(self, message: str, *, remote_type: str | None = None):
+        self.remote_type = remote_type
+        super().__init__(message)
+
+
+class LinkLostError(RemoteError):
+    """The served arm did not answer within the client's timeout: the server stopped, the
+    network is down, or the credentials are wrong. The client never waits longer."""
+
+    exit_code = 4
 
 
 class TraceMismatchError(AssertionError):

@@ -11,7 +11,6 @@ Everything is SI at this door: rad (m for prismatic joints), degC, V, fraction o
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,9 +18,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import BusError, ConfigError, NotFoundError
-
-_VOLTAGE_REGS = ("present_input_voltage", "present_voltage")
-_LOAD_REGS = ("present_load", "present_current")
+from armctl.servos.health import ServoHealth as Health
 
 
 @dataclass(frozen=True)
@@ -33,15 +30,6 @@ class ServoRef:
     joint: str  # joint name, "<joint> (shadow)" or the gripper's name
     role: str  # "joint" | "shadow" | "gripper"
     index: int  # joint index for joint/shadow, -1 for the gripper
-
-
-@dataclass
-class Health:
-    """SI readings of one servo: temperature (degC), voltage (V), load (fraction, signed)."""
-
-    temperature_c: float | None = None
-    voltage_v: float | None = None
-    load: float | None = None
 
 
 def _model_table(name: str) -> Any:
@@ -186,9 +174,13 @@ class ServoDriver:
         """Torque on or off for every servo (joints, shadows, gripper) in one packet."""
         self.bus.torque(list(self.all_ids), on)
 
-    def torque_states(self) -> dict[int, bool]:
+    def read_torque(self) -> dict[int, bool]:
+        """Torque on/off as the servos report it now (a read; ``bus.torque_state()`` is
+        what was last commanded)."""
         raw = self.bus.sync_read("torque_enable", list(self.all_ids))
         return {i: bool(v) for i, v in raw.items()}
+
+    torque_states = read_torque  # the name it had first
 
     # -- gripper ----------------------------------------------------------------------
     def read_gripper(self) -> float | None:
@@ -213,34 +205,16 @@ class ServoDriver:
                                                                           "present_position")))
 
     # -- health -------------------------------------------------------------------------
-    def read_register_si(self, reg_kind: str, ids: Sequence[int]) -> dict[int, float]:
-        """Temperature (degC), voltage (V) or load (fraction) of ``ids``, by model."""
-        out: dict[int, float] = {}
-        by_reg: dict[str, list[int]] = {}
-        models = {s.id: s.model for s in self.servos}
-        for i in ids:
-            table = _model_table(models[i])
-            if reg_kind == "temperature":
-                names: tuple[str, ...] = ("present_temperature",)
-            elif reg_kind == "voltage":
-                names = _VOLTAGE_REGS
-            else:
-                names = _LOAD_REGS
-            reg = next((n for n in names if table.has(n)), None)
-            if reg is not None:
-                by_reg.setdefault(reg, []).append(i)
-        for reg, group in by_reg.items():
-            raw = self.bus.sync_read(reg, group)
-            for i, value in raw.items():
-                out[i] = _to_si(_model_table(models[i]), reg, value)
-        return out
+    def read_si(self, name: str, ids: Sequence[int]) -> dict[int, float]:
+        """One health quantity of ``ids`` in SI: ``"present_temperature"`` (degC),
+        ``"supply_voltage"`` (V), ``"load"`` (fraction); one sync read per register
+        (the bus's one conversion, :func:`armctl.servos.health.to_si`)."""
+        return self.bus.read_si(name, list(ids))
 
     def health(self, ids: Sequence[int] | None = None) -> dict[int, Health]:
-        ids = list(self.all_ids if ids is None else ids)
-        temps = self.read_register_si("temperature", ids)
-        volts = self.read_register_si("voltage", ids)
-        loads = self.read_register_si("load", ids)
-        return {i: Health(temps.get(i), volts.get(i), loads.get(i)) for i in ids}
+        """The bus's one health record (:class:`~armctl.servos.health.ServoHealth`) of
+        each servo (default: every servo of the arm)."""
+        return self.bus.health(list(self.all_ids if ids is None else ids))
 
 
 def _shadow_ticks(entry: Any, q: float) -> int:
@@ -251,20 +225,6 @@ def _shadow_ticks(entry: Any, q: float) -> int:
     centre = int(getattr(table, "centre", table.resolution // 2))
     per_tick = int(sh.direction) * float(table.radians_per_tick) / cal.gear_ratio
     return centre + round((q - cal.offset) / per_tick)
-
-
-def _to_si(table: Any, reg: str, raw: int) -> float:
-    """Raw register value -> degC, V or signed load fraction."""
-    if reg == "present_temperature":
-        return float(raw)
-    if reg in _VOLTAGE_REGS:
-        return raw * 0.1
-    if reg == "present_load":
-        return raw * 0.001  # 0.1 % units
-    # present_current: as a fraction of the model's current limit (default register value).
-    limit = table.registers.get("current_limit")
-    default = getattr(limit, "default", None) if limit is not None else None
-    return float(raw) / float(default) if default else math.nan
 
 
 def _found_model_name(cfg: Any, number: int) -> str:

@@ -293,7 +293,8 @@ class Executor:
         # Alternate temperature and voltage so one cycle never carries both reads.
         kind = "temperature" if (self._tick_count // self.health_every) % 2 == 0 else "voltage"
         try:
-            values = self.driver.read_register_si(kind, self.driver.all_ids)
+            values = self.driver.read_si("present_temperature" if kind == "temperature"
+                                         else "supply_voltage", self.driver.all_ids)
         except ServoFaultError:
             self._stop_quietly()
             raise

@@ -6,6 +6,8 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from armctl.errors import MotionTimeoutError
+
 
 class MoveHandle:
     """A motion running in a background thread.
@@ -45,7 +47,8 @@ class MoveHandle:
         """Wait for the end; returns the motion's stats, raises its error. ``timeout`` in s."""
         self._thread.join(timeout)
         if self._thread.is_alive():
-            raise TimeoutError(f"motion still running after {timeout} s")
+            raise MotionTimeoutError(f"motion still running after {timeout} s: wait longer, or "
+                                     "cancel() it")
         if self._error is not None:
             raise self._error
         return self._result

@@ -33,7 +33,7 @@ from importlib import resources
 from types import MappingProxyType
 from typing import Any
 
-from armctl.errors import ArmctlError, ConfigError
+from armctl.errors import ConfigError, RegisterError, UnknownModelError
 from armctl.protocol.families import PROTOCOLS, ProtocolFamily, family  # noqa: F401  (PROTOCOLS re-exported)
 
 # Register roles -> the register names that fill them, in the order tried (see above).
@@ -55,14 +55,6 @@ DXL2_ERROR_NAMES = family("dxl2").error_numbers
 _ASSUMED_POT_SPAN_DEG = 300.0
 
 Signed = None | str | tuple  # None | "twos" | ("sm", bit)
-
-
-class UnknownModelError(ConfigError):
-    """A servo model name or model number that the control tables do not know."""
-
-
-class RegisterError(ArmctlError, ValueError):
-    """An unknown register name, or a value that does not fit a register."""
 
 
 @dataclass(frozen=True)

@@ -76,3 +76,47 @@ def test_gripper_goal_never_runs_more_than_the_following_error_ahead():
     assert not axis.active  # the motion ended (an object in the fingers is no fault)
     assert min(drv.written) >= 0.4 - 0.1 - 1e-12
     assert np.all(np.abs(np.diff(drv.written)) <= g.max_velocity * 0.02 * 1.5)
+
+
+def test_every_error_class_lives_in_errors_and_is_exported():
+    """Every exception class armctl defines is an ArmctlError from armctl.errors (the
+    internal SdkFailure and the test-only TraceMismatchError aside), exported by armctl."""
+    import inspect
+    import pkgutil
+
+    import armctl.errors as errors
+
+    internal = {"SdkFailure"}
+    for info in pkgutil.walk_packages(armctl.__path__, "armctl."):
+        if info.name.startswith(("armctl.__main__", "armctl.viz", "armctl.jog.app",
+                                 "armctl.remote.link", "armctl.remote.server",
+                                 "armctl.remote.client", "armctl.kinematics.ik._")):
+            continue  # optional extras need their own packages to import
+        try:
+            module = __import__(info.name, fromlist=["_"])
+        except ImportError:
+            continue
+        for name, obj in vars(module).items():
+            if (inspect.isclass(obj) and issubclass(obj, BaseException)
+                    and obj.__module__ == info.name and name not in internal):
+                assert info.name == "armctl.errors", f"{info.name}.{name} defined outside errors"
+    for name, obj in vars(errors).items():
+        if (inspect.isclass(obj) and issubclass(obj, Exception)
+                and obj.__module__ == errors.__name__):
+            assert getattr(armctl, name) is obj
+            assert issubclass(obj, errors.ArmctlError) or name == "TraceMismatchError"
+
+
+def test_move_handle_timeout_is_an_armctl_error():
+    import threading
+
+    from armctl.errors import ArmctlError, MotionTimeoutError
+    from armctl.motion.handle import MoveHandle
+
+    release = threading.Event()
+    h = MoveHandle(lambda cancel: release.wait(5))
+    with pytest.raises(MotionTimeoutError) as e:
+        h.wait(timeout=0.01)
+    assert isinstance(e.value, ArmctlError) and isinstance(e.value, TimeoutError)
+    release.set()
+    h.wait(5)

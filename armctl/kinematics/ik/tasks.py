@@ -26,18 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ArmctlError
+from armctl.errors import IKInputError
 from armctl.kinematics.ik.model import KinModel, approach_axis, rotation_angle, rotation_error
 
 __all__ = ["TASKS", "IKInputError", "IKTarget", "Task", "approach_axis", "make_task", "pitch_of"]
 
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
-
-
-class IKInputError(ArmctlError, ValueError):
-    """A malformed IK request (target shape, task, seed length, weights...)."""
-
-    exit_code = 2
 
 
 @dataclass(frozen=True)
