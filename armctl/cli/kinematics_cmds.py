@@ -117,10 +117,11 @@ def _geometry_text(cfg: Any, g: Any) -> str:
     A = u.angle_scale
     if g.dh is not None:
         a, alpha, d, theta = g.dh
-        return (f"a={a / L:g} alpha={alpha / A:g} d={d / L:g} theta={theta / A:g}")
+        return (f"a={a / L:g} {u.length} alpha={alpha / A:g} {u.angle} d={d / L:g} {u.length} "
+                f"theta={theta / A:g} {u.angle}")
     (xyz, rpy) = g.origin
-    text = (f"xyz=({', '.join(f'{v / L:g}' for v in xyz)}) "
-            f"rpy=({', '.join(f'{v / A:g}' for v in rpy)})")
+    text = (f"xyz=({', '.join(f'{v / L:g}' for v in xyz)}) {u.length} "
+            f"rpy=({', '.join(f'{v / A:g}' for v in rpy)}) {u.angle}")
     if g.axis is not None:
         text += f" axis=({', '.join(f'{v:g}' for v in g.axis)})"
     if g.parent:
@@ -183,12 +184,13 @@ def run_info(args: argparse.Namespace) -> int:
         unit = u.joint_unit(g.type)
         lo, hi = (u.to_file(v, g.type) for v in g.limits)
         print(f"\n  gripper     {g.name} ({g.type}) [{lo:g}, {hi:g}] {unit}, open "
-              f"{u.to_file(g.open, g.type):g}, closed {u.to_file(g.closed, g.type):g}, servo "
-              f"{_servo_text(g.servo)}")
+              f"{u.to_file(g.open, g.type):g} {unit}, closed {u.to_file(g.closed, g.type):g} "
+              f"{unit}, servo {_servo_text(g.servo)}")
     if cfg.poses:
         print()
         for name, q in cfg.poses.items():
-            vals = ", ".join(f"{u.to_file(v, j.type):g}" for v, j in zip(q, cfg.joints))
+            vals = ", ".join(f"{u.to_file(v, j.type):g}" + (
+                f" {u.length}" if j.type == "prismatic" else "") for v, j in zip(q, cfg.joints))
             print(f"  pose {name:<8} [{vals}] {u.angle}")
     from armctl.kinematics.reach import arm_reach
 

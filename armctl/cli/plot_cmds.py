@@ -9,6 +9,7 @@ command is written in the current folder and its path printed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 
@@ -162,11 +163,13 @@ def run_workspace(args) -> int:
     if not 0 < tol <= math.pi:
         raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
                           "are radians unless --deg; e.g. --pitch-tol 5deg)")
+    from armctl.kinematics.reach import arm_reach
+
     ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed)
+    # the one reach figure (docs/kinematics.md), not the farthest of these samples
+    ws = dataclasses.replace(ws, reach=arm_reach(cfg.chain))
     target = None
     if args.target is not None:
-        from armctl.kinematics.reach import arm_reach
-
         target = units.lengths(args.target, d, "--target")
         units.check_plausible_position(target, args.target, arm_reach(cfg.chain), d, cfg.name,
                                        "--target")
@@ -175,9 +178,7 @@ def run_workspace(args) -> int:
     box = getattr(getattr(cfg, "safety", None), "workspace", None)
     fig = draw_workspace(ws, title=title, target=target, table_z=_table_z(cfg), box=box,
                          size=_size(args, DEFAULT_SIZE), window=_window(args))
-    from armctl.kinematics.reach import arm_reach
-
-    print(f"reach {arm_reach(cfg.chain) * 1000:.0f} mm from the shoulder; sampled: "
+    print(f"reach {ws.reach * 1000:.0f} mm from the shoulder; sampled: "
           f"{ws.reach_xy * 1000:.0f} mm horizontally from the base axis, dead zone "
           f"{ws.dead_zone * 1000:.0f} mm")
     if pitch is not None:

@@ -241,6 +241,6 @@ def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
             hint = (": the file's numbers look like millimetres: declare "
                     "units = { length = \"mm\" } (the default) or write metres"
                     if dist * 1e-3 <= 1.5 * reach else "")
-            raise ConfigError(f"keyframe {kf.index + 1}: xyz is {dist:g} m from the base, "
+            raise ConfigError(f"keyframe[{kf.index}]: xyz is {dist:g} m from the base, "
                               f"implausible for {name} (reach {reach:.3f} m){hint}",
                               path=str(seq.path) if seq.path else None)

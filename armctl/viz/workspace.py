@@ -89,7 +89,7 @@ def draw_workspace(ws: Workspace, *, title: str | None = None, target=None,
                    boundary="black")
     centre = tuple(ws.centre)
     _circle(ax_top, centre, ws.reach_xy, color="#d62728", ls="--", lw=1.2,
-            label=f"reach {ws.reach_xy * 1000:.0f} mm")
+            label=f"outline {ws.reach_xy * 1000:.0f} mm from the base axis")
     if ws.dead_zone_xy > 0.01 * ws.reach_xy:
         _circle(ax_top, centre, ws.dead_zone_xy, color="#9467bd", ls=":", lw=1.2,
                 label=f"dead zone {ws.dead_zone_xy * 1000:.0f} mm")

@@ -86,7 +86,7 @@ def test_info_shows_joints_limits_in_file_units_and_reach(capsys):
 def test_info_dh_config(capsys):
     assert main(["info", "puma560"]) == 0
     out = capsys.readouterr().out
-    assert "a=0.4318 alpha=0 d=0 theta=0" in out
+    assert "a=0.4318 m alpha=0 deg d=0 m theta=0 deg" in out
     assert "[-45, 225] deg" in out
 
 

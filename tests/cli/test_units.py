@@ -150,3 +150,21 @@ def test_reach_is_never_above_the_link_length_bound_and_is_reached():
         reach = arm_reach(chain)
         assert share * bound <= reach <= bound + 1e-9, name
         assert arm_reach(chain) == reach  # one figure, every time
+
+
+def test_a_sequence_keeps_its_declared_units_and_a_slip_is_refused_before_opening(
+        tmp_path, capsys, monkeypatch):
+    body = "\n[[keyframe]]\nxyz = [200, 0, 100]\npitch = 80\n"
+    good = tmp_path / "mm.toml"  # no units: the file format's default, mm and deg
+    good.write_text(body)
+    assert main(["run", "so101", str(good), *FAST]) == 0
+    capsys.readouterr()
+    slip = tmp_path / "slip.toml"  # says metres, numbers are millimetres
+    slip.write_text('units = { length = "m", angle = "deg" }\n' + body)
+    from armctl.arm import Arm
+
+    monkeypatch.setattr(Arm, "open", lambda *a, **k: pytest.fail("opened before checking"))
+    assert main(["run", "so101", str(slip), *FAST]) == 2
+    err = capsys.readouterr().err
+    assert "keyframe[0]: xyz is 223.607 m from the base, implausible for so101" in err
+    assert "look like millimetres" in err

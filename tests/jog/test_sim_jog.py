@@ -128,7 +128,7 @@ def test_second_ctrl_c_while_parking_holds_where_the_arm_is():
 def test_joint_mode_moves_only_the_selected_joint():
     # On the stepped clock: the loop ticks only when the script says so, and the key events
     # come 40 ms apart in simulated time, so a loaded machine cannot change the outcome.
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
 
     async def script(pilot, app, s):
         s.loop.run_for(0.2)
