@@ -185,7 +185,7 @@ def pose_lines(chain, q: np.ndarray, status: list[str], tool_base: np.ndarray) -
     rpy = np.degrees(matrix_to_rpy(tool_base[:3, :3]))
     lines.append("")
     lines.append(f"tool  x {xyz[0]:7.1f}  y {xyz[1]:7.1f}  z {xyz[2]:7.1f} mm")
-    lines.append(f"      roll {rpy[0]:6.1f}  pitch {rpy[1]:6.1f}  yaw {rpy[2]:6.1f} deg")
+    lines.append(f"  rpy roll {rpy[0]:6.1f}  pitch {rpy[1]:6.1f}  yaw {rpy[2]:6.1f} deg")
     return lines
 
 

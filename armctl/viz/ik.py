@@ -56,7 +56,7 @@ def _target(chain, target) -> _Target:
             pitch = float(target.pitch)
             world = np.array([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw),
                               -np.sin(pitch)])
-            return _Target(p_base, world, f"pitch {np.degrees(pitch):.0f}°")
+            return _Target(p_base, world, f"approach pitch {np.degrees(pitch):.0f}°")
         axis_b = base_R @ axis if axis is not None else None
         return _Target(p_base, axis_b, "position" if axis is None else "position+axis")
     arr = np.asarray(target, dtype=float)
