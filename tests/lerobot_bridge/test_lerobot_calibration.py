@@ -8,11 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from lerobot_sim import hand_to, lerobot_calibrated_so101
+from lerobot_sim import hand_to, lerobot_calibrate, lerobot_calibrated_so101
 
 from armctl import Arm
 from armctl.config import load_config, parse_config
 from armctl.errors import ConfigError
+from armctl.motion.sim_factory import build_sim_arm
 from armctl.servos.calibration import Calibration, JointCalibration
 from armctl.servos.calibration_file import (
     CalibrationFile,
@@ -32,6 +33,7 @@ from armctl.servos.lerobot_calibration import (
     load_lerobot_calibration,
     save_lerobot_calibration,
 )
+from armctl.sim import SimClock
 
 # a file as LeRobot 0.6 writes it for an SO-101 follower
 SO101_FILE = {
@@ -200,3 +202,29 @@ def test_dumps_matches_lerobot_layout():
     assert text == ('{\n    "gripper": {\n        "id": 6,\n        "drive_mode": 0,\n'
                     '        "homing_offset": 12,\n        "range_min": 2000,\n'
                     '        "range_max": 3000\n    }\n}')
+
+
+def test_a_koch_lerobot_calibrated_reads_lerobot_angles(tmp_path):
+    """Dynamixel: LeRobot's homing offset adds to the actual position (present = actual +
+    offset), shoulder_pan and wrist_roll keep the full turn as their range."""
+    cfg = load_config("koch")
+    clock = SimClock()
+    sim = build_sim_arm(cfg, Calibration.from_config(cfg), clock)
+    try:
+        middle = {1: 1900, 2: 2300, 3: 1500, 4: 2600, 5: 2048, 6: 2500}
+        sweeps = {2: (1500, 3100), 3: (700, 2300), 4: (1700, 3400), 6: (2300, 3300)}
+        data = lerobot_calibrate(sim, cfg, middle, sweeps, full_turn=(1, 5))
+        path = tmp_path / "koch.json"
+        path.write_text(json.dumps(data, indent=4))
+        motors = load_lerobot_calibration(path)
+        assert motors["elbow_flex"].homing_offset == 2047 - 1500
+        for sid, actual in {1: 2300, 2: 2000, 3: 1100, 4: 3000, 5: 1500}.items():
+            hand_to(sim.bus, sid, actual)
+        with Arm.open(cfg, port=sim.url, calibration=path, clock=clock, torque=False) as arm:
+            assert eeprom_mismatches(arm.bus, motors) == []
+            for name, q in zip(arm.names, arm.joints()):
+                present = sim.bus.servo(motors[name].id).get("present_position")
+                assert abs(math.degrees(q) - lerobot_degrees(present, motors[name], 4096)) \
+                    < 0.05, name
+    finally:
+        sim.close()

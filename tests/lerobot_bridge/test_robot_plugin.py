@@ -125,3 +125,18 @@ def test_an_arm_lerobot_calibrated_observes_lerobot_values(tmp_path):
         with pytest.raises(ConfigError, match=r"wrist_flex \(servo 4\): max_position_limit"):
             stale.connect(start_loop=False)
         assert not stale.connected
+
+
+def test_the_simulator_runs_with_a_lerobot_calibration(tmp_path):
+    """port "sim" builds the simulated arm from the calibration itself, LeRobot's JSON too."""
+    with lerobot_calibrated_so101(tmp_path) as (_cfg, _clock, _sim, path, _data):
+        f = ArmctlFollower("so101", "sim", str(path), open_kwargs={"clock": SimClock()})
+        f.connect(start_loop=False)
+        try:
+            sent = f.send_action({"elbow_flex.pos": 30.0, "gripper.pos": 20.0})
+            run(f, 2.0)
+            obs = f.get_observation()
+            assert obs["elbow_flex.pos"] == pytest.approx(sent["elbow_flex.pos"], abs=0.2)
+            assert obs["gripper.pos"] == pytest.approx(20.0, abs=0.5)
+        finally:
+            f.disconnect()

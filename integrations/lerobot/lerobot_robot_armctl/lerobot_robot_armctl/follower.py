@@ -89,8 +89,9 @@ class ArmctlFollower:
             log.warning("%s", w)
 
     def _check_eeprom(self) -> None:
-        """A LeRobot calibration must still match the servos (never rewritten here)."""
-        if self.calibration is None:
+        """A LeRobot calibration must still match the servos (never rewritten here). The
+        simulator (port "sim") is built from the calibration itself: nothing to compare."""
+        if self.calibration is None or self.arm.simulated:
             return
         from armctl.errors import ConfigError
         from armctl.servos.calibration_file import load_calibration
