@@ -6,9 +6,10 @@
     ...
     bridge.stop()
 
-The slave side is put in raw mode. The baud rate the client sets on the terminal is the
-line's baud rate (servos at another rate stay silent, as on a real bus) whenever the OS
-reports a standard rate; otherwise the bus's own baud rate is used. Bytes of a packet that
+The slave side is put in raw mode. The baud rate the client sets on the terminal, standard
+or custom (250000, 128000, ...), is the line's baud rate: servos at another rate stay
+silent, as on a real bus. Only where the OS cannot tell the rate (no termios2 and an
+unknown speed code) is the bus's own rate used. Bytes of a packet that
 stops arriving for ``inter_byte_timeout`` seconds are dropped (a servo's receiver does the
 same). Replies are written when their bytes would have arrived when the bus has wire
 timing on, else at once; replies delayed by a fault are written late.
@@ -16,6 +17,7 @@ timing on, else at once; replies delayed by a fault are written late.
 
 from __future__ import annotations
 
+import array
 import contextlib
 import heapq
 import os
@@ -30,13 +32,51 @@ from armctl.sim.bus import SimBus
 if sys.platform == "win32":  # pragma: no cover - documented: the pty bridge is POSIX only
     raise ImportError("armctl.sim.pty needs a POSIX system (use sim:// URLs on Windows)")
 
+import fcntl
 import termios
 import tty
 
-_SPEEDS = {getattr(termios, f"B{rate}"): rate for rate in (
-    9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000,
-    1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000)
-    if hasattr(termios, f"B{rate}")}
+# termios speed codes -> bit/s (every Bnnn the platform defines)
+_SPEEDS = {getattr(termios, name): int(name[1:]) for name in dir(termios)
+           if name[:1] == "B" and name[1:].isdigit()}
+# Linux: TCGETS2 reads struct termios2, whose c_ospeed holds any rate (pyserial sets a
+# non-standard one, e.g. 250000, with BOTHER + TCSETS2). The request code is the same on
+# x86, ARM and RISC-V (pyserial uses it too); c_ospeed is the 11th int of the struct.
+_TCGETS2 = 0x802C542A
+_TERMIOS2_OSPEED = 10
+
+
+def _termios2_speed(fd: int) -> int | None:
+    """The output rate in bit/s from Linux's termios2 (None where that is unavailable)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    buf = array.array("i", [0] * 64)
+    try:
+        fcntl.ioctl(fd, _TCGETS2, buf, True)
+    except OSError:
+        return None
+    rate = buf[_TERMIOS2_OSPEED]
+    return rate if rate > 0 else None
+
+
+def terminal_baudrate(fd: int) -> int | None:
+    """The baud rate a client set on the terminal ``fd`` (None when it cannot be told).
+
+    Linux: termios2's c_ospeed (standard and custom rates alike). Elsewhere: the
+    termios speed code, which on macOS and the BSDs is the rate itself.
+    """
+    rate = _termios2_speed(fd)
+    if rate is not None:
+        return rate
+    try:
+        code = termios.tcgetattr(fd)[5]
+    except termios.error:
+        return None
+    if code in _SPEEDS:
+        return _SPEEDS[code]
+    if sys.platform.startswith(("darwin", "freebsd", "openbsd", "netbsd")) and code > 0:
+        return int(code)  # BSD termios: the speed value is the bit rate
+    return None
 
 
 class PtyBridge:
@@ -65,11 +105,8 @@ class PtyBridge:
         """The baud rate the client configured on the terminal (or the bus's)."""
         if not self.follow_baud:
             return self.bus.baudrate
-        try:
-            speed = termios.tcgetattr(self._slave)[5]
-        except termios.error:
-            return self.bus.baudrate
-        return _SPEEDS.get(speed, self.bus.baudrate)
+        rate = terminal_baudrate(self._slave)
+        return self.bus.baudrate if rate is None else rate
 
     def start(self) -> PtyBridge:
         self._thread = threading.Thread(target=self.serve_forever, name="armctl-pty",

@@ -86,6 +86,53 @@ def test_the_line_baud_rate_comes_from_the_terminal(tmp_path):
         port.closePort()
 
 
+def _ping_raw(path: str, rate: int) -> bytes:
+    """A plain pyserial client at ``rate``: one Feetech PING to id 1, what comes back."""
+    import serial
+
+    from armctl.protocol.framing import frame_v1
+
+    with serial.Serial(path, rate, timeout=0.05) as port:
+        port.write(frame_v1(1, 0x01))
+        return port.read(64)
+
+
+_CUSTOM = pytest.mark.skipif(not sys.platform.startswith("linux"),
+                             reason="custom rates on a pty need Linux termios2")
+
+
+@pytest.mark.parametrize("rate", [4800, 9600, pytest.param(14400, marks=_CUSTOM), 57600, 115200,
+                                  pytest.param(128000, marks=_CUSTOM),
+                                  pytest.param(250000, marks=_CUSTOM), 500000])
+def test_a_client_at_another_rate_than_the_bus_hears_nothing(rate):
+    from armctl.sim.pty import PtyBridge
+
+    bus = SimBus("sts", clock=RealTimeClock())
+    bus.add_servo(1, "STS3215")  # listens at 1 Mbps
+    with PtyBridge(bus) as bridge:
+        assert _ping_raw(bridge.path, rate) == b""
+        assert bridge.line_baudrate() == rate  # custom rates too (termios2 on Linux)
+        assert _ping_raw(bridge.path, 1_000_000)[:3] == b"\xff\xff\x01"
+
+
+def test_armctl_scan_finds_each_servo_once_at_its_rate(tmp_path):
+    from armctl.sim.pty import PtyBridge
+
+    bus = SimBus("sts", clock=RealTimeClock())
+    for i in (1, 2):
+        bus.add_servo(i, "STS3215")
+    bus.add_servo(3, "STS3215", baudrate=500_000)
+    with PtyBridge(bus) as bridge:
+        done = subprocess.run([sys.executable, "-m", "armctl", "scan", "--port", bridge.path,
+                               "--protocol", "sts", "--ids", "1-4"],
+                              capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows = [line.split() for line in done.stdout.splitlines() if line.split()[:1] in
+            (["1"], ["2"], ["3"], ["4"])]
+    assert sorted((int(r[0]), int(r[4])) for r in rows) == \
+        [(1, 1_000_000), (2, 1_000_000), (3, 500_000)]
+
+
 def test_armctl_sim_serve_end_to_end(tmp_path):
     link = tmp_path / "so101"
     proc = subprocess.Popen([sys.executable, "-m", "armctl", "sim", "serve", "so101",
