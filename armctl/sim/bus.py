@@ -30,11 +30,13 @@ from armctl.errors import ConfigError
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
 from armctl.sim.clock import SimClock
-from armctl.sim.servo import CHECKSUM, DATA_LENGTH, INSTRUCTION, OK, VirtualServo
+from armctl.sim.servo import CHECKSUM, DATA_LENGTH, DATA_RANGE, INSTRUCTION, OK, VirtualServo
 
 _BAUD_TOLERANCE = 0.03
 
-_NO_BULK_READ = {"AX-12A"}  # Protocol 1.0 BULK READ is an MX-series feature
+_NO_BULK_READ = {"AX-12A"}
+# A Protocol 1.0 / Feetech status carries at most 253 data bytes (LEN is one byte: data + 2)
+_V1_MAX_DATA = 253  # Protocol 1.0 BULK READ is an MX-series feature
 
 # broadcast group instructions each protocol family has (others are ignored: silence)
 GROUP_INSTRUCTIONS = {
@@ -124,6 +126,11 @@ class SimBus:
 
     def all_servos(self) -> list[VirtualServo]:
         return list(self._servos)
+
+    @property
+    def lock(self) -> threading.RLock:
+        """The bus's lock: hold it to change servos or knobs while a port is serving."""
+        return self._lock
 
     def servo(self, servo_id: int) -> VirtualServo:
         for s in self._servos:
@@ -279,8 +286,13 @@ class SimBus:
                 result = _length_error(self.version)
             else:
                 addr, length = _addr_len(p, v2)
-                result, got = s.read(addr, length)
-                data = got or b""
+                if not v2 and length > _V1_MAX_DATA:
+                    if s.family == "feetech":
+                        return None  # an answer it cannot frame: silence
+                    result = DATA_RANGE
+                else:
+                    result, got = s.read(addr, length)
+                    data = got or b""
         elif kind in ("write", "reg_write"):
             if len(p) < (3 if v2 else 2):
                 result = _length_error(self.version)
@@ -332,6 +344,8 @@ class SimBus:
             for s in by_id.get(sid, []):
                 if kind == "bulk_read" and s.model in _NO_BULK_READ:
                     continue
+                if self.version == 1 and length > _V1_MAX_DATA:
+                    continue  # the answer would not fit a 1.0 status packet: silence
                 s.faults.before(kind)
                 result, got = s.read(addr, length)
                 err = s.error_byte(result)

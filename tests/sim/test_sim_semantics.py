@@ -326,3 +326,15 @@ def test_building_a_bus_wrongly_is_a_config_error():
         bus.add_servo(1, "XL430-W250", baudrate=12345)
     with pytest.raises(ConfigError, match="protocol"):
         SimBus("canbus")
+
+
+def test_a_protocol1_read_too_long_for_one_status_packet():
+    """LEN is one byte on Protocol 1.0 / Feetech: at most 253 data bytes fit a status."""
+    sts = SimBus("sts")
+    sts.add_servo(1, "STS3215")
+    assert sts.transact(read1(1, 0, 254)) is None  # Feetech: silence
+    assert len(status_v1(sts.transact(read1(1, 0, 200)))[2]) == 200
+    mx = SimBus("dxl1")
+    mx.add_servo(1, "MX-28")
+    _sid, error, data = status_v1(mx.transact(read1(1, 0, 254)))
+    assert error & 0x08 and data == b""  # range error, no data
