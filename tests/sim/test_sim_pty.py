@@ -13,9 +13,10 @@ import pytest
 import scservo_sdk as scs
 
 from armctl.protocol.tables import get_model
-from armctl.sim import RealTimeClock, SimBus
+from armctl.sim import RealTimeClock, SimBus, SimClock
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="pseudo-terminals are POSIX")
+termios = pytest.importorskip("termios")
 
 MODELS = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
           "STS3215", "SCS0009"]
@@ -158,3 +159,123 @@ def test_armctl_sim_serve_end_to_end(tmp_path):
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=10) == 0
     assert not link.exists()
+
+
+# ---------------------------------------------------------------------------------------
+# wire time: the line is busy while bytes are on it, in both directions
+
+
+def _cycle_packets():
+    """A control cycle for six XL430 at one go: sync write of 6 goals + sync read of 6."""
+    from armctl.protocol.framing import frame_v2
+
+    ids = range(1, 7)
+    goals = b"".join(bytes([i]) + (2048 + 10 * i).to_bytes(4, "little") for i in ids)
+    write = frame_v2(0xFE, 0x83, bytes([116, 0, 4, 0]) + goals)
+    read = frame_v2(0xFE, 0x82, bytes([132, 0, 4, 0, *ids]))
+    return write, read
+
+
+def _timed_bus(clock, baud: int) -> SimBus:
+    bus = SimBus("dxl2", clock=clock, baudrate=baud, wire_timing=True)
+    for i in range(1, 7):
+        bus.add_servo(i, "XL430-W250", return_delay_time=0)
+    return bus
+
+
+def _run_cycle(bridge, baud: int, replies: int = 6) -> tuple[bytes, float]:
+    """Write both packets back to back (no waiting between), read every status."""
+    import serial
+
+    write, read = _cycle_packets()
+    status_len = 15  # 2.0 status with 4 data bytes
+    clock = bridge.bus.clock
+    with serial.Serial(bridge.path, baud, timeout=2.0) as port:
+        t0 = clock.now()
+        port.write(write)
+        port.write(read)
+        got = port.read(replies * status_len)
+        t1 = clock.now()
+    return got, t1 - t0
+
+
+def test_stepped_clock_cycle_takes_its_bytes_time_on_the_line():
+    from armctl.sim.pty import PtyBridge
+
+    baud = 1_000_000
+    bus = _timed_bus(SimClock(), baud)
+    write, read = _cycle_packets()
+    with PtyBridge(bus) as bridge:
+        got, took = _run_cycle(bridge, baud)
+    assert len(got) == 6 * 15
+    wire_bytes = len(write) + len(read) + len(got)
+    assert took >= wire_bytes * 10 / baud - 1e-9  # never faster than the bytes
+    assert bus.servo(6).get("goal_position") == 2108  # the write did reach the servos
+
+
+def test_real_time_cycle_is_never_faster_than_its_bytes():
+    from armctl.sim.pty import PtyBridge
+
+    baud = 57_600  # slow line: the bytes take 29 ms, far above any bridge overhead
+    bus = _timed_bus(RealTimeClock(), baud)
+    for s in bus.all_servos():
+        s.set("baud_rate", 1)  # 57600 on the X series
+    write, read = _cycle_packets()
+    with PtyBridge(bus) as bridge:
+        got, took = _run_cycle(bridge, baud)
+    assert len(got) == 6 * 15
+    assert took >= (len(write) + len(read) + len(got)) * 10 / baud
+
+
+# ---------------------------------------------------------------------------------------
+# clients that discard their output buffer before each packet (pypot does)
+
+
+def _sync_writes(path: str, n: int, before) -> None:
+    import serial
+
+    write, _read = _cycle_packets()
+    with serial.Serial(path, 1_000_000, timeout=0.05) as port:
+        for _ in range(n):
+            before(port)
+            port.write(write)
+        port.flush()
+        time.sleep(0.2)
+
+
+@pytest.mark.skipif(not hasattr(termios, "TIOCPKT"), reason="no pty packet mode on this OS")
+def test_the_bridge_counts_a_clients_output_flushes():
+    from armctl.sim.pty import PtyBridge
+
+    bus = _timed_bus(RealTimeClock(), 1_000_000)
+    bus.wire_timing = False
+    seen = []
+    with PtyBridge(bus) as bridge:
+        assert bridge.packet_mode
+        bridge.on_output_flush = seen.append
+        _sync_writes(bridge.path, 50, lambda port: port.reset_output_buffer())
+    assert bridge.output_flushes >= 1 and seen[-1] == bridge.output_flushes
+
+
+def test_the_documented_workaround_loses_no_packet():
+    """docs/sim.md: on the pty, let reset_output_buffer wait for the bytes (tcdrain)."""
+    import serial
+
+    from armctl.sim.pty import PtyBridge
+
+    bus = _timed_bus(RealTimeClock(), 1_000_000)
+    bus.wire_timing = False
+    received = []
+    original = bus._group_write
+
+    def count(pkt, kind, servos):
+        received.append(kind)
+        return original(pkt, kind, servos)
+
+    bus._group_write = count
+    n = 300
+    with PtyBridge(bus) as bridge, pytest.MonkeyPatch.context() as mp:
+        mp.setattr(serial.Serial, "reset_output_buffer", lambda self: termios.tcdrain(self.fd))
+        _sync_writes(bridge.path, n, lambda port: port.reset_output_buffer())
+        assert bridge.output_flushes == 0
+    assert len(received) == n
