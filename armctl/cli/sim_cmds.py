@@ -1,9 +1,11 @@
 """``armctl sim serve`` and ``armctl trace record|show``.
 
-* ``armctl sim serve CONFIG [--link PATH]``: the simulated arm of CONFIG on a pseudo-
-  terminal (POSIX). The first output line is the device path; any program that opens a
-  serial device (the SDKs' example scripts, another library) can talk to it. Serves
-  until interrupted (Ctrl-C or SIGTERM).
+* ``armctl sim serve CONFIG [--link PATH] [--control SOCKET|-]``: the simulated arm of
+  CONFIG on a pseudo-terminal (POSIX). The first output line is the device path; any
+  program that opens a serial device (the SDKs' example scripts, another library) can talk
+  to it. ``--control`` takes hand commands (``armctl.sim.control``) on a unix socket or on
+  stdin while serving. Serves until interrupted (Ctrl-C or SIGTERM).
+* ``armctl sim control SOCKET COMMAND...``: send one hand command to a serving simulator.
 * ``armctl trace record OUT --port P --protocol X``: on real hardware (or any port),
   ping the given IDs and read their identity and present-value registers through the
   official SDK, recording every exchange to OUT (JSON Lines). Read-only: nothing is
@@ -45,8 +47,19 @@ def register(subparsers) -> None:
     serve.add_argument("--speed", type=float, default=1.0,
                        help="simulated time per real second (default 1.0)")
     serve.add_argument("--wire-timing", action="store_true",
-                       help="deliver replies after their bytes' time on the wire")
+                       help="keep wire time: the line is busy while bytes are on it")
+    serve.add_argument("--control", metavar="SOCKET|-", action="append", default=[],
+                       help="take hand commands (move a joint by hand, push, unplug, faults; "
+                       "see docs/sim.md) on this unix socket, or on stdin for '-' "
+                       "(may be given twice)")
     serve.set_defaults(func=run_serve)
+    ctl = sim_sub.add_parser(
+        "control", help="send a hand command to `armctl sim serve --control SOCKET`",
+        description="Send one hand command (e.g. `hand elbow_flex 30deg`, `unplug 3`, "
+        "`status`) to a serving simulator; prints its answer. Exit 1 when it says error.")
+    ctl.add_argument("socket", metavar="SOCKET", help="the --control socket of `sim serve`")
+    ctl.add_argument("words", nargs="+", metavar="COMMAND", help="the command and its words")
+    ctl.set_defaults(func=run_control)
 
     trace = subparsers.add_parser("trace", help="record and inspect packet traces",
                                   description="Record and inspect packet traces (JSONL).")
@@ -85,6 +98,28 @@ def build_sim(cfg, *, speed: float = 1.0, wire_timing: bool = False):
     return build_sim_arm(cfg, cal, RealTimeClock(speed), wire_timing=wire_timing)
 
 
+def control_joints(cfg, sim) -> list:
+    """The servos of a served config as the hand names them (joint names, calibrations)."""
+    from armctl.servos.calibration import Calibration
+    from armctl.sim.control import ControlJoint
+
+    cal = Calibration.from_config(cfg)
+    types = {j.name: j.type for j in cfg.joints}
+    out = []
+    for name, sid in sim.ids.items():
+        entry = cal[name] if name in cal.names else None
+        out.append(ControlJoint(name.replace(" (shadow)", "_shadow"), sid,
+                                entry.calibration if entry is not None else None,
+                                prismatic=types.get(name) == "prismatic"))
+    return out
+
+
+_FLUSH_NOTE = ("note: the client discards its output buffer (tcflush TCOFLUSH, pyserial "
+               "reset_output_buffer); on a pseudo-terminal the OS then drops bytes it has not "
+               "yet passed on, so some packets may never reach the simulated servos. See "
+               "docs/sim.md, 'Clients that flush their output'.")
+
+
 def run_serve(args: argparse.Namespace) -> int:
     from armctl.config import load_config
 
@@ -95,13 +130,35 @@ def run_serve(args: argparse.Namespace) -> int:
 
     if args.speed <= 0:
         raise ConfigError(f"--speed must be > 0, got {args.speed}")
+    sockets = [c for c in args.control if c != "-"]
+    if len(sockets) > 1 or args.control.count("-") > 1:
+        raise ConfigError("--control: give at most one socket path and '-' once")
     cfg = load_config(args.config)
     sim = build_sim(cfg, speed=args.speed, wire_timing=args.wire_timing)
-    bridge = PtyBridge(sim.bus, link=args.link)
+    hand = None
+    if args.control:
+        from armctl.sim.control import SimControl
+
+        hand = SimControl(sim.bus, control_joints(cfg, sim))
+    server = None
+    try:
+        if sockets:
+            from armctl.sim.control_server import ControlServer
+
+            server = ControlServer(hand, sockets[0]).start()
+        bridge = PtyBridge(sim.bus, link=args.link)
+    except BaseException:
+        if server is not None:
+            server.stop()
+        sim.close()
+        raise
+    bridge.on_output_flush = lambda n: n == 1 and print(_FLUSH_NOTE, file=sys.stderr,
+                                                         flush=True)
     print(bridge.path, flush=True)
     servos = ", ".join(f"{s.id}:{s.model}" for s in sim.bus.all_servos())
     print(f"serving {cfg.name} ({sim.bus.protocol} at {sim.bus.baudrate} bit/s; servos "
-          f"{servos})" + (f", link {args.link}" if args.link else "") + "; Ctrl-C stops",
+          f"{servos})" + (f", link {args.link}" if args.link else "")
+          + (f", control {', '.join(args.control)}" if args.control else "") + "; Ctrl-C stops",
           flush=True)
 
     def _terminate(signum, frame):  # SIGTERM: leave as cleanly as Ctrl-C
@@ -109,14 +166,41 @@ def run_serve(args: argparse.Namespace) -> int:
 
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        bridge.serve_forever()
+        if "-" in args.control:
+            from armctl.sim.control_server import serve_lines
+
+            bridge.start()
+            serve_lines(hand, sys.stdin, sys.stdout)  # until stdin closes
+            while True:
+                bridge.join(1.0)
+        else:
+            bridge.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:
         signal.signal(signal.SIGTERM, previous)
         bridge.stop()
+        if server is not None:
+            server.stop()
         sim.close()
     return 0
+
+
+def run_control(args: argparse.Namespace) -> int:
+    import shlex
+
+    from armctl.sim.control_server import ask
+
+    try:
+        reply = ask(args.socket, shlex.join(args.words))
+    except OSError as exc:
+        from armctl.errors import CommError
+
+        raise CommError(f"cannot reach the simulator's control socket {args.socket}: "
+                        f"{exc.strerror or exc} (is `armctl sim serve --control "
+                        f"{args.socket}` running?)", result="no control socket") from None
+    print(reply)
+    return 0 if reply.startswith("ok") else 1
 
 
 # ---------------------------------------------------------------------------------------
