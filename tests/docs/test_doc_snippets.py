@@ -29,7 +29,9 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SHELL_LANGS = {"", "bash", "sh", "shell", "console"}
 PLACEHOLDERS = {"CONFIG", "P", "Q", "FILE", "LEADER", "FOLLOWER", "RECORDING", "NAME", "PORT",
                 "...", "N"}
-NEEDS_A_PERSON = (("jog",), ("view",), ("sim", "serve"), ("follow",), ("calibrate",))
+# ("sim", "control") talks to a running `sim serve --control`: tests/sim/test_sim_control.py
+NEEDS_A_PERSON = (("jog",), ("view",), ("sim", "serve"), ("sim", "control"), ("follow",),
+                  ("calibrate",))
 HARDWARE = re.compile(r"/dev/|COM\d")
 
 

@@ -28,6 +28,14 @@ def _sdk(table):
     return scs, scs.PacketHandler(0 if table.protocol == "sts" else 1)
 
 
+def _until(condition, timeout: float = 10.0) -> None:
+    """Wait for the bridge thread to have done something (however loaded the machine)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "the bridge never got there"
+        time.sleep(0.005)
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_real_sdk_over_the_pty(model, tmp_path):
     from armctl.sim.pty import PtyBridge
@@ -53,8 +61,7 @@ def test_real_sdk_over_the_pty(model, tmp_path):
             raw = (t.centre + 40).to_bytes(goal.size, "big" if t.byte_order == "big" else "little")
             sw.addParam(i, list(raw))
         assert sw.txPacket() == 0
-        time.sleep(0.05)
-        assert bus.servo(2).get("goal_position") == t.centre + 40
+        _until(lambda: bus.servo(2).get("goal_position") == t.centre + 40)  # no reply to wait for
         if t.protocol in ("dxl2", "sts"):
             sr = sdk.GroupSyncRead(port, ph, pos.addr, pos.size)
             sr.addParam(1)
@@ -257,6 +264,11 @@ def test_the_bridge_counts_a_clients_output_flushes():
     assert bridge.output_flushes >= 1 and seen[-1] == bridge.output_flushes
 
 
+def _draining_reset(self) -> None:
+    """docs/sim.md's DrainingSerial.reset_output_buffer."""
+    termios.tcdrain(self.fd)
+
+
 def test_the_documented_workaround_loses_no_packet():
     """docs/sim.md: on the pty, let reset_output_buffer wait for the bytes (tcdrain)."""
     import serial
@@ -275,7 +287,7 @@ def test_the_documented_workaround_loses_no_packet():
     bus._group_write = count
     n = 300
     with PtyBridge(bus) as bridge, pytest.MonkeyPatch.context() as mp:
-        mp.setattr(serial.Serial, "reset_output_buffer", lambda self: termios.tcdrain(self.fd))
+        mp.setattr(serial.Serial, "reset_output_buffer", _draining_reset)
         _sync_writes(bridge.path, n, lambda port: port.reset_output_buffer())
         assert bridge.output_flushes == 0
     assert len(received) == n
