@@ -16,16 +16,15 @@ from base to tool is what ``q`` covers (``dof`` values, SI: rad or m). Joints gi
 ``parent`` (e.g. two gripper fingers, a camera mount) form side branches: they are not in ``q``
 but :meth:`Chain.fk_all` returns their frames.
 
-Pure numpy, no I/O, deterministic, thread-safe (no state is changed by a call). fk and the
-Jacobian are written for speed: the per-joint local transforms are built for all joints at
-once from precomputed terms (Rodrigues split as ``C + cos(q) D + sin(q) B``), and the product
-runs through ``np.dot`` into preallocated slots of one array.
+No I/O, deterministic, thread-safe (no state is changed by a call). A Chain is a description;
+its kinematics run on one compiled form, :attr:`Chain.model` (a
+:class:`~armctl.kinematics.model.ChainModel`: numpy, or the numba kernels once loaded), which
+the IK, batch FK and the compiled kernels share.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,8 +32,8 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ChainError, KinematicsError
-from armctl.kinematics.kernels import note_numpy_calls
-from armctl.kinematics.spatial import rotx, rotz, skew
+from armctl.kinematics.model import ChainModel
+from armctl.kinematics.spatial import exp3_into, rotx, rotz
 
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
 DH_CONVENTIONS = ("dh-standard", "dh-modified")
@@ -94,8 +93,7 @@ class Joint:
         T = np.eye(4)
         a = np.asarray(self.axis)
         if self.type == "revolute":
-            K = skew(a)
-            T[:3, :3] = np.eye(3) + math.sin(value) * K + (1.0 - math.cos(value)) * (K @ K)
+            exp3_into(a, float(value), T)
         elif self.type == "prismatic":
             T[:3, 3] = a * value
         return T
@@ -142,46 +140,6 @@ def _as_dh_row(row: Any) -> DHRow:
         return DHRow(**{k: row[k] for k in ("a", "alpha", "d", "theta", "type") if k in row})
     a, alpha, d, theta = (float(v) for v in row)
     return DHRow(a, alpha, d, theta)
-
-
-def _z_onto(a: np.ndarray) -> np.ndarray:
-    """A rotation taking the z axis onto unit vector ``a`` (identity when ``a`` is z)."""
-    a = np.asarray(a, dtype=float)
-    if a[2] > 1.0 - 1e-15:
-        return np.eye(3)
-    if a[2] < -1.0 + 1e-15:
-        return rotx(math.pi)
-    v = np.array([-a[1], a[0], 0.0])  # z x a
-    angle = math.acos(max(-1.0, min(1.0, float(a[2]))))
-    K = skew(v / np.linalg.norm(v))
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-
-
-class _Workspace:
-    """Scratch buffers of one chain for one thread, with every view made once.
-
-    fk and the Jacobian then cost a handful of numpy calls writing into existing memory:
-    no allocation and no view creation inside the loop over the joints.
-    """
-
-    def __init__(self, chain: Chain) -> None:
-        n = chain.dof
-        self.coef = chain._coef.copy()  # (n, 1, 4): [1, cos q, sin q, q (prismatic)]
-        self.cos = self.coef[:, 0, 1]
-        self.sin = self.coef[:, 0, 2]
-        self.slide = self.coef[:, 0, 3]
-        self.flat = np.empty((n, 1, 16))
-        local = [self.flat[i].reshape(4, 4) for i in range(n)] + [chain._tip]
-        # world frames with rows [r1, r2, r0, r1, r2, bottom] (Jacobian) and plain 4x4 (fk)
-        self.frames6 = np.empty((n + 2, 6, 4))
-        self.frames6[0] = chain._base6
-        f6 = list(self.frames6)
-        self.steps6 = [(f6[i], local[i], f6[i + 1]) for i in range(n + 1)]
-        self.frames4 = np.empty((n + 2, 4, 4))
-        self.frames4[0] = chain._base
-        f4 = list(self.frames4)
-        self.steps4 = [(f4[i], local[i], f4[i + 1]) for i in range(n + 1)]
-        self.tcp4 = f4[n + 1]
 
 
 @dataclass(frozen=True)
@@ -266,61 +224,10 @@ class Chain:
         self.origins = np.array(origins, dtype=float).reshape(n, 4, 4)
         for arr in (self.axes, self.limits, self.origins):
             arr.setflags(write=False)
-        self._precompute()
-
-    # ----------------------------------------------------------------- set-up
-    def _precompute(self) -> None:
-        """Terms that make the per-call work a handful of vectorised numpy operations.
-
-        Internally every joint turns about (or slides along) its own z axis: a joint with
-        axis ``a`` is rewritten as ``origin @ Ra @ Rz(q) @ Ra.T`` (``Ra`` takes z onto ``a``) and
-        ``Ra.T`` is folded into the next origin. The world axis of joint i is then simply
-        column 2 of its internal frame. The local transform of joint i is
-        ``coef_i @ basis_i`` with ``coef_i = [1, cos q_i, sin q_i, q_i (prismatic)]``:
-        one batched matmul for all joints.
-        """
-        n = self.dof
-        self._align = np.empty((n, 4, 4))  # Ra per joint (4x4)
-        internal = np.empty((n, 4, 4))
-        carry = np.eye(4)
-        for i in range(n):
-            Ra = np.eye(4)
-            Ra[:3, :3] = _z_onto(self.axes[i])
-            self._align[i] = Ra
-            internal[i] = carry @ self.origins[i] @ Ra
-            carry = Ra.T.copy()
-        self._aligned = bool(np.allclose(self._align, np.eye(4), atol=0.0))
-        self._align_t = np.transpose(self._align, (0, 2, 1)).copy()
-        rev = np.array([t == "revolute" for t in self.joint_types], dtype=float)
-        self._rev = rev
-        self._has_prismatic = bool((rev == 0.0).any())
-        # basis rows: the 4x4 local transform flattened, as a combination of 4 coefficients
-        basis = np.zeros((n, 4, 16))
-        for i in range(n):
-            O = internal[i]
-            const = O.copy()
-            if rev[i]:
-                const[:3, :2] = 0.0  # columns 0 and 1 turn with q
-                cos_part = np.zeros((4, 4))
-                cos_part[:3, :2] = O[:3, :2]
-                sin_part = np.zeros((4, 4))
-                sin_part[:3, 0] = O[:3, 1]  # Rz(q): new x = cos x + sin y
-                sin_part[:3, 1] = -O[:3, 0]  # new y = -sin x + cos y
-                basis[i, 1] = cos_part.ravel()
-                basis[i, 2] = sin_part.ravel()
-            else:
-                slide = np.zeros((4, 4))
-                slide[:3, 3] = O[:3, 2]  # Tz(q): translation along the joint's z
-                basis[i, 3] = slide.ravel()
-            basis[i, 0] = const.ravel()
-        self._basis = basis
-        self._coef = np.zeros((n, 1, 4))
-        self._coef[:, 0, 0] = 1.0
-        self._tip = carry @ self._flange @ self._tool  # last internal joint frame ← TCP
-        # world frames are kept with rows [r1, r2, r0, r1, r2, bottom]: the pose is rows 2:6 and
-        # the cross products of the Jacobian become two shifted 3-row windows (no gathers)
-        self._base6 = self._base[[1, 2, 0, 1, 2, 3]].copy()
-        self._tls = threading.local()  # per-thread _Workspace
+        # the one compiled form every kinematics call runs on (numpy, or numba when loaded)
+        self.model = ChainModel.from_joints(
+            self.origins, self.axes, [t == "prismatic" for t in self.joint_types], self._base,
+            self._flange @ self._tool, name=name)
 
     # -------------------------------------------------------------- properties
     @property
@@ -363,102 +270,42 @@ class Chain:
     def __repr__(self) -> str:
         return f"Chain(name={self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
 
-    def __getstate__(self) -> dict[str, Any]:
-        # the per-thread scratch buffers are not state: pickling and deepcopy leave them out
-        state = self.__dict__.copy()
-        del state["_tls"]
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._tls = threading.local()
-
     # -------------------------------------------------------------- kinematics
-    def _work(self) -> _Workspace:
-        """This thread's scratch buffers (made on first use): calls never share them."""
-        ws = getattr(self._tls, "ws", None)
-        if ws is None:
-            ws = self._tls.ws = _Workspace(self)
-        return ws
-
-    def _locals(self, q: np.ndarray, ws: _Workspace) -> None:
-        """Fill ``ws.flat``: per joint the 4x4 internal frame i-1 ← internal frame i."""
-        note_numpy_calls()
-        if self._has_prismatic:
-            th = q * self._rev
-            np.multiply(q, 1.0 - self._rev, out=ws.slide)
-        else:
-            th = q
-        np.cos(th, out=ws.cos)
-        np.sin(th, out=ws.sin)
-        np.matmul(ws.coef, self._basis, out=ws.flat)
-
+    # (the maths is ChainModel's: see armctl.kinematics.model)
     def _check_q(self, q: Any) -> np.ndarray:
-        qa = np.asarray(q, dtype=float)
-        if qa.shape != (self.dof,):
-            qa = qa.reshape(-1)
-            if qa.shape != (self.dof,):
-                raise KinematicsError(
-                    f"{self.name}: expected {self.dof} joint values, got {qa.size}")
-        return qa
-
-    def _frames6(self, q: np.ndarray) -> np.ndarray:
-        """(n+2, 6, 4) internal world frames, rows [r1, r2, r0, r1, r2, bottom] (_precompute).
-
-        The array is this thread's scratch buffer: copy what you return.
-        """
-        ws = self._work()
-        self._locals(q, ws)
-        dot = np.dot
-        for prev, local, nxt in ws.steps6:
-            dot(prev, local, out=nxt)
-        return ws.frames6
+        return self.model.check_q(q)
 
     def fk(self, q: Any) -> np.ndarray:
         """4x4 world ← TCP at joint vector ``q`` (rad / m)."""
-        ws = self._work()
-        self._locals(self._check_q(q), ws)
-        dot = np.dot
-        for prev, local, nxt in ws.steps4:
-            dot(prev, local, out=nxt)
-        return ws.tcp4.copy()
+        return self.model.fk(q)
+
+    def fk_into(self, q: Any, out: np.ndarray) -> np.ndarray:
+        """:meth:`fk` written into ``out`` (a (4, 4) float64 array, returned): for tight loops
+        that keep their own buffer (no allocation per call)."""
+        return self.model.fk_into(q, out)
 
     def fk_frames(self, q: Any) -> np.ndarray:
         """(dof+2, 4, 4) world-frame poses: [base, joint 1 .. joint N (after motion), TCP].
 
         Joint frame i has its origin on joint i's axis; its world axis is ``R_i @ axes[i]``.
         """
-        F = self._frames6(self._check_q(q))[:, 2:6].copy()
-        if not self._aligned:  # back from the internal z-aligned frames to the joints' own
-            F[1:-1] = F[1:-1] @ self._align_t
-        return F
+        return self.model.frames(q)
 
-    def _jac(self, F: np.ndarray) -> np.ndarray:
-        n = self.dof
-        Z = F[1 : n + 1, 0:5, 2]  # world joint axes, rows [y, z, x, y, z]
-        d = F[n + 1, 0:4, 3] - F[1 : n + 1, 0:4, 3]  # joint -> TCP, rows [y, z, x, y]
-        J = np.empty((6, n))
-        # a x d = [a_y d_z - a_z d_y, a_z d_x - a_x d_z, a_x d_y - a_y d_x]
-        J[:3] = (Z[:, 0:3] * d[:, 1:4] - Z[:, 1:4] * d[:, 0:3]).T
-        J[3:] = Z[:, 2:5].T
-        if self._has_prismatic:
-            pri = self._rev == 0.0
-            J[:3, pri] = J[3:, pri]
-            J[3:, pri] = 0.0
-        return J
-
-    def jacobian(self, q: Any) -> np.ndarray:
-        """(6, dof) geometric Jacobian at the TCP in the world frame, rows (vx, vy, vz, wx, wy, wz).
+    def jacobian_world_vw(self, q: Any) -> np.ndarray:
+        """(6, dof) geometric Jacobian of the TCP in world axes, rows (vx, vy, vz, wx, wy, wz):
+        the TCP's linear velocity, then the angular velocity (Pinocchio's LOCAL_WORLD_ALIGNED).
 
         Revolute column ``[a × (p_tcp − p_joint); a]``, prismatic column ``[a; 0]``, with ``a``
         the joint's world axis.
         """
-        return self._jac(self._frames6(self._check_q(q)))
+        return self.model.jacobian_world_vw(q)
 
-    def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``(fk(q), jacobian(q))`` from one pass over the chain (for IK loops)."""
-        F = self._frames6(self._check_q(q))
-        return F[-1, 2:6].copy(), self._jac(F)
+    def fk_jacobian_world_vw(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(fk(q), jacobian_world_vw(q))`` from one pass over the chain (for IK loops)."""
+        return self.model.fk_jacobian_world_vw(q)
+
+    jacobian = jacobian_world_vw  # the short names of the README and docs keep working
+    fk_jacobian = fk_jacobian_world_vw
 
     def fk_all(self, q: Any, branch_q: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
         """World pose of every named frame: base, each joint, flange, tool and every branch frame.
@@ -527,7 +374,7 @@ class Chain:
         total = 0.0
         for i in range(1, self.dof):
             total += float(np.linalg.norm(self.origins[i, :3, 3]))
-        total += float(np.linalg.norm(self._tip[:3, 3]))
+        total += float(np.linalg.norm((self._flange @ self._tool)[:3, 3]))
         for i, t in enumerate(self.joint_types):
             if t == "prismatic":
                 total += float(np.max(np.abs(self.limits[i])))

@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MODE", "WARMUP_CALLS", "get", "load", "note_numpy_calls", "ready", "start", "state"]
+__all__ = ["KERNELS", "MODE", "WARMUP_CALLS", "get", "load", "note_numpy_calls", "ready", "start",
+           "state", "unload"]
 
 WARMUP_CALLS = 20_000  # numpy kinematics calls (~0.1-0.2 s of work) before loading starts
 
@@ -57,6 +58,12 @@ def _b(n: int) -> np.ndarray:
 
 # name -> (module, function, example arguments: their types are the one signature compiled)
 _SIGNATURES: dict[str, tuple[str, str, Callable[[], tuple]]] = {
+    "chain_fk": ("armctl.kinematics._chain_kernel", "fk_into",
+                 lambda: (_f(3, 4, 4), _f(1), _f(4, 4))),
+    "chain_fk_jacobian": ("armctl.kinematics._chain_kernel", "fk_jacobian_into",
+                          lambda: (_f(3, 4, 4), _f(1), _f(4, 4), _f(6, 1))),
+    "chain_frames": ("armctl.kinematics._chain_kernel", "frames",
+                     lambda: (_f(3, 4, 4), _f(1, 3, 3), _f(1))),
     "lm_multi": ("armctl.kinematics.ik._lm_kernel", "lm_multi",
                  lambda: (_f(3, 4, 4), _b(2), _f(2), _f(2), _f(2), 0, _f(3), _f(3, 3), _f(3),
                           _f(3), _f(3), _f(3), 0.0, 0.0, 0.0, 0.0, 0, _f(1, 2))),
@@ -70,7 +77,8 @@ _SIGNATURES: dict[str, tuple[str, str, Callable[[], tuple]]] = {
 
 _lock = threading.Lock()
 _state = "off" if MODE == "off" or not INSTALLED else "idle"
-_kernels: dict[str, Any] = {}
+KERNELS: dict[str, Any] = {}  # name -> loaded kernel (empty until ready)
+_loaded: dict[str, Any] = {}  # every kernel compiled in this process (kept over unload())
 _calls_left = WARMUP_CALLS
 _error = ""
 
@@ -87,7 +95,7 @@ def ready() -> bool:
 
 def get(name: str) -> Any:
     """The loaded kernel ``name`` (see :data:`_SIGNATURES`), or None while not ready."""
-    return _kernels.get(name)
+    return KERNELS.get(name)
 
 
 def note_numpy_calls(n: int = 1) -> None:
@@ -123,13 +131,24 @@ def load(progress: Callable[[str], None] | None = None) -> bool:
         if _state == "ready":
             return True
         try:
-            kernels = _compile_all(progress)
+            kernels = _loaded or _compile_all(progress)
         except Exception as exc:  # a broken numba install must not break kinematics
             _state, _error = "failed", f"{type(exc).__name__}: {exc}"
             return False
-        _kernels.update(kernels)
+        _loaded.update(kernels)
+        KERNELS.update(kernels)
         _state = "ready"
         return True
+
+
+def unload() -> None:
+    """Back to the numpy path (the compiled functions stay cached): for tests and benchmarks
+    that compare the two."""
+    global _state
+    with _lock:
+        KERNELS.clear()
+        if _state == "ready":
+            _state = "idle"
 
 
 def start() -> None:

@@ -1,4 +1,6 @@
-"""SE(3) / SO(3) helpers: rotations, roll-pitch-yaw, quaternions, pose error, interpolation.
+"""SE(3) / SO(3): rotations, roll-pitch-yaw, quaternions, exp / log / adjoint, pose error,
+interpolation. The one place of armctl's spatial maths (the compiled kernels compile the scalar
+cores ``exp3_into`` and ``log3_into`` of this module rather than writing them again).
 
 Conventions (the same everywhere in armctl):
 
@@ -8,6 +10,9 @@ Conventions (the same everywhere in armctl):
 * ``rpy = (roll, pitch, yaw)`` about the *fixed* x, y, z axes:
   ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (URDF's convention).
 * Quaternions are ``(x, y, z, w)`` (the order of ROS and scipy), unit norm.
+* Twists are ``(ω, v)``, angular part first, and the exponentials, logarithms and the adjoint
+  are those of Lynch & Park, *Modern Robotics* (MatrixExp3 = :func:`exp3`, MatrixLog3 =
+  :func:`log3`, MatrixExp6 = :func:`exp6`, MatrixLog6 = :func:`log6`, Adjoint = :func:`adjoint`).
 
 Pure numpy, no I/O.
 """
@@ -22,9 +27,17 @@ import numpy as np
 ArrayLike = Sequence[float] | np.ndarray
 
 __all__ = [
+    "adjoint",
     "axis_angle_to_matrix",
+    "exp3",
+    "exp3_into",
+    "exp6",
+    "frame_from_z",
     "interpolate_pose",
     "inv_pose",
+    "log3",
+    "log3_into",
+    "log6",
     "make_pose",
     "matrix_to_axis_angle",
     "matrix_to_quat",
@@ -131,44 +144,21 @@ def inv_pose(T: np.ndarray) -> np.ndarray:
 
 
 def axis_angle_to_matrix(axis: ArrayLike, angle: float | None = None) -> np.ndarray:
-    """Rodrigues' formula: 3x3 rotation by ``angle`` about unit ``axis``.
+    """3x3 rotation by ``angle`` about ``axis`` (normalised first): :func:`exp3`.
 
     With ``angle=None`` the axis is a rotation vector (direction = axis, norm = angle).
     """
-    v = np.asarray(axis, dtype=float)
+    v = np.asarray(axis, dtype=float).reshape(3)
     if angle is None:
-        angle = float(np.linalg.norm(v))
-        if angle < 1e-15:
-            return np.eye(3)
-        v = v / angle
-    else:
-        v = v / np.linalg.norm(v)
-    K = skew(v)
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+        return exp3(v)
+    R = np.eye(3)
+    exp3_into(v / np.linalg.norm(v), float(angle), R)
+    return R
 
 
 def matrix_to_axis_angle(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, angle in [0, pi]) of a 3x3 rotation: the SO(3) log.
-
-    Numerically careful both near 0 (first-order) and near pi (axis from the symmetric part).
-    """
-    R = np.asarray(R, dtype=float)[:3, :3]
-    cos_a = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    sin_a = 0.5 * math.sqrt(float(w @ w))
-    angle = math.atan2(sin_a, cos_a)  # better conditioned than acos near 0 and pi
-    if angle < 1e-7:
-        return 0.5 * w  # sin(a) ~ a: the vee of the skew part is the rotation vector
-    if math.pi - angle > 1e-5:
-        return w * (angle / (2.0 * sin_a))
-    # near pi: the symmetric part is cos(a) I + (1 - cos(a)) a a^T; take a from its largest column
-    B = (0.5 * (R + R.T) - cos_a * np.eye(3)) / (1.0 - cos_a)
-    i = int(np.argmax(np.diag(B)))
-    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    axis /= np.linalg.norm(axis)
-    if axis @ w < 0.0:  # sign from the (small) skew part, so angles just below pi stay continuous
-        axis = -axis
-    return axis * angle
+    """Rotation vector (axis * angle, angle in [0, pi]) of a 3x3 rotation: :func:`log3`."""
+    return log3(R)
 
 
 def pose_error(T_current: np.ndarray, T_target: np.ndarray) -> np.ndarray:
@@ -183,7 +173,7 @@ def pose_error(T_current: np.ndarray, T_target: np.ndarray) -> np.ndarray:
     Tt = np.asarray(T_target, dtype=float)
     err = np.empty(6)
     err[:3] = Tt[:3, 3] - Tc[:3, 3]
-    err[3:] = matrix_to_axis_angle(Tt[:3, :3] @ Tc[:3, :3].T)
+    log3_into(Tt[:3, :3] @ Tc[:3, :3].T, err[3:])
     return err
 
 
@@ -237,8 +227,7 @@ def slerp(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
     """Rotation a fraction ``s`` (0..1) of the way from ``R0`` to ``R1`` along the shortest arc."""
     R0 = np.asarray(R0, dtype=float)[:3, :3]
     R1 = np.asarray(R1, dtype=float)[:3, :3]
-    delta = matrix_to_axis_angle(R1 @ R0.T)
-    return axis_angle_to_matrix(delta * float(s)) @ R0
+    return exp3(log3(R1 @ R0.T) * float(s)) @ R0
 
 
 def interpolate_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
@@ -252,3 +241,134 @@ def interpolate_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
     out[:3, :3] = slerp(T0, T1, s)
     out[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * float(s)
     return out
+
+
+# ------------------------------------------------------------------ exp, log, adjoint
+# The matrix exponential and logarithm of SO(3) and SE(3) and the adjoint, named and ordered as
+# in Lynch & Park, *Modern Robotics* (MatrixExp3, MatrixLog3, MatrixExp6, MatrixLog6, Adjoint):
+# rotation vectors ω̂θ (rad), twists S θ = (ω, v) with the angular part first. The scalar cores
+# (``*_into``) are written in plain arithmetic so that the compiled kernels run the very same
+# function (numba compiles it there); the wrappers below give arrays.
+
+
+def exp3_into(axis: np.ndarray, angle: float, out: np.ndarray) -> None:
+    """Rodrigues' formula: ``out[:3, :3] = exp([axis] angle)`` for a unit ``axis``."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = math.cos(angle), math.sin(angle)
+    C = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+    out[1, 0], out[1, 1], out[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+    out[2, 0], out[2, 1], out[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+
+
+def log3_into(R: np.ndarray, out: np.ndarray) -> float:
+    """The rotation vector of ``R`` (3x3) into ``out[0:3]`` (angle in [0, π]); returns the angle.
+
+    Numerically careful near 0 (first order) and near π (the axis from the symmetric part,
+    its sign from the small skew part, so angles just below π stay continuous).
+    """
+    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
+    angle = math.atan2(s, c)  # better conditioned than acos near 0 and π
+    if angle < 1e-7:  # sin(a) ~ a: the vee of the skew part is the rotation vector
+        out[0], out[1], out[2] = 0.5 * vx, 0.5 * vy, 0.5 * vz
+    elif math.pi - angle > 1e-5:
+        k = angle / (2.0 * s)
+        out[0], out[1], out[2] = k * vx, k * vy, k * vz
+    else:  # symmetric part = cos(a) I + (1 - cos(a)) a aᵀ: a from its largest diagonal column
+        i = 0
+        for j in (1, 2):
+            if R[j, j] > R[i, i]:
+                i = j
+        d = 1.0 / (1.0 - c)
+        bx = (0.5 * (R[0, i] + R[i, 0]) - (c if i == 0 else 0.0)) * d
+        by = (0.5 * (R[1, i] + R[i, 1]) - (c if i == 1 else 0.0)) * d
+        bz = (0.5 * (R[2, i] + R[i, 2]) - (c if i == 2 else 0.0)) * d
+        n = math.sqrt(bx * bx + by * by + bz * bz) + 1e-300
+        if bx * vx + by * vy + bz * vz < 0.0:
+            n = -n
+        out[0], out[1], out[2] = angle * bx / n, angle * by / n, angle * bz / n
+    return angle
+
+
+def exp3(omega_theta: ArrayLike) -> np.ndarray:
+    """3x3 rotation ``exp([ω̂θ])`` of a rotation vector (MR's MatrixExp3)."""
+    w = np.asarray(omega_theta, dtype=float).reshape(3)
+    angle = math.sqrt(float(w @ w))
+    R = np.eye(3)
+    if angle >= 1e-15:
+        exp3_into(w / angle, angle, R)
+    return R
+
+
+def log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector ω̂θ (angle θ in [0, π]) of a rotation: MR's MatrixLog3, as a vector."""
+    out = np.empty(3)
+    log3_into(np.asarray(R, dtype=float)[:3, :3], out)
+    return out
+
+
+def _left_jacobian3(w: np.ndarray, theta: float) -> np.ndarray:
+    """G(θ) = I θ + (1 − cos θ)[ω] + (θ − sin θ)[ω]² for a unit ω (MR eq. 3.87)."""
+    K = skew(w)
+    return np.eye(3) * theta + (1.0 - math.cos(theta)) * K + (theta - math.sin(theta)) * (K @ K)
+
+
+def exp6(twist_theta: ArrayLike) -> np.ndarray:
+    """4x4 ``exp([S]θ)`` of a twist ``Sθ = (ωθ, vθ)`` (MR's MatrixExp6)."""
+    S = np.asarray(twist_theta, dtype=float).reshape(6)
+    T = np.eye(4)
+    theta = math.sqrt(float(S[:3] @ S[:3]))
+    if theta < 1e-15:  # pure translation
+        T[:3, 3] = S[3:]
+        return T
+    w = S[:3] / theta
+    T[:3, :3] = exp3(S[:3])
+    T[:3, 3] = _left_jacobian3(w, theta) @ (S[3:] / theta)
+    return T
+
+
+def log6(T: np.ndarray) -> np.ndarray:
+    """Twist ``Sθ = (ωθ, vθ)`` with ``exp6(Sθ) = T`` (MR's MatrixLog6, as a 6-vector)."""
+    T = np.asarray(T, dtype=float)
+    out = np.empty(6)
+    theta = log3_into(T[:3, :3], out)
+    if theta < 1e-12:
+        out[:3] = 0.0
+        out[3:] = T[:3, 3]
+        return out
+    w = out[:3] / theta
+    out[3:] = np.linalg.solve(_left_jacobian3(w, theta), T[:3, 3]) * theta
+    return out
+
+
+def adjoint(T: np.ndarray) -> np.ndarray:
+    """6x6 adjoint ``[Ad_T] = [[R, 0], [[p]R, R]]`` for twists ordered (ω, v) (MR's Adjoint):
+    ``V_a = adjoint(T_ab) @ V_b``."""
+    T = np.asarray(T, dtype=float)
+    R, p = T[:3, :3], T[:3, 3]
+    out = np.zeros((6, 6))
+    out[:3, :3] = R
+    out[3:, 3:] = R
+    out[3:, :3] = skew(p) @ R
+    return out
+
+
+def frame_from_z(z: ArrayLike, origin: ArrayLike | None = None) -> np.ndarray:
+    """4x4 frame at ``origin`` whose z axis is the unit vector along ``z``: the shortest
+    rotation taking the z axis onto it (the identity when ``z`` is +z, a half turn about x
+    when it is −z)."""
+    a = np.asarray(z, dtype=float).reshape(3)
+    a = a / np.linalg.norm(a)
+    T = np.eye(4)
+    if origin is not None:
+        T[:3, 3] = np.asarray(origin, dtype=float)
+    if a[2] > 1.0 - 1e-15:
+        return T
+    if a[2] < -1.0 + 1e-15:
+        T[:3, :3] = rotx(math.pi)
+        return T
+    v = np.array([-a[1], a[0], 0.0])  # z × a
+    exp3_into(v / np.linalg.norm(v), math.acos(max(-1.0, min(1.0, float(a[2])))), T)
+    return T

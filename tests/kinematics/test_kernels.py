@@ -16,7 +16,7 @@ def idle_auto(monkeypatch):
     monkeypatch.setattr(kernels, "MODE", "auto")
     monkeypatch.setattr(kernels, "_state", "idle")
     monkeypatch.setattr(kernels, "_calls_left", 5)
-    monkeypatch.setattr(kernels, "_kernels", {})
+    monkeypatch.setattr(kernels, "KERNELS", {})
     monkeypatch.setattr(kernels, "_background", lambda: started.append("compile"))
     return started
 

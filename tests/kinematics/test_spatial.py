@@ -101,3 +101,23 @@ def test_interpolate_pose_endpoints_and_half_way():
     mid = sp.interpolate_pose(T0, T1, 0.5)
     assert np.allclose(mid[:3, 3], [0.5, 1.0, 1.5])
     assert np.allclose(mid[:3, :3], sp.rotz(0.5), atol=1e-12)
+
+
+def test_exp_log_and_adjoint_as_modern_robotics_defines_them():
+    from armctl.kinematics.spatial import adjoint, exp3, exp6, log3, log6
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        w = rng.normal(size=3)
+        w *= rng.uniform(0.01, 3.1) / np.linalg.norm(w)
+        R = exp3(w)
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(R), 1)
+        assert np.allclose(log3(R), w, atol=1e-9)
+        S = np.concatenate([w, rng.normal(size=3)])  # twist (ω, v), angular part first
+        T = exp6(S)
+        assert np.allclose(log6(T), S, atol=1e-9)
+        # Ad_T maps a twist in frame b to frame a: exp([Ad_T V]) = T exp([V]) T⁻¹
+        V = 0.1 * rng.normal(size=6)
+        assert np.allclose(exp6(adjoint(T) @ V), T @ exp6(V) @ np.linalg.inv(T), atol=1e-9)
+    assert np.allclose(exp6([0, 0, 0, 0.1, 0.2, 0.3])[:3, 3], [0.1, 0.2, 0.3])
+    assert np.allclose(log3(exp3([np.pi - 1e-9, 0, 0])), [np.pi - 1e-9, 0, 0], atol=1e-6)

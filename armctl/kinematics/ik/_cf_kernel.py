@@ -16,19 +16,14 @@ import math
 import numpy as np
 from numba import njit
 
-from armctl.kinematics.ik._lm_kernel import _fk_jac, _residual
+from armctl.kinematics._chain_kernel import fk_jac_into as _fk_jac
+from armctl.kinematics.ik._lm_kernel import _residual
+from armctl.kinematics.spatial import exp3_into
 
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
-def _rodrigues(u, t, out):
-    x, y, z = u[0], u[1], u[2]
-    c, s = math.cos(t), math.sin(t)
-    C = 1.0 - c
-    out[0, 0], out[0, 1], out[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-    out[1, 0], out[1, 1], out[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-    out[2, 0], out[2, 1], out[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+_rodrigues = njit(cache=True)(exp3_into)  # spatial's Rodrigues, compiled
 
 
 @njit(cache=True)

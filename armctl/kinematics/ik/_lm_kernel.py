@@ -1,7 +1,8 @@
 """The numba kernel behind :mod:`armctl.kinematics.ik.fast` (imported only when numba is there).
 
-Same algorithm as ``numeric.attempt_lm``: local-product fk + geometric Jacobian, task residual,
-damped normal equations over the joints not blocked by a limit (Cholesky), adaptive damping.
+Same algorithm as ``numeric.attempt_lm``: the chain kernel's fk + world Jacobian, task residual
+(the rotation log is spatial's ``log3_into``, compiled), damped normal equations over the joints
+not blocked by a limit (Cholesky), adaptive damping.
 """
 
 from __future__ import annotations
@@ -11,62 +12,11 @@ import math
 import numpy as np
 from numba import njit
 
+from armctl.kinematics._chain_kernel import fk_jac_into as _fk_jac
+from armctl.kinematics.spatial import log3_into
 
-@njit(cache=True)
-def _fk_jac(F, rev, q, Ts, T, J):
-    n = q.shape[0]
-    for i in range(n):
-        A = Ts[i]
-        if i == 0:
-            for r in range(4):
-                for c in range(4):
-                    A[r, c] = F[0, r, c]
-        else:
-            P = Ts[i - 1]
-            for r in range(3):
-                for c in range(4):
-                    A[r, c] = (P[r, 0] * F[i, 0, c] + P[r, 1] * F[i, 1, c]
-                               + P[r, 2] * F[i, 2, c])
-                A[r, 3] += P[r, 3]
-            A[3, 0] = 0.0
-            A[3, 1] = 0.0
-            A[3, 2] = 0.0
-            A[3, 3] = 1.0
-        if rev[i]:
-            cq = math.cos(q[i])
-            sq = math.sin(q[i])
-            for r in range(3):
-                x = A[r, 0]
-                y = A[r, 1]
-                A[r, 0] = x * cq + y * sq
-                A[r, 1] = y * cq - x * sq
-        else:
-            for r in range(3):
-                A[r, 3] += A[r, 2] * q[i]
-    P = Ts[n - 1]
-    for r in range(3):
-        for c in range(4):
-            T[r, c] = P[r, 0] * F[n, 0, c] + P[r, 1] * F[n, 1, c] + P[r, 2] * F[n, 2, c]
-        T[r, 3] += P[r, 3]
-    for i in range(n):
-        zx, zy, zz = Ts[i, 0, 2], Ts[i, 1, 2], Ts[i, 2, 2]
-        if rev[i]:
-            dx = T[0, 3] - Ts[i, 0, 3]
-            dy = T[1, 3] - Ts[i, 1, 3]
-            dz = T[2, 3] - Ts[i, 2, 3]
-            J[0, i] = zy * dz - zz * dy
-            J[1, i] = zz * dx - zx * dz
-            J[2, i] = zx * dy - zy * dx
-            J[3, i] = zx
-            J[4, i] = zy
-            J[5, i] = zz
-        else:
-            J[0, i] = zx
-            J[1, i] = zy
-            J[2, i] = zz
-            J[3, i] = 0.0
-            J[4, i] = 0.0
-            J[5, i] = 0.0
+_log3 = njit(cache=True)(log3_into)
+
 
 @njit(cache=True)
 def _residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr
@@ -85,42 +35,14 @@ def _residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr
     if kind == 1:
         return 3, pe, 0.0
     if kind == 0:
-        # log(R_t Rᵀ)
+        # log(R_t Rᵀ), by spatial's own scalar code
         Rd = np.empty((3, 3))
         for r in range(3):
             for c in range(3):
                 Rd[r, c] = R_t[r, 0] * T[c, 0] + R_t[r, 1] * T[c, 1] + R_t[r, 2] * T[c, 2]
-        vx = Rd[2, 1] - Rd[1, 2]
-        vy = Rd[0, 2] - Rd[2, 0]
-        vz = Rd[1, 0] - Rd[0, 1]
-        cth = 0.5 * (Rd[0, 0] + Rd[1, 1] + Rd[2, 2] - 1.0)
-        cth = min(1.0, max(-1.0, cth))
-        sth = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
-        ang = math.atan2(sth, cth)
-        if ang < 1e-7:
-            k = 0.5
-            wx, wy, wz = k * vx, k * vy, k * vz
-        elif cth > -0.99:
-            k = ang / (2.0 * sth)
-            wx, wy, wz = k * vx, k * vy, k * vz
-        else:
-            best = 0
-            for i in range(3):
-                if Rd[i, i] > Rd[best, best]:
-                    best = i
-            bx = 0.5 * (Rd[best, 0] + Rd[0, best])
-            by = 0.5 * (Rd[best, 1] + Rd[1, best])
-            bz = 0.5 * (Rd[best, 2] + Rd[2, best])
-            if best == 0:
-                bx -= cth
-            elif best == 1:
-                by -= cth
-            else:
-                bz -= cth
-            nb = math.sqrt(bx * bx + by * by + bz * bz) + 1e-300
-            if bx * vx + by * vy + bz * vz < 0.0:
-                nb = -nb
-            wx, wy, wz = ang * bx / nb, ang * by / nb, ang * bz / nb
+        w = np.empty(3)
+        ang = _log3(Rd, w)
+        wx, wy, wz = w[0], w[1], w[2]
         e[3], e[4], e[5] = scale * wx, scale * wy, scale * wz
         for r in range(3, 6):
             for c in range(n):

@@ -25,6 +25,8 @@ pytestmark = [
 @pytest.fixture(scope="module", autouse=True)
 def _compiled():
     assert kernels.load()  # compiles, or loads from numba's on-disk cache
+    yield
+    kernels.unload()  # the rest of the suite runs the numpy path again
 
 
 @pytest.mark.parametrize("task", ["pose", "position", "position+axis", "position+pitch"])

@@ -1,0 +1,134 @@
+"""The compiled (numba) engine of :class:`~armctl.kinematics.model.ChainModel`: fk, the world
+Jacobian and the frames of the local product form, and the one fk + Jacobian loop the IK
+kernels run. Imported only by :mod:`armctl.kinematics.kernels` (when numba is installed).
+
+The Python-facing kernels take the model's ``packed`` array (one argument instead of two: numba
+checks each argument's type on every call, and these calls take about a microsecond): ``F`` in
+rows 0..2 of ``packed[0..dof]``, joint i+1's type in ``packed[i, 3, 0]`` (1 revolute), the base
+in ``packed[dof + 1]``. Only rows 0..2 of each constant are ever read as a transform.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _times_next(F, i, P, A):
+    """A = P · F[i] for rigid transforms (rows 0..2 of F[i] read; A's bottom row set)."""
+    for r in range(3):
+        for c in range(4):
+            A[r, c] = P[r, 0] * F[i, 0, c] + P[r, 1] * F[i, 1, c] + P[r, 2] * F[i, 2, c]
+        A[r, 3] += P[r, 3]
+    A[3, 0] = 0.0
+    A[3, 1] = 0.0
+    A[3, 2] = 0.0
+    A[3, 3] = 1.0
+
+
+@njit(cache=True)
+def _move(A, revolute, value):
+    """A = A · Rz(value) (revolute) or A · Tz(value) (prismatic), in place."""
+    if revolute:
+        cq = math.cos(value)
+        sq = math.sin(value)
+        for r in range(3):
+            x = A[r, 0]
+            y = A[r, 1]
+            A[r, 0] = x * cq + y * sq
+            A[r, 1] = y * cq - x * sq
+    else:
+        for r in range(3):
+            A[r, 3] += A[r, 2] * value
+
+
+@njit(cache=True)
+def fk_jac_into(F, rev, q, Ts, T, J):
+    """Internal joint frames into Ts (n, 4, 4), world ← TCP into T, the world Jacobian (rows
+    v then ω) into J (6, n). ``F``: rows 0..2 of the n+1 constants are read."""
+    n = q.shape[0]
+    eye = np.eye(4)
+    for i in range(n):
+        _times_next(F, i, eye if i == 0 else Ts[i - 1], Ts[i])
+        _move(Ts[i], rev[i], q[i])
+    _times_next(F, n, Ts[n - 1], T)
+    for i in range(n):
+        zx, zy, zz = Ts[i, 0, 2], Ts[i, 1, 2], Ts[i, 2, 2]
+        if rev[i]:
+            dx = T[0, 3] - Ts[i, 0, 3]
+            dy = T[1, 3] - Ts[i, 1, 3]
+            dz = T[2, 3] - Ts[i, 2, 3]
+            J[0, i] = zy * dz - zz * dy
+            J[1, i] = zz * dx - zx * dz
+            J[2, i] = zx * dy - zy * dx
+            J[3, i] = zx
+            J[4, i] = zy
+            J[5, i] = zz
+        else:
+            J[0, i] = zx
+            J[1, i] = zy
+            J[2, i] = zz
+            J[3, i] = 0.0
+            J[4, i] = 0.0
+            J[5, i] = 0.0
+
+
+@njit(cache=True)
+def _joint_types(packed, q):
+    n = packed.shape[0] - 2
+    if q.shape[0] != n:
+        raise ValueError("wrong number of joint values")
+    rev = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        rev[i] = packed[i, 3, 0] != 0.0
+    return rev
+
+
+@njit(cache=True)
+def fk_into(packed, q, T):
+    """world ← TCP (4x4) at q into T (the caller's array: no array is boxed on the way out)."""
+    n = packed.shape[0] - 2
+    if q.shape[0] != n:
+        raise ValueError("wrong number of joint values")
+    A = np.empty((4, 4))
+    _times_next(packed, 0, np.eye(4), T)
+    for i in range(n):
+        _move(T, packed[i, 3, 0] != 0.0, q[i])
+        _times_next(packed, i + 1, T, A)
+        T[:, :] = A
+
+
+@njit(cache=True)
+def fk_jacobian_into(packed, q, T, J):
+    """world ← TCP into T (4x4) and the world Jacobian (rows v then ω) into J (6, n)."""
+    rev = _joint_types(packed, q)
+    if J.shape[1] != rev.shape[0]:
+        raise ValueError("wrong Jacobian shape")
+    Ts = np.empty((rev.shape[0], 4, 4))
+    fk_jac_into(packed, rev, q, Ts, T, J)
+
+
+@njit(cache=True)
+def frames(packed, align, q):
+    """(n+2, 4, 4): base, each joint's frame after its motion in its own orientation
+    (internal frame · align[i], a 3x3 rotation), TCP."""
+    rev = _joint_types(packed, q)
+    n = rev.shape[0]
+    Ts = np.empty((n, 4, 4))
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    fk_jac_into(packed, rev, q, Ts, T, J)
+    out = np.empty((n + 2, 4, 4))
+    out[0] = packed[n + 1]
+    for i in range(n):
+        for r in range(3):
+            for c in range(3):
+                out[i + 1, r, c] = (Ts[i, r, 0] * align[i, 0, c] + Ts[i, r, 1] * align[i, 1, c]
+                                    + Ts[i, r, 2] * align[i, 2, c])
+            out[i + 1, r, 3] = Ts[i, r, 3]
+        out[i + 1, 3] = Ts[i, 3]
+    out[n + 1] = T
+    return out
