@@ -35,6 +35,7 @@ from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, Step
 
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
+STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal held, no more
 
 
 def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
@@ -350,12 +351,29 @@ class MotionCore:
     def execute(self, plan: Plan, wait: bool = True, *,
                 on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
         """Run a checked plan: the only place a planned command starts writing.
-        Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once."""
+        Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once.
+        A plan made before the arm moved elsewhere (it starts more than a few control
+        steps away from the goal held now) is refused: plan it again."""
         self.require_torque()
+        self._check_fresh(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
         self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step))
         return self._move
+
+    def _check_fresh(self, plan: Plan) -> None:
+        first = next((s for s in plan.steps if s.kind == "joints"), None)
+        if first is None:
+            return
+        begin = np.asarray(first.traj.sample(0.0), dtype=float)
+        now = self.start()
+        off = np.abs(begin - now) > STALE_STEPS * self.executor.step_limit
+        if np.any(off):
+            j = int(np.flatnonzero(off)[0])
+            raise MotionRefusedError(
+                f"this plan starts {math.degrees(abs(begin[j] - now[j])):.1f} deg (joint "
+                f"{self.names[j]}) away from where the arm is held now: it was planned before "
+                "the arm moved; plan it again")
 
     def _run_plan(self, plan: Plan, cancel: threading.Event,
                   on_step: Callable[[str], None] | None) -> MotionStats:

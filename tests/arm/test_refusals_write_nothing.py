@@ -121,3 +121,13 @@ def test_a_plan_is_built_with_torque_off_and_run_after(open_sim):
     stats = arm.execute(plan)
     assert stats.settled
     np.testing.assert_allclose(arm.pose()[:3, 3], [0.2, 0.05, 0.12], atol=3e-3)
+
+
+def test_a_stale_plan_is_refused(open_sim):
+    arm, tap = open_sim("so101")
+    plan = arm.plan_move_joints(home_plus(arm, [0.3, 0, 0, 0, 0]))
+    arm.move_joints(home_plus(arm, [-0.5, 0, 0, 0, 0]))  # the arm moves elsewhere meanwhile
+    before = _writes(tap)
+    with pytest.raises(MotionRefusedError, match="plan it again"):
+        arm.execute(plan)
+    assert _writes(tap) == before
