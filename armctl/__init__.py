@@ -21,6 +21,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     ChainError,
     CommError,
     ConfigError,
+    ControlError,
     IdClashError,
     IKInputError,
     JointLimitError,

@@ -39,16 +39,13 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from armctl.errors import ControlError
 from armctl.sim.faults import HARDWARE_ERRORS
 
 _UNIT = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)$")
 _ANGLE = {"": 1.0, "rad": 1.0, "deg": math.pi / 180.0}
 _LENGTH = {"": 1.0, "m": 1.0, "mm": 1e-3}
 _KNOBS = ("drop", "corrupt", "truncate", "delay", "wrong_id", "error", "noise", "hardware_error")
-
-
-class ControlError(ValueError):
-    """A control command that cannot be done (the reply says why)."""
 
 
 @dataclass(frozen=True)
