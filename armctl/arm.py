@@ -171,6 +171,8 @@ class Arm:
             bus = open_bus(cfg.bus.protocol, url, **kwargs)
             driver = ServoDriver(bus, cfg, cal)
             present = driver.handshake()  # no write before this succeeded
+            if sim is None:  # the simulator is built from the calibration itself
+                cal.check_servos(bus)
             arm = cls(cfg, bus, driver, clock, port="sim" if sim else url, sim=sim, lock=lock,
                       on_exit=on_exit)
         except BaseException:

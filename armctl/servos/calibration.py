@@ -206,8 +206,9 @@ class Calibration:
     ``to_q`` work on joint vectors in chain order (SI), the way the Arm uses them.
     """
 
-    def __init__(self, joints: Iterable[JointEntry]):
+    def __init__(self, joints: Iterable[JointEntry], source: Any = None):
         self.joints: tuple[JointEntry, ...] = tuple(joints)
+        self.source = source  # the CalibrationFile it was made from, if any
         ids = [j.servo_id for j in self.joints]
         if len(set(ids)) != len(ids):
             raise ConfigError(f"two joints use the same servo id: {sorted(ids)}")
@@ -283,4 +284,18 @@ class Calibration:
                 cal_file.joints[name].apply(jc, servo_id=servo.id)
             entries.append(JointEntry(name, int(servo.id), str(servo.model), jc,
                                       getattr(servo, "shadow", None)))
-        return cls(entries)
+        return cls(entries, cal_file)
+
+    def check_servos(self, bus: Any) -> None:
+        """Refuse (read only, nothing written) an arm whose servos no longer hold the
+        calibration's EEPROM values; checked for LeRobot calibrations, which LeRobot wrote
+        into the servos (see :mod:`armctl.servos.lerobot_calibration`)."""
+        from armctl.servos.lerobot_calibration import eeprom_mismatches, lerobot_motors_of
+
+        motors = lerobot_motors_of(self.source) if self.source is not None else None
+        problems = eeprom_mismatches(bus, motors) if motors else []
+        if problems:
+            raise ConfigError("the servos do not hold this LeRobot calibration (recalibrated "
+                              "since?): " + "; ".join(problems) + ". Use the arm's current "
+                              "file, or let LeRobot write this one to the motors",
+                              path=str(self.source.path) if self.source.path else None)

@@ -33,7 +33,7 @@ from armctl.servos.lerobot_calibration import (
     load_lerobot_calibration,
     save_lerobot_calibration,
 )
-from armctl.sim import SimClock
+from armctl.sim import SimClock, wire
 
 # a file as LeRobot 0.6 writes it for an SO-101 follower
 SO101_FILE = {
@@ -191,10 +191,20 @@ def test_a_lerobot_calibrated_arm_reads_lerobot_angles_and_keeps_its_eeprom(tmp_
             for reg, value in regs.items():
                 assert sim.bus.servo(sid).get(reg) == value, (sid, reg)
         sim.bus.servo(2).set("homing_offset", 5)  # someone recalibrated the arm since
-        with Arm.open(cfg, port=sim.url, calibration=path, clock=clock, torque=False) as arm:
-            assert eeprom_mismatches(arm.bus, motors) == [
-                f"shoulder_lift (servo 2): homing_offset is 5 in the servo, "
-                f"{motors['shoulder_lift'].homing_offset} in the calibration file"]
+        sent = []
+        original = sim.bus.exchange
+        sim.bus.exchange = lambda data, **kw: (sent.append(bytes(data)), original(data, **kw))[1]
+        reader = wire.PacketReader(sim.bus.version)
+        with pytest.raises(ConfigError) as err:  # refused before anything is written
+            Arm.open(cfg, port=sim.url, calibration=path, clock=clock)
+        sim.bus.exchange = original
+        kinds = {p.code for data in sent for p in reader.feed(data)}
+        assert sent and not kinds & {wire.WRITE, wire.SYNC_WRITE, wire.REG_WRITE,
+                                     wire.BULK_WRITE}
+        assert (f"shoulder_lift (servo 2): homing_offset is 5 in the servo, "
+                f"{motors['shoulder_lift'].homing_offset} in the calibration file"
+                in str(err.value)) and str(path) in str(err.value)
+        assert sim.bus.servo(2).get("homing_offset") == 5
 
 
 def test_dumps_matches_lerobot_layout():

@@ -74,8 +74,7 @@ class ArmctlFollower:
 
         self.arm = Arm.open(self.cfg, port=self.port, calibration=self.calibration,
                             **self.open_kwargs)
-        try:
-            self._check_eeprom()
+        try:  # Arm.open refused a LeRobot calibration the servos no longer hold
             self.streamer = ArmStreamer(self.arm)
             if start_loop:
                 self.streamer.start()
@@ -87,23 +86,6 @@ class ArmctlFollower:
             _LIVE[self.cfg.name] = self
         for w in self.arm.warnings:
             log.warning("%s", w)
-
-    def _check_eeprom(self) -> None:
-        """A LeRobot calibration must still match the servos (never rewritten here). The
-        simulator (port "sim") is built from the calibration itself: nothing to compare."""
-        if self.calibration is None or self.arm.simulated:
-            return
-        from armctl.errors import ConfigError
-        from armctl.servos.calibration_file import load_calibration
-        from armctl.servos.lerobot_calibration import eeprom_mismatches, lerobot_motors_of
-
-        motors = lerobot_motors_of(load_calibration(self.calibration, self.cfg))
-        problems = eeprom_mismatches(self.arm.bus, motors) if motors else []
-        if problems:
-            raise ConfigError("the servos do not hold this LeRobot calibration (recalibrated "
-                              "since?): " + "; ".join(problems) + ". Use the arm's current "
-                              "file, or let LeRobot write this one to the motors",
-                              path=str(self.calibration))
 
     def disconnect(self) -> str:
         """Stop the loop and leave the arm by its configured exit policy; says what was done."""
