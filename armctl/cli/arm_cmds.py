@@ -153,7 +153,6 @@ def _planned(args: argparse.Namespace, plan: Callable[[Any], Any]) -> Iterator[t
 def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     """The move's numbers in SI, checked against the arm's size before anything opens."""
     from armctl.config import load_config
-    from armctl.kinematics.reach import arm_reach
 
     cfg = load_config(args.config)
     d = units.Defaults.of(args)
@@ -166,7 +165,7 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
         units.check_plausible_joints(q, args.joints, types, cfg.joint_names, cfg.chain.limits, d)
         return {"joints": q}
     xyz = units.lengths(args.xyz, d, "--xyz")
-    units.check_plausible_position(xyz, args.xyz, arm_reach(cfg.chain), d, cfg.name)
+    units.check_plausible_position(xyz, args.xyz, cfg.chain, d, cfg.name)
     rpy = units.angles(args.rpy, d, "--rpy") if args.rpy is not None else None
     pitch = units.angle(args.pitch, d, "--pitch") if args.pitch is not None else None
     return {"xyz": xyz, "rpy": rpy, "pitch": pitch}

@@ -119,10 +119,8 @@ def _check_plausible(cfg: Any, chain: Any, pos: Any, toks: Any, d: Any) -> None:
     """A position whose numbers look like the wrong unit is refused with a hint."""
     import numpy as np
 
-    from armctl.kinematics.reach import arm_reach
-
     base_pos = np.linalg.solve(chain.base, np.append(pos, 1.0))[:3]
-    units.check_plausible_position(base_pos, toks, arm_reach(chain), d, cfg.name, "--position")
+    units.check_plausible_position(base_pos, toks, chain, d, cfg.name, "--position")
 
 
 def _print_human(cfg: Any, chain: Any, res: Any, deg: bool) -> None:

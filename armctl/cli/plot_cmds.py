@@ -171,8 +171,7 @@ def run_workspace(args) -> int:
     target = None
     if args.target is not None:
         target = units.lengths(args.target, d, "--target")
-        units.check_plausible_position(target, args.target, arm_reach(cfg.chain), d, cfg.name,
-                                       "--target")
+        units.check_plausible_position(target, args.target, cfg.chain, d, cfg.name, "--target")
     title = cfg.name + (f": reachable at approach pitch {math.degrees(pitch):.0f} deg"
                         if pitch is not None else ": reachable workspace")
     box = getattr(getattr(cfg, "safety", None), "workspace", None)

@@ -173,34 +173,40 @@ def fmt_joint(value: float, jtype: str, d: Defaults, digits: int | None = None) 
 
 
 # ---------------------------------------------------------------------------- plausibility
-def check_plausible_position(p: np.ndarray, toks: Sequence[Any], reach: float, d: Defaults,
+def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Any, d: Defaults,
                              name: str, what: str = "--xyz") -> None:
-    """Refuse a target whose numbers look like the wrong unit for an arm of ``reach`` (m).
+    """Refuse a target whose numbers look like the wrong unit for the arm ``chain``.
 
-    Farther than IMPLAUSIBLE_REACHES reaches from the base while the same bare numbers read
-    as millimetres would be a target the arm's size (a tenth of its reach up to 1.5 reaches):
-    "did you mean millimetres?". The other way round, bare numbers with ``--mm`` closer than
-    2 mm that fit as metres: "did you mean metres?". Anything farther than ABSURD_REACHES
-    reaches is refused too. A target merely out of reach is left to the reach checks.
+    Size is judged by the sum of the arm's link lengths (``chain.reach()``, cheap; the reach is
+    never above it). Farther than IMPLAUSIBLE_REACHES of it from the base while the same bare
+    numbers read as millimetres fit the arm (a tenth of it up to 1.5 times it): "did you mean
+    millimetres?". The other way round, bare numbers with ``--mm`` closer than 2 mm that fit as
+    metres: "did you mean metres?". Anything farther than ABSURD_REACHES is refused too. A
+    target merely out of reach is left to the reach checks. The refusal names the arm's reach
+    (:func:`armctl.kinematics.reach.arm_reach`, computed only then).
     """
+    size = float(chain.reach())
     bare = [t for t in toks if not (isinstance(t, Token) and t.unit is not None)]
     dist = float(np.linalg.norm(p))
     text = " ".join(str(t) for t in toks)
-    if bare and not d.mm and dist > IMPLAUSIBLE_REACHES * reach and (
-            0.1 * reach <= dist * 1e-3 <= 1.5 * reach):
+    why = hint = None
+    if bare and not d.mm and dist > IMPLAUSIBLE_REACHES * size and (
+            0.1 * size <= dist * 1e-3 <= 1.5 * size):
         mm = " ".join(f"{t}mm" if t in bare else str(t) for t in toks)
-        raise ConfigError(f"{what} {text} is {dist:g} m from the base, implausible for {name} "
-                          f"(reach {reach:.3f} m): did you mean millimetres? write {mm} or "
-                          "add --mm")
-    if dist > ABSURD_REACHES * reach:
-        raise ConfigError(f"{what} {text} is {dist:g} m from the base, implausible for {name} "
-                          f"(reach {reach:.3f} m): check the numbers and their units")
-    if (bare and d.mm and len(bare) == len(toks) and dist < 2e-3
-            and 0.1 * reach <= dist * 1e3 <= 1.5 * reach):
+        why = f"is {dist:g} m from the base"
+        hint = f"did you mean millimetres? write {mm} or add --mm"
+    elif dist > ABSURD_REACHES * size:
+        why, hint = f"is {dist:g} m from the base", "check the numbers and their units"
+    elif (bare and d.mm and len(bare) == len(toks) and dist < 2e-3
+            and 0.1 * size <= dist * 1e3 <= 1.5 * size):
         m = " ".join(f"{t}m" for t in toks)
-        raise ConfigError(f"{what} {text} --mm is {dist * 1e3:g} mm from the base, "
-                          f"implausible for {name} (reach {reach * 1e3:.0f} mm): did you "
-                          f"mean metres? write {m} or drop --mm")
+        why = f"--mm is {dist * 1e3:g} mm from the base"
+        hint = f"did you mean metres? write {m} or drop --mm"
+    if why is not None:
+        from armctl.kinematics.reach import arm_reach
+
+        raise ConfigError(f"{what} {text} {why}, implausible for {name} (reach "
+                          f"{arm_reach(chain):.3f} m): {hint}")
 
 
 def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[str],
@@ -229,18 +235,17 @@ def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[s
 def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
     """Refuse a sequence whose tool positions are implausibly far for the arm (a file written
     in millimetres that declares metres), naming the keyframe."""
-    from armctl.kinematics.reach import arm_reach
-
-    reach = None
+    size = float(chain.reach())  # the sum of the link lengths, as check_plausible_position
     for kf in seq.keyframes:
         if kf.xyz is None:
             continue
-        reach = arm_reach(chain) if reach is None else reach
         dist = float(np.linalg.norm(kf.xyz))
-        if dist > IMPLAUSIBLE_REACHES * reach:
+        if dist > IMPLAUSIBLE_REACHES * size:
+            from armctl.kinematics.reach import arm_reach
+
             hint = (": the file's numbers look like millimetres: declare "
                     "units = { length = \"mm\" } (the default) or write metres"
-                    if dist * 1e-3 <= 1.5 * reach else "")
+                    if dist * 1e-3 <= 1.5 * size else "")
             raise ConfigError(f"keyframe[{kf.index}]: xyz is {dist:g} m from the base, "
-                              f"implausible for {name} (reach {reach:.3f} m){hint}",
+                              f"implausible for {name} (reach {arm_reach(chain):.3f} m){hint}",
                               path=str(seq.path) if seq.path else None)
