@@ -30,8 +30,10 @@ SHELL_LANGS = {"", "bash", "sh", "shell", "console"}
 PLACEHOLDERS = {"CONFIG", "P", "Q", "FILE", "LEADER", "FOLLOWER", "RECORDING", "NAME", "PORT",
                 "...", "N"}
 # ("sim", "control") talks to a running `sim serve --control`: tests/sim/test_sim_control.py
+# servers and clients of other processes: `serve` (an Arm on the network), `arms` (finds them)
 NEEDS_A_PERSON = (("jog",), ("view",), ("sim", "serve"), ("sim", "control"), ("follow",),
-                  ("calibrate",))
+                  ("calibrate",), ("serve",), ("arms",))
+REMOTE = ("--remote", "--leader-remote", "--follower-remote")
 HARDWARE = re.compile(r"/dev/|COM\d")
 
 
@@ -104,6 +106,8 @@ def _expected_exit(comment: str) -> int:
 
 def _runnable(argv: list[str]) -> bool:
     if any(HARDWARE.search(a) for a in argv) or PLACEHOLDERS & set(argv):
+        return False
+    if any(a.split("=")[0] in REMOTE for a in argv):  # another process serves the arm
         return False
     if any(tuple(argv[:len(p)]) == p for p in NEEDS_A_PERSON):
         return False
