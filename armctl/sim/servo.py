@@ -370,8 +370,10 @@ class VirtualServo(MotionModel):
         """Bytes at ``addr``..``addr+length`` (result, data or None on error)."""
         if length <= 0 or addr + length > len(self.mem):
             if self.family == "feetech":
-                data = bytes(self.mem[addr:addr + max(length, 0)])
-                return OK, data + bytes(max(length, 0) - len(data))
+                # zero-padded, but never more than one status packet can carry (LEN <= 255)
+                length = min(max(length, 0), 253)
+                data = bytes(self.mem[addr:addr + length])
+                return OK, data + bytes(length - len(data))
             return (DATA_LENGTH if self.family == "dxl2" and length <= 0 else ACCESS), None
         self._refresh()
         return OK, bytes(self.mem[addr:addr + length])
