@@ -188,7 +188,7 @@ class Arm:
             arm.warnings.append(
                 f"safety.max_tool_speed is {cfg.safety.max_tool_speed * 1000:.2f} mm/s: every "
                 "move will crawl (is the number in the file's length unit?)")
-        outside = arm.executor.soft.violations(present, tol=1e-6)
+        outside = arm.motion.outside_soft_limits(present, tol=1e-6)
         if outside:
             arm.warnings.append(
                 "started outside the soft limits: " + ", ".join(arm.names[i] for i in outside)
@@ -403,7 +403,7 @@ class Arm:
 
     @overload
     def execute(self, plan: Plan, wait: Literal[False], *,
-                on_step: Callable[[str], None] | None = ...) -> MoveHandle: ...
+                on_step: Callable[[str], None] | None = ...) -> MoveHandle[MotionStats]: ...
 
     def execute(self, plan: Plan, wait: bool = True, *,
                 on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
@@ -445,7 +445,7 @@ class Arm:
     @overload
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
                     duration: float | None = ..., *, wait: Literal[False],
-                    profile: str = ...) -> MoveHandle: ...
+                    profile: str = ...) -> MoveHandle[MotionStats]: ...
 
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
@@ -468,7 +468,7 @@ class Arm:
 
     @overload
     def go(self, name: str, speed: float | None = ..., *, wait: Literal[False]
-           ) -> MoveHandle: ...
+           ) -> MoveHandle[MotionStats]: ...
 
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | MoveHandle:
@@ -481,7 +481,8 @@ class Arm:
     def home(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
 
     @overload
-    def home(self, speed: float | None = ..., *, wait: Literal[False]) -> MoveHandle: ...
+    def home(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> MoveHandle[MotionStats]: ...
 
     def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``home`` pose."""
@@ -491,7 +492,8 @@ class Arm:
     def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
 
     @overload
-    def park(self, speed: float | None = ..., *, wait: Literal[False]) -> MoveHandle: ...
+    def park(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> MoveHandle[MotionStats]: ...
 
     def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``park`` pose."""
@@ -508,7 +510,7 @@ class Arm:
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
                 pitch: float | None = ..., axis: Sequence[float] | None = ...,
                 frame: str = ..., path: str = ..., speed: float | None = ...,
-                wait: Literal[False]) -> MoveHandle: ...
+                wait: Literal[False]) -> MoveHandle[MotionStats]: ...
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
@@ -538,7 +540,7 @@ class Arm:
     @overload
     def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
                       *, frame: str = ..., path: str = ..., speed: float | None = ...,
-                      wait: Literal[False]) -> MoveHandle: ...
+                      wait: Literal[False]) -> MoveHandle[MotionStats]: ...
 
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -559,7 +561,7 @@ class Arm:
 
     @overload
     def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
-                wait: Literal[False], speed: float | None = ...) -> MoveHandle: ...
+                wait: Literal[False], speed: float | None = ...) -> MoveHandle[float | None]: ...
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
                 wait: bool = True, speed: float | None = None) -> float | MoveHandle:

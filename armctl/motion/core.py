@@ -134,6 +134,10 @@ class MotionCore:
         q = self.executor.goal.copy() if self.executor.goal is not None else self.executor.sync()
         return np.clip(q, self.soft_lower, self.soft_upper)
 
+    def forget_goal(self) -> None:
+        """The arm moved without us (by hand): the next motion starts from the present."""
+        self.executor.forget()
+
     def goal(self) -> np.ndarray | None:
         """The goal now held (rad/m), if any."""
         return None if self.executor.goal is None else self.executor.goal.copy()
@@ -183,8 +187,22 @@ class MotionCore:
                               f" got {v.size}")
         if not np.all(np.isfinite(v)):
             raise ConfigError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
-        self.executor.soft.check(v, what)
+        self.check_soft(v, what)
         return v
+
+    def check_soft(self, q: np.ndarray, what: str) -> None:
+        """``q`` inside the soft limits, or a JointLimitError naming the joint."""
+        self.executor.soft.check(q, what)
+
+    def outside_soft_limits(self, q: np.ndarray, tol: float = 1e-9) -> list[int]:
+        """Indices of the joints of ``q`` outside their soft limits."""
+        return list(self.executor.soft.violations(q, tol=tol))
+
+    @property
+    def gripper_axis(self) -> Any:
+        """The executor's gripper axis (:mod:`armctl.motion.gripper_axis`), None without
+        a gripper."""
+        return self.executor.gripper
 
     def check_workspace(self, qs: np.ndarray, what: str) -> None:
         """Every joint vector of ``qs`` keeps the tool in the workspace and above the table."""

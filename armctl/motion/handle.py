@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from armctl.errors import MotionTimeoutError
 
+T = TypeVar("T")
 
-class MoveHandle:
+
+class MoveHandle(Generic[T]):
     """A motion running in a background thread.
 
     ``wait(timeout=None)`` blocks until it ends and returns its
@@ -18,14 +20,14 @@ class MoveHandle:
     stops it where it is (hold) and returns at once.
     """
 
-    def __init__(self, target: Callable[[threading.Event], Any], name: str = "armctl-move"):
+    def __init__(self, target: Callable[[threading.Event], T], name: str = "armctl-move"):
         self._cancel = threading.Event()
         self._result: Any = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=(target,), name=name, daemon=True)
         self._thread.start()
 
-    def _run(self, target: Callable[[threading.Event], Any]) -> None:
+    def _run(self, target: Callable[[threading.Event], T]) -> None:
         try:
             self._result = target(self._cancel)
         except BaseException as exc:  # handed to wait(): never lost in the thread
@@ -43,7 +45,7 @@ class MoveHandle:
         """Ask the motion to stop now (it holds where it is); does not wait."""
         self._cancel.set()
 
-    def wait(self, timeout: float | None = None) -> Any:
+    def wait(self, timeout: float | None = None) -> T:
         """Wait for the end; returns the motion's stats, raises its error. ``timeout`` in s."""
         self._thread.join(timeout)
         if self._thread.is_alive():

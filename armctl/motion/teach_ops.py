@@ -91,7 +91,7 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
         pass  # Ctrl-C ends a recording; what was recorded is already on disk
     finally:
         writer.close()
-    core.executor.forget()  # the arm moved by hand: the next move starts from present
+    core.forget_goal()  # the arm moved by hand: the next move starts from present
     return load_recording(path)
 
 
@@ -137,7 +137,7 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
     approach = core.joint_step(traj.start, speed=approach_speed, what="recording start")
     core.check_workspace(traj.sample(np.linspace(0, traj.duration, 200)), "recording")
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
-                  after=core.executor.gripper.finish if core.executor.gripper else None)
+                  after=core.gripper_axis.finish if core.gripper_axis else None)
     return Plan([approach, replay], np.asarray(traj.end, dtype=float),
                 [slowed] if slowed else [])
 
@@ -165,7 +165,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     """Per-tick gripper goals replaying the recorded opening through the executor's
     gripper axis (at most its max velocity per tick); None when there is nothing to replay."""
     g = core.cfg.gripper
-    axis = core.executor.gripper
+    axis = core.gripper_axis
     if rec.gripper is None or g is None or axis is None:
         return None
     ok = ~np.isnan(rec.gripper)
@@ -378,7 +378,7 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
         target: Any = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
         q = _named(where, lambda: core.solve(target, seed=seed))
-    core.executor.soft.check(q, where)
+    core.check_soft(q, where)
     return q
 
 
