@@ -10,7 +10,7 @@ from lerobot_robot_armctl.follower import ArmctlFollower, live_follower
 from lerobot_robot_armctl.space import POSE_KEYS
 from lerobot_sim import hand_to, lerobot_calibrated_so101
 
-from armctl.errors import ConfigError
+from armctl.errors import CommError, ConfigError
 from armctl.servos.lerobot_calibration import LeRobotMotor, lerobot_degrees, lerobot_percent
 from armctl.sim import SimClock
 
@@ -140,3 +140,15 @@ def test_the_simulator_runs_with_a_lerobot_calibration(tmp_path):
             assert obs["gripper.pos"] == pytest.approx(20.0, abs=0.5)
         finally:
             f.disconnect()
+
+
+def test_a_lost_gripper_reply_keeps_the_loop_going_a_silent_one_stops_it(follower):
+    gripper = follower.arm.sim.servo("gripper")
+    gripper.faults.drop("read", count=3)  # one cycle's reading, retries included
+    run(follower, 0.1)
+    assert follower.streamer.error is None
+    gripper.faults.drop("read", count=1000)  # silent from now on
+    follower.streamer.start()
+    follower.streamer.wait_ticks(10, timeout=5.0)
+    with pytest.raises(CommError, match="gripper"):
+        follower.get_observation()

@@ -12,7 +12,7 @@ from lerobot_teleoperator_armctl.keyboard import ArmctlKeyboardJog
 from lerobot_teleoperator_armctl.keys import decode_keys
 from lerobot_teleoperator_armctl.leader import ArmctlLeaderArm
 
-from armctl.errors import ConfigError
+from armctl.errors import CommError, ConfigError
 from armctl.sim import SimClock
 
 
@@ -105,3 +105,22 @@ def test_terminal_bytes_become_jog_key_names():
     assert decode_keys(b"qA \x1b[A\x1b[1;2B\x1b[5~+[!") == [
         "q", "A", "space", "up", "shift+down", "pageup", "plus", "left_square_bracket",
         "exclamation_mark"]
+
+
+def test_a_lost_leader_reading_repeats_the_last_one_then_stops():
+    leader = ArmctlLeaderArm("so101", "sim", open_kwargs={"clock": SimClock()})
+    leader.connect()
+    try:
+        first = leader.get_action()
+        gripper = leader.arm.sim.servo("gripper")
+        gripper.faults.drop("read", count=3)  # one reading: the bus's retries are used up
+        assert leader.get_action() == first and leader._failures == 1
+        assert leader.get_action() == first and leader._failures == 0  # it answers again
+        limit = leader.cfg.safety.max_consecutive_failures
+        gripper.faults.drop("read", count=3 * limit)
+        for _ in range(limit - 1):
+            leader.get_action()
+        with pytest.raises(CommError, match="gripper"):
+            leader.get_action()
+    finally:
+        leader.disconnect()

@@ -68,6 +68,7 @@ class ArmStreamer:
         self.error: BaseException | None = None
         q = np.asarray(arm.joints(), dtype=float)
         self._grip_entry = getattr(arm.driver, "gripper_entry", None)
+        self._grip_failures = 0
         grip = self._read_gripper()
         self._target = q.copy()
         self._grip_target = grip
@@ -79,15 +80,27 @@ class ArmStreamer:
         return None if self._grip_entry is None else self.arm.driver.read_gripper()
 
     def _step_gripper(self) -> float | None:
+        """One gripper cycle; a failed exchange keeps the last reading, as the Arm's own
+        loop does for the joints, until ``max_consecutive_failures`` in a row."""
+        from armctl.errors import CommError
+
         if self._grip_entry is None or self._grip_target is None or self._grip_goal is None:
             return self._snapshot.gripper
         g = self.arm.cfg.gripper
         step = g.max_velocity * self.dt
         delta = float(np.clip(self._grip_target - self._grip_goal, -step, step))
-        if delta:
-            self._grip_goal += delta
-            self.arm.driver.write_gripper(self._grip_goal)
-        return self._read_gripper()
+        try:
+            if delta:
+                self.arm.driver.write_gripper(self._grip_goal + delta)
+                self._grip_goal += delta
+            grip = self._read_gripper()
+        except CommError:
+            self._grip_failures += 1
+            if self._grip_failures >= self.arm.cfg.safety.max_consecutive_failures:
+                raise
+            return self._snapshot.gripper
+        self._grip_failures = 0
+        return grip
 
     # -- the caller's side
     def set_target(self, q: np.ndarray, gripper: float | None = None) -> None:
