@@ -199,13 +199,6 @@ class LinkLostError(RemoteError):
     exit_code = 4
 
 
-class ControlError(ArmctlError, ValueError):
-    """A command on ``armctl sim serve --control``'s channel that cannot be done (the reply
-    says why)."""
-
-    exit_code = 2
-
-
 class TraceMismatchError(AssertionError):
     """A replayed trace saw bytes it did not expect (or exchanges were left unplayed).
 

@@ -66,19 +66,21 @@ def _jog_first_frame(env: dict[str, str]) -> tuple[float, int, int]:
     cmd = " ".join([f"{k}={v}" for k, v in env.items() if k in (
         "PYTHONPATH", "PYTHONPYCACHEPREFIX", "NUMBA_CACHE_DIR", "ARMCTL_IK_NUMBA")]
         + [sys.executable, "-m", "armctl", "jog", "so101"])
+    tmux = ["tmux", "-L", name]  # a server of its own: no race with any other tmux session
     t0 = time.perf_counter()
-    subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "120", "-y", "40", cmd],
-                   check=True)
+    if subprocess.run([*tmux, "new-session", "-d", "-s", name, "-x", "120", "-y", "40", cmd],
+                      capture_output=True).returncode != 0:
+        return time.perf_counter() - t0, 1, 0
     try:
         while time.perf_counter() - t0 < 120:
-            screen = subprocess.run(["tmux", "capture-pane", "-p", "-t", name],
+            screen = subprocess.run([*tmux, "capture-pane", "-p", "-t", name],
                                     capture_output=True, text=True).stdout
             if "SIMULATED" in screen and re.search(r"X -?\d+\.\d Y -?\d+\.\d Z", screen):
                 return time.perf_counter() - t0, 0, 0
             time.sleep(0.02)
         return time.perf_counter() - t0, 1, 0
     finally:
-        subprocess.run(["tmux", "kill-session", "-t", name], capture_output=True)
+        subprocess.run([*tmux, "kill-server"], capture_output=True)
 
 
 def _cell(label: str, argv: list[str] | None, mode: str, runs: int) -> dict:

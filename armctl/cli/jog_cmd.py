@@ -51,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from armctl.jog.session import open_session
 
+    # opening the arm and drawing the first frame take a few seconds on a slow computer:
+    # say so, rather than leave the terminal blank (the TUI then takes the screen)
+    where = getattr(args, "remote", None) or args.port or "sim"
+    print(f"armctl jog: opening {args.config} ({where}) ...", file=sys.stderr, flush=True)
     if getattr(args, "remote", None):
         from armctl.remote.jog import open_remote_session
 
