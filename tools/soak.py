@@ -108,9 +108,16 @@ class Report:
     rss_start_mb: float = 0.0
     rss_end_mb: float = 0.0
     rss_peak_mb: float = 0.0
+    rss_samples: list[float] = dataclasses.field(default_factory=list)  # every 200 commands
     sim_seconds: float = 0.0
     wall_seconds: float = 0.0
     detail: int = 6  # kinds of refusals / stops listed
+
+    @property
+    def rss_mid_mb(self) -> float:
+        """RSS half way through the run (the second half shows whether memory is flat)."""
+        samples = self.rss_samples or [self.rss_end_mb]
+        return samples[len(samples) // 2]
 
     @property
     def ok(self) -> bool:
@@ -139,8 +146,10 @@ class Report:
             f"  recoveries  {self.recoveries} ok, {self.recovery_failures} failed, "
             f"{self.reopens} reopen(s), {self.power_cycles} servo power cycle(s) by hand",
             *(f"      {n:5d} x {k}" for k, n in self.recovery_kinds.most_common(self.detail)),
-            f"  memory      RSS {self.rss_start_mb:.0f} MB after {_WARM_UP} commands, "
-            f"{self.rss_end_mb:.0f} MB at the end, {self.rss_peak_mb:.0f} MB peak",
+            f"  memory      RSS {self.rss_start_mb:.0f} MB "
+            f"{f'after {_WARM_UP} commands' if self.commands >= _WARM_UP else 'at the start'}, "
+            f"{self.rss_mid_mb:.0f} MB half way, {self.rss_end_mb:.0f} MB at the end, "
+            f"{self.rss_peak_mb:.0f} MB peak",
         ]
         seen: set[str] = set()
         for b in self.breaches:
@@ -680,10 +689,12 @@ class Soak:
                 if self.report.commands == _WARM_UP:
                     self.report.rss_start_mb = rss_mb()
                 if self.report.commands % 200 == 0:
-                    self.report.rss_peak_mb = max(self.report.rss_peak_mb, rss_mb())
+                    now_mb = rss_mb()
+                    self.report.rss_samples.append(now_mb)
+                    self.report.rss_peak_mb = max(self.report.rss_peak_mb, now_mb)
                     self.log(f"{self.report.commands} commands, {len(self.report.breaches)} "
                              f"breaches, {len(self.report.crashes)} crashes, "
-                             f"{len(self.report.hangs)} hangs")
+                             f"{len(self.report.hangs)} hangs, RSS {now_mb:.0f} MB")
         finally:
             if self.arm is not None:
                 self.report.sim_seconds += self.arm.clock.now()
