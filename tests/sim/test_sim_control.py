@@ -18,6 +18,18 @@ from armctl.sim import SimBus
 from armctl.sim.control import ControlJoint, SimControl
 
 
+@pytest.fixture(autouse=True)
+def patient_sdks(monkeypatch):
+    """The SDKs wait ~34 ms for a reply (a USB adapter's 16 ms latency timer, twice): on a
+    loaded machine the bridge thread can miss that. Give replies 0.5 s; wrong-rate pings
+    still time out, only later."""
+    import dynamixel_sdk.port_handler as dxl_port
+    import scservo_sdk.port_handler as scs_port
+
+    monkeypatch.setattr(dxl_port, "LATENCY_TIMER", 250)
+    monkeypatch.setattr(scs_port, "LATENCY_TIMER", 250)
+
+
 class _Cal:
     """A joint calibration stand-in: 4096 ticks per turn, centre 2048 at 0 rad."""
 

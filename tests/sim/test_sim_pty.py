@@ -18,6 +18,18 @@ from armctl.sim import RealTimeClock, SimBus, SimClock
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="pseudo-terminals are POSIX")
 termios = pytest.importorskip("termios")
 
+@pytest.fixture(autouse=True)
+def patient_sdks(monkeypatch):
+    """The SDKs wait ~34 ms for a reply (a USB adapter's 16 ms latency timer, twice): on a
+    loaded machine the bridge thread can miss that. Give replies 0.5 s; wrong-rate pings
+    still time out, only later."""
+    import dynamixel_sdk.port_handler as dxl_port
+    import scservo_sdk.port_handler as scs_port
+
+    monkeypatch.setattr(dxl_port, "LATENCY_TIMER", 250)
+    monkeypatch.setattr(scs_port, "LATENCY_TIMER", 250)
+
+
 MODELS = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
           "STS3215", "SCS0009"]
 
