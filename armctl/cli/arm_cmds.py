@@ -40,7 +40,8 @@ def _add_port_args(p: argparse.ArgumentParser, *, port_flag: str = "--port",
                    "(/dev/ttyUSB0) or a pyserial URL")
     if calibration:
         p.add_argument("--calibration", default=None, metavar="FILE",
-                       help="calibration file for this arm (from `armctl calibrate`)")
+                       help="calibration file for this arm (`armctl calibrate`'s TOML or a "
+                       "LeRobot calibration JSON)")
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:

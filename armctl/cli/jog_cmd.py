@@ -30,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="control loop rate (default: the config's safety.control_rate_hz)")
     p.add_argument("--calibration", default=None, metavar="FILE",
-                   help="calibration file for this arm (from `armctl calibrate`)")
+                   help="calibration file for this arm (`armctl calibrate`'s TOML or a "
+                   "LeRobot calibration JSON)")
     p.add_argument("--remote", default=None, metavar="ENDPOINT",
                    help="jog the arm served as CONFIG (its name) by `armctl serve` at this "
                    "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (the [remote] extra)")
