@@ -172,6 +172,13 @@ class PortBusyError(BusError):
     """Another process already owns this port (one writer per port)."""
 
 
+class ControlError(ArmctlError, ValueError):
+    """A command on the simulator's control channel (``armctl sim serve --control``) that
+    cannot be done (the reply says why)."""
+
+    exit_code = 2
+
+
 class MotionTimeoutError(ArmctlError, TimeoutError):
     """``MoveHandle.wait(timeout)`` ran out of time: the motion is still running."""
 
