@@ -128,8 +128,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "watchdog, which client drives).")
     a.add_argument("endpoint", nargs="+", metavar="ENDPOINT",
                    help="Zenoh endpoint of a served arm, e.g. tcp/127.0.0.1:7447")
-    a.add_argument("--timeout", type=float, default=2.0, metavar="S",
-                   help="how long to wait for answers (default 2 s)")
+    a.add_argument("--timeout", type=float, default=5.0, metavar="S",
+                   help="how long to wait for every endpoint to answer (default 5 s; it "
+                   "returns as soon as all did)")
     a.add_argument("--zenoh-config", default=None, metavar="FILE",
                    help="Zenoh config file (JSON5): TLS certificates, user/password")
     a.set_defaults(func=run_arms)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ConfigError, MotionRefusedError
-from armctl.motion.teach_ops import FollowStatus, joint_map
+from armctl.motion.teach_ops import FollowStatus, _time_lag, joint_map
 
 
 def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
@@ -42,6 +42,7 @@ def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
     next_t = t0
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
+    history: list[tuple[float, np.ndarray]] = []  # (t, wanted): for the time lag
     try:
         while True:
             t = time.perf_counter() - t0
@@ -50,9 +51,13 @@ def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
             wanted = mapping_fn(leader.joints())
             res = follower.stream_goal(wanted)
             ticks += 1
+            history.append((t, wanted))
+            if len(history) > 200:
+                del history[:100]
             if ticks % report_every == 0:
                 lag = float(np.max(np.abs(wanted - res.present)))
-                status = FollowStatus(t, ticks, (ticks - 1) / max(t, 1e-9), lag, 0.0, [])
+                status = FollowStatus(t, ticks, (ticks - 1) / max(t, 1e-9), lag,
+                                      _time_lag(history, res.present), [])
                 if on_status is not None:
                     on_status(status)
             next_t += period

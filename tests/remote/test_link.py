@@ -4,6 +4,8 @@ flag, scouting off, user/password authentication from a Zenoh config file."""
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 
 import pytest
 
@@ -88,3 +90,36 @@ def test_user_password_from_a_zenoh_config_file(tmp_path) -> None:
         good = conf("good", user="laptop", password="s3cret")
         with Arm.remote(endpoint, arm="so101", zenoh_config=good) as remote:
             assert remote.joints().shape == (5,)
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make certificates")
+def test_tls_with_a_certificate_and_a_password_from_zenoh_config_files(tmp_path) -> None:
+    from armctl.remote import ArmServer, LinkLostError, list_arms
+
+    def run(*args: str) -> None:
+        subprocess.run(["openssl", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem",
+        "-days", "2", "-subj", "/CN=armctl test CA")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "pi.key", "-out", "pi.csr", "-subj",
+        "/CN=localhost")
+    (tmp_path / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+    run("x509", "-req", "-in", "pi.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
+        "-out", "pi.pem", "-days", "2", "-extfile", "ext.cnf")
+    (tmp_path / "users.txt").write_text("laptop:s3cret\n")
+    pi = tmp_path / "pi.json5"
+    pi.write_text(json.dumps({"transport": {
+        "link": {"tls": {"listen_private_key": str(tmp_path / "pi.key"),
+                         "listen_certificate": str(tmp_path / "pi.pem")}},
+        "auth": {"usrpwd": {"user": "pi", "password": "x",
+                            "dictionary_file": str(tmp_path / "users.txt")}}}}))
+    laptop = tmp_path / "laptop.json5"
+    laptop.write_text(json.dumps({"transport": {
+        "link": {"tls": {"root_ca_certificate": str(tmp_path / "ca.pem")}},
+        "auth": {"usrpwd": {"user": "laptop", "password": "s3cret"}}}}))
+    endpoint = free_endpoint().replace("tcp/127.0.0.1", "tls/localhost")
+    with Arm.open("so101", port="sim") as arm, \
+            ArmServer(arm, listen=endpoint, zenoh_config=pi, watchdog=1.0):
+        assert [a["name"] for a in list_arms(endpoint, zenoh_config=laptop)] == ["so101"]
+        with pytest.raises(LinkLostError):  # no CA, no password: no link
+            Arm.remote(endpoint, arm="so101", timeout=1.0)
