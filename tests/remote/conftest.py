@@ -66,11 +66,10 @@ class Served:
             return self.proc.wait(10)
 
 
-@contextmanager
-def serve(*extra: str, config: str = "so101", name: str | None = None,
-          watchdog: float = 1.0) -> Iterator[Served]:
-    """`armctl serve CONFIG --listen tcp/127.0.0.1:<free>` until the block ends (SIGTERM).
-    The watchdog is generous (1 s) unless a test is about the watchdog."""
+def start(*extra: str, config: str = "so101", name: str | None = None,
+          watchdog: float = 1.0) -> Served:
+    """Start `armctl serve CONFIG --listen tcp/127.0.0.1:<free>` (not yet waited for). The
+    watchdog is generous (1 s) unless a test is about the watchdog."""
     endpoint = free_endpoint()
     cmd = [sys.executable, "-m", "armctl.cli.main", "serve", config, "--listen", endpoint,
            "--watchdog", str(watchdog), *extra]
@@ -78,16 +77,51 @@ def serve(*extra: str, config: str = "so101", name: str | None = None,
         cmd += ["--name", name]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env(), cwd=ROOT)
-    served = Served(proc, endpoint, name or config)
+    return Served(proc, endpoint, name or config)
+
+
+def wait_ready(served: Served) -> Served:
+    assert served.ready.wait(READY_TIMEOUT), "serve did not get ready"
+    assert served.proc.poll() is None, f"serve ended early:\n{served.output}"
+    return served
+
+
+@contextmanager
+def serve(*extra: str, **kw) -> Iterator[Served]:
+    """A served arm (see :func:`start`) until the block ends (SIGTERM)."""
+    served = start(*extra, **kw)
     try:
-        assert served.ready.wait(READY_TIMEOUT), "serve did not get ready"
-        assert proc.poll() is None, f"serve ended early:\n{served.output}"
-        yield served
+        yield wait_ready(served)
     finally:
         served.stop()
 
 
-@pytest.fixture(scope="module")
-def served() -> Iterator[Served]:
-    with serve() as s:
-        yield s
+# Served arms are shared by the tests of this package and started together: each `serve` costs a
+# Python start and an Arm.
+@pytest.fixture(scope="package")
+def servers() -> Iterator[dict[str, Served]]:
+    started = {"so101": start(), "watched": start(watchdog=0.3),
+               "leader": start("--no-torque", name="leader"), "follower": start(name="follower")}
+    try:
+        yield {k: wait_ready(s) for k, s in started.items()}
+    finally:
+        for s in started.values():
+            s.stop()
+
+
+@pytest.fixture(scope="package")
+def served(servers: dict[str, Served]) -> Served:
+    """so101 served as 'so101', watchdog 1 s."""
+    return servers["so101"]
+
+
+@pytest.fixture(scope="package")
+def watched(servers: dict[str, Served]) -> Served:
+    """so101 served with a short watchdog (0.3 s), for the tests about it."""
+    return servers["watched"]
+
+
+@pytest.fixture(scope="package")
+def pair(servers: dict[str, Served]) -> tuple[Served, Served]:
+    """Two arms on two endpoints: 'leader' (torque off) and 'follower'."""
+    return servers["leader"], servers["follower"]

@@ -123,17 +123,19 @@ def test_no_arm_at_an_endpoint_is_a_clear_error() -> None:
         Arm.remote(free_endpoint(), arm="so101", timeout=0.5)
 
 
-def test_several_arms_each_served_under_its_own_name() -> None:
+def test_several_arms_each_served_under_its_own_name(pair: tuple[Served, Served]) -> None:
     from armctl.remote import list_arms
 
-    with serve(name="left") as left, serve(name="right") as right:
-        eps = [left.endpoint, right.endpoint]
-        arms = list_arms(eps)
-        assert [a["name"] for a in arms] == ["left", "right"]
-        with pytest.raises(ConfigError, match=re.escape("2 arms are served")):
-            Arm.remote(",".join(eps))
-        with Arm.remote(",".join(eps), arm="right") as r, Arm.remote(eps, arm="left") as lf:
-            r.move_joints(HOME + 0.05 * PAN, speed=1.0)
-            lf.move_joints(HOME - 0.05 * PAN, speed=1.0)  # each arm its own driver
-            assert r.joints()[0] == pytest.approx(0.05, abs=0.01)
-            assert lf.joints()[0] == pytest.approx(-0.05, abs=0.01)
+    lead, fol = pair
+    eps = [lead.endpoint, fol.endpoint]
+    arms = list_arms(eps)
+    assert [a["name"] for a in arms] == ["follower", "leader"]
+    with pytest.raises(ConfigError, match=re.escape("2 arms are served")):
+        Arm.remote(",".join(eps))
+    with Arm.remote(",".join(eps), arm="follower") as f, Arm.remote(eps, arm="leader") as ld:
+        q = f.joints()
+        f.move_joints(q + 0.05 * PAN, speed=1.0)  # each arm has its own driver
+        np.testing.assert_allclose(f.joints(), q + 0.05 * PAN, atol=0.01)
+        assert not ld.torque_enabled and ld.joints().shape == (5,)
+        with pytest.raises(MotionRefusedError, match="torque is off"):
+            ld.move_joints(HOME)  # the leader is served with torque off: hand-moved only

@@ -10,7 +10,7 @@ import pytest
 
 from armctl import Arm, ConfigError
 from armctl.cli.main import main
-from tests.remote.conftest import Served, serve
+from tests.remote.conftest import Served
 
 WAIT = 30.0
 
@@ -49,16 +49,17 @@ def test_jog_remote_refuses_a_rate_of_its_own(served: Served) -> None:
         open_remote_session("so101", served.endpoint, rate_hz=100.0)
 
 
-def test_follow_with_both_arms_served_elsewhere(capsys: pytest.CaptureFixture[str]) -> None:
-    with serve("--no-torque", name="leader") as lead, serve(name="follower") as fol:
-        with Arm.remote(fol.endpoint, arm="follower") as f:
-            f.move_joints(f.joints() + np.array([0.15, 0.0, 0.0, 0.0, 0.0]), speed=1.0)
-        code = main(["follow", "leader", "follower", "--leader-remote", lead.endpoint,
-                     "--follower-remote", fol.endpoint, "--duration", "0.5"])
-        out = capsys.readouterr().out
-        assert code == 0, out
-        assert "followed for" in out and "Hz" in out
-        with Arm.remote(lead.endpoint, arm="leader") as ld, \
-                Arm.remote(fol.endpoint, arm="follower") as f:
-            assert not ld.torque_enabled
-            np.testing.assert_allclose(f.joints(), ld.joints(), atol=0.02)  # it came over
+def test_follow_with_both_arms_served_elsewhere(pair: tuple[Served, Served],
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    lead, fol = pair
+    with Arm.remote(fol.endpoint, arm="follower") as f:
+        f.move_joints(f.joints() + np.array([0.15, 0.0, 0.0, 0.0, 0.0]), speed=1.0)
+    code = main(["follow", "leader", "follower", "--leader-remote", lead.endpoint,
+                 "--follower-remote", fol.endpoint, "--duration", "0.5"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "followed for" in out and "Hz" in out
+    with Arm.remote(lead.endpoint, arm="leader") as ld, \
+            Arm.remote(fol.endpoint, arm="follower") as f:
+        assert not ld.torque_enabled
+        np.testing.assert_allclose(f.joints(), ld.joints(), atol=0.02)  # it came over

@@ -83,10 +83,10 @@ def test_user_password_from_a_zenoh_config_file(tmp_path) -> None:
     with Arm.open("so101", port="sim") as arm, \
             ArmServer(arm, listen=endpoint, zenoh_config=server_conf, watchdog=1.0):
         with pytest.raises(LinkLostError, match="credentials"):
-            Arm.remote(endpoint, arm="so101", timeout=1.0,
+            Arm.remote(endpoint, arm="so101", timeout=0.5,
                        zenoh_config=conf("wrong", user="laptop", password="guess"))
         with pytest.raises(LinkLostError):
-            Arm.remote(endpoint, arm="so101", timeout=1.0)  # no credentials at all
+            Arm.remote(endpoint, arm="so101", timeout=0.5)  # no credentials at all
         good = conf("good", user="laptop", password="s3cret")
         with Arm.remote(endpoint, arm="so101", zenoh_config=good) as remote:
             assert remote.joints().shape == (5,)
@@ -122,4 +122,4 @@ def test_tls_with_a_certificate_and_a_password_from_zenoh_config_files(tmp_path)
             ArmServer(arm, listen=endpoint, zenoh_config=pi, watchdog=1.0):
         assert [a["name"] for a in list_arms(endpoint, zenoh_config=laptop)] == ["so101"]
         with pytest.raises(LinkLostError):  # no CA, no password: no link
-            Arm.remote(endpoint, arm="so101", timeout=1.0)
+            Arm.remote(endpoint, arm="so101", timeout=0.5)

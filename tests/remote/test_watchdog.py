@@ -14,7 +14,7 @@ import pytest
 
 from armctl import Arm, MotionRefusedError
 from armctl.remote.watchdog import Lease, default_timeout
-from tests.remote.conftest import ROOT, env, serve
+from tests.remote.conftest import ROOT, Served, env
 
 HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
 FAR = np.array([1.5, -1.0, 1.0, 0.8, 0.0])  # 1.5 rad away: many seconds at speed 0.1
@@ -70,8 +70,9 @@ def _assert_holds(watcher) -> np.ndarray:
     return later.joints
 
 
-def test_a_killed_streaming_client_leaves_the_arm_holding_and_free() -> None:
-    with serve(watchdog=0.3) as s, Arm.remote(s.endpoint, arm="so101") as watcher:
+def test_a_killed_streaming_client_leaves_the_arm_holding_and_free(watched: Served) -> None:
+    with Arm.remote(watched.endpoint, arm="so101") as watcher:
+        s = watched
         proc, client = _client(STREAMER, s.endpoint)
         try:
             _until(lambda: watcher.last_state().driver == client
@@ -90,8 +91,11 @@ def test_a_killed_streaming_client_leaves_the_arm_holding_and_free() -> None:
         assert watcher.last_state().held is None
 
 
-def test_a_frozen_client_s_move_is_held_and_it_learns_why_when_it_wakes() -> None:
-    with serve(watchdog=0.3) as s, Arm.remote(s.endpoint, arm="so101") as watcher:
+def test_a_frozen_client_s_move_is_held_and_it_learns_why_when_it_wakes(watched: Served) -> None:
+    s = watched
+    with Arm.remote(s.endpoint, arm="so101") as homing:
+        homing.move_joints(HOME, speed=1.0)  # from home, whatever ran before
+    with Arm.remote(s.endpoint, arm="so101") as watcher:
         proc, client = _client(MOVER, s.endpoint)
         try:
             _until(lambda: watcher.last_state().moving and watcher.last_state().driver == client,
