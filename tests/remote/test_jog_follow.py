@@ -63,3 +63,13 @@ def test_follow_with_both_arms_served_elsewhere(pair: tuple[Served, Served],
             Arm.remote(fol.endpoint, arm="follower") as f:
         assert not ld.torque_enabled
         np.testing.assert_allclose(f.joints(), ld.joints(), atol=0.02)  # it came over
+
+
+def test_a_local_follower_follows_a_served_leader(pair: tuple[Served, Served],
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    lead, _ = pair
+    code = main(["follow", "leader", "so101", "--leader-remote", lead.endpoint,
+                 "--duration", "0.3"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "followed for" in out and "exit policy" in out
