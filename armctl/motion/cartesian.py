@@ -163,7 +163,7 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
 
 
 def _solve_end(core: MotionCore, target: Any, q0: np.ndarray, Tw: np.ndarray, n: int) -> None:
-    from armctl import solve_ik
+    from armctl.kinematics.ik import solve_ik
 
     end = solve_ik(core.ik_chain, target, seed=q0)
     if not end.success:

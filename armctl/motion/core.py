@@ -244,7 +244,7 @@ class MotionCore:
 
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
-        from armctl import solve_ik
+        from armctl.kinematics.ik import solve_ik
 
         seed = self.start() if seed is None else seed
         res = solve_ik(self.ik_chain, target, seed=seed)

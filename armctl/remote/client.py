@@ -395,7 +395,7 @@ class RemoteArm:
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits (computed here, seeded at ``seed`` or the present
         goal); UnreachableError if none."""
-        from armctl import solve_ik
+        from armctl.kinematics.ik import solve_ik
 
         if seed is None:
             st = self.last_state()

@@ -1,0 +1,99 @@
+"""The house plan (docs/architecture.md) tells the truth: every import between armctl's
+packages is one the plan allows, so arrows point down only, with the few named exceptions."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "armctl"
+
+BELOW_CONFIG = {"errors", "clock", "protocol", "teach", "kinematics", "servos", "sim"}
+CONFIG = {"config", "config_schema", "config_types"}
+# package -> what it may import (module-level or inside functions).
+ALLOWED: dict[str, set[str]] = {
+    "errors": set(),
+    "clock": {"errors"},
+    "protocol": {"errors"},
+    "teach": {"errors"},
+    "kinematics": {"errors"},
+    "servos": {"errors", "protocol"},
+    "sim": {"errors", "protocol", "clock"},
+    "config": {"errors", "kinematics", "protocol", "config_schema", "config_types"},
+    "config_schema": {"errors", "kinematics", "protocol", "config_types"},
+    "config_types": {"errors", "kinematics", "protocol"},
+    "motion": {"errors", "clock", "protocol", "teach", "kinematics", "servos", *CONFIG},
+    "arm": {"errors", "clock", "servos", "motion", *CONFIG},
+    "jog": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
+    "viz": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
+    "remote": {"arm", "motion", "jog", *BELOW_CONFIG - {"sim"}, *CONFIG},
+}
+# The named exceptions of docs/architecture.md: (importing module, imported package).
+EXCEPTIONS = {
+    ("armctl.motion.sim_factory", "sim"),  # port "sim" builds a simulated bus
+    ("armctl.jog.wiretap", "sim"),  # the jog benchmark's packet tap decodes sim packets
+    ("armctl.arm", "remote"),  # Arm.remote() returns the Zenoh client
+}
+
+
+def _imports(path: Path) -> list[tuple[str, bool]]:
+    """armctl packages imported by a module: (package, only for type checking)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    typing_only = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            typing_only.update(id(n) for n in ast.walk(node))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = [node.module]
+            if node.module == "armctl":  # `from armctl import x`: x is a package or the face
+                names = [f"armctl.{a.name}" if (ROOT / a.name).exists()
+                         or (ROOT / f"{a.name}.py").exists() else "armctl" for a in node.names]
+        else:
+            continue
+        for name in names:
+            parts = name.split(".")
+            if parts[0] == "armctl":
+                found.append((parts[1] if len(parts) > 1 else "armctl", id(node) in typing_only))
+    return found
+
+
+def _modules():
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT.parent).with_suffix("")
+        name = ".".join(rel.parts).removesuffix(".__init__")
+        parts = name.split(".")
+        if len(parts) > 1 and parts[1] in ALLOWED:
+            yield name, parts[1], path
+
+
+@pytest.mark.parametrize("module, package, path",
+                         [pytest.param(*m, id=m[0]) for m in _modules()])
+def test_imports_follow_the_house_plan(module, package, path):
+    wrong = []
+    for imported, typing_only in _imports(path):
+        if imported in (package, "errors") or typing_only:
+            continue
+        if imported == "armctl":
+            wrong.append("the package face `armctl` (import from the module that defines it)")
+        elif imported not in ALLOWED[package] and (module, imported) not in EXCEPTIONS:
+            wrong.append(imported)
+    assert not wrong, f"{module} imports {sorted(set(wrong))}: not allowed by docs/architecture.md"
+
+
+def test_every_package_is_in_the_plan():
+    packages = {p.stem if p.is_file() else p.name for p in ROOT.iterdir()
+                if (p.suffix == ".py" or (p / "__init__.py").exists())
+                and p.name not in ("__init__.py", "__main__.py")}
+    assert packages - set(ALLOWED) == {"cli"}  # cli is the top: it may import everything
+
+
+def test_the_plan_names_every_package():
+    text = (ROOT.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    for package in ALLOWED:
+        assert f"`{package}`" in text or f"{package}/" in text or f"{package}.py" in text, package
