@@ -119,8 +119,14 @@ def _check_plausible(cfg: Any, chain: Any, pos: Any, toks: Any, d: Any) -> None:
     """A position whose numbers look like the wrong unit is refused with a hint."""
     import numpy as np
 
+    from armctl.motion.safety import Workspace
+
     base_pos = np.linalg.solve(chain.base, np.append(pos, 1.0))[:3]
     units.check_plausible_position(base_pos, toks, chain, d, cfg.name, "--position")
+    why = Workspace.from_safety(cfg.safety).violation(base_pos)
+    if why:  # kinematics answers anyway; a move there would be refused
+        print(f"armctl: warning: {why} ([safety] of {cfg.name}: `armctl move` refuses it)",
+              file=sys.stderr)
 
 
 def _print_human(cfg: Any, chain: Any, res: Any, deg: bool) -> None:

@@ -181,7 +181,7 @@ def run_workspace(args) -> int:
           f"{ws.reach_xy * 1000:.0f} mm horizontally from the base axis, dead zone "
           f"{ws.dead_zone * 1000:.0f} mm")
     if pitch is not None:
-        print(f"{len(ws.task_points)} of {ws.drawn} joint samples approach at approach pitch "
+        print(f"{len(ws.task_points)} of {ws.drawn} joint samples have the approach pitch "
               f"{math.degrees(pitch):.0f} deg ± {math.degrees(tol):g} deg")
     if target is not None:
         print(ws.explain(target)[1])

@@ -74,7 +74,7 @@ def test_workspace_with_pitch_and_target(tmp_path, capsys):
     assert main(["workspace", "so101", "--samples", "2000", "--pitch", "90", "--deg",
                  "-o", "down.png", "--size", "640x400"]) == 0
     out = capsys.readouterr().out
-    assert "approach at approach pitch 90 deg" in out
+    assert "joint samples have the approach pitch 90 deg" in out
     a = _png(tmp_path / "all.png", (640, 400))
     b = _png(tmp_path / "down.png", (640, 400))
     assert _differ(a, b) > 0.02

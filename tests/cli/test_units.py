@@ -168,3 +168,11 @@ def test_a_sequence_keeps_its_declared_units_and_a_slip_is_refused_before_openin
     err = capsys.readouterr().err
     assert "keyframe[0]: xyz is 223.607 m from the base, implausible for so101" in err
     assert "look like millimetres" in err
+
+
+def test_ik_answers_below_the_table_but_warns_that_a_move_would_refuse_it(capsys):
+    assert main(["ik", "so101", "--position", "0.2", "0", "-0.02"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: tool at z = -20.0 mm is below the table plane" in err
+    assert main(["ik", "so101", "--position", "0.2", "0", "0.05"]) == 0
+    assert "warning" not in capsys.readouterr().err
