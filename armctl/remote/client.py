@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, UnreachableError
+from armctl.errors import ConfigError, MotionTimeoutError, UnreachableError
 from armctl.remote import codec, keys
 from armctl.remote.errors import LinkLostError, RemoteError
 from armctl.remote.link import open_session, split_endpoint
@@ -169,7 +169,7 @@ class RemoteMoveHandle:
                 left = WAIT_SLICE if deadline is None else min(WAIT_SLICE,
                                                                deadline - time.monotonic())
                 if left <= 0:
-                    raise TimeoutError(f"motion still running after {timeout} s")
+                    raise MotionTimeoutError(f"motion still running after {timeout} s")
                 self._poll(left)
         except KeyboardInterrupt:  # Ctrl-C while waiting: the arm stops, as a local one does
             with contextlib.suppress(Exception):

@@ -8,7 +8,14 @@ import re
 import numpy as np
 import pytest
 
-from armctl import Arm, ConfigError, JointLimitError, MotionRefusedError, UnreachableError
+from armctl import (
+    Arm,
+    ConfigError,
+    JointLimitError,
+    MotionRefusedError,
+    MotionTimeoutError,
+    UnreachableError,
+)
 from armctl.arm import ArmState
 from armctl.motion.executor import MotionStats
 from tests.remote.conftest import Served, serve
@@ -43,6 +50,12 @@ def test_reads_and_moves_return_what_a_local_arm_returns(served: Served) -> None
         stats = arm.move_relative(dxyz=(0.0, 0.0, 0.01), speed=1.0)
         assert stats.settled
         arm.go("home", speed=1.0)
+        slow = arm.move_joints(HOME + 0.5 * PAN, speed=0.05, wait=False)
+        with pytest.raises(MotionTimeoutError):
+            slow.wait(0.2)
+        slow.cancel()
+        assert slow.wait().cancelled  # held where it was, as a local MoveHandle
+        arm.home(speed=1.0)
 
 
 def test_errors_cross_the_wire_with_type_message_and_fields(served: Served) -> None:

@@ -25,7 +25,9 @@ DORA = shutil.which("dora") or str(Path(sys.executable).with_name("dora"))
 def test_the_follower_comes_to_the_leader_under_dora_run(tmp_path) -> None:
     e = env()
     e["PATH"] = f"{Path(sys.executable).parent}:{e.get('PATH', '')}"  # this Python runs the nodes
-    proc = subprocess.run([DORA, "run", str(EXAMPLE / "dataflow.yml"), "--stop-after", "10s"],
+    for name in ("dataflow.yml", "armctl_node.py"):  # dora writes its logs beside the dataflow
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    proc = subprocess.run([DORA, "run", str(tmp_path / "dataflow.yml"), "--stop-after", "10s"],
                           capture_output=True, text=True, env=e, cwd=tmp_path, timeout=120)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-3000:]
