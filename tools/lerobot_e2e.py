@@ -9,13 +9,13 @@ integrations/lerobot/README.md):
 Two simulated SO-101s are served on pseudo-terminals (``armctl sim serve`` does the same for
 one arm): a leader whose servos a scripted "hand" moves while torque is off, and a follower.
 LeRobot opens both devices through the plugins (``--robot.type=armctl`` on the follower's
-device, ``--teleop.type=armctl_leader`` on the leader's). The hand moves each joint for a
-few seconds and then holds; when LeRobot has exited, the follower's final joints are compared
-with the leader's, read from the simulated servos themselves. Printed: the follower's largest
-joint error (deg), armctl's control-loop rate held during the run (Hz, p50 / p99 period,
-overruns) and LeRobot's own loop rate. All HF/LeRobot folders are temporary. Exit code 0 when
-the follower ended within 1 deg of the leader (and, for ``record``, the dataset was written).
-The last line of output is a JSON summary.
+device, ``--teleop.type=armctl_leader`` on the leader's). The hand moves each joint for a few
+seconds (at most 4 s, at most half the run) and then holds; when LeRobot has exited, the
+follower's final joints are compared with the leader's, read from the simulated servos.
+Printed: the follower's largest joint error (deg), armctl's control-loop rate held during the
+run (Hz, p50 / p99 period, overruns) and LeRobot's own loop rate. All HF/LeRobot folders are
+temporary. Exit code 0 when the follower ended within 1 deg of the leader (and, for
+``record``, the dataset was written). The last line of output is a JSON summary.
 """
 
 from __future__ import annotations
@@ -36,6 +36,12 @@ from pathlib import Path
 
 HAND_AMPLITUDE_DEG = 15.0  # each joint swings this much around where it started
 HAND_PERIOD_S = 3.0
+
+
+def move_for(seconds: float) -> float:
+    """How long the hand moves in a run of ``seconds``: the rest is for the follower to settle
+    (at least half the run, so a loaded machine's slower loop still gets there)."""
+    return max(1.0, min(4.0, seconds / 2.0))
 
 
 # ------------------------------------------------------------------------- the hand side
@@ -110,7 +116,7 @@ def run(mode: str, arm: str, seconds: float, fps: int, keep: Path | None) -> dic
     folder = Path(keep or tempfile.mkdtemp(prefix="armctl-lerobot-"))
     folder.mkdir(parents=True, exist_ok=True)
     hand = subprocess.Popen([sys.executable, __file__, "serve", str(folder), "--arm", arm,
-                             "--move-for", str(max(seconds - 3.0, 1.0))],
+                             "--move-for", str(move_for(seconds))],
                             stdout=subprocess.PIPE, text=True)
     try:
         assert hand.stdout is not None
@@ -179,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("teleoperate", "record"):
         r = sub.add_parser(name)
         r.add_argument("--arm", default="so101", help="bundled armctl config (default so101)")
-        r.add_argument("--seconds", type=float, default=8.0, help="LeRobot's run time (s)")
+        r.add_argument("--seconds", type=float, default=10.0, help="LeRobot's run time (s)")
         r.add_argument("--fps", type=int, default=30, help="LeRobot's loop rate (Hz)")
         r.add_argument("--keep", type=Path, default=None, help="folder to keep logs and data")
     args = p.parse_args(argv)

@@ -47,7 +47,7 @@ def _run(mode: str, folder: Path) -> dict:
     exe = Path(sys.executable).with_name(f"lerobot-{mode}")
     if not exe.exists() and shutil.which(f"lerobot-{mode}") is None:
         pytest.skip(f"lerobot-{mode} is not on PATH")
-    proc = subprocess.run([sys.executable, str(TOOL), mode, "--seconds", "7", "--keep",
+    proc = subprocess.run([sys.executable, str(TOOL), mode, "--seconds", "10", "--keep",
                            str(folder)], capture_output=True, text=True, timeout=600)
     print(proc.stdout)
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
