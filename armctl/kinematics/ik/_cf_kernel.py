@@ -203,12 +203,7 @@ def solve(S, Cx, Cz, signs, roll_j, u5, c5, tip_p, tip_R, exact, kind, p, R, pit
     n = seed.shape[0]
     has_roll = roll_j >= 0
     slack = 1e-9 if exact else 1e-4
-    ps = np.empty(3)
-    Rs = np.empty((3, 3))
-    for i in range(3):
-        ps[i] = S[0, i] * (p[0] - S[0, 3]) + S[1, i] * (p[1] - S[1, 3]) + S[2, i] * (p[2] - S[2, 3])
-        for j in range(3):
-            Rs[i, j] = S[0, i] * R[0, j] + S[1, i] * R[1, j] + S[2, i] * R[2, j]
+    ps, Rs = _to_s(S, p, R)
     cands = np.empty((16, n))
     nc = 0
     q1s = np.empty(4)
@@ -320,6 +315,18 @@ def _pick(cands, nc, kind, p, R, pitch, tool, up, base, F, rev, lower, upper, w,
 
 
 @njit(cache=True)
+def _to_s(S, p, R):
+    """A world position and rotation in the shoulder frame S."""
+    ps = np.empty(3)
+    Rs = np.empty((3, 3))
+    for i in range(3):
+        ps[i] = S[0, i] * (p[0] - S[0, 3]) + S[1, i] * (p[1] - S[1, 3]) + S[2, i] * (p[2] - S[2, 3])
+        for j in range(3):
+            Rs[i, j] = S[0, i] * R[0, j] + S[1, i] * R[1, j] + S[2, i] * R[2, j]
+    return ps, Rs
+
+
+@njit(cache=True)
 def solve_spherical_packed(G, F, rev, Jp, Tp):
     """Pose IK of yaw + 2 pitch + spherical wrist with perpendicular wrist axes (ZYZ), packed.
 
@@ -337,14 +344,7 @@ def solve_spherical_packed(G, F, rev, Jp, Tp):
     delta = G[55]
     slack = 1e-9 if G[56] > 0.5 else 1e-4
     lower, upper, w, seed = Jp[0], Jp[1], Jp[2], Jp[3]
-    p = Tp[0:3]
-    R = Tp[3:12].reshape(3, 3)
-    ps = np.empty(3)
-    Rs = np.empty((3, 3))
-    for i in range(3):
-        ps[i] = S[0, i] * (p[0] - S[0, 3]) + S[1, i] * (p[1] - S[1, 3]) + S[2, i] * (p[2] - S[2, 3])
-        for j in range(3):
-            Rs[i, j] = S[0, i] * R[0, j] + S[1, i] * R[1, j] + S[2, i] * R[2, j]
+    ps, Rs = _to_s(S, Tp[0:3], Tp[3:12].reshape(3, 3))
     Rg = Rs @ tip_R.T
     Wc = ps - Rg @ (tip_p - ctr)
     Gm = Rg @ W0 @ Ryd
@@ -391,7 +391,8 @@ def solve_spherical_packed(G, F, rev, Jp, Tp):
                 cands[nc, 5] = ga + f * math.pi
                 nc += 1
     z3 = np.zeros(3)
-    return _pick(cands, nc, 0, p, R, 0.0, z3, z3, z3, F, rev, lower, upper, w, seed, Tp[12],
+    return _pick(cands, nc, 0, Tp[0:3], Tp[3:12].reshape(3, 3), 0.0, z3, z3, z3, F, rev, lower,
+                 upper, w, seed, Tp[12],
                  Tp[13])
 
 
@@ -442,14 +443,7 @@ def solve_ur_packed(G, F, rev, Jp, Tp):
     u6 = G[43:46]
     slack = 1e-9 if G[46] > 0.5 else 1e-4
     lower, upper, w, seed = Jp[0], Jp[1], Jp[2], Jp[3]
-    p = Tp[0:3]
-    R = Tp[3:12].reshape(3, 3)
-    ps = np.empty(3)
-    Rs = np.empty((3, 3))
-    for i in range(3):
-        ps[i] = S[0, i] * (p[0] - S[0, 3]) + S[1, i] * (p[1] - S[1, 3]) + S[2, i] * (p[2] - S[2, 3])
-        for j in range(3):
-            Rs[i, j] = S[0, i] * R[0, j] + S[1, i] * R[1, j] + S[2, i] * R[2, j]
+    ps, Rs = _to_s(S, Tp[0:3], Tp[3:12].reshape(3, 3))
     Rg = Rs @ tip_R.T
     P56 = ps - Rg @ (tip_p - ctr)
     A = u6[1]
@@ -500,5 +494,6 @@ def solve_ur_packed(G, F, rev, Jp, Tp):
                 cands[nc, 5] = q6
                 nc += 1
     z3 = np.zeros(3)
-    return _pick(cands, nc, 0, p, R, 0.0, z3, z3, z3, F, rev, lower, upper, w, seed, Tp[12],
+    return _pick(cands, nc, 0, Tp[0:3], Tp[3:12].reshape(3, 3), 0.0, z3, z3, z3, F, rev, lower,
+                 upper, w, seed, Tp[12],
                  Tp[13])
