@@ -10,7 +10,8 @@ simulator. *cold* is a first use: empty bytecode and numba caches (fresh
 The jog row is the time until its first frame with a pose shows in a terminal (tmux), the
 compile row ``python -m armctl.kinematics.kernels`` (compiling ahead, one progress line per
 kernel). A cold run over 2 s must print a progress line: the ``lines`` column counts the
-stderr lines a command printed before its result.
+stderr lines a command printed; the last column says whether the command imported numba at
+all (``-X importtime``): a one-shot command must not.
 
     python3 tools/bench_cli.py              # median of 3 runs per cell
     python3 tools/bench_cli.py --runs 5 --no-jog
@@ -60,6 +61,13 @@ def _run(argv: list[str], env: dict[str, str]) -> tuple[float, int, int]:
     return time.perf_counter() - t0, r.returncode, len(r.stderr.splitlines())
 
 
+def _imports_numba(argv: list[str], env: dict[str, str]) -> bool:
+    """Did the command import numba at all (``-X importtime`` lists every import)?"""
+    r = subprocess.run([sys.executable, "-X", "importtime", *argv], env=env, capture_output=True,
+                       text=True, stdin=subprocess.DEVNULL, timeout=600)
+    return any(line.rstrip().endswith(" numba") for line in r.stderr.splitlines())
+
+
 def _jog_first_frame(env: dict[str, str]) -> tuple[float, int, int]:
     """Seconds from starting ``armctl jog so101`` in tmux until a pose line is on screen."""
     name = f"armctl-bench-{uuid.uuid4().hex[:8]}"
@@ -97,8 +105,9 @@ def _cell(label: str, argv: list[str] | None, mode: str, runs: int) -> dict:
             s, code, _ = measure(env)
             warm.append(s)
             rc |= code
+            numba = None if argv is None else _imports_numba(argv, env)
     return {"label": label, "mode": mode, "cold": statistics.median(cold),
-            "warm": statistics.median(warm), "lines": lines, "rc": rc}
+            "warm": statistics.median(warm), "lines": lines, "rc": rc, "numba": numba}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,11 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f}; median of {args.runs} runs, seconds")
     print(f"{'command':<22} {'kernels':<7} {'cold s':>7} {'warm s':>7} {'warm/fk':>8} "
-          f"{'lines':>5}  exit")
+          f"{'lines':>5}  exit  numba imported")
     for r in rows:
         ratio = r["warm"] / fk[r["mode"]] if r["mode"] in fk else float("nan")
+        numba = {None: "-", True: "yes", False: "no"}[r["numba"]]
         print(f"{r['label']:<22} {r['mode']:<7} {r['cold']:7.2f} {r['warm']:7.2f} "
-              f"{ratio:8.2f} {r['lines']:5d}  {r['rc']}")
+              f"{ratio:8.2f} {r['lines']:5d}  {r['rc']:>4}  {numba}")
     return 0
 
 
