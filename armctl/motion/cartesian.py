@@ -142,12 +142,12 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
     dist = float(np.linalg.norm(Tw[:3, 3] - T0[:3, 3]))
     n_end = max(1, math.ceil(dist / LINE_STEP),
                 math.ceil(rotation_angle(T0[:3, :3], Tw[:3, :3]) / LINE_ANGLE_STEP))
-    end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
-    _solve_end(core, end_target, q0, Tw, n_end)
-    if n_end > MAX_LINE_SAMPLES:
+    if n_end > MAX_LINE_SAMPLES:  # a unit mistake: say so before any IK or sampling
         raise MotionRefusedError(
             f"straight line refused before moving: {dist:.3g} m long is far beyond this arm "
             "(are the numbers in metres?)")
+    end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
+    _solve_end(core, end_target, q0, Tw, n_end)
     poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
     base_pts = np.array([np.linalg.solve(core.chain.base, P)[:3, 3] for P in poses])
     core.check_points(base_pts, "straight line")
