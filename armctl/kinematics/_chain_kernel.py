@@ -30,6 +30,18 @@ def _times_next(F, i, P, A):
 
 
 @njit(cache=True)
+def _first(F, A):
+    """A = F[0] as a rigid transform (rows 0..2 read; A's bottom row set)."""
+    for r in range(3):
+        for c in range(4):
+            A[r, c] = F[0, r, c]
+    A[3, 0] = 0.0
+    A[3, 1] = 0.0
+    A[3, 2] = 0.0
+    A[3, 3] = 1.0
+
+
+@njit(cache=True)
 def _move(A, revolute, value):
     """A = A · Rz(value) (revolute) or A · Tz(value) (prismatic), in place."""
     if revolute:
@@ -50,9 +62,11 @@ def fk_jac_into(F, rev, q, Ts, T, J):
     """Internal joint frames into Ts (n, 4, 4), world ← TCP into T, the world Jacobian (rows
     v then ω) into J (6, n). ``F``: rows 0..2 of the n+1 constants are read."""
     n = q.shape[0]
-    eye = np.eye(4)
     for i in range(n):
-        _times_next(F, i, eye if i == 0 else Ts[i - 1], Ts[i])
+        if i == 0:
+            _first(F, Ts[0])
+        else:
+            _times_next(F, i, Ts[i - 1], Ts[i])
         _move(Ts[i], rev[i], q[i])
     _times_next(F, n, Ts[n - 1], T)
     for i in range(n):
@@ -94,7 +108,7 @@ def fk_into(packed, q, T):
     if q.shape[0] != n:
         raise ValueError("wrong number of joint values")
     A = np.empty((4, 4))
-    _times_next(packed, 0, np.eye(4), T)
+    _first(packed, T)
     for i in range(n):
         _move(T, packed[i, 3, 0] != 0.0, q[i])
         _times_next(packed, i + 1, T, A)

@@ -40,9 +40,8 @@ def _residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr
         for r in range(3):
             for c in range(3):
                 Rd[r, c] = R_t[r, 0] * T[c, 0] + R_t[r, 1] * T[c, 1] + R_t[r, 2] * T[c, 2]
-        w = np.empty(3)
-        ang = _log3(Rd, w)
-        wx, wy, wz = w[0], w[1], w[2]
+        ang = _log3(Rd, e[3:6])  # the rotation vector, straight into the residual
+        wx, wy, wz = e[3], e[4], e[5]
         e[3], e[4], e[5] = scale * wx, scale * wy, scale * wz
         for r in range(3, 6):
             for c in range(n):
