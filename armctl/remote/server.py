@@ -170,12 +170,17 @@ class ArmServer:
 
     def _loop(self) -> None:
         next_t = time.perf_counter()
+        last_error = None
         while not self._stop.is_set():
             try:
                 message = self.tick()
                 self._publisher.put(message)
-            except Exception:  # a bad tick must not end serving: log it, keep the watchdog
-                log.exception("armctl serve: control tick failed")
+                last_error = None
+            except Exception as exc:  # a bad tick must not end serving: say it (once), go on
+                text = f"{type(exc).__name__}: {exc}"
+                if text != last_error:
+                    log.error("armctl serve %s: control tick failed: %s", self.name, text)
+                last_error = text
             next_t += self.period
             now = time.perf_counter()
             if next_t < now - self.period:  # fell behind: do not burst to catch up

@@ -152,3 +152,23 @@ def test_several_arms_each_served_under_its_own_name(pair: tuple[Served, Served]
         assert not ld.torque_enabled and ld.joints().shape == (5,)
         with pytest.raises(MotionRefusedError, match="torque is off"):
             ld.move_joints(HOME)  # the leader is served with torque off: hand-moved only
+
+
+def test_a_servo_fault_mid_move_reaches_the_client_with_its_fields() -> None:
+    from armctl import ServoFaultError
+    from armctl.remote import ArmServer
+    from tests.remote.conftest import free_endpoint
+
+    endpoint = free_endpoint()
+    with Arm.open("so101", port="sim") as local, ArmServer(local, listen=endpoint, watchdog=1.0), \
+            Arm.remote(endpoint, arm="so101") as arm:
+        handle = arm.move_joints(HOME + 0.5 * PAN, speed=0.05, wait=False)
+        local.sim.bus.servo(3).faults.hardware_error("overload")  # servo 3: elbow_flex
+        with pytest.raises(ServoFaultError) as info:
+            handle.wait()
+        assert info.value.servo_id == 3 and "overload" in info.value.flags
+        assert info.value.exit_code == 4 and "elbow_flex" in str(info.value)
+        assert "overload" in arm.state().errors["elbow_flex"]
+        with pytest.raises(ServoFaultError, match="power") as again:  # a latched STS alarm
+            arm.recover()
+        assert again.value.servo_id == 3 and again.value.joint == "elbow_flex"
