@@ -271,12 +271,20 @@ class Workspace:
                 f"({'xyz'[k]} bound [{lo[k] * 1000:.1f}, {hi[k] * 1000:.1f}] mm)")
 
     def check_points(self, points: np.ndarray, what: str = "path") -> None:
-        """Raise SafetyError at the first point outside (index and position in the message)."""
+        """Raise SafetyError at the first point outside (index and position in the message).
+
+        ``points`` is a path in order. A path that starts outside (an arm switched on
+        resting a millimetre below the table plane, or tucked into the base keep-out) may
+        move back in: while it is still outside, each point is judged in the "may only move
+        away" mode against the point before it; once inside, strictly."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        start = pts[0] if len(pts) > 1 and self.violation(pts[0]) else None
         for k, p in enumerate(pts):
-            why = self.violation(p)
+            why = self.violation(p, start)
             if why:
                 raise SafetyError(f"{what}: point {k} of {len(pts)} refused: {why}")
+            if start is not None:
+                start = p if self.violation(p) else None
 
     @property
     def active(self) -> bool:

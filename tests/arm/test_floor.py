@@ -142,3 +142,20 @@ def test_keepout_and_arm_size_mistakes_are_refused_with_a_hint(tmp_path):
     with pytest.raises(ConfigError, match="more than 10 m: are the lengths written in "
                                           "millimetres"):
         load_config(path)
+
+
+RESTING_BELOW = np.array([0.0, -1.7, 1.6, 1.3, 0.0])  # so101: the TCP 2.8 mm below the table
+
+
+def test_an_arm_that_starts_below_the_table_may_move_out_but_not_further_in(open_sim):
+    cfg = load_config("so101")
+    assert "below the table" in Workspace.from_safety(cfg.safety).violation(
+        _tcp(cfg, RESTING_BELOW))
+    arm, tap = open_sim("so101", sim_start=RESTING_BELOW)
+    np.testing.assert_allclose(arm.joints(), RESTING_BELOW, atol=0.01)
+    n = len(tap.goal_joints(arm))
+    with pytest.raises(SafetyError, match="below the table plane"):
+        arm.move_joints(RESTING_BELOW + np.array([0, 0, 0, 0.05, 0]))  # deeper: refused
+    assert len(tap.goal_joints(arm)) == n
+    arm.home()  # back out and up: allowed
+    np.testing.assert_allclose(arm.joints(), cfg.poses["home"], atol=0.01)
