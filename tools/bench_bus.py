@@ -17,6 +17,13 @@ Benchmarks (each a function ``name(n) -> dict`` listed in ``BENCHMARKS``; add yo
   packets (10 bits per byte, no return delay) and the limit with the servos' return delay.
 
 The servo HAL overhead benchmark (issue 5) plugs in as another entry of ``BENCHMARKS``.
+
+* ``pty_control_cycle`` (POSIX): the SO-101's cycle (sync write of 6 goals + sync read of 6
+  positions, STS3215, 1 Mbps) through ``armctl sim serve``'s pty bridge with wire timing on,
+  via scservo_sdk, timed on the simulator's clock: never below the bytes-on-the-wire limit.
+* ``pty_output_flush`` (POSIX): a pypot-like client (input and output flushed before each
+  packet, a sync write then a read) on the pty: how many sync writes the servos never got,
+  without and with docs/sim.md's workaround (the flush waits instead of discarding).
 """
 
 from __future__ import annotations
@@ -238,12 +245,111 @@ def hal_overhead(n: int = 300) -> dict:
     }
 
 
+def _sts_bus(**kwargs) -> SimBus:
+    bus = SimBus("sts", baudrate=BAUD, clock=RealTimeClock(), **kwargs)
+    for i in IDS:
+        bus.add_servo(i, "STS3215", return_delay_time=0)
+    return bus
+
+
+def pty_control_cycle(n: int = 200) -> dict:
+    """SO-101 control cycle through the pty bridge with wire timing (times on the sim clock)."""
+    import scservo_sdk as scs
+
+    from armctl.sim.pty import PtyBridge
+
+    bus = _sts_bus(wire_timing=True)
+    seen: list[int] = []
+    exchange = bus.exchange
+
+    def tap(data, *, baudrate=None):
+        replies = exchange(data, baudrate=baudrate)
+        seen.append(len(data) + sum(len(r.data) for r in replies))
+        return replies
+
+    bus.exchange = tap
+    times = []
+    with PtyBridge(bus) as bridge:
+        port = scs.PortHandler(bridge.path)
+        assert port.openPort() and port.setBaudRate(BAUD)
+        ph = scs.PacketHandler(0)
+        writer, reader = scs.GroupSyncWrite(port, ph, 42, 2), scs.GroupSyncRead(port, ph, 56, 2)
+        for i in IDS:
+            writer.addParam(i, [0x00, 0x08])
+            reader.addParam(i)
+        for _ in range(n):
+            seen.clear()
+            t0 = bus.clock.now()
+            writer.txPacket()
+            if reader.txRxPacket() != scs.COMM_SUCCESS:
+                continue
+            times.append(bus.clock.now() - t0)
+        port.closePort()
+    cycle_bytes = sum(seen)
+    limit = cycle_bytes * 10 / BAUD
+    times.sort()
+    return {"cycle bytes (tx + rx)": cycle_bytes,
+            "bytes-on-the-wire limit [ms]": round(limit * 1e3, 3),
+            "pty, wire timing, min [ms]": round(times[0] * 1e3, 3),
+            "pty, wire timing, p50 [ms]": round(statistics.median(times) * 1e3, 3),
+            "cycles below the limit": sum(t < limit - 1e-9 for t in times),
+            "cycles measured": len(times)}
+
+
+def _pypot_like(path: str, n: int, bus: SimBus, drain: bool) -> int:
+    """Flush in and out before each packet (as pypot does); sync writes the servos missed."""
+    import termios
+
+    from armctl.protocol.framing import frame_v1
+
+    got = []
+    original = bus._group_write
+    bus._group_write = lambda pkt, kind, servos: (got.append(1), original(pkt, kind, servos))
+    sync = frame_v1(0xFE, 0x83, bytes([42, 2]) + b"".join(bytes([i, 0, 8]) for i in IDS))
+    read = frame_v1(1, 0x02, bytes([56, 2]))
+    with serial.Serial(path, BAUD, timeout=0.05) as port:
+        def flush() -> None:
+            port.reset_input_buffer()
+            if drain:
+                termios.tcdrain(port.fd)  # docs/sim.md's DrainingSerial
+            else:
+                port.reset_output_buffer()
+        for _ in range(n):
+            flush()
+            port.write(sync)
+            flush()
+            port.write(read)
+            port.read(8)
+        time.sleep(0.2)
+    bus._group_write = original
+    return n - len(got)
+
+
+def pty_output_flush(n: int = 1000) -> dict:
+    """Sync writes lost when a client discards its output before each packet (pypot)."""
+    from armctl.sim.pty import PtyBridge
+
+    out = {"sync writes sent": n}
+    for drain in (False, True):
+        bus = _sts_bus()
+        with PtyBridge(bus) as bridge:
+            lost = _pypot_like(bridge.path, n, bus, drain)
+            what = "workaround (flush waits)" if drain else "reset_output_buffer"
+            out[f"{what}: lost"] = lost
+            out[f"{what}: lost [%]"] = round(100.0 * lost / n, 1)
+            out[f"{what}: flushes the bridge noticed"] = bridge.output_flushes
+    return out
+
+
 # name -> (function, default n). The servos HAL overhead benchmark adds itself here.
 BENCHMARKS: dict[str, tuple[Callable[[int], dict], int]] = {
     "sim_exchanges": (sim_exchanges, 3000),
     "sim_control_cycle": (sim_control_cycle, 300),
     "hal_overhead": (hal_overhead, 300),
 }
+if sys.platform != "win32":
+    BENCHMARKS["pty_control_cycle"] = (pty_control_cycle, 200)
+    BENCHMARKS["pty_output_flush"] = (pty_output_flush, 1000)
 
 
 def main(argv: list[str] | None = None) -> int:

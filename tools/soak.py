@@ -306,7 +306,6 @@ class Soak:
         self.arm = Arm.open(self.arm_name, **kwargs)
         GoalCheck(self, self.arm).install(self.sim.bus)
         self.arm.executor.on_tick = self._on_tick
-        self.q0 = self.arm.joints()
 
     def reopen(self) -> None:
         self.report.reopens += 1
@@ -508,13 +507,18 @@ class Soak:
 
     def c_move_line(self) -> tuple[str, Callable[[], Any]]:
         r = self.rng
-        if r.random() < 0.6:
-            p = np.asarray(self.arm.pose_at_goal()[:3, 3]) + [r.gauss(0, 0.04) for _ in "xyz"]
-            p = list(p)
-        else:
-            p = self.position()
-        return (f"move_to({np.round(p, 3).tolist()}, path=line)",
-                lambda: self.arm.move_to(p, path="line", speed=self.speed()))
+        near = r.random() < 0.6
+        offset = [r.gauss(0, 0.04) for _ in "xyz"]
+        far = self.position()
+        speed = self.speed()
+
+        def run() -> Any:  # reads the held pose when it runs: that may meet a fault
+            a = self.arm
+            p = list(np.asarray(a.pose_at_goal()[:3, 3]) + offset) if near else far
+            return a.move_to(p, path="line", speed=speed)
+        what = f"near the held pose + {np.round(offset, 3).tolist()}" if near else \
+            np.round(far, 3).tolist()
+        return f"move_to({what}, path=line)", run
 
     def c_move_relative(self) -> tuple[str, Callable[[], Any]]:
         r = self.rng
