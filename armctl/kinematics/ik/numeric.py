@@ -7,8 +7,21 @@ projected onto the box. One call of an ``attempt_*`` function is a single start;
 driven by :mod:`armctl.kinematics.ik.solve`.
 
 Per-joint weights ``w`` (>0) price joint motion: the step minimises ``|e - J dq|² + λ Σ w_i dq_i²``
-(LM) or the weighted minimum-norm step (pseudo-inverse), so heavy joints move less.
-The orientation rows are scaled by ``scale`` (metres per radian) before they meet the position rows.
+(LM), is the weighted minimum-norm step (pseudo-inverse), the weighted gradient (transpose), or
+a relaxed joint update (CCD: joint i takes ``min(w) / w_i`` of its best move per sweep), so heavy
+joints move less. The orientation rows are scaled by ``scale`` (metres per radian) before they
+meet the position rows.
+
+Column scales ``col`` (>0, one per joint) scale the Jacobian's columns, J·diag(col): the step is
+solved in the scaled variables x = dq / col, so a joint with a larger scale counts as more
+authoritative and takes more of the motion (in the Jacobian methods the price of moving joint i
+becomes w_i / col_i²). The default (:func:`unit_scales`) makes metres and radians comparable.
+
+The step size β (``beta``) scales each Jacobian method's full step, Δq = β·Δq_full; ``None`` is
+the adaptive rule of each method (LM: damping adapted, a step accepted only when the error drops;
+pseudo-inverse: step capped and halved until the error drops; transpose: the error-optimal
+length). A fixed β < 1 converges more slowly but smoothly. ``max_step`` bounds each joint's
+change per CCD update (rad, or m for prismatic joints).
 """
 
 from __future__ import annotations
@@ -21,16 +34,33 @@ import numpy as np
 from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.ik.tasks import Task, errors, residual
 
-__all__ = ["METHODS", "Attempt", "Params", "run_attempt"]
+__all__ = ["METHODS", "Attempt", "Params", "run_attempt", "unit_scales"]
 
 
 @dataclass
 class Params:
+    """Settings of one numeric attempt (SI: m, rad; see the module doc)."""
+
     tol_p: float
     tol_o: float
     scale: float
     w: np.ndarray
     max_iter: int
+    beta: float | None = None  # fixed step size in (0, 1]; None: each method's adaptive rule
+    col: np.ndarray | None = None  # Jacobian column scales (None: all 1)
+    max_step: float | None = None  # CCD: largest change of one joint per update
+
+    @property
+    def plain(self) -> bool:
+        """True when only the defaults are in use (what the compiled LM kernel implements)."""
+        return self.beta is None and (self.col is None or bool(np.all(self.col == 1.0)))
+
+
+def unit_scales(model: KinModel, length: float) -> np.ndarray:
+    """Column scales that make the chain's units comparable: 1 for a revolute joint (a radian
+    moves the tool by about one lever arm), ``length`` (m, the arm's size) for a prismatic one,
+    so one lever arm of stroke weighs like one radian. All ones on an all-revolute chain."""
+    return np.where(model.prismatic, float(length), 1.0)
 
 
 @dataclass
@@ -60,6 +90,8 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
     """Levenberg–Marquardt with adaptive damping (step accepted only when the error drops)."""
     T, J = model.fk_jac(q)
     e, Jr = residual(task, T, J, prm.scale)
+    col = np.ones(model.dof) if prm.col is None else prm.col
+    beta = 1.0 if prm.beta is None else prm.beta
     E = float(e @ e)
     mu = 1e-3
     it = 0
@@ -68,16 +100,16 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
         if pe <= prm.tol_p and oe <= prm.tol_o:
             break
         it += 1
-        scale_diag = float(np.einsum("ij,ij->", Jr, Jr)) / model.dof + 1e-12
+        Js = Jr * col
+        scale_diag = float(np.einsum("ij,ij->", Js, Js)) / model.dof + 1e-12
         lam = mu * scale_diag + 1e-3 * E
-        dq = _dls(Jr, e, lam, prm.w)
+        dq = col * _dls(Js, e, lam, prm.w)
         blk = _blocked(model, q, dq)
         if blk.any():
-            Jb = Jr.copy()
-            Jb[:, blk] = 0.0
-            dq = _dls(Jb, e, lam, prm.w)
+            Js[:, blk] = 0.0
+            dq = col * _dls(Js, e, lam, prm.w)
             dq[blk] = 0.0
-        qn = model.clip(q + dq)
+        qn = model.clip(q + beta * dq)
         Tn, Jn = model.fk_jac(qn)
         en, Jrn = residual(task, Tn, Jn, prm.scale)
         En = float(en @ en)
@@ -94,12 +126,15 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
 
 def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:
     """Gauss–Newton through the SVD pseudo-inverse; singular values below 1e-4·σmax dropped
-    (singularity-safe), step length capped and halved until the error drops."""
+    (singularity-safe). Adaptive (β None): step length capped and halved until the error drops;
+    fixed β: Δq = β·J⁺e (capped at 0.5 rad), taken whether or not the error drops."""
     T, J = model.fk_jac(q)
     e, Jr = residual(task, T, J, prm.scale)
     E = float(e @ e)
     pe, oe = errors(task, T)
     sw = 1.0 / np.sqrt(prm.w)
+    if prm.col is not None:
+        sw = sw * prm.col
     it = 0
     while it < prm.max_iter and not (pe <= prm.tol_p and oe <= prm.tol_o):
         it += 1
@@ -114,8 +149,18 @@ def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Att
                 break
             free &= ~blk
         n = float(np.abs(dq).max())
+        if prm.beta is not None:
+            dq *= prm.beta
+            n *= prm.beta
         if n > 0.5:
             dq *= 0.5 / n
+        if prm.beta is not None:  # fixed step: no line search
+            q = model.clip(q + dq)
+            T, J = model.fk_jac(q)
+            e, Jr = residual(task, T, J, prm.scale)
+            E = float(e @ e)
+            pe, oe = errors(task, T)
+            continue
         for _ in range(6):
             qn = model.clip(q + dq)
             Tn, Jn = model.fk_jac(qn)
@@ -132,11 +177,15 @@ def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Att
 
 
 def attempt_jt(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:
-    """Jacobian transpose with the error-optimal step length α = eᵀ(JJᵀe) / |JJᵀe|² (Buss)."""
+    """Jacobian transpose, Δq = β·α·W⁻¹S²Jᵀe with the error-optimal length
+    α = eᵀ(Jg) / |Jg|² for the direction g = W⁻¹S²Jᵀe (Buss); β = 1 when adaptive."""
     T, J = model.fk_jac(q)
     e, Jr = residual(task, T, J, prm.scale)
     pe, oe = errors(task, T)
     winv = 1.0 / prm.w
+    if prm.col is not None:
+        winv = winv * prm.col * prm.col
+    beta = 1.0 if prm.beta is None else prm.beta
     it = 0
     while it < prm.max_iter and not (pe <= prm.tol_p and oe <= prm.tol_o):
         it += 1
@@ -146,7 +195,7 @@ def attempt_jt(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
         d = float(Jg @ Jg)
         if d < 1e-30:
             break
-        q = model.clip(q + (float(e @ Jg) / d) * g)
+        q = model.clip(q + (beta * float(e @ Jg) / d) * g)
         T, J = model.fk_jac(q)
         e, Jr = residual(task, T, J, prm.scale)
         pe, oe = errors(task, T)
@@ -160,12 +209,18 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
     For a revolute joint the objective Σ w_k (R(θ)v_k)·t_k is k1 + (k2 - k1) cos θ + k3 sin θ,
     so the best angle is atan2(k3, k2 - k1); inside the limits the best admissible one is that
     angle or the nearer limit (the objective is unimodal on the circle).
+
+    Weights relax the update: joint i moves ``min(w) / w_i`` of the way to its best angle (any
+    fraction of the way still improves a unimodal objective), so the lightest joints do the
+    work and a heavy one follows slowly. ``max_step`` caps each update.
     """
     q = q.copy()
     T = model.fk(q)
     pe, oe = errors(task, T)
     it = 0
     s2 = prm.scale * prm.scale
+    relax = float(prm.w.min()) / prm.w
+    cap = math.inf if prm.max_step is None else prm.max_step
     while it < prm.max_iter and not (pe <= prm.tol_p and oe <= prm.tol_o):
         it += 1
         frames = model.joint_frames(q)
@@ -173,7 +228,8 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
             a, o = frames[i, :3, 2], frames[i, :3, 3]
             p = T[:3, 3]
             if model.prismatic[i]:
-                d = float((task.p - p) @ a)
+                d = relax[i] * float((task.p - p) @ a)
+                d = min(max(d, -cap), cap)
                 qi = min(max(q[i] + d, model.lower[i]), model.upper[i])
                 T = T.copy()
                 T[:3, 3] += a * (qi - q[i])
@@ -206,6 +262,7 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
                     f_lo = (k2 - k1) * math.cos(lo) + k3 * math.sin(lo)
                     f_hi = (k2 - k1) * math.cos(hi) + k3 * math.sin(hi)
                     th = lo if f_lo >= f_hi else hi
+            th = _relaxed(th, relax[i], cap, k2 - k1, k3)
             if th != 0.0:
                 Rm = _rot(a, th)
                 Tn = np.eye(4)
@@ -217,6 +274,16 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
         T = model.fk(q)
         pe, oe = errors(task, T)
     return Attempt(q, pe, oe, it)
+
+
+def _relaxed(th: float, r: float, cap: float, kc: float, ks: float) -> float:
+    """A fraction ``r`` of the best move ``th``, at most ``cap``; 0 when that partial move
+    would lower the objective kc·cos + ks·sin (a move that goes the long way round, past the
+    worst angle). Both keep the joint inside its limits (the limits enclose 0 and th)."""
+    t = min(max(r * th, -cap), cap)
+    if t != th and kc * math.cos(t) + ks * math.sin(t) < kc:
+        return 0.0
+    return t
 
 
 def _rot(a: np.ndarray, th: float) -> np.ndarray:

@@ -19,6 +19,7 @@ meets both tolerances. With numba installed the LM loop and the hot closed forms
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import weakref
 from dataclasses import dataclass, field
@@ -37,6 +38,7 @@ from armctl.kinematics.ik.numeric import (
     Attempt,
     Params,
     run_attempt,
+    unit_scales,
 )
 from armctl.kinematics.ik.reach import Reach
 from armctl.kinematics.ik.tasks import IKInputError, Task, errors, errors_batch, make_task
@@ -313,7 +315,7 @@ def _pose(task: Task) -> np.ndarray:
 
 
 def _with_iters(prm: Params, n: int) -> Params:
-    return Params(prm.tol_p, prm.tol_o, prm.scale, prm.w, n)
+    return dataclasses.replace(prm, max_iter=n)
 
 
 def _run_numeric(ctx: _Ctx, method: str) -> IKResult:
@@ -321,7 +323,7 @@ def _run_numeric(ctx: _Ctx, method: str) -> IKResult:
     restarts = DEFAULT_RESTARTS[method] if ctx.restarts is None else int(ctx.restarts)
     rng = ctx.rng_arg if isinstance(ctx.rng_arg, np.random.Generator) else \
         np.random.default_rng(0 if ctx.rng_arg is None else ctx.rng_arg)
-    if method == "lm" and fast.AVAILABLE and USE_FAST:
+    if method == "lm" and fast.AVAILABLE and USE_FAST and prm.plain:
         starts = np.vstack([ctx.seed[None, :], model.random_q(rng, restarts)]) if restarts \
             else ctx.seed[None, :]
         q, pe, oe, total, k, ok = fast.lm_multi(model, ctx.task, starts, prm)
@@ -354,8 +356,41 @@ def _numeric_failure(ctx: _Ctx, method: str, restarts: int, best: Attempt, total
     return ctx.result(best.q, best.pe, best.oe, total, method, msg)
 
 
+def _positive(x: Any, n: int, what: str) -> np.ndarray:
+    try:
+        v = np.asarray(x, float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.full(0, math.nan)
+    if v.shape != (n,) or not np.all(np.isfinite(v)) or not np.all(v > 0):
+        raise IKInputError(f"{what} must be {n} positive numbers, got {x!r}")
+    return v
+
+
+def _step_options(solver: Solver, step_size: Any, column_scale: Any, max_joint_step: Any
+                  ) -> dict[str, Any]:
+    """β, column scales and the CCD step cap, checked (see :func:`solve_ik`)."""
+    n = solver.model.dof
+    if step_size is None or step_size == "adaptive":
+        beta = None
+    else:
+        try:
+            beta = float(step_size)
+        except (TypeError, ValueError):
+            beta = math.nan
+        if not 0.0 < beta <= 1.0:
+            raise IKInputError(f"step_size must be 'adaptive' or a number in (0, 1], "
+                               f"got {step_size!r}")
+    col = (unit_scales(solver.model, solver.reach.outer) if column_scale is None
+           else _positive(column_scale, n, "column_scale"))
+    cap = None
+    if max_joint_step is not None:
+        cap = float(_positive([max_joint_step], 1, "max_joint_step")[0])
+    return {"beta": beta, "col": col, "max_step": cap}
+
+
 def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orientation,
-             max_iterations, restarts, rng, orientation_scale) -> _Ctx:
+             max_iterations, restarts, rng, orientation_scale, step_size=None,
+             column_scale=None, max_joint_step=None) -> _Ctx:
     """Check and resolve every argument of :func:`solve_ik` into a :class:`_Ctx`."""
     solver = solver_for(chain)
     model = solver.model
@@ -370,12 +405,7 @@ def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orien
         if q_seed.shape != (n,) or not np.all(np.isfinite(q_seed)):
             raise IKInputError(f"seed must be {n} finite joint values, got {seed!r}")
         q_seed = model.clip(q_seed)
-    if weights is None:
-        w = np.ones(n)
-    else:
-        w = np.asarray(weights, float).reshape(-1)
-        if w.shape != (n,) or not np.all(w > 0) or not np.all(np.isfinite(w)):
-            raise IKInputError(f"weights must be {n} positive numbers, got {weights!r}")
+    w = np.ones(n) if weights is None else _positive(weights, n, "weights")
     if not (tol_position > 0 and tol_orientation > 0 and orientation_scale > 0):
         raise IKInputError("tolerances and orientation_scale must be positive")
     t.lower, t.upper, t.weights = model.lower, model.upper, w
@@ -386,7 +416,8 @@ def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orien
                                "has no such joint: give a full rotation (task 'pose') instead")
     m = method if method in METHODS else "lm"
     prm = Params(tol_position, tol_orientation, orientation_scale, w,
-                 DEFAULT_ITERATIONS[m] if max_iterations is None else int(max_iterations))
+                 DEFAULT_ITERATIONS[m] if max_iterations is None else int(max_iterations),
+                 **_step_options(solver, step_size, column_scale, max_joint_step))
     return _Ctx(solver, t, q_seed, prm, restarts, rng)
 
 
@@ -405,6 +436,9 @@ def solve_ik(
     restarts: int | None = None,
     rng: Any = None,
     orientation_scale: float = 0.2,
+    step_size: float | str = "adaptive",
+    column_scale: Any = None,
+    max_joint_step: float | None = None,
 ) -> IKResult:
     """Joint values that put the TCP on ``target`` inside the joint limits, or an honest failure.
 
@@ -423,13 +457,21 @@ def solve_ik(
         rng: seed or numpy Generator for the restarts (default 0: deterministic).
         orientation_scale: metres per radian when orientation rows meet position rows in the
             numeric methods (0.2: a 1 mrad error weighs like 0.2 mm).
+        step_size: β of the Jacobian methods (lm, pinv, jt): "adaptive" (each method's own rule)
+            or a fixed fraction in (0, 1] of the full step: smaller converges more slowly but
+            more smoothly.
+        column_scale: per-joint Jacobian column scales (> 0); a larger scale lets a joint take
+            more of the motion. Default: 1 for revolute joints, the arm's reach (m) for
+            prismatic ones, so metres and radians weigh alike.
+        max_joint_step: ccd: the largest change of one joint per update (rad, m).
 
     Returns:
         :class:`IKResult`. Unreachable targets return ``success=False`` with the reason in
         ``message`` (use ``armctl.errors.UnreachableError`` to raise one if you need to).
     """
     ctx = _prepare(chain, target, seed, task, method, weights, tol_position, tol_orientation,
-                   max_iterations, restarts, rng, orientation_scale)
+                   max_iterations, restarts, rng, orientation_scale, step_size, column_scale,
+                   max_joint_step)
     solver, model, t, q_seed = ctx.solver, ctx.model, ctx.task, ctx.seed
     m_eff = method
     why = solver.reach.check(t.p)

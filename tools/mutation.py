@@ -1,0 +1,125 @@
+"""Mutation score of the kinematics code: which changes to the code do the tests notice?
+
+mutmut (https://pypi.org/project/mutmut/, 3.x) makes small changes ("mutants") to the chosen
+modules (a ``<`` becomes ``<=``, a number changes, a call's argument is dropped...) and runs the
+tests that cover the changed function against each one. A mutant the tests fail on is *killed*;
+one they pass on *survived*: a change to the code no test would notice. The score is
+killed / (killed + survived + no tests + timeouts counted as killed).
+
+The run happens in a scratch copy of the repository (``--workdir``, kept so a second run only
+re-tests what changed), never in the working tree, with the numpy IK path (``ARMCTL_IK_NUMBA=0``).
+
+    python3 -m venv mutvenv && mutvenv/bin/pip install mutmut==3.8.1 numpy pytest hypothesis \
+        pydantic pyserial dynamixel-sdk feetech-servo-sdk
+    mutvenv/bin/python tools/mutation.py                      # numeric.py, solve.py, trajectory.py
+    mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
+
+Prints one line per module: mutants, killed, survived, no tests, score %, and the total.
+On the 2-core development VM the default set takes 20-40 min with ``--jobs 2``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_FILES = ("ik/numeric.py", "ik/solve.py", "trajectory.py")
+# the tests that exercise armctl/kinematics quickly (the CLI / Arm layers are out of scope)
+DEFAULT_TESTS = ("tests/kinematics/ik", "tests/arm/test_trajectory.py")
+KILLED = ("killed", "timeout")
+
+
+def _write_setup_cfg(work: Path, files: list[str], tests: list[str]) -> None:
+    only = "\n    ".join(f"armctl/kinematics/{f}" for f in files)
+    sel = "\n    ".join(tests)
+    (work / "setup.cfg").write_text(
+        "[mutmut]\n"
+        "source_paths = armctl\n"
+        f"only_mutate =\n    {only}\n"
+        f"pytest_add_cli_args_test_selection =\n    {sel}\n"
+        "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -q\n"
+        "use_git_change_detection = false\n")
+
+
+def _copy_tree(work: Path) -> None:
+    """The package, the tests and pyproject (fresh each run; mutmut keeps its own cache)."""
+    for name in ("armctl", "tests"):
+        dst = work / name
+        if dst.exists():
+            shutil.rmtree(dst)
+        shutil.copytree(ROOT / name, dst, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy2(ROOT / "pyproject.toml", work / "pyproject.toml")
+
+
+def score(lines: list[str]) -> dict[str, Counter]:
+    """Counts per module from ``mutmut results --all true`` lines (``name: status``)."""
+    per: dict[str, Counter] = defaultdict(Counter)
+    for line in lines:
+        name, sep, status = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            # mutant names are <module>.x_<function>__mutmut_<n> (or .xǁClassǁmethod...)
+            per[name.rsplit(".x", 1)[0]][status.strip()] += 1
+    return per
+
+
+def _row(name: str, c: Counter) -> str:
+    tested = sum(v for k, v in c.items() if k != "skipped")
+    killed = sum(c[k] for k in KILLED)
+    pct = 100.0 * killed / tested if tested else 0.0
+    return (f"{name:<40} {tested:6d} {killed:7d} {c['survived']:9d} {c['no tests']:9d} "
+            f"{pct:7.1f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--files", nargs="+", default=list(DEFAULT_FILES),
+                    help="modules under armctl/kinematics/ to mutate")
+    ap.add_argument("--tests", nargs="+", default=list(DEFAULT_TESTS), help="test paths")
+    ap.add_argument("--workdir", type=Path,
+                    default=Path(tempfile.gettempdir()) / "armctl-mutation",
+                    help="scratch copy of the repository (kept between runs)")
+    ap.add_argument("--jobs", type=int, default=2, help="mutants tested in parallel")
+    ap.add_argument("--fresh", action="store_true", help="forget earlier results")
+    ap.add_argument("--survivors", type=Path, help="write the surviving mutants' names here")
+    args = ap.parse_args(argv)
+    for f in args.files:
+        if not (ROOT / "armctl" / "kinematics" / f).is_file():
+            ap.error(f"no such module: armctl/kinematics/{f}")
+    work = args.workdir
+    if args.fresh and work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True, exist_ok=True)
+    _copy_tree(work)
+    _write_setup_cfg(work, args.files, args.tests)
+    env = {**os.environ, "ARMCTL_IK_NUMBA": "0", "OMP_NUM_THREADS": "1",
+           "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(work)}
+    mut = [sys.executable, "-m", "mutmut"]
+    run = subprocess.run([*mut, "run", "--max-children", str(args.jobs)], cwd=work, env=env)
+    if run.returncode not in (0, 1):
+        print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
+        return run.returncode
+    out = subprocess.run([*mut, "results", "--all", "true"], cwd=work, env=env,
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    per = score(out)
+    print(f"\n{'module':<40} {'mutants':>6} {'killed':>7} {'survived':>9} {'no tests':>9} "
+          f"{'score %':>7}")
+    total: Counter = Counter()
+    for name in sorted(per):
+        print(_row(name, per[name]))
+        total.update(per[name])
+    print(_row("total", total))
+    if args.survivors:
+        args.survivors.write_text("\n".join(
+            ln.strip() for ln in out if not ln.rstrip().endswith(KILLED)) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
