@@ -88,11 +88,23 @@ class MotionRefusedError(ArmctlError):
 class UnreachableError(MotionRefusedError):
     """An IK target cannot be reached within the joint limits.
 
-    ``result`` carries the closest solution found (an ``IKResult``) when there is one.
+    ``result`` carries the closest solution found (an ``IKResult``) when there is one, and
+    ``diagnosis`` why the target cannot be reached (``armctl.kinematics.ik.Diagnosis``, from the
+    result unless given). Its main fields are repeated here: ``reason`` ("out_of_reach",
+    "dead_zone", "joint_limit", "pitch", "orientation", "not_converged"), ``distance`` (m),
+    ``joint`` (name), ``pitches`` ((min, max) rad ranges that work) and ``part``.
     """
 
-    def __init__(self, message: str, *, result: Any = None):
+    def __init__(self, message: str, *, result: Any = None, diagnosis: Any = None):
         self.result = result
+        self.diagnosis = diagnosis if diagnosis is not None else getattr(result, "diagnosis",
+                                                                         None)
+        d = self.diagnosis
+        self.reason: str | None = getattr(d, "reason", None)
+        self.distance: float | None = getattr(d, "distance", None)
+        self.joint: str | None = getattr(d, "joint", None)
+        self.pitches: tuple = getattr(d, "pitches", ())
+        self.part: str | None = getattr(d, "part", None)
         super().__init__(message)
 
 

@@ -3,7 +3,8 @@
 Solves inverse kinematics for one target on a config (path or bundled name) and prints the
 joint values. Exit 0 on success; 3 when the target is unreachable, with the reason on stderr.
 ``--json`` prints ``{"success", "joints", "position_error", "orientation_error", "iterations",
-"method", "message"}`` in SI units (rad, m) whatever ``--deg`` / ``--mm`` say. Bare numbers
+"method", "message", "diagnosis"}`` in SI units (rad, m) whatever ``--deg`` / ``--mm`` say
+(``diagnosis``: null when solved, else why not, see armctl.kinematics.ik.diagnose). Bare numbers
 follow the CLI's one rule (armctl.cli.units): metres and radians, ``--mm`` / ``--deg`` for the
 command, or a unit on the value (``200mm``, ``90deg``).
 """
@@ -106,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
             "iterations": res.iterations,
             "method": res.method,
             "message": res.message,
+            "diagnosis": None if res.diagnosis is None else res.diagnosis.as_dict(),
         }))
     else:
         _print_human(cfg, chain, res, deg)

@@ -185,11 +185,22 @@ def run_workspace(args) -> int:
               f"{math.degrees(pitch):.0f} deg ± {math.degrees(tol):g} deg")
     if target is not None:
         print(ws.explain(target)[1])
+        print(f"  IK: {_ik_verdict(cfg.chain, target, pitch)}")
         if box is not None and not np.all((np.asarray(box[0]) <= target)
                                           & (target <= np.asarray(box[1]))):
             print("  and it lies outside the configured workspace box ([safety].workspace)")
     output(fig, args.out, f"{cfg.name}-workspace.png")
     return 0
+
+
+def _ik_verdict(chain, target_base: np.ndarray, pitch: float | None) -> str:
+    """What the IK says about a base-frame target (m, at ``pitch`` rad if given): the same
+    diagnosis as ``ik`` / ``move`` / ``run`` give (armctl.kinematics.ik.diagnose)."""
+    from armctl.kinematics.ik import IKTarget, solve_ik
+
+    p = (np.asarray(chain.base) @ np.append(target_base, 1.0))[:3]
+    res = solve_ik(chain, p if pitch is None else IKTarget(p, pitch=pitch))
+    return "solved (reachable)" if res.success else res.diagnosis.message
 
 
 # ----------------------------------------------------------------------------- teach plot

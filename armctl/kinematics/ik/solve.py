@@ -65,6 +65,8 @@ class IKResult:
         message: what happened, in plain words (why it failed, when it did).
         task: the task that was solved.
         solutions: closed forms only: every verified solution inside the limits, nearest first.
+        diagnosis: a failure only: why the target cannot be reached
+            (:class:`~armctl.kinematics.ik.diagnose.Diagnosis`), when ``explain`` was on.
     """
 
     q: np.ndarray
@@ -76,6 +78,7 @@ class IKResult:
     message: str
     task: str = ""
     solutions: tuple[np.ndarray, ...] = field(default=(), repr=False)
+    diagnosis: Any = None
 
     def __bool__(self) -> bool:  # pragma: no cover - convenience
         return self.success
@@ -86,6 +89,7 @@ class Solver:
 
     def __init__(self, chain: Any):
         self.model = chain if isinstance(chain, KinModel) else KinModel.from_chain(chain)
+        self.chain = None if isinstance(chain, KinModel) else chain  # for the reach figure
         self.geometry: ArmGeometry | None = detect_geometry(self.model)
         self.reach = Reach(self.model)
         self._tasks = self._analytic_tasks()
@@ -194,6 +198,7 @@ class _Ctx:
     prm: Params
     restarts: int | None
     rng_arg: Any
+    target: Any = None
 
     @property
     def model(self) -> KinModel:
@@ -418,7 +423,7 @@ def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orien
     prm = Params(tol_position, tol_orientation, orientation_scale, w,
                  DEFAULT_ITERATIONS[m] if max_iterations is None else int(max_iterations),
                  **_step_options(solver, step_size, column_scale, max_joint_step))
-    return _Ctx(solver, t, q_seed, prm, restarts, rng)
+    return _Ctx(solver, t, q_seed, prm, restarts, rng, target)
 
 
 # ------------------------------------------------------------------------ public
@@ -439,6 +444,7 @@ def solve_ik(
     step_size: float | str = "adaptive",
     column_scale: Any = None,
     max_joint_step: float | None = None,
+    explain: bool = True,
 ) -> IKResult:
     """Joint values that put the TCP on ``target`` inside the joint limits, or an honest failure.
 
@@ -464,19 +470,31 @@ def solve_ik(
             more of the motion. Default: 1 for revolute joints, the arm's reach (m) for
             prismatic ones, so metres and radians weigh alike.
         max_joint_step: ccd: the largest change of one joint per update (rad, m).
+        explain: on a failure, find out why (:mod:`.diagnose`): ``result.diagnosis`` and a
+            ``message`` that leads with the reason. Off: the solver's own words only (cheaper
+            in a loop that expects misses).
 
     Returns:
         :class:`IKResult`. Unreachable targets return ``success=False`` with the reason in
-        ``message`` (use ``armctl.errors.UnreachableError`` to raise one if you need to).
+        ``message`` and ``diagnosis`` (``armctl.errors.UnreachableError(result=res)`` raises
+        one with the diagnosis's fields).
     """
     ctx = _prepare(chain, target, seed, task, method, weights, tol_position, tol_orientation,
                    max_iterations, restarts, rng, orientation_scale, step_size, column_scale,
                    max_joint_step)
+    res, reach_why = _solve(ctx, method)
+    if not res.success and explain:
+        _explain(ctx, res, reach_why)
+    return res
+
+
+def _solve(ctx: _Ctx, method: str) -> tuple[IKResult, str | None]:
+    """The solve itself, without the diagnosis: (result, the reach test's words or None)."""
     solver, model, t, q_seed = ctx.solver, ctx.model, ctx.task, ctx.seed
     m_eff = method
     why = solver.reach.check(t.p)
     if why is not None:
-        return _closest_to_unreachable(ctx, why, method)
+        return _closest_to_unreachable(ctx, why, method), why
 
     has_closed = t.kind in solver.analytic_tasks()
     if method == "analytic" and not has_closed:
@@ -484,7 +502,7 @@ def solve_ik(
     if method in ("auto", "analytic") and has_closed:
         res, why = _run_analytic(ctx)
         if res is not None:
-            return res
+            return res, None
         # non-redundant tasks: the closed form lists every solution, so none means none
         # (near-family geometry differs by < 1e-4 from its ideal: polishing covers that)
         g = solver.geometry
@@ -494,12 +512,37 @@ def solve_ik(
             T = model.fk(q_seed)
             pe, oe = errors(t, T)
             name = f"analytic:{solver.geometry.family}"
-            return _diagnose(ctx, ctx.result(q_seed, pe, oe, 0, name, why))
+            return ctx.result(q_seed, pe, oe, 0, name, why), None
         m_eff = "lm"
     elif method in ("auto", "analytic"):
         m_eff = "lm"
-    res = _run_numeric(ctx, m_eff)
-    return res if res.success else _diagnose(ctx, res)
+    return _run_numeric(ctx, m_eff), None
+
+
+def _explain(ctx: _Ctx, res: IKResult, reach_why: str | None) -> None:
+    """Attach the diagnosis to a failed result and lead its message with it."""
+    from armctl.kinematics.ik.diagnose import explain
+
+    target = ctx.target if ctx.target is not None else _pose(ctx.task)
+    diag = explain(ctx.solver, ctx.task, target, ctx.seed, ctx.prm, reach_why)
+    closest = (f"the closest pose found leaves the tool {res.position_error * 1000:.1f} mm "
+               "from the target")
+    if ctx.task.kind != "position":
+        closest += f" and {math.degrees(res.orientation_error):.1f}° off in orientation"
+    res.diagnosis = diag
+    res.message = f"{diag.message}; {closest}"
+
+
+def solve_plain(solver: Solver, target: Any, kind: str, seed: np.ndarray, prm: Params,
+                restarts: int) -> IKResult:
+    """One solve of ``target`` as task ``kind`` with the adaptive defaults, no diagnosis
+    (what the diagnosis uses to try the parts of a target one by one)."""
+    t = make_task(solver.model, target, kind)
+    t.lower, t.upper, t.weights = solver.model.lower, solver.model.upper, prm.w
+    p = dataclasses.replace(prm, max_iter=DEFAULT_ITERATIONS["lm"], beta=None, max_step=None)
+    ctx = _Ctx(solver, t, solver.model.clip(seed), p, restarts, 0, target)
+    method = "analytic" if kind in solver.analytic_tasks() and kind != "position" else "auto"
+    return _solve(ctx, method)[0]
 
 
 def _closest_to_unreachable(ctx: _Ctx, why: str, method: str) -> IKResult:
@@ -528,33 +571,6 @@ def _no_closed_form(solver: Solver, kind: str) -> str:
                 "(yaw + planar, spherical wrist, UR); use method 'lm'")
     return (f"the {g.family} closed form serves tasks {', '.join(solver.analytic_tasks())}, "
             f"not {kind!r}; use method 'lm'")
-
-
-def _diagnose(ctx: _Ctx, res: IKResult) -> IKResult:
-    """For a failed pose on an arm with < 6 joints, say which part is out of reach."""
-    if res.success or ctx.task.kind != "pose" or ctx.model.dof >= 6:
-        return res
-    solver = ctx.solver
-    lesser = "position+pitch" if "position+pitch" in solver.analytic_tasks() else "position"
-    sub = make_task(ctx.model, _pose(ctx.task), lesser)
-    sub.lower, sub.upper, sub.weights = ctx.task.lower, ctx.task.upper, ctx.task.weights
-    sub_ctx = _Ctx(solver, sub, ctx.seed, ctx.prm, 10, 0)
-    if lesser in solver.analytic_tasks():
-        r2, _ = _run_analytic(sub_ctx)
-    else:
-        r2 = _run_numeric(sub_ctx, "lm")
-    n = ctx.model.dof
-    if r2 is not None and r2.success:
-        T = ctx.model.fk(r2.q)
-        _, oe = errors(ctx.task, T)
-        msg = (f"{res.message}. The position{' and approach pitch' if lesser != 'position' else ''}"
-               f" can be reached, but this {n}-joint arm cannot also match the full orientation "
-               f"there (the nearest solution is {oe:.3f} rad off); this arm can serve task "
-               f"'{lesser}'")
-    else:
-        msg = f"{res.message}. The position itself is out of reach for this {n}-joint arm"
-    res.message = msg
-    return res
 
 
 def analytic_solutions(chain: Any, target: Any, *, task: str = "auto", seed: Any = None,

@@ -15,7 +15,7 @@ def test_json_output_has_exactly_the_documented_keys(capsys):
     out = json.loads(capsys.readouterr().out)
     assert code == 0
     assert set(out) == {"success", "joints", "position_error", "orientation_error",
-                        "iterations", "method", "message"}
+                        "iterations", "method", "message", "diagnosis"}
     assert out["success"] is True and len(out["joints"]) == 5
     assert out["position_error"] < 1e-4
 
