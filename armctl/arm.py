@@ -355,6 +355,14 @@ class Arm:
                          speed=speed)
         return Plan([step], np.asarray(step.traj.end, dtype=float))
 
+    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                         frame: str = "base", speed: float | None = None) -> Plan:
+        """The checked plan of :meth:`move_spline`, without moving (reads only)."""
+        from armctl.motion.cartesian import spline_step
+
+        step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
+        return Plan([step], np.asarray(step.traj.end, dtype=float))
+
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
                            path: str = "line", speed: float | None = None) -> Plan:
@@ -552,6 +560,21 @@ class Arm:
         (position plus approach pitch) and says so if it cannot."""
         self.motion.require_torque()
         plan = self.plan_move_relative(dxyz, drpy, frame=frame, path=path, speed=speed)
+        return self.motion.execute(plan, wait)
+
+    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                    frame: str = "base", speed: float | None = None,
+                    wait: bool = True) -> MotionStats | MoveHandle:
+        """Move the tool on a smooth path from where it is through ``positions`` (K x 3, m,
+        in ``frame``: "base" or "world"), without stopping at them: a C2 position spline,
+        the orientation interpolated smoothly (SQUAD), timed under
+        ``safety.max_tool_speed * speed`` and the joint limits. Orientation: ``rpys`` (K x 3,
+        rad), or ``pitch`` (approach pitch, rad: one, or one per position), or neither
+        (position only; a 6+ DOF arm keeps its tool orientation). Every point is solved
+        before the arm moves; the first that cannot be reached (or would make a joint jump)
+        refuses the whole path, naming it and the keyframes it lies between."""
+        self.motion.require_torque()
+        plan = self.plan_move_spline(positions, rpys, pitch=pitch, frame=frame, speed=speed)
         return self.motion.execute(plan, wait)
 
     # ------------------------------------------------------------------ gripper

@@ -29,7 +29,9 @@ Keyframe sequence (``*.toml``)::
     [[keyframe]]
     xyz = [200, 0, 120]    # tool position, base frame
     rpy = [0, 90, 0]       # or pitch = 90, or neither (position only)
-    path = "line"          # "joint" (default) or a straight "line" (speed = fraction)
+    path = "line"          # "joint" (default), a straight "line" (speed = fraction), or
+                           # "spline": consecutive "spline" keyframes are one smooth tool
+                           # path through them (C2 position, smooth orientation)
 
     [[keyframe]]
     gripper = 1.0          # fraction open (0 closed .. 1 open)
@@ -370,9 +372,9 @@ def parse_sequence(data: dict[str, Any], *, path: Path | None = None, dof: int |
             raise ConfigError(f"speed is a fraction in (0, 1], got {speed}", path=p,
                               key=f"{where}.speed")
         path_kind = kf.get("path", "joint")
-        if path_kind not in ("joint", "line"):
-            raise ConfigError(f"path must be \"joint\" or \"line\", got {path_kind!r}", path=p,
-                              key=f"{where}.path")
+        if path_kind not in ("joint", "line", "spline"):
+            raise ConfigError(f"path must be \"joint\", \"line\" or \"spline\", got "
+                              f"{path_kind!r}", path=p, key=f"{where}.path")
         if kind == "pose":
             if not isinstance(kf["pose"], str):
                 raise ConfigError("pose must be the name of a pose of the config", path=p,
@@ -407,14 +409,22 @@ def parse_sequence(data: dict[str, Any], *, path: Path | None = None, dof: int |
 
 def group_keyframes(seq: KeyframeSequence) -> list[list[Keyframe]]:
     """Split keyframes into runs: consecutive timed joint-space keyframes form one run
-    (one spline through them); every other keyframe is a run of its own."""
+    (one spline through them), so do consecutive ``path = "spline"`` tool keyframes (one
+    tool spline); every other keyframe is a run of its own."""
     runs: list[list[Keyframe]] = []
     for kf in seq.keyframes:
-        if blendable(kf) and runs and blendable(runs[-1][-1]):
+        prev = runs[-1][-1] if runs else None
+        if prev is not None and ((blendable(kf) and blendable(prev))
+                                 or (tool_spline(kf) and tool_spline(prev))):
             runs[-1].append(kf)
         else:
             runs.append([kf])
     return runs
+
+
+def tool_spline(kf: Keyframe) -> bool:
+    """Whether a keyframe is a knot of a tool-space spline (``path = "spline"``)."""
+    return kf.kind == "cartesian" and kf.path == "spline"
 
 
 def blendable(kf: Keyframe) -> bool:

@@ -169,7 +169,12 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     units.check_plausible_position(xyz, args.xyz, cfg.chain, d, cfg.name)
     rpy = units.angles(args.rpy, d, "--rpy") if args.rpy is not None else None
     pitch = units.angle(args.pitch, d, "--pitch") if args.pitch is not None else None
-    return {"xyz": xyz, "rpy": rpy, "pitch": pitch}
+    vias = []
+    for v in args.via or []:
+        p = units.lengths(v, d, "--via")
+        units.check_plausible_position(p, v, arm_reach(cfg.chain), d, cfg.name, "--via")
+        vias.append(p)
+    return {"xyz": xyz, "rpy": rpy, "pitch": pitch, "via": vias}
 
 
 def run_move(args: argparse.Namespace) -> int:
@@ -179,12 +184,19 @@ def run_move(args: argparse.Namespace) -> int:
         raise ConfigError("move: give --rpy or --pitch, not both")
     _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
     _check_number(args.duration, "--duration", low=0.0, unit="s")
+    if args.via and (args.joints is not None or args.line):
+        raise ConfigError("move: --via makes a tool spline to --xyz; it goes with --xyz, "
+                          "not with --joints or --line")
     target = _move_target(args)
 
     def plan(arm: Any) -> Any:
         if args.joints is not None:
             return arm.plan_move_joints(target["joints"], speed=args.speed,
                                         duration=args.duration)
+        if target["via"]:
+            points = [*target["via"], target["xyz"]]
+            rpys = None if target["rpy"] is None else [target["rpy"]] * len(points)
+            return arm.plan_move_spline(points, rpys, pitch=target["pitch"], speed=args.speed)
         return arm.plan_move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
                                 path="line" if args.line else "joint", speed=args.speed)
 
@@ -403,7 +415,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "move", help="move the arm to joints or a tool position (m, rad; --mm, --deg)",
         description="Move to joint values (--joints) or a tool position in the base frame "
         "(--xyz) with an optional orientation (--rpy, or --pitch: the approach pitch); --line "
-        "moves the tool on a straight line. Bare numbers are metres and radians; --mm / --deg "
+        "moves the tool on a straight line, --via X Y Z (repeatable) on a smooth spline through "
+        "those points. Bare numbers are metres and radians; --mm / --deg "
         "change that, and any value may carry its unit (200mm, 90deg). Prints the joints and "
         "tool pose at the end.")
     p.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
@@ -415,6 +428,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="approach pitch (not the rpy pitch): 0 horizontal, 90deg pointing down")
     units.add_unit_switches(p)
     p.add_argument("--line", action="store_true", help="straight tool line (else joint move)")
+    p.add_argument("--via", type=units.token, nargs=3, action="append", metavar=("X", "Y", "Z"),
+                   default=None, help="a tool position to pass through on the way to --xyz "
+                   "(repeat for more): a smooth tool spline through them, not stopping")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="take this long (joint moves; lengthened if it would break a limit)")
     _speed_arg(p)

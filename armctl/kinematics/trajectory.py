@@ -16,7 +16,10 @@ Three kinds of trajectory, all exposing ``duration``, ``start``, ``end`` and
 * :class:`SplineTrajectory` - a C2 cubic spline through timed keyframes, starting and
   ending at rest, uniformly slowed if the requested timing would break a limit.
 
-:func:`line_poses` samples a Cartesian straight line (position lerp, orientation slerp).
+:func:`line_poses` samples a Cartesian straight line (position lerp, orientation slerp);
+:func:`spline_poses` a smooth tool path through keyframe poses (a C2 position spline and
+SQUAD in orientation). Both are then solved point by point by the IK and timed by
+:func:`time_parameterize_path` under the tool speed and the joint limits.
 """
 
 from __future__ import annotations
@@ -486,3 +489,149 @@ def line_poses(
         poses[k, :3, :3] = T0[:3, :3] @ axis_angle_to_matrix(w * sk)
     length = s * (dist + orientation_length * angle)
     return poses, length
+
+
+# --------------------------------------------------------------------------- Cartesian spline
+
+
+def _natural_spline_moments(u: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Second derivatives at the knots of the natural C2 cubic spline (zero curvature at
+    both ends) through ``y`` (M, d) at parameters ``u`` (M,)."""
+    m = u.size
+    h = np.diff(u)
+    A = np.zeros((m, m))
+    rhs = np.zeros((m, *y.shape[1:]))
+    A[0, 0] = A[-1, -1] = 1.0
+    for i in range(1, m - 1):
+        A[i, i - 1], A[i, i], A[i, i + 1] = h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i]
+        rhs[i] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1])
+    return np.linalg.solve(A, rhs)
+
+
+def _cubic(u: np.ndarray, y: np.ndarray, M: np.ndarray, i: int, x: np.ndarray) -> np.ndarray:
+    """The cubic of segment ``i`` (between knots i and i+1) at parameters ``x``."""
+    h = u[i + 1] - u[i]
+    a = ((u[i + 1] - x) / h)[:, None]
+    b = 1.0 - a
+    return a * y[i] + b * y[i + 1] + ((a**3 - a) * M[i] + (b**3 - b) * M[i + 1]) * (h * h / 6.0)
+
+
+def _log(R: np.ndarray) -> np.ndarray:
+    return matrix_to_axis_angle(R)
+
+
+def _squad_controls(Rs: np.ndarray, chord: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """SQUAD's inner control rotations for segments of unequal length ``chord``: A_i leaves
+    keyframe i, B_i arrives at it, chosen so the rotation rate per unit path length is the
+    same on both sides, ω_i = (log(R_iᵀR_i+1) - log(R_iᵀR_i-1)) / (len_i-1 + len_i) (body
+    frame), hence continuous; with equal lengths both reduce to Shoemake's
+    R_i exp(-(log(R_iᵀR_i+1) + log(R_iᵀR_i-1)) / 4). The ends are their own keyframes."""
+    A, B = Rs.copy(), Rs.copy()
+    for i in range(1, len(Rs) - 1):
+        nxt, prv = _log(Rs[i].T @ Rs[i + 1]), _log(Rs[i].T @ Rs[i - 1])
+        w = (nxt - prv) / (chord[i - 1] + chord[i])
+        A[i] = Rs[i] @ axis_angle_to_matrix(0.5 * (chord[i] * w - nxt))
+        B[i] = Rs[i] @ axis_angle_to_matrix(-0.5 * (chord[i - 1] * w + prv))
+    return A, B
+
+
+def _slerp_body(Ra: np.ndarray, Rb: np.ndarray, h: float) -> np.ndarray:
+    return Ra @ axis_angle_to_matrix(h * _log(Ra.T @ Rb))
+
+
+def _segment_poses(u: np.ndarray, P: np.ndarray, M: np.ndarray, Rs: np.ndarray,
+                   S: tuple[np.ndarray, np.ndarray], i: int, chord: float, n: int
+                   ) -> np.ndarray:
+    """``n`` poses along segment i (after keyframe i, ending exactly on keyframe i+1)."""
+    h = np.linspace(0.0, 1.0, n + 1)[1:]
+    pts = _cubic(u, P, M, i, u[i] + h * chord)
+    out = np.repeat(np.eye(4)[None], n, axis=0)
+    for k, hk in enumerate(h[:-1]):
+        out[k, :3, :3] = _squad(Rs, S, i, float(hk))
+        out[k, :3, 3] = pts[k]
+    out[-1, :3, :3], out[-1, :3, 3] = Rs[i + 1], P[i + 1]
+    return out
+
+
+def _squad(Rs: np.ndarray, S: tuple[np.ndarray, np.ndarray], i: int, h: float) -> np.ndarray:
+    """SQUAD between keyframes i and i+1 at local progress h in [0, 1] (S = (A, B))."""
+    outer = _slerp_body(Rs[i], Rs[i + 1], h)
+    inner = _slerp_body(S[0][i], S[1][i + 1], h)
+    return _slerp_body(outer, inner, 2.0 * h * (1.0 - h))
+
+
+@dataclass(frozen=True)
+class ToolSpline:
+    """Dense samples of a smooth tool path through keyframe poses (see :func:`spline_poses`).
+
+    ``poses`` (N, 4, 4) world poses (m), ``lengths`` (N,) cumulative path length (m of travel
+    plus ``orientation_length`` m per rad of rotation, as :func:`line_poses`), ``knots`` (K,)
+    the sample index of each keyframe (the first 0, the last N-1).
+    """
+
+    poses: np.ndarray
+    lengths: np.ndarray
+    knots: np.ndarray
+
+    def segment_of(self, index: int) -> tuple[int, float]:
+        """(keyframe k, fraction 0..1 of the way from keyframe k to k+1) of sample ``index``."""
+        k = int(np.clip(np.searchsorted(self.knots, index, side="right") - 1, 0,
+                        len(self.knots) - 2))
+        a, b = int(self.knots[k]), int(self.knots[k + 1])
+        return k, (index - a) / max(b - a, 1)
+
+
+def spline_poses(
+    keyframes: Sequence[np.ndarray] | np.ndarray,
+    *,
+    max_step: float = 0.002,
+    max_angle_step: float = math.radians(1.0),
+    orientation_length: float = 0.1,
+) -> ToolSpline:
+    """Sample a smooth tool path through keyframe poses (4x4, m), in order.
+
+    Position: the natural C2 cubic spline through the keyframe positions, parameterised by
+    the keyframes' distance (chord length, plus ``orientation_length`` m per rad of rotation so
+    that a keyframe that only turns the tool still has a length). Orientation: SQUAD (spherical
+    quadrangle interpolation) through the keyframe rotations, with the same progress per
+    segment as the position, so the tool passes every keyframe in position and orientation
+    at once, with a continuous angular velocity. Two keyframes give the straight line.
+    Samples are at most ``max_step`` (m) and ``max_angle_step`` (rad) apart.
+    """
+    Ts = np.asarray(keyframes, dtype=float)
+    if Ts.ndim != 3 or Ts.shape[1:] != (4, 4) or len(Ts) < 2:
+        raise TrajectoryError(f"a tool spline needs at least 2 keyframe poses (K, 4, 4), got "
+                         f"shape {Ts.shape}")
+    if not np.all(np.isfinite(Ts)):
+        raise TrajectoryError("tool spline keyframes must be finite")
+    P, Rs = Ts[:, :3, 3], Ts[:, :3, :3]
+    seg_d = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    seg_a = np.array([rotation_angle(Rs[i], Rs[i + 1]) for i in range(len(Ts) - 1)])
+    chord = seg_d + orientation_length * seg_a
+    if np.any(chord < 1e-9):
+        k = int(np.argmax(chord < 1e-9))
+        raise TrajectoryError(f"tool spline keyframes {k} and {k + 1} are the same pose: drop one")
+    u = np.concatenate([[0.0], np.cumsum(chord)])
+    M = _natural_spline_moments(u, P) if len(Ts) > 2 else np.zeros_like(P)
+    S = _squad_controls(Rs, chord)
+    poses: list[np.ndarray] = [Ts[0].copy()]
+    knots = [0]
+    for i in range(len(Ts) - 1):
+        n = max(1, math.ceil(1.25 * seg_d[i] / max_step), math.ceil(seg_a[i] / max_angle_step))
+        while True:  # refine until the samples of this segment are close enough
+            seg = _segment_poses(u, P, M, Rs, S, i, chord[i], n)
+            prev = np.vstack([poses[-1][None], seg[:-1]])
+            steps = np.linalg.norm(seg[:, :3, 3] - prev[:, :3, 3], axis=1)
+            turns = np.array([rotation_angle(a[:3, :3], b[:3, :3]) for a, b in zip(prev, seg)])
+            worst = max(steps.max() / max_step, turns.max() / max_angle_step)
+            if worst <= 1.0 + 1e-9 or n > 100_000:
+                break
+            n = math.ceil(n * worst) + 1
+        poses.extend(seg)
+        knots.append(len(poses) - 1)
+    out = np.array(poses)
+    dp = np.linalg.norm(np.diff(out[:, :3, 3], axis=0), axis=1)
+    da = np.array([rotation_angle(out[k, :3, :3], out[k + 1, :3, :3])
+                   for k in range(len(out) - 1)])
+    lengths = np.concatenate([[0.0], np.cumsum(dp + orientation_length * da)])
+    return ToolSpline(out, lengths, np.array(knots))

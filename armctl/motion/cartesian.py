@@ -252,3 +252,78 @@ def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, poses: np.n
         f"straight line refused before moving: joint {core.names[j]} would jump "
         f"{math.degrees(brk.jump):.0f} deg at {where} (a singularity or a branch change): "
         "split the move or use path='joint'")
+
+
+def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
+                pitch: Any = None, frame: str = "base", speed: float | None = None,
+                start: np.ndarray | None = None, note: str = "") -> Step:
+    """A checked, planned smooth tool path from ``start`` (default the held goal) through
+    ``positions`` (K x 3, m, in ``frame``: "base" or "world"): a C2 position spline with
+    the orientation interpolated smoothly (SQUAD), no faster than the tool speed and the
+    joint limits, every sample solved or the whole path refused before moving, naming the
+    first bad point (see :func:`armctl.kinematics.ik.path.plan_tool_spline`).
+
+    Orientation: ``rpys`` (K x 3, rad: full poses), or ``pitch`` (approach pitch, rad: one
+    for all keyframes or one per keyframe, blended along the path: a 4/5-DOF arm), or
+    neither (position only; a 6+ DOF arm keeps its present tool orientation).
+    """
+    from armctl.kinematics.ik.path import plan_tool_spline
+    from armctl.kinematics.spatial import rpy_to_matrix
+
+    s = core.speed(speed)
+    if _frame(frame) == "tool":
+        raise ConfigError("a tool spline takes keyframes in the base or world frame",
+                          key="frame")
+    try:
+        P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    except (TypeError, ValueError):
+        raise ConfigError("tool spline: positions must be K x 3 numbers (m)",
+                          key="positions") from None
+    k = len(P)
+    if k < 1 or not np.all(np.isfinite(P)):
+        raise ConfigError("tool spline: give at least one finite position (m)", key="positions")
+    if rpys is not None and pitch is not None:
+        raise ConfigError("tool spline: give rpys or pitch, not both")
+    q0 = core.start() if start is None else np.asarray(start, dtype=float)
+    T0 = core.fk(q0)
+    keys = [T0]
+    R = np.asarray(rpys, dtype=float).reshape(-1, 3) if rpys is not None else None
+    if R is not None and (len(R) != k or not np.all(np.isfinite(R))):
+        raise ConfigError(f"tool spline: {k} finite rpy triples needed (rad)", key="rpys")
+    for i, p in enumerate(P):
+        T = np.eye(4)
+        T[:3, 3] = p
+        T[:3, :3] = rpy_to_matrix(*R[i]) if R is not None else np.eye(3)
+        Tw = core.chain.base @ T if frame == "base" else T
+        if R is None:
+            Tw[:3, :3] = T0[:3, :3]  # not asked for: the spline keeps the start's rotation
+        keys.append(Tw)
+    task, pitches = "position", None
+    if R is not None or (pitch is None and core.dof >= 6):
+        task = "pose"
+    elif pitch is not None:
+        pk = np.asarray(pitch, dtype=float).reshape(-1)
+        if pk.size == 1:
+            pk = np.full(k, float(pk[0]))
+        if pk.shape != (k,) or not np.all(np.isfinite(pk)):
+            raise ConfigError(f"tool spline: pitch is one number or {k} (rad)", key="pitch")
+        task, pitches = "position+pitch", [approach_pitch(core, T0), *pk.tolist()]
+
+    def check(poses: np.ndarray) -> None:
+        if len(poses) > MAX_LINE_SAMPLES:
+            raise MotionRefusedError("tool spline refused before moving: it is far beyond this "
+                                     "arm (are the numbers in metres?)")
+        base_pts = np.array([np.linalg.solve(core.chain.base, T)[:3, 3] for T in poses])
+        core.check_points(base_pts, "tool spline")
+
+    plan = plan_tool_spline(core.ik_chain, keys, q0, v_max=core.v_max * s,
+                            a_max=core.a_max * s, tool_speed=core.cfg.safety.max_tool_speed * s,
+                            task=task, pitches=pitches, check=check, max_jump=JUMP_LIMIT,
+                            max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
+    qs = plan.q.copy()
+    qs[-1] = snap_to_ticks(core, qs[-1], keys[-1], rotation=task == "pose")
+    traj = time_parameterize_path(qs, core.v_max * s, core.a_max * s,
+                                  path_lengths=plan.spline.lengths,
+                                  max_path_speed=core.cfg.safety.max_tool_speed * s)
+    return Step("joints", traj, note=note or f"tool spline through {k} keyframe(s) in "
+                f"{traj.duration:.2f} s")

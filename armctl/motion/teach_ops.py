@@ -32,6 +32,7 @@ from armctl.teach import (
     group_keyframes,
     load_recording,
     load_sequence,
+    tool_spline,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -420,6 +421,13 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             steps.append(Step("joints", traj, note=f"{span}: spline through {len(run)} "
                               f"keyframes in {traj.duration:.2f} s{note}"))
             at = np.asarray(traj.end, dtype=float)
+        elif tool_spline(kf):
+            span = (f"keyframes {run[0].index}..{run[-1].index}" if len(run) > 1
+                    else f"keyframe {kf.index}")
+            step = _named(f"keyframe[{kf.index}]", lambda run=run, at=at, span=span:
+                          _spline_run(core, run, at, span, s))
+            steps.append(step)
+            at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
             q = _keyframe_q(core, kf, at)
             step = _named(f"keyframe[{kf.index}]", lambda kf=kf, q=q, at=at: core.joint_step(
@@ -448,6 +456,24 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             steps.append(Step("wait", seconds=float(kf.time or 0.0),
                               note=f"keyframe {kf.index}: wait {kf.time:.2f} s"))
     return steps, at
+
+
+def _spline_run(core: MotionCore, run: list[Any], at: np.ndarray, span: str, s: float) -> Step:
+    """One tool spline through a run of ``path = "spline"`` keyframes (base frame)."""
+    from armctl.motion.cartesian import spline_step
+
+    kinds = {("rpy" if k.rpy is not None else "pitch" if k.pitch is not None else "none")
+             for k in run}
+    if len(kinds) > 1:
+        raise ConfigError("the keyframes of one tool spline must all give rpy, all give pitch, "
+                          "or neither", key=f"keyframe[{run[0].index}]")
+    rpys = [k.rpy for k in run] if kinds == {"rpy"} else None
+    pitch = [k.pitch for k in run] if kinds == {"pitch"} else None
+    speed = min((k.speed for k in run if k.speed is not None), default=s)
+    step = spline_step(core, [k.xyz for k in run], rpys, pitch=pitch, frame="base",
+                       speed=speed, start=at)
+    step.note = f"{span}: tool spline through {len(run)} keyframe(s) in {step.traj.duration:.2f} s"
+    return step
 
 
 def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None) -> Plan:

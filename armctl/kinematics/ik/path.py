@@ -10,15 +10,23 @@ good answer) so every bad index is reported, but ``ok`` tells whether the path i
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from armctl.errors import MotionRefusedError, UnreachableError
 from armctl.kinematics.ik.solve import IKResult, solve_ik, solver_for
+from armctl.kinematics.trajectory import (
+    PathTrajectory,
+    ToolSpline,
+    spline_poses,
+    time_parameterize_path,
+)
 
-__all__ = ["Discontinuity", "PathResult", "solve_path"]
+__all__ = ["Discontinuity", "PathResult", "SplinePlan", "plan_tool_spline", "solve_path"]
 
 
 @dataclass(frozen=True)
@@ -69,13 +77,11 @@ def solve_path(chain: Any, targets: Sequence[Any], seed: Any = None, *, max_jump
     q_prev = solver.model.mid() if seed is None else np.asarray(seed, float)
     qs, results, breaks = [], [], []
     for i, target in enumerate(targets):
-        res = solve_ik(solver, target, seed=q_prev, **kwargs)
+        res = solve_ik(solver, target, seed=q_prev, **{"explain": False, **kwargs})
         if not res.success and kwargs.get("restarts") == 0:
             # a local solver may have stalled; a second try with restarts tells "unreachable"
             # apart from "stalled", and the jump check below reports any branch change.
-            retry = solve_ik(solver, target, seed=q_prev, **{**kwargs, "restarts": 20})
-            if retry.success:
-                res = retry
+            res = solve_ik(solver, target, seed=q_prev, **{**kwargs, "restarts": 20})
         jump = float(np.abs(res.q - q_prev).max())
         if not res.success:
             breaks.append(Discontinuity(i, "unreachable", f"target {i}: {res.message}", jump))
@@ -90,3 +96,106 @@ def solve_path(chain: Any, targets: Sequence[Any], seed: Any = None, *, max_jump
             q_prev = res.q
     q = np.array(qs).reshape(len(qs), solver.model.dof)
     return PathResult(q, results, breaks)
+
+
+@dataclass(frozen=True)
+class SplinePlan:
+    """A tool spline solved and timed: ``trajectory`` (joint path, at rest at both ends),
+    ``spline`` (the sampled poses, their path lengths and where each keyframe falls) and
+    ``q`` (samples x dof, the IK answer of every sample)."""
+
+    trajectory: PathTrajectory
+    spline: ToolSpline
+    q: np.ndarray
+
+
+def plan_tool_spline(chain: Any, keyframes: Sequence[np.ndarray] | np.ndarray, seed: Any, *,
+                     v_max: Any, a_max: Any, tool_speed: float | None = None,
+                     task: str = "pose", pitches: Sequence[float] | None = None,
+                     check: Callable[[np.ndarray], None] | None = None,
+                     max_jump: float = math.radians(15.0), max_step: float = 0.002,
+                     max_angle_step: float = math.radians(1.0), chunk: int = 16) -> SplinePlan:
+    """Plan a smooth tool path through ``keyframes`` (world 4x4 poses, m; the first is where
+    the tool is at ``seed``), all or nothing.
+
+    The path is :func:`~armctl.kinematics.trajectory.spline_poses` (C2 position spline,
+    SQUAD orientation); every sample is solved in order, warm-started (:func:`solve_path`,
+    in chunks of ``chunk``), each keyframe first so that a target out of reach is refused
+    before the rest is sampled. The first sample that cannot be reached, or whose joints
+    would jump by more than ``max_jump`` (rad / m) from the previous one, refuses the whole
+    path (UnreachableError / MotionRefusedError naming the point, its position and the
+    keyframes it lies between). The joint path is then timed under ``v_max`` / ``a_max``
+    (per joint) and ``tool_speed`` (m/s along the path).
+
+    ``task``: what each sample asks of the IK: "pose" (the full pose), "position", or
+    "position+pitch" with ``pitches`` (one approach pitch per keyframe, rad, blended linearly
+    along the path between keyframes: a 4/5-DOF arm). ``check(poses)`` sees every sample
+    (N, 4, 4) before anything is solved (a workspace / floor check that raises to refuse).
+    """
+    solver = solver_for(chain)
+    model = solver.model
+    q0 = np.asarray(seed, dtype=float)
+    spline = spline_poses(keyframes, max_step=max_step, max_angle_step=max_angle_step)
+    if check is not None:
+        check(spline.poses)
+    targets = _spline_targets(spline, task, pitches)
+    n = len(targets) - 1
+    for j, idx in enumerate(spline.knots[1:], start=1):
+        res = solve_ik(solver, targets[idx], seed=q0)
+        if not res.success:
+            raise UnreachableError(f"tool spline refused before moving: keyframe {j} at "
+                                   f"{_mm(spline.poses[idx])} cannot be reached ({res.message})",
+                                   result=res)
+    qs: list[np.ndarray] = [q0]
+    prev = q0
+    for start in range(1, n + 1, chunk):
+        part = solve_path(solver, targets[start:start + chunk], seed=prev, max_jump=max_jump)
+        if not part.ok:
+            brk = part.discontinuities[0]
+            k = start + brk.index
+            seg, frac = spline.segment_of(k)
+            where = (f"point {k} of {n} at {_mm(spline.poses[k])} (between keyframes {seg} "
+                     f"and {seg + 1}, {100 * frac:.0f}% of the way)")
+            res = part.results[brk.index]
+            if brk.kind == "unreachable":
+                raise UnreachableError(f"tool spline refused before moving: {where} cannot be "
+                                       f"reached ({res.message})", result=res)
+            last = part.q[brk.index - 1] if brk.index else prev
+            jn = int(np.argmax(np.abs(res.q - last)))
+            raise MotionRefusedError(
+                f"tool spline refused before moving: joint {model.names[jn]} would jump "
+                f"{math.degrees(brk.jump):.0f}° at {where} (a singularity or a branch "
+                "change): add a keyframe or move in joint space")
+        qs.extend(part.q)
+        prev = part.q[-1]
+    q = np.asarray(qs, dtype=float)
+    traj = time_parameterize_path(q, v_max, a_max, path_lengths=spline.lengths,
+                                  max_path_speed=tool_speed)
+    return SplinePlan(traj, spline, q)
+
+
+def _spline_targets(spline: ToolSpline, task: str, pitches: Sequence[float] | None
+                    ) -> list[Any]:
+    """The IK target of every sample of ``spline`` for ``task`` (see plan_tool_spline)."""
+    from armctl.kinematics.ik.tasks import IKTarget
+
+    poses = spline.poses
+    if task == "pose":
+        return list(poses)
+    if task == "position":
+        return [T[:3, 3].copy() for T in poses]
+    if task != "position+pitch":
+        raise ValueError(f"tool spline task must be 'pose', 'position' or 'position+pitch', "
+                         f"got {task!r}")
+    pk = np.asarray(pitches, dtype=float).reshape(-1)
+    if pk.shape != (len(spline.knots),) or not np.all(np.isfinite(pk)):
+        raise ValueError(f"tool spline: {len(spline.knots)} finite pitches needed, one per "
+                         f"keyframe, got {pitches!r}")
+    # pitch along the path: linear in path length between the keyframes' pitches
+    at = np.interp(spline.lengths, spline.lengths[spline.knots], pk)
+    return [IKTarget(T[:3, 3].copy(), pitch=float(a)) for T, a in zip(poses, at)]
+
+
+def _mm(T: np.ndarray) -> str:
+    p = np.asarray(T)[:3, 3] * 1000.0
+    return f"({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}) mm"
