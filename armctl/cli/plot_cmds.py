@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -204,12 +205,33 @@ def _ik_verdict(chain, target_base: np.ndarray, pitch: float | None) -> str:
 
 
 # ----------------------------------------------------------------------------- teach plot
+def _planned_sequence(path: str, config: str | None):
+    """A sequence file planned on the simulator (reads only, nothing moves), as a recording."""
+    from armctl.arm import Arm
+    from armctl.sim.clock import SimClock
+    from armctl.viz.planned import plan_recording
+
+    if not config:
+        raise ConfigError("a sequence file is planned on an arm: give --config CONFIG",
+                          path=path)
+    with Arm.open(config, port="sim", clock=SimClock()) as arm:
+        start = arm.joints()
+        plan = arm.plan_sequence(path)
+        rec = plan_recording(plan, start, arm=arm.cfg.name, joints=arm.names,
+                             joint_types=[j.type for j in arm.cfg.joints])
+    rec.path = Path(path)
+    return rec
+
+
 def run_teach_plot(args) -> int:
     from armctl.teach import load_recording
     from armctl.viz.render import output
     from armctl.viz.teach import TEACH_SIZE, draw_teach
 
-    rec = load_recording(args.recording)
+    if str(args.recording).endswith(".toml"):  # a keyframe sequence: draw its plan
+        rec = _planned_sequence(args.recording, args.config)
+    else:
+        rec = load_recording(args.recording)
     name = args.config or rec.header.get("arm")
     chain = cfg = None
     if name:
@@ -226,7 +248,10 @@ def run_teach_plot(args) -> int:
     if chain is not None and chain.dof != rec.q.shape[1]:
         raise ConfigError(f"recording has {rec.q.shape[1]} joints, config {cfg.name} has "
                           f"{chain.dof}", path=str(args.recording))
-    fig = draw_teach(rec, chain, table_z=_table_z(cfg) if cfg is not None else 0.0,
+    title = (f"planned motion of {cfg.name}: {Path(args.recording).name} ({rec.duration:.2f} s)"
+             if rec.header.get("planned") and cfg is not None else None)
+    fig = draw_teach(rec, chain, title=title,
+                     table_z=_table_z(cfg) if cfg is not None else 0.0,
                      size=_size(args, TEACH_SIZE), window=_window(args))
     stem = getattr(rec.path, "stem", None) or "recording"
     output(fig, args.out, f"{stem}.png")
@@ -240,8 +265,11 @@ def add_teach_plot(teach_subparsers) -> argparse.ArgumentParser:
         "plot", help="plot a recording: joints over time with limits, and the tool path",
         description="Joint angles against time with the joint limits, and the tool path in "
                     "3D and in the side view. The arm config is taken from the recording's "
-                    "header unless --config is given.")
-    p.add_argument("recording", metavar="RECORDING", help="a .jsonl file from `teach record`")
+                    "header unless --config is given. A keyframe sequence (.toml, as `run` "
+                    "takes) is planned on the simulator with --config and its planned motion "
+                    "drawn (tool splines and lines included); nothing moves.")
+    p.add_argument("recording", metavar="RECORDING", help="a .jsonl file from `teach record`, "
+                   "or a .toml keyframe sequence")
     p.add_argument("--config", default=None, metavar="CONFIG",
                    help="arm config (path or bundled name) for the limits and fk")
     _add_output_args(p, "RECORDING.png")

@@ -62,3 +62,26 @@ def test_a_sequence_spline_and_the_cli_via_flag(tmp_path, capsys, monkeypatch):
     assert abs(x - 180) < 1 and abs(y - 80) < 1 and abs(z - 100) < 1
     assert main(["move", "so101", "--via", "0.2", "0", "0.1", "--joints", "0", "0", "0", "0",
                  "0", "--sim-speed", "max"]) == 2
+
+
+def test_teach_plot_draws_the_planned_spline_of_a_sequence(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("matplotlib")
+    from armctl.arm import Arm
+    from armctl.sim.clock import SimClock
+    from armctl.viz.planned import plan_recording
+
+    monkeypatch.setenv("ARMCTL_LOCK_DIR", str(tmp_path / "locks"))
+    seq = tmp_path / "seq.toml"
+    seq.write_text("".join(f'[[keyframe]]\nxyz = [{x * 1000:.0f}, {y * 1000:.0f}, '
+                           f'{z * 1000:.0f}]\npath = "spline"\n' for x, y, z in VIA))
+    with Arm.open("so101", port="sim", clock=SimClock()) as arm:
+        plan = arm.plan_sequence(seq)
+        rec = plan_recording(plan, arm.joints(), arm="so101", joints=arm.names,
+                             joint_types=["revolute"] * arm.dof)
+        pts = np.array([arm.fk(q)[:3, 3] for q in rec.q])
+    for p in VIA:  # the drawn path is the planned one: through every keyframe
+        assert np.linalg.norm(pts - p, axis=1).min() < 3e-3
+    out = tmp_path / "plan.png"
+    assert main(["teach", "plot", str(seq), "--config", "so101", "-o", str(out)]) == 0
+    assert out.stat().st_size > 1000
+    assert main(["teach", "plot", str(seq), "-o", str(out)]) == 2  # a plan needs an arm
