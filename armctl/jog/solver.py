@@ -98,6 +98,7 @@ class JogSolver:
         self.roll_joint: int | None = chain.dof - 1 if self.task == "position+pitch" and \
             chain.dof == 5 else None
         self._ik: Any = None  # armctl.kinematics.ik, imported on first use
+        self._why_cache: dict[Any, str] = {}  # target -> the IK's diagnosis (see _why)
         self._pitch_args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _load(self) -> None:
@@ -182,8 +183,26 @@ class JogSolver:
         try:
             res = self._ik.solve_ik(self.chain, target, seed=seed, task=self.task,
                                     tol_position=self.tol_position,
-                                    tol_orientation=self.tol_orientation, restarts=0)
+                                    tol_orientation=self.tol_orientation, restarts=0,
+                                    explain=False)
+            message = str(res.message or "") if res.success else self._why(target, seed)
         except (ValueError, ArithmeticError) as exc:  # a malformed target: refuse, never crash
             return Solution(np.asarray(seed, dtype=float), False, str(exc))
-        return Solution(np.asarray(res.q, dtype=float), bool(res.success), str(res.message or ""),
+        return Solution(np.asarray(res.q, dtype=float), bool(res.success), message,
                         float(res.position_error), float(res.orientation_error))
+
+    def _why(self, target: Any, seed: np.ndarray) -> str:
+        """The IK's diagnosis of a refused target, for the status line. It costs a few solves,
+        so it is remembered for the last targets: a key held against a boundary (the same
+        few candidates every tick) pays for it once."""
+        pos = getattr(target, "position", target)
+        key = (tuple(np.round(np.asarray(pos, dtype=float).ravel(), 4)),
+               getattr(target, "pitch", None), getattr(target, "roll", None))
+        why = self._why_cache.get(key)
+        if why is None:
+            diag = self._ik.diagnose(self.chain, target, task=self.task, seed=seed)
+            why = diag.message if diag is not None else "no IK solution from here"
+            if len(self._why_cache) >= 16:
+                self._why_cache.clear()
+            self._why_cache[key] = why
+        return why
