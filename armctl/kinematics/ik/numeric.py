@@ -53,7 +53,7 @@ class Params:
     @property
     def plain(self) -> bool:
         """True when only the defaults are in use (what the compiled LM kernel implements)."""
-        return self.beta is None and (self.col is None or bool(np.all(self.col == 1.0)))
+        return self.beta is None and self.col is None
 
 
 def unit_scales(model: KinModel, length: float) -> np.ndarray:
@@ -90,8 +90,7 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
     """Levenberg–Marquardt with adaptive damping (step accepted only when the error drops)."""
     T, J = model.fk_jac(q)
     e, Jr = residual(task, T, J, prm.scale)
-    col = np.ones(model.dof) if prm.col is None else prm.col
-    beta = 1.0 if prm.beta is None else prm.beta
+    col, beta = prm.col, prm.beta
     E = float(e @ e)
     mu = 1e-3
     it = 0
@@ -100,16 +99,21 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
         if pe <= prm.tol_p and oe <= prm.tol_o:
             break
         it += 1
-        Js = Jr * col
+        Js = Jr if col is None else Jr * col  # solve in x = dq / col
         scale_diag = float(np.einsum("ij,ij->", Js, Js)) / model.dof + 1e-12
         lam = mu * scale_diag + 1e-3 * E
-        dq = col * _dls(Js, e, lam, prm.w)
+        dq = _dls(Js, e, lam, prm.w)
+        if col is not None:
+            dq *= col
         blk = _blocked(model, q, dq)
         if blk.any():
-            Js[:, blk] = 0.0
-            dq = col * _dls(Js, e, lam, prm.w)
+            Jb = Js.copy()
+            Jb[:, blk] = 0.0
+            dq = _dls(Jb, e, lam, prm.w)
+            if col is not None:
+                dq *= col
             dq[blk] = 0.0
-        qn = model.clip(q + beta * dq)
+        qn = model.clip(q + dq if beta is None else q + beta * dq)
         Tn, Jn = model.fk_jac(qn)
         en, Jrn = residual(task, Tn, Jn, prm.scale)
         En = float(en @ en)

@@ -92,6 +92,9 @@ class Solver:
         self.chain = None if isinstance(chain, KinModel) else chain  # for the reach figure
         self.geometry: ArmGeometry | None = detect_geometry(self.model)
         self.reach = Reach(self.model)
+        # default Jacobian column scales (None on an all-revolute chain: nothing to scale)
+        self.unit_col = (unit_scales(self.model, self.reach.outer) if self.model._has_pri
+                         else None)
         self._tasks = self._analytic_tasks()
 
     def analytic_tasks(self) -> tuple[str, ...]:
@@ -385,8 +388,11 @@ def _step_options(solver: Solver, step_size: Any, column_scale: Any, max_joint_s
         if not 0.0 < beta <= 1.0:
             raise IKInputError(f"step_size must be 'adaptive' or a number in (0, 1], "
                                f"got {step_size!r}")
-    col = (unit_scales(solver.model, solver.reach.outer) if column_scale is None
-           else _positive(column_scale, n, "column_scale"))
+    if column_scale is None:
+        col = solver.unit_col
+    else:
+        col = _positive(column_scale, n, "column_scale")
+        col = None if bool(np.all(col == 1.0)) else col  # all ones: the plain (fast) path
     cap = None
     if max_joint_step is not None:
         cap = float(_positive([max_joint_step], 1, "max_joint_step")[0])
