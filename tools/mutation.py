@@ -4,7 +4,8 @@ mutmut (https://pypi.org/project/mutmut/, 3.x) makes small changes ("mutants") t
 modules (a ``<`` becomes ``<=``, a number changes, a call's argument is dropped...) and runs the
 tests that cover the changed function against each one. A mutant the tests fail on is *killed*;
 one they pass on *survived*: a change to the code no test would notice. The score is
-killed / (killed + survived + no tests + timeouts counted as killed).
+killed / (killed + survived + no tests), a timeout counted as killed (a mutant that makes
+the tests hang is noticed); mutants not run yet ("not checked") are left out.
 
 The run happens in a scratch copy of the repository (``--workdir``, kept so a second run only
 re-tests what changed), never in the working tree, with the numpy IK path (``ARMCTL_IK_NUMBA=0``).
@@ -14,7 +15,8 @@ re-tests what changed), never in the working tree, with the numpy IK path (``ARM
     mutvenv/bin/python tools/mutation.py                      # numeric.py, solve.py, trajectory.py
     mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
 
-Prints one line per module: mutants, killed, survived, no tests, score %, and the total.
+Prints one line per module: mutants tested, killed (timeouts included), of which timeouts,
+survived, no tests, score %, and the total. ``--report`` prints the last run's table again.
 On the 2-core development VM the default set takes 20-40 min with ``--jobs 2``.
 """
 
@@ -70,11 +72,11 @@ def score(lines: list[str]) -> dict[str, Counter]:
 
 
 def _row(name: str, c: Counter) -> str:
-    tested = sum(v for k, v in c.items() if k != "skipped")
+    tested = sum(v for k, v in c.items() if k not in ("skipped", "not checked"))
     killed = sum(c[k] for k in KILLED)
     pct = 100.0 * killed / tested if tested else 0.0
-    return (f"{name:<40} {tested:6d} {killed:7d} {c['survived']:9d} {c['no tests']:9d} "
-            f"{pct:7.1f}")
+    return (f"{name:<40} {tested:6d} {killed:7d} {c['timeout']:8d} {c['survived']:9d} "
+            f"{c['no tests']:9d} {pct:7.1f}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="scratch copy of the repository (kept between runs)")
     ap.add_argument("--jobs", type=int, default=2, help="mutants tested in parallel")
     ap.add_argument("--fresh", action="store_true", help="forget earlier results")
+    ap.add_argument("--report", action="store_true",
+                    help="only print the scores of the last run in --workdir (no testing)")
     ap.add_argument("--survivors", type=Path, help="write the surviving mutants' names here")
     args = ap.parse_args(argv)
     for f in args.files:
@@ -96,20 +100,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.fresh and work.exists():
         shutil.rmtree(work)
     work.mkdir(parents=True, exist_ok=True)
-    _copy_tree(work)
-    _write_setup_cfg(work, args.files, args.tests)
+    if not args.report:
+        _copy_tree(work)
+        _write_setup_cfg(work, args.files, args.tests)
     env = {**os.environ, "ARMCTL_IK_NUMBA": "0", "OMP_NUM_THREADS": "1",
            "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(work)}
     mut = [sys.executable, "-m", "mutmut"]
-    run = subprocess.run([*mut, "run", "--max-children", str(args.jobs)], cwd=work, env=env)
-    if run.returncode not in (0, 1):
-        print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
-        return run.returncode
+    if not args.report:
+        run = subprocess.run([*mut, "run", "--max-children", str(args.jobs)], cwd=work, env=env)
+        if run.returncode not in (0, 1):
+            print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
+            return run.returncode
     out = subprocess.run([*mut, "results", "--all", "true"], cwd=work, env=env,
                          capture_output=True, text=True, check=True).stdout.splitlines()
     per = score(out)
-    print(f"\n{'module':<40} {'mutants':>6} {'killed':>7} {'survived':>9} {'no tests':>9} "
-          f"{'score %':>7}")
+    print(f"\n{'module':<40} {'tested':>6} {'killed':>7} {'timeout':>8} {'survived':>9} "
+          f"{'no tests':>9} {'score %':>7}")
     total: Counter = Counter()
     for name in sorted(per):
         print(_row(name, per[name]))
