@@ -172,7 +172,7 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     vias = []
     for v in args.via or []:
         p = units.lengths(v, d, "--via")
-        units.check_plausible_position(p, v, arm_reach(cfg.chain), d, cfg.name, "--via")
+        units.check_plausible_position(p, v, cfg.chain, d, cfg.name, "--via")
         vias.append(p)
     return {"xyz": xyz, "rpy": rpy, "pitch": pitch, "via": vias}
 
