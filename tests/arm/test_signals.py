@@ -20,8 +20,7 @@ CHILD = textwrap.dedent("""
         with arm:
             q = np.asarray(arm.cfg.poses["home"]) + np.array([1.2, 0, 0, 0, 0])
             print("READY", flush=True)
-            arm.move_joints(q, speed=0.02)  # slow (~10 s): still moving when the signal comes,
-                                            # even on a loaded machine
+            arm.move_joints(q, speed=0.1)   # slow: still moving when the signal comes
             print("FINISHED", flush=True)
     except KeyboardInterrupt:
         print("INTERRUPTED", flush=True)
