@@ -1,7 +1,8 @@
 """What crosses the wire, as JSON: values, errors, the published state.
 
 Values: numpy arrays travel as ``{"__nd__": [...]}`` and come back as float arrays;
-armctl's result dataclasses (MotionStats, ArmState, TickResult, Clamp, IKResult) as
+armctl's result dataclasses (MotionStats, ArmState, TickResult, Clamp, IKResult and its
+Diagnosis) as
 ``{"__dc__": name, ...fields}`` and come back as the same class. Errors travel with their
 type, message and structured fields (``joint``, ``servo_id``, ``result`` ...) and are
 raised again on the client as the same armctl type (:func:`raise_error`).
@@ -27,6 +28,7 @@ _DATACLASSES = {
     "ArmState": "armctl.arm",
     "Clamp": "armctl.motion.safety",
     "IKResult": "armctl.kinematics.ik.solve",
+    "Diagnosis": "armctl.kinematics.ik.diagnose",
     "FollowStatus": "armctl.motion.teach_ops",
 }
 # builtin errors an Arm method may raise for a wrong call
@@ -72,6 +74,10 @@ def _from_wire(obj: Any) -> Any:
         kwargs = {k: _from_wire(v) for k, v in obj.items() if k in names}
         if name == "IKResult" and "solutions" in kwargs:
             kwargs["solutions"] = tuple(kwargs["solutions"])
+        if name == "Diagnosis":  # JSON lists back to the tuples it holds
+            kwargs["pitches"] = tuple(tuple(r) for r in kwargs.get("pitches") or ())
+            if kwargs.get("joint_limits") is not None:
+                kwargs["joint_limits"] = tuple(kwargs["joint_limits"])
         return cls(**kwargs)
     return {k: _from_wire(v) for k, v in obj.items()}
 

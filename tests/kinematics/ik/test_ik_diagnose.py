@@ -149,3 +149,11 @@ def test_workspace_target_gives_the_same_diagnosis(tmp_path, capsys):
     out = capsys.readouterr().out
     ik = solve_ik(shipped("so101"), IKTarget([0.2, 0.0, 0.1], pitch=-math.pi / 2))
     assert f"IK: {ik.diagnosis.message}" in out
+
+
+def test_the_diagnosis_travels_over_the_remote_link_codec():
+    from armctl.remote import codec
+
+    res = solve_ik(shipped("so101"), IKTarget([0.2, 0.0, 0.1], pitch=-math.pi / 2))
+    back = codec.loads(codec.dumps(res))
+    assert back.diagnosis == res.diagnosis and back.message == res.message
