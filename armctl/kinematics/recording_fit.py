@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armctl.errors import TrajectoryError
+
 #: Default spacing of the spline knots (s): a hand's motion lives below ~3 Hz, encoder
 #: and timing noise above ~10 Hz; knots every 80 ms keep the first and drop the second.
 KNOT_SPACING_S = 0.08
@@ -208,11 +210,11 @@ def fit_recording(t: Sequence[float] | np.ndarray, q: Sequence[Sequence[float]] 
     t = np.asarray(t, dtype=float).reshape(-1)
     q = np.asarray(q, dtype=float)
     if q.ndim != 2 or q.shape[0] != t.size or t.size < 2:
-        raise ValueError(f"need >= 2 samples: t (N,), q (N, dof); got {t.shape}, {q.shape}")
+        raise TrajectoryError(f"need >= 2 samples: t (N,), q (N, dof); got {t.shape}, {q.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
-        raise ValueError("samples must be finite")
+        raise TrajectoryError("samples must be finite")
     if np.any(np.diff(t) <= 0):
-        raise ValueError("sample times must increase")
+        raise TrajectoryError("sample times must increase")
     duration = float(t[-1] - t[0])
     intervals = max(1, math.ceil(duration / knot_spacing - 1e-9))
     h = duration / intervals

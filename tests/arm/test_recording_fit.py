@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from armctl.errors import TrajectoryError
 from armctl.kinematics.recording_fit import (
     find_discontinuity,
     fit_recording,
@@ -80,7 +81,7 @@ def test_a_fast_hand_over_a_gap_is_no_discontinuity():
 
 
 def test_fit_refuses_non_increasing_times():
-    with pytest.raises(ValueError, match="increase"):
+    with pytest.raises(TrajectoryError, match="increase"):
         fit_recording([0.0, 0.1, 0.1], [[0.0], [0.1], [0.2]])
 
 
