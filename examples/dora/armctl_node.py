@@ -1,7 +1,7 @@
-"""The armctl node for the dora dataflow next to it (armctl.remote.dora_node, docs/remote.md)."""
+"""The armctl node for the dora dataflow next to it (armctl.dora.node, docs/remote.md)."""
 
 import sys
 
-from armctl.remote.dora_node import main
+from armctl.dora.node import main
 
 sys.exit(main())

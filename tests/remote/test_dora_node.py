@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from armctl import Arm
-from armctl.remote.dora_node import ArmNode
+from armctl.dora.node import ArmNode
 from armctl.sim.clock import SimClock
 
 HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
