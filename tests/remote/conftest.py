@@ -42,6 +42,8 @@ class Served:
         self.name = name
         self.lines: list[str] = []
         self.ready = threading.Event()
+        self.args: tuple[str, ...] = ()
+        self.kwargs: dict = {}
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
@@ -77,12 +79,20 @@ def start(*extra: str, config: str = "so101", name: str | None = None,
         cmd += ["--name", name]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env(), cwd=ROOT)
-    return Served(proc, endpoint, name or config)
+    served = Served(proc, endpoint, name or config)
+    served.args, served.kwargs = extra, {"config": config, "name": name, "watchdog": watchdog}
+    return served
 
 
 def wait_ready(served: Served) -> Served:
-    assert served.ready.wait(READY_TIMEOUT), "serve did not get ready"
-    assert served.proc.poll() is None, f"serve ended early:\n{served.output}"
+    """``served`` once it printed its ready line; a serve that ended (a free port taken by
+    another process in between, say) is started once more on a new port."""
+    assert served.ready.wait(READY_TIMEOUT), f"serve did not get ready:\n{served.output}"
+    if served.proc.poll() is not None:
+        again = start(*served.args, **served.kwargs)
+        assert again.ready.wait(READY_TIMEOUT), f"serve did not get ready:\n{again.output}"
+        assert again.proc.poll() is None, f"serve ended early:\n{served.output}\n{again.output}"
+        return again
     return served
 
 
@@ -91,7 +101,8 @@ def serve(*extra: str, **kw) -> Iterator[Served]:
     """A served arm (see :func:`start`) until the block ends (SIGTERM)."""
     served = start(*extra, **kw)
     try:
-        yield wait_ready(served)
+        served = wait_ready(served)
+        yield served
     finally:
         served.stop()
 
@@ -103,7 +114,9 @@ def servers() -> Iterator[dict[str, Served]]:
     started = {"so101": start(), "watched": start(watchdog=0.3),
                "leader": start("--no-torque", name="leader"), "follower": start(name="follower")}
     try:
-        yield {k: wait_ready(s) for k, s in started.items()}
+        for k, s in started.items():
+            started[k] = wait_ready(s)
+        yield started
     finally:
         for s in started.values():
             s.stop()
