@@ -122,7 +122,7 @@ def _finish(arm: Any, policy: str | None = None) -> None:
 def _check_outputs(args: argparse.Namespace, *names: str) -> None:
     """Every output file the command will write (``--trace`` and ``names``) can be
     written, before anything opens."""
-    from armctl.teach import check_writable
+    from armctl.teach_files import check_writable
 
     for name in ("trace", *names):
         path = getattr(args, name, None)
@@ -303,7 +303,7 @@ def run_record(args: argparse.Namespace) -> int:
 
 def run_play(args: argparse.Namespace) -> int:
     from armctl.motion.teach_ops import run_play
-    from armctl.teach import load_recording
+    from armctl.teach_files import load_recording
 
     _check_number(args.speed, "--speed", low=0.0, low_open=True)
     rec = load_recording(args.recording)
@@ -388,7 +388,7 @@ def run_follow(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- run
 def run_sequence(args: argparse.Namespace) -> int:
     from armctl.config import load_config
-    from armctl.teach import load_sequence
+    from armctl.teach_files import load_sequence
 
     _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
     # Parsed and checked against the arm's size before the arm opens; every keyframe

@@ -224,7 +224,7 @@ def _planned_sequence(path: str, config: str | None):
 
 
 def run_teach_plot(args) -> int:
-    from armctl.teach import load_recording
+    from armctl.teach_files import load_recording
     from armctl.viz.render import output
     from armctl.viz.teach import TEACH_SIZE, draw_teach
 

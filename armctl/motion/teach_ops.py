@@ -1,6 +1,6 @@
 """Teach and replay on a live arm: record by hand, play back, follow a leader, run keyframes.
 
-The file formats live in :mod:`armctl.teach`; this module drives one arm's
+The file formats live in :mod:`armctl.teach_files`; this module drives one arm's
 :class:`~armctl.motion.core.MotionCore` with them. Each function is reached through the
 Arm method of the same name, and each first checks everything and plans the whole
 motion (files it writes included), with reads only; then it acts.
@@ -24,7 +24,7 @@ from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
 from armctl.motion.plan import Plan, Step
 from armctl.motion.playback import plan_playback
-from armctl.teach import (
+from armctl.teach_files import (
     KeyframeSequence,
     Recording,
     RecordingWriter,

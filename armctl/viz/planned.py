@@ -2,7 +2,7 @@
 
 :func:`plan_recording` samples the joint steps of a :class:`~armctl.motion.plan.Plan`
 (joint moves, lines, tool splines, keyframe splines) on a regular time grid, one step after
-the other (a wait holds the pose), into an :class:`armctl.teach.Recording`: the joint curves
+the other (a wait holds the pose), into an :class:`armctl.teach_files.Recording`: the joint curves
 and the tool path of the plan, in SI units, without moving anything.
 """
 
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.teach import Recording
+from armctl.teach_files import Recording
 
 __all__ = ["plan_recording"]
 

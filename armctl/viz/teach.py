@@ -1,6 +1,6 @@
 """``armctl teach plot``: a recorded motion as joint curves over time plus the tool path.
 
-Input is an :class:`armctl.teach.Recording` (the JSONL written by ``teach record``).
+Input is an :class:`armctl.teach_files.Recording` (the JSONL written by ``teach record``).
 The tool path comes from the recorded ``xyz`` when present (what the arm reported at the
 time), otherwise from ``chain.fk`` of the recorded joints.
 """

@@ -9,7 +9,7 @@ import pytest
 
 from armctl.errors import MotionRefusedError
 from armctl.sim.clock import SimClock
-from armctl.teach import load_recording
+from armctl.teach_files import load_recording
 
 
 def _hand_path(t):
@@ -195,7 +195,7 @@ def test_same_design_maps_joint_to_joint(open_sim):
 
 
 def test_play_replays_the_gripper_too(open_sim, tmp_path):
-    from armctl.teach import RecordingWriter
+    from armctl.teach_files import RecordingWriter
 
     arm, tap = open_sim("so101")
     home = np.asarray(arm.cfg.poses["home"], dtype=float)

@@ -11,7 +11,7 @@ import pytest
 
 from armctl.errors import JointLimitError, MotionRefusedError
 from armctl.motion.playback import plan_playback
-from armctl.teach import RecordingWriter
+from armctl.teach_files import RecordingWriter
 
 from .hand_recordings import A_MAX, TICK, V_MAX, hand_recording, wave
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from armctl.errors import ConfigError
-from armctl.teach import (
+from armctl.teach_files import (
     RecordingWriter,
     group_keyframes,
     load_recording,

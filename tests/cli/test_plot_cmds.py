@@ -10,7 +10,7 @@ import pytest
 
 from armctl.cli.main import main
 from armctl.config import load_config
-from armctl.teach import RecordingWriter
+from armctl.teach_files import RecordingWriter
 
 
 @pytest.fixture(autouse=True)

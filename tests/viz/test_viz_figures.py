@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from viz_helpers import assert_picture, desk_arm, pixel_difference, png_pixels, read_png, scara
 
-from armctl.teach import RecordingWriter, load_recording
+from armctl.teach_files import RecordingWriter, load_recording
 from armctl.viz import draw_ik, draw_pose, draw_teach, draw_workspace, sample_workspace, save
 from armctl.viz.geometry import STATUS_COLOURS
 
