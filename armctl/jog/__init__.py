@@ -3,19 +3,19 @@
 * :mod:`armctl.jog.controller` — key intents → limited joint goals (no UI, no thread);
 * :mod:`armctl.jog.checks` — the limits every goal passes; :mod:`armctl.jog.state` — snapshots;
 * :mod:`armctl.jog.loop` — the fixed-rate control thread and its timing statistics;
-* :mod:`armctl.jog.target` — the small interface the controller drives (:class:`JogTarget`);
-* :mod:`armctl.jog.arm_target` — that interface on an :class:`armctl.arm.Arm`;
+* :mod:`armctl.jog.jogged_arm` — the small interface the controller drives (:class:`JoggedArm`);
+* :mod:`armctl.jog.live_arm` — that interface on an :class:`armctl.arm.Arm`;
 * :mod:`armctl.jog.app` / :mod:`armctl.jog.view` — the Textual screen (needs the ``[tui]`` extra).
 
 Textual is imported only by ``app`` and ``view``, so the controller works without it.
 """
 
 from armctl.jog.controller import JogController
+from armctl.jog.jogged_arm import JoggedArm, JointHealth
 from armctl.jog.keymap import KEYMAP, KeyAction, action_for
 from armctl.jog.loop import JogLoop, LoopStats
 from armctl.jog.params import JogParams
 from armctl.jog.state import JogSnapshot, Refusal
-from armctl.jog.target import JogTarget, JointHealth
 
 __all__ = [
     "KEYMAP",
@@ -23,7 +23,7 @@ __all__ = [
     "JogLoop",
     "JogParams",
     "JogSnapshot",
-    "JogTarget",
+    "JoggedArm",
     "JointHealth",
     "KeyAction",
     "LoopStats",

@@ -9,7 +9,7 @@ the loop thread calls :meth:`JogController.tick` at a fixed rate. Each tick:
 3. the jog increment for this tick (step remainder or glide speed × period, ramped up) moves a
    Cartesian reference pose in the chosen frame (or one joint, in joint mode);
 4. IK warm-started from the last goal → checks (IK failure, jump, soft limits, workspace,
-   singularity) → rate limit (joint speed, per-tick step) → one goal to the :class:`JogTarget`.
+   singularity) → rate limit (joint speed, per-tick step) → one goal to the :class:`JoggedArm`.
 
 A refused increment sends nothing and names the reason in the status; an increment that moves
 *away* from a limit or singularity is always allowed. Tap = one step, hold = glide:
@@ -34,11 +34,11 @@ from armctl.clock import as_clock
 from armctl.errors import ArmctlError, BusError, MotionRefusedError
 from armctl.jog.checks import Guard, fmt_joint
 from armctl.jog.frames import FRAMES, azimuth, frame_rotation, next_frame
+from armctl.jog.jogged_arm import JoggedArm, JointHealth
 from armctl.jog.keymap import AXIS_NAMES, KeyAction, arrow_joint_sign
 from armctl.jog.params import JogParams
 from armctl.jog.solver import JogRef, JogSolver, served_axes, unserved_hint
 from armctl.jog.state import JogSnapshot, Refusal
-from armctl.jog.target import JogTarget, JointHealth
 from armctl.kinematics.chain import Chain
 from armctl.kinematics.spatial import inv_pose
 
@@ -66,12 +66,12 @@ class _Motion:
 class JogController:
     """Turns key intents into limited joint goals for one arm (see the module docstring)."""
 
-    def __init__(self, chain: Chain, target: JogTarget, params: JogParams, *,
+    def __init__(self, chain: Chain, arm: JoggedArm, params: JogParams, *,
                  solver: JogSolver | None = None, clock: Any = None) -> None:
         if chain.dof != params.dof:
             raise ValueError(f"chain has {chain.dof} joints but the jog params {params.dof}")
         self.chain = chain
-        self.target = target
+        self.arm = arm
         self.p = params
         self.solver = solver or JogSolver(chain)
         self.clock = as_clock(clock)  # the one clock interface (a bare callable still works)
@@ -89,7 +89,7 @@ class JogController:
         self.step_index = min(1, len(params.jog.linear_steps) - 1)
         self.selected_joint = 0
         # state
-        q0 = np.asarray(target.read_joints(), dtype=float)
+        q0 = np.asarray(arm.read_joints(), dtype=float)
         self.q_present = q0.copy()
         self.q_goal = q0.copy()
         self._ref: JogRef | None = None  # Cartesian reference, set when a Cartesian motion starts
@@ -124,6 +124,12 @@ class JogController:
         self.snapshot = self._make_snapshot(self.clock.now())
 
     # ------------------------------------------------------------ UI thread side
+
+    @property
+    def target(self) -> JoggedArm:
+        """Old name of :attr:`arm` (the jogged arm)."""
+        return self.arm
+
     def press(self, action: KeyAction, t: float | None = None) -> None:
         """Queue one key intent (from any thread); it takes effect at the next tick."""
         with self._lock:
@@ -174,7 +180,7 @@ class JogController:
                     self._handle(action, t_ev)
                 self._advance(now)
                 if self.goals_sent == sent and not self.stopped and self.torque_on:
-                    self.target.idle()
+                    self.arm.idle()
                 self._read_state(now)
         except ArmctlError as exc:
             # a bus fault, or the Arm's own safety stop (following error, overheating...): it
@@ -290,16 +296,16 @@ class JogController:
         self.confirm = None
         self.stopped = True
         self._stop_reason = ("STOPPED", "STOP: holding position, press r to resume")
-        self.target.stop()
+        self.arm.stop()
         self._resync()
         self._set_status(*self._stop_reason)
 
     def _resume(self) -> None:
         if not self.stopped:
             return
-        # Drop whatever the target still meant to send and hold at the present, so the
+        # Drop whatever the arm still meant to send and hold at the present, so the
         # first goal after `r` is where the arm is (never the goal from before the stop).
-        self.target.stop()
+        self.arm.stop()
         self._resync()
         self.stopped = False
         self._set_status("OK", "resumed")
@@ -308,7 +314,7 @@ class JogController:
         self._clear_motion()
         self._joint_goal = None
         self.busy = None
-        self.target.set_torque(on)
+        self.arm.set_torque(on)
         self.torque_on = on
         self._resync()
         if on:
@@ -318,7 +324,7 @@ class JogController:
 
     def _resync(self) -> None:
         """Goal and reference := where the arm is now (after stop, torque, resume)."""
-        q = np.asarray(self.target.read_joints(), dtype=float)
+        q = np.asarray(self.arm.read_joints(), dtype=float)
         self.q_present = q.copy()
         self.q_goal = q.copy()
         self._ref = None
@@ -425,7 +431,7 @@ class JogController:
         if self._gripper_dirty and self.gripper is not None:
             self._gripper_dirty = False
             try:
-                self.target.set_gripper(self.gripper)
+                self.arm.set_gripper(self.gripper)
             except MotionRefusedError as exc:  # e.g. torque off: say so, nothing to stop
                 self._refuse("REFUSED", f"gripper: {exc}")
         if self._joint_goal is not None:
@@ -557,7 +563,7 @@ class JogController:
         """Send one goal; move the Cartesian reference along (``asked``: what was solved for)."""
         # last line of defence: never a goal further outside a soft limit than the last one
         q = self.guard.clip_goal(self.q_goal, q)
-        self.target.send_goal(q)
+        self.arm.send_goal(q)
         self.goals_sent += 1
         if self._unserved_event is not None:
             self.latencies.append(self.clock.now() - self._unserved_event)
@@ -569,14 +575,14 @@ class JogController:
     def _read_state(self, now: float) -> None:
         if now >= self._next_state_read:
             self._next_state_read = now + 1.0 / STATE_READ_HZ
-            self.q_present = np.asarray(self.target.read_joints(), dtype=float)
+            self.q_present = np.asarray(self.arm.read_joints(), dtype=float)
         # health takes several bus reads: do it on a tick without motion when one comes by
         moving = self._motion is not None or self._joint_goal is not None
         if now >= self._next_health_read and (
                 not moving or now - self._last_health_read > HEALTH_MAX_AGE):
             self._next_health_read = now + 1.0 / HEALTH_READ_HZ
             self._last_health_read = now
-            self.health = tuple(self.target.read_health())
+            self.health = tuple(self.arm.read_health())
 
     def _run_exit(self) -> None:
         self._clear_motion()
@@ -584,7 +590,7 @@ class JogController:
         self.busy = None
         self.snapshot = replace(self.snapshot, exiting=True)
         try:
-            self.exit_message = self.target.run_exit_policy(self._abort)
+            self.exit_message = self.arm.run_exit_policy(self._abort)
         except ArmctlError as exc:
             self.exit_message = f"exit policy failed: {exc}"
         finally:
@@ -615,7 +621,7 @@ class JogController:
         pose = self._fk_base(self.q_present)
         table_z = self.p.safety.table_z
         return JogSnapshot(
-            t=now, label=self.target.label, joint_names=self.p.joint_names,
+            t=now, label=self.arm.label, joint_names=self.p.joint_names,
             soft_limits=self.p.soft_limits, q=self.q_present.copy(), q_goal=self.q_goal.copy(),
             pose=pose, mode=self.mode, frame=self.frame, speed=self.speed,
             continuous=self.continuous, linear_step=self.p.jog.linear_steps[i],

@@ -1,6 +1,6 @@
 """The fixed-rate control loop thread and its timing statistics.
 
-The loop owns the bus: every call into the :class:`~armctl.jog.target.JogTarget` happens here.
+The loop owns the bus: every call into the :class:`~armctl.jog.jogged_arm.JoggedArm` happens here.
 Ticks are scheduled on absolute deadlines (``start + k * period``) so the rate does not drift;
 a tick that ends late is followed at once by the next one (back on schedule after it), and a
 loop more than a whole period behind re-anchors its schedule instead of bursting to catch up.

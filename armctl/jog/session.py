@@ -15,8 +15,8 @@ import dataclasses
 from typing import Any
 
 from armctl.errors import ConfigError
-from armctl.jog.arm_target import ArmTarget
 from armctl.jog.controller import JogController
+from armctl.jog.live_arm import LiveArm
 from armctl.jog.loop import JogLoop
 from armctl.jog.params import JogParams
 
@@ -42,17 +42,23 @@ class JogSession:
     def __init__(self, cfg: Any, arm: Any) -> None:
         self.cfg = cfg
         self.arm = arm
-        self.target = ArmTarget(arm)
+        self.jogged = LiveArm(arm)
         self.params = JogParams.from_config(cfg)
         clock = getattr(arm, "clock", None)
         if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock
-            self.controller = JogController(arm.chain, self.target, self.params,
+            self.controller = JogController(arm.chain, self.jogged, self.params,
                                             clock=clock.now)
             self.loop = JogLoop(self.controller, clock=clock)
         else:
-            self.controller = JogController(arm.chain, self.target, self.params)
+            self.controller = JogController(arm.chain, self.jogged, self.params)
             self.loop = JogLoop(self.controller)
         self.exit_message = ""
+
+
+    @property
+    def target(self) -> LiveArm:
+        """Old name of :attr:`jogged` (the jogged arm)."""
+        return self.jogged
 
     def close(self) -> str:
         """Stop the loop, then close the Arm in the configured exit state (see module doc)."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armctl.jog.target import JointHealth
+from armctl.jog.jogged_arm import JointHealth
 
 
 @dataclass(frozen=True)

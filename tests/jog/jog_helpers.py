@@ -1,4 +1,4 @@
-"""Shared helpers for the jog tests: an in-memory JogTarget and small chains."""
+"""Shared helpers for the jog tests: an in-memory JoggedArm and small chains."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import time
 
 import numpy as np
 
+from armctl.jog.jogged_arm import JointHealth
 from armctl.jog.params import JogParams
-from armctl.jog.target import JointHealth
 from armctl.kinematics.chain import Chain
 
 
 class RecordingTarget:
-    """A JogTarget whose servos reach every goal at once; records every call."""
+    """A JoggedArm whose servos reach every goal at once; records every call."""
 
     label = "SIMULATED"
 

@@ -98,8 +98,8 @@ def _tick(arm, c, seconds, key, resume_at=None):
 def open_sim_jog(tmp_path, monkeypatch):
     from armctl.arm import Arm
     from armctl.clock import SimClock
-    from armctl.jog.arm_target import ArmTarget
     from armctl.jog.controller import JogController
+    from armctl.jog.live_arm import LiveArm
     from armctl.jog.params import JogParams
     from tests.arm.simtap import WireTap
 
@@ -108,7 +108,7 @@ def open_sim_jog(tmp_path, monkeypatch):
     arm = Arm.open("so101", port="sim", clock=SimClock(),
                    sim_setup=lambda sim: box.setdefault("tap", WireTap(sim)))
     try:
-        c = JogController(arm.chain, ArmTarget(arm), JogParams.from_config(arm.cfg),
+        c = JogController(arm.chain, LiveArm(arm), JogParams.from_config(arm.cfg),
                           clock=arm.clock)
         c.speed = c.p.jog.speed_cap
         yield arm, box["tap"], c

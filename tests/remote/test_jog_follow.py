@@ -22,7 +22,7 @@ def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
     with Arm.remote(served.endpoint, arm="so101") as watcher:
         x0 = watcher.last_state().pose[0, 3]
         session = open_remote_session("so101", served.endpoint)
-        assert session.target.label == "SIMULATED"  # the served arm is the simulator
+        assert session.jogged.label == "SIMULATED"  # the served arm is the simulator
         session.loop.start()
         try:
             deadline = time.monotonic() + WAIT

@@ -19,11 +19,11 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ConfigError, MotionRefusedError
-from armctl.jog.target import JointHealth
+from armctl.jog.jogged_arm import JointHealth
 
 
 class _FollowerView:
-    """The jog controller's JogTarget: reads the live follower, keeps the goal it is sent."""
+    """The jog controller's JoggedArm: reads the live follower, keeps the goal it is sent."""
 
     label = "LeRobot"
 
