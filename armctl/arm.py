@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import math
 import threading
 import weakref
 from collections.abc import Callable, Sequence
@@ -45,7 +44,7 @@ from typing import Any, Literal, overload
 import numpy as np
 
 from armctl.errors import BusError, ConfigError, SafetyError
-from armctl.motion.core import DEFAULT_SPEED, MotionCore
+from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import MotionStats, TickResult
 from armctl.motion.exit_policy import POLICIES, SigtermGuard
@@ -55,7 +54,6 @@ from armctl.motion.portlock import PortLock
 
 __all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
 
-_RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
 
 @dataclass
@@ -612,13 +610,7 @@ class Arm:
     def is_raised(self, q: np.ndarray | None = None) -> bool:
         """Whether torque off would let the arm fall: the tool is more than 3 cm above
         its height in the ``park`` pose (always True without a park pose)."""
-        park = (self.cfg.poses or {}).get("park")
-        if park is None:
-            return True
-        q = self.joints() if q is None else q
-        if np.max(np.abs(np.asarray(q) - np.asarray(park))) < math.radians(5):
-            return False
-        return bool(self.fk(q)[2, 3] > self.fk(park)[2, 3] + _RAISED_MARGIN)
+        return is_raised(self.cfg.poses, self.fk, self.joints() if q is None else q)
 
     def torque(self, on: bool, *, force: bool = False) -> None:
         """Torque on (goal = present first: nothing jumps) or off. Off while the arm is

@@ -34,6 +34,34 @@ from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, Step
 
+RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
+
+
+def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndarray:
+    """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
+    or UnreachableError saying why and how close the best pose came."""
+    from armctl.kinematics.ik import solve_ik
+
+    res = solve_ik(ik_chain, target, seed=seed)
+    if not res.success:
+        raise UnreachableError(
+            f"target unreachable within the soft limits: {res.message} (closest: "
+            f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
+            " deg away)", result=res)
+    return np.asarray(res.q, dtype=float)
+
+
+def is_raised(poses: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
+    """Whether torque off at ``q`` would let the arm fall: the tool more than
+    :data:`RAISED_MARGIN` above its height in the ``park`` pose (True without one)."""
+    park = (poses or {}).get("park")
+    if park is None:
+        return True
+    if np.max(np.abs(np.asarray(q) - np.asarray(park))) < math.radians(5):
+        return False
+    return bool(fk(q)[2, 3] > fk(park)[2, 3] + RAISED_MARGIN)
+
+
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
 STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal held, no more
 
@@ -244,16 +272,8 @@ class MotionCore:
 
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
-        from armctl.kinematics.ik import solve_ik
-
-        seed = self.start() if seed is None else seed
-        res = solve_ik(self.ik_chain, target, seed=seed)
-        if not res.success:
-            raise UnreachableError(
-                f"target unreachable within the soft limits: {res.message} (closest: "
-                f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
-                " deg away)", result=res)
-        return np.asarray(res.q, dtype=float)
+        return solve_within_limits(self.ik_chain, target,
+                                   self.start() if seed is None else seed)
 
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import math
 import threading
 import time
 import uuid
@@ -27,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionTimeoutError, UnreachableError
+from armctl.errors import ConfigError, MotionTimeoutError
+from armctl.motion.core import is_raised, solve_within_limits
 from armctl.remote import codec, keys
 from armctl.remote.errors import LinkLostError, RemoteError
 from armctl.remote.link import open_session, split_endpoint
@@ -395,19 +395,11 @@ class RemoteArm:
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits (computed here, seeded at ``seed`` or the present
         goal); UnreachableError if none."""
-        from armctl.kinematics.ik import solve_ik
-
         if seed is None:
             st = self.last_state()
             seed = st.goal if st.goal is not None else st.joints
-        res = solve_ik(self.ik_chain, target, seed=np.clip(seed, self.soft_lower,
-                                                           self.soft_upper))
-        if not res.success:
-            raise UnreachableError(
-                f"target unreachable within the soft limits: {res.message} (closest: "
-                f"{res.position_error * 1000:.1f} mm, {math.degrees(res.orientation_error):.1f}"
-                " deg away)", result=res)
-        return np.asarray(res.q, dtype=float)
+        return solve_within_limits(self.ik_chain, target,
+                                   np.clip(seed, self.soft_lower, self.soft_upper))
 
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
@@ -464,15 +456,8 @@ class RemoteArm:
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
         """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
-        park = (self.cfg.poses or {}).get("park")
-        if park is None:
-            return True
-        q = self.joints() if q is None else q
-        if np.max(np.abs(np.asarray(q) - np.asarray(park))) < math.radians(5):
-            return False
-        return bool(self.fk(q)[2, 3] > self.fk(park)[2, 3] + 0.03)
+        return is_raised(self.cfg.poses, self.fk, self.joints() if q is None else q)
 
-    # ------------------------------------------------------------------ streaming
     def _publish_target(self, body: dict[str, Any], speed: float) -> Any:
         if self._closed:
             raise RemoteError("this remote arm is closed")
