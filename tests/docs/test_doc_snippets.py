@@ -35,6 +35,9 @@ NEEDS_A_PERSON = (("jog",), ("view",), ("sim", "serve"), ("sim", "control"), ("f
                   ("calibrate",), ("serve",), ("arms",))
 REMOTE = ("--remote", "--leader-remote", "--follower-remote")
 HARDWARE = re.compile(r"/dev/|COM\d")
+# `workspace` lines run as written but draw fewer joint samples than the default 40000: the same
+# code path end to end (sampling, pitch filter, figure), a coarser cloud, a fraction of the time.
+WORKSPACE_SAMPLES = "4000"
 
 
 # ---------------------------------------------------------------------------- extraction
@@ -202,6 +205,8 @@ def test_every_shown_command_runs(path, line, command, comment, inline, scratch,
             pytest.fail(f"{where}: not a valid command line (exit {exc.code}): "
                         f"{capsys.readouterr().err}")
         return
+    if argv[:1] == ["workspace"] and "--samples" not in argv:
+        argv = [*argv, "--samples", WORKSPACE_SAMPLES]
     monkeypatch.chdir(scratch)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.delenv("DISPLAY", raising=False)

@@ -19,15 +19,10 @@ from armctl.sim.control import ControlJoint, SimControl
 
 
 @pytest.fixture(autouse=True)
-def patient_sdks(monkeypatch):
-    """The SDKs wait ~34 ms for a reply (a USB adapter's 16 ms latency timer, twice): on a
-    loaded machine the bridge thread can miss that. Give replies 0.5 s; wrong-rate pings
-    still time out, only later."""
-    import dynamixel_sdk.port_handler as dxl_port
-    import scservo_sdk.port_handler as scs_port
-
-    monkeypatch.setattr(dxl_port, "LATENCY_TIMER", 250)
-    monkeypatch.setattr(scs_port, "LATENCY_TIMER", 250)
+def patient_sdks(sdk_reply_budget):
+    """Replies get 5 s (conftest: sdk_reply_budget); a test that expects silence from a
+    servo sets a shorter budget around it."""
+    sdk_reply_budget(5.0)
 
 
 class _Cal:
@@ -138,7 +133,7 @@ def _wait_for(path) -> None:
 
 
 @posix
-def test_serve_control_socket_end_to_end(tmp_path):
+def test_serve_control_socket_end_to_end(tmp_path, sdk_reply_budget):
     import scservo_sdk as scs
 
     from armctl.config import load_config
@@ -163,20 +158,28 @@ def test_serve_control_socket_end_to_end(tmp_path):
         assert ph.write1ByteTxRx(port, elbow, 40, 1)[0] == scs.COMM_SUCCESS  # torque on
         assert "torque is on" in _ask(sock, "hand elbow_flex 0")
         assert _ask(sock, "push elbow_flex 40deg").startswith("ok")
-        time.sleep(0.2)
-        ticks, _, _ = ph.read2ByteTxRx(port, elbow, 56)
+        deadline = time.monotonic() + 10.0  # the hand moves the joint in real time
+        while True:
+            ticks, _, _ = ph.read2ByteTxRx(port, elbow, 56)
+            if abs(math.degrees(cal.to_q(ticks)) - 40.0) <= 0.2 or time.monotonic() > deadline:
+                break
+            time.sleep(0.02)
         assert math.degrees(cal.to_q(ticks)) == pytest.approx(40.0, abs=0.2)
         load, _, _ = ph.read2ByteTxRx(port, elbow, 60)
         assert load & 0x3FF >= 900  # fighting the hand at full load
         assert _ask(sock, "release elbow_flex").startswith("ok")
 
         assert _ask(sock, "unplug wrist_flex").startswith("ok")
+        sdk_reply_budget(0.5)  # silence expected
         assert ph.ping(port, 4)[1] != scs.COMM_SUCCESS
+        sdk_reply_budget(5.0)
         assert _ask(sock, "plug wrist_flex").startswith("ok")
         assert ph.ping(port, 4)[1] == scs.COMM_SUCCESS
 
         assert _ask(sock, "fault shoulder_pan drop on=read count=1").startswith("ok")
+        sdk_reply_budget(0.5)  # silence expected
         assert ph.read2ByteTxRx(port, 1, 56)[1] != scs.COMM_SUCCESS
+        sdk_reply_budget(5.0)
         assert ph.read2ByteTxRx(port, 1, 56)[1] == scs.COMM_SUCCESS
 
         done = subprocess.run([sys.executable, "-m", "armctl", "sim", "control", sock,

@@ -191,9 +191,16 @@ def test_sim_clock_is_stepped_only():
 
 def test_realtime_clock_speed_factor():
     clock = RealTimeClock(speed=20.0)
+    outer0 = time.monotonic()
     t0 = clock.now()
+    inner0 = time.monotonic()
     time.sleep(0.02)
-    assert 0.3 < clock.now() - t0 < 5.0  # 20 x the real sleep (generous: shared machines)
+    inner1 = time.monotonic()
+    t1 = clock.now()
+    outer1 = time.monotonic()
+    # 20 x the real time that passed, however long the machine took to get round to it
+    assert 20.0 * (inner1 - inner0) - 1e-6 <= t1 - t0 <= 20.0 * (outer1 - outer0) + 1e-6
+    assert t1 - t0 >= 20.0 * 0.02 - 1e-6
     bus = SimBus("dxl2", clock=clock)
     s = bus.add_servo(1, "XL430-W250")
     s.set("torque_enable", 1)

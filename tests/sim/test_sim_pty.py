@@ -19,15 +19,10 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="pseudo-terminal
 termios = pytest.importorskip("termios")
 
 @pytest.fixture(autouse=True)
-def patient_sdks(monkeypatch):
-    """The SDKs wait ~34 ms for a reply (a USB adapter's 16 ms latency timer, twice): on a
-    loaded machine the bridge thread can miss that. Give replies 0.5 s; wrong-rate pings
-    still time out, only later."""
-    import dynamixel_sdk.port_handler as dxl_port
-    import scservo_sdk.port_handler as scs_port
-
-    monkeypatch.setattr(dxl_port, "LATENCY_TIMER", 250)
-    monkeypatch.setattr(scs_port, "LATENCY_TIMER", 250)
+def patient_sdks(sdk_reply_budget):
+    """Replies get 5 s (conftest: sdk_reply_budget); a test that expects silence from a
+    servo sets a shorter budget around it."""
+    sdk_reply_budget(5.0)
 
 
 MODELS = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
@@ -90,8 +85,10 @@ def test_real_sdk_over_the_pty(model, tmp_path):
     assert not link.exists()
 
 
-def test_the_line_baud_rate_comes_from_the_terminal(tmp_path):
+def test_the_line_baud_rate_comes_from_the_terminal(tmp_path, sdk_reply_budget):
     from armctl.sim.pty import PtyBridge
+
+    sdk_reply_budget(0.5)  # one ping here is meant to time out
 
     bus = SimBus("dxl2", clock=RealTimeClock())
     bus.add_servo(1, "XL430-W250")
@@ -101,6 +98,7 @@ def test_the_line_baud_rate_comes_from_the_terminal(tmp_path):
         assert port.openPort() and port.setBaudRate(57600)
         assert bridge.line_baudrate() == 57600
         assert ph.ping(port, 1)[1] == dxl.COMM_RX_TIMEOUT  # the servo is at 1 Mbps
+        sdk_reply_budget(5.0)
         assert port.setBaudRate(1_000_000)
         assert ph.ping(port, 1)[1] == dxl.COMM_SUCCESS
         port.closePort()
@@ -153,7 +151,7 @@ def test_armctl_scan_finds_each_servo_once_at_its_rate(tmp_path):
         [(1, 1_000_000), (2, 1_000_000), (3, 500_000)]
 
 
-def test_armctl_sim_serve_end_to_end(tmp_path):
+def test_armctl_sim_serve_end_to_end(tmp_path, sdk_reply_budget):
     link = tmp_path / "so101"
     proc = subprocess.Popen([sys.executable, "-m", "armctl", "sim", "serve", "so101",
                              "--link", str(link)], stdout=subprocess.PIPE, text=True,
@@ -165,8 +163,11 @@ def test_armctl_sim_serve_end_to_end(tmp_path):
         port = scs.PortHandler(str(link))
         ph = scs.PacketHandler(0)
         assert port.openPort() and port.setBaudRate(1_000_000)
-        found = [i for i in range(1, 8) if ph.ping(port, i)[1] == scs.COMM_SUCCESS]
+        found = [i for i in range(1, 7) if ph.ping(port, i)[1] == scs.COMM_SUCCESS]
         assert found == [1, 2, 3, 4, 5, 6]  # five joints and the gripper
+        sdk_reply_budget(0.5)
+        assert ph.ping(port, 7)[1] != scs.COMM_SUCCESS  # and nothing else
+        sdk_reply_budget(5.0)
         assert ph.ping(port, 1)[0] == 777
         sr = scs.GroupSyncRead(port, ph, 56, 2)
         for i in found:
@@ -250,7 +251,8 @@ def test_real_time_cycle_is_never_faster_than_its_bytes():
 # clients that discard their output buffer before each packet (pypot does)
 
 
-def _sync_writes(path: str, n: int, before) -> None:
+def _sync_writes(path: str, n: int, before, until) -> None:
+    """Send ``n`` sync writes, ``before(port)`` each; keep the port open until ``until()``."""
     import serial
 
     write, _read = _cycle_packets()
@@ -259,7 +261,7 @@ def _sync_writes(path: str, n: int, before) -> None:
             before(port)
             port.write(write)
         port.flush()
-        time.sleep(0.2)
+        _until(until)
 
 
 @pytest.mark.skipif(not hasattr(termios, "TIOCPKT"), reason="no pty packet mode on this OS")
@@ -272,7 +274,8 @@ def test_the_bridge_counts_a_clients_output_flushes():
     with PtyBridge(bus) as bridge:
         assert bridge.packet_mode
         bridge.on_output_flush = seen.append
-        _sync_writes(bridge.path, 50, lambda port: port.reset_output_buffer())
+        _sync_writes(bridge.path, 50, lambda port: port.reset_output_buffer(),
+                     until=lambda: bridge.output_flushes >= 1)
     assert bridge.output_flushes >= 1 and seen[-1] == bridge.output_flushes
 
 
@@ -300,6 +303,7 @@ def test_the_documented_workaround_loses_no_packet():
     n = 300
     with PtyBridge(bus) as bridge, pytest.MonkeyPatch.context() as mp:
         mp.setattr(serial.Serial, "reset_output_buffer", _draining_reset)
-        _sync_writes(bridge.path, n, lambda port: port.reset_output_buffer())
+        _sync_writes(bridge.path, n, lambda port: port.reset_output_buffer(),
+                     until=lambda: len(received) >= n)
         assert bridge.output_flushes == 0
     assert len(received) == n
