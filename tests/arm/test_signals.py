@@ -10,7 +10,21 @@ import sys
 import textwrap
 import time
 
-CHILD = textwrap.dedent("""
+# Printed by a child once its goals have really left where they started: the parent signals
+# then, not after a fixed delay (which a loaded machine can outrun either way).
+ANNOUNCE = textwrap.dedent("""
+    def announce_motion(word):
+        start = []
+        def on_tick(tick):
+            if not start:
+                start.append(tick.goal.copy())
+            elif start[0] is not None and abs(tick.goal - start[0]).max() > 0.01:
+                start[0] = None
+                print(word, flush=True)
+        return on_tick
+""")
+
+CHILD = ANNOUNCE + textwrap.dedent("""
     import sys, numpy as np
     from armctl import Arm
     policy = sys.argv[1]
@@ -20,6 +34,7 @@ CHILD = textwrap.dedent("""
         with arm:
             q = np.asarray(arm.cfg.poses["home"]) + np.array([1.2, 0, 0, 0, 0])
             print("READY", flush=True)
+            arm.on_tick = announce_motion("MOVING")
             arm.move_joints(q, speed=0.1)   # slow: still moving when the signal comes
             print("FINISHED", flush=True)
     except KeyboardInterrupt:
@@ -28,12 +43,13 @@ CHILD = textwrap.dedent("""
         print("TORQUE", [s.torque for s in servos], flush=True)
 """)
 
-PARK_CHILD = textwrap.dedent("""
+PARK_CHILD = ANNOUNCE + textwrap.dedent("""
     import sys
     from armctl import Arm
     arm = Arm.open("so101", port="sim", on_exit="park_then_release", sim_speed=1.0)
     servos = arm.sim.bus.all_servos()
     print("PARKING", flush=True)
+    arm.on_tick = announce_motion("PARK-MOVING")
     print("RESULT", arm.close(), flush=True)
     print("TORQUE", [s.torque for s in servos], flush=True)
 """)
@@ -41,25 +57,30 @@ PARK_CHILD = textwrap.dedent("""
 
 def _spawn(code, *args, tmp_path):
     env = dict(os.environ, ARMCTL_LOCK_DIR=str(tmp_path))
+    # A shell without job control starts background jobs with SIGINT ignored, and Python
+    # leaves an ignored SIGINT ignored: give the child the default, as a terminal would.
     return subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-def _wait_for(proc, word, timeout=20.0):
+def _wait_for(proc, word, timeout=60.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         line = proc.stdout.readline()
         if word in line:
             return
+        if not line:  # the child ended without it
+            break
     raise AssertionError(f"child never printed {word}")
 
 
 def test_ctrl_c_runs_release_policy(tmp_path):
     proc = _spawn(CHILD, "release", tmp_path=tmp_path)
     _wait_for(proc, "READY")
-    time.sleep(0.3)
+    _wait_for(proc, "MOVING")  # the slow move is under way
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=20)
+    out, err = proc.communicate(timeout=60)
     assert "INTERRUPTED" in out and "FINISHED" not in out, err
     assert "TORQUE [False, False, False, False, False, False]" in out
 
@@ -67,9 +88,9 @@ def test_ctrl_c_runs_release_policy(tmp_path):
 def test_sigterm_runs_the_policy_too(tmp_path):
     proc = _spawn(CHILD, "release", tmp_path=tmp_path)
     _wait_for(proc, "READY")
-    time.sleep(0.3)
+    _wait_for(proc, "MOVING")  # the slow move is under way
     proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=20)
+    out, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "TORQUE [False, False, False, False, False, False]" in out
 
@@ -77,8 +98,8 @@ def test_sigterm_runs_the_policy_too(tmp_path):
 def test_second_ctrl_c_while_parking_holds(tmp_path):
     proc = _spawn(PARK_CHILD, tmp_path=tmp_path)
     _wait_for(proc, "PARKING")
-    time.sleep(0.4)  # the park (about 1.5 s in real time) is under way
+    _wait_for(proc, "PARK-MOVING")  # the park (about 1.5 s in real time) is under way
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=20)
+    out, err = proc.communicate(timeout=60)
     assert "RESULT hold: parking interrupted" in out, out + err
     assert "TORQUE [True, True, True, True, True, True]" in out

@@ -106,7 +106,10 @@ def _serve(tmp_path, *extra: str) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-m", "armctl", "sim", "serve", "so101",
                              "--link", str(link), *extra], stdout=subprocess.PIPE,
                             stdin=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            # Ctrl-C stops it: undo an ignored SIGINT inherited from a shell
+                            # without job control (Python keeps an ignored SIGINT ignored)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     path = proc.stdout.readline().strip()
     assert path.startswith("/dev/"), path
     assert "serving" in proc.stdout.readline()

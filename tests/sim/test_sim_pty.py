@@ -155,7 +155,10 @@ def test_armctl_sim_serve_end_to_end(tmp_path, sdk_reply_budget):
     link = tmp_path / "so101"
     proc = subprocess.Popen([sys.executable, "-m", "armctl", "sim", "serve", "so101",
                              "--link", str(link)], stdout=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            # Ctrl-C stops it: undo an ignored SIGINT inherited from a shell
+                            # without job control (Python keeps an ignored SIGINT ignored)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = proc.stdout.readline().strip()
         assert first.startswith("/dev/") and os.path.realpath(link) == first
