@@ -10,6 +10,7 @@ tick of the new motion needs the step limiter to hold back a jump toward an old 
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -49,8 +50,20 @@ def _stop(arm, kind):
         arm.sim.bus.servo(4).faults.plug()
     else:
         reached = threading.Event()
-        _on_tick(arm, 12, reached.set)
-        handle = arm.move_joints(target, speed=1.0, wait=False)
+        box = {}
+
+        def hold_until_stopped():
+            # The motion thread runs the stepped clock as fast as it can: it waits here, at
+            # tick 12, until the user's stop is under way, so a loaded machine cannot let
+            # the move end before the stop (the test would then prove nothing).
+            reached.set()
+            deadline = time.monotonic() + 30
+            while not (box.get("h") is not None and box["h"].cancelled):
+                assert time.monotonic() < deadline, "the stop never came"
+                time.sleep(0.001)
+
+        _on_tick(arm, 12, hold_until_stopped)
+        box["h"] = handle = arm.move_joints(target, speed=1.0, wait=False)
         assert reached.wait(30)
         arm.stop()
         assert handle.wait(30).cancelled
