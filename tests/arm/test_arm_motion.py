@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -152,14 +153,19 @@ def test_cancel_holds_mid_way(open_sim):
     arm, _ = open_sim("so101")
     home = np.array(arm.cfg.poses["home"])
     hit = {}
+    box: dict = {}
+    returned = threading.Event()
 
     def watch(res):
         if abs(res.goal[0] - home[0]) > 0.3 and "q" not in hit:
             hit["q"] = res.goal.copy()
-            handle.cancel()
+            # The motion thread may get here before move_joints has returned the handle.
+            assert returned.wait(30), "move_joints never returned"
+            box["h"].cancel()
 
     arm.executor.on_tick = watch
-    handle = arm.move_joints(_home(arm, [1.2, 0, 0, 0, 0]), wait=False)
+    box["h"] = handle = arm.move_joints(_home(arm, [1.2, 0, 0, 0, 0]), wait=False)
+    returned.set()
     stats = handle.wait(timeout=30)
     arm.executor.on_tick = None
     assert stats.cancelled and handle.cancelled
