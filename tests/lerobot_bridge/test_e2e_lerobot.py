@@ -43,10 +43,17 @@ pytestmark = [
 TOOL = Path(__file__).resolve().parents[2] / "tools" / "lerobot_e2e.py"
 
 
-def _run(mode: str, folder: Path) -> dict:
+def _has_cli(mode: str) -> bool:
+    """Whether LeRobot's ``lerobot-<mode>`` command is there (beside this Python or on PATH)."""
     exe = Path(sys.executable).with_name(f"lerobot-{mode}")
-    if not exe.exists() and shutil.which(f"lerobot-{mode}") is None:
-        pytest.skip(f"lerobot-{mode} is not on PATH")
+    return exe.exists() or shutil.which(f"lerobot-{mode}") is not None
+
+
+def _needs_cli(mode: str):
+    return pytest.mark.skipif(not _has_cli(mode), reason=f"lerobot-{mode} is not on PATH")
+
+
+def _run(mode: str, folder: Path) -> dict:
     proc = subprocess.run([sys.executable, str(TOOL), mode, "--seconds", "10", "--keep",
                            str(folder)], capture_output=True, text=True, timeout=600)
     print(proc.stdout)
@@ -55,6 +62,7 @@ def _run(mode: str, folder: Path) -> dict:
     return summary
 
 
+@_needs_cli("teleoperate")
 def test_lerobot_teleoperate_drives_the_follower_to_the_leader(tmp_path):
     s = _run("teleoperate", tmp_path)
     assert s["leader_moved_deg"] > 5.0  # the hand really moved the leader
@@ -62,6 +70,7 @@ def test_lerobot_teleoperate_drives_the_follower_to_the_leader(tmp_path):
     assert s["armctl_cycles"] > 0
 
 
+@_needs_cli("record")
 def test_lerobot_record_writes_a_local_dataset(tmp_path):
     s = _run("record", tmp_path)
     assert s["dataset_episodes"] == 1 and s["dataset_frames"] > 0
