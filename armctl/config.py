@@ -32,6 +32,7 @@ from armctl import config_schema as S
 from armctl.config_types import (
     ANGLE_UNITS,
     LENGTH_UNITS,
+    ON_EXIT,
     ArmConfig,
     BusConfig,
     FrozenDict,
@@ -68,7 +69,6 @@ SCHEMA_VERSION = 1
 CONVENTIONS = ("dh-standard", "dh-modified", "axis-position")
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
 PROTOCOLS = FAMILY_NAMES  # bus.protocol: one of armctl.protocol.families
-ON_EXIT = ("hold", "release", "park_then_release")
 JOG_FRAMES = ("base", "arm", "tool")
 SHADOW_MODES = ("secondary-id", "mirrored")
 # An arm whose links add up to less / more than this (m) is written in the wrong length unit

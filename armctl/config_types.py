@@ -49,6 +49,9 @@ class FrozenDict(dict):
                            for k, v in self.items()})
 
 
+#: What the arm does when the program leaves it (``[safety].on_exit``), named once.
+ON_EXIT = ("hold", "release", "park_then_release")
+
 @dataclass(frozen=True)
 class Units:
     """The file's units: ``length`` ("mm" | "m") and ``angle`` ("deg" | "rad")."""

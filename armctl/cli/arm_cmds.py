@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from armctl.cli import units
+from armctl.config_types import ON_EXIT
 from armctl.errors import ConfigError
 
 
@@ -48,7 +49,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-speed", default="1", metavar="X",
                    help="simulator speed: 1 = real time (default), 10 = ten times faster, "
                    "'max' = a stepped clock as fast as possible")
-    p.add_argument("--on-exit", choices=("hold", "release", "park_then_release"), default=None,
+    p.add_argument("--on-exit", choices=ON_EXIT, default=None,
                    help="what the arm does when the command ends (default: the config's "
                    "safety.on_exit)")
     p.add_argument("--trace", default=None, metavar="FILE",

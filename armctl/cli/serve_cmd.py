@@ -15,6 +15,7 @@ import logging
 import sys
 import time
 
+from armctl.config_types import ON_EXIT
 from armctl.errors import ConfigError
 
 
@@ -117,7 +118,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "safety.control_rate_hz)")
     p.add_argument("--no-torque", action="store_true",
                    help="leave torque off: a leader arm moved by hand (`follow --leader-remote`)")
-    p.add_argument("--on-exit", choices=("hold", "release", "park_then_release"), default=None,
+    p.add_argument("--on-exit", choices=ON_EXIT, default=None,
                    help="what the arm does when serve ends (default: the config's "
                    "safety.on_exit)")
     p.set_defaults(func=run_serve)

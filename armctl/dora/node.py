@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.config_types import ON_EXIT
 from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
 from armctl.remote.watchdog import Lease, default_timeout
 
@@ -128,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="hold when no target came for this long (default 5 control periods)")
     p.add_argument("--sim-start", default=None, metavar="Q",
                    help="start joints of the simulated arm, comma-separated rad")
-    p.add_argument("--on-exit", choices=("hold", "release", "park_then_release"), default=None)
+    p.add_argument("--on-exit", choices=ON_EXIT, default=None)
     a = p.parse_args(argv)
     import pyarrow as pa
     from dora import Node  # the [dora] extra

@@ -21,12 +21,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from armctl.config_types import ON_EXIT
 from armctl.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
 
-POLICIES = ("hold", "release", "park_then_release")
+POLICIES = ON_EXIT  # the exit policies, named once in the config types
 PARK_SPEED = 0.5  # fraction of the limits for the park move (full speed if that is too slow)
 
 
