@@ -141,10 +141,16 @@ def test_move_relative(open_sim):
 def test_non_blocking_move_handle(open_sim):
     arm, _ = open_sim("so101")
     q = _home(arm, [0.5, 0, 0, 0, 0])
+    refused = threading.Event()
+    # The motion thread runs the stepped clock as fast as it can: it waits on its first tick
+    # until the second move was tried, or the move could end before it.
+    arm.executor.on_tick = lambda res: refused.wait(30)
     handle = arm.move_joints(q, wait=False)
     with pytest.raises(MotionRefusedError, match="still running"):
         arm.move_joints(arm.cfg.poses["home"])
+    refused.set()
     stats = handle.wait(timeout=30)
+    arm.executor.on_tick = None
     assert handle.done and stats.settled
     np.testing.assert_allclose(arm.joints(), q, atol=3e-3)
 
