@@ -214,9 +214,10 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
     so the best angle is atan2(k3, k2 - k1); inside the limits the best admissible one is that
     angle or the nearer limit (the objective is unimodal on the circle).
 
-    Weights relax the update: joint i moves ``min(w) / w_i`` of the way to its best angle (any
-    fraction of the way still improves a unimodal objective), so the lightest joints do the
-    work and a heavy one follows slowly. ``max_step`` caps each update.
+    Weights relax the update: joint i moves ``min(w) / w_i`` of the way to its best value inside
+    the limits (any fraction of the way still improves a unimodal objective), so the lightest
+    joints do the work and a heavy one follows slowly. ``max_step`` caps each update. A joint
+    that cannot change the objective (a wrist roll on a position task) stays where it is.
     """
     q = q.copy()
     T = model.fk(q)
@@ -232,9 +233,8 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
             a, o = frames[i, :3, 2], frames[i, :3, 3]
             p = T[:3, 3]
             if model.prismatic[i]:
-                d = relax[i] * float((task.p - p) @ a)
-                d = min(max(d, -cap), cap)
-                qi = min(max(q[i] + d, model.lower[i]), model.upper[i])
+                best = min(max(q[i] + float((task.p - p) @ a), model.lower[i]), model.upper[i])
+                qi = q[i] + min(max(relax[i] * (best - q[i]), -cap), cap)
                 T = T.copy()
                 T[:3, 3] += a * (qi - q[i])
                 q[i] = qi
@@ -256,6 +256,9 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
                 k1 += wk * float(v @ a) * float(t @ a)
                 k2 += wk * float(v @ t)
                 k3 += wk * float(a @ np.cross(v, t))
+            amp = math.hypot(k2 - k1, k3)
+            if amp <= 1e-12 * (abs(k1) + abs(k2) + 1e-12):
+                continue  # the joint does not change the objective (its axis holds p and t)
             th = math.atan2(k3, k2 - k1)
             lo, hi = model.lower[i] - q[i], model.upper[i] - q[i]
             if not lo <= th <= hi:
