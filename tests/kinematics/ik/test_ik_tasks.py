@@ -21,7 +21,7 @@ def test_pitch_ninety_degrees_points_the_tool_straight_down(name):
     for _ in range(12):
         q = random_q(chain, rng)
         p = chain.fk(q)[:3, 3]
-        res = solve_ik(chain, IKTarget(p, pitch=math.pi / 2), restarts=4)
+        res = solve_ik(chain, IKTarget(p, pitch=math.pi / 2), restarts=4, explain=False)
         if res.success:
             a = chain.fk(res.q)[:3, :3] @ model.approach
             assert a[2] == pytest.approx(-1.0, abs=1e-6)
