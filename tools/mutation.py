@@ -14,10 +14,11 @@ re-tests what changed), never in the working tree, with the numpy IK path (``ARM
         pydantic pyserial dynamixel-sdk feetech-servo-sdk
     mutvenv/bin/python tools/mutation.py                      # numeric.py, solve.py, trajectory.py
     mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
+    mutvenv/bin/python tools/mutation.py --rerun-survivors   # after adding tests
 
 Prints one line per module: mutants tested, killed (timeouts included), of which timeouts,
 survived, no tests, score %, and the total. ``--report`` prints the last run's table again.
-On the 2-core development VM the default set takes 20-40 min with ``--jobs 2``.
+On the 2-core development VM the default set takes about an hour with ``--jobs 2``.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FILES = ("ik/numeric.py", "ik/solve.py", "trajectory.py")
 # the tests that exercise armctl/kinematics quickly (the CLI / Arm layers are out of scope)
-DEFAULT_TESTS = ("tests/kinematics/ik", "tests/arm/test_trajectory.py")
+DEFAULT_TESTS = ("tests/kinematics", "tests/arm/test_trajectory.py")
 KILLED = ("killed", "timeout")
 
 
@@ -79,6 +80,12 @@ def _row(name: str, c: Counter) -> str:
             f"{c['no tests']:9d} {pct:7.1f}")
 
 
+def _results(mut: list[str], work: Path, env: dict[str, str]) -> list[str]:
+    """``name: status`` of every mutant mutmut knows in ``work``."""
+    return subprocess.run([*mut, "results", "--all", "true"], cwd=work, env=env,
+                          capture_output=True, text=True, check=True).stdout.splitlines()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--files", nargs="+", default=list(DEFAULT_FILES),
@@ -92,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--report", action="store_true",
                     help="only print the scores of the last run in --workdir (no testing)")
     ap.add_argument("--survivors", type=Path, help="write the surviving mutants' names here")
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="after the run, test the survivors again (mutmut keeps a verdict once "
+                         "given, so tests added since would not reach them otherwise)")
     args = ap.parse_args(argv)
     for f in args.files:
         if not (ROOT / "armctl" / "kinematics" / f).is_file():
@@ -111,8 +121,14 @@ def main(argv: list[str] | None = None) -> int:
         if run.returncode not in (0, 1):
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return run.returncode
-    out = subprocess.run([*mut, "results", "--all", "true"], cwd=work, env=env,
-                         capture_output=True, text=True, check=True).stdout.splitlines()
+    out = _results(mut, work, env)
+    if args.rerun_survivors and not args.report:
+        again = [ln.strip().rpartition(": ")[0] for ln in out
+                 if ln.strip().endswith(": survived")]
+        if again:
+            subprocess.run([*mut, "run", "--max-children", str(args.jobs), *again], cwd=work,
+                           env=env)
+            out = _results(mut, work, env)
     per = score(out)
     print(f"\n{'module':<40} {'tested':>6} {'killed':>7} {'timeout':>8} {'survived':>9} "
           f"{'no tests':>9} {'score %':>7}")
