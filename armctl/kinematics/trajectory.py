@@ -106,6 +106,11 @@ class Profile:
         return np.where(t < ta, a * t, np.where(t <= T - ta, v, a * (T - t)))
 
 
+def _check_profile(kind: str) -> None:
+    if kind not in PROFILES:
+        raise TrajectoryError(f"profile must be one of {PROFILES}, got {kind!r}")
+
+
 def minimum_profile(
     kind: str, v_max: float, a_max: float, duration: float | None = None
 ) -> Profile:
@@ -115,8 +120,7 @@ def minimum_profile(
     take exactly that long (same shape, lower speed). A shorter ``duration`` is never
     honoured: the limits win (see :attr:`JointMove.limited`).
     """
-    if kind not in PROFILES:
-        raise TrajectoryError(f"profile must be one of {PROFILES}, got {kind!r}")
+    _check_profile(kind)
     if kind == "minjerk":
         t_min = max(MINJERK_PEAK_VELOCITY / v_max, math.sqrt(MINJERK_PEAK_ACCELERATION / a_max))
         return Profile("minjerk", max(t_min, duration or 0.0))
@@ -196,12 +200,17 @@ def plan_joint_move(
     vmax = _as_vector(v_max, n, "v_max")
     amax = _as_vector(a_max, n, "a_max")
     _check_limits(vmax, amax)
+    _check_profile(profile)
     if duration is not None and not (duration >= 0 and math.isfinite(duration)):
         raise TrajectoryError(f"duration must be a finite number of seconds >= 0, got {duration}")
     delta = np.abs(q1 - q0)
     moving = delta > 1e-12
-    if not np.any(moving):
-        return JointMove(q0, q1, Profile(profile, float(duration or 0.0)))
+    if not np.any(moving):  # nothing moves: hold for the requested time
+        T = float(duration or 0.0)
+        # A trapezoid needs its speed and acceleration even here: the triangle lasting T.
+        if T > 0:
+            return JointMove(q0, q1, Profile(profile, T, v_peak=2.0 / T, accel=4.0 / T**2))
+        return JointMove(q0, q1, Profile(profile, 0.0))
     # Limits of the normalised progress s: joint i moves delta_i * s.
     sv = float(np.min(vmax[moving] / delta[moving]))
     sa = float(np.min(amax[moving] / delta[moving]))
@@ -289,18 +298,20 @@ def time_parameterize_path(
     # Segments without path progress (pure joint motion) get a tiny length so their joint
     # motion is still timed by the joint limits.
     ds = np.where(ds < 1e-12, 1e-12, ds)
-    slope = np.abs(dq) / ds[:, None]  # |dq/ds| per segment
+    signed_slope = dq / ds[:, None]  # dq/ds per segment
+    slope = np.abs(signed_slope)
     # Speed limit of each segment (in path units per second).
     with np.errstate(divide="ignore"):
         seg_v = np.min(np.where(slope > 0, vmax / slope, np.inf), axis=1)
         seg_a = np.min(np.where(slope > 0, amax / slope, np.inf), axis=1)
+    # Curvature: the joints' acceleration also holds a term q'' * sdot^2. Keep half of
+    # each joint's acceleration for it by bounding the speed where the slope changes.
+    # (The tool's own limits below have no such term: they are honoured in full.)
+    seg_a = seg_a / 2.0
     if max_path_speed is not None:
         seg_v = np.minimum(seg_v, max_path_speed)
     if max_path_acceleration is not None:
         seg_a = np.minimum(seg_a, max_path_acceleration)
-    # Curvature: the joints' acceleration also holds a term q'' * sdot^2. Keep half of
-    # each joint's acceleration for it by bounding the speed where the slope changes.
-    seg_a = seg_a / 2.0
     seg_v = np.where(np.isfinite(seg_v), seg_v, 1e6)
     seg_a = np.where(np.isfinite(seg_a), seg_a, 1e6)
     m = pts.shape[0]
@@ -308,7 +319,8 @@ def time_parameterize_path(
     v_node[0] = v_node[-1] = 0.0
     v_node[1:-1] = np.minimum(seg_v[:-1], seg_v[1:])
     if m > 2:
-        curv = np.abs(np.diff(slope, axis=0)) / ((ds[:-1] + ds[1:]) / 2.0)[:, None]  # |q''|
+        # |q''| from the signed slopes: a joint that turns back at a point has the largest.
+        curv = np.abs(np.diff(signed_slope, axis=0)) / ((ds[:-1] + ds[1:]) / 2.0)[:, None]
         with np.errstate(divide="ignore"):
             v_curv = np.min(np.where(curv > 0, np.sqrt(amax / 2.0 / curv), np.inf), axis=1)
         v_node[1:-1] = np.minimum(v_node[1:-1], v_curv)
@@ -316,9 +328,12 @@ def time_parameterize_path(
         v_node[k + 1] = min(v_node[k + 1], math.sqrt(v_node[k] ** 2 + 2.0 * seg_a[k] * ds[k]))
     for k in range(m - 2, -1, -1):  # backward: always able to brake
         v_node[k] = min(v_node[k], math.sqrt(v_node[k + 1] ** 2 + 2.0 * seg_a[k] * ds[k]))
-    # Within a segment speed changes linearly in time: dt = 2 ds / (v_k + v_k+1).
+    # Within a segment speed changes linearly in time: dt = 2 ds / (v_k + v_k+1). A segment
+    # at rest at both ends (a two-point path) speeds up over one half and brakes over the other.
     vsum = v_node[:-1] + v_node[1:]
-    dt = np.where(vsum > 0, 2.0 * ds / np.maximum(vsum, 1e-300), 0.0)
+    moves = np.any(dq != 0.0, axis=1)
+    rest_to_rest = np.where(moves, 2.0 * np.maximum(np.sqrt(ds / seg_a), ds / seg_v), 0.0)
+    dt = np.where(vsum > 0, 2.0 * ds / np.maximum(vsum, 1e-300), rest_to_rest)
     # A segment of a still path (dq = 0, tiny ds) costs no time.
     dt = np.where(np.all(np.abs(dq) < 1e-15, axis=1) & (ds <= 1e-12), 0.0, dt)
     times = np.concatenate([[0.0], np.cumsum(dt)])

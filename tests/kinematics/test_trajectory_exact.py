@@ -1,0 +1,342 @@
+"""Trajectory timing against closed forms worked out by hand.
+
+Every expected number here comes from the textbook shape of the profile (trapezoid,
+triangle, minimum jerk, the rest-to-rest cubic) or from a forward/backward speed pass done
+by hand on a path of two to four segments; none is read back from the code under test.
+All tests are pure numpy and take milliseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armctl.errors import TrajectoryError
+from armctl.kinematics.trajectory import (
+    MINJERK_PEAK_ACCELERATION,
+    Profile,
+    plan_joint_move,
+    time_parameterize_path,
+)
+
+
+def _fd_velocity(move, t, h=1e-6):
+    """Central difference of the positions: an independent velocity."""
+    return (move.sample(t + h) - move.sample(t - h)) / (2.0 * h)
+
+
+def _segment_speeds(traj):
+    """Joint speed on each segment of a path trajectory (linear between points)."""
+    return np.abs(np.diff(traj.points, axis=0)) / np.diff(traj.times)[:, None]
+
+
+# --------------------------------------------------------------------------- joint moves
+
+
+# (distance m or rad, v_max, a_max): a trapezoid of D/v + v/a seconds, cruise v from v/a s.
+TRAPEZOIDS = [(2.0, 1.0, 2.0), (0.1, 0.5, 10.0)]  # 2.5 s, and 0.25 s (shorter than 1 s)
+
+
+@pytest.mark.parametrize(("dist", "v", "a"), TRAPEZOIDS)
+def test_trapezoid_position_speed_and_acceleration_are_the_closed_form(dist, v, a):
+    m = plan_joint_move([0.0], [dist], [v], [a], profile="trapezoid")
+    T, ta = dist / v + v / a, v / a
+    assert m.duration == pytest.approx(T, rel=1e-12)
+    assert m.profile.kind == "trapezoid" and not m.limited
+    t = np.array([ta / 2, T / 2, T - ta / 2])  # accelerating, cruising, braking
+    expect_q = [0.5 * a * (ta / 2) ** 2, dist / 2, dist - 0.5 * a * (ta / 2) ** 2]
+    expect_v = [a * ta / 2, v, a * ta / 2]
+    np.testing.assert_allclose(m.sample(t)[:, 0], expect_q, rtol=1e-12)
+    np.testing.assert_allclose(m.velocity(t)[:, 0], expect_v, rtol=1e-12)
+    acc = (m.velocity(t + 1e-7) - m.velocity(t - 1e-7))[:, 0] / 2e-7
+    np.testing.assert_allclose(acc, [a, 0.0, -a], atol=1e-6 * a)
+
+
+def test_a_short_fast_move_is_a_triangle_when_the_speed_limit_is_never_reached():
+    # 1 rad at a = 1: a triangle of 2*sqrt(D/a) = 2 s peaking at sqrt(a D) = 1 < v_max 1.2.
+    m = plan_joint_move([0.0], [1.0], [1.2], [1.0], profile="trapezoid")
+    assert m.duration == pytest.approx(2.0, rel=1e-12)
+    t = np.array([0.5, 1.0, 1.5])
+    np.testing.assert_allclose(m.sample(t)[:, 0], [0.125, 0.5, 0.875], rtol=1e-12)
+    np.testing.assert_allclose(m.velocity(t)[:, 0], [0.5, 1.0, 0.5], rtol=1e-12)
+
+
+def test_a_stretched_trapezoid_keeps_full_acceleration_and_lowers_its_cruise_speed():
+    m = plan_joint_move([0.0], [1.0], [1.0], [1.0], duration=3.0, profile="trapezoid")
+    p = m.profile
+    assert p.duration == pytest.approx(3.0) and not m.limited
+    # The area under the speed curve is the distance: v (T - v/a) = 1 with a = a_max,
+    # i.e. v^2 - 3 v + 1 = 0, v = (3 - sqrt 5) / 2.
+    assert p.accel == pytest.approx(1.0, rel=1e-12)
+    assert p.v_peak == pytest.approx((3.0 - math.sqrt(5.0)) / 2.0, rel=1e-12)
+    assert m.velocity(1.5)[0] == pytest.approx(p.v_peak, rel=1e-12)
+    assert m.sample(3.0)[0] == pytest.approx(1.0, rel=1e-12)
+
+
+# (distance, v_max, a_max) -> minimum-jerk duration max(1.875 D/v, sqrt(5.7735 D/a)).
+MINJERKS = [(1.0, 1.0, 1.0), (0.1, 1.0, 100.0)]  # 2.40 s (accel-bound), 0.1875 s (speed-bound)
+
+
+@pytest.mark.parametrize(("dist", "v", "a"), MINJERKS)
+def test_minimum_jerk_position_and_speed_are_the_quintic(dist, v, a):
+    m = plan_joint_move([0.0], [dist], [v], [a])
+    T = max(1.875 * dist / v, math.sqrt(10.0 / math.sqrt(3.0) * dist / a))
+    assert m.duration == pytest.approx(T, rel=1e-12)
+    assert m.profile.kind == "minjerk"
+    # s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, s'(tau) = 30 tau^2 (1 - tau)^2.
+    tau = np.array([0.25, 0.5, 0.75])
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    ds = 30 * tau**2 * (1 - tau) ** 2 / T
+    np.testing.assert_allclose(m.sample(tau * T)[:, 0], dist * s, rtol=1e-12)
+    np.testing.assert_allclose(m.velocity(tau * T)[:, 0], dist * ds, rtol=1e-12)
+    # The binding limit is reached, the other respected.
+    peak_v = 1.875 * dist / T
+    peak_a = MINJERK_PEAK_ACCELERATION * dist / T**2
+    assert max(peak_v / v, peak_a / a) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["minjerk", "trapezoid"])
+def test_velocity_is_the_derivative_of_position_on_every_joint(kind):
+    q0, q1 = np.array([0.3, -0.2, 1.0]), np.array([-0.5, 0.4, 1.05])
+    m = plan_joint_move(q0, q1, [1.0, 2.0, 0.5], [2.0, 1.0, 3.0], profile=kind)
+    t = np.linspace(0.01, m.duration - 0.01, 9)
+    np.testing.assert_allclose(m.velocity(t), _fd_velocity(m, t), atol=1e-6)
+    assert m.velocity(t).shape == (9, 3)
+
+
+@pytest.mark.parametrize("kind", ["minjerk", "trapezoid"])
+def test_a_profile_rests_before_its_start_and_after_its_end(kind):
+    m = plan_joint_move([0.0], [0.1], [0.5], [10.0], profile=kind)  # under 1 s
+    T = m.duration
+    for t in (-1.0, -T / 2):
+        assert m.profile.s(t) == 0.0 and m.profile.ds(t) == 0.0
+    for t in (T + T / 2, T + 1.0):
+        assert m.profile.s(t) == 1.0 and m.profile.ds(t) == 0.0
+    np.testing.assert_allclose(m.profile.ds(np.array([0.0, T])), [0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["minjerk", "trapezoid"])
+def test_a_zero_length_profile_is_already_there(kind):
+    p = Profile(kind, 0.0)
+    np.testing.assert_array_equal(p.s(np.array([0.0, 1.0])), [1.0, 1.0])
+    np.testing.assert_array_equal(p.ds(np.array([0.0, 1.0])), [0.0, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["minjerk", "trapezoid"])
+def test_a_move_to_where_the_arm_is_holds_still_for_the_requested_time(kind):
+    m = plan_joint_move([1.0, 2.0], [1.0, 2.0], [1, 1], [1, 1], duration=2.0, profile=kind)
+    assert m.duration == pytest.approx(2.0)
+    t = np.array([0.0, 0.7, 2.0])
+    np.testing.assert_array_equal(m.sample(t), [[1.0, 2.0]] * 3)
+    np.testing.assert_array_equal(m.velocity(t), np.zeros((3, 2)))
+    assert m.profile.s(2.0) == pytest.approx(1.0)  # the hold is a real profile
+
+
+def test_a_hold_with_an_unknown_profile_is_refused():
+    with pytest.raises(TrajectoryError, match="profile must be one of"):
+        plan_joint_move([1.0], [1.0], [1], [1], profile="cubic")
+
+
+def test_scalar_limits_apply_to_every_joint():
+    # Joint 2 moves 2 rad at 1 rad/s: the minimum-jerk move takes 1.875 * 2 = 3.75 s.
+    m = plan_joint_move([0.0, 0.0], [1.0, 2.0], 1.0, 2.0)
+    assert m.duration == pytest.approx(3.75, rel=1e-12)
+
+
+def test_joint_vectors_of_any_shape_with_dof_values_are_accepted():
+    q0 = np.zeros((3, 1))  # a column, as numpy code often has it
+    m = plan_joint_move(q0, [[1.0, 0.5, 0.2]], np.full((3, 1), 1.0), [[2.0], [2.0], [2.0]])
+    assert m.start.shape == (3,) and m.sample(0.3).shape == (3,)
+    np.testing.assert_allclose(m.sample(m.duration), [1.0, 0.5, 0.2])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (dict(q1=[1.0, 2.0, 3.0]), "target joints: expected 2 values, got 3"),
+        (dict(v_max=[1.0, 1.0, 1.0]), "v_max: expected 2 values, got 3"),
+        (dict(a_max=[1.0]), None),  # a single value is broadcast: fine
+        (dict(a_max=[1.0, 1.0, 1.0, 1.0]), "a_max: expected 2 values, got 4"),
+        (dict(v_max=[1.0, math.nan]), "v_max: values must be finite"),
+        (dict(a_max=[1.0, 0.0]), "must be > 0"),
+        (dict(a_max=[1.0, -2.0]), "must be > 0"),
+        (dict(duration=-1.0), "finite number of seconds >= 0"),
+        (dict(duration=math.inf), "finite number of seconds >= 0"),
+        (dict(duration=math.nan), "finite number of seconds >= 0"),
+    ],
+)
+def test_bad_joint_move_input_is_refused_with_what_is_wrong(kwargs, message):
+    args = dict(q1=[1.0, 1.0], v_max=[1.0, 1.0], a_max=[1.0, 1.0]) | kwargs
+    duration = args.pop("duration", None)
+    if message is None:
+        plan_joint_move([0.0, 0.0], **args, duration=duration)
+        return
+    with pytest.raises(TrajectoryError, match=message):
+        plan_joint_move([0.0, 0.0], **args, duration=duration)
+
+
+def test_a_zero_duration_asks_for_the_fastest_move():
+    m = plan_joint_move([0.0], [1.0], [1.0], [1.0], duration=0.0)
+    assert m.duration == pytest.approx(math.sqrt(10.0 / math.sqrt(3.0)), rel=1e-12)
+    assert m.limited  # 0 s was asked, 2.40 s is what the limits allow
+
+
+def test_a_duration_just_short_of_the_minimum_is_lengthened_and_says_so():
+    t_min = math.sqrt(10.0 / math.sqrt(3.0))  # 2.403 s for 1 rad at a = 1
+    short = plan_joint_move([0.0], [1.0], [1.0], [1.0], duration=t_min - 0.1)
+    assert short.limited and short.duration == pytest.approx(t_min, rel=1e-12)
+    ok = plan_joint_move([0.0], [1.0], [1.0], [1.0], duration=t_min + 0.1)
+    assert not ok.limited and ok.duration == pytest.approx(t_min + 0.1, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- sampled paths
+# The path planner keeps half of each joint's acceleration for the curvature term, so on a
+# straight path a joint accelerates at a_max / 2: a path of slope c = dq/ds (rad per unit of
+# path) runs at most at v_max / c and accelerates at a_max / (2 c) (units of path per s).
+
+
+def test_a_straight_path_is_the_trapezoid_of_its_tightest_limit():
+    # Joint 0 moves 1 rad over 2 m (c = 0.5): path speed <= 2 m/s, acceleration 4 m/s^2,
+    # cruise reached after 0.5 m (a node). Trapezoid: L/V + V/A = 2/2 + 2/4 = 1.5 s.
+    # Joint 1 moves 0.2 rad with generous limits and never binds.
+    s = np.linspace(0.0, 2.0, 21)
+    pts = np.stack([s / 2.0, s / 10.0], axis=1)
+    traj = time_parameterize_path(pts, [1.0, 10.0], [4.0, 10.0], path_lengths=s)
+    assert traj.duration == pytest.approx(1.5, rel=1e-9)
+    speeds = _segment_speeds(traj)
+    assert speeds[:, 0].max() == pytest.approx(1.0, rel=1e-9)  # joint 0 at its limit
+    assert np.all(speeds[:, 1] < 10.0)
+
+
+def test_without_path_lengths_the_point_index_is_the_path_parameter():
+    # 2 rad in 20 steps of 0.1 rad: speed <= 10 steps/s, acceleration 2 / 0.1 / 2 = 10
+    # steps/s^2, cruise after 5 steps. Trapezoid: 20/10 + 10/10 = 3 s.
+    traj = time_parameterize_path(np.linspace(0.0, 2.0, 21)[:, None], [1.0], [2.0])
+    assert traj.duration == pytest.approx(3.0, rel=1e-9)
+
+
+def test_the_path_brakes_in_time_for_a_short_last_segment():
+    # 0.9 rad then 0.1 rad (a = 2, so 1 rad/s^2 along the path): braking to rest within
+    # 0.1 rad caps the middle speed at sqrt(2 * 1 * 0.1); speed is linear in time on each
+    # segment, so the whole path takes 2 * 1.0 / sqrt(0.2) s. Reversed, the same.
+    for q in ([0.0, 0.9, 1.0], [0.0, 0.1, 1.0]):
+        traj = time_parameterize_path(np.array(q)[:, None], [100.0], [2.0], path_lengths=q)
+        assert traj.duration == pytest.approx(2.0 / math.sqrt(0.2), rel=1e-9)
+
+
+def test_a_corner_is_taken_at_the_speed_its_curvature_allows():
+    # Joint 0 moves 1 rad over 0.5 m, then joint 1 moves 1 rad over 0.5 m: at the corner
+    # q'' = |delta slope| / mean segment = 2 / 0.5 = 4 rad/m^2 on both joints, and the
+    # speed there is sqrt(a / 2 / q'') = min(sqrt(2/8), sqrt(8/8)) = 0.5 m/s. Each
+    # 0.5 m segment goes from rest to 0.5 m/s (or back) linearly: 2 s each.
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    traj = time_parameterize_path(pts, [100.0, 100.0], [2.0, 8.0], path_lengths=[0, 0.5, 1.0])
+    assert traj.duration == pytest.approx(4.0, rel=1e-9)
+
+
+def test_gentle_curvature_bounds_only_its_own_point():
+    # Slope 0.5 rad/m everywhere: joint 1 moves 3 rad over 6 m, 2 rad over 4 m, then joint 0
+    # moves 2 rad over 4 m. Only point 2 bends: q'' = 0.5 / 4 = 0.125 rad/m^2, so its speed
+    # is sqrt(1 / 2 / 0.125) = 2 m/s; path acceleration a / (2 c) = 1 m/s^2. Point 1 is
+    # then bounded by braking to point 2: sqrt(2^2 + 2 * 1 * 4) = sqrt(12) m/s (less than
+    # the sqrt(12) it could reach from rest, equal here). Times: 12 / sqrt 12 + 8 /
+    # (sqrt 12 + 2) + 8 / 2 = 2 sqrt 3 + 2 (sqrt 3 - 1) + 4 = 4 sqrt 3 + 2 s.
+    pts = np.array([[0.0, 0.0], [0.0, 3.0], [0.0, 5.0], [2.0, 5.0]])
+    traj = time_parameterize_path(pts, [100.0, 100.0], [1.0, 1.0],
+                                  path_lengths=[0.0, 6.0, 10.0, 14.0])
+    assert traj.duration == pytest.approx(4.0 * math.sqrt(3.0) + 2.0, rel=1e-9)
+
+
+def test_a_joint_that_turns_back_slows_down_as_at_a_corner():
+    # 1 rad out and 1 rad back (a = 4): the signed slope goes +1 -> -1, q'' = 2 per step^2,
+    # so the turning point is passed at sqrt(4 / 2 / 2) = 1 step/s, and each step takes
+    # 2 / 1 = 2 s. Taking |slope| would see no bend and pass it at full speed.
+    traj = time_parameterize_path([[0.0], [1.0], [0.0]], [100.0], [4.0])
+    assert traj.duration == pytest.approx(4.0, rel=1e-9)
+
+
+def test_every_part_of_a_path_runs_at_its_own_speed_limit():
+    # A steep first part (2 rad/m, at most 0.5 m/s) and a flat second part (0.5 rad/m, at
+    # most 2 m/s), v_max = 1 rad/s, plenty of acceleration: both parts reach the joint's
+    # limit and never exceed it.
+    dq = np.concatenate([np.full(5, 0.2), np.full(15, 0.05)])
+    q = np.concatenate([[0.0], np.cumsum(dq)])[:, None]
+    s = np.linspace(0.0, 2.0, 21)
+    traj = time_parameterize_path(q, [1.0], [1000.0], path_lengths=s)
+    speeds = _segment_speeds(traj)[:, 0]
+    assert speeds.max() <= 1.0 + 1e-12
+    assert speeds[:5].max() > 0.99 and speeds[5:].max() > 0.99
+
+
+def test_the_tool_acceleration_limit_is_honoured_in_full():
+    # 0.2 m of tool path, joints far from their limits, tool acceleration 0.5 m/s^2: a
+    # triangle of 2 sqrt(L / A) s; with a tool speed of 0.1 m/s, a trapezoid of
+    # L/V + V/A = 2 + 0.2 s (cruise reached after 0.01 m, a node).
+    s = np.linspace(0.0, 0.2, 21)
+    pts = (s / 20.0)[:, None]
+    tri = time_parameterize_path(pts, [10.0], [100.0], path_lengths=s, max_path_acceleration=0.5)
+    assert tri.duration == pytest.approx(2.0 * math.sqrt(0.4), rel=1e-9)
+    trap = time_parameterize_path(pts, [10.0], [100.0], path_lengths=s, max_path_speed=0.1,
+                                  max_path_acceleration=0.5)
+    assert trap.duration == pytest.approx(2.2, rel=1e-9)
+
+
+def test_a_two_point_path_takes_time():
+    # Nothing in between to speed up and brake at: the one segment is a triangle of its own,
+    # as long as the same straight path sampled densely (2 sqrt(2 D / a) = 2 s here).
+    two = time_parameterize_path([[0.0], [1.0]], [100.0], [2.0])
+    dense = time_parameterize_path(np.linspace(0.0, 1.0, 11)[:, None], [100.0], [2.0])
+    assert two.duration == pytest.approx(2.0, rel=1e-9)
+    assert dense.duration == pytest.approx(2.0, rel=1e-9)
+    slow = time_parameterize_path([[0.0, 0.0], [1.0, 0.5]], [0.5, 10.0], [100.0, 100.0])
+    assert slow.duration >= 1.0 / 0.5  # never faster than the speed limit
+
+
+def test_a_path_that_does_not_move_takes_no_time():
+    traj = time_parameterize_path([[0.3, 0.1], [0.3, 0.1]], [1.0, 1.0], [1.0, 1.0])
+    assert traj.duration == 0.0
+
+
+def test_a_repeated_point_costs_no_time():
+    q = [0.0, 0.5, 0.5, 1.0]
+    traj = time_parameterize_path(np.array(q)[:, None], [1.0], [2.0], path_lengths=q)
+    assert traj.times[2] == traj.times[1]
+    assert 0.0 < traj.duration < math.inf
+    assert np.all(np.diff(traj.times) >= 0.0)
+
+
+def test_joint_motion_without_tool_progress_is_timed_by_the_joints():
+    # The tool stays put (all path lengths 0) while a joint turns 1 rad: timed like an
+    # index-parameterised path, a = 2 used at half: 2 sqrt(2 * 1 / 2) = 2 s.
+    traj = time_parameterize_path([[0.0], [0.5], [1.0]], [100.0], [2.0], path_lengths=[0, 0, 0])
+    assert traj.duration == pytest.approx(2.0, rel=1e-6)
+
+
+def test_a_path_trajectory_is_linear_between_its_points():
+    pts = np.array([[0.0, 1.0], [0.5, 1.5], [1.0, 1.0]])
+    traj = time_parameterize_path(pts, [1.0, 1.0], [1.0, 1.0])
+    mid = (traj.times[:-1] + traj.times[1:]) / 2.0
+    out = traj.sample(mid)
+    assert out.shape == (2, 2)
+    np.testing.assert_allclose(out, (pts[:-1] + pts[1:]) / 2.0, atol=1e-12)
+    np.testing.assert_allclose(traj.sample([-1.0, traj.duration + 1.0]), pts[[0, -1]])
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "message"),
+    [
+        (([0.0, 1.0, 2.0], [1.0], [1.0]), {}, "at least 2 points of shape"),
+        (([[0.0, 1.0]], [1.0, 1.0], [1.0, 1.0]), {}, "at least 2 points of shape"),
+        (([[0.0], [1.0]], [1.0, 1.0], [1.0]), {}, "v_max: expected 1 values, got 2"),
+        (([[0.0], [1.0]], [1.0], [1.0, 1.0]), {}, "a_max: expected 1 values, got 2"),
+        (([[0.0], [1.0]], [1.0], [1.0]), dict(path_lengths=[0.0, 1.0, 2.0]),
+         "path_lengths must be non-decreasing, one per point"),
+        (([[0.0], [1.0]], [1.0], [1.0]), dict(path_lengths=[1.0, 0.0]),
+         "path_lengths must be non-decreasing, one per point"),
+    ],
+)
+def test_bad_path_input_is_refused_with_what_is_wrong(args, kwargs, message):
+    with pytest.raises(TrajectoryError, match=message):
+        time_parameterize_path(*args, **kwargs)
