@@ -142,7 +142,10 @@ def solver_for(chain: Any) -> Solver:
 # ------------------------------------------------------------------------ helpers
 def _fit_limits(Q: np.ndarray, seed: np.ndarray, model: KinModel
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Shift revolute angles by 2πk into the limits, nearest the seed; (Q', inside mask)."""
+    """Shift revolute angles by 2πk into the limits, nearest the seed; (Q', inside mask).
+
+    A joint that no turn brings inside keeps its value nearest the seed (the one a failure
+    message names: "would be at 1.400", not the same angle a turn further away)."""
     lo, hi = model.lower, model.upper
     d = np.remainder(Q - seed + math.pi, TWO_PI) - math.pi  # nearest representative
     if model._has_pri:
@@ -151,9 +154,10 @@ def _fit_limits(Q: np.ndarray, seed: np.ndarray, model: KinModel
     over, under = Qw > hi + 1e-9, Qw < lo - 1e-9
     if over.any() or under.any():  # the nearest one is outside: try one turn the other way
         rev = model.revolute
-        Qw = Qw - TWO_PI * (over & rev) + TWO_PI * (under & rev)
-        inside = ((Qw >= lo - 1e-9) & (Qw <= hi + 1e-9)).all(axis=1)
-        return Qw, inside
+        turned = Qw - TWO_PI * (over & rev) + TWO_PI * (under & rev)
+        fits = (turned >= lo - 1e-9) & (turned <= hi + 1e-9)
+        Qw = np.where(fits, turned, Qw)
+        return Qw, fits.all(axis=1)
     return Qw, np.ones(len(Q), bool)
 
 
