@@ -273,19 +273,22 @@ def test_an_unreachable_position_returns_the_closest_pose_and_the_distance(metho
     assert res.message.endswith("; the closest pose found leaves the tool 300.0 mm from the target")
 
 
-def test_an_unreachable_pose_returns_a_pose_closer_than_the_seed():
-    chain = shipped("ur5")
-    seed = chain.mid()
-    T = chain.fk(seed)
-    T[:3, 3] = [1.5, 0.5, 0.4]  # beyond the arm
-    T[:3, :3] = T[:3, :3] @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # 90° off
+def test_an_unreachable_pose_trades_position_for_orientation_from_the_seed():
+    chain = _arm()
+    seed = np.array([0.7, 0.0])  # already stretched towards the target: 300 mm short
+    T = np.eye(4)
+    T[:3, 3] = 0.8 * np.array([math.cos(0.7), math.sin(0.7), 0.0])
+    c, s = math.cos(1.7), math.sin(1.7)  # the tool turned 1 rad past the seed's
+    T[:2, :2] = [[c, -s], [s, c]]
     res = solve_ik(chain, T, seed=seed, explain=False)
     assert not res.success and _strictly_inside(chain, res.q)
     pe0, oe0 = check_errors(chain, T, "pose", seed)
     pe, oe = check_errors(chain, T, "pose", res.q)
-    assert pe + 0.2 * oe < pe0 + 0.2 * oe0 - 0.01  # clearly better than standing still
-    assert res.position_error == pytest.approx(pe, abs=1e-9)
-    assert res.orientation_error == pytest.approx(oe, abs=1e-6)
+    assert (pe0, oe0) == pytest.approx((0.3, 1.0))
+    # bending the elbow turns the tool towards the target for a little distance: better
+    # than the seed in the solver's measure (m + 0.2 m/rad), not only in position
+    assert pe + 0.2 * oe < pe0 + 0.2 * oe0 - 0.02 and pe > pe0
+    assert (res.position_error, res.orientation_error) == pytest.approx((pe, oe), abs=1e-9)
     assert res.task == "pose" and res.method == "auto"
     assert res.message.endswith(f"the closest pose found leaves the tool {pe * 1000:.1f} mm "
                                 "from the target")
