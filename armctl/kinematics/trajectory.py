@@ -425,20 +425,17 @@ def plan_keyframes(
     return spline
 
 
-def _limit_ratios(traj, vmax: np.ndarray, amax: np.ndarray, rate: float) -> tuple[float, float]:
-    """Worst |velocity| / v_max and |acceleration| / a_max of a trajectory, by sampling."""
-    T = traj.duration
-    if T <= 0:
-        return 0.0, 0.0
+def _limit_ratios(spline: SplineTrajectory, vmax: np.ndarray, amax: np.ndarray,
+                  rate: float) -> tuple[float, float]:
+    """Worst |velocity| / v_max (sampled ``rate`` times a second) and |acceleration| / a_max
+    of a keyframe spline. The acceleration is exact: linear in time on each cubic, it is
+    largest at a keyframe, where it is the moment (sampling would miss the end peaks)."""
+    ra = float(np.max(np.abs(spline.moments) / amax))
+    T = spline.duration
     n = max(int(T * rate), 8)
     ts = np.linspace(0.0, T, n + 1)
-    q = traj.sample(ts)
-    dt = ts[1] - ts[0]
-    v = np.diff(q, axis=0) / dt
-    a = np.diff(v, axis=0) / dt
-    rv = float(np.max(np.abs(v) / vmax)) if v.size else 0.0
-    ra = float(np.max(np.abs(a) / amax)) if a.size else 0.0
-    return rv, ra
+    v = np.diff(spline.sample(ts), axis=0) / (ts[1] - ts[0])
+    return float(np.max(np.abs(v) / vmax)), ra
 
 
 def limit_ratios(

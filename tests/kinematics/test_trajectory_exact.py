@@ -17,7 +17,9 @@ from armctl.errors import TrajectoryError
 from armctl.kinematics.trajectory import (
     MINJERK_PEAK_ACCELERATION,
     Profile,
+    limit_ratios,
     plan_joint_move,
+    plan_keyframes,
     time_parameterize_path,
 )
 
@@ -340,3 +342,119 @@ def test_a_path_trajectory_is_linear_between_its_points():
 def test_bad_path_input_is_refused_with_what_is_wrong(args, kwargs, message):
     with pytest.raises(TrajectoryError, match=message):
         time_parameterize_path(*args, **kwargs)
+
+
+# --------------------------------------------------------------------------- limit ratios
+
+
+def test_limit_ratios_of_a_hand_computed_case():
+    # dt = 1, 0.5, 2, 0.5 s. Joint 0: 1, 1, 0, 0 rad/s (limit 2); joint 1: 0, 0, 0.5, -4 rad/s
+    # (limit 4): worst velocity 4/4 = 1.0 on segment 3. Accelerations over the mean of the
+    # two steps (0.75, 1.25, 1.25 s): joint 0: 0, -0.8, 0 (limit 1); joint 1: 0, 0.4, -3.6
+    # (limit 6): worst 0.8, at sample 2 (where joint 0 stops).
+    t = [0.0, 1.0, 1.5, 3.5, 4.0]
+    q = [[0.0, 0.0], [1.0, 0.0], [1.5, 0.0], [1.5, 1.0], [1.5, -1.0]]
+    rv, ra, iv, ia = limit_ratios(t, q, np.array([2.0, 4.0]), np.array([1.0, 6.0]))
+    assert rv == pytest.approx(1.0, rel=1e-12) and iv == 3
+    assert ra == pytest.approx(0.8, rel=1e-12) and ia == 2
+
+
+def test_limit_ratios_of_two_and_three_samples():
+    assert limit_ratios([0.0, 0.5], [[0.0], [1.0]], [1.0], [1.0]) == (2.0, 0.0, 0, 0)
+    # Out and back at 1 rad/s: the turn (at sample 1) is -2 rad/s in 1 s.
+    rv, ra, iv, ia = limit_ratios([0.0, 1.0, 2.0], [[0.0], [1.0], [0.0]], [1.0], [1.0])
+    assert (rv, ra, iv, ia) == (pytest.approx(1.0), pytest.approx(2.0), 0, 1)
+    assert limit_ratios([0.0], [[0.3]], [1.0], [1.0]) == (0.0, 0.0, 0, 0)
+
+
+def test_limit_ratios_of_samples_at_the_same_time():
+    # A repeated sample (same time, same place) is no motion, not a division by zero...
+    rv, _, _, _ = limit_ratios([0.0, 1.0, 1.0, 2.0], [[0.0], [1.0], [1.0], [2.0]], [1.0], [1.0])
+    assert rv == pytest.approx(1.0)
+    # ...but a change of place in no time is a jump, reported as far beyond the limit.
+    rv, _, iv, _ = limit_ratios([0.0, 1.0, 1.0, 2.0], [[0.0], [1.0], [2.0], [3.0]], [1.0], [1.0])
+    assert rv > 1e6 and iv == 1
+
+
+# --------------------------------------------------------------------------- keyframe splines
+
+
+def test_two_keyframes_give_the_rest_to_rest_cubic():
+    # Zero end slopes: q = q0 + (q1 - q0) (3 tau^2 - 2 tau^3), tau = t / 2 s.
+    sp = plan_keyframes([[0.0, 1.0], [2.0, -1.0]], [0.0, 2.0], [10.0, 10.0], [10.0, 10.0])
+    assert sp.scale == 1.0
+    f = 3 * 0.25**2 - 2 * 0.25**3  # tau = 0.25
+    np.testing.assert_allclose(sp.sample(0.5), [2.0 * f, 1.0 - 2.0 * f], rtol=1e-12)
+    tau = np.array([0.0, 0.5, 0.75, 1.0])
+    f = 3 * tau**2 - 2 * tau**3
+    np.testing.assert_allclose(sp.sample(2.0 * tau), np.stack([2 * f, 1 - 2 * f], axis=1),
+                               atol=1e-12)
+
+
+def test_a_keyframe_spline_is_smooth_and_at_rest_at_both_ends():
+    # Unequal intervals (1, 2, 0.5 s) so that every interval length matters.
+    knots = np.array([[0.0, 0.0], [1.0, -0.5], [0.5, 0.2], [2.0, 0.4]])
+    times = np.array([0.0, 1.0, 3.0, 3.5])
+    sp = plan_keyframes(knots, times, [50.0, 50.0], [200.0, 200.0])
+    assert sp.scale == 1.0
+    for t, k in zip(times, knots):
+        np.testing.assert_allclose(sp.sample(t), k, atol=1e-12)
+    h = 1e-6
+    for end in (0.0, 3.5):  # at rest: the one-sided slope is O(h * acceleration)
+        inside = end + h if end == 0.0 else end - h
+        assert np.all(np.abs(sp.sample(inside) - sp.sample(end)) / h < 1e-3)
+    for t in times[1:-1]:  # velocity continuous through every inner keyframe
+        left = (sp.sample(t) - sp.sample(t - h)) / h
+        right = (sp.sample(t + h) - sp.sample(t)) / h
+        np.testing.assert_allclose(left, right, atol=1e-3)
+    np.testing.assert_allclose(sp.sample([-1.0, 9.0]), knots[[0, -1]], atol=1e-12)
+
+
+def _fd_peaks(sp, n=4000):
+    ts = np.linspace(0.0, sp.duration, n + 1)
+    dt = ts[1] - ts[0]
+    v = np.diff(sp.sample(ts), axis=0) / dt
+    return np.abs(v).max(), np.abs(np.diff(v, axis=0) / dt).max()
+
+
+def test_a_too_fast_short_spline_is_slowed_to_its_speed_limit():
+    # 1 rad in 0.5 s peaks at 1.5 / 0.5 = 3 rad/s; v_max = 2 stretches time by 1.5.
+    sp = plan_keyframes([[0.0], [1.0]], [0.0, 0.5], [2.0], [100.0])
+    assert sp.scale == pytest.approx(1.5, rel=2e-3)
+    v, _ = _fd_peaks(sp)
+    assert 0.995 * 2.0 < v <= 2.0
+
+
+def test_a_spline_too_hard_on_acceleration_is_slowed_to_its_acceleration_limit():
+    # 1 rad in 1 s starts at 6 rad/s^2; a_max = 6 / 1.5^2 stretches time by 1.5.
+    # The peak is at the very start: sampling alone would miss part of it.
+    a_max = 6.0 / 1.5**2
+    sp = plan_keyframes([[0.0], [1.0]], [0.0, 1.0], [10.0], [a_max])
+    assert sp.scale == pytest.approx(1.5, rel=2e-3)
+    h = 1e-4
+    a_start = (sp.sample(2 * h) - 2 * sp.sample(h) + sp.sample(0.0))[0] / h**2
+    assert 0.995 * a_max < a_start <= a_max
+    _, a = _fd_peaks(sp)
+    assert a <= a_max
+
+
+@pytest.mark.parametrize(
+    ("knots", "times", "message"),
+    [
+        ([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], r"need >= 2 knots of shape \(M, dof\)"),
+        ([[0.0], [1.0], [2.0]], [0.0, 1.0], r"need >= 2 knots of shape \(M, dof\) and M knot"),
+        ([[0.0]], [0.0], r"need >= 2 knots"),
+        ([[0.0], [1.0]], [0.5, 1.0], "keyframe times must start at 0 and increase"),
+        ([[0.0], [1.0], [2.0]], [0.0, 1.0, 1.0], "keyframe times must start at 0 and increase"),
+    ],
+)
+def test_bad_keyframes_are_refused_with_what_is_wrong(knots, times, message):
+    with pytest.raises(TrajectoryError, match=message):
+        plan_keyframes(knots, times, [1.0], [1.0])
+
+
+def test_keyframe_limits_of_the_wrong_length_are_refused():
+    with pytest.raises(TrajectoryError, match="v_max: expected 2 values, got 3"):
+        plan_keyframes([[0, 0], [1, 1]], [0, 1], [1, 1, 1], [1, 1])
+    with pytest.raises(TrajectoryError, match="a_max: expected 2 values, got 3"):
+        plan_keyframes([[0, 0], [1, 1]], [0, 1], [1, 1], [1, 1, 1])
