@@ -4,6 +4,9 @@
     Arm.open(cfg, port="sim", sim_setup=tap.attach)
     ... tap.times  # time.perf_counter() of every goal-position write that reached the servos
 
+``GoalTap(clock=sim_clock.now)`` stamps the packets with a stepped clock's time instead, so a
+test can say on which control tick a packet was written, whatever the machine's speed.
+
 It wraps the SimBus's ``exchange`` (the device side of the wire), parses the bytes with the
 sim's own packet reader and keeps the ``sync_write`` / ``write`` packets whose start address is
 the servo model's ``goal_position`` register: the moment a goal is on the wire, not when some
@@ -14,13 +17,18 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 
 class GoalTap:
-    """Records when goal-position packets arrive at a simulated bus."""
+    """Records when goal-position packets arrive at a simulated bus.
 
-    def __init__(self) -> None:
+    ``clock``: what stamps each packet, seconds (default ``time.perf_counter``: real time, for
+    benchmarks; a stepped clock's ``now`` for deterministic tests)."""
+
+    def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
+        self.clock = clock
         self.times: list[float] = []
         self._lock = threading.Lock()
 
@@ -41,7 +49,7 @@ class GoalTap:
                     start = pkt.params[0] | (pkt.params[1] << 8) if v2 else pkt.params[0]
                     if start == addr:
                         with self._lock:
-                            self.times.append(time.perf_counter())
+                            self.times.append(self.clock())
             return inner(data, **kw)
 
         bus.exchange = exchange
@@ -51,7 +59,7 @@ class GoalTap:
             return len(self.times)
 
     def first_after(self, t: float) -> float | None:
-        """Time of the first goal packet at or after ``t`` (perf_counter), or None."""
+        """Time of the first goal packet at or after ``t`` (on :attr:`clock`), or None."""
         with self._lock:
             for x in self.times:
                 if x >= t:

@@ -100,13 +100,64 @@ async def hold_key(pilot, key: str, seconds: float, every: float = 0.03) -> None
         await asyncio.sleep(every)
 
 
+HANG_GUARD = 30.0  # s: a condition wait fails only after this long (it guards a hang, not speed)
+
+
+async def until(condition, what: str, timeout: float = HANG_GUARD) -> None:
+    """Wait (yielding to the app) until ``condition()`` is true; fail naming ``what`` if it is
+    still false after ``timeout`` s. A hang guard, never a speed assertion."""
+    t_end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < t_end, f"{what} (waited {timeout:g} s)"
+        await asyncio.sleep(0.002)
+
+
+class KeyFeed:
+    """Key events into a JogApp on the stepped clock, each waited for until the app has queued
+    it on the controller.
+
+    With a stepped :class:`~armctl.jog.loop.JogLoop` nothing ticks by itself: after
+    ``await keys.send(pilot, "q")`` the intent waits in the controller's queue, stamped with
+    the clock's present time, and the next ``loop.run_for`` serves it. So the ticks each key
+    lands on, and everything the loop does with it, cannot depend on how fast the machine is.
+    """
+
+    def __init__(self, controller) -> None:
+        self.queued = 0
+        inner = controller.press
+
+        def press(action, t=None):
+            inner(action, t)
+            self.queued += 1
+
+        controller.press = press  # the app's key handler calls this for every jog key
+
+    async def send(self, pilot, key: str) -> None:
+        """One key event through the app's input path, returned once the controller has it."""
+        n = self.queued
+        send_key(pilot, key)
+        await until(lambda: self.queued > n, f"the app never handed {key!r} to the controller")
+
+    async def hold(self, pilot, loop, key: str, seconds: float, every: float = 0.04) -> float:
+        """Terminal autorepeat in stepped time: ``key`` every ``every`` s of the loop's clock
+        for ``seconds``, the loop ticking in between. Returns the stepped time from the first
+        event to the last."""
+        t0 = loop.clock.now()
+        t_last = t0
+        for _ in range(max(1, round(seconds / every))):
+            t_last = loop.clock.now()
+            await self.send(pilot, key)
+            loop.run_for(every)
+        return t_last - t0
+
+
 async def settle(pilot, seconds: float = 0.4) -> None:
     """Let the loop, the servos and a redraw catch up."""
     await asyncio.sleep(seconds)
     await pilot.pause()
 
 
-async def wait_closed(app, timeout: float = 3.0) -> bool:
+async def wait_closed(app, timeout: float = HANG_GUARD) -> bool:
     """Wait until the app has closed itself (after the exit policy); True if it did."""
     t_end = time.monotonic() + timeout
     while app.is_running and time.monotonic() < t_end:

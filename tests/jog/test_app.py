@@ -7,11 +7,10 @@ target is an ideal in-memory arm, so these tests check the UI wiring and timing,
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from jog_helpers import (
+    KeyFeed,
     RecordingTarget,
     drive,
     hold_key,
@@ -26,6 +25,7 @@ from jog_helpers import (
 
 pytest.importorskip("textual")
 
+from armctl.clock import SimClock
 from armctl.jog.app import JogApp
 from armctl.jog.controller import JogController
 from armctl.jog.loop import JogLoop
@@ -33,34 +33,44 @@ from armctl.jog.loop import JogLoop
 Q0 = np.array([0.0, 0.5, 0.3, 0.0, 0.6, 0.0])
 
 
-def make_app(**kw):
+def make_app(clock=None, **kw):
+    """The app on the six-axis arm; with a stepped ``clock`` the loop ticks only in run_for."""
     chain = six_dof_chain()
     target = RecordingTarget(Q0)
-    controller = JogController(chain, target, params_for(chain, **kw))
-    loop = JogLoop(controller)
+    controller = JogController(chain, target, params_for(chain, **kw), clock=clock)
+    loop = JogLoop(controller, clock=clock)
     return JogApp(controller, loop, name="six"), controller, loop, target
 
 
 def test_hold_q_moves_plus_x_and_nothing_else():
-    app, _controller, loop, _target = make_app()
+    # On the stepped clock: key events 40 ms apart in loop time, the loop ticking in between,
+    # so the distance travelled is the same on a loaded machine as on an idle one.
+    app, controller, loop, target = make_app(clock=SimClock())
+    keys = KeyFeed(controller)
+    speed = controller.speed * controller.p.jog.linear_speed * 1000.0  # mm/s: 25 % of 80
 
     async def script(pilot):
-        await settle(pilot, 0.1)
+        loop.run_for(0.1)
+        app.refresh_view()
         before = screen_pose(app)
-        t0 = time.monotonic()
-        await hold_key(pilot, "q", 0.5)
-        held = time.monotonic() - t0
-        await settle(pilot, 0.3)  # deadman + a redraw
-        return before, screen_pose(app), held
+        n0 = len(target.goals)
+        held = await keys.hold(pilot, loop, "q", 0.5)
+        loop.run_for(0.3)  # the deadman ends the glide
+        app.refresh_view()
+        return before, screen_pose(app), held, len(target.goals) - n0
 
-    before, after, held = drive(app, script)
+    before, after, held, goals = drive(app, script)
     dx = after[0] - before[0]
-    # 25 % of 80 mm/s while held, plus at most the 150 ms deadman; the display rounds to 0.1 mm
-    assert 4.0 < dx <= 20.0 * (held + 0.15) + 0.2
+    timeout = controller.p.safety.command_timeout
+    # the set speed while held (less the 0.1 s ramp), at most the deadman's 150 ms (+ a tick)
+    # after the last key; the display rounds to 0.1 mm
+    assert speed * (held - 0.1) - 0.2 < dx <= speed * (held + timeout + 0.02) + 0.2
     assert all(abs(a - b) <= 0.15 for a, b in zip(after[1:3], before[1:3]))  # Y, Z in mm
     assert all(abs((a - b + 180.0) % 360.0 - 180.0) <= 0.15  # roll/pitch/yaw, deg
                for a, b in zip(after[3:], before[3:]))
-    assert len(loop.stats.periods) > 20
+    # one goal per tick while the key was held, none once the deadman stopped the glide
+    ticks_held = round((held + timeout) * loop.rate_hz)
+    assert ticks_held - 2 <= goals <= ticks_held + 2
 
 
 def test_space_stops_within_one_tick_and_status_says_so():

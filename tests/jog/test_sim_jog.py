@@ -7,22 +7,36 @@ of the wire (armctl.jog.wiretap); goals in SI come from the Arm's own tick obser
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
-from jog_helpers import drive, hold_key, screen_pose, screen_text, send_key, settle, wait_closed
+from jog_helpers import (
+    KeyFeed,
+    drive,
+    hold_key,
+    screen_pose,
+    screen_text,
+    send_key,
+    settle,
+    wait_closed,
+)
 
 pytest.importorskip("textual")
 
+from armctl.clock import SimClock
 from armctl.jog.app import JogApp
 from armctl.jog.session import open_session
 from armctl.jog.wiretap import GoalTap
 
 
-def run_on_sim(script, **open_kw):
-    """Open so101 on the sim, run ``script(pilot, app, session)``, close; (result, tap, goals)."""
-    tap = GoalTap()
+def run_on_sim(script, clock=None, **open_kw):
+    """Open so101 on the sim, run ``script(pilot, app, session)``, close; (result, tap, goals).
+
+    With a stepped ``clock`` (a SimClock) the loop ticks only when the script says so
+    (``session.loop.run_for``) and the tap stamps packets with that clock's time."""
+    tap = GoalTap() if clock is None else GoalTap(clock=clock.now)
+    if clock is not None:
+        open_kw["clock"] = clock
     s = open_session("so101", port="sim", sim_setup=tap.attach, **open_kw)
     goals: list[np.ndarray] = []
     s.arm.executor.on_tick = lambda tick: goals.append(np.array(tick.goal))
@@ -55,21 +69,29 @@ def test_hold_q_moves_the_simulated_tool_along_plus_x_only():
 
 
 def test_space_stops_within_one_tick_on_the_wire():
-    async def script(pilot, app, s):
-        await hold_key(pilot, "q", 0.3)
-        t_stop = time.perf_counter()
-        send_key(pilot, "space")
-        await hold_key(pilot, "q", 0.3)  # still holding q: refused while stopped
-        await settle(pilot, 0.1)
-        return t_stop, time.perf_counter(), screen_text(app._w_status)
+    # On the stepped clock: the loop ticks only between key events, and the tap stamps each
+    # packet with that clock, so "the next tick" is exact whatever the machine's speed.
+    clock = SimClock()
 
-    (t_stop, t_quit, status), tap, _goals, s = run_on_sim(script)
+    async def script(pilot, app, s):
+        keys = KeyFeed(s.controller)
+        s.loop.run_for(0.1)
+        await keys.hold(pilot, s.loop, "q", 0.3)  # gliding: a goal packet every tick
+        await keys.send(pilot, "space")
+        t_stop = clock.now()
+        await keys.hold(pilot, s.loop, "q", 0.3)  # still holding q: refused while stopped
+        s.loop.run_for(0.1)
+        app.refresh_view()
+        return t_stop, clock.now(), screen_text(app._w_status)
+
+    (t_stop, t_quit, status), tap, _goals, s = run_on_sim(script, clock)
     period = 1.0 / s.loop.rate_hz
-    # the stop's hold packet comes at the next tick; after it not one goal packet until the
-    # user quits, although q is still being held
-    holds = [t for t in tap.times if t_stop < t < t_stop + 2 * period + 0.01]
-    assert holds, "no hold packet after Space"
-    late = [t for t in tap.times if holds[-1] < t < t_quit]
+    assert [t for t in tap.times if t_stop - 2 * period < t < t_stop], "it was not moving"
+    # the stop's hold packet goes out on the first tick after Space; after it not one goal
+    # packet until the user quits, although q is still being held
+    holds = [t for t in tap.times if t_stop <= t < t_stop + period]
+    assert holds, "no hold packet on the tick after Space"
+    late = [t for t in tap.times if holds[-1] < t < t_quit]  # t_quit: the exit policy's hold
     assert late == [], [round(t - t_stop, 3) for t in late]
     assert "STOP" in status
 
@@ -128,8 +150,6 @@ def test_second_ctrl_c_while_parking_holds_where_the_arm_is():
 def test_joint_mode_moves_only_the_selected_joint():
     # On the stepped clock: the loop ticks only when the script says so, and the key events
     # come 40 ms apart in simulated time, so a loaded machine cannot change the outcome.
-    from armctl.clock import SimClock
-
     async def script(pilot, app, s):
         s.loop.run_for(0.2)
         q0 = s.arm.joints()
@@ -141,7 +161,7 @@ def test_joint_mode_moves_only_the_selected_joint():
         app.refresh_view()
         return q0, s.arm.joints(), screen_text(app._w_settings)
 
-    (q0, q1, settings), _tap, _goals, _s = run_on_sim(script, clock=SimClock())
+    (q0, q1, settings), _tap, _goals, _s = run_on_sim(script, SimClock())
     assert "Joint (elbow_flex)" in settings
     dq = np.degrees(q1 - q0)
     assert dq[2] > 2.0
