@@ -14,6 +14,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+SIMULATED_LABEL = "SIMULATED"  # the header's word for the simulator on this machine
+REMOTE_LABEL = "REMOTE"  # ... and the first word for an arm served elsewhere (`--remote`)
+
 
 @dataclass(frozen=True)
 class JointHealth:
@@ -28,7 +31,7 @@ class JointHealth:
 class JoggedArm(Protocol):
     """The arm as the jog loop sees it."""
 
-    label: str  # "SIMULATED" or the port, for the header line
+    label: str  # "SIMULATED", "REMOTE name@endpoint ..." or the port, for the header line
 
     def read_joints(self) -> np.ndarray:
         """Present joint positions (rad / m), chain order."""

@@ -13,17 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from armctl.jog.jogged_arm import JointHealth
+from armctl.jog.jogged_arm import SIMULATED_LABEL, JointHealth
 
 SETTLE_TOLERANCE = 1e-5  # rad: the Arm's filtered goal counts as arrived within this
 
 
 class LiveArm:
-    """Drive ``arm`` from the jog loop (see module doc)."""
+    """Drive ``arm`` from the jog loop (see module doc). ``label``: what the header calls the
+    arm (default: SIMULATED for the simulator, else the port)."""
 
-    def __init__(self, arm: Any) -> None:
+    def __init__(self, arm: Any, label: str | None = None) -> None:
         self.arm = arm
-        self.label = "SIMULATED" if arm.simulated else str(arm.port)
+        self.label = label or (SIMULATED_LABEL if arm.simulated else str(arm.port))
         self._present: np.ndarray | None = None
         self._wanted: np.ndarray | None = None  # last goal the controller asked for
         self.last_tick: Any = None  # the Arm's TickResult of the last stream cycle

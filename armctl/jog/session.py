@@ -37,12 +37,13 @@ def _with_rate(cfg: Any, rate_hz: float | None) -> Any:
 
 
 class JogSession:
-    """An open arm with its jog controller and (not yet started) control loop."""
+    """An open arm with its jog controller and (not yet started) control loop. ``label``:
+    what the screen calls the arm (default: see :class:`LiveArm`)."""
 
-    def __init__(self, cfg: Any, arm: Any) -> None:
+    def __init__(self, cfg: Any, arm: Any, *, label: str | None = None) -> None:
         self.cfg = cfg
         self.arm = arm
-        self.jogged = LiveArm(arm)
+        self.jogged = LiveArm(arm, label)
         self.params = JogParams.from_config(cfg)
         clock = getattr(arm, "clock", None)
         if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock

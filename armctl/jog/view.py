@@ -16,6 +16,7 @@ import re
 import numpy as np
 from rich.text import Text
 
+from armctl.jog.jogged_arm import REMOTE_LABEL, SIMULATED_LABEL
 from armctl.jog.keymap import AXIS_NAMES, HELP_LINE
 from armctl.jog.state import JogSnapshot
 from armctl.kinematics.spatial import matrix_to_rpy
@@ -77,12 +78,14 @@ def limit_bar(v: float, lo: float, hi: float, width: int = BAR_WIDTH) -> str:
 
 
 _LEVEL_STYLE = {"ok": "green", "near": "yellow", "at": "bold red"}
+# the header's arm label by its first word: the simulator here, an arm served elsewhere
+_LABEL_STYLES = {SIMULATED_LABEL: "bold black on yellow", REMOTE_LABEL: "bold black on cyan"}
 
 
 def header(s: JogSnapshot, name: str, rate_hz: float, p99_ms: float, nominal_hz: float) -> Text:
     t = Text()
     t.append(f" armctl jog · {name} · ")
-    t.append(s.label, style="bold black on yellow" if s.label == "SIMULATED" else "bold")
+    t.append(s.label, style=_LABEL_STYLES.get(s.label.split(" ", 1)[0], "bold"))
     rate = "--" if rate_hz != rate_hz else f"{rate_hz:.0f}"
     p99 = "--" if p99_ms != p99_ms else f"{p99_ms:.1f}"
     t.append(f" · loop {rate} Hz of {nominal_hz:.0f} (p99 {p99} ms) · ")

@@ -10,6 +10,15 @@ from typing import Any
 from armctl.errors import ConfigError
 
 
+def remote_label(arm: Any) -> str:
+    """What the jog screen calls a served arm: REMOTE, where it is served (``name@endpoint``)
+    and, when the server drives its simulator, that (never just SIMULATED: the keys move
+    whatever is served there)."""
+    from armctl.jog.jogged_arm import REMOTE_LABEL
+
+    return f"{REMOTE_LABEL} {arm.port}" + (" (simulator there)" if arm.simulated else "")
+
+
 def open_remote_session(name: str, endpoint: str, *, rate_hz: float | None = None,
                         zenoh_config: Any = None, timeout: float = 2.0) -> Any:
     """A :class:`~armctl.jog.session.JogSession` on the arm served as ``name`` at
@@ -22,7 +31,7 @@ def open_remote_session(name: str, endpoint: str, *, rate_hz: float | None = Non
                           "(`armctl serve ... --rate HZ`)")
     arm = connect(endpoint, arm=name, timeout=timeout, zenoh_config=zenoh_config)
     try:
-        return JogSession(arm.cfg, arm)
+        return JogSession(arm.cfg, arm, label=remote_label(arm))
     except BaseException:
         arm.close()
         raise

@@ -51,3 +51,26 @@ def test_screen_parts_name_port_loop_torque_joints_status_and_keys():
     assert all(name in table for name in chain.joint_names) and "°C" in table
     assert view.status_text(s).plain.startswith(" STATUS OK")
     assert "Space STOP" in view.help_line() and "q/a" in view.help_line()
+
+
+def test_header_names_a_served_arm_remote_and_where_not_simulated():
+    # `armctl jog NAME --remote ENDPOINT`: the keys move whatever is served there, so the header
+    # says REMOTE and where, even when the server drives its simulator (a stand-in RemoteArm:
+    # the session on a real served arm is tests/remote/test_jog_follow.py)
+    from types import SimpleNamespace
+
+    from armctl.remote.jog import remote_label
+
+    chain = six_dof_chain()
+    header = {}
+    for simulated in (True, False):
+        served = SimpleNamespace(port="six@tcp/127.0.0.1:7447", simulated=simulated)
+        target = RecordingTarget(np.zeros(chain.dof))
+        target.label = remote_label(served)
+        s = JogController(chain, target, params_for(chain)).snapshot
+        header[simulated] = view.header(s, "six", 50.0, 20.0, 50.0)
+    for h in header.values():
+        assert "REMOTE six@tcp/127.0.0.1:7447" in h.plain and "SIMULATED" not in h.plain
+        assert any("cyan" in str(span.style) for span in h.spans)  # not the simulator's yellow
+    assert "(simulator there)" in header[True].plain
+    assert "simulator" not in header[False].plain

@@ -22,7 +22,9 @@ def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
     with Arm.remote(served.endpoint, arm="so101") as watcher:
         x0 = watcher.last_state().pose[0, 3]
         session = open_remote_session("so101", served.endpoint)
-        assert session.jogged.label == "SIMULATED"  # the served arm is the simulator
+        # the screen says the truth: an arm served elsewhere (there, the simulator)
+        assert session.jogged.label == f"REMOTE so101@{served.endpoint} (simulator there)"
+        assert session.controller.snapshot.label == session.jogged.label
         session.loop.start()
         try:
             deadline = time.monotonic() + WAIT
