@@ -16,6 +16,7 @@ import pytest
 from armctl.jog.view import parse_pose_line
 
 REPO = Path(__file__).resolve().parents[2]
+HANG_GUARD = 60.0  # s: a wait fails only after this long (it guards a hang, not the speed)
 
 
 def _armctl(*args: str, **kw) -> subprocess.CompletedProcess:
@@ -54,7 +55,7 @@ class Tmux:
         return subprocess.run(["tmux", "capture-pane", "-p", "-t", self.name],
                               capture_output=True, text=True, check=True).stdout
 
-    def wait_for(self, predicate, timeout: float = 20.0) -> str:
+    def wait_for(self, predicate, timeout: float = HANG_GUARD) -> str:
         t_end = time.monotonic() + timeout
         text = ""
         while time.monotonic() < t_end:
@@ -81,11 +82,14 @@ def test_jog_in_a_real_terminal_moves_on_keys_and_restores_the_terminal(tmp_path
         screen = t.wait_for(lambda s: parse_pose_line(s) is not None)
         assert "SIMULATED" in screen
         x0 = parse_pose_line(screen)
-        for _ in range(20):  # a held key: autorepeat every 30 ms
-            t.keys("q")
-            time.sleep(0.03)
-        screen = t.wait_for(lambda s: (p := parse_pose_line(s)) is not None and p[0] > x0[0] + 3)
-        x1 = parse_pose_line(screen)
+        # a held key (autorepeat every 30 ms) until the screen shows the tool 3 mm along +X: how
+        # many events that takes depends on the machine's load, the outcome does not
+        t_end = time.monotonic() + HANG_GUARD
+        while (x1 := parse_pose_line(t.screen())) is None or x1[0] <= x0[0] + 3:
+            assert time.monotonic() < t_end, f"q never moved the tool; screen:\n{t.screen()}"
+            for _ in range(5):
+                t.keys("q")
+                time.sleep(0.03)
         assert abs(x1[2] - x0[2]) < 2.0  # Z held (mm)
         t.keys("C-q")
         screen = t.wait_for(lambda s: "TERMINAL-OK" in s)

@@ -123,14 +123,19 @@ class KeyFeed:
     """
 
     def __init__(self, controller) -> None:
-        self.queued = 0
-        inner = controller.press
+        self.queued = 0  # jog keys and quit requests the controller has received
+        press, request_exit = controller.press, controller.request_exit
 
-        def press(action, t=None):
-            inner(action, t)
+        def pressed(action, t=None):
+            press(action, t)
             self.queued += 1
 
-        controller.press = press  # the app's key handler calls this for every jog key
+        def exit_requested():
+            request_exit()
+            self.queued += 1
+
+        controller.press = pressed  # the app's key handler calls this for every jog key
+        controller.request_exit = exit_requested  # ... and this for Ctrl+C / Ctrl+Q
 
     async def send(self, pilot, key: str) -> None:
         """One key event through the app's input path, returned once the controller has it."""
@@ -149,12 +154,6 @@ class KeyFeed:
             await self.send(pilot, key)
             loop.run_for(every)
         return t_last - t0
-
-
-async def settle(pilot, seconds: float = 0.4) -> None:
-    """Let the loop, the servos and a redraw catch up."""
-    await asyncio.sleep(seconds)
-    await pilot.pause()
 
 
 async def wait_closed(app, timeout: float = HANG_GUARD) -> bool:

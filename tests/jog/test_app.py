@@ -18,8 +18,8 @@ from jog_helpers import (
     screen_pose,
     screen_text,
     send_key,
-    settle,
     six_dof_chain,
+    until,
     wait_closed,
 )
 
@@ -74,20 +74,24 @@ def test_hold_q_moves_plus_x_and_nothing_else():
 
 
 def test_space_stops_within_one_tick_and_status_says_so():
-    app, controller, _loop, target = make_app()
+    app, controller, loop, target = make_app(clock=SimClock())
+    keys = KeyFeed(controller)
 
     async def script(pilot):
-        await hold_key(pilot, "q", 0.3)
+        await keys.hold(pilot, loop, "q", 0.3)
         n_before = len(target.goals)
-        send_key(pilot, "space")
-        await hold_key(pilot, "q", 0.3)  # q still held: refused while stopped
-        await settle(pilot, 0.1)
+        await keys.send(pilot, "space")
+        loop.run_for(1.0 / loop.rate_hz)  # the next tick
+        await keys.hold(pilot, loop, "q", 0.3)  # q still held: refused while stopped
+        loop.run_for(0.1)
+        app.refresh_view()
         return n_before, len(target.goals) - n_before, screen_text(app._w_status)
 
     n_before, goals_after, status = drive(app, script)
-    assert n_before > 0
-    assert goals_after <= 1  # at most the tick that was already running when Space arrived
+    assert n_before > 5  # it was gliding
+    assert goals_after == 0  # the tick after Space sends no goal, nor any tick after it
     assert "STOP" in status and controller.stopped
+    assert target.calls == ["stop"]  # held where the arm is, once
 
 
 def test_ctrl_c_runs_the_exit_policy_and_closes():
@@ -105,15 +109,16 @@ def test_ctrl_c_runs_the_exit_policy_and_closes():
 
 
 def test_help_toggles_and_tab_switches_to_joint_mode():
-    app, _controller, _loop, _target = make_app()
+    app, controller, loop, _target = make_app(clock=SimClock())
+    keys = KeyFeed(controller)
 
     async def script(pilot):
-        await pilot.press("question_mark")
-        shown = app._w_help.has_class("shown")
-        await pilot.press("tab")
-        await settle(pilot, 0.15)
-        return shown, screen_text(app._w_settings)
+        send_key(pilot, "question_mark")
+        await until(lambda: app._w_help.has_class("shown"), "? never showed the help")
+        await keys.send(pilot, "tab")  # a priority binding: Textual's focus key is ours
+        loop.run_for(1.0 / loop.rate_hz)
+        app.refresh_view()
+        return screen_text(app._w_settings)
 
-    shown, settings = drive(app, script, size=(130, 40))
-    assert shown
+    settings = drive(app, script, size=(130, 40))
     assert "MODE Joint" in settings

@@ -7,17 +7,19 @@ of the wire (armctl.jog.wiretap); goals in SI come from the Arm's own tick obser
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
 from jog_helpers import (
+    HANG_GUARD,
     KeyFeed,
     drive,
     hold_key,
     screen_pose,
     screen_text,
     send_key,
-    settle,
+    until,
     wait_closed,
 )
 
@@ -49,18 +51,23 @@ def run_on_sim(script, clock=None, **open_kw):
 
 
 def test_hold_q_moves_the_simulated_tool_along_plus_x_only():
+    # On the stepped clock: 0.6 s of autorepeat in simulated time, whatever the machine's speed
     async def script(pilot, app, s):
-        await settle(pilot)
+        keys = KeyFeed(s.controller)
+        s.loop.run_for(0.2)
+        app.refresh_view()
         header = screen_text(app._w_header)
         before = screen_pose(app)
-        await hold_key(pilot, "q", 0.6)
-        await settle(pilot, 0.6)  # deadman, servos settle, redraw
-        return header, before, screen_pose(app)
+        held = await keys.hold(pilot, s.loop, "q", 0.6)
+        s.loop.run_for(0.6)  # deadman, servos settle
+        app.refresh_view()
+        return header, before, screen_pose(app), held, s.controller.speed * 50.0
 
-    (header, before, after), tap, goals, _s = run_on_sim(script)
+    (header, before, after, held, speed), tap, goals, _s = run_on_sim(script, SimClock())
     assert "SIMULATED" in header
-    # 25 % of so101's 50 mm/s for 0.6 s is ~7 mm; a loaded machine may run fewer ticks
-    assert after[0] - before[0] > 2.0  # mm along +X
+    # 25 % of so101's 50 mm/s while held (less the 0.1 s ramp), at most 150 ms (the deadman)
+    # and a tick more
+    assert speed * (held - 0.1) < after[0] - before[0] < speed * (held + 0.17) + 0.5  # mm, +X
     # Y, Z hold within a few servo ticks (STS3215: 0.088° per tick ≈ 0.4 mm at this reach)
     assert abs(after[1] - before[1]) < 1.5 and abs(after[2] - before[2]) < 1.5
     # roll, pitch, yaw within a degree (a couple of servo ticks at the wrist)
@@ -100,14 +107,16 @@ def test_shoulder_pan_limit_is_shown_and_never_crossed():
     hi_cfg = math.radians(108.0)  # so101 shoulder_pan soft limit (110° − 2° margin)
 
     async def script(pilot, app, s):
-        await hold_key(pilot, "W", 1.2)  # +Y, coarse: swings the base into its limit
+        keys = KeyFeed(s.controller)
+        await keys.hold(pilot, s.loop, "W", 1.2)  # +Y, coarse: swings the base into its limit
+        app.refresh_view()
         status = screen_text(app._w_status)
-        await hold_key(pilot, "s", 0.3)  # away from the limit: allowed
-        await settle(pilot, 0.2)
+        await keys.hold(pilot, s.loop, "s", 0.3)  # away from the limit: allowed
+        s.loop.run_for(0.2)
         return status, s.params.soft_limits[0, 1]
 
     (status, hi), _tap, goals, _s = run_on_sim(
-        script, sim_start=[hi_cfg - math.radians(2.0), -1.0, 1.0, 0.8, 0.0])
+        script, SimClock(), sim_start=[hi_cfg - math.radians(2.0), -1.0, 1.0, 0.8, 0.0])
     assert hi == pytest.approx(hi_cfg, abs=1e-3)
     assert "JOINT_BOUND" in status and "shoulder_pan" in status
     assert max(g[0] for g in goals) <= hi + 1e-9
@@ -129,11 +138,24 @@ def test_ctrl_c_runs_the_exit_policy_release():
 
 
 def test_second_ctrl_c_while_parking_holds_where_the_arm_is():
+    # The park runs in the loop thread in real time: it waits on its 10th tick until the
+    # second Ctrl+C has been handed over, or a quick (or a starved) UI could let it arrive.
+    parking, second_sent = threading.Event(), threading.Event()
+    park_ticks = []
+
+    def park_tick(tick):
+        park_ticks.append(tick)
+        if len(park_ticks) == 10:
+            parking.set()
+            second_sent.wait(HANG_GUARD)
+
     async def script(pilot, app, s):
-        await settle(pilot, 0.2)
-        send_key(pilot, "ctrl+c")  # park_then_release starts (a few seconds to the park pose)
-        await settle(pilot, 0.3)
-        send_key(pilot, "ctrl+c")  # second: hold now
+        keys = KeyFeed(s.controller)
+        s.arm.executor.on_tick = park_tick  # no jog key is pressed: only the park ticks
+        await keys.send(pilot, "ctrl+c")  # park_then_release starts (seconds to the park pose)
+        await until(parking.is_set, "the park never started")
+        await keys.send(pilot, "ctrl+c")  # second: hold now
+        second_sent.set()
         closed = await wait_closed(app)
         torque = [servo.torque for servo in s.arm.sim.bus.servos.values()]
         return closed, torque, s.controller.exit_message, s.arm.joints()
@@ -153,10 +175,9 @@ def test_joint_mode_moves_only_the_selected_joint():
     async def script(pilot, app, s):
         s.loop.run_for(0.2)
         q0 = s.arm.joints()
-        await pilot.press("3")  # elbow_flex, and joint mode
-        for _ in range(10):  # 0.4 s of autorepeat
-            await pilot.press("right")
-            s.loop.run_for(0.04)
+        keys = KeyFeed(s.controller)
+        await keys.send(pilot, "3")  # elbow_flex, and joint mode
+        await keys.hold(pilot, s.loop, "right", 0.4)  # autorepeat
         s.loop.run_for(0.5)  # deadman, servos settle
         app.refresh_view()
         return q0, s.arm.joints(), screen_text(app._w_settings)
@@ -170,13 +191,18 @@ def test_joint_mode_moves_only_the_selected_joint():
 
 def test_gripper_keys_drive_the_gripper_servo():
     async def script(pilot, app, s):
+        keys = KeyFeed(s.controller)
         servo = s.arm.sim.servo(s.cfg.gripper.name)
         before = servo.get("goal_position")
         for _ in range(3):
-            await pilot.press("z")  # close by 10 % each
-        await settle(pilot, 0.2)
+            await keys.send(pilot, "z")  # close by 10 % each
+        s.loop.run_for(0.1)
+        # the gripper runs as its own (background) motion: wait for its first goal packet
+        await until(lambda: servo.get("goal_position") != before, "no gripper goal was written")
         return before, servo.get("goal_position"), s.controller.gripper
 
-    (before, after, fraction), _tap, _goals, _s = run_on_sim(script)
+    (before, after, fraction), _tap, _goals, s = run_on_sim(script, SimClock())
     assert fraction == pytest.approx(0.7)
-    assert after != before
+    closed, opened = (s.arm.driver.cal[s.cfg.gripper.name].calibration.to_ticks(v)
+                      for v in (s.cfg.gripper.closed, s.cfg.gripper.open))
+    assert (after - before) * (closed - opened) > 0  # toward closed
