@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from jog_helpers import (
+    HANG_GUARD,
     KeyFeed,
     RecordingTarget,
     drive,
@@ -104,7 +105,7 @@ def test_ctrl_c_runs_the_exit_policy_and_closes():
 
     assert drive(app, script)
     assert controller.finished and target.exit_policy_runs == 1
-    loop.join(1.0)
+    loop.join(HANG_GUARD)  # the loop thread ends after the exit policy (however loaded)
     assert not loop.alive
 
 

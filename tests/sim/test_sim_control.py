@@ -17,6 +17,8 @@ from sim_packets import v1
 from armctl.sim import SimBus
 from armctl.sim.control import ControlJoint, SimControl
 
+HANG_GUARD = 30.0  # s: a condition wait fails only after this long (a hang, not the speed)
+
 
 @pytest.fixture(autouse=True)
 def patient_sdks(sdk_reply_budget):
@@ -129,7 +131,7 @@ def _ask(sock_path: str, line: str) -> str:
 
 
 def _wait_for(path) -> None:
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + HANG_GUARD  # a loaded machine starts the sim slowly
     while not os.path.exists(path):
         assert time.monotonic() < deadline, f"{path} never appeared"
         time.sleep(0.02)
@@ -161,7 +163,7 @@ def test_serve_control_socket_end_to_end(tmp_path, sdk_reply_budget):
         assert ph.write1ByteTxRx(port, elbow, 40, 1)[0] == scs.COMM_SUCCESS  # torque on
         assert "torque is on" in _ask(sock, "hand elbow_flex 0")
         assert _ask(sock, "push elbow_flex 40deg").startswith("ok")
-        deadline = time.monotonic() + 10.0  # the hand moves the joint in real time
+        deadline = time.monotonic() + HANG_GUARD  # the hand moves the joint in real time
         while True:
             ticks, _, _ = ph.read2ByteTxRx(port, elbow, 56)
             if abs(math.degrees(cal.to_q(ticks)) - 40.0) <= 0.2 or time.monotonic() > deadline:

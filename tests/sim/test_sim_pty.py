@@ -104,15 +104,16 @@ def test_the_line_baud_rate_comes_from_the_terminal(tmp_path, sdk_reply_budget):
         port.closePort()
 
 
-def _ping_raw(path: str, rate: int) -> bytes:
-    """A plain pyserial client at ``rate``: one Feetech PING to id 1, what comes back."""
+def _ping_raw(path: str, rate: int, *, wait: float = 0.05, size: int = 64) -> bytes:
+    """A plain pyserial client at ``rate``: one Feetech PING to id 1, what comes back within
+    ``wait`` s (at most ``size`` bytes: a reply awaited is read to its length, at once)."""
     import serial
 
     from armctl.protocol.framing import frame_v1
 
-    with serial.Serial(path, rate, timeout=0.05) as port:
+    with serial.Serial(path, rate, timeout=wait) as port:
         port.write(frame_v1(1, 0x01))
-        return port.read(64)
+        return port.read(size)
 
 
 _CUSTOM = pytest.mark.skipif(not sys.platform.startswith("linux"),
@@ -130,7 +131,8 @@ def test_a_client_at_another_rate_than_the_bus_hears_nothing(rate):
     with PtyBridge(bus) as bridge:
         assert _ping_raw(bridge.path, rate) == b""
         assert bridge.line_baudrate() == rate  # custom rates too (termios2 on Linux)
-        assert _ping_raw(bridge.path, 1_000_000)[:3] == b"\xff\xff\x01"
+        # the 6-byte status reply, however long a loaded machine takes to send it (up to 5 s)
+        assert _ping_raw(bridge.path, 1_000_000, wait=5.0, size=6)[:3] == b"\xff\xff\x01"
 
 
 def test_armctl_scan_finds_each_servo_once_at_its_rate(tmp_path):
