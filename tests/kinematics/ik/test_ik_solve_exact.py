@@ -243,6 +243,14 @@ def test_a_target_every_branch_reaches_only_outside_the_limits_is_refused(case):
     assert res.position_error == pytest.approx(np.linalg.norm(chain.fk(res.q)[:3, 3] - p))
 
 
+def test_a_refusal_from_a_seed_outside_the_limits_returns_the_seed_clipped_into_them():
+    limits, q_true, words = REFUSALS["nearest-miss"]
+    chain = _arm(*limits)
+    res = solve_ik(chain, _xy(q_true), seed=(2.0, 4.0), method="analytic", explain=False)
+    assert not res.success and res.message.endswith(words)
+    assert res.q == pytest.approx([1.0, 3.0]) and _strictly_inside(chain, res.q)
+
+
 def test_a_pose_whose_wrist_is_out_of_reach_says_so_and_keeps_the_seed():
     chain = shipped("puma560")
     T = chain.fk(chain.mid())
