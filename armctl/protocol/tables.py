@@ -1,7 +1,9 @@
 """Servo control tables as data: models, registers, sign encodings.
 
-Loaded once from the package data file ``armctl/data/control_tables.json`` (the same
-content as the project's ground-truth ``control_tables.json``). Pure facts, no I/O
+Loaded once from the package data file ``armctl/data/control_tables.json`` (the
+project's ground-truth ``control_tables.json``, plus models added since; a test holds the
+common part equal). A model that shares another's control table (XL330-M077 has the
+XL330-M288's) names it with ``"control_table_of"`` instead of a copy. Pure facts, no I/O
 beyond reading that file, no policy: both wire sides (host ``armctl.servos`` and
 device ``armctl.sim``) use these tables.
 
@@ -351,10 +353,36 @@ def load_raw() -> dict[str, Any]:
     return json.loads(text)
 
 
+# A model entry may name another model whose control table it shares ("control_table_of"):
+# it then lists only what differs (model number, source, notes), so the table is written once.
+SHARED_TABLE_KEY = "control_table_of"
+
+
+def resolve_entry(raw: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """Model ``name``'s entry of the data file with a shared control table filled in: the
+    named model's entry, overlaid by this one's keys; the Model Number register's default
+    is this model's number."""
+    spec = dict(raw[name])
+    base_name = spec.pop(SHARED_TABLE_KEY, None)
+    if base_name is None:
+        return spec
+    base = raw.get(base_name)
+    if base is None or SHARED_TABLE_KEY in base:
+        raise ValueError(f"control table of {name}: {base_name!r} is not a model with its "
+                         f"own control table")
+    merged = {**base, "notes": (), **spec}
+    registers = dict(merged["registers"])
+    if "model_number" in registers:
+        registers["model_number"] = {**registers["model_number"],
+                                     "default": int(merged["model_number"])}
+    merged["registers"] = registers
+    return merged
+
+
 @lru_cache(maxsize=1)
 def _models() -> dict[str, ModelTable]:
     raw = load_raw()
-    return {name: _build_model(name, spec) for name, spec in raw.items()
+    return {name: _build_model(name, resolve_entry(raw, name)) for name in raw
             if not name.startswith("_")}
 
 

@@ -37,6 +37,10 @@ PHYSICS: dict[str, ModelPhysics] = {
     "XL330-M288": ModelPhysics(103.0, 5.0, 46, power_on={
         **_X_COMMON, "temperature_limit": 70, "velocity_limit": 445, "goal_pwm": 885,
         "goal_current": 1750, "position_p_gain": 400}),
+    # the M288's motor behind a 77.5:1 gear (not 288.4:1): 3.7x the speed, 0.41x the torque
+    "XL330-M077": ModelPhysics(383.0, 5.0, 46, power_on={
+        **_X_COMMON, "temperature_limit": 70, "velocity_limit": 1620, "goal_pwm": 885,
+        "goal_current": 1750, "position_p_gain": 400, "shutdown": 53}),
     "XC330-M288": ModelPhysics(81.0, 5.0, 46, power_on={
         **_X_COMMON, "temperature_limit": 70, "velocity_limit": 445, "goal_pwm": 885,
         "goal_current": 2352, "position_p_gain": 400}),

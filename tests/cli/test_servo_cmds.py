@@ -50,7 +50,8 @@ def test_ports_lists_without_crashing(capsys):
 
 
 def test_scan_finds_exactly_the_simulated_servos_at_their_baud_rates(sim, capsys):
-    sb, url = sim("dxl2", {1: "XL430-W250", 3: "XL330-M288", 9: "XL330-M288"})
+    sb, url = sim("dxl2", {1: "XL430-W250", 3: "XL330-M288", 6: "XL330-M077",
+                           9: "XL330-M288"})
     sb.servo(3).set("baud_rate", 1)  # 57600
     sb.servo(9).set("baud_rate", 4)  # 2 Mbps
     assert main(["scan", "--port", url, "--protocol", "all", "--ids", "0-12"]) == 0
@@ -58,7 +59,7 @@ def test_scan_finds_exactly_the_simulated_servos_at_their_baud_rates(sim, capsys
     rows = [line.split() for line in captured.out.splitlines()[1:]]
     assert sorted((int(r[0]), r[1], int(r[4]), r[5]) for r in rows) == [
         (1, "XL430-W250", 1_000_000, "dxl2"), (3, "XL330-M288", 57_600, "dxl2"),
-        (9, "XL330-M288", 2_000_000, "dxl2")]
+        (6, "XL330-M077", 1_000_000, "dxl2"), (9, "XL330-M288", 2_000_000, "dxl2")]
     assert "dxl2 @ 57600 bit/s" in captured.err  # progress was shown
 
 
@@ -83,6 +84,14 @@ def test_servo_read_write(sim, capsys):
     assert "present_position = 2048" in capsys.readouterr().out
     assert main(["servo", "write", "--port", url, "--id", "4", "goal_speed", "-250"]) == 0
     assert bytes(sb.servo(4).mem[46:48]) == (0x8000 | 250).to_bytes(2, "little")  # s-m
+
+
+def test_servo_read_write_on_an_xl330_m077(sim, capsys):
+    sb, url = sim("dxl2", {6: "XL330-M077"})
+    assert main(["servo", "read", "--port", url, "--id", "6", "model_number"]) == 0
+    assert "model_number = 1190" in capsys.readouterr().out
+    assert main(["servo", "write", "--port", url, "--id", "6", "profile_velocity", "300"]) == 0
+    assert sb.servo(6).get("profile_velocity") == 300
 
 
 def test_eeprom_write_asks_and_refuses_without_yes(sim, monkeypatch, capsys):

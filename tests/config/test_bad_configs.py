@@ -61,8 +61,8 @@ CASES = {
     "unknown servo model": (
         ('servo = { id = 1, model = "XM430-W350" }', 'servo = { id = 1, model = "XM430-W999" }'),
         f"{F}: joints[0].servo.model: unknown servo model 'XM430-W999' (known: XL330-M288, "
-        "XC330-M288, XL430-W250, XM430-W350, AX-12A, MX-28, STS3215, SCS0009; did you mean "
-        "'XM430-W350'?)",
+        "XL330-M077, XC330-M288, XL430-W250, XM430-W350, AX-12A, MX-28, STS3215, SCS0009; "
+        "did you mean 'XM430-W350'?)",
     ),
     "servo on the wrong protocol": (
         ('servo = { id = 1, model = "XM430-W350" }', 'servo = { id = 1, model = "STS3215" }'),

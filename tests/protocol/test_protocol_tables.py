@@ -21,18 +21,44 @@ from armctl.protocol.tables import (
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "protocol" / "control_tables.json"
 
-MODELS = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
+MODELS = ["XL330-M288", "XL330-M077", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
           "STS3215", "SCS0009"]
 
 
 @pytest.mark.skipif(not SHARED.exists(), reason="ground-truth ../shared/protocol not present")
 def test_package_data_agrees_with_shared_ground_truth():
     shared = json.loads(SHARED.read_text("utf-8"))
-    assert tables.load_raw() == shared
+    raw = tables.load_raw()
+    assert {name: raw[name] for name in shared} == shared
+    # models added since share a ground-truth control table instead of copying it
+    for name in set(raw) - set(shared):
+        assert raw[name][tables.SHARED_TABLE_KEY] in shared, name
+
+
+def test_a_model_sharing_a_control_table_has_it_all_with_its_own_number():
+    m077, m288 = get_model("XL330-M077"), get_model("XL330-M288")
+    assert (m077.protocol, m077.model_number) == ("dxl2", 1190)
+    assert model_by_number("dxl2", 1190) is m077
+    assert m077.register("model_number").default == 1190
+    assert m288.register("model_number").default == 1200  # the shared table is untouched
+    same = {n: r for n, r in m077.registers.items() if n != "model_number"}
+    assert same == {n: r for n, r in m288.registers.items() if n != "model_number"}
+    assert (m077.resolution, m077.baud_rates, m077.eeprom_end) == \
+        (m288.resolution, m288.baud_rates, m288.eeprom_end)
+    assert "77.5:1" in m077.notes[0]
+
+
+def test_a_shared_control_table_must_be_a_model_with_its_own():
+    raw = {"A": {"control_table_of": "B"}, "B": {"control_table_of": "C"}}
+    with pytest.raises(ValueError, match="'B' is not a model with its own control table"):
+        tables.resolve_entry(raw, "A")
+    with pytest.raises(ValueError, match="'Z' is not"):
+        tables.resolve_entry({"A": {"control_table_of": "Z"}}, "A")
 
 
 def test_every_model_loads_with_its_protocol_and_number():
-    expected = {"XL330-M288": ("dxl2", 1200), "XC330-M288": ("dxl2", 1240),
+    expected = {"XL330-M288": ("dxl2", 1200), "XL330-M077": ("dxl2", 1190),
+                "XC330-M288": ("dxl2", 1240),
                 "XL430-W250": ("dxl2", 1060), "XM430-W350": ("dxl2", 1020),
                 "AX-12A": ("dxl1", 12), "MX-28": ("dxl1", 29),
                 "STS3215": ("sts", 777), "SCS0009": ("scs", 1284)}
@@ -47,6 +73,7 @@ def test_lookup_is_case_and_punctuation_insensitive():
     assert get_model("xl430-w250").name == "XL430-W250"
     assert get_model("sts3215").name == "STS3215"
     assert get_model("ax12a").name == "AX-12A"
+    assert get_model("xl330-m077").name == "XL330-M077"  # LeRobot's spelling of the model
 
 
 def test_unknown_model_is_a_config_error_naming_it():

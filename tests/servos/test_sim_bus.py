@@ -13,7 +13,7 @@ from armctl.servos import open_bus
 from armctl.sim import SimBus, register_bus, unregister_bus
 
 _names = itertools.count()
-MODELS = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
+MODELS = ["XL330-M288", "XL330-M077", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
           "STS3215", "SCS0009"]
 
 

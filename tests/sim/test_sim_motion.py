@@ -77,6 +77,17 @@ def test_unlimited_profile_runs_at_the_models_no_load_speed():
     assert abs(s.get("present_velocity")) * 0.229 == pytest.approx(57, rel=0.03)
 
 
+@pytest.mark.parametrize(("model", "rpm"), [("XL330-M288", 103), ("XL330-M077", 383)])
+def test_the_xl330_gearings_turn_at_their_own_no_load_speed(model, rpm):
+    bus, s = _servo(model=model, position=0)
+    s.set("operating_mode", 4)  # extended position: room for ten turns
+    s.set("torque_enable", 1)
+    s.set("goal_position", 40960)
+    bus.step(0.3)  # past the ramp (40 rev/s^2), not yet braking
+    assert abs(s.get("present_velocity")) * 0.229 == pytest.approx(rpm, rel=0.03)
+    assert s.get("velocity_limit") * 0.229 >= rpm * 0.96  # its e-manual default allows it
+
+
 def test_goal_is_clamped_to_position_limits():
     bus, s = _servo()
     s.set("max_position_limit", 3000)

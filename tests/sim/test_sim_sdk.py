@@ -9,7 +9,7 @@ import scservo_sdk as scs
 from armctl.protocol.tables import get_model
 from armctl.sim import SimBus, sdk_port_handler
 
-DXL2 = ["XL330-M288", "XC330-M288", "XL430-W250", "XM430-W350"]
+DXL2 = ["XL330-M288", "XL330-M077", "XC330-M288", "XL430-W250", "XM430-W350"]
 DXL1 = ["AX-12A", "MX-28"]
 FEETECH = [("STS3215", "sts", 0), ("SCS0009", "scs", 1)]
 IDS = (1, 2, 3)
