@@ -8,6 +8,7 @@ is a closed form or one short descent: milliseconds each.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -308,6 +309,42 @@ def test_the_explanation_of_an_unreachable_target_keeps_the_distance():
     res = solve_ik(chain, p)
     assert not res.success and res.diagnosis is not None
     assert res.message.endswith("; the closest pose found leaves the tool 300.0 mm from the target")
+
+
+# ------------------------------------------------------------------ numeric: restarts
+@pytest.mark.parametrize("method", ["lm", "pinv"])
+def test_a_seed_stuck_on_the_limits_is_rescued_by_a_restart_and_the_message_says_so(method):
+    chain = _arm((-3.0, 3.0), (-3.0, 3.0))
+    p = _xy((0.82, -1.38))
+    seed = (-2.75, -2.9)  # the descent from here runs into both limits and stays there
+    alone = solve_ik(chain, p, seed=seed, method=method, restarts=0, explain=False)
+    assert not alone.success and _strictly_inside(chain, alone.q)
+    pe = float(np.linalg.norm(chain.fk(alone.q)[:3, 3] - p))
+    assert pe > 0.1
+    assert alone.message == (f"no solution within tolerance found by {method} from the seed and "
+                             f"0 random restart(s); the closest is {pe * 1000:.2f} mm off")
+    rescued = solve_ik(chain, p, seed=seed, method=method, restarts=3, explain=False)
+    assert rescued.success and _strictly_inside(chain, rescued.q)
+    assert re.fullmatch(rf"solved \({method}\) after [123] restart\(s\)", rescued.message)
+    assert np.linalg.norm(chain.fk(rescued.q)[:3, 3] - p) <= 1e-4
+    assert rescued.iterations > alone.iterations  # the seeded attempt counts too
+
+
+def test_when_no_attempt_succeeds_the_closest_of_all_attempts_is_returned():
+    lims = [(0.0, 1.0), (-2.5, 2.5)]
+    chain = _arm(*lims)
+    p = _xy((1.36, 2.4))  # the shoulder would need 1.36 rad: out of its limits
+    seed = (0.65, -1.33)  # its descent ends folded the wrong way (elbow at -2.5)
+    # brute force: the closest the limits allow
+    g1, g2 = np.meshgrid(np.linspace(*lims[0], 201), np.linspace(*lims[1], 1001))
+    best = np.hypot(L1 * np.cos(g1) + L2 * np.cos(g1 + g2) - p[0],
+                    L1 * np.sin(g1) + L2 * np.sin(g1 + g2) - p[1]).min()
+    alone = solve_ik(chain, p, seed=seed, method="lm", restarts=0, explain=False)
+    assert alone.position_error > best + 0.1
+    res = solve_ik(chain, p, seed=seed, method="lm", restarts=10, explain=False)
+    assert not res.success and _strictly_inside(chain, res.q)
+    assert best - 2e-3 <= res.position_error <= best + 1e-6
+    assert res.message.endswith(f"the closest is {res.position_error * 1000:.2f} mm off")
 
 
 # ------------------------------------------------------------------ near-family: polished
