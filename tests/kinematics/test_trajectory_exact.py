@@ -14,12 +14,15 @@ import numpy as np
 import pytest
 
 from armctl.errors import TrajectoryError
+from armctl.kinematics.spatial import axis_angle_to_matrix
 from armctl.kinematics.trajectory import (
     MINJERK_PEAK_ACCELERATION,
     Profile,
     limit_ratios,
+    line_poses,
     plan_joint_move,
     plan_keyframes,
+    spline_poses,
     time_parameterize_path,
 )
 
@@ -410,11 +413,11 @@ def test_a_keyframe_spline_is_smooth_and_at_rest_at_both_ends():
     np.testing.assert_allclose(sp.sample([-1.0, 9.0]), knots[[0, -1]], atol=1e-12)
 
 
-def _fd_peaks(sp, n=4000):
-    ts = np.linspace(0.0, sp.duration, n + 1)
-    dt = ts[1] - ts[0]
-    v = np.diff(sp.sample(ts), axis=0) / dt
-    return np.abs(v).max(), np.abs(np.diff(v, axis=0) / dt).max()
+def _fd_peaks(sp, h=1e-3):
+    """Largest |velocity| and |acceleration| by central differences (exact on a cubic)."""
+    ts = np.linspace(h, sp.duration - h, 2001)
+    acc = (sp.sample(ts + h) - 2.0 * sp.sample(ts) + sp.sample(ts - h)) / h**2
+    return np.abs(_fd_velocity(sp, ts)).max(), np.abs(acc).max()
 
 
 def test_a_too_fast_short_spline_is_slowed_to_its_speed_limit():
@@ -458,3 +461,164 @@ def test_keyframe_limits_of_the_wrong_length_are_refused():
         plan_keyframes([[0, 0], [1, 1]], [0, 1], [1, 1, 1], [1, 1])
     with pytest.raises(TrajectoryError, match="a_max: expected 2 values, got 3"):
         plan_keyframes([[0, 0], [1, 1]], [0, 1], [1, 1], [1, 1, 1])
+
+
+# --------------------------------------------------------------------------- tool-space paths
+
+
+def _rz(theta):
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _pose(xyz, R=None):
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    if R is not None:
+        T[:3, :3] = R
+    return T
+
+
+def _turn(Ra, Rb):
+    """Angle (rad) between two rotations, from the trace."""
+    return math.acos(max(-1.0, min(1.0, (np.trace(Ra.T @ Rb) - 1.0) / 2.0)))
+
+
+def _yaw(R):
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def test_a_line_is_evenly_sampled_with_as_few_points_as_the_step_allows():
+    for dist in (0.1, 0.0013, 0.0371):  # the default step is 2 mm
+        T1 = _pose([0.2, 0.0, 0.1])
+        T2 = _pose([0.2 + dist * 0.6, dist * 0.8, 0.1])
+        poses, length = line_poses(T1, T2)
+        steps = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
+        n = len(steps)
+        np.testing.assert_allclose(steps, dist / n, rtol=1e-9)  # evenly spaced
+        assert dist / n <= 0.002 + 1e-15 < dist / (n - 1) if n > 1 else dist <= 0.002
+        np.testing.assert_allclose(poses[:, :3, :3], np.tile(np.eye(3), (n + 1, 1, 1)))
+        np.testing.assert_allclose(length, np.linspace(0.0, dist, n + 1), atol=1e-15)
+
+
+def test_a_turn_in_place_is_slerped_in_degree_steps_and_has_a_length():
+    # 90 degrees about z: at most 1 degree apart, so 90 steps; the path length counts
+    # 0.1 m per radian by default.
+    T1, T2 = _pose([0.2, 0.0, 0.1]), _pose([0.2, 0.0, 0.1], _rz(math.pi / 2))
+    poses, length = line_poses(T1, T2)
+    assert len(poses) == 91
+    for k, P in enumerate(poses):
+        np.testing.assert_allclose(P[:3, :3], _rz(math.pi / 2 * k / 90), atol=1e-12)
+        np.testing.assert_allclose(P[:3, 3], [0.2, 0.0, 0.1])
+    np.testing.assert_allclose(length, np.linspace(0.0, 0.1 * math.pi / 2, 91), atol=1e-15)
+
+
+def test_a_line_to_where_the_tool_is_has_its_start_and_its_end():
+    T = _pose([0.2, 0.05, 0.1], _rz(0.3))
+    poses, length = line_poses(T, T)
+    np.testing.assert_allclose(poses, [T, T])
+    np.testing.assert_allclose(length, [0.0, 0.0])
+
+
+def _coaxial_keys():
+    """Keyframes 20, 50, 30 mm apart along x, turning about z by 2 rad per metre of chord
+    (chord = travel + 0.1 m/rad * turn, so a turn of 2 d / (1 - 0.2) = 2.5 d)."""
+    d = np.array([0.02, 0.05, 0.03])
+    x = np.concatenate([[0.2], 0.2 + np.cumsum(d)])
+    yaw = np.concatenate([[0.1], 0.1 + np.cumsum(2.5 * d)])
+    return x, yaw, [_pose([xi, 0.0, 0.1], _rz(yi)) for xi, yi in zip(x, yaw)]
+
+
+def test_keyframes_turning_at_an_even_rate_give_an_even_turn_and_a_straight_path():
+    # Collinear, evenly parameterised points make the position spline a line; rotations
+    # about one axis at a rate proportional to the chord make SQUAD a plain slerp.
+    x, yaw, keys = _coaxial_keys()
+    sp = spline_poses(keys)
+    assert list(sp.knots[[0, -1]]) == [0, len(sp.poses) - 1]
+    for idx, P in enumerate(sp.poses):
+        k, frac = sp.segment_of(idx)
+        assert sp.knots[k] <= idx <= sp.knots[k + 1]
+        np.testing.assert_allclose(P[:3, 3], [x[k] + frac * (x[k + 1] - x[k]), 0.0, 0.1],
+                                   atol=1e-12)
+        assert _yaw(P[:3, :3]) == pytest.approx(yaw[k] + frac * (yaw[k + 1] - yaw[k]), abs=1e-9)
+
+
+def test_two_keyframes_give_the_straight_line():
+    T1 = _pose([0.2, 0.0, 0.1], _rz(0.0))
+    T2 = _pose([0.23, 0.04, 0.1], _rz(0.4))
+    sp = spline_poses([T1, T2])
+    assert list(sp.knots) == [0, len(sp.poses) - 1]
+    for idx, P in enumerate(sp.poses):
+        _, frac = sp.segment_of(idx)
+        np.testing.assert_allclose(P[:3, 3], [0.2 + 0.03 * frac, 0.04 * frac, 0.1], atol=1e-12)
+        assert _yaw(P[:3, :3]) == pytest.approx(0.4 * frac, abs=1e-12)
+
+
+def test_the_spline_path_does_not_kink_at_a_middle_keyframe():
+    # Three keyframes at a right angle: the path bends smoothly through the middle one.
+    sp = spline_poses([_pose([0.2, 0.0, 0.1]), _pose([0.25, 0.0, 0.1]), _pose([0.25, 0.05, 0.1])])
+    k = int(sp.knots[1])
+    step = np.diff(sp.poses[:, :3, 3], axis=0)
+    step /= np.linalg.norm(step, axis=1)[:, None]
+    bend = np.arccos(np.clip(np.sum(step[:-1] * step[1:], axis=1), -1.0, 1.0))  # at samples 1..
+    # The direction turns at the keyframe about as much as at the samples beside it.
+    assert bend[k - 1] < 1.2 * max(bend[k - 2], bend[k]) and bend[k - 1] < math.radians(10.0)
+
+
+def _many_turns():
+    return [_pose([0.2, 0.0, 0.1]),
+            _pose([0.201, 0.0, 0.1], _rz(0.5) @ axis_angle_to_matrix([1.0, 0.0, 0.0], 0.4)),
+            _pose([0.2, 0.001, 0.1], axis_angle_to_matrix([0.0, 1.0, 0.0], 0.6)),
+            _pose([0.25, 0.03, 0.12], _rz(-0.3))]
+
+
+def test_spline_samples_are_close_enough_and_not_more_than_needed():
+    sp = spline_poses(_many_turns())
+    p, R = sp.poses[:, :3, 3], sp.poses[:, :3, :3]
+    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    turns = np.array([_turn(R[i], R[i + 1]) for i in range(len(R) - 1)])
+    assert steps.max() <= 0.002 + 1e-12 and turns.max() <= math.radians(1.0) + 1e-9
+    # No more than 1.5 times as many samples as the travel and the turning need.
+    needed = max(steps.sum() / 0.002, turns.sum() / math.radians(1.0))
+    assert len(steps) <= 1.5 * needed + len(sp.knots)
+    # The path length is the travel plus 0.1 m per radian of turn, sample by sample.
+    np.testing.assert_allclose(sp.lengths, np.concatenate([[0.0], np.cumsum(steps + 0.1 * turns)]),
+                               atol=1e-12)
+
+
+def test_segment_of_names_the_keyframes_around_a_sample():
+    # The last two keyframes 1 mm apart: that segment is a single sample.
+    keys = [_pose([0.2, 0.0, 0.1]), _pose([0.21, 0.0, 0.1]), _pose([0.22, 0.01, 0.1]),
+            _pose([0.221, 0.01, 0.1])]
+    sp = spline_poses(keys)
+    k1, k2, last = (int(i) for i in sp.knots[1:])
+    assert last == k2 + 1 == len(sp.poses) - 1
+    assert sp.segment_of(0) == (0, 0.0)
+    assert sp.segment_of(k1 - 1) == (0, pytest.approx((k1 - 1) / k1))
+    assert sp.segment_of(k1) == (1, 0.0)
+    assert sp.segment_of(k1 + 1) == (1, pytest.approx(1 / (k2 - k1)))
+    assert sp.segment_of(k2) == (2, 0.0)
+    assert sp.segment_of(last) == (2, 1.0)
+
+
+def test_a_keyframe_that_only_turns_the_tool_is_a_segment_of_its_own():
+    keys = [_pose([0.2, 0.0, 0.1]), _pose([0.2, 0.0, 0.1], _rz(0.5)), _pose([0.22, 0.0, 0.1])]
+    sp = spline_poses(keys)
+    k = int(sp.knots[1])
+    assert k > 1  # turned in steps
+    assert sp.lengths[k] == pytest.approx(0.1 * 0.5, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("keys", "message"),
+    [
+        ([np.eye(3), np.eye(3)], r"at least 2 keyframe poses \(K, 4, 4\)"),
+        ([np.eye(4)], r"at least 2 keyframe poses \(K, 4, 4\)"),
+        ([np.eye(4), np.full((4, 4), math.nan)], "tool spline keyframes must be finite"),
+        ([_pose([0.2, 0, 0]), _pose([0.25, 0, 0]), _pose([0.25, 0, 0]), _pose([0.3, 0, 0])],
+         "keyframes 1 and 2 are the same pose"),
+    ],
+)
+def test_bad_tool_keyframes_are_refused_with_what_is_wrong(keys, message):
+    with pytest.raises(TrajectoryError, match=message):
+        spline_poses(keys)
