@@ -108,8 +108,15 @@ class ModelTable:
     eeprom_end: int
     hardware_error_bits: Mapping[int, str] = field(default_factory=dict)
     operating_modes: Mapping[int, str] = field(default_factory=dict)
+    drive_mode_bits: Mapping[int, str] = field(default_factory=dict)  # bit -> description
     span_assumed: bool = False
     notes: tuple[str, ...] = ()
+
+    def drive_mode_mask(self, meaning: str) -> int:
+        """Mask of the Drive Mode bit whose description starts with ``meaning`` (``"reverse"``:
+        bit 0 on the X series, ``"profile"``: bit 2); 0 when the model has no such bit."""
+        return sum(1 << bit for bit, text in self.drive_mode_bits.items()
+                   if text.lower().startswith(meaning.lower()))
 
     def register(self, name: str) -> Register:
         """The register called ``name`` (or filling the role ``name``, see :data:`ROLES`);
@@ -341,6 +348,10 @@ def _build_model(name: str, raw: Mapping[str, Any]) -> ModelTable:
         hardware_error_bits=MappingProxyType(_bits(raw.get("hardware_error_bits"))),
         operating_modes=MappingProxyType(
             {int(k): v for k, v in (raw.get("operating_modes") or {}).items()}
+        ),
+        drive_mode_bits=MappingProxyType(
+            {int(k[3:]): str(v) for k, v in (raw.get("drive_mode_bits") or {}).items()
+             if re.fullmatch(r"bit\d+", k)}
         ),
         span_assumed=span_assumed,
         notes=tuple(raw.get("notes", ())),

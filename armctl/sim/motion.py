@@ -68,7 +68,7 @@ class MotionModel:
         return self.physics.max_accel_rev_s2 * self._ticks_per_rev
 
     def _time_based(self) -> bool:
-        return self.family == "dxl2" and bool(self._val("drive_mode") & 0x04)
+        return bool(self._val("drive_mode") & self.table.drive_mode_mask("profile"))
 
     def _retarget(self) -> None:
         """A new goal: clamp it, and size a time-based profile if the drive mode says so."""

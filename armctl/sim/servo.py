@@ -14,6 +14,10 @@ Semantics (per family, from the manuals):
   Values outside a register's range: data limit error (2.0), range / angle limit error
   (1.0); Feetech clamps in the motion model instead.
 * ID and baud-rate changes take effect after the status packet of that write is sent.
+* Drive Mode's reverse bit (Dynamixel X, bit 0): the servo counts and turns the other way
+  round (CW positive); Present Position = reversed actual position + Homing Offset, the
+  offset keeping its sign. Only a write over the wire (torque off: EEPROM) re-counts the
+  horn where it is; ``set``/``poke`` store the bit as a servo that was always mounted so.
 * Torque on: goal position is set to present position (nothing lurches), then present
   moves toward goal under profile velocity / acceleration (Dynamixel X, also time-based
   profiles), moving speed / goal acceleration (1.0) or goal speed / acceleration
@@ -101,6 +105,7 @@ class VirtualServo(MotionModel):
         self.faults = Faults(self._latch_hardware_error)
         self.supply_voltage = self.physics.voltage_v
         self._regs = self.table.registers
+        self._reverse_mask = self.table.drive_mode_mask("reverse")
         self._order = "big" if self.table.byte_order == "big" else "little"
         self.mem = bytearray(self.table.memory_size)
         self._ticks_per_rev = 2 * math.pi / self.table.radians_per_tick
@@ -151,6 +156,22 @@ class VirtualServo(MotionModel):
     @property
     def unplugged(self) -> bool:
         return self.faults.unplugged
+
+    @property
+    def reversed(self) -> bool:
+        """Drive Mode's reverse bit is set: the servo counts (and turns) CW positive."""
+        return bool(self._val("drive_mode") & self._reverse_mask)
+
+    @property
+    def horn_position(self) -> float:
+        """Where the horn points, 0 <= ticks < one turn, as the servo would count it with
+        the reverse bit clear and no homing offset (CCW positive). ``position`` is what
+        Present Position reads."""
+        offset = self._val("homing_offset")
+        if self.family == "feetech":  # present = actual - offset
+            return (self.position + offset) % self.table.resolution
+        actual = self.position - offset
+        return (-actual if self.reversed else actual) % self.table.resolution
 
     def __repr__(self) -> str:
         return (f"VirtualServo({self.model!r}, id={self.id}, position={self.position:.1f}, "
@@ -489,12 +510,25 @@ class VirtualServo(MotionModel):
             elif name == "operating_mode":
                 self._target = self.position
                 self.velocity = 0.0
+            elif name == "drive_mode" and (raw ^ old) & self._reverse_mask:
+                self._count_the_other_way()
         if persist and not (self.family == "feetech" and self._val("lock")):
             self._stored_eeprom = bytes(self.mem[:self.table.eeprom_end])
         if any(reg.name in ("goal_position", "profile_velocity", "profile_acceleration")
                for reg, _ in plan):
             self._retarget()
         self._dirty = True
+
+    def _count_the_other_way(self) -> None:
+        """The reverse bit changed (with torque off): the horn stays where it is and its
+        count turns round zero; in Position Control Mode it stays within one turn (what the
+        servo reports there), elsewhere it goes on as a multi-turn count."""
+        offset = self._val("homing_offset")
+        actual = -(self.position - offset)
+        if self._val("operating_mode", 3) == 3:
+            actual %= self.table.resolution
+        self.position = actual + offset
+        self._target = self.position
 
     def reg_write(self, addr: int, data: bytes) -> str:
         """REG WRITE: validate now, apply at ACTION."""

@@ -48,6 +48,14 @@ def test_a_model_sharing_a_control_table_has_it_all_with_its_own_number():
     assert "77.5:1" in m077.notes[0]
 
 
+def test_drive_mode_bits_come_from_the_tables():
+    for name in ("XL330-M288", "XL330-M077", "XL430-W250", "XM430-W350"):
+        t = get_model(name)
+        assert (t.drive_mode_mask("reverse"), t.drive_mode_mask("profile")) == (0x01, 0x04)
+    for name in ("AX-12A", "MX-28", "STS3215", "SCS0009"):  # no Drive Mode register
+        assert get_model(name).drive_mode_mask("reverse") == 0
+
+
 def test_a_shared_control_table_must_be_a_model_with_its_own():
     raw = {"A": {"control_table_of": "B"}, "B": {"control_table_of": "C"}}
     with pytest.raises(ValueError, match="'B' is not a model with its own control table"):

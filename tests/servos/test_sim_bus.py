@@ -198,6 +198,8 @@ def test_secondary_id_shadow_follows_the_primary(sim):
         sb.step(2.0)
         assert bus.read(12, "present_position") == 2248  # drive mode reverse is on the servo
         assert bus.read(12, "drive_mode") & 1
+        # the same count, the mirrored horn: 200 ticks CCW of centre on 2, CW on 12
+        assert (sb.servo(2).horn_position, sb.servo(12).horn_position) == (2248, 1848)
 
 
 def test_eeprom_write_needs_torque_off_and_uses_the_feetech_lock(sim):
