@@ -496,6 +496,7 @@ class VirtualServo(MotionModel):
                 persist = True
             if name == "torque_enable":
                 if raw and not old:
+                    self._into_one_turn()
                     self._store("goal_position", self.position)
                     self._target = self.position
                     self._profile = None
@@ -508,6 +509,7 @@ class VirtualServo(MotionModel):
                     self.position %= self.table.resolution
                 self._target = self.position
             elif name == "operating_mode":
+                self._into_one_turn()
                 self._target = self.position
                 self.velocity = 0.0
             elif name == "drive_mode" and (raw ^ old) & self._reverse_mask:
@@ -524,11 +526,18 @@ class VirtualServo(MotionModel):
         count turns round zero; in Position Control Mode it stays within one turn (what the
         servo reports there), elsewhere it goes on as a multi-turn count."""
         offset = self._val("homing_offset")
-        actual = -(self.position - offset)
-        if self._val("operating_mode", 3) == 3:
-            actual %= self.table.resolution
-        self.position = actual + offset
+        self.position = -(self.position - offset) + offset
+        self._into_one_turn()
         self._target = self.position
+
+    def _into_one_turn(self) -> None:
+        """Dynamixel X in Position Control Mode: Present Position resets to the absolute
+        position within one turn, plus the homing offset (e-manual: when torque goes on,
+        when the mode becomes Position Control, and after a change of direction here)."""
+        if self.family != "dxl2" or self._val("operating_mode", 3) != 3:
+            return
+        offset = self._val("homing_offset")
+        self.position = (self.position - offset) % self.table.resolution + offset
 
     def reg_write(self, addr: int, data: bytes) -> str:
         """REG WRITE: validate now, apply at ACTION."""

@@ -119,3 +119,20 @@ def test_models_without_the_bit_ignore_it():
     assert (s.reversed, s.horn_position) == (False, 1000)
     ax = SimBus("dxl1").add_servo(1, "AX-12A", position=300)
     assert (ax.reversed, ax.horn_position) == (False, 300)  # AX has no Drive Mode
+
+
+def test_position_mode_counts_within_one_turn_from_torque_on(link):
+    bus, port, ph = link
+    assert ph.write1ByteTxRx(port, 1, MODE, 4) == (dxl.COMM_SUCCESS, 0)
+    _move(bus, port, ph, 1, 5000)  # extended position: past one turn
+    assert ph.write1ByteTxRx(port, 1, TORQUE, 0) == (dxl.COMM_SUCCESS, 0)
+    assert ph.write1ByteTxRx(port, 1, MODE, 3) == (dxl.COMM_SUCCESS, 0)
+    assert _present(port, ph, 1) == 5000 - 4096  # reset into one turn
+    # torque off, the count runs on while a hand turns it; torque on folds it again,
+    # the homing offset added on top
+    assert ph.write4ByteTxRx(port, 1, OFFSET, 50) == (dxl.COMM_SUCCESS, 0)
+    bus.servo(1).move_by_hand(4096 + 200 + 50)
+    assert _present(port, ph, 1) == 4346
+    assert ph.write1ByteTxRx(port, 1, TORQUE, 1) == (dxl.COMM_SUCCESS, 0)
+    assert _present(port, ph, 1) == 200 + 50
+    assert bus.servo(1).horn_position == 200
