@@ -136,7 +136,13 @@ def test_a_move_to_where_the_arm_is_holds_still_for_the_requested_time(kind):
     t = np.array([0.0, 0.7, 2.0])
     np.testing.assert_array_equal(m.sample(t), [[1.0, 2.0]] * 3)
     np.testing.assert_array_equal(m.velocity(t), np.zeros((3, 2)))
-    assert m.profile.s(2.0) == pytest.approx(1.0)  # the hold is a real profile
+    # The hold is a real profile of its kind lasting 2 s (the trapezoid one a triangle).
+    tau = np.linspace(0.0, 1.0, 9)
+    if kind == "minjerk":
+        expect = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    else:
+        expect = np.where(tau <= 0.5, 2 * tau**2, 1 - 2 * (1 - tau) ** 2)
+    np.testing.assert_allclose(m.profile.s(2.0 * tau), expect, atol=1e-12)
 
 
 def test_a_hold_with_an_unknown_profile_is_refused():
@@ -210,6 +216,8 @@ def test_a_straight_path_is_the_trapezoid_of_its_tightest_limit():
     pts = np.stack([s / 2.0, s / 10.0], axis=1)
     traj = time_parameterize_path(pts, [1.0, 10.0], [4.0, 10.0], path_lengths=s)
     assert traj.duration == pytest.approx(1.5, rel=1e-9)
+    column = time_parameterize_path(pts, [1.0, 10.0], [4.0, 10.0], path_lengths=s[:, None])
+    assert column.duration == pytest.approx(1.5, rel=1e-9)  # lengths as a column: the same
     speeds = _segment_speeds(traj)
     assert speeds[:, 0].max() == pytest.approx(1.0, rel=1e-9)  # joint 0 at its limit
     assert np.all(speeds[:, 1] < 10.0)
@@ -384,8 +392,8 @@ def test_limit_ratios_of_samples_at_the_same_time():
 
 def test_two_keyframes_give_the_rest_to_rest_cubic():
     # Zero end slopes: q = q0 + (q1 - q0) (3 tau^2 - 2 tau^3), tau = t / 2 s.
-    sp = plan_keyframes([[0.0, 1.0], [2.0, -1.0]], [0.0, 2.0], [10.0, 10.0], [10.0, 10.0])
-    assert sp.scale == 1.0
+    sp = plan_keyframes([[0.0, 1.0], [2.0, -1.0]], [[0.0], [2.0]], [10.0, 10.0], [10.0, 10.0])
+    assert sp.scale == 1.0 and sp.times.shape == (2,)  # times may come as a column
     f = 3 * 0.25**2 - 2 * 0.25**3  # tau = 0.25
     np.testing.assert_allclose(sp.sample(0.5), [2.0 * f, 1.0 - 2.0 * f], rtol=1e-12)
     tau = np.array([0.0, 0.5, 0.75, 1.0])
