@@ -131,6 +131,15 @@ def test_unreachable_line_fails_before_moving_and_says_where(open_sim):
         arm.move_to((0.6, 0.0, 0.1))
 
 
+def test_an_unreachable_target_says_how_close_once_in_the_units_it_has(open_sim):
+    arm, _ = open_sim("so101")
+    with pytest.raises(UnreachableError) as out:
+        arm.move_to((0.5, 0.3, 0.05))
+    msg = str(out.value)
+    assert msg.count("closest") == 1 and "mm" in msg, msg
+    assert "deg" not in msg  # a position target has no orientation to miss
+
+
 def test_move_relative(open_sim):
     arm, _ = open_sim("so101")
     p0 = arm.pose()[:3, 3]
