@@ -49,7 +49,7 @@ def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float
     non-zero axis, a known frame): ``(Tw, rotation, pitch, axis)`` where ``rotation`` says the
     orientation is part of the target. ``start``: the joints the move starts from
     (default the held goal), for the tool frame and a 6+ DOF arm's kept orientation."""
-    from armctl.kinematics.spatial import rpy_to_matrix
+    from armctl.kinematics.spatial import frame_from_z, rpy_to_matrix
 
     _frame(frame)
     T = np.eye(4)
@@ -64,10 +64,7 @@ def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float
         z = finite_vector(axis, 3, "axis")
         if np.linalg.norm(z) < 1e-9:
             raise ConfigError("axis: the tool z direction must not be the zero vector")
-        z = z / np.linalg.norm(z)
-        x = np.cross([0, 1.0, 0], z) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0, 0])
-        x /= np.linalg.norm(x)
-        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        T[:3, :3] = frame_from_z(z)[:3, :3]  # only its z axis is the target (axis task)
     # Position only on a 6+ DOF arm: keep the tool orientation the arm has now (a
     # redundant arm would otherwise drift in orientation along the way).
     keep = rpy is None and pitch is None and axis is None and core.dof >= 6

@@ -140,6 +140,16 @@ def test_an_unreachable_target_says_how_close_once_in_the_units_it_has(open_sim)
     assert "deg" not in msg  # a position target has no orientation to miss
 
 
+@pytest.mark.parametrize("axis", [(0.0, 0.0, -1.0), (1.0, 0.0, -1.0)])
+def test_move_to_with_an_axis_points_the_tool_z_that_way(open_sim, axis):
+    arm, _ = open_sim("so101")
+    arm.move_to((0.22, 0.0, 0.08), axis=axis)
+    T = arm.pose()
+    np.testing.assert_allclose(T[:3, 3], (0.22, 0.0, 0.08), atol=2e-3)
+    want = np.asarray(axis) / np.linalg.norm(axis)
+    assert float(T[:3, 2] @ want) > math.cos(math.radians(1.0))
+
+
 def test_move_relative(open_sim):
     arm, _ = open_sim("so101")
     p0 = arm.pose()[:3, 3]
