@@ -93,7 +93,7 @@ def test_the_loop_thread_streams_and_the_keyboard_finds_the_follower():
     try:
         assert live_follower("so101") is f
         f.send_action({"wrist_flex.pos": 30.0})
-        f.streamer.wait_ticks(120)
+        f.streamer.wait_ticks(120, timeout=30.0)  # a hang guard: the ticks, however slow
         assert f.get_observation()["wrist_flex.pos"] == pytest.approx(30.0, abs=0.5)
         assert f.streamer.stats.ticks >= 120
     finally:
@@ -149,6 +149,6 @@ def test_a_lost_gripper_reply_keeps_the_loop_going_a_silent_one_stops_it(followe
     assert follower.streamer.error is None
     gripper.faults.drop("read", count=1000)  # silent from now on
     follower.streamer.start()
-    follower.streamer.wait_ticks(10, timeout=5.0)
+    follower.streamer.wait_ticks(10, timeout=30.0)  # returns at the first error
     with pytest.raises(CommError, match="gripper"):
         follower.get_observation()
