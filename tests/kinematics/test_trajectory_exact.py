@@ -126,7 +126,9 @@ def test_a_profile_rests_before_its_start_and_after_its_end(kind):
 def test_a_zero_length_profile_is_already_there(kind):
     p = Profile(kind, 0.0)
     np.testing.assert_array_equal(p.s(np.array([0.0, 1.0])), [1.0, 1.0])
-    np.testing.assert_array_equal(p.ds(np.array([0.0, 1.0])), [0.0, 0.0])
+    ds = p.ds(np.array([0.0, 1.0]))
+    assert ds.shape == (2,) and ds.dtype == float
+    np.testing.assert_array_equal(ds, [0.0, 0.0])
 
 
 @pytest.mark.parametrize("kind", ["minjerk", "trapezoid"])
@@ -345,9 +347,9 @@ def test_a_path_trajectory_is_linear_between_its_points():
         (([[0.0], [1.0]], [1.0, 1.0], [1.0]), {}, "v_max: expected 1 values, got 2"),
         (([[0.0], [1.0]], [1.0], [1.0, 1.0]), {}, "a_max: expected 1 values, got 2"),
         (([[0.0], [1.0]], [1.0], [1.0]), dict(path_lengths=[0.0, 1.0, 2.0]),
-         "path_lengths must be non-decreasing, one per point"),
+         "^path_lengths must be non-decreasing, one per point$"),
         (([[0.0], [1.0]], [1.0], [1.0]), dict(path_lengths=[1.0, 0.0]),
-         "path_lengths must be non-decreasing, one per point"),
+         "^path_lengths must be non-decreasing, one per point$"),
     ],
 )
 def test_bad_path_input_is_refused_with_what_is_wrong(args, kwargs, message):
@@ -452,7 +454,7 @@ def test_a_spline_too_hard_on_acceleration_is_slowed_to_its_acceleration_limit()
 @pytest.mark.parametrize(
     ("knots", "times", "message"),
     [
-        ([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], r"need >= 2 knots of shape \(M, dof\)"),
+        ([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], r"^keyframes: need >= 2 knots of shape \(M, dof\)"),
         ([[0.0], [1.0], [2.0]], [0.0, 1.0], r"need >= 2 knots of shape \(M, dof\) and M knot"),
         ([[0.0]], [0.0], r"need >= 2 knots"),
         ([[0.0], [1.0]], [0.5, 1.0], "keyframe times must start at 0 and increase"),
@@ -622,7 +624,7 @@ def test_a_keyframe_that_only_turns_the_tool_is_a_segment_of_its_own():
     [
         ([np.eye(3), np.eye(3)], r"at least 2 keyframe poses \(K, 4, 4\)"),
         ([np.eye(4)], r"at least 2 keyframe poses \(K, 4, 4\)"),
-        ([np.eye(4), np.full((4, 4), math.nan)], "tool spline keyframes must be finite"),
+        ([np.eye(4), np.full((4, 4), math.nan)], "^tool spline keyframes must be finite$"),
         ([_pose([0.2, 0, 0]), _pose([0.25, 0, 0]), _pose([0.25, 0, 0]), _pose([0.3, 0, 0])],
          "keyframes 1 and 2 are the same pose"),
     ],
