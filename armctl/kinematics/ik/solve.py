@@ -522,6 +522,8 @@ def _solve(ctx: _Ctx, method: str) -> tuple[IKResult, str | None]:
             T = model.fk(q_seed)
             pe, oe = errors(t, T)
             name = f"analytic:{solver.geometry.family}"
+            if pe <= ctx.prm.tol_p and oe <= ctx.prm.tol_o:
+                why = "the seed already meets the target"  # a success is not told as a miss
             return ctx.result(q_seed, pe, oe, 0, name, why), None
         m_eff = "lm"
     elif method in ("auto", "analytic"):

@@ -16,7 +16,7 @@ from ik_helpers import check_errors, shipped, target_for, two_link
 
 from armctl.errors import IKInputError
 from armctl.kinematics.chain import Chain
-from armctl.kinematics.ik import IKTarget, analytic_solutions, solve_ik
+from armctl.kinematics.ik import IKTarget, analytic_solutions, pitch_of, solve_ik
 from armctl.kinematics.ik.solve import solver_for
 
 L1, L2 = 0.3, 0.2  # the two-link arm of ik_helpers.two_link
@@ -420,3 +420,21 @@ def test_good_option_forms_are_accepted():
                    {"step_size": 0.5, "method": "lm"}, {"max_joint_step": 0.2, "method": "ccd"}):
         res = solve_ik(chain, p, seed=(0.3, 1.0), explain=False, **kwargs)
         assert res.success, (kwargs, res.message)
+
+
+def test_a_seed_that_already_meets_the_target_is_not_told_as_a_miss(monkeypatch):
+    # when the closed form finds nothing for a complete task, the seed is the answer; if the
+    # seed meets the target, the result is a success and says so (not the closed form's words)
+    import armctl.kinematics.ik.solve as solve_mod
+
+    monkeypatch.setattr(solve_mod, "_run_analytic",
+                        lambda ctx, **kw: (None, "that approach pitch cannot be expressed"))
+    chain = shipped("so101")
+    seed = chain.mid() + 0.2
+    T = chain.fk(seed)
+    m = solver_for(chain).model
+    target = IKTarget(T[:3, 3], pitch=pitch_of(T, m.approach, m.up, m.points0[0]))
+    res = solve_ik(chain, target, seed=seed, method="analytic")
+    assert res.success and res.message == "the seed already meets the target"
+    miss = solve_ik(chain, target, seed=seed + 0.1, method="analytic", explain=False)
+    assert not miss.success and "cannot be expressed" in miss.message
