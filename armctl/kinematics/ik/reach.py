@@ -63,7 +63,8 @@ class Reach:
         if near > self.outer + 1e-9:
             # "reach" itself is one figure (armctl.kinematics.reach); this is its bound
             return (f"the target is out of reach: it is {near - self.outer:.4f} m beyond the "
-                    f"sum of the arm's link lengths ({self.outer:.4f} m)")
+                    f"{self.outer:.4f} m that the links from the shoulder (the second joint) "
+                    "add up to")
         if self.inner > 0.0 and far < self.inner - 1e-9:
             return (f"the target is inside the arm's dead zone: it must be at least "
                     f"{self.inner:.4f} m from the shoulder, it is {far:.4f} m")
