@@ -323,7 +323,12 @@ def time_parameterize_path(
         curv = np.abs(np.diff(signed_slope, axis=0)) / ((ds[:-1] + ds[1:]) / 2.0)[:, None]
         with np.errstate(divide="ignore"):
             v_curv = np.min(np.where(curv > 0, np.sqrt(amax / 2.0 / curv), np.inf), axis=1)
-        v_node[1:-1] = np.minimum(v_node[1:-1], v_curv)
+        # Between points the samples move at the segments' mean speeds, so the turn at a
+        # point is made at the speed of its neighbours too: bound them alike.
+        v_bend = v_curv.copy()
+        v_bend[1:] = np.minimum(v_bend[1:], v_curv[:-1])
+        v_bend[:-1] = np.minimum(v_bend[:-1], v_curv[1:])
+        v_node[1:-1] = np.minimum(v_node[1:-1], v_bend)
     for k in range(m - 1):  # forward: accelerate no faster than allowed
         v_node[k + 1] = min(v_node[k + 1], math.sqrt(v_node[k] ** 2 + 2.0 * seg_a[k] * ds[k]))
     for k in range(m - 2, -1, -1):  # backward: always able to brake

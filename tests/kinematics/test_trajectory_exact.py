@@ -251,17 +251,20 @@ def test_a_corner_is_taken_at_the_speed_its_curvature_allows():
     assert traj.duration == pytest.approx(4.0, rel=1e-9)
 
 
-def test_gentle_curvature_bounds_only_its_own_point():
-    # Slope 0.5 rad/m everywhere: joint 1 moves 3 rad over 6 m, 2 rad over 4 m, then joint 0
-    # moves 2 rad over 4 m. Only point 2 bends: q'' = 0.5 / 4 = 0.125 rad/m^2, so its speed
-    # is sqrt(1 / 2 / 0.125) = 2 m/s; path acceleration a / (2 c) = 1 m/s^2. Point 1 is
-    # then bounded by braking to point 2: sqrt(2^2 + 2 * 1 * 4) = sqrt(12) m/s (less than
-    # the sqrt(12) it could reach from rest, equal here). Times: 12 / sqrt 12 + 8 /
-    # (sqrt 12 + 2) + 8 / 2 = 2 sqrt 3 + 2 (sqrt 3 - 1) + 4 = 4 sqrt 3 + 2 s.
-    pts = np.array([[0.0, 0.0], [0.0, 3.0], [0.0, 5.0], [2.0, 5.0]])
-    traj = time_parameterize_path(pts, [100.0, 100.0], [1.0, 1.0],
-                                  path_lengths=[0.0, 6.0, 10.0, 14.0])
-    assert traj.duration == pytest.approx(4.0 * math.sqrt(3.0) + 2.0, rel=1e-9)
+def test_gentle_curvature_bounds_its_point_and_the_neighbours_only():
+    # Slope 0.5 rad/m everywhere: joint 1 moves 3, 3, 2 rad over 6, 6, 4 m, then joint 0
+    # moves 2 rad over 4 m. Only point 3 bends: q'' = 0.5 / 4 = 0.125 rad/m^2, so it and its
+    # neighbours (points 2 and 4, between which the samples make the turn) go at most
+    # sqrt(1 / 2 / 0.125) = 2 m/s; path acceleration a / (2 c) = 1 m/s^2, so point 1 reaches
+    # sqrt(2 * 1 * 6) = sqrt 12 m/s. Times 2 ds / (v_k + v_k+1):
+    # 12 / sqrt 12 + 12 / (sqrt 12 + 2) + 8 / 4 + 8 / 2 = 2 sqrt 3 + 3 (sqrt 3 - 1) + 6 s.
+    pts = np.array([[0.0, 0.0], [0.0, 3.0], [0.0, 6.0], [0.0, 8.0], [2.0, 8.0]])
+    lengths = np.array([0.0, 6.0, 12.0, 16.0, 20.0])
+    traj = time_parameterize_path(pts, [100.0, 100.0], [1.0, 1.0], path_lengths=lengths)
+    assert traj.duration == pytest.approx(5.0 * math.sqrt(3.0) + 3.0, rel=1e-9)
+    back = time_parameterize_path(pts[::-1], [100.0, 100.0], [1.0, 1.0],
+                                  path_lengths=20.0 - lengths[::-1])
+    assert back.duration == pytest.approx(traj.duration, rel=1e-9)  # the same path, backwards
 
 
 def test_a_joint_that_turns_back_slows_down_as_at_a_corner():
@@ -270,6 +273,20 @@ def test_a_joint_that_turns_back_slows_down_as_at_a_corner():
     # 2 / 1 = 2 s. Taking |slope| would see no bend and pass it at full speed.
     traj = time_parameterize_path([[0.0], [1.0], [0.0]], [100.0], [4.0])
     assert traj.duration == pytest.approx(4.0, rel=1e-9)
+
+
+def test_the_samples_of_a_zigzag_path_stay_within_the_joint_limits():
+    # Sharp turns and reversals at every point; judged on the samples themselves (finite
+    # differences, as the servo sees them). |slope| alone saw 2.4x the acceleration limit.
+    rng = np.random.default_rng(7)
+    vmax, amax = np.array([1.0, 2.0, 3.0]), np.array([1.0, 2.0, 3.0])
+    q = np.concatenate([np.linspace(0.0, 1.0, 11), np.linspace(1.0, 0.0, 11)[1:]])
+    paths = [np.stack([q, 0.5 * q, q], axis=1)]
+    paths += [np.cumsum(rng.normal(size=(12, 3)), axis=0) for _ in range(10)]
+    for pts in paths:
+        traj = time_parameterize_path(pts, vmax, amax)
+        rv, ra, _, _ = limit_ratios(traj.times, traj.points, vmax, amax)
+        assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9
 
 
 def test_every_part_of_a_path_runs_at_its_own_speed_limit():
