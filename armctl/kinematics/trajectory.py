@@ -295,6 +295,19 @@ def time_parameterize_path(
             raise TrajectoryError("path_lengths must be non-decreasing, one per point")
     ds = np.diff(s)
     dq = np.diff(pts, axis=0)
+    # A repeated point (no joint motion, no path progress) is no segment: it would read as a
+    # bend and slow the path (to a crawl before a repeated last point). Time the path
+    # without it; it is reached at the time of the point before.
+    repeated = np.all(np.abs(dq) < 1e-15, axis=1) & ((ds <= 1e-12) | (path_lengths is None))
+    if np.all(repeated):  # nothing moves: no time
+        return PathTrajectory(np.zeros(pts.shape[0]), pts)
+    if np.any(repeated):
+        keep = np.concatenate([[True], ~repeated])
+        lengths = None if path_lengths is None else s[keep]
+        inner = time_parameterize_path(pts[keep], vmax, amax, path_lengths=lengths,
+                                       max_path_speed=max_path_speed,
+                                       max_path_acceleration=max_path_acceleration)
+        return PathTrajectory(inner.times[np.cumsum(keep) - 1], pts)
     # Segments without path progress (pure joint motion) get a tiny length so their joint
     # motion is still timed by the joint limits.
     ds = np.where(ds < 1e-12, 1e-12, ds)
@@ -336,11 +349,8 @@ def time_parameterize_path(
     # Within a segment speed changes linearly in time: dt = 2 ds / (v_k + v_k+1). A segment
     # at rest at both ends (a two-point path) speeds up over one half and brakes over the other.
     vsum = v_node[:-1] + v_node[1:]
-    moves = np.any(dq != 0.0, axis=1)
-    rest_to_rest = np.where(moves, 2.0 * np.maximum(np.sqrt(ds / seg_a), ds / seg_v), 0.0)
+    rest_to_rest = 2.0 * np.maximum(np.sqrt(ds / seg_a), ds / seg_v)
     dt = np.where(vsum > 0, 2.0 * ds / np.maximum(vsum, 1e-300), rest_to_rest)
-    # A segment of a still path (dq = 0, tiny ds) costs no time.
-    dt = np.where(np.all(np.abs(dq) < 1e-15, axis=1) & (ds <= 1e-12), 0.0, dt)
     times = np.concatenate([[0.0], np.cumsum(dt)])
     return PathTrajectory(times, pts)
 

@@ -331,12 +331,25 @@ def test_a_path_that_does_not_move_takes_no_time():
     assert traj.duration == 0.0
 
 
-def test_a_repeated_point_costs_no_time():
-    q = [0.0, 0.5, 0.5, 1.0]
-    traj = time_parameterize_path(np.array(q)[:, None], [1.0], [2.0], path_lengths=q)
-    assert traj.times[2] == traj.times[1]
-    assert 0.0 < traj.duration < math.inf
-    assert np.all(np.diff(traj.times) >= 0.0)
+def test_a_repeated_point_costs_no_time_and_slows_nothing():
+    # 1 rad straight at a = 2 (1 rad/s^2 along the path): 2 sqrt(1 / 1) = 2 s with or
+    # without a repeated point; 0.5 rad: 2 sqrt(0.5) s, however often its last point repeats.
+    q = np.array([0.0, 0.5, 0.5, 1.0])
+    for lengths in (q, None):
+        traj = time_parameterize_path(q[:, None], [1.0], [2.0], path_lengths=lengths)
+        assert traj.times[2] == traj.times[1]
+        assert traj.duration == pytest.approx(2.0, rel=1e-9)
+        np.testing.assert_array_equal(traj.points[:, 0], q)
+    # The tool's limits hold with a repeated point as without it.
+    kw = dict(max_path_speed=0.1, max_path_acceleration=0.5)
+    with_it = time_parameterize_path(q[:, None], [1.0], [2.0], path_lengths=q, **kw)
+    without = time_parameterize_path(q[[0, 1, 3], None], [1.0], [2.0], path_lengths=q[[0, 1, 3]],
+                                     **kw)
+    np.testing.assert_allclose(with_it.times[[0, 1, 3]], without.times, rtol=1e-12)
+    q = np.array([0.0, 0.25, 0.5, 0.5, 0.5])
+    end = time_parameterize_path(q[:, None], [1.0], [2.0], path_lengths=q)
+    assert end.duration == pytest.approx(2.0 * math.sqrt(0.5), rel=1e-9)
+    assert end.times[-1] == end.times[-2] == end.times[-3]
 
 
 def test_joint_motion_without_tool_progress_is_timed_by_the_joints():
