@@ -15,6 +15,7 @@ re-tests what changed), never in the working tree, with the numpy IK path (``ARM
     mutvenv/bin/python tools/mutation.py                      # numeric.py, solve.py, trajectory.py
     mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
     mutvenv/bin/python tools/mutation.py --rerun-survivors   # after adding tests
+    mutvenv/bin/python tools/mutation.py --rerun-survivors '*trajectory*'   # only those
 
 Prints one line per module: mutants tested, killed (timeouts included), of which timeouts,
 survived, no tests, score %, and the total. ``--report`` prints the last run's table again.
@@ -24,6 +25,7 @@ On the 2-core development VM the default set takes about an hour with ``--jobs 2
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import os
 import shutil
 import subprocess
@@ -72,6 +74,14 @@ def score(lines: list[str]) -> dict[str, Counter]:
     return per
 
 
+def survivors_to_rerun(lines: list[str], globs: list[str]) -> list[str]:
+    """Names of the survived mutants in ``mutmut results`` lines, those matching one of
+    ``globs`` (all of them when ``globs`` is empty)."""
+    names = [ln.strip().rpartition(": ")[0] for ln in lines
+             if ln.strip().endswith(": survived")]
+    return [n for n in names if not globs or any(fnmatch.fnmatch(n, g) for g in globs)]
+
+
 def _row(name: str, c: Counter) -> str:
     tested = sum(v for k, v in c.items() if k not in ("skipped", "not checked"))
     killed = sum(c[k] for k in KILLED)
@@ -99,9 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--report", action="store_true",
                     help="only print the scores of the last run in --workdir (no testing)")
     ap.add_argument("--survivors", type=Path, help="write the surviving mutants' names here")
-    ap.add_argument("--rerun-survivors", action="store_true",
+    ap.add_argument("--rerun-survivors", nargs="*", metavar="GLOB",
                     help="after the run, test the survivors again (mutmut keeps a verdict once "
-                         "given, so tests added since would not reach them otherwise)")
+                         "given, so tests added since would not reach them otherwise); with "
+                         "globs, only the survivors whose names match one, e.g. '*trajectory*'")
     args = ap.parse_args(argv)
     for f in args.files:
         if not (ROOT / "armctl" / "kinematics" / f).is_file():
@@ -122,9 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return run.returncode
     out = _results(mut, work, env)
-    if args.rerun_survivors and not args.report:
-        again = [ln.strip().rpartition(": ")[0] for ln in out
-                 if ln.strip().endswith(": survived")]
+    if args.rerun_survivors is not None and not args.report:
+        again = survivors_to_rerun(out, args.rerun_survivors)
         if again:
             subprocess.run([*mut, "run", "--max-children", str(args.jobs), *again], cwd=work,
                            env=env)
