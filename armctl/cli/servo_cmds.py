@@ -96,6 +96,9 @@ def register(subparsers: Any) -> None:
                    help="`all` (every rate of the protocol) or RATE[,RATE...]")
     p.add_argument("--ids", type=_id_range, default=None,
                    help="ids to try, e.g. 1-20 (default all)")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="seconds to wait for each reply (default: the packet's wire time plus "
+                        "the adapter's latency); raise it for a slow adapter or a busy machine")
     p.set_defaults(func=run_scan)
 
     p = subparsers.add_parser("servo", help="read/write one servo's registers, change id or baud")
@@ -186,7 +189,9 @@ def run_scan(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\r{protocol} @ {baud} bit/s: {what} ... {found} found   ")
         sys.stderr.flush()
 
-    found = scan_port(args.port, protocols, bauds, args.ids, progress)
+    if args.timeout is not None and not 0.0 < args.timeout <= 10.0:
+        raise ConfigError(f"--timeout: expected seconds in (0, 10], got {args.timeout:g} s")
+    found = scan_port(args.port, protocols, bauds, args.ids, progress, timeout=args.timeout)
     if not found:
         out("no servos found: check power (servos need their own supply), cable, and try "
             "--protocol all --baud all")

@@ -62,6 +62,8 @@ MISTAKES = [
     "servo read --port nodev --id 1 present_position",
     "servo read --port sim://nosuch --id 1 present_position",
     "scan --port nodev",
+    "scan --port sim://so101 --timeout 0",
+    "scan --port sim://so101 --timeout nan",
     "calibrate so101 --port nodev",
     "home so101 --port replay://missing.jsonl",
 ]

@@ -144,8 +144,9 @@ def test_armctl_scan_finds_each_servo_once_at_its_rate(tmp_path):
     bus.add_servo(3, "STS3215", baudrate=500_000)
     with PtyBridge(bus) as bridge:
         done = subprocess.run([sys.executable, "-m", "armctl", "scan", "--port", bridge.path,
-                               "--protocol", "sts", "--ids", "1-4"],
+                               "--protocol", "sts", "--ids", "1-4", "--timeout", "0.5"],
                               capture_output=True, text=True, timeout=120)
+    # each reply is waited for up to 0.5 s: a loaded machine may take that long to relay it
     assert done.returncode == 0, done.stderr
     rows = [line.split() for line in done.stdout.splitlines() if line.split()[:1] in
             (["1"], ["2"], ["3"], ["4"])]
