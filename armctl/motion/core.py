@@ -44,13 +44,9 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndar
 
     res = solve_ik(ik_chain, target, seed=seed)
     if not res.success:
-        msg = f"target unreachable within the soft limits: {res.message}"
-        if "closest" not in res.message:  # the diagnosis usually says it already
-            msg += f" (closest: {res.position_error * 1000:.1f} mm"
-            if res.task != "position":
-                msg += f", {math.degrees(res.orientation_error):.1f} deg"
-            msg += " away)"
-        raise UnreachableError(msg, result=res)
+        # the IK's diagnosis already says why and how close the best pose came
+        raise UnreachableError(f"target unreachable within the soft limits: {res.message}",
+                               result=res)
     return np.asarray(res.q, dtype=float)
 
 
