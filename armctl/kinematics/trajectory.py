@@ -449,8 +449,7 @@ def _limit_ratios(spline: SplineTrajectory, vmax: np.ndarray, amax: np.ndarray,
     T = spline.duration
     n = max(int(T * rate), 8)
     ts = np.linspace(0.0, T, n + 1)
-    v = np.diff(spline.sample(ts), axis=0) / (ts[1] - ts[0])
-    return float(np.max(np.abs(v) / vmax)), ra
+    return limit_ratios(ts, spline.sample(ts), vmax, amax)[0], ra
 
 
 def limit_ratios(
