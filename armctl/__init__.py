@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from armctl._version import __version__  # noqa: F401  (re-exported)
 from armctl.errors import (  # noqa: F401  (re-exported)
     ArmctlError,
     BusError,
@@ -41,8 +42,6 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     UnreachableError,
     URDFError,
 )
-
-__version__ = "0.1.0"
 
 # public name -> module that defines it
 _LAZY = {

@@ -7,7 +7,7 @@ with the solver's restarts allowed. Every answer is checked here, with the chain
 position error <= 1e-4 m, orientation error <= 1e-3 rad (pose), every joint inside its limits.
 A solver's own success flag is recorded only to count *false successes* (flag True, check fails).
 
-Peers (the optional ``[bench]`` extra: ``pip install 'armctl[bench]'``), in the same run:
+Peers (the optional ``[bench]`` extra: ``pip install 'armctl-servos[bench]'``), in the same run:
   * ``rtb.ik_LM``: Robotics Toolbox's compiled Levenberg–Marquardt on an ETS built from the
     same chain, ``slimit=100`` searches, joint limits on, ``tol=1e-10`` (RTB's tol is on
     ½eᵀe), mask [1,1,1,0,0,0] for position targets;

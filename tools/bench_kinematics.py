@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{'on' if compiled else 'OFF (numba not installed)'}; median µs per call over "
           f"{args.calls} calls")
     if "pin_fk" not in rows[0]:
-        print("(Pinocchio not installed: pip install 'armctl[bench]' for its columns)")
+        print("(Pinocchio not installed: pip install 'armctl-servos[bench]' for its columns)")
     head = (f"{'config':<8} {'dof':>3} | {'fk':>5} {'fk_into':>7} {'numpy':>6} | "
             f"{'pin fk':>6} {'pin 4x4':>7} | {'fk÷pin':>6} {'into÷pin':>8} {'fk÷pin4x4':>9} | "
             f"{'fk+J':>5} {'numpy':>6} {'pin':>5} {'÷pin':>5}")
