@@ -356,7 +356,13 @@ class MotionCore:
         if f is None or not 0.0 <= f <= 1.0:
             raise JointLimitError(f"gripper opening is a fraction 0 (closed) .. 1 (open), got "
                                   f"{fraction}", joint=g.name, value=fraction)
-        return float(g.closed + (g.open - g.closed) * f)
+        return self.gripper_at(f)
+
+    def gripper_at(self, fraction: float) -> float:
+        """The gripper joint value (SI) at opening ``fraction``: 0 and 1 are the ends of
+        its calibrated range (the config's ``closed`` / ``open`` without a calibration)."""
+        closed, opened = self.driver.gripper_span
+        return float(closed + (opened - closed) * fraction)
 
     def gripper_step(self, fraction: float | None = None, *, width: float | None = None,
                      speed: float | None = None) -> Step:
@@ -381,8 +387,9 @@ class MotionCore:
         if g is None or self.driver.gripper_entry is None:
             return None
         q = self.driver.read_gripper()
-        span = g.open - g.closed
-        return None if q is None or span == 0 else float((q - g.closed) / span)
+        closed, opened = self.driver.gripper_span
+        span = opened - closed
+        return None if q is None or span == 0 else float((q - closed) / span)
 
     # ------------------------------------------------------------------ executing
     def execute(self, plan: Plan, wait: bool = True, *,

@@ -54,6 +54,9 @@ class ServoDriver:
         self.joint_ids = tuple(e.servo_id for e in self._joint_entries)
         g = getattr(cfg, "gripper", None)
         self.gripper_entry = calibration[g.name] if g is not None and g.servo is not None else None
+        # (closed, open) SI: the gripper's opening 0 and 1 (the calibrated range, if any)
+        self.gripper_span: tuple[float, float] | None = (
+            None if self.gripper_entry is None else calibration.gripper_span(g))
         self.servos: list[ServoRef] = []
         for i, (name, e) in enumerate(zip(self.joint_names, self._joint_entries)):
             self.servos.append(ServoRef(e.servo_id, e.model, name, "joint", i))

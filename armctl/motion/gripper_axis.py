@@ -32,7 +32,7 @@ class GripperAxis:
     def __init__(self, driver: Any, gripper: Any, dt: float, following_error: float) -> None:
         self.driver = driver
         self.name = str(gripper.name)
-        self.lower, self.upper = sorted((float(gripper.closed), float(gripper.open)))
+        self.lower, self.upper = sorted(driver.gripper_span)
         self.max_step = float(gripper.max_velocity) * dt
         self.following_error = float(following_error)
         self.goal: float | None = None  # last goal written (SI)

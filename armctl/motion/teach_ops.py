@@ -175,7 +175,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     t_ok, frac = times[ok], np.clip(rec.gripper[ok], 0.0, 1.0)
 
     def each_tick(t: float) -> None:
-        axis.track(g.closed + (g.open - g.closed) * float(np.interp(t, t_ok, frac)))
+        axis.track(core.gripper_at(float(np.interp(t, t_ok, frac))))
 
     return each_tick
 

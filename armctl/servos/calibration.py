@@ -265,7 +265,8 @@ class Calibration:
         ``calibration`` is a path (armctl's TOML or a LeRobot JSON) or a loaded
         :class:`armctl.servos.calibration_file.CalibrationFile`; its measured encoder zero
         replaces the config offset and its measured range
-        narrows the joint limits (never widens them).
+        narrows the joint limits (never widens them). The gripper is the exception: its
+        measured range is its travel (:meth:`gripper_span`), so it becomes its limits.
         """
         from armctl.servos.calibration_file import CalibrationFile, load_calibration
 
@@ -281,10 +282,27 @@ class Calibration:
             jc = JointCalibration(servo.model, servo.offset, servo.direction, servo.gear_ratio,
                                   limits, name=name)
             if cal_file is not None and name in cal_file.joints:
-                cal_file.joints[name].apply(jc, servo_id=servo.id)
+                record = cal_file.joints[name]
+                record.apply(jc, servo_id=servo.id)
+                if gripper is not None and name == gripper.name:
+                    jc.limits = tuple(sorted(record.gripper_span(jc, gripper.closed,
+                                                                 gripper.open)))
             entries.append(JointEntry(name, int(servo.id), str(servo.model), jc,
                                       getattr(servo, "shadow", None)))
         return cls(entries, cal_file)
+
+    def gripper_span(self, gripper: Any) -> tuple[float, float]:
+        """The gripper's (closed, open) joint values (SI): what its opening 0 and 1 mean.
+
+        From the calibration file when it has the gripper (its recorded range; a LeRobot
+        file's 0 % and 100 %, so armctl's opening times 100 is LeRobot's number), else the
+        config's ``closed`` and ``open``."""
+        record = None if self.source is None else self.source.joints.get(gripper.name)
+        if record is None:
+            return float(gripper.closed), float(gripper.open)
+        jc = self[gripper.name].calibration
+        closed, opened = record.gripper_span(jc, float(gripper.closed), float(gripper.open))
+        return float(closed), float(opened)
 
     def check_servos(self, bus: Any) -> None:
         """Refuse (read only, nothing written) an arm whose servos no longer hold the

@@ -73,13 +73,24 @@ class JointRecord:
         jc.offset = self.pose_q - (self.zero_ticks - jc.centre) * jc.q_per_tick
         lo_t, hi_t = self.range_ticks
         jc.window_centre = (lo_t + hi_t) / 2.0
-        q_a, q_b = sorted((jc.to_q(lo_t), jc.to_q(hi_t)))
+        q_a, q_b = sorted(self.travel_q(jc))
         lo, hi = max(jc.limits[0], q_a), min(jc.limits[1], q_b)
         if lo > hi:
             raise ConfigError(f"the calibrated range {q_a:.4f}..{q_b:.4f} does not overlap the "
                               f"config limits {jc.limits[0]:.4f}..{jc.limits[1]:.4f}",
                               path=path, key=key)
         jc.limits = (lo, hi)
+
+    def travel_q(self, jc: Any) -> tuple[float, float]:
+        """The joint values (SI) at the two ends of the recorded range ``range_ticks``, in
+        its order (``jc`` already set from this record)."""
+        return jc.to_q(self.range_ticks[0]), jc.to_q(self.range_ticks[1])
+
+    def gripper_span(self, jc: Any, closed: float, opened: float) -> tuple[float, float]:
+        """The gripper's (closed, open) joint values (SI) from this record: the recorded
+        range, its end nearer the config's ``closed`` side first."""
+        q_a, q_b = sorted(self.travel_q(jc))
+        return (q_a, q_b) if opened >= closed else (q_b, q_a)
 
 
 @dataclass

@@ -212,6 +212,17 @@ class LeRobotJointRecord(JointRecord):
             self.pose_q = self.gripper_closed
         super().apply(jc, servo_id=servo_id, path=path)
 
+    def gripper_span(self, jc: Any, closed: float, opened: float) -> tuple[float, float]:
+        """The gripper's (closed, open) joint values (SI): LeRobot's 0 % and 100 %, the
+        ends of its recorded range (swapped when LeRobot's bus mirrors by drive mode)."""
+        m = self.lerobot
+        if m is None:  # not read from a LeRobot file: armctl's own rule
+            return super().gripper_span(jc, closed, opened)
+        q0, q100 = jc.to_q(m.range_min), jc.to_q(m.range_max)
+        if applies_drive_mode(self.protocol) and m.drive_mode:
+            q0, q100 = q100, q0
+        return q0, q100
+
 
 def calibration_from_lerobot(motors: Mapping[str, LeRobotMotor], cfg: Any, *,
                              path: str | os.PathLike | None = None) -> CalibrationFile:

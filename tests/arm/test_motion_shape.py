@@ -46,6 +46,7 @@ class _StuckGripper:
     """A gripper driver whose fingers stopped on an object at 0.4 rad."""
 
     gripper_entry = object()
+    gripper_span = (0.0, 1.5)  # so101's closed, open
 
     def __init__(self) -> None:
         self.written: list[float] = []

@@ -85,10 +85,9 @@ def test_keyboard_jogs_the_tool_in_x_through_ik(follower):
         assert not jog.press("ctrl+c") and not jog.press("F13")
         assert jog.press("z")  # the gripper (open at the start) closes one step of 10 %
         jog.controller.tick()
-        span = follower.space.gripper_range[1] - follower.space.gripper_range[0]
-        g = follower.cfg.gripper
-        want = before["gripper.pos"] - 10.0 * (g.open - g.closed) / span
-        assert jog.get_action()["gripper.pos"] == pytest.approx(want, abs=0.1)
+        # the jog's opening is LeRobot's 0..100 over 100: one step is 10 LeRobot %
+        assert jog.get_action()["gripper.pos"] == pytest.approx(before["gripper.pos"] - 10.0,
+                                                                abs=0.1)
     finally:
         jog.disconnect()
 

@@ -6,9 +6,11 @@ LeRobot robots speak flat dicts of floats. For an armctl arm:
   ``[lerobot].motors`` (else the joint name): revolute joints in degrees (armctl's joint angle,
   which for a LeRobot calibration is LeRobot's degree value, see
   :mod:`armctl.servos.lerobot_calibration`), prismatic joints in metres;
-* ``<gripper>.pos`` 0..100 as LeRobot's grippers: 0 at the range end on the closed side, 100 at
-  the open end. With a LeRobot calibration the range is LeRobot's recorded one (so the number is
-  the one LeRobot shows, drive mode included), otherwise the gripper's calibrated limits;
+* ``<gripper>.pos`` 0..100 as LeRobot's grippers: 100 times armctl's gripper opening (0 closed,
+  1 open), whose span is the calibration's (:meth:`armctl.servos.calibration.Calibration.
+  gripper_span`). With a LeRobot calibration that is LeRobot's recorded range, so the number is
+  the one LeRobot shows (drive mode included); with armctl's calibration its recorded range;
+  without one the config's ``closed`` .. ``open``;
 * observations add the tool pose in the world frame: ``ee.x``, ``ee.y``, ``ee.z`` (m) and the
   rotation vector ``ee.wx``, ``ee.wy``, ``ee.wz`` (rad), LeRobot's end-effector names.
 """
@@ -32,7 +34,6 @@ class MotorSpace:
     def __init__(self, cfg: Any, calibration: Any = None) -> None:
         from armctl.servos.calibration import Calibration
         from armctl.servos.calibration_file import CalibrationFile, load_calibration
-        from armctl.servos.lerobot_calibration import applies_drive_mode, lerobot_motors_of
 
         self.cfg = cfg
         motor_of = {joint: motor for motor, joint in (cfg.lerobot_motors or {}).items()}
@@ -48,17 +49,9 @@ class MotorSpace:
         cal_file = calibration
         if calibration is not None and not isinstance(calibration, CalibrationFile):
             cal_file = load_calibration(calibration, cfg)
-        jc = Calibration.from_config(cfg, cal_file)[g.name].calibration
-        lerobot = lerobot_motors_of(cal_file) if cal_file is not None else None
-        if lerobot and g.name in lerobot:
-            m = lerobot[g.name]
-            q_min, q_max = jc.to_q(m.range_min), jc.to_q(m.range_max)
-            if applies_drive_mode(cfg.bus.protocol) and m.drive_mode:
-                q_min, q_max = q_max, q_min
-            self.gripper_range = (q_min, q_max)
-        else:
-            lo, hi = jc.limits
-            self.gripper_range = (lo, hi) if g.open >= g.closed else (hi, lo)
+        # armctl's gripper opening 0..1 spans exactly LeRobot's 0..100 (one rule: the
+        # calibration's span, see Calibration.gripper_span)
+        self.gripper_range = Calibration.from_config(cfg, cal_file).gripper_span(g)
 
     # -- features
     @property

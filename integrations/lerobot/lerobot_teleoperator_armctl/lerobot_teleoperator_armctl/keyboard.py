@@ -118,9 +118,8 @@ class ArmctlKeyboardJog:
         controller = JogController(follower.arm.chain, view, JogParams.from_config(self.cfg),
                                    **({"clock": clock.now} if stepped else {}))
         grip = follower.streamer.latest().gripper
-        g = self.cfg.gripper
-        if grip is not None and g is not None and g.open != g.closed:
-            controller.gripper = float(np.clip((grip - g.closed) / (g.open - g.closed), 0, 1))
+        if grip is not None and self.space.gripper_key:  # the opening is LeRobot's % / 100
+            controller.gripper = self.space.gripper_percent(grip) / 100.0
         self.view, self.controller = view, controller
         # on a stepped clock (tests) the loop runs no thread: the caller ticks the controller
         self.loop = JogLoop(controller, clock=clock if stepped else None).start()
@@ -145,11 +144,10 @@ class ArmctlKeyboardJog:
         assert self.view is not None
         q = self.view.goal_copy()
         frac = self.view.gripper_fraction
-        g = self.cfg.gripper
         grip = None
-        if g is not None and self.space.gripper_key:
+        if self.space.gripper_key:
             grip = (self.follower.streamer.latest().gripper if frac is None
-                    else g.closed + (g.open - g.closed) * frac)
+                    else self.space.gripper_q(100.0 * frac))
         return self.space.to_action(q, grip)
 
     def disconnect(self) -> None:
