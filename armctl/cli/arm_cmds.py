@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import math
 import sys
 import threading
@@ -115,9 +116,41 @@ def format_joints(arm: Any, q: np.ndarray | None = None) -> str:
     return ", ".join(parts)
 
 
-def _finish(arm: Any, policy: str | None = None) -> None:
+def _finish(arm: Any, policy: str | None = None, out: Any = None) -> None:
     done = arm.close(policy=policy)
-    print(f"exit policy: {done}")
+    print(f"exit policy: {done}", file=out or sys.stdout)
+
+
+def _text(args: argparse.Namespace) -> Any:
+    """Where a command's text lines go: stdout, or stderr when ``--json`` owns stdout."""
+    return sys.stderr if getattr(args, "json", False) else sys.stdout
+
+
+def _tell_changes(args: argparse.Namespace, plan: Any) -> None:
+    """Say, before anything moves, every change the planner made to what was asked."""
+    for change in plan.changes:
+        print(f"planned: {change}", file=_text(args), flush=True)
+
+
+def _print_json(args: argparse.Namespace, arm: Any, plan: Any, stats: Any) -> None:
+    """``--json``: the command's outcome in SI on stdout (joints rad/m, tool position m and
+    rpy rad in the base frame, durations s) with ``changes``, the planner's
+    (:meth:`armctl.motion.plan.PlanChange.as_dict`)."""
+    if not getattr(args, "json", False):
+        return
+    from armctl.kinematics.spatial import pose_to_xyz_rpy
+
+    xyz, rpy = pose_to_xyz_rpy(np.linalg.solve(arm.chain.base, arm.pose()))
+    print(json.dumps({
+        "arm": arm.cfg.name, "port": _label(arm), "joints": arm.joints().tolist(),
+        "position": np.asarray(xyz).tolist(), "rpy": np.asarray(rpy).tolist(),
+        "planned_duration": plan.duration, "duration": stats.duration,
+        "changes": [c.as_dict() for c in plan.changes]}), flush=True)
+
+
+def _add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true",
+                   help="print the outcome as JSON on stdout (SI units; the text goes to stderr)")
 
 
 def _check_outputs(args: argparse.Namespace, *names: str) -> None:
@@ -145,10 +178,11 @@ def _planned(args: argparse.Namespace, plan: Callable[[Any], Any]) -> Iterator[t
         arm.close()  # torque untouched: the exit policy has nothing to do, nothing is written
         raise
     try:
+        _tell_changes(args, planned)
         arm.torque(True)
         yield arm, planned
     finally:
-        _finish(arm)
+        _finish(arm, out=_text(args))
 
 
 # ----------------------------------------------------------------------------- move / home / park
@@ -178,6 +212,32 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     return {"xyz": xyz, "rpy": rpy, "pitch": pitch, "via": vias}
 
 
+def _typed(flag: str, toks: Any, unit: str) -> str:
+    """An option as the user typed it, with the unit its bare numbers were read in."""
+    bare = any(not (isinstance(t, units.Token) and t.unit is not None) for t in toks)
+    return f"{flag} {' '.join(str(t) for t in toks)}" + (f" ({unit})" if bare else "")
+
+
+@contextlib.contextmanager
+def _asked_first(args: argparse.Namespace) -> Iterator[None]:
+    """A refusal while planning a move names what the user typed first, in the units they
+    typed it in (``--xyz 0.2 0 -0.0578 (m): target (200.0, 0.0, -57.8) mm refused: ...``)."""
+    from armctl.errors import MotionRefusedError
+
+    try:
+        yield
+    except MotionRefusedError as exc:
+        d = units.Defaults.of(args)
+        if args.joints is not None:
+            asked = _typed("--joints", args.joints, d.angle_unit)
+        else:
+            asked = " ".join([*(_typed("--via", v, d.length_unit) for v in args.via or []),
+                              _typed("--xyz", args.xyz, d.length_unit)])
+        if exc.args:
+            exc.args = (f"{asked}: {exc.args[0]}", *exc.args[1:])
+        raise
+
+
 def run_move(args: argparse.Namespace) -> int:
     if (args.joints is None) == (args.xyz is None):
         raise ConfigError("move: give exactly one of --joints or --xyz")
@@ -191,21 +251,25 @@ def run_move(args: argparse.Namespace) -> int:
     target = _move_target(args)
 
     def plan(arm: Any) -> Any:
-        if args.joints is not None:
-            return arm.plan_move_joints(target["joints"], speed=args.speed,
-                                        duration=args.duration)
-        if target["via"]:
-            points = [*target["via"], target["xyz"]]
-            rpys = None if target["rpy"] is None else [target["rpy"]] * len(points)
-            return arm.plan_move_spline(points, rpys, pitch=target["pitch"], speed=args.speed)
-        return arm.plan_move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
-                                path="line" if args.line else "joint", speed=args.speed)
+        with _asked_first(args):
+            if args.joints is not None:
+                return arm.plan_move_joints(target["joints"], speed=args.speed,
+                                            duration=args.duration)
+            if target["via"]:
+                points = [*target["via"], target["xyz"]]
+                rpys = None if target["rpy"] is None else [target["rpy"]] * len(points)
+                return arm.plan_move_spline(points, rpys, pitch=target["pitch"],
+                                            speed=args.speed)
+            return arm.plan_move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
+                                    path="line" if args.line else "joint", speed=args.speed)
 
     with _planned(args, plan) as (arm, p):
-        print(f"{arm.cfg.name} on {_label(arm)}: from {format_pose(arm)}")
-        arm.execute(p)
-        print(f"joints: {format_joints(arm)}")
-        print(f"tool:   {format_pose(arm)}")
+        out = _text(args)
+        print(f"{arm.cfg.name} on {_label(arm)}: from {format_pose(arm)}", file=out)
+        stats = arm.execute(p)
+        print(f"joints: {format_joints(arm)}", file=out)
+        print(f"tool:   {format_pose(arm)}", file=out)
+        _print_json(args, arm, p, stats)
     return 0
 
 
@@ -227,9 +291,12 @@ def _check_number(value: float | None, flag: str, *, low: float | None = None,
 def run_named(args: argparse.Namespace) -> int:
     _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
     with _planned(args, lambda arm: arm.plan_go(args.pose_name, speed=args.speed)) as (arm, p):
-        arm.execute(p)
-        print(f"{arm.cfg.name} on {_label(arm)}: at {args.pose_name}: {format_joints(arm)}")
-        print(f"tool:   {format_pose(arm)}")
+        stats = arm.execute(p)
+        out = _text(args)
+        print(f"{arm.cfg.name} on {_label(arm)}: at {args.pose_name}: {format_joints(arm)}",
+              file=out)
+        print(f"tool:   {format_pose(arm)}", file=out)
+        _print_json(args, arm, p, stats)
     return 0
 
 
@@ -312,9 +379,12 @@ def run_play(args: argparse.Namespace) -> int:
                                                   on_limit=args.on_limit)) as (arm, p):
         stats = run_play(arm.motion, p)
         for w in stats.warnings:
-            print(f"warning: {w}", file=sys.stderr)
+            if w not in p.warnings:  # the plan's own (a slowdown) were told as changes
+                print(f"warning: {w}", file=sys.stderr)
         print(f"played {len(rec)} samples ({rec.duration:.2f} s recorded) in "
-              f"{stats.duration:.2f} s on {_label(arm)}; ends at {format_pose(arm)}")
+              f"{stats.duration:.2f} s on {_label(arm)}; ends at {format_pose(arm)}",
+              file=_text(args))
+        _print_json(args, arm, p, stats)
     return 0
 
 
@@ -398,8 +468,10 @@ def run_sequence(args: argparse.Namespace) -> int:
     seq = load_sequence(args.sequence, dof=cfg.dof, joint_types=[j.type for j in cfg.joints])
     units.check_plausible_sequence(seq, cfg.chain, cfg.name)
     with _planned(args, lambda arm: arm.plan_sequence(seq, speed=args.speed)) as (arm, p):
-        arm.execute(p, on_step=lambda s: print(s, flush=True))
-        print(f"done: {format_pose(arm)}")
+        out = _text(args)
+        stats = arm.execute(p, on_step=lambda s: print(s, file=out, flush=True))
+        print(f"done: {format_pose(arm)}", file=out)
+        _print_json(args, arm, p, stats)
     return 0
 
 
@@ -433,8 +505,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    default=None, help="a tool position to pass through on the way to --xyz "
                    "(repeat for more): a smooth tool spline through them, not stopping")
     p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="take this long (joint moves; lengthened if it would break a limit)")
+                   help="take this long (joint moves; lengthened if it would break a limit, "
+                   "and the limit told before it moves)")
     _speed_arg(p)
+    _add_json(p)
     _add_port_args(p)
     _add_common(p)
     p.set_defaults(func=run_move)
@@ -444,6 +518,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         q = subparsers.add_parser(name, help=text, description=text + ".")
         q.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
         _speed_arg(q)
+        _add_json(q)
         _add_port_args(q)
         _add_common(q)
         q.set_defaults(func=run_named, pose_name=name)
@@ -482,6 +557,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pl.add_argument("--on-limit", choices=("refuse", "slow"), default="slow",
                     help="a recording too fast for the limits: slow it just enough (default, "
                          "says by how much) or refuse it")
+    _add_json(pl)
     _add_port_args(pl)
     _add_common(pl)
     pl.set_defaults(func=run_play)
@@ -525,6 +601,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     s.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
     s.add_argument("sequence", metavar="SEQUENCE", help="keyframe sequence (.toml)")
     _speed_arg(s)
+    _add_json(s)
     _add_port_args(s)
     _add_common(s)
     s.set_defaults(func=run_sequence)

@@ -149,13 +149,16 @@ class JointMove:
     all start and arrive together and the path is a straight line in joint space. The
     profile's speed and acceleration are chosen so that
     ``|dq_i/dt| <= v_max_i`` and ``|d2q_i/dt2| <= a_max_i`` for every joint.
-    ``limited`` is True when a requested duration was too short and was lengthened.
+    ``limited`` is True when a requested duration was too short and was lengthened;
+    ``bound`` names the limit that sets the fastest time: ``("velocity" | "acceleration",
+    joint index)`` (None when nothing moves).
     """
 
     q0: np.ndarray
     q1: np.ndarray
     profile: Profile
     limited: bool = False
+    bound: tuple[str, int] | None = None
 
     @property
     def duration(self) -> float:
@@ -212,11 +215,20 @@ def plan_joint_move(
             return JointMove(q0, q1, Profile(profile, T, v_peak=2.0 / T, accel=4.0 / T**2))
         return JointMove(q0, q1, Profile(profile, 0.0))
     # Limits of the normalised progress s: joint i moves delta_i * s.
-    sv = float(np.min(vmax[moving] / delta[moving]))
-    sa = float(np.min(amax[moving] / delta[moving]))
+    safe = np.where(moving, delta, 1.0)
+    rate_v = np.where(moving, vmax / safe, np.inf)  # the fastest s each joint allows
+    rate_a = np.where(moving, amax / safe, np.inf)
+    jv, ja = int(np.argmin(rate_v)), int(np.argmin(rate_a))
+    sv, sa = float(rate_v[jv]), float(rate_a[ja])
     prof = minimum_profile(profile, sv, sa, duration)
     limited = duration is not None and prof.duration > duration + 1e-9
-    return JointMove(q0, q1, prof, limited)
+    # Which limit the fastest profile reaches: the peak speed (velocity) or not (acceleration).
+    if profile == "minjerk":
+        by_velocity = MINJERK_PEAK_VELOCITY / sv >= math.sqrt(MINJERK_PEAK_ACCELERATION / sa)
+    else:
+        by_velocity = sv * sv / sa < 1.0  # a trapezoid that reaches its peak speed
+    bound = ("velocity", jv) if by_velocity else ("acceleration", ja)
+    return JointMove(q0, q1, prof, limited, bound)
 
 
 # --------------------------------------------------------------------------- sampled path
@@ -380,11 +392,13 @@ class SplineTrajectory(_Timed):
     both ends; ``moments`` are its second derivatives at the keyframes.
 
     ``scale`` >= 1 is the factor by which the requested keyframe times were stretched so
-    that no joint exceeds its limits (1 when the requested timing was already safe).
+    that no joint exceeds its limits (1 when the requested timing was already safe);
+    ``bound`` then names the limit that set it: ``("velocity" | "acceleration", joint index)``.
     """
 
     moments: np.ndarray = None  # type: ignore[assignment]
     scale: float = 1.0
+    bound: tuple[str, int] | None = None
 
     def _segment(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
@@ -431,25 +445,31 @@ def plan_keyframes(
     amax = _as_vector(a_max, n, "a_max")
     _check_limits(vmax, amax)
     spline = SplineTrajectory(t, y, _clamped_spline_moments(t, y))
-    ratio_v, ratio_a = _limit_ratios(spline, vmax, amax, samples_per_second)
+    ratio_v, ratio_a, jv, ja = _limit_ratios(spline, vmax, amax, samples_per_second)
     k = max(1.0, ratio_v, math.sqrt(ratio_a))
     if k > 1.0 + 1e-9:
         k *= 1.001  # margin against sampling between checks
         ts = t * k
-        spline = SplineTrajectory(ts, y, _clamped_spline_moments(ts, y), scale=k)
+        bound = ("velocity", jv) if ratio_v >= math.sqrt(ratio_a) else ("acceleration", ja)
+        spline = SplineTrajectory(ts, y, _clamped_spline_moments(ts, y), scale=k, bound=bound)
     return spline
 
 
 def _limit_ratios(spline: SplineTrajectory, vmax: np.ndarray, amax: np.ndarray,
-                  rate: float) -> tuple[float, float]:
+                  rate: float) -> tuple[float, float, int, int]:
     """Worst |velocity| / v_max (sampled ``rate`` times a second) and |acceleration| / a_max
-    of a keyframe spline. The acceleration is exact: linear in time on each cubic, it is
-    largest at a keyframe, where it is the moment (sampling would miss the end peaks)."""
-    ra = float(np.max(np.abs(spline.moments) / amax))
+    of a keyframe spline, and the joints where they are. The acceleration is exact: linear
+    in time on each cubic, it is largest at a keyframe, where it is the moment (sampling
+    would miss the end peaks)."""
+    per_joint_a = np.max(np.abs(spline.moments) / amax, axis=0)
     T = spline.duration
     n = max(int(T * rate), 8)
     ts = np.linspace(0.0, T, n + 1)
-    return limit_ratios(ts, spline.sample(ts), vmax, amax)[0], ra
+    q = spline.sample(ts)
+    per_joint_v = [limit_ratios(ts, q[:, j:j + 1], vmax[j:j + 1], amax[j:j + 1])[0]
+                   for j in range(q.shape[1])]
+    jv, ja = int(np.argmax(per_joint_v)), int(np.argmax(per_joint_a))
+    return float(per_joint_v[jv]), float(per_joint_a[ja]), jv, ja
 
 
 def limit_ratios(

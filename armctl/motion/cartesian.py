@@ -23,6 +23,7 @@ from armctl.errors import ConfigError, MotionRefusedError, UnreachableError
 from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
 from armctl.motion.core import finite_number, finite_vector
 from armctl.motion.plan import Step
+from armctl.motion.safety import format_mm
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
@@ -112,14 +113,23 @@ def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float 
     the end and moves in joint space, ``path="line"`` plans a straight tool line."""
     s = core.speed(speed)
     if path == "joint":
+        asked = f"target {format_mm(base_point(core, Tw))}"
+        q0 = core.start() if start is None else np.asarray(start, dtype=float)
+        core.check_tool_target(base_point(core, Tw), q0, asked)  # before the IK: what was asked
         q = core.solve(core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis),
                        seed=start)
         q = snap_to_ticks(core, q, Tw, rotation=rotation)
-        return core.joint_step(q, start=start, speed=s, note=note)
+        return core.joint_step(q, start=start, speed=s, note=note, what=asked,
+                               target_named=True)
     if path != "line":
         raise ConfigError(f"path must be 'joint' or 'line', got {path!r}", key="path")
     traj = plan_line(core, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=s, start=start)
     return Step("joints", traj, note=note)
+
+
+def base_point(core: MotionCore, Tw: np.ndarray) -> np.ndarray:
+    """The position (m) of world pose ``Tw`` in the arm's base frame (where the user gives it)."""
+    return np.linalg.solve(core.chain.base, Tw)[:3, 3]
 
 
 def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
@@ -135,39 +145,44 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
     q0 = core.start() if start is None else np.asarray(start, dtype=float)
     T0 = core.fk(q0)
     pitch0 = approach_pitch(core, T0) if pitch is not None else None
+    line = f"straight line to {format_mm(base_point(core, Tw))}"
     # The end first: a target out of reach is refused before a single point is sampled.
     dist = float(np.linalg.norm(Tw[:3, 3] - T0[:3, 3]))
     n_end = max(1, math.ceil(dist / LINE_STEP),
                 math.ceil(rotation_angle(T0[:3, :3], Tw[:3, :3]) / LINE_ANGLE_STEP))
     if n_end > MAX_LINE_SAMPLES:  # a unit mistake: say so before any IK or sampling
         raise MotionRefusedError(
-            f"straight line refused before moving: {dist:.3g} m long is far beyond this arm "
+            f"{line} refused before moving: {dist:.3g} m long is far beyond this arm "
             "(are the numbers in metres?)")
+    core.check_tool_target(base_point(core, Tw), q0, f"target {format_mm(base_point(core, Tw))}")
     end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
-    _solve_end(core, end_target, q0, Tw, n_end)
+    _solve_end(core, end_target, q0, line, _along(n_end, n_end, base_point(core, Tw)))
     poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
-    base_pts = np.array([np.linalg.solve(core.chain.base, P)[:3, 3] for P in poses])
-    core.check_points(base_pts, "straight line")
-    targets = []
+    base_pts = np.array([base_point(core, P) for P in poses])
     n = len(poses)
+    core.check_points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
+    targets = []
     for k, P in enumerate(poses):
         pk = None if pitch is None else pitch0 + (pitch - pitch0) * k / max(n - 1, 1)
         targets.append(core.ik_target(P, rotation=rotation, pitch=pk, axis=axis))
-    qs = solve_line(core, targets, q0, poses)
+    qs = solve_line(core, targets, q0, base_pts, line)
     qs[-1] = snap_to_ticks(core, qs[-1], Tw, rotation=rotation)
     return time_parameterize_path(qs, core.v_max * s, core.a_max * s, path_lengths=lengths,
                                   max_path_speed=core.cfg.safety.max_tool_speed * s)
 
 
-def _solve_end(core: MotionCore, target: Any, q0: np.ndarray, Tw: np.ndarray, n: int) -> None:
+def _along(k: int, n: int, p: np.ndarray) -> str:
+    """Where sample ``k`` of ``n`` lies on a straight line through base point ``p`` (m)."""
+    return f"point {k} of {n} at {format_mm(p)} ({100.0 * k / max(n, 1):.0f}% along the line)"
+
+
+def _solve_end(core: MotionCore, target: Any, q0: np.ndarray, line: str, where: str) -> None:
     from armctl.kinematics.ik import solve_ik
 
     end = solve_ik(core.ik_chain, target, seed=q0)
     if not end.success:
-        p = Tw[:3, 3] * 1000.0
         raise UnreachableError(
-            f"straight line refused before moving: its end point {n} of {n} at ({p[0]:.1f}, "
-            f"{p[1]:.1f}, {p[2]:.1f}) mm (100% along the line) cannot be reached within the "
+            f"{line} refused before moving: its end, {where}, cannot be reached within the "
             f"soft limits ({end.message})", result=end)
 
 
@@ -211,10 +226,11 @@ def approach_pitch(core: Any, T: np.ndarray) -> float:
     return float(make_task(solver_for(core.ik_chain).model, T, "position+pitch").pitch)
 
 
-def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, poses: np.ndarray
-               ) -> np.ndarray:
+def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, points: np.ndarray,
+               line: str = "straight line") -> np.ndarray:
     """IK for every sample of a line (solve_path, warm-started); refuse at the first
-    unreachable point or joint jump, naming where it is along the line."""
+    unreachable point or joint jump, naming the ``line`` (its target) and where the point is
+    along it (``points``: the samples' tool positions, m, base frame)."""
     from armctl.kinematics.ik import solve_path
 
     n = len(targets) - 1
@@ -235,18 +251,16 @@ def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, poses: np.n
         return np.asarray(qs, dtype=float)
     k = offset + brk.index
     res_k = results[brk.index]
-    p = poses[k][:3, 3] * 1000.0
-    where = (f"point {k} of {n} at ({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}) mm "
-             f"({100.0 * k / max(n, 1):.0f}% along the line)")
+    where = _along(k, n, points[k])
     # solve_path numbers targets within its chunk: keep only the reason.
     why = brk.message.split(": ", 1)[1] if brk.message.startswith("target ") else brk.message
     if brk.kind == "unreachable":
-        raise UnreachableError(f"straight line refused before moving: {where} cannot be reached "
+        raise UnreachableError(f"{line} refused before moving: {where} cannot be reached "
                                f"within the soft limits ({why})", result=res_k)
     prev = qs[-1] if qs else q0
     j = int(np.argmax(np.abs(np.asarray(res_k.q) - prev)))
     raise MotionRefusedError(
-        f"straight line refused before moving: joint {core.names[j]} would jump "
+        f"{line} refused before moving: joint {core.names[j]} would jump "
         f"{math.degrees(brk.jump):.0f} deg at {where} (a singularity or a branch change): "
         "split the move or use path='joint'")
 
@@ -306,12 +320,19 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
             raise ConfigError(f"tool spline: pitch is one number or {k} (rad)", key="pitch")
         task, pitches = "position+pitch", [approach_pitch(core, T0), *pk.tolist()]
 
+    ends = [base_point(core, T) for T in keys[1:]]
+    path = f"tool spline through {format_mm(ends[0])}" + (
+        f" .. {format_mm(ends[-1])} ({k} keyframes)" if k > 1 else "")
+    for i, p in enumerate(ends):  # the positions asked for first, then the path between
+        core.check_tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
+
     def check(poses: np.ndarray) -> None:
         if len(poses) > MAX_LINE_SAMPLES:
-            raise MotionRefusedError("tool spline refused before moving: it is far beyond this "
+            raise MotionRefusedError(f"{path} refused before moving: it is far beyond this "
                                      "arm (are the numbers in metres?)")
-        base_pts = np.array([np.linalg.solve(core.chain.base, T)[:3, 3] for T in poses])
-        core.check_points(base_pts, "tool spline")
+        base_pts = np.array([base_point(core, T) for T in poses])
+        core.check_points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
+                          f"{format_mm(base_pts[j])}")
 
     plan = plan_tool_spline(core.ik_chain, keys, q0, v_max=core.v_max * s,
                             a_max=core.a_max * s, tool_speed=core.cfg.safety.max_tool_speed * s,

@@ -32,7 +32,8 @@ from armctl.errors import (
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
 from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.handle import MoveHandle
-from armctl.motion.plan import Plan, Step
+from armctl.motion.plan import Plan, PlanChange, Step
+from armctl.motion.safety import format_joints
 
 RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
@@ -44,8 +45,10 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndar
 
     res = solve_ik(ik_chain, target, seed=seed)
     if not res.success:
-        # the IK's diagnosis already says why and how close the best pose came
-        raise UnreachableError(f"target unreachable within the soft limits: {res.message}",
+        # the IK's diagnosis already says why and how close the best pose came, and names
+        # the target first
+        lead = "" if res.message.startswith("target ") else "target: "
+        raise UnreachableError(f"{lead}{res.message} (unreachable within the soft limits)",
                                result=res)
     return np.asarray(res.q, dtype=float)
 
@@ -231,16 +234,32 @@ class MotionCore:
         a gripper."""
         return self.executor.gripper
 
-    def check_workspace(self, qs: np.ndarray, what: str) -> None:
-        """Every joint vector of ``qs`` keeps the tool in the workspace and above the table."""
+    def check_workspace(self, qs: np.ndarray, what: str,
+                        where: Callable[[int], str] | None = None) -> None:
+        """Every joint vector of ``qs`` keeps the tool in the workspace and above the table;
+        a refusal names ``what`` (the user's input) first, then ``where(k)`` the point."""
         ws = self.executor.workspace
         if not ws.active:
             return
-        ws.check_points(np.array([self.base_pose_of(q)[:3, 3] for q in qs]), what)
+        ws.check_points(np.array([self.base_pose_of(q)[:3, 3] for q in qs]), what, where)
 
-    def check_points(self, base_points: np.ndarray, what: str) -> None:
-        """Tool points (m, base frame) in the workspace and above the table."""
-        self.executor.workspace.check_points(base_points, what)
+    def check_points(self, base_points: np.ndarray, what: str,
+                     where: Callable[[int], str] | None = None) -> None:
+        """Tool points (m, base frame) in the workspace and above the table (see
+        :meth:`check_workspace`)."""
+        self.executor.workspace.check_points(base_points, what, where)
+
+    def check_tool_target(self, p: np.ndarray, start: np.ndarray, what: str) -> None:
+        """The tool target ``p`` (m, base frame) of a motion starting at joints ``start`` is
+        in the workspace (no further out than the start, if that is out), else a refusal
+        naming ``what``, the user's target, first."""
+        ws = self.executor.workspace
+        if ws.active:
+            ws.check_target(p, self.base_pose_of(start)[:3, 3], what)
+
+    def describe_joints(self, q: np.ndarray) -> str:
+        """Joint values (SI) as the user reads them (deg, mm)."""
+        return format_joints(self.types, q)
 
     def require_torque(self) -> None:
         """Refuse unless this arm is open, has torque on and runs no background move."""
@@ -280,6 +299,15 @@ class MotionCore:
                     profile: str = "minjerk") -> Any:
         """A timed joint move from ``start`` (default: the held goal) to ``q`` within the
         joint limits times ``speed`` and the tool speed limit; ``duration`` (s) slows it."""
+        return self.timed_joint_move(q, start=start, speed=speed, duration=duration,
+                                     profile=profile)[0]
+
+    def timed_joint_move(self, q: np.ndarray, *, start: np.ndarray | None = None,
+                         speed: float | None = None, duration: float | None = None,
+                         profile: str = "minjerk", what: str = "joint move"
+                         ) -> tuple[Any, PlanChange | None]:
+        """:meth:`plan_joints` and what it changed: a ``duration`` too short for the
+        limits is lengthened, told as a :class:`PlanChange` naming the limit (else None)."""
         s = self.speed(speed)
         if duration is not None:
             duration = finite_number(duration, "duration")
@@ -295,13 +323,32 @@ class MotionCore:
         # The tool speed limit holds for joint moves too: slow the whole move down until
         # the fastest point of the tool (sampled) is within it.
         cap = self.cfg.safety.max_tool_speed * s
+        by_tool = False
         for _ in range(4):
             ratio = self.tool_speed(traj) / cap
             if ratio <= 1.0:
                 break
+            by_tool = True
             traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s,
                                    duration=traj.duration * ratio * 1.02, profile=profile)
-        return traj
+        if duration is None or traj.duration <= duration + 1e-9:
+            return traj, None
+        if by_tool:
+            return traj, PlanChange("duration_lengthened", what, duration, traj.duration,
+                                    "tool speed", None, cap, "m/s", s)
+        return traj, self.limit_change("duration_lengthened", what, duration, traj.duration,
+                                       traj.bound, s)
+
+    def limit_change(self, kind: str, what: str, asked: float, planned: float,
+                     bound: tuple[str, int], speed: float) -> PlanChange:
+        """A :class:`PlanChange` made by joint ``bound[1]``'s ``bound[0]`` limit
+        (``"velocity"`` | ``"acceleration"``) at ``speed`` times the configured one."""
+        limit, j = bound
+        base = "m" if self.types[j] == "prismatic" else "rad"
+        value, unit = ((self.v_max[j], f"{base}/s") if limit == "velocity"
+                       else (self.a_max[j], f"{base}/s^2"))
+        return PlanChange(kind, what, float(asked), float(planned), limit, self.names[j],
+                          float(value * speed), unit, float(speed))
 
     def tool_speed(self, traj: Any, n: int = 100) -> float:
         """Largest tool speed (m/s) along a joint trajectory, from ``n`` samples."""
@@ -313,14 +360,24 @@ class MotionCore:
 
     def joint_step(self, q: Any, *, start: np.ndarray | None = None, speed: float | None = None,
                    duration: float | None = None, profile: str = "minjerk",
-                   what: str = "move_joints target", note: str = "") -> Step:
+                   what: str = "move_joints target", note: str = "",
+                   target_named: bool = False) -> Step:
         """A checked joint move to ``q``: finite, inside the soft limits, planned within
-        every speed limit, and the tool in the workspace all along."""
+        every speed limit, and the tool in the workspace at the target and all along. A
+        refusal names ``what`` and the joint values asked first (``target_named``: ``what``
+        names the target already, e.g. a tool position)."""
         q = self.check_joints(q, what)
-        traj = self.plan_joints(q, start=start, speed=speed, duration=duration, profile=profile)
+        asked = what if target_named else f"{what} {self.describe_joints(q)}"
+        from_q = self.start() if start is None else np.asarray(start, dtype=float)
+        self.check_tool_target(self.base_pose_of(q)[:3, 3], from_q, asked)
+        traj, change = self.timed_joint_move(q, start=start, speed=speed, duration=duration,
+                                             profile=profile, what=f"joint move ({what})")
         n = max(2, min(200, int(traj.duration * 50) + 2))
-        self.check_workspace(traj.sample(np.linspace(0, traj.duration, n)), "joint move")
-        return Step("joints", traj, note=note)
+        ts = np.linspace(0, traj.duration, n)
+        self.check_workspace(traj.sample(ts), f"joint move to {asked}",
+                             lambda k: f"{100.0 * k / (n - 1):.0f} % of the way "
+                             f"(t = {ts[k]:.2f} s)")
+        return Step("joints", traj, note=note, changes=() if change is None else (change,))
 
     def plan_move_joints(self, q: Any, *, speed: float | None = None,
                          duration: float | None = None, profile: str = "minjerk",
@@ -402,7 +459,8 @@ class MotionCore:
         self._check_fresh(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
-        self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step))
+        self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step),
+                                changes=plan.changes)
         return self._move
 
     def _check_fresh(self, plan: Plan) -> None:
@@ -442,6 +500,7 @@ class MotionCore:
             if on_step is not None and step.note:
                 on_step(step.note)
         total.warnings = list(total.warnings) + list(plan.warnings)
+        total.changes = plan.changes
         return total
 
     def run_gripper(self, step: Step, cancel: threading.Event | None = None) -> float | None:

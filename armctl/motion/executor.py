@@ -63,6 +63,8 @@ class MotionStats:
     settled: bool = False
     final_error: float = 0.0
     warnings: list[str] = field(default_factory=list)
+    # what the planner changed of what was asked (armctl.motion.plan.PlanChange)
+    changes: tuple[Any, ...] = ()
 
 
 class Executor:

@@ -17,10 +17,13 @@ class MoveHandle(Generic[T]):
     ``wait(timeout=None)`` blocks until it ends and returns its
     :class:`armctl.motion.executor.MotionStats`, re-raising any error the motion hit
     (a fault, a following error); ``done`` says whether it has ended; ``cancel()``
-    stops it where it is (hold) and returns at once.
+    stops it where it is (hold) and returns at once. ``changes``: what the planner changed
+    of what was asked (:class:`armctl.motion.plan.PlanChange`, as ``Plan.changes``).
     """
 
-    def __init__(self, target: Callable[[threading.Event], T], name: str = "armctl-move"):
+    def __init__(self, target: Callable[[threading.Event], T], name: str = "armctl-move", *,
+                 changes: tuple[Any, ...] = ()):
+        self.changes = tuple(changes)
         self._cancel = threading.Event()
         self._result: Any = None
         self._error: BaseException | None = None

@@ -26,6 +26,11 @@ from armctl.kinematics.recording_fit import (
 _SAFETY_MARGIN = 1.01  # stretch 1 % more than the sampled worst case needs
 
 
+def _sample(t: np.ndarray, since_start: float) -> int:
+    """The index of the recorded sample nearest ``since_start`` s after the first."""
+    return int(np.argmin(np.abs(np.asarray(t) - t[0] - since_start)))
+
+
 @dataclass(frozen=True)
 class PlaybackPlan:
     """What playing a recording will do: the fitted, timed curve and what it took."""
@@ -33,6 +38,7 @@ class PlaybackPlan:
     trajectory: FittedRecording
     slowdown: float  # >= 1: how much slower than asked the limits make it
     message: str
+    bound: tuple[str, int] | None = None  # the limit that slowed it: (kind, joint index)
 
 
 def plan_playback(t: np.ndarray, q: np.ndarray, names: Sequence[str], v_max: np.ndarray,
@@ -53,14 +59,16 @@ def plan_playback(t: np.ndarray, q: np.ndarray, names: Sequence[str], v_max: np.
     q = np.asarray(q, dtype=float)
     v_max = np.asarray(v_max, dtype=float)
     a_max = np.asarray(a_max, dtype=float)
+    n = len(t)
     jump = find_discontinuity(t, q, v_max, joint_types)
     if jump is not None:
         unit = "m" if joint_types and joint_types[jump.joint] == "prismatic" else "deg"
         step = jump.step if unit == "m" else math.degrees(jump.step)
         raise MotionRefusedError(
-            f"recording refused before moving: joint {names[jump.joint]} jumps {step:+.3g} "
-            f"{unit} in one sample at t = {jump.time:.3f} s, which no hand makes (an encoder "
-            "glitch or a lost servo?): cut the recording there or record it again")
+            f"recording sample {_sample(t, jump.time)} of {n} (t = {jump.time:.3f} s) refused "
+            f"before moving: joint {names[jump.joint]} jumps {step:+.3g} {unit} in one "
+            "sample, which no hand makes (an encoder glitch or a lost servo?): cut the "
+            "recording there or record it again")
     fit = fit_recording(t, q, knot_spacing=knot_spacing).retimed(speed=speed)
     ts = np.linspace(0.0, fit.duration, max(16, int(fit.duration * 200)) + 1)
     path = fit.sample(ts)
@@ -71,9 +79,11 @@ def plan_playback(t: np.ndarray, q: np.ndarray, names: Sequence[str], v_max: np.
         deg = joint_types is None or joint_types[j] != "prismatic"
         f = math.degrees if deg else (lambda v: v)
         unit = "deg" if deg else "m"
+        at = ts[k] / fit.time_scale
         raise JointLimitError(
-            f"recording refused before moving: joint {names[j]} goes outside its soft limits "
-            f"at t = {ts[k] / fit.time_scale:.2f} s (recorded {f(q[:, j].min()):.1f}.."
+            f"recording sample {_sample(t, at)} of {n} (t = {at:.2f} s) refused before "
+            f"moving: joint {names[j]} goes outside its soft limits there (recorded "
+            f"{f(q[:, j].min()):.1f}.."
             f"{f(q[:, j].max()):.1f} {unit}, allowed {f(lower[j]):.1f}..{f(upper[j]):.1f} "
             f"{unit}): record it again inside the limits", joint=names[j],
             limits=(float(lower[j]), float(upper[j])))
@@ -82,8 +92,9 @@ def plan_playback(t: np.ndarray, q: np.ndarray, names: Sequence[str], v_max: np.
     if slowdown <= 1.0 + 1e-9:
         return PlaybackPlan(fit, 1.0, f"played at speed {speed:g} as recorded")
     slowdown *= _SAFETY_MARGIN
-    why = (f"joint {names[jv]} velocity" if rv >= math.sqrt(ra)
+    bound = ("velocity", jv) if rv >= math.sqrt(ra) else ("acceleration", ja)
+    why = (f"joint {names[jv]} velocity" if bound[0] == "velocity"
            else f"joint {names[ja]} acceleration at t = {t_a / fit.time_scale:.2f} s")
     return PlaybackPlan(fit.retimed(slowdown=slowdown), slowdown,
                         f"played {slowdown:.2f}x slower than speed {speed:g} to stay within "
-                        f"the limits ({why})")
+                        f"the limits ({why})", bound)

@@ -23,7 +23,7 @@ stay, never further out; a goal inside may not cross).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -52,6 +52,16 @@ def _fmt(joint_type: str, value: float) -> str:
     if joint_type == "prismatic":
         return f"{value * 1000.0:.1f} mm"
     return f"{math.degrees(value):.1f} deg"
+
+
+def format_joints(types: Sequence[str], q: Sequence[float]) -> str:
+    """Joint values (SI) as the user reads them: ``(5.7 deg, -90.0 deg, 12.0 mm)``."""
+    return "(" + ", ".join(_fmt(t, float(v)) for t, v in zip(types, q)) + ")"
+
+
+def format_mm(p: Sequence[float]) -> str:
+    """A position (m) in millimetres: ``(200.0, 0.0, -57.8) mm``."""
+    return "(" + ", ".join(f"{float(v) * 1000.0:.1f}" for v in p) + ") mm"
 
 
 class SoftLimits:
@@ -270,8 +280,11 @@ class Workspace:
         return (f"tool {'xyz'[k]} = {p[k] * 1000:.1f} mm is outside the workspace box "
                 f"({'xyz'[k]} bound [{lo[k] * 1000:.1f}, {hi[k] * 1000:.1f}] mm)")
 
-    def check_points(self, points: np.ndarray, what: str = "path") -> None:
-        """Raise SafetyError at the first point outside (index and position in the message).
+    def check_points(self, points: np.ndarray, what: str = "path",
+                     where: Callable[[int], str] | None = None) -> None:
+        """Raise SafetyError at the first point outside: ``what`` (the user's input the path
+        serves: it comes first), then ``where(k)`` (where point ``k`` lies on the path;
+        default "point k of n"), then why.
 
         ``points`` is a path in order. A path that starts outside (an arm switched on
         resting a millimetre below the table plane, or tucked into the base keep-out) may
@@ -282,9 +295,18 @@ class Workspace:
         for k, p in enumerate(pts):
             why = self.violation(p, start)
             if why:
-                raise SafetyError(f"{what}: point {k} of {len(pts)} refused: {why}")
+                at = where(k) if where is not None else f"point {k} of {len(pts)}"
+                raise SafetyError(f"{what}: refused at {at}: {why}")
             if start is not None:
                 start = p if self.violation(p) else None
+
+    def check_target(self, p: np.ndarray, start: np.ndarray, what: str) -> None:
+        """Raise SafetyError if the target ``p`` of a path starting at ``start`` (both tool
+        points, m) is outside: strictly, or no further out than ``start`` when that is
+        outside already (as :meth:`check_points`). ``what`` names the target."""
+        why = self.violation(p, start if self.violation(start) else None)
+        if why:
+            raise SafetyError(f"{what} refused: {why}")
 
     @property
     def active(self) -> bool:

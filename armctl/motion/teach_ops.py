@@ -22,8 +22,9 @@ from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
-from armctl.motion.plan import Plan, Step
+from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.playback import plan_playback
+from armctl.motion.safety import format_mm
 from armctl.teach_files import (
     KeyframeSequence,
     Recording,
@@ -100,12 +101,14 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
 
 
 def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
-                      on_limit: str = "slow") -> tuple[Any, np.ndarray, str | None]:
+                      on_limit: str = "slow"
+                      ) -> tuple[Any, np.ndarray, PlanChange | None, str | None]:
     """The one place a recording's samples become the joint trajectory to play
     (fitted and timed by :func:`armctl.motion.playback.plan_playback`):
-    ``(trajectory, sample_times, slowdown_message)`` where ``sample_times`` are the
-    recorded samples' times on the played time base (for the gripper) and the message
-    says how much slower than asked it plays (None: as asked). Refuses, before
+    ``(trajectory, sample_times, slowed, message)`` where ``sample_times`` are the
+    recorded samples' times on the played time base (for the gripper), ``slowed`` the
+    :class:`PlanChange` (how much slower than asked it plays and why) and ``message`` its
+    one-line warning (both None: played as asked). Refuses, before
     anything moves, what cannot be followed, and anything too fast with
     ``on_limit="refuse"``."""
     speed = finite_number(speed, "playback speed")
@@ -125,7 +128,12 @@ def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
         raise MotionRefusedError(f"{plan.message}: refused before moving (play it at speed "
                                  f"{speed / plan.slowdown:.2f} or with on_limit='slow')")
     times = (rec.t - rec.t[0]) * plan.trajectory.time_scale
-    return plan.trajectory, times, plan.message if plan.slowdown > 1.0 else None
+    slowed = None
+    if plan.slowdown > 1.0 and plan.bound is not None:
+        traj = plan.trajectory
+        slowed = core.limit_change("recording_slowed", f"recording at speed {speed:g}",
+                                   traj.duration / plan.slowdown, traj.duration, plan.bound, 1.0)
+    return plan.trajectory, times, slowed, plan.message if plan.slowdown > 1.0 else None
 
 
 def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
@@ -134,13 +142,25 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
     recording with its timing (and its gripper, if recorded). Checks everything
     before the arm moves."""
     rec = recording if isinstance(recording, Recording) else load_recording(recording)
-    traj, times, slowed = replay_trajectory(core, rec, speed=speed, on_limit=on_limit)
+    traj, times, slowed, message = replay_trajectory(core, rec, speed=speed, on_limit=on_limit)
     approach = core.joint_step(traj.start, speed=approach_speed, what="recording start")
-    core.check_workspace(traj.sample(np.linspace(0, traj.duration, 200)), "recording")
+    # the recorded samples first (what the user made), then the fitted path between them
+    t_rec = rec.t - rec.t[0]
+    named = f"recording {rec.path.name}" if rec.path is not None else "recording"
+    core.check_workspace(rec.q, named, lambda k: f"sample {k} of {len(rec)} "
+                         f"(t = {t_rec[k]:.2f} s)")
+    ts = np.linspace(0, traj.duration, 200)
+
+    def near(k: int) -> str:
+        j = int(np.argmin(np.abs(times - ts[k])))
+        return f"its fitted path at t = {t_rec[j]:.2f} s, near sample {j} of {len(rec)}"
+
+    core.check_workspace(traj.sample(ts), named, near)
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
-                  after=core.gripper_axis.finish if core.gripper_axis else None)
+                  after=core.gripper_axis.finish if core.gripper_axis else None,
+                  changes=() if slowed is None else (slowed,))
     return Plan([approach, replay], np.asarray(traj.end, dtype=float),
-                [slowed] if slowed else [])
+                [message] if message else [])
 
 
 def play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
@@ -355,11 +375,28 @@ def _time_lag(history: list[tuple[float, np.ndarray]], present: np.ndarray) -> f
 # --------------------------------------------------------------------------- keyframes
 
 
+def _label(core: MotionCore, kf: Any) -> str:
+    """A keyframe as the user wrote it, to name it first in a refusal: its index and what it
+    asks for (``keyframe[3] (xyz (200.0, 0.0, -57.8) mm)``)."""
+    if kf.kind == "pose":
+        asked = f"pose {kf.pose!r}"
+    elif kf.kind == "joints":
+        asked = f"joints {core.describe_joints(kf.joints)}"
+    elif kf.kind == "cartesian":
+        asked = f"xyz {format_mm(kf.xyz)}"
+    elif kf.kind == "gripper":
+        asked = f"gripper {kf.gripper:g}"
+    else:
+        return f"keyframe[{kf.index}]"
+    return f"keyframe[{kf.index}] ({asked})"
+
+
 def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
     from armctl.kinematics.ik import IKTarget
     from armctl.kinematics.spatial import rpy_to_matrix
 
     where = f"keyframe[{kf.index}]"
+    label = _label(core, kf)
     if kf.kind == "pose":
         poses = core.cfg.poses or {}
         if kf.pose not in poses:
@@ -378,17 +415,17 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
         Tw = core.chain.base @ T
         target: Any = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
-        q = _named(where, lambda: core.solve(target, seed=seed))
-    core.check_soft(q, where)
+        q = _named(label, lambda: core.solve(target, seed=seed))
+    core.check_soft(q, label)
     return q
 
 
 def _named(where: str, fn: Callable[[], Any]) -> Any:
-    """Run ``fn``; a refusal it raises names the keyframe it is about."""
+    """Run ``fn``; a refusal it raises names the keyframe it is about first."""
     try:
         return fn()
     except ArmctlError as exc:
-        if str(exc).startswith(where) or not exc.args:
+        if str(exc).startswith(where.split(" (")[0]) or not exc.args:
             raise
         exc.args = (f"{where}: {exc}", *exc.args[1:])
         raise
@@ -409,17 +446,29 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             seed = at
             for k in run:
                 seed = _keyframe_q(core, k, seed)
+                core.check_tool_target(core.base_pose_of(seed)[:3, 3], at, _label(core, k))
                 qs.append(seed)
             knots = np.vstack([at, np.array(qs)])
             times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
             span = f"keyframes {run[0].index}..{run[-1].index}"
             traj = _named(f"keyframe[{run[0].index}]", lambda knots=knots, times=times:
                           plan_keyframes(knots, times, core.v_max * s, core.a_max * s))
-            core.check_workspace(traj.sample(np.linspace(0, traj.duration, 100)), span)
+            ts = np.linspace(0, traj.duration, 100)
+
+            def between(i: int, run: list[Any] = run, traj: Any = traj, ts: np.ndarray = ts
+                        ) -> str:
+                seg = min(int(np.searchsorted(traj.times, ts[i], side="right")), len(run))
+                before = "the start" if seg <= 1 else f"keyframe[{run[seg - 2].index}]"
+                return (f"t = {ts[i]:.2f} s of the spline through them, between {before} and "
+                        f"keyframe[{run[seg - 1].index}]")
+
+            core.check_workspace(traj.sample(ts), span, between)
             note = (f" (slowed x{traj.scale:.2f} to stay within limits)"
                     if traj.scale > 1 else "")
+            slowed = () if traj.bound is None else (core.limit_change(
+                "keyframes_slowed", span, float(times[-1]), traj.duration, traj.bound, s),)
             steps.append(Step("joints", traj, note=f"{span}: spline through {len(run)} "
-                              f"keyframes in {traj.duration:.2f} s{note}"))
+                              f"keyframes in {traj.duration:.2f} s{note}", changes=slowed))
             at = np.asarray(traj.end, dtype=float)
         elif tool_spline(kf):
             span = (f"keyframes {run[0].index}..{run[-1].index}" if len(run) > 1
@@ -431,7 +480,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
             q = _keyframe_q(core, kf, at)
             step = _named(f"keyframe[{kf.index}]", lambda kf=kf, q=q, at=at: core.joint_step(
-                q, start=at, speed=kf.speed or s, what=f"keyframe[{kf.index}]",
+                q, start=at, speed=kf.speed or s, what=_label(core, kf), target_named=True,
                 note=f"keyframe {kf.index}: joint move"))
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
@@ -445,11 +494,11 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
                                  path="line", speed=kf.speed or s, start=at,
                                  note=f"keyframe {kf.index}: straight line to {mm} mm")
 
-            step = _named(f"keyframe[{kf.index}]", line)
+            step = _named(_label(core, kf), line)
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "gripper":
-            gstep = _named(f"keyframe[{kf.index}]", lambda kf=kf: core.gripper_step(kf.gripper))
+            gstep = _named(_label(core, kf), lambda kf=kf: core.gripper_step(kf.gripper))
             gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
             steps.append(gstep)
         else:

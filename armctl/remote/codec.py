@@ -1,8 +1,8 @@
 """What crosses the wire, as JSON: values, errors, the published state.
 
 Values: numpy arrays travel as ``{"__nd__": [...]}`` and come back as float arrays;
-armctl's result dataclasses (MotionStats, ArmState, TickResult, Clamp, IKResult and its
-Diagnosis) as
+armctl's result dataclasses (MotionStats and its PlanChange, ArmState, TickResult, Clamp,
+IKResult and its Diagnosis) as
 ``{"__dc__": name, ...fields}`` and come back as the same class. Errors travel with their
 type, message and structured fields (``joint``, ``servo_id``, ``result`` ...) and are
 raised again on the client as the same armctl type (:func:`raise_error`).
@@ -30,6 +30,7 @@ _DATACLASSES = {
     "IKResult": "armctl.kinematics.ik.solve",
     "Diagnosis": "armctl.kinematics.ik.diagnose",
     "FollowStatus": "armctl.motion.teach_ops",
+    "PlanChange": "armctl.motion.plan",
 }
 # builtin errors an Arm method may raise for a wrong call
 _BUILTIN_ERRORS = {e.__name__: e for e in (ValueError, TypeError, TimeoutError, KeyError)}
@@ -72,6 +73,8 @@ def _from_wire(obj: Any) -> Any:
         cls = getattr(importlib.import_module(module), name)
         names = {f.name for f in dataclasses.fields(cls)}
         kwargs = {k: _from_wire(v) for k, v in obj.items() if k in names}
+        if name == "MotionStats" and "changes" in kwargs:
+            kwargs["changes"] = tuple(kwargs["changes"])
         if name == "IKResult" and "solutions" in kwargs:
             kwargs["solutions"] = tuple(kwargs["solutions"])
         if name == "Diagnosis":  # JSON lists back to the tuples it holds

@@ -56,7 +56,7 @@ def test_a_line_through_the_keepout_is_refused_naming_the_point():
     ws = Workspace.from_safety(load_config("so101").safety)
     line = np.linspace([0.04 + 0.09, 0.06, 0.04], [0.04 - 0.02, -0.06, 0.04], 25)
     assert ws.violation(line[0]) is None and ws.violation(line[-1]) is None
-    with pytest.raises(SafetyError, match=r"straight line: point \d+ of 25 refused: .*keep-out"):
+    with pytest.raises(SafetyError, match=r"straight line: refused at point \d+ of 25: .*keep-out"):
         ws.check_points(line, "straight line")
 
 

@@ -43,7 +43,8 @@ def test_discontinuity_is_refused_naming_time_and_joint():
     t, q = hand_recording()
     q = q.copy()
     q[70, 2] += 0.5  # one glitched sample
-    pattern = rf"joint c jumps \+2[89]\.\d deg .* t = {t[70]:.3f} s"
+    pattern = (rf"^recording sample 70 of {len(t)} \(t = {t[70]:.3f} s\) refused before moving: "
+               r"joint c jumps \+2[89]\.\d deg")
     with pytest.raises(MotionRefusedError, match=pattern):
         plan_playback(t, q, NAMES, V_MAX, A_MAX, LO, HI)
 

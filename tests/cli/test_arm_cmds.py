@@ -39,7 +39,9 @@ def test_move_joints_in_degrees(capsys):
 def test_unreachable_line_exits_3_saying_where(capsys):
     assert main(["move", "so101", "--xyz", "600", "0", "100", "--mm", "--line", *FAST]) == 3
     err = capsys.readouterr().err
-    assert "straight line refused before moving" in err and "% along the line" in err
+    # what was typed first, then the line's target, then where on it
+    assert err.startswith("armctl: error: --xyz 600 0 100 (mm): straight line to (600.0, 0.0, "
+                          "100.0) mm refused before moving") and "% along the line" in err
 
 
 def test_bad_arguments_exit_2(capsys):
