@@ -43,11 +43,12 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
+from armctl.endings import SignalGuard
 from armctl.errors import BusError, ConfigError, SafetyError
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import MotionStats, TickResult
-from armctl.motion.exit_policy import POLICIES, SigtermGuard
+from armctl.motion.exit_policy import POLICIES
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -107,8 +108,8 @@ class Arm:
         self.v_max, self.a_max = m.v_max, m.a_max
         self.ik_chain = m.ik_chain
         self.executor = m.executor
-        self._sigterm = SigtermGuard()
-        self._sigterm.install()
+        self._signals = SignalGuard()  # Ctrl-C, SIGTERM, SIGHUP unwind to the exit policy
+        self._signals.install()
         self.warnings: list[str] = []
         ref = weakref.ref(self)
         self._atexit = lambda: (a := ref()) is not None and a.close()
@@ -232,7 +233,7 @@ class Arm:
         self.motion.close()
         with contextlib.suppress(Exception):
             atexit.unregister(self._atexit)
-        self._sigterm.remove()
+        self._signals.remove()
         with contextlib.suppress(Exception):
             self.bus.close()
         if self._port_lock is not None:

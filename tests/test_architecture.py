@@ -10,23 +10,26 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "armctl"
 
-BELOW_CONFIG = {"errors", "clock", "protocol", "teach_files", "kinematics", "servos", "sim"}
+BELOW_CONFIG = {"errors", "endings", "clock", "protocol", "teach_files", "kinematics", "servos",
+                "sim"}
 CONFIG = {"config", "config_schema", "config_types"}
 # package -> what it may import (module-level or inside functions).
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "endings": set(),
     "clock": {"errors"},
     "protocol": {"errors"},
     "teach_files": {"errors"},
     "teach": {"teach_files"},  # the old name, kept as a re-export
     "kinematics": {"errors"},
-    "servos": {"errors", "protocol"},
+    "servos": {"errors", "endings", "protocol"},
     "sim": {"errors", "protocol", "clock"},
     "config": {"errors", "kinematics", "protocol", "config_schema", "config_types"},
     "config_schema": {"errors", "kinematics", "protocol", "config_types"},
     "config_types": {"errors", "kinematics", "protocol"},
-    "motion": {"errors", "clock", "protocol", "teach_files", "kinematics", "servos", *CONFIG},
-    "arm": {"errors", "clock", "servos", "motion", *CONFIG},
+    "motion": {"errors", "endings", "clock", "protocol", "teach_files", "kinematics", "servos",
+               *CONFIG},
+    "arm": {"errors", "endings", "clock", "servos", "motion", *CONFIG},
     "jog": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "viz": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "remote": {"arm", "motion", "jog", *BELOW_CONFIG - {"sim"}, *CONFIG},

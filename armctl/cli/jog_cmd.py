@@ -11,6 +11,8 @@ import argparse
 import signal
 import sys
 
+from armctl.config_types import ON_EXIT
+
 NOT_A_TTY = ("armctl: error: jog needs an interactive terminal (stdin and stdout must be a TTY); "
              "for scripts use `armctl move` or the Python API")
 NO_TEXTUAL = ("armctl: error: jog needs Textual: pip install 'armctl[tui]'")
@@ -37,6 +39,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (the [remote] extra)")
     p.add_argument("--zenoh-config", default=None, metavar="FILE",
                    help="with --remote: Zenoh config file (TLS, user/password)")
+    p.add_argument("--on-exit", choices=ON_EXIT, default=None,
+                   help="what the arm does when the jog ends (default: the config's "
+                   "safety.on_exit)")
+    p.add_argument("--trace", default=None, metavar="FILE",
+                   help="record every exchange on the wire to this JSONL file")
     p.set_defaults(func=run)
 
 
@@ -50,7 +57,9 @@ def run(args: argparse.Namespace) -> int:
     except ImportError:
         print(NO_TEXTUAL, file=sys.stderr)
         return 2
+    from armctl.endings import deferred, exit_code_of, gone_to_null, signal_name
     from armctl.jog.session import open_session
+    from armctl.jog.terminal import Once, TerminalWatch
 
     # opening the arm and drawing the first frame take a few seconds on a slow computer:
     # say so, rather than leave the terminal blank (the TUI then takes the screen)
@@ -62,22 +71,38 @@ def run(args: argparse.Namespace) -> int:
         session = open_remote_session(args.config, args.remote, rate_hz=args.rate,
                                       zenoh_config=args.zenoh_config)
     else:
+        if args.trace is not None:
+            from armctl.teach_files import check_writable
+
+            check_writable(args.trace)
         session = open_session(args.config, port=args.port, rate_hz=args.rate,
-                               calibration=args.calibration)
+                               calibration=args.calibration, trace=args.trace,
+                               on_exit=args.on_exit)
     code = 1
-    # SIGTERM / SIGHUP (terminal closed) quit like Ctrl+Q: the exit policy runs, the UI closes
-    previous = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        previous[sig] = signal.signal(sig, lambda *_: session.controller.request_exit())
+    ended: list[int] = []  # the signal that ended the jog (SIGHUP for a terminal gone)
+
+    def quit_for(signum: int) -> None:
+        """Ctrl-C, SIGTERM, SIGHUP or the terminal gone quit like Ctrl+Q: the exit policy
+        runs in the control loop, then the UI closes; a second one holds a park at once."""
+        ended.append(signum)
+        gone_to_null()  # the last words cannot fail on a dead terminal
+        session.controller.request_exit()
+
+    terminal_gone = Once(lambda: quit_for(signal.SIGHUP))
+    watch = TerminalWatch(terminal_gone).start()
     try:
-        app = JogApp(session.controller, session.loop, name=session.cfg.name)
-        code = int(app.run() or 0)
+        app = JogApp(session.controller, session.loop, name=session.cfg.name,
+                     on_terminal_gone=terminal_gone)
+        with deferred(quit_for):  # the UI's thread never unwinds mid-frame
+            code = int(app.run() or 0)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        watch.stop()
         done = session.close()
     if session.loop.error is not None:
         print(f"armctl: error: jog control loop stopped: {session.loop.error}", file=sys.stderr)
         code = 1
     print(f"armctl jog: {session.cfg.name} closed; exit policy: {done}")
+    if ended and code == 0:
+        print(f"armctl: ended by {signal_name(ended[0])}", file=sys.stderr)
+        code = exit_code_of(ended[0])
     return code

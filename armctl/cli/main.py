@@ -7,9 +7,11 @@ imports (Textual, matplotlib) happen inside ``run`` so ``armctl --help`` stays f
 works without the extras.
 
 Errors: an :class:`armctl.errors.ArmctlError` becomes one line on stderr and its
-``exit_code``; a file or device the system refuses (``OSError``) one line and exit 2;
-Ctrl-C exits 130. Anything else is a bug in armctl: one line saying so and where to
-report it, exit 1 (``--debug`` or ``ARMCTL_DEBUG=1`` shows the traceback).
+``exit_code``; a file or device the system refuses (``OSError``) one line and exit 2.
+Signals (:mod:`armctl.endings`, for the whole command): Ctrl-C exits 130, SIGTERM 143,
+SIGHUP (the terminal closed) 129, each after the arm's exit policy ran. Anything else
+is a bug in armctl: one line saying so and where to report it, exit 1 (``--debug`` or
+``ARMCTL_DEBUG=1`` shows the traceback).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import sys
 from collections.abc import Sequence
 
 from armctl import __version__
+from armctl.endings import EndedBySignal, ending_on_signals, exit_code_of, signal_name
 from armctl.errors import ArmctlError
 
 REPORT_TO = "the armctl issue tracker (include the command and `armctl --debug ...` output)"
@@ -68,7 +71,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     debug = args.debug or bool(os.environ.get("ARMCTL_DEBUG"))
     try:
-        return int(func(args) or 0)
+        with ending_on_signals():
+            return int(func(args) or 0)
+    except EndedBySignal as ended:
+        print(f"armctl: ended by {signal_name(ended.signum)}", file=sys.stderr)
+        return exit_code_of(ended.signum)
     except ArmctlError as exc:
         if debug:
             raise

@@ -4,8 +4,9 @@
 ``serve`` opens the arm as the other commands do (``--port sim`` by default, a real
 device only when named), checks every flag before the first byte goes to a servo, prints
 one ``serving ...`` line with the endpoint and the name when ready, and serves until
-Ctrl-C or SIGTERM; then the arm's exit policy runs. Listening beyond loopback needs
-``--allow-remote`` (see docs/remote.md). Needs the ``[remote]`` extra.
+Ctrl-C (exit 0), SIGTERM (143) or SIGHUP (129); then the arm's exit policy runs.
+Listening beyond loopback needs ``--allow-remote`` (see docs/remote.md). Needs the
+``[remote]`` extra.
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ from armctl.errors import ConfigError
 
 
 def run_serve(args: argparse.Namespace) -> int:
-    from armctl.cli.arm_cmds import _finish, _open
+    from armctl.cli.arm_cmds import _check_outputs, _finish, _open
     from armctl.config import load_config
+    from armctl.endings import EndedBySignal, exit_code_of, signal_name
     from armctl.jog.session import _with_rate  # the one --rate rule (5..500 Hz)
     from armctl.remote import keys
     from armctl.remote.link import check_listen, split_endpoint, zenoh_module
@@ -36,6 +38,7 @@ def run_serve(args: argparse.Namespace) -> int:
         raise ConfigError(f"--watchdog must be > 0 s, got {args.watchdog:g}")
     cfg = _with_rate(load_config(args.config), args.rate)
     name = keys.check_name(args.name or cfg.name)
+    _check_outputs(args)
 
     from armctl.remote import ArmServer
 
@@ -52,20 +55,20 @@ def run_serve(args: argparse.Namespace) -> int:
             for warning in server.warnings:
                 print(f"warning: {warning}", file=sys.stderr)
             print(server.ready_line(), flush=True)
-            why = "Ctrl-C"
+            why, code = "Ctrl-C", 0  # Ctrl-C is the way to stop a server: exit 0
             try:
                 while True:
                     time.sleep(0.5)
             except KeyboardInterrupt:
                 pass
-            except SystemExit:  # SIGTERM (the Arm turns it into SystemExit)
-                why = "SIGTERM"
+            except EndedBySignal as ended:  # SIGTERM, SIGHUP: the code says which
+                why, code = signal_name(ended.signum), exit_code_of(ended.signum)
             print(f"armctl serve: stopping ({why})", file=sys.stderr, flush=True)
         finally:
             server.close()
     finally:
         _finish(arm)
-    return 0
+    return code
 
 
 def run_arms(args: argparse.Namespace) -> int:
@@ -94,7 +97,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Open the arm (the simulator unless --port names a device) and serve it on "
         "Zenoh at --listen under armctl/NAME/...: state at the loop rate, commands as queries, "
         "streaming targets. One client drives at a time; the watchdog holds the arm when that "
-        "client goes silent. Runs until Ctrl-C or SIGTERM, then the exit policy runs.")
+        "client goes silent. Runs until Ctrl-C (exit 0), SIGTERM (143) or SIGHUP (129), then the "
+        "exit policy runs.")
     p.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
     _add_port_args(p)
     p.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
@@ -121,6 +125,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--on-exit", choices=ON_EXIT, default=None,
                    help="what the arm does when serve ends (default: the config's "
                    "safety.on_exit)")
+    p.add_argument("--trace", default=None, metavar="FILE",
+                   help="record every exchange on the wire to this JSONL file")
     p.set_defaults(func=run_serve)
 
     a = subparsers.add_parser(

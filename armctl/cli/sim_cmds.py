@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 from urllib.parse import quote
 
@@ -161,10 +160,8 @@ def run_serve(args: argparse.Namespace) -> int:
           + (f", control {', '.join(args.control)}" if args.control else "") + "; Ctrl-C stops",
           flush=True)
 
-    def _terminate(signum, frame):  # SIGTERM: leave as cleanly as Ctrl-C
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    # Ctrl-C stops it (exit 0); SIGTERM and SIGHUP too, through the same cleanup (the
+    # command's signal handler, armctl.endings: exit 143, 129)
     try:
         if "-" in args.control:
             from armctl.sim.control_server import serve_lines
@@ -178,7 +175,6 @@ def run_serve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
         bridge.stop()
         if server is not None:
             server.stop()

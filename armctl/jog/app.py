@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import ClassVar
 
 from textual.app import App, ComposeResult
@@ -23,6 +24,7 @@ from armctl.jog import view
 from armctl.jog.controller import JogController
 from armctl.jog.keymap import HELP_TEXT, action_for
 from armctl.jog.loop import JogLoop
+from armctl.jog.terminal import guarded_driver
 
 REFRESH_HZ = 10.0
 GIL_SWITCH_INTERVAL = 0.001  # s
@@ -46,8 +48,11 @@ class JogApp(App[int]):
     ]
     ENABLE_COMMAND_PALETTE = False
 
-    def __init__(self, controller: JogController, loop: JogLoop, *, name: str = "arm") -> None:
+    def __init__(self, controller: JogController, loop: JogLoop, *, name: str = "arm",
+                 on_terminal_gone: Callable[[], None] | None = None) -> None:
         super().__init__()
+        if on_terminal_gone is not None:  # a failed write says so instead of killing the UI
+            self.driver_class = guarded_driver(self.driver_class, on_terminal_gone)
         self.controller = controller
         self.loop = loop
         self.arm_name = name

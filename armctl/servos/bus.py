@@ -27,6 +27,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
+from armctl.endings import deferred
 from armctl.errors import BusError, CommError, ConfigError, IdClashError, ServoFaultError
 from armctl.protocol import tables
 from armctl.protocol.families import BROADCAST_ID, ProtocolFamily, family
@@ -348,7 +349,9 @@ class ServoBus(SettingsMixin, UpkeepMixin):
                  what: str, attempts: int) -> Any:
         last: SdkFailure | None = None
         clash: SdkFailure | None = None
-        with self._lock:  # one exchange at a time: packets of two threads must not interleave
+        # one exchange at a time (packets of two threads must not interleave), and a signal
+        # waits for its end: a write is never cut from its reply
+        with self._lock, deferred():
             for attempt in range(1, attempts + 1):
                 self._begin(attempt, servo_id, register, what)
                 try:

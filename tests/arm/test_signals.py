@@ -103,3 +103,63 @@ def test_second_ctrl_c_while_parking_holds(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert "RESULT hold: parking interrupted" in out, out + err
     assert "TORQUE [True, True, True, True, True, True]" in out
+
+
+# ---------------------------------------------------------------- a signal never cuts a write
+# In-process: the signal is sent from inside the simulated bus's exchange (on the main thread,
+# as a real signal would land while the bytes are on the wire).
+
+def _signal_inside(sim, when, signum=signal.SIGTERM):
+    """From the first exchange ``when(data)`` picks, send ``signum`` to this process before
+    the servos answer; returns a record of whether that exchange got its answer back."""
+    seen = {"sent": False, "answered": False}
+    inner = sim.bus.exchange
+
+    def exchange(data, **kw):
+        if not seen["sent"] and when(bytes(data)):
+            seen["sent"] = True
+            os.kill(os.getpid(), signum)
+            reply = inner(data, **kw)
+            seen["answered"] = True
+            return reply
+        return inner(data, **kw)
+
+    sim.bus.exchange = exchange
+    return seen
+
+
+def _torque_off_packet(data: bytes) -> bool:
+    # STS: a sync write (0x83) to torque_enable (address 40) with every value 0
+    return len(data) > 7 and data[4] == 0x83 and data[5] == 40 and not any(data[8:-1:2])
+
+
+def test_a_signal_during_the_exit_policy_neither_cuts_nor_stops_it(open_sim):
+    box = {}
+    arm, _tap = open_sim("so101", on_exit="release",
+                         setup=lambda sim: box.update(seen=_signal_inside(sim, _torque_off_packet)))
+    assert arm.close().startswith("release")  # no SystemExit out of the policy
+    assert box["seen"] == {"sent": True, "answered": True}
+    assert not any(s.torque for s in arm.sim.bus.all_servos())
+
+
+def test_a_signal_mid_exchange_ends_the_move_after_the_reply(open_sim):
+    import numpy as np
+
+    box = {}
+    arm, _tap = open_sim("so101", on_exit="release",
+                         setup=lambda sim: box.update(calls=0))
+    goal = np.asarray(arm.cfg.poses["home"]) + np.array([0.5, 0, 0, 0, 0])
+
+    def tick(result):  # once the move is under way, the next exchange carries the signal
+        if box["calls"] == 0:
+            box["calls"] = 1
+            box["seen"] = _signal_inside(arm.sim, lambda data: True, signal.SIGHUP)
+
+    arm.on_tick = tick
+    try:
+        arm.move_joints(goal, speed=0.2)
+    except SystemExit as exc:
+        box["code"] = exc.code
+    assert box.get("code") == 128 + signal.SIGHUP
+    assert box["seen"] == {"sent": True, "answered": True}
+    assert arm.close().startswith("release")
