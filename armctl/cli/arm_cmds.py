@@ -183,8 +183,8 @@ def run_move(args: argparse.Namespace) -> int:
         raise ConfigError("move: give exactly one of --joints or --xyz")
     if args.rpy is not None and args.pitch is not None:
         raise ConfigError("move: give --rpy or --pitch, not both")
+    units.check_duration(args.duration, "--duration", long=args.long)
     _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
-    _check_number(args.duration, "--duration", low=0.0, unit="s")
     if args.via and (args.joints is not None or args.line):
         raise ConfigError("move: --via makes a tool spline to --xyz; it goes with --xyz, "
                           "not with --joints or --line")
@@ -276,7 +276,7 @@ def run_record(args: argparse.Namespace) -> int:
     # missing folder never leaves a limp arm behind), the rate and the duration.
     _check_outputs(args, "out")
     _check_number(args.rate, "--rate", low=1.0, high=1000.0, unit="Hz")
-    _check_number(args.duration, "--duration", low=0.0, unit="s")
+    units.check_duration(args.duration, "--duration", long=args.long, of="a recording")
     arm = _open(args, torque=False)
     try:
         interactive = sys.stdin is not None and sys.stdin.isatty()
@@ -331,7 +331,7 @@ def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> Any:
 
 
 def run_follow(args: argparse.Namespace) -> int:
-    _check_number(args.duration, "--duration", low=0.0, unit="s")
+    units.check_duration(args.duration, "--duration", long=args.long, of="a follow session")
     _check_outputs(args)
     kw = _clock_kwargs(args)
     clock = kw.get("clock")
@@ -397,6 +397,7 @@ def run_sequence(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     seq = load_sequence(args.sequence, dof=cfg.dof, joint_types=[j.type for j in cfg.joints])
     units.check_plausible_sequence(seq, cfg.chain, cfg.name)
+    units.check_sequence_times(seq, long=args.long)
     with _planned(args, lambda arm: arm.plan_sequence(seq, speed=args.speed)) as (arm, p):
         arm.execute(p, on_step=lambda s: print(s, flush=True))
         print(f"done: {format_pose(arm)}")
@@ -404,6 +405,12 @@ def run_sequence(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- register
+def _long_arg(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--long", action="store_true",
+                   help=f"allow {what} longer than {units.span(units.LONG_S)} (longer ones are "
+                   "refused as a likely typo; a week at most)")
+
+
 def _speed_arg(p: argparse.ArgumentParser, default: float | None = None) -> None:
     p.add_argument("--speed", type=float, default=default, metavar="F",
                    help="fraction (0..1] of the configured joint velocity/acceleration and tool "
@@ -434,6 +441,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "(repeat for more): a smooth tool spline through them, not stopping")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="take this long (joint moves; lengthened if it would break a limit)")
+    _long_arg(p, "a move")
     _speed_arg(p)
     _add_port_args(p)
     _add_common(p)
@@ -471,6 +479,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="samples/s (50)")
     r.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after this long (default: Enter or Ctrl-C)")
+    _long_arg(r, "a recording")
     r.add_argument("--yes", action="store_true", help="start without waiting for Enter")
     _add_port_args(r)
     _add_common(r)
@@ -511,6 +520,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     f.add_argument("--follower-calibration", default=None, metavar="FILE")
     f.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after this long (default: Enter or Ctrl-C)")
+    _long_arg(f, "a follow session")
     f.add_argument("--mapping", choices=("auto", "joints", "pose"), default="auto",
                    help="joint to joint, or the leader's tool pose through the follower's IK "
                    "(auto: joints for two arms of one design)")
@@ -524,6 +534,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "spline. See docs/arm.md for the format.")
     s.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
     s.add_argument("sequence", metavar="SEQUENCE", help="keyframe sequence (.toml)")
+    _long_arg(s, "a keyframe or a run")
     _speed_arg(s)
     _add_port_args(s)
     _add_common(s)

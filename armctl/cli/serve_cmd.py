@@ -17,10 +17,10 @@ import sys
 import time
 
 from armctl.config_types import ON_EXIT
-from armctl.errors import ConfigError
 
 
 def run_serve(args: argparse.Namespace) -> int:
+    from armctl.cli import units
     from armctl.cli.arm_cmds import _check_outputs, _finish, _open
     from armctl.config import load_config
     from armctl.endings import EndedBySignal, exit_code_of, signal_name
@@ -34,9 +34,8 @@ def run_serve(args: argparse.Namespace) -> int:
     check_listen(args.listen, allow_remote=args.allow_remote)
     for ep in args.connect:
         split_endpoint(ep)
-    if args.watchdog is not None and not args.watchdog > 0:
-        raise ConfigError(f"--watchdog must be > 0 s, got {args.watchdog:g}")
     cfg = _with_rate(load_config(args.config), args.rate)
+    units.check_watchdog(args.watchdog, cfg.safety.control_rate_hz)
     name = keys.check_name(args.name or cfg.name)
     _check_outputs(args)
 

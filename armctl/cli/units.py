@@ -249,3 +249,72 @@ def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
             raise ConfigError(f"keyframe[{kf.index}]: xyz is {dist:g} m from the base, "
                               f"implausible for {name} (reach {arm_reach(chain):.3f} m){hint}",
                               path=str(seq.path) if seq.path else None)
+
+
+# ---------------------------------------------------------------------------- times
+LONG_S = 3600.0  # s: a move, recording or session longer than this needs --long
+ABSURD_S = 7 * 86400.0  # s: longer than a week is a typo, whatever --long says
+MAX_WATCHDOG_S = 10.0  # s: a silent client must stop the arm within seconds, not minutes
+WATCHDOG_PERIODS = 2  # a watchdog shorter than this many control periods trips between ticks
+
+
+def span(seconds: float) -> str:
+    """A long time in words: ``2.5 h``, ``3.2 days``, ``31.7 years`` (short ones in s)."""
+    for unit, size in (("years", 365.25 * 86400.0), ("days", 86400.0), ("h", 3600.0),
+                       ("min", 60.0)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:g} s"
+
+
+def check_duration(value: float | None, what: str, *, long: bool = False,
+                   of: str = "a move") -> None:
+    """Refuse a time in seconds that no arm means: not finite, negative, longer than a week,
+    or longer than LONG_S without ``--long`` (the message says how to ask for it, and what
+    the number was if it was typed in milliseconds). ``of`` names what lasts that long."""
+    if value is None:
+        return
+    if not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{what} must be a number of seconds >= 0, got {value:g}: write the "
+                          "time in seconds, e.g. 2.5")
+    if value > ABSURD_S:
+        raise ConfigError(f"{what} {value:g} s is {span(value)}, implausible for {of} (at most "
+                          f"{span(ABSURD_S)}): check the number; it is in seconds")
+    if value > LONG_S and not long:
+        ms = f" (if it was milliseconds: {value / 1000:g} s)" if value / 1000 <= LONG_S else ""
+        raise ConfigError(f"{what} {value:g} s is {span(value)}, longer than {span(LONG_S)} "
+                          f"for {of}: add --long if you mean it{ms}")
+
+
+def check_sequence_times(seq: Any, *, long: bool = False) -> None:
+    """Every keyframe's ``time`` (a move's duration or a wait's pause) by :func:`check_duration`,
+    and the whole run (all repeats) too, naming the keyframe."""
+    total = 0.0
+    for kf in seq.keyframes:
+        if kf.time is None:
+            continue
+        what = f"keyframe[{kf.index}]: {'wait' if kf.kind == 'wait' else 'time'}"
+        try:
+            check_duration(kf.time, what, long=long, of="one keyframe")
+        except ConfigError as exc:
+            raise ConfigError(str(exc), path=str(seq.path) if seq.path else None) from None
+        total += float(kf.time)
+    repeats = int(getattr(seq, "repeat", 1) or 1)
+    check_duration(total * repeats, f"the sequence's timed keyframes ({repeats} x {total:g} s)",
+                   long=long, of="one run")
+
+
+def check_watchdog(value: float | None, rate_hz: float) -> None:
+    """A watchdog (s) that can work at the control rate ``rate_hz``: at least
+    WATCHDOG_PERIODS periods (else it trips between two ticks), at most MAX_WATCHDOG_S."""
+    if value is None:
+        return
+    shortest = WATCHDOG_PERIODS / float(rate_hz)
+    if not math.isfinite(value) or value < shortest:
+        raise ConfigError(f"--watchdog {value:g} s is shorter than {WATCHDOG_PERIODS} control "
+                          f"periods at {rate_hz:g} Hz ({shortest:g} s): it would hold the arm "
+                          f"between two ticks; use at least {shortest:g} s (or a higher --rate)")
+    if value > MAX_WATCHDOG_S:
+        raise ConfigError(f"--watchdog {value:g} s would let an arm whose client went silent "
+                          f"move on for {span(value)}; use at most {MAX_WATCHDOG_S:g} s (a "
+                          "silent link must stop motion)")

@@ -13,3 +13,11 @@ def headless(monkeypatch, tmp_path):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.chdir(tmp_path)
     return tmp_path
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """A fresh working folder (the current directory) with its own port-lock folder."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ARMCTL_LOCK_DIR", str(tmp_path / "locks"))
+    return tmp_path

@@ -12,10 +12,9 @@ from armctl.cli.main import main
 
 
 @pytest.fixture
-def files(tmp_path, monkeypatch):
+def files(workdir):
     """Broken and missing inputs in a temporary folder (the working directory)."""
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("ARMCTL_LOCK_DIR", str(tmp_path / "locks"))
+    tmp_path = workdir
     (tmp_path / "bad.jsonl").write_text("not json\n")
     (tmp_path / "bad.toml").write_text("keyframe = 3\n[[[")
     (tmp_path / "bad_trace.jsonl").write_text('{"format": "armctl-trace"}\nxx\n')
