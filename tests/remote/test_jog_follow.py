@@ -75,3 +75,28 @@ def test_a_local_follower_follows_a_served_leader(pair: tuple[Served, Served],
     out = capsys.readouterr().out
     assert code == 0, out
     assert "followed for" in out and "exit policy" in out
+
+
+def test_the_remote_jog_screen_names_the_served_arm_and_its_endpoint(
+        pair: tuple[Served, Served]) -> None:
+    """The header `armctl jog follower --remote ENDPOINT` draws: the served arm's name (here
+    not its config's) and where it is served, never SIMULATED (the keys move what is there)."""
+    pytest.importorskip("textual")
+    from armctl.jog.app import JogApp
+    from armctl.remote.jog import open_remote_session
+    from tests.jog.jog_helpers import drive, screen_text
+
+    _lead, fol = pair
+    session = open_remote_session("follower", fol.endpoint)
+    try:
+        app = JogApp(session.controller, session.loop, name=session.cfg.name)
+
+        async def header(pilot) -> str:
+            app.refresh_view()
+            return screen_text(app._w_header)
+
+        text = drive(app, header)
+    finally:
+        session.close()
+    assert f"REMOTE follower@{fol.endpoint}" in text, text
+    assert "SIMULATED" not in text
