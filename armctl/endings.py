@@ -28,10 +28,11 @@ import threading
 from collections.abc import Callable, Iterator
 from types import FrameType
 
-ENDING_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-EXIT_CODES = {int(s): 128 + int(s) for s in ENDING_SIGNALS}  # what the shell reports
+# SIGHUP does not exist on Windows: the signals this platform has
+ENDING_SIGNALS: tuple[signal.Signals, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 _DEFAULTS = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL,
-             signal.SIGHUP: signal.SIG_DFL}
+             getattr(signal, "SIGHUP", None): signal.SIG_DFL}
 
 
 def signal_name(signum: int) -> str:
@@ -73,16 +74,17 @@ class _State:
 _state = _State()
 
 
-GONE = select.POLLHUP | select.POLLERR | select.POLLNVAL  # poll flags of a file gone away
-
-
 def gone_fds(fds: tuple[int, ...] = (0, 1, 2)) -> list[int]:
     """Those of ``fds`` that went away: a hung-up terminal (the window closed, the SSH link
-    dropped), a pipe whose other end closed. Asks ``poll`` without reading or waiting."""
+    dropped), a pipe whose other end closed. Asks ``poll`` without reading or waiting (none
+    where there is no ``poll``: Windows)."""
+    if not hasattr(select, "poll"):
+        return []
+    gone = select.POLLHUP | select.POLLERR | select.POLLNVAL
     poller = select.poll()
     for fd in fds:
         poller.register(fd, 0)  # HUP, ERR and NVAL are reported whatever was asked
-    return sorted(fd for fd, flags in poller.poll(0) if flags & GONE)
+    return sorted(fd for fd, flags in poller.poll(0) if flags & gone)
 
 
 def gone_to_null() -> list[int]:
@@ -102,7 +104,7 @@ def gone_to_null() -> list[int]:
 
 def on_signal(signum: int, frame: FrameType | None) -> None:
     """The one handler of SIGINT, SIGTERM and SIGHUP (runs on the main thread)."""
-    if signum == signal.SIGHUP:
+    if signum == getattr(signal, "SIGHUP", None):
         gone_to_null()
     if _state.absorbers:
         _state.absorbers[-1](signum)
@@ -144,7 +146,10 @@ class deferred:
         _state.depth -= 1
         if _state.depth == 0 and _state.pending is not None:
             signum, _state.pending = _state.pending, None
-            if exc_type is None:  # an exception already unwinding ends the program anyway
+            # the signal wins over an error unwinding (which might be caught and handled),
+            # not over an ending already under way
+            if not (isinstance(exc_type, type) and issubclass(exc_type, (KeyboardInterrupt,
+                                                                          SystemExit))):
                 raise_for(signum)
 
 

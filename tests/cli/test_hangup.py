@@ -36,7 +36,8 @@ class Command:
         self.name, self.trace, self.says = name, trace, says
         self.moving = says is None  # else it waits (a server idles holding the arm)
         self.proc = subprocess.Popen([sys.executable, "-m", "armctl", *args], cwd=REPO,
-                                     env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                     # stdin open and silent: a prompt waits, as for a user
+                                     env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -63,6 +64,8 @@ class Command:
 
     def finish(self) -> int:
         code = self.proc.wait(HANG_GUARD)
+        assert self.proc.stdin is not None
+        self.proc.stdin.close()
         self._reader.join(HANG_GUARD)
         return code
 
@@ -161,6 +164,8 @@ def test_sighup_ends_every_long_running_command_through_its_exit_policy(tmp_path
             if c.proc.poll() is None:
                 c.proc.kill()
                 c.proc.wait(10)
+            if c.proc.stdin is not None and not c.proc.stdin.closed:
+                c.proc.stdin.close()
 
 
 @pytest.mark.parametrize("command", ["park", "run", "teach play"])

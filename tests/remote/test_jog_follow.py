@@ -16,6 +16,7 @@ WAIT = 30.0
 
 
 def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
+    from armctl.jog import view
     from armctl.jog.keymap import action_for
     from armctl.remote.jog import open_remote_session
 
@@ -25,6 +26,10 @@ def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
         # the screen says the truth: an arm served elsewhere (there, the simulator)
         assert session.jogged.label == f"REMOTE so101@{served.endpoint} (simulator there)"
         assert session.controller.snapshot.label == session.jogged.label
+        # and the header the jog draws (JogApp.refresh_view) names it so
+        header = view.header(session.controller.snapshot, session.cfg.name, 50.0, 20.0, 50.0)
+        assert f"REMOTE so101@{served.endpoint}" in header.plain
+        assert "SIMULATED" not in header.plain
         session.loop.start()
         try:
             deadline = time.monotonic() + WAIT
@@ -76,27 +81,3 @@ def test_a_local_follower_follows_a_served_leader(pair: tuple[Served, Served],
     assert code == 0, out
     assert "followed for" in out and "exit policy" in out
 
-
-def test_the_remote_jog_screen_names_the_served_arm_and_its_endpoint(
-        pair: tuple[Served, Served]) -> None:
-    """The header `armctl jog follower --remote ENDPOINT` draws: the served arm's name (here
-    not its config's) and where it is served, never SIMULATED (the keys move what is there)."""
-    pytest.importorskip("textual")
-    from armctl.jog.app import JogApp
-    from armctl.remote.jog import open_remote_session
-    from tests.jog.jog_helpers import drive, screen_text
-
-    _lead, fol = pair
-    session = open_remote_session("follower", fol.endpoint)
-    try:
-        app = JogApp(session.controller, session.loop, name=session.cfg.name)
-
-        async def header(pilot) -> str:
-            app.refresh_view()
-            return screen_text(app._w_header)
-
-        text = drive(app, header)
-    finally:
-        session.close()
-    assert f"REMOTE follower@{fol.endpoint}" in text, text
-    assert "SIMULATED" not in text
