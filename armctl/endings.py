@@ -28,6 +28,8 @@ import threading
 from collections.abc import Callable, Iterator
 from types import FrameType
 
+from armctl.errors import EndedBySignal
+
 # SIGHUP does not exist on Windows: the signals this platform has
 ENDING_SIGNALS: tuple[signal.Signals, ...] = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
@@ -40,17 +42,7 @@ def signal_name(signum: int) -> str:
     return signal.Signals(signum).name
 
 
-def exit_code_of(signum: int) -> int:
-    """The exit code of a program ended by ``signum``: 128 + its number."""
-    return 128 + int(signum)
-
-
-class EndedBySignal(SystemExit):
-    """SIGTERM or SIGHUP ending the program: a SystemExit whose code is 128 + ``signum``."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(exit_code_of(signum))
-        self.signum = int(signum)
+exit_code_of = EndedBySignal.code_of  # 128 + the signal number (130, 143, 129)
 
 
 def raise_for(signum: int) -> None:

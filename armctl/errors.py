@@ -7,6 +7,8 @@ each into one line on stderr and the exit code named by its ``exit_code`` attrib
 * 2  ConfigError (a config or calibration file, or a bad command-line value), KinematicsError
 * 3  UnreachableError, JointLimitError, SafetyError (a target refused)
 * 4  BusError and its children (the servo bus)
+* 130, 143, 129  Ctrl-C, SIGTERM, SIGHUP (:class:`EndedBySignal`, :mod:`armctl.endings`),
+  after the exit policy ran
 
 ``TraceMismatchError`` is deliberately *not* an ArmctlError: it is an AssertionError, so
 no retry loop or ``except BusError`` can swallow "the driver sent the wrong bytes".
@@ -217,3 +219,18 @@ class TraceMismatchError(AssertionError):
     An AssertionError on purpose: never a BusError, so no retry or error handler treats
     "the driver sent the wrong bytes" as "the bus answered badly".
     """
+
+
+class EndedBySignal(SystemExit):
+    """SIGTERM or SIGHUP ending the program (:mod:`armctl.endings`): a ``SystemExit`` whose
+    code is 128 + ``signum`` (143, 129), so ``with`` blocks and ``finally`` clauses unwind and
+    the exit policy runs. Not an ArmctlError: nothing should catch it as an error."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(self.code_of(signum))
+        self.signum = int(signum)
+
+    @staticmethod
+    def code_of(signum: int) -> int:
+        """The exit code of a program ended by ``signum``: 128 + its number, as shells say."""
+        return 128 + int(signum)

@@ -16,7 +16,7 @@ CONFIG = {"config", "config_schema", "config_types"}
 # package -> what it may import (module-level or inside functions).
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
-    "endings": set(),
+    "endings": {"errors"},
     "clock": {"errors"},
     "protocol": {"errors"},
     "teach_files": {"errors"},
