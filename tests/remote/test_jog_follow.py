@@ -16,6 +16,7 @@ WAIT = 30.0
 
 
 def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
+    from armctl.jog import view
     from armctl.jog.keymap import action_for
     from armctl.remote.jog import open_remote_session
 
@@ -25,6 +26,10 @@ def test_jog_remote_moves_the_served_tool_along_plus_x(served: Served) -> None:
         # the screen says the truth: an arm served elsewhere (there, the simulator)
         assert session.jogged.label == f"REMOTE so101@{served.endpoint} (simulator there)"
         assert session.controller.snapshot.label == session.jogged.label
+        # and the header the jog draws (JogApp.refresh_view) names it so
+        header = view.header(session.controller.snapshot, session.cfg.name, 50.0, 20.0, 50.0)
+        assert f"REMOTE so101@{served.endpoint}" in header.plain
+        assert "SIMULATED" not in header.plain
         session.loop.start()
         try:
             deadline = time.monotonic() + WAIT
@@ -75,3 +80,4 @@ def test_a_local_follower_follows_a_served_leader(pair: tuple[Served, Served],
     out = capsys.readouterr().out
     assert code == 0, out
     assert "followed for" in out and "exit policy" in out
+
