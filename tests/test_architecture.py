@@ -16,6 +16,7 @@ CONFIG = {"config", "config_schema", "config_types"}
 # package -> what it may import (module-level or inside functions).
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "_version": set(),  # the version, read by pyproject without importing armctl
     "endings": {"errors"},
     "clock": {"errors"},
     "protocol": {"errors"},
