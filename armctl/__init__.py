@@ -22,6 +22,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     CommError,
     ConfigError,
     ControlError,
+    HeldShortError,
     IdClashError,
     IKInputError,
     JointLimitError,

@@ -202,8 +202,8 @@ def _pydantic_message(err: dict[str, Any]) -> tuple[str, str]:
 
 
 # [safety] fields whose value needs no unit conversion (s, Hz, °C, V, counts, names)
-_UNIT_FREE_SAFETY = ("on_exit", "park_timeout", "command_timeout", "control_rate_hz",
-                     "warn_temperature_c", "max_temperature_c", "read_retries",
+_UNIT_FREE_SAFETY = ("on_exit", "park_timeout", "settle_timeout", "command_timeout",
+                     "control_rate_hz", "warn_temperature_c", "max_temperature_c", "read_retries",
                      "max_consecutive_failures")
 
 
@@ -585,7 +585,8 @@ class _Builder:
         s = _with_defaults(s, d, _UNIT_FREE_SAFETY)
         ang, lng = self.units.angle, self.units.length
         self._choice("safety.on_exit", s.on_exit, ON_EXIT, "on_exit action")
-        checks = [("park_timeout", s.park_timeout, "s"), ("max_tool_speed", s.max_tool_speed,
+        checks = [("park_timeout", s.park_timeout, "s"), ("settle_timeout", s.settle_timeout, "s"),
+                  ("max_tool_speed", s.max_tool_speed,
                   f"{lng}/s"), ("max_step_per_tick", s.max_step_per_tick, ang),
                   ("following_error", s.following_error, ang),
                   ("command_timeout", s.command_timeout, "s"),
@@ -633,7 +634,7 @@ class _Builder:
             return default if value is None else value * scale
 
         return SafetyConfig(
-            on_exit=s.on_exit, park_timeout=s.park_timeout,
+            on_exit=s.on_exit, park_timeout=s.park_timeout, settle_timeout=s.settle_timeout,
             soft_margin=opt(s.soft_margin, self.to_radians, d.soft_margin),
             max_tool_speed=opt(s.max_tool_speed, self.to_metres, d.max_tool_speed),
             max_step_per_tick=opt(s.max_step_per_tick, self.to_radians, d.max_step_per_tick),

@@ -127,6 +127,7 @@ class KeepOutRaw(_Model):
 class SafetyRaw(_Model):
     on_exit: str | None = None
     park_timeout: float | None = None  # s
+    settle_timeout: float | None = None  # s
     soft_margin: float | None = None  # angle unit; default radians(2)
     max_tool_speed: float | None = None  # length unit / s; default 0.25 m/s
     max_step_per_tick: float | None = None  # angle unit; default radians(5)

@@ -174,6 +174,9 @@ class SafetyConfig:
 
     on_exit: str = "hold"
     park_timeout: float = 5.0
+    # s: how long past its planned end a motion may take to settle, and the longest a
+    # safety rule may hold a goal short of its plan (docs/arm.md, "How a motion ends")
+    settle_timeout: float = 1.0
     soft_margin: float = math.radians(2.0)
     max_tool_speed: float = 0.25
     max_step_per_tick: float = math.radians(5.0)

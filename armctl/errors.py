@@ -123,6 +123,24 @@ class SafetyError(MotionRefusedError):
     """A safety rule stopped or refused a motion (workspace, following error, step limit...)."""
 
 
+class HeldShortError(SafetyError):
+    """A motion was stopped because a safety rule held a joint's goal short of where the
+    plan wanted it for longer than ``safety.settle_timeout`` (the arm holds where it is).
+
+    ``joint`` and ``rule`` name the first such joint and the rule (``"soft_limit"``,
+    ``"step_limit"``, ``"table"``, ``"base_keepout"``, ``"workspace_box"``; see
+    docs/arm.md); ``stats`` is the motion's :class:`~armctl.motion.executor.MotionStats`
+    (``settled`` False, ``final_errors`` and ``held`` per joint).
+    """
+
+    def __init__(self, message: str, *, joint: str | None = None, rule: str | None = None,
+                 stats: Any = None):
+        self.joint = joint
+        self.rule = rule
+        self.stats = stats
+        super().__init__(message)
+
+
 class BusError(ArmctlError):
     """Base class of every servo bus failure.
 

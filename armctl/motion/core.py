@@ -439,18 +439,26 @@ class MotionCore:
 
     def run_gripper(self, step: Step, cancel: threading.Event | None = None) -> float | None:
         """Run a gripper step as an axis of the executor; returns the goal it ended at
-        (SI). Whoever ticks the executor (a move, the jog's stream) advances it; when
-        nothing does for 1.5 periods, this loop runs gripper-only cycles."""
+        (SI; a :class:`~armctl.motion.gripper_axis.GripperResult` saying how it ended).
+        Whoever ticks the executor (a move, the jog's stream) advances it; when nothing
+        does for 1.5 periods, this loop runs gripper-only cycles. Bounded like a joint
+        motion: after its duration plus ``safety.settle_timeout`` it ends where it is."""
         axis = self.executor.gripper
         if axis is None:
             raise ConfigError("this arm has no gripper in its config", key="gripper")
-        axis.aim(self.gripper_traj(step), self.clock.now())
+        traj = self.gripper_traj(step)
+        t0 = self.clock.now()
+        axis.aim(traj, t0)
+        deadline = t0 + float(traj.duration) + self.executor.settle_timeout
         dt = self.dt
         ex = self.executor
         mine: float | None = None  # clock time of this loop's own last cycle
         while axis.active:
             if cancel is not None and cancel.is_set():
                 axis.cancel()
+                break
+            if self.clock.now() > deadline:  # its cycles kept failing: end where it is
+                axis.finish()
                 break
             # Tick unless someone else does: nobody ticked since our own last cycle, or
             # nothing ticked at all for 1.5 periods.
@@ -503,8 +511,9 @@ class MotionCore:
 
     def run(self, traj: Any, *, cancel: threading.Event | None = None,
             each_tick: Callable[[float], None] | None = None,
-            settle_timeout: float = 1.0) -> MotionStats:
-        """Follow a planned trajectory now (blocking; see Executor.run)."""
+            settle_timeout: float | None = None) -> MotionStats:
+        """Follow a planned trajectory now (blocking; see Executor.run), never longer than
+        its duration plus ``settle_timeout`` (s, default ``safety.settle_timeout``)."""
         return self.executor.run(traj, cancel=cancel, each_tick=each_tick,
                                  settle_timeout=settle_timeout)
 
@@ -537,4 +546,5 @@ def _merge(a: MotionStats, b: MotionStats) -> MotionStats:
         ticks=a.ticks + b.ticks, duration=a.duration + b.duration,
         max_following_error=max(a.max_following_error, b.max_following_error),
         clamps=a.clamps + b.clamps, cancelled=a.cancelled or b.cancelled,
-        settled=b.settled, final_error=b.final_error, warnings=a.warnings + b.warnings)
+        settled=b.settled, final_error=b.final_error, warnings=a.warnings + b.warnings,
+        bound=a.bound + b.bound, final_errors=b.final_errors, held=b.held, reason=b.reason)

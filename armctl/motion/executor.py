@@ -4,12 +4,14 @@ One :meth:`Executor.tick` is one control cycle: filter the wanted joints through
 safety chain (soft limits, rate limit, step limit), check the tool stays in the
 workspace, sync-write the goals, sync-read present positions, check the following error
 and, every few ticks, temperature and voltage. :meth:`Executor.run` ticks along a
-trajectory at ``control_rate_hz`` until it has arrived and settled, or is cancelled.
+trajectory at ``control_rate_hz`` until it has arrived and settled, is cancelled, or
+reaches its bound (``duration + settle_timeout``; :mod:`armctl.motion.outcome`).
 
 Faults stop the arm (goal = present, a category-2 stop) and raise, naming the servo:
 :class:`ServoFaultError` (hardware error, over-temperature, bad voltage),
 :class:`CommError` (more consecutive failed cycles than ``max_consecutive_failures``),
-:class:`SafetyError` (a joint not following: collision or stall).
+:class:`SafetyError` (a joint not following: collision or stall), and
+:class:`HeldShortError` (a safety rule held a goal short of the plan too long).
 """
 
 from __future__ import annotations
@@ -23,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from armctl.clock import WallClock  # noqa: F401  (old import path)
-from armctl.errors import BusError, CommError, SafetyError, ServoFaultError
+from armctl.errors import BusError, CommError, HeldShortError, SafetyError, ServoFaultError
 from armctl.motion.gripper_axis import GripperAxis
+from armctl.motion.outcome import STOPPING, HeldShortWatch, describe, held_message, judge
 from armctl.motion.safety import (
     Clamp,
     FollowingErrorMonitor,
@@ -49,11 +52,19 @@ class TickResult:
     clamps: list[Clamp]
     refused: str | None = None  # why the wanted goal was not taken (workspace), if so
     warnings: list[str] = field(default_factory=list)
+    refused_rule: str | None = None  # which workspace rule refused it ("table", ...)
 
 
 @dataclass
 class MotionStats:
-    """Summary of one executed motion (times in s, errors in rad/m)."""
+    """Summary of one executed motion (times in s, errors in rad/m).
+
+    How it ended (see :mod:`armctl.motion.outcome`): ``settled`` (every joint within the
+    settle tolerance of the end), ``final_error`` (the largest, rad/m) and ``final_errors``
+    (per joint name, |end - present|), ``held`` (joint name -> the rule that held it short:
+    empty when settled), ``reason`` (the same in words) and ``bound`` (s: the planned
+    duration plus ``settle_timeout``, the longest the motion may run).
+    """
 
     ticks: int = 0
     duration: float = 0.0
@@ -63,6 +74,10 @@ class MotionStats:
     settled: bool = False
     final_error: float = 0.0
     warnings: list[str] = field(default_factory=list)
+    bound: float = 0.0
+    final_errors: dict[str, float] = field(default_factory=dict)
+    held: dict[str, str] = field(default_factory=dict)
+    reason: str = ""
 
 
 class Executor:
@@ -112,6 +127,10 @@ class Executor:
         self.failures = 0
         self._tick_count = 0
         self.last_tick_at = -float("inf")  # clock time of the last control cycle
+        # s past a motion's planned end (and the longest a rule may hold a goal short)
+        self.settle_timeout = float(getattr(s, "settle_timeout", 1.0))
+        # clock time by which the motion now running must have ended (for watchdogs)
+        self.deadline: float | None = None
         g = getattr(cfg, "gripper", None)
         # The gripper is one more axis of this loop (see armctl.motion.gripper_axis).
         self.gripper: GripperAxis | None = (
@@ -177,14 +196,16 @@ class Executor:
             prev = self.filter.last.copy()
             prev_v = self.filter.rate.velocity.copy()
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
-            refused = None
+            refused = refused_rule = None
             if self.workspace.active:
                 # "may only move away": no goal takes the tool further out than it was
-                why = self.policy.tool_violation(self.fk(goal)[:3, 3], self.fk(prev)[:3, 3])
+                p_goal, p_prev = self.fk(goal)[:3, 3], self.fk(prev)[:3, 3]
+                why = self.policy.tool_violation(p_goal, p_prev)
                 if why:
                     # Keep the last good goal; decelerating there is the rate limiter's job
                     # next tick, but a workspace boundary is a wall: stop on it.
                     refused = why
+                    refused_rule = self.workspace.rule_of(p_goal, p_prev)
                     goal = prev
                     self.filter.rate.reset(prev, np.zeros_like(prev_v))
             try:
@@ -217,7 +238,8 @@ class Executor:
             warnings = self._health_check()
             self._tick_count += 1
             self.last_tick_at = self.clock.now()
-        result = TickResult(goal.copy(), np.asarray(present).copy(), clamps, refused, warnings)
+        result = TickResult(goal.copy(), np.asarray(present).copy(), clamps, refused, warnings,
+                            refused_rule)
         if self.on_tick is not None:
             self.on_tick(result)
         return result
@@ -318,31 +340,43 @@ class Executor:
 
     # -- a whole motion -----------------------------------------------------------------
     def run(self, traj: Any, *, cancel: threading.Event | None = None,
-            settle_tolerance: float = 0.004, settle_timeout: float = 1.0,
+            settle_tolerance: float = 0.004, settle_timeout: float | None = None,
             each_tick: Callable[[float], None] | None = None) -> MotionStats:
-        """Follow ``traj`` (``duration``, ``sample(t)``, ``end``) until arrived and settled.
+        """Follow ``traj`` (``duration``, ``sample(t)``, ``end``) until arrived and settled,
+        and never longer than its bound, ``duration + settle_timeout`` s.
 
         ``each_tick(t)`` runs once per control cycle (``t`` s into the motion), under the
         bus lock: a second channel such as the gripper during a replay.
 
         ``settle_tolerance`` (rad/m): how close the present must come to the end before
-        the move counts as finished; after ``settle_timeout`` s past the end it finishes
-        anyway (``stats.settled`` False) - a sagging joint is not a fault unless it
-        trips the following-error check.
+        the move counts as finished. ``settle_timeout`` (s, default
+        ``safety.settle_timeout``): at the bound the motion ends wherever it is, holding
+        there (``stats.settled`` False; ``stats.held`` names what kept each joint short,
+        ``stats.final_errors`` by how much) - a sagging or blocked joint is not a fault
+        unless it trips the following-error check. A goal that a safety rule holds more
+        than a control step short of the plan for longer than ``settle_timeout`` stops
+        the motion with :class:`HeldShortError` naming the joint and the rule (see
+        :mod:`armctl.motion.outcome`).
         """
         stats = MotionStats()
         self.sync(self.present if self.goal is None else None)
+        limit = self.settle_timeout if settle_timeout is None else float(settle_timeout)
         t0 = self.clock.now()
         end = np.asarray(traj.end, dtype=float)
         duration = float(traj.duration)
+        stats.bound = duration + limit
+        self.deadline = t0 + stats.bound
+        watch = HeldShortWatch(self.names, self.step_limit, self.dt, limit)
         next_t = t0
+        res: TickResult | None = None
         try:
             while True:
                 if cancel is not None and cancel.is_set():
                     self.hold()
                     stats.cancelled = True
                     break
-                t = self.clock.now() - t0
+                now = self.clock.now()
+                t = now - t0
                 wanted = traj.sample(min(t, duration))
                 at_end = t >= duration
                 res = self.tick(wanted, brake=at_end)
@@ -354,14 +388,17 @@ class Executor:
                 stats.warnings += res.warnings
                 err = float(np.max(np.abs(res.goal - res.present)))
                 stats.max_following_error = max(stats.max_following_error, err)
-                if at_end and np.max(np.abs(res.goal - end)) < 1e-9:
-                    final = float(np.max(np.abs(res.present - end)))
-                    stats.final_error = final
-                    if final <= settle_tolerance:
-                        stats.settled = True
-                        break
-                    if t > duration + settle_timeout:
-                        break
+                watch.update(now, wanted, res)
+                if at_end and np.max(np.abs(res.goal - end)) < 1e-9 and \
+                        float(np.max(np.abs(res.present - end))) <= settle_tolerance:
+                    stats.settled = True
+                    break
+                if t >= stats.bound:
+                    break  # the bound: end wherever it is (judged below)
+                late = watch.overdue(now)
+                if late is not None:
+                    self._held_short(stats, late, now - watch.since[late], wanted, res, end,
+                                     settle_tolerance, watch, t0)
                 next_t += self.dt
                 now = self.clock.now()
                 if next_t < now - self.dt:  # fell behind (a slow cycle): do not burst
@@ -371,6 +408,48 @@ class Executor:
             # Ctrl-C, a fault, anything: the arm holds where it is before we leave.
             self._stop_quietly()
             raise
+        finally:
+            self.deadline = None
         stats.duration = self.clock.now() - t0
+        if res is not None:
+            judge(stats, self.names, end, res, settle_tolerance, watch, self.clock.now())
+            if stats.cancelled:
+                stats.held, stats.reason = {}, "cancelled"
+            else:
+                stats.settled = stats.settled or not stats.held
+                if not stats.settled:
+                    self._ended_short(stats, watch)
         return stats
 
+    def _ended_short(self, stats: MotionStats, watch: HeldShortWatch) -> None:
+        """The bound came before the end: hold where the arm is (a blocked joint stops
+        pushing), and say why; a rule holding the goal short is a stop (HeldShortError)."""
+        self._stop_quietly()
+        stats.reason = describe(stats, self.names, self.types)
+        log.warning("%s", stats.reason)
+        stats.warnings.append(stats.reason)
+        stopping = [n for n, r in stats.held.items() if r in STOPPING]
+        if stopping:
+            name = stopping[0]
+            i = self.names.index(name)
+            since = watch.since.get(i)
+            held_for = stats.duration if since is None else self.clock.now() - since
+            raise HeldShortError(
+                held_message(name, self.types[i], stats.held[name], stats.final_errors[name],
+                             held_for, watch.limit_s, watch.why),
+                joint=name, rule=stats.held[name], stats=stats)
+
+    def _held_short(self, stats: MotionStats, i: int, held_for: float, wanted: np.ndarray,
+                    res: TickResult, end: np.ndarray, tolerance: float,
+                    watch: HeldShortWatch, t0: float) -> None:
+        """A rule has held joint ``i`` short of the plan for ``settle_timeout``: stop."""
+        stats.duration = self.clock.now() - t0
+        judge(stats, self.names, end, res, tolerance, watch, self.clock.now())
+        name = self.names[i]
+        rule = watch.rule[i]
+        stats.held[name] = rule
+        stats.reason = held_message(name, self.types[i], rule,
+                                    float(abs(wanted[i] - res.goal[i])), held_for,
+                                    watch.limit_s, watch.why)
+        stats.warnings.append(stats.reason)
+        raise HeldShortError(stats.reason, joint=name, rule=rule, stats=stats)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from armctl.config_types import ON_EXIT
-from armctl.errors import ConfigError
+from armctl.errors import ConfigError, HeldShortError
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
@@ -142,6 +142,8 @@ def run_exit_policy(core: MotionCore, abort: threading.Event | None = None, *,
         except KeyboardInterrupt:
             core.hold()
             return "hold: interrupted while parking"
+        except HeldShortError as exc:  # the executor holds where it stopped
+            return f"hold: park stopped short ({exc.rule} held {exc.joint})"
     if abort.is_set():
         return "hold: parking interrupted (second Ctrl-C)"
     if late.is_set() or stats.cancelled or not stats.settled:

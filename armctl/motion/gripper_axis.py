@@ -9,8 +9,9 @@ cover its servo.
 Following error, the gripper's way: closing on an object is what a gripper is for, so a
 gripper that cannot follow is not a fault. Its goal never runs more than
 ``following_error`` ahead of where the fingers are: on an object it stops there,
-squeezing with that bounded offset, and the motion ends when its plan has. Units: the
-gripper joint's SI unit (rad, or m if prismatic).
+squeezing with that bounded offset, and the motion ends when its plan has; its result
+(:class:`GripperResult`) says so (``held == "object"``). Units: the gripper joint's SI
+unit (rad, or m if prismatic).
 """
 
 from __future__ import annotations
@@ -19,6 +20,34 @@ import threading
 from typing import Any
 
 import numpy as np
+
+
+class GripperResult(float):
+    """Where a gripper motion ended: its last goal (SI; a float, as it always was), and how.
+
+    ``target`` (SI): where it was sent; ``present`` (SI, None if unread): where the fingers
+    are; ``final_error``: ``|target - present|`` (None if unread); ``held``: ``"object"``
+    when its goal stopped short of the target (the fingers closed on something), else
+    ``""``; ``settled``: the goal reached the target.
+    """
+
+    target: float
+    present: float | None
+    final_error: float | None
+    held: str
+    settled: bool
+
+    def __new__(cls, goal: float, target: float, present: float | None) -> GripperResult:
+        out = super().__new__(cls, goal)
+        out.target = float(target)
+        out.present = None if present is None else float(present)
+        out.final_error = None if present is None else abs(float(target) - float(present))
+        out.settled = abs(float(goal) - float(target)) <= 1e-6
+        out.held = "" if out.settled else "object"
+        return out
+
+    def __reduce__(self) -> tuple:
+        return (GripperResult, (float(self), self.target, self.present))
 
 
 class GripperAxis:
@@ -37,7 +66,7 @@ class GripperAxis:
         self.following_error = float(following_error)
         self.goal: float | None = None  # last goal written (SI)
         self.present: float | None = None  # last present read (SI)
-        self.result: float | None = None  # where the last motion ended (SI)
+        self.result: GripperResult | None = None  # where the last motion ended (SI)
         self._traj: Any = None
         self._t0 = 0.0
         self._tracked: float | None = None
@@ -63,9 +92,20 @@ class GripperAxis:
 
     def finish(self) -> None:
         """End the motion where its goal is (a replay's last sample was sent)."""
-        self.result = self.goal
+        self._end()
         self._traj = self._tracked = None
         self._done.set()
+
+    def _end(self) -> None:
+        """``result`` := the goal now, with how it ended (see :class:`GripperResult`)."""
+        if self.goal is None:
+            self.result = None
+            return
+        if self._traj is not None:
+            target = float(self._traj.end[0])
+        else:
+            target = self.goal if self._tracked is None else self._tracked
+        self.result = GripperResult(self.goal, target, self.present)
 
     cancel = finish
 
@@ -102,6 +142,6 @@ class GripperAxis:
         if present is not None:
             self.present = present
         if self._traj is not None and now - self._t0 >= self._traj.duration:
-            self.result = goal
+            self._end()
             self._traj = None
             self._done.set()

@@ -248,12 +248,24 @@ class Workspace:
         Strict without ``start``; with ``start`` (where the tool is now) only a rule that ``p``
         breaks further than ``start`` does counts, so moving back in is always allowed.
         """
+        rule = self._broken(p, start)
+        return None if rule is None else self._words(rule, np.asarray(p, dtype=float))
+
+    # the config key of each entry of :meth:`excess` (how a held-short motion names it)
+    RULES = ("table",) + ("workspace_box",) * 6 + ("base_keepout",)
+
+    def rule_of(self, p: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """The rule :meth:`violation` finds broken, by name (:attr:`RULES`), or None."""
+        rule = self._broken(p, start)
+        return None if rule is None else self.RULES[rule]
+
+    def _broken(self, p: np.ndarray, start: np.ndarray | None) -> int | None:
         over = self.excess(p)
         if start is None:
             bad = np.flatnonzero(over > 1e-9)
         else:
             bad = np.flatnonzero((over > 1e-9) & (over > self.excess(start) + 1e-12))
-        return None if not bad.size else self._words(int(bad[0]), np.asarray(p, dtype=float))
+        return int(bad[0]) if bad.size else None
 
     def _words(self, rule: int, p: np.ndarray) -> str:
         if rule == 0:

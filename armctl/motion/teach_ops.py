@@ -9,6 +9,7 @@ motion (files it writes included), with reads only; then it acts.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import threading
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
+from armctl.motion.outcome import RULES, HeldShortWatch
 from armctl.motion.plan import Plan, Step
 from armctl.motion.playback import plan_playback
 from armctl.teach_files import (
@@ -38,6 +40,8 @@ from armctl.teach_files import (
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.arm import Arm
     from armctl.motion.core import MotionCore
+
+log = logging.getLogger("armctl.arm")
 
 
 # --------------------------------------------------------------------------- record
@@ -185,7 +189,10 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
 
 @dataclass
 class FollowStatus:
-    """Live numbers of a leader-follower session (rate in Hz, lag in s and rad)."""
+    """Live numbers of a leader-follower session (rate in Hz, lag in s and rad).
+
+    ``held``: follower joint -> the rule (:mod:`armctl.motion.outcome`) that has held its
+    goal short of the leader for longer than ``safety.settle_timeout``."""
 
     t: float
     ticks: int
@@ -193,6 +200,7 @@ class FollowStatus:
     lag_rad: float
     lag_s: float
     clamped: list[str] = field(default_factory=list)
+    held: dict[str, str] = field(default_factory=dict)
 
 
 MAPPINGS = ("auto", "joints", "pose")
@@ -303,13 +311,18 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
     report_every = max(1, round(ex.rate_hz / 5))
     history: list[tuple[float, np.ndarray]] = []
+    watch = HeldShortWatch(core.names, ex.step_limit, dt, ex.settle_timeout)
+    held: dict[str, str] = {}
     try:
         while True:
-            t = core.clock.now() - t0
+            now = core.clock.now()
+            t = now - t0
             if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
                 break
             wanted = mapping_fn(leader.joints())
             res = ex.tick(wanted, brake=True)
+            watch.update(now, wanted, res)
+            held = _held_now(watch, now, held)
             ticks += 1
             history.append((t, wanted))
             if len(history) > 200:
@@ -319,7 +332,8 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
                 lag = float(np.max(np.abs(wanted - res.present)))
                 status = FollowStatus(t, ticks, (ticks - 1) / elapsed, lag,
                                       _time_lag(history, res.present),
-                                      sorted({c.joint for c in res.clamps if c.rule != "rate"}))
+                                      sorted({c.joint for c in res.clamps if c.rule != "rate"}),
+                                      dict(held))
                 if on_status is not None:
                     on_status(status)
             next_t += dt
@@ -336,7 +350,19 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     status.ticks = ticks
     status.rate_hz = ticks / elapsed
     status.t = elapsed
+    status.held = dict(held)
     return status
+
+
+def _held_now(watch: HeldShortWatch, now: float, before: dict[str, str]) -> dict[str, str]:
+    """Follower joints held short longer than the watch's limit; each new one is logged."""
+    held = {watch.names[i]: watch.rule[i] for i, t in watch.since.items()
+            if now - t >= watch.limit_s - 1e-9}
+    for name, rule in held.items():
+        if before.get(name) != rule:
+            log.warning("follow: %s held short of the leader by %s for %.1f s or longer",
+                        name, RULES.get(rule, rule), watch.limit_s)
+    return held
 
 
 def _time_lag(history: list[tuple[float, np.ndarray]], present: np.ndarray) -> float:
