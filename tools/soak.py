@@ -19,8 +19,15 @@ every goal a servo accepts is decoded with the arm's own calibration and checked
 * a **step breach**: a joint goal farther than the per-tick step limit (plus a tick) from
   both the previous goal on the wire and where the servo is, i.e. a jump.
 
-Also counted: **crashes** (an exception that is not an ``ArmctlError``), **hangs** (a command
-still running after ``--hang`` wall seconds: it is abandoned and the arm reopened),
+Every ``--block-every`` commands (default 6) a joint move is blocked mechanically mid-move
+(the simulator's ``block()`` knob, at a random control tick, just ahead of the joint), the
+joints taken in turn so every joint is blocked.
+
+Also counted: **crashes** (an exception that is not an ``ArmctlError``), **hangs** (a motion
+still ticking more than ``OVER_BOUND_S`` of simulated time past its bound, ``duration +
+safety.settle_timeout``; or a command still running after ``--hang`` wall seconds: it is
+abandoned, reported with the stack of every thread it ran, and the arm reopened), the
+largest time a motion ran past its bound,
 **recoveries** (faults cleared, ``recover()``, torque back on) and memory (RSS). Exit status
 0 only without breaches, crashes or hangs. ``run_soak`` is the same as a function (the test
 suite runs a bounded one).
@@ -51,6 +58,9 @@ from armctl.sim import SimClock
 
 HW_ERRORS = ("overload", "overheating", "input_voltage")
 _WARM_UP = 50  # commands before the memory baseline (imports, JIT, caches settle)
+# simulated s a motion may tick past its bound before it counts as hung: one control cycle
+# can take this long when every read meets a delay fault and its retries
+OVER_BOUND_S = 1.0
 READS = ("read", "sync_read", "bulk_read", "fast_sync_read", "ping", "write")
 
 
@@ -100,6 +110,9 @@ class Report:
     max_step_ratio: float = 0.0
     crashes: list[str] = dataclasses.field(default_factory=list)
     hangs: list[str] = dataclasses.field(default_factory=list)
+    max_over_bound_s: float = -math.inf  # simulated s past its bound a motion ticked, at most
+    motions: int = 0  # motions that ran with a bound (executor runs)
+    blocks: collections.Counter = dataclasses.field(default_factory=collections.Counter)
     recoveries: int = 0
     recovery_failures: int = 0
     power_cycles: int = 0
@@ -142,7 +155,12 @@ class Report:
             f"  breaches    {len(self.breaches)} (soft limit {soft}, step {step}); largest "
             f"step {self.max_step_ratio:.2f}x the step limit",
             f"  crashes     {len(self.crashes)} (exceptions that are not ArmctlError)",
-            f"  hangs       {len(self.hangs)}",
+            f"  hangs       {len(self.hangs)} (a motion more than {OVER_BOUND_S:g} s past its "
+            f"bound, or a command past --hang wall s)",
+            f"  bounds      {self.motions} bounded motions; at most "
+            f"{max(self.max_over_bound_s, 0.0):.3f} s (simulated) past the bound",
+            f"  blocks      {sum(self.blocks.values())} mid-move ("
+            + ", ".join(f"{k} {n}" for k, n in sorted(self.blocks.items())) + ")",
             f"  recoveries  {self.recoveries} ok, {self.recovery_failures} failed, "
             f"{self.reopens} reopen(s), {self.power_cycles} servo power cycle(s) by hand",
             *(f"      {n:5d} x {k}" for k, n in self.recovery_kinds.most_common(self.detail)),
@@ -160,7 +178,7 @@ class Report:
         for c in collections.Counter(self.crashes).most_common(12):
             out.append(f"  - crash x{c[1]}: {c[0]}")
         for h in self.hangs[:12]:
-            out.append(f"  - hang: {h}")
+            out.append("  - hang: " + h.replace("\n", "\n      "))
         out.append("RESULT: " + ("ok (no breach, crash or hang)" if self.ok else "FAILED"))
         return "\n".join(out)
 
@@ -261,8 +279,12 @@ class Soak:
 
     def __init__(self, arm: str = "so101", seed: int = 1, *, minutes: float | None = None,
                  commands: int | None = None, hang_s: float = 60.0,
-                 trace: str | None = None, log: Callable[[str], None] | None = None) -> None:
+                 trace: str | None = None, log: Callable[[str], None] | None = None,
+                 block_every: int = 6) -> None:
         self.arm_name = arm
+        self.block_every = int(block_every)
+        self._block_joint = 0  # the next joint to block mid-move (in turn)
+        self._bounded: float | None = None  # the deadline of the motion being watched
         self.rng = random.Random(seed)
         self.deadline = None if minutes is None else time.monotonic() + 60.0 * minutes
         self.max_commands = commands
@@ -324,10 +346,31 @@ class Soak:
         self._ticks += 1
         if self._abandon.is_set():
             raise Abandoned()
+        self._watch_bound()
         while self._tick_faults and self._tick_faults[0][0] <= self._ticks:
             _n, flip, what = self._tick_faults.pop(0)
             flip()
             self.active.append(what + " (mid-motion)")
+
+    def _watch_bound(self) -> None:
+        """A motion ticking past its bound (``Executor.deadline``) by more than
+        :data:`OVER_BOUND_S` is a hang: reported with its stack, and abandoned."""
+        arm = self.arm
+        deadline = None if arm is None else arm.executor.deadline
+        if deadline is None:
+            return
+        if deadline != self._bounded:
+            self._bounded = deadline
+            self.report.motions += 1
+        over = arm.clock.now() - deadline
+        self.report.max_over_bound_s = max(self.report.max_over_bound_s, over)
+        if over > OVER_BOUND_S:
+            stack = "".join(traceback.format_stack()[-12:-2])  # this is the motion's thread
+            self.report.hangs.append(
+                f"{self.command}: still moving {over:.2f} s (simulated) past its bound (faults: "
+                f"{'; '.join(self.active[-4:]) or 'none'}); stack:\n{stack.rstrip()}")
+            self.log("HANG " + self.report.hangs[-1])
+            raise Abandoned()
 
     # ---- faults -----------------------------------------------------------------------
     def servos(self) -> list[Any]:
@@ -597,6 +640,39 @@ class Soak:
             return h.wait(self.hang_s)
         return f"{what} then {then} after {k} ticks", run
 
+    def c_blocked_move(self) -> tuple[str, Callable[[], Any]]:
+        """A joint move with one joint (in turn) blocked mechanically mid-move, just ahead
+        of where its horn is then; the obstacle is taken away when the command ends."""
+        a, r = self.arm, self.rng
+        i = self._block_joint % a.dof
+        name, sid = a.names[i], a.driver.joint_ids[i]
+        q = self.q_random()
+        if a.motion.goal() is not None:  # mostly that joint alone moves: rarely refused
+            q = np.where(np.arange(a.dof) == i, q, a.motion.start())
+        speed = r.uniform(0.3, 1.0)
+        k = r.randint(2, 40)
+        ahead = r.uniform(2.0, 80.0)  # ticks ahead of the horn
+
+        def run() -> Any:
+            servo = self.sim.bus.servo(sid)
+            cal = a.driver.cal[name].calibration
+            up = cal.ticks_unclamped(q[i]) > servo.position
+
+            def block() -> None:
+                p = servo.position
+                servo.block(hi=p + ahead) if up else servo.block(lo=p - ahead)
+                self.report.blocks[name] += 1
+                self._block_joint += 1
+
+            self._tick_faults.append((self._ticks + k, block, f"servo {sid} ({name}) blocked"))
+            self._tick_faults.sort(key=lambda f: f[0])
+            try:
+                return a.move_joints(q, speed=speed)
+            finally:
+                servo.unblock()
+        return (f"move_joints({np.round(q, 3).tolist()}, speed={speed:.2f}) with {name} "
+                f"blocked {ahead:.0f} ticks ahead after {k} ticks"), run
+
     def c_torque(self) -> tuple[str, Callable[[], Any]]:
         r = self.rng
         if self.arm.torque_enabled and r.random() < 0.6:
@@ -637,7 +713,8 @@ class Soak:
         worker.join(self.hang_s)
         if worker.is_alive():
             self.report.hangs.append(f"{what} still running after {self.hang_s:.0f} s "
-                                     f"(faults: {'; '.join(self.active[-4:]) or 'none'})")
+                                     f"(faults: {'; '.join(self.active[-4:]) or 'none'}); "
+                                     f"stacks:\n{thread_stacks()}")
             self.log("HANG " + self.report.hangs[-1])
             self._abandon.set()
             self.clear_faults()
@@ -685,6 +762,10 @@ class Soak:
                 if not self.arm.torque_enabled and r.random() < 0.5:
                     what, fn = "torque(True)", lambda: self.arm.torque(True)
                     self.report.by_command["torque"] += 1
+                elif self.block_every and self.report.commands % self.block_every == \
+                        self.block_every - 1:
+                    what, fn = self.c_blocked_move()
+                    self.report.by_command["blocked_move"] += 1
                 else:
                     what, fn = self.pick()
                 self.report.commands += 1
@@ -714,10 +795,21 @@ class Soak:
 
 def run_soak(arm: str = "so101", seed: int = 1, *, minutes: float | None = None,
              commands: int | None = None, hang_s: float = 60.0, trace: str | None = None,
-             log: Callable[[str], None] | None = None) -> Report:
+             log: Callable[[str], None] | None = None, block_every: int = 6) -> Report:
     """One chaos run; see the module doc. Give ``minutes`` (wall) and/or ``commands``."""
     return Soak(arm, seed, minutes=minutes, commands=commands, hang_s=hang_s, trace=trace,
-                log=log).run()
+                log=log, block_every=block_every).run()
+
+
+def thread_stacks() -> str:
+    """The Python stack of every command and motion thread now (a hang's evidence)."""
+    names = {t.ident: t.name for t in threading.enumerate()}
+    out = []
+    for ident, frame in sys._current_frames().items():
+        name = names.get(ident, "")
+        if name.startswith(("soak-command", "armctl")):
+            out.append(f"thread {name}:\n" + "".join(traceback.format_stack(frame)[-10:]))
+    return "".join(out).rstrip() or "(no command thread alive)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -730,13 +822,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hang", type=float, default=60.0,
                     help="wall seconds after which a command counts as hung (default 60)")
     ap.add_argument("--trace", help="record every exchange on the wire to this JSONL file")
+    ap.add_argument("--block-every", type=int, default=6,
+                    help="every N commands a joint move with a joint blocked mid-move, the "
+                         "joints in turn (0: none; default 6)")
     ap.add_argument("--quiet", action="store_true", help="print the summary only")
     args = ap.parse_args(argv)
     if args.minutes is None and args.commands is None:
         args.minutes = 1.0
     log = None if args.quiet else (lambda line: print(line, flush=True))
     report = run_soak(args.arm, args.seed, minutes=args.minutes, commands=args.commands,
-                      hang_s=args.hang, trace=args.trace, log=log)
+                      hang_s=args.hang, trace=args.trace, log=log, block_every=args.block_every)
     print(report.text())
     return 0 if report.ok else 1
 
