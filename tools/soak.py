@@ -19,9 +19,10 @@ every goal a servo accepts is decoded with the arm's own calibration and checked
 * a **step breach**: a joint goal farther than the per-tick step limit (plus a tick) from
   both the previous goal on the wire and where the servo is, i.e. a jump.
 
-Every ``--block-every`` commands (default 6) a joint move is blocked mechanically mid-move
-(the simulator's ``block()`` knob, at a random control tick, just ahead of the joint), the
-joints taken in turn so every joint is blocked.
+After every ``--block-every`` commands (default 6) comes one more: a joint move with one
+joint (the joints in turn) blocked mechanically mid-move (the simulator's ``block()`` knob,
+at a random control tick, just ahead of the joint; its random draws are its own, so the
+rest of a seed's sequence stays as it was).
 
 Also counted: **crashes** (an exception that is not an ``ArmctlError``), **hangs** (a motion
 still ticking more than ``OVER_BOUND_S`` of simulated time past its bound, ``duration +
@@ -283,6 +284,7 @@ class Soak:
                  block_every: int = 6) -> None:
         self.arm_name = arm
         self.block_every = int(block_every)
+        self.block_rng = random.Random(seed * 7919 + 1)  # the blocked moves' own draws
         self._block_joint = 0  # the next joint to block mid-move (in turn)
         self._bounded: float | None = None  # the deadline of the motion being watched
         self.rng = random.Random(seed)
@@ -643,13 +645,15 @@ class Soak:
     def c_blocked_move(self) -> tuple[str, Callable[[], Any]]:
         """A joint move with one joint (in turn) blocked mechanically mid-move, just ahead
         of where its horn is then; the obstacle is taken away when the command ends."""
-        a, r = self.arm, self.rng
+        a, r = self.arm, self.block_rng
         i = self._block_joint % a.dof
         name, sid = a.names[i], a.driver.joint_ids[i]
-        q = self.q_random()
-        if a.motion.goal() is not None:  # mostly that joint alone moves: rarely refused
-            q = np.where(np.arange(a.dof) == i, q, a.motion.start())
-        speed = r.uniform(0.3, 1.0)
+        q = np.array([r.uniform(lo, hi) for lo, hi in zip(a.soft_lower, a.soft_upper)])
+        if a.motion.goal() is not None:  # that joint alone, up to 0.6 rad: rarely refused
+            q = a.motion.start()
+            q[i] = np.clip(q[i] + r.choice([-1, 1]) * r.uniform(0.2, 0.6), a.soft_lower[i],
+                           a.soft_upper[i])
+        speed = r.uniform(0.5, 1.0)
         k = r.randint(2, 40)
         ahead = r.uniform(2.0, 80.0)  # ticks ahead of the horn
 
@@ -762,15 +766,17 @@ class Soak:
                 if not self.arm.torque_enabled and r.random() < 0.5:
                     what, fn = "torque(True)", lambda: self.arm.torque(True)
                     self.report.by_command["torque"] += 1
-                elif self.block_every and self.report.commands % self.block_every == \
-                        self.block_every - 1:
-                    what, fn = self.c_blocked_move()
-                    self.report.by_command["blocked_move"] += 1
                 else:
                     what, fn = self.pick()
                 self.report.commands += 1
                 self.execute(what, fn)
                 self._tick_faults.clear()
+                if self.block_every and self.report.commands % self.block_every == 0 and \
+                        self.arm.torque_enabled:  # one more: a joint blocked mid-move
+                    self.report.commands += 1
+                    self.report.by_command["blocked_move"] += 1
+                    self.execute(*self.c_blocked_move())
+                    self._tick_faults.clear()
                 if self.report.commands == _WARM_UP:
                     self.report.rss_start_mb = rss_mb()
                 if self.report.commands % 200 == 0:

@@ -27,7 +27,7 @@ def soak():
 @pytest.mark.slow
 @pytest.mark.parametrize(("arm", "seed"), [("so101", 11), ("koch", 12)])
 def test_bounded_chaos_run(soak, arm, seed):
-    report = soak.run_soak(arm, seed, commands=40, hang_s=60.0, block_every=4)
+    report = soak.run_soak(arm, seed, commands=30, hang_s=60.0, block_every=3)
     assert report.ok, report.text()
     # every joint was blocked mid-move, and no motion ran past its bound
     assert set(report.blocks) == _joints(arm), report.text()
