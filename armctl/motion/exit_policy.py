@@ -21,7 +21,7 @@ import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import deferred
-from armctl.errors import ConfigError
+from armctl.errors import ConfigError, HeldShortError
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
@@ -79,6 +79,8 @@ def _run(core: MotionCore, abort: threading.Event, policy: str) -> str:
     except KeyboardInterrupt:  # a program's own SIGINT handler, not armctl's, raised it
         core.hold()
         return "hold: interrupted while parking"
+    except HeldShortError as exc:  # the executor holds where it stopped
+        return f"hold: park stopped short ({exc.rule} held {exc.joint})"
     if abort.is_set():
         return "hold: parking interrupted (second Ctrl-C or signal)"
     if late.is_set() or stats.cancelled or not stats.settled:
