@@ -17,6 +17,11 @@ A refused increment sends nothing and names the reason in the status; an increme
 * a key event for a new motion starts one step (the step size);
 * another event of the same key within ``command_timeout`` (an autorepeat) turns it into a glide;
 * in step mode every event is at most one step, and events during a running step are dropped.
+
+Front ends without keys send the same intents with values (:class:`KeyAction` ``aim``: a TCP
+pose to follow, as a dragged handle gives; ``joints``: a joint goal, as sliders give). An aim
+is a glide toward that pose: the same speeds, ramp, IK, checks and deadman as a held key (it
+ends ``command_timeout`` after the last aim, or at once on ``aim_end``).
 """
 
 from __future__ import annotations
@@ -100,6 +105,7 @@ class JogController:
         self._stop_reason = ("STOPPED", "")
         # (key, time of its last event) of a motion that tripped a safety stop
         self._tripped: tuple[tuple[str, int, int, bool], float] | None = None
+        self._aim: np.ndarray | None = None  # base-frame TCP pose an aim follows
         self.torque_on = True
         self.confirm: str | None = None
         self.gripper: float | None = 1.0 if params.has_gripper else None
@@ -214,6 +220,21 @@ class JogController:
             return
         if a.is_motion:
             self._motion_event(a, t)
+        elif a.kind == "aim":
+            self._aim_event(a, t)
+        elif a.kind == "aim_end":
+            if self._motion is not None and self._motion.key[0] == "aim":
+                self._clear_motion()  # the drag ended: no goal after this one
+        elif a.kind == "joints":
+            self._joints_event(a)
+        elif a.kind == "set_speed" and a.value:
+            self.speed = min(max(float(a.value[0]), SPEED_MIN), self.p.jog.speed_cap)
+        elif a.kind == "set_gripper" and a.value:
+            if self.gripper is None:
+                self._refuse("NO_GRIPPER", "this arm has no gripper in its config")
+            elif not self._blocked():
+                self.gripper = min(max(float(a.value[0]), 0.0), 1.0)
+                self._gripper_dirty = True
         elif a.kind == "select":
             if a.axis < self.chain.dof:
                 self.selected_joint = a.axis
@@ -254,6 +275,35 @@ class JogController:
             else:
                 self._torque(True)
         # "help", "quit", "confirm" without a question: handled by the UI / nothing to do
+
+    def _aim_event(self, a: KeyAction, t: float) -> None:
+        """A pose to follow (a dragged handle): start or refresh the aim glide."""
+        if self.busy is not None:  # as any motion key: an aim cancels a home/park move
+            self._joint_goal = None
+            self.busy = None
+        if self._blocked() or not any(self._served) or a.value is None:
+            if not any(self._served):
+                self._refuse("DISABLED", unserved_hint(0, self.chain.dof))
+            return
+        self._aim = np.asarray(a.value, dtype=float).reshape(4, 4)
+        m = self._motion
+        if m is not None and m.key[0] == "aim":
+            m.last_event = t
+            return
+        self._start_motion(("aim", 0, 1, False), t)
+        self._motion.kind = "glide"  # type: ignore[union-attr]
+
+    def _joints_event(self, a: KeyAction) -> None:
+        """A joint goal (sliders): moved to as home is, clipped to the soft limits."""
+        if a.value is None or len(a.value) != self.chain.dof or self._blocked():
+            return
+        self._clear_motion()
+        lo, hi = self.p.soft_limits[:, 0], self.p.soft_limits[:, 1]
+        goal = np.asarray(a.value, dtype=float)
+        self._joint_goal = np.clip(goal, lo, hi)
+        self.busy = "moving to the joint goal"
+        note = " (clipped to the soft limits)" if np.any(self._joint_goal != goal) else ""
+        self._set_status("OK", self.busy + note)
 
     def _ask_pose(self, name: str) -> None:
         if name not in self.p.poses:
@@ -403,7 +453,10 @@ class JogController:
 
     def _start_motion(self, key: tuple[str, int, int, bool], t: float) -> None:
         m = _Motion(key=key, kind="step", remaining=self._step(key), last_event=t)
-        if key[0] == "cart":
+        if key[0] == "aim":
+            T = self._fk_base(self.q_goal)
+            self._ref = self.solver.ref_at(self.q_goal, T)
+        elif key[0] == "cart":
             # a new motion starts from where the goal is (discarding any earlier reference error)
             T = self._fk_base(self.q_goal)
             self._ref = self.solver.ref_at(self.q_goal, T)
@@ -421,6 +474,8 @@ class JogController:
 
     def _speed_for(self, key: tuple[str, int, int, bool]) -> float:
         space, axis, _sign, coarse = key
+        if space == "aim":
+            return self.speed * self.p.jog.linear_speed
         frac = min(self.speed * (2.0 if coarse else 1.0), self.p.jog.speed_cap)
         if space == "joint":
             return frac * min(self.p.jog.joint_speed, float(self.p.max_velocity[axis]))
@@ -454,6 +509,9 @@ class JogController:
         mag = m.speed * dt
         if m.kind == "step":
             mag = min(mag, m.remaining)
+        if m.key[0] == "aim":
+            self._aim_tick(m)
+            return
         done = self._joint_tick(m, mag) if m.key[0] == "joint" else self._cart_tick(m, mag)
         if m.kind == "step":
             m.remaining = 0.0 if done is None else m.remaining - done
@@ -492,15 +550,42 @@ class JogController:
             r = max(math.hypot(ref.T[0, 3], ref.T[1, 3]), 0.02)
             swing_angle = sign * mag / r
             d[:] = 0.0
+        def candidate(scale: float) -> JogRef:
+            if swing_angle:
+                return self.solver.swung(ref, swing_angle * scale)
+            return self.solver.moved(ref, d * scale, m.R_frame)
+
+        scale = self._try_increment(candidate, f"{'+' if sign > 0 else '-'}{AXIS_NAMES[axis]}")
+        return None if scale is None else mag * scale
+
+    def _aim_tick(self, m: _Motion) -> None:
+        """One tick of an aim: the reference moves toward the aimed pose at the set speed."""
+        ref, aim = self._ref, self._aim
+        assert ref is not None and aim is not None
+        v = m.speed / max(self.p.jog.linear_speed, 1e-9)  # the ramped fraction of full speed
+        lin = v * self.p.jog.linear_speed * self.p.period
+        ang = v * self.p.jog.angular_speed * self.p.period
+        full = self.solver.toward(ref, aim, self.q_goal, lin, ang)
+        if full is None:
+            return  # there: nothing to send (the deadman ends the aim when the drag stops)
+
+        def candidate(scale: float) -> JogRef:
+            if scale >= 1.0:
+                return full
+            return self.solver.toward(ref, aim, self.q_goal, lin * scale, ang * scale) or full
+
+        self._try_increment(candidate, "drag")
+
+    def _try_increment(self, candidate: Callable[[float], JogRef], what: str) -> float | None:
+        """Solve and check ``candidate(scale)``, scaling the increment down while a limit
+        asks (joint speed, singularity, soft-limit slow-down); commit the first that passes.
+        Returns the scale committed, or None when refused (the status says why)."""
         scale = 1.0
         note = ("OK", "")
         for _attempt in range(4):
-            if swing_angle:
-                cand = self.solver.swung(ref, swing_angle * scale)
-            else:
-                cand = self.solver.moved(ref, d * scale, m.R_frame)
+            cand = candidate(scale)
             # slow-downs (singularity, soft limit) are judged once, on the full increment
-            verdict = self._check_candidate(cand, axis, sign, slowdowns=_attempt == 0)
+            verdict = self._check_candidate(cand, what, slowdowns=_attempt == 0)
             if isinstance(verdict, Refusal):
                 self._refusal(verdict)
                 return None
@@ -510,14 +595,13 @@ class JogController:
                 if why is not None:
                     note = why
                 self._set_status(*note)
-                return mag * scale
+                return scale
             scale /= need * (1.0 if _attempt == 0 else 1.02)
             note = why or note
-        self._refuse("STEP_CLAMPED",
-                     f"{AXIS_NAMES[axis]}: cannot keep within the joint speed limits")
+        self._refuse("STEP_CLAMPED", f"{what}: cannot keep within the joint speed limits")
         return None
 
-    def _check_candidate(self, cand: JogRef, axis: int, sign: int, *, slowdowns: bool = True
+    def _check_candidate(self, cand: JogRef, axis_name: str, *, slowdowns: bool = True
                          ) -> Refusal | tuple[np.ndarray, float, tuple[str, str] | None]:
         """IK + every limit for one candidate reference.
 
@@ -525,7 +609,6 @@ class JogController:
         this factor" (joint speed, singularity or soft-limit slow-down), ``note`` a status to show.
         """
         now = self.clock.now()
-        axis_name = f"{'+' if sign > 0 else '-'}{AXIS_NAMES[axis]}"
         sol = self.solver.solve(cand, self.q_goal)
         if not sol.ok:
             return Refusal("UNREACHABLE", f"{axis_name}: {sol.message or 'no IK solution'}", now)

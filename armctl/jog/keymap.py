@@ -32,13 +32,17 @@ class KeyAction:
     it jogs the selected joint with ``sign``), ``select`` (joint index ``axis``), ``mode``,
     ``frame``, ``stepmode``, ``speed`` (``sign``), ``stepsize`` (``sign``), ``gripper`` (``sign``:
     +1 open, -1 close), ``home``, ``park``, ``stop``, ``resume``, ``torque``, ``confirm``,
-    ``help``, ``quit``.
+    ``help``, ``quit``. Front ends without keys (the browser panel) also send ``aim``
+    (``value``: a base-frame TCP pose, 16 floats row by row, m: follow it while the aims keep
+    coming), ``aim_end``, ``joints`` (``value``: a joint goal, rad / m), ``set_speed`` and
+    ``set_gripper`` (``value``: one fraction 0..1).
     """
 
     kind: str
     axis: int = -1
     sign: int = 0
     coarse: bool = False
+    value: tuple[float, ...] | None = None
 
     @property
     def is_motion(self) -> bool:

@@ -15,7 +15,7 @@ import numpy as np
 
 from armctl.jog.frames import apply_increment, swing
 from armctl.kinematics.chain import Chain
-from armctl.kinematics.spatial import inv_pose
+from armctl.kinematics.spatial import exp3, inv_pose, log3
 
 
 def default_task(dof: int) -> str:
@@ -154,6 +154,44 @@ class JogSolver:
         pitch = None if ref.pitch is None else ref.pitch + float(d[4])
         roll = None if ref.roll is None else ref.roll + float(d[3])
         return JogRef(T, pitch, roll)
+
+    def toward(self, ref: JogRef, T_target: np.ndarray, q: np.ndarray, max_linear: float,
+               max_angular: float) -> JogRef | None:
+        """``ref`` moved toward the base-frame TCP pose ``T_target`` by at most ``max_linear``
+        (m) and ``max_angular`` (rad), in what the task serves: the whole pose (6+ DOF), the
+        position with the target's approach pitch and, on 5-DOF arms, the roll of the tool
+        about the wrist-roll joint's axis (its yaw is free: it follows from the base angle),
+        or the position alone. ``q``: the joints ``ref`` stands at. None when there already."""
+        T = np.array(ref.T, dtype=float)
+        dp = np.asarray(T_target, dtype=float)[:3, 3] - T[:3, 3]
+        dp *= min(1.0, max_linear / max(float(np.linalg.norm(dp)), 1e-12))
+        T[:3, 3] += dp
+        moved = float(np.linalg.norm(dp)) > 1e-6
+        if self.task == "pose":
+            w = log3(T[:3, :3].T @ T_target[:3, :3])  # tool frame, rad
+            angle = float(np.linalg.norm(w))
+            if angle > 1e-5:
+                T[:3, :3] = T[:3, :3] @ exp3(w * min(1.0, max_angular / angle))
+                moved = True
+            return JogRef(T) if moved else None
+        if self.task != "position+pitch":
+            return JogRef(T, ref.pitch, ref.roll) if moved else None
+        pitch, roll = ref.pitch, ref.roll
+        if pitch is not None:
+            d = float(np.clip(self.pitch_of(T_target) - pitch, -max_angular, max_angular))
+            moved = moved or abs(d) > 1e-5
+            pitch += d
+        if roll is not None and self.roll_joint is not None:
+            # the roll the handle asks for: its turn about the wrist-roll axis, in tool axes
+            axis_world = np.asarray(self.chain.jacobian(q), dtype=float)[3:, self.roll_joint]
+            R_world = self._base[:3, :3] @ ref.T[:3, :3]
+            axis_tool = R_world.T @ axis_world
+            axis_tool /= max(float(np.linalg.norm(axis_tool)), 1e-12)
+            w = log3(ref.T[:3, :3].T @ T_target[:3, :3])
+            d = float(np.clip(w @ axis_tool, -max_angular, max_angular))
+            moved = moved or abs(d) > 1e-5
+            roll += d
+        return JogRef(T, pitch, roll) if moved else None
 
     def swung(self, ref: JogRef, angle: float) -> JogRef:
         """``ref`` turned by ``angle`` (rad) about base z (pitch and roll are unchanged by it)."""
