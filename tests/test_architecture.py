@@ -31,6 +31,7 @@ ALLOWED: dict[str, set[str]] = {
     "viz": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "remote": {"arm", "motion", "jog", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "dora": {"arm", "motion", "remote", *BELOW_CONFIG - {"sim"}, *CONFIG},
+    "panel": {"arm", "motion", "jog", "viz", "remote", *BELOW_CONFIG - {"sim"}, *CONFIG},
 }
 # The named exceptions of docs/architecture.md: (importing module, imported package).
 EXCEPTIONS = {

@@ -32,12 +32,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--calibration", default=None, metavar="FILE",
                    help="calibration file for this arm (`armctl calibrate`'s TOML or a "
                    "LeRobot calibration JSON)")
+    add_remote_args(p, "jog")
+    p.set_defaults(func=run)
+
+
+def add_remote_args(p: argparse.ArgumentParser, verb: str) -> None:
+    """``--remote ENDPOINT`` and ``--zenoh-config FILE``: ``verb`` an arm served elsewhere."""
     p.add_argument("--remote", default=None, metavar="ENDPOINT",
-                   help="jog the arm served as CONFIG (its name) by `armctl serve` at this "
+                   help=f"{verb} the arm served as CONFIG (its name) by `armctl serve` at this "
                    "Zenoh endpoint, e.g. tcp/127.0.0.1:7447 (the [remote] extra)")
     p.add_argument("--zenoh-config", default=None, metavar="FILE",
                    help="with --remote: Zenoh config file (TLS, user/password)")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

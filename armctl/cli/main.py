@@ -35,6 +35,7 @@ COMMAND_MODULES: list[str] = [
     "armctl.cli.jog_cmd",  # jog
     "armctl.cli.serve_cmd",  # serve, arms
     "armctl.cli.plot_cmds",  # plot, workspace, teach plot, view
+    "armctl.cli.panel_cmd",  # panel
 ]
 
 

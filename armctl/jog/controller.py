@@ -227,6 +227,8 @@ class JogController:
                 self._clear_motion()  # the drag ended: no goal after this one
         elif a.kind == "joints":
             self._joints_event(a)
+        elif a.kind == "halt":
+            self._halt()
         elif a.kind == "set_speed" and a.value:
             self.speed = min(max(float(a.value[0]), SPEED_MIN), self.p.jog.speed_cap)
         elif a.kind == "set_gripper" and a.value:
@@ -349,6 +351,16 @@ class JogController:
         self.arm.stop()
         self._resync()
         self._set_status(*self._stop_reason)
+
+    def _halt(self) -> None:
+        """Hold where the arm is, unlatched (the driving page left, or something else moved
+        the arm meanwhile): motion cleared, goal and reference from the present."""
+        self._clear_motion()
+        self._joint_goal = None
+        self.busy = None
+        if self.torque_on:
+            self.arm.stop()
+        self._resync()
 
     def _resume(self) -> None:
         if not self.stopped:

@@ -35,7 +35,7 @@ class KeyAction:
     ``help``, ``quit``. Front ends without keys (the browser panel) also send ``aim``
     (``value``: a base-frame TCP pose, 16 floats row by row, m: follow it while the aims keep
     coming), ``aim_end``, ``joints`` (``value``: a joint goal, rad / m), ``set_speed`` and
-    ``set_gripper`` (``value``: one fraction 0..1).
+    ``set_gripper`` (``value``: one fraction 0..1) and ``halt`` (hold, not latched).
     """
 
     kind: str

@@ -63,6 +63,11 @@ class LiveView:
         self.reach = reach_estimate(chain)
         scene = self.server.scene
         base = np.asarray(chain.base, dtype=float)
+        # the camera frames the arm (viser's default looks at a 10 m scene)
+        centre = base[:3, 3] + base[:3, :3] @ np.array([0.0, 0.0, 0.3 * self.reach])
+        self.server.initial_camera.look_at = tuple(centre)
+        self.server.initial_camera.position = tuple(
+            centre + base[:3, :3] @ (self.reach * np.array([1.1, -1.1, 0.8])))
         scene.add_grid("/table", width=2.5 * self.reach, height=2.5 * self.reach,
                        cell_size=0.05 if self.reach < 1.0 else 0.1,
                        position=base[:3, :3] @ np.array([0.0, 0.0, table_z]) + base[:3, 3],

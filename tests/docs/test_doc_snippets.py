@@ -2,7 +2,7 @@
 
 Shell lines (``armctl ...`` in code blocks, and indented in prose) run through the CLI's ``main``
 in a scratch folder and must exit as the line's comment says (``exit 3``) or 0. Lines that need
-hardware (a ``/dev/...`` port), a person (``jog``, ``view``, ``sim serve``, ``follow``,
+hardware (a ``/dev/...`` port), a person (``jog``, ``view``, ``panel``, ``sim serve``, ``follow``,
 ``calibrate``, ``teach record`` without ``--duration``) or have placeholders (``CONFIG``, ``P``,
 ``...``) are parsed by the real argument parser instead. Inline mentions in prose (`` `armctl teach
 plot` ``) must name a command that exists, with flags it has. Python blocks of one document run in
@@ -32,7 +32,7 @@ PLACEHOLDERS = {"CONFIG", "P", "Q", "FILE", "LEADER", "FOLLOWER", "RECORDING", "
 # ("sim", "control") talks to a running `sim serve --control`: tests/sim/test_sim_control.py
 # servers and clients of other processes: `serve` (an Arm on the network), `arms` (finds them)
 NEEDS_A_PERSON = (("jog",), ("view",), ("sim", "serve"), ("sim", "control"), ("follow",),
-                  ("calibrate",), ("serve",), ("arms",))
+                  ("calibrate",), ("serve",), ("arms",), ("panel",))
 REMOTE = ("--remote", "--leader-remote", "--follower-remote")
 HARDWARE = re.compile(r"/dev/|COM\d")
 # `workspace` lines run as written but draw fewer joint samples than the default 40000: the same

@@ -1,0 +1,131 @@
+"""``armctl panel CONFIG [--port P | --remote ENDPOINT]``: the arm in the browser.
+
+Checks every flag before the arm is opened, serves one page on 127.0.0.1 (another address
+only with ``--allow-remote`` and ``--password-file``), prints its URL and serves until
+Ctrl-C, SIGTERM or SIGHUP (a closed terminal); then the exit policy runs through the
+panel's control loop. Needs the ``[viz]`` extra (viser). See docs/panel.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from armctl.config_types import ON_EXIT
+from armctl.errors import ConfigError
+
+PASSWORD_ENV = "ARMCTL_PANEL_PASSWORD"
+
+
+def _password(args: argparse.Namespace) -> str | None:
+    """The panel's password: the first line of ``--password-file``, else the environment."""
+    if args.password_file:
+        try:
+            text = Path(args.password_file).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"--password-file {args.password_file}: {exc.strerror}") from None
+        first = text.splitlines()[0].strip() if text.strip() else ""
+        if not first:
+            raise ConfigError(f"--password-file {args.password_file} is empty")
+        return first
+    return os.environ.get(PASSWORD_ENV) or None
+
+
+def run(args: argparse.Namespace) -> int:
+    from armctl.panel.app import check_host, open_panel
+    from armctl.viz.live import require_viser
+
+    # everything is checked before the arm is opened: a refused panel writes nothing
+    require_viser()
+    password = _password(args)
+    check_host(args.host, allow_remote=args.allow_remote, password=password)
+    if not 0 <= args.http_port <= 65535:
+        raise ConfigError(f"--http-port must be 0..65535, got {args.http_port}")
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError(f"--duration must be > 0 s, got {args.duration:g}")
+    if args.remote and (args.on_exit or args.calibration):
+        raise ConfigError("--on-exit and --calibration belong where the arm is served "
+                          "(`armctl serve ... --on-exit ... --calibration ...`), not --remote")
+    kwargs = {} if args.remote else {"on_exit": args.on_exit}
+    done = threading.Event()
+    why = ["the loop ended"]
+
+    def on_signal(signum: int, _frame: object) -> None:
+        why[0] = signal.Signals(signum).name
+        done.set()
+
+    # SIGTERM / SIGHUP (a closed terminal) end the panel as Ctrl-C does: the exit policy
+    # runs through the control loop; installed first, so a signal while opening counts too
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        panel = open_panel(args.config, port=args.port, remote=args.remote, host=args.host,
+                           http_port=args.http_port, allow_remote=args.allow_remote,
+                           password=password, zenoh_config=args.zenoh_config,
+                           calibration=args.calibration, **kwargs)
+    except BaseException:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        raise
+    try:
+        for warning in panel.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+        print(f"panel of {panel.session.cfg.name} ({panel.driver.controller.snapshot.label}) "
+              f"on {panel.url}; Ctrl-C to stop", flush=True)
+        end = None if args.duration is None else time.monotonic() + args.duration
+        try:
+            while not done.wait(0.2) and panel.loop.alive:
+                if end is not None and time.monotonic() >= end:
+                    why[0] = "--duration"
+                    break
+        except KeyboardInterrupt:
+            why[0] = "Ctrl-C"
+        print(f"armctl panel: stopping ({why[0]})", file=sys.stderr, flush=True)
+    finally:
+        try:
+            message = panel.close()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    if panel.loop.error is not None:
+        print(f"armctl: error: panel control loop stopped: {panel.loop.error}", file=sys.stderr)
+        return 1
+    print(f"exit policy: {message}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from armctl.cli.arm_cmds import _add_port_args
+    from armctl.cli.jog_cmd import add_remote_args
+
+    p = subparsers.add_parser(
+        "panel", help="the arm in the browser: drag the tool, joints, STOP, calibrate, record "
+        "(needs the [viz] extra: viser)",
+        description="Serve one page that shows the arm in 3D and drives it: drag the tool's "
+        "handle, joint sliders, gripper, home/park, speed, STOP (latched until resume), "
+        "torque, the calibration sweep, recordings. Dragging goes through the jog's IK, limits "
+        "and deadman. One page drives at a time; any page may STOP. Runs until Ctrl-C, SIGTERM "
+        "or SIGHUP, then the exit policy runs.")
+    p.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
+    _add_port_args(p)  # --port (default sim), --calibration
+    add_remote_args(p, "drive")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to serve the page on (default 127.0.0.1: this machine only)")
+    p.add_argument("--http-port", type=int, default=8080, metavar="N",
+                   help="web port (default 8080; 0 = any free port; the next free one is "
+                   "taken when it is busy: the printed URL says which)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow a --host other machines can reach (needs --password-file)")
+    p.add_argument("--password-file", default=None, metavar="FILE",
+                   help=f"pages must enter this password (the file's first line; or set "
+                   f"{PASSWORD_ENV}) before they drive")
+    p.add_argument("--on-exit", choices=ON_EXIT, default=None,
+                   help="what the arm does when the panel ends (default: the config's "
+                   "safety.on_exit)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after this many seconds (default: until Ctrl-C)")
+    p.set_defaults(func=run)

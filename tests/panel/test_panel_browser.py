@@ -1,0 +1,240 @@
+"""The panel in a real browser: headless Chromium (Debian's), driven by Playwright.
+
+One panel (so101 on the simulator, on a stepped clock: the control loop ticks only when a
+test says so, so every timing below is exact whatever the machine's speed) and one page,
+shared by the tests of this module in order: drag, STOP, screenshot, calibration sweep,
+and last, closing the page in the middle of a drag. Real-time waits are hang guards only.
+Everything talks to 127.0.0.1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser", reason="the panel needs the [viz] extra (viser)")
+sync_api = pytest.importorskip("playwright.sync_api", reason="browser tests need playwright")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+if CHROMIUM is None:
+    pytest.skip("browser tests need Debian's chromium (apt-get install chromium)",
+                allow_module_level=True)
+
+from armctl.cli.sim_cmds import control_joints  # noqa: E402
+from armctl.clock import SimClock  # noqa: E402
+from armctl.jog.keymap import KeyAction  # noqa: E402
+from armctl.kinematics.spatial import quat_to_matrix  # noqa: E402
+from armctl.panel import open_panel  # noqa: E402
+from armctl.sim.control import SimControl  # noqa: E402
+
+pytestmark = pytest.mark.slow
+HANG_GUARD = 60.0  # s of real time: a page on a loaded 2-core machine loads slowly
+W, H = 1000, 700
+
+
+def until(cond, what: str, timeout: float = HANG_GUARD) -> None:
+    end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > end:
+            raise AssertionError(f"hang guard: {what} not within {timeout:g} s")
+        time.sleep(0.01)
+
+
+@pytest.fixture(scope="module")
+def panel(tmp_path_factory):
+    p = open_panel("so101", http_port=0, clock=SimClock())
+    p.tmp = tmp_path_factory.mktemp("panel")
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="module")
+def page(panel):
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
+        pg = browser.new_page(viewport={"width": W, "height": H})
+        pg.goto(panel.url)
+        pg.get_by_role("button", name="STOP").wait_for(timeout=HANG_GUARD * 1000)
+        until(lambda: panel.page.server.get_clients(), "the page connected")
+        yield pg
+        browser.close()
+
+
+def _camera(panel):
+    client = next(iter(panel.page.server.get_clients().values()))
+    return client.camera
+
+
+def _px(cam, p) -> tuple[float, float]:
+    """Pixel of world point ``p`` (m) in the page's camera (viser: OpenCV axes)."""
+    w, x, y, z = cam.wxyz
+    pc = quat_to_matrix([x, y, z, w]).T @ (np.asarray(p, dtype=float) - np.asarray(cam.position))
+    f = (H / 2) / math.tan(cam.fov / 2)
+    return W / 2 + f * pc[0] / pc[2], H / 2 + f * pc[1] / pc[2]
+
+
+def _tick(panel, seconds: float = 0.04) -> None:
+    panel.loop.run_for(seconds)
+
+
+def ticking_until(panel, cond, what: str) -> None:
+    """Tick the loop (20 ms at a time) until ``cond()``: a page request arrives whenever the
+    browser sends it, and takes effect at the next tick."""
+    until(lambda: _tick(panel, 0.02) is None and cond(), what)
+
+
+def _grab(panel, pg):
+    """Press on the handle's X or Z arrow and start dragging it (by pointer events);
+    returns (the pixel held, the pixel direction dragged)."""
+    h = panel.page.handle
+    w, x, y, z = h.wxyz
+    R, P = quat_to_matrix([x, y, z, w]), np.asarray(h.position, dtype=float)
+    L = 0.3 * panel.driver.reach
+    cam = _camera(panel)
+    for axis in (0, 2, 1):
+        for frac in (0.85, 0.7, 0.95, 0.55):
+            a = np.asarray(_px(cam, P + R[:, axis] * frac * L))
+            b = np.asarray(_px(cam, P + R[:, axis] * (frac + 0.2) * L))
+            d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
+            before = panel.driver.received["drag"]
+            pg.mouse.move(*a)
+            pg.mouse.down()
+            for k in range(1, 4):
+                pg.mouse.move(*(a + d * 4 * k))
+            try:
+                until(lambda b=before: panel.driver.received["drag"] > b, "a drag", 3.0)
+            except AssertionError:
+                pg.mouse.up()
+                continue
+            return a + d * 12, d
+    raise AssertionError("found no arrow of the handle to drag")
+
+
+def _drag(panel, pg, at, d, steps: int, px: float = 4.0):
+    """Keep dragging: one pointer move and one control tick (40 ms) per step."""
+    for k in range(1, steps + 1):
+        before = panel.driver.received["drag"]
+        pg.mouse.move(*(at + d * px * k))
+        until(lambda b=before: panel.driver.received["drag"] > b, "the next drag message")
+        _tick(panel)
+    return at + d * px * steps
+
+
+def test_dragging_the_handle_moves_the_simulated_arm_after_it(panel, page):
+    c = panel.driver.controller
+    c.press(KeyAction("set_speed", value=(1.0,)))  # the config's cap
+    _tick(panel, 0.1)
+    start = c.snapshot.pose[:3, 3].copy()
+    at, d = _grab(panel, page)
+    _drag(panel, page, at, d, 25)
+    aimed = np.asarray(c._aim, dtype=float)[:3, 3]
+    page.mouse.up()
+    _tick(panel, 2.0)
+    end = c.snapshot.pose[:3, 3]
+    assert np.linalg.norm(end - start) > 0.005  # it moved (at least 5 mm) ...
+    # ... toward where the handle was let go, along the dragged arrow
+    assert np.linalg.norm(aimed - end) < np.linalg.norm(aimed - start) - 0.004
+    assert panel.driver.dropped.total == 0 and c.last_refusal is None, c.last_refusal
+
+
+def test_stop_on_the_page_ends_motion_and_latches_until_resume(panel, page):
+    c = panel.driver.controller
+    page.get_by_role("button", name="park").click()
+    ticking_until(panel, lambda: c.busy is not None, "the park move started")
+    _tick(panel, 0.2)
+    assert c.busy is not None  # still on its way
+    page.get_by_role("button", name="STOP").click()
+    ticking_until(panel, lambda: c.stopped, "the STOP arrived")
+    sent = c.goals_sent
+    _tick(panel, 0.2)
+    q = c.snapshot.q.copy()
+    _tick(panel, 0.5)
+    assert c.goals_sent == sent and c.busy is None
+    assert np.allclose(c.snapshot.q, q, atol=1e-3)  # standing still
+    page.get_by_role("button", name="park").click()  # latched: refused until resume
+    ticking_until(panel, lambda: c.last_refusal is not None
+          and c.last_refusal.code == "STOPPED", "the refusal")
+    assert c.goals_sent == sent
+    page.get_by_role("button", name="resume").click()
+    ticking_until(panel, lambda: not c.stopped, "resume")
+
+
+def test_a_screenshot_of_the_page_shows_the_arm(panel, page):
+    until(lambda: panel.page.frames > 3, "published frames")
+    _tick(panel, 0.1)
+    time.sleep(1.5)  # the scene fades in
+    shot = panel.tmp / "panel.png"
+    page.screenshot(path=str(shot))
+    from PIL import Image
+
+    img = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    scene = img[:, : int(W * 0.6)]  # left of the control panel: the 3D view
+    dark = float(np.mean(scene < 128))
+    assert scene.std() > 10.0 and dark > 0.002, (scene.std(), dark)  # lines drawn, not blank
+
+
+def test_the_calibration_sweep_with_the_simulators_hand(panel, page):
+    c, arm = panel.driver.controller, panel.session.arm
+    hand = SimControl(arm.sim.bus, control_joints(panel.session.cfg, arm.sim))
+    out = panel.tmp / "so101-cal.toml"
+    page.get_by_text("calibrate", exact=True).click()  # open the folder
+    panel.page.cal_path.value = str(out)  # the page's fields, as a user fills them
+    panel.page.cal_lerobot.value = True
+    page.get_by_role("button", name="start calibration (torque OFF)").click()
+    page.get_by_role("button", name="I hold the arm: torque off").click()  # the warning
+    ticking_until(panel, lambda: getattr(panel.driver.activity,
+                                                                "stage", "") == "zero",
+          "calibration waiting for the zero pose")
+    assert not c.torque_on
+    names = [j.name for j in panel.session.cfg.joints]
+    for n in names:  # a hand can turn a servo only with its torque off
+        assert hand.execute(f"hand {n} 0deg").startswith("ok")
+    page.get_by_role("button", name="zero pose here").click()
+    ticking_until(panel, lambda: panel.driver.activity.stage == "sweep",
+          "the sweep")
+    grip = panel.session.cfg.gripper
+    for k, deg in enumerate((-30, -60, -30, 0, 30, 60, 30, 0)):
+        for n in names:
+            assert hand.execute(f"hand {n} {deg}deg").startswith("ok")
+        hand.execute(f"hand {grip.name} {grip.limits[k % 2]}")
+        _tick(panel, 0.06)
+    until(lambda: "seam" in panel.page.cal_view.content or "ticks" in
+          panel.page.cal_view.content, "the live ranges drawn")
+    assert all(n in panel.page.cal_view.content for n in names)
+    page.get_by_role("button", name="finish and write").click()
+    ticking_until(panel, lambda: panel.driver.activity is None,
+          "the calibration written")
+    text = out.read_text(encoding="utf-8")
+    assert all(f"[joints.{n}]" in text for n in names), text
+    lerobot = json.loads(out.with_suffix(".json").read_text(encoding="utf-8"))
+    assert set(names) <= set(lerobot)
+    # the sweep was 120 degrees wide on every joint: the ranges say so (STS3215: 4096/turn)
+    ranges = [lerobot[n]["range_max"] - lerobot[n]["range_min"] for n in names]
+    assert all(abs(r - 4096 / 3) < 20 for r in ranges), ranges
+    assert "calibration written" in panel.driver.activity_done
+
+
+def test_closing_the_page_mid_drag_leaves_the_arm_holding(panel, page):
+    c = panel.driver.controller
+    page.get_by_role("button", name="torque on").click()
+    ticking_until(panel, lambda: c.torque_on, "torque on")
+    c.press(KeyAction("home"))
+    c.press(KeyAction("confirm"))
+    _tick(panel, 4.0)  # home, where the handle is easy to grab
+    at, d = _grab(panel, page)
+    _drag(panel, page, at, d, 10)
+    assert panel.driver.lease.owner is not None
+    page.close()  # mid-drag: the pointer is still down
+    until(lambda: panel.driver.lease.owner is None, "the page's disconnect")
+    _tick(panel, c.p.period + c.p.safety.command_timeout)  # one tick + 150 ms
+    sent = c.goals_sent
+    _tick(panel, 0.3)
+    q = c.snapshot.q.copy()
+    _tick(panel, 0.5)
+    assert c.goals_sent == sent
+    assert np.allclose(c.snapshot.q, q, atol=1e-3) and c.torque_on  # holding
