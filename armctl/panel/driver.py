@@ -123,6 +123,9 @@ class PanelDriver:
                 return self.controller.snapshot
             self.activity = None
             self.activity_done = act.status
+            if getattr(act, "reopen", False):  # offsets in EEPROM: the open calibration is stale
+                self.locked = (f"{act.status}. The servos' homing offsets changed: restart "
+                               "the panel with that --calibration before the arm moves again")
             self.controller.press(KeyAction("halt"))  # goal := present, from wherever it is
         return self.controller.tick()
 

@@ -34,6 +34,7 @@ from armctl.viz.live import LiveView, _wxyz
 PUBLISH_HZ = 30.0  # state frames per second to the pages
 SLIDER_QUIET_S = 1.0  # sliders follow the arm once nobody has moved them for this long
 PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
+HANDLE_REACHES = 0.3  # the tool handle's arrows are this many reaches long
 
 
 def _unit(jtype: str) -> tuple[float, str]:
@@ -100,7 +101,7 @@ class PanelPage:
     def _build(self, soft: np.ndarray, calibration_path: str, recording_path: str) -> None:
         gui, scene, d = self.server.gui, self.server.scene, self.driver
         dof = self.chain.dof
-        L = 0.3 * d.reach  # m: the handle's size
+        L = self.handle_size = HANDLE_REACHES * d.reach  # m
         served = served_axes(dof)
         self.handle = scene.add_transform_controls(
             "/handle", scale=L, disable_rotations=not any(served[3:]), depth_test=False)

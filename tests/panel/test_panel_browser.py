@@ -10,7 +10,6 @@ Everything talks to 127.0.0.1.
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import time
 
@@ -27,8 +26,8 @@ if CHROMIUM is None:
 from armctl.cli.sim_cmds import control_joints  # noqa: E402
 from armctl.clock import SimClock  # noqa: E402
 from armctl.jog.keymap import KeyAction  # noqa: E402
-from armctl.kinematics.spatial import quat_to_matrix  # noqa: E402
 from armctl.panel import open_panel  # noqa: E402
+from armctl.panel.pointer import grab_handle  # noqa: E402
 from armctl.sim.control import SimControl  # noqa: E402
 
 pytestmark = pytest.mark.slow
@@ -70,14 +69,6 @@ def _camera(panel):
     return client.camera
 
 
-def _px(cam, p) -> tuple[float, float]:
-    """Pixel of world point ``p`` (m) in the page's camera (viser: OpenCV axes)."""
-    w, x, y, z = cam.wxyz
-    pc = quat_to_matrix([x, y, z, w]).T @ (np.asarray(p, dtype=float) - np.asarray(cam.position))
-    f = (H / 2) / math.tan(cam.fov / 2)
-    return W / 2 + f * pc[0] / pc[2], H / 2 + f * pc[1] / pc[2]
-
-
 def _tick(panel, seconds: float = 0.04) -> None:
     panel.loop.run_for(seconds)
 
@@ -89,30 +80,10 @@ def ticking_until(panel, cond, what: str) -> None:
 
 
 def _grab(panel, pg):
-    """Press on the handle's X or Z arrow and start dragging it (by pointer events);
-    returns (the pixel held, the pixel direction dragged)."""
-    h = panel.page.handle
-    w, x, y, z = h.wxyz
-    R, P = quat_to_matrix([x, y, z, w]), np.asarray(h.position, dtype=float)
-    L = 0.3 * panel.driver.reach
-    cam = _camera(panel)
-    for axis in (0, 2, 1):
-        for frac in (0.85, 0.7, 0.95, 0.55):
-            a = np.asarray(_px(cam, P + R[:, axis] * frac * L))
-            b = np.asarray(_px(cam, P + R[:, axis] * (frac + 0.2) * L))
-            d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
-            before = panel.driver.received["drag"]
-            pg.mouse.move(*a)
-            pg.mouse.down()
-            for k in range(1, 4):
-                pg.mouse.move(*(a + d * 4 * k))
-            try:
-                until(lambda b=before: panel.driver.received["drag"] > b, "a drag", 3.0)
-            except AssertionError:
-                pg.mouse.up()
-                continue
-            return a + d * 12, d
-    raise AssertionError("found no arrow of the handle to drag")
+    """Press on one of the handle's arrows and start dragging it (by pointer events)."""
+    before = panel.driver.received["drag"]
+    return grab_handle(pg, _camera(panel), panel.page.handle, panel.page.handle_size, (W, H),
+                       lambda: panel.driver.received["drag"] > before)
 
 
 def _drag(panel, pg, at, d, steps: int, px: float = 4.0):
