@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-W, H = 1000, 700
+W, H = 800, 560  # as the browser tests: Chromium renders in software here
 
 
 def bench(arm: str, drags: int, seconds: float, chromium: str) -> dict:
@@ -40,6 +40,14 @@ def bench(arm: str, drags: int, seconds: float, chromium: str) -> dict:
     panel = open_panel(arm, http_port=0, sim_setup=tap.attach)
     d, c = panel.driver, panel.driver.controller
     c.press(KeyAction("set_speed", value=(1.0,)))
+    arrived: list[float] = []  # when each drag message reached the panel (perf_counter s)
+    drag = d.drag
+
+    def timed_drag(*args, **kw):
+        arrived.append(time.perf_counter())
+        return drag(*args, **kw)
+
+    d.drag = timed_drag
     out: dict = {"arm": arm, "rate": c.p.rate}
     try:
         with sync_playwright() as pw:
@@ -55,7 +63,7 @@ def bench(arm: str, drags: int, seconds: float, chromium: str) -> dict:
             out["load_s"] = time.perf_counter() - t_load
             time.sleep(1.0)
             camera = next(iter(panel.page.server.get_clients().values())).camera
-            lat = []
+            lat, server = [], []
             for i in range(drags):
                 time.sleep(0.4 + 0.007 * (i % 3))  # the last drag's motion over; de-phase
                 count = d.received["drag"]
@@ -64,16 +72,19 @@ def bench(arm: str, drags: int, seconds: float, chromium: str) -> dict:
                 # the drag is on: one more pointer move, timed to its first goal packet
                 time.sleep(0.3)  # the glide of the grab itself stopped (deadman)
                 t0 = time.perf_counter()
-                page.mouse.move(*(at + dirn * START_PX * (2 if i % 2 else -2)))
-                t_end = t0 + 1.0
+                page.mouse.move(*(at + dirn * START_PX * (4 if i % 2 else -4)))
+                t_end = t0 + 2.0
                 while time.perf_counter() < t_end:
                     t = tap.first_after(t0)
                     if t is not None:
                         lat.append(t - t0)
+                        msg = next((m for m in arrived if m >= t0), None)
+                        if msg is not None and msg <= t:
+                            server.append(t - msg)
                         break
                     time.sleep(0.0005)
                 page.mouse.up()
-            out["lat"] = lat
+            out["lat"], out["server"] = lat, server
             out["missed"] = drags - len(lat)
             # a sustained drag: frames out, messages in, the loop's period
             time.sleep(0.5)
@@ -120,7 +131,12 @@ def main() -> None:
               f"{np.percentile(lat, 99):.1f} ms  max {lat.max():.1f} ms  (n {lat.size}, missed "
               f"{r['missed']}; goal p99 <= 50 ms; the jog's key → packet: tools/bench_jog.py)")
     else:
-        print(f"drag → first goal packet: no packet within 1 s ({r['missed']} drags)")
+        print(f"drag → first goal packet: no packet within 2 s ({r['missed']} drags)")
+    srv = np.asarray(r["server"], dtype=float) * 1e3
+    if srv.size:
+        print(f"  of which armctl (drag message at the panel → packet): p50 "
+              f"{np.percentile(srv, 50):.1f} ms  p99 {np.percentile(srv, 99):.1f} ms; the rest "
+              "is Playwright → Chromium → websocket")
     print(f"while dragging ({r['drags_per_s']:.0f} drag messages/s): {r['fps']:.1f} state "
           f"frames/s published, {r['rx_per_s']:.0f} websocket messages/s received "
           f"(goal 30 frames/s); loop period p50 {r['p50']:.2f} ms  p99 {r['p99']:.2f} ms = "

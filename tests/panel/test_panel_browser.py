@@ -32,7 +32,7 @@ from armctl.sim.control import SimControl  # noqa: E402
 
 pytestmark = pytest.mark.slow
 HANG_GUARD = 60.0  # s of real time: a page on a loaded 2-core machine loads slowly
-W, H = 1000, 700
+W, H = 800, 560  # small: the browser renders in software
 
 
 def until(cond, what: str, timeout: float = HANG_GUARD) -> None:
@@ -86,13 +86,14 @@ def _grab(panel, pg):
                        lambda: panel.driver.received["drag"] > before)
 
 
-def _drag(panel, pg, at, d, steps: int, px: float = 4.0):
-    """Keep dragging: one pointer move and one control tick (40 ms) per step."""
+def _drag(panel, pg, at, d, steps: int, px: float = 12.0):
+    """Keep dragging: one pointer move, then 120 ms of control ticks (within the deadman's
+    150 ms, as a pointer moving on and on keeps it alive) per step."""
     for k in range(1, steps + 1):
         before = panel.driver.received["drag"]
         pg.mouse.move(*(at + d * px * k))
         until(lambda b=before: panel.driver.received["drag"] > b, "the next drag message")
-        _tick(panel)
+        _tick(panel, 0.12)
     return at + d * px * steps
 
 
@@ -102,7 +103,7 @@ def test_dragging_the_handle_moves_the_simulated_arm_after_it(panel, page):
     _tick(panel, 0.1)
     start = c.snapshot.pose[:3, 3].copy()
     at, d = _grab(panel, page)
-    _drag(panel, page, at, d, 25)
+    _drag(panel, page, at, d, 8)
     aimed = np.asarray(c._aim, dtype=float)[:3, 3]
     page.mouse.up()
     _tick(panel, 2.0)
@@ -198,7 +199,7 @@ def test_closing_the_page_mid_drag_leaves_the_arm_holding(panel, page):
     c.press(KeyAction("confirm"))
     _tick(panel, 4.0)  # home, where the handle is easy to grab
     at, d = _grab(panel, page)
-    _drag(panel, page, at, d, 10)
+    _drag(panel, page, at, d, 4)
     assert panel.driver.lease.owner is not None
     page.close()  # mid-drag: the pointer is still down
     until(lambda: panel.driver.lease.owner is None, "the page's disconnect")
