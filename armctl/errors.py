@@ -191,6 +191,13 @@ class ControlError(ArmctlError, ValueError):
     exit_code = 2
 
 
+class PageInputError(ArmctlError, ValueError):
+    """A message from the browser panel's page that cannot be a command (not a number, NaN,
+    the wrong length, out of range): dropped and counted, never sent (the page says why)."""
+
+    exit_code = 2
+
+
 class MotionTimeoutError(ArmctlError, TimeoutError):
     """``MoveHandle.wait(timeout)`` ran out of time: the motion is still running."""
 

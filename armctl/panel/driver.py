@@ -24,7 +24,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from armctl.errors import ArmctlError, MotionRefusedError
+from armctl.errors import ArmctlError, MotionRefusedError, PageInputError
 from armctl.jog.keymap import KeyAction
 from armctl.panel import inputs
 from armctl.remote.watchdog import Lease
@@ -158,7 +158,7 @@ class PanelDriver:
             self.controller.press(KeyAction("halt"))
 
     # ------------------------------------------------------------------ requests
-    def _drop(self, kind: str, exc: inputs.BadInput) -> None:
+    def _drop(self, kind: str, exc: PageInputError) -> None:
         self.dropped.add(kind, str(exc))
         raise exc
 
@@ -166,7 +166,7 @@ class PanelDriver:
         """The tool handle was dragged to this world pose (m, quaternion w x y z)."""
         try:
             T = inputs.world_pose(position, wxyz, self.base, self.reach)
-        except inputs.BadInput as exc:
+        except PageInputError as exc:
             self._drop("drag", exc)
         self.claim(client)
         self.controller.press(KeyAction("aim", value=tuple(T.ravel())))
@@ -180,7 +180,7 @@ class PanelDriver:
         """Move to joint goal ``q`` (rad / m, chain order) at the set speed."""
         try:
             goal = inputs.joint_goal(q, self.hard_limits, self.arm.chain.joint_names)
-        except inputs.BadInput as exc:
+        except PageInputError as exc:
             self._drop("joints", exc)
         self.claim(client)
         self.controller.press(KeyAction("joints", value=tuple(goal)))
@@ -188,7 +188,7 @@ class PanelDriver:
     def speed(self, client: str, value: Any) -> None:
         try:
             f = inputs.fraction(value, "speed")
-        except inputs.BadInput as exc:
+        except PageInputError as exc:
             self._drop("speed", exc)
         self.claim(client)
         self.controller.press(KeyAction("set_speed", value=(f,)))
@@ -196,7 +196,7 @@ class PanelDriver:
     def gripper(self, client: str, value: Any) -> None:
         try:
             f = inputs.fraction(value, "gripper")
-        except inputs.BadInput as exc:
+        except PageInputError as exc:
             self._drop("gripper", exc)
         self.claim(client)
         self.controller.press(KeyAction("set_gripper", value=(f,)))
@@ -204,7 +204,7 @@ class PanelDriver:
     def go(self, client: str, pose: str) -> None:
         """Home or park (the page's button is the confirmation)."""
         if pose not in ("home", "park"):
-            self._drop("go", inputs.BadInput(f"no button {pose!r}"))
+            self._drop("go", PageInputError(f"no button {pose!r}"))
         self.claim(client)
         self.controller.press(KeyAction(pose))
         self.controller.press(KeyAction("confirm"))

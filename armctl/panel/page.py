@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ArmctlError
+from armctl.errors import ArmctlError, PageInputError
 from armctl.jog import view as jog_view
 from armctl.jog.solver import served_axes
 from armctl.panel import inputs
@@ -203,7 +203,7 @@ class PanelPage:
                 return
             try:
                 fn(who, event)
-            except inputs.BadInput as exc:
+            except PageInputError as exc:
                 self._tell(client, "dropped", str(exc))
             except ArmctlError as exc:
                 self.driver.notice = f"{who}: {exc}"
@@ -298,7 +298,7 @@ class PanelPage:
     def _calibration(self, step: str) -> None:
         act = self.driver.activity
         if not isinstance(act, CalibrationSweep):
-            raise inputs.BadInput("no calibration is running: start one first")
+            raise PageInputError("no calibration is running: start one first")
         getattr(act, step)()
 
     def _start_recording(self, who: str) -> None:

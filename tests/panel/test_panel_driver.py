@@ -11,10 +11,9 @@ import pytest
 
 from armctl.cli.sim_cmds import control_joints
 from armctl.clock import SimClock
-from armctl.errors import MotionRefusedError
+from armctl.errors import MotionRefusedError, PageInputError
 from armctl.jog.loop import JogLoop
 from armctl.jog.session import open_session
-from armctl.panel import inputs
 from armctl.panel.driver import PanelDriver
 from armctl.panel.recording import HandRecording, Playback
 from armctl.sim.control import SimControl
@@ -52,7 +51,7 @@ def test_a_malformed_drag_is_dropped_counted_and_never_sent(rig, position, wxyz,
     s, d = rig
     p0, q0 = _handle_pose(d)
     sent = d.controller.goals_sent
-    with pytest.raises(inputs.BadInput, match=why):
+    with pytest.raises(PageInputError, match=why):
         d.drag("page 1", p0 if position is None else position, q0 if wxyz is None else wxyz)
     s.loop.run_for(0.5)
     assert d.dropped.total == 1 and d.dropped.by_kind["drag"] == 1
@@ -70,7 +69,7 @@ def test_a_malformed_drag_is_dropped_counted_and_never_sent(rig, position, wxyz,
 def test_malformed_page_messages_are_dropped_and_counted(rig, call, why):
     s, d = rig
     sent = d.controller.goals_sent
-    with pytest.raises(inputs.BadInput, match=why):
+    with pytest.raises(PageInputError, match=why):
         call(d)
     s.loop.run_for(0.5)
     assert d.dropped.total == 1 and d.controller.goals_sent == sent
