@@ -32,6 +32,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     MotionRefusedError,
     MotionTimeoutError,
     NotFoundError,
+    PageInputError,
     PortBusyError,
     RegisterError,
     RemoteError,
