@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -37,6 +35,7 @@ def _password(args: argparse.Namespace) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from armctl.endings import EndedBySignal, exit_code_of, signal_name
     from armctl.panel.app import check_host, open_panel
     from armctl.viz.live import require_viser
 
@@ -52,25 +51,13 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--on-exit and --calibration belong where the arm is served "
                           "(`armctl serve ... --on-exit ... --calibration ...`), not --remote")
     kwargs = {} if args.remote else {"on_exit": args.on_exit}
-    done = threading.Event()
-    why = ["the loop ended"]
-
-    def on_signal(signum: int, _frame: object) -> None:
-        why[0] = signal.Signals(signum).name
-        done.set()
-
-    # SIGTERM / SIGHUP (a closed terminal) end the panel as Ctrl-C does: the exit policy
-    # runs through the control loop; installed first, so a signal while opening counts too
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    try:
-        panel = open_panel(args.config, port=args.port, remote=args.remote, host=args.host,
-                           http_port=args.http_port, allow_remote=args.allow_remote,
-                           password=password, zenoh_config=args.zenoh_config,
-                           calibration=args.calibration, **kwargs)
-    except BaseException:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        raise
+    # Ctrl-C, SIGTERM and SIGHUP (a closed terminal) come as armctl's one handler raises them
+    # (armctl.endings): they unwind to panel.close(), so the exit policy runs
+    panel = open_panel(args.config, port=args.port, remote=args.remote, host=args.host,
+                       http_port=args.http_port, allow_remote=args.allow_remote,
+                       password=password, zenoh_config=args.zenoh_config,
+                       calibration=args.calibration, **kwargs)
+    why, code = "the loop ended", 0
     try:
         for warning in panel.warnings:
             print(f"warning: {warning}", file=sys.stderr)
@@ -78,24 +65,23 @@ def run(args: argparse.Namespace) -> int:
               f"on {panel.url}; Ctrl-C to stop", flush=True)
         end = None if args.duration is None else time.monotonic() + args.duration
         try:
-            while not done.wait(0.2) and panel.loop.alive:
+            while panel.loop.alive:
                 if end is not None and time.monotonic() >= end:
-                    why[0] = "--duration"
+                    why = "--duration"
                     break
+                time.sleep(0.2)
         except KeyboardInterrupt:
-            why[0] = "Ctrl-C"
-        print(f"armctl panel: stopping ({why[0]})", file=sys.stderr, flush=True)
+            why = "Ctrl-C"  # the way to stop a server: exit 0, as `serve`
+        except EndedBySignal as ended:  # SIGTERM, SIGHUP: the code says which
+            why, code = signal_name(ended.signum), exit_code_of(ended.signum)
+        print(f"armctl panel: stopping ({why})", file=sys.stderr, flush=True)
     finally:
-        try:
-            message = panel.close()
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        message = panel.close()
     if panel.loop.error is not None:
         print(f"armctl: error: panel control loop stopped: {panel.loop.error}", file=sys.stderr)
         return 1
     print(f"exit policy: {message}")
-    return 0
+    return code
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -49,5 +49,5 @@ def test_a_signal_ends_the_panel_through_the_exit_policy(sig, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, err
+    assert proc.returncode == 128 + sig, err  # 129 for SIGHUP, as every command (docs/arm.md)
     assert "exit policy: release" in out and signal.Signals(sig).name in err
