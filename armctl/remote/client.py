@@ -5,20 +5,26 @@
         arm.move_to([0.20, 0.0, 0.12], pitch=1.2)   # same arguments, results, errors
 
 Every call is one Zenoh query with a bounded timeout: a server that is gone raises
-:class:`~armctl.remote.errors.LinkLostError` within ``timeout`` s, never a hang. Moves run
+:class:`~armctl.remote.errors.LinkLostError` within ``timeout`` s, never a hang (opening
+the connection counts in the first call's ``timeout``). Moves run
 on the server; ``wait=True`` waits for them in bounded slices, ``wait=False`` returns a
 :class:`RemoteMoveHandle`. While it is open the client says it is alive a few times per
 watchdog time, so the server holds the arm when this program stops or the link breaks.
 Kinematics (``fk``, ``solve``, ``chain``) run locally on the arm's own config.
+
+The client drives with a secret token it makes at random (its lease, see
+:mod:`armctl.remote.watchdog`); ``client_id`` is the public label the server's state shows.
+Streaming targets pass the same door checks (:mod:`armctl.remote.door`) here as on the
+server, so a bad one is refused before it is sent.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import secrets
 import threading
 import time
-import uuid
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,23 +34,27 @@ import numpy as np
 
 from armctl.errors import ConfigError, MotionTimeoutError
 from armctl.motion.core import is_raised, solve_within_limits
-from armctl.remote import codec, keys
+from armctl.remote import codec, door, keys
 from armctl.remote.errors import LinkLostError, RemoteError
 from armctl.remote.link import open_session, split_endpoint
 from armctl.remote.server import PROTOCOL_VERSION, WAIT_SLICE
-from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT
+from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT, public_label
 
 DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
+OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
 
 
 @dataclass
 class ServedState:
     """The state a server publishes at its loop rate (SI; pose 4x4 in the world frame).
 
-    ``driver``: id of the client that drives the arm (None: nobody); ``held``: why the
-    watchdog last held the arm, if it did since the last client took over; ``notes``
-    and ``stream_errors``: by client id, why a streaming target was not taken or what
-    stopped a stream."""
+    ``driver``: public label (``client_id``) of the client that drives the arm (None:
+    nobody); ``held``: why the watchdog last held the arm, if it did since the last client
+    took over; ``notes`` and ``stream_errors``: by client label, why a streaming target was
+    not taken or what stopped a stream (each kept a few seconds); ``tick``: the server's
+    control period count; ``dropped``: messages the server refused at its door, by key
+    (``query``, ``target``, ``alive``); ``received``: when this client got the state
+    (``time.monotonic()``), so ``age`` says how old it is (s)."""
 
     name: str
     seq: int
@@ -67,15 +77,23 @@ class ServedState:
     errors: dict[str, str] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
     stream_errors: dict[str, Any] = field(default_factory=dict)
+    tick: int = 0
+    dropped: dict[str, int] = field(default_factory=dict)
+    received: float = field(default_factory=time.monotonic)
+
+    @property
+    def age(self) -> float:
+        """Seconds since this client received the state (its freshness, on this machine)."""
+        return time.monotonic() - self.received
 
     @classmethod
-    def from_message(cls, m: dict[str, Any]) -> ServedState:
-        names = set(cls.__dataclass_fields__)
+    def from_message(cls, m: dict[str, Any], received: float | None = None) -> ServedState:
+        names = set(cls.__dataclass_fields__) - {"received"}
         kw = {k: v for k, v in m.items() if k in names}
         kw["joints"] = np.asarray(m["joints"], dtype=float)
         kw["goal"] = None if m.get("goal") is None else np.asarray(m["goal"], dtype=float)
         kw["pose"] = np.asarray(m["pose"], dtype=float)
-        return cls(**kw)
+        return cls(**kw, received=time.monotonic() if received is None else received)
 
 
 def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
@@ -90,8 +108,13 @@ def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
 
 
 def _get(session: Any, key: str, payload: bytes, timeout: float) -> list[Any]:
-    return [codec.loads(r.ok.payload.to_bytes()) for r in
-            session.get(key, payload=payload, timeout=timeout) if r.ok is not None]
+    """The readable replies to a query (a reply too big or not JSON is left out)."""
+    out = []
+    for r in session.get(key, payload=payload, timeout=timeout):
+        if r.ok is not None:
+            with contextlib.suppress(door.DroppedMessage):
+                out.append(door.read(r.ok.payload, limit=door.MAX_REPLY))
+    return out
 
 
 def _infos(session: Any, key: str, timeout: float) -> list[dict[str, Any]]:
@@ -107,23 +130,29 @@ def list_arms(endpoint: str | Sequence[str], *, timeout: float = DEFAULT_TIMEOUT
     """The arms served at ``endpoint`` (one or more, comma-separated or a list): one
     ``info`` dict each (name, config, names, rate_hz, watchdog_s, simulated, endpoint),
     sorted by name. Waits up to ``timeout`` s for the connections to come up."""
+    deadline = time.monotonic() + timeout  # opening the connections counts
     own = session is None
     if own:
-        session = open_session(connect=_endpoints(endpoint), config_file=zenoh_config)
+        session = open_session(connect=_endpoints(endpoint), config_file=zenoh_config,
+                               wait=min(OPEN_WAIT, 0.5 * timeout))
     try:
-        deadline = time.monotonic() + timeout
         found: dict[str, dict[str, Any]] = {}
         want = len(_endpoints(endpoint))
         while True:
-            for info in _infos(session, keys.ALL_INFO, max(0.1, min(0.5, timeout))):
+            for info in _infos(session, keys.ALL_INFO, _poll(deadline)):
                 found[str(info.get("name"))] = info
             if len(found) >= want or time.monotonic() >= deadline:
                 break
-            time.sleep(0.05)
+            time.sleep(min(0.05, max(0.0, deadline - time.monotonic())))
         return [found[k] for k in sorted(found)]
     finally:
         if own:
             session.close()
+
+
+def _poll(deadline: float) -> float:
+    """How long one discovery query may wait: up to 0.5 s, never past ``deadline``."""
+    return max(0.01, min(0.5, deadline - time.monotonic()))
 
 
 class RemoteMoveHandle:
@@ -196,22 +225,25 @@ class RemoteArm:
     def __init__(self, endpoint: str | Sequence[str], *, arm: str | None = None,
                  timeout: float = DEFAULT_TIMEOUT, zenoh_config: Any = None,
                  scout: bool = False) -> None:
+        deadline = time.monotonic() + timeout  # opening the connection counts
         if not timeout > 0:
             raise ConfigError(f"timeout must be > 0 s, got {timeout}")
         self.endpoints = _endpoints(endpoint)
         self.timeout = float(timeout)
-        self.client_id = uuid.uuid4().hex[:12]
+        self._token = secrets.token_hex(16)  # the lease: sent to the server only
+        self.client_id = public_label(self._token)  # what the server's state shows of us
         self._closed = False
         self._latest: dict[str, Any] | None = None
         self._latest_at = 0.0
         self._state_event = threading.Event()
         self._stream_seq = 0
+        self.dropped_states = 0  # state messages refused at this client's door
         self._raised_stream_error: int | None = None
         self.warnings: list[str] = []
         self._session = open_session(connect=self.endpoints, config_file=zenoh_config,
-                                     scout=scout)
+                                     scout=scout, wait=min(OPEN_WAIT, 0.5 * self.timeout))
         try:
-            self._info = self._find(arm)
+            self._info = self._find(arm, deadline)
             self.name = str(self._info["name"])
             self._setup_config()
             zenoh = __import__("zenoh")
@@ -239,15 +271,14 @@ class RemoteArm:
         atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ connecting
-    def _find(self, arm: str | None) -> dict[str, Any]:
+    def _find(self, arm: str | None, deadline: float) -> dict[str, Any]:
         where = ", ".join(self.endpoints)
         if arm is not None:
             keys.check_name(arm)
-        deadline = time.monotonic() + self.timeout
         key = keys.info(arm) if arm is not None else keys.ALL_INFO
         found: dict[str, dict[str, Any]] = {}
         while True:
-            for info in _infos(self._session, key, max(0.1, min(0.5, self.timeout))):
+            for info in _infos(self._session, key, _poll(deadline)):
                 found[str(info.get("name"))] = info
             # a named arm: the first answer; any arm: every endpoint's connection, or time out
             enough = len(found) >= (1 if arm is not None else len(self.endpoints))
@@ -258,7 +289,7 @@ class RemoteArm:
                 raise LinkLostError(
                     f"no answer from {what} at {where} within {self.timeout:g} s: is `armctl "
                     "serve` running there (same name, port and credentials)?")
-            time.sleep(0.05)
+            time.sleep(min(0.05, max(0.0, deadline - time.monotonic())))
         infos = [found[k] for k in sorted(found)]
         if arm is None and len(infos) > 1:
             names = sorted(str(i.get("name")) for i in infos)
@@ -299,7 +330,7 @@ class RemoteArm:
 
     def _heartbeat(self) -> None:
         period = self.watchdog / HEARTBEATS_PER_TIMEOUT
-        beat = codec.dumps({"client": self.client_id})
+        beat = codec.dumps(self._signed({}))
         while not self._beat_stop.wait(period):
             with contextlib.suppress(Exception):
                 self._alive_pub.put(beat)
@@ -310,17 +341,25 @@ class RemoteArm:
                 sample = self._subscriber.recv()
             except Exception:  # the session closed
                 return
-            with contextlib.suppress(Exception):
-                self._latest = codec.loads(sample.payload.to_bytes())
-                self._latest_at = time.monotonic()
-                self._state_event.set()
+            try:  # a state that is too big or not one is dropped (counted), never read
+                state = door.state(door.read(sample.payload, limit=door.MAX_REPLY), self.dof)
+            except door.DroppedMessage:
+                self.dropped_states += 1
+                continue
+            self._latest, self._latest_at = state, time.monotonic()
+            self._state_event.set()
 
     # ------------------------------------------------------------------ calls
+    def _signed(self, body: dict[str, Any]) -> dict[str, Any]:
+        """``body`` with this client's label and token (the token is the lease: the server
+        alone gets it; ``client`` is what older servers read)."""
+        return dict(body, client=self.client_id, lease=self._token)
+
     def _call(self, method: str, *args: Any, _timeout: float | None = None,
               _raise: bool = True, **kwargs: Any) -> Any:
         if self._closed:
             raise RemoteError("this remote arm is closed")
-        body = codec.dumps({"client": self.client_id, "args": list(args), "kwargs": kwargs})
+        body = codec.dumps(self._signed({"args": list(args), "kwargs": kwargs}))
         timeout = self.timeout if _timeout is None else _timeout
         replies = _get(self._session, keys.command(self.name, method), body, timeout)
         if not replies:
@@ -344,7 +383,8 @@ class RemoteArm:
 
     def last_state(self, max_age: float | None = None) -> ServedState:
         """The latest state the server published (waits up to ``timeout`` s for a fresh
-        one: no older than ``max_age`` s, default two watchdog times)."""
+        one: no older than ``max_age`` s, default two watchdog times); its ``age`` says how
+        old it is (s since it arrived here)."""
         max_age = 2.0 * max(self.watchdog, 1.0 / self.rate_hz) if max_age is None else max_age
         deadline = time.monotonic() + self.timeout
         while self._latest is None or time.monotonic() - self._latest_at > max_age:
@@ -353,7 +393,7 @@ class RemoteArm:
                                     "the server stopped or the link is down")
             self._state_event.clear()
             self._state_event.wait(0.05)
-        return ServedState.from_message(self._latest)
+        return ServedState.from_message(self._latest, received=self._latest_at)
 
     def list_arms(self) -> list[dict[str, Any]]:
         """Every arm this client's session sees (see :func:`list_arms`)."""
@@ -458,12 +498,18 @@ class RemoteArm:
         """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
         return is_raised(self.cfg.poses, self.fk, self.joints() if q is None else q)
 
-    def _publish_target(self, body: dict[str, Any], speed: float) -> Any:
+    def _publish_target(self, body: dict[str, Any], what: str) -> Any:
+        """Check the target as the server will (a refusal here is a ConfigError naming
+        ``what``), then send it."""
         if self._closed:
             raise RemoteError("this remote arm is closed")
+        try:
+            target = door.target(body, self.names)
+        except door.DroppedMessage as exc:
+            raise ConfigError(f"{what}: {exc}") from None
         self._stream_seq += 1
-        body.update(client=self.client_id, seq=self._stream_seq, speed=float(speed))
-        self._target_pub.put(codec.dumps(body))
+        self._target_pub.put(codec.dumps(self._signed(dict(target.wire(),
+                                                           seq=self._stream_seq))))
         return self._stream_result()
 
     def _stream_result(self) -> Any:
@@ -483,20 +529,19 @@ class RemoteArm:
         streams it through the Arm's safety chain every control tick while this client
         is alive. Returns a TickResult from the latest published state (``refused``:
         why the server did not take the target, e.g. another client drives)."""
-        wanted = np.asarray(q, dtype=float).reshape(-1)
-        if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
-            raise ConfigError(f"stream_goal: expected {self.dof} finite joint values")
-        return self._publish_target({"joints": wanted}, speed)
+        return self._publish_target({"joints": q, "speed": speed}, "stream_goal")
 
     def stream_pose(self, position: Sequence[float], *, pitch: float | None = None,
                     pose: np.ndarray | None = None, speed: float = 1.0) -> Any:
         """A Cartesian streaming target: a tool ``position`` (m, world) with an optional
-        approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves it
-        within the soft limits each tick (an unreachable one keeps the last good goal)."""
+        approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves each new
+        one once within the soft limits (an unreachable one is refused, said in
+        ``refused``, and the arm keeps the last good goal). Not finite, a pitch that is not
+        a number or a pose that is no rigid transform: ConfigError here, nothing sent."""
         if pose is not None:
-            return self._publish_target({"pose": np.asarray(pose, dtype=float)}, speed)
-        p = np.asarray(position, dtype=float).reshape(3)
-        return self._publish_target({"position": p, "pitch": pitch}, speed)
+            return self._publish_target({"pose": pose, "speed": speed}, "stream_pose")
+        return self._publish_target({"position": position, "pitch": pitch, "speed": speed},
+                                    "stream_pose")
 
     def follow(self, leader: Any, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,

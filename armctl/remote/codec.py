@@ -56,9 +56,10 @@ def _to_wire(obj: Any) -> Any:
     raise TypeError(f"cannot send a {type(obj).__name__} over the link")
 
 
-def _from_wire(obj: Any) -> Any:
+def from_wire(obj: Any) -> Any:
+    """Inverse of the tagging in :func:`dumps` on a decoded JSON value."""
     if isinstance(obj, list):
-        return [_from_wire(v) for v in obj]
+        return [from_wire(v) for v in obj]
     if not isinstance(obj, dict):
         return obj
     if "__nd__" in obj:
@@ -71,7 +72,7 @@ def _from_wire(obj: Any) -> Any:
                               "server the same armctl version?")
         cls = getattr(importlib.import_module(module), name)
         names = {f.name for f in dataclasses.fields(cls)}
-        kwargs = {k: _from_wire(v) for k, v in obj.items() if k in names}
+        kwargs = {k: from_wire(v) for k, v in obj.items() if k in names}
         if name == "IKResult" and "solutions" in kwargs:
             kwargs["solutions"] = tuple(kwargs["solutions"])
         if name == "Diagnosis":  # JSON lists back to the tuples it holds
@@ -79,7 +80,7 @@ def _from_wire(obj: Any) -> Any:
             if kwargs.get("joint_limits") is not None:
                 kwargs["joint_limits"] = tuple(kwargs["joint_limits"])
         return cls(**kwargs)
-    return {k: _from_wire(v) for k, v in obj.items()}
+    return {k: from_wire(v) for k, v in obj.items()}
 
 
 def dumps(obj: Any) -> bytes:
@@ -92,7 +93,7 @@ def loads(data: bytes | bytearray | memoryview | None) -> Any:
     if not data:
         return {}
     try:
-        return _from_wire(json.loads(bytes(data)))
+        return from_wire(json.loads(bytes(data)))
     except ValueError as exc:
         raise RemoteError(f"unreadable message on the link: {exc}") from None
 
@@ -128,7 +129,7 @@ def error_from_wire(data: dict[str, Any]) -> BaseException:
     exc = cls.__new__(cls)
     Exception.__init__(exc, message)  # the message as the server wrote it, prefixes included
     for key, value in (data.get("fields") or {}).items():
-        setattr(exc, key, _from_wire(value))
+        setattr(exc, key, from_wire(value))
     return exc
 
 

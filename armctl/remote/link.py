@@ -85,10 +85,13 @@ def _secured(cfg: Any, endpoints: Sequence[str]) -> bool:
 
 
 def session_config(*, listen: Sequence[str] = (), connect: Sequence[str] = (),
-                   config_file: str | Path | None = None, scout: bool = False) -> Any:
+                   config_file: str | Path | None = None, scout: bool = False,
+                   wait: float | None = None) -> Any:
     """A Zenoh config: a peer listening on ``listen`` and connecting to ``connect`` only;
     TLS and authentication (and anything else) from the Zenoh ``config_file`` (JSON5),
-    whose endpoints and scouting are overridden by these arguments."""
+    whose endpoints and scouting are overridden by these arguments. ``wait``: the longest
+    (s) opening the session waits for its connections (Zenoh's scouting delay, 0.5 s by
+    default; opening returns as soon as they are up, so a refused login costs all of it)."""
     zenoh = zenoh_module()
     for ep in (*listen, *connect):
         split_endpoint(ep)
@@ -108,6 +111,8 @@ def session_config(*, listen: Sequence[str] = (), connect: Sequence[str] = (),
     cfg.insert_json5("scouting/multicast/enabled", "true" if scout else "false")
     # gossip tells peers about each other's addresses: off too, unless scouting is asked for
     cfg.insert_json5("scouting/gossip/enabled", "true" if scout else "false")
+    if wait is not None:
+        cfg.insert_json5("scouting/delay", str(max(0, round(1000.0 * wait))))
     return cfg
 
 
@@ -123,10 +128,12 @@ def listen_warnings(listen: Sequence[str], config_file: str | Path | None) -> li
 
 
 def open_session(*, listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 config_file: str | Path | None = None, scout: bool = False) -> Any:
+                 config_file: str | Path | None = None, scout: bool = False,
+                 wait: float | None = None) -> Any:
     """An open Zenoh session (see :func:`session_config`)."""
     zenoh = zenoh_module()
-    cfg = session_config(listen=listen, connect=connect, config_file=config_file, scout=scout)
+    cfg = session_config(listen=listen, connect=connect, config_file=config_file, scout=scout,
+                         wait=wait)
     try:
         return zenoh.open(cfg)
     except Exception as exc:  # e.g. the port is taken: say so in one line

@@ -1,17 +1,26 @@
 """Serve one :class:`~armctl.arm.Arm` on Zenoh (see :mod:`armctl.remote`).
 
 The server owns the arm. A control thread ticks at the arm's loop rate: it asks the
-watchdog whether the driving client went silent (then holds the arm), streams the latest
-target of the driving client through :meth:`Arm.stream_goal` (the Arm's own soft limits,
-rate limiter, step limit and workspace check), and publishes the state. Commands arrive
-as queries and run in a small thread pool; a move always runs in the background on the
-server (the client waits for it with ``wait`` queries of bounded length), so no query
-ever blocks for the length of a move. Only the Arm's public API is used.
+watchdog whether the driving client went silent (then holds the arm; between ticks it also
+wakes when that silence passes the watchdog time), streams the latest target of the
+driving client through :meth:`Arm.stream_goal` (the Arm's own soft limits, rate limiter,
+step limit and workspace check), and publishes the state. Cartesian targets are solved
+off that thread (:mod:`.solver`): the tick never runs an IK search.
+
+Every message is checked at the door (:mod:`.door`: size, JSON, shape, types, finite
+values) before it changes anything; a refused one is counted in the state (``dropped``)
+and, when it is a query, answered with the error. Commands arrive as queries and run in a
+small thread pool (at most MAX_PENDING wait for it; more are answered "busy"); a move
+always runs in the background on the server (the client waits for it with ``wait``
+queries of bounded length), so no query ever blocks for the length of a move, and a move
+counts as one only once it is planned (a refused plan leaves no state behind). Only the
+Arm's public API is used.
 """
 
 from __future__ import annotations
 
 import contextlib
+import inspect
 import itertools
 import logging
 import threading
@@ -23,10 +32,12 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, SafetyError
-from armctl.remote import codec, keys
+from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, RemoteError, SafetyError
+from armctl.remote import codec, door, keys
 from armctl.remote.link import DEFAULT_ENDPOINT, check_listen, listen_warnings, open_session
-from armctl.remote.watchdog import Lease, default_timeout
+from armctl.remote.notes import Notes
+from armctl.remote.solver import Job, TargetSolver
+from armctl.remote.watchdog import Lease, default_timeout, public_label
 
 log = logging.getLogger("armctl.remote")
 
@@ -35,27 +46,50 @@ READS = ("joints", "pose", "state")
 MOVES = ("move_joints", "move_to", "move_relative", "go", "home", "park", "gripper")
 DRIVES = ("torque", "recover")
 WAIT_SLICE = 0.5  # s: longest a ``wait`` query blocks on the server
+OTHERS = ("info", "ping", "stop", "wait", "release", "cancel", "claim")
+METHODS = frozenset((*READS, *MOVES, *DRIVES, *OTHERS))  # every command a served arm answers
 HEALTH_PERIOD = 0.25  # s between full state reads (temperatures, loads, voltages, errors)
+MAX_PENDING = 32  # queries waiting for the pool; more are answered "busy" at once
+MAX_NOTES = 16  # clients with a note in the state (the oldest note goes first)
+NOTE_TTL = 5.0  # s a refusal stays in the state
+STREAM_ERROR_TTL = 30.0  # s the error that stopped a client's stream stays in the state
+KEPT_MOVES = 32  # finished moves kept for a late ``wait``
+DROP_LOG_PERIOD = 10.0  # s between log lines about dropped messages
+WATCHDOG_SLACK = 1e-4  # s past the lease's deadline the loop wakes (then it has expired)
 
 
 @dataclass
 class _Move:
     """A move started over the link: planned in the pool (the reply does not wait for the
-    planning), then run by the Arm in the background."""
+    planning), then run by the Arm in the background. It counts as a move of the arm
+    (registered in ``_moves``) only once it is planned; a refused plan leaves its error."""
 
-    client: str
+    token: str
     handle: Any = None
     error: BaseException | None = None  # the planning refused it
     planned: threading.Event = field(default_factory=threading.Event)
     held: str | None = None  # why the watchdog cancelled it, if it did
+    cancelled: bool = False  # a client cancelled it (maybe before it was planned)
 
     @property
     def done(self) -> bool:
         return self.planned.is_set() and (self.handle is None or self.handle.done)
 
     def cancel(self) -> None:
+        self.cancelled = True
         if self.handle is not None:
             self.handle.cancel()
+
+
+@dataclass
+class _Stream:
+    """The driver's streaming target: ``q`` the joints streamed toward (None until a
+    Cartesian target is first solved), ``target`` the last one received."""
+
+    token: str
+    target: door.Target
+    q: np.ndarray | None
+    n: int = 0  # which Cartesian target ``q`` answers (see TargetSolver)
 
 
 class ArmServer:
@@ -76,29 +110,38 @@ class ArmServer:
         self.period = 1.0 / self.rate_hz
         if watchdog is not None and not watchdog > 0:
             raise ConfigError(f"--watchdog must be > 0 s, got {watchdog}")
-        self.lease = Lease(watchdog if watchdog is not None else default_timeout(self.rate_hz))
+        self.lease = Lease(watchdog if watchdog is not None else default_timeout(self.rate_hz),
+                           label=public_label)
         self._zenoh_config = zenoh_config
         self._scout = scout
         self._connect = tuple(connect)
         self._lock = threading.RLock()
         self._stop = threading.Event()
-        self._moves: dict[int, _Move] = {}
-        self._ids = itertools.count(1)
-        self._target: tuple[str, str, Any, float] | None = None  # client, kind, value, speed
-        self._target_q: np.ndarray | None = None
-        self._notes: dict[str, str] = {}  # client -> why its last target was not taken
-        self._stream_errors: dict[str, dict[str, Any]] = {}  # client -> error that stopped it
+        self._moves: dict[int, _Move] = {}  # planned or refused moves, the latest few
+        self._planning: dict[int, _Move] = {}  # moves being planned (streaming waits)
+        self._ids = itertools.count(1)  # Cartesian targets and stream errors
+        self._move_ids = itertools.count(1)
+        self._stream: _Stream | None = None
+        self._notes = Notes(limit=MAX_NOTES, ttl=NOTE_TTL)  # label -> why a target was not taken
+        self._stream_errors = Notes(limit=MAX_NOTES, ttl=STREAM_ERROR_TTL)  # label -> error
+        self._dropped: dict[str, int] = {"query": 0, "target": 0, "alive": 0}
+        self._dropped_logged = 0.0
+        self._pending = 0  # queries waiting for or running in the pool
+        self._pending_lock = threading.Lock()
         self._last_tick: Any = None
         self._ticks = 0
+        self._loop_ticks = 0  # control periods run by the loop (the state's ``tick``)
         self._published_ticks = 0
         self._cached: dict[str, Any] = {}
         self._cached_at = -1.0
         self._was_moving = False
         self._seq = 0
         self._session: Any = None
+        self._publisher: Any = None
         self._entities: list[Any] = []
         self._thread: threading.Thread | None = None
         self._pool = ThreadPoolExecutor(max_workers=8, thread_name_prefix="armctl-remote")
+        self._solver: TargetSolver | None = None
         self._previous_on_tick: Any = None
 
     # ------------------------------------------------------------------ life cycle
@@ -121,6 +164,7 @@ class ArmServer:
             s.declare_subscriber(keys.target(n), self._on_target),
             s.declare_subscriber(keys.alive(n), self._on_alive),
         ]
+        self._solver = TargetSolver(self.arm.solve, self._solved)
         self._previous_on_tick = self.arm.on_tick
         self.arm.on_tick = self._on_tick
         self._refresh()
@@ -134,9 +178,11 @@ class ArmServer:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(2.0 + self.period)
+        if self._solver is not None:
+            self._solver.close()
         with self._lock:
-            self._target = None
-            if self.arm.moving or self._moving_gripper():
+            self._stream = None
+            if self.arm.moving or self._busy():
                 with contextlib.suppress(Exception):
                     self.arm.stop()
         self.arm.on_tick = self._previous_on_tick
@@ -169,86 +215,103 @@ class ArmServer:
             self._previous_on_tick(result)
 
     def _loop(self) -> None:
-        next_t = time.perf_counter()
+        """Tick every period; between ticks, wake when the driver's silence passes the
+        watchdog time, so the hold comes then and not up to a period later."""
+        next_t = time.monotonic()
         last_error = None
         while not self._stop.is_set():
+            now = time.monotonic()
             try:
-                message = self.tick()
-                self._publisher.put(message)
+                if now >= next_t:
+                    self._loop_ticks += 1
+                    message = self.tick()
+                    next_t += self.period
+                    if next_t < now - self.period:  # fell behind: do not burst to catch up
+                        next_t = now + self.period
+                else:
+                    message = self.watch()
+                if message is not None:
+                    self._publisher.put(message)
                 last_error = None
             except Exception as exc:  # a bad tick must not end serving: say it (once), go on
                 text = f"{type(exc).__name__}: {exc}"
                 if text != last_error:
                     log.error("armctl serve %s: control tick failed: %s", self.name, text)
                 last_error = text
-            next_t += self.period
-            now = time.perf_counter()
-            if next_t < now - self.period:  # fell behind: do not burst to catch up
-                next_t = now
-            self._stop.wait(max(0.0, next_t - now))
+                next_t = max(next_t, now + self.period)
+            self._stop.wait(max(0.0, self._wake_at(next_t) - time.monotonic()))
+
+    def _wake_at(self, next_tick: float) -> float:
+        """When the loop must run next (monotonic s): the next tick, or sooner the moment
+        the driver's silence passes the watchdog time."""
+        return min(next_tick, self.lease.deadline() + WATCHDOG_SLACK)
 
     def tick(self) -> bytes:
         """One control period: watchdog, streaming target, state. Returns the state message."""
         with self._lock:
-            gone = self.lease.expired()
-            if gone is not None:
-                self._hold_for_watchdog(gone)
+            self._watchdog()
             self._stream_step()
             return codec.dumps(self._state_message())
 
-    def _moving_gripper(self) -> bool:
-        return any(not m.done for m in self._moves.values())
+    def watch(self) -> bytes | None:
+        """The watchdog alone (between ticks): the state message if it just held the arm."""
+        with self._lock:
+            if not self._watchdog():
+                return None
+            return codec.dumps(self._state_message())
 
-    def _hold_for_watchdog(self, client: str) -> None:
-        running = [m for m in self._moves.values() if m.client == client and not m.done]
+    def _watchdog(self) -> bool:
+        gone = self.lease.expired()
+        if gone is not None:
+            self._hold_for_watchdog(gone)
+        return gone is not None
+
+    def _busy(self) -> bool:
+        """A move is being planned or runs (the stream waits for it)."""
+        return bool(self._planning) or any(not m.done for m in self._moves.values())
+
+    def _hold_for_watchdog(self, token: str) -> None:
+        running = [m for m in (*self._moves.values(), *self._planning.values())
+                   if m.token == token and not m.done]
         for m in running:
             m.held = self.lease.tripped
-        if running or self._target is not None or self.arm.moving:
+        if running or self._stream is not None or self.arm.moving:
             with contextlib.suppress(Exception):
                 self.arm.stop()
-        self._target = None
-        self._target_q = None
+        self._stream = None
         self._cached_at = -1.0
         log.warning("armctl serve %s: %s", self.name, self.lease.tripped)
 
     def _stream_step(self) -> None:
-        if self._target is None or self.arm.moving or self._moving_gripper():
+        stream = self._stream
+        if stream is None or self.arm.moving or self._busy():
             return
-        client, kind, value, speed = self._target
-        if self.lease.owner != client:
-            self._target = None
+        if self.lease.owner != stream.token:
+            self._stream = None
             return
-        if kind == "joints":
-            self._target_q = np.asarray(value, dtype=float)
-        else:
-            try:
-                self._target_q = self._solve(kind, value)
-            except MotionRefusedError as exc:
-                self._notes[client] = str(exc)  # keep streaming toward the last good goal
-            else:
-                self._notes.pop(client, None)
-        if self._target_q is None:
+        if stream.q is None:  # a Cartesian target not solved yet
             return
         try:
-            self.arm.stream_goal(self._target_q, speed=speed)
+            self.arm.stream_goal(stream.q, speed=stream.target.speed)
         except ArmctlError as exc:  # a fault or a refusal: hold, tell the client, stop streaming
-            self._stream_errors[client] = dict(codec.error_to_wire(exc), n=next(self._ids))
-            self._target = None
-            self._target_q = None
+            self._stream_errors.put(public_label(stream.token),
+                                    dict(codec.error_to_wire(exc), n=next(self._ids)))
+            self._stream = None
             with contextlib.suppress(Exception):
                 self.arm.stop()
 
-    def _solve(self, kind: str, value: Any) -> np.ndarray:
-        from armctl.kinematics.ik import IKTarget
-
-        seed = self._target_q
-        if kind == "pose":  # a 4x4 world pose (full orientation)
-            return self.arm.solve(np.asarray(value, dtype=float).reshape(4, 4), seed=seed)
-        position = np.asarray(value["position"], dtype=float).reshape(3)
-        target: Any = position
-        if value.get("pitch") is not None:
-            target = IKTarget(position=position, pitch=float(value["pitch"]))
-        return self.arm.solve(target, seed=seed)
+    def _solved(self, job: Job, q: np.ndarray | None, error: Exception | None) -> None:
+        """A Cartesian target was solved (off the control thread): stream toward it, or
+        tell the client why not and keep the last good goal."""
+        with self._lock:
+            stream = self._stream
+            if stream is None or stream.token != job.token or job.n < stream.n:
+                return  # another target came since, or the stream ended
+            if error is not None:
+                self._notes.put(public_label(job.token), str(error))
+                return
+            self._notes.pop(public_label(job.token))
+            stream.q, stream.n = q, job.n
 
     # ------------------------------------------------------------------ state
     def _refresh(self) -> np.ndarray:
@@ -283,14 +346,15 @@ class ArmServer:
             "stamp": time.time(), "joints": q.tolist(),
             "goal": None if goal is None else goal.tolist(),
             "pose": np.asarray(self.arm.fk(q)).tolist(), "torque": bool(self.arm.torque_enabled),
-            "moving": moving, "streaming": self._target is not None,
-            "driver": self.lease.owner, "watchdog_s": self.lease.timeout,
-            "held": self.lease.tripped, "rate_hz": self.rate_hz,
+            "moving": moving, "streaming": self._stream is not None,
+            "driver": self.lease.owner_label, "watchdog_s": self.lease.timeout,
+            "held": self.lease.tripped, "rate_hz": self.rate_hz, "tick": self._loop_ticks,
             "gripper": self._cached.get("gripper"),
             "temperatures": self._cached.get("temperatures", {}),
             "loads": self._cached.get("loads", {}), "voltages": self._cached.get("voltages", {}),
             "errors": self._cached.get("errors", {}),
-            "notes": dict(self._notes), "stream_errors": dict(self._stream_errors)}
+            "notes": self._notes.snapshot(), "stream_errors": self._stream_errors.snapshot(),
+            "dropped": dict(self._dropped)}
 
     def info(self) -> dict[str, Any]:
         cfg = self.arm.cfg
@@ -306,131 +370,217 @@ class ArmServer:
             "watchdog_s": self.lease.timeout, "simulated": bool(self.arm.simulated),
             "port": "sim" if self.arm.simulated else str(self.arm.port),
             "endpoint": self.listen, "torque": bool(self.arm.torque_enabled),
-            "driver": self.lease.owner}
+            "driver": self.lease.owner_label, "max_message": door.MAX_MESSAGE}
 
     # ------------------------------------------------------------------ the link
+    def _drop(self, kind: str, exc: Exception) -> None:
+        """Count a message refused at the door; log the first, then at most one summary
+        every DROP_LOG_PERIOD s (a flood of bad messages must not flood the log)."""
+        self._dropped[kind] += 1
+        now = time.monotonic()
+        if now - self._dropped_logged >= DROP_LOG_PERIOD:
+            self._dropped_logged = now
+            log.warning("armctl serve %s: dropped a message on %s: %s (dropped so far: %s)",
+                        self.name, kind, door.short(str(exc)), dict(self._dropped))
+
     def _on_alive(self, sample: Any) -> None:
-        with contextlib.suppress(Exception):
-            self.lease.seen(codec.loads(sample.payload.to_bytes()).get("client"))
+        try:
+            token = door.token(door.read(sample.payload), required=True)
+        except door.DroppedMessage as exc:
+            self._drop("alive", exc)
+            return
+        self.lease.seen(token)
 
     def _on_target(self, sample: Any) -> None:
         try:
-            msg = codec.loads(sample.payload.to_bytes())
-            client = str(msg.get("client") or "")
-            kind = "joints" if "joints" in msg else "pose" if "pose" in msg else "position"
-            value = msg.get(kind) if kind != "position" else {"position": msg["position"],
-                                                              "pitch": msg.get("pitch")}
-            speed = float(min(max(float(msg.get("speed", 1.0)), 1e-3), 1.0))
-        except Exception as exc:
-            log.warning("armctl serve %s: unreadable target: %s", self.name, exc)
+            msg = door.read(sample.payload)
+            token = door.token(msg, required=True)
+            target = door.target(msg, self.arm.names)
+        except door.DroppedMessage as exc:
+            self._drop("target", exc)
             return
+        label = public_label(token)
         with self._lock:
             try:
-                self.lease.claim(client)
+                self.lease.claim(token)
             except MotionRefusedError as exc:
-                self._notes[client] = str(exc)
+                self._notes.put(label, str(exc))
                 return
-            self._stream_errors.pop(client, None)
-            if kind == "joints" and np.asarray(value).shape != (len(self.arm.names),):
-                self._notes[client] = (f"a joint target needs {len(self.arm.names)} values "
-                                       f"({', '.join(self.arm.names)})")
+            self._stream_errors.pop(label)
+            stream = self._stream if self._stream is not None and \
+                self._stream.token == token else None
+            if target.kind == "joints":
+                self._notes.pop(label)
+                self._stream = _Stream(token, target, target.value)
                 return
-            self._notes.pop(client, None)
-            self._target = (client, kind, value, speed)
+            if stream is not None and target.same_as(stream.target):
+                self._stream = _Stream(token, target, stream.q, stream.n)  # its speed only
+                return
+            seed = None if stream is None else stream.q
+            n = next(self._ids)
+            self._stream = _Stream(token, target, seed, -1 if stream is None else stream.n)
+            if self._solver is not None:
+                self._solver.submit(Job(token, n, target, seed))
 
     def _on_query(self, query: Any) -> None:
-        self._pool.submit(self._answer, query)
-
-    def _answer(self, query: Any) -> None:
+        """Check the query at the door (in Zenoh's thread: cheap, bounded by the size
+        limit); answer a refused one at once, hand the rest to the pool (a full pool is
+        a refusal too: every query gets an answer)."""
         try:
             key = str(query.key_expr)
             method = "info" if key == keys.info(self.name) else keys.method_of(key)
-            payload = query.payload
-            msg = codec.loads(payload.to_bytes() if payload is not None else b"")
-            client = str(msg.get("client") or "")
-            self.lease.seen(client)
-            try:
-                body = codec.reply_ok(self._dispatch(method, client, msg.get("args") or [],
-                                                     msg.get("kwargs") or {}))
-            except BaseException as exc:  # every error goes back to the caller
-                body = codec.reply_error(exc)
+            token, args, kwargs = door.call(door.read(query.payload))
+            if method not in METHODS:
+                raise door.DroppedMessage(f"unknown command {door.short(method, 60)!r} for a "
+                                          "served arm")
+        except door.DroppedMessage as exc:
+            self._drop("query", exc)
+            self._reply(query, codec.reply_error(exc))
+            return
+        with self._pending_lock:
+            full = self._pending >= MAX_PENDING
+            self._pending += 0 if full else 1
+        if full:
+            self._reply(query, codec.reply_error(RemoteError(
+                f"the server is busy ({MAX_PENDING} queries waiting): try again")))
+            return
+        try:
+            self._pool.submit(self._answer, query, method, token, args, kwargs)
+        except RuntimeError as exc:  # the pool shut down: serving ends
+            self._done_pending()
+            self._reply(query, codec.reply_error(RemoteError(f"the server is stopping: {exc}")))
+
+    def _done_pending(self) -> None:
+        with self._pending_lock:
+            self._pending -= 1
+
+    def _reply(self, query: Any, body: bytes) -> None:
+        try:
             query.reply(query.key_expr, body)
-        except Exception:
-            log.exception("armctl serve: cannot answer a query")
+        except Exception as exc:  # the asker gave up (timed out) or the session closed
+            log.debug("armctl serve %s: a reply could not be sent: %s", self.name, exc)
         finally:
             with contextlib.suppress(Exception):
                 query.drop()
 
-    def _dispatch(self, method: str, client: str, args: list[Any],
+    def _answer(self, query: Any, method: str, token: str, args: list[Any],
+                kwargs: dict[str, Any]) -> None:
+        try:
+            self.lease.seen(token)
+            try:
+                body = codec.reply_ok(self._dispatch(method, token, args, kwargs))
+            except Exception as exc:  # every error goes back to the caller
+                body = codec.reply_error(exc)
+            self._reply(query, body)
+        finally:
+            self._done_pending()
+
+    def _dispatch(self, method: str, token: str, args: list[Any],
                   kwargs: dict[str, Any]) -> Any:
         arm = self.arm
         if method == "info":
             return self.info()
         if method == "ping":
-            return {"driver": self.lease.owner}
+            return {"driver": self.lease.owner_label}
         if method in READS:
             with self._lock:
                 return getattr(arm, method)()
         if method == "stop":  # any client may stop the arm (the driver keeps its lease)
             with self._lock:
-                self._target = None
-                self._target_q = None
+                self._stream = None
                 arm.stop()
                 self._cached_at = -1.0
             return None
         if method == "wait":
-            return self._wait(int(kwargs["move"]), float(kwargs.get("timeout", WAIT_SLICE)))
+            return self._wait(door.integer(kwargs, "move"),
+                              door.number(kwargs, "timeout", WAIT_SLICE))
         if method == "release":
             with self._lock:
-                was_driver = self.lease.release(client)
-                if was_driver and (self._target is not None or arm.moving
-                                   or self._moving_gripper()):
+                was_driver = self.lease.release(token)
+                if was_driver and (self._stream is not None or arm.moving or self._busy()):
                     arm.stop()  # the driver left: nothing it started keeps moving
                     self._cached_at = -1.0
-                self._target = None if was_driver else self._target
+                if was_driver:
+                    self._stream = None
             return was_driver
         if method == "cancel":
+            move_id = door.integer(kwargs, "move")
             with self._lock:
-                move = self._moves.get(int(kwargs["move"]))
+                move = self._moves.get(move_id) or self._planning.get(move_id)
                 if move is not None:
                     move.cancel()
             return None
-        if method in MOVES or method in DRIVES or method == "claim":
+        if method == "claim":
             with self._lock:
-                self.lease.claim(client)
-                self._stream_errors.pop(client, None)
-                if method == "claim":
-                    return None
-                self._target = None
-                self._target_q = None
-                if method in DRIVES:
-                    out = getattr(arm, method)(*args, **kwargs)
-                    self._cached_at = -1.0
-                    return out
-                move_id = next(self._ids)
-                self._moves = {k: m for k, m in self._moves.items() if not m.done
-                               or k > move_id - 32}  # finished moves are kept a while
-                move = self._moves[move_id] = _Move(client)
-            # planning (IK, a line of IK solves) may take a while: the reply does not wait
-            self._pool.submit(self._plan, move, method, args, dict(kwargs, wait=False))
-            return {"move": move_id}
-        raise ConfigError(f"unknown command {method!r} for a served arm")
+                self.lease.claim(token)
+                self._stream_errors.pop(public_label(token))
+            return None
+        call = self._bind(method, args, kwargs)  # a call that cannot bind changes nothing
+        if method in DRIVES:
+            with self._lock:
+                tripped = self.lease.tripped
+                took = self.lease.claim(token)
+                try:
+                    out = getattr(arm, method)(*call.args, **call.kwargs)
+                except BaseException:
+                    if took:
+                        self.lease.give_back(token, tripped)
+                    raise
+                self._stream_errors.pop(public_label(token))
+                self._stream = None
+                self._cached_at = -1.0
+                return out
+        with self._lock:
+            tripped = self.lease.tripped
+            took = self.lease.claim(token)
+            move_id = next(self._move_ids)
+            move = self._planning[move_id] = _Move(token)
+        try:  # planning (IK, a line of IK solves) may take a while: the reply does not wait
+            self._pool.submit(self._plan, move_id, move, method, call, took, tripped)
+        except BaseException:
+            with self._lock:
+                self._planning.pop(move_id, None)
+                if took:
+                    self.lease.give_back(token, tripped)
+            raise
+        return {"move": move_id}
 
-    def _plan(self, move: _Move, method: str, args: list[Any], kwargs: dict[str, Any]) -> None:
+    def _bind(self, method: str, args: list[Any], kwargs: dict[str, Any]) -> Any:
+        """The call ``method(*args, **kwargs)`` bound to the Arm's signature (a move gets
+        ``wait=False``), or a TypeError saying what does not fit."""
+        params = dict(kwargs, wait=False) if method in MOVES else kwargs
+        try:
+            return inspect.signature(getattr(self.arm, method)).bind(*args, **params)
+        except TypeError as exc:
+            raise TypeError(f"{method}: {exc}") from None
+
+    def _plan(self, move_id: int, move: _Move, method: str, call: Any, took: bool,
+              tripped: str | None) -> None:
         try:
             # not under the server lock: the control loop keeps publishing and watching
-            # (it streams nothing while a move is pending)
+            # (it streams nothing while a move is being planned)
             if move.held is None:
-                move.handle = getattr(self.arm, method)(*args, **kwargs)
-                if move.held is not None:  # the watchdog held the arm while this planned
+                move.handle = getattr(self.arm, method)(*call.args, **call.kwargs)
+                if move.held is not None or move.cancelled:  # held or cancelled meanwhile
                     move.handle.cancel()
-        except BaseException as exc:  # a refusal: the client's wait raises it
+        except Exception as exc:  # a refusal: the client's wait raises it
             move.error = exc
         finally:
+            with self._lock:
+                self._planning.pop(move_id, None)
+                if move.error is not None and took:
+                    self.lease.give_back(move.token, tripped)  # a refused move leaves nothing
+                if move.handle is not None:
+                    self._stream = None  # the move replaces the stream
+                self._moves[move_id] = move
+                finished = [k for k, m in self._moves.items() if m.done]
+                for k in finished[:-KEPT_MOVES]:  # finished moves are kept a while
+                    del self._moves[k]
             move.planned.set()
 
     def _wait(self, move_id: int, timeout: float) -> dict[str, Any]:
-        move = self._moves.get(move_id)
+        with self._lock:  # a move passes from _planning to _moves under the lock
+            move = self._moves.get(move_id) or self._planning.get(move_id)
         if move is None:
             raise MotionRefusedError(f"no move {move_id} on this server (finished long ago?)")
         t_end = time.monotonic() + min(max(timeout, 0.0), WAIT_SLICE)

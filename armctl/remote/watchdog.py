@@ -2,15 +2,21 @@
 
 One client moves an arm at a time (the *driver*); any number may watch. A client becomes
 the driver with its first moving command when nobody drives, or when the driver has been
-silent for longer than ``timeout`` s: every message a client sends (command, streaming
-target, heartbeat) counts as a sign of life. :meth:`Lease.expired` is asked once per
-control tick; when it names a client, the server holds the arm (goal = present) and says
-so in its state. Pure logic on a monotonic clock, shared by the Zenoh server and the dora
-node.
+silent for longer than ``timeout`` s: every message the driver sends (command, streaming
+target, heartbeat) counts as a sign of life. :meth:`Lease.expired` is asked at the
+control rate and at :meth:`Lease.deadline`; when it names a client, the server holds the
+arm (goal = present) and says so in its state. Pure logic on a monotonic clock, shared by
+the Zenoh server and the dora node.
+
+The lease is held by a secret *token* that only its holder knows (a served arm's client
+makes one at random and sends it with every message; the state never shows it). What the
+state shows of a client is its public label, :func:`public_label` of the token: it names
+the driver without letting anyone who reads it drive, or release the driver.
 """
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Callable
 
@@ -25,46 +31,71 @@ def default_timeout(rate_hz: float) -> float:
     return DEFAULT_WATCHDOG_PERIODS / float(rate_hz)
 
 
-class Lease:
-    """The driving lease of one arm (see module doc). ``now`` returns seconds."""
+def public_label(token: str) -> str:
+    """What the state shows of the client holding ``token``: 12 hex digits of its SHA-256
+    (the same client always has the same label; the label does not give the token)."""
+    return hashlib.sha256(token.encode()).hexdigest()[:12]
 
-    def __init__(self, timeout: float, *, now: Callable[[], float] = time.monotonic) -> None:
+
+class Lease:
+    """The driving lease of one arm (see module doc). ``now`` returns seconds; ``label``
+    turns a token into what messages may show of it (default: the token itself, for a
+    caller whose tokens are not secret)."""
+
+    def __init__(self, timeout: float, *, now: Callable[[], float] = time.monotonic,
+                 label: Callable[[str], str] = str) -> None:
         if not timeout > 0:
             raise ValueError(f"watchdog timeout must be > 0 s, got {timeout}")
         self.timeout = float(timeout)
         self._now = now
-        self.owner: str | None = None
-        self._seen: dict[str, float] = {}
+        self._label = label
+        self.owner: str | None = None  # the driver's token
+        self._owner_seen = 0.0  # when the driver last said a word (only its silence matters)
         self.tripped: str | None = None  # why the watchdog last held the arm (until a new claim)
 
+    @property
+    def owner_label(self) -> str | None:
+        """The driver's public label (None: nobody drives)."""
+        return None if self.owner is None else self._label(self.owner)
+
     def seen(self, client: str | None) -> None:
-        """A message from ``client`` arrived: it is alive."""
-        if client:
-            self._seen[client] = self._now()
-            if len(self._seen) > 256:  # forget clients silent for long (bounded memory)
-                cutoff = self._now() - 60.0
-                self._seen = {c: t for c, t in self._seen.items() if t > cutoff}
+        """A message from ``client`` arrived: if it drives, it is alive."""
+        if client and client == self.owner:
+            self._owner_seen = self._now()
 
     def silent_for(self, client: str) -> float:
-        """Seconds since the last message of ``client`` (inf if never heard)."""
-        t = self._seen.get(client)
-        return float("inf") if t is None else self._now() - t
+        """Seconds since the last message of ``client`` if it drives (else inf)."""
+        return self._now() - self._owner_seen if client == self.owner else float("inf")
 
-    def claim(self, client: str | None) -> None:
+    def deadline(self) -> float:
+        """When (on ``now``'s clock) the driver's silence passes the watchdog time if it says
+        nothing more; inf when nobody drives."""
+        return float("inf") if self.owner is None else self._owner_seen + self.timeout
+
+    def claim(self, client: str | None) -> bool:
         """Make ``client`` the driver, or raise MotionRefusedError if another one drives
-        and is alive."""
+        and is alive. True when ``client`` did not drive before (see :meth:`give_back`)."""
         if not client:
             raise MotionRefusedError("a moving command needs a client id (use Arm.remote)")
-        self.seen(client)
-        other = self.owner is not None and self.owner != client
-        if other and self.silent_for(self.owner) <= self.timeout:
+        if self.owner == client:
+            self.seen(client)
+            return False
+        if self.owner is not None and self.silent_for(self.owner) <= self.timeout:
             raise MotionRefusedError(
-                f"another client ({self.owner}) drives this arm: one client moves it at a "
-                f"time. Watching is fine; to drive, wait until it closes or is silent for "
-                f"{self.timeout:.2f} s (the watchdog time)")
-        if self.owner != client:
-            self.tripped = None
+                f"another client ({self._label(self.owner)}) drives this arm: one client "
+                f"moves it at a time. Watching is fine; to drive, wait until it closes or is "
+                f"silent for {self.timeout:.2f} s (the watchdog time)")
+        self.tripped = None
         self.owner = client
+        self.seen(client)
+        return True
+
+    def give_back(self, client: str, tripped: str | None) -> None:
+        """Undo a :meth:`claim` that made ``client`` the driver for a command that was then
+        refused (nobody drives again; the watchdog's last word is ``tripped`` again)."""
+        if self.owner == client:
+            self.owner = None
+            self.tripped = tripped
 
     def release(self, client: str | None) -> bool:
         """``client`` stops driving (it closed); True if it was the driver."""
@@ -82,6 +113,6 @@ class Lease:
         if silent <= self.timeout:
             return None
         gone, self.owner = self.owner, None
-        self.tripped = (f"watchdog: client {gone} silent for more than {self.timeout:.2f} s: "
-                        "the arm holds where it is (goal = present)")
+        self.tripped = (f"watchdog: client {self._label(gone)} silent for more than "
+                        f"{self.timeout:.2f} s: the arm holds where it is (goal = present)")
         return gone

@@ -108,7 +108,7 @@ def test_streaming_targets_reach_the_arm_through_its_limits(served: Served) -> N
                 break
             time.sleep(1.0 / arm.rate_hz)
         np.testing.assert_allclose(arm.joints(), target, atol=0.01)
-        with pytest.raises(ConfigError, match="expected 5 finite joint values"):
+        with pytest.raises(ConfigError, match=r"stream_goal: a joint target \(5 values.*finite"):
             arm.stream_goal([0.0, math.nan, 0, 0, 0])
         arm.home(speed=1.0)
 

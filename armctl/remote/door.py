@@ -1,0 +1,211 @@
+"""The door of the link: every message is checked here before it touches any state.
+
+Checks run cheapest first: the size (before a byte is parsed), then JSON, then the shape
+(an object with the fields of its kind), then types and finite values. A message that fails
+raises :class:`DroppedMessage` (a ConfigError saying what is wrong); the server counts it,
+answers it with that error when it is a query, and changes nothing. The client builds what
+it sends through the same checks (:func:`target`), so a bad streaming target is refused
+where it is made, and reads the server's state through :func:`state`.
+
+Client tokens: the ``lease`` field (or, the old form, ``client``) is a client's secret
+(see :mod:`armctl.remote.watchdog`): 1-64 printable ASCII characters.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from armctl.errors import ConfigError, RemoteError
+from armctl.motion.core import finite_number
+from armctl.remote import codec
+
+MAX_MESSAGE = 64 * 1024  # bytes: the largest message a served arm reads (a command is < 1 KB)
+MAX_REPLY = 4 * 1024 * 1024  # bytes: the largest reply or state a client reads (config text)
+MAX_TOKEN = 64  # characters of a client token
+MAX_TEXT = 300  # characters of a refusal kept in the state or a log line
+_TOKEN = re.compile(rf"^[\x21-\x7e]{{1,{MAX_TOKEN}}}$")  # printable ASCII, no space
+_POSE_TOL = 1e-6  # how far a pose's rotation may be from orthonormal, its last row from 0 0 0 1
+
+
+class DroppedMessage(ConfigError):
+    """A message refused at the door (too big, not JSON, wrong shape, not finite)."""
+
+
+def short(text: str, limit: int = MAX_TEXT) -> str:
+    """``text`` cut to ``limit`` characters (a refusal in the state or a log stays small)."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def read(payload: Any, *, limit: int = MAX_MESSAGE) -> dict[str, Any]:
+    """The JSON object in ``payload`` (Zenoh bytes, bytes or None; empty: ``{}``), tagged
+    arrays decoded, or DroppedMessage. The size is checked before anything is read."""
+    size = 0 if payload is None else len(payload)
+    if size > limit:
+        raise DroppedMessage(f"a message of {size} bytes: the limit is {limit} bytes")
+    if size == 0:
+        return {}
+    data = payload.to_bytes() if hasattr(payload, "to_bytes") else bytes(payload)
+    try:
+        raw = json.loads(data)
+    except (ValueError, RecursionError) as exc:  # not UTF-8, not JSON, nested too deep
+        raise DroppedMessage(short(f"not a JSON message: {exc}")) from None
+    if not isinstance(raw, dict):
+        raise DroppedMessage(f"a message is a JSON object, got a {type(raw).__name__}")
+    try:
+        return dict(codec.from_wire(raw))
+    except (TypeError, ValueError, RecursionError, RemoteError) as exc:
+        raise DroppedMessage(short(f"unreadable values in the message: {exc}")) from None
+
+
+def token(msg: dict[str, Any], *, required: bool = False) -> str:
+    """The client's token: ``lease``, else (the old form) ``client``; "" when neither (a
+    reading client need not give one). DroppedMessage when it is not 1-64 printable
+    ASCII characters, or missing where ``required``."""
+    value = msg.get("lease", msg.get("client"))
+    if value is None or value == "":
+        if required:
+            raise DroppedMessage("this message needs the client's token (use Arm.remote)")
+        return ""
+    if not isinstance(value, str) or not _TOKEN.match(value):
+        raise DroppedMessage(f"a client token is 1-{MAX_TOKEN} printable ASCII characters "
+                             "without spaces")
+    return value
+
+
+def call(msg: dict[str, Any]) -> tuple[str, list[Any], dict[str, Any]]:
+    """A query's ``(token, args, kwargs)``: ``args`` a list, ``kwargs`` an object."""
+    args = msg.get("args") if msg.get("args") is not None else []
+    kwargs = msg.get("kwargs") if msg.get("kwargs") is not None else {}
+    if not isinstance(args, list):
+        raise DroppedMessage(f"args is a list, got a {type(args).__name__}")
+    if not isinstance(kwargs, dict):
+        raise DroppedMessage(f"kwargs is an object, got a {type(kwargs).__name__}")
+    return token(msg), args, kwargs
+
+
+def integer(kwargs: dict[str, Any], key: str) -> int:
+    """``kwargs[key]`` as an int (a JSON integer, not a bool), or DroppedMessage."""
+    value = kwargs.get(key)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise DroppedMessage(f"{key} must be an integer, got {short(repr(value), 60)}")
+    return value
+
+
+def number(kwargs: dict[str, Any], key: str, default: float) -> float:
+    """``kwargs[key]`` (default ``default``) as a finite float, or DroppedMessage."""
+    value = kwargs.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value):
+        raise DroppedMessage(f"{key} must be a finite number, got {short(repr(value), 60)}")
+    return float(value)
+
+
+# --------------------------------------------------------------------------- streaming targets
+@dataclass(frozen=True)
+class Target:
+    """A checked streaming target: ``kind`` "joints" (``value``: one per joint, rad / m),
+    "position" (``value``: x y z, m, world; optional approach ``pitch``, rad) or "pose"
+    (``value``: a 4x4 world pose); ``speed`` a fraction of the limits in [0.001, 1]."""
+
+    kind: str
+    value: np.ndarray
+    pitch: float | None = None
+    speed: float = 1.0
+
+    def ik_target(self) -> Any:
+        """What :meth:`armctl.arm.Arm.solve` takes for a Cartesian target."""
+        from armctl.kinematics.ik import IKTarget
+
+        if self.kind == "pose" or self.pitch is None:
+            return self.value
+        return IKTarget(position=self.value, pitch=self.pitch)
+
+    def same_as(self, other: Target | None) -> bool:
+        """Whether ``other`` asks for the same goal (a repeated target is not solved twice)."""
+        return (other is not None and other.kind == self.kind and other.pitch == self.pitch
+                and np.array_equal(other.value, self.value))
+
+    def wire(self) -> dict[str, Any]:
+        """The target as the client sends it."""
+        body: dict[str, Any] = {self.kind: self.value, "speed": self.speed}
+        if self.kind == "position":
+            body["pitch"] = self.pitch
+        return body
+
+
+def _numbers(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``value`` as finite floats of ``shape``, or DroppedMessage saying what is wrong."""
+    if isinstance(value, str) or value is None:
+        raise DroppedMessage(f"{what}: expected {math.prod(shape)} numbers, got "
+                             f"{short(repr(value), 60)}")
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DroppedMessage(f"{what}: expected {math.prod(shape)} numbers") from None
+    if v.shape != shape:
+        raise DroppedMessage(f"{what}: expected {math.prod(shape)} numbers "
+                             f"({' x '.join(map(str, shape))}), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise DroppedMessage(f"{what}: every value must be a finite number")
+    return v
+
+
+def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
+    """The streaming target in ``msg`` for an arm with joints ``names``: exactly one of
+    ``joints``, ``position`` (with an optional ``pitch``) or ``pose``; a finite ``speed``
+    (default 1, kept within [0.001, 1]). DroppedMessage when anything is off."""
+    kinds = [k for k in ("joints", "position", "pose") if k in msg]
+    if len(kinds) != 1:
+        raise DroppedMessage("a streaming target has one of joints, position or pose")
+    kind = kinds[0]
+    try:
+        speed = finite_number(msg.get("speed", 1.0), "speed (a fraction of the limits)")
+    except ConfigError as exc:
+        raise DroppedMessage(short(str(exc))) from None
+    speed = min(max(speed, 1e-3), 1.0)
+    if kind == "joints":
+        n = len(names)
+        value = _numbers(msg["joints"], (n,), f"a joint target ({n} values: "
+                         f"{', '.join(names)})")
+        return Target("joints", value, speed=speed)
+    if kind == "position":
+        value = _numbers(msg["position"], (3,), "a position target (x y z, m)")
+        pitch = msg.get("pitch")
+        if pitch is not None:
+            try:  # the rule move_to applies to its pitch
+                pitch = finite_number(pitch, "pitch (rad)")
+            except ConfigError as exc:
+                raise DroppedMessage(short(str(exc))) from None
+        return Target("position", value, pitch=pitch, speed=speed)
+    value = _numbers(msg["pose"], (4, 4), "a pose target (4x4, world)")
+    R = value[:3, :3]
+    if not np.allclose(value[3], [0.0, 0.0, 0.0, 1.0], atol=_POSE_TOL) or \
+            not np.allclose(R.T @ R, np.eye(3), atol=_POSE_TOL) or np.linalg.det(R) < 0:
+        raise DroppedMessage("a pose target is a rigid transform: an orthonormal rotation "
+                             "(determinant +1) and a last row of 0 0 0 1")
+    return Target("pose", value, speed=speed)
+
+
+# --------------------------------------------------------------------------- the state
+def state(msg: dict[str, Any], n: int) -> dict[str, Any]:
+    """A state message from a server, checked enough that reading it cannot fail: ``seq``
+    an integer, ``joints`` (and ``goal`` unless null) ``n`` finite numbers, ``pose`` 4x4,
+    the per-joint and per-client fields objects."""
+    seq = msg.get("seq")
+    if isinstance(seq, bool) or not isinstance(seq, int):
+        raise DroppedMessage("a state has an integer seq")
+    _numbers(msg.get("joints"), (n,), "a state's joints")
+    if msg.get("goal") is not None:
+        _numbers(msg["goal"], (n,), "a state's goal")
+    _numbers(msg.get("pose"), (4, 4), "a state's pose")
+    for key in ("notes", "stream_errors", "temperatures", "loads", "voltages", "errors",
+                "dropped"):
+        if not isinstance(msg.get(key, {}), dict):
+            raise DroppedMessage(f"a state's {key} is an object")
+    return msg

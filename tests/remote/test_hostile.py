@@ -1,0 +1,435 @@
+"""A served arm holds against bad and hostile clients: every message is checked at the door,
+every query is answered, a refused command leaves nothing behind, Cartesian targets cost the
+control tick nothing, the state stays small, and the lease cannot be copied.
+
+One served arm in this process (so the tests can look at what it published and counted), a
+raw Zenoh session for the hostile side, `Arm.remote` for the well-behaved one; 127.0.0.1
+only, scouting off."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from armctl import Arm, ConfigError, MotionRefusedError
+from armctl.remote import ArmServer, codec, keys
+from armctl.remote.link import open_session
+from armctl.remote.notes import Notes
+from armctl.remote.watchdog import Lease
+from tests.remote.conftest import free_endpoint
+
+HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
+PAN = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+WAIT = 30.0  # s: a hang guard, never a speed bound
+FAR = [1.0, 0.0, 0.1]  # m: out of the so101's reach
+
+
+def until(what: Callable[[], Any], message: str) -> Any:
+    deadline = time.monotonic() + WAIT
+    while not (got := what()):
+        assert time.monotonic() < deadline, message
+        time.sleep(0.01)
+    return got
+
+
+class Recorder:
+    """Stands in for the server's state publisher: keeps every message it published."""
+
+    def __init__(self, publisher: Any) -> None:
+        self.publisher = publisher
+        self.states: list[dict[str, Any]] = []
+
+    def put(self, message: bytes) -> None:
+        self.states.append(json.loads(message))
+        self.publisher.put(message)
+
+    def undeclare(self) -> None:
+        self.publisher.undeclare()
+
+
+@pytest.fixture(scope="module")
+def served() -> Iterator[tuple[ArmServer, Any]]:
+    """An in-process served so101 (watchdog 1 s) and a raw session connected to it."""
+    endpoint = free_endpoint()
+    with Arm.open("so101", port="sim") as arm:
+        server = ArmServer(arm, listen=endpoint, watchdog=1.0).start()
+        server._publisher = Recorder(server._publisher)
+        raw = open_session(connect=[endpoint])
+        try:
+            until(lambda: ask(raw, keys.info("so101"), b"{}"), "the raw session never connected")
+            yield server, raw
+        finally:
+            raw.close()
+            server.close()
+
+
+def ask(session: Any, key: str, payload: bytes) -> list[dict[str, Any]]:
+    """Every reply to one query (decoded), within a hang guard."""
+    return [json.loads(r.ok.payload.to_bytes()) if r.ok is not None else {"zenoh_error": 1}
+            for r in session.get(key, payload=payload, timeout=WAIT)]
+
+
+def put(session: Any, key: str, payload: bytes) -> None:
+    """Publish without dropping (Zenoh drops a put on a congested link by default)."""
+    import zenoh
+
+    session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+
+def remote(server: ArmServer) -> Any:
+    return Arm.remote(server.listen, arm="so101", timeout=WAIT)
+
+
+def drive_to(arm: Any, target: np.ndarray) -> None:
+    """Stream ``target`` until the arm is there (the stream is taken)."""
+    def there() -> bool:
+        res = arm.stream_goal(target)
+        time.sleep(1.0 / arm.rate_hz)
+        return res.refused is None and bool(np.max(np.abs(res.present - target)) < 0.01)
+    until(there, "the well-behaved client's stream was not taken")
+
+
+# --------------------------------------------------------------------------- 1. the door
+def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(served) -> None:
+    server, raw = served
+    for body in ({"client": "evil", "kwargs": [1, 2]},  # the issue's wedge
+                 {"client": "evil", "args": {"q": 1}},
+                 {"client": "evil", "kwargs": {"bogus": 1}},
+                 {"client": "evil", "args": [1, 2, 3, 4, 5, 6]}):
+        replies = ask(raw, keys.command("so101", "move_joints"), json.dumps(body).encode())
+        assert len(replies) == 1 and "error" in replies[0], (body, replies)
+        assert replies[0]["error"]["type"] in ("DroppedMessage", "TypeError")
+    assert server.lease.owner is None and not server._planning and not server._busy()
+    with remote(server) as arm:  # streaming still works for everyone
+        arm.home(speed=1.0)
+        drive_to(arm, HOME + 0.05 * PAN)
+        assert arm.last_state().driver == arm.client_id
+        arm.home(speed=1.0)
+
+
+def test_a_refused_move_gives_the_lease_back(served) -> None:
+    server, _ = served
+    with remote(server) as arm, remote(server) as other:
+        with pytest.raises(Exception, match="unreachable"):
+            arm.move_to(FAR)
+        assert server.lease.owner is None  # refused: it did not become the driver
+        assert other.move_joints(HOME, speed=1.0).settled  # so another client may drive
+
+
+BAD_TARGETS = [
+    b'{"client": "t1", "position": [NaN, 0, 0.1]}',
+    b'{"client": "t1", "position": [0.2, 0, 0.1], "pitch": NaN}',
+    b'{"client": "t1", "position": [0.2, 0, 0.1], "pitch": "down"}',
+    b'{"client": "t1", "joints": ["a", "b", "c", "d", "e"]}',
+    b'{"client": "t1", "joints": [0, 0, 0]}',
+    b'{"client": "t1", "position": [0.2, 0.0]}',
+    b'{"client": "t1", "pose": [1, 0, 0]}',
+    b'{"client": "t1", "pose": [[1,0,0,0.2],[0,1,0,0],[0,0,1,0.1],[1,1,1,1]]}',
+    b'{"client": "t1", "pose": [[2,0,0,0.2],[0,1,0,0],[0,0,1,0.1],[0,0,0,1]]}',
+    b'{"client": "t1", "joints": [0, -1, 1, 0.8, 0], "speed": Infinity}',
+    b'{"client": "t1", "joints": {"__nd__": "x"}}',
+    b'{"joints": [0, -1, 1, 0.8, 0]}',  # no token
+    b'{"client": 5, "joints": [0, -1, 1, 0.8, 0]}',
+    b'{"client": "has space", "joints": [0, -1, 1, 0.8, 0]}',
+    json.dumps({"client": "x" * 65, "joints": HOME.tolist()}).encode(),
+    json.dumps({"client": "x" * 1_000_000, "joints": HOME.tolist()}).encode(),  # over the limit
+    b"[" * 5000 + b"]" * 5000,
+    b"not json",
+    b"\xff\xfe",
+    b"[1, 2]",
+]
+
+
+def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(served, caplog):
+    server, raw = served
+    caplog.set_level(logging.ERROR, logger="armctl.remote")
+    before = server._dropped["target"]
+    ticks0 = server._loop_ticks
+    for payload in BAD_TARGETS:
+        put(raw, keys.target("so101"), payload)
+    until(lambda: server._dropped["target"] >= before + len(BAD_TARGETS),
+          f"not every bad target was dropped: {server._dropped}")
+    until(lambda: server._loop_ticks > ticks0 + 5, "the control loop stopped")
+    assert server._dropped["target"] == before + len(BAD_TARGETS)
+    assert server._stream is None and server.lease.owner is None  # nothing was taken
+    assert not [r for r in caplog.records if "control tick failed" in r.getMessage()]
+    states = [s for s in server._publisher.states if s["tick"] > ticks0]
+    assert all(b - a <= 1 for a, b in zip([s["tick"] for s in states],
+                                          [s["tick"] for s in states][1:]))
+    until(lambda: server._publisher.states[-1]["dropped"]["target"] == server._dropped["target"],
+          "the state does not count the dropped targets")
+
+
+def test_the_client_refuses_a_bad_streaming_target_before_sending_it(served) -> None:
+    server, _ = served
+    with remote(server) as arm:
+        before = dict(server._dropped)
+        p = arm.fk(HOME)[:3, 3]
+        with pytest.raises(ConfigError, match="finite"):
+            arm.stream_pose([math.nan, 0.0, 0.1])
+        with pytest.raises(ConfigError, match=r"pitch \(rad\) must be a finite number"):
+            arm.stream_pose(p, pitch=math.nan)  # as move_to refuses it
+        with pytest.raises(ConfigError, match="rigid transform"):
+            arm.stream_pose(p, pose=np.diag([2.0, 1.0, 1.0, 1.0]))
+        with pytest.raises(ConfigError, match="3 numbers"):
+            arm.stream_pose([0.2, 0.0])
+        with pytest.raises(ConfigError, match="5 values"):
+            arm.stream_goal([0.0, 0.0])
+        assert server._dropped == before  # nothing bad was sent
+        assert server._stream is None
+
+
+# ------------------------------------------------------------------ 2. every query answered
+BAD_QUERIES = [b"not json", b"\x00\x01\x02", b"[1, 2, 3]", b'"text"', b"null", b"42",
+               b'{"kwargs": []}', b'{"args": 7}', b'{"client": ["x"]}', b"[" * 10000,
+               b'{"kwargs": {"move": "one"}}', b'{"kwargs": {"move": 1, "timeout": NaN}}']
+
+
+def test_every_query_gets_an_answer_whatever_its_payload(served) -> None:
+    _, raw = served
+    rng = np.random.default_rng(26)
+    big = rng.integers(0, 256, 10 * 1024 * 1024, dtype=np.uint8).tobytes()  # 10 MB of noise
+    methods = ("joints", "wait", "cancel", "move_to", "release")
+    cases = [(m, p) for m in methods for p in BAD_QUERIES]
+    cases += [("joints", big), ("no_such_method", b"{}"), ("__init__", b"{}")]
+    for method, payload in cases:
+        replies = ask(raw, keys.command("so101", method), payload)
+        assert len(replies) == 1 and ("ok" in replies[0] or "error" in replies[0]), \
+            (method, payload[:40], replies)
+        if payload[:1] != b"{":
+            assert "error" in replies[0], (method, payload[:40], replies)
+    replies = ask(raw, keys.info("so101"), big)
+    assert len(replies) == 1 and "limit" in replies[0]["error"]["message"]
+    assert ask(raw, keys.command("so101", "joints"), b"")[0]["ok"]  # and good ones still are
+
+
+def test_a_full_pool_answers_busy_at_once(served) -> None:
+    from armctl.remote import server as server_mod
+
+    server, raw = served
+    release = threading.Event()
+    real = server._dispatch
+    server._dispatch = lambda *a: release.wait(WAIT) and real(*a)  # every worker stalls
+    try:
+        replies: list[Any] = []
+        for _ in range(server_mod.MAX_PENDING + 5):
+            raw.get(keys.command("so101", "joints"), payload=b"{}", timeout=WAIT,
+                    handler=lambda r: replies.append(r))
+        until(lambda: len(replies) >= 5, "a query beyond the pool's limit was not answered")
+        busy = [json.loads(r.ok.payload.to_bytes()) for r in replies[:5]]
+        assert all("busy" in b["error"]["message"] for b in busy)
+    finally:
+        release.set()
+        server._dispatch = real
+    until(lambda: server._pending == 0, "the stalled queries never finished")
+
+
+# --------------------------------------------------------------------------- 3. Cartesian targets
+def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(served) -> None:
+    server, _ = served
+    calls: list[str] = []
+    solve = server._solver._solve
+
+    def counted(target, seed):
+        calls.append(threading.current_thread().name)
+        return solve(target, seed)
+
+    server._solver._solve = counted
+    try:
+        with remote(server) as arm:
+            arm.home(speed=1.0)
+            for _ in range(20):
+                res = arm.stream_pose(FAR)
+                time.sleep(1.0 / arm.rate_hz)
+            st = until(lambda: (s := arm.last_state()).notes.get(arm.client_id) and s,
+                       "the refusal never reached the state")
+            assert "unreachable" in st.notes[arm.client_id]
+            assert res.refused is None or "unreachable" in res.refused
+            assert len(calls) == 1  # one search for the same target, however often it came
+            np.testing.assert_allclose(arm.joints(), HOME, atol=0.01)  # the last good goal
+            reach = arm.fk(HOME + 0.05 * PAN)[:3, 3]
+            until(lambda: np.max(np.abs(arm.stream_pose(reach).present - (HOME + 0.05 * PAN))
+                                 ) < 0.01, "a reachable target after it was not streamed")
+            assert arm.client_id not in arm.last_state().notes
+            arm.home(speed=1.0)
+    finally:
+        server._solver._solve = solve
+    assert set(calls) == {"armctl-remote-ik"}  # never on the control thread
+
+
+# --------------------------------------------------------------------------- 4. bounded state
+def test_the_state_stays_small_whatever_clients_send(served) -> None:
+    server, raw = served
+    with remote(server) as arm:
+        arm.home(speed=1.0)
+        drive_to(arm, HOME)
+        before = server._dropped["target"]
+        for k in range(1000):  # a thousand ids, every one refused: another client drives
+            put(raw, keys.target("so101"), json.dumps({"client": f"id{k:04d}" + "y" * 58,
+                                                      "joints": HOME.tolist()}).encode())
+        put(raw, keys.target("so101"), json.dumps({"client": "z" * 1_000_000,
+                                                  "joints": HOME.tolist()}).encode())
+        until(lambda: server._dropped["target"] == before + 1,  # the last one: all were read
+              "the refusals never came")
+        assert len(server._notes) == 16
+        time.sleep(0.2)
+        size = max(len(json.dumps(s)) for s in server._publisher.states[-5:])
+        assert size < 8000, size  # ~1.2 KB of state, 16 short notes at most (183 KB before)
+        assert arm.last_state().driver == arm.client_id  # still driving
+
+
+def test_notes_are_bounded_and_expire() -> None:
+    now = [0.0]
+    notes = Notes(limit=3, ttl=5.0, now=lambda: now[0])
+    for k in range(10):
+        notes.put(f"c{k}", "x" * 10_000)
+    assert list(notes.snapshot()) == ["c7", "c8", "c9"]  # the newest few
+    assert all(len(v) <= 300 for v in notes.snapshot().values())
+    now[0] = 6.0
+    assert notes.snapshot() == {} and len(notes) == 0
+
+
+# --------------------------------------------------------------------------- 5. the lease
+def test_a_session_that_copies_everything_public_cannot_drive_or_release(served) -> None:
+    server, raw = served
+    seen: list[bytes] = []  # whatever the impersonator can overhear of the driver
+    subs = [raw.declare_subscriber(k, lambda s: seen.append(s.payload.to_bytes()))
+            for k in (keys.target("so101"), keys.alive("so101"))]
+    try:
+        with remote(server) as arm:
+            arm.home(speed=1.0)
+            drive_to(arm, HOME)
+            label = arm.last_state().driver
+            info = ask(raw, keys.info("so101"), b"{}")[0]["ok"]
+            assert label == arm.client_id == info["driver"]
+            stolen = {"client": label, "lease": label}
+            for body in ({"client": label}, {"lease": label}, stolen):
+                put(raw, keys.target("so101"),
+                        json.dumps(dict(body, joints=(HOME + 0.3 * PAN).tolist())).encode())
+                put(raw, keys.alive("so101"), json.dumps(body).encode())
+                released = ask(raw, keys.command("so101", "release"), json.dumps(body).encode())
+                assert released[0]["ok"] is False
+                moved = ask(raw, keys.command("so101", "move_joints"), json.dumps(
+                    dict(body, kwargs={"q": (HOME + 0.3 * PAN).tolist()})).encode())
+                assert "another client" in moved[0]["error"]["message"]
+            time.sleep(0.3)
+            st = arm.last_state()
+            assert st.driver == arm.client_id  # the real client still drives
+            np.testing.assert_allclose(st.joints, HOME, atol=0.01)  # the fake target was not
+            assert arm._token not in json.dumps(server._publisher.states[-1])
+            assert all(arm._token.encode() not in m for m in seen)  # never overheard
+    finally:
+        for s in subs:
+            s.undeclare()
+
+
+def test_an_old_client_s_form_still_drives_and_its_id_is_not_shown(served) -> None:
+    server, raw = served
+    body = {"client": "old-client-7f3a"}  # the form clients sent before the lease token
+    replies = ask(raw, keys.command("so101", "claim"), json.dumps(body).encode())
+    assert "ok" in replies[0]
+    state = until(lambda: server._publisher.states[-1]["driver"] and
+                  server._publisher.states[-1], "the old client never drove")
+    assert state["driver"] != "old-client-7f3a" and "old-client" not in json.dumps(state)
+    assert ask(raw, keys.command("so101", "release"), json.dumps(body).encode())[0]["ok"]
+    assert server.lease.owner is None
+
+
+def test_lease_messages_name_the_label_not_the_token() -> None:
+    now = [0.0]
+    lease = Lease(0.1, now=lambda: now[0], label=lambda t: "label-" + t[:2])
+    assert lease.claim("secret-a") is True and lease.owner_label == "label-se"
+    with pytest.raises(MotionRefusedError) as info:
+        lease.claim("other")
+    assert "secret-a" not in str(info.value) and "label-se" in str(info.value)
+    now[0] = 0.2
+    assert lease.expired() == "secret-a" and "secret-a" not in lease.tripped
+    assert lease.claim("b") and lease.deadline() == pytest.approx(0.3)
+    lease.give_back("b", "before")
+    assert lease.owner is None and lease.tripped == "before"
+
+
+# ------------------------------------------------------------------ 6. timeouts, age, watchdog
+def test_a_state_says_how_old_it_is(served) -> None:
+    server, _ = served
+    with remote(server) as arm:
+        st = arm.last_state()
+        assert 0.0 <= st.age < WAIT
+        time.sleep(0.05)
+        assert st.age >= 0.05  # it ages as it is kept
+
+
+def test_the_watchdog_holds_between_ticks_at_its_time(served) -> None:
+    server, _ = served
+    with remote(server) as arm:
+        arm.home(speed=1.0)
+        arm._beat_stop.set()  # this client goes silent: no heartbeat, no target
+        arm._beat.join()
+        deadline = server.lease.deadline()
+        assert deadline < float("inf")
+        # the loop wakes when the silence passes the watchdog time, not at the next tick
+        later_tick = deadline + 10 * server.period
+        assert server._wake_at(later_tick) == pytest.approx(deadline, abs=1e-3)
+        assert server.watch() is None  # before the deadline: nothing to do between ticks
+        until(lambda: time.monotonic() > deadline + 0.01, "time stood still")
+        with server._lock:  # the moment it wakes: watch() alone holds and says so
+            if server.lease.owner is not None:
+                message = json.loads(server.watch())
+                assert "watchdog" in message["held"] and message["driver"] is None
+        assert server.lease.owner is None and "watchdog" in server.lease.tripped
+        assert server._wake_at(later_tick) == later_tick  # nobody drives: ticks only
+
+
+def test_timeouts_count_the_connection_set_up(monkeypatch) -> None:
+    """A login the server refuses raises within ``timeout`` in all, the session's opening
+    included (on a fake clock: the opening takes 0.8 of the 1.0 s)."""
+    from armctl.remote import client
+    from armctl.remote.errors import LinkLostError
+
+    t = [100.0]
+
+    class Clock:
+        @staticmethod
+        def monotonic() -> float:
+            return t[0]
+
+        @staticmethod
+        def sleep(dt: float) -> None:
+            t[0] += dt
+
+    class Silent:
+        def get(self, key, payload, timeout):
+            t[0] += timeout
+            return []
+
+        def close(self) -> None:
+            pass
+
+    def slow_open(**kw):
+        t[0] += 0.8
+        return Silent()
+
+    monkeypatch.setattr(client, "time", Clock)
+    monkeypatch.setattr(client, "open_session", slow_open)
+    with pytest.raises(LinkLostError, match="within 1 s"):
+        client.RemoteArm("tcp/127.0.0.1:9", arm="so101", timeout=1.0)
+    assert t[0] - 100.0 <= 1.0 + 0.011  # the deadline, plus at most one 10 ms poll
+    t[0] = 100.0
+    assert client.list_arms("tcp/127.0.0.1:9", timeout=1.0) == []
+    assert t[0] - 100.0 <= 1.0 + 0.011
+
+
+def test_the_door_checks_the_size_before_reading() -> None:
+    from armctl.remote import door
+
+    with pytest.raises(door.DroppedMessage, match="limit"):
+        door.read(b"x" * (door.MAX_MESSAGE + 1))
+    assert door.read(codec.dumps({"q": np.arange(3.0)}))["q"].tolist() == [0.0, 1.0, 2.0]
