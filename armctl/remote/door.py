@@ -57,6 +57,8 @@ def read(payload: Any, *, limit: int = MAX_MESSAGE) -> dict[str, Any]:
         raise DroppedMessage(short(f"not a JSON message: {exc}")) from None
     if not isinstance(raw, dict):
         raise DroppedMessage(f"a message is a JSON object, got a {type(raw).__name__}")
+    if b'"__' not in data:  # no tagged value anywhere: nothing to decode
+        return raw
     try:
         return dict(codec.from_wire(raw))
     except (TypeError, ValueError, RecursionError, RemoteError) as exc:
@@ -193,19 +195,33 @@ def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
 
 
 # --------------------------------------------------------------------------- the state
+_STATE_FIELDS: dict[str, tuple[type, ...]] = {  # what every state carries, and as what
+    "name": (str,), "seq": (int,), "time": (int, float), "stamp": (int, float),
+    "torque": (bool,), "moving": (bool,), "streaming": (bool,), "driver": (str, type(None)),
+    "watchdog_s": (int, float), "held": (str, type(None)), "rate_hz": (int, float)}
+_STATE_OPTIONAL: dict[str, tuple[type, ...]] = {
+    "gripper": (int, float, type(None)), "tick": (int,), "notes": (dict,),
+    "stream_errors": (dict,), "temperatures": (dict,), "loads": (dict,), "voltages": (dict,),
+    "errors": (dict,), "dropped": (dict,)}
+
+
 def state(msg: dict[str, Any], n: int) -> dict[str, Any]:
-    """A state message from a server, checked enough that reading it cannot fail: ``seq``
-    an integer, ``joints`` (and ``goal`` unless null) ``n`` finite numbers, ``pose`` 4x4,
-    the per-joint and per-client fields objects."""
-    seq = msg.get("seq")
-    if isinstance(seq, bool) or not isinstance(seq, int):
-        raise DroppedMessage("a state has an integer seq")
+    """A state message from a server, checked enough that reading it cannot fail: every
+    field of its type (``seq`` an integer, flags booleans, ...), ``joints`` (and ``goal``
+    unless null) ``n`` finite numbers, ``pose`` 4x4."""
+    for fields, required in ((_STATE_FIELDS, True), (_STATE_OPTIONAL, False)):
+        for key, types in fields.items():
+            if key not in msg:
+                if required:
+                    raise DroppedMessage(f"a state has a {key}")
+                continue
+            value = msg[key]
+            wrong_bool = isinstance(value, bool) and bool not in types
+            if wrong_bool or not isinstance(value, types):
+                kinds = " or ".join(t.__name__ for t in types)
+                raise DroppedMessage(f"a state's {key} is a {kinds}")
     _numbers(msg.get("joints"), (n,), "a state's joints")
     if msg.get("goal") is not None:
         _numbers(msg["goal"], (n,), "a state's goal")
     _numbers(msg.get("pose"), (4, 4), "a state's pose")
-    for key in ("notes", "stream_errors", "temperatures", "loads", "voltages", "errors",
-                "dropped"):
-        if not isinstance(msg.get(key, {}), dict):
-            raise DroppedMessage(f"a state's {key} is an object")
     return msg

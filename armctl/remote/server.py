@@ -46,8 +46,10 @@ READS = ("joints", "pose", "state")
 MOVES = ("move_joints", "move_to", "move_relative", "go", "home", "park", "gripper")
 DRIVES = ("torque", "recover")
 WAIT_SLICE = 0.5  # s: longest a ``wait`` query blocks on the server
-OTHERS = ("info", "ping", "stop", "wait", "release", "cancel", "claim")
-METHODS = frozenset((*READS, *MOVES, *DRIVES, *OTHERS))  # every command a served arm answers
+# the link's own commands and the keyword arguments each takes (no positional ones)
+OTHERS = {"info": (), "ping": (), "wait": ("move", "timeout"), "release": (),
+          "cancel": ("move",), "claim": ()}
+ARM_CALLS = (*READS, *MOVES, *DRIVES, "stop")  # bound to the Arm's own signature
 HEALTH_PERIOD = 0.25  # s between full state reads (temperatures, loads, voltages, errors)
 MAX_PENDING = 32  # queries waiting for the pool; more are answered "busy" at once
 MAX_NOTES = 16  # clients with a note in the state (the oldest note goes first)
@@ -142,6 +144,10 @@ class ArmServer:
         self._thread: threading.Thread | None = None
         self._pool = ThreadPoolExecutor(max_workers=8, thread_name_prefix="armctl-remote")
         self._solver: TargetSolver | None = None
+        self._signatures = {m: inspect.signature(getattr(arm, m)) for m in ARM_CALLS}
+        self._signatures.update({m: inspect.Signature(  # the link's own: keywords only
+            [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None) for k in names])
+            for m, names in OTHERS.items()})
         self._previous_on_tick: Any = None
 
     # ------------------------------------------------------------------ life cycle
@@ -430,10 +436,8 @@ class ArmServer:
             key = str(query.key_expr)
             method = "info" if key == keys.info(self.name) else keys.method_of(key)
             token, args, kwargs = door.call(door.read(query.payload))
-            if method not in METHODS:
-                raise door.DroppedMessage(f"unknown command {door.short(method, 60)!r} for a "
-                                          "served arm")
-        except door.DroppedMessage as exc:
+            call = self.check_call(method, args, kwargs)
+        except (door.DroppedMessage, TypeError) as exc:
             self._drop("query", exc)
             self._reply(query, codec.reply_error(exc))
             return
@@ -445,7 +449,7 @@ class ArmServer:
                 f"the server is busy ({MAX_PENDING} queries waiting): try again")))
             return
         try:
-            self._pool.submit(self._answer, query, method, token, args, kwargs)
+            self._pool.submit(self._answer, query, method, token, call)
         except RuntimeError as exc:  # the pool shut down: serving ends
             self._done_pending()
             self._reply(query, codec.reply_error(RemoteError(f"the server is stopping: {exc}")))
@@ -463,28 +467,48 @@ class ArmServer:
             with contextlib.suppress(Exception):
                 query.drop()
 
-    def _answer(self, query: Any, method: str, token: str, args: list[Any],
-                kwargs: dict[str, Any]) -> None:
+    def check_call(self, method: str, args: list[Any], kwargs: dict[str, Any]) -> Any:
+        """The command ``method(*args, **kwargs)`` checked before it may run: an Arm method
+        bound to the Arm's own signature (a move gets ``wait=False``), one of the link's
+        own with its keyword arguments only (move ids integers, times finite); a
+        DroppedMessage or TypeError saying what does not fit. Returns the bound call."""
+        signature = self._signatures.get(method)
+        if signature is None:
+            raise door.DroppedMessage(f"unknown command {door.short(method, 60)!r} for a "
+                                      "served arm")
+        params = dict(kwargs, wait=False) if method in MOVES else kwargs
+        try:
+            call = signature.bind(*args, **params)
+        except TypeError as exc:
+            raise TypeError(door.short(f"{method}: {exc}")) from None
+        if "move" in OTHERS.get(method, ()):
+            door.integer(kwargs, "move")
+        if "timeout" in kwargs and method in OTHERS:
+            door.number(kwargs, "timeout", WAIT_SLICE)
+        return call
+
+    def _answer(self, query: Any, method: str, token: str, call: Any) -> None:
         try:
             self.lease.seen(token)
             try:
-                body = codec.reply_ok(self._dispatch(method, token, args, kwargs))
+                body = codec.reply_ok(self._dispatch(method, token, call))
             except Exception as exc:  # every error goes back to the caller
                 body = codec.reply_error(exc)
             self._reply(query, body)
         finally:
             self._done_pending()
 
-    def _dispatch(self, method: str, token: str, args: list[Any],
-                  kwargs: dict[str, Any]) -> Any:
+    def _dispatch(self, method: str, token: str, call: Any) -> Any:
+        """Run a checked command (see :meth:`check_call`) for the client with ``token``."""
         arm = self.arm
+        kwargs = call.arguments
         if method == "info":
             return self.info()
         if method == "ping":
             return {"driver": self.lease.owner_label}
         if method in READS:
             with self._lock:
-                return getattr(arm, method)()
+                return getattr(arm, method)(*call.args, **call.kwargs)
         if method == "stop":  # any client may stop the arm (the driver keeps its lease)
             with self._lock:
                 self._stream = None
@@ -515,7 +539,6 @@ class ArmServer:
                 self.lease.claim(token)
                 self._stream_errors.pop(public_label(token))
             return None
-        call = self._bind(method, args, kwargs)  # a call that cannot bind changes nothing
         if method in DRIVES:
             with self._lock:
                 tripped = self.lease.tripped
@@ -544,15 +567,6 @@ class ArmServer:
                     self.lease.give_back(token, tripped)
             raise
         return {"move": move_id}
-
-    def _bind(self, method: str, args: list[Any], kwargs: dict[str, Any]) -> Any:
-        """The call ``method(*args, **kwargs)`` bound to the Arm's signature (a move gets
-        ``wait=False``), or a TypeError saying what does not fit."""
-        params = dict(kwargs, wait=False) if method in MOVES else kwargs
-        try:
-            return inspect.signature(getattr(self.arm, method)).bind(*args, **params)
-        except TypeError as exc:
-            raise TypeError(f"{method}: {exc}") from None
 
     def _plan(self, move_id: int, move: _Move, method: str, call: Any, took: bool,
               tripped: str | None) -> None:

@@ -8,6 +8,7 @@ only, scouting off."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -433,3 +434,178 @@ def test_the_door_checks_the_size_before_reading() -> None:
     with pytest.raises(door.DroppedMessage, match="limit"):
         door.read(b"x" * (door.MAX_MESSAGE + 1))
     assert door.read(codec.dumps({"q": np.arange(3.0)}))["q"].tolist() == [0.0, 1.0, 2.0]
+
+
+# --------------------------------------------------------------------------- 7. fuzz
+JUNK = [json.dumps(v) for v in (  # as JSON text: each use parses a fresh copy
+    math.nan, math.inf, -math.inf, 1e308, -0.0, 10**30, "text", "", [], {}, [[[]]], None, True,
+    False, "x" * 70, {"__nd__": "q"}, {"__nd__": [[1], 2]}, {"__dc__": "os.system"},
+    {"__dc__": "MotionStats", "x": 1}, list(range(200)), [math.nan] * 5, ["a"] * 5, [0.1] * 4,
+    [[0.0] * 4] * 4)]
+
+
+def _junk(rng: np.random.Generator) -> Any:
+    return json.loads(JUNK[int(rng.integers(len(JUNK)))])
+
+
+def _templates(token: str) -> dict[str, list[dict[str, Any]]]:
+    signed = {"client": token, "lease": token}
+    return {
+        "target": [dict(signed, joints=HOME.tolist(), speed=0.5),
+                   dict(signed, position=[0.2, 0.0, 0.1], pitch=1.0),
+                   dict(signed, pose=np.eye(4).tolist())],
+        "alive": [dict(signed)],
+        "query": [dict(signed, args=[], kwargs={}),
+                  dict(signed, args=[HOME.tolist()], kwargs={"speed": 0.5}),
+                  dict(signed, kwargs={"move": 1, "timeout": 0.1})],
+    }
+
+
+def _mutate(rng: np.random.Generator, msg: dict[str, Any]) -> bytes:
+    msg = json.loads(json.dumps(msg))
+    for _ in range(int(rng.integers(1, 4))):
+        key = str(rng.choice([*msg, "kwargs", "args", "speed", "pitch", "extra"]))
+        roll = rng.random()
+        if roll < 0.2 and key in msg:
+            del msg[key]
+        elif roll < 0.5 and isinstance(msg.get(key), list) and msg[key]:
+            msg[key][int(rng.integers(len(msg[key])))] = _junk(rng)
+        elif roll < 0.6 and isinstance(msg.get("kwargs"), dict):
+            msg["kwargs"][str(rng.choice(["q", "move", "timeout", "speed", "bogus"]))] = \
+                _junk(rng)
+        else:
+            msg[key] = _junk(rng)
+    return json.dumps(msg).encode()
+
+
+def _noise(rng: np.random.Generator, limit: int) -> bytes:
+    roll = rng.random()
+    if roll < 0.3:
+        return rng.integers(0, 256, int(rng.integers(1, 300)), dtype=np.uint8).tobytes()
+    if roll < 0.5:
+        return json.dumps(_junk(rng)).encode()  # JSON, no object
+    if roll < 0.6:
+        depth = int(rng.integers(100, 20000))
+        return b'{"a":' + b"[" * depth + b"]" * depth + b"}"
+    if roll < 0.62:
+        return b'{"client": "' + b"z" * (limit + int(rng.integers(1, 100_000))) + b'"}'
+    return b'{"client": "' + rng.integers(0x21, 0x7f, 8, dtype=np.uint8).tobytes() + b'", '
+
+
+def _malformed(server: ArmServer, rng: np.random.Generator, kind: str, method: str,
+               token: str) -> bytes:
+    """A message of ``kind`` the door refuses (for a query: the call cannot run either)."""
+    from armctl.remote import door
+
+    while True:
+        payload = _noise(rng, door.MAX_MESSAGE) if rng.random() < 0.4 else \
+            _mutate(rng, _templates(token)[kind][int(rng.integers(len(_templates(token)[kind])))])
+        try:
+            msg = door.read(payload)
+            if kind == "query":
+                server.check_call(method, *door.call(msg)[1:])
+            elif kind == "target":
+                door.token(msg, required=True)
+                door.target(msg, server.arm.names)
+            else:
+                door.token(msg, required=True)
+        except (door.DroppedMessage, TypeError):
+            return payload
+
+
+def _fuzz(server: ArmServer, state: dict[str, Any], n: int, seed: int,
+          dof: int) -> list[tuple[str, str, bytes]]:
+    """``n`` malformed messages (kind, key, payload), seeded: queries to every command (and
+    unknown ones), targets, heartbeats, and states (what a client's door must drop: each
+    one is checked to be dropped or readable here)."""
+    from armctl.remote import ServedState, door
+
+    rng = np.random.default_rng(seed)
+    methods = [*sorted(server._signatures), "nope", "__class__"]
+    out = []
+    for k in range(n):
+        kind = str(rng.choice(["query", "query", "target", "alive", "state"]))
+        method = str(rng.choice(methods))
+        if kind == "state":
+            payload = _noise(rng, 100_000) if rng.random() < 0.5 else _mutate(rng, state)
+            with contextlib.suppress(door.DroppedMessage):  # dropped, or it reads
+                ServedState.from_message(door.state(door.read(payload, limit=door.MAX_REPLY),
+                                                    dof))
+            key = keys.state("so101")
+        elif kind == "query":
+            key = keys.info("so101") if method == "info" else keys.command("so101", method)
+            payload = _malformed(server, rng, "query", method, f"fuzz{k}")
+        else:
+            key = getattr(keys, kind)("so101")
+            payload = _malformed(server, rng, kind, method, f"fuzz{k}")
+        out.append((kind, key, payload))
+    return out
+
+
+@pytest.mark.slow
+def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(served, caplog) -> None:
+    """2,000 malformed messages (seeded) on every key while a normal client streams: every
+    query is answered, every state is published (no control period without one, counted in
+    the server's own ticks), the stream goes on, no joint passes its soft limits."""
+    server, raw = served
+    caplog.set_level(logging.ERROR, logger="armctl.remote")
+    messages = _fuzz(server, server._publisher.states[-1], 2000, 2026, server.arm.dof)
+    sent = {kind: sum(1 for m in messages if m[0] == kind) for kind in
+            ("query", "target", "alive", "state")}
+    dropped0 = dict(server._dropped)
+    replies: list[list[Any]] = []
+    stop = threading.Event()
+    results: list[Any] = []
+    with remote(server) as arm:
+        arm.home(speed=1.0)
+        drive_to(arm, HOME)
+        first = len(server._publisher.states)
+
+        def stream() -> None:
+            t0 = time.monotonic()
+            try:
+                while not stop.is_set():
+                    wave = 0.2 * math.sin(2.0 * (time.monotonic() - t0))
+                    results.append(arm.stream_goal(HOME + wave * PAN))
+                    time.sleep(1.0 / arm.rate_hz)
+            except Exception as exc:  # the test says so below
+                results.append(exc)
+
+        streamer = threading.Thread(target=stream, daemon=True)
+        streamer.start()
+        t0 = time.monotonic()
+        for kind, key, payload in messages:
+            if kind == "query":
+                replies.append([])
+                raw.get(key, payload=payload, timeout=WAIT, handler=replies[-1].append)
+            else:
+                put(raw, key, payload)
+        put(raw, keys.alive("so101"), b"x")  # the last: once it is counted, all were read
+        until(lambda: server._dropped["alive"] == dropped0["alive"] + sent["alive"] + 1,
+              f"not every heartbeat was read: {server._dropped}")
+        until(lambda: all(replies), "a query got no answer")
+        took = time.monotonic() - t0
+        time.sleep(0.5)  # the stream goes on a little after the fuzz
+        stop.set()
+        streamer.join(WAIT)
+        states = server._publisher.states[first:]
+        final = arm.last_state()
+    assert all(len(r) == 1 and r[0].ok is not None for r in replies)
+    answers = [json.loads(r[0].ok.payload.to_bytes()) for r in replies]
+    assert all("error" in a for a in answers)  # each said what is wrong
+    assert server._dropped["query"] - dropped0["query"] == sent["query"]
+    assert server._dropped["target"] - dropped0["target"] == sent["target"]
+    ticks = [s["tick"] for s in states]
+    assert max(np.diff(ticks)) <= 1, "a control period passed without a state"
+    assert not [r for r in caplog.records if "failed" in r.getMessage()]
+    q = np.array([s["joints"] for s in states])
+    assert np.all(q >= server.arm.soft_lower - 0.02) and np.all(q <= server.arm.soft_upper + 0.02)
+    assert all(s["driver"] == arm.client_id and s["streaming"] for s in states[5:])
+    assert np.ptp(q[:, 0]) > 0.1  # the pan followed the wave all along
+    assert all(getattr(r, "refused", r) is None for r in results)  # no refusal, no error
+    assert final.dropped["query"] >= sent["query"]
+    gaps = np.diff([s["stamp"] for s in states])
+    print(f"\nfuzz: {len(messages)} messages {sent} sent and read in {took:.2f} s; "
+          f"{len(states)} states, wall-clock gaps p50 {1e3 * np.median(gaps):.1f} ms p99 "
+          f"{1e3 * np.percentile(gaps, 99):.1f} ms max {1e3 * gaps.max():.1f} ms (period "
+          f"{1e3 * server.period:.0f} ms)")
