@@ -12,13 +12,20 @@ system's monotonic clock, the same in both processes on Linux). It prints:
   idle, and their interval (p50, p99, max), at 50 and 100 Hz; locally, the control loop's
   tick rate during a move (there is nothing to send);
 * watchdog reaction: the client streams, then goes silent (heartbeat and targets stop);
-  time from its last message to the hold packet, against the stated watchdog time.
+  time from its last message to the hold packet, against the stated watchdog time;
+* load: one driver streams while ``--watchers`` clients (another process) watch the state
+  and read the joints, and then while a hostile process sends malformed messages on every
+  key as fast as it can: the server's own control periods (time between the states it
+  publishes, p50 / p99 / max), side by side with the driver alone.
 
     python3 tools/bench_remote.py                       # so101, 50 and 100 Hz
     python3 tools/bench_remote.py --rates 100 --moves 50 --silences 10
+    python3 tools/bench_remote.py --rates 50 --only load --watchers 20
 
-Goal (issue 14): remote adds under 2 ms median to a command and holds the loop rate; the
-watchdog holds the arm within its stated time (plus at most one control period).
+Goals: remote adds under 2 ms median to a command and holds the loop rate (issue 14); the
+watchdog holds the arm at its stated time, at most one control period late; with 20
+watchers, or under a flood of malformed messages, the control period's p99 stays within
+1.5x the period (issue 26).
 """
 
 from __future__ import annotations
@@ -61,12 +68,25 @@ def child(config: str, rate: float, endpoint: str) -> None:
 
     logging.getLogger("armctl.remote").setLevel(logging.ERROR)  # the silences are on purpose
     tap = GoalTap()
+    published: list[float] = []
     with Arm.open(_config(config, rate), port="sim", sim_setup=tap.attach) as arm, \
             ArmServer(arm, listen=endpoint) as server:
+        put = server._publisher.put
+
+        def timed(message: bytes) -> None:  # when the control loop published each state
+            published.append(time.perf_counter())
+            put(message)
+
+        server._publisher = type("Timed", (), {"put": staticmethod(timed),
+                                               "undeclare": server._publisher.undeclare})()
         print(json.dumps({"ready": True, "watchdog": server.watchdog}), flush=True)
         for line in sys.stdin:
             if line.strip() == "dump":
                 print(json.dumps({"times": tap.times[-5000:]}), flush=True)
+            elif line.strip() == "published":
+                print(json.dumps({"times": published[-20000:]}), flush=True)
+            elif line.strip() == "cpu":  # this process's CPU time (s): a figure load cannot skew
+                print(json.dumps({"times": [time.process_time()]}), flush=True)
             elif line.strip() == "quit":
                 break
 
@@ -80,8 +100,8 @@ class Child:
         hello = json.loads(self.proc.stdout.readline())
         self.watchdog = float(hello["watchdog"])
 
-    def times(self) -> list[float]:
-        self.proc.stdin.write("dump\n")
+    def times(self, what: str = "dump") -> list[float]:
+        self.proc.stdin.write(what + "\n")
         self.proc.stdin.flush()
         return json.loads(self.proc.stdout.readline())["times"]
 
@@ -196,10 +216,107 @@ def watchdog_reaction(config: str, rate: float, n: int) -> tuple[float, list[flo
     return served.watchdog, reactions
 
 
+# --------------------------------------------------------------------------- load
+def watchers(config: str, endpoint: str, n: int, seconds: float) -> None:
+    """``n`` clients that watch: the latest state at 10 Hz each, the joints once a second."""
+    from armctl.remote import connect
+
+    arms = [connect(endpoint, arm=config, timeout=10.0) for _ in range(n)]
+    print("watching", flush=True)
+    t_end = time.monotonic() + seconds
+    k = 0
+    while time.monotonic() < t_end:
+        for arm in arms:
+            arm.last_state()
+            if k % 10 == 0:
+                arm.joints()
+        k += 1
+        time.sleep(0.1)
+    for arm in arms:
+        arm.close()
+
+
+def hostile(config: str, endpoint: str, seconds: float) -> None:
+    """Malformed messages on every key as fast as one process sends them (seeded)."""
+    import zenoh
+
+    from armctl.remote import keys
+    from armctl.remote.link import open_session
+
+    rng = np.random.default_rng(26)
+    session = open_session(connect=[endpoint])
+    junk = [b"not json", b"[1, 2]", b'{"client": "x", "joints": [NaN, 0, 0, 0, 0]}',
+            b'{"client": "x", "position": [0.2, 0, 0.1], "pitch": NaN}',
+            b'{"client": "x", "pose": [1, 2, 3]}', b'{"client": 5}', b'{"kwargs": [1, 2]}',
+            b"[" * 5000, b"x" * 100_000]
+    where = [keys.target(config), keys.alive(config), keys.state(config),
+             keys.command(config, "move_joints"), keys.command(config, "joints"),
+             keys.command(config, "stop"), keys.info(config)]
+    print("sending", flush=True)
+    sent = 0
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        key = where[int(rng.integers(len(where)))]
+        payload = junk[int(rng.integers(len(junk)))]
+        if "/cmd/" in key or key.endswith("/info"):
+            session.get(key, payload=payload, timeout=1.0, handler=lambda _r: None)
+        else:
+            session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+        sent += 1
+        time.sleep(0.0005)
+    print(json.dumps({"sent": sent}), flush=True)
+    session.close()
+
+
+def load(config: str, rate: float, seconds: float,
+         n_watchers: int) -> dict[str, tuple[list[float], float]]:
+    """The server's control periods while one client streams, and the share of one core
+    the server used: alone, with ``n_watchers`` watching clients, and under a flood of
+    malformed messages."""
+    from armctl.remote import connect
+
+    served = Child(config, rate)
+    out: dict[str, tuple[list[float], float]] = {}
+    try:
+        with connect(served.endpoint, arm=config) as arm:
+            q0 = np.asarray(arm.joints(), dtype=float)
+            for label, helper in (("driver alone", None),
+                                  (f"driver + {n_watchers} watchers", "--watchers"),
+                                  ("driver + malformed flood", "--hostile")):
+                proc = None
+                if helper is not None:
+                    proc = subprocess.Popen(
+                        [sys.executable, __file__, helper, config, served.endpoint,
+                         str(n_watchers), str(seconds + 2.0)],
+                        stdout=subprocess.PIPE, text=True, cwd=ROOT)
+                    proc.stdout.readline()  # connected
+                cpu0 = served.times("cpu")[0]
+                t0 = time.perf_counter()
+                while time.perf_counter() < t0 + seconds:
+                    wave = 0.2 * np.sin(2.0 * (time.perf_counter() - t0))
+                    arm.stream_goal(q0 + np.array([wave, 0, 0, 0, 0])[:arm.dof], speed=1.0)
+                    time.sleep(1.0 / rate)
+                t1 = time.perf_counter()
+                cpu = (served.times("cpu")[0] - cpu0) / (t1 - t0)
+                times = [t for t in served.times("published") if t0 <= t <= t1]
+                out[label] = (list(np.diff(times)), cpu)
+                if proc is not None:
+                    proc.communicate(timeout=60)
+    finally:
+        served.close()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--child", nargs=3, metavar=("CONFIG", "RATE", "ENDPOINT"),
                    help=argparse.SUPPRESS)
+    p.add_argument("--watchers", nargs=4, help=argparse.SUPPRESS, dest="watchers_child")
+    p.add_argument("--hostile", nargs=4, help=argparse.SUPPRESS)
+    p.add_argument("--watching", type=int, default=20, metavar="N",
+                   help="watching clients in the load run (default 20)")
+    p.add_argument("--only", choices=("command", "state", "watchdog", "load"), nargs="+",
+                   default=None, help="run only these measurements")
     p.add_argument("--arm", default="so101")
     p.add_argument("--rates", type=float, nargs="+", default=[50.0, 100.0])
     p.add_argument("--moves", type=int, default=30)
@@ -209,28 +326,62 @@ def main(argv: list[str] | None = None) -> int:
     if a.child:
         child(a.child[0], float(a.child[1]), a.child[2])
         return 0
-    ms = 1000.0
+    if a.watchers_child:
+        c, ep, n, secs = a.watchers_child
+        watchers(c, ep, int(n), float(secs))
+        return 0
+    if a.hostile:
+        c, ep, _n, secs = a.hostile
+        hostile(c, ep, float(secs))
+        return 0
+    only = set(a.only or ("command", "state", "watchdog", "load"))
     print(f"{a.arm} on the real-time simulator; server in a child process on loopback "
           f"(tcp/127.0.0.1, scouting off)")
     for rate in a.rates:
         print(f"\n== {rate:g} Hz ==")
-        local, remote = command_latency(a.arm, rate, a.moves)
-        lm, lp, _ = _stats(local)
-        rm, rp, _ = _stats(remote)
-        print(f"command -> first goal packet ({a.moves} moves)   local  median {lm * ms:6.2f} ms "
-              f"p99 {lp * ms:6.2f} ms | remote median {rm * ms:6.2f} ms p99 {rp * ms:6.2f} ms | "
-              f"remote adds {(rm - lm) * ms:+.2f} ms median")
-        ticks, states = state_rate(a.arm, rate, a.seconds)
-        for label, gaps in (("local control ticks", ticks), ("remote state messages", states)):
-            m, p99, mx = _stats(gaps)
-            print(f"{label:<22} {1.0 / m:6.1f} Hz (nominal {rate:g})  interval p50 "
-                  f"{m * ms:5.1f} ms p99 {p99 * ms:5.1f} ms max {mx * ms:5.1f} ms")
-        wd, reactions = watchdog_reaction(a.arm, rate, a.silences)
-        m, _, mx = _stats(reactions)
-        print(f"watchdog {wd * ms:.0f} ms stated: silence -> hold packet median {m * ms:.1f} ms, "
-              f"max {mx * ms:.1f} ms over {len(reactions)} silences (stated + one period = "
-              f"{(wd + 1.0 / rate) * ms:.0f} ms); local: no link, nothing to watch")
+        if "command" in only:
+            command_line(a.arm, rate, a.moves)
+        if "state" in only:
+            state_line(a.arm, rate, a.seconds)
+        if "watchdog" in only:
+            watchdog_line(a.arm, rate, a.silences)
+        if "load" in only:
+            for label, (gaps, cpu) in load(a.arm, rate, a.seconds, a.watching).items():
+                m, p99, mx = _stats(gaps)
+                ok = "within" if p99 <= 1.5 / rate else "OVER"
+                print(f"control period, {label:<28} p50 {m * MS:5.1f} ms p99 {p99 * MS:5.1f} "
+                      f"ms max {mx * MS:6.1f} ms ({ok} 1.5x the period: {1.5 * MS / rate:.0f} "
+                      f"ms); server CPU {100 * cpu:3.0f} % of a core")
     return 0
+
+
+MS = 1000.0
+
+
+def command_line(config: str, rate: float, moves: int) -> None:
+    local, remote = command_latency(config, rate, moves)
+    lm, lp, _ = _stats(local)
+    rm, rp, _ = _stats(remote)
+    print(f"command -> first goal packet ({moves} moves)   local  median {lm * MS:6.2f} ms "
+          f"p99 {lp * MS:6.2f} ms | remote median {rm * MS:6.2f} ms p99 {rp * MS:6.2f} ms | "
+          f"remote adds {(rm - lm) * MS:+.2f} ms median")
+
+
+def state_line(config: str, rate: float, seconds: float) -> None:
+    ticks, states = state_rate(config, rate, seconds)
+    for label, gaps in (("local control ticks", ticks), ("remote state messages", states)):
+        m, p99, mx = _stats(gaps)
+        print(f"{label:<22} {1.0 / m:6.1f} Hz (nominal {rate:g})  interval p50 "
+              f"{m * MS:5.1f} ms p99 {p99 * MS:5.1f} ms max {mx * MS:5.1f} ms")
+
+
+def watchdog_line(config: str, rate: float, silences: int) -> None:
+    wd, reactions = watchdog_reaction(config, rate, silences)
+    m, _, mx = _stats(reactions)
+    late = max(reactions) - wd
+    print(f"watchdog {wd * MS:.0f} ms stated: silence -> hold packet median {m * MS:.1f} ms, "
+          f"max {mx * MS:.1f} ms over {len(reactions)} silences: at most {late * MS:.1f} ms late "
+          f"(one period: {MS / rate:.0f} ms); local: no link, nothing to watch")
 
 
 if __name__ == "__main__":
