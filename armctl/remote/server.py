@@ -431,7 +431,15 @@ class ArmServer:
     def _on_query(self, query: Any) -> None:
         """Check the query at the door (in Zenoh's thread: cheap, bounded by the size
         limit); answer a refused one at once, hand the rest to the pool (a full pool is
-        a refusal too: every query gets an answer)."""
+        a refusal too: every query gets an answer, even when this code has a bug)."""
+        try:
+            self._take_query(query)
+        except Exception as exc:
+            log.exception("armctl serve %s: a query failed", self.name)
+            self._reply(query, codec.reply_error(RemoteError(
+                f"the server failed on this query: {type(exc).__name__}: {door.short(str(exc))}")))
+
+    def _take_query(self, query: Any) -> None:
         try:
             key = str(query.key_expr)
             method = "info" if key == keys.info(self.name) else keys.method_of(key)
