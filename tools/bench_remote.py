@@ -223,7 +223,8 @@ def watchers(config: str, endpoint: str, n: int, seconds: float) -> None:
 
     arms = [connect(endpoint, arm=config, timeout=10.0) for _ in range(n)]
     print("watching", flush=True)
-    t_end = time.monotonic() + seconds
+    t0, cpu0 = time.monotonic(), time.process_time()
+    t_end = t0 + seconds
     k = 0
     while time.monotonic() < t_end:
         for arm in arms:
@@ -232,6 +233,8 @@ def watchers(config: str, endpoint: str, n: int, seconds: float) -> None:
                 arm.joints()
         k += 1
         time.sleep(0.1)
+    print(json.dumps({"cpu": (time.process_time() - cpu0) / (time.monotonic() - t0)}),
+          flush=True)
     for arm in arms:
         arm.close()
 
@@ -254,7 +257,8 @@ def hostile(config: str, endpoint: str, seconds: float) -> None:
              keys.command(config, "stop"), keys.info(config)]
     print("sending", flush=True)
     sent = 0
-    t_end = time.monotonic() + seconds
+    t0, cpu0 = time.monotonic(), time.process_time()
+    t_end = t0 + seconds
     while time.monotonic() < t_end:
         key = where[int(rng.integers(len(where)))]
         payload = junk[int(rng.integers(len(junk)))]
@@ -264,7 +268,8 @@ def hostile(config: str, endpoint: str, seconds: float) -> None:
             session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
         sent += 1
         time.sleep(0.0005)
-    print(json.dumps({"sent": sent}), flush=True)
+    print(json.dumps({"cpu": (time.process_time() - cpu0) / (time.monotonic() - t0),
+                      "sent": sent / (time.monotonic() - t0)}), flush=True)
     session.close()
 
 
@@ -276,7 +281,7 @@ def load(config: str, rate: float, seconds: float,
     from armctl.remote import connect
 
     served = Child(config, rate)
-    out: dict[str, tuple[list[float], float]] = {}
+    out: dict[str, tuple[list[float], float]] = {}  # label -> (periods, server CPU share)
     try:
         with connect(served.endpoint, arm=config) as arm:
             q0 = np.asarray(arm.joints(), dtype=float)
@@ -299,9 +304,12 @@ def load(config: str, rate: float, seconds: float,
                 t1 = time.perf_counter()
                 cpu = (served.times("cpu")[0] - cpu0) / (t1 - t0)
                 times = [t for t in served.times("published") if t0 <= t <= t1]
-                out[label] = (list(np.diff(times)), cpu)
+                helper_says = ""
                 if proc is not None:
-                    proc.communicate(timeout=60)
+                    said = json.loads(proc.communicate(timeout=60)[0].splitlines()[0])
+                    helper_says = f"; the helper process: {100 * said['cpu']:.0f} % of a core" + (
+                        f", {said['sent']:.0f} messages/s" if "sent" in said else "")
+                out[label + helper_says] = (list(np.diff(times)), cpu)
     finally:
         served.close()
     return out
@@ -349,9 +357,10 @@ def main(argv: list[str] | None = None) -> int:
             for label, (gaps, cpu) in load(a.arm, rate, a.seconds, a.watching).items():
                 m, p99, mx = _stats(gaps)
                 ok = "within" if p99 <= 1.5 / rate else "OVER"
-                print(f"control period, {label:<28} p50 {m * MS:5.1f} ms p99 {p99 * MS:5.1f} "
+                name, _, helper = label.partition("; ")
+                print(f"control period, {name:<25} p50 {m * MS:5.1f} ms p99 {p99 * MS:5.1f} "
                       f"ms max {mx * MS:6.1f} ms ({ok} 1.5x the period: {1.5 * MS / rate:.0f} "
-                      f"ms); server CPU {100 * cpu:3.0f} % of a core")
+                      f"ms); server {100 * cpu:3.0f} % of a core{'; ' + helper if helper else ''}")
     return 0
 
 

@@ -8,8 +8,9 @@ Every call is one Zenoh query with a bounded timeout: a server that is gone rais
 :class:`~armctl.remote.errors.LinkLostError` within ``timeout`` s, never a hang (opening
 the connection counts in the first call's ``timeout``). Moves run
 on the server; ``wait=True`` waits for them in bounded slices, ``wait=False`` returns a
-:class:`RemoteMoveHandle`. While it is open the client says it is alive a few times per
-watchdog time, so the server holds the arm when this program stops or the link breaks.
+:class:`RemoteMoveHandle`. Once it has moved the arm, and while it is open, the client says
+it is alive a few times per watchdog time, so the server holds the arm when this program
+stops or the link breaks (a client that only watches sends no heartbeat).
 Kinematics (``fk``, ``solve``, ``chain``) run locally on the arm's own config.
 
 The client drives with a secret token it makes at random (its lease, see
@@ -237,6 +238,7 @@ class RemoteArm:
         self._latest_at = 0.0
         self._state_event = threading.Event()
         self._stream_seq = 0
+        self._driving = False  # this client sent a moving command: its heartbeat runs
         self.dropped_states = 0  # state messages refused at this client's door
         self._raised_stream_error: int | None = None
         self.warnings: list[str] = []
@@ -332,6 +334,8 @@ class RemoteArm:
         period = self.watchdog / HEARTBEATS_PER_TIMEOUT
         beat = codec.dumps(self._signed({}))
         while not self._beat_stop.wait(period):
+            if not self._driving:  # only a driver's silence matters: a watcher says nothing
+                continue
             with contextlib.suppress(Exception):
                 self._alive_pub.put(beat)
 
@@ -377,6 +381,7 @@ class RemoteArm:
             return exc
 
     def _move(self, method: str, wait: bool, **kwargs: Any) -> Any:
+        self._driving = True
         started = self._call(method, **kwargs)
         handle = RemoteMoveHandle(self, int(started["move"]))
         return handle.wait() if wait else handle
@@ -488,10 +493,12 @@ class RemoteArm:
 
     def torque(self, on: bool, *, force: bool = False) -> None:
         """As :meth:`armctl.arm.Arm.torque`, on the server."""
+        self._driving = True
         self._call("torque", bool(on), force=bool(force))
 
     def recover(self) -> dict[int, str]:
         """As :meth:`armctl.arm.Arm.recover`, on the server."""
+        self._driving = True
         return {int(k): v for k, v in self._call("recover").items()}
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
@@ -508,6 +515,7 @@ class RemoteArm:
         except door.DroppedMessage as exc:
             raise ConfigError(f"{what}: {exc}") from None
         self._stream_seq += 1
+        self._driving = True
         self._target_pub.put(codec.dumps(self._signed(dict(target.wire(),
                                                            seq=self._stream_seq))))
         return self._stream_result()

@@ -65,6 +65,21 @@ def read(payload: Any, *, limit: int = MAX_MESSAGE) -> dict[str, Any]:
         raise DroppedMessage(short(f"unreadable values in the message: {exc}")) from None
 
 
+SIGNED = ("client", "lease")  # who sends: every message may carry them
+QUERY_FIELDS = (*SIGNED, "args", "kwargs")
+TARGET_FIELDS = (*SIGNED, "seq", "speed", "joints", "position", "pitch", "pose")
+
+
+def fields(msg: dict[str, Any], allowed: tuple[str, ...], what: str) -> dict[str, Any]:
+    """``msg`` if it has no field but ``allowed`` (a message of another kind, sent to the
+    wrong key, is refused rather than half read), else DroppedMessage."""
+    extra = [k for k in msg if k not in allowed]
+    if extra:
+        raise DroppedMessage(short(f"{what} has only the fields {', '.join(allowed)}; got "
+                                   f"{', '.join(map(repr, extra[:5]))}"))
+    return msg
+
+
 def token(msg: dict[str, Any], *, required: bool = False) -> str:
     """The client's token: ``lease``, else (the old form) ``client``; "" when neither (a
     reading client need not give one). DroppedMessage when it is not 1-64 printable
@@ -82,6 +97,7 @@ def token(msg: dict[str, Any], *, required: bool = False) -> str:
 
 def call(msg: dict[str, Any]) -> tuple[str, list[Any], dict[str, Any]]:
     """A query's ``(token, args, kwargs)``: ``args`` a list, ``kwargs`` an object."""
+    fields(msg, QUERY_FIELDS, "a command")
     args = msg.get("args") if msg.get("args") is not None else []
     kwargs = msg.get("kwargs") if msg.get("kwargs") is not None else {}
     if not isinstance(args, list):
@@ -162,6 +178,7 @@ def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
     """The streaming target in ``msg`` for an arm with joints ``names``: exactly one of
     ``joints``, ``position`` (with an optional ``pitch``) or ``pose``; a finite ``speed``
     (default 1, kept within [0.001, 1]). DroppedMessage when anything is off."""
+    fields(msg, TARGET_FIELDS, "a streaming target")
     kinds = [k for k in ("joints", "position", "pose") if k in msg]
     if len(kinds) != 1:
         raise DroppedMessage("a streaming target has one of joints, position or pose")

@@ -391,7 +391,8 @@ class ArmServer:
 
     def _on_alive(self, sample: Any) -> None:
         try:
-            token = door.token(door.read(sample.payload), required=True)
+            msg = door.fields(door.read(sample.payload), door.SIGNED, "a heartbeat")
+            token = door.token(msg, required=True)
         except door.DroppedMessage as exc:
             self._drop("alive", exc)
             return

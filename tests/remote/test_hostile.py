@@ -116,6 +116,20 @@ def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(served) -> No
         arm.home(speed=1.0)
 
 
+def test_a_message_of_another_kind_on_a_command_key_does_not_run_it(served) -> None:
+    server, raw = served
+    with remote(server) as arm:
+        arm.home(speed=1.0)
+        drive_to(arm, HOME)
+        target = json.dumps({"client": "x", "joints": HOME.tolist()}).encode()
+        replies = ask(raw, keys.command("so101", "stop"), target)  # a target, sent to stop
+        assert "has only the fields" in replies[0]["error"]["message"]
+        beat = json.dumps({"client": "x", "kwargs": {}}).encode()
+        put(raw, keys.alive("so101"), beat)  # a command, sent as a heartbeat
+        until(lambda: server._stream is not None, "the stream was stopped")
+        assert server._stream.token == arm._token  # the stop did not run
+
+
 def test_a_refused_move_gives_the_lease_back(served) -> None:
     server, _ = served
     with remote(server) as arm, remote(server) as other:
@@ -508,7 +522,7 @@ def _malformed(server: ArmServer, rng: np.random.Generator, kind: str, method: s
                 door.token(msg, required=True)
                 door.target(msg, server.arm.names)
             else:
-                door.token(msg, required=True)
+                door.token(door.fields(msg, door.SIGNED, "a heartbeat"), required=True)
         except (door.DroppedMessage, TypeError):
             return payload
 
