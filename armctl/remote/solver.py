@@ -6,7 +6,10 @@ so the tick never solves: it streams toward the last goal solved. This one threa
 the newest target handed to it (older ones that were not started yet are dropped), solves
 it once and reports the joints or the refusal; a target equal to the last one is never
 handed over again (the server checks), so an unreachable target is searched once, refused
-once and reported, not searched every tick.
+once and reported, not searched every tick. After a refusal the thread rests
+:data:`REFUSED_PAUSE` before the next search: a client streaming ever new unreachable
+targets costs at most one search per pause (a search holds Python's lock in turns with the
+control thread, and slows it).
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ import numpy as np
 from armctl.errors import ArmctlError
 
 log = logging.getLogger("armctl.remote")
+
+REFUSED_PAUSE = 0.25  # s the solver rests after a refused target (newer ones wait, the newest wins)
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,8 @@ class TargetSolver:
                     log.error("armctl serve: solving a streaming target failed: %s: %s",
                               type(exc).__name__, exc)
                 self._done(job, None, exc)
+                with self._wake:
+                    self._wake.wait_for(lambda: self._closed, REFUSED_PAUSE)
             else:
                 self._done(job, np.asarray(q, dtype=float), None)
 
