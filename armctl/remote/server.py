@@ -91,7 +91,8 @@ class _Stream:
     token: str
     target: door.Target
     q: np.ndarray | None
-    n: int = 0  # which Cartesian target ``q`` answers (see TargetSolver)
+    wanted: int = 0  # the newest Cartesian target handed to the solver (see TargetSolver)
+    solved: int = 0  # the one ``q`` answers (results older than it are stale)
 
 
 class ArmServer:
@@ -311,13 +312,14 @@ class ArmServer:
         tell the client why not and keep the last good goal."""
         with self._lock:
             stream = self._stream
-            if stream is None or stream.token != job.token or job.n < stream.n:
-                return  # another target came since, or the stream ended
+            if stream is None or stream.token != job.token or stream.target.kind == "joints" \
+                    or not stream.solved < job.n <= stream.wanted:
+                return  # the stream ended, turned to joints, or a newer result came
             if error is not None:
                 self._notes.put(public_label(job.token), str(error))
                 return
             self._notes.pop(public_label(job.token))
-            stream.q, stream.n = q, job.n
+            stream.q, stream.solved = q, job.n
 
     # ------------------------------------------------------------------ state
     def _refresh(self) -> np.ndarray:
@@ -421,11 +423,14 @@ class ArmServer:
                 self._stream = _Stream(token, target, target.value)
                 return
             if stream is not None and target.same_as(stream.target):
-                self._stream = _Stream(token, target, stream.q, stream.n)  # its speed only
+                self._stream = _Stream(token, target, stream.q, stream.wanted,
+                                       stream.solved)  # only its speed may differ
                 return
             seed = None if stream is None else stream.q
             n = next(self._ids)
-            self._stream = _Stream(token, target, seed, -1 if stream is None else stream.n)
+            going_on = stream is not None and stream.target.kind != "joints"
+            # a Cartesian stream going on takes any newer result; a new one only its own
+            self._stream = _Stream(token, target, seed, n, stream.solved if going_on else n - 1)
             if self._solver is not None:
                 self._solver.submit(Job(token, n, target, seed))
 

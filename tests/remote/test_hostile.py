@@ -280,6 +280,31 @@ def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(serv
     assert set(calls) == {"armctl-remote-ik"}  # never on the control thread
 
 
+def test_a_late_ik_result_never_replaces_a_newer_target(served) -> None:
+    from armctl.remote.door import Target
+    from armctl.remote.server import _Stream
+    from armctl.remote.solver import Job
+
+    server, _ = served
+    far = HOME + 0.3 * PAN
+    with server._lock:  # the control loop waits: this is the stream's bookkeeping alone
+        saved = server._stream
+        try:
+            server._stream = _Stream("tok", Target("joints", HOME), HOME)  # turned to joints
+            server._solved(Job("tok", 5, Target("position", np.ones(3)), None), far, None)
+            np.testing.assert_array_equal(server._stream.q, HOME)
+            cart = Target("position", np.ones(3))
+            server._stream = _Stream("tok", cart, None, wanted=9, solved=7)
+            server._solved(Job("tok", 6, cart, None), far, None)  # older than the one applied
+            assert server._stream.q is None
+            server._solved(Job("other", 9, cart, None), far, None)  # not this client's
+            assert server._stream.q is None
+            server._solved(Job("tok", 9, cart, None), HOME + 0.1 * PAN, None)
+            np.testing.assert_allclose(server._stream.q, HOME + 0.1 * PAN)
+        finally:
+            server._stream = saved
+
+
 # --------------------------------------------------------------------------- 4. bounded state
 def test_the_state_stays_small_whatever_clients_send(served) -> None:
     server, raw = served
