@@ -57,7 +57,7 @@ class Recorder:
 
 
 @pytest.fixture(scope="module")
-def served() -> Iterator[tuple[ArmServer, Any]]:
+def hosted() -> Iterator[tuple[ArmServer, Any]]:
     """An in-process served so101 (watchdog 1 s) and a raw session connected to it."""
     endpoint = free_endpoint()
     with Arm.open("so101", port="sim") as arm:
@@ -99,8 +99,8 @@ def drive_to(arm: Any, target: np.ndarray) -> None:
 
 
 # --------------------------------------------------------------------------- 1. the door
-def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(served) -> None:
-    server, raw = served
+def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(hosted) -> None:
+    server, raw = hosted
     for body in ({"client": "evil", "kwargs": [1, 2]},  # the issue's wedge
                  {"client": "evil", "args": {"q": 1}},
                  {"client": "evil", "kwargs": {"bogus": 1}},
@@ -116,8 +116,8 @@ def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(served) -> No
         arm.home(speed=1.0)
 
 
-def test_a_message_of_another_kind_on_a_command_key_does_not_run_it(served) -> None:
-    server, raw = served
+def test_a_message_of_another_kind_on_a_command_key_does_not_run_it(hosted) -> None:
+    server, raw = hosted
     with remote(server) as arm:
         arm.home(speed=1.0)
         drive_to(arm, HOME)
@@ -130,8 +130,8 @@ def test_a_message_of_another_kind_on_a_command_key_does_not_run_it(served) -> N
         assert server._stream.token == arm._token  # the stop did not run
 
 
-def test_a_refused_move_gives_the_lease_back(served) -> None:
-    server, _ = served
+def test_a_refused_move_gives_the_lease_back(hosted) -> None:
+    server, _ = hosted
     with remote(server) as arm, remote(server) as other:
         with pytest.raises(Exception, match="unreachable"):
             arm.move_to(FAR)
@@ -163,8 +163,8 @@ BAD_TARGETS = [
 ]
 
 
-def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(served, caplog):
-    server, raw = served
+def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(hosted, caplog):
+    server, raw = hosted
     caplog.set_level(logging.ERROR, logger="armctl.remote")
     before = server._dropped["target"]
     ticks0 = server._loop_ticks
@@ -183,8 +183,8 @@ def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(serve
           "the state does not count the dropped targets")
 
 
-def test_the_client_refuses_a_bad_streaming_target_before_sending_it(served) -> None:
-    server, _ = served
+def test_the_client_refuses_a_bad_streaming_target_before_sending_it(hosted) -> None:
+    server, _ = hosted
     with remote(server) as arm:
         before = dict(server._dropped)
         p = arm.fk(HOME)[:3, 3]
@@ -208,8 +208,8 @@ BAD_QUERIES = [b"not json", b"\x00\x01\x02", b"[1, 2, 3]", b'"text"', b"null", b
                b'{"kwargs": {"move": "one"}}', b'{"kwargs": {"move": 1, "timeout": NaN}}']
 
 
-def test_every_query_gets_an_answer_whatever_its_payload(served) -> None:
-    _, raw = served
+def test_every_query_gets_an_answer_whatever_its_payload(hosted) -> None:
+    _, raw = hosted
     rng = np.random.default_rng(26)
     big = rng.integers(0, 256, 10 * 1024 * 1024, dtype=np.uint8).tobytes()  # 10 MB of noise
     methods = ("joints", "wait", "cancel", "move_to", "release")
@@ -226,10 +226,10 @@ def test_every_query_gets_an_answer_whatever_its_payload(served) -> None:
     assert ask(raw, keys.command("so101", "joints"), b"")[0]["ok"]  # and good ones still are
 
 
-def test_a_full_pool_answers_busy_at_once(served) -> None:
+def test_a_full_pool_answers_busy_at_once(hosted) -> None:
     from armctl.remote import server as server_mod
 
-    server, raw = served
+    server, raw = hosted
     release = threading.Event()
     real = server._dispatch
     server._dispatch = lambda *a: release.wait(WAIT) and real(*a)  # every worker stalls
@@ -248,8 +248,8 @@ def test_a_full_pool_answers_busy_at_once(served) -> None:
 
 
 # --------------------------------------------------------------------------- 3. Cartesian targets
-def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(served) -> None:
-    server, _ = served
+def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(hosted) -> None:
+    server, _ = hosted
     calls: list[str] = []
     solve = server._solver._solve
 
@@ -280,12 +280,12 @@ def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(serv
     assert set(calls) == {"armctl-remote-ik"}  # never on the control thread
 
 
-def test_a_late_ik_result_never_replaces_a_newer_target(served) -> None:
+def test_a_late_ik_result_never_replaces_a_newer_target(hosted) -> None:
     from armctl.remote.door import Target
     from armctl.remote.server import _Stream
     from armctl.remote.solver import Job
 
-    server, _ = served
+    server, _ = hosted
     far = HOME + 0.3 * PAN
     with server._lock:  # the control loop waits: this is the stream's bookkeeping alone
         saved = server._stream
@@ -306,8 +306,8 @@ def test_a_late_ik_result_never_replaces_a_newer_target(served) -> None:
 
 
 # --------------------------------------------------------------------------- 4. bounded state
-def test_the_state_stays_small_whatever_clients_send(served) -> None:
-    server, raw = served
+def test_the_state_stays_small_whatever_clients_send(hosted) -> None:
+    server, raw = hosted
     with remote(server) as arm:
         arm.home(speed=1.0)
         drive_to(arm, HOME)
@@ -338,8 +338,8 @@ def test_notes_are_bounded_and_expire() -> None:
 
 
 # --------------------------------------------------------------------------- 5. the lease
-def test_a_session_that_copies_everything_public_cannot_drive_or_release(served) -> None:
-    server, raw = served
+def test_a_session_that_copies_everything_public_cannot_drive_or_release(hosted) -> None:
+    server, raw = hosted
     seen: list[bytes] = []  # whatever the impersonator can overhear of the driver
     subs = [raw.declare_subscriber(k, lambda s: seen.append(s.payload.to_bytes()))
             for k in (keys.target("so101"), keys.alive("so101"))]
@@ -371,8 +371,8 @@ def test_a_session_that_copies_everything_public_cannot_drive_or_release(served)
             s.undeclare()
 
 
-def test_an_old_client_s_form_still_drives_and_its_id_is_not_shown(served) -> None:
-    server, raw = served
+def test_an_old_client_s_form_still_drives_and_its_id_is_not_shown(hosted) -> None:
+    server, raw = hosted
     body = {"client": "old-client-7f3a"}  # the form clients sent before the lease token
     replies = ask(raw, keys.command("so101", "claim"), json.dumps(body).encode())
     assert "ok" in replies[0]
@@ -398,8 +398,8 @@ def test_lease_messages_name_the_label_not_the_token() -> None:
 
 
 # ------------------------------------------------------------------ 6. timeouts, age, watchdog
-def test_a_state_says_how_old_it_is(served) -> None:
-    server, _ = served
+def test_a_state_says_how_old_it_is(hosted) -> None:
+    server, _ = hosted
     with remote(server) as arm:
         st = arm.last_state()
         assert 0.0 <= st.age < WAIT
@@ -407,8 +407,8 @@ def test_a_state_says_how_old_it_is(served) -> None:
         assert st.age >= 0.05  # it ages as it is kept
 
 
-def test_the_watchdog_holds_between_ticks_at_its_time(served) -> None:
-    server, _ = served
+def test_the_watchdog_holds_between_ticks_at_its_time(hosted) -> None:
+    server, _ = hosted
     with remote(server) as arm:
         arm.home(speed=1.0)
         arm._beat_stop.set()  # this client goes silent: no heartbeat, no target
@@ -582,11 +582,11 @@ def _fuzz(server: ArmServer, state: dict[str, Any], n: int, seed: int,
 
 
 @pytest.mark.slow
-def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(served, caplog) -> None:
+def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(hosted, caplog) -> None:
     """2,000 malformed messages (seeded) on every key while a normal client streams: every
     query is answered, every state is published (no control period without one, counted in
     the server's own ticks), the stream goes on, no joint passes its soft limits."""
-    server, raw = served
+    server, raw = hosted
     caplog.set_level(logging.ERROR, logger="armctl.remote")
     messages = _fuzz(server, server._publisher.states[-1], 2000, 2026, server.arm.dof)
     sent = {kind: sum(1 for m in messages if m[0] == kind) for kind in
