@@ -422,7 +422,8 @@ class RemoteArm:
         return bool(self.last_state().torque)
 
     def joints(self) -> np.ndarray:
-        """Present joint values (rad, m), read on the server now."""
+        """Present joint values (rad, m): the served arm's control loop reads them every
+        period, and this is its latest read (at most two periods old)."""
         return np.asarray(self._call("joints"), dtype=float)
 
     def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -430,7 +431,7 @@ class RemoteArm:
         return self.chain.fk(np.asarray(q, dtype=float))
 
     def pose(self) -> np.ndarray:
-        """Present tool pose (4x4, m, world frame)."""
+        """Present tool pose (4x4, m, world frame), from the control loop's latest read."""
         return np.asarray(self._call("pose"), dtype=float)
 
     def state(self) -> Any:

@@ -13,8 +13,10 @@ and, when it is a query, answered with the error. Commands arrive as queries and
 small thread pool (at most MAX_PENDING wait for it; more are answered "busy"); a move
 always runs in the background on the server (the client waits for it with ``wait``
 queries of bounded length), so no query ever blocks for the length of a move, and a move
-counts as one only once it is planned (a refused plan leaves no state behind). Only the
-Arm's public API is used.
+counts as one only once it is planned (a refused plan leaves no state behind). ``joints``
+and ``pose`` answer with the control loop's latest read (it reads every period), and no
+read takes the server's lock, so watching clients never delay a tick. Only the Arm's
+public API is used.
 """
 
 from __future__ import annotations
@@ -150,6 +152,7 @@ class ArmServer:
             [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None) for k in names])
             for m, names in OTHERS.items()})
         self._previous_on_tick: Any = None
+        self._read: tuple[float, np.ndarray, np.ndarray] = (-1.0, np.zeros(0), np.eye(4))
 
     # ------------------------------------------------------------------ life cycle
     @property
@@ -349,11 +352,13 @@ class ArmServer:
         self._was_moving = moving
         goal = self._cached.get("goal")
         self._seq += 1
+        pose = np.asarray(self.arm.fk(q))
+        self._read = (time.monotonic(), q, pose)
         return {
             "name": self.name, "seq": self._seq, "time": float(self.arm.clock.now()),
             "stamp": time.time(), "joints": q.tolist(),
             "goal": None if goal is None else goal.tolist(),
-            "pose": np.asarray(self.arm.fk(q)).tolist(), "torque": bool(self.arm.torque_enabled),
+            "pose": pose.tolist(), "torque": bool(self.arm.torque_enabled),
             "moving": moving, "streaming": self._stream is not None,
             "driver": self.lease.owner_label, "watchdog_s": self.lease.timeout,
             "held": self.lease.tripped, "rate_hz": self.rate_hz, "tick": self._loop_ticks,
@@ -520,9 +525,12 @@ class ArmServer:
             return self.info()
         if method == "ping":
             return {"driver": self.lease.owner_label}
-        if method in READS:
-            with self._lock:
-                return getattr(arm, method)(*call.args, **call.kwargs)
+        if method in ("joints", "pose"):
+            at, q, pose = self._read  # the control loop's read of this period: no bus, no lock
+            if time.monotonic() - at <= 2.0 * self.period:
+                return q.copy() if method == "joints" else pose.copy()
+        if method in READS:  # the Arm serializes its own bus use: the control loop never waits
+            return getattr(arm, method)(*call.args, **call.kwargs)
         if method == "stop":  # any client may stop the arm (the driver keeps its lease)
             with self._lock:
                 self._stream = None
