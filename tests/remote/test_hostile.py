@@ -12,6 +12,9 @@ import contextlib
 import json
 import logging
 import math
+import pickle
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -25,7 +28,7 @@ from armctl.remote import ArmServer, codec, keys
 from armctl.remote.link import open_session
 from armctl.remote.notes import Notes
 from armctl.remote.watchdog import Lease
-from tests.remote.conftest import free_endpoint
+from tests.remote.conftest import ROOT, env, free_endpoint
 
 HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
 PAN = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
@@ -581,19 +584,57 @@ def _fuzz(server: ArmServer, state: dict[str, Any], n: int, seed: int,
     return out
 
 
+SENDER = """
+import json, pickle, sys, time
+import zenoh
+from armctl.remote.link import open_session
+with open(sys.argv[2], "rb") as f:
+    messages = pickle.load(f)
+session = open_session(connect=[sys.argv[1]])
+deadline = time.monotonic() + 30.0
+while not [r for r in session.get("armctl/so101/info", timeout=1.0) if r.ok is not None]:
+    assert time.monotonic() < deadline, "no server"
+print("connected", flush=True)
+sys.stdin.readline()  # the test says go
+block = zenoh.CongestionControl.BLOCK
+replies = []
+t0 = time.monotonic()
+for kind, key, payload in messages:
+    if kind == "query":
+        replies.append([])
+        session.get(key, payload=payload, timeout=30.0, handler=replies[-1].append)
+    else:
+        session.put(key, payload, congestion_control=block)
+session.put("armctl/so101/alive", b"x", congestion_control=block)  # the last one
+while not all(replies) and time.monotonic() < deadline + 60.0:
+    time.sleep(0.01)
+answers = [json.loads(r[0].ok.payload.to_bytes()) if len(r) == 1 and r[0].ok is not None
+           else {} for r in replies]
+print(json.dumps({"queries": len(replies), "one_reply": sum(len(r) == 1 for r in replies),
+                  "errors": sum("error" in a for a in answers),
+                  "took": time.monotonic() - t0}), flush=True)
+session.close()
+"""
+
+
 @pytest.mark.slow
-def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(hosted, caplog) -> None:
+def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(hosted, caplog,
+                                                               tmp_path) -> None:
     """2,000 malformed messages (seeded) on every key while a normal client streams: every
     query is answered, every state is published (no control period without one, counted in
     the server's own ticks), the stream goes on, no joint passes its soft limits."""
-    server, raw = hosted
+    server, _ = hosted
     caplog.set_level(logging.ERROR, logger="armctl.remote")
     messages = _fuzz(server, server._publisher.states[-1], 2000, 2026, server.arm.dof)
     sent = {kind: sum(1 for m in messages if m[0] == kind) for kind in
             ("query", "target", "alive", "state")}
     dropped0 = dict(server._dropped)
-    replies: list[list[Any]] = []
     stop = threading.Event()
+    batch = tmp_path / "fuzz.pickle"
+    batch.write_bytes(pickle.dumps(messages))
+    sender = subprocess.Popen(  # its own process: it does not share the served arm's GIL
+        [sys.executable, "-c", SENDER, server.listen, str(batch)], stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE, text=True, env=env(), cwd=ROOT)
     results: list[Any] = []
     with remote(server) as arm:
         arm.home(speed=1.0)
@@ -610,29 +651,31 @@ def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(hosted, caplog) -
             except Exception as exc:  # the test says so below
                 results.append(exc)
 
-        streamer = threading.Thread(target=stream, daemon=True)
-        streamer.start()
-        t0 = time.monotonic()
-        for kind, key, payload in messages:
-            if kind == "query":
-                replies.append([])
-                raw.get(key, payload=payload, timeout=WAIT, handler=replies[-1].append)
-            else:
-                put(raw, key, payload)
-        put(raw, keys.alive("so101"), b"x")  # the last: once it is counted, all were read
-        until(lambda: server._dropped["alive"] == dropped0["alive"] + sent["alive"] + 1,
-              f"not every heartbeat was read: {server._dropped}")
-        until(lambda: all(replies), "a query got no answer")
-        took = time.monotonic() - t0
+        try:
+            assert sender.stdout.readline().strip() == "connected"
+            streamer = threading.Thread(target=stream, daemon=True)
+            streamer.start()
+            sender.stdin.write("go\n")
+            sender.stdin.flush()
+            # the last heartbeat counted: all were read; the sender waits for every answer
+            until(lambda: server._dropped["alive"] == dropped0["alive"] + sent["alive"] + 1,
+                  f"not every heartbeat was read: {server._dropped}")
+            out, _ = sender.communicate(timeout=120)
+        finally:
+            if sender.poll() is None:
+                sender.kill()
+                sender.wait(30)
+        summary = json.loads(out.strip().splitlines()[-1])
+        took = summary["took"]
         time.sleep(0.5)  # the stream goes on a little after the fuzz
         stop.set()
         streamer.join(WAIT)
         states = server._publisher.states[first:]
         final = arm.last_state()
         drive_to(arm, HOME + 0.1 * PAN)  # and the stream still takes a new target
-    assert all(len(r) == 1 and r[0].ok is not None for r in replies)
-    answers = [json.loads(r[0].ok.payload.to_bytes()) for r in replies]
-    assert all("error" in a for a in answers)  # each said what is wrong
+    assert summary["queries"] == sent["query"]
+    assert summary["one_reply"] == sent["query"]  # every query: exactly one answer
+    assert summary["errors"] == sent["query"]  # each said what is wrong
     assert server._dropped["query"] - dropped0["query"] == sent["query"]
     assert server._dropped["target"] - dropped0["target"] == sent["target"]
     ticks = [s["tick"] for s in states]
