@@ -30,6 +30,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     MotionRefusedError,
     MotionTimeoutError,
     NotFoundError,
+    PhysicsError,
     PortBusyError,
     RegisterError,
     RemoteError,

@@ -120,7 +120,7 @@ class Arm:
              on_exit: str | None = None, baudrate: int | None = None,
              sim_start: Sequence[float] | None = None, retries: int | None = None,
              sim_setup: Callable[[Any], None] | None = None,
-             trace: str | Path | None = None) -> Arm:
+             trace: str | Path | None = None, physics: bool = False) -> Arm:
         """Connect to an arm and make it ready to move (see module doc).
 
         ``config``: an ArmConfig, a path or a bundled name ("so101"). ``port``: "sim"
@@ -134,6 +134,9 @@ class Arm:
         before the first packet (tests use it to inject faults or tap the wire).
         ``trace``: record every exchange on the wire to this JSONL file (through a
         ``record://`` port), to turn a session on real hardware into a test fixture.
+        ``physics=True`` (``port="sim"`` only): the simulated servos move a MuJoCo model of
+        the arm (masses, gravity, table, contact; the ``[physics]`` extra); ``arm.sim.world``
+        pushes links, places boxes, sets a payload.
         """
         from armctl.clock import RealTimeClock, WallClock, as_clock
         from armctl.servos import open_bus
@@ -142,11 +145,14 @@ class Arm:
         cfg = _load(config)
         cal = Calibration.from_config(cfg, calibration)
         sim = None
+        if physics and port != "sim":
+            raise ConfigError(f"physics=True needs port='sim' (a real arm has its own), "
+                              f"got port={port!r}")
         if port == "sim":
             from armctl.motion.sim_factory import build_sim_arm
 
             clock = as_clock(clock) if clock is not None else RealTimeClock(sim_speed)
-            sim = build_sim_arm(cfg, cal, clock, start=sim_start)
+            sim = build_sim_arm(cfg, cal, clock, start=sim_start, physics=physics)
             url = sim.url
         else:
             url = str(port)

@@ -211,6 +211,11 @@ class LinkLostError(RemoteError):
     exit_code = 4
 
 
+class PhysicsError(ArmctlError):
+    """The physics world of the simulator cannot be built (MuJoCo missing, a model MuJoCo
+    refuses) or could not go on; the message says why and what to do."""
+
+
 class TraceMismatchError(AssertionError):
     """A replayed trace saw bytes it did not expect (or exchanges were left unplayed).
 

@@ -99,3 +99,17 @@ def test_the_plan_names_every_package():
     text = (ROOT.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
     for package in ALLOWED:
         assert f"`{package}`" in text or f"{package}/" in text or f"{package}.py" in text, package
+
+
+def test_mujoco_is_imported_lazily():
+    """The physics world's MuJoCo loads only when a world is built: no armctl module imports
+    it at module level, so `import armctl` (and the kinematic simulator) never needs it."""
+    eager = []
+    for path in sorted(ROOT.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in tree.body:
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(n.split(".")[0] == "mujoco" for n in names):
+                eager.append(str(path.relative_to(ROOT.parent)))
+    assert not eager, f"mujoco imported at module level in {eager}"

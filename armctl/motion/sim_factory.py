@@ -21,13 +21,18 @@ _counter = itertools.count(1)
 
 @dataclass
 class SimArm:
-    """A simulated arm: the SimBus, its registered name and URL, and the clock it runs on."""
+    """A simulated arm: the SimBus, its registered name and URL, and the clock it runs on.
+
+    ``world`` is its :class:`armctl.sim.physics.world.PhysicsWorld` when built with physics
+    (push, place, remove, set_payload), else None.
+    """
 
     bus: Any
     name: str
     url: str
     clock: Any
     ids: dict[str, int]  # joint (or "<joint> (shadow)", gripper name) -> servo id
+    world: Any = None
 
     def servo(self, joint: str) -> Any:
         """The VirtualServo driving ``joint`` (test backdoor: faults, hand moves)."""
@@ -48,11 +53,14 @@ def start_pose(cfg: Any) -> np.ndarray:
 
 
 def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *, start: np.ndarray | None = None,
-                  wire_timing: bool = False) -> SimArm:
-    """Create and register the simulated servos of ``cfg`` (see module doc)."""
+                  wire_timing: bool = False, physics: bool = False) -> SimArm:
+    """Create and register the simulated servos of ``cfg`` (see module doc); with
+    ``physics`` their motion comes from a MuJoCo world of the arm (refused, before anything
+    is built, when the arm has no mass data or MuJoCo is missing)."""
     from armctl.motion.driver import _shadow_ticks
     from armctl.sim import SimBus, register_bus
 
+    spec = physics_spec(cfg) if physics else None
     q0 = start_pose(cfg) if start is None else np.asarray(start, dtype=float)
     bus = SimBus(cfg.bus.protocol, baudrate=int(cfg.bus.baudrate), clock=clock,
                  wire_timing=wire_timing)
@@ -80,9 +88,118 @@ def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *, start: np.ndarray |
         gq = (lo + hi) / 2.0 if gq is None else min(max(float(gq), lo), hi)
         bus.add_servo(entry.servo_id, entry.model, position=entry.calibration.ticks_unclamped(gq))
         ids[g.name] = entry.servo_id
+    world = _attach_world(cfg, calibration, bus, ids, spec, clock) if spec is not None else None
     name = f"{cfg.name}-{os.getpid()}-{next(_counter)}"
     register_bus(name, bus)
-    return SimArm(bus, name, f"sim://{name}", clock, ids)
+    return SimArm(bus, name, f"sim://{name}", clock, ids, world)
+
+
+# ---- physics: the config's kinematics and the arm's mass data as a MuJoCo world ----------
+def _driven(cfg: Any) -> list[tuple[str, Any]]:
+    """(joint or gripper name, its ServoConfig) of every servo-driven axis."""
+    out = [(j.name, j.servo) for j in cfg.joints if j.servo is not None]
+    g = getattr(cfg, "gripper", None)
+    if g is not None and g.servo is not None:
+        out.append((g.name, g.servo))
+    return out
+
+
+def _drive_terms(servos: list[tuple[str, float]]) -> tuple[float, float]:
+    """Reflected rotor inertia and gear friction at a joint driven by ``servos``
+    ((model, horn radians per joint unit) each)."""
+    from armctl.sim.physics import drive, physics
+
+    armature = friction = 0.0
+    for model, gear in servos:
+        motor = drive.Motor.of(physics(model), model)
+        armature += motor.rotor_inertia * gear * gear
+        friction += drive.GEAR_FRICTION * motor.stall_nm * abs(gear)
+    return armature, friction
+
+
+def _gear(direction: int, gear_ratio: float) -> float:
+    """Horn radians per joint unit of a servo (the calibration's scale, signed)."""
+    return gear_ratio / direction  # q_per_tick = direction * rad_per_tick / gear_ratio
+
+
+def physics_spec(cfg: Any) -> Any:
+    """The :class:`armctl.sim.physics.mjcf.ArmSpec` of ``cfg``: joint frames from its
+    chain, masses from ``armctl/data/physics/<arm>.toml`` (refused naming what is missing)."""
+    from armctl.errors import ConfigError
+    from armctl.sim.physics.inertia import data_file, load_inertials, require
+    from armctl.sim.physics.mjcf import ArmSpec, BodySpec
+    from armctl.sim.physics.world import load_mujoco
+
+    path = data_file(cfg.name)
+    names = [n for n, _ in _driven(cfg)]
+    if not path.exists():
+        raise ConfigError(f"{cfg.name}: no mass data for physics (looked for {path.name} in "
+                          f"armctl/data/physics/); it needs [links.<name>] mass/com/inertia "
+                          f"for {', '.join(names)} (tools/import_inertials.py reads a URDF)")
+    links = load_inertials(path)
+    require(links, names, f"{cfg.name} ({path.name})")
+    load_mujoco()  # refuse now, not after the servos exist
+    chain = cfg.chain
+    frames = chain.fk_frames(np.zeros(chain.dof))
+    tool = np.linalg.inv(frames[chain.dof]) @ frames[chain.dof + 1]
+    servo_of = dict(_driven(cfg))
+    bodies = []
+    for i, j in enumerate(cfg.joints):
+        ends = [chain.origins[i + 1][:3, 3] if i + 1 < chain.dof else tool[:3, 3]]
+        sv = servo_of.get(j.name)
+        terms = [(sv.model, _gear(sv.direction, sv.gear_ratio))] if sv else []
+        if sv is not None and sv.shadow is not None:
+            terms.append((sv.shadow.model, abs(terms[0][1])))
+        armature, friction = _drive_terms(terms)
+        bodies.append(BodySpec(j.name, bodies[-1].name if bodies else None, chain.origins[i],
+                               tuple(chain.axes[i]), chain.joint_types[i],
+                               tuple(chain.limits[i]), links[j.name],
+                               tuple(tuple(e) for e in ends), armature, friction))
+    g = getattr(cfg, "gripper", None)
+    for parent, joint in chain.branches:
+        if g is None or joint.name != g.name or joint.type == "fixed":
+            continue
+        # the jaw reaches to where the tool is when closed
+        closed = np.linalg.inv(joint.origin @ joint.motion(g.closed))
+        tip = (closed @ np.append(tool[:3, 3], 1.0))[:3]
+        armature, friction = _drive_terms([(g.servo.model, _gear(
+            g.servo.direction, g.servo.gear_ratio))])
+        bodies.append(BodySpec(g.name, parent, joint.origin, joint.axis, joint.type,
+                               tuple(g.limits), links[g.name], (tuple(tip),), armature,
+                               friction))
+    if g is not None and g.servo is not None and g.name not in {b.name for b in bodies}:
+        # no joint geometry in the config: the horn turns about the tool's x axis at the
+        # tool (an assumption; its mass still loads the wrist), with no jaw geoms
+        armature, friction = _drive_terms([(g.servo.model, _gear(
+            g.servo.direction, g.servo.gear_ratio))])
+        bodies.append(BodySpec(g.name, cfg.joints[-1].name, tool, (1.0, 0.0, 0.0), g.type,
+                               tuple(g.limits), links[g.name], (), armature, friction))
+    radius = float(min(0.02, max(0.008, 0.03 * chain.reach())))
+    return ArmSpec(cfg.name, chain.base, tuple(bodies), cfg.joints[-1].name, tool,
+                   cfg.safety.table_z, radius)
+
+
+def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spec: Any,
+                  clock: Any) -> Any:
+    """Build the world and let every servo (shadows too) drive its joint."""
+    from armctl.sim.physics.world import PhysicsWorld
+
+    world = PhysicsWorld(spec, clock)
+    for name, servo_cfg in _driven(cfg):
+        cal = calibration[name].calibration
+        k = 1.0 / cal.q_per_tick
+        tick0 = cal.centre - cal.offset * k
+        world.attach(bus.servo(ids[name]), name, tick0, k)
+        sh = servo_cfg.shadow
+        if sh is not None:
+            shadow = bus.servo(ids[f"{name} (shadow)"])
+            if getattr(sh, "mode", "mirrored") == "secondary-id":
+                world.attach(shadow, name, tick0, k)  # counts as its primary (reverse bit)
+            else:
+                ks = cal.gear_ratio / (int(sh.direction) * shadow.table.radians_per_tick)
+                world.attach(shadow, name, shadow.table.centre - cal.offset * ks, ks)
+    bus.world = world
+    return world
 
 
 def _set_secondary(servo: Any, primary: int, *, reverse: bool) -> None:

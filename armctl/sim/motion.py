@@ -18,6 +18,7 @@ Present-value registers are rewritten lazily, only when the state changed.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 _X_VEL_UNIT_RPM = 0.229
 _X_ACC_UNIT_RPM2 = 214.577
@@ -35,6 +36,8 @@ class MotionModel:
 
     STALL_OVERLOAD_S = 1.0  # s at full load against an obstacle before an overload error
     obstacle: tuple[float | None, float | None] | None = None
+    # with physics: the ServoDrive that moves this servo (armctl.sim.physics.drive)
+    drive: Any = None
     _stall = 0.0  # -1 / +1 while pushing against an obstacle
     _stall_s = 0.0
 
@@ -127,6 +130,9 @@ class MotionModel:
 
     def update_to(self, now: float) -> None:
         """Integrate the motion model up to time ``now`` (seconds)."""
+        if self.drive is not None:  # physics: the world moves every servo on it at once
+            self.drive.world.advance_to(now)
+            return
         dt = now - self._t
         if dt <= 0:
             return
@@ -178,16 +184,25 @@ class MotionModel:
             self._latch_hardware_error("overload")
 
     def _integrate(self, dt: float) -> None:
+        self.position, self.velocity, self._accel = self.profile_step(
+            self.position, self.velocity, dt, *self._speed_accel())
+
+    def profile_step(self, pos: float, vel: float, dt: float, vmax: float,
+                     amax: float) -> tuple[float, float, float]:
+        """The profile moved on by ``dt`` s from (``pos`` ticks, ``vel`` ticks/s) toward the
+        goal (or the wheel velocity) under ``vmax``/``amax``: (pos, vel, acceleration used).
+
+        The kinematic simulator moves the horn along it; with physics it is the firmware's
+        desired trajectory that the position loop follows.
+        """
         wheel = self._is_wheel()
-        if not wheel and self.velocity == 0.0 and self.position == self._target:
-            self._accel = 0.0
-            return
+        if not wheel and vel == 0.0 and pos == self._target:
+            return pos, vel, 0.0
         steps = min(_MAX_SUBSTEPS, max(1, math.ceil(dt / _SUBSTEP_S)))
         h = dt / steps
-        vmax, amax = self._speed_accel()
+        a_used = 0.0
         if wheel:
             v_goal = max(-vmax, min(vmax, self._wheel_velocity()))
-            vel, pos, a_used = self.velocity, self.position, 0.0
             for k in range(steps):
                 if vel == v_goal:
                     pos += vel * (dt - k * h)  # cruising: the rest in one go
@@ -197,11 +212,8 @@ class MotionModel:
                 pos += (vel + 0.5 * dv) * h
                 vel += dv
                 a_used = dv / h
-            self.position, self.velocity, self._accel = pos, vel, a_used
-            return
+            return pos, vel, a_used
         target = self._target
-        pos, vel = self.position, self.velocity
-        a_used = 0.0
         for _ in range(steps):
             err = target - pos
             if err == 0.0 and vel == 0.0:
@@ -215,13 +227,17 @@ class MotionModel:
                 pos, vel = target, 0.0
                 break
             pos = new
-        self.position, self.velocity, self._accel = pos, vel, a_used
+        return pos, vel, a_used
 
     def _thermal(self, dt: float) -> None:
         load = self._load_pct() / 100.0
         heat = _HEAT_AT_FULL_LOAD_C * abs(load)
         k = min(1.0, dt / _THERMAL_TAU_S)
         self.temperature += k * (self.physics.ambient_c + heat - self.temperature)
+        self._check_temperature()
+
+    def _check_temperature(self) -> None:
+        """Above the temperature limit: latch the overheating error (once)."""
         limit_name = "temperature_limit" if "temperature_limit" in self._regs \
             else "max_temperature_limit"
         limit = self._val(limit_name, 0)
@@ -235,9 +251,12 @@ class MotionModel:
             self._latch_hardware_error("input_voltage")
 
     def _load_pct(self) -> float:
-        """Signed load in percent of stall torque: holding + acceleration + friction."""
+        """Signed load in percent of stall torque: holding + acceleration + friction
+        (with physics: the motor's torque)."""
         if not self.torque:
             return 0.0
+        if self.drive is not None:
+            return max(-100.0, min(100.0, self.drive.load_pct))
         if self._stall:
             return 100.0 * self._stall
         vmax, amax = self._max_speed(), self._max_accel()
@@ -247,6 +266,16 @@ class MotionModel:
         if abs(total) < _HOLD_LOAD_PCT:
             total = math.copysign(_HOLD_LOAD_PCT, total if total else 1.0)
         return max(-100.0, min(100.0, total))
+
+    def _current_units(self, load: float) -> float:
+        """Present Current in register units: the motor's current with physics, else the
+        load's share of the current limit (a kinematic stand-in)."""
+        if self.drive is not None:
+            return self.drive.current_a * 1000.0 / self.drive.current_unit_ma
+        if self.family == "feetech":
+            return load / 100.0 * 400.0
+        cap = self._val("current_limit", 1000) or 1000
+        return load / 100.0 * cap
 
     # ---- present-value registers -----------------------------------------------------------
     @property
@@ -274,8 +303,7 @@ class MotionModel:
             if "present_load" in self._regs:
                 self._store("present_load", load * 10.0)
             else:
-                cap = self._val("current_limit", 1000) or 1000
-                self._store("present_current", load / 100.0 * cap)
+                self._store("present_current", self._current_units(load))
             self._store("present_pwm", load / 100.0 * 885)
             self._store("present_input_voltage", volts * 10.0)
             self._store("realtime_tick", int(self._t * 1000) % 32768)
@@ -302,7 +330,7 @@ class MotionModel:
             self._put(reg, raw)
             lmag = min(1000, round(abs(load) * 10.0))
             self._put(self._regs["present_load"], lmag | (0x400 if load < 0 else 0))
-            self._store("present_current", load / 100.0 * 400.0)
+            self._store("present_current", self._current_units(load))
             self._store("present_voltage", volts * 10.0)
             self._store("moving", int(self.moving))
         self._store("present_temperature", self.temperature)

@@ -308,6 +308,8 @@ class VirtualServo(MotionModel):
         value = decode_value(reg, self._raw(reg))
         name = reg.name
         if name == "present_position":
+            if self.drive is not None:
+                self.drive.hand_to(float(value))
             self.position = float(value)
             if not self.torque:
                 self._target = self.position
@@ -331,6 +333,8 @@ class VirtualServo(MotionModel):
             raise RuntimeError(
                 f"servo {self.id}: torque is on; a hand cannot move it (turn torque off first)"
             )
+        if self.drive is not None:
+            self.drive.hand_to(float(ticks))
         self.position = float(ticks)
         self.velocity = 0.0
         self._target = self.position

@@ -1,0 +1,257 @@
+"""A servo's insides with physics: firmware position loop, DC motor, gear, winding heat.
+
+One :class:`ServoDrive` per virtual servo of a physics arm. Every physics step (1 ms) it
+
+1. moves the firmware's desired trajectory on (the servo's own profile generator,
+   :meth:`armctl.sim.motion.MotionModel.profile_step`: profile / goal speed and acceleration
+   as the registers say);
+2. runs the family's position loop on the error between that trajectory and the horn, with
+   the gains from the servo's own registers:
+
+   * Dynamixel X (e-Manual, Position Control Mode): PWM = KPP e + KPI sum(e) + KPD de +
+     KFF1 v + KFF2 a with KPP = P/128, KPI = I/65536, KPD = D/16, KFF = FF/4 (e in pulses,
+     v, a per 1 ms period; 885 = full PWM), clamped by Goal PWM; in current-based position
+     mode the output torque is also clamped by Goal Current, always by Current Limit.
+   * Feetech STS/SCS: output = (P e + D de + I sum(e)) / 4096 of full torque (the scale is
+     assumed: FEETECH do not publish it; P = 32 then gives full torque at 128 steps, 11 deg),
+     clamped by Torque Limit.
+   * Dynamixel AX/MX (Protocol 1.0): the compliance / P gain as a proportional loop, clamped
+     by Torque Limit.
+
+3. turns that duty into torque through a DC motor from the datasheet: stall torque and
+   no-load speed at the nominal voltage, scaled by the supply voltage, the back-EMF slope in
+   between; current in proportion to torque (stall current at stall torque);
+4. heats the winding: dT/dt = (dT_stall (I/I_stall)^2 - (T - T_ambient)) / tau_thermal;
+5. trips the protections the manuals describe: overload (the output held at its limit for
+   ``STALL_OVERLOAD_S``; Feetech: above Overload Torque % for Protection Time x 10 ms),
+   overheating (the temperature limit register) and input voltage (the voltage limits), each
+   through the servo's own latch and shutdown / unloading mask.
+
+The gear's friction (Coulomb, ``GEAR_FRICTION`` of stall torque) and the rotor's reflected
+inertia (a mechanical time constant ``ROTOR_TAU_S``) are joint properties of the MJCF model.
+Units: ticks, ticks/s and the servo's registers inside; N m, rad, A, degC at the motor.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from armctl.errors import ConfigError
+
+GEAR_FRICTION = 0.03  # Coulomb friction at the horn, fraction of stall torque (assumed)
+ROTOR_TAU_S = 0.01  # mechanical time constant of the motor at the horn (assumed)
+HEAT_AT_STALL_C = 120.0  # winding temperature rise held at stall current (assumed)
+THERMAL_TAU_S = 300.0  # winding -> ambient time constant (assumed)
+_FULL_PWM = 885.0
+_SATURATED = 0.98  # output at this fraction of its limit counts as "held at the limit"
+
+
+@dataclass(frozen=True)
+class Motor:
+    """The DC motor and gear at the horn: stall torque ``stall_nm`` and current ``stall_a``
+    and no-load speed ``no_load_rad_s`` at ``volts``."""
+
+    stall_nm: float
+    stall_a: float
+    no_load_rad_s: float
+    volts: float
+
+    @classmethod
+    def of(cls, facts: Any, model: str) -> Motor:
+        """From a model's datasheet facts (:class:`armctl.sim.physics.models.ModelPhysics`)."""
+        if not facts.stall_torque_nm > 0 or not facts.stall_current_a > 0:
+            raise ConfigError(f"servo model {model}: no stall torque / current in the "
+                              "simulator's datasheet figures, so it has no physics")
+        return cls(float(facts.stall_torque_nm), float(facts.stall_current_a),
+                   facts.max_speed_rpm * 2 * math.pi / 60.0, float(facts.voltage_v))
+
+    @property
+    def rotor_inertia(self) -> float:
+        """Reflected rotor inertia at the horn (kg m^2), from ``ROTOR_TAU_S``."""
+        return ROTOR_TAU_S * self.stall_nm / self.no_load_rad_s
+
+    def torque(self, duty: float, speed: float, supply_v: float) -> float:
+        """Horn torque (N m) at ``duty`` (-1..1) turning at ``speed`` rad/s."""
+        return self.stall_nm * (duty * supply_v / self.volts - speed / self.no_load_rad_s)
+
+
+def register_unit(reg: Any) -> float:
+    """The number in a register's unit text ("2.69 mA" -> 2.69), 1.0 when none."""
+    m = re.match(r"~?\s*([0-9.]+)", str(getattr(reg, "unit", "") or ""))
+    return float(m.group(1)) if m else 1.0
+
+
+class ServoDrive:
+    """The physics of one servo on one joint of the world.
+
+    ``dof`` the joint's index in MuJoCo's velocity vector; the servo counts
+    ``ticks = tick0 + k q`` for joint value q (rad or m), so the horn turns ``g = k rad/tick``
+    rad per joint unit.
+    """
+
+    def __init__(self, servo: Any, joint: str, dof: int, qpos_adr: int, tick0: float,
+                 k: float) -> None:
+        self.servo = servo
+        self.joint = joint
+        self.dof = dof
+        self.qpos_adr = qpos_adr
+        self.tick0 = float(tick0)
+        self.k = float(k)
+        self.motor = Motor.of(servo.physics, servo.model)
+        self.rad_per_tick = float(servo.table.radians_per_tick)
+        self.traj = (float(servo.position), 0.0)  # desired (ticks, ticks/s)
+        self.integral = 0.0
+        self.last_error = 0.0
+        self.torque_nm = 0.0  # at the horn, toward increasing ticks
+        self.current_a = 0.0
+        self.saturated_s = 0.0
+        self._written = float(servo.position)
+        self._reversed = bool(servo.reversed)
+        self._params: dict[str, float] = {}
+        self.world: Any = None  # set by PhysicsWorld.attach
+        reg = servo._regs.get("present_current")
+        self.current_unit_ma = register_unit(reg) if reg is not None else 1.0
+        servo.drive = self
+
+    @property
+    def gear(self) -> float:
+        """Horn radians per joint unit (signed: ticks grow with q when positive)."""
+        return self.k * self.rad_per_tick
+
+    # ---- the servo's counting changed under us (homing offset, reverse bit, one turn) -----
+    def recount(self, q: float) -> None:
+        """The servo re-counted its horn (register semantics): keep the horn, change the map."""
+        s = self.servo
+        if bool(s.reversed) != self._reversed:
+            self._reversed = bool(s.reversed)
+            self.k = -self.k
+        self.tick0 = s.position - self.k * q
+        self._written = s.position
+        self.traj = (s.position, 0.0)
+
+    def hand_to(self, ticks: float) -> None:
+        """A hand turns the horn to ``ticks``: the joint goes there, at rest."""
+        self.world.set_q(self.joint, self.q_of(ticks))
+        self._written = float(ticks)
+        self.traj = (float(ticks), 0.0)
+
+    def ticks(self, q: float) -> float:
+        return self.tick0 + self.k * q
+
+    def q_of(self, ticks: float) -> float:
+        return (ticks - self.tick0) / self.k
+
+    # ---- once per world advance: the registers as they are now ----------------------------
+    def read_registers(self) -> None:
+        """Snapshot the gains and limits (no register changes while the world steps)."""
+        s = self.servo
+        v = s._val
+        p: dict[str, float] = {}
+        fam = s.family
+        if fam == "dxl2":
+            p["kp"] = v("position_p_gain") / 128.0
+            p["ki"] = v("position_i_gain") / 65536.0
+            p["kd"] = v("position_d_gain") / 16.0
+            p["ff1"] = v("feedforward_1st_gain") / 4.0
+            p["ff2"] = v("feedforward_2nd_gain") / 4.0
+            pwm_cap = v("pwm_limit", 885) or 885
+            p["duty_cap"] = min(abs(v("goal_pwm", 885)), pwm_cap) / _FULL_PWM
+            unit = register_unit(s._regs.get("current_limit")) / 1000.0  # A per unit
+            amps = [v("current_limit") * unit] if "current_limit" in s._regs else []
+            if v("operating_mode", 3) == 5 and "goal_current" in s._regs:
+                amps.append(abs(v("goal_current")) * unit)
+            p["amp_cap"] = min(amps) if amps else math.inf
+            p["scale"] = 1.0 / _FULL_PWM
+        elif fam == "feetech":
+            p["kp"], p["kd"], p["ki"] = (v("p_coefficient"), v("d_coefficient"),
+                                         v("i_coefficient"))
+            p["ff1"] = p["ff2"] = 0.0
+            p["scale"] = 1.0 / 4096.0
+            p["duty_cap"] = min(v("torque_limit", 1000), 1000) / 1000.0
+            p["amp_cap"] = math.inf
+            p["overload_frac"] = v("overload_torque", 80) / 100.0
+            p["overload_s"] = v("protection_time", 200) * 0.01
+        else:  # Protocol 1.0: full torque at 1/4 turn over the compliance margin (assumed)
+            p["kp"] = 4.0 * _FULL_PWM / s.table.resolution
+            p["ki"] = p["kd"] = p["ff1"] = p["ff2"] = 0.0
+            p["scale"] = 1.0 / _FULL_PWM
+            p["duty_cap"] = min(v("torque_limit", 1023), 1023) / 1023.0
+            p["amp_cap"] = math.inf
+        p["vmax"], p["amax"] = s._speed_accel()
+        self._params = p
+
+    # ---- every step ---------------------------------------------------------------------
+    def control(self, q: float, qdot: float, h: float) -> float:
+        """The joint force (N m or N) the servo puts on its joint for the next ``h`` s."""
+        s = self.servo
+        if s.position != self._written:
+            self.recount(q)
+        pos = self.ticks(q)
+        speed = self.k * qdot * self.rad_per_tick  # horn rad/s
+        if not s.torque or s.unplugged:
+            self.traj = (pos, 0.0)
+            self.integral = self.last_error = 0.0
+            self.torque_nm = self.current_a = 0.0
+            self.saturated_s = 0.0
+            self._heat(h)
+            return 0.0
+        p = self._params
+        tpos, tvel, tacc = s.profile_step(self.traj[0], self.traj[1], h, p["vmax"], p["amax"])
+        self.traj = (tpos, tvel)
+        e = tpos - pos
+        de = e - self.last_error
+        self.last_error = e
+        self.integral += e
+        ms = 1e-3 / h  # the loop's period is 1 ms: velocities per period
+        out = (p["kp"] * e + p["ki"] * self.integral + p["kd"] * de * ms
+               + p["ff1"] * tvel * 1e-3 + p["ff2"] * tacc * 1e-6) * p["scale"]
+        cap = p["duty_cap"]
+        duty = max(-cap, min(cap, out))
+        motor = self.motor
+        tau = motor.torque(duty, speed, s.supply_voltage)
+        amps = abs(tau) / motor.stall_nm * motor.stall_a
+        if amps > p["amp_cap"]:
+            tau *= p["amp_cap"] / amps
+            amps = p["amp_cap"]
+        self.torque_nm = tau
+        self.current_a = math.copysign(amps, tau)
+        self._heat(h)
+        self._protect(duty, cap, amps, h)
+        return tau * self.gear
+
+    def _heat(self, h: float) -> None:
+        s = self.servo
+        rise = HEAT_AT_STALL_C * (self.current_a / self.motor.stall_a) ** 2
+        s.temperature += h / THERMAL_TAU_S * (s.physics.ambient_c + rise - s.temperature)
+        s._check_temperature()
+
+    def _protect(self, duty: float, cap: float, amps: float, h: float) -> None:
+        """Overload: the output held at its limit (Dynamixel) / above the overload torque
+        (Feetech) for the servo's detection time latches the overload error."""
+        s = self.servo
+        p = self._params
+        if s.family == "feetech":
+            over = abs(self.torque_nm) >= p["overload_frac"] * self.motor.stall_nm
+            limit_s = p["overload_s"]
+        else:
+            over = abs(duty) >= _SATURATED * cap or amps >= _SATURATED * p["amp_cap"]
+            limit_s = s.STALL_OVERLOAD_S
+        self.saturated_s = self.saturated_s + h if over else 0.0
+        if self.saturated_s >= limit_s and not s.hardware_error & (1 << 5):
+            s._latch_hardware_error("overload")
+
+    def sense(self, q: float, qdot: float) -> None:
+        """Write the joint's new state into the servo (its present values follow lazily)."""
+        s = self.servo
+        s.position = self.ticks(q)
+        s.velocity = self.k * qdot
+        self._written = s.position
+        s._dirty = True
+
+    @property
+    def load_pct(self) -> float:
+        """Signed load, percent of stall torque (toward increasing ticks positive)."""
+        return 100.0 * self.torque_nm / self.motor.stall_nm

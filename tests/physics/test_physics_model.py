@@ -1,0 +1,150 @@
+"""The physics model is the config's arm: its forward kinematics is the config's, its masses
+are the shipped vendor data, and an arm or object the physics cannot take is refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armctl.config import load_config
+from armctl.errors import ConfigError
+from armctl.motion.sim_factory import physics_spec
+from armctl.sim import SimClock
+from armctl.sim.physics.inertia import LinkInertia, data_file, load_inertials, urdf_inertials
+from armctl.sim.physics.mjcf import BoxObject
+from armctl.sim.physics.world import PhysicsWorld
+
+DESK_ARMS = ["so101", "koch", "wx250s", "px100", "omx"]
+
+
+@pytest.fixture(scope="module", params=DESK_ARMS)
+def world(request):
+    cfg = load_config(request.param)
+    return cfg, PhysicsWorld(physics_spec(cfg), SimClock())
+
+
+def test_fk_of_the_physics_model_is_the_configs(world):
+    import mujoco
+
+    cfg, w = world
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        q = rng.uniform(cfg.chain.limits[:, 0], cfg.chain.limits[:, 1])
+        for name, v in zip(cfg.joint_names, q):
+            w.data.qpos[w.model.joint(name).qposadr[0]] = v
+        mujoco.mj_kinematics(w.model, w.data)
+        T = w.tool_pose()
+        F = cfg.chain.fk(q)
+        assert np.abs(T[:3, 3] - F[:3, 3]).max() < 1e-6  # m
+        assert np.abs(T[:3, :3] - F[:3, :3]).max() < 1e-6
+
+
+def test_every_moving_body_carries_the_shipped_mass(world):
+    cfg, w = world
+    data = load_inertials(data_file(cfg.name))
+    for b in w.spec.bodies:
+        assert w.model.body(b.name).mass[0] == pytest.approx(data[b.name].mass)
+    assert 0.15 < sum(d.mass for d in data.values()) < 2.0  # kg: desk arms
+
+
+def test_an_arm_without_mass_data_is_refused_naming_what_is_missing():
+    cfg = load_config("ur5")
+    with pytest.raises(ConfigError) as err:
+        physics_spec(cfg)
+    msg = str(err.value)
+    assert "no mass data" in msg and cfg.joint_names[0] in msg and "import_inertials" in msg
+
+
+def test_a_data_file_missing_one_joint_names_it(tmp_path, monkeypatch):
+    cfg = load_config("px100")
+    text = data_file("px100").read_text(encoding="utf-8")
+    cut = text.replace("[links.elbow]", "[links.not_a_joint]")
+    (tmp_path / "px100.toml").write_text(cut, encoding="utf-8")
+    monkeypatch.setattr("armctl.sim.physics.inertia.DATA_DIR", tmp_path)
+    with pytest.raises(ConfigError, match="no mass data for elbow;"):
+        physics_spec(cfg)
+
+
+@pytest.mark.parametrize("mass, inertia, words", [
+    (-0.1, "[1e-5, 1e-5, 1e-5, 0, 0, 0]", "mass must be > 0 kg"),
+    (0.1, "[1e-5, 1e-5, 5e-5, 0, 0, 0]", "not a rigid body"),
+    ("nan", "[1e-5, 1e-5, 1e-5, 0, 0, 0]", "non-finite"),
+])
+def test_impossible_link_data_is_refused(tmp_path, mass, inertia, words):
+    p = tmp_path / "arm.toml"
+    p.write_text(f"[links.j1]\nmass = {mass}\ncom = [0, 0, 0]\ninertia = {inertia}\n",
+                 encoding="utf-8")
+    with pytest.raises(ConfigError, match=words):
+        load_inertials(p)
+
+
+URDF = """<robot name="r">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="0.2"/>
+    <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.1"/>
+    <inertia ixx="2e-5" iyy="2e-5" izz="2e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="dummy"><inertial><mass value="0.001"/>
+    <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/></joint>
+  <joint name="mount" type="fixed"><origin xyz="0.3 0 0.1"/><parent link="a"/>
+    <child link="b"/></joint>
+  <joint name="tip" type="fixed"><parent link="b"/><child link="dummy"/></joint>
+</robot>"""
+
+
+def test_urdf_import_keeps_inertial_and_lumps_fixed_children():
+    link = urdf_inertials(URDF, {"shoulder": "j1"})["shoulder"]
+    assert link.mass == pytest.approx(0.3)  # the placeholder (1 g, 0.001 kg m^2) is skipped
+    assert link.com == pytest.approx((0.1, 0.0, 0.1))  # (0.2*0 + 0.1*0.3) / 0.3
+    # parallel axis: about the joint com, each body's offset along x is -0.1 / +0.2 m
+    assert link.inertia[1] == pytest.approx(1e-4 + 2e-5 + 0.2 * 0.01 + 0.1 * 0.04)
+    assert link.inertia[0] == pytest.approx(1e-4 + 2e-5)
+
+
+def test_urdf_import_names_an_unknown_joint():
+    with pytest.raises(ConfigError, match="no joint named j9"):
+        urdf_inertials(URDF, {"shoulder": "j9"})
+
+
+@pytest.mark.parametrize("box, words", [
+    (BoxObject((0.03, 0.03, 0.03), 0.05, (0.2, 0.0, 0.01)), "inside the table"),
+    (BoxObject((0.03, 0.03, 0.03), -0.05, (0.2, 0.0, 0.1)), "mass must be > 0 kg"),
+    (BoxObject((0.03, 0.0, 0.03), 0.05, (0.2, 0.0, 0.1)), "sizes must be > 0 m"),
+    (BoxObject((0.03, 0.03, 0.03), 0.05, (float("nan"), 0.0, 0.1)), "finite"),
+])
+def test_a_box_the_physics_cannot_take_is_refused_and_changes_nothing(box, words):
+    cfg = load_config("so101")
+    w = PhysicsWorld(physics_spec(cfg), SimClock())
+    with pytest.raises(ConfigError, match=words):
+        w.place("cube", box)
+    assert w.spec.objects == {}
+
+
+@pytest.mark.parametrize("force, duration, words", [
+    ((float("nan"), 0, 0), 0.1, "finite"),
+    ((1, 0), 0.1, "3 finite numbers"),
+    ((1, 0, 0), 0.0, "duration must be > 0 s"),
+])
+def test_a_push_the_physics_cannot_take_is_refused(force, duration, words):
+    w = PhysicsWorld(physics_spec(load_config("so101")), SimClock())
+    with pytest.raises(ConfigError, match=words):
+        w.push("elbow_flex", force, duration)
+    with pytest.raises(ConfigError, match="no link 'elbo'"):
+        w.push("elbo", (1, 0, 0), 0.1)
+
+
+@pytest.mark.parametrize("kg", [-0.1, float("nan"), float("inf")])
+def test_an_impossible_payload_is_refused(kg):
+    w = PhysicsWorld(physics_spec(load_config("so101")), SimClock())
+    with pytest.raises(ConfigError, match="finite mass >= 0 kg"):
+        w.set_payload(kg)
+    assert w.spec.payload_kg == 0.0
+
+
+def test_link_lumping_is_the_parallel_axis_theorem():
+    a = LinkInertia(1.0, (0.0, 0.0, 0.0), (1e-3, 1e-3, 1e-3, 0, 0, 0))
+    b = LinkInertia(1.0, (0.2, 0.0, 0.0), (1e-3, 1e-3, 1e-3, 0, 0, 0))
+    both = a.plus(b)
+    assert both.com == pytest.approx((0.1, 0.0, 0.0))
+    assert both.inertia[:3] == pytest.approx((2e-3, 2e-3 + 0.02, 2e-3 + 0.02))
