@@ -38,10 +38,12 @@ class MotionModel:
     obstacle: tuple[float | None, float | None] | None = None
     # with physics: the ServoDrive that moves this servo (armctl.sim.physics.drive)
     drive: Any = None
+    generation = 0  # bumped by every change of the registers the motion reads
     _stall = 0.0  # -1 / +1 while pushing against an obstacle
     _stall_s = 0.0
 
     def _torque_off(self) -> None:
+        self.generation += 1
         self._store("torque_enable", 0)
         self.velocity = 0.0
         self._accel = 0.0
@@ -187,15 +189,16 @@ class MotionModel:
         self.position, self.velocity, self._accel = self.profile_step(
             self.position, self.velocity, dt, *self._speed_accel())
 
-    def profile_step(self, pos: float, vel: float, dt: float, vmax: float,
-                     amax: float) -> tuple[float, float, float]:
+    def profile_step(self, pos: float, vel: float, dt: float, vmax: float, amax: float,
+                     wheel: bool | None = None) -> tuple[float, float, float]:
         """The profile moved on by ``dt`` s from (``pos`` ticks, ``vel`` ticks/s) toward the
         goal (or the wheel velocity) under ``vmax``/``amax``: (pos, vel, acceleration used).
 
         The kinematic simulator moves the horn along it; with physics it is the firmware's
         desired trajectory that the position loop follows.
         """
-        wheel = self._is_wheel()
+        if wheel is None:
+            wheel = self._is_wheel()
         if not wheel and vel == 0.0 and pos == self._target:
             return pos, vel, 0.0
         steps = min(_MAX_SUBSTEPS, max(1, math.ceil(dt / _SUBSTEP_S)))

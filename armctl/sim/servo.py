@@ -238,6 +238,7 @@ class VirtualServo(MotionModel):
     @_locked
     def power_cycle(self) -> None:
         """Power off and on: RAM to power-on values, EEPROM as last persisted, torque off."""
+        self.generation += 1
         self.mem[:self.table.eeprom_end] = self._stored_eeprom
         self._power_on_ram()
         self.velocity = 0.0
@@ -294,6 +295,7 @@ class VirtualServo(MotionModel):
         if addr < 0 or addr + len(data) > len(self.mem):
             raise ValueError(f"poke: bytes {addr}..{addr + len(data) - 1} outside the "
                              f"{self.model} control table (0..{len(self.mem) - 1})")
+        self.generation += 1
         self._refresh()
         self.mem[addr:addr + len(data)] = bytes(data)
         end = addr + len(data)
@@ -343,12 +345,14 @@ class VirtualServo(MotionModel):
     @_locked
     def set_supply_voltage(self, volts: float) -> None:
         """Change the supply voltage; outside the voltage limits latches an input voltage error."""
+        self.generation += 1
         self.supply_voltage = float(volts)
         self._check_voltage()
         self._dirty = True
 
     # ---- errors -------------------------------------------------------------------------
     def _latch_hardware_error(self, kind: str) -> None:
+        self.generation += 1
         bits = _HW_BITS[self.family]
         if kind not in bits:
             raise ValueError(f"{self.model} has no hardware error {kind!r} "
@@ -490,6 +494,7 @@ class VirtualServo(MotionModel):
         return result
 
     def _apply(self, plan: list[tuple[Register, int]]) -> None:
+        self.generation += 1
         self.update_to(self._t)
         persist = False
         for reg, raw in plan:

@@ -110,7 +110,8 @@ class ServoDrive:
         self.saturated_s = 0.0
         self._written = float(servo.position)
         self._reversed = bool(servo.reversed)
-        self._params: dict[str, float] = {}
+        self._generation = -1  # the servo's register generation last read
+        self._torque_on = False
         self.world: Any = None  # set by PhysicsWorld.attach
         reg = servo._regs.get("present_current")
         self.current_unit_ma = register_unit(reg) if reg is not None else 1.0
@@ -144,44 +145,49 @@ class ServoDrive:
     def q_of(self, ticks: float) -> float:
         return (ticks - self.tick0) / self.k
 
-    # ---- once per world advance: the registers as they are now ----------------------------
+    # ---- the registers as they are now (read again only after they changed) --------------
     def read_registers(self) -> None:
-        """Snapshot the gains and limits (no register changes while the world steps)."""
+        """Snapshot the gains and limits the loop uses (registers cannot change while the
+        world steps: the bus is locked)."""
         s = self.servo
+        if s.generation == self._generation:
+            return
+        self._generation = s.generation
         v = s._val
-        p: dict[str, float] = {}
         fam = s.family
+        ff1 = ff2 = ki = kd = 0.0
+        amp_cap = math.inf
         if fam == "dxl2":
-            p["kp"] = v("position_p_gain") / 128.0
-            p["ki"] = v("position_i_gain") / 65536.0
-            p["kd"] = v("position_d_gain") / 16.0
-            p["ff1"] = v("feedforward_1st_gain") / 4.0
-            p["ff2"] = v("feedforward_2nd_gain") / 4.0
+            kp, ki, kd = (v("position_p_gain") / 128.0, v("position_i_gain") / 65536.0,
+                          v("position_d_gain") / 16.0)
+            ff1, ff2 = v("feedforward_1st_gain") / 4.0, v("feedforward_2nd_gain") / 4.0
             pwm_cap = v("pwm_limit", 885) or 885
-            p["duty_cap"] = min(abs(v("goal_pwm", 885)), pwm_cap) / _FULL_PWM
+            duty_cap = min(abs(v("goal_pwm", 885)), pwm_cap) / _FULL_PWM
             unit = register_unit(s._regs.get("current_limit")) / 1000.0  # A per unit
             amps = [v("current_limit") * unit] if "current_limit" in s._regs else []
             if v("operating_mode", 3) == 5 and "goal_current" in s._regs:
                 amps.append(abs(v("goal_current")) * unit)
-            p["amp_cap"] = min(amps) if amps else math.inf
-            p["scale"] = 1.0 / _FULL_PWM
+            amp_cap = min(amps) if amps else math.inf
+            scale = 1.0 / _FULL_PWM
         elif fam == "feetech":
-            p["kp"], p["kd"], p["ki"] = (v("p_coefficient"), v("d_coefficient"),
-                                         v("i_coefficient"))
-            p["ff1"] = p["ff2"] = 0.0
-            p["scale"] = 1.0 / 4096.0
-            p["duty_cap"] = min(v("torque_limit", 1000), 1000) / 1000.0
-            p["amp_cap"] = math.inf
-            p["overload_frac"] = v("overload_torque", 80) / 100.0
-            p["overload_s"] = v("protection_time", 200) * 0.01
-        else:  # Protocol 1.0: full torque at 1/4 turn over the compliance margin (assumed)
-            p["kp"] = 4.0 * _FULL_PWM / s.table.resolution
-            p["ki"] = p["kd"] = p["ff1"] = p["ff2"] = 0.0
-            p["scale"] = 1.0 / _FULL_PWM
-            p["duty_cap"] = min(v("torque_limit", 1023), 1023) / 1023.0
-            p["amp_cap"] = math.inf
-        p["vmax"], p["amax"] = s._speed_accel()
-        self._params = p
+            kp, kd, ki = v("p_coefficient"), v("d_coefficient"), v("i_coefficient")
+            scale = 1.0 / 4096.0
+            duty_cap = min(v("torque_limit", 1000), 1000) / 1000.0
+        else:  # Protocol 1.0: full torque at 1/4 turn of error (assumed)
+            kp = 4.0 * _FULL_PWM / s.table.resolution
+            scale = 1.0 / _FULL_PWM
+            duty_cap = min(v("torque_limit", 1023), 1023) / 1023.0
+        self._gains = (kp * scale, ki * scale, kd * scale, ff1 * scale, ff2 * scale)
+        self._duty_cap, self._amp_cap = duty_cap, amp_cap
+        if fam == "feetech":  # overload: above Overload Torque % for Protection Time x 10 ms
+            self._over_nm = v("overload_torque", 80) / 100.0 * self.motor.stall_nm
+            self._over_s = v("protection_time", 200) * 0.01
+        else:  # the output held at its limit
+            self._over_nm = math.inf
+            self._over_s = s.STALL_OVERLOAD_S
+        self._vmax, self._amax = s._speed_accel()
+        self._wheel = s._is_wheel()
+        self._torque_on = s.torque
 
     # ---- every step ---------------------------------------------------------------------
     def control(self, q: float, qdot: float, h: float) -> float:
@@ -189,59 +195,51 @@ class ServoDrive:
         s = self.servo
         if s.position != self._written:
             self.recount(q)
-        pos = self.ticks(q)
-        speed = self.k * qdot * self.rad_per_tick  # horn rad/s
-        if not s.torque or s.unplugged:
-            self.traj = (pos, 0.0)
+        if not self._torque_on or s.unplugged:
+            self.traj = (self.tick0 + self.k * q, 0.0)
             self.integral = self.last_error = 0.0
             self.torque_nm = self.current_a = 0.0
             self.saturated_s = 0.0
             self._heat(h)
             return 0.0
-        p = self._params
-        tpos, tvel, tacc = s.profile_step(self.traj[0], self.traj[1], h, p["vmax"], p["amax"])
-        self.traj = (tpos, tvel)
+        pos = self.tick0 + self.k * q
+        tpos, tvel = self.traj
+        if tvel != 0.0 or tpos != s._target or self._wheel:
+            tpos, tvel, tacc = s.profile_step(tpos, tvel, h, self._vmax, self._amax,
+                                              self._wheel)
+            self.traj = (tpos, tvel)
+        else:
+            tacc = 0.0  # resting on the goal
         e = tpos - pos
         de = e - self.last_error
         self.last_error = e
         self.integral += e
-        ms = 1e-3 / h  # the loop's period is 1 ms: velocities per period
-        out = (p["kp"] * e + p["ki"] * self.integral + p["kd"] * de * ms
-               + p["ff1"] * tvel * 1e-3 + p["ff2"] * tacc * 1e-6) * p["scale"]
-        cap = p["duty_cap"]
-        duty = max(-cap, min(cap, out))
+        kp, ki, kd, ff1, ff2 = self._gains
+        per = 1e-3 / h  # the loop's period is 1 ms: differences and velocities per period
+        out = kp * e + ki * self.integral + kd * de * per + ff1 * tvel * 1e-3 + ff2 * tacc * 1e-6
+        cap = self._duty_cap
+        duty = cap if out > cap else -cap if out < -cap else out
         motor = self.motor
+        speed = self.k * qdot * self.rad_per_tick  # horn rad/s
         tau = motor.torque(duty, speed, s.supply_voltage)
         amps = abs(tau) / motor.stall_nm * motor.stall_a
-        if amps > p["amp_cap"]:
-            tau *= p["amp_cap"] / amps
-            amps = p["amp_cap"]
+        if amps > self._amp_cap:
+            tau *= self._amp_cap / amps
+            amps = self._amp_cap
         self.torque_nm = tau
-        self.current_a = math.copysign(amps, tau)
+        self.current_a = amps if tau >= 0 else -amps
         self._heat(h)
-        self._protect(duty, cap, amps, h)
-        return tau * self.gear
+        held = (abs(tau) >= self._over_nm or abs(duty) >= _SATURATED * cap
+                or amps >= _SATURATED * self._amp_cap)
+        self.saturated_s = self.saturated_s + h if held else 0.0
+        if self.saturated_s >= self._over_s and not s.hardware_error & (1 << 5):
+            s._latch_hardware_error("overload")
+        return tau * self.k * self.rad_per_tick
 
     def _heat(self, h: float) -> None:
         s = self.servo
         rise = HEAT_AT_STALL_C * (self.current_a / self.motor.stall_a) ** 2
         s.temperature += h / THERMAL_TAU_S * (s.physics.ambient_c + rise - s.temperature)
-        s._check_temperature()
-
-    def _protect(self, duty: float, cap: float, amps: float, h: float) -> None:
-        """Overload: the output held at its limit (Dynamixel) / above the overload torque
-        (Feetech) for the servo's detection time latches the overload error."""
-        s = self.servo
-        p = self._params
-        if s.family == "feetech":
-            over = abs(self.torque_nm) >= p["overload_frac"] * self.motor.stall_nm
-            limit_s = p["overload_s"]
-        else:
-            over = abs(duty) >= _SATURATED * cap or amps >= _SATURATED * p["amp_cap"]
-            limit_s = s.STALL_OVERLOAD_S
-        self.saturated_s = self.saturated_s + h if over else 0.0
-        if self.saturated_s >= limit_s and not s.hardware_error & (1 << 5):
-            s._latch_hardware_error("overload")
 
     def sense(self, q: float, qdot: float) -> None:
         """Write the joint's new state into the servo (its present values follow lazily)."""

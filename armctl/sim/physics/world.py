@@ -143,6 +143,7 @@ class PhysicsWorld:
         for d in drives:
             d.sense(qpos[d.qpos_adr], qvel[d.dof])
             d.servo._t = now
+            d.servo._check_temperature()
 
     def _fail(self, why: str) -> None:
         self.failure = f"{self.spec.name}: physics stopped at t = {self._t:.3f} s: {why}"

@@ -1,0 +1,155 @@
+"""What a real desk arm does, on the physics simulator, through the real bytes: it sags under
+its own weight by what its servos' gains say, falls when torque goes off, stalls against an
+obstacle, and a payload it cannot carry stops the motion. Stepped clock throughout."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from armctl import Arm
+from armctl.clock import SimClock
+from armctl.errors import SafetyError, ServoFaultError
+from armctl.sim.physics import drive
+from armctl.sim.physics.mjcf import BoxObject
+
+DESK_ARMS = ["so101", "koch", "wx250s", "px100", "omx"]
+RAISE_FOR_PRESS = {"so101": 0.08, "koch": 0.08}  # m
+
+
+def _open(name: str, **kw) -> Arm:
+    return Arm.open(name, clock=SimClock(), physics=True, **kw)
+
+
+def _settle(arm: Arm, seconds: float) -> np.ndarray:
+    arm.sim.clock.advance(seconds)
+    return arm.joints()
+
+
+def _stiffness(servo) -> float:
+    """Horn torque per tick of position error (N m / tick) of a servo's P loop at rest."""
+    d = servo.drive
+    kp = d._gains[0]
+    return kp * d.motor.stall_nm * servo.supply_voltage / d.motor.volts
+
+
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_the_arm_sags_by_what_its_gains_and_gravity_predict(name):
+    import mujoco
+
+    arm = _open(name)
+    try:
+        q = _settle(arm, 1.0)
+        w = arm.sim.world
+        mujoco.mj_forward(w.model, w.data)
+        sags = []
+        for jname in arm.names[:arm.dof]:
+            drives = [d for d in w.drives if d.joint == jname]
+            j = w.model.joint(jname)
+            gravity = float(w.data.qfrc_bias[j.dofadr[0]])  # N m the servos must hold
+            per_tick = sum(_stiffness(d.servo) * abs(d.gear) for d in drives)  # N m per tick
+            band = sum(drive.GEAR_FRICTION * d.motor.stall_nm * abs(d.gear) for d in drives)
+            servo = drives[0].servo
+            error = servo.get("goal_position") - servo.get("present_position")  # ticks
+            predicted = gravity / per_tick * np.sign(drives[0].k)
+            assert abs(error - predicted) <= band / per_tick + 1.0, (jname, error, predicted)
+            sags.append(abs(predicted))
+        assert max(sags) > 5.0  # ticks: gravity really loads the arm in this pose
+        # armctl reports the pose the physics holds, not the goal
+        physics_q = np.array([w.joint_q(j) for j in arm.names[:arm.dof]])
+        one_tick = max(abs(1.0 / d.k) for d in w.drives)  # rad: the encoder's resolution
+        assert np.abs(q - physics_q).max() <= one_tick
+    finally:
+        arm.close()
+
+
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
+    arm = _open(name)
+    try:
+        arm.move_relative((0.0, 0.0, 0.06), speed=1.0)
+        _settle(arm, 0.3)  # the sag under its own weight
+        assert arm.is_raised()
+        z0 = arm.pose()[2, 3]
+        with pytest.raises(SafetyError, match="would fall"):
+            arm.torque(False)
+        assert all(arm.sim.bus.servo(i).torque for i in arm.sim.ids.values())  # nothing written
+        _settle(arm, 0.3)
+        assert arm.pose()[2, 3] == pytest.approx(z0, abs=2e-3)  # still held
+        arm.torque(False, force=True)
+        _settle(arm, 0.6)
+        assert arm.pose()[2, 3] < z0 - 0.01  # m: it fell
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_the_tool_pressed_onto_an_obstacle_stops_the_motion_naming_the_joint(name):
+    arm = _open(name)
+    try:
+        # from home, the SO-101's and Koch's short way down to the table bends no joint past
+        # the 20 deg following-error bound: start them higher, so the press is a real one
+        _settle(arm, 0.5)
+        if name in RAISE_FOR_PRESS:
+            arm.move_relative((0.0, 0.0, RAISE_FOR_PRESS[name]))
+        P = arm.pose()
+        table = arm.cfg.safety.table_z or 0.0
+        top = P[2, 3] - 0.01  # m: just under the tool
+        arm.sim.world.place("block", BoxObject((0.05, 0.05, top - table), 0.5,
+                                               (P[0, 3], P[1, 3], table + (top - table) / 2)))
+        with pytest.raises((SafetyError, ServoFaultError)) as err:
+            arm.move_relative((0.0, 0.0, -(P[2, 3] - table - 0.015)))
+        msg = str(err.value)
+        assert any(j in msg for j in arm.names), msg
+        overloaded = [j for j, i in arm.sim.ids.items()
+                      if arm.sim.bus.servo(i).hardware_error & (1 << 5)]
+        if isinstance(err.value, SafetyError):
+            assert "not following" in msg and not overloaded  # before the overload trips
+        else:
+            assert "overload" in msg and overloaded
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_a_payload_beyond_the_servos_torque_stops_the_motion_naming_the_joint(name):
+    arm = _open(name)
+    try:
+        _settle(arm, 0.2)
+        w = arm.sim.world
+        lever = max(float(np.linalg.norm(arm.pose()[:2, 3])), 0.05)  # m from the base axis
+        strongest = max(d.motor.stall_nm * abs(d.gear) for d in w.drives)  # N m at a joint
+        w.set_payload(3.0 * strongest / (9.81 * lever))  # kg: three times what it can lift
+        with pytest.raises((SafetyError, ServoFaultError)) as err:
+            arm.home()
+            target = arm.joints().copy()
+            target[0] += 0.3
+            arm.move_joints(target)
+        assert any(j in str(err.value) for j in arm.names), str(err.value)
+    finally:
+        arm.close(policy="hold")
+
+
+def _run_trace(path) -> bytes:
+    arm = _open("so101", trace=path)
+    try:
+        q = arm.joints().copy()
+        q[0] += 0.2
+        arm.move_joints(q)
+        arm.sim.world.push("elbow_flex", (0.0, 0.0, -2.0), 0.1)
+        _settle(arm, 0.2)
+    finally:
+        arm.close(policy="hold")
+    lines = path.read_text(encoding="utf-8").splitlines()[1:]  # after the header (port name)
+    # every byte each way; the record port stamps "t" from the wall clock, so not that
+    return "\n".join(f'{row["tx"]} -> {row["rx"]}' for row in map(json.loads, lines)).encode()
+
+
+def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
+    first = _run_trace(tmp_path / "a.jsonl")
+    second = _run_trace(tmp_path / "b.jsonl")
+    assert first.count(b"\n") > 100 and first == second
