@@ -55,6 +55,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", default=None, metavar="FILE",
                    help="record every packet exchange to FILE (JSONL), e.g. to turn a run on "
                    "real hardware into a test fixture")
+    p.add_argument("--physics", action="store_true",
+                   help="on the simulator: the servos move a MuJoCo model of the arm (mass, "
+                   "gravity, table, contact, heat; needs the [physics] extra)")
 
 
 def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -84,7 +87,7 @@ def _open(args: argparse.Namespace, config: str | None = None, port: str | None 
                    calibration=calibration if calibration is not None else
                    getattr(args, "calibration", None),
                    on_exit=getattr(args, "on_exit", None), torque=torque,
-                   trace=trace, **kw)
+                   trace=trace, physics=bool(getattr(args, "physics", False)), **kw)
     for warning in arm.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     return arm

@@ -46,6 +46,9 @@ def register(subparsers) -> None:
     serve.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the device")
     serve.add_argument("--speed", type=float, default=1.0,
                        help="simulated time per real second (default 1.0)")
+    serve.add_argument("--physics", action="store_true",
+                       help="the servos move a MuJoCo model of the arm (mass, gravity, table, "
+                       "contact, heat; needs the [physics] extra)")
     serve.add_argument("--wire-timing", action="store_true",
                        help="keep wire time: the line is busy while bytes are on it")
     serve.add_argument("--control", metavar="SOCKET|-", action="append", default=[],
@@ -88,14 +91,15 @@ def register(subparsers) -> None:
 # sim serve
 
 
-def build_sim(cfg, *, speed: float = 1.0, wire_timing: bool = False):
+def build_sim(cfg, *, speed: float = 1.0, wire_timing: bool = False, physics: bool = False):
     """The SimBus of a config, exactly as ``Arm.open(port="sim")`` builds it."""
     from armctl.motion.sim_factory import build_sim_arm
     from armctl.servos.calibration import Calibration
     from armctl.sim import RealTimeClock
 
     cal = Calibration.from_config(cfg)
-    return build_sim_arm(cfg, cal, RealTimeClock(speed), wire_timing=wire_timing)
+    return build_sim_arm(cfg, cal, RealTimeClock(speed), wire_timing=wire_timing,
+                         physics=physics)
 
 
 def control_joints(cfg, sim) -> list:
@@ -134,7 +138,8 @@ def run_serve(args: argparse.Namespace) -> int:
     if len(sockets) > 1 or args.control.count("-") > 1:
         raise ConfigError("--control: give at most one socket path and '-' once")
     cfg = load_config(args.config)
-    sim = build_sim(cfg, speed=args.speed, wire_timing=args.wire_timing)
+    sim = build_sim(cfg, speed=args.speed, wire_timing=args.wire_timing,
+                    physics=args.physics)
     hand = None
     if args.control:
         from armctl.sim.control import SimControl

@@ -86,6 +86,8 @@ class SimBus:
         self._reader = wire.PacketReader(self.version, keep_corrupt=self.answer_corrupt)
         self._lock = threading.RLock()
         self.exchanges = 0
+        # the PhysicsWorld that moves the servos (armctl.sim.physics.world), None: kinematic
+        self.world = None
 
     # ---- servos ---------------------------------------------------------------------
     def add_servo(self, servo_id: int, model: str, *, position: float | None = None,

@@ -25,6 +25,13 @@ is a number in the joint's SI unit (rad; m for a prismatic joint) or carries its
                                    wrong_id ID, error BYTE, noise HEX, hardware_error NAME
 ``clear JOINT`` / ``clear all``    remove the knobs (and obstacles, hands) of one / every servo
 ``status [JOINT]``                 one JSON object: position, torque, load, faults per servo
+``force LINK FX FY FZ SECONDS``    physics: push the link LINK moves with a force (N, world
+                                   axes, at its centre of mass) for SECONDS
+``place NAME SX SY SZ KG X Y Z [YAW]``
+                                   physics: a box of SX x SY x SZ m and KG kg, centred at
+                                   X Y Z m (base frame), turned YAW rad about z
+``remove NAME``                    physics: take box NAME away
+``payload KG``                     physics: a point mass at the tool (0: none)
 ``help``                           this list
 =================================  ======================================================
 """
@@ -139,8 +146,9 @@ class SimControl:
     def _do_help(self, args: list[str]) -> str:
         return ("hand J POS | push J POS | release J | block J LO HI | unplug J | plug J | "
                 "power-cycle J | voltage J VOLTS | fault J KIND [ARG] [on=INSTR,..] [count=N] "
-                "| clear J|all | status [J]   (J: joint name or servo ID; POS: SI or with a "
-                "unit: 30deg, 12mm, 2048ticks)")
+                "| clear J|all | status [J] | force LINK FX FY FZ S | place NAME SX SY SZ KG X "
+                "Y Z [YAW] | remove NAME | payload KG   (J: joint name or servo ID; POS: SI or "
+                "with a unit: 30deg, 12mm, 2048ticks; the last four need --physics)")
 
     def _do_hand(self, args: list[str]) -> str:
         self._need(args, 2, "hand JOINT POS")
@@ -283,6 +291,45 @@ class SimControl:
                 entry["obstacle_ticks"] = list(s.obstacle)
             out[joint.name if joint is not None else str(s.id)] = entry
         return json.dumps(out)
+
+
+    # ---- the physics world (armctl sim serve --physics) ----------------------------------
+    def _world(self, verb: str) -> Any:
+        world = getattr(self.bus, "world", None)
+        if world is None:
+            raise ControlError(f"{verb}: the simulator has no physics (serve with --physics)")
+        return world
+
+    def _do_force(self, args: list[str]) -> str:
+        self._need(args, 5, "force LINK FX FY FZ SECONDS")
+        world = self._world("force")
+        f = [_number(a, "force") for a in args[1:4]]
+        seconds = _number(args[4], "force SECONDS")
+        world.push(args[0], f, seconds)
+        return f"{args[0]} pushed with ({f[0]:g}, {f[1]:g}, {f[2]:g}) N for {seconds:g} s"
+
+    def _do_place(self, args: list[str]) -> str:
+        from armctl.sim.physics.mjcf import BoxObject
+
+        if len(args) not in (8, 9):
+            raise ControlError("usage: place NAME SX SY SZ KG X Y Z [YAW]")
+        world = self._world("place")
+        n = [_number(a, "place") for a in args[1:]]
+        box = BoxObject((n[0], n[1], n[2]), n[3], (n[4], n[5], n[6]), n[7] if len(n) > 7 else 0.0)
+        world.place(args[0], box)
+        return (f"box {args[0]} ({n[0]:g} x {n[1]:g} x {n[2]:g} m, {n[3]:g} kg) at "
+                f"({n[4]:g}, {n[5]:g}, {n[6]:g}) m")
+
+    def _do_remove(self, args: list[str]) -> str:
+        self._need(args, 1, "remove NAME")
+        self._world("remove").remove(args[0])
+        return f"box {args[0]} removed"
+
+    def _do_payload(self, args: list[str]) -> str:
+        self._need(args, 1, "payload KG")
+        kg = _number(args[0], "payload")
+        self._world("payload").set_payload(kg)
+        return f"payload {kg:g} kg at the tool"
 
 
 def _number(text: str, what: str) -> float:
