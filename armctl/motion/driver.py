@@ -171,8 +171,27 @@ class ServoDriver:
         return q
 
     def torque(self, on: bool) -> None:
-        """Torque on or off for every servo (joints, shadows, gripper) in one packet."""
+        """Torque on or off for every servo (joints, shadows, gripper) in one packet; before
+        torque on, the gripper's output is capped at ``gripper.max_effort`` (its grip)."""
+        if on:
+            self.limit_gripper_effort()
         self.bus.torque(list(self.all_ids), on)
+
+    def limit_gripper_effort(self) -> None:
+        """Cap the gripper servo's output at ``max_effort`` of its full torque, in the
+        register its firmware limits the output by: Goal PWM (Dynamixel X, of PWM Limit),
+        Torque Limit (Protocol 1.0 of 1023, Feetech of 1000)."""
+        e = self.gripper_entry
+        if e is None:
+            return
+        table = _model_table(str(e.model))
+        effort = float(self.cfg.gripper.max_effort)
+        if "goal_pwm" in table.registers:
+            full = table.registers["pwm_limit"].default or 885
+            self.bus.write(e.servo_id, "goal_pwm", round(effort * full))
+        elif "torque_limit" in table.registers:
+            full = 1000 if table.protocol in ("sts", "scs") else 1023
+            self.bus.write(e.servo_id, "torque_limit", round(effort * full))
 
     def read_torque(self) -> dict[int, bool]:
         """Torque on/off as the servos report it now (a read; ``bus.torque_state()`` is

@@ -159,14 +159,20 @@ def physics_spec(cfg: Any) -> Any:
     for parent, joint in chain.branches:
         if g is None or joint.name != g.name or joint.type == "fixed":
             continue
-        # the jaw reaches to where the tool is when closed
+        # the jaw reaches to where the tool is when closed; the fixed jaw is the moving one
+        # just beyond closed (one jaw's thickness), so they meet at `closed`
         closed = np.linalg.inv(joint.origin @ joint.motion(g.closed))
         tip = (closed @ np.append(tool[:3, 3], 1.0))[:3]
+        radius = _radius(chain)
+        beyond = 2.0 * radius / (float(np.linalg.norm(tip)) if joint.type == "revolute" else 1.0)
+        side = 1.0 if g.closed >= g.open else -1.0
+        fixed = joint.origin @ joint.motion(g.closed + side * beyond)
+        jaw = ((fixed @ np.array([0.0, 0.0, 0.0, 1.0]))[:3], (fixed @ np.append(tip, 1.0))[:3])
         armature, friction = _drive_terms([(g.servo.model, _gear(
             g.servo.direction, g.servo.gear_ratio))])
         bodies.append(BodySpec(g.name, parent, joint.origin, joint.axis, joint.type,
                                tuple(g.limits), links[g.name], (tuple(tip),), armature,
-                               friction))
+                               friction, (tuple(jaw[0]), tuple(jaw[1]))))
     if g is not None and g.servo is not None and g.name not in {b.name for b in bodies}:
         # no joint geometry in the config: the horn turns about the tool's x axis at the
         # tool (an assumption; its mass still loads the wrist), with no jaw geoms
@@ -174,9 +180,13 @@ def physics_spec(cfg: Any) -> Any:
             g.servo.direction, g.servo.gear_ratio))])
         bodies.append(BodySpec(g.name, cfg.joints[-1].name, tool, (1.0, 0.0, 0.0), g.type,
                                tuple(g.limits), links[g.name], (), armature, friction))
-    radius = float(min(0.02, max(0.008, 0.03 * chain.reach())))
     return ArmSpec(cfg.name, chain.base, tuple(bodies), cfg.joints[-1].name, tool,
-                   cfg.safety.table_z, radius)
+                   cfg.safety.table_z, _radius(chain))
+
+
+def _radius(chain: Any) -> float:
+    """The links' capsule radius (m): 3 % of the reach, 8..20 mm."""
+    return float(min(0.02, max(0.008, 0.03 * chain.reach())))
 
 
 def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spec: Any,

@@ -153,3 +153,44 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
     first = _run_trace(tmp_path / "a.jsonl")
     second = _run_trace(tmp_path / "b.jsonl")
     assert first.count(b"\n") > 100 and first == second
+
+
+# The SO-101's jaw is a capsule sweeping a wide arc: it flicks a small box away instead of
+# closing on it (a primitive-geometry limit, see docs/sim.md); the PX100 / WX250s configs give
+# no gripper geometry at all. Koch (revolute jaw) and OMX (sliding fingers) grasp.
+@pytest.mark.parametrize("name", ["koch", "omx"])
+def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
+    arm = _open(name)
+    try:
+        cfg, w = arm.cfg, arm.sim.world
+        table = cfg.safety.table_z or 0.0
+        arm.gripper(1.0)
+        P = arm.pose()
+        arm.move_relative((0.0, 0.0, table + 0.035 - P[2, 3]))
+        P = arm.pose()
+        # the box stands between the jaws: beside the closed tip, toward the open jaw
+        jaw = next(b for b in w.spec.bodies if b.name == cfg.gripper.name)
+        frames = cfg.chain.fk_all(arm.joints(), {jaw.name: cfg.gripper.open})
+        away = (frames[jaw.name] @ np.append(jaw.ends[0], 1.0))[:3] - P[:3, 3]
+        away[2] = 0.0
+        away /= np.linalg.norm(away)
+        side = 0.025  # m
+        c = P[:3, 3] + away * (side / 2 + w.spec.radius + 0.002)
+        w.place("cube", BoxObject((side, side, 0.05), 0.05, (c[0], c[1], table + 0.025)))
+        arm.gripper(0.0)
+        _settle(arm, 1.0)
+        grip = next(d for d in w.drives if d.joint == cfg.gripper.name)
+        servo, motor = grip.servo, grip.motor
+        cube = w.object_pose("cube")
+        assert cube[2, 3] == pytest.approx(table + 0.025, abs=2e-3)  # still standing, held
+        assert servo.get("goal_position") != round(servo.position)  # stopped by the box
+        full = motor.stall_nm * servo.supply_voltage / motor.volts
+        assert 0.05 * full < abs(grip.torque_nm) <= cfg.gripper.max_effort * full + 1e-9
+        # the winding's steady state at this holding current, reached long before 10 min
+        rise = drive.HEAT_AT_STALL_C * (grip.current_a / motor.stall_a) ** 2
+        limit = servo.get("temperature_limit" if "temperature_limit" in servo.table.registers
+                          else "max_temperature_limit")
+        assert servo.physics.ambient_c + rise < limit
+        assert not servo.hardware_error
+    finally:
+        arm.close(policy="hold")

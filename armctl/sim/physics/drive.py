@@ -112,6 +112,7 @@ class ServoDrive:
         self._reversed = bool(servo.reversed)
         self._generation = -1  # the servo's register generation last read
         self._torque_on = False
+        self._full_duty, self._amp_full = 1.0, math.inf
         self.world: Any = None  # set by PhysicsWorld.attach
         reg = servo._regs.get("present_current")
         self.current_unit_ma = register_unit(reg) if reg is not None else 1.0
@@ -156,29 +157,35 @@ class ServoDrive:
         v = s._val
         fam = s.family
         ff1 = ff2 = ki = kd = 0.0
-        amp_cap = math.inf
+        amp_cap = amp_full = math.inf
         if fam == "dxl2":
             kp, ki, kd = (v("position_p_gain") / 128.0, v("position_i_gain") / 65536.0,
                           v("position_d_gain") / 16.0)
             ff1, ff2 = v("feedforward_1st_gain") / 4.0, v("feedforward_2nd_gain") / 4.0
             pwm_cap = v("pwm_limit", 885) or 885
             duty_cap = min(abs(v("goal_pwm", 885)), pwm_cap) / _FULL_PWM
+            full_duty = pwm_cap / _FULL_PWM
             unit = register_unit(s._regs.get("current_limit")) / 1000.0  # A per unit
-            amps = [v("current_limit") * unit] if "current_limit" in s._regs else []
+            amp_full = v("current_limit") * unit if "current_limit" in s._regs else math.inf
+            amp_cap = amp_full
             if v("operating_mode", 3) == 5 and "goal_current" in s._regs:
-                amps.append(abs(v("goal_current")) * unit)
-            amp_cap = min(amps) if amps else math.inf
+                amp_cap = min(amp_cap, abs(v("goal_current")) * unit)
             scale = 1.0 / _FULL_PWM
         elif fam == "feetech":
             kp, kd, ki = v("p_coefficient"), v("d_coefficient"), v("i_coefficient")
             scale = 1.0 / 4096.0
             duty_cap = min(v("torque_limit", 1000), 1000) / 1000.0
+            full_duty = 1.0
         else:  # Protocol 1.0: full torque at 1/4 turn of error (assumed)
             kp = 4.0 * _FULL_PWM / s.table.resolution
             scale = 1.0 / _FULL_PWM
             duty_cap = min(v("torque_limit", 1023), 1023) / 1023.0
+            full_duty = min(v("max_torque", 1023) or 1023, 1023) / 1023.0
         self._gains = (kp * scale, ki * scale, kd * scale, ff1 * scale, ff2 * scale)
+        # overload is the output held at the servo's own maximum (PWM Limit, Current Limit),
+        # not at a lower goal the host set (a gripper's effort cap)
         self._duty_cap, self._amp_cap = duty_cap, amp_cap
+        self._full_duty, self._amp_full = full_duty, amp_full
         if fam == "feetech":  # overload: above Overload Torque % for Protection Time x 10 ms
             self._over_nm = v("overload_torque", 80) / 100.0 * self.motor.stall_nm
             self._over_s = v("protection_time", 200) * 0.01
@@ -229,8 +236,8 @@ class ServoDrive:
         self.torque_nm = tau
         self.current_a = amps if tau >= 0 else -amps
         self._heat(h)
-        held = (abs(tau) >= self._over_nm or abs(duty) >= _SATURATED * cap
-                or amps >= _SATURATED * self._amp_cap)
+        held = (abs(tau) >= self._over_nm or abs(duty) >= _SATURATED * self._full_duty
+                or amps >= _SATURATED * self._amp_full)
         self.saturated_s = self.saturated_s + h if held else 0.0
         if self.saturated_s >= self._over_s and not s.hardware_error & (1 << 5):
             s._latch_hardware_error("overload")

@@ -47,6 +47,8 @@ class BodySpec:
     ends: tuple[tuple[float, float, float], ...] = ()
     armature: float = 0.0
     frictionloss: float = 0.0
+    # a gripper's fixed jaw: a capsule (from, to) in the parent body's frame (m)
+    fixed_jaw: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,10 @@ def to_mjcf(spec: ArmSpec) -> str:
                       axis=_vec(b.axis), range=_vec(b.limits), limited="true",
                       armature=f"{b.armature:.17g}", frictionloss=f"{b.frictionloss:.17g}")
         _capsules(el, b.ends, spec.radius)
+        if b.fixed_jaw is not None:
+            ET.SubElement(parent, "geom", name=f"{b.name}_fixed_jaw", type="capsule",
+                          size=f"{spec.radius}", fromto=_vec([*b.fixed_jaw[0], *b.fixed_jaw[1]]),
+                          contype=str(_ARM), conaffinity=str(_WORLD), mass="0")
         made[b.name] = el
     tool_parent = made[spec.tool_body]
     tool = ET.SubElement(tool_parent, "site", name="tool", size="0.004")
