@@ -21,24 +21,15 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 
 def _grip_box(arm) -> None:
-    from armctl.sim.physics.mjcf import BoxObject
+    from armctl.motion.sim_factory import box_between_jaws
 
-    cfg, w = arm.cfg, arm.sim.world
-    table = cfg.safety.table_z or 0.0
+    table = arm.cfg.safety.table_z or 0.0
     arm.gripper(1.0)
     arm.move_relative((0.0, 0.0, table + 0.035 - arm.pose()[2, 3]))
-    P = arm.pose()
-    jaw = next(b for b in w.spec.bodies if b.name == cfg.gripper.name)
-    frames = cfg.chain.fk_all(arm.joints(), {jaw.name: cfg.gripper.open})
-    away = (frames[jaw.name] @ np.append(jaw.ends[0], 1.0))[:3] - P[:3, 3]
-    away[2] = 0.0
-    away /= np.linalg.norm(away)
-    c = P[:3, 3] + away * (0.0125 + w.spec.radius + 0.002)
-    w.place("box", BoxObject((0.025, 0.025, 0.05), 0.05, (c[0], c[1], table + 0.025)))
+    arm.sim.world.place("box", box_between_jaws(arm.cfg, arm.sim.world, arm.joints(), 0.025,
+                                                0.05, 0.05))
     arm.gripper(0.0)
 
 

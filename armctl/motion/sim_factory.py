@@ -218,3 +218,22 @@ def _set_secondary(servo: Any, primary: int, *, reverse: bool) -> None:
     servo.set("secondary_id", int(primary))
     if reverse:
         servo.set("drive_mode", servo.get("drive_mode") | 1)
+
+
+def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: float,
+                     mass: float) -> Any:
+    """A box of ``side`` x ``side`` x ``height`` m and ``mass`` kg standing on the table
+    between the open jaws of the arm at joints ``q`` (beside the closed tip, toward the open
+    jaw), as a :class:`armctl.sim.physics.mjcf.BoxObject` for ``world.place``."""
+    from armctl.sim.physics.mjcf import BoxObject
+
+    g = cfg.gripper
+    jaw = next(b for b in world.spec.bodies if b.name == g.name)
+    frames = cfg.chain.fk_all(q, {g.name: g.open})
+    tcp = cfg.chain.fk(q)[:3, 3]
+    away = (frames[g.name] @ np.append(jaw.ends[0], 1.0))[:3] - tcp
+    away[2] = 0.0
+    away /= np.linalg.norm(away)
+    c = tcp + away * (side / 2 + world.spec.radius + 0.002)
+    table = cfg.safety.table_z or 0.0
+    return BoxObject((side, side, height), mass, (float(c[0]), float(c[1]), table + height / 2))

@@ -12,6 +12,7 @@ import pytest
 from armctl import Arm
 from armctl.clock import SimClock
 from armctl.errors import SafetyError, ServoFaultError
+from armctl.motion.sim_factory import box_between_jaws
 from armctl.sim.physics import drive
 from armctl.sim.physics.mjcf import BoxObject
 
@@ -165,18 +166,8 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
         cfg, w = arm.cfg, arm.sim.world
         table = cfg.safety.table_z or 0.0
         arm.gripper(1.0)
-        P = arm.pose()
-        arm.move_relative((0.0, 0.0, table + 0.035 - P[2, 3]))
-        P = arm.pose()
-        # the box stands between the jaws: beside the closed tip, toward the open jaw
-        jaw = next(b for b in w.spec.bodies if b.name == cfg.gripper.name)
-        frames = cfg.chain.fk_all(arm.joints(), {jaw.name: cfg.gripper.open})
-        away = (frames[jaw.name] @ np.append(jaw.ends[0], 1.0))[:3] - P[:3, 3]
-        away[2] = 0.0
-        away /= np.linalg.norm(away)
-        side = 0.025  # m
-        c = P[:3, 3] + away * (side / 2 + w.spec.radius + 0.002)
-        w.place("cube", BoxObject((side, side, 0.05), 0.05, (c[0], c[1], table + 0.025)))
+        arm.move_relative((0.0, 0.0, table + 0.035 - arm.pose()[2, 3]))
+        w.place("cube", box_between_jaws(cfg, w, arm.joints(), 0.025, 0.05, 0.05))
         arm.gripper(0.0)
         _settle(arm, 1.0)
         grip = next(d for d in w.drives if d.joint == cfg.gripper.name)
