@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import io
 import re
 import shlex
@@ -38,6 +39,11 @@ HARDWARE = re.compile(r"/dev/|COM\d")
 # `workspace` lines run as written but draw fewer joint samples than the default 40000: the same
 # code path end to end (sampling, pitch filter, figure), a coarser cloud, a fraction of the time.
 WORKSPACE_SAMPLES = "4000"
+
+
+# the physics snippets need the [physics] extra (MuJoCo, Python 3.11+): without it they are
+# parsed / compiled only
+NO_PHYSICS = importlib.util.find_spec("mujoco") is None
 
 
 # ---------------------------------------------------------------------------- extraction
@@ -109,6 +115,8 @@ def _expected_exit(comment: str) -> int:
 
 def _runnable(argv: list[str]) -> bool:
     if any(HARDWARE.search(a) for a in argv) or PLACEHOLDERS & set(argv):
+        return False
+    if NO_PHYSICS and "--physics" in argv:
         return False
     if any(a.split("=")[0] in REMOTE for a in argv):  # another process serves the arm
         return False
@@ -230,4 +238,6 @@ def test_every_python_snippet_runs(path, scratch, stepped_sim, monkeypatch, caps
         compiled = compile(code, f"{path.name}:{line}", "exec")
         if HARDWARE.search(code):
             continue  # a serial device: it compiles, it cannot run here
+        if NO_PHYSICS and "physics=True" in code:
+            continue  # the physics extra is not installed: it compiles
         exec(compiled, namespace)  # the documentation's own snippets
