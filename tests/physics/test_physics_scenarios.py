@@ -70,8 +70,10 @@ def test_the_arm_sags_by_what_its_gains_and_gravity_predict(name):
 def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
     arm = _open(name)
     try:
-        arm.move_relative((0.0, 0.0, 0.06), speed=1.0)
         _settle(arm, 0.3)  # the sag under its own weight
+        if not arm.is_raised():  # the SO-101 sags below "raised" at home: lift it
+            arm.move_relative((0.0, 0.0, 0.06), speed=1.0)
+            _settle(arm, 0.3)
         assert arm.is_raised()
         z0 = arm.pose()[2, 3]
         with pytest.raises(SafetyError, match="would fall"):
