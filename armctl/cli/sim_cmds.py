@@ -163,7 +163,8 @@ def run_serve(args: argparse.Namespace) -> int:
     servos = ", ".join(f"{s.id}:{s.model}" for s in sim.bus.all_servos())
     print(f"serving {cfg.name} ({sim.bus.protocol} at {sim.bus.baudrate} bit/s; servos "
           f"{servos})" + (f", link {args.link}" if args.link else "")
-          + (f", control {', '.join(args.control)}" if args.control else "") + "; Ctrl-C stops",
+          + (f", control {', '.join(args.control)}" if args.control else "")
+          + (", physics (MuJoCo)" if args.physics else "") + "; Ctrl-C stops",
           flush=True)
 
     def _terminate(signum, frame):  # SIGTERM: leave as cleanly as Ctrl-C
