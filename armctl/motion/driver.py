@@ -186,12 +186,12 @@ class ServoDriver:
             return
         table = _model_table(str(e.model))
         effort = float(self.cfg.gripper.max_effort)
-        if "goal_pwm" in table.registers:
-            full = table.registers["pwm_limit"].default or 885
-            self.bus.write(e.servo_id, "goal_pwm", round(effort * full))
-        elif "torque_limit" in table.registers:
-            full = 1000 if table.protocol in ("sts", "scs") else 1023
-            self.bus.write(e.servo_id, "torque_limit", round(effort * full))
+        # the full output is the top of the limit register's range (885, 1000 or 1023)
+        for goal, full in (("goal_pwm", "pwm_limit"), ("torque_limit", "torque_limit")):
+            reg = table.registers.get(full)
+            if goal in table.registers and reg is not None and reg.range is not None:
+                self.bus.write(e.servo_id, goal, round(effort * reg.range[1]))
+                return
 
     def read_torque(self) -> dict[int, bool]:
         """Torque on/off as the servos report it now (a read; ``bus.torque_state()`` is
