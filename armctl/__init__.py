@@ -33,6 +33,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     MotionTimeoutError,
     NotFoundError,
     PageInputError,
+    PhysicsError,
     PortBusyError,
     RegisterError,
     RemoteError,

@@ -174,8 +174,27 @@ class ServoDriver:
         return q
 
     def torque(self, on: bool) -> None:
-        """Torque on or off for every servo (joints, shadows, gripper) in one packet."""
+        """Torque on or off for every servo (joints, shadows, gripper) in one packet; before
+        torque on, the gripper's output is capped at ``gripper.max_effort`` (its grip)."""
+        if on:
+            self.limit_gripper_effort()
         self.bus.torque(list(self.all_ids), on)
+
+    def limit_gripper_effort(self) -> None:
+        """Cap the gripper servo's output at ``max_effort`` of its full torque, in the
+        register its firmware limits the output by: Goal PWM (Dynamixel X, of PWM Limit),
+        Torque Limit (Protocol 1.0 of 1023, Feetech of 1000)."""
+        e = self.gripper_entry
+        if e is None:
+            return
+        table = _model_table(str(e.model))
+        effort = float(self.cfg.gripper.max_effort)
+        # the full output is the top of the limit register's range (885, 1000 or 1023)
+        for goal, full in (("goal_pwm", "pwm_limit"), ("torque_limit", "torque_limit")):
+            reg = table.registers.get(full)
+            if goal in table.registers and reg is not None and reg.range is not None:
+                self.bus.write(e.servo_id, goal, round(effort * reg.range[1]))
+                return
 
     def read_torque(self) -> dict[int, bool]:
         """Torque on/off as the servos report it now (a read; ``bus.torque_state()`` is
