@@ -87,9 +87,11 @@ def test_the_lerobot_plugins_depend_on_this_distribution(plugin: Path) -> None:
     assert DIST in names and "armctl" not in names
 
 
-def test_no_doc_installs_the_other_projects_armctl() -> None:
+def test_no_doc_or_hint_installs_the_other_projects_armctl() -> None:
     docs = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted(
-        (ROOT / "integrations").rglob("*.md")), *sorted((ROOT / "tools").glob("*.py"))]
+        (ROOT / "integrations").rglob("*.md")), *sorted((ROOT / "tools").glob("*.py")),
+        *sorted((ROOT / "armctl").rglob("*.py")), *sorted((ROOT / "tests").rglob("test_*.py"))]
+    docs.remove(Path(__file__).resolve())
     wrong = [f"{p.relative_to(ROOT)}:{n}" for p in docs
              for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
              if re.search(r"pip install\s+['\"]?armctl(\[|['\"\s]|$|[<>=])", line)]

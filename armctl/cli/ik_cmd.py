@@ -152,5 +152,5 @@ def _plot(chain: Any, target: Any, res: Any, path: str, seed: Any) -> None:
         from armctl.viz import draw_ik
     except ImportError as exc:  # the pictures module or matplotlib (the [plot] extra) is missing
         raise ConfigError(f"--plot needs armctl's pictures and matplotlib "
-                          f"(pip install 'armctl[plot]'): {exc}", key="--plot") from exc
+                          f"(pip install 'armctl-servos[plot]'): {exc}", key="--plot") from exc
     draw_ik(chain, target, res, path, seed=seed)

@@ -15,7 +15,7 @@ from armctl.config_types import ON_EXIT
 
 NOT_A_TTY = ("armctl: error: jog needs an interactive terminal (stdin and stdout must be a TTY); "
              "for scripts use `armctl move` or the Python API")
-NO_TEXTUAL = ("armctl: error: jog needs Textual: pip install 'armctl[tui]'")
+NO_TEXTUAL = ("armctl: error: jog needs Textual: pip install 'armctl-servos[tui]'")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

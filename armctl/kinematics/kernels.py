@@ -14,7 +14,7 @@ loaded here, and no call ever waits for numba:
   calls switch over.
 * :func:`load` loads them now and waits (``progress`` gets one line per kernel): benchmarks
   and the kernel tests use it. ``python -m armctl.kinematics.kernels`` compiles ahead with a
-  progress line per kernel (e.g. once after ``pip install 'armctl[fast]'``).
+  progress line per kernel (e.g. once after ``pip install 'armctl-servos[fast]'``).
 * ``ARMCTL_IK_NUMBA=0`` switches the kernels off; ``ARMCTL_IK_NUMBA=manual`` loads them only
   through :func:`load` (the test suite runs so, for repeatable paths).
 
@@ -185,7 +185,7 @@ def _main(argv: list[str] | None = None) -> int:
     quiet = "--quiet" in args
     if not INSTALLED:
         print("armctl: numba (and SciPy) not installed: nothing to compile "
-              "(pip install 'armctl[fast]')", file=sys.stderr)
+              "(pip install 'armctl-servos[fast]')", file=sys.stderr)
         return 1
     try:
         _compile_all(None if quiet else lambda line: print(line, file=sys.stderr, flush=True))

@@ -7,7 +7,7 @@ The server (:class:`ArmServer`) owns the arm and runs every motion through the A
 safety pipeline; the client (:class:`RemoteArm`) has the same methods, arguments,
 results and errors. Key expressions: :mod:`armctl.remote.keys`. One client drives an arm
 at a time; the watchdog (:mod:`armctl.remote.watchdog`) holds it when that client goes
-silent. Needs the ``[remote]`` extra (``pip install 'armctl[remote]'``). See
+silent. Needs the ``[remote]`` extra (``pip install 'armctl-servos[remote]'``). See
 docs/remote.md.
 """
 

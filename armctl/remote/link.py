@@ -20,7 +20,7 @@ from armctl.errors import ConfigError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
-INSTALL_HINT = "the remote link needs Eclipse Zenoh: pip install 'armctl[remote]'"
+INSTALL_HINT = "the remote link needs Eclipse Zenoh: pip install 'armctl-servos[remote]'"
 
 
 def zenoh_module() -> Any:

@@ -30,7 +30,7 @@ def require_viser():
     try:
         import viser
     except ImportError as exc:
-        raise ArmctlError("the live view needs viser: pip install 'armctl[viz]'") from exc
+        raise ArmctlError("the live view needs viser: pip install 'armctl-servos[viz]'") from exc
     return viser
 
 

@@ -25,7 +25,7 @@ def require_matplotlib():
         import matplotlib
     except ImportError as exc:  # pragma: no cover - matplotlib is in the test extra
         raise ArmctlError(
-            "pictures need matplotlib: pip install 'armctl[plot]'"
+            "pictures need matplotlib: pip install 'armctl-servos[plot]'"
         ) from exc
     return matplotlib
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("dora", reason="dora-rs is not installed (pip install 'armctl[dora]')")
+pytest.importorskip("dora", reason="dora-rs is not installed (pip install 'armctl-servos[dora]')")
 pytest.importorskip("pyarrow", reason="the dora node sends pyarrow arrays")
 
 from tests.remote.conftest import env

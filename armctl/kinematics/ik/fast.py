@@ -11,7 +11,7 @@ closed forms' success path (see ``_cf_kernel``); a miss falls back to the numpy 
 also writes the failure messages.
 
 They run once :mod:`armctl.kinematics.kernels` has loaded them (in the background, never
-in a caller's way: see there); until then, without numba (``pip install 'armctl[fast]'``) or
+in a caller's way: see there); until then, without numba (``pip install 'armctl-servos[fast]'``) or
 with ``ARMCTL_IK_NUMBA=0``, the numpy path runs, with identical semantics (limits respected
 inside the iteration, the same acceptance rules, the same deterministic restart points).
 ``AVAILABLE`` is read at each solve: True once the kernels are loaded.

@@ -25,7 +25,7 @@ from armctl.errors import ConfigError, PhysicsError
 from armctl.sim.physics.drive import ServoDrive
 from armctl.sim.physics.mjcf import TIMESTEP_S, ArmSpec, BoxObject, check_box, to_mjcf
 
-INSTALL_HINT = "pip install 'armctl[physics]' (MuJoCo >= 4, Python >= 3.11)"
+INSTALL_HINT = "pip install 'armctl-servos[physics]' (MuJoCo >= 4, Python >= 3.11)"
 
 
 def load_mujoco() -> Any:
