@@ -23,6 +23,7 @@ from armctl.errors import (  # noqa: F401  (re-exported)
     CommError,
     ConfigError,
     ControlError,
+    DroppedMessage,
     HeldShortError,
     IdClashError,
     IKInputError,

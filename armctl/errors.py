@@ -211,6 +211,11 @@ class ControlError(ArmctlError, ValueError):
     exit_code = 2
 
 
+class DroppedMessage(ConfigError):
+    """A message a served arm's link refused at the door (too big, not JSON, the wrong shape,
+    not finite): dropped and counted, never acted on; a query gets it back as its error."""
+
+
 class PageInputError(ArmctlError, ValueError):
     """A message from the browser panel's page that cannot be a command (not a number, NaN,
     the wrong length, out of range): dropped and counted, never sent (the page says why)."""

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, RemoteError
+from armctl.errors import ConfigError, DroppedMessage, RemoteError
 from armctl.motion.core import finite_number
 from armctl.remote import codec
 
@@ -31,10 +31,6 @@ MAX_TOKEN = 64  # characters of a client token
 MAX_TEXT = 300  # characters of a refusal kept in the state or a log line
 _TOKEN = re.compile(rf"^[\x21-\x7e]{{1,{MAX_TOKEN}}}$")  # printable ASCII, no space
 _POSE_TOL = 1e-6  # how far a pose's rotation may be from orthonormal, its last row from 0 0 0 1
-
-
-class DroppedMessage(ConfigError):
-    """A message refused at the door (too big, not JSON, wrong shape, not finite)."""
 
 
 def short(text: str, limit: int = MAX_TEXT) -> str:
