@@ -217,13 +217,17 @@ def test_torque_off_while_raised_needs_force(open_sim):
 
 
 def test_sigterm_handler_stays_while_any_arm_is_open(open_sim):
+    from armctl.endings import on_signal
+
+    # the default action, unless an arm that an earlier test left open still holds the handler
+    before = signal.getsignal(signal.SIGTERM)
     a, _ = open_sim("so101")
     b, _ = open_sim("so101")
-    assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) is on_signal
     a.close()
-    assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL  # b still needs it
+    assert signal.getsignal(signal.SIGTERM) is on_signal  # b still needs it
     b.close()
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) is before  # put back as it was
 
 
 def test_started_outside_soft_limits_moves_back_inward_only(tmp_path, monkeypatch):

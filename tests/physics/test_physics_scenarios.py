@@ -127,12 +127,19 @@ def test_a_payload_beyond_the_servos_torque_stops_the_motion_naming_the_joint(na
         lever = max(float(np.linalg.norm(arm.pose()[:2, 3])), 0.05)  # m from the base axis
         strongest = max(d.motor.stall_nm * abs(d.gear) for d in w.drives)  # N m at a joint
         w.set_payload(3.0 * strongest / (9.81 * lever))  # kg: three times what it can lift
-        with pytest.raises((SafetyError, ServoFaultError)) as err:
-            arm.home()
+        try:
+            ends = [arm.home()]
             target = arm.joints().copy()
             target[0] += 0.3
-            arm.move_joints(target)
-        assert any(j in str(err.value) for j in arm.names), str(err.value)
+            ends.append(arm.move_joints(target))
+        except (SafetyError, ServoFaultError) as exc:  # a following-error stop or the overload
+            assert any(j in str(exc) for j in arm.names), str(exc)
+        else:
+            # the bound came first (docs/arm.md "How a motion ends"): the move ended short of
+            # its goal, holding where the arm is, and says which joint did not follow
+            short = [st for st in ends if not st.settled]
+            assert short, "a payload three times what the arm lifts, and every move arrived"
+            assert all(set(st.held) & set(arm.names) for st in short), [st.held for st in short]
     finally:
         arm.close(policy="hold")
 
