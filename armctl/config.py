@@ -33,22 +33,28 @@ from armctl.config_types import (
     ANGLE_UNITS,
     LENGTH_UNITS,
     ON_EXIT,
+    AllowedPair,
     ArmConfig,
     BusConfig,
+    CollisionConfig,
     FrozenDict,
     GripperConfig,
     JogConfig,
     JointConfig,
     JointGeometry,
     KeepOut,
+    LinkShapes,
+    Obstacle,
     SafetyConfig,
     ServoConfig,
     ShadowConfig,
     Units,
+    base_overlap,
 )
-from armctl.errors import ConfigError
+from armctl.errors import ConfigError, KinematicsError
 from armctl.kinematics.chain import Chain, DHRow, Joint, dh_transform
-from armctl.kinematics.spatial import make_pose
+from armctl.kinematics.geometry import Box, Capsule, Cylinder, Shape, Sphere, check_shape
+from armctl.kinematics.spatial import make_pose, rpy_to_matrix
 from armctl.protocol.families import PROTOCOLS as FAMILY_NAMES
 from armctl.protocol.families import family
 
@@ -269,11 +275,13 @@ class _Builder:
         poses = self._poses(raw.poses, joints)
         jog = self._jog(raw.jog)
         lerobot_motors = self._lerobot(raw.lerobot, joints, gripper)
+        collision = self._collision(raw, chain, safety)
         return ArmConfig(
             name=raw.arm.name, description=raw.arm.description, path=self.path,
             units=self.units, convention=self.convention, chain=chain, joints=tuple(joints),
             bus=bus, gripper=gripper, poses=FrozenDict(poses), safety=safety, jog=jog,
             geometry=tuple(geometry), lerobot_motors=FrozenDict(lerobot_motors),
+            collision=collision,
         )
 
     def _check_size(self, chain: Chain) -> None:
@@ -706,6 +714,93 @@ class _Builder:
                 raise self.fail(key, f"joint {joint!r} is already LeRobot motor {seen[joint]!r}")
             seen[joint] = motor
         return dict(raw.motors)
+
+    # -- collision shapes, allowed pairs, obstacles (metres and radians: fixed by the schema)
+    def _shape(self, key: str, r: S.ShapeRaw, *, fixed: bool) -> Shape:
+        given = [k for k in ("capsule", "sphere", "box", "cylinder") if getattr(r, k) is not None]
+        kinds = "capsule, sphere, box" + (", cylinder" if fixed else "")
+        if len(given) != 1:
+            raise self.fail(key, f"give exactly one shape ({kinds}), got "
+                            f"{', '.join(given) or 'none'}")
+        kind = given[0]
+        if kind == "cylinder" and not fixed:
+            raise self.fail(f"{key}.cylinder", "a link carries capsules, spheres and boxes "
+                            "(a cylinder is a scene obstacle; use a capsule)")
+        needs_radius = kind in ("capsule", "sphere")
+        if needs_radius and r.radius is None:
+            raise self.fail(f"{key}.radius", f"missing required key (a {kind} needs a radius "
+                            "in m)")
+        if not needs_radius and r.radius is not None:
+            raise self.fail(f"{key}.radius", f"not allowed with a {kind}")
+        if needs_radius and (r.center is not None or r.rpy is not None):
+            raise self.fail(key, f"a {kind} is placed by its own points (no center or rpy)")
+        rot = tuple(map(tuple, rpy_to_matrix(*(r.rpy or (0.0, 0.0, 0.0)))))
+        center = tuple(r.center or (0.0, 0.0, 0.0))
+        if kind == "capsule":
+            shape: Shape = Capsule(tuple(r.capsule[0]), tuple(r.capsule[1]), r.radius)
+        elif kind == "sphere":
+            shape = Sphere(tuple(r.sphere), r.radius)
+        elif kind == "box":
+            shape = Box(center, tuple(r.box), rot)
+        else:
+            shape = Cylinder(center, r.cylinder[0], r.cylinder[1], rot)
+        try:
+            check_shape(shape)
+        except KinematicsError as exc:
+            what = str(exc).split(": ", 1)[1]
+            field_name = what.split(" ", 1)[0]
+            sub = {"size": kind, "a": kind, "b": kind, "length": kind}.get(field_name, field_name)
+            raise self.fail(f"{key}.{sub}", what) from None
+        if not np.all(np.isfinite(r.rpy or (0.0, 0.0, 0.0))):
+            raise self.fail(f"{key}.rpy", "must be finite numbers")
+        return shape
+
+    def _collision(self, raw: S.ConfigRaw, chain: Chain, safety: SafetyConfig) -> CollisionConfig:
+        frames = ("base", *chain.joint_names, "tool")
+        links: list[LinkShapes] = []
+        for i, lk in enumerate(raw.link):
+            key = f"link[{i}]"
+            if lk.name in {x.name for x in links}:
+                raise self.fail(f"{key}.name", f"duplicate link name {lk.name!r}")
+            if lk.joint not in frames:
+                raise self.fail(f"{key}.joint", f"unknown frame {lk.joint!r} (a moving joint: "
+                                f"{', '.join(chain.joint_names)}; or base / tool)")
+            shapes = tuple(self._shape(f"{key}.collision[{k}]", r, fixed=False)
+                           for k, r in enumerate(lk.collision))
+            links.append(LinkShapes(lk.name, lk.joint, shapes))
+        obstacles: list[Obstacle] = []
+        for i, ob in enumerate(raw.obstacle):
+            key = f"obstacle[{i}]"
+            if ob.name in {x.name for x in links} | {x.name for x in obstacles} | {"table"}:
+                raise self.fail(f"{key}.name", f"{ob.name!r} already names a link, an obstacle "
+                                "or the table")
+            shape = self._shape(key, ob, fixed=True)
+            why = base_overlap(shape, links, safety)
+            if why:
+                raise self.fail(key, f"obstacle {ob.name!r} is inside the base ({why}): move "
+                                "it away from the arm's base")
+            obstacles.append(Obstacle(ob.name, shape))
+        bodies = {x.name for x in links} | {x.name for x in obstacles} | {"table"}
+        allowed = []
+        for i, a in enumerate(raw.collision.allow):
+            key = f"collision.allow[{i}]"
+            unknown = [n for n in a.links if n not in bodies]
+            if unknown:
+                raise self.fail(f"{key}.links", f"unknown link {unknown[0]!r} (known: "
+                                f"{', '.join(sorted(bodies))})")
+            if a.links[0] == a.links[1]:
+                raise self.fail(f"{key}.links", "a pair of two different links")
+            if not (math.isfinite(a.apart_at_most) and a.apart_at_most >= 0):
+                raise self.fail(f"{key}.apart_at_most", f"must be >= 0 m, got {a.apart_at_most}")
+            if not a.reason.strip():
+                raise self.fail(f"{key}.reason", "say why the pair may touch")
+            allowed.append(AllowedPair((a.links[0], a.links[1]), a.reason, a.apart_at_most))
+        clearance = CollisionConfig().clearance
+        if raw.collision.clearance is not None:
+            clearance = raw.collision.clearance
+            if not (math.isfinite(clearance) and clearance >= 0):
+                raise self.fail("collision.clearance", f"must be >= 0 m, got {clearance}")
+        return CollisionConfig(tuple(links), tuple(allowed), clearance, tuple(obstacles))
 
     def _jog(self, j: S.JogRaw) -> JogConfig:
         d = JogConfig()

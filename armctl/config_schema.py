@@ -155,6 +155,48 @@ class JogRaw(_Model):
     default_frame: str | None = None
 
 
+class ShapeRaw(_Model):
+    """One collision shape (metres and radians, whatever the file's units: the schema fixes
+    them). Exactly one of ``capsule`` (its two end points), ``sphere`` (its centre), ``box``
+    (its full size; placed by ``center`` and ``rpy``) or ``cylinder`` ([radius, length] along
+    the z axis of ``rpy``, at ``center``; scene obstacles only)."""
+
+    capsule: Annotated[list[Vec3], Field(min_length=2, max_length=2)] | None = None
+    sphere: Vec3 | None = None
+    box: Vec3 | None = None
+    cylinder: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
+    radius: float | None = None
+    center: Vec3 | None = None
+    rpy: Vec3 | None = None
+
+
+class LinkRaw(_Model):
+    """A link's collision shapes, in the frame of ``joint`` (a joint name, or "base")."""
+
+    name: str
+    joint: str
+    collision: list[ShapeRaw] = Field(default_factory=list)
+
+
+class AllowRaw(_Model):
+    """A pair of bodies never checked against each other, and why (SRDF-like)."""
+
+    links: Annotated[list[str], Field(min_length=2, max_length=2)]
+    reason: str
+    apart_at_most: float = 0.0  # m: the pair is never farther apart than this (checked)
+
+
+class CollisionRaw(_Model):
+    clearance: float | None = None  # m; default 5 mm
+    allow: list[AllowRaw] = Field(default_factory=list)
+
+
+class ObstacleRaw(ShapeRaw):
+    """A fixed object of the scene (base frame, metres and radians)."""
+
+    name: str
+
+
 class LeRobotRaw(_Model):
     """LeRobot's motor names for this arm: ``motors.<lerobot name> = "<joint or gripper>"``."""
 
@@ -172,6 +214,9 @@ class ConfigRaw(_Model):
     safety: SafetyRaw = Field(default_factory=SafetyRaw)
     jog: JogRaw = Field(default_factory=JogRaw)
     lerobot: LeRobotRaw | None = None
+    link: list[LinkRaw] = Field(default_factory=list)
+    collision: CollisionRaw = Field(default_factory=CollisionRaw)
+    obstacle: list[ObstacleRaw] = Field(default_factory=list)
 
 
 def all_key_names() -> set[str]:
@@ -179,6 +224,6 @@ def all_key_names() -> set[str]:
     names: set[str] = set()
     for model in (UnitsRaw, ArmRaw, PoseRaw, KinematicsRaw, LimitsRaw, DHRaw, ShadowRaw, ServoRaw,
                   JointRaw, BusRaw, GripperRaw, WorkspaceRaw, KeepOutRaw, SafetyRaw, JogRaw,
-                  LeRobotRaw, ConfigRaw):
+                  LeRobotRaw, ShapeRaw, LinkRaw, AllowRaw, CollisionRaw, ObstacleRaw, ConfigRaw):
         names.update(model.model_fields)
     return names

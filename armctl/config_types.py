@@ -7,7 +7,7 @@ Every length is in metres, every angle in radians, speeds per second, times in s
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -17,6 +17,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.chain import Chain
+    from armctl.kinematics.geometry import Cylinder, Shape
 
 LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "m": 1.0})
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
@@ -168,6 +169,15 @@ class KeepOut:
     top: float
 
 
+    def cylinder(self, table_z: float | None) -> Cylinder:
+        """The keep-out as a solid (base frame): from the table (z = 0 without one) to ``top``."""
+        from armctl.kinematics.geometry import Cylinder
+
+        bottom = 0.0 if table_z is None else table_z
+        return Cylinder((self.center[0], self.center[1], 0.5 * (self.top + bottom)), self.radius,
+                        self.top - bottom)
+
+
 @dataclass(frozen=True)
 class SafetyConfig:
     """Safety rules (SI). See docs/config.md for what each one guards against."""
@@ -221,6 +231,45 @@ class JointGeometry:
 
 
 @dataclass(frozen=True)
+class LinkShapes:
+    """A link's collision shapes (:mod:`armctl.kinematics.geometry`, metres), in the frame of
+    ``joint`` (a joint name of the chain, or "base")."""
+
+    name: str
+    joint: str
+    shapes: tuple[Shape, ...]
+
+
+@dataclass(frozen=True)
+class AllowedPair:
+    """Two bodies (links or obstacles) never checked against each other; ``reason`` says why
+    and ``apart_at_most`` (m) how far apart they may ever be (0: they always touch)."""
+
+    links: tuple[str, str]
+    reason: str
+    apart_at_most: float = 0.0
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A fixed object of the scene: a shape in the base frame (m)."""
+
+    name: str
+    shape: Shape
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """``[[link]]``, ``[collision]`` and ``[[obstacle]]`` (SI): link shapes, the allowed pairs,
+    the clearance every checked pair keeps (m), and the scene's fixed obstacles."""
+
+    links: tuple[LinkShapes, ...] = ()
+    allowed: tuple[AllowedPair, ...] = ()
+    clearance: float = 0.005
+    obstacles: tuple[Obstacle, ...] = ()
+
+
+@dataclass(frozen=True)
 class ArmConfig:
     """A validated arm config, all SI. Built by :func:`armctl.config.load_config`."""
 
@@ -239,6 +288,7 @@ class ArmConfig:
     geometry: tuple[JointGeometry, ...] = ()
     # LeRobot motor name -> joint (or gripper) name, from [lerobot].motors (empty: not given)
     lerobot_motors: Mapping[str, str] = field(default_factory=dict)
+    collision: CollisionConfig = field(default_factory=CollisionConfig)
 
     @property
     def dof(self) -> int:
@@ -270,3 +320,30 @@ class ArmConfig:
             raise ConfigError(f"no pose named {name!r} (known: {known})", path=str(self.path),
                               key="poses")
         return np.array(self.poses[name], dtype=float)
+
+
+def base_overlap(shape: Shape, links: Sequence[LinkShapes], safety: SafetyConfig) -> str | None:
+    """Why an obstacle ``shape`` (base frame) is inside the arm's base: it meets a shape of a
+    link carried by the base frame, or the base keep-out; None when it does not."""
+    from armctl.kinematics.geometry import shape_distance
+
+    eye = np.eye(4)
+    for link in links:
+        if link.joint != "base":
+            continue
+        for s in link.shapes:
+            d = float(shape_distance(shape, eye, s, eye))
+            if d < 0.0:
+                return f"it overlaps link {link.name}'s {s.kind} by {-d * 1000:.1f} mm"
+    k = safety.base_keepout
+    if k is not None:
+        if shape.kind == "cylinder":  # judged by its bounding box (no cylinder-cylinder distance)
+            from armctl.kinematics.geometry import Box
+
+            shape = Box(shape.center, (2 * shape.radius, 2 * shape.radius, shape.length),
+                        shape.rotation)
+        d = float(shape_distance(shape, eye, k.cylinder(safety.table_z), eye))
+        if d < 0.0:
+            return (f"it reaches {-d * 1000:.1f} mm into the keep-out around the base "
+                    f"(radius {k.radius * 1000:.1f} mm, up to z = {k.top * 1000:.1f} mm)")
+    return None

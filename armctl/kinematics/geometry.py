@@ -33,7 +33,7 @@ import numpy as np
 from armctl.errors import KinematicsError
 
 __all__ = ["Box", "Capsule", "CollisionModel", "Cylinder", "HalfSpace", "Pair", "Sphere",
-           "box_box", "box_cylinder", "point_box", "point_cylinder", "segment_box",
+           "box_box", "box_cylinder", "point_box", "point_cylinder", "posed", "segment_box",
            "segment_cylinder", "segment_segment", "shape_distance", "shape_points"]
 
 _EPS = 1e-12
@@ -389,6 +389,27 @@ def shape_distance(a: Shape, Ta: np.ndarray, b: Shape, Tb: np.ndarray) -> np.nda
     if _ORDER[fa] > _ORDER[fb]:
         fa, fb, A, B = fb, fa, B, A
     return _pair_distance(fa, A, fb, B)
+
+
+def posed(shape: Shape, T: np.ndarray) -> Shape:
+    """``shape`` moved by the 4x4 ``T`` (its numbers in the frame ``T`` maps it into)."""
+    T = np.asarray(T, float)
+    R, p = T[:3, :3], T[:3, 3]
+
+    def at(x: Sequence[float]) -> tuple[float, float, float]:
+        return tuple(float(v) for v in R @ np.asarray(x, float) + p)
+
+    if isinstance(shape, Sphere):
+        return Sphere(at(shape.center), shape.radius)
+    if isinstance(shape, Capsule):
+        return Capsule(at(shape.a), at(shape.b), shape.radius)
+    if isinstance(shape, Box | Cylinder):
+        rot = tuple(map(tuple, R @ np.asarray(shape.rotation, float)))
+        if isinstance(shape, Box):
+            return Box(at(shape.center), shape.size, rot)
+        return Cylinder(at(shape.center), shape.radius, shape.length, rot)
+    W = _as_world(shape, T)
+    return HalfSpace(tuple(float(v) for v in W["n"]), float(W["o"]))
 
 
 def shape_points(shape: Shape, T: np.ndarray, n: int = 12) -> np.ndarray:

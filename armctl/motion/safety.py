@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.errors import JointLimitError, SafetyError, ServoFaultError
+from armctl.kinematics.geometry import Body, CollisionModel, HalfSpace, posed
 
 if TYPE_CHECKING:
     from armctl.config_types import KeepOut
@@ -440,3 +441,113 @@ class GoalFilter:
             self.rate.velocity = (q - prev) / self.rate.dt
         self.rate.position = q.copy()
         return q, clamps
+
+
+# ----------------------------------------------------------------------------- collisions
+def collision_bodies(cfg: Any, obstacles: Sequence[Any] = ()) -> list[Body]:
+    """The bodies of an arm and its scene (world frame): the config's ``[[link]]`` shapes, each
+    on its joint's frame (index into ``Chain.fk_frames``: 0 base, 1.. joints, last the TCP), the
+    table (a half space at ``[safety].table_z``, base frame) and ``obstacles`` (base frame)."""
+    chain = cfg.chain
+    index = {"base": 0, **{n: i + 1 for i, n in enumerate(chain.joint_names)},
+             "tool": chain.dof + 1}
+    bodies = [Body(lk.name, lk.shapes, index[lk.joint]) for lk in cfg.collision.links]
+    if not bodies:
+        return []
+    base = chain.base
+    table_z = getattr(cfg.safety, "table_z", None)
+    if table_z is not None:
+        bodies.append(Body(TABLE, (posed(HalfSpace((0.0, 0.0, 1.0), float(table_z)), base),)))
+    bodies += [Body(ob.name, (posed(ob.shape, base),)) for ob in obstacles]
+    return bodies
+
+
+TABLE = "table"  # the name of the table plane among the collision bodies
+
+
+@dataclass
+class CollisionGuard:
+    """The arm against itself and its scene: every checked pair keeps ``clearance`` (m).
+
+    ``model``: the :class:`~armctl.kinematics.geometry.CollisionModel` (links posed by
+    ``frames`` of the chain: ``Chain.model.frames`` / ``frames_batch``). Two modes, as the
+    :class:`LimitPolicy`: strict (a planned path, a target) or "may only move away" from a
+    start (a pair closer than the clearance at the start may not come closer; the others may
+    not enter it)."""
+
+    model: CollisionModel
+    chain: Any
+    clearance: float
+
+    @classmethod
+    def from_config(cls, cfg: Any, obstacles: Sequence[Any] | None = None) -> CollisionGuard | None:
+        """The guard of a config (its ``[[obstacle]]`` unless ``obstacles`` given); None when
+        the config declares no link shapes."""
+        obs = cfg.collision.obstacles if obstacles is None else obstacles
+        bodies = collision_bodies(cfg, obs)
+        if not bodies:
+            return None
+        # the base's own shapes never move against the table or the obstacles (an obstacle
+        # inside the base is refused when it is declared)
+        on_base = [b.name for b in bodies if b.frame == 0]
+        fixed = [b.name for b in bodies if b.frame is None]
+        allowed = [p.links for p in cfg.collision.allowed]
+        allowed += [(a, b) for a in on_base for b in fixed]
+        model = CollisionModel(bodies, allowed)
+        return cls(model, cfg.chain, float(cfg.collision.clearance))
+
+    def distances(self, qs: np.ndarray) -> np.ndarray:
+        """(k, P) signed distances (m) of the checked pairs at joint vectors ``qs`` (k, dof)."""
+        Q = np.atleast_2d(np.asarray(qs, dtype=float))
+        return self.model.distances(self.chain.model.frames_batch(Q))
+
+    def nearest(self, q: np.ndarray, n: int = 1) -> list[tuple[str, str, float]]:
+        """The ``n`` closest checked pairs at ``q``: (shape, shape, signed distance m)."""
+        d = self.distances(q)[0]
+        order = np.argsort(d)[:n]
+        return [(*self.model.pair_names(int(p)), float(d[p])) for p in order]
+
+    def words(self, p: int, d: float, where: str = "") -> str:
+        """A refusal in words: the two shapes, how close, and where (``" at t = 1.20 s"``)."""
+        a, b = self.model.pair_names(p)
+        how = (f"within {d * 1000:.1f} mm of" if d > 0 else
+               f"touching ({-d * 1000:.1f} mm into)" if d > -1e-4 else
+               f"{-d * 1000:.1f} mm into")
+        return (f"{a} {how} {b}{where} (keep {self.clearance * 1000:.1f} mm apart, "
+                "[collision].clearance)")
+
+    def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
+        d = self.distances(q)[0]
+        close = d < self.clearance
+        if start is not None and np.any(close):
+            close &= d < self.distances(start)[0] - 1e-12
+        bad = np.flatnonzero(close)
+        return None if not bad.size else self.words(int(bad[np.argmin(d[bad])]), float(
+            d[bad].min()))
+
+    def check_path(self, qs: np.ndarray, what: str, times: np.ndarray | None = None) -> None:
+        """Raise SafetyError at the first sample of a path (k, dof) that comes within the
+        clearance. A path that starts closer than the clearance may only move away: such a pair
+        may not come closer than it was at the sample before, until it is clear."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        d = self.distances(qs)
+        close = d < self.clearance
+        if not np.any(close):
+            return
+        bad = close.copy()
+        start = close[0]
+        if np.any(start):
+            # "may only move away": a pair close at the start is judged against the sample
+            # before it while it stays close; once it has cleared, strictly
+            was = np.maximum.accumulate(~close, axis=0)  # cleared at or before this sample
+            closer = np.vstack([np.zeros((1, d.shape[1]), bool), d[1:] < d[:-1] - 1e-12])
+            bad = np.where(start & ~was, closer, close)
+        rows = np.flatnonzero(bad.any(axis=1))
+        if not rows.size:
+            return
+        k = int(rows[0])
+        p = int(np.flatnonzero(bad[k])[np.argmin(d[k, bad[k]])])
+        where = (f" at t = {float(times[k]):.2f} s" if times is not None
+                 else f" at sample {k} of {len(qs)}")
+        raise SafetyError(f"{what} refused: {self.words(p, float(d[k, p]), where)}")
