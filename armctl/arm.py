@@ -51,6 +51,7 @@ from armctl.motion.exit_policy import POLICIES, SigtermGuard
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
+from armctl.motion.safety import Scene
 
 __all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
 
@@ -264,6 +265,13 @@ class Arm:
     @on_tick.setter
     def on_tick(self, callback: Callable[[TickResult], None] | None) -> None:
         self.executor.on_tick = callback
+
+    @property
+    def scene(self) -> Scene:
+        """The obstacles around this arm (base frame, m) and its own collision shapes:
+        ``arm.scene.add_box("monitor", size=(0.4, 0.1, 0.3), center=(0.3, 0.0, 0.15))``.
+        Every motion planned, and every tick, afterwards keeps clear of them."""
+        return self.executor.scene
 
     @property
     def closed(self) -> bool:

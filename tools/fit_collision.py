@@ -245,7 +245,7 @@ def allowed_list(config: str, rest_poses: list[str], n: int = 2000) -> str:
         for p in np.flatnonzero(d < g.clearance):
             pairs.setdefault(g.model.pair_bodies(int(p)), f"touch in the {pose} pose (the "
                              "capsules cover the parts that nest there)")
-    out = ["[collision]", "clearance = 0.005       # m: every checked pair stays this far apart",
+    out = ["[collision]", "clearance = 0.002       # m: every checked pair stays this far apart",
            "allow = ["]
     for (a, b), why in pairs.items():
         m = CollisionModel([bodies[a], bodies[b]])

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -131,7 +132,7 @@ def check_shape(shape: Shape) -> None:
 
 # ----------------------------------------------------------------------------- kernels
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+    return (a * b).sum(axis=-1)
 
 
 def segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
@@ -508,8 +509,17 @@ class CollisionModel:
         self._frame_of = np.array([-1 if self.body_of(k).frame is None else self.body_of(k).frame
                                    for k in range(len(shapes))], dtype=int)
         self._groups = self._group()
-        self._packs = {tuple(g.ia): self._pack_of(g.ia) for g in self._groups}
-        self._packs.update({tuple(g.ib): self._pack_of(g.ib) for g in self._groups})
+        fams = [_family(x.kind) for x in shapes]
+        # each family's shapes once (local numbers), posed once per call, then gathered per pair
+        self._fam_index = {f: [k for k in range(len(shapes)) if fams[k] == f] for f in _ORDER}
+        self._packs = {f: self._pack_of(ix) for f, ix in self._fam_index.items() if ix}
+        where = {k: n for ix in self._fam_index.values() for n, k in enumerate(ix)}
+        for g in self._groups:
+            g.ia = [where[i] for i in g.ia]
+            g.ib = [where[j] for j in g.ib]
+            g.rows_a = np.array(g.rows, dtype=int)
+            g.ia_a = np.array(g.ia, dtype=int)
+            g.ib_a = np.array(g.ib, dtype=int)
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -555,21 +565,22 @@ class CollisionModel:
         one = frames.ndim == 3
         if one:
             frames = frames[None]
-        out = np.empty((frames.shape[0], len(self.pairs)))
+        k = frames.shape[0]
+        # one more frame, the identity, carries the fixed shapes (already in the world)
+        ext = np.concatenate([np.broadcast_to(np.eye(4), (k, 1, 4, 4)), frames], axis=1)
+        world = {f: self._posed(ext, pack) for f, pack in self._packs.items()}
+        out = np.empty((k, len(self.pairs)))
         for g in self._groups:
-            A = self._world_fast(frames, g.ia)
-            B = self._world_fast(frames, g.ib)
-            out[:, g.rows] = _pair_distance(g.fa, A, g.fb, B)
+            A = {key: v[:, g.ia_a] if v.ndim > 1 else v[g.ia_a] for key, v in world[g.fa].items()}
+            B = {key: v[:, g.ib_a] if v.ndim > 1 else v[g.ib_a] for key, v in world[g.fb].items()}
+            out[:, g.rows_a] = _pair_distance(g.fa, A, g.fb, B)
         return out[0] if one else out
-
-    def _world_fast(self, frames: np.ndarray, idx: Sequence[int]) -> dict[str, np.ndarray]:
-        return self._posed(frames, self._packs[tuple(idx)])
 
     def _pack_of(self, idx: Sequence[int]) -> dict[str, np.ndarray]:
         """Local numbers of shapes ``idx`` (all one family) as stacked arrays."""
         fam = _family(self.shapes[idx[0]].kind)
-        frame = self._frame_of[list(idx)]
-        pack: dict[str, np.ndarray] = {"frame": frame, "fam": np.array(fam)}
+        frame = self._frame_of[list(idx)] + 1  # 0: the identity put first by distances()
+        pack: dict[str, Any] = {"frame": frame, "fam": fam}
         if fam == "round":
             pack["a"] = np.array([s.center if s.kind == "sphere" else s.a
                                   for s in (self.shapes[i] for i in idx)], float)
@@ -592,27 +603,23 @@ class CollisionModel:
 
     @staticmethod
     def _posed(frames: np.ndarray, pack: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """World numbers (k, m, ...) of a pack for frames (k, F, 4, 4); fixed shapes
-        (frame -1) are already in the world."""
-        frame = pack["frame"]
-        k = frames.shape[0]
-        fixed = frame < 0
-        T = frames[:, np.where(fixed, 0, frame)]  # (k, m, 4, 4)
-        if np.any(fixed):
-            T = T.copy()
-            T[:, fixed] = np.eye(4)
+        """World numbers (k, m, ...) of a pack for frames (k, F + 1, 4, 4), the first one the
+        identity that carries the fixed shapes."""
+        T = frames[:, pack["frame"]]  # (k, m, 4, 4)
         R, p = T[..., :3, :3], T[..., :3, 3]
-        fam = str(pack["fam"])
+        fam = pack["fam"]
+
+        def at(x: np.ndarray) -> np.ndarray:
+            return np.matmul(R, x[..., None])[..., 0] + p
+
         if fam == "round":
-            return {"a": np.einsum("kmij,mj->kmi", R, pack["a"]) + p,
-                    "b": np.einsum("kmij,mj->kmi", R, pack["b"]) + p, "r": pack["r"]}
+            return {"a": at(pack["a"]), "b": at(pack["b"]), "r": pack["r"]}
         if fam in ("box", "cylinder"):
-            out = {"c": np.einsum("kmij,mj->kmi", R, pack["c"]) + p,
-                   "R": np.matmul(R, pack["R"])}
+            out = {"c": at(pack["c"]), "R": np.matmul(R, pack["R"])}
             if fam == "box":
-                out["h"] = np.broadcast_to(pack["h"], (k, *pack["h"].shape))
+                out["h"] = np.broadcast_to(pack["h"], (T.shape[0], *pack["h"].shape))
             else:
                 out["r"], out["hl"] = pack["r"], pack["hl"]
             return out
-        n = np.einsum("kmij,mj->kmi", R, pack["n"])
+        n = np.matmul(R, pack["n"][..., None])[..., 0]
         return {"n": n, "o": pack["o"] + _dot(n, p)}

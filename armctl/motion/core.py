@@ -393,10 +393,29 @@ class MotionCore:
         steps away from the goal held now) is refused: plan it again."""
         self.require_torque()
         self._check_fresh(plan)
+        self.check_collisions(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
         self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step))
         return self._move
+
+    def check_collisions(self, plan: Plan) -> None:
+        """Every control-tick sample of every joint step of ``plan`` keeps the arm clear of
+        itself and the scene (a SafetyError naming the two shapes and the time otherwise)."""
+        guard = self.executor.scene.guard
+        if guard is None:
+            return
+        t0 = 0.0
+        for step in plan.steps:
+            if step.kind == "wait":
+                t0 += step.seconds
+            if step.kind != "joints":
+                continue
+            duration = float(step.traj.duration)
+            ts = np.append(np.arange(0.0, duration, self.dt), duration)
+            what = f"{step.note or 'the motion'}"
+            guard.check_path(step.traj.sample(ts), what, times=t0 + ts)
+            t0 += duration
 
     def _check_fresh(self, plan: Plan) -> None:
         first = next((s for s in plan.steps if s.kind == "joints"), None)

@@ -32,6 +32,7 @@ from armctl.motion.safety import (
     HealthMonitor,
     LimitPolicy,
     RateLimiter,
+    Scene,
     SoftLimits,
     StepLimiter,
     Workspace,
@@ -47,7 +48,7 @@ class TickResult:
     goal: np.ndarray
     present: np.ndarray
     clamps: list[Clamp]
-    refused: str | None = None  # why the wanted goal was not taken (workspace), if so
+    refused: str | None = None  # why the wanted goal was not taken (workspace, collision)
     warnings: list[str] = field(default_factory=list)
 
 
@@ -102,7 +103,8 @@ class Executor:
                                     getattr(s, "min_voltage_v", None),
                                     getattr(s, "max_voltage_v", None))
         self.workspace = Workspace.from_safety(s)
-        self.policy = LimitPolicy(self.soft, self.workspace)  # the one rule set (jog's too)
+        self.scene = Scene(cfg)  # obstacles and the arm's own shapes (Arm.scene)
+        self.policy = LimitPolicy(self.soft, self.workspace, self.scene)  # the jog's rules too
         self.types = types
         self.names = names
         self.max_failures = int(getattr(s, "max_consecutive_failures", 3))
@@ -178,9 +180,10 @@ class Executor:
             prev_v = self.filter.rate.velocity.copy()
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
             refused = None
-            if self.workspace.active:
-                # "may only move away": no goal takes the tool further out than it was
-                why = self.policy.tool_violation(self.fk(goal)[:3, 3], self.fk(prev)[:3, 3])
+            if self.workspace.active or self.scene.active:
+                # "may only move away": no goal takes the tool further out than it was, nor
+                # two shapes of the arm or the scene closer than the clearance
+                why = self.policy.goal_violation(goal, prev, self.fk)
                 if why:
                     # Keep the last good goal; decelerating there is the rate limiter's job
                     # next tick, but a workspace boundary is a wall: stop on it.

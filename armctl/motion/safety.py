@@ -23,7 +23,7 @@ stay, never further out; a goal inside may not cross).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +33,7 @@ from armctl.errors import JointLimitError, SafetyError, ServoFaultError
 from armctl.kinematics.geometry import Body, CollisionModel, HalfSpace, posed
 
 if TYPE_CHECKING:
-    from armctl.config_types import KeepOut
+    from armctl.config_types import KeepOut, Obstacle
 
 
 @dataclass(frozen=True)
@@ -304,6 +304,7 @@ class LimitPolicy:
 
     soft: SoftLimits
     workspace: Workspace
+    scene: Scene | None = None  # the arm against itself and its obstacles (None: not checked)
 
     def joint_violation(self, q: np.ndarray, start: np.ndarray | None = None) -> int | None:
         """The first joint of ``q`` that breaks the soft limits (see the modes), else None."""
@@ -320,6 +321,22 @@ class LimitPolicy:
     def tool_violation(self, p: np.ndarray, start: np.ndarray | None = None) -> str | None:
         """Why the tool at ``p`` (m, base frame) breaks the workspace (see the modes)."""
         return self.workspace.violation(p, start)
+
+    def collision_violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """Why joints ``q`` bring two shapes within the clearance (see the modes), else None."""
+        guard = None if self.scene is None else self.scene.guard
+        return None if guard is None else guard.violation(q, start)
+
+    def goal_violation(self, q: np.ndarray, start: np.ndarray,
+                       fk: Callable[[np.ndarray], np.ndarray]) -> str | None:
+        """One control tick's goal ``q`` from the goal ``start`` held ("may only move away"):
+        the tool (``fk``: joints -> 4x4 pose in the base frame) in the workspace, and no two
+        shapes closer than the clearance (unless already, and then not closer)."""
+        if self.workspace.active:
+            why = self.tool_violation(fk(q)[:3, 3], fk(start)[:3, 3])
+            if why:
+                return why
+        return self.collision_violation(q, start)
 
 
 @dataclass
@@ -479,6 +496,20 @@ class CollisionGuard:
     chain: Any
     clearance: float
 
+    def __post_init__(self) -> None:
+        # the "may only move away" rule is judged per pair of bodies (the closest of their
+        # shapes): a link leaving another may turn one of its capsules a little deeper
+        names = [self.model.pair_bodies(p) for p in range(len(self.model.pairs))]
+        ids = {n: i for i, n in enumerate(dict.fromkeys(names))}
+        bp = np.array([ids[n] for n in names], dtype=int)
+        self._order = np.argsort(bp, kind="stable")
+        self._starts = np.flatnonzero(np.r_[True, np.diff(bp[self._order]) != 0])
+        self._body_pair = bp
+
+    def _by_bodies(self, d: np.ndarray) -> np.ndarray:
+        """(k, B) the least distance of each pair of bodies, from (k, P) pair distances."""
+        return np.minimum.reduceat(d[:, self._order], self._starts, axis=1)
+
     @classmethod
     def from_config(cls, cfg: Any, obstacles: Sequence[Any] | None = None) -> CollisionGuard | None:
         """The guard of a config (its ``[[obstacle]]`` unless ``obstacles`` given); None when
@@ -518,31 +549,39 @@ class CollisionGuard:
 
     def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
         """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
-        d = self.distances(q)[0]
-        close = d < self.clearance
-        if start is not None and np.any(close):
-            close &= d < self.distances(start)[0] - 1e-12
-        bad = np.flatnonzero(close)
+        if start is None:
+            d = self.distances(q)[0]
+            bad = np.flatnonzero(d < self.clearance)
+        else:
+            both = self.distances(np.vstack([q, start]))
+            d = both[0]
+            close = d < self.clearance
+            if not np.any(close):
+                return None
+            body = self._by_bodies(both)
+            worse = (body[0] < self.clearance) & (body[0] < body[1] - 1e-9)
+            bad = np.flatnonzero(close & worse[self._body_pair])
         return None if not bad.size else self.words(int(bad[np.argmin(d[bad])]), float(
             d[bad].min()))
 
     def check_path(self, qs: np.ndarray, what: str, times: np.ndarray | None = None) -> None:
         """Raise SafetyError at the first sample of a path (k, dof) that comes within the
         clearance. A path that starts closer than the clearance may only move away: such a pair
-        may not come closer than it was at the sample before, until it is clear."""
+        may not come closer than it was at the start, until it is clear."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         d = self.distances(qs)
         close = d < self.clearance
         if not np.any(close):
             return
         bad = close.copy()
-        start = close[0]
+        body = self._by_bodies(d)
+        start = body[0] < self.clearance
         if np.any(start):
-            # "may only move away": a pair close at the start is judged against the sample
-            # before it while it stays close; once it has cleared, strictly
-            was = np.maximum.accumulate(~close, axis=0)  # cleared at or before this sample
-            closer = np.vstack([np.zeros((1, d.shape[1]), bool), d[1:] < d[:-1] - 1e-12])
-            bad = np.where(start & ~was, closer, close)
+            # "may only move away": a pair of bodies close at the start may not come closer
+            # than it was there while it stays close; once it has cleared, strictly
+            cleared = np.maximum.accumulate(body >= self.clearance, axis=0)
+            worse = np.where(start & ~cleared, body < body[0] - 1e-9, body < self.clearance)
+            bad = close & worse[:, self._body_pair]
         rows = np.flatnonzero(bad.any(axis=1))
         if not rows.size:
             return
@@ -551,3 +590,113 @@ class CollisionGuard:
         where = (f" at t = {float(times[k]):.2f} s" if times is not None
                  else f" at sample {k} of {len(qs)}")
         raise SafetyError(f"{what} refused: {self.words(p, float(d[k, p]), where)}")
+
+
+class Scene:
+    """The fixed objects around one arm (base frame, m) and the collision guard they make with
+    the arm's own shapes: the config's ``[[obstacle]]`` to start with, then
+    :meth:`add_box`, :meth:`add_cylinder`, :meth:`add_sphere`, :meth:`remove`. Every motion
+    planned afterwards, and every tick, is checked against what is here then.
+
+    An obstacle inside the arm's base (overlapping a shape carried by the base, or the base
+    keep-out) or with a bad size is refused with a :class:`~armctl.errors.ConfigError`."""
+
+    def __init__(self, cfg: Any) -> None:
+        self.cfg = cfg
+        col = getattr(cfg, "collision", None)
+        self._obstacles: dict[str, Obstacle] = {o.name: o for o in getattr(col, "obstacles", ())}
+        self.guard: CollisionGuard | None = None
+        self._rebuild()
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        """The obstacles now in the scene (base frame)."""
+        return tuple(self._obstacles.values())
+
+    @property
+    def active(self) -> bool:
+        """Whether collisions are checked at all (the config declares link shapes)."""
+        return self.guard is not None
+
+    def _rebuild(self) -> None:
+        if getattr(getattr(self.cfg, "collision", None), "links", ()):
+            self.guard = CollisionGuard.from_config(self.cfg, self.obstacles)
+
+    def add(self, name: str, shape: Any) -> None:
+        """Add (or replace) obstacle ``name``: a geometry shape in the base frame (m)."""
+        from armctl.config_types import Obstacle, base_overlap
+        from armctl.errors import ConfigError, KinematicsError
+        from armctl.kinematics.geometry import check_shape
+
+        links = {lk.name for lk in self.cfg.collision.links}
+        if not isinstance(name, str) or not name or name in links | {TABLE}:
+            raise ConfigError(f"obstacle name {name!r}: give a name that is not a link's or "
+                              "'table'", key="scene")
+        try:
+            check_shape(shape)
+        except KinematicsError as exc:
+            raise ConfigError(f"obstacle {name!r}: {exc}", key="scene") from None
+        why = base_overlap(shape, self.cfg.collision.links, self.cfg.safety)
+        if why:
+            raise ConfigError(f"obstacle {name!r} is inside the base ({why}): move it away "
+                              "from the arm's base", key="scene")
+        self._obstacles[name] = Obstacle(name, shape)
+        self._rebuild()
+
+    def add_box(self, name: str, size: Sequence[float], center: Sequence[float],
+                rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """A box of full ``size`` (m) at ``center`` (m, base frame), turned by ``rpy`` (rad)."""
+        from armctl.kinematics.geometry import Box
+
+        self.add(name, Box(_vec3(center), _vec3(size), _rotation(rpy)))
+
+    def add_cylinder(self, name: str, radius: float, length: float, center: Sequence[float],
+                     rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """A cylinder (m) at ``center`` (base frame), its axis the z axis turned by ``rpy``."""
+        from armctl.kinematics.geometry import Cylinder
+
+        self.add(name, Cylinder(_vec3(center), float(radius), float(length), _rotation(rpy)))
+
+    def add_sphere(self, name: str, radius: float, center: Sequence[float]) -> None:
+        """A sphere of ``radius`` (m) at ``center`` (m, base frame)."""
+        from armctl.kinematics.geometry import Sphere
+
+        self.add(name, Sphere(_vec3(center), float(radius)))
+
+    def remove(self, name: str) -> None:
+        """Take obstacle ``name`` out (a ConfigError naming the known ones if absent)."""
+        from armctl.errors import ConfigError
+
+        if name not in self._obstacles:
+            raise ConfigError(f"no obstacle named {name!r} (known: "
+                              f"{', '.join(self._obstacles) or 'none'})", key="scene")
+        del self._obstacles[name]
+        self._rebuild()
+
+    def clear(self) -> None:
+        """Take every obstacle out (the table and the arm's own shapes stay)."""
+        self._obstacles.clear()
+        self._rebuild()
+
+
+def _vec3(v: Sequence[float]) -> tuple[float, float, float]:
+    from armctl.errors import ConfigError
+
+    try:
+        out = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"expected 3 numbers (m), got {v!r}", key="scene") from None
+    if len(out) != 3:
+        raise ConfigError(f"expected 3 numbers (m), got {len(out)}", key="scene")
+    return out  # type: ignore[return-value]
+
+
+def _rotation(rpy: Sequence[float]) -> tuple[tuple[float, ...], ...]:
+    from armctl.kinematics.spatial import rpy_to_matrix
+
+    r = _vec3(rpy)
+    if not all(math.isfinite(x) for x in r):
+        from armctl.errors import ConfigError
+
+        raise ConfigError(f"rpy must be finite numbers (rad), got {list(r)}", key="scene")
+    return tuple(map(tuple, rpy_to_matrix(*r)))

@@ -1,0 +1,121 @@
+"""The arm never plans into itself or its scene: refusals name the two shapes, the distance and
+the time, and write nothing (wire-tapped); ticks of a stream stop before contact; a path that
+starts in contact may only move away; obstacles from Python are checked like the config's."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from armctl.config import load_config
+from armctl.errors import ConfigError, SafetyError
+from armctl.motion.safety import CollisionGuard, Workspace
+
+REFUSAL = re.compile(r"refused: (\w+) (capsule|sphere|box)( \d+)? (within [\d.]+ mm of|"
+                     r"touching \([\d.]+ mm into\)|[\d.]+ mm into) (\w+) (capsule|sphere|box|"
+                     r"halfspace)( \d+)? at t = [\d.]+ s")
+
+
+def _self_colliding_target(name: str = "so101", seed: int = 3) -> np.ndarray:
+    """A joint vector of ``name`` whose links collide, reached from home by a joint path that
+    keeps the tool in the workspace."""
+    cfg = load_config(name)
+    guard = CollisionGuard.from_config(cfg)
+    ws = Workspace.from_safety(cfg.safety)
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    rng = np.random.default_rng(seed)
+    for _ in range(2000):
+        q = lo + rng.random(len(lo)) * (hi - lo)
+        way = np.linspace(cfg.pose("home"), q, 50)
+        tcp = [np.linalg.solve(cfg.chain.base, cfg.chain.fk(x))[:3, 3] for x in way]
+        d = guard.distances(q)[0]
+        if d.min() < -0.01 and all(ws.violation(p) is None for p in tcp):
+            return q
+    raise AssertionError("no self-colliding target found")
+
+
+def test_a_self_colliding_move_is_refused_naming_shapes_distance_and_time_writing_nothing(open_sim):
+    arm, tap = open_sim("so101")
+    arm.torque(True)
+    arm.move_joints(arm.cfg.pose("home"))
+    n = len(tap.writes())
+    with pytest.raises(SafetyError) as info:
+        arm.move_joints(_self_colliding_target())
+    assert REFUSAL.search(str(info.value)), str(info.value)
+    assert "[collision].clearance" in str(info.value)
+    assert len(tap.writes()) == n  # not one packet
+
+
+def test_an_obstacle_added_from_python_refuses_a_move_through_it_until_removed(open_sim):
+    arm, tap = open_sim("so101")
+    arm.torque(True)
+    target = np.array([0.0, 0.6, -0.4, 0.9, 0.0])  # reaching down in front of the arm
+    arm.move_joints(arm.cfg.pose("home"))
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.32, 0.0, 0.03))
+    n = len(tap.goal_joints(arm))
+    with pytest.raises(SafetyError, match=r"block box at t = [\d.]+ s"):
+        arm.move_joints(target)
+    assert len(tap.goal_joints(arm)) == n
+    arm.scene.remove("block")
+    arm.move_joints(target)
+    assert np.allclose(arm.joints(), target, atol=0.01)
+
+
+def test_a_streamed_goal_stops_before_contact(open_sim):
+    arm, tap = open_sim("so101")
+    arm.torque(True)
+    arm.move_joints(arm.cfg.pose("home"))
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.32, 0.0, 0.03))
+    start = arm.joints()
+    target = np.array([0.0, 0.6, -0.4, 0.9, 0.0])
+    refused = None
+    for k in range(400):
+        want = start + (target - start) * min(1.0, k / 300)
+        res = arm.stream_goal(want)
+        arm.clock.sleep(arm.executor.dt)
+        if res.refused:
+            refused = res.refused
+            break
+    assert refused is not None and "block box" in refused
+    d = arm.scene.guard.distances(res.goal)[0].min()
+    assert d >= arm.scene.guard.clearance - 1e-9  # held outside the clearance, never in contact
+    for _ in range(50):  # pushing on: the goal creeps up to the clearance, never into it
+        again = arm.stream_goal(target)
+        arm.clock.sleep(arm.executor.dt)
+        assert arm.scene.guard.distances(again.goal)[0].min() >= arm.scene.guard.clearance - 1e-9
+    assert not np.allclose(again.goal, target, atol=0.05)
+
+
+def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
+    g = CollisionGuard.from_config(load_config("so101"))
+    P = len(g.model.pairs)
+    times = np.array([0.0, 0.02, 0.04])
+
+    def path(*rows):  # distances per sample: pair 0 as given, every other pair far apart
+        D = np.full((len(rows), P), 0.1)
+        D[:, 0] = rows
+        monkeypatch.setattr(g, "distances", lambda qs: D)
+        return np.zeros((len(rows), 5))
+
+    g.check_path(path(-0.01, -0.005, 0.02), "leaving", times=times)  # in contact, moving out
+    g.check_path(path(-0.01, -0.01, 0.0), "staying", times=times)
+    g.check_path(path(-0.01, -0.003, -0.008), "wavering", times=times)  # never deeper than -0.01
+    with pytest.raises(SafetyError, match=r"pushing in refused: .* 12\.0 mm into .* t = 0\.02 s"):
+        g.check_path(path(-0.01, -0.012, 0.0), "pushing in", times=times)
+    with pytest.raises(SafetyError, match=r"back in refused: .* at t = 0\.04 s"):
+        g.check_path(path(-0.01, 0.01, 0.001), "back in", times=times)  # cleared: strict again
+    with pytest.raises(SafetyError, match=r"from clear refused: .*within 1\.0 mm of.* t = 0\.02"):
+        g.check_path(path(0.02, 0.001, 0.03), "from clear", times=times)
+
+
+def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
+    arm, tap = open_sim("so101")
+    with pytest.raises(ConfigError, match="inside the base"):
+        arm.scene.add_box("in_base", size=(0.05, 0.05, 0.05), center=(0.02, 0.0, 0.03))
+    with pytest.raises(ConfigError, match="radius must be > 0"):
+        arm.scene.add_sphere("ball", -0.01, (0.3, 0, 0.1))
+    with pytest.raises(ConfigError, match="not a link's or 'table'"):
+        arm.scene.add_sphere("table", 0.01, (0.3, 0, 0.1))
+    assert arm.scene.obstacles == ()
