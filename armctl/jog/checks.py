@@ -1,8 +1,9 @@
-"""The limits every jog goal must pass: soft limits, workspace, singularity, joint rates.
+"""The limits every jog goal must pass: soft limits, workspace, collisions, singularity, rates.
 
 :class:`Guard` judges one candidate step ``q_old → q_new`` (rad / m; TCP positions in the base
 frame, m). Each check only refuses a step that makes things *worse* — further past a soft
-limit, further out of the workspace (box, table, base keep-out), closer to a singularity — so
+limit, further out of the workspace (box, table, base keep-out), two shapes of the arm or its
+scene within the clearance (:class:`armctl.motion.safety.Scene`), closer to a singularity — so
 motion away is always allowed. Soft limits and workspace are the Arm's own rule set
 (:class:`armctl.motion.safety.LimitPolicy`) in its "may only move away" mode.
 Besides refusals it returns how much to slow down (``need`` > 1: scale the increment by
@@ -58,7 +59,7 @@ class Guard:
         self.hi = params.soft_limits[:, 1]
         self.policy = LimitPolicy(SoftLimits(params.joint_names, self.lo, self.hi,
                                              chain.joint_types),
-                                  Workspace.from_safety(params.safety))
+                                  Workspace.from_safety(params.safety), params.scene)
         self._L = max(0.5 * float(chain.reach()), 0.05)  # m, scales angular Jacobian rows
         self._cache: tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray]] | None = None
 
@@ -76,6 +77,9 @@ class Guard:
         ws = self.workspace_violation(p_old, p_new)
         if ws:
             return Check("WORKSPACE_CLAMP", ws)
+        hit = self.policy.collision_violation(q_new, start=q_old)
+        if hit:  # stops before contact: the clearance is kept (or, in contact, not lessened)
+            return Check("COLLISION", hit)
         dq = q_new - q_old
         need, note = 1.0, None
         sing = self.singularity(q_old, q_new, dq)
@@ -106,6 +110,12 @@ class Guard:
         """Words when ``p_new`` leaves the workspace box, goes below the table or into the base
         keep-out (further than ``p_old`` was); "" when allowed."""
         return self.policy.tool_violation(p_new, start=p_old) or ""
+
+    def nearest(self, q: np.ndarray) -> tuple[str, str, float] | None:
+        """The closest pair of shapes at joints ``q`` (names, signed distance m), if checked."""
+        scene = self.p.scene
+        guard = None if scene is None else scene.guard
+        return None if guard is None else guard.nearest(q)[0]
 
     def singularity(self, q_old: np.ndarray, q_new: np.ndarray, dq: np.ndarray) -> Check:
         """Halt or slow a step that heads into a singularity (condition number rising, and a

@@ -633,6 +633,7 @@ class JogController:
             warn_temperature_c=float(self.p.safety.warn_temperature_c),
             approach_pitch=self._approach_pitch(),
             table_clearance=None if table_z is None else float(pose[2, 3] - table_z),
+            nearest=self.guard.nearest(self.q_present),
             exiting=self._exit_requested, exit_done=self.exit_done, exit_message=self.exit_message,
         )
 

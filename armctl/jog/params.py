@@ -35,6 +35,7 @@ class JogParams:
     poses: Mapping[str, np.ndarray] = field(default_factory=dict)
     has_gripper: bool = False
     ramp_time: float = 0.1  # s from standstill to the set speed (bounds the acceleration)
+    scene: Any = None  # the arm's collision scene (armctl.motion.safety.Scene), shared with it
 
     @property
     def dof(self) -> int:
@@ -50,8 +51,14 @@ class JogParams:
         return 1.0 / self.rate
 
     @classmethod
-    def from_config(cls, cfg: Any, *, rate_hz: float | None = None) -> JogParams:
-        """The jog-relevant parts of an ArmConfig (see the config contract)."""
+    def from_config(cls, cfg: Any, *, rate_hz: float | None = None, scene: Any = None
+                    ) -> JogParams:
+        """The jog-relevant parts of an ArmConfig (see the config contract); ``scene``: the
+        Arm's collision scene (default: the config's own, obstacles from ``[[obstacle]]``)."""
+        if scene is None:
+            from armctl.motion.safety import Scene
+
+            scene = Scene(cfg)
         return cls(
             joint_names=tuple(j.name for j in cfg.joints),
             soft_limits=np.array([tuple(j.soft_limits) for j in cfg.joints], dtype=float),
@@ -61,4 +68,5 @@ class JogParams:
             rate_hz=rate_hz,
             poses={k: np.asarray(v, dtype=float) for k, v in dict(cfg.poses).items()},
             has_gripper=cfg.gripper is not None,
+            scene=scene,
         )

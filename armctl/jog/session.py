@@ -44,7 +44,7 @@ class JogSession:
         self.cfg = cfg
         self.arm = arm
         self.jogged = LiveArm(arm, label)
-        self.params = JogParams.from_config(cfg)
+        self.params = JogParams.from_config(cfg, scene=getattr(arm, "scene", None))
         clock = getattr(arm, "clock", None)
         if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock
             self.controller = JogController(arm.chain, self.jogged, self.params,

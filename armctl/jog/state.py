@@ -54,6 +54,7 @@ class JogSnapshot:
     approach_pitch: float | None  # rad, 4/5-DOF arms: the pitch i/k jog (IK's definition)
     goals_sent: int
     table_clearance: float | None = None  # m: the TCP's height above the table plane, if set
+    nearest: tuple[str, str, float] | None = None  # the closest pair of shapes and its gap (m)
     exiting: bool = False
     exit_done: bool = False
     exit_message: str = ""

@@ -108,13 +108,17 @@ def settings_line(s: JogSnapshot) -> str:
 
 def pose_text(s: JogSnapshot) -> str:
     """The pose line (roll pitch yaw are the rpy angles), the approach pitch on arms jogged by
-    it, and the floor: the TCP's height above the table plane (``AT TABLE`` on it)."""
+    it, the floor: the TCP's height above the table plane (``AT TABLE`` on it), and the closest
+    pair of collision shapes with its gap."""
     line = f" POSE base  {pose_line(s.pose)}"
     if s.approach_pitch is not None:  # what i/k change on a 4/5-DOF arm
         line += f"   approach pitch {_r1(math.degrees(s.approach_pitch))}°"
     if s.table_clearance is not None:
         mm = s.table_clearance * 1000.0
         line += "   AT TABLE" if mm < TABLE_NEAR_MM else f"   table {_r1(mm)} mm below"
+    if s.nearest is not None:
+        a, b, d = s.nearest
+        line += f"   nearest {a} / {b} {_r1(d * 1000.0)} mm"
     return line
 
 

@@ -86,6 +86,9 @@ def test_a_streamed_goal_stops_before_contact(open_sim):
         arm.clock.sleep(arm.executor.dt)
         assert arm.scene.guard.distances(again.goal)[0].min() >= arm.scene.guard.clearance - 1e-9
     assert not np.allclose(again.goal, target, atol=0.05)
+    # on the wire: no goal packet ever put two shapes in contact (ticks round by < 0.1 deg)
+    sent = tap.goal_joints(arm)
+    assert arm.scene.guard.distances(sent).min() > 0.0
 
 
 def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
@@ -111,7 +114,7 @@ def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
 
 
 def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
-    arm, tap = open_sim("so101")
+    arm, _ = open_sim("so101")
     with pytest.raises(ConfigError, match="inside the base"):
         arm.scene.add_box("in_base", size=(0.05, 0.05, 0.05), center=(0.02, 0.0, 0.03))
     with pytest.raises(ConfigError, match="radius must be > 0"):
