@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from armctl.cli import units
+from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
 from armctl.config_types import ON_EXIT
 from armctl.errors import ConfigError
 
@@ -55,6 +56,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", default=None, metavar="FILE",
                    help="record every packet exchange to FILE (JSONL), e.g. to turn a run on "
                    "real hardware into a test fixture")
+    add_obstacle_arg(p)
 
 
 def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -80,11 +82,17 @@ def _open(args: argparse.Namespace, config: str | None = None, port: str | None 
     if trace == "args":
         trace = getattr(args, "trace", None)
     kw = {"clock": clock} if clock is not None else _clock_kwargs(args)
+    if getattr(args, "obstacle", None):  # checked before the port is opened (nothing written)
+        from armctl.config import load_config
+        from armctl.motion.safety import Scene
+
+        apply_obstacles(Scene(load_config(config or args.config)), args)
     arm = Arm.open(config or args.config, port=port or args.port,
                    calibration=calibration if calibration is not None else
                    getattr(args, "calibration", None),
                    on_exit=getattr(args, "on_exit", None), torque=torque,
                    trace=trace, **kw)
+    apply_obstacles(arm.scene, args)
     for warning in arm.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     return arm

@@ -413,7 +413,7 @@ class MotionCore:
                 continue
             duration = float(step.traj.duration)
             ts = np.append(np.arange(0.0, duration, self.dt), duration)
-            what = f"{step.note or 'the motion'}"
+            what = step.note or "planned motion"
             guard.check_path(step.traj.sample(ts), what, times=t0 + ts)
             t0 += duration
 
