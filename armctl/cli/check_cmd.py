@@ -15,8 +15,7 @@ import argparse
 import json
 from typing import Any
 
-from armctl.cli import units
-from armctl.cli.kinematics_cmds import _check_limits, _joint_vector
+from armctl.cli.kinematics_cmds import _check_limits, _joint_vector, add_joint_source
 from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
 from armctl.errors import ConfigError
 
@@ -28,13 +27,7 @@ def register(subparsers: Any) -> None:
                               description="The nearest pairs of the arm's collision shapes "
                               "(itself, the table, obstacles) at a joint vector, with their gaps "
                               "(mm). Exit 3 when a pair is within the clearance.")
-    p.add_argument("config", metavar="CONFIG", help="config file or bundled name (e.g. so101)")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--joints", "-j", nargs="+", type=units.token, metavar="Q",
-                     help="one value per joint, in chain order")
-    src.add_argument("--pose", metavar="NAME", help="a named pose of the config (home, park, ...)")
-    units.add_unit_switches(p, deg_help="bare revolute joint values in degrees",
-                            mm_help="bare lengths in millimetres")
+    add_joint_source(p, mm_help="bare lengths in millimetres")
     add_obstacle_arg(p)
     p.add_argument("--top", type=int, default=5, metavar="N", help="pairs to print (default 5)")
     p.add_argument("--json", action="store_true",

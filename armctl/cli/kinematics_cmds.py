@@ -33,13 +33,7 @@ def register(subparsers: Any) -> None:
                               "joint vector. Bare joint values are radians (metres for "
                               "prismatic joints); --deg / --mm change that, and each value may "
                               "carry its unit (45deg, 0.8rad, 20mm).")
-    p.add_argument("config", metavar="CONFIG", help="config file or bundled name (e.g. so101)")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--joints", "-j", nargs="+", type=units.token, metavar="Q",
-                     help="one value per joint, in chain order")
-    src.add_argument("--pose", metavar="NAME", help="a named pose of the config (home, park, ...)")
-    units.add_unit_switches(p, deg_help="bare revolute joint values in degrees",
-                            mm_help="bare prismatic joint values in millimetres")
+    add_joint_source(p)
     p.add_argument("--json", action="store_true",
                    help='print {"position", "rpy", "matrix", "frames"} as JSON (m, rad)')
     p.add_argument("--strict", action="store_true",
@@ -55,6 +49,17 @@ def register(subparsers: Any) -> None:
 
 
 # ------------------------------------------------------------------------------ fk
+def add_joint_source(p: argparse.ArgumentParser,
+                     mm_help: str = "bare prismatic joint values in millimetres") -> None:
+    """CONFIG and one joint vector: ``--joints Q...`` or ``--pose NAME``, with --deg / --mm."""
+    p.add_argument("config", metavar="CONFIG", help="config file or bundled name (e.g. so101)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--joints", "-j", nargs="+", type=units.token, metavar="Q",
+                     help="one value per joint, in chain order")
+    src.add_argument("--pose", metavar="NAME", help="a named pose of the config (home, park, ...)")
+    units.add_unit_switches(p, deg_help="bare revolute joint values in degrees", mm_help=mm_help)
+
+
 def _joint_vector(cfg: Any, args: argparse.Namespace) -> tuple[np.ndarray, list[str]]:
     """The joints (SI) and the unit each is reported in: the unit typed, else the default."""
     d = units.Defaults.of(args)
