@@ -46,7 +46,6 @@ def main(argv: list[str] | None = None) -> int:
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
     rng = np.random.default_rng(0)
     q = cfg.pose("home")
-    path = lo + rng.random((200, len(lo))) * (hi - lo)
     batch = lo + rng.random((5000, len(lo))) * (hi - lo)
     kinds = {}
     for p in g.model.pairs:
@@ -61,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{geo * 1e6:.1f} us)")
     tick = _per_call(lambda: g.violation(q, start=q), args.repeat)
     print(f"  one control tick (goal and start):   {tick * 1e6:8.1f} us")
-    pth = _per_call(lambda: g.check_path(path[:1].repeat(200, 0), "bench"), max(5, args.repeat // 20))
+    way = np.linspace(q, cfg.pose("park") if "park" in cfg.poses else q, 200)
+    pth = _per_call(lambda: g.check_path(way, "bench"), max(5, args.repeat // 20))
     print(f"  a 200-sample path:                   {pth * 1e3:8.2f} ms")
     big = _per_call(lambda: g.distances(batch), 5)
     print(f"  per configuration in a batch of {len(batch)}: {big / len(batch) * 1e6:8.2f} us")
