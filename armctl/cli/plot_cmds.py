@@ -165,8 +165,12 @@ def run_workspace(args) -> int:
         raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
                           "are radians unless --deg; e.g. --pitch-tol 5deg)")
     from armctl.kinematics.reach import arm_reach
+    from armctl.motion.safety import CollisionGuard
 
-    ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed)
+    guard = CollisionGuard.from_config(cfg)  # self-colliding poses are not workspace
+    keep = None if guard is None else guard.clear_mask
+    ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed,
+                          keep=keep)
     # the one reach figure (docs/kinematics.md), not the farthest of these samples
     ws = dataclasses.replace(ws, reach=arm_reach(cfg.chain))
     target = None

@@ -532,6 +532,10 @@ class CollisionGuard:
         Q = np.atleast_2d(np.asarray(qs, dtype=float))
         return self.model.distances(self.chain.model.frames_batch(Q))
 
+    def clear_mask(self, qs: np.ndarray) -> np.ndarray:
+        """(k,) True where joint vectors ``qs`` (k, dof) keep every pair the clearance apart."""
+        return self.distances(qs).min(axis=1) >= self.clearance
+
     def nearest(self, q: np.ndarray, n: int = 1) -> list[tuple[str, str, float]]:
         """The ``n`` closest checked pairs at ``q``: (shape, shape, signed distance m)."""
         d = self.distances(q)[0]

@@ -230,8 +230,12 @@ def _steer_pitch(chain, fk: BatchFK, Q: np.ndarray, tool: np.ndarray, pitch: flo
 
 def sample_workspace(chain, n: int = DEFAULT_SAMPLES, *, pitch: float | None = None,
                      pitch_tol: float = DEFAULT_PITCH_TOL, seed: int = 0,
-                     batch: BatchFK | None = None) -> Workspace:
+                     batch: BatchFK | None = None, keep=None) -> Workspace:
     """Sample ``n`` joint vectors inside ``chain.limits`` and return where the tool went.
+
+    ``keep``: joint vectors (k, dof) -> a (k,) bool mask of the ones to keep (e.g. those that
+    do not collide with themselves, :class:`armctl.motion.safety.CollisionGuard`); the others
+    are drawn again as if they had never been.
 
     ``pitch`` (rad, see :func:`armctl.viz.geometry.approach_pitch`; the approach axis is
     :func:`armctl.viz.geometry.tool_axis`) restricts the task points to tool poses
@@ -257,6 +261,8 @@ def sample_workspace(chain, n: int = DEFAULT_SAMPLES, *, pitch: float | None = N
         else:  # draw about what the yield so far says is still missing
             size = int(np.clip(1.2 * (n - kept) * drawn / kept, 1000, _BATCH))
         Q = rng.uniform(lim[:, 0], lim[:, 1], size=(size, chain.dof))
+        if keep is not None:
+            Q = Q[np.asarray(keep(Q), dtype=bool)]
         tool = frames_in_base(chain, fk.tool(Q))
         pts = tool[:, :3, 3]
         drawn += size
@@ -265,7 +271,7 @@ def sample_workspace(chain, n: int = DEFAULT_SAMPLES, *, pitch: float | None = N
         if pitch is None:
             task_pts.append(pts)
             task_qs.append(Q)
-            kept += size
+            kept += len(Q)
         else:
             tool = _steer_pitch(chain, fk, Q, tool, pitch, pitch_tol, lim, pitch_of)
             pts = tool[:, :3, 3]

@@ -132,3 +132,14 @@ def test_no_allowed_pair_is_ever_farther_apart_than_its_reason_says(name):
         model = CollisionModel([bodies[n] for n in pair.links])
         gap = float(np.max(np.min(model.distances(F_), axis=1)))
         assert gap <= pair.apart_at_most + 1e-4, (pair, gap)
+
+
+def test_the_workspace_leaves_self_colliding_poses_out():
+    from armctl.viz.sampling import sample_workspace
+
+    cfg = load_config("so101")
+    g = CollisionGuard.from_config(cfg)
+    ws = sample_workspace(cfg.chain, 2000, keep=g.clear_mask)
+    assert len(ws.task_q) == 2000 and g.clear_mask(ws.task_q).all()
+    raw = sample_workspace(cfg.chain, 2000)
+    assert not g.clear_mask(raw.task_q).all()  # without it, some would collide
