@@ -26,7 +26,9 @@ from armctl.errors import (
     ArmctlError,
     ConfigError,
     JointLimitError,
+    IKInputError,
     MotionRefusedError,
+    SafetyError,
     UnreachableError,
 )
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
@@ -37,17 +39,36 @@ from armctl.motion.plan import Plan, Step
 RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
 
-def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndarray:
+def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
+                        guard: Any = None) -> np.ndarray:
     """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
-    or UnreachableError saying why and how close the best pose came."""
-    from armctl.kinematics.ik import solve_ik
+    or UnreachableError saying why and how close the best pose came.
+
+    With a collision ``guard`` (:class:`~armctl.motion.safety.CollisionGuard`) a solution whose
+    shapes come within the clearance gives way to the nearest closed-form branch that does not;
+    when every branch collides, the refusal says so (naming the closest pair of the nearest)."""
+    from armctl.kinematics.ik import analytic_solutions, solve_ik
 
     res = solve_ik(ik_chain, target, seed=seed)
     if not res.success:
         # the IK's diagnosis already says why and how close the best pose came
         raise UnreachableError(f"target unreachable within the soft limits: {res.message}",
                                result=res)
-    return np.asarray(res.q, dtype=float)
+    q = np.asarray(res.q, dtype=float)
+    if guard is None or guard.violation(q) is None:
+        return q
+    try:
+        branches = [np.asarray(b, dtype=float) for b in analytic_solutions(ik_chain, target,
+                                                                           seed=seed)]
+    except IKInputError:  # no closed form for this arm or task: the one numeric answer
+        branches = []
+    for b in branches:
+        if guard.violation(b) is None:
+            return b
+    n = max(len(branches), 1)
+    raise SafetyError(f"target refused: {'every one of the' if n > 1 else 'the'} {n} IK "
+                      f"branch{'es' if n > 1 else ''} within the soft limits collide"
+                      f"{'' if n > 1 else 's'}; nearest: {guard.violation(q)}")
 
 
 def is_raised(poses: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
@@ -272,7 +293,8 @@ class MotionCore:
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
         return solve_within_limits(self.ik_chain, target,
-                                   self.start() if seed is None else seed)
+                                   self.start() if seed is None else seed,
+                                   self.executor.scene.guard)
 
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,

@@ -122,3 +122,35 @@ def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
     with pytest.raises(ConfigError, match="not a link's or 'table'"):
         arm.scene.add_sphere("table", 0.01, (0.3, 0, 0.1))
     assert arm.scene.obstacles == ()
+
+
+def test_ik_takes_a_branch_that_does_not_collide_and_says_when_every_branch_does():
+    from armctl.kinematics.ik import analytic_solutions
+    from armctl.motion.core import solve_within_limits
+
+    cfg = load_config("so101")
+    g = CollisionGuard.from_config(cfg)
+    chain = cfg.chain
+    rng = np.random.default_rng(4)
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    mixed = blocked = None
+    for _ in range(3000):  # a target with a colliding and a clear branch; one with only bad ones
+        q = lo + rng.random(len(lo)) * (hi - lo)
+        target = chain.fk(q)[:3, 3]
+        try:
+            branches = analytic_solutions(chain, target, seed=q)
+        except ValueError:
+            continue
+        ok = [g.violation(b) is None for b in branches]
+        if mixed is None and len(ok) > 1 and not ok[0] and any(ok):
+            mixed = (q, target, branches[ok.index(True)])
+        if blocked is None and branches and not any(ok):
+            blocked = (q, target)
+        if mixed and blocked:
+            break
+    assert mixed is not None and blocked is not None
+    q, target, clear = mixed
+    got = solve_within_limits(chain, target, q, g)
+    assert g.violation(got) is None
+    with pytest.raises(SafetyError, match=r"IK branch(es)? within the soft limits collide"):
+        solve_within_limits(chain, blocked[1], blocked[0], g)
