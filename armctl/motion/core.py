@@ -25,8 +25,8 @@ import numpy as np
 from armctl.errors import (
     ArmctlError,
     ConfigError,
-    JointLimitError,
     IKInputError,
+    JointLimitError,
     MotionRefusedError,
     SafetyError,
     UnreachableError,

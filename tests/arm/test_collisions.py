@@ -151,6 +151,6 @@ def test_ik_takes_a_branch_that_does_not_collide_and_says_when_every_branch_does
     assert mixed is not None and blocked is not None
     q, target, clear = mixed
     got = solve_within_limits(chain, target, q, g)
-    assert g.violation(got) is None
+    assert g.violation(got) is None and np.allclose(got, clear, atol=1e-6)
     with pytest.raises(SafetyError, match=r"IK branch(es)? within the soft limits collide"):
         solve_within_limits(chain, blocked[1], blocked[0], g)
