@@ -120,7 +120,7 @@ def read_present(cfg, port: str) -> np.ndarray:
 
 
 def run_plot(args) -> int:
-    from armctl.viz.pose import draw_pose
+    from armctl.viz.pose import collision_outlines, draw_pose
     from armctl.viz.render import DEFAULT_SIZE, output
 
     cfg = _load(args.config)
@@ -141,7 +141,7 @@ def run_plot(args) -> int:
     fig = draw_pose(cfg.chain, q, soft_limits=_soft_limits(cfg), table_z=_table_z(cfg),
                     ghost=ghost, ghost_label=args.compare or "compare",
                     title=f"{cfg.name}: {label}", size=_size(args, DEFAULT_SIZE),
-                    window=_window(args))
+                    window=_window(args), outlines=collision_outlines(cfg, q))
     output(fig, args.out, f"{cfg.name}-pose.png")
     return 0
 

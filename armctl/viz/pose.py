@@ -9,10 +9,22 @@ from armctl.viz.geometry import arm_pose, limit_status, reach_estimate, tool_axi
 from armctl.viz.render import DEFAULT_DPI, DEFAULT_SIZE, new_figure
 
 
+def collision_outlines(cfg, q) -> list[np.ndarray]:
+    """Outline points (m, base frame) of every ``[[link]]`` collision shape of ``cfg`` at
+    joints ``q``: one (n, 3) array per shape, for :func:`draw_pose`'s ``outlines``."""
+    from armctl.kinematics.geometry import shape_points
+
+    chain = cfg.chain
+    F = np.linalg.solve(chain.base, chain.fk_frames(np.asarray(q, dtype=float)))
+    index = {"base": 0, **{n: i + 1 for i, n in enumerate(chain.joint_names)},
+             "tool": chain.dof + 1}
+    return [shape_points(s, F[index[lk.joint]]) for lk in cfg.collision.links for s in lk.shapes]
+
+
 def draw_pose(chain, q, *, soft_limits=None, table_z: float | None = 0.0, ghost=None,
               ghost_label: str = "compare", title: str | None = None,
               size: tuple[int, int] = DEFAULT_SIZE, dpi: int = DEFAULT_DPI,
-              window: bool = False):
+              window: bool = False, outlines=()):
     """Draw ``chain`` at joint vector ``q`` (rad / m) and return the matplotlib Figure.
 
     Left: 3D stick figure in the base frame with a triad at every joint frame, a larger
@@ -22,6 +34,8 @@ def draw_pose(chain, q, *, soft_limits=None, table_z: float | None = 0.0, ghost=
     amber (within 10 % of the range from a limit) or red (outside ``soft_limits``, (dof, 2)
     SI, or the hard limits). ``ghost``: a second joint vector drawn faint in both views
     (e.g. the commanded goal next to the measured pose), labelled ``ghost_label``.
+    ``outlines``: collision shapes as point outlines (base frame, :func:`collision_outlines`),
+    drawn faint in the 3D view.
     """
     q = np.asarray(q, dtype=float).reshape(-1)
     pose = arm_pose(chain, q)
@@ -45,6 +59,9 @@ def draw_pose(chain, q, *, soft_limits=None, table_z: float | None = 0.0, ghost=
                               label=ghost_label)
         ax_side.legend(loc="lower right", fontsize=7, framealpha=0.8)
     artists.draw_arm_3d(ax3d, pose, status, reach)
+    for pts in outlines:  # the collision shapes, faint around the stick figure
+        ax3d.plot(pts[:, 0], pts[:, 1], pts[:, 2], color="0.55", lw=0.5, alpha=0.6,
+                  gid="collision-shape")
     ax3d.set_title("3D (base frame)", fontsize=10)
 
     artists.draw_arm_side(ax_side, pose, status, reach, approach=tool_axis(chain))

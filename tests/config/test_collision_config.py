@@ -143,3 +143,18 @@ def test_the_workspace_leaves_self_colliding_poses_out():
     assert len(ws.task_q) == 2000 and g.clear_mask(ws.task_q).all()
     raw = sample_workspace(cfg.chain, 2000)
     assert not g.clear_mask(raw.task_q).all()  # without it, some would collide
+
+
+def test_plot_draws_the_collision_shapes():
+    from armctl.viz.pose import collision_outlines, draw_pose
+
+    cfg = load_config("so101")
+    q = cfg.pose("home")
+    outlines = collision_outlines(cfg, q)
+    assert len(outlines) == sum(len(lk.shapes) for lk in cfg.collision.links)
+    fig = draw_pose(cfg.chain, q, outlines=outlines)
+    drawn = [a for ax in fig.axes for a in ax.get_lines() if a.get_gid() == "collision-shape"]
+    assert len(drawn) == len(outlines)
+    # the upper arm's outline moves with shoulder_lift
+    moved = collision_outlines(cfg, q + np.array([0, 0.3, 0, 0, 0]))
+    assert not np.allclose(moved[-1], outlines[-1])
