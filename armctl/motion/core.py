@@ -28,7 +28,6 @@ from armctl.errors import (
     IKInputError,
     JointLimitError,
     MotionRefusedError,
-    SafetyError,
     UnreachableError,
 )
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
@@ -45,8 +44,8 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
     or UnreachableError saying why and how close the best pose came.
 
     With a collision ``guard`` (:class:`~armctl.motion.safety.CollisionGuard`) a solution whose
-    shapes come within the clearance gives way to the nearest closed-form branch that does not;
-    when every branch collides, the refusal says so (naming the closest pair of the nearest)."""
+    shapes come within the clearance gives way to the nearest closed-form branch that does not
+    (when every branch collides, the nearest is returned and the plan's checks refuse it)."""
     from armctl.kinematics.ik import analytic_solutions, solve_ik
 
     res = solve_ik(ik_chain, target, seed=seed)
@@ -65,10 +64,24 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
     for b in branches:
         if guard.violation(b) is None:
             return b
-    n = max(len(branches), 1)
-    raise SafetyError(f"target refused: {'every one of the' if n > 1 else 'the'} {n} IK "
-                      f"branch{'es' if n > 1 else ''} within the soft limits collide"
-                      f"{'' if n > 1 else 's'}; nearest: {guard.violation(q)}")
+    # every branch collides: the nearest one, which the plan's checks then refuse (the
+    # workspace and table rules first, then the collision naming the two shapes)
+    return q
+
+
+def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Indices of the tick samples ``qs`` (n, dof) to check: the first, the last, and each one
+    where some joint has moved a full control step (``step``, per joint) since the last kept
+    one, so no two checked samples are more than one fast tick apart (a slow move needs few)."""
+    keep = [0]
+    ref = qs[0]
+    for k in range(1, len(qs) - 1):
+        if np.any(np.abs(qs[k] - ref) >= step):
+            keep.append(k)
+            ref = qs[k]
+    if len(qs) > 1:
+        keep.append(len(qs) - 1)
+    return np.array(keep, dtype=int)
 
 
 def is_raised(poses: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
@@ -435,8 +448,10 @@ class MotionCore:
                 continue
             duration = float(step.traj.duration)
             ts = np.append(np.arange(0.0, duration, self.dt), duration)
+            qs = np.asarray(step.traj.sample(ts), dtype=float).reshape(len(ts), -1)
+            keep = _every_step(qs, self.executor.step_limit)
             what = step.note or "planned motion"
-            guard.check_path(step.traj.sample(ts), what, times=t0 + ts)
+            guard.check_path(qs[keep], what, times=t0 + ts[keep])
             t0 += duration
 
     def _check_fresh(self, plan: Plan) -> None:

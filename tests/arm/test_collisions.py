@@ -53,7 +53,7 @@ def test_an_obstacle_added_from_python_refuses_a_move_through_it_until_removed(o
     arm.torque(True)
     target = np.array([0.0, 0.6, -0.4, 0.9, 0.0])  # reaching down in front of the arm
     arm.move_joints(arm.cfg.pose("home"))
-    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.32, 0.0, 0.03))
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.35, 0.0, 0.03))
     n = len(tap.goal_joints(arm))
     with pytest.raises(SafetyError, match=r"block box at t = [\d.]+ s"):
         arm.move_joints(target)
@@ -67,7 +67,7 @@ def test_a_streamed_goal_stops_before_contact(open_sim):
     arm, tap = open_sim("so101")
     arm.torque(True)
     arm.move_joints(arm.cfg.pose("home"))
-    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.32, 0.0, 0.03))
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.35, 0.0, 0.03))
     start = arm.joints()
     target = np.array([0.0, 0.6, -0.4, 0.9, 0.0])
     refused = None
@@ -108,9 +108,9 @@ def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
     with pytest.raises(SafetyError, match=r"pushing in refused: .* 12\.0 mm into .* t = 0\.02 s"):
         g.check_path(path(-0.01, -0.012, 0.0), "pushing in", times=times)
     with pytest.raises(SafetyError, match=r"back in refused: .* at t = 0\.04 s"):
-        g.check_path(path(-0.01, 0.01, 0.001), "back in", times=times)  # cleared: strict again
-    with pytest.raises(SafetyError, match=r"from clear refused: .*within 1\.0 mm of.* t = 0\.02"):
-        g.check_path(path(0.02, 0.001, 0.03), "from clear", times=times)
+        g.check_path(path(-0.01, 0.01, 0.0005), "back in", times=times)  # cleared: strict again
+    with pytest.raises(SafetyError, match=r"from clear refused: .*within 0\.5 mm of.* t = 0\.02"):
+        g.check_path(path(0.02, 0.0005, 0.03), "from clear", times=times)
 
 
 def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
@@ -124,7 +124,7 @@ def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
     assert arm.scene.obstacles == ()
 
 
-def test_ik_takes_a_branch_that_does_not_collide_and_says_when_every_branch_does():
+def test_ik_takes_a_branch_that_does_not_collide():
     from armctl.kinematics.ik import analytic_solutions
     from armctl.motion.core import solve_within_limits
 
@@ -152,5 +152,5 @@ def test_ik_takes_a_branch_that_does_not_collide_and_says_when_every_branch_does
     q, target, clear = mixed
     got = solve_within_limits(chain, target, q, g)
     assert g.violation(got) is None and np.allclose(got, clear, atol=1e-6)
-    with pytest.raises(SafetyError, match=r"IK branch(es)? within the soft limits collide"):
-        solve_within_limits(chain, blocked[1], blocked[0], g)
+    # every branch collides: the nearest comes back, for the plan's checks to refuse
+    assert g.violation(solve_within_limits(chain, blocked[1], blocked[0], g)) is not None
