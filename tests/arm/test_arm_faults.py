@@ -266,8 +266,7 @@ def test_stream_goal_stops_at_the_table_plane(open_sim, tmp_path):
         arm.clock.sleep(arm.executor.dt)
         refused = refused or res.refused
         assert arm.fk(res.goal)[2, 3] >= 0.06 - 1e-9
-    # the gripper's collision shapes meet the table before the TCP does (either stops it)
-    assert refused and ("below the table plane" in refused or "table halfspace" in refused)
+    assert refused and "below the table plane" in refused
 
 
 def test_park_is_bounded_by_park_timeout(open_sim, tmp_path):
