@@ -120,7 +120,7 @@ def read_present(cfg, port: str) -> np.ndarray:
 
 
 def run_plot(args) -> int:
-    from armctl.viz.pose import draw_pose
+    from armctl.viz.pose import collision_outlines, draw_pose
     from armctl.viz.render import DEFAULT_SIZE, output
 
     cfg = _load(args.config)
@@ -141,7 +141,7 @@ def run_plot(args) -> int:
     fig = draw_pose(cfg.chain, q, soft_limits=_soft_limits(cfg), table_z=_table_z(cfg),
                     ghost=ghost, ghost_label=args.compare or "compare",
                     title=f"{cfg.name}: {label}", size=_size(args, DEFAULT_SIZE),
-                    window=_window(args))
+                    window=_window(args), outlines=collision_outlines(cfg, q))
     output(fig, args.out, f"{cfg.name}-pose.png")
     return 0
 
@@ -165,8 +165,12 @@ def run_workspace(args) -> int:
         raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
                           "are radians unless --deg; e.g. --pitch-tol 5deg)")
     from armctl.kinematics.reach import arm_reach
+    from armctl.motion.safety import CollisionGuard
 
-    ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed)
+    guard = CollisionGuard.from_config(cfg)  # self-colliding poses are not workspace
+    keep = None if guard is None else guard.clear_mask
+    ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed,
+                          keep=keep)
     # the one reach figure (docs/kinematics.md), not the farthest of these samples
     ws = dataclasses.replace(ws, reach=arm_reach(cfg.chain))
     target = None

@@ -25,6 +25,7 @@ import numpy as np
 from armctl.errors import (
     ArmctlError,
     ConfigError,
+    IKInputError,
     JointLimitError,
     MotionRefusedError,
     UnreachableError,
@@ -38,10 +39,15 @@ from armctl.motion.safety import format_joints
 RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
 
-def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndarray:
+def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
+                        guard: Any = None) -> np.ndarray:
     """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
-    or UnreachableError saying why and how close the best pose came."""
-    from armctl.kinematics.ik import solve_ik
+    or UnreachableError saying why and how close the best pose came.
+
+    With a collision ``guard`` (:class:`~armctl.motion.safety.CollisionGuard`) a solution whose
+    shapes come within the clearance gives way to the nearest closed-form branch that does not
+    (when every branch collides, the nearest is returned and the plan's checks refuse it)."""
+    from armctl.kinematics.ik import analytic_solutions, solve_ik
 
     res = solve_ik(ik_chain, target, seed=seed)
     if not res.success:
@@ -50,7 +56,35 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray) -> np.ndar
         lead = "" if res.message.startswith("target ") else "target: "
         raise UnreachableError(f"{lead}{res.message} (unreachable within the soft limits)",
                                result=res)
-    return np.asarray(res.q, dtype=float)
+    q = np.asarray(res.q, dtype=float)
+    if guard is None or guard.violation(q) is None:
+        return q
+    try:
+        branches = [np.asarray(b, dtype=float) for b in analytic_solutions(ik_chain, target,
+                                                                           seed=seed)]
+    except IKInputError:  # no closed form for this arm or task: the one numeric answer
+        branches = []
+    for b in branches:
+        if guard.violation(b) is None:
+            return b
+    # every branch collides: the nearest one, which the plan's checks then refuse (the
+    # workspace and table rules first, then the collision naming the two shapes)
+    return q
+
+
+def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Indices of the tick samples ``qs`` (n, dof) to check: the first, the last, and each one
+    where some joint has moved a full control step (``step``, per joint) since the last kept
+    one, so no two checked samples are more than one fast tick apart (a slow move needs few)."""
+    keep = [0]
+    ref = qs[0]
+    for k in range(1, len(qs) - 1):
+        if np.any(np.abs(qs[k] - ref) >= step):
+            keep.append(k)
+            ref = qs[k]
+    if len(qs) > 1:
+        keep.append(len(qs) - 1)
+    return np.array(keep, dtype=int)
 
 
 def is_raised(poses: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
@@ -291,7 +325,8 @@ class MotionCore:
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
         return solve_within_limits(self.ik_chain, target,
-                                   self.start() if seed is None else seed)
+                                   self.start() if seed is None else seed,
+                                   self.executor.scene.guard)
 
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,
@@ -457,11 +492,32 @@ class MotionCore:
         steps away from the goal held now) is refused: plan it again."""
         self.require_torque()
         self._check_fresh(plan)
+        self.check_collisions(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
         self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step),
                                 changes=plan.changes)
         return self._move
+
+    def check_collisions(self, plan: Plan) -> None:
+        """Every control-tick sample of every joint step of ``plan`` keeps the arm clear of
+        itself and the scene (a SafetyError naming the two shapes and the time otherwise)."""
+        guard = self.executor.scene.guard
+        if guard is None:
+            return
+        t0 = 0.0
+        for step in plan.steps:
+            if step.kind == "wait":
+                t0 += step.seconds
+            if step.kind != "joints":
+                continue
+            duration = float(step.traj.duration)
+            ts = np.append(np.arange(0.0, duration, self.dt), duration)
+            qs = np.asarray(step.traj.sample(ts), dtype=float).reshape(len(ts), -1)
+            keep = _every_step(qs, self.executor.step_limit)
+            what = step.note or "planned motion"
+            guard.check_path(qs[keep], what, times=t0 + ts[keep])
+            t0 += duration
 
     def _check_fresh(self, plan: Plan) -> None:
         first = next((s for s in plan.steps if s.kind == "joints"), None)

@@ -35,6 +35,7 @@ from armctl.motion.safety import (
     HealthMonitor,
     LimitPolicy,
     RateLimiter,
+    Scene,
     SoftLimits,
     StepLimiter,
     Workspace,
@@ -50,7 +51,7 @@ class TickResult:
     goal: np.ndarray
     present: np.ndarray
     clamps: list[Clamp]
-    refused: str | None = None  # why the wanted goal was not taken (workspace), if so
+    refused: str | None = None  # why the wanted goal was not taken (workspace, collision)
     warnings: list[str] = field(default_factory=list)
     refused_rule: str | None = None  # which workspace rule refused it ("table", ...)
 
@@ -119,7 +120,8 @@ class Executor:
                                     getattr(s, "min_voltage_v", None),
                                     getattr(s, "max_voltage_v", None))
         self.workspace = Workspace.from_safety(s)
-        self.policy = LimitPolicy(self.soft, self.workspace)  # the one rule set (jog's too)
+        self.scene = Scene(cfg)  # obstacles and the arm's own shapes (Arm.scene)
+        self.policy = LimitPolicy(self.soft, self.workspace, self.scene)  # the jog's rules too
         self.types = types
         self.names = names
         self.max_failures = int(getattr(s, "max_consecutive_failures", 3))
@@ -190,6 +192,14 @@ class Executor:
             return q
 
     # -- one cycle ----------------------------------------------------------------------
+    def _refused_rule(self, goal: np.ndarray, prev: np.ndarray) -> str:
+        """Which rule refused ``goal`` from ``prev``: a workspace rule, else the collision
+        clearance (the two checks of LimitPolicy.goal_violation)."""
+        rule = None
+        if self.workspace.active:
+            rule = self.workspace.rule_of(self.fk(goal)[:3, 3], self.fk(prev)[:3, 3])
+        return rule or "collision"
+
     def tick(self, wanted: np.ndarray, *, scale: float = 1.0, brake: bool = True) -> TickResult:
         """One control cycle toward ``wanted`` (see module doc). Raises on faults."""
         if self.goal is None:
@@ -199,15 +209,15 @@ class Executor:
             prev_v = self.filter.rate.velocity.copy()
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
             refused = refused_rule = None
-            if self.workspace.active:
-                # "may only move away": no goal takes the tool further out than it was
-                p_goal, p_prev = self.fk(goal)[:3, 3], self.fk(prev)[:3, 3]
-                why = self.policy.tool_violation(p_goal, p_prev)
+            if self.workspace.active or self.scene.active:
+                # "may only move away": no goal takes the tool further out than it was, nor
+                # two shapes of the arm or the scene closer than the clearance
+                why = self.policy.goal_violation(goal, prev, self.fk)
                 if why:
                     # Keep the last good goal; decelerating there is the rate limiter's job
                     # next tick, but a workspace boundary is a wall: stop on it.
                     refused = why
-                    refused_rule = self.workspace.rule_of(p_goal, p_prev)
+                    refused_rule = self._refused_rule(goal, prev)
                     goal = prev
                     self.filter.rate.reset(prev, np.zeros_like(prev_v))
             try:

@@ -4,7 +4,8 @@ Every motion loop is bounded by ``duration + safety.settle_timeout`` (s): it nev
 for an end it cannot reach. What held a joint short is named by one of :data:`RULES`:
 
 * rules of the safety chain (``soft_limit``, ``step_limit``) and of the workspace
-  (``table``, ``base_keepout``, ``workspace_box``): they keep the *goal* from where the plan
+  (``table``, ``base_keepout``, ``workspace_box``) and the collision clearance
+  (``collision``): they keep the *goal* from where the plan
   wants it. Held more than one control step short for longer than ``settle_timeout``, the
   motion is stopped with a :class:`~armctl.errors.HeldShortError` naming the rule;
 * ``blocked``: the goal arrived but the joint did not follow it (an obstacle, a sagging
@@ -29,12 +30,13 @@ RULES = {
     "table": "the table plane (safety.table_z)",
     "base_keepout": "the keep-out around the base (safety.base_keepout)",
     "workspace_box": "the workspace box (safety.workspace)",
+    "collision": "the collision clearance ([collision].clearance)",
     "blocked": "not following its goal (blocked or sagging)",
     "rate": "its velocity and acceleration limits (still on its way)",
     "object": "an object between the fingers",
 }
 # rules that hold the goal itself short: the motion stops on them (HeldShortError)
-STOPPING = ("soft_limit", "step_limit", "table", "base_keepout", "workspace_box")
+STOPPING = ("soft_limit", "step_limit", "table", "base_keepout", "workspace_box", "collision")
 _ADVICE = {
     "soft_limit": "The trajectory leaves the soft limits: plan it with the Arm's moves, "
                   "which check them before moving",
@@ -43,6 +45,7 @@ _ADVICE = {
     "table": "The path crosses the table plane: plan one that stays above it",
     "base_keepout": "The path enters the keep-out around the base: plan one around it",
     "workspace_box": "The path leaves the workspace box: plan one inside it",
+    "collision": "The path brings two shapes closer than the clearance: plan one around them",
 }
 GRACE_TICKS = 5  # a rule that lets go for fewer ticks than this still holds the goal
 
