@@ -78,12 +78,19 @@ def serve(folder: Path, arm: str, move_for: float) -> int:
                                                                 + k)
             servo.move_by_hand(start[e.servo_id] + swing / abs(e.calibration.q_per_tick))
     out = {}
+    span = cal.gripper_span(cfg.gripper) if cfg.gripper is not None else (0.0, 0.0)
     for e in entries:
         moved = e.calibration.to_q(leader.bus.servo(e.servo_id).position) - \
             e.calibration.to_q(start[e.servo_id])
         lq = e.calibration.to_q(leader.bus.servo(e.servo_id).position)
         fq = e.calibration.to_q(follower.bus.servo(e.servo_id).position)
+        wanted = lq
+        if cfg.gripper is not None and e.name == cfg.gripper.name:
+            # the leader's opening (0..1 of its span) is what the follower takes: a hand that
+            # squeezes the leader past its closed end asks the follower for closed, no further
+            wanted = min(max(lq, min(span)), max(span))
         out[e.name] = {"leader_deg": math.degrees(lq), "follower_deg": math.degrees(fq),
+                       "wanted_deg": math.degrees(wanted),
                        "leader_moved_deg": math.degrees(moved)}
     print(json.dumps({"joints": out, "moved": t0 is not None}), flush=True)
     for b in bridges:
@@ -147,7 +154,8 @@ def run(mode: str, arm: str, seconds: float, fps: int, keep: Path | None) -> dic
     log = proc.stdout + proc.stderr
     (folder / f"{mode}.log").write_text(log)
     joints = json.loads(final_line[-1])["joints"] if final_line else {}
-    errors = {n: abs(v["follower_deg"] - v["leader_deg"]) for n, v in joints.items()}
+    errors = {n: abs(v["follower_deg"] - v.get("wanted_deg", v["leader_deg"]))
+              for n, v in joints.items()}
     loop = re.search(r"armctl loop: (\d+) cycles at ([\d.]+) Hz \(target (\d+) Hz\), period "
                      r"p50 ([\d.]+) ms p99 ([\d.]+) ms, (\d+) overruns", log)
     summary = {
