@@ -10,6 +10,7 @@ Everything talks to 127.0.0.1.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 
@@ -20,6 +21,11 @@ pytest.importorskip("viser", reason="the panel needs the [viz] extra (viser)")
 sync_api = pytest.importorskip("playwright.sync_api", reason="browser tests need playwright")
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
+    # CI installs Debian's chromium (.ci/run): there a missing browser is a failure, not a
+    # skip that would leave the panel untested; elsewhere the tests say what to install
+    if os.environ.get("CI"):
+        pytest.fail("CI must install Debian's chromium for the panel's browser tests "
+                    "(.ci/run: apt-get install chromium)", pytrace=False)
     pytest.skip("browser tests need Debian's chromium (apt-get install chromium)",
                 allow_module_level=True)
 
