@@ -25,6 +25,7 @@ import os
 import select
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 from types import FrameType
 
@@ -199,3 +200,17 @@ def ending_on_signals() -> Iterator[None]:
         yield
     finally:
         guard.remove()
+
+
+def serve_until_stopped(done: Callable[[], str | None], poll_s: float = 0.2) -> tuple[str, int]:
+    """Wait, for a command that serves until it is stopped (``serve``, ``panel``), until
+    ``done()`` says why it ends (None: not yet; checked every ``poll_s`` s), Ctrl-C (its normal
+    way to stop: exit 0) or SIGTERM / SIGHUP (exit 143 / 129). Returns (why, exit code)."""
+    try:
+        while (why := done()) is None:
+            time.sleep(poll_s)
+        return why, 0
+    except KeyboardInterrupt:
+        return "Ctrl-C", 0
+    except EndedBySignal as ended:
+        return signal_name(ended.signum), exit_code_of(ended.signum)

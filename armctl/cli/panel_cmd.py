@@ -35,7 +35,7 @@ def _password(args: argparse.Namespace) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from armctl.endings import EndedBySignal, exit_code_of, signal_name
+    from armctl.endings import serve_until_stopped
     from armctl.panel.app import check_host, open_panel
     from armctl.viz.live import require_viser
 
@@ -57,23 +57,19 @@ def run(args: argparse.Namespace) -> int:
                        http_port=args.http_port, allow_remote=args.allow_remote,
                        password=password, zenoh_config=args.zenoh_config,
                        calibration=args.calibration, **kwargs)
-    why, code = "the loop ended", 0
     try:
         for warning in panel.warnings:
             print(f"warning: {warning}", file=sys.stderr)
         print(f"panel of {panel.session.cfg.name} ({panel.driver.controller.snapshot.label}) "
               f"on {panel.url}; Ctrl-C to stop", flush=True)
         end = None if args.duration is None else time.monotonic() + args.duration
-        try:
-            while panel.loop.alive:
-                if end is not None and time.monotonic() >= end:
-                    why = "--duration"
-                    break
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            why = "Ctrl-C"  # the way to stop a server: exit 0, as `serve`
-        except EndedBySignal as ended:  # SIGTERM, SIGHUP: the code says which
-            why, code = signal_name(ended.signum), exit_code_of(ended.signum)
+
+        def done() -> str | None:
+            if not panel.loop.alive:
+                return "the loop ended"
+            return "--duration" if end is not None and time.monotonic() >= end else None
+
+        why, code = serve_until_stopped(done)
         print(f"armctl panel: stopping ({why})", file=sys.stderr, flush=True)
     finally:
         message = panel.close()

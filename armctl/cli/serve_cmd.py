@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-import time
 
 from armctl.config_types import ON_EXIT
 
@@ -23,7 +22,7 @@ def run_serve(args: argparse.Namespace) -> int:
     from armctl.cli import units
     from armctl.cli.arm_cmds import _check_outputs, _finish, _open
     from armctl.config import load_config
-    from armctl.endings import EndedBySignal, exit_code_of, signal_name
+    from armctl.endings import serve_until_stopped
     from armctl.jog.session import _with_rate  # the one --rate rule (5..500 Hz)
     from armctl.remote import keys
     from armctl.remote.link import check_listen, split_endpoint, zenoh_module
@@ -54,14 +53,7 @@ def run_serve(args: argparse.Namespace) -> int:
             for warning in server.warnings:
                 print(f"warning: {warning}", file=sys.stderr)
             print(server.ready_line(), flush=True)
-            why, code = "Ctrl-C", 0  # Ctrl-C is the way to stop a server: exit 0
-            try:
-                while True:
-                    time.sleep(0.5)
-            except KeyboardInterrupt:
-                pass
-            except EndedBySignal as ended:  # SIGTERM, SIGHUP: the code says which
-                why, code = signal_name(ended.signum), exit_code_of(ended.signum)
+            why, code = serve_until_stopped(lambda: None, poll_s=0.5)
             print(f"armctl serve: stopping ({why})", file=sys.stderr, flush=True)
         finally:
             server.close()
