@@ -138,5 +138,7 @@ class JogApp(App[int]):
     def action_safe_quit(self) -> None:
         """Stop and run the exit policy (first press); hold at once and quit (second press)."""
         self.controller.request_exit()
-        if not self.loop.alive:  # no loop to run it: leave it to the caller's safety net
+        # no loop to run it: leave it to the caller's safety net (a stepped loop runs it on the
+        # tick its caller runs next, and the app closes then, as with the loop thread)
+        if not self.loop.alive and self.loop.clock is None:
             self.exit(0)

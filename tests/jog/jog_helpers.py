@@ -92,14 +92,6 @@ def send_key(pilot, key: str) -> None:
     pilot.app._driver.send_message(event)
 
 
-async def hold_key(pilot, key: str, seconds: float, every: float = 0.03) -> None:
-    """Terminal autorepeat: the same key event every ``every`` s for ``seconds``."""
-    t_end = time.monotonic() + seconds
-    while time.monotonic() < t_end:
-        send_key(pilot, key)
-        await asyncio.sleep(every)
-
-
 HANG_GUARD = 30.0  # s: a condition wait fails only after this long (it guards a hang, not speed)
 
 
@@ -164,6 +156,19 @@ async def wait_closed(app, timeout: float = HANG_GUARD) -> bool:
     return not app.is_running
 
 
+async def quit_app(pilot, app, key: str = "ctrl+q") -> bool:
+    """The user quits (Ctrl+Q or Ctrl+C); True once the app has closed itself after the exit
+    policy. On a stepped loop the key is waited for until the controller has it, then the one
+    tick after it runs the exit policy, as the loop thread's next tick would."""
+    loop = app.loop
+    if loop.clock is None:
+        send_key(pilot, key)
+    else:
+        await KeyFeed(app.controller).send(pilot, key)
+        loop.run_for(loop.period)
+    return await wait_closed(app)
+
+
 def drive(app, script, size: tuple[int, int] = (130, 30)):
     """Run ``await script(pilot)`` inside ``app.run_test``; quit with Ctrl+Q if still open."""
 
@@ -171,8 +176,7 @@ def drive(app, script, size: tuple[int, int] = (130, 30)):
         async with app.run_test(size=size) as pilot:
             out = await script(pilot)
             if app.is_running:
-                send_key(pilot, "ctrl+q")
-                await wait_closed(app)
+                await quit_app(pilot, app)
         return out
 
     return asyncio.run(main())

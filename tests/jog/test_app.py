@@ -14,7 +14,6 @@ from jog_helpers import (
     KeyFeed,
     RecordingTarget,
     drive,
-    hold_key,
     params_for,
     screen_pose,
     screen_text,
@@ -92,21 +91,41 @@ def test_space_stops_within_one_tick_and_status_says_so():
     assert n_before > 5  # it was gliding
     assert goals_after == 0  # the tick after Space sends no goal, nor any tick after it
     assert "STOP" in status and controller.stopped
-    assert target.calls == ["stop"]  # held where the arm is, once
+    assert target.calls == ["stop", "exit"]  # held where the arm is, once; then quit
 
 
 def test_ctrl_c_runs_the_exit_policy_and_closes():
-    app, controller, loop, target = make_app()
+    # On the stepped clock: Ctrl+C while gliding; the app stays open until the next tick has
+    # run the exit policy, then closes itself
+    app, controller, loop, target = make_app(clock=SimClock())
+    keys = KeyFeed(controller)
 
     async def script(pilot):
-        await hold_key(pilot, "q", 0.2)
-        send_key(pilot, "ctrl+c")
-        return await wait_closed(app)
+        await keys.hold(pilot, loop, "q", 0.2)
+        await keys.send(pilot, "ctrl+c")
+        open_until_the_tick = app.return_value is None and target.exit_policy_runs == 0
+        goals = len(target.goals)
+        loop.run_for(1.0 / loop.rate_hz)  # the next tick
+        return open_until_the_tick, await wait_closed(app), len(target.goals) - goals
 
-    assert drive(app, script)
+    open_until_the_tick, closed, goals_after = drive(app, script)
+    assert open_until_the_tick and closed and app.return_value == 0
     assert controller.finished and target.exit_policy_runs == 1
-    loop.join(HANG_GUARD)  # the loop thread ends after the exit policy (however loaded)
-    assert not loop.alive
+    assert goals_after == 0  # the glide ends with Ctrl+C: the exit policy holds
+
+
+def test_the_loop_thread_ends_once_the_exit_policy_has_run():
+    chain = six_dof_chain()
+    target = RecordingTarget(Q0)
+    controller = JogController(chain, target, params_for(chain))
+    loop = JogLoop(controller).start()
+    try:
+        assert loop.alive
+        controller.request_exit()
+        loop.join(HANG_GUARD)  # a hang guard: the loop ends at its next tick
+    finally:
+        loop.stop()
+    assert not loop.alive and controller.finished and target.exit_policy_runs == 1
 
 
 def test_help_toggles_and_tab_switches_to_joint_mode():

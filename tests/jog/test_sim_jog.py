@@ -15,10 +15,9 @@ from jog_helpers import (
     HANG_GUARD,
     KeyFeed,
     drive,
-    hold_key,
+    quit_app,
     screen_pose,
     screen_text,
-    send_key,
     until,
     wait_closed,
 )
@@ -124,14 +123,15 @@ def test_shoulder_pan_limit_is_shown_and_never_crossed():
 
 
 def test_ctrl_c_runs_the_exit_policy_release():
+    # On the stepped clock: Ctrl+C while gliding up; the tick after it releases every servo
     async def script(pilot, app, s):
-        await hold_key(pilot, "e", 0.2)
-        send_key(pilot, "ctrl+c")
-        closed = await wait_closed(app)
+        await KeyFeed(s.controller).hold(pilot, s.loop, "e", 0.2)
+        closed = await quit_app(pilot, app, "ctrl+c")
         torque = [servo.torque for servo in s.arm.sim.bus.servos.values()]
         return closed, torque, s.controller.exit_message
 
-    (closed, torque, message), _tap, _goals, _s = run_on_sim(script, on_exit="release")
+    (closed, torque, message), _tap, _goals, _s = run_on_sim(script, SimClock(),
+                                                              on_exit="release")
     assert closed
     assert "release" in message
     assert not any(torque)
