@@ -106,6 +106,15 @@ def _warn_limits(chain, q: np.ndarray, d: units.Defaults) -> None:
                   f"[{a:.4g}, {b:.4g}] {unit} (drawn red)", file=sys.stderr)
 
 
+def _check_out(args) -> None:
+    """A given ``-o`` (its folder, its picture format) is checked before any work: a
+    mistyped path is refused at once, not after the sampling or the arm's opening."""
+    if args.out is not None:
+        from armctl.viz.render import check_picture_path
+
+        check_picture_path(args.out)
+
+
 # ----------------------------------------------------------------------------- plot
 def read_present(cfg, port: str) -> np.ndarray:
     """The arm's present joints (SI), read once through the Arm API with torque untouched
@@ -123,6 +132,7 @@ def run_plot(args) -> int:
     from armctl.viz.pose import collision_outlines, draw_pose
     from armctl.viz.render import DEFAULT_SIZE, output
 
+    _check_out(args)
     cfg = _load(args.config)
     d = units.Defaults.of(args)
     if args.port is not None:
@@ -154,6 +164,7 @@ def run_workspace(args) -> int:
 
     if args.samples < 100 or args.samples > 2_000_000:
         raise ConfigError(f"--samples: {args.samples} is outside 100..2000000")
+    _check_out(args)
     cfg = _load(args.config)
     d = units.Defaults.of(args)
     pitch = None if args.pitch is None else units.angle(args.pitch, d, "--pitch")
@@ -232,6 +243,7 @@ def run_teach_plot(args) -> int:
     from armctl.viz.render import output
     from armctl.viz.teach import TEACH_SIZE, draw_teach
 
+    _check_out(args)
     if str(args.recording).endswith(".toml"):  # a keyframe sequence: draw its plan
         rec = _planned_sequence(args.recording, args.config)
     else:

@@ -65,19 +65,30 @@ def new_figure(size: tuple[int, int] = DEFAULT_SIZE, dpi: int = DEFAULT_DPI, *,
     return fig
 
 
-def save(fig, path: str | Path) -> Path:
-    """Write ``fig`` to ``path`` (format from the suffix, PNG by default) at its own size."""
+def check_picture_path(path: str | Path) -> str:
+    """The format of the picture file ``path`` (from its suffix, PNG by default); a
+    ConfigError when its folder is missing or the format unknown. Commands call it before
+    any work, so a mistyped ``-o`` is refused at once, not after the drawing."""
+    require_matplotlib()
+    from matplotlib.backend_bases import FigureCanvasBase
+
     path = Path(path)
     if path.parent and not path.parent.exists():
         raise ConfigError(f"cannot write {path}: folder {path.parent} does not exist")
     fmt = path.suffix.lstrip(".").lower() or "png"
-    known = fig.canvas.get_supported_filetypes()
+    known = FigureCanvasBase.get_supported_filetypes()
     if fmt not in known:
         raise ConfigError(f"cannot write {path}: unknown picture format .{fmt} "
                           f"(use one of {', '.join('.' + k for k in sorted(known))})")
+    return fmt
+
+
+def save(fig, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix, PNG by default) at its own size."""
+    fmt = check_picture_path(path)
     # No bbox_inches="tight": that would change the pixel size the user asked for.
     fig.savefig(path, format=fmt, dpi=fig.dpi)
-    return path
+    return Path(path)
 
 
 def display_available() -> bool:

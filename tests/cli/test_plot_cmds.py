@@ -88,6 +88,28 @@ def test_workspace_rejects_silly_numbers(capsys):
     assert "--deg" in capsys.readouterr().err
 
 
+def test_a_bad_picture_path_is_refused_before_any_work(monkeypatch, capsys):
+    # a mistyped -o used to be found after the sampling (a minute of workspace), the arm's
+    # opening (plot --port) or the sequence's planning (teach plot)
+    import armctl.cli.plot_cmds as plot_cmds
+    import armctl.viz.sampling as sampling
+
+    def work(*_args, **_kwargs):
+        raise AssertionError("the command worked before it checked -o")
+
+    monkeypatch.setattr(sampling, "sample_workspace", work)
+    monkeypatch.setattr(plot_cmds, "read_present", work)
+    monkeypatch.setattr(plot_cmds, "_planned_sequence", work)
+    for argv, says in ((["workspace", "so101", "-o", "nodir/ws.png"], "does not exist"),
+                       (["plot", "so101", "--port", "sim", "-o", "nodir/x.png"],
+                        "does not exist"),
+                       (["teach", "plot", "seq.toml", "--config", "so101", "-o", "x.docx"],
+                        "unknown picture format .docx")):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert says in err and len(err.strip().splitlines()) == 1, err
+
+
 def _record(path, phase: float):
     cfg = load_config("so101")
     mid = cfg.chain.mid()
