@@ -1,99 +1,151 @@
-"""Collision checking speed: one configuration, a 200-sample path, and per configuration in a
-batch, for a shipped arm with its scene (the table, a box, a cylinder). Prints numbers; it is
-never a test.
+"""Collision checking speed for a shipped arm with its scene (the table, a box, a cylinder):
+one configuration, one control tick, a 200-sample path, per configuration in a batch, and the
+jog's tick period with the per-tick guard on. Prints numbers; it is never a test.
 
-    python tools/bench_collision.py [--arm so101] [--repeat 200]
+    python3 tools/bench_collision.py [--arm so101] [--repeat 2000] [--jog-seconds 3]
 
-Reference side by side: coal (the independent checker, when installed) on the same pairs, one
-pair call at a time from Python, as a planner without a vectorised model would call it.
+Side by side for each: the numpy path (the default), the compiled path (numba, the ``[fast]``
+extra) and, as the reference, coal (the independent checker, when installed) on the same pairs,
+one pair call at a time from Python. Also printed: one small numpy operation (``a + a`` on 3
+floats), so figures from a loaded machine can be read against an idle one.
+
+Budgets (issue 22): one configuration of a 6-link arm with its scene <= 20 us numpy, <= 5 us
+compiled; a 200-sample path <= 3 ms; the jog's tick period p99 within 1.5x at 100 Hz.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from armctl.config import load_config
 from armctl.config_types import Obstacle
+from armctl.kinematics import kernels
 from armctl.kinematics.geometry import Box, Cylinder
 from armctl.motion.safety import CollisionGuard
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def _per_call(fn, repeat: int) -> float:
-    """Median seconds of ``fn()`` over ``repeat`` calls, in 5 batches."""
+    """Least over 5 batches of the mean seconds of ``fn()`` (``repeat`` calls in all): the
+    least is the figure of the code, the rest is other work on a shared machine."""
+    n = max(1, repeat // 5)
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        for _ in range(max(1, repeat // 5)):
+        for _ in range(n):
             fn()
-        times.append((time.perf_counter() - t0) / max(1, repeat // 5))
-    return float(np.median(times))
+        times.append((time.perf_counter() - t0) / n)
+    return float(min(times))
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--arm", default="so101")
-    ap.add_argument("--repeat", type=int, default=200)
-    args = ap.parse_args(argv)
-    cfg = load_config(args.arm)
-    scene = [Obstacle("block", Box((0.3, 0.1, 0.03), (0.06, 0.06, 0.06))),
-             Obstacle("post", Cylinder((0.25, -0.15, 0.1), 0.02, 0.2))]
-    g = CollisionGuard.from_config(cfg, scene)
-    if g is None:
-        raise SystemExit(f"{args.arm} has no collision shapes")
-    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
-    rng = np.random.default_rng(0)
+def _scene() -> list[Obstacle]:
+    return [Obstacle("block", Box((0.3, 0.1, 0.03), (0.06, 0.06, 0.06))),
+            Obstacle("post", Cylinder((0.25, -0.15, 0.1), 0.02, 0.2))]
+
+
+def _figures(g: CollisionGuard, cfg, repeat: int) -> dict[str, float]:
+    """Seconds per call of each figure, on whichever path is on now."""
     q = cfg.pose("home")
-    batch = lo + rng.random((5000, len(lo))) * (hi - lo)
-    kinds = {}
-    for p in g.model.pairs:
-        key = "-".join(sorted((g.model.shapes[p.i].kind, g.model.shapes[p.j].kind)))
-        kinds[key] = kinds.get(key, 0) + 1
-    print(f"{cfg.name}: {cfg.dof} joints, {len(g.model.shapes)} shapes, {len(g.model.pairs)} "
-          f"checked pairs ({', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))})")
-    one = _per_call(lambda: g.distances(q), args.repeat)
-    frames = cfg.chain.model.frames_batch(q[None])
-    geo = _per_call(lambda: g.model.distances(frames), args.repeat)
-    print(f"  one configuration (FK + distances):  {one * 1e6:8.1f} us  (distances alone "
-          f"{geo * 1e6:.1f} us)")
-    tick = _per_call(lambda: g.violation(q, start=q), args.repeat)
-    print(f"  one control tick (goal and start):   {tick * 1e6:8.1f} us")
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    batch = lo + np.random.default_rng(0).random((5000, len(lo))) * (hi - lo)
+    frames = cfg.chain.fk_frames(q)
     way = np.linspace(q, cfg.pose("park") if "park" in cfg.poses else q, 200)
-    pth = _per_call(lambda: g.check_path(way, "bench"), max(5, args.repeat // 20))
-    print(f"  a 200-sample path:                   {pth * 1e3:8.2f} ms")
-    big = _per_call(lambda: g.distances(batch), 5)
-    print(f"  per configuration in a batch of {len(batch)}: {big / len(batch) * 1e6:8.2f} us")
+    return {
+        "one configuration (FK + check)": _per_call(lambda: g.violation(q), repeat),
+        "  of which the check alone": _per_call(
+            lambda: g.model.distances(frames, g.clearance), repeat),
+        "one control tick (goal and start)": _per_call(lambda: g.violation(q, start=q), repeat),
+        "a 200-sample path (FK + check)": _per_call(
+            lambda: g.check_path(way, "bench"), max(5, repeat // 50)),
+        "per configuration, batch of 5000": _per_call(
+            lambda: g.clear_mask(batch), 5) / len(batch),
+    }
+
+
+def _coal_per_configuration(g: CollisionGuard, cfg, repeat: int) -> float | None:
+    """Seconds for coal to measure every checked pair at home, pair by pair (no FK)."""
     try:
         import coal
     except ImportError:
-        print("  (coal not installed: no reference)")
-        return 0
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "kinematics"))
+        return None
+    sys.path.insert(0, str(ROOT / "tests" / "kinematics"))
     from coal_shapes import coal_shape
 
-    F = cfg.chain.fk_frames(q)
+    F = cfg.chain.fk_frames(cfg.pose("home"))
     objs = []
     for p in g.model.pairs:
         pair = []
         for k in (p.i, p.j):
             body = g.model.body_of(k)
-            T = np.eye(4) if body.frame is None else F[body.frame]
-            pair.append(coal_shape(g.model.shapes[k], T))
+            pair.append(coal_shape(g.model.shapes[k], np.eye(4) if body.frame is None
+                                   else F[body.frame]))
         objs.append(pair)
     req = coal.DistanceRequest()
 
-    def coal_all():
+    def coal_all() -> None:
         for (ga, Ta), (gb, Tb) in objs:
             coal.distance(ga, Ta, gb, Tb, req, coal.DistanceResult())
 
-    ref = _per_call(coal_all, max(5, args.repeat // 10))
-    print(f"  reference, coal pair by pair from Python (no FK): {ref * 1e6:8.1f} us per "
-          "configuration")
+    return _per_call(coal_all, max(5, repeat // 20))
+
+
+def _jog_p99(arm: str, seconds: float) -> dict | None:
+    """The jog loop at 100 Hz on the real-time simulator, a motion key held (tools/bench_jog)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from bench_jog import bench
+
+    return bench(arm, 100.0, seconds, 0, False)
+
+
+def _fmt(seconds: float | None) -> str:
+    if seconds is None:
+        return f"{'-':>11}"
+    return f"{seconds * 1e6:8.1f} us" if seconds < 1e-3 else f"{seconds * 1e3:8.2f} ms"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--arm", default="so101")
+    ap.add_argument("--repeat", type=int, default=2000)
+    ap.add_argument("--jog-seconds", type=float, default=3.0,
+                    help="seconds of the held-key jog (0: skip the jog figure)")
+    args = ap.parse_args(argv)
+    cfg = load_config(args.arm)
+    g = CollisionGuard.from_config(cfg, _scene())
+    if g is None:
+        raise SystemExit(f"{args.arm} has no collision shapes")
+    kinds: dict[str, int] = {}
+    for p in g.model.pairs:
+        key = "-".join(sorted((g.model.shapes[p.i].kind, g.model.shapes[p.j].kind)))
+        kinds[key] = kinds.get(key, 0) + 1
+    print(f"{cfg.name}: {cfg.dof} joints, {len(g.model.shapes)} shapes, {len(g.model.pairs)} "
+          f"checked pairs ({', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))}); "
+          f"scene: table, box, cylinder")
+    small = np.zeros(3)
+    tiny = _per_call(lambda: small + small, 20000)
+    print(f"one small numpy operation (a + a, 3 floats): {_fmt(tiny)}")
+    kernels.unload()
+    numpy_path = _figures(g, cfg, args.repeat)
+    compiled = _figures(g, cfg, args.repeat) if kernels.load() else {}
+    kernels.unload()
+    coal_t = _coal_per_configuration(g, cfg, args.repeat)
+    print(f"{'':36} {'numpy':>11} {'compiled':>11} {'coal (ref)':>11}")
+    for key, t in numpy_path.items():
+        ref = coal_t if key == "  of which the check alone" else None
+        print(f"{key:36} {_fmt(t)} {_fmt(compiled.get(key))} {_fmt(ref)}")
+    if coal_t is None:
+        print("(coal not installed: no reference; pip install coal)")
+    if args.jog_seconds > 0:
+        r = _jog_p99(args.arm, args.jog_seconds)
+        print(f"jog at 100 Hz, a key held {args.jog_seconds:.0f} s (numpy path): period p50 "
+              f"{r['p50']:.2f} ms, p99 {r['p99']:.2f} ms = {r['p99'] / 10.0:.2f}x the 10 ms "
+              f"period (budget 1.5x); tick compute p99 {r['busy99']:.2f} ms")
     return 0
 
 

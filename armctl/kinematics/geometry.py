@@ -24,6 +24,7 @@ a refusal) is the safety policy's to decide (:mod:`armctl.motion.safety`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,12 +32,15 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import KinematicsError
+from armctl.kinematics import kernels
+from armctl.kinematics._collision_codes import EPS as _EPS
+from armctl.kinematics._collision_codes import OTHER, OTHER_PLANE, ROUND, ROUND_PLANE
+from armctl.kinematics.kernels import note_numpy_calls
 
 __all__ = ["Box", "Capsule", "CollisionModel", "Cylinder", "HalfSpace", "Pair", "Sphere",
            "box_box", "box_cylinder", "point_box", "point_cylinder", "posed", "segment_box",
            "segment_cylinder", "segment_segment", "shape_distance", "shape_points"]
 
-_EPS = 1e-12
 
 
 # ----------------------------------------------------------------------------- shapes
@@ -129,7 +133,9 @@ def check_shape(shape: Shape) -> None:
 
 # ----------------------------------------------------------------------------- kernels
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return (a * b).sum(axis=-1)
+    """Dot products over the last axis (3): written out, as numpy reduces a short last axis
+    several times slower than it adds three columns."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
@@ -170,8 +176,9 @@ def segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarr
 def point_box(p: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Signed distance (m) of points ``p`` (box frame) to a box of half extents ``half``."""
     q = np.abs(p) - half
-    out = np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=-1))
-    return out + np.minimum(np.max(q, axis=-1), 0.0)
+    out = np.maximum(q, 0.0)
+    inside = np.maximum(np.maximum(q[..., 0], q[..., 1]), q[..., 2])
+    return np.sqrt(_dot(out, out)) + np.minimum(inside, 0.0)
 
 
 def _box_candidates(p0: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -188,8 +195,8 @@ def _box_candidates(p0: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarr
     sgn = np.sign(pm)
     active = np.abs(pm) > half[..., None, :]
     sd = np.where(active, sgn * d[..., None, :], 0.0)
-    num = np.sum(np.where(active, (sgn * p0[..., None, :] - half[..., None, :]) * sd, 0.0), -1)
-    den = np.sum(sd * sd, axis=-1)
+    num = _dot(np.where(active, sgn * p0[..., None, :] - half[..., None, :], 0.0), sd)
+    den = _dot(sd, sd)
     tq = np.clip(-num / np.where(den > _EPS, den, 1.0), brk[..., :-1], brk[..., 1:])
     # inside: kinks where two of the six planes +-x_k - h_k meet
     zero = -p0 / d_safe  # x_k = 0
@@ -520,6 +527,72 @@ class CollisionModel:
             g.rows_a = np.array(g.rows, dtype=int)
             g.ia_a = np.array(g.ia, dtype=int)
             g.ib_a = np.array(g.ib, dtype=int)
+        self._bounds_of(fams)
+
+    def _bounds_of(self, fams: Sequence[str]) -> None:
+        """The prefilter's numbers: each shape's bounding sphere (local centre, radius, m), and
+        the pairs split into sphere-sphere bounds and a half space's own (fixed) plane."""
+        centre, radius = [], []
+        for s in self.shapes:
+            if isinstance(s, Sphere):
+                c, r = np.asarray(s.center, float), s.radius
+            elif isinstance(s, Capsule):
+                a, b = np.asarray(s.a, float), np.asarray(s.b, float)
+                c, r = 0.5 * (a + b), 0.5 * float(np.linalg.norm(b - a)) + s.radius
+            elif isinstance(s, Box):
+                c, r = np.asarray(s.center, float), 0.5 * float(np.linalg.norm(s.size))
+            elif isinstance(s, Cylinder):
+                c, r = np.asarray(s.center, float), math.hypot(s.radius, 0.5 * s.length)
+            else:  # a half space is only ever fixed: its plane is its own bound
+                c, r = np.zeros(3), 0.0
+            centre.append(c)
+            radius.append(r)
+        self._bound_c = np.array(centre).reshape(-1, 3)
+        bound_r = np.array(radius)
+        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
+        pi = np.array([p.i for p in self.pairs], dtype=int)
+        pj = np.array([p.j for p in self.pairs], dtype=int)
+        hs = plane[pi] | plane[pj]
+        self._sph_rows = np.flatnonzero(~hs)
+        self._sph_i, self._sph_j = pi[~hs], pj[~hs]
+        self._sph_r = bound_r[self._sph_i] + bound_r[self._sph_j]
+        self._hs_rows = np.flatnonzero(hs)
+        flat = np.where(plane[pi[hs]], pi[hs], pj[hs])
+        self._hs_other = np.where(plane[pi[hs]], pj[hs], pi[hs])
+        n = np.array([self.shapes[k].normal for k in flat], float).reshape(-1, 3)
+        self._hs_n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), _EPS)
+        self._hs_or = (np.array([self.shapes[k].offset for k in flat], float)
+                       + bound_r[self._hs_other])
+        self._kernel_args = self._kernel_numbers(fams, bound_r)
+
+    def _kernel_numbers(self, fams: Sequence[str], bound_r: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The numbers of :func:`armctl.kinematics._collision_kernel.distances_below` (all
+        C-contiguous float64: the one compiled signature), from ``frame`` to ``kind``."""
+        S = len(self.shapes)
+        ends = np.zeros((2, S, 3))
+        radius = np.zeros(S)
+        normal = np.zeros((S, 3))
+        offset = np.zeros(S)
+        for k, s in enumerate(self.shapes):
+            if isinstance(s, Sphere | Capsule):
+                ends[0, k] = s.center if isinstance(s, Sphere) else s.a
+                ends[1, k] = s.center if isinstance(s, Sphere) else s.b
+                radius[k] = s.radius
+            elif isinstance(s, HalfSpace):
+                normal[k] = np.asarray(s.normal, float) / np.linalg.norm(s.normal)
+                offset[k] = s.offset
+        pi = np.array([p.i for p in self.pairs], dtype=int)
+        pj = np.array([p.j for p in self.pairs], dtype=int)
+        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
+        swap = plane[pi]  # the half space second
+        pi, pj = np.where(swap, pj, pi), np.where(swap, pi, pj)
+        both_round = np.array([fams[i] == "round" and fams[j] in ("round", "halfspace")
+                               for i, j in zip(pi, pj)], dtype=bool)
+        kind = np.where(plane[pj], np.where(both_round, ROUND_PLANE, OTHER_PLANE),
+                        np.where(both_round, ROUND, OTHER))
+        return tuple(np.ascontiguousarray(x, dtype=float) for x in (
+            self._frame_of + 1, ends[0], ends[1], radius, self._bound_c, bound_r,
+            normal, offset, pi, pj, kind))
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -558,23 +631,108 @@ class CollisionModel:
             g.ib.append(j)
         return list(groups.values())
 
-    def distances(self, frames: np.ndarray) -> np.ndarray:
+    def distances(self, frames: np.ndarray, below: float | None = None) -> np.ndarray:
         """(k, P) signed distances (m) of every checked pair, for ``frames`` (k, F, 4, 4) world
-        ← frame (index as each body's ``frame``), or (F, 4, 4) for one configuration."""
+        ← frame (index as each body's ``frame``), or (F, 4, 4) for one configuration.
+
+        ``below`` (m, >= 0): only pairs that may be closer than it are measured exactly; every
+        other entry is a lower bound of its distance that is itself >= ``below`` (the gap of the
+        two shapes' bounding spheres, or of a sphere and a plane). Every verdict against a
+        clearance <= ``below``, and every distance under it, is then exact; ``None`` measures
+        every pair."""
+        ext, one = self._extended(frames)
+        if below is None:
+            out = np.empty((ext.shape[0], len(self.pairs)))
+            self._measure(ext, None, out)
+        else:
+            out = self._below(ext, max(float(below), 0.0))
+        return out[0] if one else out
+
+    def _below(self, ext: np.ndarray, below: float) -> np.ndarray:
+        """:meth:`distances` under the bar ``below``: compiled once the kernels are loaded
+        (near pairs of a box or a cylinder still measured here), numpy until then."""
+        kernel = kernels.get("collision_below")
+        if kernel is not None:
+            out = np.empty((ext.shape[0], len(self.pairs)))
+            need = np.empty(out.shape, dtype=bool)
+            try:
+                kernel(ext, *self._kernel_args, below, out, need)
+            except (TypeError, ValueError):
+                pass  # another argument type than the one compiled: the numpy path below
+            else:
+                if need.any():
+                    self._measure(ext, need, out)
+                return out
+        note_numpy_calls()
+        out = self.lower_bounds(ext)
+        self._measure(ext, out < below, out)
+        return out
+
+    def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices
+        and exact signed distances (m), nearest first. Measures the ``n`` pairs of least bound
+        first: the farthest of them bounds the answer, so only pairs bounded below it follow."""
+        ext, _ = self._extended(np.asarray(frames, dtype=float)[None])
+        d = self.lower_bounds(ext)
+        lb = d[0].copy()
+        n = min(int(n), lb.size)
+        if n <= 0:
+            return np.zeros(0, dtype=int), np.zeros(0)
+        first = np.zeros(lb.size, dtype=bool)
+        first[np.argpartition(lb, n - 1)[:n]] = True
+        self._measure(ext, first[None], d)
+        more = (lb <= d[0, first].max()) & ~first
+        self._measure(ext, more[None], d)
+        order = np.argsort(d[0], kind="stable")[:n]
+        return order, d[0, order]
+
+    def lower_bounds(self, ext: np.ndarray) -> np.ndarray:
+        """(k, P) lower bounds (m) of every pair's distance, for frames ``ext`` (k, F + 1, 4, 4)
+        whose first is the identity (the fixed shapes): bounding sphere against bounding sphere,
+        or a bounding sphere against a half space's plane. A true bound of the gap whenever it
+        is >= 0 (and < 0 whenever the shapes meet)."""
+        c = _moved(ext, self._bound_c, self._frame_of + 1, 1.0)  # (k, S, 3) sphere centres
+        out = np.empty((ext.shape[0], len(self.pairs)))
+        gap = c[:, self._sph_i] - c[:, self._sph_j]
+        out[:, self._sph_rows] = np.sqrt(_dot(gap, gap)) - self._sph_r
+        out[:, self._hs_rows] = _dot(c[:, self._hs_other], self._hs_n) - self._hs_or
+        return out
+
+    @staticmethod
+    def _extended(frames: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(k, F + 1, 4, 4): the identity first (it carries the fixed shapes, already in the
+        world), then ``frames``; and whether one configuration (F, 4, 4) was given."""
         frames = np.asarray(frames, dtype=float)
         one = frames.ndim == 3
         if one:
             frames = frames[None]
-        k = frames.shape[0]
-        # one more frame, the identity, carries the fixed shapes (already in the world)
-        ext = np.concatenate([np.broadcast_to(np.eye(4), (k, 1, 4, 4)), frames], axis=1)
-        world = {f: self._posed(ext, pack) for f, pack in self._packs.items()}
-        out = np.empty((k, len(self.pairs)))
+        ext = np.empty((frames.shape[0], frames.shape[1] + 1, 4, 4))
+        ext[:, 0] = np.eye(4)
+        ext[:, 1:] = frames
+        return ext, one
+
+    def _measure(self, ext: np.ndarray, need: np.ndarray | None, out: np.ndarray) -> None:
+        """Exact distances into ``out`` (k, P) where ``need`` (k, P) is True (every entry when
+        None): each family's shapes posed once (when some pair needs them), then each kind of
+        pair in one call."""
+        world: dict[str, dict[str, np.ndarray]] = {}
+
+        def posed_family(f: str) -> dict[str, np.ndarray]:
+            if f not in world:
+                world[f] = self._posed(ext, self._packs[f])
+            return world[f]
+
         for g in self._groups:
-            A = {key: v[:, g.ia_a] if v.ndim > 1 else v[g.ia_a] for key, v in world[g.fa].items()}
-            B = {key: v[:, g.ib_a] if v.ndim > 1 else v[g.ib_a] for key, v in world[g.fb].items()}
-            out[:, g.rows_a] = _pair_distance(g.fa, A, g.fb, B)
-        return out[0] if one else out
+            if need is None:
+                kk, ia, ib, rows = slice(None), g.ia_a, g.ib_a, g.rows_a
+            else:
+                kk, pp = np.nonzero(need[:, g.rows_a])
+                if not kk.size:
+                    continue
+                ia, ib, rows = g.ia_a[pp], g.ib_a[pp], g.rows_a[pp]
+            A = {key: v[kk, ia] if v.ndim > 1 else v[ia] for key, v in posed_family(g.fa).items()}
+            B = {key: v[kk, ib] if v.ndim > 1 else v[ib] for key, v in posed_family(g.fb).items()}
+            out[kk, rows] = _pair_distance(g.fa, A, g.fb, B)
 
     def _pack_of(self, idx: Sequence[int]) -> dict[str, np.ndarray]:
         """Local numbers of shapes ``idx`` (all one family) as stacked arrays."""
@@ -605,21 +763,35 @@ class CollisionModel:
     def _posed(frames: np.ndarray, pack: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """World numbers (k, m, ...) of a pack for frames (k, F + 1, 4, 4), the first one the
         identity that carries the fixed shapes."""
-        T = frames[:, pack["frame"]]  # (k, m, 4, 4)
-        R, p = T[..., :3, :3], T[..., :3, 3]
-        fam = pack["fam"]
+        fam, frame = pack["fam"], pack["frame"]
 
-        def at(x: np.ndarray) -> np.ndarray:
-            return np.matmul(R, x[..., None])[..., 0] + p
+        def at(x: np.ndarray, w: float = 1.0) -> np.ndarray:
+            return _moved(frames, x, frame, w)
 
         if fam == "round":
             return {"a": at(pack["a"]), "b": at(pack["b"]), "r": pack["r"]}
         if fam in ("box", "cylinder"):
-            out = {"c": at(pack["c"]), "R": np.matmul(R, pack["R"])}
+            out = {"c": at(pack["c"]), "R": _turned(frames, pack["R"], frame)}
             if fam == "box":
-                out["h"] = np.broadcast_to(pack["h"], (T.shape[0], *pack["h"].shape))
+                out["h"] = np.broadcast_to(pack["h"], (frames.shape[0], *pack["h"].shape))
             else:
                 out["r"], out["hl"] = pack["r"], pack["hl"]
             return out
-        n = np.matmul(R, pack["n"][..., None])[..., 0]
-        return {"n": n, "o": pack["o"] + _dot(n, p)}
+        n = at(pack["n"], 0.0)
+        return {"n": n, "o": pack["o"] + _dot(n, at(np.zeros_like(pack["n"])))}
+
+
+def _moved(ext: np.ndarray, local: np.ndarray, frame: np.ndarray, w: float) -> np.ndarray:
+    """(k, m, 3) world points (``w`` = 1) or directions (``w`` = 0) of ``local`` (m, 3), each
+    carried by its ``frame`` (m,) (an index into ``ext`` (k, F + 1, 4, 4)). Written out per
+    coordinate: numpy's matmul on stacks of tiny matrices costs more than the sums."""
+    T = ext[:, frame, :3]  # (k, m, 3, 4)
+    out = (T[..., 0] * local[:, 0, None] + T[..., 1] * local[:, 1, None]
+           + T[..., 2] * local[:, 2, None])
+    return out + T[..., 3] if w else out
+
+
+def _turned(ext: np.ndarray, rot: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """(k, m, 3, 3) world rotations of ``rot`` (m, 3, 3), each carried by its ``frame`` (as
+    :func:`_moved`)."""
+    return np.matmul(ext[:, frame, :3, :3], rot)

@@ -1,7 +1,7 @@
 """The compiled kernels (numba): loaded beside the work, never in its way.
 
-Every compiled function of armctl (chain fk and Jacobian, the LM loop, the closed forms) is
-loaded here, and no call ever waits for numba:
+Every compiled function of armctl (chain fk and Jacobian, the LM loop, the closed forms, the
+collision distances under a bar) is loaded here, and no call ever waits for numba:
 
 * Until the kernels are ready every call runs the numpy path (the same maths and the same
   choices). A one-shot command (``armctl fk``, ``ik``, ``move``) therefore never imports
@@ -73,6 +73,10 @@ _SIGNATURES: dict[str, tuple[str, str, Callable[[], tuple]]] = {
                               lambda: (_f(40), _f(3, 4, 4), _b(2), _f(4, 2), _f(14))),
     "closed_form_ur": ("armctl.kinematics.ik._cf_kernel", "solve_ur_packed",
                        lambda: (_f(40), _f(3, 4, 4), _b(2), _f(4, 2), _f(14))),
+    "collision_below": ("armctl.kinematics._collision_kernel", "distances_below",
+                        lambda: (_f(1, 2, 4, 4), _f(2), _f(2, 3), _f(2, 3), _f(2), _f(2, 3),
+                                 _f(2), _f(2, 3), _f(2), _f(1), _f(1), _f(1), 0.0, _f(1, 1),
+                                 _b(1).reshape(1, 1))),
 }
 
 _lock = threading.Lock()

@@ -561,20 +561,28 @@ class CollisionGuard:
         model = CollisionModel(bodies, allowed)
         return cls(model, cfg.chain, float(cfg.collision.clearance))
 
-    def distances(self, qs: np.ndarray) -> np.ndarray:
-        """(k, P) signed distances (m) of the checked pairs at joint vectors ``qs`` (k, dof)."""
+    def distances(self, qs: np.ndarray, below: float | None = None) -> np.ndarray:
+        """(k, P) signed distances (m) of the checked pairs at joint vectors ``qs`` (k, dof);
+        with ``below`` (m) exact only under it, a lower bound >= it elsewhere
+        (:meth:`CollisionModel.distances`)."""
+        return self.model.distances(self._frames(qs), below)
+
+    def _frames(self, qs: np.ndarray) -> np.ndarray:
+        """(k, F, 4, 4) the chain's frames at joint vectors ``qs`` (k, dof): one by one for a
+        tick's one or two (the compiled FK once loaded), else vectorised."""
         Q = np.atleast_2d(np.asarray(qs, dtype=float))
-        return self.model.distances(self.chain.model.frames_batch(Q))
+        if len(Q) <= 2:
+            return np.stack([self.chain.model.frames(q) for q in Q])
+        return self.chain.model.frames_batch(Q)
 
     def clear_mask(self, qs: np.ndarray) -> np.ndarray:
         """(k,) True where joint vectors ``qs`` (k, dof) keep every pair the clearance apart."""
-        return self.distances(qs).min(axis=1) >= self.clearance
+        return self.distances(qs, self.clearance).min(axis=1) >= self.clearance
 
     def nearest(self, q: np.ndarray, n: int = 1) -> list[tuple[str, str, float]]:
         """The ``n`` closest checked pairs at ``q``: (shape, shape, signed distance m)."""
-        d = self.distances(q)[0]
-        order = np.argsort(d)[:n]
-        return [(*self.model.pair_names(int(p)), float(d[p])) for p in order]
+        order, d = self.model.nearest(self._frames(q)[0], n)
+        return [(*self.model.pair_names(int(p)), float(v)) for p, v in zip(order, d)]
 
     def words(self, p: int, d: float, where: str = "") -> str:
         """A refusal in words: the two shapes, how close, and where (``" at t = 1.20 s"``)."""
@@ -588,10 +596,10 @@ class CollisionGuard:
     def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
         """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
         if start is None:
-            d = self.distances(q)[0]
+            d = self.distances(q, self.clearance)[0]
             bad = np.flatnonzero(d < self.clearance)
         else:
-            both = self.distances(np.vstack([q, start]))
+            both = self.distances(np.vstack([q, start]), self.clearance)
             d = both[0]
             close = d < self.clearance
             if not np.any(close):
@@ -607,7 +615,7 @@ class CollisionGuard:
         clearance. A path that starts closer than the clearance may only move away: such a pair
         may not come closer than it was at the start, until it is clear."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
-        d = self.distances(qs)
+        d = self.distances(qs, self.clearance)
         close = d < self.clearance
         if not np.any(close):
             return

@@ -99,7 +99,7 @@ def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
     def path(*rows):  # distances per sample: pair 0 as given, every other pair far apart
         D = np.full((len(rows), P), 0.1)
         D[:, 0] = rows
-        monkeypatch.setattr(g, "distances", lambda qs: D)
+        monkeypatch.setattr(g, "distances", lambda qs, below=None: D)
         return np.zeros((len(rows), 5))
 
     g.check_path(path(-0.01, -0.005, 0.02), "leaving", times=times)  # in contact, moving out

@@ -137,3 +137,39 @@ def test_model_distances_for_a_batch_equal_one_at_a_time():
             Tj = frames[k, fj] if fj is not None else np.eye(4)
             want = shape_distance(m.shapes[pr.i], Ti, m.shapes[pr.j], Tj)
             assert batch[k, p] == pytest.approx(float(want), abs=1e-12)
+
+
+def _so101_scene_guard():
+    from armctl.config import load_config
+    from armctl.config_types import Obstacle
+    from armctl.motion.safety import CollisionGuard
+
+    cfg = load_config("so101")
+    scene = [Obstacle("block", Box((0.2, 0.05, 0.05), (0.08, 0.08, 0.08))),
+             Obstacle("post", Cylinder((0.15, -0.12, 0.1), 0.03, 0.2))]
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    Q = lo + np.random.default_rng(5).random((400, len(lo))) * (hi - lo)
+    return CollisionGuard.from_config(cfg, scene), Q
+
+
+@pytest.mark.parametrize("below", [0.0, 0.001, 0.02])
+def test_the_prefilter_measures_exactly_under_the_bar_and_bounds_the_rest(below):
+    g, Q = _so101_scene_guard()
+    exact = g.distances(Q)
+    fast = g.distances(Q, below)
+    near = exact < below
+    assert near.any() and (~near).any()
+    # under the bar: the exact numbers; above it: a bound no larger than the distance, and no
+    # smaller than the bar (so every verdict against a clearance up to the bar is the same)
+    assert np.array_equal(fast[near], exact[near])
+    assert np.all(fast[~near] >= below) and np.all(fast[~near] <= exact[~near] + 1e-12)
+    assert np.array_equal(fast < below, near)
+
+
+def test_the_nearest_pairs_are_the_least_exact_distances():
+    g, Q = _so101_scene_guard()
+    exact = g.distances(Q[:60])
+    for q, d in zip(Q[:60], exact):
+        got = g.nearest(q, 3)
+        want = np.sort(d)[:3]
+        assert [v for _, _, v in got] == pytest.approx(list(want), abs=1e-15)
