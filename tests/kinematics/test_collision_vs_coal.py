@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from coal_shapes import coal_shape
+from coal_shapes import coal_local, coal_posed
 
 from armctl.config import bundled_config_names, load_config
 from armctl.motion.safety import CollisionGuard
@@ -27,23 +27,24 @@ def test_verdicts_and_distances_agree_with_coal(name):
     g = CollisionGuard.from_config(cfg)
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
     Q = lo + np.random.default_rng(22).random((N, len(lo))) * (hi - lo)
-    D = np.vstack([g.distances(Q[k:k + 2000]) for k in range(0, N, 2000)])
+    # every configuration at once, exact under NEAR (the prefilter bounds the rest above it)
+    D = g.distances(Q, NEAR)
+    D[:FULL] = g.distances(Q[:FULL])
     req = coal.DistanceRequest()
     req.gjk_tolerance = 1e-10
     model = g.model
+    local = [coal_local(s) for s in model.shapes]
+    frame_of = [model.body_of(s).frame for s in range(len(model.shapes))]
+    frames = cfg.chain.model.frames_batch(Q)
     compared = worst = 0.0
     for k in range(N):
         cols = np.arange(len(model.pairs)) if k < FULL else np.flatnonzero(D[k] < NEAR)
-        if not cols.size:
-            continue
-        F = cfg.chain.fk_frames(Q[k])
         for p in cols:
             pr = model.pairs[p]
-            posed = []
-            for s in (pr.i, pr.j):
-                frame = model.body_of(s).frame
-                posed.append(coal_shape(model.shapes[s], np.eye(4) if frame is None else F[frame]))
-            (ga, Ta), (gb, Tb) = posed
+            (ga, Ta), (gb, Tb) = (
+                (local[s][0], coal_posed(local[s][1], local[s][2],
+                                         None if frame_of[s] is None else frames[k, frame_of[s]]))
+                for s in (pr.i, pr.j))
             theirs = coal.distance(ga, Ta, gb, Tb, req, coal.DistanceResult())
             mine = D[k, p]
             if abs(mine) > 1e-3:

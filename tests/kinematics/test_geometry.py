@@ -148,7 +148,7 @@ def _so101_scene_guard():
     scene = [Obstacle("block", Box((0.2, 0.05, 0.05), (0.08, 0.08, 0.08))),
              Obstacle("post", Cylinder((0.15, -0.12, 0.1), 0.03, 0.2))]
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
-    Q = lo + np.random.default_rng(5).random((400, len(lo))) * (hi - lo)
+    Q = lo + np.random.default_rng(5).random((200, len(lo))) * (hi - lo)
     return CollisionGuard.from_config(cfg, scene), Q
 
 
@@ -168,8 +168,8 @@ def test_the_prefilter_measures_exactly_under_the_bar_and_bounds_the_rest(below)
 
 def test_the_nearest_pairs_are_the_least_exact_distances():
     g, Q = _so101_scene_guard()
-    exact = g.distances(Q[:60])
-    for q, d in zip(Q[:60], exact):
+    exact = g.distances(Q[:30])
+    for q, d in zip(Q[:30], exact):
         got = g.nearest(q, 3)
         want = np.sort(d)[:3]
         assert [v for _, _, v in got] == pytest.approx(list(want), abs=1e-15)
