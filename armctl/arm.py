@@ -366,7 +366,7 @@ class Arm:
                                                 axis=axis, frame=frame)
         step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
                          speed=speed)
-        return Plan([step], np.asarray(step.traj.end, dtype=float))
+        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
                          frame: str = "base", speed: float | None = None) -> Plan:
@@ -374,7 +374,7 @@ class Arm:
         from armctl.motion.cartesian import spline_step
 
         step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
-        return Plan([step], np.asarray(step.traj.end, dtype=float))
+        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -387,7 +387,7 @@ class Arm:
         T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
         step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
                          speed=speed)
-        return Plan([step], np.asarray(step.traj.end, dtype=float))
+        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
@@ -447,7 +447,9 @@ class Arm:
         naming the first bad point (see :func:`armctl.motion.cartesian.plan_line`)."""
         from armctl.motion.cartesian import plan_line
 
-        return plan_line(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
+        traj = plan_line(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
+        self.motion.check_trajectory(traj, "tool line")
+        return traj
 
     def pose_at_goal(self) -> np.ndarray:
         """Tool pose (world) of the goal now held: where the arm is commanded to be."""

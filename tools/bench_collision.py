@@ -95,12 +95,22 @@ def _coal_per_configuration(g: CollisionGuard, cfg, repeat: int) -> float | None
     return _per_call(coal_all, max(5, repeat // 20))
 
 
-def _jog_p99(arm: str, seconds: float) -> dict | None:
-    """The jog loop at 100 Hz on the real-time simulator, a motion key held (tools/bench_jog)."""
+def _jog_p99(arm: str, seconds: float, collisions: bool) -> dict:
+    """The jog loop at 100 Hz on the real-time simulator, a motion key held (tools/bench_jog),
+    with the per-tick collision guard on, or off (the config's shapes left out) to compare."""
     sys.path.insert(0, str(ROOT / "tools"))
     from bench_jog import bench
 
-    return bench(arm, 100.0, seconds, 0, False)
+    if collisions:
+        return bench(arm, 100.0, seconds, 0, False)
+    import armctl.motion.safety as safety
+
+    real = safety.CollisionGuard.from_config
+    safety.CollisionGuard.from_config = classmethod(lambda cls, cfg, obstacles=None: None)
+    try:
+        return bench(arm, 100.0, seconds, 0, False)
+    finally:
+        safety.CollisionGuard.from_config = real
 
 
 def _fmt(seconds: float | None) -> str:
@@ -142,10 +152,12 @@ def main(argv: list[str] | None = None) -> int:
     if coal_t is None:
         print("(coal not installed: no reference; pip install coal)")
     if args.jog_seconds > 0:
-        r = _jog_p99(args.arm, args.jog_seconds)
-        print(f"jog at 100 Hz, a key held {args.jog_seconds:.0f} s (numpy path): period p50 "
-              f"{r['p50']:.2f} ms, p99 {r['p99']:.2f} ms = {r['p99'] / 10.0:.2f}x the 10 ms "
-              f"period (budget 1.5x); tick compute p99 {r['busy99']:.2f} ms")
+        for on in (True, False):
+            r = _jog_p99(args.arm, args.jog_seconds, on)
+            print(f"jog at 100 Hz, a key held {args.jog_seconds:.0f} s, collision guard "
+                  f"{'on ' if on else 'off'}: period p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms"
+                  f" = {r['p99'] / 10.0:.2f}x the 10 ms period (budget 1.5x); tick compute p50 "
+                  f"{r['busy50']:.2f} ms, p99 {r['busy99']:.2f} ms")
     return 0
 
 

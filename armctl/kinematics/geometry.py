@@ -665,7 +665,9 @@ class CollisionModel:
                 return out
         note_numpy_calls()
         out = self.lower_bounds(ext)
-        self._measure(ext, out < below, out)
+        need = out < below
+        if need.any():
+            self._measure(ext, need, out)
         return out
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:

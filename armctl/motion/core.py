@@ -28,6 +28,7 @@ from armctl.errors import (
     IKInputError,
     JointLimitError,
     MotionRefusedError,
+    SafetyError,
     UnreachableError,
 )
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
@@ -40,13 +41,17 @@ RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "rais
 
 
 def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
-                        guard: Any = None) -> np.ndarray:
+                        guard: Any = None,
+                        tool_ok: Callable[[np.ndarray], bool] | None = None) -> np.ndarray:
     """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
     or UnreachableError saying why and how close the best pose came.
 
     With a collision ``guard`` (:class:`~armctl.motion.safety.CollisionGuard`) a solution whose
-    shapes come within the clearance gives way to the nearest closed-form branch that does not
-    (when every branch collides, the nearest is returned and the plan's checks refuse it)."""
+    shapes come within the clearance gives way to the nearest closed-form branch that does not.
+    When every branch collides: a SafetyError naming the pair of the branch that comes
+    closest to clear, unless ``tool_ok(q)`` (joints -> the tool is in the workspace) says the
+    solution breaks a workspace rule too; then it is returned for the plan's checks to refuse
+    in those words (the table, the keep-out), which say more about what to change."""
     from armctl.kinematics.ik import analytic_solutions, solve_ik
 
     res = solve_ik(ik_chain, target, seed=seed)
@@ -67,9 +72,14 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
     for b in branches:
         if guard.violation(b) is None:
             return b
-    # every branch collides: the nearest one, which the plan's checks then refuse (the
-    # workspace and table rules first, then the collision naming the two shapes)
-    return q
+    if tool_ok is not None and not tool_ok(q):
+        return q
+    tried = [q, *branches]
+    best = max(tried, key=lambda b: float(guard.distances(b, guard.clearance).min()))
+    raise SafetyError(f"target refused: every IK solution ({len(tried)} tried) brings the arm "
+                      f"into itself or its scene; the one closest to clear: "
+                      f"{guard.violation(best)}: choose another target or tool orientation, "
+                      "or move the obstacle")
 
 
 def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
@@ -324,9 +334,11 @@ class MotionCore:
 
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
+        ws = self.executor.workspace
         return solve_within_limits(self.ik_chain, target,
                                    self.start() if seed is None else seed,
-                                   self.executor.scene.guard)
+                                   self.executor.scene.guard,
+                                   lambda q: ws.violation(self.base_pose_of(q)[:3, 3]) is None)
 
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,
@@ -418,7 +430,7 @@ class MotionCore:
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
-        return Plan([step], np.asarray(step.traj.end, dtype=float))
+        return self.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def named_pose(self, name: str) -> np.ndarray:
         """The config's pose ``name`` (rad/m), or a ConfigError listing the ones there are."""
@@ -499,11 +511,18 @@ class MotionCore:
                                 changes=plan.changes)
         return self._move
 
+    def checked(self, plan: Plan) -> Plan:
+        """``plan``, once :meth:`check_collisions` has passed it: every planner returns its
+        plan through here, so a plan in hand is clear of the arm itself and its scene."""
+        self.check_collisions(plan)
+        return plan
+
     def check_collisions(self, plan: Plan) -> None:
         """Every control-tick sample of every joint step of ``plan`` keeps the arm clear of
-        itself and the scene (a SafetyError naming the two shapes and the time otherwise)."""
+        itself and the scene (a SafetyError naming the two shapes and the time otherwise).
+        Not again for a plan already checked against the scene as it is now."""
         guard = self.executor.scene.guard
-        if guard is None:
+        if guard is None or plan.checked_against is guard:
             return
         t0 = 0.0
         for step in plan.steps:
@@ -511,13 +530,21 @@ class MotionCore:
                 t0 += step.seconds
             if step.kind != "joints":
                 continue
-            duration = float(step.traj.duration)
-            ts = np.append(np.arange(0.0, duration, self.dt), duration)
-            qs = np.asarray(step.traj.sample(ts), dtype=float).reshape(len(ts), -1)
-            keep = _every_step(qs, self.executor.step_limit)
-            what = step.note or "planned motion"
-            guard.check_path(qs[keep], what, times=t0 + ts[keep])
-            t0 += duration
+            self.check_trajectory(step.traj, step.note or "planned motion", t0)
+            t0 += float(step.traj.duration)
+        plan.checked_against = guard
+
+    def check_trajectory(self, traj: Any, what: str, t0: float = 0.0) -> None:
+        """:meth:`check_collisions` for one joint trajectory whose time 0 is ``t0`` (s) of its
+        plan: its control-tick samples, one kept wherever some joint has moved a full step."""
+        guard = self.executor.scene.guard
+        if guard is None:
+            return
+        duration = float(traj.duration)
+        ts = np.append(np.arange(0.0, duration, self.dt), duration)
+        qs = np.asarray(traj.sample(ts), dtype=float).reshape(len(ts), -1)
+        keep = _every_step(qs, self.executor.step_limit)
+        guard.check_path(qs[keep], what, times=t0 + ts[keep])
 
     def _check_fresh(self, plan: Plan) -> None:
         first = next((s for s in plan.steps if s.kind == "joints"), None)

@@ -95,6 +95,9 @@ class Plan:
     steps: list[Step]
     end: np.ndarray
     warnings: list[str] = field(default_factory=list)
+    # the collision guard (the scene as it was) every sample was checked against; None: not
+    # yet. A plan checked when it was made is not checked again unless the scene changed.
+    checked_against: Any = field(default=None, repr=False, compare=False)
 
     @property
     def changes(self) -> tuple[PlanChange, ...]:

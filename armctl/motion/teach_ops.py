@@ -163,8 +163,8 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
                   after=core.gripper_axis.finish if core.gripper_axis else None,
                   changes=() if slowed is None else (slowed,))
-    return Plan([approach, replay], np.asarray(traj.end, dtype=float),
-                [message] if message else [])
+    return core.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
+                             [message] if message else []))
 
 
 def play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
@@ -179,8 +179,11 @@ def run_play(core: MotionCore, plan: Plan) -> MotionStats:
     """Run a plan from :func:`plan_play`; returns the stats of the replay itself (the
     approach is only getting there)."""
     steps = plan.steps
-    core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end)))
-    stats = core.execute(Plan(steps[1:], plan.end, plan.warnings))
+    core.check_collisions(plan)  # the replay too, before the approach writes anything
+    core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end),
+                      checked_against=plan.checked_against))
+    stats = core.execute(Plan(steps[1:], plan.end, plan.warnings,
+                              checked_against=plan.checked_against))
     assert isinstance(stats, MotionStats)
     return stats
 
@@ -303,7 +306,7 @@ def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     mapping_fn = joint_map(leader, core, mapping)
     target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
     approach = core.joint_step(target, speed=approach_speed, what="leader pose")
-    return Plan([approach], target), mapping_fn
+    return core.checked(Plan([approach], target)), mapping_fn
 
 
 def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
@@ -563,7 +566,7 @@ def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None
     if seq.repeat > 1:
         again, end = _plan_runs(core, seq, s, end)  # every later pass starts where it ends
         steps += again * (seq.repeat - 1)
-    return Plan(steps, end)
+    return core.checked(Plan(steps, end))
 
 
 def run_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None,

@@ -152,5 +152,70 @@ def test_ik_takes_a_branch_that_does_not_collide():
     q, target, clear = mixed
     got = solve_within_limits(chain, target, q, g)
     assert g.violation(got) is None and np.allclose(got, clear, atol=1e-6)
-    # every branch collides: the nearest comes back, for the plan's checks to refuse
-    assert g.violation(solve_within_limits(chain, blocked[1], blocked[0], g)) is not None
+    # every branch collides: a refusal that says so and names the pair of the least bad one
+    with pytest.raises(SafetyError, match=r"every IK solution \(\d+ tried\) brings the arm into "
+                       r"itself.*: \w+ (capsule|sphere|box)( \d+)? .*(within|into).* of|into"):
+        solve_within_limits(chain, blocked[1], blocked[0], g)
+    # unless the tool breaks a workspace rule there too: then the plan refuses in those words
+    got = solve_within_limits(chain, blocked[1], blocked[0], g, tool_ok=lambda q: False)
+    assert g.violation(got) is not None
+
+
+# a reach down in front of the arm, through a block put there (the test above)
+REACH = np.array([0.0, 0.6, -0.4, 0.9, 0.0])
+
+
+def _arm_with_block(open_sim):
+    arm, tap = open_sim("so101")
+    arm.torque(True)
+    arm.move_joints(arm.cfg.pose("home"))
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.35, 0.0, 0.03))
+    return arm, tap
+
+
+def _recording(arm, q0, q1):
+    from armctl.teach_files import Recording
+
+    t = np.linspace(0.0, 3.0, 151)
+    s = (1 - np.cos(np.pi * t / t[-1]))[:, None] / 2  # at rest at both ends
+    return Recording({"arm": "so101", "joints": list(arm.cfg.joint_names)}, t,
+                     q0 + s * (q1 - q0))
+
+
+def test_every_planner_refuses_a_plan_into_the_scene_when_it_plans_writing_nothing(open_sim):
+    from armctl.teach_files import Keyframe, KeyframeSequence
+
+    arm, tap = _arm_with_block(open_sim)
+    n = len(tap.writes())
+    seq = KeyframeSequence((Keyframe("joints", 0, joints=REACH),))
+    off_home = arm.cfg.pose("home") + np.array([0.05, 0.0, 0.0, 0.0, 0.0])  # the approach moves
+    rec = _recording(arm, off_home, REACH)
+    planners = {
+        "plan_move_joints": lambda: arm.plan_move_joints(REACH),
+        "plan_sequence": lambda: arm.plan_sequence(seq),
+        "run_sequence": lambda: arm.run_sequence(seq),
+        "plan_play": lambda: arm.plan_play(rec),
+        "play": lambda: arm.play(rec),  # the approach is clear: the replay is checked first
+        "plan_line": lambda: arm.plan_line(arm.fk(REACH), rotation=False),
+    }
+    for name, plan in planners.items():
+        with pytest.raises(SafetyError, match=r"block box at t = [\d.]+ s") as info:
+            plan()
+        assert REFUSAL.search(str(info.value)), (name, str(info.value))
+        assert len(tap.writes()) == n, name  # not one packet, torque included
+
+
+def test_a_plan_checked_when_made_runs_and_one_made_before_the_scene_changed_is_checked_again(
+        open_sim):
+    arm, tap = open_sim("so101")
+    arm.torque(True)
+    arm.move_joints(arm.cfg.pose("home"))
+    plan = arm.plan_move_joints(REACH)  # clear now
+    arm.scene.add_box("block", size=(0.06, 0.1, 0.06), center=(0.35, 0.0, 0.03))
+    n = len(tap.writes())
+    with pytest.raises(SafetyError, match="block box"):
+        arm.execute(plan)
+    assert len(tap.writes()) == n
+    arm.scene.remove("block")
+    arm.execute(plan)
+    assert np.allclose(arm.joints(), REACH, atol=0.01)
