@@ -1,6 +1,9 @@
 """A servo's insides with physics: firmware position loop, DC motor, gear, winding heat.
 
-One :class:`ServoDrive` per virtual servo of a physics arm. Every physics step (1 ms) it
+One :class:`ServoDrive` per virtual servo of a physics arm. Once per firmware period
+(``PLAN_STEPS`` physics steps, 10 ms: :meth:`ServoDrive.plan`) it hands MuJoCo the loop as a
+linear law that MuJoCo's C code runs every 1 ms step, and afterwards (:meth:`ServoDrive.account`)
+works out what the servo did. The loop:
 
 1. moves the firmware's desired trajectory on (the servo's own profile generator,
    :meth:`armctl.sim.motion.MotionModel.profile_step`: profile / goal speed and acceleration
@@ -28,7 +31,10 @@ One :class:`ServoDrive` per virtual servo of a physics arm. Every physics step (
    through the servo's own latch and shutdown / unloading mask.
 
 The gear's friction (Coulomb, ``GEAR_FRICTION`` of stall torque) and the rotor's reflected
-inertia (a mechanical time constant ``ROTOR_TAU_S``) are joint properties of the MJCF model.
+inertia (a mechanical time constant ``ROTOR_TAU_S``) are joint properties of the MJCF model;
+the motor's back-EMF is the joint's damping while torque is on (outside the output clamp, as
+in the motor). Within a period the desired position is a straight line, the integral term
+and the protections advance once per period (what was assumed: docs/sim.md).
 Units: ticks, ticks/s and the servo's registers inside; N m, rad, A, degC at the motor.
 """
 
@@ -47,6 +53,23 @@ HEAT_AT_STALL_C = 120.0  # winding temperature rise held at stall current (assum
 THERMAL_TAU_S = 300.0  # winding -> ambient time constant (assumed)
 _FULL_PWM = 885.0
 _SATURATED = 0.98  # output at this fraction of its limit counts as "held at the limit"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One servo's position loop over one firmware period, in its joint's units (N m or N,
+    rad or m): force ``gain (q_des + slope t - q) - damping qdot + bias`` clamped to
+    +-``limit``; ``emf`` the motor's back-EMF damping (N m s/rad) outside that clamp;
+    ``per_duty`` the joint force of full duty."""
+
+    gain: float
+    damping: float
+    bias: float
+    q_des: float
+    slope: float
+    limit: float
+    emf: float
+    per_duty: float
 
 
 @dataclass(frozen=True)
@@ -111,6 +134,8 @@ class ServoDrive:
         self._written = float(servo.position)
         self._reversed = bool(servo.reversed)
         self._generation = -1  # the servo's register generation last read
+        self._plan: Plan | None = None
+        self._stale = True  # the plan must be made again (registers, a hand, a recount)
         self._torque_on = False
         self._full_duty, self._amp_full = 1.0, math.inf
         self.world: Any = None  # set by PhysicsWorld.attach
@@ -133,12 +158,14 @@ class ServoDrive:
         self.tick0 = s.position - self.k * q
         self._written = s.position
         self.traj = (s.position, 0.0)
+        self._stale = True
 
     def hand_to(self, ticks: float) -> None:
         """A hand turns the horn to ``ticks``: the joint goes there, at rest."""
-        self.world.set_q(self.joint, self.q_of(ticks))
         self._written = float(ticks)
         self.traj = (float(ticks), 0.0)
+        self._stale = True
+        self.world.set_q(self.joint, self.q_of(ticks))  # and the loop plans from there
 
     def ticks(self, q: float) -> float:
         return self.tick0 + self.k * q
@@ -147,12 +174,12 @@ class ServoDrive:
         return (ticks - self.tick0) / self.k
 
     # ---- the registers as they are now (read again only after they changed) --------------
-    def read_registers(self) -> None:
+    def read_registers(self) -> bool:
         """Snapshot the gains and limits the loop uses (registers cannot change while the
-        world steps: the bus is locked)."""
+        world steps: the bus is locked); True when they changed since the last read."""
         s = self.servo
         if s.generation == self._generation:
-            return
+            return False
         self._generation = s.generation
         v = s._val
         fam = s.family
@@ -195,53 +222,86 @@ class ServoDrive:
         self._vmax, self._amax = s._speed_accel()
         self._wheel = s._is_wheel()
         self._torque_on = s.torque
+        self._stale = True
+        return True
 
-    # ---- every step ---------------------------------------------------------------------
-    def control(self, q: float, qdot: float, h: float) -> float:
-        """The joint force (N m or N) the servo puts on its joint for the next ``h`` s."""
+    # ---- once per firmware period: the loop as MuJoCo's actuator, then what it did ------
+    def plan(self, q: float, period: float) -> Plan | None:
+        """The position loop for the next ``period`` s as a linear law MuJoCo's C code runs
+        every step (None: torque off, the servo pushes nothing).
+
+        The firmware's trajectory moves on by ``period`` (the servo's own profile
+        generator); within the period the desired position is the straight line between
+        its ends (the actuator's activation integrates the slope). The loop is linear in
+        the error and its rate, so its output is exactly ``G (q_des - q) - D qdot + C``
+        in joint units, clamped by the output limit (PWM / Torque Limit, Current Limit).
+        """
         s = self.servo
         if s.position != self._written:
             self.recount(q)
         if not self._torque_on or s.unplugged:
-            self.traj = (self.tick0 + self.k * q, 0.0)
-            self.integral = self.last_error = 0.0
+            self.traj = (self.ticks(q), 0.0)
+            self.integral = 0.0
+            self._plan = None
+            return None
+        tpos, tvel = self.traj
+        resting = tvel == 0.0 and tpos == s._target and not self._wheel
+        if resting and not self._stale and self._plan is not None and self._gains[1] == 0.0:
+            return self._plan  # holding still, nothing changed: the same law as before
+        self._stale = False
+        if not resting:
+            end, tvel, tacc = s.profile_step(tpos, tvel, period, self._vmax, self._amax,
+                                             self._wheel)
+        else:
+            end, tacc = tpos, 0.0  # resting on the goal
+        self.traj = (end, tvel)
+        slope = (end - tpos) / period  # ticks/s along the period
+        kp, ki, kd, ff1, ff2 = self._gains
+        full = self.motor.stall_nm * s.supply_voltage / self.motor.volts  # N m at duty 1
+        g = self.gear
+        # per 1 ms loop period: differences are rates x 1e-3 s, accelerations x 1e-6 s^2
+        drive = full * g  # joint force per unit of duty
+        plan = Plan(gain=drive * kp * self.k, damping=drive * kd * 1e-3 * self.k,
+                    bias=drive * ((kd + ff1) * 1e-3 * slope + ff2 * 1e-6 * tacc
+                                  + ki * self.integral),
+                    q_des=self.q_of(tpos), slope=slope / self.k,
+                    limit=abs(g) * min(self._duty_cap * full,
+                                       self._amp_cap / self.motor.stall_a * self.motor.stall_nm),
+                    emf=self.motor.stall_nm / self.motor.no_load_rad_s * g * g,
+                    per_duty=drive)
+        self._plan = plan
+        return plan
+
+    def account(self, q: float, qdot: float, dt: float, since: float) -> None:
+        """What the servo did over the last ``dt`` s, ``since`` s into its plan: the loop's
+        output now, its torque and current through the motor curve, the winding's heat, the
+        integral term and the overload timer."""
+        s = self.servo
+        plan = self._plan
+        if plan is None or not self._torque_on or s.unplugged:
             self.torque_nm = self.current_a = 0.0
             self.saturated_s = 0.0
-            self._heat(h)
-            return 0.0
-        pos = self.tick0 + self.k * q
-        tpos, tvel = self.traj
-        if tvel != 0.0 or tpos != s._target or self._wheel:
-            tpos, tvel, tacc = s.profile_step(tpos, tvel, h, self._vmax, self._amax,
-                                              self._wheel)
-            self.traj = (tpos, tvel)
-        else:
-            tacc = 0.0  # resting on the goal
-        e = tpos - pos
-        de = e - self.last_error
-        self.last_error = e
-        self.integral += e
-        kp, ki, kd, ff1, ff2 = self._gains
-        per = 1e-3 / h  # the loop's period is 1 ms: differences and velocities per period
-        out = kp * e + ki * self.integral + kd * de * per + ff1 * tvel * 1e-3 + ff2 * tacc * 1e-6
+            self._heat(dt)
+            return
+        q_des = plan.q_des + plan.slope * since
+        self.integral += self.k * (q_des - q) * dt / 1e-3  # the firmware sums e every 1 ms
+        out = (plan.gain * (q_des - q) - plan.damping * qdot + plan.bias) / plan.per_duty
         cap = self._duty_cap
         duty = cap if out > cap else -cap if out < -cap else out
         motor = self.motor
-        speed = self.k * qdot * self.rad_per_tick  # horn rad/s
-        tau = motor.torque(duty, speed, s.supply_voltage)
+        tau = motor.torque(duty, self.gear * qdot, s.supply_voltage)
         amps = abs(tau) / motor.stall_nm * motor.stall_a
         if amps > self._amp_cap:
             tau *= self._amp_cap / amps
             amps = self._amp_cap
         self.torque_nm = tau
         self.current_a = amps if tau >= 0 else -amps
-        self._heat(h)
+        self._heat(dt)
         held = (abs(tau) >= self._over_nm or abs(duty) >= _SATURATED * self._full_duty
                 or amps >= _SATURATED * self._amp_full)
-        self.saturated_s = self.saturated_s + h if held else 0.0
+        self.saturated_s = self.saturated_s + dt if held else 0.0
         if self.saturated_s >= self._over_s and not s.hardware_error & (1 << 5):
             s._latch_hardware_error("overload")
-        return tau * self.k * self.rad_per_tick
 
     def _heat(self, h: float) -> None:
         s = self.servo

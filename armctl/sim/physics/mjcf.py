@@ -22,6 +22,9 @@ from armctl.errors import ConfigError
 from armctl.sim.physics.inertia import LinkInertia
 
 TIMESTEP_S = 0.001  # 1 kHz: the servos' firmware loops run at this rate too
+# the loops' trajectory and limits are planned every PLAN_STEPS steps (10 ms); MuJoCo runs
+# the loop law itself every step (armctl.sim.physics.drive.Plan)
+PLAN_STEPS = 10
 # contact groups: the arm meets the world (table, objects), never itself
 _ARM, _WORLD = 1, 2
 
@@ -165,6 +168,11 @@ def to_mjcf(spec: ArmSpec) -> str:
                           size=f"{spec.radius}", fromto=_vec([*b.fixed_jaw[0], *b.fixed_jaw[1]]),
                           contype=str(_ARM), conaffinity=str(_WORLD), mass="0")
         made[b.name] = el
+    actuators = ET.SubElement(root, "actuator")
+    for b in spec.bodies:  # the servos' position loop: gains, bias, limit set by the world
+        ET.SubElement(actuators, "general", name=f"drive:{b.name}", joint=b.name,
+                      dyntype="integrator", gaintype="fixed", biastype="affine",
+                      gainprm="0", biasprm="0 0 0", forcelimited="true", forcerange="-1 1")
     tool_parent = made[spec.tool_body]
     tool = ET.SubElement(tool_parent, "site", name="tool", size="0.004")
     _place(tool, spec.tool)

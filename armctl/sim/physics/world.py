@@ -23,7 +23,7 @@ import numpy as np
 
 from armctl.errors import ConfigError, PhysicsError
 from armctl.sim.physics.drive import ServoDrive
-from armctl.sim.physics.mjcf import TIMESTEP_S, ArmSpec, BoxObject, check_box, to_mjcf
+from armctl.sim.physics.mjcf import PLAN_STEPS, TIMESTEP_S, ArmSpec, BoxObject, check_box, to_mjcf
 
 INSTALL_HINT = "pip install 'armctl-servos[physics]' (MuJoCo >= 4, Python >= 3.11)"
 
@@ -47,8 +47,12 @@ class PhysicsWorld:
         self.clock = clock
         self.drives: list[ServoDrive] = []
         self.failure: str | None = None
-        self._pushes: list[tuple[int, np.ndarray, float]] = []  # body, force N, until s
-        self._t = float(clock.now())
+        self._pushes: list[tuple[int, np.ndarray, int]] = []  # body, force N, until step
+        self._t0 = self._t = float(clock.now())
+        self._step = 0  # steps since _t0
+        self._plan_left = 0  # steps before the servos' loops are planned again
+        self._replan = True
+        self._pushed = False  # forces are on the bodies (cleared when the last push ends)
         self._compile(None)
 
     # ---- the model ------------------------------------------------------------------------
@@ -67,9 +71,26 @@ class PhysicsWorld:
             self.data.time = old.data.time
         mj.mj_forward(self.model, self.data)
         self._body_ids = {b.name: self.model.body(b.name).id for b in self.spec.bodies}
+        m = self.model
+        # MuJoCo's arrays the loops write, fetched once (each fetch builds a numpy view)
+        self._act, self._ctrl = self.data.act, self.data.ctrl
+        self._mj_arrays = (m.actuator_gainprm, m.actuator_biasprm, m.actuator_forcerange,
+                           m.dof_damping)
+        self._index_actuators()
         for drive in self.drives:
             j = self.model.joint(drive.joint)
             drive.dof, drive.qpos_adr = int(j.dofadr[0]), int(j.qposadr[0])
+
+    def _index_actuators(self) -> None:
+        """Each joint's actuator: its id, activation address, dof, qpos address, drives."""
+        m = self.model
+        self._actuators = []
+        for b in self.spec.bodies:
+            a, j = m.actuator(f"drive:{b.name}"), m.joint(b.name)
+            self._actuators.append((a.id, int(m.actuator_actadr[a.id]), int(j.dofadr[0]),
+                                    int(j.qposadr[0]),
+                                    [d for d in self.drives if d.joint == b.name]))
+        self._replan = True
 
     def _rebuild(self, spec: ArmSpec) -> None:
         class _Old:
@@ -89,6 +110,7 @@ class PhysicsWorld:
         self.data.qpos[j.qposadr[0]] = q
         self.data.qvel[j.dofadr[0]] = 0.0
         self.mujoco.mj_forward(self.model, self.data)
+        self._replan = True
 
     def tool_pose(self) -> np.ndarray:
         """4x4 world <- tool of the physics model now."""
@@ -110,40 +132,82 @@ class PhysicsWorld:
         self.set_q(joint, drive.q_of(servo.position))
         servo._t = self._t
         self.drives.append(drive)
+        self._index_actuators()
         return drive
 
     # ---- time -----------------------------------------------------------------------------
     def advance_to(self, now: float) -> None:
-        """Step the world (and every attached servo) up to ``now`` seconds."""
+        """Step the world (and every attached servo) up to ``now`` seconds.
+
+        The servos' loops are planned once per ``PLAN_STEPS`` steps (and at once when a
+        register changed or a hand moved a joint); between plans MuJoCo steps them in C.
+        """
         h = TIMESTEP_S
         n = math.floor((now - self._t) / h + 1e-9)
         if n <= 0 or self.failure is not None:
             return
-        for d in self.drives:
-            d.read_registers()
+        changed = [d.read_registers() for d in self.drives]
+        if any(changed) or self._replan:
+            self._plan()
         mj, m, data = self.mujoco, self.model, self.data
-        qpos, qvel, qfrc, xfrc = data.qpos, data.qvel, data.qfrc_applied, data.xfrc_applied
-        drives = self.drives
-        for _ in range(n):
-            qfrc[:] = 0.0
-            for d in drives:
-                qfrc[d.dof] += d.control(qpos[d.qpos_adr], qvel[d.dof], h)
-            xfrc[:] = 0.0
-            if self._pushes:
-                now_s = self._t
-                self._pushes = [p for p in self._pushes if p[2] > now_s + 1e-12]
+        qpos, qvel, xfrc = data.qpos, data.qvel, data.xfrc_applied
+        bad = data.warning[self.mujoco.mjtWarning.mjWARN_BADQACC]
+        while n > 0:
+            chunk = min(n, self._plan_left)
+            if self._pushes or self._pushed:  # the forces change only when a push starts/ends
+                self._pushes = [p for p in self._pushes if p[2] > self._step]
+                chunk = min([chunk, *(p[2] - self._step for p in self._pushes)])
+                xfrc[:] = 0.0
                 for body, force, _until in self._pushes:
                     xfrc[body, :3] += force
-            mj.mj_step(m, data)
-            self._t += h
-        if not (np.isfinite(qpos).all() and np.isfinite(qvel).all()):
-            self._fail("the simulated state stopped being finite (an unstable contact or "
-                       "an impossible force)")
-            return
-        for d in drives:
+                self._pushed = bool(self._pushes)
+            mj.mj_step(m, data, chunk)
+            self._step += chunk
+            self._t = self._t0 + self._step * h
+            n -= chunk
+            self._plan_left -= chunk
+            # MuJoCo resets a diverged state itself and counts it: either is a failure
+            if bad.number or not math.isfinite(float(qvel.sum()) + float(qpos.sum())):
+                self._fail("the simulated state stopped being finite (an unstable contact "
+                           "or an impossible force)")
+                return
+            since = (PLAN_STEPS - self._plan_left) * h
+            for d in self.drives:
+                d.account(qpos[d.qpos_adr], qvel[d.dof], chunk * h, since)
+            if self._plan_left <= 0:
+                self._plan()
+        qpos, qvel = data.qpos, data.qvel
+        for d in self.drives:
             d.sense(qpos[d.qpos_adr], qvel[d.dof])
             d.servo._t = now
             d.servo._check_temperature()
+
+    def _plan(self) -> None:
+        """Every joint's actuator for the next period: the sum of its servos' loops (the
+        activation starts at their gain-weighted desired position and moves at its slope)."""
+        period = PLAN_STEPS * TIMESTEP_S
+        act, ctrl, qpos = self._act, self._ctrl, self.data.qpos
+        gainprm, biasprm, forcerange, damping = self._mj_arrays
+        for a, adr, dof, qadr, drives in self._actuators:
+            q = float(qpos[qadr])
+            gain = bias = damp = limit = emf = pos = slope = 0.0
+            for d in drives:
+                p = d.plan(q, period)
+                if p is not None:
+                    gain += p.gain
+                    bias += p.bias
+                    damp += p.damping
+                    limit += p.limit
+                    emf += p.emf
+                    pos += p.gain * p.q_des
+                    slope += p.gain * p.slope
+            act[adr], ctrl[a] = (pos / gain, slope / gain) if gain > 0 else (q, 0.0)
+            gainprm[a, 0] = gain
+            biasprm[a, 0], biasprm[a, 1], biasprm[a, 2] = bias, -gain, -damp
+            forcerange[a, 0], forcerange[a, 1] = -limit, limit
+            damping[dof] = emf
+        self._plan_left = PLAN_STEPS
+        self._replan = False
 
     def _fail(self, why: str) -> None:
         self.failure = f"{self.spec.name}: physics stopped at t = {self._t:.3f} s: {why}"
@@ -162,7 +226,8 @@ class PhysicsWorld:
         if joint not in self._body_ids:
             raise ConfigError(f"push: no link {joint!r}; links: {', '.join(self._body_ids)}")
         self.advance_to(self.clock.now())
-        self._pushes.append((self._body_ids[joint], f, self._t + float(duration)))
+        steps = max(1, round(float(duration) / TIMESTEP_S))
+        self._pushes.append((self._body_ids[joint], f, self._step + steps))
 
     def place(self, name: str, box: BoxObject) -> None:
         """Put box ``name`` into the world (replacing one of that name)."""
