@@ -11,12 +11,14 @@
    it keeps real time) and the real-time factor that leaves.
 3. open: Arm.open(physics=True) in a fresh interpreter, imports included and after them.
 
-Needs the [physics] extra. Numbers depend on the machine; nothing here is a test.
+Needs the [physics] extra. Numbers depend on the machine (and on what else runs on it: the
+load average is printed); nothing here is a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -48,6 +50,18 @@ def stepped(name: str, seconds: float) -> None:
         wall = time.perf_counter() - t
         print(f"stepped, world only ({name}, {n} servos, gripper holding a box): "
               f"{seconds / wall:.1f}x real time ({seconds:g} s simulated in {wall:.2f} s)")
+        # the ceiling: MuJoCo's own step of the same model, no servo in the loop
+        import mujoco
+
+        d = mujoco.MjData(w.model)
+        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:] = w.data.qpos, w.data.qvel, w.data.act, \
+            w.data.ctrl
+        steps = round(seconds / w.model.opt.timestep)
+        t = time.perf_counter()
+        mujoco.mj_step(w.model, d, steps)
+        ceiling = time.perf_counter() - t
+        print(f"  reference, MuJoCo's mj_step alone on that model: "
+              f"{seconds / ceiling:.1f}x real time")
     finally:
         arm.close(policy="hold")
     for physics in (True, False):
@@ -81,6 +95,8 @@ def served(name: str, seconds: float) -> None:
         spent += time.perf_counter() - t
 
     w.advance_to = timed
+    for d in w.drives:  # hold the arm up while the host connects (the real clock runs)
+        d.servo.set("torque_enable", 1)
     try:
         from armctl import Arm
 
@@ -88,7 +104,7 @@ def served(name: str, seconds: float) -> None:
         try:
             t0, s0 = time.perf_counter(), spent
             q = arm.joints().copy()
-            q[-1] += 0.5  # the wrist: clear of every keep-out whatever the sag
+            q[0] += 0.5  # the base turns: the sagged pose keeps its height and reach
             arm.move_joints(q)
             end = time.perf_counter() + max(0.0, seconds - (time.perf_counter() - t0))
             while time.perf_counter() < end:
@@ -106,16 +122,20 @@ def served(name: str, seconds: float) -> None:
 
 
 def open_time(name: str) -> None:
-    code = ("import time; t0 = time.perf_counter(); from armctl import Arm; "
-            "from armctl.clock import SimClock; import mujoco, armctl.config; "
-            "t1 = time.perf_counter(); "
-            f"arm = Arm.open({name!r}, clock=SimClock(), physics=True); t2 = time.perf_counter(); "
-            "arm.close(policy='hold'); "
-            "print(f'{t2 - t0:.2f} {t2 - t1:.2f}')")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
-    print(f"open Arm(physics=True) ({name}): {out[0]} s with imports, {out[1]} s after them "
-          "(target: under 2 s)")
+    def fresh(physics: bool) -> list[str]:
+        load = ("from armctl.sim.physics.world import load_mujoco; load_mujoco(); "
+                if physics else "")
+        code = ("import time; t0 = time.perf_counter(); from armctl import Arm; "
+                f"from armctl.clock import SimClock; import armctl.config; {load}"
+                "t1 = time.perf_counter(); "
+                f"arm = Arm.open({name!r}, clock=SimClock(), physics={physics}); "
+                "t2 = time.perf_counter(); arm.close(policy='hold'); "
+                "print(f'{t2 - t0:.2f} {t2 - t1:.2f}')")
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True).stdout.split()
+    phys, kin = fresh(True), fresh(False)
+    print(f"open Arm(physics=True) ({name}): {phys[0]} s with imports, {phys[1]} s after them "
+          f"(target: under 2 s); kinematic (reference): {kin[0]} s, {kin[1]} s")
 
 
 def main() -> int:
@@ -123,6 +143,7 @@ def main() -> int:
     ap.add_argument("--arm", default="koch", help="a desk arm with a gripper (default koch)")
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per figure")
     a = ap.parse_args()
+    print(f"load average (1 min) {os.getloadavg()[0]:.1f} on {os.cpu_count() or 0} cores")
     stepped(a.arm, a.seconds)
     served(a.arm, a.seconds)
     open_time(a.arm)

@@ -16,6 +16,7 @@ servo on it goes silent (the host's lost-link stop) and :attr:`failure` says wha
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import replace
 from typing import Any
 
@@ -29,12 +30,21 @@ INSTALL_HINT = "pip install 'armctl-servos[physics]' (MuJoCo >= 4, Python >= 3.1
 
 
 def load_mujoco() -> Any:
-    """The ``mujoco`` module, or a PhysicsError saying how to install it."""
+    """The ``mujoco`` module, or a PhysicsError saying how to install it.
+
+    armctl never renders: unless the user chose an OpenGL backend (``MUJOCO_GL``), MuJoCo is
+    imported without one, which saves the ~1-2 s its windowing library search costs."""
+    unset = "MUJOCO_GL" not in os.environ
+    if unset:
+        os.environ["MUJOCO_GL"] = "disable"
     try:
         import mujoco
     except ImportError as exc:
         raise PhysicsError(f"physics needs MuJoCo, which is not installed: {INSTALL_HINT}") \
             from exc
+    finally:
+        if unset:  # the process's environment is left as it was
+            del os.environ["MUJOCO_GL"]
     return mujoco
 
 
