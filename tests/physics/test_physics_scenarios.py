@@ -70,11 +70,10 @@ def test_the_arm_sags_by_what_its_gains_and_gravity_predict(name):
 def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
     arm = _open(name)
     try:
-        _settle(arm, 0.3)  # the sag under its own weight
-        if not arm.is_raised():  # the SO-101 sags below "raised" at home: lift it
-            arm.move_relative((0.0, 0.0, 0.06), speed=1.0)
-            _settle(arm, 0.3)
-        assert arm.is_raised()
+        q = _settle(arm, 0.3)  # the sag under its own weight, at home
+        if name == "so101":  # it sags from 3.3 cm over park to under the 3 cm of "raised":
+            assert not arm.is_raised(q)  # the measured pose alone would let it drop
+        assert arm.is_raised()  # the pose its servos hold up decides too
         z0 = arm.pose()[2, 3]
         with pytest.raises(SafetyError, match="would fall"):
             arm.torque(False)
