@@ -22,6 +22,7 @@ import numpy as np
 from armctl.config_types import ON_EXIT
 from armctl.endings import deferred
 from armctl.errors import ConfigError, HeldShortError
+from armctl.motion.core import is_raised
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
@@ -64,7 +65,10 @@ def _run(core: MotionCore, abort: threading.Event, policy: str) -> str:
     stop = threading.Event()  # set by a second signal (abort) or by the deadline
     late = threading.Event()
 
+    ran = [0.0]  # s into the park when it ended
+
     def watch(t: float) -> None:
+        ran[0] = t
         if t > timeout:
             late.set()
         if abort.is_set() or late.is_set():
@@ -74,8 +78,10 @@ def _run(core: MotionCore, abort: threading.Event, policy: str) -> str:
         traj = core.plan_joints(np.asarray(park, float), speed=PARK_SPEED)
         if traj.duration > timeout:
             traj = core.plan_joints(np.asarray(park, float), speed=1.0)
-        stats = core.run(traj, cancel=stop, each_tick=watch,
-                         settle_timeout=max(0.1, timeout - traj.duration))
+        # settling past the planned end: as long as any motion may (safety.settle_timeout),
+        # within what the park's deadline leaves
+        settle = min(float(core.cfg.safety.settle_timeout), max(0.1, timeout - traj.duration))
+        stats = core.run(traj, cancel=stop, each_tick=watch, settle_timeout=settle)
     except KeyboardInterrupt:  # a program's own SIGINT handler, not armctl's, raised it
         core.hold()
         return "hold: interrupted while parking"
@@ -83,7 +89,16 @@ def _run(core: MotionCore, abort: threading.Event, policy: str) -> str:
         return f"hold: park stopped short ({exc.rule} held {exc.joint})"
     if abort.is_set():
         return "hold: parking interrupted (second Ctrl-C or signal)"
-    if late.is_set() or stats.cancelled or not stats.settled:
+    moved = ran[0] >= traj.duration  # the park's path was run to its end
+    if (late.is_set() and not moved) or (stats.cancelled and not late.is_set()):
         return f"hold: park did not finish within park_timeout ({timeout:g} s)"
+    if not stats.settled:
+        # the park ran its path, but a real arm sags under its own weight and may never
+        # settle on park within the tolerance: released if it no longer would fall
+        if is_raised(core.cfg.poses, core.fk, core.read_q()):
+            return "hold: park ended short of park, still raised"
+        core.torque_off()
+        return (f"park_then_release: lowered to park ({stats.final_error * 1000:.0f} "
+                "mrad short, no longer raised), torque off")
     core.torque_off()
     return "park_then_release: parked, torque off"
