@@ -52,6 +52,10 @@ SPEED_MIN = 0.05
 GRIPPER_STEP = 0.1  # fraction of the gripper range per z/x event (coarse: 2.5x)
 JUMP_LIMIT = math.radians(20)  # an IK answer farther than this from the last goal is a branch jump
 STATE_READ_HZ = 25.0  # present-position reads for the screen
+# a goal may lead the measured joint by this share of the following-error bound, no more: a
+# joint held back (an obstacle, a load it cannot lift) stops the jog there, pressing with
+# what that lead asks of its servo, instead of winding the goal on until a servo overloads
+MAX_LEAD_SHARE = 0.5
 HEALTH_READ_HZ = 1.0  # temperature / load / error reads (several bus reads each)
 HEALTH_MAX_AGE = 3.0  # s: while jogging, health waits for an idle tick up to this long
 
@@ -598,6 +602,11 @@ class JogController:
             cand = candidate(scale)
             # slow-downs (singularity, soft limit) are judged once, on the full increment
             verdict = self._check_candidate(cand, what, slowdowns=_attempt == 0)
+            if isinstance(verdict, Refusal) and verdict.code == "BLOCKED":
+                self._do_stop()  # latched, holding where it is: it no longer presses
+                self._stop_reason = (verdict.code, f"{verdict.message} — press r to resume")
+                self._refuse(*self._stop_reason)
+                return None
             if isinstance(verdict, Refusal):
                 self._refusal(verdict)
                 return None
@@ -630,6 +639,14 @@ class JogController:
         if abs(dq[worst]) > JUMP_LIMIT:
             return Refusal("IK_JUMP", f"{axis_name}: IK wanted {self.p.joint_names[worst]} to jump "
                            f"{math.degrees(abs(dq[worst])):.0f}° — refused", now)
+        lead = np.abs(q_new - self.q_present)
+        ahead = (lead > MAX_LEAD_SHARE * self.p.safety.following_error) & (
+            lead > np.abs(self.q_goal - self.q_present))
+        if ahead.any():
+            j = int(np.argmax(np.where(ahead, lead, 0.0)))
+            return Refusal("BLOCKED", f"{axis_name}: {self.p.joint_names[j]} is "
+                           f"{math.degrees(float(lead[j])):.0f}° behind its goal (an obstacle, "
+                           "or more load than it lifts): stopped", now)
         assert self._ref is not None
         v = self.guard.check(self.q_goal, q_new, self._ref.T[:3, 3], cand.T[:3, 3],
                              slowdowns=slowdowns)

@@ -74,3 +74,42 @@ def test_leader_follower_with_physics_on_both_arms(name):
     finally:
         follower.close(policy="hold")
         leader.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_the_jog_driven_into_an_obstacle_stops_before_a_servo_overloads(name):
+    from armctl.jog.keymap import KeyAction
+    from armctl.jog.session import open_session
+    from armctl.sim.physics.mjcf import BoxObject
+
+    s = open_session(name, port="sim", clock=SimClock(), physics=True)
+    try:
+        c, arm = s.controller, s.arm
+        s.loop.run_for(0.3)
+        P = c.snapshot.pose
+        table = arm.cfg.safety.table_z or 0.0
+        top = P[2, 3] - 0.01  # m: a block just under the tool
+        arm.sim.world.place("block", BoxObject((0.06, 0.06, top - table), 0.5,
+                                               (P[0, 3], P[1, 3], table + (top - table) / 2)))
+        c.press(KeyAction("set_speed", value=(1.0,)))
+
+        def press_down(seconds: float, until_stopped: bool = False) -> None:  # -Z held
+            for _ in range(round(seconds / 0.02)):
+                c.press(KeyAction("move", axis=2, sign=-1))
+                s.loop.run_for(0.02)
+                if until_stopped and c.stopped:
+                    return
+
+        press_down(6.0, until_stopped=True)  # simulated s: far enough to reach the table
+        assert c.last_refusal is not None and c.last_refusal.code == "BLOCKED", c.last_refusal
+        assert any(j in c.last_refusal.message for j in arm.names)
+        assert c.stopped  # latched, holding where it stopped (r resumes)
+        sent, z = c.goals_sent, c.snapshot.pose[2, 3]
+        press_down(2.2)  # the key still held: no goal further in, and no servo gives up
+        assert c.goals_sent == sent and c.last_refusal.code == "BLOCKED"
+        assert c.snapshot.pose[2, 3] > top - 0.005  # m: on the block, not through it
+        assert not [j for j, i in arm.sim.ids.items() if arm.sim.bus.servo(i).hardware_error]
+        assert abs(c.snapshot.pose[2, 3] - z) < 0.005
+    finally:
+        s.close()
