@@ -76,3 +76,18 @@ def test_without_physics_the_world_commands_say_how_to_get_it():
         assert answer.startswith("error:") and "--physics" in answer
     finally:
         sim.close()
+
+
+def test_the_physics_imports_mujoco_without_a_windowing_library_and_leaves_the_env():
+    """A cold open (Arm.open(physics=True) in a fresh process) does not pay for MuJoCo's
+    OpenGL / GLFW search: armctl never renders."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import os, sys; from armctl.sim.physics.world import load_mujoco; load_mujoco(); "
+            "print('glfw' in sys.modules, 'MUJOCO_GL' in os.environ)")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=60, check=True).stdout.split()
+    assert out == ["False", "False"]
