@@ -15,8 +15,10 @@ system's monotonic clock, the same in both processes on Linux). It prints:
   time from its last message to the hold packet, against the stated watchdog time;
 * load: one driver streams while ``--watchers`` clients (another process) watch the state
   and read the joints, and then while a hostile process sends malformed messages on every
-  key as fast as it can: the server's own control periods (time between the states it
-  publishes, p50 / p99 / max), side by side with the driver alone.
+  key as fast as it can: the server's own control periods (time between its ticks,
+  p50 / p99 / max) and how often its publishing thread put a state on the link (with the
+  states it dropped for a newer one), side by side with the driver alone, and the machine's
+  load average (it is shared: a figure measured under load says so).
 
     python3 tools/bench_remote.py                       # so101, 50 and 100 Hz
     python3 tools/bench_remote.py --rates 100 --moves 50 --silences 10
@@ -32,10 +34,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -71,13 +75,21 @@ def child(config: str, rate: float, endpoint: str) -> None:
     published: list[float] = []
     with Arm.open(_config(config, rate), port="sim", sim_setup=tap.attach) as arm, \
             ArmServer(arm, listen=endpoint) as server:
+        tick = server._tick
+        ticked: list[float] = []
+
+        def timed() -> dict:  # when the control loop ran each period (it hands the state
+            ticked.append(time.perf_counter())  # to the publishing thread, see outbox)
+            return tick()
+
+        server._tick = timed
         put = server._publisher.put
 
-        def timed(message: bytes) -> None:  # when the control loop published each state
+        def sent(message: bytes) -> None:  # when the publishing thread put each state
             published.append(time.perf_counter())
             put(message)
 
-        server._publisher = type("Timed", (), {"put": staticmethod(timed),
+        server._publisher = type("Timed", (), {"put": staticmethod(sent),
                                                "undeclare": server._publisher.undeclare})()
         print(json.dumps({"ready": True, "watchdog": server.watchdog}), flush=True)
         for line in sys.stdin:
@@ -85,6 +97,10 @@ def child(config: str, rate: float, endpoint: str) -> None:
                 print(json.dumps({"times": tap.times[-5000:]}), flush=True)
             elif line.strip() == "published":
                 print(json.dumps({"times": published[-20000:]}), flush=True)
+            elif line.strip() == "ticked":
+                print(json.dumps({"times": ticked[-20000:]}), flush=True)
+            elif line.strip() == "stale":  # states the publisher dropped for a newer one
+                print(json.dumps({"times": [server._outbox.stale]}), flush=True)
             elif line.strip() == "cpu":  # this process's CPU time (s): a figure load cannot skew
                 print(json.dumps({"times": [time.process_time()]}), flush=True)
             elif line.strip() == "quit":
@@ -273,15 +289,25 @@ def hostile(config: str, endpoint: str, seconds: float) -> None:
     session.close()
 
 
-def load(config: str, rate: float, seconds: float,
-         n_watchers: int) -> dict[str, tuple[list[float], float]]:
-    """The server's control periods while one client streams, and the share of one core
-    the server used: alone, with ``n_watchers`` watching clients, and under a flood of
-    malformed messages."""
+@dataclass
+class Load:
+    """One load run: the server's control periods and state intervals (s), the states its
+    publishing thread dropped for a newer one, and the share of one core it used."""
+
+    periods: list[float]
+    sent: list[float]
+    stale: int
+    cpu: float
+
+
+def load(config: str, rate: float, seconds: float, n_watchers: int) -> dict[str, Load]:
+    """The server's control periods while one client streams, how often it put a state on
+    the link, and the share of one core the server used: alone, with ``n_watchers``
+    watching clients, and under a flood of malformed messages."""
     from armctl.remote import connect
 
     served = Child(config, rate)
-    out: dict[str, tuple[list[float], float]] = {}  # label -> (periods, server CPU share)
+    out: dict[str, Load] = {}
     try:
         with connect(served.endpoint, arm=config) as arm:
             q0 = np.asarray(arm.joints(), dtype=float)
@@ -296,6 +322,7 @@ def load(config: str, rate: float, seconds: float,
                         stdout=subprocess.PIPE, text=True, cwd=ROOT)
                     proc.stdout.readline()  # connected
                 cpu0 = served.times("cpu")[0]
+                stale0 = served.times("stale")[0]
                 t0 = time.perf_counter()
                 while time.perf_counter() < t0 + seconds:
                     wave = 0.2 * np.sin(2.0 * (time.perf_counter() - t0))
@@ -303,13 +330,16 @@ def load(config: str, rate: float, seconds: float,
                     time.sleep(1.0 / rate)
                 t1 = time.perf_counter()
                 cpu = (served.times("cpu")[0] - cpu0) / (t1 - t0)
-                times = [t for t in served.times("published") if t0 <= t <= t1]
+                ticks = [t for t in served.times("ticked") if t0 <= t <= t1]
+                sent = [t for t in served.times("published") if t0 <= t <= t1]
+                stale = served.times("stale")[0] - stale0
                 helper_says = ""
                 if proc is not None:
                     said = json.loads(proc.communicate(timeout=60)[0].splitlines()[0])
                     helper_says = f"; the helper process: {100 * said['cpu']:.0f} % of a core" + (
                         f", {said['sent']:.0f} messages/s" if "sent" in said else "")
-                out[label + helper_says] = (list(np.diff(times)), cpu)
+                out[label + helper_says] = Load(list(np.diff(ticks)), list(np.diff(sent)),
+                                                stale, cpu)
     finally:
         served.close()
     return out
@@ -354,17 +384,27 @@ def main(argv: list[str] | None = None) -> int:
         if "watchdog" in only:
             watchdog_line(a.arm, rate, a.silences)
         if "load" in only:
-            for label, (gaps, cpu) in load(a.arm, rate, a.seconds, a.watching).items():
-                m, p99, mx = _stats(gaps)
+            print(f"load average before: {_load_average()}")
+            for label, run in load(a.arm, rate, a.seconds, a.watching).items():
+                m, p99, mx = _stats(run.periods)
+                sm, sp99, _ = _stats(run.sent)
                 ok = "within" if p99 <= 1.5 / rate else "OVER"
                 name, _, helper = label.partition("; ")
                 print(f"control period, {name:<25} p50 {m * MS:5.1f} ms p99 {p99 * MS:5.1f} "
                       f"ms max {mx * MS:6.1f} ms ({ok} 1.5x the period: {1.5 * MS / rate:.0f} "
-                      f"ms); server {100 * cpu:3.0f} % of a core{'; ' + helper if helper else ''}")
+                      f"ms); states sent p50 {sm * MS:5.1f} ms p99 {sp99 * MS:5.1f} ms, "
+                      f"{run.stale} stale dropped; server {100 * run.cpu:3.0f} % of a core"
+                      f"{'; ' + helper if helper else ''}")
+            print(f"load average after: {_load_average()}")
     return 0
 
 
 MS = 1000.0
+
+
+def _load_average() -> str:
+    """The machine's 1-minute load average (the bench shares its cores with others)."""
+    return f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
 
 
 def command_line(config: str, rate: float, moves: int) -> None:

@@ -54,8 +54,9 @@ class ServedState:
     took over; ``notes`` and ``stream_errors``: by client label, why a streaming target was
     not taken or what stopped a stream (each kept a few seconds); ``tick``: the server's
     control period count; ``dropped``: messages the server refused at its door, by key
-    (``query``, ``target``, ``alive``); ``received``: when this client got the state
-    (``time.monotonic()``), so ``age`` says how old it is (s)."""
+    (``query``, ``target``, ``alive``); ``stale``: states the server did not send because a
+    newer one was ready first (its network was slower than its control loop); ``received``:
+    when this client got the state (``time.monotonic()``), so ``age`` says how old it is (s)."""
 
     name: str
     seq: int
@@ -80,6 +81,7 @@ class ServedState:
     stream_errors: dict[str, Any] = field(default_factory=dict)
     tick: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
+    stale: int = 0
     received: float = field(default_factory=time.monotonic)
 
     @property

@@ -215,7 +215,7 @@ _STATE_FIELDS: dict[str, tuple[type, ...]] = {  # what every state carries, and 
 _STATE_OPTIONAL: dict[str, tuple[type, ...]] = {
     "gripper": (int, float, type(None)), "tick": (int,), "notes": (dict,),
     "stream_errors": (dict,), "temperatures": (dict,), "loads": (dict,), "voltages": (dict,),
-    "errors": (dict,), "dropped": (dict,)}
+    "errors": (dict,), "dropped": (dict,), "stale": (int,)}
 
 
 def state(msg: dict[str, Any], n: int) -> dict[str, Any]:

@@ -4,8 +4,10 @@ The server owns the arm. A control thread ticks at the arm's loop rate: it asks 
 watchdog whether the driving client went silent (then holds the arm; between ticks it also
 wakes when that silence passes the watchdog time), streams the latest target of the
 driving client through :meth:`Arm.stream_goal` (the Arm's own soft limits, rate limiter,
-step limit and workspace check), and publishes the state. Cartesian targets are solved
-off that thread (:mod:`.solver`): the tick never runs an IK search.
+step limit and workspace check), and hands the state to the publishing thread
+(:mod:`.outbox`: serialising it and Zenoh's fan-out to every watcher happen there, the
+newest state wins). Cartesian targets are solved off that thread (:mod:`.solver`): the
+tick never runs an IK search and never waits on the network.
 
 Every message is checked at the door (:mod:`.door`: size, JSON, shape, types, finite
 values) before it changes anything; a refused one is counted in the state (``dropped``)
@@ -38,6 +40,7 @@ from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, RemoteEr
 from armctl.remote import codec, door, keys
 from armctl.remote.link import DEFAULT_ENDPOINT, check_listen, listen_warnings, open_session
 from armctl.remote.notes import Notes
+from armctl.remote.outbox import Outbox
 from armctl.remote.solver import Job, TargetSolver
 from armctl.remote.watchdog import Lease, default_timeout, public_label
 
@@ -143,6 +146,7 @@ class ArmServer:
         self._seq = 0
         self._session: Any = None
         self._publisher: Any = None
+        self._outbox: Outbox | None = None
         self._entities: list[Any] = []
         self._thread: threading.Thread | None = None
         self._pool = ThreadPoolExecutor(max_workers=8, thread_name_prefix="armctl-remote")
@@ -175,6 +179,8 @@ class ArmServer:
             s.declare_subscriber(keys.alive(n), self._on_alive),
         ]
         self._solver = TargetSolver(self.arm.solve, self._solved)
+        # the publisher is looked up at each send (a test or the bench may wrap it)
+        self._outbox = Outbox(lambda message: self._publisher.put(message))
         self._previous_on_tick = self.arm.on_tick
         self.arm.on_tick = self._on_tick
         self._refresh()
@@ -190,6 +196,8 @@ class ArmServer:
             self._thread.join(2.0 + self.period)
         if self._solver is not None:
             self._solver.close()
+        if self._outbox is not None:
+            self._outbox.close()
         with self._lock:
             self._stream = None
             if self.arm.moving or self._busy():
@@ -234,14 +242,14 @@ class ArmServer:
             try:
                 if now >= next_t:
                     self._loop_ticks += 1
-                    message = self.tick()
+                    state = self._tick()
                     next_t += self.period
                     if next_t < now - self.period:  # fell behind: do not burst to catch up
                         next_t = now + self.period
                 else:
-                    message = self.watch()
-                if message is not None:
-                    self._publisher.put(message)
+                    state = self._watch()
+                if state is not None and self._outbox is not None:
+                    self._outbox.offer(state)  # published on its own thread: never waits
                 last_error = None
             except Exception as exc:  # a bad tick must not end serving: say it (once), go on
                 text = f"{type(exc).__name__}: {exc}"
@@ -258,17 +266,22 @@ class ArmServer:
 
     def tick(self) -> bytes:
         """One control period: watchdog, streaming target, state. Returns the state message."""
-        with self._lock:
-            self._watchdog()
-            self._stream_step()
-            return codec.dumps(self._state_message())
+        return codec.dumps(self._tick())
 
     def watch(self) -> bytes | None:
         """The watchdog alone (between ticks): the state message if it just held the arm."""
+        state = self._watch()
+        return None if state is None else codec.dumps(state)
+
+    def _tick(self) -> dict[str, Any]:
         with self._lock:
-            if not self._watchdog():
-                return None
-            return codec.dumps(self._state_message())
+            self._watchdog()
+            self._stream_step()
+            return self._state_message()
+
+    def _watch(self) -> dict[str, Any] | None:
+        with self._lock:
+            return self._state_message() if self._watchdog() else None
 
     def _watchdog(self) -> bool:
         gone = self.lease.expired()
@@ -367,7 +380,8 @@ class ArmServer:
             "loads": self._cached.get("loads", {}), "voltages": self._cached.get("voltages", {}),
             "errors": self._cached.get("errors", {}),
             "notes": self._notes.snapshot(), "stream_errors": self._stream_errors.snapshot(),
-            "dropped": dict(self._dropped)}
+            "dropped": dict(self._dropped),
+            "stale": 0 if self._outbox is None else self._outbox.stale}
 
     def info(self) -> dict[str, Any]:
         cfg = self.arm.cfg

@@ -44,6 +44,15 @@ def until(what: Callable[[], Any], message: str) -> Any:
     return got
 
 
+def every_period_told(server: ArmServer, states: list[dict[str, Any]]) -> bool:
+    """Whether every control period among ``states`` (published in order) sent its state,
+    or had it replaced by a newer one before the network took it, counted in ``stale``
+    (under load the publishing thread may lag; the control loop does not wait for it)."""
+    ticks = np.array([s["tick"] for s in states])
+    unsent = int(np.sum(np.maximum(np.diff(ticks) - 1, 0)))
+    return unsent <= server._outbox.stale - states[0]["stale"]
+
+
 class Recorder:
     """Stands in for the server's state publisher: keeps every message it published."""
 
@@ -180,8 +189,7 @@ def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(hoste
     assert server._stream is None and server.lease.owner is None  # nothing was taken
     assert not [r for r in caplog.records if "control tick failed" in r.getMessage()]
     states = [s for s in server._publisher.states if s["tick"] > ticks0]
-    assert all(b - a <= 1 for a, b in zip([s["tick"] for s in states],
-                                          [s["tick"] for s in states][1:]))
+    assert every_period_told(server, states), "a control period passed without a state"
     until(lambda: server._publisher.states[-1]["dropped"]["target"] == server._dropped["target"],
           "the state does not count the dropped targets")
 
@@ -478,6 +486,74 @@ def test_the_door_checks_the_size_before_reading() -> None:
     assert door.read(codec.dumps({"q": np.arange(3.0)}))["q"].tolist() == [0.0, 1.0, 2.0]
 
 
+# --------------------------------------------------------------------------- 8. load
+class Stalled:
+    """A state publisher whose network hangs (Zenoh's fan-out to many slow peers) until
+    ``go`` is set."""
+
+    def __init__(self, publisher: Any) -> None:
+        self.publisher = publisher
+        self.go = threading.Event()
+        self.waiting = threading.Event()
+
+    def put(self, message: bytes) -> None:
+        self.waiting.set()
+        self.go.wait(WAIT)
+        self.publisher.put(message)
+
+    def undeclare(self) -> None:
+        self.publisher.undeclare()
+
+
+def test_a_stalled_network_never_stops_the_control_tick(hosted) -> None:
+    """While a state's send hangs, the control loop goes on ticking (and watching); the
+    states that could not go out are dropped for the newest one and counted, never queued;
+    once the network is back, the newest state goes out."""
+    server, _ = hosted
+    recorder = server._publisher
+    stalled = Stalled(recorder)
+    server._publisher = stalled
+    try:
+        until(stalled.waiting.is_set, "no state was sent")
+        ticks0, stale0 = server._loop_ticks, server._outbox.stale
+        until(lambda: server._loop_ticks >= ticks0 + 10, "the control tick waited on the network")
+        assert server._outbox.stale - stale0 >= 8  # each tick's state replaced the one before
+        assert server._outbox._slot is not None  # one state waits: the newest, not a queue
+    finally:
+        stalled.go.set()
+        server._publisher = recorder
+    until(lambda: recorder.states and recorder.states[-1]["tick"] >= ticks0 + 10,
+          "the newest state never went out")
+    assert recorder.states[-1]["stale"] >= server._outbox.stale - 2  # the state tells
+
+
+def test_the_outbox_keeps_only_the_newest_state() -> None:
+    from armctl.remote.outbox import Outbox
+
+    sent: list[bytes] = []
+    go, busy = threading.Event(), threading.Event()
+
+    def send(message: bytes) -> None:
+        busy.set()
+        go.wait(WAIT)
+        sent.append(message)
+
+    box = Outbox(send, encode=lambda state: json.dumps(state).encode())
+    try:
+        box.offer({"n": 0})
+        until(busy.is_set, "the first state was not taken")
+        for n in range(1, 101):  # never blocks: the control thread goes on
+            box.offer({"n": n})
+        assert box.stale == 99 and box.offered == 101
+        go.set()
+        until(lambda: len(sent) == 2, "the newest state was not sent")
+        assert [json.loads(m)["n"] for m in sent] == [0, 100]
+    finally:
+        go.set()
+        box.close()
+    assert not box._thread.is_alive()
+
+
 # --------------------------------------------------------------------------- 7. fuzz
 JUNK = [json.dumps(v) for v in (  # as JSON text: each use parses a fresh copy
     math.nan, math.inf, -math.inf, 1e308, -0.0, 10**30, "text", "", [], {}, [[[]]], None, True,
@@ -678,8 +754,7 @@ def test_a_fuzz_on_every_key_never_stops_control_or_the_driver(hosted, caplog,
     assert summary["errors"] == sent["query"]  # each said what is wrong
     assert server._dropped["query"] - dropped0["query"] == sent["query"]
     assert server._dropped["target"] - dropped0["target"] == sent["target"]
-    ticks = [s["tick"] for s in states]
-    assert max(np.diff(ticks)) <= 1, "a control period passed without a state"
+    assert every_period_told(server, states), "a control period passed without a state"
     assert not [r for r in caplog.records if "failed" in r.getMessage()]
     q = np.array([s["joints"] for s in states])
     assert np.all(q >= server.arm.soft_lower - 0.02) and np.all(q <= server.arm.soft_upper + 0.02)
