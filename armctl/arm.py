@@ -39,7 +39,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, overload
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -53,6 +53,9 @@ from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
 from armctl.motion.safety import Scene
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import ArmLike
 
 __all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
 
@@ -404,7 +407,7 @@ class Arm:
         return plan_play(self.motion, recording, speed=speed, on_limit=on_limit,
                          approach_speed=approach_speed)
 
-    def plan_follow(self, leader: Arm, *, duration: float | None = None,
+    def plan_follow(self, leader: ArmLike, *, duration: float | None = None,
                     approach_speed: float = 0.25, mapping: str = "auto") -> Plan:
         """Check a :meth:`follow` session and plan its approach, without moving."""
         from armctl.motion.teach_ops import plan_follow
@@ -700,7 +703,7 @@ class Arm:
         return play(self.motion, recording, speed=speed, on_limit=on_limit,
                     approach_speed=approach_speed)
 
-    def follow(self, leader: Arm, *, duration: float | None = None,
+    def follow(self, leader: ArmLike, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,
                on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any:
         """Mirror a hand-moved ``leader`` arm (opened with ``torque=False``) live: a slow

@@ -49,7 +49,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -192,11 +192,10 @@ class RecordingWriter:
         self.close()
 
 
-def _iter_lines(path: Path) -> Iterator[tuple[int, str]]:
-    with open(path, encoding="utf-8") as fh:
-        for n, line in enumerate(fh, start=1):
-            if line.strip():
-                yield n, line
+def _iter_lines(lines: Iterable[str]) -> Iterator[tuple[int, str]]:
+    for n, line in enumerate(lines, start=1):
+        if line.strip():
+            yield n, line
 
 
 def load_recording(path: str | os.PathLike[str]) -> Recording:
@@ -204,22 +203,33 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
     p = Path(path)
     if not p.is_file():
         raise ConfigError("recording file not found", path=str(p))
-    lines = list(_iter_lines(p))
+    with open(p, encoding="utf-8") as fh:
+        return _read_recording(list(_iter_lines(fh)), p)
+
+
+def parse_recording(text: str) -> Recording:
+    """A recording from the text of its file (a served arm gets it so); errors name the
+    line; a cut-off last line is skipped."""
+    return _read_recording(list(_iter_lines(text.splitlines(keepends=True))), None)
+
+
+def _read_recording(lines: list[tuple[int, str]], p: Path | None) -> Recording:
+    where = "<recording sent>" if p is None else str(p)
     if not lines:
-        raise ConfigError("recording is empty (no header line)", path=str(p))
+        raise ConfigError("recording is empty (no header line)", path=where)
     try:
         header = json.loads(lines[0][1])
     except json.JSONDecodeError as exc:
-        raise ConfigError(f"header is not JSON: {exc.msg}", path=str(p), key="line 1") from None
+        raise ConfigError(f"header is not JSON: {exc.msg}", path=where, key="line 1") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ConfigError(f"not an armctl recording (header needs \"format\": \"{FORMAT}\")",
-                          path=str(p), key="line 1")
+                          path=where, key="line 1")
     if header.get("version") != VERSION:
         raise ConfigError(f"recording version {header.get('version')!r} is not supported "
-                          f"(this armctl reads version {VERSION})", path=str(p), key="line 1")
+                          f"(this armctl reads version {VERSION})", path=where, key="line 1")
     joints = header.get("joints")
     if not isinstance(joints, list) or not joints:
-        raise ConfigError("header has no \"joints\" list", path=str(p), key="line 1")
+        raise ConfigError("header has no \"joints\" list", path=where, key="line 1")
     ndof = len(joints)
     ts: list[float] = []
     qs: list[list[float]] = []
@@ -235,13 +245,13 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
             if k == len(body) - 1 and not line.endswith("\n"):
                 truncated = True  # the writer died mid-line: keep everything before it
                 break
-            raise ConfigError("sample is not JSON", path=str(p), key=f"line {n}") from None
+            raise ConfigError("sample is not JSON", path=where, key=f"line {n}") from None
         q = s.get("q") if isinstance(s, dict) else None
         if not isinstance(q, list) or len(q) != ndof or not isinstance(s.get("t"), (int, float)):
-            raise ConfigError(f"sample needs \"t\" and \"q\" with {ndof} values", path=str(p),
+            raise ConfigError(f"sample needs \"t\" and \"q\" with {ndof} values", path=where,
                               key=f"line {n}")
         if ts and s["t"] < ts[-1]:
-            raise ConfigError(f"time goes backwards ({s['t']} s after {ts[-1]} s)", path=str(p),
+            raise ConfigError(f"time goes backwards ({s['t']} s after {ts[-1]} s)", path=where,
                               key=f"line {n}")
         ts.append(float(s["t"]))
         qs.append([float(v) for v in q])
@@ -250,7 +260,7 @@ def load_recording(path: str | os.PathLike[str]) -> Recording:
         g = s.get("gripper")
         grips.append(float(g) if g is not None else math.nan)
     if not ts:
-        raise ConfigError("recording has no samples", path=str(p))
+        raise ConfigError("recording has no samples", path=where)
     xyz = np.array(xyzs, dtype=float) if all(x is not None for x in xyzs) else None
     rpy = np.array(rpys, dtype=float) if all(x is not None for x in rpys) else None
     g_arr = np.array(grips, dtype=float)

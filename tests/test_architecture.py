@@ -31,6 +31,7 @@ ALLOWED: dict[str, set[str]] = {
     "motion": {"errors", "endings", "clock", "protocol", "teach_files", "kinematics", "servos",
                *CONFIG},
     "arm": {"errors", "endings", "clock", "servos", "motion", *CONFIG},
+    "armlike": {"errors", "motion", "arm", *CONFIG},  # the interface: type hints only
     "jog": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "viz": {"arm", "motion", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "remote": {"arm", "motion", "jog", *BELOW_CONFIG - {"sim"}, *CONFIG},

@@ -289,21 +289,31 @@ def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
                 ) -> tuple[Plan, Callable[[np.ndarray], np.ndarray]]:
     """Check a leader-follower session and plan its approach (reads only):
     ``(approach plan, leader joints -> follower joints)``."""
-    if leader is core or getattr(leader, "motion", None) is core:
+    target, mapping_fn = follow_target(core, leader, duration=duration, mapping=mapping)
+    approach = core.joint_step(target, speed=approach_speed, what="leader pose")
+    return Plan([approach], target), mapping_fn
+
+
+def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
+                  mapping: str = "auto") -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+    """Check a leader-follower session (``follower``: a MotionCore or a served arm, anything
+    with ``soft_lower``/``soft_upper``): ``(where the follower goes first, leader joints ->
+    follower joints)``; refuses a leader with torque on and a duration that is no time."""
+    if leader is follower or getattr(leader, "motion", None) is follower:
         raise ConfigError("an arm cannot follow itself")
     if leader.torque_enabled:
         raise MotionRefusedError(
             "the leader arm has torque on: a leader is moved by hand, open it with "
-            "Arm.open(..., torque=False) (turning torque off here could drop it)")
+            "Arm.open(..., torque=False) or serve it with `armctl serve ... --no-torque` "
+            "(turning torque off here could drop it)")
     if duration is not None:
         duration = finite_number(duration, "follow duration (s)")
         if duration < 0:
             raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
                               key="duration")
-    mapping_fn = joint_map(leader, core, mapping)
-    target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
-    approach = core.joint_step(target, speed=approach_speed, what="leader pose")
-    return Plan([approach], target), mapping_fn
+    mapping_fn = joint_map(leader, follower, mapping)
+    target = np.clip(mapping_fn(leader.joints()), follower.soft_lower, follower.soft_upper)
+    return target, mapping_fn
 
 
 def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,

@@ -23,13 +23,15 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import os
 import secrets
 import threading
 import time
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,6 +42,13 @@ from armctl.remote.errors import LinkLostError, RemoteError
 from armctl.remote.link import open_session, split_endpoint
 from armctl.remote.server import PROTOCOL_VERSION, WAIT_SLICE
 from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT, public_label
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.arm import ArmState
+    from armctl.armlike import ArmLike
+    from armctl.config_types import Obstacle
+    from armctl.motion.executor import MotionStats, TickResult
+    from armctl.motion.plan import PlanChange
 
 DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
 OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
@@ -161,9 +170,12 @@ def _poll(deadline: float) -> float:
 class RemoteMoveHandle:
     """A move running on the server (like :class:`armctl.motion.handle.MoveHandle`)."""
 
-    def __init__(self, arm: RemoteArm, move_id: int) -> None:
+    def __init__(self, arm: RemoteArm, move_id: int,
+                 on_note: Callable[[Any], None] | None = None) -> None:
         self._arm = arm
         self.move_id = move_id
+        self.notes: list[Any] = []  # what the move told so far (steps run, samples recorded)
+        self._on_note = on_note
         self._done = False
         self._cancelled = False
         self._result: Any = None
@@ -185,11 +197,16 @@ class RemoteMoveHandle:
         self._arm._call("cancel", move=self.move_id)
 
     def _poll(self, timeout: float) -> None:
+        seen = {"seen": len(self.notes)} if self._on_note is not None else {}
         reply = self._arm._call("wait", _timeout=timeout + self._arm.timeout, move=self.move_id,
-                                timeout=timeout, _raise=False)
+                                timeout=timeout, _raise=False, **seen)
         if isinstance(reply, BaseException):
             self._done, self._error = True, reply
-        elif "done" in reply:
+            return
+        for note in reply.get("notes") or () if self._on_note is not None else ():
+            self.notes.append(note)
+            self._on_note(note)
+        if "done" in reply:
             self._done, self._result = True, reply["done"]
 
     def wait(self, timeout: float | None = None) -> Any:
@@ -215,6 +232,125 @@ class RemoteMoveHandle:
 
     def __repr__(self) -> str:
         return f"<RemoteMoveHandle {self.move_id} {'done' if self._done else 'running'}>"
+
+
+@dataclass
+class RemotePlan:
+    """A plan made and kept on the server (``arm.plan_*``), as the client sees it: its
+    ``end`` (joints held when done, rad/m), ``duration`` (s), ``changes`` (what the planner
+    changed of what was asked), ``warnings`` and ``steps`` (kind and note of each).
+    ``execute`` runs the server's own copy, and only while it is still valid there (it
+    starts at the goal held then, it keeps clear of the scene as it is then)."""
+
+    plan_id: int
+    arm: str  # the served name it was made on
+    end: np.ndarray
+    seconds: float  # the planned time, as the server's plan says
+    made: tuple[PlanChange, ...] = ()  # the planner's changes, as the server's plan says
+    warnings: list[str] = field(default_factory=list)
+    steps: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def duration(self) -> float:
+        """Planned time (s) of the joint moves and waits."""
+        return self.seconds
+
+    @property
+    def changes(self) -> tuple[PlanChange, ...]:
+        """Every change the planner made to what was asked (:class:`PlanChange`)."""
+        return self.made
+
+    @classmethod
+    def from_reply(cls, arm: str, r: dict[str, Any]) -> RemotePlan:
+        return cls(int(r["plan"]), arm, np.asarray(r["end"], dtype=float), float(r["duration"]),
+                   tuple(r.get("changes") or ()), list(r.get("warnings") or ()),
+                   [(str(k), str(n)) for k, n in r.get("steps") or ()])
+
+
+class RemoteScene:
+    """The served arm's scene (obstacles in its base frame, m), as :attr:`Arm.scene`: every
+    plan and tick on the server keeps clear of it. Changing it is the driver's (or anyone's
+    while nobody drives)."""
+
+    def __init__(self, arm: RemoteArm) -> None:
+        self._arm = arm
+        self._local: Any = None  # a Scene here with the server's obstacles (see guard)
+
+    @property
+    def guard(self) -> Any:
+        """A collision guard here over the server's obstacles as they were when first
+        asked (for a jog's advisory checks: the server checks every plan and tick itself)."""
+        if self._local is None:
+            from armctl.motion.safety import Scene
+
+            local = Scene(self._arm.cfg)
+            for o in self.obstacles:
+                local.add(o.name, o.shape)
+            self._local = local
+        return self._local.guard
+
+    def _changed(self, method: str, **kwargs: Any) -> None:
+        self._local = None
+        self._arm._call(method, **kwargs)
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        from armctl.config_types import Obstacle
+        from armctl.kinematics import geometry
+
+        shapes = {"box": geometry.Box, "cylinder": geometry.Cylinder,
+                  "sphere": geometry.Sphere, "capsule": geometry.Capsule}
+        out = []
+        for o in self._arm._call("scene")["obstacles"]:
+            o = dict(o)
+            name, cls = o.pop("name"), shapes[o.pop("kind")]
+            out.append(Obstacle(name, cls(**{k: _tuples(v) for k, v in o.items()})))
+        return tuple(out)
+
+    @property
+    def active(self) -> bool:
+        return bool(self._arm._call("scene")["active"])
+
+    def add_box(self, name: str, size: Sequence[float], center: Sequence[float],
+                rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        self._changed("scene_add_box", name=name, size=_floats(size), center=_floats(center),
+                        rpy=_floats(rpy))
+
+    def add_cylinder(self, name: str, radius: float, length: float, center: Sequence[float],
+                     rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        self._changed("scene_add_cylinder", name=name, radius=radius, length=length,
+                        center=_floats(center), rpy=_floats(rpy))
+
+    def add_sphere(self, name: str, radius: float, center: Sequence[float]) -> None:
+        self._changed("scene_add_sphere", name=name, radius=radius, center=_floats(center))
+
+    def remove(self, name: str) -> None:
+        self._changed("scene_remove", name=name)
+
+    def clear(self) -> None:
+        self._changed("scene_clear")
+
+
+def _floats(v: Any) -> Any:
+    """A vector as a list of floats when it is one (else as given: the server refuses it)."""
+    with contextlib.suppress(TypeError, ValueError):
+        return [float(x) for x in v]
+    return v
+
+
+def _tuples(v: Any) -> Any:
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
+
+
+def _file_text(value: Any, what: str, load: Callable[[Path], Any]) -> str:
+    """The text of the file ``value`` names (a path, or a loaded object with its ``path``),
+    read here after ``load`` checked it (so a bad file is refused here, naming it)."""
+    path = value if isinstance(value, (str, os.PathLike)) else getattr(value, "path", None)
+    if path is None:
+        raise ConfigError(f"a served arm takes the {what} as a file: give its path (or one "
+                          f"loaded from a file)", key=what)
+    load(Path(path))
+    return Path(path).read_text(encoding="utf-8")
 
 
 class RemoteArm:
@@ -243,6 +379,7 @@ class RemoteArm:
         self._driving = False  # this client sent a moving command: its heartbeat runs
         self.dropped_states = 0  # state messages refused at this client's door
         self._raised_stream_error: int | None = None
+        self._on_tick: Callable[[TickResult], None] | None = None
         self.warnings: list[str] = []
         self._session = open_session(connect=self.endpoints, config_file=zenoh_config,
                                      scout=scout, wait=min(OPEN_WAIT, 0.5 * self.timeout))
@@ -326,7 +463,7 @@ class RemoteArm:
         self.soft_lower = np.array([j.soft_limits[0] for j in cfg.joints], dtype=float)
         self.soft_upper = np.array([j.soft_limits[1] for j in cfg.joints], dtype=float)
         self.ik_chain = self.chain.with_limits(np.stack([self.soft_lower, self.soft_upper], 1))
-        self.simulated = bool(info.get("simulated"))
+        self._simulated = bool(info.get("simulated"))
         self.port = f"{self.name}@{self.endpoints[0]}"
         self.rate_hz = float(info["rate_hz"])
         self.watchdog = float(info["watchdog_s"])
@@ -354,6 +491,9 @@ class RemoteArm:
                 continue
             self._latest, self._latest_at = state, time.monotonic()
             self._state_event.set()
+            callback = self._on_tick
+            if callback is not None:
+                callback(_tick_of(ServedState.from_message(state, self._latest_at)))
 
     # ------------------------------------------------------------------ calls
     def _signed(self, body: dict[str, Any]) -> dict[str, Any]:
@@ -382,11 +522,15 @@ class RemoteArm:
                 raise
             return exc
 
-    def _move(self, method: str, wait: bool, **kwargs: Any) -> Any:
+    def _move(self, method: str, wait: bool, on_note: Callable[[Any], None] | None = None,
+              **kwargs: Any) -> Any:
         self._driving = True
         started = self._call(method, **kwargs)
-        handle = RemoteMoveHandle(self, int(started["move"]))
+        handle = RemoteMoveHandle(self, int(started["move"]), on_note)
         return handle.wait() if wait else handle
+
+    def _plan(self, method: str, **kwargs: Any) -> RemotePlan:
+        return RemotePlan.from_reply(self.name, self._call(method, **kwargs))
 
     def last_state(self, max_age: float | None = None) -> ServedState:
         """The latest state the server published (waits up to ``timeout`` s for a fresh
@@ -416,6 +560,27 @@ class RemoteArm:
         return self._closed
 
     @property
+    def simulated(self) -> bool:
+        """Whether the server drives its simulator."""
+        return self._simulated
+
+    @property
+    def scene(self) -> RemoteScene:
+        """The served arm's obstacles (see :class:`RemoteScene`)."""
+        return RemoteScene(self)
+
+    @property
+    def on_tick(self) -> Callable[[TickResult], None] | None:
+        """Called with a TickResult (goal, present) for every state the server publishes
+        (its control loop's rate, the newest first when the link lags), on this client's
+        state thread: keep it short."""
+        return self._on_tick
+
+    @on_tick.setter
+    def on_tick(self, callback: Callable[[TickResult], None] | None) -> None:
+        self._on_tick = callback
+
+    @property
     def moving(self) -> bool:
         return bool(self.last_state().moving)
 
@@ -436,9 +601,94 @@ class RemoteArm:
         """Present tool pose (4x4, m, world frame), from the control loop's latest read."""
         return np.asarray(self._call("pose"), dtype=float)
 
-    def state(self) -> Any:
+    def state(self) -> ArmState:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
-        return self._call("state")
+        return self._call("state")  # type: ignore[no-any-return]
+
+    def pose_at_goal(self) -> np.ndarray:
+        """Tool pose (world) of the goal the server holds now."""
+        return np.asarray(self._call("pose_at_goal"), dtype=float)
+
+    def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
+                      ) -> np.ndarray:
+        """As :meth:`armctl.arm.Arm.snap_to_ticks`, on the server (it knows the servos' grid)."""
+        return np.asarray(self._call("snap_to_ticks", q=np.asarray(q, dtype=float),
+                                     Tw=np.asarray(Tw, dtype=float), rotation=bool(rotation)),
+                          dtype=float)
+
+    # ------------------------------------------------------------------ planning, on the server
+    def plan_move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
+                         duration: float | None = None, *, profile: str = "minjerk"
+                         ) -> RemotePlan:
+        """The checked plan of :meth:`move_joints`, made and kept on the server."""
+        return self._plan("plan_move_joints", q=np.asarray(q, dtype=float), speed=speed,
+                          duration=duration, profile=profile)
+
+    def plan_go(self, name: str, speed: float | None = None) -> RemotePlan:
+        return self._plan("plan_go", name=name, speed=speed)
+
+    def plan_move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
+                     pitch: float | None = None, axis: Sequence[float] | None = None,
+                     frame: str = "base", path: str = "joint",
+                     speed: float | None = None) -> RemotePlan:
+        return self._plan("plan_move_to", position=np.asarray(position, dtype=float),
+                          rpy=None if rpy is None else np.asarray(rpy, dtype=float),
+                          pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
+                          frame=frame, path=path, speed=speed)
+
+    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                         frame: str = "base", speed: float | None = None) -> RemotePlan:
+        return self._plan("plan_move_spline", positions=_array(positions), rpys=_array(rpys),
+                          pitch=_array(pitch), frame=frame, speed=speed)
+
+    def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
+                           drpy: Sequence[float] | None = None, *, frame: str = "base",
+                           path: str = "line", speed: float | None = None) -> RemotePlan:
+        return self._plan("plan_move_relative", dxyz=np.asarray(dxyz, dtype=float),
+                          drpy=None if drpy is None else np.asarray(drpy, dtype=float),
+                          frame=frame, path=path, speed=speed)
+
+    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> RemotePlan:
+        """A keyframe sequence file (a path here), checked here as a file and planned on
+        the server (its text travels)."""
+        from armctl.teach_files import load_sequence
+
+        text = _file_text(sequence, "sequence",
+                          lambda p: load_sequence(p, dof=self.dof, joint_types=self.types))
+        return self._plan("plan_sequence", sequence=text, speed=speed)
+
+    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+                  approach_speed: float = 0.25) -> RemotePlan:
+        """A recording file (a path here), checked here as a file and planned on the
+        server (its text travels, up to 1 MiB: about two minutes at 50 Hz)."""
+        from armctl.teach_files import load_recording
+
+        text = _file_text(recording, "recording", load_recording)
+        return self._plan("plan_play", recording=text, speed=speed, on_limit=on_limit,
+                          approach_speed=approach_speed)
+
+    def plan_follow(self, leader: ArmLike, *, duration: float | None = None,
+                    approach_speed: float = 0.25, mapping: str = "auto") -> RemotePlan:
+        """Check a :meth:`follow` session and plan its approach on the server."""
+        from armctl.remote.follow import plan_follow_remote
+
+        return plan_follow_remote(self, leader, duration=duration,
+                                  approach_speed=approach_speed, mapping=mapping)[0]
+
+    def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
+                     speed: float | None = None) -> RemotePlan:
+        return self._plan("plan_gripper", fraction=fraction, width=width, speed=speed)
+
+    def execute(self, plan: RemotePlan, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None) -> MotionStats | RemoteMoveHandle:
+        """Run a plan this client made on this server: the server runs its own copy if it
+        is still valid (it starts at the goal held now, it keeps clear of the scene as it is
+        now; else it refuses: plan again). ``on_step(note)`` here after each step."""
+        if not isinstance(plan, RemotePlan) or plan.arm != self.name:
+            raise ConfigError(f"execute takes a plan made by this served arm's plan_* "
+                              f"(arm '{self.name}'), got {type(plan).__name__}", key="plan")
+        return self._move("execute", wait, on_note=None if on_step is None else
+                          (lambda note: on_step(str(note))), plan=plan.plan_id)
 
     def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits (computed here, seeded at ``seed`` or the present
@@ -451,25 +701,28 @@ class RemoteArm:
 
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
-                    profile: str = "minjerk") -> Any:
+                    profile: str = "minjerk") -> MotionStats | RemoteMoveHandle:
         """As :meth:`armctl.arm.Arm.move_joints`, on the server."""
         return self._move("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
                           duration=duration, profile=profile)
 
-    def go(self, name: str, speed: float | None = None, wait: bool = True) -> Any:
+    def go(self, name: str, speed: float | None = None, wait: bool = True
+           ) -> MotionStats | RemoteMoveHandle:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
         return self._move("go", wait, name=name, speed=speed)
 
-    def home(self, speed: float | None = None, wait: bool = True) -> Any:
+    def home(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | RemoteMoveHandle:
         return self._move("home", wait, speed=speed)
 
-    def park(self, speed: float | None = None, wait: bool = True) -> Any:
+    def park(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | RemoteMoveHandle:
         return self._move("park", wait, speed=speed)
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
-                wait: bool = True) -> Any:
+                wait: bool = True) -> MotionStats | RemoteMoveHandle:
         """As :meth:`armctl.arm.Arm.move_to`, on the server."""
         return self._move("move_to", wait, position=np.asarray(position, dtype=float),
                           rpy=None if rpy is None else np.asarray(rpy, dtype=float),
@@ -479,14 +732,21 @@ class RemoteArm:
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
-                      wait: bool = True) -> Any:
+                      wait: bool = True) -> MotionStats | RemoteMoveHandle:
         """As :meth:`armctl.arm.Arm.move_relative`, on the server."""
         return self._move("move_relative", wait, dxyz=np.asarray(dxyz, dtype=float),
                           drpy=None if drpy is None else np.asarray(drpy, dtype=float),
                           frame=frame, path=path, speed=speed)
 
+    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                    frame: str = "base", speed: float | None = None,
+                    wait: bool = True) -> MotionStats | RemoteMoveHandle:
+        """As :meth:`armctl.arm.Arm.move_spline`, on the server."""
+        return self._move("move_spline", wait, positions=_array(positions), rpys=_array(rpys),
+                          pitch=_array(pitch), frame=frame, speed=speed)
+
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
-                wait: bool = True, speed: float | None = None) -> Any:
+                wait: bool = True, speed: float | None = None) -> float | RemoteMoveHandle:
         """As :meth:`armctl.arm.Arm.gripper`, on the server."""
         return self._move("gripper", wait, fraction=fraction, width=width, speed=speed)
 
@@ -523,19 +783,16 @@ class RemoteArm:
                                                            seq=self._stream_seq))))
         return self._stream_result()
 
-    def _stream_result(self) -> Any:
-        from armctl.motion.executor import TickResult
-
+    def _stream_result(self) -> TickResult:
         st = self.last_state()
         err = st.stream_errors.get(self.client_id)
         if err is not None and err.get("n") != self._raised_stream_error:
             self._raised_stream_error = err.get("n")  # each error is raised once
             raise codec.error_from_wire(err)
-        goal = st.goal if st.goal is not None else st.joints
-        return TickResult(goal=goal, present=st.joints, clamps=[],
-                          refused=st.notes.get(self.client_id))
+        return _tick_of(st, refused=st.notes.get(self.client_id))
 
-    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0) -> Any:
+    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0
+                    ) -> TickResult:
         """Send joints ``q`` as the streaming target (the latest one wins): the server
         streams it through the Arm's safety chain every control tick while this client
         is alive. Returns a TickResult from the latest published state (``refused``:
@@ -554,9 +811,9 @@ class RemoteArm:
         return self._publish_target({"position": position, "pitch": pitch, "speed": speed},
                                     "stream_pose")
 
-    def follow(self, leader: Any, *, duration: float | None = None,
+    def follow(self, leader: ArmLike, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,
-               on_status: Any = None, mapping: str = "auto") -> Any:
+               on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any:
         """This served arm mirrors ``leader`` (a local or remote arm, torque off), as
         :meth:`armctl.arm.Arm.follow`; the targets stream over the link."""
         from armctl.remote.follow import follow_remote
@@ -564,6 +821,54 @@ class RemoteArm:
         return follow_remote(self, leader, duration=duration, stop=stop,
                              approach_speed=approach_speed, on_status=on_status,
                              mapping=mapping)
+
+    def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
+               stop: threading.Event | None = None,
+               on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Any:
+        """As :meth:`armctl.arm.Arm.record`: the served arm records (torque off there,
+        moved by hand there) and ``path`` is written here. The path is checked before
+        torque changes; ``on_sample(k, t, q)`` runs here as samples arrive (a few times a
+        second); ``stop`` or Ctrl-C end it, keeping what was recorded. Returns the Recording."""
+        from armctl.teach_files import check_writable, load_recording
+
+        target = check_writable(path)
+        note = None if on_sample is None else \
+            (lambda n: on_sample(int(n[0]), float(n[1]), np.asarray(n[2], dtype=float)))
+        handle = self._move("record", False, on_note=note or (lambda n: None),
+                            rate_hz=rate_hz, duration=duration)
+        try:
+            while True:
+                if stop is not None and stop.is_set() and not handle.cancelled:
+                    handle.cancel()
+                with contextlib.suppress(MotionTimeoutError):
+                    result = handle.wait(WAIT_SLICE)
+                    break
+        except KeyboardInterrupt:  # Ctrl-C ends a recording: what was recorded is kept
+            handle.cancel()
+            result = handle.wait()
+        target.write_text(result["text"], encoding="utf-8")
+        return load_recording(target)
+
+    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+             approach_speed: float = 0.25) -> MotionStats:
+        """As :meth:`armctl.arm.Arm.play` (a recording file here), planned and run on the
+        server; the stats are the whole plan's (the approach included)."""
+        plan = self.plan_play(recording, speed, on_limit=on_limit, approach_speed=approach_speed)
+        return self.execute(plan)  # type: ignore[return-value]
+
+    def run_sequence(self, sequence: Any, *, speed: float | None = None,
+                     on_step: Callable[[str], None] | None = None) -> list[str]:
+        """As :meth:`armctl.arm.Arm.run_sequence` (a sequence file here): every keyframe
+        solved and every move checked on the server before the arm moves."""
+        said: list[str] = []
+
+        def say(note: str) -> None:
+            said.append(note)
+            if on_step is not None:
+                on_step(note)
+
+        self.execute(self.plan_sequence(sequence, speed=speed), on_step=say)
+        return said
 
     # ------------------------------------------------------------------ leaving
     def run_exit_policy(self, abort: threading.Event | None = None, *,
@@ -597,12 +902,31 @@ class RemoteArm:
     def __enter__(self) -> RemoteArm:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
         self.close()
 
     def __repr__(self) -> str:
         return (f"<RemoteArm '{self.name}' ({self.cfg.name}) at {', '.join(self.endpoints)}"
                 f"{' (SIMULATED)' if self.simulated else ''}>")
+
+
+def _tick_of(st: ServedState, refused: str | None = None) -> TickResult:
+    """A state as the TickResult of the control period it reports (goal, present)."""
+    from armctl.motion.executor import TickResult
+
+    goal = st.goal if st.goal is not None else st.joints
+    return TickResult(goal=goal, present=st.joints, clamps=[], refused=refused)
+
+
+def _array(v: Any) -> Any:
+    """Numbers as a float array (None, and what is no array of numbers, as given: the
+    server's planner says what is wrong with it)."""
+    if v is None:
+        return None
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        return v
 
 
 def connect(endpoint: str | Sequence[str], *, arm: str | None = None,
@@ -613,5 +937,5 @@ def connect(endpoint: str | Sequence[str], *, arm: str | None = None,
                      scout=scout)
 
 
-__all__ = ["DEFAULT_TIMEOUT", "RemoteArm", "RemoteMoveHandle",
+__all__ = ["DEFAULT_TIMEOUT", "RemoteArm", "RemoteMoveHandle", "RemotePlan", "RemoteScene",
            "ServedState", "connect", "list_arms"]

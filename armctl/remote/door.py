@@ -26,6 +26,7 @@ from armctl.motion.core import finite_number
 from armctl.remote import codec
 
 MAX_MESSAGE = 64 * 1024  # bytes: the largest message a served arm reads (a command is < 1 KB)
+MAX_UPLOAD = 1024 * 1024  # bytes: a command that sends a file's text (a 2-minute recording)
 MAX_REPLY = 4 * 1024 * 1024  # bytes: the largest reply or state a client reads (config text)
 MAX_TOKEN = 64  # characters of a client token
 MAX_TEXT = 300  # characters of a refusal kept in the state or a log line
@@ -118,6 +119,15 @@ def number(kwargs: dict[str, Any], key: str, default: float) -> float:
             not math.isfinite(value):
         raise DroppedMessage(f"{key} must be a finite number, got {short(repr(value), 60)}")
     return float(value)
+
+
+def text(kwargs: dict[str, Any], key: str) -> str:
+    """``kwargs[key]`` as the text of a file the client sent (a string), or DroppedMessage."""
+    value = kwargs.get(key)
+    if not isinstance(value, str) or not value.strip():
+        raise DroppedMessage(f"{key} is the text of a file (a string), got "
+                             f"{short(repr(value), 60)}")
+    return value
 
 
 # --------------------------------------------------------------------------- streaming targets

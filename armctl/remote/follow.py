@@ -16,8 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionRefusedError
-from armctl.motion.teach_ops import FollowStatus, _time_lag, joint_map
+from armctl.motion.teach_ops import FollowStatus, _time_lag, follow_target
+
+
+def plan_follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
+                       approach_speed: float = 0.25, mapping: str = "auto"
+                       ) -> tuple[Any, Callable[[np.ndarray], np.ndarray]]:
+    """Check a session of ``follower`` (a RemoteArm) mirroring ``leader`` and plan its
+    approach on the server (reads only): ``(approach plan, leader joints -> follower
+    joints)``."""
+    target, mapping_fn = follow_target(follower, leader, duration=duration, mapping=mapping)
+    return follower.plan_move_joints(target, speed=approach_speed), mapping_fn
 
 
 def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
@@ -27,15 +36,9 @@ def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
     """``follower`` (a RemoteArm) mirrors ``leader`` (an Arm or RemoteArm opened with
     torque off). Ends after ``duration`` s, when ``stop`` is set or on Ctrl-C; the
     follower then holds. Returns a FollowStatus (rate in Hz, lag in rad and s)."""
-    if leader is follower:
-        raise ConfigError("an arm cannot follow itself")
-    if leader.torque_enabled:
-        raise MotionRefusedError(
-            "the leader arm has torque on: a leader is moved by hand (serve it with "
-            "`armctl serve ... --no-torque`, or open it with torque=False)")
-    mapping_fn = joint_map(leader, follower, mapping)
-    target = np.clip(mapping_fn(leader.joints()), follower.soft_lower, follower.soft_upper)
-    follower.move_joints(target, speed=approach_speed)
+    plan, mapping_fn = plan_follow_remote(follower, leader, duration=duration,
+                                          approach_speed=approach_speed, mapping=mapping)
+    follower.execute(plan)
     period = 1.0 / follower.rate_hz
     report_every = max(1, round(follower.rate_hz / 5))
     t0 = time.perf_counter()

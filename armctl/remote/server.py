@@ -47,14 +47,25 @@ from armctl.remote.watchdog import Lease, default_timeout, public_label
 log = logging.getLogger("armctl.remote")
 
 PROTOCOL_VERSION = 1
-READS = ("joints", "pose", "state")
-MOVES = ("move_joints", "move_to", "move_relative", "go", "home", "park", "gripper")
+READS = ("joints", "pose", "state", "pose_at_goal", "snap_to_ticks")
+MOVES = ("move_joints", "move_to", "move_relative", "move_spline", "go", "home", "park",
+         "gripper", "execute")
+JOBS = ("record",)  # blocking Arm calls: run as a move in the background (play and
+# run_sequence are plan_play / plan_sequence and execute, on the client)
+PLANS = ("plan_move_joints", "plan_go", "plan_move_to", "plan_move_relative",
+         "plan_move_spline", "plan_gripper", "plan_sequence", "plan_play")
 DRIVES = ("torque", "recover")
+SCENE = ("add_box", "add_cylinder", "add_sphere", "remove", "clear")  # arm.scene's, as scene_*
 WAIT_SLICE = 0.5  # s: longest a ``wait`` query blocks on the server
 # the link's own commands and the keyword arguments each takes (no positional ones)
-OTHERS = {"info": (), "ping": (), "wait": ("move", "timeout"), "release": (),
-          "cancel": ("move",), "claim": ()}
-ARM_CALLS = (*READS, *MOVES, *DRIVES, "stop")  # bound to the Arm's own signature
+OTHERS = {"info": (), "ping": (), "wait": ("move", "timeout", "seen"), "release": (),
+          "cancel": ("move",), "claim": (), "scene": ()}
+ARM_CALLS = (*READS, *MOVES, *JOBS, *PLANS, *DRIVES, "stop")  # bound to the Arm's own signature
+CALLBACKS = ("on_step", "on_sample", "stop", "on_status", "abort")  # cannot cross the link
+FILES = {"plan_sequence": "sequence", "plan_play": "recording"}  # a file's text travels
+NOTES_PER_WAIT = 500  # notes of a move (steps run, samples recorded) in one wait reply
+KEPT_PLANS = 16  # plans kept for an ``execute`` (the oldest goes first)
+PLAN_TTL = 60.0  # s a plan may wait for its ``execute``
 HEALTH_PERIOD = 0.25  # s between full state reads (temperatures, loads, voltages, errors)
 MAX_PENDING = 32  # queries waiting for the pool; more are answered "busy" at once
 MAX_NOTES = 16  # clients with a note in the state (the oldest note goes first)
@@ -77,6 +88,7 @@ class _Move:
     planned: threading.Event = field(default_factory=threading.Event)
     held: str | None = None  # why the watchdog cancelled it, if it did
     cancelled: bool = False  # a client cancelled it (maybe before it was planned)
+    notes: list[Any] = field(default_factory=list)  # steps run, samples recorded (for wait)
 
     @property
     def done(self) -> bool:
@@ -129,6 +141,7 @@ class ArmServer:
         self._planning: dict[int, _Move] = {}  # moves being planned (streaming waits)
         self._ids = itertools.count(1)  # Cartesian targets and stream errors
         self._move_ids = itertools.count(1)
+        self._plan_ids = itertools.count(1)
         self._stream: _Stream | None = None
         self._notes = Notes(limit=MAX_NOTES, ttl=NOTE_TTL)  # label -> why a target was not taken
         self._stream_errors = Notes(limit=MAX_NOTES, ttl=STREAM_ERROR_TTL)  # label -> error
@@ -152,6 +165,9 @@ class ArmServer:
         self._pool = ThreadPoolExecutor(max_workers=8, thread_name_prefix="armctl-remote")
         self._solver: TargetSolver | None = None
         self._signatures = {m: inspect.signature(getattr(arm, m)) for m in ARM_CALLS}
+        self._signatures.update({f"scene_{m}": inspect.signature(getattr(arm.scene, m))
+                                 for m in SCENE})
+        self._plans = Notes(limit=KEPT_PLANS, ttl=PLAN_TTL)  # id -> (maker's token, Plan)
         self._signatures.update({m: inspect.Signature(  # the link's own: keywords only
             [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None) for k in names])
             for m, names in OTHERS.items()})
@@ -298,6 +314,7 @@ class ArmServer:
                    if m.token == token and not m.done]
         for m in running:
             m.held = self.lease.tripped
+            m.cancel()  # a job that moves nothing (a recording) ends too
         if running or self._stream is not None or self.arm.moving:
             with contextlib.suppress(Exception):
                 self.arm.stop()
@@ -468,7 +485,8 @@ class ArmServer:
         try:
             key = str(query.key_expr)
             method = "info" if key == keys.info(self.name) else keys.method_of(key)
-            token, args, kwargs = door.call(door.read(query.payload))
+            limit = door.MAX_UPLOAD if method in FILES else door.MAX_MESSAGE
+            token, args, kwargs = door.call(door.read(query.payload, limit=limit))
             call = self.check_call(method, args, kwargs)
         except (door.DroppedMessage, TypeError) as exc:
             self._drop("query", exc)
@@ -509,11 +527,24 @@ class ArmServer:
         if signature is None:
             raise door.DroppedMessage(f"unknown command {door.short(method, 60)!r} for a "
                                       "served arm")
-        params = dict(kwargs, wait=False) if method in MOVES else kwargs
+        sent = [k for k in CALLBACKS if k in kwargs and not (method == "stop" or
+                                                             method.startswith("scene_"))]
+        if sent:
+            raise door.DroppedMessage(f"{method}: {sent[0]} is a function of the client's: "
+                                      "it does not cross the link")
+        if method == "record" and (args or "path" in kwargs):
+            raise door.DroppedMessage("record: the server records to a file of its own and "
+                                      "sends its text (give no path)")
+        params = dict(kwargs, wait=False) if method in MOVES else \
+            dict(kwargs, path="") if method == "record" else kwargs
         try:
             call = signature.bind(*args, **params)
         except TypeError as exc:
             raise TypeError(door.short(f"{method}: {exc}")) from None
+        if method == "execute":
+            door.integer(call.arguments, "plan")
+        if method in FILES:
+            door.text(call.arguments, FILES[method])
         if "move" in OTHERS.get(method, ()):
             door.integer(kwargs, "move")
         if "timeout" in kwargs and method in OTHERS:
@@ -545,6 +576,16 @@ class ArmServer:
                 return q.copy() if method == "joints" else pose.copy()
         if method in READS:  # the Arm serializes its own bus use: the control loop never waits
             return getattr(arm, method)(*call.args, **call.kwargs)
+        if method in PLANS:  # reads only: any client may plan; the plan waits here
+            return self._make_plan(method, token, call)
+        if method == "scene":
+            return {"active": bool(arm.scene.active),
+                    "obstacles": [self._obstacle(o) for o in arm.scene.obstacles]}
+        if method.startswith("scene_"):  # the obstacles are the arm's: the driver's to change
+            with self._lock:
+                self._refuse_unless_driving(token, "change the scene")
+                getattr(arm.scene, method.removeprefix("scene_"))(*call.args, **call.kwargs)
+            return None
         if method == "stop":  # any client may stop the arm (the driver keeps its lease)
             with self._lock:
                 self._stream = None
@@ -552,8 +593,9 @@ class ArmServer:
                 self._cached_at = -1.0
             return None
         if method == "wait":
+            seen = door.integer(dict(kwargs, seen=kwargs.get("seen") or 0), "seen")
             return self._wait(door.integer(kwargs, "move"),
-                              door.number(kwargs, "timeout", WAIT_SLICE))
+                              door.number(kwargs, "timeout", WAIT_SLICE), seen)
         if method == "release":
             with self._lock:
                 was_driver = self.lease.release(token)
@@ -589,6 +631,8 @@ class ArmServer:
                 self._stream = None
                 self._cached_at = -1.0
                 return out
+        if method == "execute":  # the plan made here, by this client
+            call.arguments["plan"] = self._stored_plan(call.arguments["plan"], token)
         with self._lock:
             tripped = self.lease.tripped
             took = self.lease.claim(token)
@@ -610,7 +654,7 @@ class ArmServer:
             # not under the server lock: the control loop keeps publishing and watching
             # (it streams nothing while a move is being planned)
             if move.held is None:
-                move.handle = getattr(self.arm, method)(*call.args, **call.kwargs)
+                move.handle = self._start(method, move, call)
                 if move.held is not None or move.cancelled:  # held or cancelled meanwhile
                     move.handle.cancel()
         except Exception as exc:  # a refusal: the client's wait raises it
@@ -628,14 +672,107 @@ class ArmServer:
                     del self._moves[k]
             move.planned.set()
 
-    def _wait(self, move_id: int, timeout: float) -> dict[str, Any]:
+    # ------------------------------------------------------------------ plans, files, jobs
+    def _make_plan(self, method: str, token: str, call: Any) -> dict[str, Any]:
+        """Plan on the arm (its limits, scene and held goal are here), keep the plan for an
+        ``execute`` by the same client, and describe it: what the client's RemotePlan holds."""
+        arm = self.arm
+        kwargs = dict(call.arguments)
+        if method in FILES:
+            kwargs[FILES[method]] = self._parse_file(method, kwargs[FILES[method]])
+        plan = getattr(arm, method)(**kwargs)
+        plan_id = next(self._plan_ids)
+        self._plans.put(str(plan_id), (token, plan))
+        return {"plan": plan_id, "end": np.asarray(plan.end, dtype=float),
+                "duration": plan.duration, "changes": list(plan.changes),
+                "warnings": list(plan.warnings), "steps": [[st.kind, st.note] for st in plan.steps]}
+
+    def _stored_plan(self, plan_id: int, token: str) -> Any:
+        """The plan ``plan_id`` this client made here (executing it checks it is still
+        valid: it starts at the goal held now and keeps clear of the scene as it is now)."""
+        kept = self._plans.get(str(plan_id))
+        if kept is None:
+            raise MotionRefusedError(
+                f"no plan {plan_id} on this server (a plan is kept {PLAN_TTL:g} s, the latest "
+                f"{KEPT_PLANS}): plan it again")
+        maker, plan = kept
+        if maker != token:
+            raise MotionRefusedError(f"plan {plan_id} was made by another client: plan it here")
+        return plan
+
+    def _parse_file(self, method: str, text: str) -> Any:
+        """A sequence (TOML) or recording (JSONL) sent as its text, read as the Arm reads
+        its files (every error names the key or line)."""
+        import tomllib
+
+        from armctl.teach_files import parse_recording, parse_sequence
+
+        if FILES[method] == "recording":
+            return parse_recording(text)
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"not valid TOML: {exc}", path="<sequence sent>") from None
+        return parse_sequence(data, dof=self.arm.dof, joint_types=self.arm.types)
+
+    def _start(self, method: str, move: _Move, call: Any) -> Any:
+        """Start a checked move or job (in the background); its notes (the steps run, the
+        samples recorded) go to ``move.notes`` for the client's ``wait``."""
+        if method == "execute":
+            call.arguments["on_step"] = move.notes.append
+        if method != "record":
+            return getattr(self.arm, method)(*call.args, **call.kwargs)
+        import shutil
+        import tempfile
+
+        from armctl.motion.handle import MoveHandle
+
+        folder = Path(tempfile.mkdtemp(prefix="armctl-record-"))
+        path = folder / "recording.jsonl"
+        kwargs = dict(call.arguments, path=path)
+
+        def record(cancel: threading.Event) -> dict[str, Any]:
+            try:
+                self.arm.record(**kwargs, stop=cancel,
+                                on_sample=lambda k, t, q: move.notes.append([k, t, q]))
+                return {"text": path.read_text(encoding="utf-8")}
+            finally:
+                shutil.rmtree(folder, ignore_errors=True)
+
+        return MoveHandle(record, name="armctl-remote-record")
+
+    def _refuse_unless_driving(self, token: str, what: str) -> None:
+        """MotionRefusedError unless nobody else drives (the driver's lease is the arm's)."""
+        if not token:
+            raise MotionRefusedError(f"to {what}, a client gives its token (use Arm.remote)")
+        if self.lease.owner not in (None, token):
+            raise MotionRefusedError(f"another client ({self.lease.owner_label}) drives this "
+                                     f"arm: only the driver may {what}")
+
+    @staticmethod
+    def _obstacle(obstacle: Any) -> dict[str, Any]:
+        """An obstacle of the scene as data: name, shape kind and its fields (m, base frame)."""
+        import dataclasses
+
+        shape = obstacle.shape
+        return {"name": obstacle.name, "kind": shape.kind,
+                **{f.name: getattr(shape, f.name) for f in dataclasses.fields(shape)}}
+
+    def _wait(self, move_id: int, timeout: float, seen: int = 0) -> dict[str, Any]:
+        """Wait up to ``timeout`` s (at most WAIT_SLICE) for move ``move_id``; the reply
+        carries its notes from number ``seen`` on (steps run, samples recorded), at most
+        NOTES_PER_WAIT of them: a move counts as done once the client has every note."""
         with self._lock:  # a move passes from _planning to _moves under the lock
             move = self._moves.get(move_id) or self._planning.get(move_id)
         if move is None:
             raise MotionRefusedError(f"no move {move_id} on this server (finished long ago?)")
         t_end = time.monotonic() + min(max(timeout, 0.0), WAIT_SLICE)
+
+        def running() -> dict[str, Any]:
+            return {"running": True, "notes": move.notes[seen:seen + NOTES_PER_WAIT]}
+
         if not move.planned.wait(max(0.0, t_end - time.monotonic())):
-            return {"running": True}
+            return running()
         if move.error is not None:
             raise move.error
         if move.handle is None:  # held by the watchdog before it started
@@ -643,10 +780,12 @@ class ArmServer:
         try:
             result = move.handle.wait(max(0.0, t_end - time.monotonic()))
         except TimeoutError:
-            return {"running": True}
+            return running()
         finally:
             if move.handle.done:
                 self._cached_at = -1.0
         if move.held is not None and getattr(result, "cancelled", False):
             raise SafetyError(move.held)
-        return {"done": result}
+        if len(move.notes) - seen > NOTES_PER_WAIT:  # more to tell before the end
+            return running()
+        return {"done": result, "notes": move.notes[seen:]}

@@ -128,6 +128,35 @@ def test_a_command_that_cannot_bind_is_refused_and_leaves_no_state(hosted) -> No
         arm.home(speed=1.0)
 
 
+def test_the_commands_of_the_whole_interface_are_checked_at_the_door(hosted) -> None:
+    """Plans, execute, record, files and the scene (issue 23): each refused before it runs,
+    with what is wrong; a file's text may be bigger than a command, nothing else."""
+    server, raw = hosted
+
+    def error(method: str, body: dict[str, Any] | bytes) -> dict[str, Any]:
+        payload = body if isinstance(body, bytes) else json.dumps(body).encode()
+        replies = ask(raw, keys.command("so101", method), payload)
+        assert len(replies) == 1 and "error" in replies[0], (method, replies)
+        return replies[0]["error"]
+
+    signed = {"client": "evil", "lease": "evil"}
+    assert "give no path" in error("record", dict(signed, kwargs={"path": "/tmp/x"}))["message"]
+    assert "integer" in error("execute", dict(signed, kwargs={"plan": "1"}))["message"]
+    assert "text of a file" in error("plan_sequence",
+                                     dict(signed, kwargs={"sequence": 5}))["message"]
+    assert "does not cross the link" in error(
+        "plan_sequence", dict(signed, kwargs={"sequence": "x", "on_step": "print"}))["message"]
+    big = "#" + "x" * (200 * 1024) + "\n"  # 200 KB: a file may be that big, a command not
+    assert error("plan_sequence", dict(signed, kwargs={"sequence": big}))["type"] == \
+        "ConfigError"  # read as a file (and refused as one)
+    assert "limit" in error("plan_go", dict(signed, kwargs={"name": big}))["message"]
+    assert "token" in error("scene_clear", {"kwargs": {}})["message"]
+    assert error("execute", dict(signed, kwargs={"plan": 10**6}))["type"] == \
+        "MotionRefusedError"  # no such plan: nothing ran
+    assert server.lease.owner is None and not server._busy()
+    assert server.arm.scene.obstacles == ()
+
+
 def test_a_message_of_another_kind_on_a_command_key_does_not_run_it(hosted) -> None:
     server, raw = hosted
     with remote(server) as arm:
@@ -575,7 +604,15 @@ def _templates(token: str) -> dict[str, list[dict[str, Any]]]:
         "alive": [dict(signed)],
         "query": [dict(signed, args=[], kwargs={}),
                   dict(signed, args=[HOME.tolist()], kwargs={"speed": 0.5}),
-                  dict(signed, kwargs={"move": 1, "timeout": 0.1})],
+                  dict(signed, kwargs={"move": 1, "timeout": 0.1}),
+                  # the commands of one Arm interface (issue 23): plans, files, scene, record
+                  dict(signed, kwargs={"plan": 1}),
+                  dict(signed, kwargs={"sequence": '[[keyframe]]\npose = "home"\n'}),
+                  dict(signed, kwargs={"recording": '{"format": "armctl-recording"}\n'}),
+                  dict(signed, kwargs={"rate_hz": 20.0, "duration": 0.1}),
+                  dict(signed, kwargs={"name": "box", "size": [0.1, 0.1, 0.1],
+                                       "center": [0.3, 0.0, 0.1]}),
+                  dict(signed, kwargs={"positions": [[0.2, 0.0, 0.1]], "pitch": 1.0})],
     }
 
 
@@ -589,8 +626,9 @@ def _mutate(rng: np.random.Generator, msg: dict[str, Any]) -> bytes:
         elif roll < 0.5 and isinstance(msg.get(key), list) and msg[key]:
             msg[key][int(rng.integers(len(msg[key])))] = _junk(rng)
         elif roll < 0.6 and isinstance(msg.get("kwargs"), dict):
-            msg["kwargs"][str(rng.choice(["q", "move", "timeout", "speed", "bogus"]))] = \
-                _junk(rng)
+            msg["kwargs"][str(rng.choice(["q", "move", "timeout", "speed", "bogus", "plan",
+                                          "sequence", "recording", "path", "on_step",
+                                          "seen"]))] = _junk(rng)
         else:
             msg[key] = _junk(rng)
     return json.dumps(msg).encode()

@@ -1,0 +1,247 @@
+"""The one interface of an arm, local or served: what :class:`~armctl.arm.Arm` and
+:class:`~armctl.remote.client.RemoteArm` both offer, with the same arguments, defaults,
+results and exceptions.
+
+Code that drives "an arm" (the jog, leader-follower, a script) takes an :class:`ArmLike`
+and works with either. ``tests/test_armlike.py`` compares every public method and property
+of both classes with this protocol (names, parameters, defaults, return annotations) and
+fails on drift. A result that cannot be the same object on both sides (a plan holds live
+trajectories on the server; a running move is a thread there) is described by a protocol
+of its own here (:class:`PlanLike`, :class:`MoveLike`, :class:`SceneLike`), which the local
+and the remote class both fill.
+
+Units: SI (m, rad, s); poses 4x4 in the world frame unless named otherwise.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.arm import ArmState
+    from armctl.config_types import Obstacle
+    from armctl.motion.executor import MotionStats, TickResult
+    from armctl.motion.plan import PlanChange
+
+# Public names of Arm that are not part of the interface, and why (the test reads this).
+LOCAL_ONLY = {
+    "open": "makes a local Arm (a served arm is reached with Arm.remote)",
+    "remote": "makes a RemoteArm",
+    "plan_line": "returns a live trajectory object of the motion layer, not data "
+                 "(plan_move_to(..., path='line') is the interface's straight line)",
+}
+# Public names of RemoteArm beyond the interface: the link's own.
+REMOTE_ONLY = ("last_state", "list_arms", "stream_pose")
+
+
+@runtime_checkable
+class PlanLike(Protocol):
+    """A checked plan (:meth:`ArmLike.plan_move_joints` and the other ``plan_*``):
+    ``end`` the joints held when it is done (rad/m), ``duration`` its planned time (s),
+    ``changes`` what the planner changed of what was asked, ``warnings``."""
+
+    end: np.ndarray
+    warnings: list[str]
+
+    @property
+    def changes(self) -> tuple[PlanChange, ...]: ...
+
+    @property
+    def duration(self) -> float: ...
+
+
+@runtime_checkable
+class MoveLike(Protocol):
+    """A move running in the background (``wait=False``)."""
+
+    @property
+    def done(self) -> bool: ...
+
+    @property
+    def cancelled(self) -> bool: ...
+
+    def cancel(self) -> None: ...
+
+    def wait(self, timeout: float | None = None) -> Any: ...
+
+
+@runtime_checkable
+class SceneLike(Protocol):
+    """The obstacles around the arm (base frame, m) that every plan and tick keeps clear of."""
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]: ...
+
+    @property
+    def active(self) -> bool: ...
+
+    def add_box(self, name: str, size: Sequence[float], center: Sequence[float],
+                rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None: ...
+
+    def add_cylinder(self, name: str, radius: float, length: float, center: Sequence[float],
+                     rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None: ...
+
+    def add_sphere(self, name: str, radius: float, center: Sequence[float]) -> None: ...
+
+    def remove(self, name: str) -> None: ...
+
+    def clear(self) -> None: ...
+
+
+@runtime_checkable
+class ArmLike(Protocol):
+    """An arm with the Arm's API (see module doc); every method as on :class:`armctl.arm.Arm`."""
+
+    cfg: Any
+    chain: Any
+    ik_chain: Any
+    names: tuple[str, ...]
+    types: tuple[str, ...]
+    soft_lower: np.ndarray
+    soft_upper: np.ndarray
+    port: str
+    on_exit: str
+    warnings: list[str]
+
+    # -- life
+    def __enter__(self) -> Any: ...
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None: ...
+
+    def close(self, policy: str | None = None) -> str: ...
+
+    def run_exit_policy(self, abort: threading.Event | None = None, *,
+                        policy: str | None = None) -> str: ...
+
+    # -- reading
+    @property
+    def dof(self) -> int: ...
+
+    @property
+    def closed(self) -> bool: ...
+
+    @property
+    def simulated(self) -> bool: ...
+
+    @property
+    def moving(self) -> bool: ...
+
+    @property
+    def torque_enabled(self) -> bool: ...
+
+    @property
+    def scene(self) -> SceneLike: ...
+
+    @property
+    def on_tick(self) -> Callable[[TickResult], None] | None: ...
+
+    @on_tick.setter
+    def on_tick(self, callback: Callable[[TickResult], None] | None) -> None: ...
+
+    def joints(self) -> np.ndarray: ...
+
+    def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray: ...
+
+    def pose(self) -> np.ndarray: ...
+
+    def pose_at_goal(self) -> np.ndarray: ...
+
+    def state(self) -> ArmState: ...
+
+    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray: ...
+
+    def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
+                      ) -> np.ndarray: ...
+
+    def is_raised(self, q: np.ndarray | None = None) -> bool: ...
+
+    # -- planning (reads only) and executing
+    def plan_move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
+                         duration: float | None = None, *, profile: str = "minjerk"
+                         ) -> PlanLike: ...
+
+    def plan_go(self, name: str, speed: float | None = None) -> PlanLike: ...
+
+    def plan_move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
+                     pitch: float | None = None, axis: Sequence[float] | None = None,
+                     frame: str = "base", path: str = "joint",
+                     speed: float | None = None) -> PlanLike: ...
+
+    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                         frame: str = "base", speed: float | None = None) -> PlanLike: ...
+
+    def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
+                           drpy: Sequence[float] | None = None, *, frame: str = "base",
+                           path: str = "line", speed: float | None = None) -> PlanLike: ...
+
+    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> PlanLike: ...
+
+    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+                  approach_speed: float = 0.25) -> PlanLike: ...
+
+    def plan_follow(self, leader: ArmLike, *, duration: float | None = None,
+                    approach_speed: float = 0.25, mapping: str = "auto") -> PlanLike: ...
+
+    def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
+                     speed: float | None = None) -> PlanLike: ...
+
+    def execute(self, plan: PlanLike, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None) -> MotionStats | MoveLike: ...
+
+    # -- moving
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
+                    duration: float | None = None, wait: bool = True, *,
+                    profile: str = "minjerk") -> MotionStats | MoveLike: ...
+
+    def go(self, name: str, speed: float | None = None, wait: bool = True
+           ) -> MotionStats | MoveLike: ...
+
+    def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveLike: ...
+
+    def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveLike: ...
+
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
+                pitch: float | None = None, axis: Sequence[float] | None = None,
+                frame: str = "base", path: str = "joint", speed: float | None = None,
+                wait: bool = True) -> MotionStats | MoveLike: ...
+
+    def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
+                      drpy: Sequence[float] | None = None, *, frame: str = "base",
+                      path: str = "line", speed: float | None = None,
+                      wait: bool = True) -> MotionStats | MoveLike: ...
+
+    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
+                    frame: str = "base", speed: float | None = None,
+                    wait: bool = True) -> MotionStats | MoveLike: ...
+
+    def gripper(self, fraction: float | None = None, *, width: float | None = None,
+                wait: bool = True, speed: float | None = None) -> float | MoveLike: ...
+
+    def stop(self) -> None: ...
+
+    def torque(self, on: bool, *, force: bool = False) -> None: ...
+
+    def recover(self) -> dict[int, str]: ...
+
+    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0
+                    ) -> TickResult: ...
+
+    # -- teach, follow, run
+    def record(self, path: str | Path, *, rate_hz: float = 50.0,
+               duration: float | None = None, stop: threading.Event | None = None,
+               on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Any: ...
+
+    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+             approach_speed: float = 0.25) -> MotionStats: ...
+
+    def follow(self, leader: ArmLike, *, duration: float | None = None,
+               stop: threading.Event | None = None, approach_speed: float = 0.25,
+               on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any: ...
+
+    def run_sequence(self, sequence: Any, *, speed: float | None = None,
+                     on_step: Callable[[str], None] | None = None) -> list[str]: ...

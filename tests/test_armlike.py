@@ -1,0 +1,107 @@
+"""One Arm interface: `Arm` and `RemoteArm` both implement `armctl.armlike.ArmLike` in full,
+with the same names, parameters, defaults and return annotations; the results that cannot be
+one class on both sides (plan, running move, scene) fill one protocol each. A method added to
+one side only, a renamed parameter or a changed default fails here."""
+
+from __future__ import annotations
+
+import inspect
+
+import pytest
+
+from armctl import armlike
+from armctl.arm import Arm
+from armctl.motion.handle import MoveHandle
+from armctl.motion.plan import Plan
+from armctl.motion.safety import Scene
+from armctl.remote.client import RemoteArm, RemoteMoveHandle, RemotePlan, RemoteScene
+
+# Each side's class for a result the interface names by its protocol.
+COUNTERPARTS = {"Plan": "PlanLike", "RemotePlan": "PlanLike",
+                "MoveHandle": "MoveLike", "RemoteMoveHandle": "MoveLike",
+                "Scene": "SceneLike", "RemoteScene": "SceneLike",
+                "Arm": "Any", "RemoteArm": "Any",
+                "T": "Any"}  # MoveHandle[T]: what its move returns
+RESULTS = [(armlike.PlanLike, Plan), (armlike.PlanLike, RemotePlan),
+           (armlike.MoveLike, MoveHandle), (armlike.MoveLike, RemoteMoveHandle),
+           (armlike.SceneLike, Scene), (armlike.SceneLike, RemoteScene)]
+
+
+def _normal(annotation: object) -> str:
+    """An annotation as text, each side's result class named by its protocol."""
+    text = annotation if isinstance(annotation, str) else inspect.formatannotation(annotation)
+    if text is inspect.Parameter.empty or text == "inspect._empty":
+        return ""
+    for concrete, shared in COUNTERPARTS.items():
+        text = " | ".join(shared if part == concrete else part for part in text.split(" | "))
+    return text
+
+
+def _shape(fn: object) -> list[tuple[str, str, str, str]] | str:
+    """A callable's parameters (name, kind, default, annotation) and return annotation."""
+    sig = inspect.signature(fn)  # type: ignore[arg-type]
+    params = [(p.name, str(p.kind), repr(p.default), _normal(p.annotation))
+              for p in sig.parameters.values()]
+    return [*params, ("->", "", "", _normal(sig.return_annotation))]
+
+
+def _members(protocol: type) -> dict[str, object]:
+    """What a protocol declares: its methods and properties (data attributes apart)."""
+    return {name: value for name, value in vars(protocol).items()
+            if (callable(value) or isinstance(value, property))
+            and (not name.startswith("_") or name in ("__enter__", "__exit__"))}
+
+
+def _compare(protocol: type, cls: type) -> list[str]:
+    wrong = []
+    for name, declared in _members(protocol).items():
+        have = inspect.getattr_static(cls, name, None)
+        if have is None:
+            wrong.append(f"{cls.__name__} lacks {name}")
+        elif isinstance(declared, property):
+            if not isinstance(have, property):
+                wrong.append(f"{cls.__name__}.{name} is no property")
+                continue
+            if _shape(have.fget) != _shape(declared.fget):
+                wrong.append(f"{cls.__name__}.{name}: {_shape(have.fget)} != "
+                             f"{_shape(declared.fget)}")
+            if (have.fset is None) != (declared.fset is None):
+                wrong.append(f"{cls.__name__}.{name}: settable differs")
+        elif _shape(have) != _shape(declared):
+            wrong.append(f"{cls.__name__}.{name}:\n  has      {_shape(have)}\n  protocol "
+                         f"{_shape(declared)}")
+    return wrong
+
+
+@pytest.mark.parametrize("cls", [Arm, RemoteArm], ids=["Arm", "RemoteArm"])
+def test_both_arms_implement_the_interface_with_the_same_signatures(cls) -> None:
+    assert not _compare(armlike.ArmLike, cls), "\n".join(_compare(armlike.ArmLike, cls))
+
+
+def test_no_public_name_of_either_arm_is_outside_the_interface_unnamed() -> None:
+    shared = set(_members(armlike.ArmLike)) | set(armlike.ArmLike.__annotations__)
+    public = {n for n in dir(Arm) if not n.startswith("_")}
+    assert public - shared == set(armlike.LOCAL_ONLY), "add it to ArmLike (and RemoteArm)"
+    remote = {n for n in dir(RemoteArm) if not n.startswith("_")}
+    assert remote - shared == set(armlike.REMOTE_ONLY)
+
+
+@pytest.mark.parametrize("protocol, cls", RESULTS, ids=[c.__name__ for _, c in RESULTS])
+def test_each_side_s_results_fill_their_protocol(protocol, cls) -> None:
+    assert not _compare(protocol, cls), "\n".join(_compare(protocol, cls))
+    for name in getattr(protocol, "__annotations__", {}):  # data attributes
+        assert name in getattr(cls, "__dataclass_fields__", {}) or hasattr(cls, name), name
+
+
+def test_the_comparison_fails_on_drift() -> None:
+    """A changed default, a renamed parameter and a missing method are each found."""
+    class Drifted(RemoteArm):
+        def stream_goal(self, q, *, speed: float = 0.5):  # type: ignore[override]
+            raise NotImplementedError
+
+        def solve(self, target, start=None):  # type: ignore[override]
+            raise NotImplementedError
+
+    Drifted.pose_at_goal = None  # type: ignore[assignment,misc]
+    wrong = "\n".join(_compare(armlike.ArmLike, Drifted))
+    assert "stream_goal" in wrong and "solve" in wrong and "pose_at_goal" in wrong
