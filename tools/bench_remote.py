@@ -41,6 +41,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,14 +76,17 @@ def child(config: str, rate: float, endpoint: str) -> None:
     published: list[float] = []
     with Arm.open(_config(config, rate), port="sim", sim_setup=tap.attach) as arm, \
             ArmServer(arm, listen=endpoint) as server:
-        tick = server._tick
-        ticked: list[float] = []
+        # when the control loop ran each period, and its thread's CPU time then (it hands
+        # the state to the publishing thread, see outbox; an armctl without one has tick())
+        name = "_tick" if hasattr(server, "_tick") else "tick"
+        tick = getattr(server, name)
+        ticked: list[tuple[float, float]] = []
 
-        def timed() -> dict:  # when the control loop ran each period (it hands the state
-            ticked.append(time.perf_counter())  # to the publishing thread, see outbox)
+        def timed() -> Any:
+            ticked.append((time.perf_counter(), time.thread_time()))
             return tick()
 
-        server._tick = timed
+        setattr(server, name, timed)
         put = server._publisher.put
 
         def sent(message: bytes) -> None:  # when the publishing thread put each state
@@ -100,7 +104,8 @@ def child(config: str, rate: float, endpoint: str) -> None:
             elif line.strip() == "ticked":
                 print(json.dumps({"times": ticked[-20000:]}), flush=True)
             elif line.strip() == "stale":  # states the publisher dropped for a newer one
-                print(json.dumps({"times": [server._outbox.stale]}), flush=True)
+                outbox = getattr(server, "_outbox", None)
+                print(json.dumps({"times": [0 if outbox is None else outbox.stale]}), flush=True)
             elif line.strip() == "cpu":  # this process's CPU time (s): a figure load cannot skew
                 print(json.dumps({"times": [time.process_time()]}), flush=True)
             elif line.strip() == "quit":
@@ -298,6 +303,7 @@ class Load:
     sent: list[float]
     stale: int
     cpu: float
+    tick_cpu: list[float]  # the control thread's CPU time per period (s): load skews it little
 
 
 def load(config: str, rate: float, seconds: float, n_watchers: int) -> dict[str, Load]:
@@ -330,7 +336,8 @@ def load(config: str, rate: float, seconds: float, n_watchers: int) -> dict[str,
                     time.sleep(1.0 / rate)
                 t1 = time.perf_counter()
                 cpu = (served.times("cpu")[0] - cpu0) / (t1 - t0)
-                ticks = [t for t in served.times("ticked") if t0 <= t <= t1]
+                ran = [(t, c) for t, c in served.times("ticked") if t0 <= t <= t1]
+                ticks = [t for t, _ in ran]
                 sent = [t for t in served.times("published") if t0 <= t <= t1]
                 stale = served.times("stale")[0] - stale0
                 helper_says = ""
@@ -339,7 +346,7 @@ def load(config: str, rate: float, seconds: float, n_watchers: int) -> dict[str,
                     helper_says = f"; the helper process: {100 * said['cpu']:.0f} % of a core" + (
                         f", {said['sent']:.0f} messages/s" if "sent" in said else "")
                 out[label + helper_says] = Load(list(np.diff(ticks)), list(np.diff(sent)),
-                                                stale, cpu)
+                                                stale, cpu, list(np.diff([c for _, c in ran])))
     finally:
         served.close()
     return out
@@ -388,13 +395,15 @@ def main(argv: list[str] | None = None) -> int:
             for label, run in load(a.arm, rate, a.seconds, a.watching).items():
                 m, p99, mx = _stats(run.periods)
                 sm, sp99, _ = _stats(run.sent)
+                cm, cp99, _ = _stats(run.tick_cpu)
                 ok = "within" if p99 <= 1.5 / rate else "OVER"
                 name, _, helper = label.partition("; ")
                 print(f"control period, {name:<25} p50 {m * MS:5.1f} ms p99 {p99 * MS:5.1f} "
                       f"ms max {mx * MS:6.1f} ms ({ok} 1.5x the period: {1.5 * MS / rate:.0f} "
-                      f"ms); states sent p50 {sm * MS:5.1f} ms p99 {sp99 * MS:5.1f} ms, "
-                      f"{run.stale} stale dropped; server {100 * run.cpu:3.0f} % of a core"
-                      f"{'; ' + helper if helper else ''}")
+                      f"ms); control thread CPU per period p50 {cm * MS:4.2f} ms p99 "
+                      f"{cp99 * MS:4.2f} ms; states sent p50 {sm * MS:5.1f} ms p99 "
+                      f"{sp99 * MS:5.1f} ms, {run.stale} stale dropped; server "
+                      f"{100 * run.cpu:3.0f} % of a core{'; ' + helper if helper else ''}")
             print(f"load average after: {_load_average()}")
     return 0
 
