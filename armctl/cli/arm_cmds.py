@@ -57,10 +57,15 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trace", default=None, metavar="FILE",
                    help="record every packet exchange to FILE (JSONL), e.g. to turn a run on "
                    "real hardware into a test fixture")
+    add_physics_arg(p)
+    add_obstacle_arg(p)
+
+
+def add_physics_arg(p: argparse.ArgumentParser) -> None:
+    """``--physics``: the simulated servos move a MuJoCo model (``Arm.open(physics=True)``)."""
     p.add_argument("--physics", action="store_true",
                    help="on the simulator: the servos move a MuJoCo model of the arm (mass, "
                    "gravity, table, contact, heat; needs the [physics] extra)")
-    add_obstacle_arg(p)
 
 
 def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:

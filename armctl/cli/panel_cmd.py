@@ -1,4 +1,4 @@
-"""``armctl panel CONFIG [--port P | --remote ENDPOINT]``: the arm in the browser.
+"""``armctl panel CONFIG [--port P [--physics] | --remote ENDPOINT]``: the arm in the browser.
 
 Checks every flag before the arm is opened, serves one page on 127.0.0.1 (another address
 only with ``--allow-remote`` and ``--password-file``), prints its URL and serves until
@@ -47,10 +47,11 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--http-port must be 0..65535, got {args.http_port}")
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f"--duration must be > 0 s, got {args.duration:g}")
-    if args.remote and (args.on_exit or args.calibration):
-        raise ConfigError("--on-exit and --calibration belong where the arm is served "
-                          "(`armctl serve ... --on-exit ... --calibration ...`), not --remote")
-    kwargs = {} if args.remote else {"on_exit": args.on_exit}
+    if args.remote and (args.on_exit or args.calibration or args.physics):
+        raise ConfigError("--on-exit, --calibration and --physics belong where the arm is "
+                          "served (`armctl serve ... --on-exit ... --calibration ...`; "
+                          "`armctl sim serve CONFIG --physics`), not --remote")
+    kwargs = {} if args.remote else {"on_exit": args.on_exit, "physics": args.physics}
     # Ctrl-C, SIGTERM and SIGHUP (a closed terminal) come as armctl's one handler raises them
     # (armctl.endings): they unwind to panel.close(), so the exit policy runs
     panel = open_panel(args.config, port=args.port, remote=args.remote, host=args.host,
@@ -60,8 +61,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         for warning in panel.warnings:
             print(f"warning: {warning}", file=sys.stderr)
-        print(f"panel of {panel.session.cfg.name} ({panel.driver.controller.snapshot.label}) "
-              f"on {panel.url}; Ctrl-C to stop", flush=True)
+        physics = ", physics (MuJoCo)" if args.physics else ""
+        print(f"panel of {panel.session.cfg.name} ({panel.driver.controller.snapshot.label}"
+              f"{physics}) on {panel.url}; Ctrl-C to stop", flush=True)
         end = None if args.duration is None else time.monotonic() + args.duration
 
         def done() -> str | None:
@@ -81,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from armctl.cli.arm_cmds import _add_port_args
+    from armctl.cli.arm_cmds import _add_port_args, add_physics_arg
     from armctl.cli.jog_cmd import add_remote_args
 
     p = subparsers.add_parser(
@@ -94,6 +96,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "or SIGHUP, then the exit policy runs.")
     p.add_argument("config", metavar="CONFIG", help="arm config: a path or a bundled name")
     _add_port_args(p)  # --port (default sim), --calibration
+    add_physics_arg(p)
     add_remote_args(p, "drive")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to serve the page on (default 127.0.0.1: this machine only)")

@@ -51,3 +51,32 @@ def test_a_signal_ends_the_panel_through_the_exit_policy(sig, tmp_path):
             proc.kill()
     assert proc.returncode == 128 + sig, err  # 129 for SIGHUP, as every command (docs/arm.md)
     assert "exit policy: release" in out and signal.Signals(sig).name in err
+
+
+@pytest.mark.slow
+def test_panel_with_physics_drives_the_mujoco_model(capsys, monkeypatch):
+    """``--physics`` (the CLI's one option) reaches the arm: its servos move a MuJoCo world."""
+    pytest.importorskip("mujoco", reason="--physics needs the [physics] extra (mujoco)")
+    import armctl.panel.app as app
+
+    opened = []
+
+    def spy(*a, **k):
+        opened.append(real(*a, **k))
+        return opened[-1]
+
+    real = app.open_panel
+    monkeypatch.setattr(app, "open_panel", spy)
+    assert main(["panel", "so101", "--physics", "--http-port", "0", "--duration", "0.3",
+                 "--on-exit", "hold"]) == 0
+    out = capsys.readouterr().out
+    assert "physics (MuJoCo)" in out and "exit policy: hold" in out
+    assert opened and opened[0].session.arm.sim.world is not None
+
+
+def test_physics_is_refused_for_a_served_arm(capsys, monkeypatch):
+    opened = []
+    monkeypatch.setattr("armctl.panel.app.open_panel", lambda *a, **k: opened.append(a))
+    assert main(["panel", "so101", "--remote", "tcp/127.0.0.1:7447", "--physics"]) == 2
+    err = capsys.readouterr().err
+    assert "sim serve CONFIG --physics" in err and not opened
