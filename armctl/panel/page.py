@@ -25,6 +25,7 @@ import numpy as np
 from armctl.errors import ArmctlError, PageInputError
 from armctl.jog import view as jog_view
 from armctl.jog.solver import served_axes
+from armctl.motion.safety import collision_bodies
 from armctl.panel import inputs
 from armctl.panel.calibration import CalibrationSweep
 from armctl.panel.driver import PanelDriver
@@ -72,8 +73,10 @@ class PanelPage:
         chain = driver.arm.chain
         soft = np.array([j.soft_limits for j in cfg.joints], dtype=float)
         table_z = cfg.safety.table_z if cfg.safety.table_z is not None else 0.0
+        scene_ = getattr(driver.arm, "scene", None)
+        obstacles = scene_.obstacles if scene_ is not None else cfg.collision.obstacles
         self.view = LiveView(chain, host=host, port=port, title=title, table_z=table_z,
-                             soft_limits=soft)
+                             soft_limits=soft, bodies=collision_bodies(cfg, obstacles))
         self.server = self.view.server
         self.chain = chain
         self.types = tuple(chain.joint_types)

@@ -54,7 +54,9 @@ class LiveView:
     """
 
     def __init__(self, chain, *, host: str = "127.0.0.1", port: int = 8080,
-                 title: str = "armctl", table_z: float = 0.0, soft_limits=None):
+                 title: str = "armctl", table_z: float = 0.0, soft_limits=None, bodies=()):
+        """``bodies``: collision shapes to draw (:class:`armctl.kinematics.geometry.Body`,
+        e.g. :func:`armctl.motion.safety.collision_bodies`), moving with their frames."""
         viser = require_viser()
         self.chain = chain
         self.soft_limits = soft_limits
@@ -62,6 +64,7 @@ class LiveView:
             self.server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
         self.reach = reach_estimate(chain)
         scene = self.server.scene
+        self.shapes: list = []  # the collision shapes' scene handles
         base = np.asarray(chain.base, dtype=float)
         # the camera frames the arm (viser's default looks at a 10 m scene)
         centre = base[:3, 3] + base[:3, :3] @ np.array([0.0, 0.0, 0.3 * self.reach])
@@ -79,6 +82,13 @@ class LiveView:
             for name in chain.joint_names
         ]
         self._tool = scene.add_frame("/arm/tool", axes_length=2 * L, axes_radius=L / 10)
+        if bodies:
+            from armctl.viz.shapes import add_bodies
+
+            scene.add_frame("/arm/base", show_axes=False, position=base[:3, 3],
+                            wxyz=_wxyz(base[:3, :3]))
+            nodes = ["/arm/base", *(f"/arm/{n}" for n in chain.joint_names), "/arm/tool"]
+            self.shapes = add_bodies(scene, bodies, nodes)
         self._goal = scene.add_frame("/goal", axes_length=1.5 * L, axes_radius=L / 20,
                                      visible=False)
         self._target = scene.add_icosphere("/target", radius=L / 4, color=(214, 39, 40),
