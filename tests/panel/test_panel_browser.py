@@ -1,10 +1,15 @@
 """The panel in a real browser: headless Chromium (Debian's), driven by Playwright.
 
-One panel (so101 on the simulator, on a stepped clock: the control loop ticks only when a
-test says so, so every timing below is exact whatever the machine's speed) and one page,
-shared by the tests of this module in order: drag, STOP, screenshot, calibration sweep,
-and last, closing the page in the middle of a drag. Real-time waits are hang guards only.
-Everything talks to 127.0.0.1.
+One Chromium for the module; one panel (so101 on the simulator, on a stepped clock: the
+control loop ticks only when a test says so, so every timing below is exact whatever the
+machine's speed) and one page, shared by the tests: drag, STOP, screenshot, calibration
+sweep, and last (it closes the page), closing the page in the middle of a drag. Each test
+first brings the arm to a known state, so any of them runs alone. The password gate has a
+panel and page of its own in the same browser. Real-time waits are hang guards only, on
+conditions (never a fixed sleep). Everything talks to 127.0.0.1.
+
+The pages render with ``?fixedDpr=0.5`` (half the pixels: Chromium renders WebGL in software
+here; the tests look at the page's behaviour, and the screenshot only at its not being blank).
 """
 
 from __future__ import annotations
@@ -49,6 +54,28 @@ def until(cond, what: str, timeout: float = HANG_GUARD) -> None:
         time.sleep(0.01)
 
 
+QUERY = "?fixedDpr=0.5"  # see the module doc
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
+        yield b
+        b.close()
+
+
+def _open_page(browser, panel):
+    """A page on ``panel``, loaded and connected."""
+    seen = set(panel.page.server.get_clients())
+    pg = browser.new_page(viewport={"width": W, "height": H})
+    pg.goto(panel.url + QUERY)
+    pg.get_by_role("button", name="STOP").wait_for(timeout=HANG_GUARD * 1000)
+    until(lambda: set(panel.page.server.get_clients()) - seen, "the page connected")
+    return pg
+
+
 @pytest.fixture(scope="module")
 def panel(tmp_path_factory):
     p = open_panel("so101", http_port=0, clock=SimClock())
@@ -58,20 +85,32 @@ def panel(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(panel):
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
-        pg = browser.new_page(viewport={"width": W, "height": H})
-        pg.goto(panel.url)
-        pg.get_by_role("button", name="STOP").wait_for(timeout=HANG_GUARD * 1000)
-        until(lambda: panel.page.server.get_clients(), "the page connected")
-        yield pg
-        browser.close()
+def page(browser, panel):
+    pg = _open_page(browser, panel)
+    yield pg
+    if not pg.is_closed():
+        pg.close()
+
+
+def _ready(panel) -> None:
+    """A known start: no activity, not stopped, torque on, nobody driving, standing still."""
+    d, c = panel.driver, panel.driver.controller
+    if d.activity is not None:
+        d.activity.stop()
+        _tick(panel, 0.04)
+    if d.lease.owner is not None:
+        d.lease.release(d.lease.owner)
+    c.press(KeyAction("halt"))
+    if c.stopped:
+        c.press(KeyAction("resume"))
+    if not c.torque_on:
+        c.press(KeyAction("torque"))
+    _tick(panel, 0.1)
+    assert not c.stopped and c.torque_on and c.busy is None, c.status_message
 
 
 def _camera(panel):
-    client = next(iter(panel.page.server.get_clients().values()))
+    client = max(panel.page.server.get_clients().values(), key=lambda c: c.client_id)
     return client.camera
 
 
@@ -92,7 +131,7 @@ def _grab(panel, pg):
                        lambda: panel.driver.received["drag"] > before)
 
 
-def _drag(panel, pg, at, d, steps: int, px: float = 12.0):
+def _drag(panel, pg, at, d, steps: int, px: float = 24.0):
     """Keep dragging: one pointer move, then 120 ms of control ticks (within the deadman's
     150 ms, as a pointer moving on and on keeps it alive) per step."""
     for k in range(1, steps + 1):
@@ -104,12 +143,13 @@ def _drag(panel, pg, at, d, steps: int, px: float = 12.0):
 
 
 def test_dragging_the_handle_moves_the_simulated_arm_after_it(panel, page):
+    _ready(panel)
     c = panel.driver.controller
     c.press(KeyAction("set_speed", value=(1.0,)))  # the config's cap
     _tick(panel, 0.1)
     start = c.snapshot.pose[:3, 3].copy()
     at, d = _grab(panel, page)
-    _drag(panel, page, at, d, 8)
+    _drag(panel, page, at, d, 3)
     aimed = np.asarray(c._aim, dtype=float)[:3, 3]
     page.mouse.up()
     _tick(panel, 2.0)
@@ -121,6 +161,7 @@ def test_dragging_the_handle_moves_the_simulated_arm_after_it(panel, page):
 
 
 def test_stop_on_the_page_ends_motion_and_latches_until_resume(panel, page):
+    _ready(panel)
     c = panel.driver.controller
     page.get_by_role("button", name="park").click()
     ticking_until(panel, lambda: c.busy is not None, "the park move started")
@@ -142,21 +183,31 @@ def test_stop_on_the_page_ends_motion_and_latches_until_resume(panel, page):
     ticking_until(panel, lambda: not c.stopped, "resume")
 
 
+def _scene_pixels(page, path) -> tuple[float, float]:
+    """(grey-level spread, share of dark pixels) of the 3D view in a screenshot."""
+    from PIL import Image
+
+    page.screenshot(path=str(path))
+    img = np.asarray(Image.open(path).convert("L"), dtype=float)
+    scene = img[:, : int(W * 0.6)]  # left of the control panel: the 3D view
+    return float(scene.std()), float(np.mean(scene < 128))
+
+
 def test_a_screenshot_of_the_page_shows_the_arm(panel, page):
     until(lambda: panel.page.frames > 3, "published frames")
     _tick(panel, 0.1)
-    time.sleep(1.5)  # the scene fades in
     shot = panel.tmp / "panel.png"
-    page.screenshot(path=str(shot))
-    from PIL import Image
+    shown = []
 
-    img = np.asarray(Image.open(shot).convert("L"), dtype=float)
-    scene = img[:, : int(W * 0.6)]  # left of the control panel: the 3D view
-    dark = float(np.mean(scene < 128))
-    assert scene.std() > 10.0 and dark > 0.002, (scene.std(), dark)  # lines drawn, not blank
+    def drawn() -> bool:  # the scene fades in: look until it shows (hang guard)
+        shown.append(_scene_pixels(page, shot))
+        return shown[-1][0] > 10.0 and shown[-1][1] > 0.002  # lines drawn, not blank
+
+    until(drawn, f"a screenshot that is not blank (last: spread, dark = {shown[-1:]})")
 
 
 def test_the_calibration_sweep_with_the_simulators_hand(panel, page):
+    _ready(panel)
     c, arm = panel.driver.controller, panel.session.arm
     hand = SimControl(arm.sim.bus, control_joints(panel.session.cfg, arm.sim))
     out = panel.tmp / "so101-cal.toml"
@@ -195,17 +246,55 @@ def test_the_calibration_sweep_with_the_simulators_hand(panel, page):
     ranges = [lerobot[n]["range_max"] - lerobot[n]["range_min"] for n in names]
     assert all(abs(r - 4096 / 3) < 20 for r in ranges), ranges
     assert "calibration written" in panel.driver.activity_done
+    # EEPROM not ticked: the servos' homing offsets are untouched (and the arm may move on)
+    assert all(arm.sim.bus.servo(i).get("homing_offset") == 0
+               for i in panel.session.cfg.servo_ids())
+    assert not panel.driver.locked
+
+
+def test_the_password_gate_lets_nothing_drive_without_the_password(browser):
+    """A panel with a password (``--allow-remote --password-file``): a page that has not
+    entered it drives nothing, even when it gets past the password box; a wrong one is
+    refused; the right one lets it drive."""
+    with open_panel("so101", http_port=0, clock=SimClock(), password="sesame") as panel:
+        d, c = panel.driver, panel.driver.controller
+        pg = _open_page(browser, panel)
+        try:
+            pg.get_by_text("armctl panel: password").wait_for(timeout=HANG_GUARD * 1000)
+            _tick(panel, 0.1)
+            sent = c.goals_sent
+            # past the box: the page's own park button, clicked under it
+            pg.locator("button", has_text="park").first.dispatch_event("click")
+            ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] >= 1,
+                          "the unauthorised click refused")
+            _tick(panel, 0.3)
+            assert c.goals_sent == sent and c.busy is None and d.lease.owner is None
+            box = pg.get_by_role("dialog").get_by_role("textbox")
+            box.fill("open up", timeout=HANG_GUARD * 1000)
+            pg.get_by_role("dialog").get_by_role("button", name="enter").click()
+            ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] >= 2,
+                          "the wrong password refused")
+            assert "wrong password" in d.dropped.last
+            assert pg.get_by_text("armctl panel: password").is_visible()  # still asked
+            box.fill("sesame", timeout=HANG_GUARD * 1000)
+            pg.get_by_role("dialog").get_by_role("button", name="enter").click()
+            until(lambda: panel.page._authed, "the password accepted")
+            pg.get_by_role("button", name="park").click()
+            ticking_until(panel, lambda: c.busy is not None, "the park move started")
+            assert d.lease.owner is not None and c.goals_sent > sent
+        finally:
+            pg.close()
 
 
 def test_closing_the_page_mid_drag_leaves_the_arm_holding(panel, page):
+    """Last: it closes the module's page."""
+    _ready(panel)
     c = panel.driver.controller
-    page.get_by_role("button", name="torque on").click()
-    ticking_until(panel, lambda: c.torque_on, "torque on")
     c.press(KeyAction("home"))
     c.press(KeyAction("confirm"))
     _tick(panel, 4.0)  # home, where the handle is easy to grab
     at, d = _grab(panel, page)
-    _drag(panel, page, at, d, 4)
+    _drag(panel, page, at, d, 2)
     assert panel.driver.lease.owner is not None
     page.close()  # mid-drag: the pointer is still down
     until(lambda: panel.driver.lease.owner is None, "the page's disconnect")

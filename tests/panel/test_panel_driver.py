@@ -165,3 +165,44 @@ def test_a_playback_outside_the_soft_limits_is_refused_before_anything_moves(rig
     s.loop.run_for(0.5)
     assert d.activity is None and "limit" in d.notice, d.notice
     assert d.controller.goals_sent == sent
+
+
+def test_calibration_with_the_eeprom_option_writes_the_offsets_and_locks_motion(rig, tmp_path):
+    """The page's "write homing offsets (EEPROM)": the servos get the offsets the file
+    records, and the panel refuses motion until reopened with the new calibration."""
+    import tomllib
+
+    from armctl.panel.calibration import CalibrationSweep
+
+    s, d = rig
+    hand = SimControl(d.arm.sim.bus, control_joints(s.cfg, d.arm.sim))
+    names = [j.name for j in s.cfg.joints]
+    out = tmp_path / "cal.toml"
+    sweep = CalibrationSweep(d.arm, s.cfg, out, eeprom=True)
+    d.start("page 1", lambda: sweep, torque_off=True)
+    s.loop.run_for(0.04)
+    for n in names:
+        assert hand.execute(f"hand {n} 0deg").startswith("ok")
+    sweep.zero_here()
+    s.loop.run_for(0.04)
+    assert sweep.stage == "sweep"
+    grip = s.cfg.gripper
+    for k, deg in enumerate((-30, -60, -30, 0, 30, 60, 30, 0)):
+        for n in names:
+            hand.execute(f"hand {n} {deg}deg")
+        hand.execute(f"hand {grip.name} {grip.limits[k % 2]}")
+        s.loop.run_for(0.04)
+    sweep.finish()
+    s.loop.run_for(0.04)
+    assert d.activity is None and "calibration written" in d.activity_done, d.activity_done
+    joints = tomllib.loads(out.read_text(encoding="utf-8"))["joints"]
+    written = {n: j for n, j in joints.items() if j["homing_offset_written"]}
+    assert written, joints
+    ids = {j.name: j.servo.id for j in s.cfg.joints} | {grip.name: grip.servo.id}
+    for n, j in written.items():  # what the file says is what the servo's EEPROM holds
+        assert d.arm.sim.bus.servo(ids[n]).get("homing_offset") == j["homing_offset"]
+    sent = d.controller.goals_sent
+    with pytest.raises(MotionRefusedError, match="restart the panel"):
+        d.go("page 1", "home")
+    s.loop.run_for(0.2)
+    assert d.controller.goals_sent == sent
