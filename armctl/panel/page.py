@@ -33,6 +33,8 @@ from armctl.panel.recording import HandRecording, Playback
 from armctl.viz.live import LiveView, _wxyz
 
 PUBLISH_HZ = 30.0  # state frames per second to the pages
+TEXT_HZ = 10.0  # the status text's refreshes per second (its numbers change every frame;
+# each change re-lays out the page's control panel, which costs a software renderer dearly)
 SLIDER_QUIET_S = 1.0  # sliders follow the arm once nobody has moved them for this long
 PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
 HANDLE_REACHES = 0.3  # the tool handle's arrows are this many reaches long
@@ -85,6 +87,7 @@ class PanelPage:
         self._dragging: int | None = None  # the page id dragging the handle now
         self._slider_moved = -math.inf
         self._plotted = -math.inf
+        self._texted = -math.inf  # when the status text was last refreshed (monotonic s)
         self._texts: dict[str, str] = {}
         self._drawn: tuple[bytes, bytes | None] | None = None
         self._stop = threading.Event()
@@ -358,8 +361,11 @@ class PanelPage:
                 value = float(np.clip(v * k, s.min, s.max))
                 if abs(value - s.value) >= 0.5:
                     s.value = round(value * 2.0) / 2.0
-        self._set("head", self.head, self._head_text(snap))
-        self._set("status", self.status, self._status_text(snap))
+        now = time.monotonic()
+        if now - self._texted >= 1.0 / TEXT_HZ:
+            self._texted = now
+            self._set("head", self.head, self._head_text(snap))
+            self._set("status", self.status, self._status_text(snap))
         act = self.driver.activity
         if isinstance(act, CalibrationSweep):
             self._set("cal", self.cal_view, calibration_html(act))

@@ -64,6 +64,10 @@ class LiveView:
             self.server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
         self.reach = reach_estimate(chain)
         scene = self.server.scene
+        # cheap to render (many pages render in software, without a GPU): no shadow pass,
+        # no environment map (its lighting prefilter is slow at load); the default lights
+        scene.configure_default_lights(True, cast_shadow=False)
+        scene.configure_environment_map(None)
         self.shapes: list = []  # the collision shapes' scene handles
         base = np.asarray(chain.base, dtype=float)
         # the camera frames the arm (viser's default looks at a 10 m scene)

@@ -4,6 +4,7 @@ pages are sent): collision shapes drawn on their frames, the nearest pair in the
 from __future__ import annotations
 
 import re
+import time
 
 import pytest
 
@@ -37,9 +38,16 @@ def test_the_collision_shapes_are_drawn_on_the_frames_that_carry_them(so101):
                 (link.name, names)
 
 
+def _status(panel, words: str) -> str:
+    """The status text once it has ``words`` (the page refreshes it a few times a second)."""
+    end = time.monotonic() + 30.0  # hang guard
+    while words not in panel.page.status.content and time.monotonic() < end:
+        time.sleep(0.02)
+    return panel.page.status.content
+
+
 def test_the_status_names_the_nearest_pair_and_its_distance(so101):
-    so101.page.publish()
-    text = so101.page.status.content
+    text = _status(so101, "nearest")
     a, b, d = so101.driver.controller.snapshot.nearest
     m = re.search(r"nearest (.+?) / (.+?) (-?[\d.]+) mm", text)
     assert m, text
@@ -52,6 +60,6 @@ def test_an_arm_without_shapes_draws_none_and_names_no_pair():
         if p.session.cfg.collision.links:
             pytest.skip("koch has collision shapes now: the so101 tests cover drawing them")
         p.loop.run_for(0.05)
-        p.page.publish()
+        text = _status(p, " Hz of ")  # the status is up (its loop rate) ...
         assert not p.page.view.shapes
-        assert "nearest" not in p.page.status.content
+        assert " Hz of " in text and "nearest" not in text  # ... and names no pair
