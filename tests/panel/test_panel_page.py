@@ -63,3 +63,49 @@ def test_an_arm_without_shapes_draws_none_and_names_no_pair():
         text = _status(p, " Hz of ")  # the status is up (its loop rate) ...
         assert not p.page.view.shapes
         assert " Hz of " in text and "nearest" not in text  # ... and names no pair
+
+
+def test_the_status_line_shows_the_loop_the_joints_health_and_the_last_refusal(so101):
+    c, d = so101.driver.controller, so101.driver
+    text = _status(so101, " Hz of ")
+    assert re.search(r"loop \d+ Hz of 50 \(p99 [\d.]+ ms\)", text), text
+    assert "°C" in text and "load" in text and "error" in text  # the joint table's columns
+    for name in so101.session.cfg.joint_names:
+        assert name in text
+    d.stop("page 1")  # STOP, then a move: refused, and the page says why
+    so101.loop.run_for(0.04)
+    d.go("page 1", "park")
+    so101.loop.run_for(0.04)
+    assert c.last_refusal is not None and c.last_refusal.code == "STOPPED"
+    text = _status(so101, "STOPPED (")
+    assert f"STOPPED ({c.last_refusal.message})" in text
+    d.resume("page 1")
+    so101.loop.run_for(0.04)
+
+
+def test_sliders_gripper_and_speed_drive_through_the_jog(so101):
+    c, d = so101.driver.controller, so101.driver
+    q0 = c.snapshot.q.copy()
+    goal = q0.copy()
+    goal[0] += 0.2  # rad: the base turns
+    d.speed("page 1", 0.5)
+    d.joints("page 1", goal)
+    so101.loop.run_for(4.0)
+    assert c.speed == pytest.approx(0.5)
+    assert c.snapshot.q[0] == pytest.approx(goal[0], abs=0.01)
+    d.gripper("page 1", 0.0)
+    so101.loop.run_for(2.0)
+    g = so101.session.cfg.gripper
+    with so101.session.arm.motion.lock:  # the loop owns the bus: read between its ticks
+        present = so101.session.arm.driver.read_gripper()
+    assert present == pytest.approx(g.closed, abs=0.05 * abs(g.open - g.closed))
+
+
+def test_a_5dof_arm_says_its_yaw_is_free_and_keeps_the_rotation_handle(so101):
+    from armctl.panel.page import free_rotation_note
+
+    assert so101.session.arm.chain.dof == 5
+    assert "yaw is free" in free_rotation_note(5)
+    assert "position only" in free_rotation_note(3)
+    assert "position and orientation" in free_rotation_note(6)
+    assert not so101.page.handle.disable_rotations  # pitch and roll are served
