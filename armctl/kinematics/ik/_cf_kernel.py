@@ -135,50 +135,58 @@ def _pitch_psis(pitch, up_sign, Xx, L, v, out):
 
 
 @njit(cache=True)
-def _search_psi(Xx, Xz, tx, tz, Cx, Cz, signs, seed, lower, upper, w, yaw_cost):
-    """Least-motion tool planar angle on a 73-point grid plus a parabola; (Ψ, cost)."""
+def _search_psi(Xxs, ny, Xz, tx, tz, Cx, Cz, signs, seed, lower, upper, w, yaw_costs):
+    """(yaw branch, tool planar angle Ψ) of least motion, as the numpy path's ``_search_psi``:
+    one 73-point grid over every elbow and yaw branch at once, the first least cost in the
+    order (elbow, branch, grid point) winning, refined by a parabola through that row's
+    neighbours. (-1, 0) when nothing on the grid is inside the limits (the numpy path then
+    searches a finer grid, with its messages)."""
     l1x, l1z = Cx[1] - Cx[0], Cz[1] - Cz[0]
     l2x, l2z = Cx[2] - Cx[1], Cz[2] - Cz[1]
     w0x, w0z = tx - Cx[2], tz - Cz[2]
     psi_seed = -(signs[0] * seed[1] + signs[1] * seed[2] + signs[2] * seed[3])
     N = 73
     step = TWO_PI / (N - 1)
-    costs = np.empty(N)
+    costs = np.full((2, ny, N), np.inf)
     sols = np.empty((2, 2))
-    for g in range(N):
-        Psi = psi_seed - math.pi + g * step
-        cp, sp = math.cos(Psi), math.sin(Psi)
-        Dx = Xx - (cp * w0x - sp * w0z) - Cx[0]
-        Dz = Xz - (sp * w0x + cp * w0z) - Cz[0]
-        best = np.inf
-        k = _two_link(Dx, Dz, l1x, l1z, l2x, l2z, 0.0, sols)
-        for i in range(k):
-            psis = (sols[i, 0], sols[i, 1], Psi - sols[i, 0] - sols[i, 1])
-            cost = yaw_cost
-            for j in range(3):
-                qj = -signs[j] * psis[j]
-                s = seed[j + 1]
-                d = (qj - s + math.pi) % TWO_PI - math.pi
-                v = s + d
-                if v < lower[j + 1] - 1e-9 or v > upper[j + 1] + 1e-9:
-                    cost = np.inf
-                    break
-                cost += w[j + 1] * d * d
-            best = min(best, cost)
-        costs[g] = best
-    gi = 0
-    for g in range(N):
-        if costs[g] < costs[gi]:
-            gi = g
-    if not np.isfinite(costs[gi]):
-        return 0.0, np.inf
+    for br in range(ny):
+        if not np.isfinite(yaw_costs[br]):
+            continue
+        for g in range(N):
+            Psi = psi_seed - math.pi + g * step
+            cp, sp = math.cos(Psi), math.sin(Psi)
+            Dx = Xxs[br] - (cp * w0x - sp * w0z) - Cx[0]
+            Dz = Xz - (sp * w0x + cp * w0z) - Cz[0]
+            k = _two_link(Dx, Dz, l1x, l1z, l2x, l2z, 0.0, sols)
+            for i in range(k):
+                psis = (sols[i, 0], sols[i, 1], Psi - sols[i, 0] - sols[i, 1])
+                cost = 0.0
+                for j in range(3):
+                    qj = -signs[j] * psis[j]
+                    s = seed[j + 1]
+                    d = (qj - s + math.pi) % TWO_PI - math.pi
+                    v = s + d
+                    if v < lower[j + 1] - 1e-9 or v > upper[j + 1] + 1e-9:
+                        cost = np.inf
+                        break
+                    cost += w[j + 1] * d * d
+                costs[i, br, g] = cost + yaw_costs[br]
+    be, bb, gi = 0, 0, 0
+    for e in range(2):
+        for br in range(ny):
+            for g in range(N):
+                if costs[e, br, g] < costs[be, bb, gi]:
+                    be, bb, gi = e, br, g
+    if not np.isfinite(costs[be, bb, gi]):
+        return -1, 0.0
     psi = psi_seed - math.pi + gi * step
-    if 0 < gi < N - 1 and np.isfinite(costs[gi - 1]) and np.isfinite(costs[gi + 1]):
-        y0, y1, y2 = costs[gi - 1], costs[gi], costs[gi + 1]
+    row = costs[be, bb]
+    if 0 < gi < N - 1 and np.isfinite(row[gi - 1]) and np.isfinite(row[gi + 1]):
+        y0, y1, y2 = row[gi - 1], row[gi], row[gi + 1]
         den = y0 - 2.0 * y1 + y2
         if den > 0:
             psi += 0.5 * (y0 - y2) / den * step
-    return psi, costs[gi]
+    return bb, psi
 
 
 @njit(cache=True)
@@ -241,29 +249,34 @@ def solve(S, Cx, Cz, signs, roll_j, u5, c5, tip_p, tip_R, exact, kind, p, R, pit
         _roll_setup(has_roll, u5, c5, tip_p, tip_R, tool, q5, t, v)
         ny = _yaws(ps[0], ps[1], t[1], seed[0], q1s)
         psis = np.empty(2)
+        Xxs = np.empty(ny)
+        yaw_costs = np.empty(ny)
         for k in range(ny):
             q1 = q1s[k]
             c1, s1 = math.cos(q1), math.sin(q1)
             Xx, Xz = c1 * ps[0] + s1 * ps[1], ps[2]
+            Xxs[k] = Xx
             if kind == 3:
                 npsi = _pitch_psis(pitch, up_sign, Xx, t[1], v, psis)
                 for i in range(npsi):
                     nc = _planar(Xx, Xz, t[0], t[2], psis[i], Cx, Cz, slack, q1, q5, signs,
                                  seed, roll_j, cands, nc)
-            else:  # position: search Ψ per yaw branch
+            else:  # position: the yaw's own motion and limits count in the Ψ search
                 d = (q1 - seed[0] + math.pi) % TWO_PI - math.pi
                 vq = seed[0] + d
                 if vq > upper[0] + 1e-9:
                     vq -= TWO_PI
                 elif vq < lower[0] - 1e-9:
                     vq += TWO_PI
-                if vq < lower[0] - 1e-9 or vq > upper[0] + 1e-9:
-                    continue
-                Psi, cost = _search_psi(Xx, Xz, t[0], t[2], Cx, Cz, signs, seed, lower, upper,
-                                        w, w[0] * (vq - seed[0]) ** 2)
-                if np.isfinite(cost):
-                    nc = _planar(Xx, Xz, t[0], t[2], Psi, Cx, Cz, slack, q1, q5, signs, seed,
-                                 roll_j, cands, nc)
+                inside = lower[0] - 1e-9 <= vq <= upper[0] + 1e-9
+                yaw_costs[k] = w[0] * (vq - seed[0]) ** 2 if inside else np.inf
+        if kind == 1 and ny > 0:
+            br, Psi = _search_psi(Xxs, ny, ps[2], t[0], t[2], Cx, Cz, signs, seed, lower,
+                                  upper, w, yaw_costs)
+            if br < 0:
+                return seed.copy(), np.inf, np.inf, False  # the numpy path's finer grid
+            nc = _planar(Xxs[br], ps[2], t[0], t[2], Psi, Cx, Cz, slack, q1s[br], q5, signs,
+                         seed, roll_j, cands, nc)
     return _pick(cands, nc, kind, p, R, pitch, tool, up, base, F, rev, lower, upper, w, seed,
                  tol_p, tol_o)
 

@@ -96,3 +96,34 @@ def test_compiled_six_dof_closed_forms_match_the_numpy_ones(name, monkeypatch):
         assert np.allclose(fast_res.q, ref.q, atol=1e-6)  # the same nearest branch
         pe, oe = check_errors(chain, T, "pose", fast_res.q)
         assert pe <= 1e-4 and oe <= 1e-3
+
+
+
+# (arm, task, targets): every closed-form path the kernels cover; the position task of the
+# yaw-planar arms (a free tool angle searched for least motion) gets the most targets
+CLOSED_FORM_CASES = ([(name, "position", 1000) for name in ("so101", "koch", "px100", "omx")]
+                     + [(name, task, 250) for name in ("so101", "koch", "px100", "omx")
+                        for task in ("position+pitch", "pose")]
+                     + [(name, "pose", 250) for name in ("puma560", "ur5", "wx250s")])
+
+
+@pytest.mark.parametrize(("name", "task", "count"), CLOSED_FORM_CASES)
+def test_compiled_closed_forms_return_the_numpy_answer(name, task, count, monkeypatch):
+    """A long-running process must not change its answers when the kernels load: the same
+    branch, to 1e-9, from the default seed, on every target (the least-motion tool angle of
+    a position task was once chosen per yaw branch by the kernel and over all branches by
+    numpy: koch answered 0.15 rad apart)."""
+    from armctl.kinematics.ik import solve as ik_solve
+
+    chain = shipped(name)
+    rng = np.random.default_rng(23)
+    apart = []
+    for i in range(count):
+        target = target_for(chain, random_q(chain, rng), task)
+        fast_res = solve_ik(chain, target)
+        monkeypatch.setattr(ik_solve, "USE_FAST", False)
+        ref = solve_ik(chain, target)
+        monkeypatch.setattr(ik_solve, "USE_FAST", True)
+        if fast_res.success != ref.success or np.abs(fast_res.q - ref.q).max() > 1e-9:
+            apart.append((i, float(np.abs(fast_res.q - ref.q).max())))
+    assert not apart, f"{len(apart)} of {count} targets answered differently: {apart[:5]}"
