@@ -7,7 +7,8 @@ script that only needs kinematics never imports the serial stack.
 
 Also here: what a script meets on the way (``IKTarget``, ``MoveHandle``, ``MotionStats``,
 ``ArmState``, ``Plan``), the clocks (``SimClock`` stepped, ``RealTimeClock``,
-``WallClock``) and every error class (all :class:`ArmctlError`, from :mod:`armctl.errors`).
+``WallClock``), ``Rate`` (the pacing of a fixed-rate loop) and every error class (all
+:class:`ArmctlError`, from :mod:`armctl.errors`).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ _LAZY = {
     "SimClock": "armctl.clock",
     "RealTimeClock": "armctl.clock",
     "WallClock": "armctl.clock",
+    "Rate": "armctl.clock",
 }
 
 

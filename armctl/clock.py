@@ -9,11 +9,16 @@ A clock has ``now()`` (seconds as a float, from an arbitrary start) and ``sleep(
   called, so tests are deterministic and never depend on the machine's speed.
 
 ``stepped`` tells which kind a clock is (a stepped clock must be advanced by someone).
+
+:class:`Rate` is the one fixed-rate loop pacing of armctl (the executor, recording, following,
+the jog, the LeRobot stream and the remote loops): it owns the schedule, the overrun policy and
+the clock it waits on, so a loop runs stepped in tests as it runs in real time.
 This module imports only armctl's errors: it sits below every layer that keeps time.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
@@ -143,3 +148,77 @@ def as_clock(clock: Any) -> Clock:
     if callable(clock):
         return _CallableClock(clock)
     raise ConfigError(f"a clock needs now() and sleep(dt), got {clock!r}")
+
+
+class Rate:
+    """The pacing of a fixed-rate loop: ``hz`` ticks a second on ``clock``.
+
+    Call :meth:`sleep` once per cycle, after its work: it waits until the next tick of the
+    schedule ``start + k / hz``. The overrun policy, the one of every armctl loop: a cycle
+    that ends late by less than a period starts the next at once and the schedule stays
+    (a little jitter is made up); one that ends a whole period or more late (a stall: a slow
+    read, a GC pause, a suspended process) drops the missed ticks and re-anchors the
+    schedule at now, so a loop never bursts to catch up (a recording after a stall has no
+    samples a few microseconds apart; the servos get no volley of goals). Each late cycle
+    counts in :attr:`overruns`, each re-anchoring in :attr:`skipped` (the ticks dropped).
+
+    ``clock`` is any :class:`Clock` (None: the wall clock): on a stepped clock
+    :meth:`sleep` advances it, so the loop runs deterministically in tests.
+    """
+
+    def __init__(self, hz: float, clock: Any = None) -> None:
+        hz = float(hz)
+        if not (math.isfinite(hz) and hz > 0):
+            raise ConfigError(f"a loop rate must be a frequency > 0 Hz, got {hz:g} Hz")
+        self.hz = hz
+        self.period = 1.0 / hz  # s
+        self.clock: Clock = as_clock(clock)
+        self.overruns = 0  # cycles that ended after their tick
+        self.skipped = 0  # ticks dropped by re-anchoring after a stall
+        self.reset()
+
+    def reset(self) -> float:
+        """Anchor the schedule at now (the next tick is a period away); returns now (s)."""
+        self._start = self.clock.now()
+        self._k = 0
+        return self._start
+
+    @property
+    def start(self) -> float:
+        """When the current schedule was anchored (s on :attr:`clock`)."""
+        return self._start
+
+    def elapsed(self) -> float:
+        """Seconds on :attr:`clock` since the schedule was anchored."""
+        return self.clock.now() - self._start
+
+    def next_tick(self) -> float:
+        """The time of the tick the next :meth:`sleep` waits for (s on :attr:`clock`)."""
+        return self._start + (self._k + 1) * self.period
+
+    def sleep(self, wait: Callable[[float], bool] | None = None) -> bool:
+        """Wait for the next tick (see the class doc for a late cycle).
+
+        ``wait(seconds)`` (real clocks only) replaces the plain sleep: it waits up to that
+        long and returns True when it was woken early for something urgent (a key press, a
+        stop); the schedule then re-anchors at now. Returns True when woken early.
+        """
+        self._k += 1
+        deadline = self._start + self._k * self.period
+        now = self.clock.now()
+        if now > deadline:
+            self.overruns += 1
+            if now - deadline >= self.period:  # a stall: drop the missed ticks, never burst
+                self.skipped += int((now - deadline) / self.period)
+                self._start, self._k = now, 0
+            return False
+        if wait is None or self.clock.stepped:
+            self.clock.sleep(deadline - now)
+            return False
+        if wait(deadline - now):
+            self.reset()
+            return True
+        return False
+
+    def __repr__(self) -> str:
+        return f"Rate({self.hz:g} Hz, {self.clock!r})"

@@ -1,9 +1,9 @@
 """The fixed-rate control loop thread and its timing statistics.
 
 The loop owns the bus: every call into the :class:`~armctl.jog.jogged_arm.JoggedArm` happens here.
-Ticks are scheduled on absolute deadlines (``start + k * period``) so the rate does not drift;
-a tick that ends late is followed at once by the next one (back on schedule after it), and a
-loop more than a whole period behind re-anchors its schedule instead of bursting to catch up.
+Ticks are paced by :class:`armctl.clock.Rate` (absolute deadlines, so the rate does not drift;
+its overrun policy: a little late, the next tick at once; a whole period late, re-anchored,
+never a burst).
 Input that should not wait — the first key of a motion while the arm stands still, STOP, quit —
 wakes the loop at once; the schedule then continues from that tick (key-to-goal latency is the
 compute time, not up to one period).
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.clock import Rate, WallClock
 from armctl.jog.controller import JogController
 
 
@@ -74,12 +75,13 @@ class JogLoop:
         if self.clock is None:
             raise RuntimeError("run_for needs a stepped clock (the loop thread runs itself)")
         ticks = max(1, round(seconds * self.rate_hz))
+        rate = Rate(self.rate_hz, self.clock)
         for _ in range(ticks):
             if self.controller.finished:
                 break
             self.controller.tick()
             self.stats.add(self.period)
-            self.clock.advance(self.period)
+            rate.sleep()
         return ticks
 
     def stop(self, timeout: float = 2.0) -> None:
@@ -96,10 +98,11 @@ class JogLoop:
     def alive(self) -> bool:
         return self._thread.is_alive()
 
-    def _sleep_until(self, deadline: float) -> bool:
-        """Sleep until ``deadline`` (perf_counter s); True when woken early for urgent input."""
+    def _wait(self, seconds: float) -> bool:
+        """Wait up to ``seconds``; True when woken early for input that should not wait."""
+        deadline = time.monotonic() + seconds
         while not self._stop.is_set():
-            remaining = deadline - time.perf_counter()
+            remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 return False
             if self._wake.wait(remaining):
@@ -109,9 +112,8 @@ class JogLoop:
         return False
 
     def _run(self) -> None:
-        clock = time.perf_counter
-        start = clock()
-        k = 0
+        rate = Rate(self.rate_hz, WallClock())
+        clock = rate.clock.now
         last = None
         try:
             while not self._stop.is_set():
@@ -123,19 +125,12 @@ class JogLoop:
                 self.stats.busy.append(clock() - now)
                 if self.controller.finished:
                     break
-                k += 1
-                deadline = start + k * self.period
-                now = clock()
-                if now > deadline:
-                    self.stats.overruns += 1
-                    if now - deadline > self.period:
-                        # more than a whole period late: re-anchor rather than burst to catch up
-                        start, k = now, 0
-                    continue  # a little late: tick now, the next deadline stays on schedule
-                if self._sleep_until(deadline):
-                    # input that should not wait (a key while idle, STOP, quit): tick now and
-                    # keep the fixed rate from here; this short period is not a loop period
-                    start, k, last = clock(), 0, None
+                # input that should not wait (a key while idle, STOP, quit) wakes the wait: it
+                # ticks now and the fixed rate goes on from there (that short period is no
+                # loop period)
+                if rate.sleep(self._wait):
+                    last = None
+                self.stats.overruns = rate.overruns
         except BaseException as exc:  # reported to the UI, never silently lost
             self.error = exc
             raise

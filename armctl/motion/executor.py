@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.clock import WallClock  # noqa: F401  (old import path)
+from armctl.clock import Rate, WallClock  # noqa: F401  (WallClock: old import path)
 from armctl.errors import BusError, CommError, HeldShortError, SafetyError, ServoFaultError
 from armctl.motion.gripper_axis import GripperAxis
 from armctl.motion.outcome import STOPPING, HeldShortWatch, describe, held_message, judge
@@ -379,7 +379,7 @@ class Executor:
         stats.bound = duration + limit
         self.deadline = t0 + stats.bound
         watch = HeldShortWatch(self.names, self.step_limit, self.dt, limit)
-        next_t = t0
+        rate = Rate(self.rate_hz, self.clock)
         res: TickResult | None = None
         try:
             while True:
@@ -411,11 +411,7 @@ class Executor:
                 if late is not None:
                     self._held_short(stats, late, now - watch.since[late], wanted, res, end,
                                      settle_tolerance, watch, t0)
-                next_t += self.dt
-                now = self.clock.now()
-                if next_t < now - self.dt:  # fell behind (a slow cycle): do not burst
-                    next_t = now
-                self.clock.sleep(max(0.0, next_t - now))
+                rate.sleep()
         except BaseException:
             # Ctrl-C, a fault, anything: the arm holds where it is before we leave.
             self._stop_quietly()

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from armctl.clock import Rate
 from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
@@ -71,9 +72,8 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
     except BaseException:
         writer.close()
         raise
-    dt = 1.0 / rate_hz
-    t0 = core.clock.now()
-    next_t = t0
+    rate = Rate(rate_hz, core.clock)  # a stall drops samples, never bursts them
+    t0 = rate.start
     k = 0
     try:
         while True:
@@ -90,9 +90,7 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
             if on_sample is not None:
                 on_sample(k, t, q)
             k += 1
-            next_t += dt
-            now = core.clock.now()
-            core.clock.sleep(max(0.0, next_t - now))
+            rate.sleep()
     except KeyboardInterrupt:
         pass  # Ctrl-C ends a recording; what was recorded is already on disk
     finally:
@@ -324,14 +322,13 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     core.execute(plan)
     ex = core.executor
     ex.sync(ex.goal)
-    dt = ex.dt
-    t0 = core.clock.now()
-    next_t = t0
+    rate = Rate(ex.rate_hz, core.clock)
+    t0 = rate.start
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
     report_every = max(1, round(ex.rate_hz / 5))
     history: list[tuple[float, np.ndarray]] = []
-    watch = HeldShortWatch(core.names, ex.step_limit, dt, ex.settle_timeout)
+    watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
     held: dict[str, str] = {}
     try:
         while True:
@@ -356,11 +353,7 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
                                       dict(held))
                 if on_status is not None:
                     on_status(status)
-            next_t += dt
-            now = core.clock.now()
-            if next_t < now - dt:
-                next_t = now
-            core.clock.sleep(max(0.0, next_t - now))
+            rate.sleep()
     except KeyboardInterrupt:
         pass
     finally:

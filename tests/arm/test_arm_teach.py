@@ -233,3 +233,18 @@ def test_random_streams_never_put_an_unsafe_goal_on_the_wire(open_sim):
     tick = 2 * np.pi / 4096
     v = np.abs(np.diff(goals, axis=0)) / dt
     assert np.all(v <= arm.v_max + 1.01 * tick / dt)  # never faster than max velocity
+
+
+def test_a_recording_after_a_stall_has_no_burst_of_samples(open_sim, tmp_path):
+    """A stall (a slow read, a suspended process) drops samples; the loop does not catch up
+    with samples a few microseconds apart that a replay would read as a jump."""
+    arm, _ = open_sim("so101")
+
+    def stall_once(k, t, q):
+        if k == 10:
+            arm.clock.advance(0.5)  # half a second in which no sample could be taken
+
+    rec = arm.record(tmp_path / "stall.jsonl", rate_hz=50, duration=1.0, on_sample=stall_once)
+    gaps = np.diff(rec.t)
+    assert gaps.min() >= 0.02 - 1e-9  # never closer than the rate's period
+    assert gaps.max() == pytest.approx(0.5, abs=1e-6)  # the stall shows as one gap

@@ -22,13 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from armctl import Rate
+
 
 @dataclass
 class LoopStats:
     """How well the loop kept its rate (periods in s, measured on the arm's clock)."""
 
     ticks: int = 0
-    overruns: int = 0  # cycles that started later than one period after their deadline
+    overruns: int = 0  # cycles that ended after their tick (armctl.Rate's count)
     started: float | None = None
     last: float | None = None
     periods: list[float] = field(default_factory=list)
@@ -148,8 +150,7 @@ class ArmStreamer:
         return snap
 
     def _run(self) -> None:
-        clock = self.arm.clock
-        deadline = clock.now()
+        rate = Rate(1.0 / self.dt, self.arm.clock)
         while not self._stop.is_set():
             try:
                 self.step()
@@ -158,13 +159,8 @@ class ArmStreamer:
                 with contextlib.suppress(Exception):
                     self.arm.stop()
                 return
-            deadline += self.dt
-            wait = deadline - clock.now()
-            if wait > 0:
-                clock.sleep(wait)
-            elif wait < -self.dt:  # fell a whole period behind: count it, do not catch up
-                self.stats.overruns += 1
-                deadline = clock.now()
+            rate.sleep()  # a stall drops ticks, never bursts goals
+            self.stats.overruns = rate.overruns
 
     def start(self) -> None:
         if self._thread is None:
