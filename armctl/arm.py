@@ -43,12 +43,12 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
+from armctl.config_types import ON_EXIT
 from armctl.endings import SignalGuard
 from armctl.errors import BusError, ConfigError, SafetyError
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import MotionStats, TickResult
-from armctl.motion.exit_policy import POLICIES
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -99,8 +99,8 @@ class Arm:
         self.sim = sim
         self._port_lock = lock
         self.on_exit = on_exit or cfg.safety.on_exit
-        if self.on_exit not in POLICIES:
-            raise ConfigError(f"on_exit must be one of {POLICIES}, got {self.on_exit!r}",
+        if self.on_exit not in ON_EXIT:
+            raise ConfigError(f"on_exit must be one of {ON_EXIT}, got {self.on_exit!r}",
                               key="safety.on_exit")
         self.motion = MotionCore(cfg, driver, clock)  # the motion machinery's own surface
         m = self.motion

@@ -120,33 +120,12 @@ class WallClock:
         return "WallClock()"
 
 
-class _CallableClock:
-    """A clock around a bare ``() -> seconds`` function (the jog's older interface)."""
-
-    stepped = False
-
-    def __init__(self, fn: Callable[[], float]) -> None:
-        self._fn = fn
-
-    def now(self) -> float:
-        return float(self._fn())
-
-    __call__ = now  # still callable, as the function it wraps was
-
-    def sleep(self, dt: float) -> None:
-        if dt > 0:
-            time.sleep(dt)
-
-
 def as_clock(clock: Any) -> Clock:
-    """``clock`` as a :class:`Clock`: a clock as it is, None as a WallClock, and a bare
-    ``() -> seconds`` function (the older jog interface) wrapped so it keeps working."""
+    """``clock`` as a :class:`Clock`: a clock as it is, None as a WallClock."""
     if clock is None:
         return WallClock()
-    if hasattr(clock, "now"):
+    if hasattr(clock, "now") and hasattr(clock, "sleep"):
         return clock  # type: ignore[no-any-return]
-    if callable(clock):
-        return _CallableClock(clock)
     raise ConfigError(f"a clock needs now() and sleep(dt), got {clock!r}")
 
 

@@ -55,8 +55,7 @@ from armctl.errors import ConfigError, KinematicsError
 from armctl.kinematics.chain import Chain, DHRow, Joint, dh_transform
 from armctl.kinematics.geometry import Box, Capsule, Cylinder, Shape, Sphere, check_shape
 from armctl.kinematics.spatial import make_pose, rpy_to_matrix
-from armctl.protocol.families import PROTOCOLS as FAMILY_NAMES
-from armctl.protocol.families import family
+from armctl.protocol.families import PROTOCOLS, family
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -74,7 +73,6 @@ __all__ = [
 SCHEMA_VERSION = 1
 CONVENTIONS = ("dh-standard", "dh-modified", "axis-position")
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
-PROTOCOLS = FAMILY_NAMES  # bus.protocol: one of armctl.protocol.families
 JOG_FRAMES = ("base", "arm", "tool")
 SHADOW_MODES = ("secondary-id", "mirrored")
 # An arm whose links add up to less / more than this (m) is written in the wrong length unit
@@ -325,8 +323,6 @@ class _Builder:
         """Radians per angle unit of the file (``value * to_radians`` is SI)."""
         return self.units.angle_scale
 
-    L = to_metres  # the old short names keep working
-    A = to_radians
 
     def _pose(self, key: str, p: S.PoseRaw | None) -> np.ndarray:
         if p is None:

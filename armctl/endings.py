@@ -43,7 +43,6 @@ def signal_name(signum: int) -> str:
     return signal.Signals(signum).name
 
 
-exit_code_of = EndedBySignal.code_of  # 128 + the signal number (130, 143, 129)
 
 
 def raise_for(signum: int) -> None:
@@ -213,4 +212,4 @@ def serve_until_stopped(done: Callable[[], str | None], poll_s: float = 0.2) -> 
     except KeyboardInterrupt:
         return "Ctrl-C", 0
     except EndedBySignal as ended:
-        return signal_name(ended.signum), exit_code_of(ended.signum)
+        return signal_name(ended.signum), EndedBySignal.code_of(ended.signum)

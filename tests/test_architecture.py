@@ -21,7 +21,6 @@ ALLOWED: dict[str, set[str]] = {
     "clock": {"errors"},
     "protocol": {"errors"},
     "teach_files": {"errors"},
-    "teach": {"teach_files"},  # the old name, kept as a re-export
     "kinematics": {"errors"},
     "servos": {"errors", "endings", "protocol"},
     "sim": {"errors", "protocol", "clock"},

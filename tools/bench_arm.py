@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from armctl.arm import Arm
-from armctl.sim.clock import SimClock
+from armctl.clock import SimClock
 
 
 def _ms(xs: list[float]) -> str:

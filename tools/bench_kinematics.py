@@ -12,7 +12,7 @@ without numba). The ratio columns divide armctl's time by Pinocchio's:
 * fk: ``chain.fk(q)`` (a new 4x4 array) against ``pin.framesForwardKinematics`` (the pose
   left in Pinocchio's data) and against that plus reading the 4x4 out (``.homogeneous``),
   the same output armctl returns; ``chain.fk_into(q, out)`` writes a buffer of the caller's.
-* fk + Jacobian: ``chain.fk_jacobian_world_vw(q)`` (pose and the world-aligned TCP Jacobian,
+* fk + Jacobian: ``chain.fk_jacobian(q)`` (pose and the world-aligned TCP Jacobian,
   new arrays) against ``pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)``.
 
 Goals (issue 12): fk ≤ 2x and fk + Jacobian ≤ 3x Pinocchio.
@@ -89,23 +89,23 @@ def bench(name: str, calls: int, batch: int) -> dict:
     out = np.empty((4, 4))
     row: dict = {"config": name, "dof": chain.dof}
     cases = {"fk": chain.fk, "fk_into": lambda q: chain.fk_into(q, out),
-             "fk_jacobian": chain.fk_jacobian_world_vw}
+             "fk_jacobian": chain.fk_jacobian}
     for q in qs[:200]:  # warm-up
-        chain.fk_jacobian_world_vw(q)
+        chain.fk_jacobian(q)
     for label, fn in cases.items():
         row[label] = _time_calls(fn, qs, batch)
     saved = dict(kernels.KERNELS)
     kernels.KERNELS.clear()  # the numpy path, for reference
     try:
         row["fk_numpy"] = _time_calls(chain.fk, qs, batch)
-        row["fk_jacobian_numpy"] = _time_calls(chain.fk_jacobian_world_vw, qs, batch)
+        row["fk_jacobian_numpy"] = _time_calls(chain.fk_jacobian, qs, batch)
     finally:
         kernels.KERNELS.update(saved)
     pin = _pinocchio(urdf, chain.joint_names)
     if pin is not None:
         pfk, pfk_matrix, pjac = pin
         q = qs[0]
-        T, J = chain.fk_jacobian_world_vw(q)
+        T, J = chain.fk_jacobian(q)
         row["agree"] = float(max(np.abs(pfk_matrix(q) - T).max(), np.abs(pjac(q) - J).max()))
         row["pin_fk"] = _time_calls(pfk, qs, batch)
         row["pin_fk_matrix"] = _time_calls(pfk_matrix, qs, batch)

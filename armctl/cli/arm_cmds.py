@@ -66,7 +66,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
 def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     speed = str(getattr(args, "sim_speed", "1"))
     if speed == "max":
-        from armctl.sim.clock import SimClock
+        from armctl.clock import SimClock
 
         return {"clock": SimClock()}
     try:
@@ -420,7 +420,7 @@ def run_follow(args: argparse.Namespace) -> int:
     kw = _clock_kwargs(args)
     clock = kw.get("clock")
     if clock is None and (args.leader_port == "sim" or args.follower_port == "sim"):
-        from armctl.sim.clock import RealTimeClock
+        from armctl.clock import RealTimeClock
 
         clock = RealTimeClock(kw["sim_speed"])
     leader = _remote_or_open(args, "leader", clock=clock, torque=False,

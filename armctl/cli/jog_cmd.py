@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     except ImportError:
         print(NO_TEXTUAL, file=sys.stderr)
         return 2
-    from armctl.endings import deferred, exit_code_of, gone_to_null, signal_name
+    from armctl.endings import EndedBySignal, deferred, gone_to_null, signal_name
     from armctl.jog.session import open_session
     from armctl.jog.terminal import Once, TerminalWatch
 
@@ -109,5 +109,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"armctl jog: {session.cfg.name} closed; exit policy: {done}")
     if ended and code == 0:
         print(f"armctl: ended by {signal_name(ended[0])}", file=sys.stderr)
-        code = exit_code_of(ended[0])
+        code = EndedBySignal.code_of(ended[0])
     return code

@@ -23,7 +23,7 @@ import sys
 from collections.abc import Sequence
 
 from armctl import __version__
-from armctl.endings import EndedBySignal, ending_on_signals, exit_code_of, signal_name
+from armctl.endings import EndedBySignal, ending_on_signals, signal_name
 from armctl.errors import ArmctlError
 
 REPORT_TO = "the armctl issue tracker (include the command and `armctl --debug ...` output)"
@@ -77,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(func(args) or 0)
     except EndedBySignal as ended:
         print(f"armctl: ended by {signal_name(ended.signum)}", file=sys.stderr)
-        return exit_code_of(ended.signum)
+        return EndedBySignal.code_of(ended.signum)
     except ArmctlError as exc:
         if debug:
             raise

@@ -68,12 +68,10 @@ def _table_z(cfg) -> float:
 
 
 def joints_from_args(cfg, joints: list | None, pose: str | None,
-                     d: units.Defaults | bool = False) -> np.ndarray:
+                     d: units.Defaults) -> np.ndarray:
     """The joint vector to draw (SI): ``--joints`` (bare: rad/m, deg with ``--deg``, mm with
     ``--mm``; or each with its unit), a named ``--pose``, else the ``home`` pose, else zeros
-    clipped into the limits. ``d=True`` is the old spelling of "degrees and millimetres"."""
-    if isinstance(d, bool):
-        d = units.Defaults(mm=d, deg=d)
+    clipped into the limits."""
     chain = cfg.chain
     if joints is not None and pose is not None:
         raise ConfigError("give either --joints or --pose, not both")
@@ -212,7 +210,7 @@ def _ik_verdict(chain, target_base: np.ndarray, pitch: float | None) -> str:
 def _planned_sequence(path: str, config: str | None):
     """A sequence file planned on the simulator (reads only, nothing moves), as a recording."""
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from armctl.viz.planned import plan_recording
 
     if not config:

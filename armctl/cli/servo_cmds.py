@@ -173,9 +173,10 @@ def run_ports(args: argparse.Namespace) -> int:
 
 # -- scan ---------------------------------------------------------------------------------
 def run_scan(args: argparse.Namespace) -> int:
-    from armctl.servos.scan import PROTOCOLS, scan_port
+    from armctl.protocol.families import SCAN_ORDER
+    from armctl.servos.scan import scan_port
 
-    protocols = PROTOCOLS if args.protocol == "all" else (args.protocol,)
+    protocols = SCAN_ORDER if args.protocol == "all" else (args.protocol,)
     try:
         bauds = None if args.baud == "all" else [int(b) for b in args.baud.split(",")]
     except ValueError:
@@ -303,8 +304,8 @@ def _config_bus(cfg: Any, port: str, stack: ExitStack) -> tuple[Any, Any, str]:
     cal = Calibration.from_config(cfg)
     url = port
     if port == "sim":
+        from armctl.clock import RealTimeClock
         from armctl.motion.sim_factory import build_sim_arm
-        from armctl.sim.clock import RealTimeClock
 
         sim = build_sim_arm(cfg, cal, RealTimeClock())
         stack.callback(sim.close)
@@ -329,8 +330,8 @@ def run_doctor(args: argparse.Namespace) -> int:
         with ExitStack() as stack:
             port = args.port
             if port == "sim":
+                from armctl.clock import RealTimeClock
                 from armctl.motion.sim_factory import build_sim_arm
-                from armctl.sim.clock import RealTimeClock
 
                 sim = build_sim_arm(cfg, cal, RealTimeClock())
                 stack.callback(sim.close)

@@ -79,7 +79,7 @@ class JogController:
         self.arm = arm
         self.p = params
         self.solver = solver or JogSolver(chain)
-        self.clock = as_clock(clock)  # the one clock interface (a bare callable still works)
+        self.clock = as_clock(clock)  # the one clock interface
         self._base_inv = inv_pose(np.asarray(chain.base, dtype=float))
         self._served = served_axes(chain.dof)
         self.guard = Guard(chain, params)

@@ -48,7 +48,7 @@ class JogSession:
         clock = getattr(arm, "clock", None)
         if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock
             self.controller = JogController(arm.chain, self.jogged, self.params,
-                                            clock=clock.now)
+                                            clock=clock)
             self.loop = JogLoop(self.controller, clock=clock)
         else:
             self.controller = JogController(arm.chain, self.jogged, self.params)

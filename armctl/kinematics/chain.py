@@ -291,7 +291,7 @@ class Chain:
         """
         return self.model.frames(q)
 
-    def jacobian_world_vw(self, q: Any) -> np.ndarray:
+    def jacobian(self, q: Any) -> np.ndarray:
         """(6, dof) geometric Jacobian of the TCP in world axes, rows (vx, vy, vz, wx, wy, wz):
         the TCP's linear velocity, then the angular velocity (Pinocchio's LOCAL_WORLD_ALIGNED).
 
@@ -300,12 +300,9 @@ class Chain:
         """
         return self.model.jacobian_world_vw(q)
 
-    def fk_jacobian_world_vw(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``(fk(q), jacobian_world_vw(q))`` from one pass over the chain (for IK loops)."""
+    def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(fk(q), jacobian(q))`` from one pass over the chain (for IK loops)."""
         return self.model.fk_jacobian_world_vw(q)
-
-    jacobian = jacobian_world_vw  # the short names of the README and docs keep working
-    fk_jacobian = fk_jacobian_world_vw
 
     def fk_all(self, q: Any, branch_q: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
         """World pose of every named frame: base, each joint, flange, tool and every branch frame.

@@ -273,7 +273,6 @@ class ChainModel:
         """
         return self.fk_jacobian_world_vw(q)[1]
 
-    fk_jac = fk_jacobian_world_vw  # the IK loops' short name
 
     def frames(self, q: Any) -> np.ndarray:
         """(dof+2, 4, 4) world poses: [base, joint 1 .. joint N (after motion, each in its own

@@ -577,7 +577,7 @@ class MotionCore:
         mine: float | None = None  # clock time of this loop's own last cycle
         while axis.active:
             if cancel is not None and cancel.is_set():
-                axis.cancel()
+                axis.finish()  # a cancel ends it where its goal is
                 break
             if self.clock.now() > deadline:  # its cycles kept failing: end where it is
                 axis.finish()

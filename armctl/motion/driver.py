@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import BusError, ConfigError, NotFoundError
-from armctl.servos.health import ServoHealth as Health
+from armctl.servos.health import ServoHealth
 
 
 @dataclass(frozen=True)
@@ -202,7 +202,6 @@ class ServoDriver:
         raw = self.bus.sync_read("torque_enable", list(self.all_ids))
         return {i: bool(v) for i, v in raw.items()}
 
-    torque_states = read_torque  # the name it had first
 
     # -- gripper ----------------------------------------------------------------------
     def read_gripper(self) -> float | None:
@@ -233,7 +232,7 @@ class ServoDriver:
         (the bus's one conversion, :func:`armctl.servos.health.to_si`)."""
         return self.bus.read_si(name, list(ids))
 
-    def health(self, ids: Sequence[int] | None = None) -> dict[int, Health]:
+    def health(self, ids: Sequence[int] | None = None) -> dict[int, ServoHealth]:
         """The bus's one health record (:class:`~armctl.servos.health.ServoHealth`) of
         each servo (default: every servo of the arm)."""
         return self.bus.health(list(self.all_ids if ids is None else ids))

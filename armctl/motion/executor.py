@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.clock import Rate, WallClock  # noqa: F401  (WallClock: old import path)
+from armctl.clock import Rate
 from armctl.errors import BusError, CommError, HeldShortError, SafetyError, ServoFaultError
 from armctl.motion.gripper_axis import GripperAxis
 from armctl.motion.outcome import STOPPING, HeldShortWatch, describe, held_message, judge

@@ -26,7 +26,6 @@ from armctl.errors import ConfigError, HeldShortError
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.core import MotionCore
 
-POLICIES = ON_EXIT  # the exit policies, named once in the config types
 PARK_SPEED = 0.5  # fraction of the limits for the park move (full speed if that is too slow)
 
 
@@ -38,8 +37,8 @@ def run_exit_policy(core: MotionCore, abort: threading.Event | None = None, *,
     such a signal is absorbed (it never cuts a write half-way). Returns a short description
     of what was done. The bus stays open.
     """
-    if policy not in POLICIES:
-        raise ConfigError(f"exit policy must be one of {POLICIES}, got {policy!r}")
+    if policy not in ON_EXIT:
+        raise ConfigError(f"exit policy must be one of {ON_EXIT}, got {policy!r}")
     abort = abort or threading.Event()
     with deferred(abort):
         return _run(core, abort, policy)

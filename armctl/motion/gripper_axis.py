@@ -107,7 +107,6 @@ class GripperAxis:
             target = self.goal if self._tracked is None else self._tracked
         self.result = GripperResult(self.goal, target, self.present)
 
-    cancel = finish
 
     def forget(self) -> None:
         """After a stop: end any motion and rebuild from the present read next cycle."""

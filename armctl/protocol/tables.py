@@ -36,7 +36,7 @@ from types import MappingProxyType
 from typing import Any
 
 from armctl.errors import ConfigError, RegisterError, UnknownModelError
-from armctl.protocol.families import PROTOCOLS, ProtocolFamily, family  # noqa: F401  (PROTOCOLS re-exported)
+from armctl.protocol.families import ProtocolFamily, family
 
 # Register roles -> the register names that fill them, in the order tried (see above).
 ROLES: Mapping[str, tuple[str, ...]] = MappingProxyType({

@@ -14,9 +14,9 @@ from typing import Any
 
 from armctl.protocol.families import family
 from armctl.servos.bus import BusStats, RetryPolicy, ServoBus, ServoInfo
-from armctl.servos.health import Health, ServoHealth
+from armctl.servos.health import ServoHealth
 
-__all__ = ["BusStats", "Health", "RetryPolicy", "ServoBus", "ServoHealth", "ServoInfo",
+__all__ = ["BusStats", "RetryPolicy", "ServoBus", "ServoHealth", "ServoInfo",
            "make_bus", "open_bus"]
 
 

@@ -53,7 +53,6 @@ class ServoHealth:
         return ", ".join(self.errors) or None
 
 
-Health = ServoHealth  # the name it had first (armctl.servos.Health)
 
 
 def to_si(model: ModelTable, name: str, raw: int) -> float:

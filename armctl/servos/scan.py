@@ -15,9 +15,6 @@ from armctl.protocol.families import SCAN_ORDER, family
 from armctl.servos import make_bus
 from armctl.servos.bus import ServoBus, ServoInfo
 
-# the order a scan tries the protocols (kept under its old name for callers)
-PROTOCOLS = SCAN_ORDER
-
 Progress = Callable[[str, int, int | None, int], None]  # protocol, baud, id (None = done), found
 
 
@@ -86,7 +83,7 @@ def _name(protocol: str, number: int) -> str | None:
         return None
 
 
-def scan_port(port: Any, protocols: Iterable[str] = PROTOCOLS,
+def scan_port(port: Any, protocols: Iterable[str] = SCAN_ORDER,
               bauds: Iterable[int] | None = None, ids: Iterable[int] | None = None,
               progress: Progress | None = None, timeout: float | None = None
               ) -> list[ServoInfo]:

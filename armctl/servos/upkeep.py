@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
 from armctl.errors import CommError, ConfigError, NotFoundError, ServoFaultError
-from armctl.servos.health import HEALTH_REGISTERS, Health, to_si
+from armctl.servos.health import HEALTH_REGISTERS, ServoHealth, to_si
 
 if TYPE_CHECKING:
     from armctl.servos.bus import ServoInfo
@@ -32,7 +32,7 @@ class UpkeepMixin:
     has_reboot: bool
     _torque: dict[int, bool]
 
-    def health(self, ids: Iterable[int] | None = None) -> dict[int, Health]:
+    def health(self, ids: Iterable[int] | None = None) -> dict[int, ServoHealth]:
         """Hardware error flags, temperature, voltage, load and torque of each servo
         (shadows of the given ids included). Never raises for a silent servo: its entry
         says ``reachable=False``."""
@@ -62,7 +62,7 @@ class UpkeepMixin:
                 out[sid] = to_si(self.model(sid), name, raw)
         return out
 
-    def _health_one(self, servo_id: int) -> Health:
+    def _health_one(self, servo_id: int) -> ServoHealth:
         model = self.model(servo_id)
         real = {n: model.resolve(n) for n in HEALTH_REGISTERS if model.has(n)}
         names = list(real.values())
@@ -70,7 +70,7 @@ class UpkeepMixin:
         try:
             values, flags = self.read_with_status(servo_id, names)
         except (CommError, ServoFaultError) as exc:
-            return Health(servo_id, model.name, self.names.get(servo_id), (str(exc.result),),
+            return ServoHealth(servo_id, model.name, self.names.get(servo_id), (str(exc.result),),
                           shadow_of=shadow_of, reachable=False)
         errors = [f for f in flags if f != "hardware_alert"]
         values = {role: values[name] for role, name in real.items()}
@@ -84,7 +84,7 @@ class UpkeepMixin:
             return to_si(model, name, values[source]) if source in values else None
 
         load_from = "present_load" if "present_load" in values else "present_current"
-        return Health(servo_id, model.name, self.names.get(servo_id),
+        return ServoHealth(servo_id, model.name, self.names.get(servo_id),
                       tuple(dict.fromkeys(errors)), temperature_c=si("present_temperature"),
                       voltage_v=si("supply_voltage"), load=si("load", load_from),
                       current_a=si("present_current"),
@@ -136,7 +136,7 @@ class UpkeepMixin:
         """A register of a servo that may carry a latched fault (flags ignored)."""
         return self.read_with_status(servo_id, [name])[0][name]
 
-    def _still_faulted(self, servo_id: int, after: Health, action: str, torque_was: bool
+    def _still_faulted(self, servo_id: int, after: ServoHealth, action: str, torque_was: bool
                        ) -> ServoFaultError:
         errors = list(after.errors)
         done = action + (", torque restored" if torque_was else ", torque left off")

@@ -15,8 +15,8 @@ Importing this package adds ``"armctl.sim"`` to ``serial.protocol_handler_packag
 
 import serial
 
+from armctl.clock import RealTimeClock, SimClock
 from armctl.sim.bus import Reply, SimBus
-from armctl.sim.clock import RealTimeClock, SimClock
 from armctl.sim.faults import Faults
 from armctl.sim.port import SimSerial, get_bus, register_bus, unregister_bus
 from armctl.sim.sdk import sdk_port_handler

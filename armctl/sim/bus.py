@@ -26,10 +26,10 @@ import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from armctl.clock import SimClock
 from armctl.errors import ConfigError
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
-from armctl.sim.clock import SimClock
 from armctl.sim.servo import CHECKSUM, DATA_LENGTH, DATA_RANGE, INSTRUCTION, OK, VirtualServo
 
 _BAUD_TOLERANCE = 0.03

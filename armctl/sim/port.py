@@ -72,7 +72,7 @@ def _bus_from_query(name: str, query: dict[str, list[str]], baudrate: int) -> Si
     ids = [int(x) for x in ",".join(query.get("ids", ["1"])).split(",") if x.strip()]
     bus = SimBus(protocol, baudrate=baud)
     if query.get("realtime", ["0"])[-1] not in ("0", ""):
-        from armctl.sim.clock import RealTimeClock
+        from armctl.clock import RealTimeClock
 
         bus.clock = RealTimeClock()
     for sid in ids:

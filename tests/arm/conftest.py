@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from armctl.arm import Arm
-from armctl.sim.clock import SimClock
+from armctl.clock import SimClock
 
 from .simtap import WireTap, assert_goals_safe
 

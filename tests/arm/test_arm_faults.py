@@ -49,7 +49,7 @@ def test_handshake_failure_writes_nothing(open_sim, monkeypatch):
         sim.bus.remove_servo(6)  # the gripper
 
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
 
     with pytest.raises(NotFoundError, match="gripper"):
         Arm.open("so101", port="sim", clock=SimClock(), sim_setup=setup)
@@ -60,7 +60,7 @@ def test_handshake_failure_writes_nothing(open_sim, monkeypatch):
 
 def test_wrong_model_is_a_config_error_with_no_writes():
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from tests.arm.simtap import WireTap
 
     seen = {}
@@ -76,7 +76,7 @@ def test_wrong_model_is_a_config_error_with_no_writes():
 
 def test_second_writer_on_the_same_port_is_refused(open_sim):
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
 
     arm, _ = open_sim("so101")
     with pytest.raises(PortBusyError, match="already driven"):
@@ -232,7 +232,7 @@ def test_sigterm_handler_stays_while_any_arm_is_open(open_sim):
 
 def test_started_outside_soft_limits_moves_back_inward_only(tmp_path, monkeypatch):
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from tests.arm.simtap import WireTap
 
     monkeypatch.setenv("ARMCTL_LOCK_DIR", str(tmp_path))

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from armctl.clock import SimClock
 from armctl.errors import MotionRefusedError
-from armctl.sim.clock import SimClock
 from armctl.teach_files import load_recording
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from armctl.sim.clock import SimClock
+from armctl.clock import SimClock
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from armctl.cli.main import main
+from armctl.clock import SimClock
 from armctl.config import load_config
 from armctl.errors import ConfigError, SafetyError
 from armctl.motion.safety import Workspace
@@ -93,16 +94,16 @@ def test_the_jog_shows_the_table_and_stops_at_it():
         def read_health(self):
             return []
 
-    t = {"now": 0.0}
-    c = JogController(cfg.chain, Target(cfg.poses["home"]), params, clock=lambda: t["now"])
+    clock = SimClock()
+    c = JogController(cfg.chain, Target(cfg.poses["home"]), params, clock=clock)
     snap = c.tick()
     assert re.search(r"table \d+\.\d mm below", pose_text(snap))
     down = action_for("d")  # -Z
     lowest = np.inf
     for _ in range(2500):  # hold -Z far longer than the way down takes
-        c.press(down, t["now"])
-        t["now"] += params.period
-        snap = c.tick(t["now"])
+        c.press(down, clock.now())
+        clock.advance(params.period)
+        snap = c.tick(clock.now())
         lowest = min(lowest, float(snap.pose[2, 3]))
     assert lowest >= cfg.safety.table_z - 1e-9  # never below the table
     assert snap.table_clearance < 0.005  # and it did get down to it

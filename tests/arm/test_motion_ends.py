@@ -196,7 +196,7 @@ def test_a_free_gripper_reaches_its_target_and_says_settled(open_sim):
 
 
 def test_a_follower_held_at_the_table_names_the_rule(open_sim):
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
 
     clock = SimClock()
     follower, _ = open_sim("koch", clock=clock)

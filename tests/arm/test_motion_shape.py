@@ -25,12 +25,8 @@ def test_motion_helpers_use_the_core_not_the_arms_private_members(module):
 
 def test_one_clock_module_below_sim_and_arm():
     from armctl import clock, sim
-    from armctl.motion import executor
-    from armctl.sim import clock as sim_clock
 
-    assert sim_clock.SimClock is clock.SimClock is armctl.SimClock
-    assert sim_clock.RealTimeClock is clock.RealTimeClock
-    assert executor.WallClock is clock.WallClock is armctl.WallClock
+    assert clock.SimClock is armctl.SimClock and clock.WallClock is armctl.WallClock
     assert sim.SimClock is clock.SimClock
 
 

@@ -67,7 +67,7 @@ def test_a_sequence_spline_and_the_cli_via_flag(tmp_path, capsys, monkeypatch):
 def test_teach_plot_draws_the_planned_spline_of_a_sequence(tmp_path, capsys, monkeypatch):
     pytest.importorskip("matplotlib")
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from armctl.viz.planned import plan_recording
 
     monkeypatch.setenv("ARMCTL_LOCK_DIR", str(tmp_path / "locks"))

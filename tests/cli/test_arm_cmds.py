@@ -99,7 +99,7 @@ def test_run_sequence(tmp_path, capsys):
 
 def test_trace_file_of_a_move_keeps_every_goal_within_limits(tmp_path, capsys):
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from tests.arm.simtap import WireTap, assert_goals_safe
 
     trace = tmp_path / "move.jsonl"

@@ -151,19 +151,15 @@ PY_CASES = [pytest.param(path, id=path.name) for path in DOCS if python_blocks(p
 @pytest.fixture
 def stepped_sim(monkeypatch):
     """The simulator's real-time clock replaced by a stepped one (moves cost no wall time)."""
-    import armctl.sim.clock as sim_clock
+    import armctl.clock as clock
 
-    monkeypatch.setattr(sim_clock, "RealTimeClock", lambda speed=1.0: sim_clock.SimClock())
-    with contextlib.suppress(ImportError, AttributeError):
-        import armctl.clock as clock
-
-        monkeypatch.setattr(clock, "RealTimeClock", lambda speed=1.0: clock.SimClock())
+    monkeypatch.setattr(clock, "RealTimeClock", lambda speed=1.0: clock.SimClock())
 
 
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory):
     """A folder with the files the docs' commands read: a recording, a sequence, a trace."""
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
 
     folder = tmp_path_factory.mktemp("docs")
     arm_md = (ROOT / "docs" / "arm.md").read_text(encoding="utf-8")

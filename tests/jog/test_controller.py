@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from jog_helpers import RecordingTarget, params_for, six_dof_chain
 
+from armctl.clock import SimClock
 from armctl.config_types import SafetyConfig
 from armctl.errors import CommError
 from armctl.jog.controller import JogController
@@ -28,12 +29,19 @@ def make(chain: Chain | None = None, q0=Q0, **kw) -> tuple[JogController, Record
     return c, target
 
 
-class _Clock:
-    def __init__(self) -> None:
-        self.t = 100.0
+class _Clock(SimClock):
+    """A stepped clock starting at 100 s, read and moved as ``t``."""
 
-    def __call__(self) -> float:
-        return self.t
+    def __init__(self) -> None:
+        super().__init__(100.0)
+
+    @property
+    def t(self) -> float:
+        return self.now()
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.advance_to(value)
 
 
 def run(c: JogController, seconds: float, keys: dict[int, str] | None = None) -> None:
@@ -87,7 +95,7 @@ def test_deadman_stops_within_the_command_timeout():
     before = len(target.goals)
     run(c, 0.5)
     assert len(target.goals) == before
-    assert c.clock() - last_key_t > c.p.safety.command_timeout
+    assert c.clock.now() - last_key_t > c.p.safety.command_timeout
 
 
 def test_tap_is_exactly_one_step():

@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 
+from armctl.clock import SimClock
 from armctl.config import load_config
 from armctl.jog.controller import JogController
 from armctl.jog.keymap import action_for
@@ -42,15 +43,15 @@ def test_the_jog_stops_before_an_obstacle_and_shows_the_nearest_pair():
     scene.add_box("block", size=(0.08, 0.12, 0.05), center=(0.23, 0.0, 0.025))
     params = JogParams.from_config(cfg, scene=scene)
     servos = _Servos(cfg.poses["home"])
-    t = {"now": 0.0}
-    c = JogController(cfg.chain, servos, params, clock=lambda: t["now"])
+    clock = SimClock()
+    c = JogController(cfg.chain, servos, params, clock=clock)
     snap = c.tick()
     assert re.search(r"nearest \w+ \w+( \d+)? / \w+ \w+( \d+)? -?\d+\.\d mm", pose_text(snap))
     down = action_for("d")  # -Z, onto the block
     for _ in range(300):
-        c.press(down, t["now"])
-        t["now"] += params.period
-        snap = c.tick(t["now"])
+        c.press(down, clock.now())
+        clock.advance(params.period)
+        snap = c.tick(clock.now())
     guard = scene.guard
     sent = np.array(servos.goals)
     assert len(sent) > 10  # it did move down

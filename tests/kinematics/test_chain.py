@@ -354,14 +354,14 @@ def test_kinematics_errors_are_armctl_errors_and_value_errors():
         assert err.value.exit_code == 2  # the CLI prints one line and exits 2, no traceback
 
 
-def test_fk_into_writes_the_callers_buffer_and_the_jacobian_names_say_world_vw():
+def test_fk_into_writes_the_callers_buffer_and_the_jacobian_is_world_vw():
     chain = planar_standard()
     out = np.zeros((4, 4))
     q = [0.3, -0.2]
     assert chain.fk_into(q, out) is out
     assert np.allclose(out, chain.fk(q))
     # rows v then ω in world axes: both joints of the planar arm turn about world z
-    J = chain.jacobian_world_vw(q)
+    J = chain.jacobian(q)
     assert np.allclose(J[5], [1.0, 1.0]) and np.allclose(J[3:5], 0.0)
-    T, J2 = chain.fk_jacobian_world_vw(q)
+    T, J2 = chain.fk_jacobian(q)
     assert np.allclose(T, out) and np.allclose(J2, J)

@@ -43,8 +43,8 @@ def test_compiled_fk_jacobian_and_frames_match_numpy(name, compiled):
     rng = np.random.default_rng(4)
     for _ in range(10):
         q = random_q(chain, rng)
-        T, J = chain.fk_jacobian_world_vw(q)
-        T0, J0 = _numpy(chain.fk_jacobian_world_vw, q)
+        T, J = chain.fk_jacobian(q)
+        T0, J0 = _numpy(chain.fk_jacobian, q)
         assert np.allclose(T, T0, atol=1e-12) and np.allclose(J, J0, atol=1e-12)
         assert np.allclose(chain.fk(q), _numpy(chain.fk, q), atol=1e-12)
         assert np.allclose(chain.jacobian(q), J0, atol=1e-12)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from armctl import Arm
+from armctl.clock import SimClock
 from armctl.dora.node import ArmNode
-from armctl.sim.clock import SimClock
 
 HOME = np.array([0.0, -1.0, 1.0, 0.8, 0.0])
 PAN = np.array([1.0, 0.0, 0.0, 0.0, 0.0])

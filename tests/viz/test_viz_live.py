@@ -67,7 +67,7 @@ def test_live_view_serves_the_page_and_the_scene():
 
 def test_live_view_follows_the_simulated_arm():
     from armctl.arm import Arm
-    from armctl.sim.clock import SimClock
+    from armctl.clock import SimClock
     from armctl.viz.live import mirror
 
     arm = Arm.open("so101", "sim", clock=SimClock())

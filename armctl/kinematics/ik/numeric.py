@@ -88,7 +88,7 @@ def _dls(J: np.ndarray, e: np.ndarray, lam: float, w: np.ndarray) -> np.ndarray:
 
 def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:
     """Levenberg–Marquardt with adaptive damping (step accepted only when the error drops)."""
-    T, J = model.fk_jac(q)
+    T, J = model.fk_jacobian_world_vw(q)
     e, Jr = residual(task, T, J, prm.scale)
     col, beta = prm.col, prm.beta
     E = float(e @ e)
@@ -114,7 +114,7 @@ def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
                 dq *= col
             dq[blk] = 0.0
         qn = model.clip(q + dq if beta is None else q + beta * dq)
-        Tn, Jn = model.fk_jac(qn)
+        Tn, Jn = model.fk_jacobian_world_vw(qn)
         en, Jrn = residual(task, Tn, Jn, prm.scale)
         En = float(en @ en)
         if En < E:
@@ -132,7 +132,7 @@ def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Att
     """Gauss–Newton through the SVD pseudo-inverse; singular values below 1e-4·σmax dropped
     (singularity-safe). Adaptive (β None): step length capped and halved until the error drops;
     fixed β: Δq = β·J⁺e (capped at 0.5 rad), taken whether or not the error drops."""
-    T, J = model.fk_jac(q)
+    T, J = model.fk_jacobian_world_vw(q)
     e, Jr = residual(task, T, J, prm.scale)
     E = float(e @ e)
     pe, oe = errors(task, T)
@@ -160,14 +160,14 @@ def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Att
             dq *= 0.5 / n
         if prm.beta is not None:  # fixed step: no line search
             q = model.clip(q + dq)
-            T, J = model.fk_jac(q)
+            T, J = model.fk_jacobian_world_vw(q)
             e, Jr = residual(task, T, J, prm.scale)
             E = float(e @ e)
             pe, oe = errors(task, T)
             continue
         for _ in range(6):
             qn = model.clip(q + dq)
-            Tn, Jn = model.fk_jac(qn)
+            Tn, Jn = model.fk_jacobian_world_vw(qn)
             en, Jrn = residual(task, Tn, Jn, prm.scale)
             En = float(en @ en)
             if En < E:
@@ -183,7 +183,7 @@ def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Att
 def attempt_jt(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:
     """Jacobian transpose, Δq = β·α·W⁻¹S²Jᵀe with the error-optimal length
     α = eᵀ(Jg) / |Jg|² for the direction g = W⁻¹S²Jᵀe (Buss); β = 1 when adaptive."""
-    T, J = model.fk_jac(q)
+    T, J = model.fk_jacobian_world_vw(q)
     e, Jr = residual(task, T, J, prm.scale)
     pe, oe = errors(task, T)
     winv = 1.0 / prm.w
@@ -200,7 +200,7 @@ def attempt_jt(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attem
         if d < 1e-30:
             break
         q = model.clip(q + (beta * float(e @ Jg) / d) * g)
-        T, J = model.fk_jac(q)
+        T, J = model.fk_jacobian_world_vw(q)
         e, Jr = residual(task, T, J, prm.scale)
         pe, oe = errors(task, T)
     return Attempt(q, pe, oe, it)

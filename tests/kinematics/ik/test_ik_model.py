@@ -16,7 +16,7 @@ def test_model_fk_jacobian_and_batch_match_the_chain(name):
     rng = np.random.default_rng(0)
     Q = np.array([random_q(chain, rng) for _ in range(5)])
     for q in Q:
-        T, J = model.fk_jac(q)
+        T, J = model.fk_jacobian_world_vw(q)
         T2, J2 = chain.fk_jacobian(q)
         assert np.allclose(T, T2, atol=1e-12) and np.allclose(J, J2, atol=1e-12)
     assert np.allclose(model.fk_batch(Q), [chain.fk(q) for q in Q], atol=1e-12)

@@ -116,7 +116,7 @@ class ArmctlKeyboardJog:
         clock = follower.arm.clock
         stepped = bool(getattr(clock, "stepped", False))  # the jog follows a stepped sim clock
         controller = JogController(follower.arm.chain, view, JogParams.from_config(self.cfg),
-                                   **({"clock": clock.now} if stepped else {}))
+                                   **({"clock": clock} if stepped else {}))
         grip = follower.streamer.latest().gripper
         if grip is not None and self.space.gripper_key:  # the opening is LeRobot's % / 100
             controller.gripper = self.space.gripper_percent(grip) / 100.0
