@@ -175,6 +175,10 @@ def run_workspace(args) -> int:
     if not 0 < tol <= math.pi:
         raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
                           "are radians unless --deg; e.g. --pitch-tol 5deg)")
+    target = None
+    if args.target is not None:  # checked before the sampling, as every input
+        target = units.lengths(args.target, d, "--target")
+        units.check_plausible_position(target, args.target, cfg.chain, d, cfg.name, "--target")
     from armctl.kinematics.reach import arm_reach
     from armctl.motion.safety import CollisionGuard
 
@@ -184,10 +188,6 @@ def run_workspace(args) -> int:
                           keep=keep)
     # the one reach figure (docs/kinematics.md), not the farthest of these samples
     ws = dataclasses.replace(ws, reach=arm_reach(cfg.chain))
-    target = None
-    if args.target is not None:
-        target = units.lengths(args.target, d, "--target")
-        units.check_plausible_position(target, args.target, cfg.chain, d, cfg.name, "--target")
     title = cfg.name + (f": reachable at approach pitch {math.degrees(pitch):.0f} deg"
                         if pitch is not None else ": reachable workspace")
     box = getattr(getattr(cfg, "safety", None), "workspace", None)

@@ -88,19 +88,21 @@ def test_workspace_rejects_silly_numbers(capsys):
     assert "--deg" in capsys.readouterr().err
 
 
-def test_a_bad_picture_path_is_refused_before_any_work(monkeypatch, capsys):
-    # a mistyped -o used to be found after the sampling (a minute of workspace), the arm's
-    # opening (plot --port) or the sequence's planning (teach plot)
+def test_a_bad_picture_path_or_target_is_refused_before_any_work(monkeypatch, capsys):
+    # a mistyped -o (or workspace --target) used to be found after the sampling (a minute of
+    # workspace), the arm's opening (plot --port) or the sequence's planning (teach plot)
     import armctl.cli.plot_cmds as plot_cmds
     import armctl.viz.sampling as sampling
 
     def work(*_args, **_kwargs):
-        raise AssertionError("the command worked before it checked -o")
+        raise AssertionError("the command worked before it checked its input")
 
     monkeypatch.setattr(sampling, "sample_workspace", work)
     monkeypatch.setattr(plot_cmds, "read_present", work)
     monkeypatch.setattr(plot_cmds, "_planned_sequence", work)
     for argv, says in ((["workspace", "so101", "-o", "nodir/ws.png"], "does not exist"),
+                       (["workspace", "so101", "--target", "250", "0", "50", "-o", "ws.png"],
+                        "did you mean millimetres?"),
                        (["plot", "so101", "--port", "sim", "-o", "nodir/x.png"],
                         "does not exist"),
                        (["teach", "plot", "seq.toml", "--config", "so101", "-o", "x.docx"],
