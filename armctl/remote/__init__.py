@@ -9,14 +9,39 @@ results and errors. Key expressions: :mod:`armctl.remote.keys`. One client drive
 at a time; the watchdog (:mod:`armctl.remote.watchdog`) holds it when that client goes
 silent. Needs the ``[remote]`` extra (``pip install 'armctl-servos[remote]'``). See
 docs/remote.md.
+
+The names are imported lazily: a command that only needs :mod:`armctl.remote.link` or
+:mod:`armctl.remote.keys` (every CLI start registers ``serve``) does not import the client
+and the server.
 """
 
 from __future__ import annotations
 
-from armctl.remote.client import RemoteArm, RemoteMoveHandle, ServedState, connect, list_arms
-from armctl.remote.errors import LinkLostError, RemoteError
-from armctl.remote.link import DEFAULT_ENDPOINT
-from armctl.remote.server import ArmServer
+import importlib
+from typing import Any
 
-__all__ = ["DEFAULT_ENDPOINT", "ArmServer", "LinkLostError", "RemoteArm", "RemoteError",
-           "RemoteMoveHandle", "ServedState", "connect", "list_arms"]
+# public name -> module that defines it
+_LAZY = {
+    "RemoteArm": "armctl.remote.client",
+    "RemoteMoveHandle": "armctl.remote.client",
+    "ServedState": "armctl.remote.client",
+    "connect": "armctl.remote.client",
+    "list_arms": "armctl.remote.client",
+    "LinkLostError": "armctl.remote.errors",
+    "RemoteError": "armctl.remote.errors",
+    "DEFAULT_ENDPOINT": "armctl.remote.link",
+    "ArmServer": "armctl.remote.server",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'armctl.remote' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + list(_LAZY))
