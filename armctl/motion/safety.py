@@ -595,15 +595,14 @@ class CollisionGuard:
 
     def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
         """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
+        d = self.distances(q, self.clearance)[0]
+        close = d < self.clearance
+        if not close.any():
+            return None  # clear: where it started does not matter (the common tick)
         if start is None:
-            d = self.distances(q, self.clearance)[0]
-            bad = np.flatnonzero(d < self.clearance)
+            bad = np.flatnonzero(close)
         else:
-            both = self.distances(np.vstack([q, start]), self.clearance)
-            d = both[0]
-            close = d < self.clearance
-            if not np.any(close):
-                return None
+            both = np.vstack([d, self.distances(start, self.clearance)[0]])
             body = self._by_bodies(both)
             worse = (body[0] < self.clearance) & (body[0] < body[1] - 1e-9)
             bad = np.flatnonzero(close & worse[self._body_pair])
