@@ -164,10 +164,10 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
     assert first.count(b"\n") > 100 and first == second
 
 
-# The SO-101's jaw is a capsule sweeping a wide arc: it flicks a small box away instead of
-# closing on it (a primitive-geometry limit, see docs/sim.md); the PX100 / WX250s configs give
-# no gripper geometry at all. Koch (revolute jaw) and OMX (sliding fingers) grasp.
-@pytest.mark.parametrize("name", ["koch", "omx"])
+# The PX100 / WX250s configs give no gripper geometry (their horn turns at the tool with no
+# jaws). The SO-101 and Koch (revolute jaws) and OMX (sliding fingers) close on the box and
+# squeeze it where it stands (lifting it is not yet shown: docs/sim.md).
+@pytest.mark.parametrize("name", ["so101", "koch", "omx"])
 def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
     arm = _open(name)
     try:
