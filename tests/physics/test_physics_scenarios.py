@@ -67,6 +67,26 @@ def test_the_arm_sags_by_what_its_gains_and_gravity_predict(name):
 
 
 @pytest.mark.parametrize("name", DESK_ARMS)
+def test_after_a_move_the_base_joint_holds_its_goal(name):
+    """The base turns about the vertical: gravity spares it, so once its move has arrived
+    it stays where it stopped (within the gear friction's band of its goal) to the
+    encoder's tick however long the arm then rests: the loop is planned again at rest, not
+    replayed from the last stretch of the move."""
+    arm = _open(name)
+    try:
+        q = _settle(arm, 0.2).copy()
+        q[0] += 0.3
+        arm.move_joints(q)
+        one_tick = abs(1.0 / arm.sim.world.drives[0].k)  # rad
+        stopped = _settle(arm, 0.1)[0]
+        assert abs(stopped - q[0]) < np.radians(0.5)
+        for _ in range(4):
+            assert abs(_settle(arm, 0.3)[0] - stopped) <= one_tick + 1e-9
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.parametrize("name", DESK_ARMS)
 def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
     arm = _open(name)
     try:

@@ -136,6 +136,7 @@ class ServoDrive:
         self._generation = -1  # the servo's register generation last read
         self._plan: Plan | None = None
         self._stale = True  # the plan must be made again (registers, a hand, a recount)
+        self.resting = False  # the last plan holds still on the goal (no trajectory)
         self._torque_on = False
         self._full_duty, self._amp_full = 1.0, math.inf
         self.world: Any = None  # set by PhysicsWorld.attach
@@ -243,12 +244,13 @@ class ServoDrive:
             self.traj = (self.ticks(q), 0.0)
             self.integral = 0.0
             self._plan = None
+            self.resting = True  # limp: nothing to plan
             return None
         tpos, tvel = self.traj
         resting = tvel == 0.0 and tpos == s._target and not self._wheel
-        if resting and not self._stale and self._plan is not None and self._gains[1] == 0.0:
+        self.resting = resting and self._gains[1] == 0.0  # the law stays as it is
+        if self.resting and not self._stale and self._plan is not None:
             return self._plan  # holding still, nothing changed: the same law as before
-        self._stale = False
         if not resting:
             end, tvel, tacc = s.profile_step(tpos, tvel, period, self._vmax, self._amax,
                                              self._wheel)
@@ -256,6 +258,7 @@ class ServoDrive:
             end, tacc = tpos, 0.0  # resting on the goal
         self.traj = (end, tvel)
         slope = (end - tpos) / period  # ticks/s along the period
+        self._stale = slope != 0.0  # a plan that moves is never the one to hold still with
         kp, ki, kd, ff1, ff2 = self._gains
         full = self.motor.stall_nm * s.supply_voltage / self.motor.volts  # N m at duty 1
         g = self.gear

@@ -25,6 +25,9 @@ TIMESTEP_S = 0.001  # 1 kHz: the servos' firmware loops run at this rate too
 # the loops' trajectory and limits are planned every PLAN_STEPS steps (10 ms); MuJoCo runs
 # the loop law itself every step (armctl.sim.physics.drive.Plan)
 PLAN_STEPS = 10
+# while every servo rests on its goal (nothing to plan but the same law again), the loops'
+# bookkeeping (heat, overload timer) runs every IDLE_PLAN_STEPS steps (100 ms) instead
+IDLE_PLAN_STEPS = 100
 # contact groups: the arm meets the world (table, objects), never itself
 _ARM, _WORLD = 1, 2
 

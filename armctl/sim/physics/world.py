@@ -24,7 +24,15 @@ import numpy as np
 
 from armctl.errors import ConfigError, PhysicsError
 from armctl.sim.physics.drive import ServoDrive
-from armctl.sim.physics.mjcf import PLAN_STEPS, TIMESTEP_S, ArmSpec, BoxObject, check_box, to_mjcf
+from armctl.sim.physics.mjcf import (
+    IDLE_PLAN_STEPS,
+    PLAN_STEPS,
+    TIMESTEP_S,
+    ArmSpec,
+    BoxObject,
+    check_box,
+    to_mjcf,
+)
 
 INSTALL_HINT = "pip install 'armctl-servos[physics]' (MuJoCo >= 4, Python >= 3.11)"
 
@@ -61,6 +69,7 @@ class PhysicsWorld:
         self._t0 = self._t = float(clock.now())
         self._step = 0  # steps since _t0
         self._plan_left = 0  # steps before the servos' loops are planned again
+        self._period = PLAN_STEPS  # steps of the period planned last
         self._replan = True
         self._pushed = False  # forces are on the bodies (cleared when the last push ends)
         self._compile(None)
@@ -149,8 +158,9 @@ class PhysicsWorld:
     def advance_to(self, now: float) -> None:
         """Step the world (and every attached servo) up to ``now`` seconds.
 
-        The servos' loops are planned once per ``PLAN_STEPS`` steps (and at once when a
-        register changed or a hand moved a joint); between plans MuJoCo steps them in C.
+        The servos' loops are planned once per ``PLAN_STEPS`` steps (``IDLE_PLAN_STEPS``
+        while every servo rests on its goal, and at once when a register changed or a hand
+        moved a joint); between plans MuJoCo steps them in C.
         """
         h = TIMESTEP_S
         n = math.floor((now - self._t) / h + 1e-9)
@@ -181,7 +191,7 @@ class PhysicsWorld:
                 self._fail("the simulated state stopped being finite (an unstable contact "
                            "or an impossible force)")
                 return
-            since = (PLAN_STEPS - self._plan_left) * h
+            since = (self._period - self._plan_left) * h
             for d in self.drives:
                 d.account(qpos[d.qpos_adr], qvel[d.dof], chunk * h, since)
             if self._plan_left <= 0:
@@ -216,7 +226,8 @@ class PhysicsWorld:
             biasprm[a, 0], biasprm[a, 1], biasprm[a, 2] = bias, -gain, -damp
             forcerange[a, 0], forcerange[a, 1] = -limit, limit
             damping[dof] = emf
-        self._plan_left = PLAN_STEPS
+        idle = not self._pushes and all(d.resting for d in self.drives)
+        self._period = self._plan_left = IDLE_PLAN_STEPS if idle else PLAN_STEPS
         self._replan = False
 
     def _fail(self, why: str) -> None:
