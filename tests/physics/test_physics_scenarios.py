@@ -67,6 +67,26 @@ def test_the_arm_sags_by_what_its_gains_and_gravity_predict(name):
 
 
 @pytest.mark.parametrize("name", DESK_ARMS)
+def test_after_a_move_the_base_joint_holds_its_goal(name):
+    """The base turns about the vertical: gravity spares it, so once its move has arrived
+    it stays where it stopped (within the gear friction's band of its goal) to the
+    encoder's tick however long the arm then rests: the loop is planned again at rest, not
+    replayed from the last stretch of the move."""
+    arm = _open(name)
+    try:
+        q = _settle(arm, 0.2).copy()
+        q[0] += 0.3
+        arm.move_joints(q)
+        one_tick = abs(1.0 / arm.sim.world.drives[0].k)  # rad
+        stopped = _settle(arm, 0.1)[0]
+        assert abs(stopped - q[0]) < np.radians(0.5)
+        for _ in range(4):
+            assert abs(_settle(arm, 0.3)[0] - stopped) <= one_tick + 1e-9
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.parametrize("name", DESK_ARMS)
 def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
     arm = _open(name)
     try:
@@ -164,10 +184,10 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
     assert first.count(b"\n") > 100 and first == second
 
 
-# The SO-101's jaw is a capsule sweeping a wide arc: it flicks a small box away instead of
-# closing on it (a primitive-geometry limit, see docs/sim.md); the PX100 / WX250s configs give
-# no gripper geometry at all. Koch (revolute jaw) and OMX (sliding fingers) grasp.
-@pytest.mark.parametrize("name", ["koch", "omx"])
+# The PX100 / WX250s configs give no gripper geometry (their horn turns at the tool with no
+# jaws). The SO-101 and Koch (revolute jaws) and OMX (sliding fingers) close on the box and
+# squeeze it where it stands (lifting it is not yet shown: docs/sim.md).
+@pytest.mark.parametrize("name", ["so101", "koch", "omx"])
 def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
     arm = _open(name)
     try:
