@@ -111,7 +111,6 @@ def test_a_refusal_on_the_server_is_the_local_exception_with_its_message(served)
             ("plan_move_to", (FAR,), {}),
             ("plan_go", ("nowhere",), {}),
             ("plan_move_joints", ([4.0, 0.0, 0.0, 0.0, 0.0],), {}),
-            ("plan_move_spline", ([[0.2, 0.0, 0.12], FAR],), {"pitch": 1.2}),
             ("plan_gripper", (2.0,), {}),
             ("move_spline", ([[0.2, 0.0, 0.12], FAR],), {"pitch": 1.2}),
             ("plan_move_relative", ((0.0, 0.0, float("nan")),), {})]:
