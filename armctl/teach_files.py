@@ -313,11 +313,19 @@ def load_sequence(path: str | os.PathLike[str], *, dof: int | None = None,
     p = Path(path)
     if not p.is_file():
         raise ConfigError("sequence file not found", path=str(p))
+    return sequence_from_text(p.read_text(encoding="utf-8"), path=p, dof=dof,
+                              joint_types=joint_types)
+
+
+def sequence_from_text(text: str, *, path: Path | None = None, dof: int | None = None,
+                       joint_types: Sequence[str] | None = None) -> KeyframeSequence:
+    """A keyframe sequence from the TOML text of its file (``path``: where it came from, for
+    the errors; a served arm gets the text without one)."""
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}", path=str(p)) from None
-    return parse_sequence(data, path=p, dof=dof, joint_types=joint_types)
+        raise ConfigError(f"not valid TOML: {exc}", path=str(path or "<sequence sent>")) from None
+    return parse_sequence(data, path=path, dof=dof, joint_types=joint_types)
 
 
 def _num(v: Any, where: str, p: str) -> float:

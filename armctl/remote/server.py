@@ -703,17 +703,11 @@ class ArmServer:
     def _parse_file(self, method: str, text: str) -> Any:
         """A sequence (TOML) or recording (JSONL) sent as its text, read as the Arm reads
         its files (every error names the key or line)."""
-        import tomllib
-
-        from armctl.teach_files import parse_recording, parse_sequence
+        from armctl.teach_files import parse_recording, sequence_from_text
 
         if FILES[method] == "recording":
             return parse_recording(text)
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"not valid TOML: {exc}", path="<sequence sent>") from None
-        return parse_sequence(data, dof=self.arm.dof, joint_types=self.arm.types)
+        return sequence_from_text(text, dof=self.arm.dof, joint_types=self.arm.types)
 
     def _start(self, method: str, move: _Move, call: Any) -> Any:
         """Start a checked move or job (in the background); its notes (the steps run, the
