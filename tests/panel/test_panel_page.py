@@ -70,6 +70,8 @@ def test_the_status_line_shows_the_loop_the_joints_health_and_the_last_refusal(s
     text = _status(so101, " Hz of ")
     assert re.search(r"loop \d+ Hz of 50 \(p99 [\d.]+ ms\)", text), text
     assert "°C" in text and "load" in text and "error" in text  # the joint table's columns
+    assert so101.session.cfg.safety.table_z is not None
+    assert re.search(r"table [\d.]+ mm below|AT TABLE", text), text  # the table distance
     for name in so101.session.cfg.joint_names:
         assert name in text
     d.stop("page 1")  # STOP, then a move: refused, and the page says why
@@ -109,3 +111,20 @@ def test_a_5dof_arm_says_its_yaw_is_free_and_keeps_the_rotation_handle(so101):
     assert "position only" in free_rotation_note(3)
     assert "position and orientation" in free_rotation_note(6)
     assert not so101.page.handle.disable_rotations  # pitch and roll are served
+
+
+def test_the_calibration_view_marks_a_sweep_across_the_encoder_seam():
+    """Each joint's live range over one turn; a range past either end of the turn (the
+    0 / 4095 seam, unwrapped) is marked in red and in words."""
+    from types import SimpleNamespace
+
+    from armctl.panel.page import calibration_html
+
+    act = SimpleNamespace(status="sweeping", rows=lambda: [
+        ("shoulder_pan", 10.0, 4100, 3900, 4200, 4096),  # crossed the seam
+        ("elbow_flex", -5.0, 2000, 1800, 2300, 4096)])   # did not
+    html = calibration_html(act)
+    pan, elbow = html.split("elbow_flex")
+    assert "seam crossed" in pan and "#d62728" in pan
+    assert "seam crossed" not in elbow and "#d62728" not in elbow
+    assert "[3900 .. 4200] of 4096" in pan and "[1800 .. 2300] of 4096" in elbow
