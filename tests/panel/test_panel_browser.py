@@ -3,10 +3,10 @@
 One Chromium for the module; one panel (so101 on the simulator, on a stepped clock: the
 control loop ticks only when a test says so, so every timing below is exact whatever the
 machine's speed) and one page, shared by the tests: drag, STOP, screenshot, calibration
-sweep, and last (it closes the page), closing the page in the middle of a drag. Each test
-first brings the arm to a known state, so any of them runs alone. The password gate has a
-panel and page of its own in the same browser. Real-time waits are hang guards only, on
-conditions (never a fixed sleep). Everything talks to 127.0.0.1.
+sweep, the password gate, and last (it closes the page), closing the page in the middle of
+a drag. Each test first brings the arm to a known state, so any of them runs alone.
+Real-time waits are hang guards only, on conditions (never a fixed sleep). Everything
+talks to 127.0.0.1.
 
 The pages render with ``?fixedDpr=0.5`` (half the pixels: Chromium renders WebGL in software
 here; the tests look at the page's behaviour, and the screenshot only at its not being blank).
@@ -252,38 +252,42 @@ def test_the_calibration_sweep_with_the_simulators_hand(panel, page):
     assert not panel.driver.locked
 
 
-def test_the_password_gate_lets_nothing_drive_without_the_password(browser):
-    """A panel with a password (``--allow-remote --password-file``): a page that has not
-    entered it drives nothing, even when it gets past the password box; a wrong one is
-    refused; the right one lets it drive."""
-    with open_panel("so101", http_port=0, clock=SimClock(), password="sesame") as panel:
-        d, c = panel.driver, panel.driver.controller
-        pg = _open_page(browser, panel)
-        try:
-            pg.get_by_text("armctl panel: password").wait_for(timeout=HANG_GUARD * 1000)
-            _tick(panel, 0.1)
-            sent = c.goals_sent
-            # past the box: the page's own park button, clicked under it
-            pg.locator("button", has_text="park").first.dispatch_event("click")
-            ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] >= 1,
-                          "the unauthorised click refused")
-            _tick(panel, 0.3)
-            assert c.goals_sent == sent and c.busy is None and d.lease.owner is None
-            box = pg.get_by_role("dialog").get_by_role("textbox")
-            box.fill("open up", timeout=HANG_GUARD * 1000)
-            pg.get_by_role("dialog").get_by_role("button", name="enter").click()
-            ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] >= 2,
-                          "the wrong password refused")
-            assert "wrong password" in d.dropped.last
-            assert pg.get_by_text("armctl panel: password").is_visible()  # still asked
-            box.fill("sesame", timeout=HANG_GUARD * 1000)
-            pg.get_by_role("dialog").get_by_role("button", name="enter").click()
-            until(lambda: panel.page._authed, "the password accepted")
-            pg.get_by_role("button", name="park").click()
-            ticking_until(panel, lambda: c.busy is not None, "the park move started")
-            assert d.lease.owner is not None and c.goals_sent > sent
-        finally:
-            pg.close()
+def test_the_password_gate_lets_nothing_drive_without_the_password(panel, page):
+    """A panel with a password (``--allow-remote --password-file``; the module's panel is
+    given one here, and its page is asked for it as a page is when it connects, which saves
+    a second page load): a page that has not entered it drives nothing, even when it gets
+    past the password box; a wrong one is refused; the right one lets it drive."""
+    _ready(panel)
+    d, c, pp = panel.driver, panel.driver.controller, panel.page
+    client = max(pp.server.get_clients().values(), key=lambda k: k.client_id)
+    pp.password = "sesame"
+    try:
+        pp._connected(client)  # the password box, as on connecting
+        page.get_by_text("armctl panel: password").wait_for(timeout=HANG_GUARD * 1000)
+        _tick(panel, 0.1)
+        sent, refused = c.goals_sent, d.dropped.by_kind["unauthorised"]
+        # past the box: the page's own park button, clicked under it
+        page.locator("button", has_text="park").first.dispatch_event("click")
+        ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] > refused,
+                      "the unauthorised click refused")
+        _tick(panel, 0.3)
+        assert c.goals_sent == sent and c.busy is None and d.lease.owner is None
+        box = page.get_by_role("dialog").get_by_role("textbox")
+        box.fill("open up", timeout=HANG_GUARD * 1000)
+        page.get_by_role("dialog").get_by_role("button", name="enter").click()
+        ticking_until(panel, lambda: d.dropped.by_kind["unauthorised"] > refused + 1,
+                      "the wrong password refused")
+        assert "wrong password" in d.dropped.last and not pp._authed
+        assert page.get_by_text("armctl panel: password").is_visible()  # still asked
+        box.fill("sesame", timeout=HANG_GUARD * 1000)
+        page.get_by_role("dialog").get_by_role("button", name="enter").click()
+        until(lambda: pp._authed, "the password accepted")
+        page.get_by_role("button", name="park").click()
+        ticking_until(panel, lambda: c.busy is not None, "the park move started")
+        assert d.lease.owner is not None and c.goals_sent > sent
+    finally:
+        pp.password = None
+        pp._authed.clear()
 
 
 def test_closing_the_page_mid_drag_leaves_the_arm_holding(panel, page):

@@ -80,3 +80,20 @@ def test_physics_is_refused_for_a_served_arm(capsys, monkeypatch):
     assert main(["panel", "so101", "--remote", "tcp/127.0.0.1:7447", "--physics"]) == 2
     err = capsys.readouterr().err
     assert "sim serve CONFIG --physics" in err and not opened
+
+
+def test_the_password_file_reaches_the_page(tmp_path, monkeypatch):
+    """--password-file's first line is the password the page asks for (open_panel's)."""
+    secret = tmp_path / "pw"
+    secret.write_text("sesame\nnot this line\n", encoding="utf-8")
+    seen = {}
+
+    def spy(*a, **k):
+        seen.update(k)
+        raise SystemExit(0)  # nothing opened: the flags were all the test needed
+
+    monkeypatch.setattr("armctl.panel.app.open_panel", spy)
+    with pytest.raises(SystemExit):
+        main(["panel", "so101", "--host", "0.0.0.0", "--allow-remote", "--password-file",
+              str(secret)])
+    assert seen["password"] == "sesame" and seen["allow_remote"] and seen["host"] == "0.0.0.0"

@@ -128,3 +128,8 @@ def test_the_calibration_view_marks_a_sweep_across_the_encoder_seam():
     assert "seam crossed" in pan and "#d62728" in pan
     assert "seam crossed" not in elbow and "#d62728" not in elbow
     assert "[3900 .. 4200] of 4096" in pan and "[1800 .. 2300] of 4096" in elbow
+
+
+def test_a_panel_opened_with_a_password_asks_pages_for_it():
+    with open_panel("so101", http_port=0, clock=SimClock(), password="sesame") as p:
+        assert p.page.password == "sesame" and not p.page._authed
