@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import logging
 import threading
 import weakref
 from collections.abc import Callable, Sequence
@@ -45,7 +46,7 @@ import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import SignalGuard
-from armctl.errors import BusError, ConfigError, SafetyError
+from armctl.errors import BusError, ConfigError, SafetyError, best_effort
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import MotionStats, TickResult
@@ -53,6 +54,8 @@ from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
 from armctl.motion.safety import Scene
+
+log = logging.getLogger(__name__)
 
 __all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
 
@@ -183,7 +186,8 @@ class Arm:
                       on_exit=on_exit)
         except BaseException:
             if bus is not None:
-                with contextlib.suppress(Exception):
+                with best_effort("closing the bus of an arm that did not open", log,
+                                 "the error that stopped the opening is raised"):
                     bus.close()
             lock.release()
             if sim is not None:
@@ -238,10 +242,10 @@ class Arm:
 
     def _shutdown(self) -> None:
         self.motion.close()
-        with contextlib.suppress(Exception):
-            atexit.unregister(self._atexit)
+        atexit.unregister(self._atexit)  # never raises (a function not registered is a no-op)
         self._signals.remove()
-        with contextlib.suppress(Exception):
+        with best_effort("closing the bus", log, "the arm is closed either way (a lost port "
+                         "cannot be closed twice)"):
             self.bus.close()
         if self._port_lock is not None:
             self._port_lock.release()

@@ -16,6 +16,9 @@ no retry loop or ``except BusError`` can swallow "the driver sent the wrong byte
 
 from __future__ import annotations
 
+import contextlib
+import logging
+from collections.abc import Iterator
 from typing import Any
 
 
@@ -269,3 +272,15 @@ class EndedBySignal(SystemExit):
     def code_of(signum: int) -> int:
         """The exit code of a program ended by ``signum``: 128 + its number, as shells say."""
         return 128 + int(signum)
+
+
+@contextlib.contextmanager
+def best_effort(what: str, log: logging.Logger, why: str) -> Iterator[None]:
+    """Run a clean-up step that must not hide what is already happening (a fault on its way
+    up, a close after a lost link): an ``Exception`` inside is logged (one warning line with
+    ``what`` failed, the error and ``why`` it is not raised) and swallowed. Ctrl-C and the
+    signals (BaseException) still pass. The one way armctl swallows a broad error."""
+    try:
+        yield
+    except Exception as exc:
+        log.warning("%s failed (%s: %s); not raised: %s", what, type(exc).__name__, exc, why)

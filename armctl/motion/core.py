@@ -14,7 +14,7 @@ and the table are given).
 
 from __future__ import annotations
 
-import contextlib
+import logging
 import math
 import threading
 from collections.abc import Callable, Sequence
@@ -29,12 +29,15 @@ from armctl.errors import (
     JointLimitError,
     MotionRefusedError,
     UnreachableError,
+    best_effort,
 )
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
 from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.safety import format_joints
+
+log = logging.getLogger(__name__)
 
 RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
 
@@ -607,7 +610,8 @@ class MotionCore:
         h = self._gripper_move
         if h is not None and not h.done:
             h.cancel()
-            with contextlib.suppress(Exception):
+            with best_effort("the cancelled gripper move", log, "it was cancelled: its "
+                             "error is no longer the caller's"):
                 h.wait(5.0)
         self._gripper_move = None
 
@@ -616,7 +620,8 @@ class MotionCore:
         self.cancel_gripper()
         if self._move is not None and not self._move.done:
             self._move.cancel()
-            with contextlib.suppress(Exception):
+            with best_effort("the cancelled move", log, "it was cancelled: its error is no "
+                             "longer the caller's"):
                 self._move.wait(5.0)
         self._move = None
 

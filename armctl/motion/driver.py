@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import BusError, ConfigError, NotFoundError
+from armctl.errors import BusError, ConfigError, NotFoundError, UnknownModelError
 from armctl.servos.health import ServoHealth
 
 
@@ -253,5 +253,5 @@ def _found_model_name(cfg: Any, number: int) -> str:
 
     try:
         return model_by_number(cfg.bus.protocol, number).name
-    except Exception:  # an unknown number: show it raw
+    except UnknownModelError:  # a number no table knows: the message says so
         return "an unknown model"

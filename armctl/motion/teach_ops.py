@@ -8,7 +8,6 @@ motion (files it writes included), with reads only; then it acts.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import threading
@@ -20,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.clock import Rate
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
+from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, best_effort
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
@@ -357,7 +356,8 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     except KeyboardInterrupt:
         pass
     finally:
-        with contextlib.suppress(Exception):
+        with best_effort("holding the follower", log, "the follow is ending already (a fault "
+                         "stopped the arm, or the link is gone)"):
             ex.hold()
     elapsed = max(core.clock.now() - t0, 1e-9)
     status.ticks = ticks

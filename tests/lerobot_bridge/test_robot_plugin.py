@@ -39,6 +39,13 @@ def test_features_follow_lerobot_names_and_exist_before_connect():
     assert not f.connected
 
 
+def test_acting_before_connect_says_connect_first_even_under_python_O():
+    f = ArmctlFollower("so101")
+    for door in (f.get_observation, lambda: f.send_action(dict.fromkeys(SO101_KEYS, 0.0))):
+        with pytest.raises(ConnectionError, match="connect"):
+            door()
+
+
 def test_action_reaches_the_goal_within_the_arm_limits(follower):
     start = follower.get_observation()
     sent = follower.send_action({"shoulder_pan.pos": 20.0, "gripper.pos": 50.0})

@@ -106,16 +106,22 @@ class ArmctlFollower:
         return done
 
     # -- the loop's two doors
+    def _connected(self) -> ArmStreamer:
+        """The running stream; not connected is the caller's mistake, said as LeRobot says
+        it (its DeviceNotConnectedError is a ConnectionError too)."""
+        if self.streamer is None or self.arm is None:
+            raise ConnectionError("the armctl follower is not connected: call connect() "
+                                  "before get_observation() or send_action()")
+        return self.streamer
+
     def get_observation(self) -> dict[str, float]:
-        assert self.streamer is not None, "connect first"
-        snap = self.streamer.latest()
+        snap = self._connected().latest()
         return self.space.observation(snap.present, snap.gripper, self.arm.fk(snap.present))
 
     def send_action(self, action: Mapping[str, Any]) -> dict[str, float]:
         """Set the target; returns the action as it will be applied (clamped to the soft
         limits and the gripper's 0..100), which is what LeRobot records."""
-        assert self.streamer is not None, "connect first"
-        snap = self.streamer.latest()
+        snap = self._connected().latest()
         q, grip = self.space.from_action(action, snap.present, self.streamer.gripper_target)
         lo, hi = self.arm.soft_lower, self.arm.soft_upper
         applied = np.clip(q, lo, hi)

@@ -14,7 +14,7 @@ holding; the next :meth:`set_target` or :meth:`latest` raises it.
 
 from __future__ import annotations
 
-import contextlib
+import logging
 import threading
 import time
 from dataclasses import dataclass, field
@@ -23,6 +23,9 @@ from typing import Any
 import numpy as np
 
 from armctl import Rate
+from armctl.errors import best_effort
+
+log = logging.getLogger("lerobot_robot_armctl")
 
 
 @dataclass
@@ -156,7 +159,8 @@ class ArmStreamer:
                 self.step()
             except BaseException as exc:  # the arm holds already; the caller learns why
                 self.error = exc
-                with contextlib.suppress(Exception):
+                with best_effort("stopping the arm", log, "the error that ended the "
+                                 "loop is raised at the next call"):
                     self.arm.stop()
                 return
             rate.sleep()  # a stall drops ticks, never bursts goals

@@ -8,12 +8,14 @@ interrupts) on a thread of its own and restores it when stopped.
 
 from __future__ import annotations
 
-import contextlib
+import logging
 import os
 import select
 import sys
 import threading
 from collections.abc import Callable
+
+log = logging.getLogger("lerobot_teleoperator_armctl")
 
 _CSI = {"A": "up", "B": "down", "C": "right", "D": "left", "5~": "pageup", "6~": "pagedown"}
 _CHARS = {" ": "space", "+": "plus", "=": "equals_sign", "-": "minus", "[": "left_square_bracket",
@@ -89,6 +91,8 @@ class TerminalKeys:
         if self._saved is not None:
             import termios
 
-            with contextlib.suppress(Exception):
+            try:
                 termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+            except (termios.error, OSError) as exc:  # the terminal is gone: nothing to restore
+                log.debug("terminal settings not restored: %s", exc)
             self._saved = None
