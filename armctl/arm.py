@@ -46,7 +46,7 @@ import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import SignalGuard
-from armctl.errors import BusError, ConfigError, SafetyError, best_effort
+from armctl.errors import ArgumentError, BusError, ConfigError, SafetyError, best_effort
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import MotionStats, TickResult
@@ -151,8 +151,8 @@ class Arm:
         cal = Calibration.from_config(cfg, calibration)
         sim = None
         if physics and port != "sim":
-            raise ConfigError(f"physics=True needs port='sim' (a real arm has its own), "
-                              f"got port={port!r}")
+            raise ArgumentError(f"physics=True needs port='sim' (a real arm has its own), "
+                                f"got port={port!r}")
         if port == "sim":
             from armctl.motion.sim_factory import build_sim_arm
 

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 
 @runtime_checkable
@@ -52,7 +52,7 @@ class SimClock:
     def advance(self, dt: float) -> float:
         """Move time forward by ``dt`` seconds (dt >= 0); returns the new time."""
         if dt < 0:
-            raise ConfigError(f"SimClock.advance: dt must be >= 0 s, got {dt}")
+            raise ArgumentError(f"SimClock.advance: dt must be >= 0 s, got {dt}")
         self._t += float(dt)
         return self._t
 
@@ -77,7 +77,7 @@ class RealTimeClock:
 
     def __init__(self, speed: float = 1.0) -> None:
         if not speed > 0:
-            raise ConfigError(f"RealTimeClock: speed must be > 0, got {speed}")
+            raise ArgumentError(f"RealTimeClock: speed must be > 0, got {speed}")
         self.speed = float(speed)
         self._start = time.monotonic()
 
@@ -126,7 +126,7 @@ def as_clock(clock: Any) -> Clock:
         return WallClock()
     if hasattr(clock, "now") and hasattr(clock, "sleep"):
         return clock  # type: ignore[no-any-return]
-    raise ConfigError(f"a clock needs now() and sleep(dt), got {clock!r}")
+    raise ArgumentError(f"a clock needs now() and sleep(dt), got {clock!r}")
 
 
 class Rate:
@@ -148,7 +148,7 @@ class Rate:
     def __init__(self, hz: float, clock: Any = None) -> None:
         hz = float(hz)
         if not (math.isfinite(hz) and hz > 0):
-            raise ConfigError(f"a loop rate must be a frequency > 0 Hz, got {hz:g} Hz")
+            raise ArgumentError(f"a loop rate must be a frequency > 0 Hz, got {hz:g} Hz")
         self.hz = hz
         self.period = 1.0 / hz  # s
         self.clock: Clock = as_clock(clock)

@@ -4,7 +4,8 @@ Every error a user can cause or meet derives from :class:`ArmctlError`. The CLI 
 each into one line on stderr and the exit code named by its ``exit_code`` attribute:
 
 * 1  any other armctl error
-* 2  ConfigError (a config or calibration file, or a bad command-line value), KinematicsError
+* 2  ConfigError (a config, calibration or sequence file, or a key in one), ArgumentError
+  (a bad argument or command-line value), KinematicsError
 * 3  UnreachableError, JointLimitError, SafetyError (a target refused)
 * 4  BusError and its children (the servo bus)
 * 130, 143, 129  Ctrl-C, SIGTERM, SIGHUP (:class:`EndedBySignal`, :mod:`armctl.endings`),
@@ -46,6 +47,18 @@ class ConfigError(ArmctlError, ValueError):
         if key:
             prefix += f"{key}: "
         super().__init__(prefix + message)
+
+
+class ArgumentError(ConfigError):
+    """A bad argument of a call or a command-line value (a speed out of range, a name that
+    is not there, a wrong number of joint values): the caller's mistake, not a file's.
+
+    An :class:`ArmctlError` and a ``ValueError``. Its base is :class:`ConfigError` until the
+    first release, so that ``except ConfigError`` written before the two were told apart
+    keeps catching bad arguments; ``except ArgumentError`` catches only these, and a
+    :class:`ConfigError` that is not an ArgumentError is about a file or a key in it. Exit
+    code 2, as before.
+    """
 
 
 class KinematicsError(ArmctlError, ValueError):

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionRefusedError, UnreachableError
+from armctl.errors import ArgumentError, MotionRefusedError, UnreachableError
 from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
 from armctl.motion.core import finite_number, finite_vector
 from armctl.motion.plan import Step
@@ -38,7 +38,7 @@ FRAMES = ("base", "world", "tool")
 
 def _frame(frame: str) -> str:
     if frame not in FRAMES:
-        raise ConfigError(f"frame must be 'base', 'world' or 'tool', got {frame!r}", key="frame")
+        raise ArgumentError(f"frame must be 'base', 'world' or 'tool', got {frame!r}", key="frame")
     return frame
 
 
@@ -56,7 +56,7 @@ def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float
     T = np.eye(4)
     T[:3, 3] = finite_vector(position, 3, "position (m)")
     if rpy is not None and pitch is not None:
-        raise ConfigError("give rpy or pitch, not both")
+        raise ArgumentError("give rpy or pitch, not both")
     if pitch is not None:
         pitch = finite_number(pitch, "pitch (rad)")
     if rpy is not None:
@@ -64,7 +64,7 @@ def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float
     elif axis is not None:
         z = finite_vector(axis, 3, "axis")
         if np.linalg.norm(z) < 1e-9:
-            raise ConfigError("axis: the tool z direction must not be the zero vector")
+            raise ArgumentError("axis: the tool z direction must not be the zero vector")
         T[:3, :3] = frame_from_z(z)[:3, :3]  # only its z axis is the target (axis task)
     # Position only on a 6+ DOF arm: keep the tool orientation the arm has now (a
     # redundant arm would otherwise drift in orientation along the way).
@@ -122,7 +122,7 @@ def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float 
         return core.joint_step(q, start=start, speed=s, note=note, what=asked,
                                target_named=True)
     if path != "line":
-        raise ConfigError(f"path must be 'joint' or 'line', got {path!r}", key="path")
+        raise ArgumentError(f"path must be 'joint' or 'line', got {path!r}", key="path")
     traj = plan_line(core, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=s, start=start)
     return Step("joints", traj, note=note)
 
@@ -141,7 +141,7 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
     s = core.speed(speed)
     Tw = np.asarray(Tw, dtype=float)
     if Tw.shape != (4, 4) or not np.all(np.isfinite(Tw)):
-        raise ConfigError("straight line: the target pose must be a finite 4x4 transform")
+        raise ArgumentError("straight line: the target pose must be a finite 4x4 transform")
     q0 = core.start() if start is None else np.asarray(start, dtype=float)
     T0 = core.fk(q0)
     pitch0 = approach_pitch(core, T0) if pitch is not None else None
@@ -283,24 +283,24 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
 
     s = core.speed(speed)
     if _frame(frame) == "tool":
-        raise ConfigError("a tool spline takes keyframes in the base or world frame",
-                          key="frame")
+        raise ArgumentError("a tool spline takes keyframes in the base or world frame",
+                            key="frame")
     try:
         P = np.asarray(positions, dtype=float).reshape(-1, 3)
     except (TypeError, ValueError):
-        raise ConfigError("tool spline: positions must be K x 3 numbers (m)",
-                          key="positions") from None
+        raise ArgumentError("tool spline: positions must be K x 3 numbers (m)",
+                            key="positions") from None
     k = len(P)
     if k < 1 or not np.all(np.isfinite(P)):
-        raise ConfigError("tool spline: give at least one finite position (m)", key="positions")
+        raise ArgumentError("tool spline: give at least one finite position (m)", key="positions")
     if rpys is not None and pitch is not None:
-        raise ConfigError("tool spline: give rpys or pitch, not both")
+        raise ArgumentError("tool spline: give rpys or pitch, not both")
     q0 = core.start() if start is None else np.asarray(start, dtype=float)
     T0 = core.fk(q0)
     keys = [T0]
     R = np.asarray(rpys, dtype=float).reshape(-1, 3) if rpys is not None else None
     if R is not None and (len(R) != k or not np.all(np.isfinite(R))):
-        raise ConfigError(f"tool spline: {k} finite rpy triples needed (rad)", key="rpys")
+        raise ArgumentError(f"tool spline: {k} finite rpy triples needed (rad)", key="rpys")
     for i, p in enumerate(P):
         T = np.eye(4)
         T[:3, 3] = p
@@ -317,7 +317,7 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
         if pk.size == 1:
             pk = np.full(k, float(pk[0]))
         if pk.shape != (k,) or not np.all(np.isfinite(pk)):
-            raise ConfigError(f"tool spline: pitch is one number or {k} (rad)", key="pitch")
+            raise ArgumentError(f"tool spline: pitch is one number or {k} (rad)", key="pitch")
         task, pitches = "position+pitch", [approach_pitch(core, T0), *pk.tolist()]
 
     ends = [base_point(core, T) for T in keys[1:]]

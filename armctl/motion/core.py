@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import (
+    ArgumentError,
     ArmctlError,
     ConfigError,
     IKInputError,
@@ -110,11 +111,11 @@ def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
     try:
         v = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ConfigError(f"{what}: expected {n} numbers, got {values!r}") from None
+        raise ArgumentError(f"{what}: expected {n} numbers, got {values!r}") from None
     if v.size != n:
-        raise ConfigError(f"{what}: expected {n} numbers, got {v.size}")
+        raise ArgumentError(f"{what}: expected {n} numbers, got {v.size}")
     if not np.all(np.isfinite(v)):
-        raise ConfigError(f"{what}: every value must be a finite number, got {v.tolist()}")
+        raise ArgumentError(f"{what}: every value must be a finite number, got {v.tolist()}")
     return v
 
 
@@ -123,9 +124,9 @@ def finite_number(value: Any, what: str) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{what} must be a number, got {value!r}") from None
+        raise ArgumentError(f"{what} must be a number, got {value!r}") from None
     if not math.isfinite(x):
-        raise ConfigError(f"{what} must be a finite number, got {value!r}")
+        raise ArgumentError(f"{what} must be a finite number, got {value!r}")
     return x
 
 
@@ -239,8 +240,8 @@ class MotionCore:
         """A speed fraction in (0, 1] (default 0.5), or a ConfigError."""
         s = DEFAULT_SPEED if speed is None else finite_number(speed, "speed")
         if not 0.0 < s <= 1.0:
-            raise ConfigError(f"speed is a fraction of the configured limits in (0, 1], got "
-                              f"{speed}", key="speed")
+            raise ArgumentError(f"speed is a fraction of the configured limits in (0, 1], got "
+                                f"{speed}", key="speed")
         return s
 
     def check_joints(self, q: Any, what: str) -> np.ndarray:
@@ -248,12 +249,12 @@ class MotionCore:
         try:
             v = np.asarray(q, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(f"{what}: expected {self.dof} joint values, got {q!r}") from None
+            raise ArgumentError(f"{what}: expected {self.dof} joint values, got {q!r}") from None
         if v.shape != (self.dof,):
-            raise ConfigError(f"{what}: expected {self.dof} joint values ({', '.join(self.names)}),"
-                              f" got {v.size}")
+            raise ArgumentError(f"{what}: expected {self.dof} joint values "
+                                f"({', '.join(self.names)}), got {v.size}")
         if not np.all(np.isfinite(v)):
-            raise ConfigError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
+            raise ArgumentError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
         self.check_soft(v, what)
         return v
 
@@ -350,11 +351,11 @@ class MotionCore:
         if duration is not None:
             duration = finite_number(duration, "duration")
             if duration < 0:
-                raise ConfigError(f"duration is a time in seconds >= 0, got {duration:g} s",
-                                  key="duration")
+                raise ArgumentError(f"duration is a time in seconds >= 0, got {duration:g} s",
+                                    key="duration")
         if profile not in PROFILES:
-            raise ConfigError(f"profile must be one of {PROFILES}, got {profile!r}",
-                              key="profile")
+            raise ArgumentError(f"profile must be one of {PROFILES}, got {profile!r}",
+                                key="profile")
         start = self.start() if start is None else np.asarray(start, dtype=float)
         traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s, duration=duration,
                                profile=profile)
@@ -427,8 +428,8 @@ class MotionCore:
         """The config's pose ``name`` (rad/m), or a ConfigError listing the ones there are."""
         poses = self.cfg.poses or {}
         if name not in poses:
-            raise ConfigError(f"no pose named {name!r} in the config (has: "
-                              f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
+            raise ArgumentError(f"no pose named {name!r} in the config (has: "
+                                f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
         return np.asarray(poses[name], dtype=float)
 
     # ------------------------------------------------------------------ gripper planning
@@ -650,7 +651,7 @@ class MotionCore:
         self.require_torque()
         wanted = np.asarray(q, dtype=float).reshape(-1)
         if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
-            raise ConfigError(f"stream_goal: expected {self.dof} finite joint values")
+            raise ArgumentError(f"stream_goal: expected {self.dof} finite joint values")
         scale = finite_number(speed, "stream_goal speed")
         now = self.clock.now()
         gap = None if self._last_stream is None else now - self._last_stream

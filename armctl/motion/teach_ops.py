@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.clock import Rate
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, best_effort
+from armctl.errors import ArgumentError, ArmctlError, ConfigError, MotionRefusedError, best_effort
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
@@ -57,12 +57,12 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
 
     rate_hz = finite_number(rate_hz, "record rate (Hz)")
     if not 1.0 <= rate_hz <= 1000.0:
-        raise ConfigError(f"record rate must be 1..1000 Hz, got {rate_hz:g} Hz", key="rate_hz")
+        raise ArgumentError(f"record rate must be 1..1000 Hz, got {rate_hz:g} Hz", key="rate_hz")
     if duration is not None:
         duration = finite_number(duration, "record duration (s)")
         if duration < 0:
-            raise ConfigError(f"record duration is a time in seconds >= 0, got {duration:g} s",
-                              key="duration")
+            raise ArgumentError(f"record duration is a time in seconds >= 0, got {duration:g} s",
+                                key="duration")
     writer = RecordingWriter(path, arm=core.cfg.name, joints=core.names,
                              joint_types=core.types, rate_hz=rate_hz)
     try:
@@ -114,8 +114,8 @@ def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
     ``on_limit="refuse"``."""
     speed = finite_number(speed, "playback speed")
     if on_limit not in ("refuse", "slow"):
-        raise ConfigError(f"on_limit must be 'refuse' or 'slow', got {on_limit!r}",
-                          key="on_limit")
+        raise ArgumentError(f"on_limit must be 'refuse' or 'slow', got {on_limit!r}",
+                            key="on_limit")
     if tuple(rec.joint_names) != core.names:
         raise ConfigError(f"recording is for joints {list(rec.joint_names)}, this arm has "
                           f"{list(core.names)}", path=str(rec.path or ""))
@@ -247,14 +247,14 @@ def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
     the same kinematics (a leader and follower of one design), else pose.
     """
     if mapping not in MAPPINGS:
-        raise ConfigError(f"mapping must be one of {MAPPINGS}, got {mapping!r}", key="mapping")
+        raise ArgumentError(f"mapping must be one of {MAPPINGS}, got {mapping!r}", key="mapping")
     if mapping == "auto":
         mapping = "joints" if same_kinematics(leader, follower) else "pose"
     if mapping == "joints":
         if leader.dof != follower.dof:
-            raise ConfigError(f"joint-to-joint mapping needs the same number of joints "
-                              f"({leader.cfg.name}: {leader.dof}, {follower.cfg.name}: "
-                              f"{follower.dof}): use mapping='pose'")
+            raise ArgumentError(f"joint-to-joint mapping needs the same number of joints "
+                                f"({leader.cfg.name}: {leader.dof}, {follower.cfg.name}: "
+                                f"{follower.dof}): use mapping='pose'")
         if set(leader.names) == set(follower.names):
             idx = [leader.names.index(n) for n in follower.names]
             return lambda q: np.asarray(q)[idx]
@@ -287,7 +287,7 @@ def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     """Check a leader-follower session and plan its approach (reads only):
     ``(approach plan, leader joints -> follower joints)``."""
     if leader is core or getattr(leader, "motion", None) is core:
-        raise ConfigError("an arm cannot follow itself")
+        raise ArgumentError("an arm cannot follow itself")
     if leader.torque_enabled:
         raise MotionRefusedError(
             "the leader arm has torque on: a leader is moved by hand, open it with "
@@ -295,8 +295,8 @@ def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     if duration is not None:
         duration = finite_number(duration, "follow duration (s)")
         if duration < 0:
-            raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
-                              key="duration")
+            raise ArgumentError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
+                                key="duration")
     mapping_fn = joint_map(leader, core, mapping)
     target = np.clip(mapping_fn(leader.joints()), core.soft_lower, core.soft_upper)
     approach = core.joint_step(target, speed=approach_speed, what="leader pose")

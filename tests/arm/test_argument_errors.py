@@ -1,0 +1,44 @@
+"""A bad argument is an ArgumentError, a bad file or key a ConfigError (issue 23, item 6).
+
+Both are ArmctlErrors and ValueErrors with exit code 2; an ArgumentError is a ConfigError
+too until the first release, so ``except ConfigError`` written before keeps working.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from armctl.clock import Rate, SimClock
+from armctl.config import load_config
+from armctl.errors import ArgumentError, ArmctlError, ConfigError
+
+
+@pytest.mark.parametrize("call", [
+    lambda arm: arm.move_joints(arm.joints(), speed=2.0),
+    lambda arm: arm.move_joints([0.0, 0.0]),
+    lambda arm: arm.move_to([0.2, 0.0, 0.1], frame="elbow"),
+    lambda arm: arm.move_joints(arm.joints(), duration=-1.0),
+    lambda arm: arm.record("unused.jsonl", rate_hz=0.0),
+], ids=["speed", "joint-count", "frame", "duration", "rate"])
+def test_a_bad_argument_is_an_argument_error_and_writes_nothing(open_sim, call):
+    arm, tap = open_sim("so101")
+    before = len(tap.writes())
+    with pytest.raises(ArgumentError) as err:
+        call(arm)
+    e = err.value
+    assert isinstance(e, ValueError) and isinstance(e, ArmctlError) and e.exit_code == 2
+    assert isinstance(e, ConfigError)  # `except ConfigError` written before still catches it
+    assert len(tap.writes()) == before  # refused before a byte
+
+
+def test_a_loop_rate_that_is_no_frequency_is_an_argument_error():
+    with pytest.raises(ArgumentError, match="Hz"):
+        Rate(0, SimClock())
+
+
+def test_a_broken_config_file_is_a_config_error_not_an_argument_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[arm]\nname = "bad"\n', encoding="utf-8")
+    with pytest.raises(ConfigError) as err:
+        load_config(bad)
+    assert not isinstance(err.value, ArgumentError)
