@@ -321,49 +321,71 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     core.execute(plan)
     ex = core.executor
     ex.sync(ex.goal)
-    rate = Rate(ex.rate_hz, core.clock)
+    watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
+    held: dict[str, str] = {}
+
+    def send(wanted: np.ndarray) -> Any:
+        nonlocal held
+        res = ex.tick(wanted, brake=True)
+        now = core.clock.now()
+        watch.update(now, wanted, res)
+        held = _held_now(watch, now, held)
+        return res
+
+    return follow_loop(lambda: mapping_fn(leader.joints()), send, ex.hold,
+                       rate_hz=ex.rate_hz, clock=core.clock, duration=duration, stop=stop,
+                       on_status=on_status, held=lambda: held)
+
+
+def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
+                hold: Callable[[], None], *, rate_hz: float, clock: Any,
+                duration: float | None = None, stop: threading.Event | None = None,
+                on_status: Callable[[FollowStatus], None] | None = None,
+                held: Callable[[], dict[str, str]] | None = None) -> FollowStatus:
+    """The one leader-follower loop, local or remote: at ``rate_hz`` on ``clock`` (a
+    :class:`armctl.clock.Rate`), ``send(wanted())`` (send one goal: the follower's joints,
+    SI; it returns what the stream returns, with ``present`` and ``clamps``), until
+    ``duration`` s passed, ``stop`` is set or Ctrl-C; then ``hold()`` (a failing hold is
+    logged: the loop is ending already). ``on_status`` gets a :class:`FollowStatus` about 5
+    times a second; ``held()`` names the joints held short (the local follower's watch)."""
+    rate = Rate(rate_hz, clock)
     t0 = rate.start
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
-    report_every = max(1, round(ex.rate_hz / 5))
-    history: list[tuple[float, np.ndarray]] = []
-    watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
-    held: dict[str, str] = {}
+    report_every = max(1, round(rate_hz / 5))
+    history: list[tuple[float, np.ndarray]] = []  # (t, wanted): for the time lag
     try:
         while True:
-            now = core.clock.now()
-            t = now - t0
+            t = clock.now() - t0
             if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
                 break
-            wanted = mapping_fn(leader.joints())
-            res = ex.tick(wanted, brake=True)
-            watch.update(now, wanted, res)
-            held = _held_now(watch, now, held)
+            goal = wanted()
+            res = send(goal)
             ticks += 1
-            history.append((t, wanted))
+            history.append((t, goal))
             if len(history) > 200:
                 del history[:100]
             if ticks % report_every == 0:
-                elapsed = max(core.clock.now() - t0, 1e-9)
-                lag = float(np.max(np.abs(wanted - res.present)))
+                elapsed = max(clock.now() - t0, 1e-9)
+                lag = float(np.max(np.abs(goal - res.present)))
                 status = FollowStatus(t, ticks, (ticks - 1) / elapsed, lag,
                                       _time_lag(history, res.present),
                                       sorted({c.joint for c in res.clamps if c.rule != "rate"}),
-                                      dict(held))
+                                      dict(held() if held is not None else {}))
                 if on_status is not None:
                     on_status(status)
             rate.sleep()
     except KeyboardInterrupt:
-        pass
+        pass  # Ctrl-C ends a follow: the follower holds below
     finally:
         with best_effort("holding the follower", log, "the follow is ending already (a fault "
                          "stopped the arm, or the link is gone)"):
-            ex.hold()
-    elapsed = max(core.clock.now() - t0, 1e-9)
+            hold()
+    elapsed = max(clock.now() - t0, 1e-9)
     status.ticks = ticks
     status.rate_hz = ticks / elapsed
     status.t = elapsed
-    status.held = dict(held)
+    status.held = dict(held() if held is not None else {})
     return status
 
 
