@@ -4,7 +4,8 @@ Every error a user can cause or meet derives from :class:`ArmctlError`. The CLI 
 each into one line on stderr and the exit code named by its ``exit_code`` attribute:
 
 * 1  any other armctl error
-* 2  ConfigError (a config or calibration file, or a bad command-line value), KinematicsError
+* 2  ConfigError (a config, calibration or sequence file, or a key in one), ArgumentError
+  (a bad argument or command-line value), KinematicsError
 * 3  UnreachableError, JointLimitError, SafetyError (a target refused)
 * 4  BusError and its children (the servo bus)
 * 130, 143, 129  Ctrl-C, SIGTERM, SIGHUP (:class:`EndedBySignal`, :mod:`armctl.endings`),
@@ -16,6 +17,9 @@ no retry loop or ``except BusError`` can swallow "the driver sent the wrong byte
 
 from __future__ import annotations
 
+import contextlib
+import logging
+from collections.abc import Iterator
 from typing import Any
 
 
@@ -43,6 +47,18 @@ class ConfigError(ArmctlError, ValueError):
         if key:
             prefix += f"{key}: "
         super().__init__(prefix + message)
+
+
+class ArgumentError(ConfigError):
+    """A bad argument of a call or a command-line value (a speed out of range, a name that
+    is not there, a wrong number of joint values): the caller's mistake, not a file's.
+
+    An :class:`ArmctlError` and a ``ValueError``. Its base is :class:`ConfigError` until the
+    first release, so that ``except ConfigError`` written before the two were told apart
+    keeps catching bad arguments; ``except ArgumentError`` catches only these, and a
+    :class:`ConfigError` that is not an ArgumentError is about a file or a key in it. Exit
+    code 2, as before.
+    """
 
 
 class KinematicsError(ArmctlError, ValueError):
@@ -269,3 +285,15 @@ class EndedBySignal(SystemExit):
     def code_of(signum: int) -> int:
         """The exit code of a program ended by ``signum``: 128 + its number, as shells say."""
         return 128 + int(signum)
+
+
+@contextlib.contextmanager
+def best_effort(what: str, log: logging.Logger, why: str) -> Iterator[None]:
+    """Run a clean-up step that must not hide what is already happening (a fault on its way
+    up, a close after a lost link): an ``Exception`` inside is logged (one warning line with
+    ``what`` failed, the error and ``why`` it is not raised) and swallowed. Ctrl-C and the
+    signals (BaseException) still pass. The one way armctl swallows a broad error."""
+    try:
+        yield
+    except Exception as exc:
+        log.warning("%s failed (%s: %s); not raised: %s", what, type(exc).__name__, exc, why)

@@ -8,7 +8,6 @@ motion (files it writes included), with reads only; then it acts.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import threading
@@ -20,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.clock import Rate
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
+from armctl.errors import ArgumentError, ArmctlError, ConfigError, MotionRefusedError, best_effort
 from armctl.kinematics.trajectory import plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
@@ -58,12 +57,12 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
 
     rate_hz = finite_number(rate_hz, "record rate (Hz)")
     if not 1.0 <= rate_hz <= 1000.0:
-        raise ConfigError(f"record rate must be 1..1000 Hz, got {rate_hz:g} Hz", key="rate_hz")
+        raise ArgumentError(f"record rate must be 1..1000 Hz, got {rate_hz:g} Hz", key="rate_hz")
     if duration is not None:
         duration = finite_number(duration, "record duration (s)")
         if duration < 0:
-            raise ConfigError(f"record duration is a time in seconds >= 0, got {duration:g} s",
-                              key="duration")
+            raise ArgumentError(f"record duration is a time in seconds >= 0, got {duration:g} s",
+                                key="duration")
     writer = RecordingWriter(path, arm=core.cfg.name, joints=core.names,
                              joint_types=core.types, rate_hz=rate_hz)
     try:
@@ -115,8 +114,8 @@ def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
     ``on_limit="refuse"``."""
     speed = finite_number(speed, "playback speed")
     if on_limit not in ("refuse", "slow"):
-        raise ConfigError(f"on_limit must be 'refuse' or 'slow', got {on_limit!r}",
-                          key="on_limit")
+        raise ArgumentError(f"on_limit must be 'refuse' or 'slow', got {on_limit!r}",
+                            key="on_limit")
     if tuple(rec.joint_names) != core.names:
         raise ConfigError(f"recording is for joints {list(rec.joint_names)}, this arm has "
                           f"{list(core.names)}", path=str(rec.path or ""))
@@ -251,14 +250,14 @@ def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
     the same kinematics (a leader and follower of one design), else pose.
     """
     if mapping not in MAPPINGS:
-        raise ConfigError(f"mapping must be one of {MAPPINGS}, got {mapping!r}", key="mapping")
+        raise ArgumentError(f"mapping must be one of {MAPPINGS}, got {mapping!r}", key="mapping")
     if mapping == "auto":
         mapping = "joints" if same_kinematics(leader, follower) else "pose"
     if mapping == "joints":
         if leader.dof != follower.dof:
-            raise ConfigError(f"joint-to-joint mapping needs the same number of joints "
-                              f"({leader.cfg.name}: {leader.dof}, {follower.cfg.name}: "
-                              f"{follower.dof}): use mapping='pose'")
+            raise ArgumentError(f"joint-to-joint mapping needs the same number of joints "
+                                f"({leader.cfg.name}: {leader.dof}, {follower.cfg.name}: "
+                                f"{follower.dof}): use mapping='pose'")
         if set(leader.names) == set(follower.names):
             idx = [leader.names.index(n) for n in follower.names]
             return lambda q: np.asarray(q)[idx]
@@ -301,7 +300,7 @@ def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
     with ``soft_lower``/``soft_upper``): ``(where the follower goes first, leader joints ->
     follower joints)``; refuses a leader with torque on and a duration that is no time."""
     if leader is follower or getattr(leader, "motion", None) is follower:
-        raise ConfigError("an arm cannot follow itself")
+        raise ArgumentError("an arm cannot follow itself")
     if leader.torque_enabled:
         raise MotionRefusedError(
             "the leader arm has torque on: a leader is moved by hand, open it with "
@@ -310,8 +309,8 @@ def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
     if duration is not None:
         duration = finite_number(duration, "follow duration (s)")
         if duration < 0:
-            raise ConfigError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
-                              key="duration")
+            raise ArgumentError(f"follow duration is a time in seconds >= 0, got {duration:g} s",
+                                key="duration")
     mapping_fn = joint_map(leader, follower, mapping)
     target = np.clip(mapping_fn(leader.joints()), follower.soft_lower, follower.soft_upper)
     return target, mapping_fn
@@ -335,48 +334,71 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
     core.execute(plan)
     ex = core.executor
     ex.sync(ex.goal)
-    rate = Rate(ex.rate_hz, core.clock)
+    watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
+    held: dict[str, str] = {}
+
+    def send(wanted: np.ndarray) -> Any:
+        nonlocal held
+        res = ex.tick(wanted, brake=True)
+        now = core.clock.now()
+        watch.update(now, wanted, res)
+        held = _held_now(watch, now, held)
+        return res
+
+    return follow_loop(lambda: mapping_fn(leader.joints()), send, ex.hold,
+                       rate_hz=ex.rate_hz, clock=core.clock, duration=duration, stop=stop,
+                       on_status=on_status, held=lambda: held)
+
+
+def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
+                hold: Callable[[], None], *, rate_hz: float, clock: Any,
+                duration: float | None = None, stop: threading.Event | None = None,
+                on_status: Callable[[FollowStatus], None] | None = None,
+                held: Callable[[], dict[str, str]] | None = None) -> FollowStatus:
+    """The one leader-follower loop, local or remote: at ``rate_hz`` on ``clock`` (a
+    :class:`armctl.clock.Rate`), ``send(wanted())`` (send one goal: the follower's joints,
+    SI; it returns what the stream returns, with ``present`` and ``clamps``), until
+    ``duration`` s passed, ``stop`` is set or Ctrl-C; then ``hold()`` (a failing hold is
+    logged: the loop is ending already). ``on_status`` gets a :class:`FollowStatus` about 5
+    times a second; ``held()`` names the joints held short (the local follower's watch)."""
+    rate = Rate(rate_hz, clock)
     t0 = rate.start
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
-    report_every = max(1, round(ex.rate_hz / 5))
-    history: list[tuple[float, np.ndarray]] = []
-    watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
-    held: dict[str, str] = {}
+    report_every = max(1, round(rate_hz / 5))
+    history: list[tuple[float, np.ndarray]] = []  # (t, wanted): for the time lag
     try:
         while True:
-            now = core.clock.now()
-            t = now - t0
+            t = clock.now() - t0
             if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
                 break
-            wanted = mapping_fn(leader.joints())
-            res = ex.tick(wanted, brake=True)
-            watch.update(now, wanted, res)
-            held = _held_now(watch, now, held)
+            goal = wanted()
+            res = send(goal)
             ticks += 1
-            history.append((t, wanted))
+            history.append((t, goal))
             if len(history) > 200:
                 del history[:100]
             if ticks % report_every == 0:
-                elapsed = max(core.clock.now() - t0, 1e-9)
-                lag = float(np.max(np.abs(wanted - res.present)))
+                elapsed = max(clock.now() - t0, 1e-9)
+                lag = float(np.max(np.abs(goal - res.present)))
                 status = FollowStatus(t, ticks, (ticks - 1) / elapsed, lag,
                                       _time_lag(history, res.present),
                                       sorted({c.joint for c in res.clamps if c.rule != "rate"}),
-                                      dict(held))
+                                      dict(held() if held is not None else {}))
                 if on_status is not None:
                     on_status(status)
             rate.sleep()
     except KeyboardInterrupt:
-        pass
+        pass  # Ctrl-C ends a follow: the follower holds below
     finally:
-        with contextlib.suppress(Exception):
-            ex.hold()
-    elapsed = max(core.clock.now() - t0, 1e-9)
+        with best_effort("holding the follower", log, "the follow is ending already (a fault "
+                         "stopped the arm, or the link is gone)"):
+            hold()
+    elapsed = max(clock.now() - t0, 1e-9)
     status.ticks = ticks
     status.rate_hz = ticks / elapsed
     status.t = elapsed
-    status.held = dict(held)
+    status.held = dict(held() if held is not None else {})
     return status
 
 
