@@ -14,12 +14,13 @@
   4. posted → the panel has it (the worker, the websocket, viser's server);
   5. the panel has it → goal packet on the wire (armctl: the jog's IK, checks, the bus).
 
-* state while dragging: for ``--seconds`` the pointer keeps dragging; reported are the state
-  frames the panel published per second, the websocket messages the page received per
-  second, the frames the page rendered and their render time, and the control loop's tick
-  period p50 / p99 against its nominal period.
+* state while the arm moves: for about ``--seconds`` the arm goes park ↔ home (so it moves
+  whatever rate the browser delivers drags at); reported are the scene frames the panel
+  sent per second, those that reached the page's scene (message batches that move the
+  tool's frame), the frames the page rendered and their render time, and the control
+  loop's tick period p50 / p99 against its nominal period.
 
-    python3 tools/bench_panel.py                    # so101, 10 drags, 3 s of dragging
+    python3 tools/bench_panel.py                    # so101, 10 drags, ~3 s of motion
     python3 tools/bench_panel.py --arm wx250s --drags 20 --seconds 5 --dpr 1
 
 Goals (issue 24): drag to first goal packet p99 <= 50 ms on loopback; 30 frames per second
@@ -41,7 +42,21 @@ W, H = 800, 560  # as the browser tests: Chromium renders in software here
 # in the page, before viser's code: when input events are created and handled, when a drag
 # message leaves for the websocket worker, and how long each animation frame's work takes
 PAGE_PROBE = """
-window.__armctl = {created: [], handled: [], posted: [], frames: []};
+window.__armctl = {created: [], handled: [], posted: [], frames: [], states: 0};
+// a state frame reached the page: a message batch moving the tool's frame
+const onmsg = Object.getOwnPropertyDescriptor(Worker.prototype, 'onmessage');
+Object.defineProperty(Worker.prototype, 'onmessage', {
+  configurable: true,
+  get() { return onmsg.get.call(this); },
+  set(fn) {
+    onmsg.set.call(this, (e) => {
+      const d = e.data;
+      if (d && d.type === 'message_batch' && d.messages.some(
+        (m) => m.type === 'SetPositionMessage' && m.name === '/arm/tool')) __armctl.states += 1;
+      return fn(e);
+    });
+  },
+});
 addEventListener('pointermove', (e) => {
   __armctl.created.push(performance.timeOrigin + e.timeStamp);
   __armctl.handled.push(performance.timeOrigin + performance.now());
@@ -93,9 +108,6 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
                 "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
             page = browser.new_page(viewport={"width": W, "height": H})
             page.add_init_script(PAGE_PROBE)
-            received: list[float] = []
-            page.on("websocket", lambda ws: ws.on(
-                "framereceived", lambda _f: received.append(time.perf_counter())))
             t_load = time.perf_counter()
             page.goto(panel.url + ("" if dpr is None else f"?fixedDpr={dpr:g}"))
             page.get_by_role("button", name="STOP").wait_for(timeout=120_000)
@@ -132,32 +144,40 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
                     for k in range(len(PARTS)):
                         out["parts"][k].append(marks[k + 1] - marks[k])
             out["missed"] = drags - len(out["lat"])
-            # a sustained drag: frames out, messages in, the page's frames, the loop's period
+            # a sustained move (park, then home: the arm moves whatever the browser sends):
+            # scene frames out, state frames into the page, the page's frames, the loop
             time.sleep(0.5)
-            count = d.received["drag"]
-            at, dirn = grab_handle(page, camera, panel.page.handle, panel.page.handle_size,
-                                   (W, H), lambda: d.received["drag"] > count)
             stats = panel.loop.stats
-            stats.periods.clear()
-            stats.busy.clear()
-            page.evaluate("() => { __armctl.frames = []; }")
-            frames0, n_rx, drags0 = panel.page.frames, len(received), d.received["drag"]
-            t0 = time.perf_counter()
-            k = 0
-            while time.perf_counter() - t0 < seconds:
-                k += 1
-                page.mouse.move(*(at + dirn * 3.0 * np.sin(k / 10.0)))
-                time.sleep(0.015)
-            elapsed = time.perf_counter() - t0
-            out["fps"] = (panel.page.frames - frames0) / elapsed
-            out["rx_per_s"] = (len(received) - n_rx) / elapsed
-            out["drags_per_s"] = (d.received["drag"] - drags0) / elapsed
-            rendered = page.evaluate("() => __armctl.frames")
-            page.mouse.up()
-            out["page_fps"] = len(rendered) / elapsed
-            out["render_ms"] = [f[1] for f in rendered]
-            out["p50"] = stats.percentile(50) * 1e3
-            out["p99"] = stats.percentile(99) * 1e3
+            page.evaluate("() => { __armctl.frames = []; __armctl.states = 0; }")
+            moving = 0.0
+            sent = states = rendered = 0
+            periods: list[float] = []
+            for pose in ("park", "home") * 4:
+                if moving >= seconds:
+                    break
+                c.press(KeyAction(pose))  # as the page's button (past the page's lease)
+                c.press(KeyAction("confirm"))
+                end = time.perf_counter() + 15.0  # hang guard
+                while c.busy is None and time.perf_counter() < end:
+                    time.sleep(0.005)
+                stats.periods.clear()
+                f0, t0 = panel.page.scene_frames, time.perf_counter()
+                page.evaluate("() => { __armctl.frames = []; __armctl.states = 0; }")
+                while c.busy is not None and time.perf_counter() < end:
+                    time.sleep(0.01)
+                probe = page.evaluate("() => [__armctl.states, __armctl.frames]")
+                moving += time.perf_counter() - t0
+                sent += panel.page.scene_frames - f0
+                states += probe[0]
+                rendered += len(probe[1])
+                out.setdefault("render_ms", []).extend(f[1] for f in probe[1])
+                periods.extend(stats.periods)
+            out["moving_s"] = moving
+            out["fps"] = sent / moving
+            out["page_states"] = states / moving
+            out["page_fps"] = rendered / moving
+            p = np.asarray(periods, dtype=float) * 1e3
+            out["p50"], out["p99"] = np.percentile(p, 50), np.percentile(p, 99)
             browser.close()
     finally:
         panel.close()
@@ -173,7 +193,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--arm", default="so101")
     ap.add_argument("--drags", type=int, default=10)
-    ap.add_argument("--seconds", type=float, default=3.0, help="sustained drag (s)")
+    ap.add_argument("--seconds", type=float, default=3.0, help="motion watched (s, about)")
     ap.add_argument("--dpr", type=float, default=None,
                     help="render the page at this device pixel ratio (viser's ?fixedDpr=)")
     ap.add_argument("--chromium", default=shutil.which("chromium") or "/usr/bin/chromium")
@@ -190,9 +210,9 @@ def main() -> None:
     for name, part in zip(PARTS, r["parts"]):
         print(f"  {name:<29} {_pct(np.asarray(part, dtype=float) * 1e3)}")
     print("  (reference, no browser: the jog's key → goal packet, tools/bench_jog.py)")
-    render = np.asarray(r["render_ms"], dtype=float)
-    print(f"while dragging ({r['drags_per_s']:.1f} drag messages/s): {r['fps']:.1f} state frames/s "
-          f"published, {r['rx_per_s']:.0f} websocket messages/s received (goal 30 frames/s); "
+    render = np.asarray(r.get("render_ms", []), dtype=float)
+    print(f"while the arm moves (park ↔ home, {r['moving_s']:.1f} s): {r['fps']:.1f} scene "
+          f"frames/s sent, {r['page_states']:.1f} reached the page's scene (goal 30 frames/s); "
           f"the page rendered {r['page_fps']:.1f} frames/s, each {_pct(render)}")
     print(f"control loop period p50 {r['p50']:.2f} ms  p99 {r['p99']:.2f} ms = "
           f"{r['p99'] / nominal:.2f}x of {nominal:.0f} ms (goal <= 1.5x)")

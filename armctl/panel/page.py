@@ -94,7 +94,8 @@ class PanelPage:
         self._build(soft, calibration_path, recording_path)
         self.server.on_client_connect(self._connected)
         self.server.on_client_disconnect(self._disconnected)
-        self.frames = 0
+        self.frames = 0  # publish rounds
+        self.scene_frames = 0  # of which the arm had moved: the scene was sent
         self._thread = threading.Thread(target=self._publish_loop, name="armctl-panel-publish",
                                         daemon=True)
         self._thread.start()
@@ -351,6 +352,7 @@ class PanelPage:
         drawn = (q.tobytes(), None if goal is None else goal.tobytes())
         if drawn != self._drawn:  # a still arm sends nothing
             self._drawn = drawn
+            self.scene_frames += 1
             self.view.update(q, goal=goal)
             if self._dragging is None:
                 T = np.asarray(self.chain.fk(q), dtype=float)

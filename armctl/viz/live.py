@@ -86,13 +86,24 @@ class LiveView:
             for name in chain.joint_names
         ]
         self._tool = scene.add_frame("/arm/tool", axes_length=2 * L, axes_radius=L / 10)
+        scene.add_frame("/arm/base", show_axes=False, position=base[:3, 3],
+                        wxyz=_wxyz(base[:3, :3]))
+        # the nodes of Chain.fk_frames: base, joints, tool (what carries shapes and links)
+        nodes = ["/arm/base", *(f"/arm/{n}" for n in chain.joint_names), "/arm/tool"]
+        # a revolute chain's links are rigid in the frame before them: drawn once under that
+        # frame's node, they move with it and nothing is sent per link (else redrawn per update)
+        self._rigid_links = all(t == "revolute" for t in chain.joint_types)
+        if self._rigid_links:
+            F = np.asarray(chain.fk_frames(chain.mid()), dtype=float)
+            for k in range(len(F) - 1):
+                end = np.linalg.solve(F[k], F[k + 1][:, 3])[:3]
+                scene.add_line_segments(f"{nodes[k]}/link", np.array([[[0.0, 0.0, 0.0], end]]),
+                                        colors=(64, 64, 64), thickness=0.012 * self.reach)
         if bodies:
             from armctl.viz.shapes import add_bodies
 
-            scene.add_frame("/arm/base", show_axes=False, position=base[:3, 3],
-                            wxyz=_wxyz(base[:3, :3]))
-            nodes = ["/arm/base", *(f"/arm/{n}" for n in chain.joint_names), "/arm/tool"]
             self.shapes = add_bodies(scene, bodies, nodes)
+        self._status: list[str | None] = [None] * chain.dof  # the joint colours now shown
         self._goal = scene.add_frame("/goal", axes_length=1.5 * L, axes_radius=L / 20,
                                      visible=False)
         self._target = scene.add_icosphere("/target", radius=L / 4, color=(214, 39, 40),
@@ -115,16 +126,19 @@ class LiveView:
         frames = np.asarray(self.chain.fk_frames(q), dtype=float)
         status = limit_status(q, self.chain.limits, self.soft_limits)
         with self.server.atomic():
-            for handle, T, st in zip(self._joints, frames[1:-1], status):
+            for k, (handle, T, st) in enumerate(zip(self._joints, frames[1:-1], status)):
                 handle.position = T[:3, 3]
                 handle.wxyz = _wxyz(T[:3, :3])
-                handle.origin_color = _rgb(STATUS_COLOURS[st])
+                if self._status[k] != st:  # sent only when it changes
+                    self._status[k] = st
+                    handle.origin_color = _rgb(STATUS_COLOURS[st])
             self._tool.position = frames[-1][:3, 3]
             self._tool.wxyz = _wxyz(frames[-1][:3, :3])
-            pts = frames[:, :3, 3]
-            segments = np.stack([pts[:-1], pts[1:]], axis=1)
-            self.server.scene.add_line_segments("/arm/links", segments, colors=(64, 64, 64),
-                                                thickness=0.012 * self.reach)
+            if not self._rigid_links:
+                pts = frames[:, :3, 3]
+                segments = np.stack([pts[:-1], pts[1:]], axis=1)
+                self.server.scene.add_line_segments("/arm/links", segments, colors=(64, 64, 64),
+                                                    thickness=0.012 * self.reach)
             if goal is not None:
                 G = np.asarray(self.chain.fk(np.asarray(goal, dtype=float)), dtype=float)
                 self._goal.position, self._goal.wxyz = G[:3, 3], _wxyz(G[:3, :3])

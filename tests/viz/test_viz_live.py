@@ -59,7 +59,10 @@ def test_live_view_serves_the_page_and_the_scene():
     names = {m.get("name") for m in msgs}
     for joint in chain.joint_names:
         assert f"/arm/{joint}" in names
-    assert {"/arm/links", "/arm/tool", "/table", "/target"} <= names
+    assert {"/arm/tool", "/table", "/target"} <= names
+    # a revolute arm's links hang under the frame before each (moved with it, not resent)
+    for node in ("/arm/base", *(f"/arm/{j}" for j in chain.joint_names)):
+        assert f"{node}/link" in names
     tool_positions = [m["position"] for m in msgs
                       if m.get("name") == "/arm/tool" and m.get("type") == "SetPositionMessage"]
     np.testing.assert_allclose(tool_positions[-1], chain.fk(q)[:3, 3], atol=1e-9)
