@@ -308,6 +308,10 @@ def test_an_unreachable_stream_target_is_searched_once_refused_and_reported(host
                        "the refusal never reached the state")
             assert "unreachable" in st.notes[arm.client_id]
             assert res.refused is None or "unreachable" in res.refused
+            # nothing waits for the solver (a repeated target handed over again would wait
+            # out the rest after the refusal, then be searched: taken, then counted)
+            until(lambda: server._solver._job is None, "the solver kept a job waiting")
+            time.sleep(0.05)
             assert len(calls) == 1  # one search for the same target, however often it came
             np.testing.assert_allclose(arm.joints(), HOME, atol=0.01)  # the last good goal
             reach = arm.fk(HOME + 0.05 * PAN)[:3, 3]
