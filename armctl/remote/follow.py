@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import threading
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from armctl.clock import WallClock
 from armctl.motion.teach_ops import FollowStatus, _time_lag, follow_target
 
 
@@ -35,20 +35,25 @@ def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
                   mapping: str = "auto") -> FollowStatus:
     """``follower`` (a RemoteArm) mirrors ``leader`` (an Arm or RemoteArm opened with
     torque off). Ends after ``duration`` s, when ``stop`` is set or on Ctrl-C; the
-    follower then holds. Returns a FollowStatus (rate in Hz, lag in rad and s)."""
+    follower then holds. Returns a FollowStatus (rate in Hz, lag in rad and s).
+
+    The loop runs on the leader's clock when the leader is a local Arm (the clock its
+    samples are read on: stepped in tests, so a session is the same whatever the load),
+    on wall time when it is served too."""
+    clock = getattr(leader, "clock", None) or WallClock()
     plan, mapping_fn = plan_follow_remote(follower, leader, duration=duration,
                                           approach_speed=approach_speed, mapping=mapping)
     follower.execute(plan)
     period = 1.0 / follower.rate_hz
     report_every = max(1, round(follower.rate_hz / 5))
-    t0 = time.perf_counter()
+    t0 = clock.now()
     next_t = t0
     ticks = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
     history: list[tuple[float, np.ndarray]] = []  # (t, wanted): for the time lag
     try:
         while True:
-            t = time.perf_counter() - t0
+            t = clock.now() - t0
             if (duration is not None and t >= duration) or (stop is not None and stop.is_set()):
                 break
             wanted = mapping_fn(leader.joints())
@@ -64,16 +69,16 @@ def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
                 if on_status is not None:
                     on_status(status)
             next_t += period
-            now = time.perf_counter()
+            now = clock.now()
             if next_t < now - period:
                 next_t = now
-            time.sleep(max(0.0, next_t - now))
+            clock.sleep(max(0.0, next_t - now))
     except KeyboardInterrupt:
         pass
     finally:
         with contextlib.suppress(Exception):
             follower.stop()
-    elapsed = max(time.perf_counter() - t0, 1e-9)
+    elapsed = max(clock.now() - t0, 1e-9)
     status.ticks = ticks
     status.rate_hz = ticks / elapsed
     status.t = elapsed

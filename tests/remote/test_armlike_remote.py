@@ -227,3 +227,20 @@ def test_on_tick_tells_each_published_state(served) -> None:
     finally:
         remote.on_tick = None
     assert all(isinstance(t, TickResult) and t.present.shape == (remote.dof,) for t in ticks)
+
+
+def test_following_a_local_leader_runs_on_the_leader_s_clock(served) -> None:
+    """The remote follow loop is stepped by a stepped leader's clock: a 0.5 s session is 25
+    periods at 50 Hz exactly, and 0.5 s of the leader's time, whatever the machine's load."""
+    _, remote = served
+    remote.move_joints(HOME + 0.1 * PAN, speed=1.0)
+    with Arm.open("so101", port="sim", clock=SimClock(), torque=False) as leader:
+        plan = remote.plan_follow(leader, approach_speed=1.0)
+        np.testing.assert_allclose(plan.end, leader.joints(), atol=1e-9)
+        t0 = leader.clock.now()
+        status = remote.follow(leader, duration=0.5, approach_speed=1.0)
+        assert leader.clock.now() - t0 == pytest.approx(0.5, abs=1e-9)
+        assert status.ticks == round(0.5 * remote.rate_hz)
+        np.testing.assert_allclose(remote.joints(), leader.joints(), atol=5e-3)  # it came over
+        with pytest.raises(ConfigError, match="duration"):
+            remote.plan_follow(leader, duration=-1.0)
