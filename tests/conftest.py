@@ -11,10 +11,18 @@ a cache of its own outside the source tree (``PYTHONPYCACHEPREFIX``), so the tre
 clean as the setting asks and what is run is the same code.
 """
 
+import hashlib
 import os
 import sys
 import tempfile
 from pathlib import Path
+
+import pytest
+
+try:
+    import fcntl
+except ImportError:  # Windows: the workers may compile side by side
+    fcntl = None
 
 os.environ.setdefault("ARMCTL_IK_NUMBA", "manual")
 
@@ -23,3 +31,17 @@ if sys.dont_write_bytecode and not sys.pycache_prefix:
     sys.dont_write_bytecode = False
     os.environ["PYTHONPYCACHEPREFIX"] = sys.pycache_prefix  # xdist workers and subprocesses
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+
+
+@pytest.fixture(scope="session")
+def kernels_compiled_once() -> bool:
+    """The compiled kernels loaded, one xdist worker at a time: the first compiles them into
+    numba's on-disk cache, the others then load them from it (on a cold cache every worker
+    compiled them all at once: minutes of CPU each). True when the compiled path is on."""
+    from armctl.kinematics import kernels
+
+    key = hashlib.sha1(str(Path(kernels.__file__).resolve()).encode()).hexdigest()[:12]
+    with open(Path(tempfile.gettempdir()) / f"armctl-kernels-{key}.lock", "w") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        return kernels.load()

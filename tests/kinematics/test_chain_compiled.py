@@ -22,7 +22,7 @@ pytestmark = [
 
 
 @pytest.fixture(scope="module")
-def compiled():
+def compiled(kernels_compiled_once):
     assert kernels.load()
     yield
     kernels.unload()

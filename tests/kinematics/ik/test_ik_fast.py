@@ -23,7 +23,7 @@ pytestmark = [
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _compiled():
+def _compiled(kernels_compiled_once):
     assert kernels.load()  # compiles, or loads from numba's on-disk cache
     yield
     kernels.unload()  # the rest of the suite runs the numpy path again
