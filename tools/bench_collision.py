@@ -4,10 +4,11 @@ jog's tick period with the per-tick guard on. Prints numbers; it is never a test
 
     python3 tools/bench_collision.py [--arm so101] [--repeat 2000] [--jog-seconds 3]
 
-Side by side for each: the numpy path (the default), the compiled path (numba, the ``[fast]``
-extra) and, as the reference, coal (the independent checker, when installed) on the same pairs,
-one pair call at a time from Python. Also printed: one small numpy operation (``a + a`` on 3
-floats), so figures from a loaded machine can be read against an idle one.
+Figures are CPU time per call (the least of 5 batches; the jog's are wall time). Side by side:
+the numpy path (the default), the compiled path (numba, the ``[fast]`` extra) and, as the
+reference, coal (the independent checker, when installed) on the same pairs, one pair call at a
+time from Python. Also printed: one small numpy operation (``a + a`` on 3 floats), so figures
+from a loaded machine can be read against an idle one.
 
 Budgets (issue 22): one configuration of a 6-link arm with its scene <= 20 us numpy, <= 5 us
 compiled; a 200-sample path <= 3 ms; the jog's tick period p99 within 1.5x at 100 Hz.
@@ -32,15 +33,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _per_call(fn, repeat: int) -> float:
-    """Least over 5 batches of the mean seconds of ``fn()`` (``repeat`` calls in all): the
-    least is the figure of the code, the rest is other work on a shared machine."""
+    """Least over 5 batches of the mean CPU seconds of ``fn()`` (``repeat`` calls in all): CPU
+    time, not wall time, so the time this process waits for a core on a shared machine does not
+    count; the least batch is the figure of the code."""
     n = max(1, repeat // 5)
     times = []
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n):
             fn()
-        times.append((time.perf_counter() - t0) / n)
+        times.append((time.process_time() - t0) / n)
     return float(min(times))
 
 

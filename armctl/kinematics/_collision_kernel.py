@@ -70,23 +70,40 @@ def _pose(T, L, s, W):
 
 
 @njit(cache=True)
-def distances_below(ext, frame, loc_a, loc_b, radius, centre, bound, normal, offset, pi, pj,
-                    kind, below, out, need):
+def distances_below(frames, shapes, pairs, below, out, need):
     """Fill ``out`` (k, P): exact distances (m) of near round pairs, bounds elsewhere; ``need``
     (k, P) True where a near pair is not round (numpy measures it).
 
-    ``ext`` (k, F + 1, 4, 4) frames, the identity first; per shape (S): ``frame`` (index into
-    ``ext``, float), ``loc_a``/``loc_b`` (segment ends, local; a sphere's twice its centre),
-    ``radius``, ``centre``/``bound`` (bounding sphere), ``normal``/``offset`` (a half space's
-    world plane); per pair (P, floats): ``pi``, ``pj``, ``kind`` (:data:`ROUND`...);
-    ``below``: the bar (m, >= 0)."""
+    ``frames`` (k, F, 4, 4); ``shapes`` (S, 16), per shape: its frame (an index into
+    ``frames``; -1 for a fixed shape, whose numbers are the world's), the segment ends a, b
+    (local; a sphere's twice its centre), the radius, the bounding sphere's centre and radius,
+    a half space's world normal and offset;
+    ``pairs`` (P, 3): i, j, kind (:data:`ROUND`...); ``below``: the bar (m, >= 0). Few
+    arguments: numba checks each one's type on every call."""
+    frame = shapes[:, 0]
+    loc_a = shapes[:, 1:4]
+    loc_b = shapes[:, 4:7]
+    radius = shapes[:, 7]
+    centre = shapes[:, 8:11]
+    bound = shapes[:, 11]
+    normal = shapes[:, 12:15]
+    offset = shapes[:, 15]
+    pi = pairs[:, 0]
+    pj = pairs[:, 1]
+    kind = pairs[:, 2]
     S = frame.shape[0]
     wa = np.empty((S, 3))
     wb = np.empty((S, 3))
     wc = np.empty((S, 3))
-    for c in range(ext.shape[0]):
+    for c in range(frames.shape[0]):
         for s in range(S):
-            T = ext[c, int(frame[s])]
+            f = int(frame[s])
+            if f < 0:
+                wa[s] = loc_a[s]
+                wb[s] = loc_b[s]
+                wc[s] = centre[s]
+                continue
+            T = frames[c, f]
             _pose(T, loc_a, s, wa)
             _pose(T, loc_b, s, wb)
             _pose(T, centre, s, wc)

@@ -565,9 +565,11 @@ class CollisionModel:
                        + bound_r[self._hs_other])
         self._kernel_args = self._kernel_numbers(fams, bound_r)
 
-    def _kernel_numbers(self, fams: Sequence[str], bound_r: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The numbers of :func:`armctl.kinematics._collision_kernel.distances_below` (all
-        C-contiguous float64: the one compiled signature), from ``frame`` to ``kind``."""
+    def _kernel_numbers(self, fams: Sequence[str], bound_r: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """``shapes`` (S, 16) and ``pairs`` (P, 3) of
+        :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64:
+        the one compiled signature)."""
         S = len(self.shapes)
         ends = np.zeros((2, S, 3))
         radius = np.zeros(S)
@@ -590,9 +592,11 @@ class CollisionModel:
                                for i, j in zip(pi, pj)], dtype=bool)
         kind = np.where(plane[pj], np.where(both_round, ROUND_PLANE, OTHER_PLANE),
                         np.where(both_round, ROUND, OTHER))
-        return tuple(np.ascontiguousarray(x, dtype=float) for x in (
-            self._frame_of + 1, ends[0], ends[1], radius, self._bound_c, bound_r,
-            normal, offset, pi, pj, kind))
+        shapes = np.column_stack([self._frame_of, ends[0], ends[1], radius, self._bound_c,
+                                  bound_r, normal, offset]).reshape(S, 16)
+        pairs = np.column_stack([pi, pj, kind]).reshape(-1, 3)
+        return (np.ascontiguousarray(shapes, dtype=float),
+                np.ascontiguousarray(pairs, dtype=float))
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -640,34 +644,38 @@ class CollisionModel:
         two shapes' bounding spheres, or of a sphere and a plane). Every verdict against a
         clearance <= ``below``, and every distance under it, is then exact; ``None`` measures
         every pair."""
-        ext, one = self._extended(frames)
-        if below is None:
-            out = np.empty((ext.shape[0], len(self.pairs)))
-            self._measure(ext, None, out)
-        else:
-            out = self._below(ext, max(float(below), 0.0))
-        return out[0] if one else out
-
-    def _below(self, ext: np.ndarray, below: float) -> np.ndarray:
-        """:meth:`distances` under the bar ``below``: compiled once the kernels are loaded
-        (near pairs of a box or a cylinder still measured here), numpy until then."""
-        kernel = kernels.get("collision_below")
-        if kernel is not None:
-            out = np.empty((ext.shape[0], len(self.pairs)))
-            need = np.empty(out.shape, dtype=bool)
-            try:
-                kernel(ext, *self._kernel_args, below, out, need)
-            except (TypeError, ValueError):
-                pass  # another argument type than the one compiled: the numpy path below
+        frames = np.asarray(frames, dtype=float)
+        one = frames.ndim == 3
+        out = None if below is None else self._compiled(frames[None] if one else frames,
+                                                        max(float(below), 0.0))
+        if out is None:
+            ext, _ = self._extended(frames)
+            if below is None:
+                out = np.empty((ext.shape[0], len(self.pairs)))
+                self._measure(ext, None, out)
             else:
+                note_numpy_calls()
+                out = self.lower_bounds(ext)
+                need = out < max(float(below), 0.0)
                 if need.any():
                     self._measure(ext, need, out)
-                return out
-        note_numpy_calls()
-        out = self.lower_bounds(ext)
-        need = out < below
+        return out[0] if one else out
+
+    def _compiled(self, frames: np.ndarray, below: float) -> np.ndarray | None:
+        """:meth:`distances` under the bar ``below`` by the compiled kernel (near pairs of a
+        box or a cylinder measured by numpy), or None while it is not loaded (or for an argument
+        type other than the one compiled: then the numpy path)."""
+        kernel = kernels.get("collision_below")
+        if kernel is None:
+            return None
+        out = np.empty((frames.shape[0], len(self.pairs)))
+        need = np.empty(out.shape, dtype=bool)
+        try:
+            kernel(frames, *self._kernel_args, below, out, need)
+        except (TypeError, ValueError):
+            return None
         if need.any():
-            self._measure(ext, need, out)
+            self._measure(self._extended(frames)[0], need, out)
         return out
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:

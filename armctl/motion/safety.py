@@ -568,11 +568,11 @@ class CollisionGuard:
         return self.model.distances(self._frames(qs), below)
 
     def _frames(self, qs: np.ndarray) -> np.ndarray:
-        """(k, F, 4, 4) the chain's frames at joint vectors ``qs`` (k, dof): one by one for a
-        tick's one or two (the compiled FK once loaded), else vectorised."""
+        """(k, F, 4, 4) the chain's frames at joint vectors ``qs`` (k, dof): a tick's one
+        through the chain's ``frames`` (compiled once loaded), more vectorised."""
         Q = np.atleast_2d(np.asarray(qs, dtype=float))
-        if len(Q) <= 2:
-            return np.stack([self.chain.model.frames(q) for q in Q])
+        if len(Q) == 1:
+            return self.chain.model.frames(Q[0])[None]
         return self.chain.model.frames_batch(Q)
 
     def clear_mask(self, qs: np.ndarray) -> np.ndarray:
