@@ -133,9 +133,16 @@ def check_shape(shape: Shape) -> None:
 
 # ----------------------------------------------------------------------------- kernels
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Dot products over the last axis (3): written out, as numpy reduces a short last axis
-    several times slower than it adds three columns."""
+    """Dot products over the last axis (3). Small arrays in one einsum call (numpy's cost there
+    is per call); large ones written out, as numpy reduces a short last axis several times
+    slower than it adds three columns."""
+    if a.size + b.size <= _SMALL:
+        return np.einsum("...i,...i->...", a, b)
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+_SMALL = 4096  # elements: below it, numpy's time goes to calls, not to numbers
+_EYE = np.eye(4)
 
 
 def segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
@@ -703,9 +710,9 @@ class CollisionModel:
         is >= 0 (and < 0 whenever the shapes meet)."""
         c = _moved(ext, self._bound_c, self._frame_of + 1, 1.0)  # (k, S, 3) sphere centres
         out = np.empty((ext.shape[0], len(self.pairs)))
-        gap = c[:, self._sph_i] - c[:, self._sph_j]
+        gap = c.take(self._sph_i, axis=1) - c.take(self._sph_j, axis=1)
         out[:, self._sph_rows] = np.sqrt(_dot(gap, gap)) - self._sph_r
-        out[:, self._hs_rows] = _dot(c[:, self._hs_other], self._hs_n) - self._hs_or
+        out[:, self._hs_rows] = _dot(c.take(self._hs_other, axis=1), self._hs_n) - self._hs_or
         return out
 
     @staticmethod
@@ -717,7 +724,7 @@ class CollisionModel:
         if one:
             frames = frames[None]
         ext = np.empty((frames.shape[0], frames.shape[1] + 1, 4, 4))
-        ext[:, 0] = np.eye(4)
+        ext[:, 0] = _EYE
         ext[:, 1:] = frames
         return ext, one
 
@@ -795,9 +802,12 @@ def _moved(ext: np.ndarray, local: np.ndarray, frame: np.ndarray, w: float) -> n
     """(k, m, 3) world points (``w`` = 1) or directions (``w`` = 0) of ``local`` (m, 3), each
     carried by its ``frame`` (m,) (an index into ``ext`` (k, F + 1, 4, 4)). Written out per
     coordinate: numpy's matmul on stacks of tiny matrices costs more than the sums."""
-    T = ext[:, frame, :3]  # (k, m, 3, 4)
-    out = (T[..., 0] * local[:, 0, None] + T[..., 1] * local[:, 1, None]
-           + T[..., 2] * local[:, 2, None])
+    T = ext.take(frame, axis=1)[:, :, :3]  # (k, m, 3, 4); take: cheaper than an index
+    if T.size <= 3 * _SMALL:
+        out = np.einsum("kmij,mj->kmi", T[..., :3], local)
+    else:
+        out = (T[..., 0] * local[:, 0, None] + T[..., 1] * local[:, 1, None]
+               + T[..., 2] * local[:, 2, None])
     return out + T[..., 3] if w else out
 
 
