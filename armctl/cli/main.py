@@ -33,6 +33,7 @@ COMMAND_MODULES: list[str] = [
     "armctl.cli.kinematics_cmds",  # info, fk, urdf
     "armctl.cli.ik_cmd",  # ik
     "armctl.cli.check_cmd",  # check (collisions)
+    "armctl.cli.shapes_cmd",  # shapes (URDF collision geometry -> [[link]])
     "armctl.cli.sim_cmds",  # sim serve, trace record
     "armctl.cli.servo_cmds",  # ports, scan, servo, doctor, calibrate
     "armctl.cli.arm_cmds",  # move, home, teach, follow, run

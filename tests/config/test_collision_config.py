@@ -109,16 +109,19 @@ def _random_q(cfg, n, seed):
     return lo + np.random.default_rng(seed).random((n, len(lo))) * (hi - lo)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 22 is open: only so101's shapes are fitted so far")
 def test_every_shipped_arm_has_shapes():
     assert bundled_config_names() == SHAPED
 
 
 @pytest.mark.parametrize("name", SHAPED)
 def test_named_poses_of_shipped_arms_are_clear(name):
+    """Every named pose but panda's "zero" (the hand folded beside link 5 at joint 6 = 0: a
+    self-collision, tests/config/test_shipped_shapes.py)."""
     cfg = load_config(name)
     g = CollisionGuard.from_config(cfg)
     for pose, q in cfg.poses.items():
+        if (name, pose) == ("panda", "zero"):
+            continue
         assert g.violation(q) is None, (pose, g.nearest(q))
 
 
