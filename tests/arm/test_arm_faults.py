@@ -270,7 +270,9 @@ def test_stream_goal_stops_at_the_table_plane(open_sim, tmp_path):
         arm.clock.sleep(arm.executor.dt)
         refused = refused or res.refused
         assert arm.fk(res.goal)[2, 3] >= 0.06 - 1e-9
-    assert refused and "below the table plane" in refused
+    # the jaws' capsules reach below the TCP: the collision check (a shape into the table) may
+    # stop the stream before the TCP rule does; either names the table
+    assert refused and re.search(r"below the table plane|table halfspace", refused), refused
 
 
 def test_park_is_bounded_by_park_timeout(open_sim, tmp_path):
