@@ -60,7 +60,6 @@ log = logging.getLogger(__name__)
 __all__ = ["DEFAULT_SPEED", "Arm", "ArmState"]
 
 
-
 @dataclass
 class ArmState:
     """A snapshot of the arm (SI): joints (rad/m), tool pose (4x4, world), last goal,
@@ -660,18 +659,30 @@ class Arm:
         """Whether this Arm has switched torque on (the state it commands, not a read)."""
         return self.motion.torque_on
 
+    def read_gripper(self) -> float | None:
+        """The gripper's present position, read now (SI: its joint unit, rad or m); None
+        when the config has no gripper. Raises a BusError when it does not answer."""
+        with self.motion.lock:
+            return self.driver.read_gripper()
+
     # ------------------------------------------------------------------ streaming (jog)
-    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0) -> TickResult:
+    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0,
+                    gripper: float | None = None) -> TickResult:
         """One control cycle toward joints ``q``: soft limits (clamped, reported), rate
         limit (``speed`` x velocity/acceleration limits, braking to stop at ``q``), step
         limit, workspace; writes the goal, reads the present. Call once per tick (at
         ``safety.control_rate_hz``); after ``safety.command_timeout`` without a call the
         next one restarts from rest at the goal held (after a stop: the present).
 
+        ``gripper`` (SI: the gripper joint's unit, rad or m): the gripper heads there in the
+        same cycle, through the same loop as a planned gripper move (its limits, its
+        ``max_velocity``, never ahead of the fingers by more than its following error).
+
         Returns a TickResult: ``goal`` written, ``present`` read, ``clamps`` applied,
-        ``refused`` (why the workspace stopped it, if it did). Raises like a move on faults.
+        ``refused`` (why the workspace stopped it, if it did), ``gripper`` (its present,
+        once the stream moves it). Raises like a move on faults.
         """
-        return self.motion.stream(q, speed=speed)
+        return self.motion.stream(q, speed=speed, gripper=gripper)
 
     # ------------------------------------------------------------------ teach, follow, run
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,

@@ -646,13 +646,20 @@ class MotionCore:
                                  settle_timeout=settle_timeout)
 
     # ------------------------------------------------------------------ streaming
-    def stream(self, q: Any, speed: float = 1.0) -> TickResult:
-        """One control cycle toward joints ``q`` (see :meth:`armctl.arm.Arm.stream_goal`)."""
+    def stream(self, q: Any, speed: float = 1.0, gripper: float | None = None) -> TickResult:
+        """One control cycle toward joints ``q`` and, when given, the gripper toward
+        ``gripper`` (see :meth:`armctl.arm.Arm.stream_goal`)."""
         self.require_torque()
         wanted = np.asarray(q, dtype=float).reshape(-1)
         if wanted.shape != (self.dof,) or not np.all(np.isfinite(wanted)):
             raise ArgumentError(f"stream_goal: expected {self.dof} finite joint values")
         scale = finite_number(speed, "stream_goal speed")
+        axis = self.executor.gripper
+        if gripper is not None:
+            if axis is None:
+                raise ArgumentError("stream_goal: this arm has no gripper in its config",
+                                    key="gripper")
+            grip = finite_number(gripper, "stream_goal gripper")
         now = self.clock.now()
         gap = None if self._last_stream is None else now - self._last_stream
         if gap is None or gap > self.cfg.safety.command_timeout:
@@ -662,6 +669,8 @@ class MotionCore:
         elif gap > 1.5 * self.dt:
             self.executor.rest()
         self._last_stream = now
+        if gripper is not None and axis is not None:
+            axis.track(grip)  # after a restart's sync (it ends gripper motions); clipped per cycle
         return self.executor.tick(wanted, scale=float(min(max(scale, 1e-3), 1.0)), brake=True)
 
     def end_stream(self) -> None:

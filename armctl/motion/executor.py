@@ -54,6 +54,7 @@ class TickResult:
     refused: str | None = None  # why the wanted goal was not taken (workspace, collision)
     warnings: list[str] = field(default_factory=list)
     refused_rule: str | None = None  # which workspace rule refused it ("table", ...)
+    gripper: float | None = None  # the gripper's present (SI) when this cycle moved it
 
 
 @dataclass
@@ -129,6 +130,7 @@ class Executor:
         self.goal: np.ndarray | None = None
         self.present: np.ndarray | None = None
         self.failures = 0
+        self.gripper_failures = 0  # the gripper's own run of failed cycles
         self._tick_count = 0
         self.last_tick_at = -float("inf")  # clock time of the last control cycle
         # s past a motion's planned end (and the longest a rule may hold a goal short)
@@ -250,8 +252,9 @@ class Executor:
             warnings = self._health_check()
             self._tick_count += 1
             self.last_tick_at = self.clock.now()
+        grip = self.gripper.present if self.gripper is not None else None
         result = TickResult(goal.copy(), np.asarray(present).copy(), clamps, refused, warnings,
-                            refused_rule)
+                            refused_rule, grip)
         if self.on_tick is not None:
             self.on_tick(result)
         return result
@@ -285,8 +288,11 @@ class Executor:
             self._stop_quietly()
             raise
         except CommError as exc:
-            self._count_failure(exc)
+            # a silent gripper stops the arm as a silent joint does, counted on its own
+            self.gripper_failures += 1
+            self._count_failure(exc, self.gripper_failures)
             return
+        self.gripper_failures = 0
         g.wrote(goal, present, now)
 
     def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[Any]) -> np.ndarray:
@@ -302,13 +308,17 @@ class Executor:
         self.filter.rate.reset(goal.copy(), velocity)
         return goal
 
-    def _count_failure(self, exc: CommError) -> None:
-        self.failures += 1
-        if self.failures >= self.max_failures:
+    def _count_failure(self, exc: CommError, failures: int | None = None) -> None:
+        """One more failed cycle (``failures``: a run counted elsewhere, the gripper's);
+        ``max_consecutive_failures`` in a row stop the motion with a CommError."""
+        if failures is None:
+            self.failures += 1
+            failures = self.failures
+        if failures >= self.max_failures:
             self._stop_quietly()
             who = self.driver.name_of(exc.servo_id) if exc.servo_id is not None else "the bus"
             raise CommError(
-                f"lost communication with servo {exc.servo_id} ({who}) for {self.failures} "
+                f"lost communication with servo {exc.servo_id} ({who}) for {failures} "
                 f"consecutive control cycles: motion stopped. Last error: {exc}",
                 joint=exc.joint or who, servo_id=exc.servo_id, register=exc.register,
                 result=exc.result, tries=exc.tries) from exc

@@ -46,7 +46,7 @@ class ArmctlFollower:
 
     def __init__(self, arm: str, port: str = "sim", calibration: str | None = None, *,
                  open_kwargs: Mapping[str, Any] | None = None) -> None:
-        from armctl.config import load_config
+        from armctl import load_config
 
         self.cfg = load_config(arm)  # refuses a bad config before anything is opened
         self.port = port

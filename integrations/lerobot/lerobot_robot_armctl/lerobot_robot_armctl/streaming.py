@@ -5,8 +5,9 @@ cameras or dataset writes. Streaming one armctl control cycle per call made the 
 (measured with a prototype: 12 deg behind a 20 deg target). Here :class:`ArmStreamer` runs
 :meth:`armctl.arm.Arm.stream_goal` at the arm's ``safety.control_rate_hz`` on a thread of its
 own, toward the latest target, so every goal still passes armctl's soft limits, rate and
-step limits and workspace checks, and LeRobot's calls never touch the bus. The gripper goal
-moves toward its target at no more than the gripper's ``max_velocity``.
+step limits and workspace checks, and LeRobot's calls never touch the bus. The gripper goes
+with the joints in the same cycle (``stream_goal(q, gripper=...)``): the Arm's own gripper
+axis, at no more than the gripper's ``max_velocity``.
 
 A fault (a servo error, a lost link, the following-error stop) ends the loop with the arm
 holding; the next :meth:`set_target` or :meth:`latest` raises it.
@@ -72,40 +73,10 @@ class ArmStreamer:
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
         q = np.asarray(arm.joints(), dtype=float)
-        self._grip_entry = getattr(arm.driver, "gripper_entry", None)
-        self._grip_failures = 0
-        grip = self._read_gripper()
+        grip = arm.read_gripper()
         self._target = q.copy()
         self._grip_target = grip
-        self._grip_goal = grip
         self._snapshot = Snapshot(q.copy(), q.copy(), grip, arm.clock.now())
-
-    # -- the gripper (its own axis until the Arm streams it with the joints)
-    def _read_gripper(self) -> float | None:
-        return None if self._grip_entry is None else self.arm.driver.read_gripper()
-
-    def _step_gripper(self) -> float | None:
-        """One gripper cycle; a failed exchange keeps the last reading, as the Arm's own
-        loop does for the joints, until ``max_consecutive_failures`` in a row."""
-        from armctl.errors import CommError
-
-        if self._grip_entry is None or self._grip_target is None or self._grip_goal is None:
-            return self._snapshot.gripper
-        g = self.arm.cfg.gripper
-        step = g.max_velocity * self.dt
-        delta = float(np.clip(self._grip_target - self._grip_goal, -step, step))
-        try:
-            if delta:
-                self.arm.driver.write_gripper(self._grip_goal + delta)
-                self._grip_goal += delta
-            grip = self._read_gripper()
-        except CommError:
-            self._grip_failures += 1
-            if self._grip_failures >= self.arm.cfg.safety.max_consecutive_failures:
-                raise
-            return self._snapshot.gripper
-        self._grip_failures = 0
-        return grip
 
     # -- the caller's side
     def set_target(self, q: np.ndarray, gripper: float | None = None) -> None:
@@ -134,8 +105,10 @@ class ArmStreamer:
         """One control cycle toward the target (the thread calls it; tests may too)."""
         with self._lock:
             target = self._target.copy()
-        result = self.arm.stream_goal(target)
-        grip = self._step_gripper()
+            grip_target = self._grip_target
+        # the gripper rides in the same control cycle, through the Arm's own loop
+        result = self.arm.stream_goal(target, gripper=grip_target)
+        grip = result.gripper if result.gripper is not None else self._snapshot.gripper
         now = self.arm.clock.now()
         snap = Snapshot(np.asarray(result.present, dtype=float).copy(),
                         np.asarray(result.goal, dtype=float).copy(), grip, now,

@@ -69,7 +69,7 @@ class ArmctlKeyboardJog:
     """Keys in, joint actions out, for the ``armctl`` robot of arm config ``arm``."""
 
     def __init__(self, arm: str, *, read_terminal: bool = True) -> None:
-        from armctl.config import load_config
+        from armctl import load_config
 
         self.cfg = load_config(arm)
         self.read_terminal = read_terminal

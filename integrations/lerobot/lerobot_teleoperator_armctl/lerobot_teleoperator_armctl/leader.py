@@ -26,7 +26,7 @@ class ArmctlLeaderArm:
 
     def __init__(self, arm: str, port: str = "sim", calibration: str | None = None, *,
                  open_kwargs: Mapping[str, Any] | None = None) -> None:
-        from armctl.config import load_config
+        from armctl import load_config
 
         self.cfg = load_config(arm)
         self.port = port
@@ -62,7 +62,7 @@ class ArmctlLeaderArm:
 
         try:
             q = self.arm.joints()
-            grip = self.arm.driver.read_gripper() if self.space.gripper_key else None
+            grip = self.arm.read_gripper() if self.space.gripper_key else None
         except CommError as exc:
             self._failures += 1
             if self._last is None or self._failures >= self.cfg.safety.max_consecutive_failures:
