@@ -292,6 +292,21 @@ def log3_into(R: np.ndarray, out: np.ndarray) -> float:
     return angle
 
 
+def rotation_about(axis: ArrayLike, angle: float) -> np.ndarray:
+    """3x3 rotation by ``angle`` (rad) about the unit ``axis`` (not normalised: the hot
+    paths pass unit axes): :func:`exp3_into`, the one Rodrigues formula."""
+    R = np.empty((3, 3))
+    exp3_into(axis, float(angle), R)  # type: ignore[arg-type]
+    return R
+
+
+def rotation_angle_of(R: np.ndarray) -> float:
+    """The angle (rad, in [0, π]) of the rotation ``R`` (3x3): :func:`log3_into`'s
+    ``atan2`` of the skew and trace parts, never ``acos`` of the trace (ill-conditioned
+    near 0 and π)."""
+    return log3_into(R, np.empty(3))
+
+
 def exp3(omega_theta: ArrayLike) -> np.ndarray:
     """3x3 rotation ``exp([ω̂θ])`` of a rotation vector (MR's MatrixExp3)."""
     w = np.asarray(omega_theta, dtype=float).reshape(3)

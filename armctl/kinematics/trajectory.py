@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from armctl.errors import TrajectoryError
-from armctl.kinematics.spatial import axis_angle_to_matrix, matrix_to_axis_angle
+from armctl.kinematics.spatial import axis_angle_to_matrix, matrix_to_axis_angle, rotation_angle_of
 
 # Peak speed and acceleration of the normalised minimum-jerk profile
 # s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 over tau in [0, 1].
@@ -501,7 +501,7 @@ def limit_ratios(
 
 def rotation_angle(R0: np.ndarray, R1: np.ndarray) -> float:
     """Angle (rad) of the rotation taking R0 to R1."""
-    return float(np.linalg.norm(matrix_to_axis_angle(R0.T @ R1)))
+    return rotation_angle_of(R0.T @ R1)
 
 
 def line_poses(

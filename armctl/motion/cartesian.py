@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.errors import ArgumentError, MotionRefusedError, UnreachableError
+from armctl.kinematics.spatial import rotation_angle_of
 from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
 from armctl.motion.core import finite_number, finite_vector
 from armctl.motion.plan import Step
@@ -212,7 +213,7 @@ def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: 
         cost = float(np.linalg.norm(T[:3, 3] - Tw[:3, 3]))
         if rotation:
             R = T[:3, :3].T @ Tw[:3, :3]
-            cost += 0.05 * math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+            cost += 0.05 * rotation_angle_of(R)
         if cost < best_cost:
             best, best_cost = cand, cost
     return best

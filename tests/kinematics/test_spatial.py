@@ -121,3 +121,29 @@ def test_exp_log_and_adjoint_as_modern_robotics_defines_them():
         assert np.allclose(exp6(adjoint(T) @ V), T @ exp6(V) @ np.linalg.inv(T), atol=1e-9)
     assert np.allclose(exp6([0, 0, 0, 0.1, 0.2, 0.3])[:3, 3], [0.1, 0.2, 0.3])
     assert np.allclose(log3(exp3([np.pi - 1e-9, 0, 0])), [np.pi - 1e-9, 0, 0], atol=1e-6)
+
+
+def test_the_angle_of_a_rotation_holds_its_digits_near_zero_and_pi():
+    """acos((trace - 1) / 2) loses half the digits near 0 (1e-8 rad reads as 0) and near π;
+    the one angle of spatial (atan2 of the skew and trace parts) keeps them."""
+    from armctl.kinematics.spatial import axis_angle_to_matrix, rotation_angle_of
+
+    axis = np.array([0.3, -0.5, 0.81])
+    for angle in (1e-8, 1e-4, 0.7, np.pi - 1e-7):
+        R = axis_angle_to_matrix(axis, angle)
+        assert abs(rotation_angle_of(R) - angle) <= 1e-12 * max(1.0, angle) + 1e-15
+
+
+def test_rodrigues_and_the_trace_angle_are_written_once():
+    """One formula in one place: Rodrigues' terms and the acos of a trace appear in spatial.py
+    only (the kernels compile spatial's own function)."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "armctl"
+    rodrigues = re.compile(r"x \* y \* C - z \* s")
+    acos_trace = re.compile(r"acos\([^\n]*trace")
+    found = [str(p.relative_to(root)) for p in root.rglob("*.py")
+             if p.name != "spatial.py"
+             and (rodrigues.search(t := p.read_text(encoding="utf-8")) or acos_trace.search(t))]
+    assert not found, found

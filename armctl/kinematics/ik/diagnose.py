@@ -31,6 +31,7 @@ import numpy as np
 
 from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.ik.tasks import IKTarget, Task, make_task
+from armctl.kinematics.spatial import rotation_angle_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.ik.solve import IKResult, Solver
@@ -209,10 +210,7 @@ def _orientation_parts(model: KinModel, task: Task, q: np.ndarray) -> tuple[str,
     if swing > 1e-3:
         return "sideways", swing
     Rd = task.R @ R.T
-    roll = math.atan2(0.5 * float(np.linalg.norm([Rd[2, 1] - Rd[1, 2], Rd[0, 2] - Rd[2, 0],
-                                                   Rd[1, 0] - Rd[0, 1]])),
-                      0.5 * (float(np.trace(Rd)) - 1.0))
-    return "roll", roll
+    return "roll", rotation_angle_of(Rd)
 
 
 # ------------------------------------------------------------------------ public

@@ -33,6 +33,7 @@ import numpy as np
 
 from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.ik.tasks import Task, errors, residual
+from armctl.kinematics.spatial import rotation_about
 
 __all__ = ["METHODS", "Attempt", "Params", "run_attempt", "unit_scales"]
 
@@ -271,7 +272,7 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
                     th = lo if f_lo >= f_hi else hi
             th = _relaxed(th, relax[i], cap, k2 - k1, k3)
             if th != 0.0:
-                Rm = _rot(a, th)
+                Rm = rotation_about(a, th)
                 Tn = np.eye(4)
                 Tn[:3, :3] = Rm @ T[:3, :3]
                 Tn[:3, 3] = o + Rm @ (p - o)
@@ -291,15 +292,6 @@ def _relaxed(th: float, r: float, cap: float, kc: float, ks: float) -> float:
     if t != th and kc * math.cos(t) + ks * math.sin(t) < kc:
         return 0.0
     return t
-
-
-def _rot(a: np.ndarray, th: float) -> np.ndarray:
-    x, y, z = a
-    c, s = math.cos(th), math.sin(th)
-    C = 1.0 - c
-    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
 
 
 METHODS = {

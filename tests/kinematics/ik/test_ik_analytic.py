@@ -9,8 +9,9 @@ import pytest
 from ik_helpers import random_q, shipped, two_link
 
 from armctl.kinematics.ik import analytic_solutions, solve_ik
-from armctl.kinematics.ik.analytic.subproblems import pk1, pk2, rot
+from armctl.kinematics.ik.analytic.subproblems import pk1, pk2
 from armctl.kinematics.ik.analytic.subproblems import two_link as two_link_solve
+from armctl.kinematics.spatial import rotation_about
 
 
 def _same_config(a, b, tol=1e-6):
@@ -51,12 +52,13 @@ def test_paden_kahan_subproblems_recover_rotations():
         w1, w2 = (v / np.linalg.norm(v) for v in rng.normal(size=(2, 3)))
         p = rng.normal(size=3)
         t1, t2 = rng.uniform(-3, 3, 2)
-        assert pk1(w1, p, rot(w1, t1) @ p) == pytest.approx(math.remainder(t1, 2 * math.pi))
-        q = rot(w1, t1) @ rot(w2, t2) @ p
+        turned = rotation_about(w1, t1) @ p
+        assert pk1(w1, p, turned) == pytest.approx(math.remainder(t1, 2 * math.pi))
+        q = rotation_about(w1, t1) @ rotation_about(w2, t2) @ p
         sols = pk2(w1, w2, p, q)
         assert any(_same_config(s, (t1, t2), 1e-7) for s in sols)
         for a, b in sols:
-            assert np.allclose(rot(w1, a) @ rot(w2, b) @ p, q, atol=1e-9)
+            assert np.allclose(rotation_about(w1, a) @ rotation_about(w2, b) @ p, q, atol=1e-9)
 
 
 @pytest.mark.parametrize(("name", "max_branches"), [("puma560", 8), ("ur5", 8), ("wx250s", 8)])

@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from armctl.kinematics.ik.analytic.geometry import ArmGeometry
-from armctl.kinematics.ik.analytic.subproblems import pk1, pk2, rot, two_link, two_link_margin
+from armctl.kinematics.ik.analytic.subproblems import pk1, pk2, two_link, two_link_margin
+from armctl.kinematics.spatial import rotation_about
 
 __all__ = ["Candidates", "solve_family"]
 
@@ -120,7 +121,7 @@ def _roll_setup(geo: ArmGeometry, q5: float, tool_axis: np.ndarray | None):
     """TCP point and approach vector with the roll joint at q5 and the pitch joints at 0."""
     if geo.wrist:
         u, c = geo.wrist_axes[0], geo.wrist_points[0]
-        Rr = rot(u, q5)
+        Rr = rotation_about(u, q5)
         t = c + Rr @ (geo.tip_p - c)
         v = Rr @ geo.tip_R @ tool_axis if tool_axis is not None else None
     else:
@@ -390,7 +391,7 @@ def _spherical_general(geo, Rg, A, seed, out: Candidates) -> None:
         if not sols:
             out.fail("the wrist cannot reach that orientation")
         for t4, t5 in sols:
-            M = (rot(u4, t4) @ rot(u5, t5)).T @ Rw
+            M = (rotation_about(u4, t4) @ rotation_about(u5, t5)).T @ Rw
             t6 = pk1(u6, x6, (M @ x6).tolist(), seed[j6])
             out.add(np.array([q1, -s2 * a, -s3 * b, t4, t5, t6]))
 
@@ -416,16 +417,6 @@ def _perp(u: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- UR family
-def _rot_rows(u, t: float) -> tuple:
-    """Rows of rot(u, t) as float tuples (Rodrigues), for a few dot products without numpy."""
-    x, y, z = u
-    c, s = math.cos(t), math.sin(t)
-    C = 1.0 - c
-    return ((c + x * x * C, x * y * C - z * s, x * z * C + y * s),
-            (y * x * C + z * s, c + y * y * C, y * z * C - x * s),
-            (z * x * C - y * s, z * y * C + x * s, c + z * z * C))
-
-
 def _dot3(a, b) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -458,9 +449,9 @@ def _solve_ur(geo, task, seed, out: Candidates) -> None:
         d = math.acos(max(-1.0, min(1.0, z6y / rho)))
         Xc = complex(cq * P56[0] + sq * P56[1], P56[2])
         for q5 in (base + d, base - d):
-            R5 = _rot_rows(u5, q5)
+            R5 = rotation_about(u5, q5).tolist()
             q6 = pk1(u6, r1, R5[1], seed_l[j6])
-            R6 = _rot_rows(u6, q6)
+            R6 = rotation_about(u6, q6).tolist()
             cols6 = tuple(zip(*R6))
             # M = Rarm (R5 R6)ᵀ = Ry(θ): θ from M[0, 2] and M[0, 0]
             w0 = tuple(_dot3(R5[0], col) for col in cols6)  # row 0 of R5 R6

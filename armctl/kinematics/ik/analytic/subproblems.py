@@ -10,9 +10,7 @@ from __future__ import annotations
 import cmath
 import math
 
-import numpy as np
-
-__all__ = ["pk1", "pk2", "rot", "two_link", "two_link_margin", "wrap"]
+__all__ = ["pk1", "pk2", "two_link", "two_link_margin", "wrap"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -57,18 +55,6 @@ def two_link(D: complex, l1: complex, l2: complex, slack: float = 1e-9
     return out
 
 
-def rot(axis, angle: float) -> np.ndarray:
-    """3x3 rotation about the unit ``axis`` by ``angle`` (Rodrigues)."""
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    C = 1.0 - c
-    return np.array([
-        [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-        [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-        [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
-    ])
-
-
 # Small-vector maths in plain floats: numpy's per-call cost dwarfs 3-element arithmetic.
 def _dot(a, b) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -79,7 +65,7 @@ def _cross(a, b) -> tuple[float, float, float]:
 
 
 def pk1(w, p, q, default: float = 0.0) -> float:
-    """Paden–Kahan subproblem 1: the angle θ with ``rot(w, θ) p ≈ q`` (least squares).
+    """Paden–Kahan subproblem 1: the angle θ with ``rotation_about(w, θ) p ≈ q`` (least squares).
 
     When p (or q) is parallel to w every θ fits; ``default`` is returned then (the caller
     passes the seed's value, so a singular wrist keeps its current angle).
@@ -93,7 +79,8 @@ def pk1(w, p, q, default: float = 0.0) -> float:
 
 
 def pk2(w1, w2, p, q, defaults: tuple[float, float] = (0.0, 0.0)) -> list[tuple[float, float]]:
-    """Paden–Kahan subproblem 2: all (θ1, θ2) with ``rot(w1, θ1) rot(w2, θ2) p = q``.
+    """Paden–Kahan subproblem 2: all (θ1, θ2) with ``R(w1, θ1) R(w2, θ2) p = q``
+    (``R`` is :func:`armctl.kinematics.spatial.rotation_about`).
 
     Axes through the origin, not parallel. Returns 0, 1 (tangent) or 2 solutions.
     """
