@@ -36,6 +36,8 @@ ALLOWED: dict[str, set[str]] = {
     "dora": {"arm", "motion", "remote", *BELOW_CONFIG - {"sim"}, *CONFIG},
     "panel": {"arm", "motion", "jog", "viz", "remote", *BELOW_CONFIG - {"sim"}, *CONFIG},
 }
+# the command line is the top: it may import every package (and nothing imports it)
+ALLOWED["cli"] = {*ALLOWED, "armctl"}
 # The named exceptions of docs/architecture.md: (importing module, imported package).
 EXCEPTIONS = {
     ("armctl.motion.sim_factory", "sim"),  # port "sim" builds a simulated bus
@@ -69,6 +71,17 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
     return found
 
 
+INTEGRATIONS = ROOT.parent / "integrations"
+# What a plugin outside the package may import: the public face and the errors. The named
+# exceptions of docs/architecture.md (still to move behind the face) are listed with why.
+PUBLIC = {"armctl", "errors"}
+INTEGRATION_EXCEPTIONS = {
+    ("lerobot_teleoperator_armctl.keyboard", "jog"),  # the jog's controller, loop and keys
+    ("lerobot_robot_armctl.space", "kinematics"),  # the tool's axis-angle for observations
+    ("lerobot_robot_armctl.space", "servos"),  # LeRobot calibration files <-> armctl's
+}
+
+
 def _modules():
     for path in sorted(ROOT.rglob("*.py")):
         rel = path.relative_to(ROOT.parent).with_suffix("")
@@ -96,7 +109,30 @@ def test_every_package_is_in_the_plan():
     packages = {p.stem if p.is_file() else p.name for p in ROOT.iterdir()
                 if (p.suffix == ".py" or (p / "__init__.py").exists())
                 and p.name not in ("__init__.py", "__main__.py")}
-    assert packages - set(ALLOWED) == {"cli"}  # cli is the top: it may import everything
+    assert packages == set(ALLOWED)
+
+
+def test_nothing_imports_the_command_line():
+    wrong = [module for module, package, path in _modules() if package != "cli"
+             and any(imported == "cli" for imported, _t in _imports(path))]
+    assert not wrong, f"{wrong} import armctl.cli: only __main__ may"
+
+
+def _plugin_modules():
+    for path in sorted(INTEGRATIONS.rglob("*.py")):
+        parts = path.relative_to(INTEGRATIONS).with_suffix("").parts
+        if "tests" in parts or path.name == "setup.py":
+            continue
+        yield ".".join(parts[2:]).removesuffix(".__init__"), path  # lerobot/<dist>/<pkg>/...
+
+
+@pytest.mark.parametrize("module, path", [pytest.param(*m, id=m[0]) for m in _plugin_modules()])
+def test_the_plugins_use_only_the_public_api(module, path):
+    """integrations/ (the LeRobot plugins) reach armctl through ``armctl`` and
+    ``armctl.errors`` only, as any program outside the package should."""
+    wrong = sorted({imported for imported, _t in _imports(path) if imported not in PUBLIC
+                    and (module, imported) not in INTEGRATION_EXCEPTIONS})
+    assert not wrong, f"{module} imports armctl.{wrong}: not the public API"
 
 
 def test_the_plan_names_every_package():

@@ -22,7 +22,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from armctl import __version__
+from armctl._version import __version__
 from armctl.endings import EndedBySignal, ending_on_signals, signal_name
 from armctl.errors import ArmctlError
 
