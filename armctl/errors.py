@@ -121,7 +121,7 @@ class UnreachableError(MotionRefusedError):
         self.reason: str | None = getattr(d, "reason", None)
         self.distance: float | None = getattr(d, "distance", None)
         self.joint: str | None = getattr(d, "joint", None)
-        self.pitches: tuple = getattr(d, "pitches", ())
+        self.pitches: tuple[float, ...] = getattr(d, "pitches", ())
         self.part: str | None = getattr(d, "part", None)
         super().__init__(message)
 

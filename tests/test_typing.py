@@ -1,0 +1,30 @@
+"""armctl ships its types (py.typed) and the type checker's config stays true (issue 23,
+item 4): ``python3 -m mypy`` runs in .ci/run; here only what can be checked fast."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10: armctl reads TOML with tomli there too
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+
+
+def test_the_package_ships_py_typed():
+    assert (ROOT / "armctl" / "py.typed").is_file()
+    assert "py.typed" in PYPROJECT["tool"]["setuptools"]["package-data"]["armctl"]
+
+
+def test_the_baseline_names_only_modules_that_exist_and_the_face_is_strict():
+    overrides = PYPROJECT["tool"]["mypy"]["overrides"]
+    baseline = next(o["module"] for o in overrides if o.get("ignore_errors"))
+    strict = next(o for o in overrides if o.get("disallow_untyped_defs"))
+    gone = [m for m in baseline if importlib.util.find_spec(m) is None]
+    assert not gone, f"left the code but not the mypy baseline: {gone}"
+    assert {"armctl.clock", "armctl.errors"} <= set(strict["module"])
+    assert not set(strict["module"]) & set(baseline)
