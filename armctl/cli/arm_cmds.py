@@ -32,7 +32,7 @@ import numpy as np
 from armctl.cli import units
 from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
 from armctl.config_types import ON_EXIT
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -72,9 +72,9 @@ def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     try:
         value = float(speed)
     except ValueError:
-        raise ConfigError(f"--sim-speed must be a number > 0 or 'max', got {speed!r}") from None
+        raise ArgumentError(f"--sim-speed must be a number > 0 or 'max', got {speed!r}") from None
     if not value > 0:
-        raise ConfigError(f"--sim-speed must be > 0, got {speed!r}")
+        raise ArgumentError(f"--sim-speed must be > 0, got {speed!r}")
     return {"sim_speed": value}
 
 
@@ -209,8 +209,8 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     if args.joints is not None:
         types = [j.type for j in cfg.joints]
         if len(args.joints) != cfg.dof:
-            raise ConfigError(f"--joints: {cfg.name} has {cfg.dof} joints "
-                              f"({', '.join(cfg.joint_names)}), got {len(args.joints)} values")
+            raise ArgumentError(f"--joints: {cfg.name} has {cfg.dof} joints "
+                                f"({', '.join(cfg.joint_names)}), got {len(args.joints)} values")
         q, _typed = units.joints(args.joints, types, d)
         units.check_plausible_joints(q, args.joints, types, cfg.joint_names, cfg.chain.limits, d)
         return {"joints": q}
@@ -254,14 +254,14 @@ def _asked_first(args: argparse.Namespace) -> Iterator[None]:
 
 def run_move(args: argparse.Namespace) -> int:
     if (args.joints is None) == (args.xyz is None):
-        raise ConfigError("move: give exactly one of --joints or --xyz")
+        raise ArgumentError("move: give exactly one of --joints or --xyz")
     if args.rpy is not None and args.pitch is not None:
-        raise ConfigError("move: give --rpy or --pitch, not both")
+        raise ArgumentError("move: give --rpy or --pitch, not both")
     units.check_duration(args.duration, "--duration", long=args.long)
     _check_number(args.speed, "--speed", low=0.0, high=1.0, low_open=True)
     if args.via and (args.joints is not None or args.line):
-        raise ConfigError("move: --via makes a tool spline to --xyz; it goes with --xyz, "
-                          "not with --joints or --line")
+        raise ArgumentError("move: --via makes a tool spline to --xyz; it goes with --xyz, "
+                            "not with --joints or --line")
     target = _move_target(args)
 
     def plan(arm: Any) -> Any:
@@ -294,12 +294,12 @@ def _check_number(value: float | None, flag: str, *, low: float | None = None,
         return
     u = f" {unit}" if unit else ""
     if not math.isfinite(value):
-        raise ConfigError(f"{flag} must be a finite number, got {value}")
+        raise ArgumentError(f"{flag} must be a finite number, got {value}")
     if low is not None and (value <= low if low_open else value < low):
-        raise ConfigError(f"{flag} must be {'>' if low_open else '>='} {low:g}{u}, got "
-                          f"{value:g}{u}")
+        raise ArgumentError(f"{flag} must be {'>' if low_open else '>='} {low:g}{u}, got "
+                            f"{value:g}{u}")
     if high is not None and value > high:
-        raise ConfigError(f"{flag} must be <= {high:g}{u}, got {value:g}{u}")
+        raise ArgumentError(f"{flag} must be <= {high:g}{u}, got {value:g}{u}")
 
 
 def run_named(args: argparse.Namespace) -> int:

@@ -18,7 +18,7 @@ import sys
 from typing import Any
 
 from armctl.cli import units
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 METHODS = ("auto", "analytic", "lm", "pinv", "jt", "ccd")
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
@@ -71,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
     pos = units.lengths(args.position, d, "--position")
     _check_plausible(cfg, chain, pos, args.position, d)
     if args.roll is not None and args.pitch is None:
-        raise ConfigError("--roll needs --pitch (the wrist roll of a position+pitch target)",
-                          key="--roll")
+        raise ArgumentError("--roll needs --pitch (the wrist roll of a position+pitch target)",
+                            key="--roll")
     if args.rpy is not None:
         r, p_, y = units.angles(args.rpy, d, "--rpy")
         target: Any = IKTarget(pos, rotation=rpy_to_matrix(r, p_, y))
@@ -87,9 +87,9 @@ def run(args: argparse.Namespace) -> int:
     seed = None
     if args.seed is not None:
         if len(args.seed) != chain.dof:
-            raise ConfigError(f"--seed needs {chain.dof} values for {cfg.name} "
-                              f"({', '.join(chain.joint_names)}), got {len(args.seed)}",
-                              key="--seed")
+            raise ArgumentError(f"--seed needs {chain.dof} values for {cfg.name} "
+                                f"({', '.join(chain.joint_names)}), got {len(args.seed)}",
+                                key="--seed")
         seed, _typed = units.joints(args.seed, chain.joint_types, d, "--seed")
     try:
         res = solve_ik(chain, target, seed=seed, task=args.task, method=args.method)

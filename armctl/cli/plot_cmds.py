@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from armctl.cli import units
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -74,11 +74,11 @@ def joints_from_args(cfg, joints: list | None, pose: str | None,
     clipped into the limits."""
     chain = cfg.chain
     if joints is not None and pose is not None:
-        raise ConfigError("give either --joints or --pose, not both")
+        raise ArgumentError("give either --joints or --pose, not both")
     if joints is not None:
         if len(joints) != chain.dof:
-            raise ConfigError(f"--joints: {cfg.name} has {chain.dof} joints "
-                              f"({', '.join(chain.joint_names)}), got {len(joints)} values")
+            raise ArgumentError(f"--joints: {cfg.name} has {chain.dof} joints "
+                                f"({', '.join(chain.joint_names)}), got {len(joints)} values")
         q, _typed = units.joints(joints, chain.joint_types, d)
         units.check_plausible_joints(q, joints, chain.joint_types, chain.joint_names,
                                      chain.limits, d)
@@ -87,7 +87,7 @@ def joints_from_args(cfg, joints: list | None, pose: str | None,
     if pose is not None:
         if pose not in poses:
             known = ", ".join(sorted(poses)) or "none"
-            raise ConfigError(f"--pose: {cfg.name} has no pose {pose!r} (known: {known})")
+            raise ArgumentError(f"--pose: {cfg.name} has no pose {pose!r} (known: {known})")
         return np.asarray(poses[pose], dtype=float)
     if "home" in poses:
         return np.asarray(poses["home"], dtype=float)
@@ -125,7 +125,7 @@ def run_plot(args) -> int:
     d = units.Defaults.of(args)
     if args.port is not None:
         if args.joints is not None or args.pose is not None:
-            raise ConfigError("--port draws the arm's present pose: drop --joints/--pose")
+            raise ArgumentError("--port draws the arm's present pose: drop --joints/--pose")
         q = read_present(cfg, args.port)
         label = f"present pose on {args.port}"
     else:
@@ -151,24 +151,24 @@ def run_workspace(args) -> int:
     from armctl.viz.workspace import draw_workspace
 
     if args.samples < 100 or args.samples > 2_000_000:
-        raise ConfigError(f"--samples: {args.samples} is outside 100..2000000")
+        raise ArgumentError(f"--samples: {args.samples} is outside 100..2000000")
     cfg = _load(args.config)
     d = units.Defaults.of(args)
     pitch = None if args.pitch is None else units.angle(args.pitch, d, "--pitch")
     if pitch is not None and args.pitch.unit is None and abs(pitch) > math.pi:
-        raise ConfigError(f"--pitch {args.pitch} is in radians and beyond ±π: add --deg for "
-                          f"degrees or write {args.pitch}deg (e.g. --pitch 90 --deg)")
+        raise ArgumentError(f"--pitch {args.pitch} is in radians and beyond ±π: add --deg for "
+                            f"degrees or write {args.pitch}deg (e.g. --pitch 90 --deg)")
     tol = units.angle(args.pitch_tol, d, "--pitch-tol")
     if not 0 < tol <= math.pi:
-        raise ConfigError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
-                          "are radians unless --deg; e.g. --pitch-tol 5deg)")
+        raise ArgumentError(f"--pitch-tol {args.pitch_tol}: must be in (0, 180deg] (bare numbers "
+                            "are radians unless --deg; e.g. --pitch-tol 5deg)")
     from armctl.kinematics.reach import arm_reach
     from armctl.motion.safety import CollisionGuard
 
     guard = CollisionGuard.from_config(cfg)  # self-colliding poses are not workspace
     keep = None if guard is None else guard.clear_mask
     ws = sample_workspace(cfg.chain, args.samples, pitch=pitch, pitch_tol=tol, seed=args.seed,
-                          keep=keep)
+                            keep=keep)
     # the one reach figure (docs/kinematics.md), not the farthest of these samples
     ws = dataclasses.replace(ws, reach=arm_reach(cfg.chain))
     target = None
@@ -214,8 +214,8 @@ def _planned_sequence(path: str, config: str | None):
     from armctl.viz.planned import plan_recording
 
     if not config:
-        raise ConfigError("a sequence file is planned on an arm: give --config CONFIG",
-                          path=path)
+        raise ArgumentError("a sequence file is planned on an arm: give --config CONFIG",
+                            path=path)
     with Arm.open(config, port="sim", clock=SimClock()) as arm:
         start = arm.joints()
         plan = arm.plan_sequence(path)
@@ -245,11 +245,11 @@ def run_teach_plot(args) -> int:
                 raise
             print(f"armctl: warning: {exc}; drawing without joint limits", file=sys.stderr)
     elif rec.xyz is None:
-        raise ConfigError("the recording names no arm and has no xyz: give --config CONFIG",
-                          path=str(args.recording))
+        raise ArgumentError("the recording names no arm and has no xyz: give --config CONFIG",
+                            path=str(args.recording))
     if chain is not None and chain.dof != rec.q.shape[1]:
         raise ConfigError(f"recording has {rec.q.shape[1]} joints, config {cfg.name} has "
-                          f"{chain.dof}", path=str(args.recording))
+                            f"{chain.dof}", path=str(args.recording))
     title = (f"planned motion of {cfg.name}: {Path(args.recording).name} ({rec.duration:.2f} s)"
              if rec.header.get("planned") and cfg is not None else None)
     fig = draw_teach(rec, chain, title=title,

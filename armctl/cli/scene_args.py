@@ -15,7 +15,7 @@ import argparse
 from typing import Any
 
 from armctl.cli import units
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 #: how many lengths each kind takes after its name
 _COUNTS = {"box": 6, "cylinder": 5, "sphere": 4}
@@ -35,16 +35,16 @@ def apply_obstacles(scene: Any, args: argparse.Namespace) -> None:
     for words in getattr(args, "obstacle", []) or []:
         kind = str(words[0])
         if kind not in _COUNTS or len(words) < 2:
-            raise ConfigError(f"--obstacle: start with box, cylinder or sphere and a name, got "
-                              f"{' '.join(map(str, words))!r}")
+            raise ArgumentError(f"--obstacle: start with box, cylinder or sphere and a name, got "
+                                f"{' '.join(map(str, words))!r}")
         name, nums = str(words[1]), words[2:]
         if len(nums) != _COUNTS[kind]:
-            raise ConfigError(f"--obstacle {kind} {name}: expected {_COUNTS[kind]} lengths, got "
-                              f"{len(nums)}")
+            raise ArgumentError(f"--obstacle {kind} {name}: expected {_COUNTS[kind]} lengths, got "
+                                f"{len(nums)}")
         try:
             toks = [units.token(t) for t in nums]
         except argparse.ArgumentTypeError as exc:
-            raise ConfigError(f"--obstacle {kind} {name}: {exc}") from None
+            raise ArgumentError(f"--obstacle {kind} {name}: {exc}") from None
         v = [units.length(t, d, f"--obstacle {kind} {name}") for t in toks]
         if kind == "box":
             scene.add_box(name, size=v[:3], center=v[3:])

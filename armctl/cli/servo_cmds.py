@@ -15,7 +15,7 @@ from collections.abc import Callable
 from contextlib import ExitStack
 from typing import Any
 
-from armctl.errors import ArmctlError, BusError, ConfigError
+from armctl.errors import ArgumentError, ArmctlError, BusError, ConfigError
 from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
 from armctl.protocol.families import SCAN_ORDER
 
@@ -180,7 +180,7 @@ def run_scan(args: argparse.Namespace) -> int:
     try:
         bauds = None if args.baud == "all" else [int(b) for b in args.baud.split(",")]
     except ValueError:
-        raise ConfigError(f"--baud: expected `all` or numbers, got {args.baud!r}") from None
+        raise ArgumentError(f"--baud: expected `all` or numbers, got {args.baud!r}") from None
 
     def progress(protocol: str, baud: int, sid: int | None, found: int) -> None:
         if sid is None:
@@ -191,7 +191,7 @@ def run_scan(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     if args.timeout is not None and not 0.0 < args.timeout <= 10.0:
-        raise ConfigError(f"--timeout: expected seconds in (0, 10], got {args.timeout:g} s")
+        raise ArgumentError(f"--timeout: expected seconds in (0, 10], got {args.timeout:g} s")
     found = scan_port(args.port, protocols, bauds, args.ids, progress, timeout=args.timeout)
     if not found:
         out("no servos found: check power (servos need their own supply), cable, and try "
@@ -339,8 +339,8 @@ def run_doctor(args: argparse.Namespace) -> int:
             findings = doctor(port, protocol, baud, expected, names, safety)
     else:
         if not args.protocol:
-            raise ConfigError("without a CONFIG, give --protocol (and --baud) so doctor knows "
-                              "what to look for, or run `armctl scan`")
+            raise ArgumentError("without a CONFIG, give --protocol (and --baud) so doctor knows "
+                                "what to look for, or run `armctl scan`")
         from armctl.servos.scan import scan_port
 
         baud = args.baud or 1_000_000

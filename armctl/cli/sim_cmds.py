@@ -22,7 +22,7 @@ import importlib
 import sys
 from urllib.parse import quote
 
-from armctl.errors import ArmctlError, ConfigError
+from armctl.errors import ArgumentError, ArmctlError, ConfigError
 from armctl.protocol.families import PROTOCOLS, family
 
 _READ_REGISTERS = ("model_number", "firmware_version", "firmware_major_version",
@@ -132,10 +132,10 @@ def run_serve(args: argparse.Namespace) -> int:
     from armctl.sim.pty import PtyBridge
 
     if args.speed <= 0:
-        raise ConfigError(f"--speed must be > 0, got {args.speed}")
+        raise ArgumentError(f"--speed must be > 0, got {args.speed}")
     sockets = [c for c in args.control if c != "-"]
     if len(sockets) > 1 or args.control.count("-") > 1:
-        raise ConfigError("--control: give at most one socket path and '-' once")
+        raise ArgumentError("--control: give at most one socket path and '-' once")
     cfg = load_config(args.config)
     sim = build_sim(cfg, speed=args.speed, wire_timing=args.wire_timing,
                     physics=args.physics)
@@ -223,10 +223,10 @@ def parse_ids(text: str) -> list[int]:
             else:
                 ids.add(int(part))
         except ValueError:
-            raise ConfigError(f"--ids: {part!r} is not an ID or a range like 1-6") from None
+            raise ArgumentError(f"--ids: {part!r} is not an ID or a range like 1-6") from None
     bad = [i for i in ids if not 0 <= i <= 253]
     if bad or not ids:
-        raise ConfigError(f"--ids: IDs must be 0..253, got {text!r}")
+        raise ArgumentError(f"--ids: IDs must be 0..253, got {text!r}")
     return sorted(ids)
 
 
@@ -282,7 +282,7 @@ def _read_all(ph, port, sid: int, table, names) -> None:
         try:
             reg = table.register(name)
         except ArmctlError as exc:
-            raise ConfigError(f"--read: {exc}") from None
+            raise ArgumentError(f"--read: {exc}") from None
         data, result, error = ph.readTxRx(port, sid, reg.addr, reg.size)
         shown = int.from_bytes(bytes(data), "big" if table.byte_order == "big" else "little") \
             if result == 0 and len(data) == reg.size else f"no answer ({result})"

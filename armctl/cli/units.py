@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
 ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0}
@@ -111,14 +111,14 @@ def _value(tok: Token | float | str, kind: str, d: Defaults, what: str) -> tuple
         try:
             tok = token(tok)
         except argparse.ArgumentTypeError as exc:
-            raise ConfigError(f"{what}: {exc}") from None
+            raise ArgumentError(f"{what}: {exc}") from None
     if not isinstance(tok, Token):
         tok = Token(float(tok), None, f"{float(tok):g}")
     table = LENGTH_UNITS if kind == "length" else ANGLE_UNITS
     unit = tok.unit or d.unit_of(kind)
     if unit not in table:
         want = "a length (m, cm, mm)" if kind == "length" else "an angle (rad, deg)"
-        raise ConfigError(f"{what}: {tok.text!r} has unit {unit!r}, but this value is {want}")
+        raise ArgumentError(f"{what}: {tok.text!r} has unit {unit!r}, but this value is {want}")
     return tok.number * table[unit], ("deg" if unit == "°" else unit)
 
 
@@ -205,8 +205,8 @@ def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Any, d: 
     if why is not None:
         from armctl.kinematics.reach import arm_reach
 
-        raise ConfigError(f"{what} {text} {why}, implausible for {name} (reach "
-                          f"{arm_reach(chain):.3f} m): {hint}")
+        raise ArgumentError(f"{what} {text} {why}, implausible for {name} (reach "
+                            f"{arm_reach(chain):.3f} m): {hint}")
 
 
 def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[str],
@@ -227,9 +227,9 @@ def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[s
             fixed = " ".join(f"{t}deg" if types[k] == "revolute" and not (
                 isinstance(t, Token) and t.unit is not None) else str(t)
                 for k, t in enumerate(toks))
-            raise ConfigError(f"{what}: {names[i]} = {tok} rad is outside its limits "
-                              f"[{lo:.4g}, {hi:.4g}] rad: did you mean degrees? write "
-                              f"{fixed} (a unit on each value) or add --deg")
+            raise ArgumentError(f"{what}: {names[i]} = {tok} rad is outside its limits "
+                                f"[{lo:.4g}, {hi:.4g}] rad: did you mean degrees? write "
+                                f"{fixed} (a unit on each value) or add --deg")
 
 
 def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
@@ -275,15 +275,15 @@ def check_duration(value: float | None, what: str, *, long: bool = False,
     if value is None:
         return
     if not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{what} must be a number of seconds >= 0, got {value:g}: write the "
-                          "time in seconds, e.g. 2.5")
+        raise ArgumentError(f"{what} must be a number of seconds >= 0, got {value:g}: write the "
+                            "time in seconds, e.g. 2.5")
     if value > ABSURD_S:
-        raise ConfigError(f"{what} {value:g} s is {span(value)}, implausible for {of} (at most "
-                          f"{span(ABSURD_S)}): check the number; it is in seconds")
+        raise ArgumentError(f"{what} {value:g} s is {span(value)}, implausible for {of} (at most "
+                            f"{span(ABSURD_S)}): check the number; it is in seconds")
     if value > LONG_S and not long:
         ms = f" (if it was milliseconds: {value / 1000:g} s)" if value / 1000 <= LONG_S else ""
-        raise ConfigError(f"{what} {value:g} s is {span(value)}, longer than {span(LONG_S)} "
-                          f"for {of}: add --long if you mean it{ms}")
+        raise ArgumentError(f"{what} {value:g} s is {span(value)}, longer than {span(LONG_S)} "
+                            f"for {of}: add --long if you mean it{ms}")
 
 
 def check_sequence_times(seq: Any, *, long: bool = False) -> None:
@@ -311,10 +311,10 @@ def check_watchdog(value: float | None, rate_hz: float) -> None:
         return
     shortest = WATCHDOG_PERIODS / float(rate_hz)
     if not math.isfinite(value) or value < shortest:
-        raise ConfigError(f"--watchdog {value:g} s is shorter than {WATCHDOG_PERIODS} control "
-                          f"periods at {rate_hz:g} Hz ({shortest:g} s): it would hold the arm "
-                          f"between two ticks; use at least {shortest:g} s (or a higher --rate)")
+        raise ArgumentError(f"--watchdog {value:g} s is shorter than {WATCHDOG_PERIODS} control "
+                            f"periods at {rate_hz:g} Hz ({shortest:g} s): it would hold the arm "
+                            f"between two ticks; use at least {shortest:g} s (or a higher --rate)")
     if value > MAX_WATCHDOG_S:
-        raise ConfigError(f"--watchdog {value:g} s would let an arm whose client went silent "
-                          f"move on for {span(value)}; use at most {MAX_WATCHDOG_S:g} s (a "
-                          "silent link must stop motion)")
+        raise ArgumentError(f"--watchdog {value:g} s would let an arm whose client went silent "
+                            f"move on for {span(value)}; use at most {MAX_WATCHDOG_S:g} s (a "
+                            "silent link must stop motion)")

@@ -42,3 +42,12 @@ def test_a_broken_config_file_is_a_config_error_not_an_argument_error(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_config(bad)
     assert not isinstance(err.value, ArgumentError)
+
+
+def test_a_bad_command_line_value_is_an_argument_error():
+    from armctl.cli import units
+    from armctl.cli.plot_cmds import joints_from_args
+
+    cfg = load_config("so101")
+    with pytest.raises(ArgumentError, match="--joints"):
+        joints_from_args(cfg, ["0", "0"], None, units.Defaults())
