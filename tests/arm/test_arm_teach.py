@@ -13,10 +13,11 @@ from armctl.teach_files import load_recording
 
 
 def _hand_path(t):
-    """A hand-guided motion (rad offsets from home) over 2 s."""
+    """A hand-guided motion (rad offsets from home) over 2 s (the elbow folds to 1.3 rad: a
+    deeper fold brings the upper arm's and the wrist's capsules together)."""
     s = min(t / 2.0, 1.0)
     w = 0.5 - 0.5 * math.cos(math.pi * s)
-    return np.array([0.6 * w, -0.3 * w, 0.4 * w, 0.2 * math.sin(math.pi * s), 0.5 * w])
+    return np.array([0.6 * w, -0.3 * w, 0.3 * w, 0.2 * math.sin(math.pi * s), 0.5 * w])
 
 
 def _record_demo(arm, path, duration=2.5):
