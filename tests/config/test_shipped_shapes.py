@@ -17,8 +17,8 @@ SHAPED = [n for n in bundled_config_names() if load_config(n).collision.links]
 # (arm, joints (rad), the two links that must be reported within the clearance): found from the
 # shapes by a seeded search (the pair named is the closest pair of its configuration)
 SELF_COLLISIONS = [
-    ("so101", [-0.72, -0.36, 1.46, -0.97, 2.74], ("upper_arm", "wrist")),  # wrist folded in
-    ("so101", [-1.65, -1.39, 1.53, 0.82, -0.85], ("upper_arm", "wrist")),
+    ("so101", [1.11, -0.93, 1.65, 1.62, 0.69], ("upper_arm", "wrist")),  # wrist folded in
+    ("so101", [-1.36, -1.49, 1.65, 1.6, -0.04], ("upper_arm", "wrist")),
     ("so101", [0.21, -0.26, 1.38, 1.16, -1.49], ("shoulder", "gripper")),  # gripper at shoulder
     ("so101", [0.71, -0.55, 1.41, 1.17, -1.02], ("shoulder", "gripper")),
     ("panda", [0, 0, 0, -0.0698, 0, 0, 0.7854], ("panda_link5", "panda_hand")),  # its "zero"
