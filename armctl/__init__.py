@@ -18,6 +18,7 @@ from typing import Any
 
 from armctl._version import __version__  # noqa: F401  (re-exported)
 from armctl.errors import (  # noqa: F401  (re-exported)
+    ArgumentError,
     ArmctlError,
     BusError,
     ChainError,
