@@ -5,7 +5,9 @@ safety chain (soft limits, rate limit, step limit), check the tool stays in the
 workspace, sync-write the goals, sync-read present positions, check the following error
 and, every few ticks, temperature and voltage. :meth:`Executor.run` ticks along a
 trajectory at ``control_rate_hz`` until it has arrived and settled, is cancelled, or
-reaches its bound (``duration + settle_timeout``; :mod:`armctl.motion.outcome`).
+reaches its bound (``duration + settle_timeout``; :mod:`armctl.motion.outcome`). The plan's
+time advances one control period per cycle run, never faster than the clock: a busy host
+(fewer cycles a second) slows the motion down on its planned path and never cuts it short.
 
 Faults stop the arm (goal = present, a category-2 stop) and raise, naming the servo:
 :class:`ServoFaultError` (hardware error, over-temperature, bad voltage),
@@ -64,7 +66,9 @@ class MotionStats:
     settle tolerance of the end), ``final_error`` (the largest, rad/m) and ``final_errors``
     (per joint name, |end - present|), ``held`` (joint name -> the rule that held it short:
     empty when settled), ``reason`` (the same in words) and ``bound`` (s: the planned
-    duration plus ``settle_timeout``, the longest the motion may run).
+    duration plus ``settle_timeout``, the longest the motion may run, in plan time: one
+    control period per cycle run, so on a busy host ``duration`` (s of the clock) may
+    exceed it)
     """
 
     ticks: int = 0
@@ -133,7 +137,8 @@ class Executor:
         self.last_tick_at = -float("inf")  # clock time of the last control cycle
         # s past a motion's planned end (and the longest a rule may hold a goal short)
         self.settle_timeout = float(getattr(s, "settle_timeout", 1.0))
-        # clock time by which the motion now running must have ended (for watchdogs)
+        # clock time by which the motion now running ends if each cycle left comes on time
+        # (for watchdogs: a motion ticking past it is a hang)
         self.deadline: float | None = None
         g = getattr(cfg, "gripper", None)
         # The gripper is one more axis of this loop (see armctl.motion.gripper_axis).
@@ -381,14 +386,20 @@ class Executor:
         watch = HeldShortWatch(self.names, self.step_limit, self.dt, limit)
         rate = Rate(self.rate_hz, self.clock)
         res: TickResult | None = None
+        now = t0
         try:
             while True:
                 if cancel is not None and cancel.is_set():
                     self.hold()
                     stats.cancelled = True
                     break
-                now = self.clock.now()
-                t = now - t0
+                clock_now = self.clock.now()
+                # the plan's time: a period per cycle run, never ahead of the clock (a late
+                # cycle does not skip a stretch of the plan, so the rate limits never cut
+                # its corners and the bound counts the cycles that moved the arm)
+                t = min(clock_now - t0, stats.ticks * self.dt)
+                now = t0 + t  # the plan's clock time: the bound and the held-short watch
+                self.deadline = clock_now + stats.bound - t
                 wanted = traj.sample(min(t, duration))
                 at_end = t >= duration
                 res = self.tick(wanted, brake=at_end)
@@ -410,7 +421,7 @@ class Executor:
                 late = watch.overdue(now)
                 if late is not None:
                     self._held_short(stats, late, now - watch.since[late], wanted, res, end,
-                                     settle_tolerance, watch, t0)
+                                     settle_tolerance, watch, t0, now)
                 rate.sleep()
         except BaseException:
             # Ctrl-C, a fault, anything: the arm holds where it is before we leave.
@@ -420,16 +431,16 @@ class Executor:
             self.deadline = None
         stats.duration = self.clock.now() - t0
         if res is not None:
-            judge(stats, self.names, end, res, settle_tolerance, watch, self.clock.now())
+            judge(stats, self.names, end, res, settle_tolerance, watch, now)
             if stats.cancelled:
                 stats.held, stats.reason = {}, "cancelled"
             else:
                 stats.settled = stats.settled or not stats.held
                 if not stats.settled:
-                    self._ended_short(stats, watch)
+                    self._ended_short(stats, watch, now)
         return stats
 
-    def _ended_short(self, stats: MotionStats, watch: HeldShortWatch) -> None:
+    def _ended_short(self, stats: MotionStats, watch: HeldShortWatch, now: float) -> None:
         """The bound came before the end: hold where the arm is (a blocked joint stops
         pushing), and say why; a rule holding the goal short is a stop (HeldShortError)."""
         self._stop_quietly()
@@ -441,7 +452,7 @@ class Executor:
             name = stopping[0]
             i = self.names.index(name)
             since = watch.since.get(i)
-            held_for = stats.duration if since is None else self.clock.now() - since
+            held_for = stats.duration if since is None else now - since
             raise HeldShortError(
                 held_message(name, self.types[i], stats.held[name], stats.final_errors[name],
                              held_for, watch.limit_s, watch.why),
@@ -449,10 +460,11 @@ class Executor:
 
     def _held_short(self, stats: MotionStats, i: int, held_for: float, wanted: np.ndarray,
                     res: TickResult, end: np.ndarray, tolerance: float,
-                    watch: HeldShortWatch, t0: float) -> None:
-        """A rule has held joint ``i`` short of the plan for ``settle_timeout``: stop."""
+                    watch: HeldShortWatch, t0: float, now: float) -> None:
+        """A rule has held joint ``i`` short of the plan for ``settle_timeout`` (by the
+        plan's clock ``now``): stop."""
         stats.duration = self.clock.now() - t0
-        judge(stats, self.names, end, res, tolerance, watch, self.clock.now())
+        judge(stats, self.names, end, res, tolerance, watch, now)
         name = self.names[i]
         rule = watch.rule[i]
         stats.held[name] = rule

@@ -215,3 +215,31 @@ def test_a_follower_held_at_the_table_names_the_rule(open_sim):
     follower.executor.on_tick = None
     assert status.held == {"shoulder_lift": "table"}
     assert follower.motion.base_pose_of(follower.joints())[2, 3] > -1e-3
+
+
+
+@pytest.mark.parametrize("busy_periods", [0, 3, 8])
+def test_a_busy_host_slows_a_move_down_and_never_cuts_it_short(open_sim, busy_periods):
+    # Each control cycle costs the host ``busy_periods`` periods (load, a slow bus): the
+    # servos move on in that time (the stepped clock advances in the cycle), fewer cycles
+    # come a second. The move still settles where asked, each goal on its planned path.
+    arm, _ = open_sim("so101")
+    guard = arm.executor.on_tick
+    goals: list[np.ndarray] = []
+
+    def busy(res) -> None:
+        guard(res)
+        goals.append(res.goal)
+        arm.clock.advance(busy_periods * arm.motion.dt)
+
+    arm.executor.on_tick = busy
+    q = arm.joints() + np.array([1.2, 0.3, -0.3, 0.2, 0.0])
+    plan = arm.plan_move_joints(q, speed=1.0)
+    traj = plan.steps[0].traj
+    stats = arm.execute(plan)
+    assert stats.settled and not stats.held and stats.reason == "", stats.reason
+    np.testing.assert_allclose(arm.joints(), q, atol=0.004)
+    # cycle k commanded the plan at k periods: a late cycle skips no stretch of it
+    on_plan = [traj.sample(min(k * arm.motion.dt, traj.duration)) for k in range(len(goals))]
+    np.testing.assert_allclose(np.array(goals), np.array(on_plan), atol=1e-6)
+    assert stats.bound == pytest.approx(traj.duration + arm.executor.settle_timeout)
