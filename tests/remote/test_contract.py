@@ -60,6 +60,7 @@ def test_reads_and_moves_return_what_a_local_arm_returns(served: Served) -> None
 
 def test_errors_cross_the_wire_with_type_message_and_fields(served: Served) -> None:
     with Arm.remote(served.endpoint, arm="so101") as arm:
+        goal = arm.state().goal  # where the last test left it (it need not be HOME)
         with pytest.raises(UnreachableError, match="unreachable within the soft limits") as ei:
             arm.move_to([1.0, 0.0, 0.1])
         assert ei.value.result is not None and ei.value.result.position_error > 0.3
@@ -72,7 +73,7 @@ def test_errors_cross_the_wire_with_type_message_and_fields(served: Served) -> N
         assert ci.value.key == "poses.nowhere"
         with pytest.raises(ConfigError, match="speed is a fraction"):
             arm.move_joints(HOME, speed=2.0)
-        np.testing.assert_allclose(arm.state().goal, HOME, atol=0.02)  # nothing moved
+        np.testing.assert_allclose(arm.state().goal, goal, atol=1e-4)  # nothing moved
 
 
 def test_one_client_drives_others_watch_and_take_over_after_it_leaves(served: Served) -> None:

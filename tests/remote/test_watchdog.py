@@ -23,7 +23,7 @@ WAIT = 30.0  # s: generous bound for anything to happen on a loaded machine
 STREAMER = """
 import sys, time, numpy as np
 from armctl import Arm
-arm = Arm.remote(sys.argv[1], arm="so101")
+arm = Arm.remote(sys.argv[1], arm="so101", timeout=30.0)  # a hang guard: a loaded host
 print("streaming", arm.client_id, flush=True)
 while True:
     arm.stream_goal(np.array([1.5, -1.0, 1.0, 0.8, 0.0]), speed=0.1)
@@ -33,7 +33,7 @@ while True:
 MOVER = """
 import sys, numpy as np
 from armctl import Arm
-arm = Arm.remote(sys.argv[1], arm="so101")
+arm = Arm.remote(sys.argv[1], arm="so101", timeout=30.0)  # a hang guard: a loaded host
 print("moving", arm.client_id, flush=True)
 try:
     arm.move_joints(np.array([1.5, -1.0, 1.0, 0.8, 0.0]), speed=0.05)
@@ -54,8 +54,11 @@ def _client(script: str, endpoint: str) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-c", script, endpoint], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=env(), cwd=ROOT)
     assert proc.stdout is not None
-    first = proc.stdout.readline().split()
-    assert len(first) == 2, f"client did not start: {first}"
+    line = proc.stdout.readline()
+    if len(line.split()) != 2:
+        proc.kill()
+        raise AssertionError(f"client did not start:\n{line}{proc.stdout.read()}")
+    first = line.split()
     return proc, first[1]
 
 
