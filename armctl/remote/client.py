@@ -605,6 +605,12 @@ class RemoteArm:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
         return self._call("state")  # type: ignore[no-any-return]
 
+    def read_gripper(self) -> float | None:
+        """The served gripper's present position (its joint unit, rad or m), read on the
+        server now; None when the arm has no gripper."""
+        value = self._call("read_gripper")
+        return None if value is None else float(value)
+
     def pose_at_goal(self) -> np.ndarray:
         """Tool pose (world) of the goal the server holds now."""
         return np.asarray(self._call("pose_at_goal"), dtype=float)
@@ -791,13 +797,18 @@ class RemoteArm:
             raise codec.error_from_wire(err)
         return _tick_of(st, refused=st.notes.get(self.client_id))
 
-    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0
-                    ) -> TickResult:
+    def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0,
+                    gripper: float | None = None) -> TickResult:
         """Send joints ``q`` as the streaming target (the latest one wins): the server
         streams it through the Arm's safety chain every control tick while this client
-        is alive. Returns a TickResult from the latest published state (``refused``:
-        why the server did not take the target, e.g. another client drives)."""
-        return self._publish_target({"joints": q, "speed": speed}, "stream_goal")
+        is alive; ``gripper`` (its joint unit, rad or m) heads there in the same cycles,
+        as :meth:`armctl.arm.Arm.stream_goal`'s. Returns a TickResult from the latest
+        published state (``refused``: why the server did not take the target, e.g.
+        another client drives)."""
+        body: dict[str, Any] = {"joints": q, "speed": speed}
+        if gripper is not None:
+            body["gripper"] = gripper
+        return self._publish_target(body, "stream_goal")
 
     def stream_pose(self, position: Sequence[float], *, pitch: float | None = None,
                     pose: np.ndarray | None = None, speed: float = 1.0) -> Any:

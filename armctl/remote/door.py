@@ -64,7 +64,7 @@ def read(payload: Any, *, limit: int = MAX_MESSAGE) -> dict[str, Any]:
 
 SIGNED = ("client", "lease")  # who sends: every message may carry them
 QUERY_FIELDS = (*SIGNED, "args", "kwargs")
-TARGET_FIELDS = (*SIGNED, "seq", "speed", "joints", "position", "pitch", "pose")
+TARGET_FIELDS = (*SIGNED, "seq", "speed", "joints", "position", "pitch", "pose", "gripper")
 
 
 def fields(msg: dict[str, Any], allowed: tuple[str, ...], what: str) -> dict[str, Any]:
@@ -135,12 +135,15 @@ def text(kwargs: dict[str, Any], key: str) -> str:
 class Target:
     """A checked streaming target: ``kind`` "joints" (``value``: one per joint, rad / m),
     "position" (``value``: x y z, m, world; optional approach ``pitch``, rad) or "pose"
-    (``value``: a 4x4 world pose); ``speed`` a fraction of the limits in [0.001, 1]."""
+    (``value``: a 4x4 world pose); ``speed`` a fraction of the limits in [0.001, 1];
+    ``gripper`` where the gripper heads in the same cycles (its joint unit, rad or m), if
+    given."""
 
     kind: str
     value: np.ndarray
     pitch: float | None = None
     speed: float = 1.0
+    gripper: float | None = None
 
     def ik_target(self) -> Any:
         """What :meth:`armctl.arm.Arm.solve` takes for a Cartesian target."""
@@ -160,6 +163,8 @@ class Target:
         body: dict[str, Any] = {self.kind: self.value, "speed": self.speed}
         if self.kind == "position":
             body["pitch"] = self.pitch
+        if self.gripper is not None:
+            body["gripper"] = self.gripper
         return body
 
 
@@ -194,11 +199,17 @@ def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
     except ConfigError as exc:
         raise DroppedMessage(short(str(exc))) from None
     speed = min(max(speed, 1e-3), 1.0)
+    gripper = msg.get("gripper")
+    if gripper is not None:
+        try:  # the gripper's own limits apply on the server, as to a local stream_goal
+            gripper = finite_number(gripper, "gripper (its joint unit, rad or m)")
+        except ConfigError as exc:
+            raise DroppedMessage(short(str(exc))) from None
     if kind == "joints":
         n = len(names)
         value = _numbers(msg["joints"], (n,), f"a joint target ({n} values: "
                          f"{', '.join(names)})")
-        return Target("joints", value, speed=speed)
+        return Target("joints", value, speed=speed, gripper=gripper)
     if kind == "position":
         value = _numbers(msg["position"], (3,), "a position target (x y z, m)")
         pitch = msg.get("pitch")
@@ -207,14 +218,14 @@ def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
                 pitch = finite_number(pitch, "pitch (rad)")
             except ConfigError as exc:
                 raise DroppedMessage(short(str(exc))) from None
-        return Target("position", value, pitch=pitch, speed=speed)
+        return Target("position", value, pitch=pitch, speed=speed, gripper=gripper)
     value = _numbers(msg["pose"], (4, 4), "a pose target (4x4, world)")
     R = value[:3, :3]
     if not np.allclose(value[3], [0.0, 0.0, 0.0, 1.0], atol=_POSE_TOL) or \
             not np.allclose(R.T @ R, np.eye(3), atol=_POSE_TOL) or np.linalg.det(R) < 0:
         raise DroppedMessage("a pose target is a rigid transform: an orthonormal rotation "
                              "(determinant +1) and a last row of 0 0 0 1")
-    return Target("pose", value, speed=speed)
+    return Target("pose", value, speed=speed, gripper=gripper)
 
 
 # --------------------------------------------------------------------------- the state

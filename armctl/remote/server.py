@@ -47,7 +47,7 @@ from armctl.remote.watchdog import Lease, default_timeout, public_label
 log = logging.getLogger("armctl.remote")
 
 PROTOCOL_VERSION = 1
-READS = ("joints", "pose", "state", "pose_at_goal", "snap_to_ticks")
+READS = ("joints", "pose", "state", "pose_at_goal", "snap_to_ticks", "read_gripper")
 MOVES = ("move_joints", "move_to", "move_relative", "move_spline", "go", "home", "park",
          "gripper", "execute")
 JOBS = ("record",)  # blocking Arm calls: run as a move in the background (play and
@@ -332,7 +332,8 @@ class ArmServer:
         if stream.q is None:  # a Cartesian target not solved yet
             return
         try:
-            self.arm.stream_goal(stream.q, speed=stream.target.speed)
+            self.arm.stream_goal(stream.q, speed=stream.target.speed,
+                                 gripper=stream.target.gripper)
         except ArmctlError as exc:  # a fault or a refusal: hold, tell the client, stop streaming
             self._stream_errors.put(public_label(stream.token),
                                     dict(codec.error_to_wire(exc), n=next(self._ids)))

@@ -114,6 +114,27 @@ def test_streaming_targets_reach_the_arm_through_its_limits(served: Served) -> N
         arm.home(speed=1.0)
 
 
+def test_the_gripper_streams_with_the_joints_over_the_link(served: Served) -> None:
+    import time
+
+    with Arm.remote(served.endpoint, arm="so101") as arm:
+        arm.home(speed=1.0)
+        lo, hi = arm.cfg.gripper.limits
+        start = arm.read_gripper()
+        assert start is not None and lo - 1e-3 <= start <= hi + 1e-3
+        wanted = lo + 0.25 * (hi - lo)
+        deadline = time.monotonic() + 30.0  # a hang guard, never a speed bound
+        while time.monotonic() < deadline:
+            arm.stream_goal(HOME, gripper=wanted)
+            if abs(arm.read_gripper() - wanted) < 0.02:
+                break
+            time.sleep(1.0 / arm.rate_hz)
+        assert arm.read_gripper() == pytest.approx(wanted, abs=0.02)  # the served gripper went
+        with pytest.raises(ConfigError, match=r"stream_goal: gripper .*finite"):
+            arm.stream_goal(HOME, gripper=math.nan)  # refused here, nothing sent
+        arm.gripper(1.0)
+
+
 def test_a_server_that_goes_away_raises_link_lost_and_never_hangs() -> None:
     from armctl.remote import LinkLostError
 
