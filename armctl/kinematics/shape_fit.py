@@ -12,6 +12,7 @@ Units are the mesh's (the callers scale to metres first); frames are the points'
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,7 +58,7 @@ def load_triangles(path: Path) -> np.ndarray:
         raise ImportError(f"{path.name}: reading a {path.suffix} mesh needs trimesh "
                           "(pip install armctl-servos[mesh])") from e
     mesh = trimesh.load(path, force="mesh")
-    return np.asarray(mesh.triangles, float)
+    return np.asarray(mesh.triangles, float)  # a Trimesh once force='mesh'
 
 
 def _capsule_on_axis(p: np.ndarray, c: np.ndarray, u: np.ndarray) -> FittedCapsule:
@@ -147,7 +148,8 @@ def fit_capsules(tri: np.ndarray, most: int = 3) -> list[FittedCapsule]:
     c = pts.mean(axis=0)
     u = np.linalg.svd(pts - c, full_matrices=False)[2][0]
     s = (tri - c) @ u
-    best, best_cost = None, np.inf
+    best: list[FittedCapsule] = []
+    best_cost = np.inf
     for n in range(1, most + 1):
         cuts = np.linspace(s.min(), s.max(), n + 1)
         caps = [fit_capsule(_slab_points(tri, s, cuts[k], cuts[k + 1])) for k in range(n)]
@@ -197,7 +199,7 @@ class FittedBox:
         return float(np.prod(self.size))
 
 
-def fit_box(p: np.ndarray, axes: list[np.ndarray] = ()) -> FittedBox:
+def fit_box(p: np.ndarray, axes: Sequence[np.ndarray] = ()) -> FittedBox:
     """The smallest box holding points ``p`` (n, 3) among the points' principal axes and the
     rotations ``axes`` (e.g. the carrying frame's own: a plate square to its frame)."""
     p = np.asarray(p, float).reshape(-1, 3)
@@ -205,11 +207,9 @@ def fit_box(p: np.ndarray, axes: list[np.ndarray] = ()) -> FittedBox:
     R = np.linalg.svd(p - c, full_matrices=False)[2].T
     if np.linalg.det(R) < 0:
         R[:, 2] *= -1
-    best = None
+    boxes = []
     for Rk in [R, *axes]:
         loc = (p - c) @ Rk
         lo, hi = loc.min(axis=0), loc.max(axis=0)
-        box = FittedBox(c + Rk @ (0.5 * (lo + hi)), hi - lo, np.asarray(Rk, float))
-        if best is None or box.volume < best.volume:
-            best = box
-    return best
+        boxes.append(FittedBox(c + Rk @ (0.5 * (lo + hi)), hi - lo, np.asarray(Rk, float)))
+    return min(boxes, key=lambda box: box.volume)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -133,14 +134,15 @@ def geometry_shapes(geom: ET.Element, T: np.ndarray, where: str, mesh_dirs: list
         length = _floats(el.get("length"), 1, (), f"{where} {el.tag} length")[0]
         return [_capsule_along_z(T, r, length)]
     if el.tag == "mesh":
-        tri = mesh_triangles(el, mesh_dirs, where)
+        tri = mesh_triangles(el, mesh_dirs, where)  # a mesh not found is refused there
         posed = (tri.reshape(-1, 3) @ T[:3, :3].T + T[:3, 3]).reshape(-1, 3, 3)
-        return capsule_entries(posed, _find_mesh(el.get("filename") or "", mesh_dirs).name, most)
+        found = _find_mesh(el.get("filename") or "", mesh_dirs)
+        return capsule_entries(posed, "" if found is None else found.name, most)
     raise LookupError(f"unknown geometry <{el.tag}>")
 
 
 def shapes_from_urdf(path: str | os.PathLike[str], joints: list[str] | None = None,
-                     mesh_dirs: list[str | os.PathLike[str]] = (), most: int = 3
+                     mesh_dirs: Sequence[str | os.PathLike[str]] = (), most: int = 3
                      ) -> ImportedShapes:
     """The collision shapes of the URDF at ``path``, per link, in the frame of the moving
     joint carrying it (``joints``: the moving joints the arm has, by URDF name; default all;
