@@ -631,17 +631,17 @@ class Arm:
         self.motion.stop()
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
-        """Whether torque off would let the arm fall: the tool is more than 3 cm above
-        its height in the ``park`` pose (always True without a park pose).
+        """Whether torque off would let the arm fall: the tool more than 3 cm above the
+        table, away from the ``park`` pose (see :func:`armctl.motion.core.is_raised`).
 
         Without ``q`` both the measured pose and the goal held are asked: an arm sagging
         under its own weight (a servo gives way by its gain) measures lower than the pose
         it holds up, and is raised if either is."""
         if q is not None:
-            return is_raised(self.cfg.poses, self.fk, q)
+            return is_raised(self.cfg, self.fk, q)
         goal = self.motion.goal()
-        return (is_raised(self.cfg.poses, self.fk, self.joints())
-                or (goal is not None and is_raised(self.cfg.poses, self.fk, goal)))
+        return (is_raised(self.cfg, self.fk, self.joints())
+                or (goal is not None and is_raised(self.cfg, self.fk, goal)))
 
     def torque(self, on: bool, *, force: bool = False) -> None:
         """Torque on (goal = present first: nothing jumps) or off. Off while the arm is

@@ -41,7 +41,7 @@ from armctl.motion.safety import format_joints
 
 log = logging.getLogger(__name__)
 
-RAISED_MARGIN = 0.03  # m above the park pose's tool height that counts as "raised"
+RAISED_MARGIN = 0.03  # m of tool height over the table (or park, without one): "raised"
 
 
 def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
@@ -101,15 +101,23 @@ def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-def is_raised(poses: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
+def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
     """Whether torque off at ``q`` would let the arm fall: the tool more than
-    :data:`RAISED_MARGIN` above its height in the ``park`` pose (True without one)."""
-    park = (poses or {}).get("park")
+    :data:`RAISED_MARGIN` above the table (``safety.table_z``; without one, above its height
+    in the ``park`` pose), unless ``q`` is within 5 deg of ``park`` (the rest it is built
+    to drop into). True without a park pose.
+
+    The table, not the park height, is the floor: a limp arm falls until its links rest on
+    the table, and a park folded high (the Koch's tool rests 3.4 cm up) says nothing of how
+    far an arm elsewhere falls (the Koch at home, 2.8 cm over that, fell 4.5 cm)."""
+    park = (cfg.poses or {}).get("park")
     if park is None:
         return True
     if np.max(np.abs(np.asarray(q) - np.asarray(park))) < math.radians(5):
         return False
-    return bool(fk(q)[2, 3] > fk(park)[2, 3] + RAISED_MARGIN)
+    table = cfg.safety.table_z
+    floor = fk(np.asarray(park))[2, 3] if table is None else table  # m, base frame
+    return bool(fk(q)[2, 3] > floor + RAISED_MARGIN)
 
 
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none

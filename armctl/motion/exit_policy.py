@@ -94,7 +94,7 @@ def _run(core: MotionCore, abort: threading.Event, policy: str) -> str:
     if not stats.settled:
         # the park ran its path, but a real arm sags under its own weight and may never
         # settle on park within the tolerance: released if it no longer would fall
-        if is_raised(core.cfg.poses, core.fk, core.read_q()):
+        if is_raised(core.cfg, core.fk, core.read_q()):
             return "hold: park ended short of park, still raised"
         core.torque_off()
         return (f"park_then_release: lowered to park ({stats.final_error * 1000:.0f} "

@@ -766,7 +766,7 @@ class RemoteArm:
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
         """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
-        return is_raised(self.cfg.poses, self.fk, self.joints() if q is None else q)
+        return is_raised(self.cfg, self.fk, self.joints() if q is None else q)
 
     def _publish_target(self, body: dict[str, Any], what: str) -> Any:
         """Check the target as the server will (a refusal here is a ConfigError naming

@@ -91,9 +91,7 @@ def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
     arm = _open(name)
     try:
         q = _settle(arm, 0.3)  # the sag under its own weight, at home
-        if name == "so101":  # it sags from 3.3 cm over park to under the 3 cm of "raised":
-            assert not arm.is_raised(q)  # the measured pose alone would let it drop
-        assert arm.is_raised()  # the pose its servos hold up decides too
+        assert arm.is_raised(q)  # the Koch too: its tool 2.8 cm over its park's, yet it falls
         z0 = arm.pose()[2, 3]
         with pytest.raises(SafetyError, match="would fall"):
             arm.torque(False)
@@ -103,6 +101,25 @@ def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
         arm.torque(False, force=True)
         _settle(arm, 0.6)
         assert arm.pose()[2, 3] < z0 - 0.01  # m: it fell
+    finally:
+        arm.close(policy="hold")
+
+
+def test_a_sagging_arm_is_raised_by_the_goal_its_servos_hold_up():
+    """3 cm down from home the SO-101 sags from 3.4 cm over the table to 2.4 cm, under the
+    3 cm of "raised": the measured pose alone would let torque go off; the goal held
+    decides too."""
+    arm = _open("so101")
+    try:
+        _settle(arm, 0.3)
+        arm.move_relative((0.0, 0.0, -0.03))
+        q = _settle(arm, 0.5)
+        assert not arm.is_raised(q)  # the measured pose alone would let it drop
+        assert arm.is_raised(arm.motion.goal())
+        assert arm.is_raised()
+        with pytest.raises(SafetyError, match="would fall"):
+            arm.torque(False)
+        assert all(arm.sim.bus.servo(i).torque for i in arm.sim.ids.values())  # nothing written
     finally:
         arm.close(policy="hold")
 
