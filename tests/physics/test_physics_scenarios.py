@@ -17,7 +17,12 @@ from armctl.sim.physics import drive
 from armctl.sim.physics.mjcf import BoxObject
 
 DESK_ARMS = ["so101", "koch", "wx250s", "px100", "omx"]
-RAISE_FOR_PRESS = {"so101": 0.08, "koch": 0.08}  # m
+RAISE_FOR_PRESS = {"so101": 0.11, "koch": 0.08}  # m
+BLOCK_GAP = 0.01  # m: a pressed block's top under the tool
+# m: a press stops the tool this high over the table: the fingers' collision shapes reach
+# ~2 cm below the TCP, and a target whose shapes reach the table is refused before anything
+# moves (the SO-101 is raised higher to press as deep as before)
+PRESS_STOP = 0.04
 
 
 def _open(name: str, **kw) -> Arm:
@@ -124,31 +129,71 @@ def test_a_sagging_arm_is_raised_by_the_goal_its_servos_hold_up():
         arm.close(policy="hold")
 
 
+def _press_setup(arm: Arm) -> tuple[np.ndarray, float, tuple[float, float, float],
+                                     tuple[float, float, float]]:
+    """Settle at home (the SO-101 and Koch raised: from home their short way down bends no
+    joint past the 20 deg following-error bound) and size a block standing on the table
+    under the tool, its top :data:`BLOCK_GAP` below it. Returns (tool pose, table z, block
+    size, block centre), m, base frame."""
+    _settle(arm, 0.5)
+    if arm.cfg.name in RAISE_FOR_PRESS:
+        arm.move_relative((0.0, 0.0, RAISE_FOR_PRESS[arm.cfg.name]))
+    P = arm.pose()
+    table = arm.cfg.safety.table_z or 0.0
+    top = P[2, 3] - BLOCK_GAP  # m: just under the tool
+    return P, table, (0.05, 0.05, top - table), (P[0, 3], P[1, 3], table + (top - table) / 2)
+
+
+def _press_down(arm: Arm, P: np.ndarray, table: float) -> None:
+    """Move the tool straight down to :data:`PRESS_STOP` over the table."""
+    arm.move_relative((0.0, 0.0, -(P[2, 3] - table - PRESS_STOP)))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", DESK_ARMS)
 def test_the_tool_pressed_onto_an_obstacle_stops_the_motion_naming_the_joint(name):
+    """A block only the physics knows of (placed in the physics world, not in armctl's
+    scene: a thing nobody told armctl about) is met on the way down: the press ends in a
+    following-error stop naming the joint, before the servo's overload trips (or, where
+    the overload is quicker, in the overload fault naming it). The path itself is one the
+    planner accepts: the block is the only thing in the way."""
     arm = _open(name)
     try:
-        # from home, the SO-101's and Koch's short way down to the table bends no joint past
-        # the 20 deg following-error bound: start them higher, so the press is a real one
-        _settle(arm, 0.5)
-        if name in RAISE_FOR_PRESS:
-            arm.move_relative((0.0, 0.0, RAISE_FOR_PRESS[name]))
-        P = arm.pose()
-        table = arm.cfg.safety.table_z or 0.0
-        top = P[2, 3] - 0.01  # m: just under the tool
-        arm.sim.world.place("block", BoxObject((0.05, 0.05, top - table), 0.5,
-                                               (P[0, 3], P[1, 3], table + (top - table) / 2)))
+        P, table, size, center = _press_setup(arm)
+        arm.sim.world.place("block", BoxObject(size, 0.5, center))
         with pytest.raises((SafetyError, ServoFaultError)) as err:
-            arm.move_relative((0.0, 0.0, -(P[2, 3] - table - 0.015)))
+            _press_down(arm, P, table)
         msg = str(err.value)
+        assert "refused" not in msg, msg  # it moved, and the block stopped it
         assert any(j in msg for j in arm.names), msg
+        assert arm.pose()[2, 3] > center[2] + size[2] / 2  # m: stopped on the block's top
         overloaded = [j for j, i in arm.sim.ids.items()
                       if arm.sim.bus.servo(i).hardware_error & (1 << 5)]
         if isinstance(err.value, SafetyError):
             assert "not following" in msg and not overloaded  # before the overload trips
         else:
             assert "overload" in msg and overloaded
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.parametrize("name", DESK_ARMS)
+def test_a_press_into_an_obstacle_in_the_scene_is_refused_before_moving(name):
+    """The same block in armctl's scene: the planned path into it is refused before the
+    first byte, naming the block; nothing is written, the arm stays where it was."""
+    arm = _open(name)
+    try:
+        P, table, size, center = _press_setup(arm)
+        arm.scene.add_box("block", size=size, center=center)
+        _settle(arm, 0.5)  # the sag after the raise
+        z0 = arm.pose()[2, 3]  # m
+        goals = {i: arm.sim.bus.servo(i).get("goal_position") for i in arm.sim.ids.values()}
+        with pytest.raises(SafetyError, match=r"refused.*block box"):
+            _press_down(arm, P, table)
+        assert {i: arm.sim.bus.servo(i).get("goal_position")
+                for i in arm.sim.ids.values()} == goals  # nothing written
+        _settle(arm, 0.2)
+        assert arm.pose()[2, 3] == pytest.approx(z0, abs=2e-3)  # m: still where it was
     finally:
         arm.close(policy="hold")
 
