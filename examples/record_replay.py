@@ -18,10 +18,12 @@ from armctl import Arm
 
 
 def hand_motion(t: float) -> np.ndarray:
-    """Joint offsets (rad) from home that the 'hand' makes over 3 s: a smooth wave."""
+    """Joint offsets (rad) from home that the 'hand' makes over 3 s: a smooth wave that swings
+    the arm aside and lifts it with the wrist tilted up (curling the wrist down as well would
+    fold the gripper back into the shoulder, which the collision guard rightly refuses)."""
     s = min(t / 3.0, 1.0)
     w = 0.5 - 0.5 * math.cos(2 * math.pi * s)  # starts and ends at rest, like a hand
-    return np.array([0.5 * w, -0.2 * w, 0.3 * w, 0.3 * math.sin(math.pi * s) ** 2, 0.0])
+    return np.array([0.5 * w, -0.2 * w, 0.3 * w, -0.3 * math.sin(math.pi * s) ** 2, 0.0])
 
 
 def record_and_replay(arm: Arm, path: Path, seconds: float = 3.0) -> float:
