@@ -79,7 +79,9 @@ class Guard:
             return Check("WORKSPACE_CLAMP", ws)
         hit = self.policy.collision_violation(q_new, start=q_old)
         if hit:  # stops before contact: the clearance is kept (or, in contact, not lessened)
-            return Check("COLLISION", hit)
+            # a shape at the table is the table's stop, as the tool at the table plane
+            table = self.policy.collision_on_table(q_new, q_old)
+            return Check("WORKSPACE_CLAMP" if table else "COLLISION", hit)
         dq = q_new - q_old
         need, note = 1.0, None
         sing = self.singularity(q_old, q_new, dq)

@@ -201,10 +201,13 @@ class Executor:
     # -- one cycle ----------------------------------------------------------------------
     def _refused_rule(self, goal: np.ndarray, prev: np.ndarray) -> str:
         """Which rule refused ``goal`` from ``prev``: a workspace rule, else the collision
-        clearance (the two checks of LimitPolicy.goal_violation)."""
+        clearance (the two checks of LimitPolicy.goal_violation). A shape of the arm at the
+        table is the table's rule, as the tool at it: one stop, one name, one advice."""
         rule = None
         if self.workspace.active:
             rule = self.workspace.rule_of(self.fk(goal)[:3, 3], self.fk(prev)[:3, 3])
+        if rule is None and self.policy.collision_on_table(goal, prev):
+            rule = "table"
         return rule or "collision"
 
     def tick(self, wanted: np.ndarray, *, scale: float = 1.0, brake: bool = True) -> TickResult:

@@ -143,7 +143,8 @@ def describe(stats: Any, names: Sequence[str], types: Sequence[str]) -> str:
 def held_message(joint: str, joint_type: str, rule: str, gap: float, held_for: float,
                  limit_s: float, why: str = "") -> str:
     """The words of a HeldShortError: the joint, the rule, how far, how long, what to do."""
-    detail = f" ({why})" if why and rule in ("table", "base_keepout", "workspace_box") else ""
+    detail = f" ({why})" if why and rule in ("table", "base_keepout", "workspace_box",
+                                                "collision") else ""
     return (f"motion stopped: joint {joint} was held {amount(joint_type, gap)} short of its "
             f"planned goal by {RULES.get(rule, rule)}{detail} for {held_for:.2f} s (longer "
             f"than safety.settle_timeout = {limit_s:g} s); the arm holds where it is. "

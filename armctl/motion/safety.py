@@ -361,6 +361,12 @@ class LimitPolicy:
         guard = None if self.scene is None else self.scene.guard
         return None if guard is None else guard.violation(q, start)
 
+    def collision_on_table(self, q: np.ndarray, start: np.ndarray | None = None) -> bool:
+        """Whether the collision refusal of joints ``q`` is a shape at the table: the table's
+        rule, as the tool at the table plane (one stop, one name, one advice)."""
+        guard = None if self.scene is None else self.scene.guard
+        return guard is not None and guard.on_table(q, start)
+
     def goal_violation(self, q: np.ndarray, start: np.ndarray,
                        fk: Callable[[np.ndarray], np.ndarray]) -> str | None:
         """One control tick's goal ``q`` from the goal ``start`` held ("may only move away"):
@@ -593,8 +599,10 @@ class CollisionGuard:
         return (f"{a} {how} {b}{where} (keep {self.clearance * 1000:.1f} mm apart, "
                 "[collision].clearance)")
 
-    def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
-        """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
+    def refused_pair(self, q: np.ndarray, start: np.ndarray | None = None
+                     ) -> tuple[int, float] | None:
+        """The closest pair (index, signed distance m) that refuses joints ``q`` (strict, or
+        may only move away from ``start``), else None."""
         d = self.distances(q, self.clearance)[0]
         close = d < self.clearance
         if not close.any():
@@ -606,8 +614,31 @@ class CollisionGuard:
             body = self._by_bodies(both)
             worse = (body[0] < self.clearance) & (body[0] < body[1] - 1e-9)
             bad = np.flatnonzero(close & worse[self._body_pair])
-        return None if not bad.size else self.words(int(bad[np.argmin(d[bad])]), float(
-            d[bad].min()))
+        if not bad.size:
+            return None
+        p = int(bad[np.argmin(d[bad])])
+        return p, float(d[p])
+
+    def violation(self, q: np.ndarray, start: np.ndarray | None = None) -> str | None:
+        """Why joints ``q`` are refused (strict, or may only move away from ``start``)."""
+        hit = self.refused_pair(q, start)
+        return None if hit is None else self.words(*hit)
+
+    def table_distance(self, qs: np.ndarray) -> np.ndarray:
+        """(k,) the least signed distance (m) of the arm's checked shapes to the table plane at
+        joints ``qs`` (k, dof), +inf without a table: where the arm itself, not only its TCP,
+        meets the table."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        pairs = [p for p in range(len(self.model.pairs)) if TABLE in self.model.pair_bodies(p)]
+        if not pairs:
+            return np.full(len(qs), np.inf)
+        return self.distances(qs)[:, pairs].min(axis=1)
+
+    def on_table(self, q: np.ndarray, start: np.ndarray | None = None) -> bool:
+        """Whether what refuses joints ``q`` (as :meth:`violation`) is a shape at the table:
+        the same stop as the tool at the table plane."""
+        hit = self.refused_pair(q, start)
+        return hit is not None and TABLE in self.model.pair_bodies(hit[0])
 
     def check_path(self, qs: np.ndarray, what: str, times: np.ndarray | None = None) -> None:
         """Raise SafetyError at the first sample of a path (k, dof) that comes within the

@@ -13,7 +13,7 @@ from armctl.cli.main import main
 from armctl.clock import SimClock
 from armctl.config import load_config
 from armctl.errors import ConfigError, SafetyError
-from armctl.motion.safety import Workspace
+from armctl.motion.safety import CollisionGuard, Workspace
 
 DESK_ARMS = ("so101", "koch", "wx250s", "px100", "omx")
 FAST = ["--sim-speed", "max"]
@@ -87,6 +87,7 @@ def test_the_jog_shows_the_table_and_stops_at_it():
 
         def send_goal(self, q):
             self.q = np.array(q, dtype=float)
+            self.goals.append(self.q)
 
         def idle(self):
             pass
@@ -95,7 +96,9 @@ def test_the_jog_shows_the_table_and_stops_at_it():
             return []
 
     clock = SimClock()
-    c = JogController(cfg.chain, Target(cfg.poses["home"]), params, clock=clock)
+    target = Target(cfg.poses["home"])
+    target.goals = []
+    c = JogController(cfg.chain, target, params, clock=clock)
     snap = c.tick()
     assert re.search(r"table \d+\.\d mm below", pose_text(snap))
     down = action_for("d")  # -Z
@@ -105,8 +108,12 @@ def test_the_jog_shows_the_table_and_stops_at_it():
         clock.advance(params.period)
         snap = c.tick(clock.now())
         lowest = min(lowest, float(snap.pose[2, 3]))
-    assert lowest >= cfg.safety.table_z - 1e-9  # never below the table
-    assert snap.table_clearance < 0.005  # and it did get down to it
+    assert lowest >= cfg.safety.table_z - 1e-9  # the TCP never below the table
+    # the gripper's shapes reach past the TCP: the first of the arm's shapes to meet the table
+    # stops it (not one goal sent has a shape in it), and it did get down to it
+    gaps = CollisionGuard.from_config(cfg).table_distance(target.goals)
+    assert gaps.min() >= 0.0
+    assert gaps[-1] < cfg.collision.clearance + 0.005
     assert c.last_refusal is not None and "table" in c.last_refusal.message
 
 

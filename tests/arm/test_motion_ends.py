@@ -132,9 +132,11 @@ def test_the_table_holding_the_goal_is_a_stop_naming_it(open_sim):
     assert arm.motion.base_pose_of(q)[2, 3] < -0.02
     traj = arm.motion.plan_joints(q, speed=1.0)
     err, took = _raises_held(arm, lambda: arm.motion.run(traj))
+    # the gripper's shapes meet the table before its TCP does: the same rule, named the same
     assert err.rule == "table" and "table plane" in str(err)
     assert took <= err.stats.bound + 2 * arm.motion.dt
     assert arm.motion.base_pose_of(arm.joints())[2, 3] > -1e-3  # stopped on the table
+    assert arm.scene.guard.table_distance(arm.joints())[0] > -1e-3  # with no shape of the arm in it
     _holds_where_it_is(arm)
 
 
@@ -215,6 +217,7 @@ def test_a_follower_held_at_the_table_names_the_rule(open_sim):
     follower.executor.on_tick = None
     assert status.held == {"shoulder_lift": "table"}
     assert follower.motion.base_pose_of(follower.joints())[2, 3] > -1e-3
+    assert follower.scene.guard.table_distance(follower.joints())[0] > -1e-3
 
 
 

@@ -80,7 +80,13 @@ def test_an_aim_below_the_table_is_refused_by_the_one_policy():
             _aim(c, T)
             s.loop.run_for(0.02)
         assert c.speed == c.p.jog.speed_cap
-        assert table - 1e-3 <= c.snapshot.pose[2, 3] < table + 0.01, c.snapshot.pose[2, 3]
+        # the TCP stays above the table; the gripper's shapes reach past it, so the first of
+        # the arm's shapes to meet the table stops it, with the table's refusal
+        assert c.snapshot.pose[2, 3] >= table - 1e-3, c.snapshot.pose[2, 3]
+        guard = c.p.scene.guard
+        gap = guard.table_distance(c.arm.read_joints())[0]
+        assert 0.0 <= gap < guard.clearance + 0.005, gap
         assert c.last_refusal is not None and c.last_refusal.code == "WORKSPACE_CLAMP"
+        assert "table" in c.last_refusal.message
     finally:
         s.close()
