@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from armctl.config import load_config
+from armctl.config_types import Obstacle
 from armctl.errors import ConfigError, SafetyError
+from armctl.kinematics.geometry import Sphere
 from armctl.motion.safety import CollisionGuard, Workspace
 
 REFUSAL = re.compile(r"refused: (\w+) (capsule|sphere|box)( \d+)? (within [\d.]+ mm of|"
@@ -142,16 +144,22 @@ def test_ik_takes_a_branch_that_does_not_collide():
         except ValueError:
             continue
         ok = [g.violation(b) is None for b in branches]
-        if mixed is None and len(ok) > 1 and not ok[0] and any(ok):
-            mixed = (q, target, branches[ok.index(True)])
+        if mixed is None and len(ok) == 2 and all(ok):
+            # a post (2 cm sphere) at the first branch's elbow, away from the other's: the
+            # refit shapes seldom make one branch meet itself where the other is clear
+            elbows = [chain.fk_frames(b)[3][:3, 3] for b in branches]
+            post = Obstacle("post", Sphere(tuple(float(v) for v in elbows[0]), 0.02))
+            g_post = CollisionGuard.from_config(cfg, [post])
+            if g_post.violation(branches[0]) and g_post.violation(branches[1]) is None:
+                mixed = (q, target, branches[1], g_post)
         if blocked is None and branches and not any(ok):
             blocked = (q, target)
         if mixed and blocked:
             break
     assert mixed is not None and blocked is not None
-    q, target, clear = mixed
-    got = solve_within_limits(chain, target, q, g)
-    assert g.violation(got) is None and np.allclose(got, clear, atol=1e-6)
+    q, target, clear, g_post = mixed
+    got = solve_within_limits(chain, target, q, g_post)
+    assert g_post.violation(got) is None and np.allclose(got, clear, atol=1e-6)
     # every branch collides: a refusal that says so and names the pair of the least bad one
     with pytest.raises(SafetyError, match=r"every IK solution \(\d+ tried\) brings the arm into "
                        r"itself.*: \w+ (capsule|sphere|box)( \d+)? .*(within|into).* of|into"):
