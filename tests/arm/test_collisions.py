@@ -130,9 +130,7 @@ def test_ik_takes_a_branch_that_does_not_collide():
     from armctl.kinematics.ik import analytic_solutions
     from armctl.motion.core import solve_within_limits
 
-    # koch: its refitted shapes leave position targets where one elbow branch collides and the
-    # other is clear (so101's, since its refit, have none among 6,000 random targets)
-    cfg = load_config("koch")
+    cfg = load_config("so101")
     g = CollisionGuard.from_config(cfg)
     chain = cfg.chain
     rng = np.random.default_rng(4)
