@@ -172,7 +172,10 @@ class ArmServer:
             [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None) for k in names])
             for m, names in OTHERS.items()})
         self._previous_on_tick: Any = None
-        self._read: tuple[float, np.ndarray, np.ndarray] = (-1.0, np.zeros(0), np.eye(4))
+        # the control loop's latest read: (monotonic s, joints, pose, moves begun, moving)
+        self._read: tuple[float, np.ndarray, np.ndarray, int, bool] = (
+            -1.0, np.zeros(0), np.eye(4), 0, False)
+        self._moves_begun = 0  # moves handed to the Arm: a read from before one is stale
 
     # ------------------------------------------------------------------ life cycle
     @property
@@ -384,7 +387,7 @@ class ArmServer:
         goal = self._cached.get("goal")
         self._seq += 1
         pose = np.asarray(self.arm.fk(q))
-        self._read = (time.monotonic(), q, pose)
+        self._read = (time.monotonic(), q, pose, self._moves_begun, moving)
         return {
             "name": self.name, "seq": self._seq, "time": float(self.arm.clock.now()),
             "stamp": time.time(), "joints": q.tolist(),
@@ -572,8 +575,11 @@ class ArmServer:
         if method == "ping":
             return {"driver": self.lease.owner_label}
         if method in ("joints", "pose"):
-            at, q, pose = self._read  # the control loop's read of this period: no bus, no lock
-            if time.monotonic() - at <= 2.0 * self.period:
+            at, q, pose, begun, was_moving = self._read  # the loop's read: no bus, no lock
+            # ... unless a move began or ended since (on a stepped clock a whole move may
+            # run between two loop periods: the read would predate its end)
+            fresh = time.monotonic() - at <= 2.0 * self.period
+            if fresh and begun == self._moves_begun and (arm.moving or not was_moving):
                 return q.copy() if method == "joints" else pose.copy()
         if method in READS:  # the Arm serializes its own bus use: the control loop never waits
             return getattr(arm, method)(*call.args, **call.kwargs)
@@ -667,6 +673,7 @@ class ArmServer:
                     self.lease.give_back(move.token, tripped)  # a refused move leaves nothing
                 if move.handle is not None:
                     self._stream = None  # the move replaces the stream
+                    self._moves_begun += 1
                 self._moves[move_id] = move
                 finished = [k for k, m in self._moves.items() if m.done]
                 for k in finished[:-KEPT_MOVES]:  # finished moves are kept a while
