@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,8 +58,8 @@ def load_triangles(path: Path) -> np.ndarray:
     except ImportError as e:
         raise ImportError(f"{path.name}: reading a {path.suffix} mesh needs trimesh "
                           "(pip install armctl-servos[mesh])") from e
-    mesh = trimesh.load(path, force="mesh")
-    return np.asarray(mesh.triangles, float)  # a Trimesh once force='mesh'
+    mesh: Any = trimesh.load(path, force="mesh")  # a Trimesh (typed as any Geometry)
+    return np.asarray(mesh.triangles, float)
 
 
 def _capsule_on_axis(p: np.ndarray, c: np.ndarray, u: np.ndarray) -> FittedCapsule:
