@@ -22,7 +22,7 @@ system's monotonic clock, the same in both processes on Linux). It prints:
 
     python3 tools/bench_remote.py                       # so101, 50 and 100 Hz
     python3 tools/bench_remote.py --rates 100 --moves 50 --silences 10
-    python3 tools/bench_remote.py --rates 50 --only load --watchers 20
+    python3 tools/bench_remote.py --rates 50 --only load --watching 20
 
 Goals: remote adds under 2 ms median to a command and holds the loop rate (issue 14); the
 watchdog holds the arm at its stated time, at most one control period late; with 20
