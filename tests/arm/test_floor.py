@@ -102,12 +102,20 @@ def test_the_jog_shows_the_table_and_stops_at_it():
     snap = c.tick()
     assert re.search(r"table \d+\.\d mm below", pose_text(snap))
     down = action_for("d")  # -Z
-    lowest = np.inf
-    for _ in range(2500):  # hold -Z far longer than the way down takes
+    lowest, stopped_at, held = np.inf, None, []
+    for k in range(2500):  # hold -Z until the stop, then 6 s more (300 ticks) against it
         c.press(down, clock.now())
         clock.advance(params.period)
         snap = c.tick(clock.now())
         lowest = min(lowest, float(snap.pose[2, 3]))
+        if stopped_at is None and c.last_refusal is not None:
+            stopped_at = k
+        elif stopped_at is not None:
+            held.append(snap.pose[2, 3])
+            if k - stopped_at >= 300:
+                break
+    assert stopped_at is not None and len(held) == 300
+    assert np.ptp(held) < 1e-9  # it stays stopped while the key is held into the table
     assert lowest >= cfg.safety.table_z - 1e-9  # the TCP never below the table
     # the gripper's shapes reach past the TCP: the first of the arm's shapes to meet the table
     # stops it (not one goal sent has a shape in it), and it did get down to it
