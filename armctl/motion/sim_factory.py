@@ -127,6 +127,7 @@ def physics_spec(cfg: Any) -> Any:
     chain, masses from ``armctl/data/physics/<arm>.toml`` (refused naming what is missing)."""
     from armctl.errors import ConfigError
     from armctl.sim.physics.inertia import data_file, load_inertials, require
+    from armctl.sim.physics.linkage import load_fingers
     from armctl.sim.physics.mjcf import ArmSpec, BodySpec
     from armctl.sim.physics.world import load_mujoco
 
@@ -142,10 +143,14 @@ def physics_spec(cfg: Any) -> Any:
     chain = cfg.chain
     frames = chain.fk_frames(np.zeros(chain.dof))
     tool = np.linalg.inv(frames[chain.dof]) @ frames[chain.dof + 1]
+    fingers = load_fingers(path)
+    # with sliding fingers the wrist's capsule ends where their rail is: the TCP lies
+    # between the pads, where the box goes
+    wrist_end = tool[:3, 3] if fingers is None else (tool @ np.append(fingers.origin, 1.0))[:3]
     servo_of = dict(_driven(cfg))
     bodies = []
     for i, j in enumerate(cfg.joints):
-        ends = [chain.origins[i + 1][:3, 3] if i + 1 < chain.dof else tool[:3, 3]]
+        ends = [chain.origins[i + 1][:3, 3] if i + 1 < chain.dof else wrist_end]
         sv = servo_of.get(j.name)
         terms = [(sv.model, _gear(sv.direction, sv.gear_ratio))] if sv else []
         if sv is not None and sv.shadow is not None:
@@ -180,8 +185,34 @@ def physics_spec(cfg: Any) -> Any:
             g.servo.direction, g.servo.gear_ratio))])
         bodies.append(BodySpec(g.name, cfg.joints[-1].name, tool, (1.0, 0.0, 0.0), g.type,
                                tuple(g.limits), links[g.name], (), armature, friction))
+    finger_specs = () if fingers is None or g is None else \
+        _finger_specs(fingers, links, cfg.joints[-1].name, tool, tuple(g.limits), path.name)
     return ArmSpec(cfg.name, chain.base, tuple(bodies), cfg.joints[-1].name, tool,
-                   cfg.safety.table_z, _radius(chain))
+                   cfg.safety.table_z, _radius(chain), fingers=finger_specs)
+
+
+def _finger_specs(fingers: Any, links: Any, parent: str, tool: np.ndarray,
+                  horn_range: tuple[float, float], where: str) -> tuple[Any, ...]:
+    """The two sliding fingers of ``fingers`` (a :class:`armctl.sim.physics.linkage.Fingers`)
+    on body ``parent``: their frame at ``tool`` @ origin (the tool's axes), the first finger
+    sliding along +y, the second along -y, both tied to the horn over ``horn_range`` rad."""
+    from armctl.sim.physics.inertia import require
+    from armctl.sim.physics.mjcf import FingerSpec
+
+    require(links, fingers.names, where)
+    origin = tool.copy()
+    origin[:3, 3] = (tool @ np.append(fingers.origin, 1.0))[:3]
+    coupling = fingers.linkage.coupling(*horn_range)
+    half = ((fingers.pad_x[1] - fingers.pad_x[0]) / 2, fingers.pad_thickness / 2,
+            fingers.pad_height / 2)
+    out = []
+    for side, name in zip((1.0, -1.0), fingers.names):
+        # the gripping face lies pad_inset inward of the finger's travel; the pad behind it
+        centre = ((fingers.pad_x[0] + fingers.pad_x[1]) / 2,
+                  -side * (fingers.pad_inset - fingers.pad_thickness / 2), 0.0)
+        out.append(FingerSpec(name, parent, origin, (0.0, side, 0.0), fingers.travel,
+                              links[name], fingers.horn, coupling, (centre, half)))
+    return tuple(out)
 
 
 def _radius(chain: Any) -> float:
@@ -223,17 +254,23 @@ def _set_secondary(servo: Any, primary: int, *, reverse: bool) -> None:
 def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: float,
                      mass: float) -> Any:
     """A box of ``side`` x ``side`` x ``height`` m and ``mass`` kg standing on the table
-    between the open jaws of the arm at joints ``q`` (beside the closed tip, toward the open
-    jaw), as a :class:`armctl.sim.physics.mjcf.BoxObject` for ``world.place``."""
+    between the open jaws of the arm at joints ``q``, as a
+    :class:`armctl.sim.physics.mjcf.BoxObject` for ``world.place``: beside the closed tip,
+    toward the open jaw; or, between sliding fingers, centred on the TCP, square to them."""
     from armctl.sim.physics.mjcf import BoxObject
 
     g = cfg.gripper
+    tcp = cfg.chain.fk(q)[:3, 3]
+    table = cfg.safety.table_z or 0.0
+    if world.spec.fingers:  # sliding fingers close on the TCP from both sides
+        R = cfg.chain.fk(q)[:3, :3]
+        return BoxObject((side, side, height), mass,
+                         (float(tcp[0]), float(tcp[1]), table + height / 2),
+                         float(np.arctan2(R[1, 0], R[0, 0])))  # faces square to the pads
     jaw = next(b for b in world.spec.bodies if b.name == g.name)
     frames = cfg.chain.fk_all(q, {g.name: g.open})
-    tcp = cfg.chain.fk(q)[:3, 3]
     away = (frames[g.name] @ np.append(jaw.ends[0], 1.0))[:3] - tcp
     away[2] = 0.0
     away /= np.linalg.norm(away)
     c = tcp + away * (side / 2 + world.spec.radius + 0.002)
-    table = cfg.safety.table_z or 0.0
     return BoxObject((side, side, height), mass, (float(c[0]), float(c[1]), table + height / 2))

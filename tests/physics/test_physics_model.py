@@ -148,3 +148,34 @@ def test_link_lumping_is_the_parallel_axis_theorem():
     both = a.plus(b)
     assert both.com == pytest.approx((0.1, 0.0, 0.0))
     assert both.inertia[:3] == pytest.approx((2e-3, 2e-3 + 0.02, 2e-3 + 0.02))
+
+
+@pytest.mark.parametrize("name", ["px100", "wx250s"])
+def test_the_interbotix_fingers_slide_as_their_linkage_turns_the_horn(name):
+    """The gripper servo's horn drives both fingers through a crank-slider: the model's
+    fingers sit where the linkage puts them over the horn's whole range (the MuJoCo
+    coupling is a quartic fit: within 0.05 mm), mirrored, inside the vendor's 15..37 mm."""
+    import mujoco
+
+    from armctl.sim.physics.linkage import load_fingers
+
+    cfg = load_config(name)
+    w = PhysicsWorld(physics_spec(cfg), SimClock())
+    fingers = load_fingers(data_file(name))
+    assert fingers is not None and [f.name for f in w.spec.fingers] == list(fingers.names)
+    g = cfg.gripper
+    for q in np.linspace(g.limits[0], g.limits[1], 9):
+        w.set_q(g.name, float(q))
+        travel = float(fingers.linkage.travel(q))
+        assert 0.015 - 1e-3 < travel < 0.037 + 1e-3
+        for f in w.spec.fingers:
+            assert w.joint_q(f.name) == pytest.approx(travel, abs=5e-5)  # m
+    # the open gripper's pads stand its config width apart, less the pads' inset
+    w.set_q(g.name, g.open)
+    mujoco.mj_kinematics(w.model, w.data)
+    left, right = (w.data.geom(f"{f.name}_pad") for f in w.spec.fingers)
+    gap = float(np.linalg.norm(left.xpos - right.xpos)) - 2 * w.model.geom(
+        f"{w.spec.fingers[0].name}_pad").size[1]
+    assert gap == pytest.approx(2 * (float(fingers.linkage.travel(g.open)) - fingers.pad_inset),
+                                abs=1e-4)
+    assert 2 * float(fingers.linkage.travel(g.open)) <= g.width + 1e-3  # m: the config's width

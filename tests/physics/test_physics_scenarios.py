@@ -19,6 +19,9 @@ from armctl.sim.physics.mjcf import BoxObject
 DESK_ARMS = ["so101", "koch", "wx250s", "px100", "omx"]
 RAISE_FOR_PRESS = {"so101": 0.11, "koch": 0.08}  # m
 BLOCK_GAP = 0.01  # m: a pressed block's top under the tool
+# the PX100 / WX250s's finger pads hang 14.5 mm below the TCP and stand 55 mm apart open:
+# their block is wider than that (the pads land on it, not around it) and starts under them
+FINGER_BLOCK = (0.1, 0.02)  # m: side, gap under the TCP
 # m: a press stops the tool this high over the table: the fingers' collision shapes reach
 # ~2 cm below the TCP, and a target whose shapes reach the table is refused before anything
 # moves (the SO-101 is raised higher to press as deep as before)
@@ -140,8 +143,9 @@ def _press_setup(arm: Arm) -> tuple[np.ndarray, float, tuple[float, float, float
         arm.move_relative((0.0, 0.0, RAISE_FOR_PRESS[arm.cfg.name]))
     P = arm.pose()
     table = arm.cfg.safety.table_z or 0.0
-    top = P[2, 3] - BLOCK_GAP  # m: just under the tool
-    return P, table, (0.05, 0.05, top - table), (P[0, 3], P[1, 3], table + (top - table) / 2)
+    side, gap = FINGER_BLOCK if arm.sim.world.spec.fingers else (0.05, BLOCK_GAP)
+    top = P[2, 3] - gap  # m: just under the tool
+    return P, table, (side, side, top - table), (P[0, 3], P[1, 3], table + (top - table) / 2)
 
 
 def _press_down(arm: Arm, P: np.ndarray, table: float) -> None:
@@ -166,13 +170,16 @@ def test_the_tool_pressed_onto_an_obstacle_stops_the_motion_naming_the_joint(nam
         msg = str(err.value)
         assert "refused" not in msg, msg  # it moved, and the block stopped it
         assert any(j in msg for j in arm.names), msg
-        assert arm.pose()[2, 3] > center[2] + size[2] / 2  # m: stopped on the block's top
+        # m: stopped on the block's top (the physics' own tool pose: a Dynamixel servo with a
+        # latched overload answers no more reads)
+        assert arm.sim.world.tool_pose()[2, 3] > center[2] + size[2] / 2
         overloaded = [j for j, i in arm.sim.ids.items()
                       if arm.sim.bus.servo(i).hardware_error & (1 << 5)]
         if isinstance(err.value, SafetyError):
             assert "not following" in msg and not overloaded  # before the overload trips
         else:
-            assert "overload" in msg and overloaded
+            # Feetech names the overload; a Dynamixel servo raises its hardware alert
+            assert ("overload" in msg or "hardware_alert" in msg) and overloaded
     finally:
         arm.close(policy="hold")
 
@@ -246,10 +253,11 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
     assert first.count(b"\n") > 100 and first == second
 
 
-# The PX100 / WX250s configs give no gripper geometry (their horn turns at the tool with no
-# jaws). The SO-101 and Koch (revolute jaws) and OMX (sliding fingers) close on the box and
-# squeeze it where it stands (lifting it is not yet shown: docs/sim.md).
-@pytest.mark.parametrize("name", ["so101", "koch", "omx"])
+# The SO-101 and Koch (revolute jaws), OMX (sliding fingers on a prismatic joint) and the
+# PX100 / WX250s (two sliding fingers driven by the gripper servo's horn through their
+# linkage: armctl/data/physics/<arm>.toml [fingers]) close on the box and squeeze it where
+# it stands.
+@pytest.mark.parametrize("name", DESK_ARMS)
 def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
     arm = _open(name)
     try:

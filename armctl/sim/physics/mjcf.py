@@ -58,6 +58,37 @@ class BodySpec:
 
 
 @dataclass(frozen=True)
+class FingerSpec:
+    """A finger sliding along ``axis`` (a unit vector of ``parent``'s frame) from ``origin``
+    (4x4 parent <- finger frame at travel 0, m) within ``limits`` (m), its travel tied to
+    the ``horn`` joint by ``coupling`` (travel = sum c_k q^k, q the horn's rad).
+
+    ``link`` is its mass data (finger frame); ``pad`` its gripping pad, a box: centre and
+    half sizes (m, finger frame).
+    """
+
+    name: str
+    parent: str
+    origin: np.ndarray
+    axis: tuple[float, float, float]
+    limits: tuple[float, float]
+    link: LinkInertia
+    horn: str
+    coupling: tuple[float, ...]
+    pad: tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+# the fingers' coupling to their horn is a linkage of metal and hard plastic: a constraint
+# as stiff as MuJoCo makes one (the shortest time constant it takes at a 1 ms step, the
+# impedance at its maximum), so a squeeze reaches the horn with microns of give (tested:
+# 3 um at 19 N per finger); MuJoCo's default (20 ms, 0.9-0.95) gave 4 mm
+COUPLING_SOLREF, COUPLING_SOLIMP = "0.002 1", "0.9999 0.9999 0.001"
+# the pads against a box: stiffer than MuJoCo's default contact (20 ms), which let a
+# 19 N squeeze sink 2.4 mm into the box; printed plastic on a rigid box gives far less
+PAD_SOLREF, PAD_SOLIMP = "0.004 1", "0.99 0.999 0.001"
+
+
+@dataclass(frozen=True)
 class BoxObject:
     """A free box: ``size`` (x, y, z) m, ``mass`` kg, centre ``xyz`` m and ``yaw`` rad in
     the base frame."""
@@ -72,7 +103,8 @@ class BoxObject:
 class ArmSpec:
     """An arm for the physics: ``base`` (4x4 world <- base), its bodies in parent-first
     order, the tool (a body and 4x4 body <- tool), the table plane height in the base frame
-    (None: no table) and the capsule radius (m)."""
+    (None: no table) and the capsule radius (m). ``fingers``: sliding fingers a horn drives
+    (none: the gripper, if any, is one of ``bodies``)."""
 
     name: str
     base: np.ndarray
@@ -84,6 +116,7 @@ class ArmSpec:
     friction: float = 1.0
     objects: dict[str, BoxObject] = field(default_factory=dict)
     payload_kg: float = 0.0
+    fingers: tuple[FingerSpec, ...] = ()
 
 
 def _quat(R: np.ndarray) -> str:
@@ -140,6 +173,28 @@ def check_box(name: str, box: BoxObject, table_z: float | None) -> None:
                           f"z >= {table_z + box.size[2] / 2:.4f} m")
 
 
+def _fingers(root: ET.Element, spec: ArmSpec, made: dict[str, ET.Element]) -> None:
+    """The sliding fingers' bodies, each with its pad, tied to its horn by a joint coupling."""
+    if not spec.fingers:
+        return
+    equality = ET.SubElement(root, "equality")
+    for f in spec.fingers:
+        el = ET.SubElement(made[f.parent], "body", name=f.name)
+        _place(el, f.origin)
+        xx, yy, zz, xy, xz, yz = f.link.inertia
+        ET.SubElement(el, "inertial", pos=_vec(f.link.com), mass=f"{f.link.mass:.17g}",
+                      fullinertia=_vec((xx, yy, zz, xy, xz, yz)))
+        ET.SubElement(el, "joint", name=f.name, type="slide", axis=_vec(f.axis),
+                      range=_vec(f.limits), limited="true")
+        ET.SubElement(el, "geom", name=f"{f.name}_pad", type="box", pos=_vec(f.pad[0]),
+                      size=_vec(f.pad[1]), contype=str(_ARM), conaffinity=str(_WORLD),
+                      mass="0", friction=f"{spec.friction} 0.005 0.0001",
+                      solref=PAD_SOLREF, solimp=PAD_SOLIMP)
+        ET.SubElement(equality, "joint", joint1=f.name, joint2=f.horn,
+                      polycoef=_vec((*f.coupling, 0.0, 0.0, 0.0, 0.0, 0.0)[:5]),
+                      solref=COUPLING_SOLREF, solimp=COUPLING_SOLIMP)
+
+
 def to_mjcf(spec: ArmSpec) -> str:
     """The MJCF text of ``spec`` (model name = the arm's name)."""
     root = ET.Element("mujoco", model=spec.name)
@@ -171,6 +226,7 @@ def to_mjcf(spec: ArmSpec) -> str:
                           size=f"{spec.radius}", fromto=_vec([*b.fixed_jaw[0], *b.fixed_jaw[1]]),
                           contype=str(_ARM), conaffinity=str(_WORLD), mass="0")
         made[b.name] = el
+    _fingers(root, spec, made)
     actuators = ET.SubElement(root, "actuator")
     for b in spec.bodies:  # the servos' position loop: gains, bias, limit set by the world
         ET.SubElement(actuators, "general", name=f"drive:{b.name}", joint=b.name,

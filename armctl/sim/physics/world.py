@@ -88,6 +88,7 @@ class PhysicsWorld:
                 self.data.qpos[jn.qposadr[0]] = old.data.qpos[jo.qposadr[0]]
                 self.data.qvel[jn.dofadr[0]] = old.data.qvel[jo.dofadr[0]]
             self.data.time = old.data.time
+        self._couple()
         mj.mj_forward(self.model, self.data)
         self._body_ids = {b.name: self.model.body(b.name).id for b in self.spec.bodies}
         m = self.model
@@ -128,8 +129,21 @@ class PhysicsWorld:
         j = self.model.joint(joint)
         self.data.qpos[j.qposadr[0]] = q
         self.data.qvel[j.dofadr[0]] = 0.0
+        self._couple()
         self.mujoco.mj_forward(self.model, self.data)
         self._replan = True
+
+    def _couple(self) -> None:
+        """Put every finger where its horn's linkage holds it, moving as the horn does (the
+        constraint then only keeps them there: nothing jumps when the model is built or a
+        hand turns the horn)."""
+        qpos, qvel = self.data.qpos, self.data.qvel
+        for f in self.spec.fingers:
+            h, j = self.model.joint(f.horn), self.model.joint(f.name)
+            q, v = float(qpos[h.qposadr[0]]), float(qvel[h.dofadr[0]])
+            qpos[j.qposadr[0]] = sum(c * q ** k for k, c in enumerate(f.coupling))
+            qvel[j.dofadr[0]] = v * sum(k * c * q ** (k - 1)
+                                        for k, c in enumerate(f.coupling) if k)
 
     def tool_pose(self) -> np.ndarray:
         """4x4 world <- tool of the physics model now."""
