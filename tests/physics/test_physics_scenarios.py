@@ -5,6 +5,7 @@ obstacle, and a payload it cannot carry stops the motion. Stepped clock througho
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,6 +20,9 @@ from armctl.sim.physics.mjcf import BoxObject
 DESK_ARMS = ["so101", "koch", "wx250s", "px100", "omx"]
 RAISE_FOR_PRESS = {"so101": 0.11, "koch": 0.08}  # m
 BLOCK_GAP = 0.01  # m: a pressed block's top under the tool
+# m: its side: wide enough to stand when pressed off its centre (a 5 cm block 10 cm tall
+# toppled under the SO-101's jaws once friction held like a grasp's, impratio 10)
+BLOCK_SIDE = 0.08
 # the PX100 / WX250s's finger pads hang 14.5 mm below the TCP and stand 55 mm apart open:
 # their block is wider than that (the pads land on it, not around it) and starts under them
 FINGER_BLOCK = (0.1, 0.02)  # m: side, gap under the TCP
@@ -143,7 +147,7 @@ def _press_setup(arm: Arm) -> tuple[np.ndarray, float, tuple[float, float, float
         arm.move_relative((0.0, 0.0, RAISE_FOR_PRESS[arm.cfg.name]))
     P = arm.pose()
     table = arm.cfg.safety.table_z or 0.0
-    side, gap = FINGER_BLOCK if arm.sim.world.spec.fingers else (0.05, BLOCK_GAP)
+    side, gap = FINGER_BLOCK if arm.sim.world.spec.fingers else (BLOCK_SIDE, BLOCK_GAP)
     top = P[2, 3] - gap  # m: just under the tool
     return P, table, (side, side, top - table), (P[0, 3], P[1, 3], table + (top - table) / 2)
 
@@ -257,29 +261,157 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
 # PX100 / WX250s (two sliding fingers driven by the gripper servo's horn through their
 # linkage: armctl/data/physics/<arm>.toml [fingers]) close on the box and squeeze it where
 # it stands.
+def _grasp(arm: Arm) -> tuple[Any, float]:
+    """Lower the open gripper to 3.5 cm over the table (it ends lower where the arm sags),
+    stand a 25 mm x 25 mm x 50 mm box of 50 g between the jaws and close them: (the
+    gripper's drive, its full torque N m)."""
+    cfg, w = arm.cfg, arm.sim.world
+    table = cfg.safety.table_z or 0.0
+    arm.gripper(1.0)
+    arm.move_relative((0.0, 0.0, table + 0.035 - arm.pose()[2, 3]))
+    w.place("cube", box_between_jaws(cfg, w, arm.joints(), 0.025, 0.05, 0.05))
+    arm.gripper(0.0)
+    _settle(arm, 1.0)
+    grip = next(d for d in w.drives if d.joint == cfg.gripper.name)
+    return grip, grip.motor.stall_nm * grip.servo.supply_voltage / grip.motor.volts
+
+
 @pytest.mark.parametrize("name", DESK_ARMS)
 def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
     arm = _open(name)
     try:
         cfg, w = arm.cfg, arm.sim.world
         table = cfg.safety.table_z or 0.0
-        arm.gripper(1.0)
-        arm.move_relative((0.0, 0.0, table + 0.035 - arm.pose()[2, 3]))
-        w.place("cube", box_between_jaws(cfg, w, arm.joints(), 0.025, 0.05, 0.05))
-        arm.gripper(0.0)
-        _settle(arm, 1.0)
-        grip = next(d for d in w.drives if d.joint == cfg.gripper.name)
+        grip, full = _grasp(arm)
         servo, motor = grip.servo, grip.motor
         cube = w.object_pose("cube")
         assert cube[2, 3] == pytest.approx(table + 0.025, abs=2e-3)  # still standing, held
         assert servo.get("goal_position") != round(servo.position)  # stopped by the box
-        full = motor.stall_nm * servo.supply_voltage / motor.volts
         assert 0.05 * full < abs(grip.torque_nm) <= cfg.gripper.max_effort * full + 1e-9
-        # the winding's steady state at this holding current, reached long before 10 min
+        # the winding's steady state at this holding current (10 minutes of it, stepped:
+        # the test below)
         rise = drive.HEAT_AT_STALL_C * (grip.current_a / motor.stall_a) ** 2
-        limit = servo.get("temperature_limit" if "temperature_limit" in servo.table.registers
-                          else "max_temperature_limit")
-        assert servo.physics.ambient_c + rise < limit
+        assert servo.physics.ambient_c + rise < _temperature_limit(servo)
         assert not servo.hardware_error
+    finally:
+        arm.close(policy="hold")
+
+
+# The arms with parallel fingers pick the box up. The SO-101's and Koch's revolute jaws
+# (capsules closing at an angle) squeeze it but let it go when the arm rises: the box is
+# pressed out of their wedge (docs/sim.md); not shown yet.
+@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
+def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effort(name):
+    """Grasp the box on the table and go home (a lift of 10-24 cm): the box rises with
+    the tool, held where the fingers took it (its pose in the tool frame within 3 mm and
+    10 deg), the squeeze still within max_effort all the way."""
+    arm = _open(name)
+    try:
+        w = arm.sim.world
+        grip, full = _grasp(arm)
+        P0, B0 = w.tool_pose(), w.object_pose("cube")
+        worst = [0.0]
+        arm.on_tick = lambda _res: worst.append(abs(grip.torque_nm))  # N m, every cycle
+        arm.home()
+        _settle(arm, 0.5)
+        arm.on_tick = None
+        P1, B1 = w.tool_pose(), w.object_pose("cube")
+        assert P1[2, 3] - P0[2, 3] > 0.05  # m: the tool went up
+        assert B1[2, 3] - B0[2, 3] == pytest.approx(P1[2, 3] - P0[2, 3], abs=3e-3)  # m
+        held0, held1 = np.linalg.solve(P0, B0), np.linalg.solve(P1, B1)  # tool <- box
+        assert np.abs(held1[:3, 3] - held0[:3, 3]).max() < 3e-3  # m
+        turn = np.degrees(np.arccos(np.clip((np.trace(held0[:3, :3].T @ held1[:3, :3]) - 1)
+                                            / 2, -1.0, 1.0)))
+        assert turn < 10.0  # deg
+        # +0.1 %: the motor gives a little more than its duty while the box's weight and
+        # swing push the fingers open against it (its back-EMF then adds)
+        assert len(worst) > 20 and max(worst) <= arm.cfg.gripper.max_effort * full * 1.001
+        assert not grip.servo.hardware_error
+    finally:
+        arm.close(policy="hold")
+
+
+def _temperature_limit(servo) -> float:
+    """The servo's own temperature limit register (degC)."""
+    return servo.get("temperature_limit" if "temperature_limit" in servo.table.registers
+                     else "max_temperature_limit")
+
+
+# The heat model is the same for every servo (its constants per model); two arms with
+# different fingers (a horn's linkage, a prismatic joint) show it. The WX250s holds as
+# well (9 s under load); the SO-101 holds without coming to rest (35 s) and the Koch's jaws
+# let the box go within the ten minutes. While it holds still the
+# world rests (armctl/sim/physics/world.py, REST_MOVE): the ten minutes cost MuJoCo the few
+# seconds the grasp takes to settle, not 600,000 steps.
+@pytest.mark.parametrize("name", ["px100", "omx"])
+def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature_limit(name):
+    """Grasp the box, hold it ten minutes on the stepped clock and read the gripper's
+    Present Temperature through the bus each minute, as a user would: it warms toward the
+    winding's steady state at the holding current (first order, 300 s) and stays under the
+    servo's limit, with no hardware error."""
+    arm = _open(name)
+    try:
+        cfg, w = arm.cfg, arm.sim.world
+        table = cfg.safety.table_z or 0.0
+        grip, _full = _grasp(arm)
+        servo = grip.servo
+
+        def read() -> float:  # degC: the Present Temperature register, through the bus
+            return arm.state().temperatures[cfg.gripper.name]
+
+        start = read()
+        temps = [start]
+        for _minute in range(10):
+            _settle(arm, 60.0)
+            temps.append(read())
+        assert temps == sorted(temps)  # it only warms while it holds
+        rise = drive.HEAT_AT_STALL_C * (grip.current_a / grip.motor.stall_a) ** 2  # degC
+        expect = servo.physics.ambient_c + rise * (1.0 - np.exp(-601.0 / drive.THERMAL_TAU_S))
+        assert temps[-1] == pytest.approx(expect, abs=1.0)  # whole degrees on the wire
+        assert temps[-1] > start + 1.0 or rise < 2.0  # the squeeze really heats it
+        assert temps[-1] < _temperature_limit(servo)
+        assert not servo.hardware_error
+        assert w.object_pose("cube")[2, 3] == pytest.approx(table + 0.025, abs=2e-3)  # held
+        assert w.rest_steps > 500_000  # most of the hold needed no MuJoCo step
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.slow
+def test_a_world_at_rest_is_not_stepped_and_gives_what_stepping_it_gives(monkeypatch):
+    """The rest (no MuJoCo step while the held grasp is still) changes nothing measurable:
+    35 s of holding (the PX100's grasp comes to rest after ~29 s), with and without it, end
+    in the same joints (within 10 microradians: the creep left when it rests) and the
+    same winding temperature (to a millidegree); a push wakes it."""
+    from armctl.sim.physics import world as world_module
+
+    def hold(rest: bool) -> tuple[np.ndarray, float, int, object]:
+        if not rest:
+            monkeypatch.setattr(world_module, "REST_MOVE", -1.0)  # never at rest
+        arm = _open("px100")
+        try:
+            grip, _full = _grasp(arm)
+            _settle(arm, 34.0)
+            w = arm.sim.world
+            q = np.array([w.joint_q(b.name) for b in w.spec.bodies])
+            return q, grip.servo.temperature, w.rest_steps, arm
+        finally:
+            if not rest:
+                arm.close(policy="hold")
+            monkeypatch.undo()
+
+    q1, t1, resting, arm = hold(True)
+    try:
+        q0, t0, never, _ = hold(False)
+        assert never == 0 and resting > 3_000
+        assert np.abs(q1 - q0).max() < 1e-5  # rad (measured 3.2e-6)
+        assert t1 == pytest.approx(t0, abs=1e-3)  # degC
+        w = arm.sim.world
+        z = w.tool_pose()[2, 3]
+        w.push("wrist_angle", (0.0, 0.0, -10.0), 0.2)  # N, s
+        before = w.rest_steps
+        _settle(arm, 0.2)
+        assert w.rest_steps == before  # stepped while pushed
+        assert w.tool_pose()[2, 3] < z - 1e-5  # m: and it gave
     finally:
         arm.close(policy="hold")

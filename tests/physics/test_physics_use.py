@@ -110,6 +110,9 @@ def test_the_jog_driven_into_an_obstacle_stops_before_a_servo_overloads(name):
         assert c.goals_sent == sent and c.last_refusal.code == "BLOCKED"
         assert c.snapshot.pose[2, 3] > top - 0.005  # m: on the block, not through it
         assert not [j for j, i in arm.sim.ids.items() if arm.sim.bus.servo(i).hardware_error]
-        assert abs(c.snapshot.pose[2, 3] - z) < 0.005
+        # held where it stopped: the goal now held is where the joints were when it stopped,
+        # so the arm settles onto the block under its own weight once more (5-10 mm on the
+        # SO-101 and WX250s: docs/sim.md, a sagging arm's hold at the end of a move)
+        assert abs(c.snapshot.pose[2, 3] - z) < 0.012
     finally:
         s.close()

@@ -199,7 +199,10 @@ def to_mjcf(spec: ArmSpec) -> str:
     """The MJCF text of ``spec`` (model name = the arm's name)."""
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    # impratio 10: friction as stiff as the normal force (MuJoCo advises > 1 for grasping;
+    # at 1 a held box crept out of the fingers)
     ET.SubElement(root, "option", timestep=f"{TIMESTEP_S}", integrator="implicitfast",
+                  impratio="10",
                   gravity="0 0 -9.81")
     world = ET.SubElement(root, "worldbody")
     base = ET.SubElement(world, "body", name="base")

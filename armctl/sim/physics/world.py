@@ -34,6 +34,15 @@ from armctl.sim.physics.mjcf import (
     to_mjcf,
 )
 
+# the world is at rest when a whole idle period (IDLE_PLAN_STEPS, 0.1 s) stepped by MuJoCo
+# moved no coordinate more than REST_MOVE (m or rad, quaternion parts too) and left no speed
+# above REST_SPEED (m/s or rad/s): until something changes it is not stepped, only the
+# loops' bookkeeping (heat, overload timer) runs on. What is lost is the end of a settling
+# creep (joint friction and the contacts under load give way exponentially, a few seconds'
+# time constant on a held grasp): a few microradians (3.2e-6 rad on a PX100 grasp after 35 s,
+# tests/physics/test_physics_scenarios.py)
+REST_MOVE = 1e-7
+REST_SPEED = 1e-6
 INSTALL_HINT = "pip install 'armctl-servos[physics]' (MuJoCo >= 4, Python >= 3.11)"
 
 
@@ -72,6 +81,10 @@ class PhysicsWorld:
         self._period = PLAN_STEPS  # steps of the period planned last
         self._replan = True
         self._pushed = False  # forces are on the bodies (cleared when the last push ends)
+        self._rest = False  # nothing moves: the periods run the loops' bookkeeping only
+        self._rest_qpos: np.ndarray | None = None  # the state at the last plan
+        self._laws: list[Any] = []  # the loops' laws planned last
+        self.rest_steps = 0  # steps not stepped by MuJoCo because the world was at rest
         self._compile(None)
 
     # ---- the model ------------------------------------------------------------------------
@@ -195,7 +208,11 @@ class PhysicsWorld:
                 for body, force, _until in self._pushes:
                     xfrc[body, :3] += force
                 self._pushed = bool(self._pushes)
-            mj.mj_step(m, data, chunk)
+            if self._rest:  # the same law on the same still state: nothing to integrate
+                data.time += chunk * h
+                self.rest_steps += chunk
+            else:
+                mj.mj_step(m, data, chunk)
             self._step += chunk
             self._t = self._t0 + self._step * h
             n -= chunk
@@ -222,11 +239,13 @@ class PhysicsWorld:
         period = PLAN_STEPS * TIMESTEP_S
         act, ctrl, qpos = self._act, self._ctrl, self.data.qpos
         gainprm, biasprm, forcerange, damping = self._mj_arrays
+        laws: list[Any] = []
         for a, adr, dof, qadr, drives in self._actuators:
             q = float(qpos[qadr])
             gain = bias = damp = limit = emf = pos = slope = 0.0
             for d in drives:
                 p = d.plan(q, period)
+                laws.append(p)
                 if p is not None:
                     gain += p.gain
                     bias += p.bias
@@ -241,8 +260,25 @@ class PhysicsWorld:
             forcerange[a, 0], forcerange[a, 1] = -limit, limit
             damping[dof] = emf
         idle = not self._pushes and all(d.resting for d in self.drives)
+        self._rest = self._still(idle, laws)
         self._period = self._plan_left = IDLE_PLAN_STEPS if idle else PLAN_STEPS
         self._replan = False
+
+    def _still(self, idle: bool, laws: list[Any]) -> bool:
+        """Whether the next period may be skipped: idle, every loop's law the very one of
+        the period before (no register, hand or world change), and that period, stepped by
+        MuJoCo, left the state where it found it (REST_MOVE, REST_SPEED)."""
+        same = idle and not self._replan and len(laws) == len(self._laws) and all(
+            a is b for a, b in zip(laws, self._laws))
+        qpos = self.data.qpos
+        was, self._rest_qpos, self._laws = self._rest_qpos, qpos.copy(), laws
+        if not same or was is None or was.shape != qpos.shape:
+            return False
+        if self._rest:
+            return True  # still the same law on the same state
+        return (self._period == IDLE_PLAN_STEPS
+                and float(np.abs(qpos - was).max(initial=0.0)) <= REST_MOVE
+                and float(np.abs(self.data.qvel).max(initial=0.0)) <= REST_SPEED)
 
     def _fail(self, why: str) -> None:
         self.failure = f"{self.spec.name}: physics stopped at t = {self._t:.3f} s: {why}"
@@ -263,6 +299,8 @@ class PhysicsWorld:
         self.advance_to(self.clock.now())
         steps = max(1, round(float(duration) / TIMESTEP_S))
         self._pushes.append((self._body_ids[joint], f, self._step + steps))
+        self._rest = False  # a force moves what rested: MuJoCo steps it from now
+        self._replan = True
 
     def place(self, name: str, box: BoxObject) -> None:
         """Put box ``name`` into the world (replacing one of that name)."""
