@@ -44,12 +44,14 @@ def stepped(name: str, seconds: float) -> None:
         _grip_box(arm)
         w, clock = arm.sim.world, arm.sim.clock
         n = len(w.drives)
-        t = time.perf_counter()
+        t, rested = time.perf_counter(), w.rest_steps
         clock.advance(seconds)
         w.advance_to(clock.now())
         wall = time.perf_counter() - t
+        rested = (w.rest_steps - rested) * 1e-3  # s the world was at rest, not stepped
         print(f"stepped, world only ({name}, {n} servos, gripper holding a box): "
-              f"{seconds / wall:.1f}x real time ({seconds:g} s simulated in {wall:.2f} s)")
+              f"{seconds / wall:.1f}x real time ({seconds:g} s simulated in {wall:.2f} s, "
+              f"{rested:.1f} s of it at rest)")
         # the ceiling: MuJoCo's own step of the same model, no servo in the loop
         import mujoco
 
