@@ -300,7 +300,8 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
 # The arms with parallel fingers pick the box up. The SO-101's and Koch's revolute jaws
 # (capsules closing at an angle) squeeze it but let it go when the arm rises: the box is
 # pressed out of their wedge (docs/sim.md); not shown yet.
-@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
+@pytest.mark.parametrize("name", [pytest.param("wx250s", marks=pytest.mark.slow),  # 6-7 s
+                                  "px100", "omx"])
 def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effort(name):
     """Grasp the box on the table and go home (a lift of 10-24 cm): the box rises with
     the tool, held where the fingers took it (its pose in the tool frame within 3 mm and
