@@ -2,9 +2,13 @@
 
 EPS = 1e-12  # a squared length or a determinant below it counts as zero
 
-# the kinds of pair the compiled kernel tells apart
+# the kinds of pair the compiled kernel tells apart (column 4 of its pair table)
+PLANE = 0  # a capsule, sphere or box against a fixed half space: its bound is exact
+ROUND = 1  # capsule or sphere against capsule or sphere
+ROUND_BOX = 2  # capsule or sphere (first) against a box
+ROUND_CYLINDER = 3  # capsule or sphere (first) against a cylinder
+OTHER = 4  # a box against a box or a cylinder: bounded there, measured by numpy when near
 
-ROUND = 0  # capsule or sphere against capsule or sphere
-ROUND_PLANE = 1  # capsule or sphere (i) against a fixed half space (j)
-OTHER = 2  # a box or a cylinder among the two: bounded there, measured by numpy when near
-OTHER_PLANE = 3  # a box (i) against a half space (j): likewise
+# the kernel's per-shape table: its frame, the core frame's rows 0..2 (12), the core's half
+# extents (3), the radius and the bounding radius
+SHAPE_COLUMNS = 18

@@ -24,7 +24,6 @@ a refusal) is the safety policy's to decide (:mod:`armctl.motion.safety`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -34,7 +33,7 @@ import numpy as np
 from armctl.errors import KinematicsError
 from armctl.kinematics import kernels
 from armctl.kinematics._collision_codes import EPS as _EPS
-from armctl.kinematics._collision_codes import OTHER, OTHER_PLANE, ROUND, ROUND_PLANE
+from armctl.kinematics.collision_bounds import PairBounds
 from armctl.kinematics.kernels import note_numpy_calls
 
 __all__ = ["Box", "Capsule", "CollisionModel", "Cylinder", "HalfSpace", "Pair", "Sphere",
@@ -534,76 +533,14 @@ class CollisionModel:
             g.rows_a = np.array(g.rows, dtype=int)
             g.ia_a = np.array(g.ia, dtype=int)
             g.ib_a = np.array(g.ib, dtype=int)
-        self._bounds_of(fams)
+        self._bounds_of()
 
-    def _bounds_of(self, fams: Sequence[str]) -> None:
-        """The prefilter's numbers: each shape's bounding sphere (local centre, radius, m), and
-        the pairs split into sphere-sphere bounds and a half space's own (fixed) plane."""
-        centre, radius = [], []
-        for s in self.shapes:
-            if isinstance(s, Sphere):
-                c, r = np.asarray(s.center, float), s.radius
-            elif isinstance(s, Capsule):
-                a, b = np.asarray(s.a, float), np.asarray(s.b, float)
-                c, r = 0.5 * (a + b), 0.5 * float(np.linalg.norm(b - a)) + s.radius
-            elif isinstance(s, Box):
-                c, r = np.asarray(s.center, float), 0.5 * float(np.linalg.norm(s.size))
-            elif isinstance(s, Cylinder):
-                c, r = np.asarray(s.center, float), math.hypot(s.radius, 0.5 * s.length)
-            else:  # a half space is only ever fixed: its plane is its own bound
-                c, r = np.zeros(3), 0.0
-            centre.append(c)
-            radius.append(r)
-        self._bound_c = np.array(centre).reshape(-1, 3)
-        bound_r = np.array(radius)
-        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
-        pi = np.array([p.i for p in self.pairs], dtype=int)
-        pj = np.array([p.j for p in self.pairs], dtype=int)
-        hs = plane[pi] | plane[pj]
-        self._sph_rows = np.flatnonzero(~hs)
-        self._sph_i, self._sph_j = pi[~hs], pj[~hs]
-        self._sph_r = bound_r[self._sph_i] + bound_r[self._sph_j]
-        self._hs_rows = np.flatnonzero(hs)
-        flat = np.where(plane[pi[hs]], pi[hs], pj[hs])
-        self._hs_other = np.where(plane[pi[hs]], pj[hs], pi[hs])
-        n = np.array([self.shapes[k].normal for k in flat], float).reshape(-1, 3)
-        self._hs_n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), _EPS)
-        self._hs_or = (np.array([self.shapes[k].offset for k in flat], float)
-                       + bound_r[self._hs_other])
-        self._kernel_args = self._kernel_numbers(fams, bound_r)
-
-    def _kernel_numbers(self, fams: Sequence[str], bound_r: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray]:
-        """``shapes`` (S, 16) and ``pairs`` (P, 3) of
-        :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64:
-        the one compiled signature)."""
-        S = len(self.shapes)
-        ends = np.zeros((2, S, 3))
-        radius = np.zeros(S)
-        normal = np.zeros((S, 3))
-        offset = np.zeros(S)
-        for k, s in enumerate(self.shapes):
-            if isinstance(s, Sphere | Capsule):
-                ends[0, k] = s.center if isinstance(s, Sphere) else s.a
-                ends[1, k] = s.center if isinstance(s, Sphere) else s.b
-                radius[k] = s.radius
-            elif isinstance(s, HalfSpace):
-                normal[k] = np.asarray(s.normal, float) / np.linalg.norm(s.normal)
-                offset[k] = s.offset
-        pi = np.array([p.i for p in self.pairs], dtype=int)
-        pj = np.array([p.j for p in self.pairs], dtype=int)
-        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
-        swap = plane[pi]  # the half space second
-        pi, pj = np.where(swap, pj, pi), np.where(swap, pi, pj)
-        both_round = np.array([fams[i] == "round" and fams[j] in ("round", "halfspace")
-                               for i, j in zip(pi, pj)], dtype=bool)
-        kind = np.where(plane[pj], np.where(both_round, ROUND_PLANE, OTHER_PLANE),
-                        np.where(both_round, ROUND, OTHER))
-        shapes = np.column_stack([self._frame_of, ends[0], ends[1], radius, self._bound_c,
-                                  bound_r, normal, offset]).reshape(S, 16)
-        pairs = np.column_stack([pi, pj, kind]).reshape(-1, 3)
-        return (np.ascontiguousarray(shapes, dtype=float),
-                np.ascontiguousarray(pairs, dtype=float))
+    def _bounds_of(self) -> None:
+        """The prefilter (:class:`~armctl.kinematics.collision_bounds.PairBounds`) and the
+        compiled kernel's tables."""
+        self._bounds = PairBounds(self.shapes, self._frame_of, [(p.i, p.j) for p in self.pairs])
+        self._inexact = ~self._bounds.exact
+        self._kernel_args = self._bounds.kernel_tables([_family(s.kind) for s in self.shapes])
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -663,7 +600,7 @@ class CollisionModel:
             else:
                 note_numpy_calls()
                 out = self.lower_bounds(ext)
-                need = out < max(float(below), 0.0)
+                need = (out < max(float(below), 0.0)) & self._inexact
                 if need.any():
                     self._measure(ext, need, out)
         return out[0] if one else out
@@ -708,12 +645,7 @@ class CollisionModel:
         whose first is the identity (the fixed shapes): bounding sphere against bounding sphere,
         or a bounding sphere against a half space's plane. A true bound of the gap whenever it
         is >= 0 (and < 0 whenever the shapes meet)."""
-        c = _moved(ext, self._bound_c, self._frame_of + 1, 1.0)  # (k, S, 3) sphere centres
-        out = np.empty((ext.shape[0], len(self.pairs)))
-        gap = c.take(self._sph_i, axis=1) - c.take(self._sph_j, axis=1)
-        out[:, self._sph_rows] = np.sqrt(_dot(gap, gap)) - self._sph_r
-        out[:, self._hs_rows] = _dot(c.take(self._hs_other, axis=1), self._hs_n) - self._hs_or
-        return out
+        return self._bounds.dense(ext)
 
     @staticmethod
     def _extended(frames: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -1,0 +1,169 @@
+"""The collision prefilter: a cheap lower bound of every checked pair's distance (m), vectorised
+over a path's samples (pure numpy, no policy).
+
+Each shape is seen as a *core* (a box of half extents ``h``, in its own frame: a point for a
+sphere, a segment for a capsule, itself for a box) swept by a radius ``r``; its signed distance
+field is then ``point_box(x_core, h) - r``, exact, for spheres, capsules and boxes. A cylinder's
+core is its bounding box (``h = (r, r, l/2)``, ``r = 0``): a field no larger than its own. Each
+shape also has a bounding sphere (centre the core's, radius ``rho``).
+
+A pair's bound is the field of one shape (the *body side*) at the other's bounding-sphere centre,
+minus that sphere's radius: the field is 1-Lipschitz, so no point of the other shape is nearer.
+The point side is the shape whose core is the smaller (a box is always the body side: its own
+bounding sphere is loose). The bound *is* the distance when the point side is a sphere and the
+body side's field is exact; a pair with a fixed half space is always exact: the plane's distance
+to the lowest point of the core, ``n · c - sum_k h_k |n · axis_k| - offset - r``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from armctl.kinematics._collision_codes import (
+    OTHER,
+    PLANE,
+    ROUND,
+    ROUND_BOX,
+    ROUND_CYLINDER,
+    SHAPE_COLUMNS,
+)
+from armctl.kinematics.spatial import frame_from_z
+
+__all__ = ["PairBounds", "core_of"]
+
+
+def core_of(shape: Any) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
+    """A shape's core: its frame (4x4, shape frame ← core), half extents ``h`` (3,), radius
+    ``r``, bounding radius ``rho`` (all m) and whether ``point_box - r`` is its exact field."""
+    T = np.eye(4)
+    h = np.zeros(3)
+    kind = shape.kind
+    if kind == "sphere":
+        T[:3, 3] = shape.center
+        return T, h, float(shape.radius), float(shape.radius), True
+    if kind == "capsule":
+        a, b = np.asarray(shape.a, float), np.asarray(shape.b, float)
+        half = 0.5 * float(np.linalg.norm(b - a))
+        if half > 0.0:
+            T = frame_from_z(b - a)
+            h[2] = half
+        T[:3, 3] = 0.5 * (a + b)
+        return T, h, float(shape.radius), half + float(shape.radius), True
+    if kind in ("box", "cylinder"):
+        T[:3, :3] = np.asarray(shape.rotation, float)
+        T[:3, 3] = shape.center
+        if kind == "box":
+            h[:] = 0.5 * np.asarray(shape.size, float)
+            return T, h, 0.0, float(np.linalg.norm(h)), True
+        h[:] = (shape.radius, shape.radius, 0.5 * shape.length)
+        return T, h, 0.0, math.hypot(shape.radius, 0.5 * shape.length), False
+    # a half space: z along its normal, through its plane (its own bound)
+    n = np.asarray(shape.normal, float)
+    n = n / np.linalg.norm(n)
+    return frame_from_z(n, float(shape.offset) * n), h, 0.0, 0.0, True
+
+
+class PairBounds:
+    """The prefilter's numbers for ``shapes`` carried by ``frame_of`` (index into the chain's
+    frames, -1 fixed) and the checked ``pairs`` (i, j). :meth:`dense` gives every bound.
+
+    Attributes: ``point``, ``body`` (P,) the two sides of each pair (for a half space pair:
+    the other shape, then the plane); ``plane`` (P,) whether the pair has a half space;
+    ``exact`` (P,) whether its bound is its exact distance; and per shape ``local`` (S, 4, 4),
+    ``h`` (S, 3), ``r``, ``rho`` (S,) (see :func:`core_of`)."""
+
+    def __init__(self, shapes: Sequence[Any], frame_of: np.ndarray,
+                 pairs: Sequence[tuple[int, int]]) -> None:
+        cores = [core_of(s) for s in shapes]
+        S = len(shapes)
+        self.local = np.array([c[0] for c in cores]).reshape(S, 4, 4)
+        self.h = np.array([c[1] for c in cores]).reshape(S, 3)
+        self.r = np.array([c[2] for c in cores], float)
+        self.rho = np.array([c[3] for c in cores], float)
+        field_exact = np.array([c[4] for c in cores], bool)
+        is_plane = np.array([s.kind == "halfspace" for s in shapes], bool)
+        self.frame = np.asarray(frame_of, dtype=int) + 1  # 0: the identity (fixed shapes)
+        point, body = [], []
+        for i, j in pairs:
+            if is_plane[i] or is_plane[j]:
+                i, j = (j, i) if is_plane[i] else (i, j)
+            elif self.rho[j] - self.r[j] < self.rho[i] - self.r[i]:
+                i, j = j, i  # the smaller core is the point side
+            point.append(i)
+            body.append(j)
+        self.point = np.array(point, dtype=int)
+        self.body = np.array(body, dtype=int)
+        self.plane = is_plane[self.body] if len(pairs) else np.zeros(0, bool)
+        point_core = ~np.any(self.h[self.point] > 0.0, axis=1)
+        self.exact = self.plane | (point_core & field_exact[self.body])
+        # the rows of each kind, and their constants
+        self._pl_rows = np.flatnonzero(self.plane)
+        self._pl_shape = self.point[self._pl_rows]
+        normals = np.array([np.asarray(shapes[k].normal, float) if is_plane[k] else np.zeros(3)
+                            for k in range(S)]).reshape(S, 3)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+        offsets = np.array([float(shapes[k].offset) if is_plane[k] else 0.0 for k in range(S)])
+        pl = self.body[self._pl_rows]
+        self._pl_n = normals[pl]
+        self._pl_h = self.h[self._pl_shape]
+        self._pl_off = offsets[pl] + self.r[self._pl_shape]
+        self._pt_rows = np.flatnonzero(~self.plane)
+        self._pt_i = self.point[self._pt_rows]
+        self._pt_j = self.body[self._pt_rows]
+        self._pt_h = self.h[self._pt_j]
+        self._pt_minus = self.r[self._pt_j] + self.rho[self._pt_i]
+        # coordinate-first copies for :meth:`dense`
+        self._local_soa = self.local.transpose(1, 2, 0)[:, :, None, :].copy()  # (4, 4, 1, S)
+        self._pt_h = np.ascontiguousarray(self._pt_h.T)[:, None, :]  # (3, 1, p)
+        self._pl_h = np.ascontiguousarray(self._pl_h.T)[:, None, :]
+        self._pl_n = np.ascontiguousarray(self._pl_n.T)[:, None, None, :]  # (3, 1, 1, p)
+
+    def kernel_tables(self, families: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """``shapes`` (S, 18) and ``pairs`` (P, 6) of
+        :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64: the
+        one compiled signature), for the shapes' ``families`` (round, box, cylinder,
+        halfspace)."""
+        S = self.frame.size
+        shapes = np.column_stack([self.frame - 1, self.local[:, :3, :].reshape(S, 12), self.h,
+                                  self.r, self.rho]).reshape(S, SHAPE_COLUMNS)
+        order = {"round": 0, "box": 1, "cylinder": 2, "halfspace": 3}
+        kinds = {("round", "round"): ROUND, ("round", "box"): ROUND_BOX,
+                 ("round", "cylinder"): ROUND_CYLINDER}
+        rows = []
+        for p, (i, j) in enumerate(zip(self.point, self.body)):
+            ei, ej = sorted((int(i), int(j)), key=lambda k: order[families[k]])
+            kind = (PLANE if self.plane[p]
+                    else kinds.get((families[ei], families[ej]), OTHER))
+            rows.append((i, j, ei, ej, kind, float(self.exact[p])))
+        pairs = np.array(rows, dtype=float).reshape(-1, 6)
+        return (np.ascontiguousarray(shapes, dtype=float),
+                np.ascontiguousarray(pairs, dtype=float))
+
+    def dense(self, ext: np.ndarray) -> np.ndarray:
+        """(k, P) the bounds (m) for frames ``ext`` (k, F + 1, 4, 4), the first the identity.
+        Exact where :attr:`exact`; elsewhere no larger than the distance when >= 0, and < 0
+        whenever the shapes meet."""
+        # coordinates first ((3, 4, k, S): rows of the world ← core frames): every product
+        # and every sum over a coordinate then runs over whole rows, not short last axes
+        T = ext[:, :, :3].transpose(2, 3, 0, 1).take(self.frame, axis=-1)  # (3, 4, k, S)
+        L = self._local_soa  # (4, 4, 1, S)
+        C = T[:, 0:1] * L[0] + T[:, 1:2] * L[1] + T[:, 2:3] * L[2]  # (3, 4, k, S)
+        C[:, 3] += T[:, 3]
+        c = C[:, 3]
+        out = np.empty((ext.shape[0], self.point.size))
+        if self._pt_rows.size:
+            x = c.take(self._pt_i, axis=-1) - c.take(self._pt_j, axis=-1)  # (3, k, p)
+            loc = (C[:, :3].take(self._pt_j, axis=-1) * x[:, None]).sum(axis=0)  # x^T R
+            q = np.abs(loc) - self._pt_h
+            outside = np.maximum(q, 0.0)
+            out[:, self._pt_rows] = (np.sqrt((outside * outside).sum(axis=0))
+                                     + np.minimum(q.max(axis=0), 0.0) - self._pt_minus)
+        if self._pl_rows.size:
+            nt = (C.take(self._pl_shape, axis=-1) * self._pl_n).sum(axis=0)  # n·axes, n·centre
+            low = nt[3] - (np.abs(nt[:3]) * self._pl_h).sum(axis=0)
+            out[:, self._pl_rows] = low - self._pl_off
+        return out
