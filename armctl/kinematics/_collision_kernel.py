@@ -20,8 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
+from armctl.kinematics._chain_kernel import frames as chain_frames
 from armctl.kinematics._collision_codes import EPS as _EPS
-from armctl.kinematics._collision_codes import PLANE, ROUND, ROUND_BOX, ROUND_CYLINDER
+from armctl.kinematics._collision_codes import OTHER, PLANE, ROUND, ROUND_BOX
 
 _GRID = 17  # as geometry.segment_cylinder
 _ROUNDS = 9
@@ -169,11 +170,11 @@ def _segment_cylinder(p0, d, r, hl):
 
 
 @njit(cache=True)
-def _ends(C, h, s, a, b):
+def _ends(C, shapes, s, a, b):
     """a, b = the world ends of shape s's core segment (along its core z)."""
     for r in range(3):
-        a[r] = C[s, r, 3] - h[s, 2] * C[s, r, 2]
-        b[r] = C[s, r, 3] + h[s, 2] * C[s, r, 2]
+        a[r] = C[s, r, 3] - shapes[s, 15] * C[s, r, 2]
+        b[r] = C[s, r, 3] + shapes[s, 15] * C[s, r, 2]
 
 
 @njit(cache=True)
@@ -185,7 +186,56 @@ def _in_core(C, s, p, out):
 
 
 @njit(cache=True)
-def distances_below(frames, shapes, pairs, below, out, need):
+def _pose_core(frames, c, shapes, s, C):
+    """C[s] = world ← shape s's core at configuration c (rows 0..2)."""
+    f = int(shapes[s, 0])
+    for r in range(3):
+        for q in range(4):
+            v = shapes[s, 1 + 4 * r + q]
+            if f >= 0:
+                v = (frames[c, f, r, 0] * shapes[s, 1 + q] + frames[c, f, r, 1] * shapes[s, 5 + q]
+                     + frames[c, f, r, 2] * shapes[s, 9 + q])
+                if q == 3:
+                    v += frames[c, f, r, 3]
+            C[s, r, q] = v
+
+
+@njit(cache=True)
+def _posed_point(frames, c, f, table, g, k, out):
+    """out = the point table[g, k:k + 3] carried by frame f (-1: already in the world)."""
+    for r in range(3):
+        v = table[g, k + r]
+        if f >= 0:
+            v = (frames[c, f, r, 0] * table[g, k] + frames[c, f, r, 1] * table[g, k + 1]
+                 + frames[c, f, r, 2] * table[g, k + 2] + frames[c, f, r, 3])
+        out[r] = v
+
+
+@njit(cache=True)
+def _exact(C, shapes, pairs, p, scratch):
+    """The exact distance (m) of the near pair p of a round shape (posed in C)."""
+    kd = int(pairs[p, 4])
+    ei = int(pairs[p, 2])
+    ej = int(pairs[p, 3])
+    a0 = np.empty(3)
+    a1 = np.empty(3)
+    b0 = np.empty(3)
+    b1 = np.empty(3)
+    _ends(C, shapes, ei, a0, a1)
+    if kd == ROUND:
+        _ends(C, shapes, ej, b0, b1)
+        return _segment_segment(a0, a1, b0, b1) - shapes[ei, 16] - shapes[ej, 16]
+    _in_core(C, ej, a0, b0)
+    _in_core(C, ej, a1, b1)
+    for r in range(3):
+        a0[r] = b1[r] - b0[r]
+    if kd == ROUND_BOX:
+        return _segment_box(b0, a0, shapes[ej, 13:16], scratch) - shapes[ei, 16]
+    return _segment_cylinder(b0, a0, shapes[ej, 13], shapes[ej, 15]) - shapes[ei, 16]
+
+
+@njit(cache=True)
+def distances_below(frames, shapes, pairs, groups, below, out, need):
     """Fill ``out`` (k, P): exact distances (m) of near pairs, bounds elsewhere; ``need``
     (k, P) True where a near pair is a box against a box or a cylinder (numpy measures it).
 
@@ -193,74 +243,82 @@ def distances_below(frames, shapes, pairs, below, out, need):
     ``frames``; -1 for a fixed shape, whose core frame is the world's), its core frame's rows
     0..2 (12, local), the core's half extents (3), its radius and its bounding radius (see
     :func:`armctl.kinematics.collision_bounds.core_of`; a half space's core frame has z along
-    its normal, through its plane); ``pairs`` (P, 6): the point side, the body side (a half
+    its normal, through its plane); ``pairs`` (P, 7): the point side, the body side (a half
     space second), the two shapes in the order round, box, cylinder, the kind (:data:`PLANE`
-    ...) and 1 where the bound is exact; ``below``: the bar (m, >= 0). Few arguments: numba
-    checks each one's type on every call."""
+    ...), 1 where the bound is exact, and (a column of its own) the pairs' indices grouped by
+    their bodies; ``groups`` (G, 13): per pair of bodies their bounding spheres (frame, local
+    centre, radius; a half space: -1, its normal and offset), 1 when the second is a half
+    space, and its range of that column (see
+    :meth:`armctl.kinematics.collision_bounds.PairBounds._body_pairs`). A pair of bodies
+    whose spheres are ``below`` apart gives every pair of theirs that gap (a lower bound);
+    ``below``: the bar (m, >= 0). Few arguments: numba checks each one's type on every call."""
     S = shapes.shape[0]
     C = np.empty((S, 3, 4))  # world ← core, rows 0..2
-    h = shapes[:, 13:16]
-    rad = shapes[:, 16]
-    rho = shapes[:, 17]
-    a0 = np.empty(3)
-    a1 = np.empty(3)
-    b0 = np.empty(3)
-    b1 = np.empty(3)
-    x = np.empty(3)
-    dd = np.empty(3)
+    ca = np.empty(3)
+    cb = np.empty(3)
     scratch = np.empty(30)
     for c in range(frames.shape[0]):
         for s in range(S):
-            f = int(shapes[s, 0])
-            for r in range(3):
-                for q in range(4):
-                    v = shapes[s, 1 + 4 * r + q]
-                    if f >= 0:
-                        T = frames[c, f]
-                        v = (T[r, 0] * shapes[s, 1 + q] + T[r, 1] * shapes[s, 5 + q]
-                             + T[r, 2] * shapes[s, 9 + q])
-                        if q == 3:
-                            v += T[r, 3]
-                    C[s, r, q] = v
-        for p in range(pairs.shape[0]):
-            i = int(pairs[p, 0])
-            j = int(pairs[p, 1])
-            kd = int(pairs[p, 4])
-            need[c, p] = False
-            if kd == PLANE:
-                # the plane's normal is its core z, through the core centre: the height of
-                # the core's centre less its spread along the normal
-                nc = 0.0
-                for r in range(3):
-                    nc += (C[i, r, 3] - C[j, r, 3]) * C[j, r, 2]
-                spread = 0.0
-                for q in range(3):
-                    na = C[i, 0, q] * C[j, 0, 2] + C[i, 1, q] * C[j, 1, 2] + C[i, 2, q] * C[j, 2, 2]
-                    spread += h[i, q] * abs(na)
-                out[c, p] = nc - spread - rad[i]
-                continue
-            for r in range(3):
-                x[r] = C[i, r, 3]
-            _in_core(C, j, x, dd)
-            lb = _point_box(dd[0], dd[1], dd[2], h[j]) - rad[j] - rho[i]
-            out[c, p] = lb
-            if lb >= below or pairs[p, 5] > 0.0:
-                continue
-            ei = int(pairs[p, 2])
-            ej = int(pairs[p, 3])
-            if kd == ROUND:
-                _ends(C, h, ei, a0, a1)
-                _ends(C, h, ej, b0, b1)
-                out[c, p] = _segment_segment(a0, a1, b0, b1) - rad[ei] - rad[ej]
-            elif kd in (ROUND_BOX, ROUND_CYLINDER):
-                _ends(C, h, ei, a0, a1)
-                _in_core(C, ej, a0, b0)
-                _in_core(C, ej, a1, b1)
-                for r in range(3):
-                    dd[r] = b1[r] - b0[r]
-                if kd == ROUND_BOX:
-                    out[c, p] = _segment_box(b0, dd, h[ej], scratch) - rad[ei]
-                else:
-                    out[c, p] = _segment_cylinder(b0, dd, h[ej, 0], h[ej, 2]) - rad[ei]
+            _pose_core(frames, c, shapes, s, C)
+        for g in range(groups.shape[0]):
+            _posed_point(frames, c, int(groups[g, 0]), groups, g, 1, ca)
+            if groups[g, 10] > 0.0:
+                lb = (ca[0] * groups[g, 6] + ca[1] * groups[g, 7] + ca[2] * groups[g, 8]
+                      - groups[g, 9] - groups[g, 4])
             else:
-                need[c, p] = True
+                _posed_point(frames, c, int(groups[g, 5]), groups, g, 6, cb)
+                gx, gy, gz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+                lb = math.sqrt(gx * gx + gy * gy + gz * gz) - groups[g, 4] - groups[g, 9]
+            for pos in range(int(groups[g, 11]), int(groups[g, 12])):
+                p = int(pairs[pos, 6])
+                need[c, p] = False
+                if lb >= below:
+                    out[c, p] = lb
+                    continue
+                i = int(pairs[p, 0])
+                j = int(pairs[p, 1])
+                kd = int(pairs[p, 4])
+                if kd == PLANE:
+                    # the plane's normal is its core z, through its core centre: the height
+                    # of the shape's core centre less the core's spread along the normal
+                    d = -shapes[i, 16]
+                    for r in range(3):
+                        d += (C[i, r, 3] - C[j, r, 3]) * C[j, r, 2]
+                        na = (C[i, 0, r] * C[j, 0, 2] + C[i, 1, r] * C[j, 1, 2]
+                              + C[i, 2, r] * C[j, 2, 2])
+                        d -= shapes[i, 13 + r] * abs(na)
+                    out[c, p] = d
+                    continue
+                # the bounding spheres first (the cheaper bound), then the body side's field
+                # at the point side's centre, less that centre's bounding radius
+                x = C[i, 0, 3] - C[j, 0, 3]
+                y = C[i, 1, 3] - C[j, 1, 3]
+                z = C[i, 2, 3] - C[j, 2, 3]
+                d = math.sqrt(x * x + y * y + z * z) - shapes[i, 17] - shapes[j, 17]
+                if d >= below:
+                    out[c, p] = d
+                    continue
+                q2 = 0.0
+                inside = -np.inf
+                for r in range(3):
+                    qr = abs(C[j, 0, r] * x + C[j, 1, r] * y + C[j, 2, r] * z) - shapes[j, 13 + r]
+                    inside = max(inside, qr)
+                    if qr > 0.0:
+                        q2 += qr * qr
+                d = math.sqrt(q2) + min(inside, 0.0) - shapes[j, 16] - shapes[i, 17]
+                if d < below and pairs[p, 5] == 0.0:
+                    if kd == OTHER:
+                        need[c, p] = True
+                    else:
+                        d = _exact(C, shapes, pairs, p, scratch)
+                out[c, p] = d
+
+
+@njit(cache=True)
+def distances_below_at(packed, align, Q, shapes, pairs, groups, below, frames, out, need):
+    """:func:`distances_below` at the joint vectors ``Q`` (k, dof) of a chain (its ``packed``
+    numbers and ``align``, as :func:`armctl.kinematics._chain_kernel.frames`): the frames are
+    written into ``frames`` (k, dof + 2, 4, 4) on the way (for the pairs numpy measures)."""
+    for c in range(Q.shape[0]):
+        frames[c] = chain_frames(packed, align, Q[c])
+    distances_below(frames, shapes, pairs, groups, below, out, need)

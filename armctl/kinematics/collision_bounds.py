@@ -77,7 +77,7 @@ class PairBounds:
     ``h`` (S, 3), ``r``, ``rho`` (S,) (see :func:`core_of`)."""
 
     def __init__(self, shapes: Sequence[Any], frame_of: np.ndarray,
-                 pairs: Sequence[tuple[int, int]]) -> None:
+                 pairs: Sequence[tuple[int, int]], owner: np.ndarray | None = None) -> None:
         cores = [core_of(s) for s in shapes]
         S = len(shapes)
         self.local = np.array([c[0] for c in cores]).reshape(S, 4, 4)
@@ -116,14 +116,53 @@ class PairBounds:
         self._pt_j = self.body[self._pt_rows]
         self._pt_h = self.h[self._pt_j]
         self._pt_minus = self.r[self._pt_j] + self.rho[self._pt_i]
+        self._groups, self._order = self._body_pairs(
+            np.arange(S) if owner is None else np.asarray(owner, dtype=int), is_plane,
+            normals, offsets)
+        self._pt_rho = self.rho[self._pt_i] + self.rho[self._pt_j]
         # coordinate-first copies for :meth:`dense`
         self._local_soa = self.local.transpose(1, 2, 0)[:, :, None, :].copy()  # (4, 4, 1, S)
         self._pt_h = np.ascontiguousarray(self._pt_h.T)[:, None, :]  # (3, 1, p)
         self._pl_h = np.ascontiguousarray(self._pl_h.T)[:, None, :]
-        self._pl_n = np.ascontiguousarray(self._pl_n.T)[:, None, None, :]  # (3, 1, 1, p)
+        self._pl_n = np.ascontiguousarray(self._pl_n.T)[:, None, :]  # (3, 1, p)
 
-    def kernel_tables(self, families: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-        """``shapes`` (S, 18) and ``pairs`` (P, 6) of
+    def _body_pairs(self, owner: np.ndarray, is_plane: np.ndarray, normals: np.ndarray,
+                    offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bodies' bounding spheres (each holding its shapes' own) and the pairs grouped by
+        their two bodies: ``groups`` (G, 13): per pair of bodies frame, local centre (3) and
+        radius of the first, then of the second (a half space: its frame -1, normal (3) and
+        offset), 1 when the second is a half space, and the range [start, end) of its pairs
+        in ``order`` (P,), the pairs' indices grouped."""
+        sphere: dict[int, tuple[int, np.ndarray, float]] = {}
+        for b in np.unique(owner):
+            ks = np.flatnonzero(owner == b)
+            cs = self.local[ks, :3, 3]
+            c = cs.mean(axis=0)
+            radius = float(np.max(np.linalg.norm(cs - c, axis=1) + self.rho[ks]))
+            sphere[int(b)] = int(self.frame[ks[0]]) - 1, c, radius
+        members: dict[tuple[int, int], list[int]] = {}
+        for p, (i, j) in enumerate(zip(self.point, self.body)):
+            a, b = int(owner[i]), int(owner[j])
+            key = (a, b) if self.plane[p] else (min(a, b), max(a, b))
+            members.setdefault(key, []).append(p)
+        groups: list[list[float]] = []
+        order: list[int] = []
+        for (a, b), ps in members.items():
+            fa, ca, ra = sphere[a]
+            if self.plane[ps[0]]:
+                plane_shape = int(self.body[ps[0]])
+                second = [-1.0, *normals[plane_shape], float(offsets[plane_shape]), 1.0]
+            else:
+                fb, cb, rb = sphere[b]
+                second = [float(fb), *cb, rb, 0.0]
+            groups.append([float(fa), *ca, ra, *second, len(order), len(order) + len(ps)])
+            order += ps
+        return (np.array(groups, dtype=float).reshape(-1, 13),
+                np.array(order, dtype=float))
+
+    def kernel_tables(self, families: Sequence[str]
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``shapes`` (S, 18), ``pairs`` (P, 7) and ``groups`` (G, 13) of
         :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64: the
         one compiled signature), for the shapes' ``families`` (round, box, cylinder,
         halfspace)."""
@@ -138,32 +177,79 @@ class PairBounds:
             ei, ej = sorted((int(i), int(j)), key=lambda k: order[families[k]])
             kind = (PLANE if self.plane[p]
                     else kinds.get((families[ei], families[ej]), OTHER))
-            rows.append((i, j, ei, ej, kind, float(self.exact[p])))
-        pairs = np.array(rows, dtype=float).reshape(-1, 6)
+            rows.append((i, j, ei, ej, kind, float(self.exact[p]), self._order[p]))
+        pairs = np.array(rows, dtype=float).reshape(-1, 7)
         return (np.ascontiguousarray(shapes, dtype=float),
-                np.ascontiguousarray(pairs, dtype=float))
+                np.ascontiguousarray(pairs, dtype=float),
+                np.ascontiguousarray(self._groups, dtype=float))
+
+    def _cores(self, ext: np.ndarray) -> np.ndarray:
+        """(3, 4, k, S) rows 0..2 of every shape's world ← core frame, for frames ``ext``
+        (k, F + 1, 4, 4), the first the identity. Coordinates first: every product and every
+        sum over a coordinate then runs over whole rows, not short last axes."""
+        T = ext[:, :, :3].transpose(2, 3, 0, 1).take(self.frame, axis=-1)  # (3, 4, k, S)
+        L = self._local_soa  # (4, 4, 1, S)
+        C = T[:, 0:1] * L[0] + T[:, 1:2] * L[1] + T[:, 2:3] * L[2]
+        C[:, 3] += T[:, 3]
+        return C
 
     def dense(self, ext: np.ndarray) -> np.ndarray:
         """(k, P) the bounds (m) for frames ``ext`` (k, F + 1, 4, 4), the first the identity.
         Exact where :attr:`exact`; elsewhere no larger than the distance when >= 0, and < 0
         whenever the shapes meet."""
-        # coordinates first ((3, 4, k, S): rows of the world ← core frames): every product
-        # and every sum over a coordinate then runs over whole rows, not short last axes
-        T = ext[:, :, :3].transpose(2, 3, 0, 1).take(self.frame, axis=-1)  # (3, 4, k, S)
-        L = self._local_soa  # (4, 4, 1, S)
-        C = T[:, 0:1] * L[0] + T[:, 1:2] * L[1] + T[:, 2:3] * L[2]  # (3, 4, k, S)
-        C[:, 3] += T[:, 3]
-        c = C[:, 3]
+        C = self._cores(ext)
         out = np.empty((ext.shape[0], self.point.size))
         if self._pt_rows.size:
-            x = c.take(self._pt_i, axis=-1) - c.take(self._pt_j, axis=-1)  # (3, k, p)
-            loc = (C[:, :3].take(self._pt_j, axis=-1) * x[:, None]).sum(axis=0)  # x^T R
-            q = np.abs(loc) - self._pt_h
-            outside = np.maximum(q, 0.0)
-            out[:, self._pt_rows] = (np.sqrt((outside * outside).sum(axis=0))
-                                     + np.minimum(q.max(axis=0), 0.0) - self._pt_minus)
+            out[:, self._pt_rows] = _field(C[:, 3].take(self._pt_i, axis=-1),
+                                           C.take(self._pt_j, axis=-1), self._pt_h,
+                                           self._pt_minus)
         if self._pl_rows.size:
-            nt = (C.take(self._pl_shape, axis=-1) * self._pl_n).sum(axis=0)  # n·axes, n·centre
-            low = nt[3] - (np.abs(nt[:3]) * self._pl_h).sum(axis=0)
-            out[:, self._pl_rows] = low - self._pl_off
+            out[:, self._pl_rows] = _support(C.take(self._pl_shape, axis=-1), self._pl_n,
+                                             self._pl_h, self._pl_off)
         return out
+
+    def below(self, ext: np.ndarray, bar: float) -> np.ndarray:
+        """(k, P) bounds (m) as :meth:`dense` under the bar ``bar`` (m); elsewhere a lower bound
+        >= ``bar``. Many configurations at once (a path) first take the gap of the two
+        bounding spheres, then the field only where that gap is under the bar (on a path most
+        pairs are far: measuring them all would cost more than the spheres save)."""
+        k = ext.shape[0]
+        if k * self.point.size <= _SPHERES_FIRST:
+            return self.dense(ext)
+        C = self._cores(ext)
+        out = np.empty((k, self.point.size))
+        if self._pt_rows.size:
+            c = C[:, 3]
+            x = c.take(self._pt_i, axis=-1) - c.take(self._pt_j, axis=-1)  # (3, k, p)
+            gap = np.sqrt((x * x).sum(axis=0)) - self._pt_rho
+            kk, pp = np.nonzero(gap < bar)
+            if kk.size:
+                i, j = self._pt_i[pp], self._pt_j[pp]
+                gap[kk, pp] = _field(c[:, kk, i], C[:, :, kk, j], self.h[j].T,
+                                     self.r[j] + self.rho[i])
+            out[:, self._pt_rows] = gap
+        if self._pl_rows.size:
+            out[:, self._pl_rows] = _support(C.take(self._pl_shape, axis=-1), self._pl_n,
+                                             self._pl_h, self._pl_off)
+        return out
+
+
+_SPHERES_FIRST = 4096  # entries (configurations x pairs): from there on, spheres go first
+
+
+def _field(c: np.ndarray, C: np.ndarray, h: np.ndarray, minus: np.ndarray) -> np.ndarray:
+    """The field of cores ``C`` (3, 4, ...) with half extents ``h`` (3, ...) at the points
+    ``c`` (3, ...), less ``minus``: the bound of a pair (coordinates first)."""
+    x = c - C[:, 3]
+    loc = (C[:, :3] * x[:, None]).sum(axis=0)  # x in the core's axes: x^T R
+    q = np.abs(loc) - h
+    outside = np.maximum(q, 0.0)
+    return np.sqrt((outside * outside).sum(axis=0)) + np.minimum(q.max(axis=0), 0.0) - minus
+
+
+def _support(C: np.ndarray, n: np.ndarray, h: np.ndarray, minus: np.ndarray) -> np.ndarray:
+    """The height over a plane through the origin of normal ``n`` (3, ...) of the lowest point
+    of cores ``C`` (3, 4, ...) with half extents ``h`` (3, ...), less ``minus``: a half space
+    pair's exact distance once the plane's offset is in ``minus``."""
+    nt = (C * n[:, None]).sum(axis=0)  # n·axes, n·centre
+    return nt[3] - (np.abs(nt[:3]) * h).sum(axis=0) - minus

@@ -538,7 +538,8 @@ class CollisionModel:
     def _bounds_of(self) -> None:
         """The prefilter (:class:`~armctl.kinematics.collision_bounds.PairBounds`) and the
         compiled kernel's tables."""
-        self._bounds = PairBounds(self.shapes, self._frame_of, [(p.i, p.j) for p in self.pairs])
+        self._bounds = PairBounds(self.shapes, self._frame_of, [(p.i, p.j) for p in self.pairs],
+                                  self.owner)
         self._inexact = ~self._bounds.exact
         self._kernel_args = self._bounds.kernel_tables([_family(s.kind) for s in self.shapes])
 
@@ -599,7 +600,7 @@ class CollisionModel:
                 self._measure(ext, None, out)
             else:
                 note_numpy_calls()
-                out = self.lower_bounds(ext)
+                out = self._bounds.below(ext, max(float(below), 0.0))
                 need = (out < max(float(below), 0.0)) & self._inexact
                 if need.any():
                     self._measure(ext, need, out)
@@ -616,6 +617,27 @@ class CollisionModel:
         need = np.empty(out.shape, dtype=bool)
         try:
             kernel(frames, *self._kernel_args, below, out, need)
+        except (TypeError, ValueError):
+            return None
+        if need.any():
+            self._measure(self._extended(frames)[0], need, out)
+        return out
+
+    def compiled_at(self, chain: Any, Q: np.ndarray, below: float) -> np.ndarray | None:
+        """(k, P) :meth:`distances` under the bar ``below`` (m) at joint vectors ``Q`` (k, dof,
+        float64) of ``chain`` (a :class:`~armctl.kinematics.model.ChainModel` whose frames
+        carry the bodies), FK and check in one compiled call; None while the kernels are not
+        loaded (or for other argument types, or a wrong number of joints: then FK and
+        :meth:`distances`)."""
+        kernel = kernels.get("collision_below_at")
+        if kernel is None:
+            return None
+        frames = np.empty((Q.shape[0], chain.dof + 2, 4, 4))
+        out = np.empty((Q.shape[0], len(self.pairs)))
+        need = np.empty(out.shape, dtype=bool)
+        try:
+            kernel(chain.packed, chain.align3, Q, *self._kernel_args, max(float(below), 0.0),
+                   frames, out, need)
         except (TypeError, ValueError):
             return None
         if need.any():

@@ -79,6 +79,7 @@ class ChainModel:
         revolute, prismatic: (dof,) bool joint types.
         base: world ← base (4x4), the first frame of :meth:`frames`.
         align: (dof, 4, 4) internal joint frame ← the joint's own frame (rotations).
+        align3: their 3x3 rotations, C-contiguous (for the compiled kernels).
         packed: ``F`` and the base in one (dof+2, 4, 4) array for the compiled kernels: the
             bottom row of a rigid transform is always 0 0 0 1, so ``packed[i, 3, 0]`` carries
             joint i+1's type (1 revolute, 0 prismatic) and ``packed[dof+1]`` is the base.
@@ -123,7 +124,7 @@ class ChainModel:
         self.packed[: n + 1] = self.F
         self.packed[:n, 3, 0] = self.revolute
         self.packed[n + 1] = self.base
-        self._align3 = np.ascontiguousarray(self.align[:, :3, :3])
+        self.align3 = np.ascontiguousarray(self.align[:, :3, :3])
         self._shape_j = (6, n)
         self._tls = threading.local()
 
@@ -280,7 +281,7 @@ class ChainModel:
         kernel = _COMPILED.get("chain_frames")
         if kernel is not None:
             try:
-                return kernel(self.packed, self._align3, q)
+                return kernel(self.packed, self.align3, q)
             except (TypeError, ValueError):
                 pass
         F = self._internal_numpy(self.check_q(q))

@@ -571,7 +571,12 @@ class CollisionGuard:
         """(k, P) signed distances (m) of the checked pairs at joint vectors ``qs`` (k, dof);
         with ``below`` (m) exact only under it, a lower bound >= it elsewhere
         (:meth:`CollisionModel.distances`)."""
-        return self.model.distances(self._frames(qs), below)
+        Q = np.atleast_2d(np.asarray(qs, dtype=float))
+        if below is not None:  # FK and the check in one compiled call, once loaded
+            out = self.model.compiled_at(self.chain.model, Q, below)
+            if out is not None:
+                return out
+        return self.model.distances(self._frames(Q), below)
 
     def _frames(self, qs: np.ndarray) -> np.ndarray:
         """(k, F, 4, 4) the chain's frames at joint vectors ``qs`` (k, dof): a tick's one
