@@ -385,7 +385,7 @@ def _pair_distance(fa: str, A: dict[str, np.ndarray], fb: str, B: dict[str, np.n
     if fa == "box" and fb == "cylinder":
         return box_cylinder(A["c"], A["R"], A["h"], B["c"], B["R"], B["r"], B["hl"])
     if fa == "box" and fb == "halfspace":
-        corners = A["c"][..., None, :] + np.einsum("...ij,kj->...ki", A["R"],
+        corners = A["c"][..., None, :] + np.einsum("...ij,...kj->...ki", A["R"],
                                                    _CORNERS * A["h"][..., None, :])
         return np.min(_dot(corners, B["n"][..., None, :]), axis=-1) - B["o"]
     raise KinematicsError(f"no distance between a {fa} and a {fb} (one of them must be fixed "

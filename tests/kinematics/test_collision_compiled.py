@@ -33,6 +33,15 @@ def _numpy(fn, *args):
         kernels.KERNELS.update(saved)
 
 
+def _agree(fast, ref, below, least_near):
+    """One verdict under the bar, the same distances there (1e-9 m), bounds over it."""
+    near = ref < below
+    assert near.sum() > least_near and (~near).any()
+    assert np.array_equal(fast < below, near)
+    assert np.max(np.abs(fast[near] - ref[near])) <= 1e-9
+    assert np.all(fast[~near] >= below)
+
+
 @pytest.fixture(scope="module")
 def compiled():
     assert kernels.load()
@@ -50,14 +59,38 @@ def test_compiled_and_numpy_give_one_verdict_and_distance(compiled, below):
     g = CollisionGuard.from_config(cfg, scene)
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
     Q = lo + np.random.default_rng(9).random((600, len(lo))) * (hi - lo)
-    fast = g.distances(Q, below)
-    ref = _numpy(g.distances, Q, below)
-    near = ref < below
-    assert near.sum() > 100 and (~near).any()
-    assert np.array_equal(fast < below, near)
-    assert np.max(np.abs(fast[near] - ref[near])) <= 1e-9
-    assert np.all(fast[~near] >= below)
+    _agree(g.distances(Q, below), _numpy(g.distances, Q, below), below, 100)
     # the guard's words and verdicts on single configurations (a tick) agree too
     for q, start in itertools.pairwise(Q[:81]):
         assert g.violation(q) == _numpy(g.violation, q)
         assert g.violation(q, start) == _numpy(g.violation, q, start)
+
+
+def test_every_kind_of_pair_on_moving_links_agrees_with_numpy(compiled):
+    """Boxes and spheres carried by links (against boxes, cylinders, spheres, capsules and a
+    half space): the kernel's own kinds and the ones it hands to numpy."""
+    from armctl.kinematics.geometry import Body, Capsule, CollisionModel, HalfSpace
+    from armctl.kinematics.spatial import rpy_to_matrix
+
+    rot = tuple(map(tuple, rpy_to_matrix(0.3, -0.4, 0.9)))
+    model = CollisionModel([
+        Body("upper", (Capsule((0, 0, 0), (0.2, 0, 0), 0.02), Box((0.1, 0, 0.03), (0.05, 0.03,
+                                                                                  0.02), rot)),
+             frame=0),
+        Body("fore", (Sphere((0.05, 0.0, 0.0), 0.03), Capsule((0, 0, 0), (0, 0.15, 0), 0.015),
+                      Box((0, 0.1, 0), (0.04, 0.04, 0.04))), frame=1),
+        Body("table", (HalfSpace((0, 0, 1), -0.1),)),
+        Body("post", (Cylinder((0.2, 0.1, 0.0), 0.03, 0.2, rot),)),
+        Body("block", (Box((-0.1, 0.1, 0.05), (0.06, 0.06, 0.06), rot),)),
+    ])
+    rng = np.random.default_rng(4)
+    frames = np.tile(np.eye(4), (400, 2, 1, 1))
+    for k in range(400):
+        for f in range(2):
+            frames[k, f, :3, :3] = rpy_to_matrix(*rng.uniform(-3, 3, 3))
+            frames[k, f, :3, 3] = rng.uniform(-0.15, 0.15, 3)
+    for below in (0.0, 0.01, 0.05):
+        fast = model.distances(frames, below)
+        _agree(fast, _numpy(model.distances, frames, below), below, 50)
+    exact = _numpy(model.distances, frames)
+    assert np.all(fast <= exact + 1e-9)

@@ -173,3 +173,14 @@ def test_the_nearest_pairs_are_the_least_exact_distances():
         got = g.nearest(q, 3)
         want = np.sort(d)[:3]
         assert [v for _, _, v in got] == pytest.approx(list(want), abs=1e-15)
+
+
+def test_a_box_on_a_link_against_the_table_for_a_batch():
+    # every pair measured (no bar) for several configurations: the box's corners per config
+    m = CollisionModel([Body("link", (Box((0, 0, 0), (0.1, 0.2, 0.3)),), frame=0),
+                        Body("table", (HalfSpace((0, 0, 1), -0.2),))])
+    frames = np.tile(np.eye(4), (3, 1, 1, 1))
+    frames[:, 0, 2, 3] = [0.0, 0.1, -0.1]
+    want = [0.05, 0.15, -0.05]  # the box's bottom 0.15 m under its centre
+    assert m.distances(frames)[:, 0] == pytest.approx(want, abs=1e-12)
+    assert m.distances(frames, 0.2)[:, 0] == pytest.approx(want, abs=1e-12)
