@@ -238,6 +238,7 @@ def _exact(C, shapes, pairs, p, scratch):
 def distances_below(frames, shapes, pairs, groups, below, out, need):
     """Fill ``out`` (k, P): exact distances (m) of near pairs, bounds elsewhere; ``need``
     (k, P) True where a near pair is a box against a box or a cylinder (numpy measures it).
+    Returns how many entries are under ``below`` and how many of them numpy must measure.
 
     ``frames`` (k, F, 4, 4); ``shapes`` (S, 18), per shape: its frame (an index into
     ``frames``; -1 for a fixed shape, whose core frame is the world's), its core frame's rows
@@ -257,6 +258,8 @@ def distances_below(frames, shapes, pairs, groups, below, out, need):
     ca = np.empty(3)
     cb = np.empty(3)
     scratch = np.empty(30)
+    near = 0
+    needs = 0
     for c in range(frames.shape[0]):
         for s in range(S):
             _pose_core(frames, c, shapes, s, C)
@@ -287,31 +290,33 @@ def distances_below(frames, shapes, pairs, groups, below, out, need):
                         na = (C[i, 0, r] * C[j, 0, 2] + C[i, 1, r] * C[j, 1, 2]
                               + C[i, 2, r] * C[j, 2, 2])
                         d -= shapes[i, 13 + r] * abs(na)
-                    out[c, p] = d
-                    continue
-                # the bounding spheres first (the cheaper bound), then the body side's field
-                # at the point side's centre, less that centre's bounding radius
-                x = C[i, 0, 3] - C[j, 0, 3]
-                y = C[i, 1, 3] - C[j, 1, 3]
-                z = C[i, 2, 3] - C[j, 2, 3]
-                d = math.sqrt(x * x + y * y + z * z) - shapes[i, 17] - shapes[j, 17]
-                if d >= below:
-                    out[c, p] = d
-                    continue
-                q2 = 0.0
-                inside = -np.inf
-                for r in range(3):
-                    qr = abs(C[j, 0, r] * x + C[j, 1, r] * y + C[j, 2, r] * z) - shapes[j, 13 + r]
-                    inside = max(inside, qr)
-                    if qr > 0.0:
-                        q2 += qr * qr
-                d = math.sqrt(q2) + min(inside, 0.0) - shapes[j, 16] - shapes[i, 17]
-                if d < below and pairs[p, 5] == 0.0:
-                    if kd == OTHER:
-                        need[c, p] = True
-                    else:
-                        d = _exact(C, shapes, pairs, p, scratch)
+                else:
+                    # the bounding spheres first (the cheaper bound), then the body side's
+                    # field at the point side's centre, less that centre's bounding radius
+                    x = C[i, 0, 3] - C[j, 0, 3]
+                    y = C[i, 1, 3] - C[j, 1, 3]
+                    z = C[i, 2, 3] - C[j, 2, 3]
+                    d = math.sqrt(x * x + y * y + z * z) - shapes[i, 17] - shapes[j, 17]
+                    if d < below:
+                        q2 = 0.0
+                        inside = -np.inf
+                        for r in range(3):
+                            qr = (abs(C[j, 0, r] * x + C[j, 1, r] * y + C[j, 2, r] * z)
+                                  - shapes[j, 13 + r])
+                            inside = max(inside, qr)
+                            if qr > 0.0:
+                                q2 += qr * qr
+                        d = math.sqrt(q2) + min(inside, 0.0) - shapes[j, 16] - shapes[i, 17]
+                        if d < below and pairs[p, 5] == 0.0:
+                            if kd == OTHER:
+                                need[c, p] = True
+                                needs += 1
+                            else:
+                                d = _exact(C, shapes, pairs, p, scratch)
                 out[c, p] = d
+                if d < below:
+                    near += 1
+    return near, needs
 
 
 @njit(cache=True)
@@ -321,4 +326,4 @@ def distances_below_at(packed, align, Q, shapes, pairs, groups, below, frames, o
     written into ``frames`` (k, dof + 2, 4, 4) on the way (for the pairs numpy measures)."""
     for c in range(Q.shape[0]):
         frames[c] = chain_frames(packed, align, Q[c])
-    distances_below(frames, shapes, pairs, groups, below, out, need)
+    return distances_below(frames, shapes, pairs, groups, below, out, need)

@@ -616,19 +616,20 @@ class CollisionModel:
         out = np.empty((frames.shape[0], len(self.pairs)))
         need = np.empty(out.shape, dtype=bool)
         try:
-            kernel(frames, *self._kernel_args, below, out, need)
+            _, needs = kernel(frames, *self._kernel_args, below, out, need)
         except (TypeError, ValueError):
             return None
-        if need.any():
+        if needs:
             self._measure(self._extended(frames)[0], need, out)
         return out
 
-    def compiled_at(self, chain: Any, Q: np.ndarray, below: float) -> np.ndarray | None:
+    def compiled_at(self, chain: Any, Q: np.ndarray, below: float
+                    ) -> tuple[np.ndarray, bool] | None:
         """(k, P) :meth:`distances` under the bar ``below`` (m) at joint vectors ``Q`` (k, dof,
         float64) of ``chain`` (a :class:`~armctl.kinematics.model.ChainModel` whose frames
-        carry the bodies), FK and check in one compiled call; None while the kernels are not
-        loaded (or for other argument types, or a wrong number of joints: then FK and
-        :meth:`distances`)."""
+        carry the bodies), FK and check in one compiled call, and whether any distance is under
+        the bar; None while the kernels are not loaded (or for other argument types, or a wrong
+        number of joints: then FK and :meth:`distances`)."""
         kernel = kernels.get("collision_below_at")
         if kernel is None:
             return None
@@ -636,13 +637,14 @@ class CollisionModel:
         out = np.empty((Q.shape[0], len(self.pairs)))
         need = np.empty(out.shape, dtype=bool)
         try:
-            kernel(chain.packed, chain.align3, Q, *self._kernel_args, max(float(below), 0.0),
-                   frames, out, need)
+            near, needs = kernel(chain.packed, chain.align3, Q, *self._kernel_args,
+                                 max(float(below), 0.0), frames, out, need)
         except (TypeError, ValueError):
             return None
-        if need.any():
+        if needs:
             self._measure(self._extended(frames)[0], need, out)
-        return out
+            near = int(np.count_nonzero(out < below))
+        return out, near > 0
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices

@@ -571,12 +571,17 @@ class CollisionGuard:
         """(k, P) signed distances (m) of the checked pairs at joint vectors ``qs`` (k, dof);
         with ``below`` (m) exact only under it, a lower bound >= it elsewhere
         (:meth:`CollisionModel.distances`)."""
+        return self._near(qs, below)[0]
+
+    def _near(self, qs: np.ndarray, below: float | None) -> tuple[np.ndarray, bool]:
+        """:meth:`distances`, and whether any is under ``below`` (always True without one)."""
         Q = np.atleast_2d(np.asarray(qs, dtype=float))
         if below is not None:  # FK and the check in one compiled call, once loaded
-            out = self.model.compiled_at(self.chain.model, Q, below)
-            if out is not None:
-                return out
-        return self.model.distances(self._frames(Q), below)
+            hit = self.model.compiled_at(self.chain.model, Q, below)
+            if hit is not None:
+                return hit
+        d = self.model.distances(self._frames(Q), below)
+        return d, below is None or bool(np.any(d < below))
 
     def _frames(self, qs: np.ndarray) -> np.ndarray:
         """(k, F, 4, 4) the chain's frames at joint vectors ``qs`` (k, dof): a tick's one
@@ -608,10 +613,11 @@ class CollisionGuard:
                      ) -> tuple[int, float] | None:
         """The closest pair (index, signed distance m) that refuses joints ``q`` (strict, or
         may only move away from ``start``), else None."""
-        d = self.distances(q, self.clearance)[0]
-        close = d < self.clearance
-        if not close.any():
+        D, near = self._near(q, self.clearance)
+        if not near:
             return None  # clear: where it started does not matter (the common tick)
+        d = D[0]
+        close = d < self.clearance
         if start is None:
             bad = np.flatnonzero(close)
         else:
