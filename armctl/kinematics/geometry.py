@@ -204,17 +204,18 @@ def _box_candidates(p0: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarr
     num = _dot(np.where(active, sgn * p0[..., None, :] - half[..., None, :], 0.0), sd)
     den = _dot(sd, sd)
     tq = np.clip(-num / np.where(den > _EPS, den, 1.0), brk[..., :-1], brk[..., 1:])
-    # inside: kinks where two of the six planes +-x_k - h_k meet
+    # inside: kinks where two of the six planes +-x_k - h_k meet (all 12 at once)
     zero = -p0 / d_safe  # x_k = 0
-    kinks = [zero]
-    for j, k in ((0, 1), (0, 2), (1, 2)):
-        for sj in (1.0, -1.0):
-            for sk in (1.0, -1.0):
-                den2 = sk * d[..., k] - sj * d[..., j]
-                num2 = half[..., k] - half[..., j] - sk * p0[..., k] + sj * p0[..., j]
-                kinks.append(((num2 / np.where(np.abs(den2) > _EPS, den2, np.inf)))[..., None])
-    kinks = np.clip(np.concatenate(kinks, axis=-1), 0.0, 1.0)
-    return np.concatenate([brk, tq, kinks], axis=-1)
+    J, K, SJ, SK = _KINKS
+    den2 = SK * d[..., K] - SJ * d[..., J]
+    num2 = half[..., K] - half[..., J] - SK * p0[..., K] + SJ * p0[..., J]
+    kinks = np.concatenate([zero, num2 / np.where(np.abs(den2) > _EPS, den2, np.inf)], axis=-1)
+    return np.concatenate([brk, tq, np.minimum(np.maximum(kinks, 0.0), 1.0)], axis=-1)
+
+
+# the 12 pairs of planes s_j x_j - h_j = s_k x_k - h_k of _box_candidates: j, k, s_j, s_k
+_KINKS = tuple(np.array(v) for v in zip(*[(j, k, sj, sk) for j, k in ((0, 1), (0, 2), (1, 2))
+                                          for sj in (1.0, -1.0) for sk in (1.0, -1.0)]))
 
 
 def segment_box(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> np.ndarray:
