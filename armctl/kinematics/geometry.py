@@ -24,7 +24,6 @@ a refusal) is the safety policy's to decide (:mod:`armctl.motion.safety`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -34,7 +33,7 @@ import numpy as np
 from armctl.errors import KinematicsError
 from armctl.kinematics import kernels
 from armctl.kinematics._collision_codes import EPS as _EPS
-from armctl.kinematics._collision_codes import OTHER, OTHER_PLANE, ROUND, ROUND_PLANE
+from armctl.kinematics.collision_bounds import PairBounds
 from armctl.kinematics.kernels import note_numpy_calls
 
 __all__ = ["Box", "Capsule", "CollisionModel", "Cylinder", "HalfSpace", "Pair", "Sphere",
@@ -205,17 +204,18 @@ def _box_candidates(p0: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarr
     num = _dot(np.where(active, sgn * p0[..., None, :] - half[..., None, :], 0.0), sd)
     den = _dot(sd, sd)
     tq = np.clip(-num / np.where(den > _EPS, den, 1.0), brk[..., :-1], brk[..., 1:])
-    # inside: kinks where two of the six planes +-x_k - h_k meet
+    # inside: kinks where two of the six planes +-x_k - h_k meet (all 12 at once)
     zero = -p0 / d_safe  # x_k = 0
-    kinks = [zero]
-    for j, k in ((0, 1), (0, 2), (1, 2)):
-        for sj in (1.0, -1.0):
-            for sk in (1.0, -1.0):
-                den2 = sk * d[..., k] - sj * d[..., j]
-                num2 = half[..., k] - half[..., j] - sk * p0[..., k] + sj * p0[..., j]
-                kinks.append(((num2 / np.where(np.abs(den2) > _EPS, den2, np.inf)))[..., None])
-    kinks = np.clip(np.concatenate(kinks, axis=-1), 0.0, 1.0)
-    return np.concatenate([brk, tq, kinks], axis=-1)
+    J, K, SJ, SK = _KINKS
+    den2 = SK * d[..., K] - SJ * d[..., J]
+    num2 = half[..., K] - half[..., J] - SK * p0[..., K] + SJ * p0[..., J]
+    kinks = np.concatenate([zero, num2 / np.where(np.abs(den2) > _EPS, den2, np.inf)], axis=-1)
+    return np.concatenate([brk, tq, np.minimum(np.maximum(kinks, 0.0), 1.0)], axis=-1)
+
+
+# the 12 pairs of planes s_j x_j - h_j = s_k x_k - h_k of _box_candidates: j, k, s_j, s_k
+_KINKS = tuple(np.array(v) for v in zip(*[(j, k, sj, sk) for j, k in ((0, 1), (0, 2), (1, 2))
+                                          for sj in (1.0, -1.0) for sk in (1.0, -1.0)]))
 
 
 def segment_box(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -386,7 +386,7 @@ def _pair_distance(fa: str, A: dict[str, np.ndarray], fb: str, B: dict[str, np.n
     if fa == "box" and fb == "cylinder":
         return box_cylinder(A["c"], A["R"], A["h"], B["c"], B["R"], B["r"], B["hl"])
     if fa == "box" and fb == "halfspace":
-        corners = A["c"][..., None, :] + np.einsum("...ij,kj->...ki", A["R"],
+        corners = A["c"][..., None, :] + np.einsum("...ij,...kj->...ki", A["R"],
                                                    _CORNERS * A["h"][..., None, :])
         return np.min(_dot(corners, B["n"][..., None, :]), axis=-1) - B["o"]
     raise KinematicsError(f"no distance between a {fa} and a {fb} (one of them must be fixed "
@@ -534,76 +534,15 @@ class CollisionModel:
             g.rows_a = np.array(g.rows, dtype=int)
             g.ia_a = np.array(g.ia, dtype=int)
             g.ib_a = np.array(g.ib, dtype=int)
-        self._bounds_of(fams)
+        self._bounds_of()
 
-    def _bounds_of(self, fams: Sequence[str]) -> None:
-        """The prefilter's numbers: each shape's bounding sphere (local centre, radius, m), and
-        the pairs split into sphere-sphere bounds and a half space's own (fixed) plane."""
-        centre, radius = [], []
-        for s in self.shapes:
-            if isinstance(s, Sphere):
-                c, r = np.asarray(s.center, float), s.radius
-            elif isinstance(s, Capsule):
-                a, b = np.asarray(s.a, float), np.asarray(s.b, float)
-                c, r = 0.5 * (a + b), 0.5 * float(np.linalg.norm(b - a)) + s.radius
-            elif isinstance(s, Box):
-                c, r = np.asarray(s.center, float), 0.5 * float(np.linalg.norm(s.size))
-            elif isinstance(s, Cylinder):
-                c, r = np.asarray(s.center, float), math.hypot(s.radius, 0.5 * s.length)
-            else:  # a half space is only ever fixed: its plane is its own bound
-                c, r = np.zeros(3), 0.0
-            centre.append(c)
-            radius.append(r)
-        self._bound_c = np.array(centre).reshape(-1, 3)
-        bound_r = np.array(radius)
-        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
-        pi = np.array([p.i for p in self.pairs], dtype=int)
-        pj = np.array([p.j for p in self.pairs], dtype=int)
-        hs = plane[pi] | plane[pj]
-        self._sph_rows = np.flatnonzero(~hs)
-        self._sph_i, self._sph_j = pi[~hs], pj[~hs]
-        self._sph_r = bound_r[self._sph_i] + bound_r[self._sph_j]
-        self._hs_rows = np.flatnonzero(hs)
-        flat = np.where(plane[pi[hs]], pi[hs], pj[hs])
-        self._hs_other = np.where(plane[pi[hs]], pj[hs], pi[hs])
-        n = np.array([self.shapes[k].normal for k in flat], float).reshape(-1, 3)
-        self._hs_n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), _EPS)
-        self._hs_or = (np.array([self.shapes[k].offset for k in flat], float)
-                       + bound_r[self._hs_other])
-        self._kernel_args = self._kernel_numbers(fams, bound_r)
-
-    def _kernel_numbers(self, fams: Sequence[str], bound_r: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray]:
-        """``shapes`` (S, 16) and ``pairs`` (P, 3) of
-        :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64:
-        the one compiled signature)."""
-        S = len(self.shapes)
-        ends = np.zeros((2, S, 3))
-        radius = np.zeros(S)
-        normal = np.zeros((S, 3))
-        offset = np.zeros(S)
-        for k, s in enumerate(self.shapes):
-            if isinstance(s, Sphere | Capsule):
-                ends[0, k] = s.center if isinstance(s, Sphere) else s.a
-                ends[1, k] = s.center if isinstance(s, Sphere) else s.b
-                radius[k] = s.radius
-            elif isinstance(s, HalfSpace):
-                normal[k] = np.asarray(s.normal, float) / np.linalg.norm(s.normal)
-                offset[k] = s.offset
-        pi = np.array([p.i for p in self.pairs], dtype=int)
-        pj = np.array([p.j for p in self.pairs], dtype=int)
-        plane = np.array([f == "halfspace" for f in fams], dtype=bool)
-        swap = plane[pi]  # the half space second
-        pi, pj = np.where(swap, pj, pi), np.where(swap, pi, pj)
-        both_round = np.array([fams[i] == "round" and fams[j] in ("round", "halfspace")
-                               for i, j in zip(pi, pj)], dtype=bool)
-        kind = np.where(plane[pj], np.where(both_round, ROUND_PLANE, OTHER_PLANE),
-                        np.where(both_round, ROUND, OTHER))
-        shapes = np.column_stack([self._frame_of, ends[0], ends[1], radius, self._bound_c,
-                                  bound_r, normal, offset]).reshape(S, 16)
-        pairs = np.column_stack([pi, pj, kind]).reshape(-1, 3)
-        return (np.ascontiguousarray(shapes, dtype=float),
-                np.ascontiguousarray(pairs, dtype=float))
+    def _bounds_of(self) -> None:
+        """The prefilter (:class:`~armctl.kinematics.collision_bounds.PairBounds`) and the
+        compiled kernel's tables."""
+        self._bounds = PairBounds(self.shapes, self._frame_of, [(p.i, p.j) for p in self.pairs],
+                                  self.owner)
+        self._inexact = ~self._bounds.exact
+        self._kernel_args = self._bounds.kernel_tables([_family(s.kind) for s in self.shapes])
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -662,8 +601,8 @@ class CollisionModel:
                 self._measure(ext, None, out)
             else:
                 note_numpy_calls()
-                out = self.lower_bounds(ext)
-                need = out < max(float(below), 0.0)
+                out = self._bounds.below(ext, max(float(below), 0.0))
+                need = (out < max(float(below), 0.0)) & self._inexact
                 if need.any():
                     self._measure(ext, need, out)
         return out[0] if one else out
@@ -678,12 +617,35 @@ class CollisionModel:
         out = np.empty((frames.shape[0], len(self.pairs)))
         need = np.empty(out.shape, dtype=bool)
         try:
-            kernel(frames, *self._kernel_args, below, out, need)
+            _, needs = kernel(frames, *self._kernel_args, below, out, need)
         except (TypeError, ValueError):
             return None
-        if need.any():
+        if needs:
             self._measure(self._extended(frames)[0], need, out)
         return out
+
+    def compiled_at(self, chain: Any, Q: np.ndarray, below: float
+                    ) -> tuple[np.ndarray, bool] | None:
+        """(k, P) :meth:`distances` under the bar ``below`` (m) at joint vectors ``Q`` (k, dof,
+        float64) of ``chain`` (a :class:`~armctl.kinematics.model.ChainModel` whose frames
+        carry the bodies), FK and check in one compiled call, and whether any distance is under
+        the bar; None while the kernels are not loaded (or for other argument types, or a wrong
+        number of joints: then FK and :meth:`distances`)."""
+        kernel = kernels.get("collision_below_at")
+        if kernel is None:
+            return None
+        frames = np.empty((Q.shape[0], chain.dof + 2, 4, 4))
+        out = np.empty((Q.shape[0], len(self.pairs)))
+        need = np.empty(out.shape, dtype=bool)
+        try:
+            near, needs = kernel(chain.packed, chain.align3, Q, *self._kernel_args,
+                                 max(float(below), 0.0), frames, out, need)
+        except (TypeError, ValueError):
+            return None
+        if needs:
+            self._measure(self._extended(frames)[0], need, out)
+            near = int(np.count_nonzero(out < below))
+        return out, near > 0
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices
@@ -708,12 +670,7 @@ class CollisionModel:
         whose first is the identity (the fixed shapes): bounding sphere against bounding sphere,
         or a bounding sphere against a half space's plane. A true bound of the gap whenever it
         is >= 0 (and < 0 whenever the shapes meet)."""
-        c = _moved(ext, self._bound_c, self._frame_of + 1, 1.0)  # (k, S, 3) sphere centres
-        out = np.empty((ext.shape[0], len(self.pairs)))
-        gap = c.take(self._sph_i, axis=1) - c.take(self._sph_j, axis=1)
-        out[:, self._sph_rows] = np.sqrt(_dot(gap, gap)) - self._sph_r
-        out[:, self._hs_rows] = _dot(c.take(self._hs_other, axis=1), self._hs_n) - self._hs_or
-        return out
+        return self._bounds.dense(ext)
 
     @staticmethod
     def _extended(frames: np.ndarray) -> tuple[np.ndarray, bool]:
