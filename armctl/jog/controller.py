@@ -121,6 +121,8 @@ class JogController:
         self.goals_sent = 0
         self.latencies: deque[float] = deque(maxlen=4096)  # key event → goal sent, s
         self._unserved_event: float | None = None
+        # present-position reads per second (the screen's; a panel publishing faster raises it)
+        self.state_read_hz = STATE_READ_HZ
         self._next_state_read = 0.0
         self._next_health_read = 0.0
         self._last_health_read = -math.inf
@@ -685,8 +687,11 @@ class JogController:
 
     # ------------------------------------------------------------------ state
     def _read_state(self, now: float) -> None:
-        if now >= self._next_state_read:
-            self._next_state_read = now + 1.0 / STATE_READ_HZ
+        # due on the read schedule, not one period after the last read: a tick's jitter then
+        # never skips a read (25 Hz on a 50 Hz loop read every 2nd or 3rd tick: ~20 Hz)
+        early = 0.5 * self.p.period
+        if now >= self._next_state_read - early:
+            self._next_state_read = max(self._next_state_read, now) + 1.0 / self.state_read_hz
             self.q_present = np.asarray(self.arm.read_joints(), dtype=float)
         # health takes several bus reads: do it on a tick without motion when one comes by
         moving = self._motion is not None or self._joint_goal is not None

@@ -376,3 +376,32 @@ def test_every_bundled_arm_jogs_z_up_and_back_inside_its_limits(name):
     lo, hi = c.p.soft_limits[:, 0], c.p.soft_limits[:, 1]
     assert all(np.all(g >= lo - 1e-9) and np.all(g <= hi + 1e-9) for g in target.goals)
     assert_rate_limited(c, target, q0)
+
+
+class _CountingTarget(RecordingTarget):
+    def __init__(self, q0) -> None:
+        super().__init__(q0)
+        self.reads = 0
+
+    def read_joints(self) -> np.ndarray:
+        self.reads += 1
+        return super().read_joints()
+
+
+@pytest.mark.parametrize(("read_hz", "per_s"), [(25.0, 25), (50.0, 50)])
+def test_present_reads_keep_their_rate_through_tick_jitter(read_hz, per_s):
+    # 25 Hz on a 50 Hz loop is every 2nd tick, even when a tick comes a little early (reading
+    # one period after the last read made it every 2nd or 3rd tick: ~20 Hz)
+    chain = six_dof_chain()
+    target = _CountingTarget(Q0)
+    clock = _Clock()
+    c = JogController(chain, target, params_for(chain), clock=clock)
+    c.state_read_hz = read_hz
+    rng = np.random.default_rng(3)
+    t0 = clock.t
+    for i in range(1, 51):
+        c.tick(t0 + i * DT + float(rng.uniform(-0.2, 0.2)) * DT)
+    target.reads = 0
+    for i in range(51, 101):
+        c.tick(t0 + i * DT + float(rng.uniform(-0.2, 0.2)) * DT)
+    assert target.reads == per_s
