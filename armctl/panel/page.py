@@ -33,7 +33,7 @@ from armctl.panel.recording import HandRecording, Playback
 from armctl.viz.live import LiveView, _wxyz
 
 PUBLISH_HZ = 30.0  # state frames per second to the pages
-TEXT_HZ = 10.0  # the status text's refreshes per second (its numbers change every frame;
+TEXT_HZ = 10.0  # the status text's and sliders' refreshes per second (they change every frame;
 # each change re-lays out the page's control panel, which costs a software renderer dearly)
 SLIDER_QUIET_S = 1.0  # sliders follow the arm once nobody has moved them for this long
 PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
@@ -71,6 +71,10 @@ class PanelPage:
                  recording_path: str = "recording.jsonl") -> None:
         self.driver = driver
         self.loop = loop
+        # a fresh reading for every frame: the present joints read each tick (the jog's screen
+        # reads at 25 Hz, which a 30 Hz publisher would show as ~20 frames/s of motion)
+        c = driver.controller
+        c.state_read_hz = max(float(c.state_read_hz), float(driver.p.rate))
         cfg = driver.cfg
         chain = driver.arm.chain
         soft = np.array([j.soft_limits for j in cfg.joints], dtype=float)
@@ -78,7 +82,8 @@ class PanelPage:
         scene_ = getattr(driver.arm, "scene", None)
         obstacles = scene_.obstacles if scene_ is not None else cfg.collision.obstacles
         self.view = LiveView(chain, host=host, port=port, title=title, table_z=table_z,
-                             soft_limits=soft, bodies=collision_bodies(cfg, obstacles))
+                             soft_limits=soft, bodies=collision_bodies(cfg, obstacles),
+                             joint_table=False)
         self.server = self.view.server
         self.chain = chain
         self.types = tuple(chain.joint_types)
@@ -345,7 +350,13 @@ class PanelPage:
         return np.asarray(q if q is not None else self.driver.controller.snapshot.q)
 
     def publish(self) -> None:
-        """One frame to every page: the arm, the handle, sliders, status, activity."""
+        """One frame to every page: the arm, the handle, sliders, status, activity. One
+        message batch: viser wakes its sender once per frame, not once per change."""
+        with self.server.atomic():
+            self._publish()
+        self.frames += 1
+
+    def _publish(self) -> None:
         snap = self.driver.controller.snapshot
         q = self.present()
         goal = snap.q_goal if self._dragging is not None else None
@@ -358,14 +369,16 @@ class PanelPage:
                 T = np.asarray(self.chain.fk(q), dtype=float)
                 self.handle.position = T[:3, 3]
                 self.handle.wxyz = _wxyz(T[:3, :3])
-        if time.monotonic() - self._slider_moved > SLIDER_QUIET_S:
-            for (s, k), v in zip(self.sliders, q):
-                value = float(np.clip(v * k, s.min, s.max))
-                if abs(value - s.value) >= 0.5:
-                    s.value = round(value * 2.0) / 2.0
         now = time.monotonic()
+        # the controls follow at TEXT_HZ (each change re-lays out the page's control panel);
+        # the 3D scene carries the state at PUBLISH_HZ
         if now - self._texted >= 1.0 / TEXT_HZ:
             self._texted = now
+            if now - self._slider_moved > SLIDER_QUIET_S:
+                for (s, k), v in zip(self.sliders, q):
+                    value = float(np.clip(v * k, s.min, s.max))
+                    if abs(value - s.value) >= 0.5:
+                        s.value = round(value * 2.0) / 2.0
             self._set("head", self.head, self._head_text(snap))
             self._set("status", self.status, self._status_text(snap))
         act = self.driver.activity
@@ -373,7 +386,6 @@ class PanelPage:
             self._set("cal", self.cal_view, calibration_html(act))
         if isinstance(act, HandRecording):
             self._plot(act)
-        self.frames += 1
 
     def _set(self, key: str, handle: Any, text: str) -> None:
         if self._texts.get(key) != text:

@@ -54,9 +54,12 @@ class LiveView:
     """
 
     def __init__(self, chain, *, host: str = "127.0.0.1", port: int = 8080,
-                 title: str = "armctl", table_z: float = 0.0, soft_limits=None, bodies=()):
+                 title: str = "armctl", table_z: float = 0.0, soft_limits=None, bodies=(),
+                 joint_table: bool = True):
         """``bodies``: collision shapes to draw (:class:`armctl.kinematics.geometry.Body`,
-        e.g. :func:`armctl.motion.safety.collision_bodies`), moving with their frames."""
+        e.g. :func:`armctl.motion.safety.collision_bodies`), moving with their frames.
+        ``joint_table``: the text panel of joint values, rewritten on every update (a page
+        with its own status leaves it out: each rewrite re-lays out the page's controls)."""
         viser = require_viser()
         self.chain = chain
         self.soft_limits = soft_limits
@@ -108,8 +111,10 @@ class LiveView:
                                      visible=False)
         self._target = scene.add_icosphere("/target", radius=L / 4, color=(214, 39, 40),
                                            visible=False)
-        with self.server.gui.add_folder("joints"):
-            self._text = self.server.gui.add_markdown("")
+        self._text = None
+        if joint_table:
+            with self.server.gui.add_folder("joints"):
+                self._text = self.server.gui.add_markdown("")
         self.q: np.ndarray | None = None
         self.update(chain.mid())
 
@@ -147,7 +152,8 @@ class LiveView:
                 t = np.asarray(target, dtype=float)
                 self._target.position = t[:3, 3] if t.shape == (4, 4) else t.reshape(3)
             self._target.visible = target is not None
-        self._text.content = self._joint_table(q, status, frames[-1])
+        if self._text is not None:
+            self._text.content = self._joint_table(q, status, frames[-1])
         self.q = q
 
     def show_jog(self, snapshot) -> None:
