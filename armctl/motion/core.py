@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.clock import Rate
 from armctl.errors import (
     ArgumentError,
     ArmctlError,
@@ -611,8 +612,8 @@ class MotionCore:
         t0 = self.clock.now()
         axis.aim(traj, t0)
         deadline = t0 + float(traj.duration) + self.executor.settle_timeout
-        dt = self.dt
         ex = self.executor
+        rate = Rate(ex.rate_hz, self.clock)  # gripper-only cycles at the control rate
         mine: float | None = None  # clock time of this loop's own last cycle
         while axis.active:
             if cancel is not None and cancel.is_set():
@@ -623,11 +624,11 @@ class MotionCore:
                 break
             # Tick unless someone else does: nobody ticked since our own last cycle, or
             # nothing ticked at all for 1.5 periods.
-            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * dt:
+            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * rate.period:
                 ex.tick_gripper()
                 mine = ex.last_tick_at
             if axis.active:
-                self.clock.sleep(dt)
+                rate.sleep()
         return axis.result
 
     def move_gripper(self, step: Step, wait: bool) -> float | MoveHandle | None:

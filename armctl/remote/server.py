@@ -29,6 +29,7 @@ import itertools
 import logging
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.clock import Rate
 from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, RemoteError, SafetyError
 from armctl.remote import codec, door, keys
 from armctl.remote.link import DEFAULT_ENDPOINT, check_listen, listen_warnings, open_session
@@ -128,6 +130,9 @@ class ArmServer:
         self.warnings = check_listen(self.listen, allow_remote=allow_remote)
         self.rate_hz = float(arm.cfg.safety.control_rate_hz)
         self.period = 1.0 / self.rate_hz
+        # seconds of the arm's clock per wall second (a RealTimeClock's speed; 1 otherwise)
+        self._speed = float(getattr(arm.clock, "speed", 1.0))
+        self._loop_error: str | None = None  # the control loop's last failure (logged once)
         if watchdog is not None and not watchdog > 0:
             raise ConfigError(f"--watchdog must be > 0 s, got {watchdog}")
         self.lease = Lease(watchdog if watchdog is not None else default_timeout(self.rate_hz),
@@ -252,31 +257,60 @@ class ArmServer:
             self._previous_on_tick(result)
 
     def _loop(self) -> None:
-        """Tick every period; between ticks, wake when the driver's silence passes the
-        watchdog time, so the hold comes then and not up to a period later."""
-        next_t = time.monotonic()
-        last_error = None
+        """Tick every period of the arm's clock (a :class:`~armctl.clock.Rate` on it: its
+        overrun policy, never a burst); between ticks, wake when the driver's silence passes
+        the watchdog time, so the hold comes then and not up to a period later.
+
+        On a stepped clock (tests) each period the loop owns, when no move or job runs
+        (those advance the clock themselves), advances the arm's clock by one period, so
+        every streamed goal gets one period of the arm's time whatever the machine's load;
+        the loop then waits a period of wall time, so an idle server does not spin."""
+        clock = self.arm.clock
+        rate = Rate(self.rate_hz, clock)
         while not self._stop.is_set():
-            now = time.monotonic()
-            try:
-                if now >= next_t:
-                    self._loop_ticks += 1
-                    state = self._tick()
-                    next_t += self.period
-                    if next_t < now - self.period:  # fell behind: do not burst to catch up
-                        next_t = now + self.period
+            self._loop_ticks += 1
+            if not self._guarded("control tick", self._tick):
+                rate.reset()  # a failed tick: the next one a whole period later
+            if not clock.stepped:
+                rate.sleep(self._between_ticks)
+                continue
+            with self._lock:  # a move is registered under the lock: none begins meanwhile
+                if self.arm.moving or self._busy():
+                    rate.reset()  # the move's own loop advances the clock
                 else:
-                    state = self._watch()
-                if state is not None and self._outbox is not None:
-                    self._outbox.offer(state)  # published on its own thread: never waits
-                last_error = None
-            except Exception as exc:  # a bad tick must not end serving: say it (once), go on
-                text = f"{type(exc).__name__}: {exc}"
-                if text != last_error:
-                    log.error("armctl serve %s: control tick failed: %s", self.name, text)
-                last_error = text
-                next_t = max(next_t, now + self.period)
-            self._stop.wait(max(0.0, self._wake_at(next_t) - time.monotonic()))
+                    rate.sleep()  # advances the stepped clock to the next tick
+            self._between_ticks(self.period)  # a stepped clock has no speed: a wall period
+
+    def _guarded(self, what: str, step: Callable[[], dict[str, Any] | None]) -> bool:
+        """Run one step of the loop and hand its state to the publisher; False when it
+        failed. A failure must not end serving: it is logged (once while it repeats)."""
+        try:
+            state = step()
+        except Exception as exc:
+            text = f"{type(exc).__name__}: {exc}"
+            if text != self._loop_error:
+                log.error("armctl serve %s: %s failed: %s (serving goes on)", self.name,
+                          what, text)
+            self._loop_error = text
+            return False
+        if state is not None and self._outbox is not None:
+            self._outbox.offer(state)  # published on its own thread: never waits
+        self._loop_error = None
+        return True
+
+    def _between_ticks(self, seconds: float) -> bool:
+        """Wait ``seconds`` of the arm's clock for the next tick (the rate's ``wait``); the
+        moment the driver's silence passes the watchdog time (monotonic, as the client's
+        messages), hold the arm and publish that. True when serving ends meanwhile."""
+        end = time.monotonic() + max(0.0, seconds) / self._speed
+        watching = True
+        while True:
+            wake = self._wake_at(end) if watching else end
+            if self._stop.wait(max(0.0, wake - time.monotonic())):
+                return True
+            if time.monotonic() >= end:
+                return False
+            watching = self._guarded("watchdog", self._watch)  # failed: wait for the tick
 
     def _wake_at(self, next_tick: float) -> float:
         """When the loop must run next (monotonic s): the next tick, or sooner the moment

@@ -15,10 +15,10 @@ from __future__ import annotations
 import contextlib
 import io
 import sys
-import time
 
 import numpy as np
 
+from armctl.clock import Rate
 from armctl.errors import ArmctlError
 from armctl.viz.geometry import STATUS_COLOURS, limit_status, reach_estimate
 
@@ -228,11 +228,11 @@ def serve(config, *, port: str = "sim", host: str = "127.0.0.1", http_port: int 
             _add_sliders(view, arm)
         print(f"live view of {cfg.name} on {view.url} (port {port}); Ctrl-C to stop",
               file=stream, flush=True)
-        period = 1.0 / rate_hz
-        end = None if duration is None else time.monotonic() + duration
-        while end is None or time.monotonic() < end:
+        rate = Rate(rate_hz)  # a refresh of the page: wall time, whatever the arm's clock
+        end = None if duration is None else rate.clock.now() + duration
+        while end is None or rate.clock.now() < end:
             mirror(view, arm, show_goal=simulated)
-            time.sleep(period)
+            rate.sleep()
     except KeyboardInterrupt:
         pass
     finally:

@@ -244,3 +244,25 @@ def test_following_a_local_leader_runs_on_the_leader_s_clock(served) -> None:
         np.testing.assert_allclose(remote.joints(), leader.joints(), atol=5e-3)  # it came over
         with pytest.raises(ConfigError, match="duration"):
             remote.plan_follow(leader, duration=-1.0)
+
+
+def test_a_served_stepped_arm_streams_on_its_own_clock(served) -> None:
+    """The server's loop runs on the arm's clock (issue 23 item 1): on a stepped clock it
+    advances the arm one period per tick it streams, so a streamed goal is reached, in whole
+    control periods of the arm's time, whatever the machine's load."""
+    server, remote = served
+    remote.home(speed=1.0)
+    clock = server.arm.clock
+    assert clock.stepped
+    goal = HOME + 0.2 * PAN
+    t0 = clock.now()
+    deadline = time.monotonic() + WAIT
+    try:
+        while not np.allclose(server.arm.joints(), goal, atol=5e-3):
+            assert time.monotonic() < deadline, "the stream never reached its goal"
+            remote.stream_goal(goal)
+            time.sleep(0.01)
+    finally:
+        remote.stop()
+    periods = (clock.now() - t0) * server.rate_hz
+    assert periods >= 1 and periods == pytest.approx(round(periods), abs=1e-6)
