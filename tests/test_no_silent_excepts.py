@@ -4,7 +4,7 @@ code (``python -O`` strips asserts: a check that vanishes is no check).
 A handler of ``Exception`` / ``BaseException`` (or a bare ``except:``) must re-raise, log a
 line, or hand the error on (use the name it bound); ``contextlib.suppress`` of a broad error
 is replaced by :func:`armctl.errors.best_effort`, which logs what failed and why it is not
-raised. ``armctl/remote`` is left to its own owner for now (listed in notes/house.md).
+raised. Every module of ``armctl/`` (the remote and the CLI too) and the plugins.
 """
 
 from __future__ import annotations
@@ -15,8 +15,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LIBRARY = [p for p in sorted((ROOT / "armctl").rglob("*.py"))
-           if "remote" not in p.relative_to(ROOT / "armctl").parts[:1]]
+LIBRARY = sorted((ROOT / "armctl").rglob("*.py"))
 LIBRARY += sorted((ROOT / "integrations").rglob("*.py"))
 BROAD = {"Exception", "BaseException"}
 LOG_METHODS = {"debug", "info", "warning", "error", "exception", "critical", "log"}
@@ -104,3 +103,17 @@ def test_best_effort_logs_what_failed_and_why(caplog):
         raise OSError("port vanished")
     assert "closing the bus failed (OSError: port vanished); not raised: the arm is gone" \
         in caplog.text
+
+
+def test_a_missing_command_module_is_said_not_swallowed(monkeypatch, caplog):
+    """cli/main.py leaves out a command whose module is missing, with a line naming it."""
+    import logging
+
+    from armctl.cli import main
+
+    monkeypatch.setattr(main, "COMMAND_MODULES", ["armctl.cli.no_such_cmds",
+                                                  *main.COMMAND_MODULES])
+    with caplog.at_level(logging.WARNING, logger="armctl.cli"):
+        parser = main.build_parser()
+    assert "armctl.cli.no_such_cmds is missing, its commands are left out" in caplog.text
+    assert parser.parse_args(["info", "so101"]).command == "info"  # the others still work

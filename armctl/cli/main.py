@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -26,6 +27,7 @@ from armctl._version import __version__
 from armctl.endings import EndedBySignal, ending_on_signals, signal_name
 from armctl.errors import ArmctlError
 
+log = logging.getLogger("armctl.cli")
 REPORT_TO = "the armctl issue tracker (include the command and `armctl --debug ...` output)"
 
 # Subcommand modules, in the order their commands appear in --help.
@@ -57,10 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
-            # A module not written yet (or removed) must not break the other commands.
-            if exc.name == name:
-                continue
-            raise
+            if exc.name != name:  # a module it imports: a bug or a missing dependency
+                raise
+            # a command module missing (a broken install) must not break the other commands
+            log.warning("armctl: %s is missing, its commands are left out (reinstall armctl)",
+                        name)
+            continue
         module.register(sub)
     return parser
 

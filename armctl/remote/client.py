@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import logging
 import os
 import secrets
 import threading
@@ -35,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionTimeoutError
+from armctl.errors import ConfigError, MotionTimeoutError, best_effort
 from armctl.motion.core import is_raised, solve_within_limits
 from armctl.remote import codec, door, keys
 from armctl.remote.errors import LinkLostError, RemoteError
@@ -49,6 +50,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.config_types import Obstacle
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
+
+log = logging.getLogger("armctl.remote")
 
 DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
 OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
@@ -132,7 +135,8 @@ def _get(session: Any, key: str, payload: bytes, timeout: float) -> list[Any]:
 def _infos(session: Any, key: str, timeout: float) -> list[dict[str, Any]]:
     out = []
     for reply in _get(session, key, b"{}", timeout):
-        with contextlib.suppress(Exception):
+        with best_effort("reading a served arm's info", log, "that arm is left out of the "
+                         "list (it answered with an error, or with no info)"):
             out.append(dict(codec.unwrap(reply)))
     return out
 
@@ -208,6 +212,7 @@ class RemoteMoveHandle:
             self._on_note(note)
         if "done" in reply:
             self._done, self._result = True, reply["done"]
+            self._arm._state_after(reply.get("seq"))
 
     def wait(self, timeout: float | None = None) -> Any:
         """Wait for the end (``timeout`` s, None = as long as it runs); returns the move's
@@ -221,7 +226,8 @@ class RemoteMoveHandle:
                     raise MotionTimeoutError(f"motion still running after {timeout} s")
                 self._poll(left)
         except KeyboardInterrupt:  # Ctrl-C while waiting: the arm stops, as a local one does
-            with contextlib.suppress(Exception):
+            with best_effort(f"stopping arm '{self._arm.name}' after Ctrl-C", log,
+                             "Ctrl-C is raised; the server's watchdog holds the arm"):
                 self._arm.stop()
             raise
         if isinstance(self._error, LinkLostError):
@@ -373,6 +379,7 @@ class RemoteArm:
         self.client_id = public_label(self._token)  # what the server's state shows of us
         self._closed = False
         self._latest: dict[str, Any] | None = None
+        self._fresh_seq = 0  # the first state number read after the latest move ended
         self._latest_at = 0.0
         self._state_event = threading.Event()
         self._stream_seq = 0
@@ -472,17 +479,30 @@ class RemoteArm:
     def _heartbeat(self) -> None:
         period = self.watchdog / HEARTBEATS_PER_TIMEOUT
         beat = codec.dumps(self._signed({}))
+        failing = False  # a beat that fails is said once, not at every period
         while not self._beat_stop.wait(period):
             if not self._driving:  # only a driver's silence matters: a watcher says nothing
                 continue
-            with contextlib.suppress(Exception):
+            try:
                 self._alive_pub.put(beat)
+                failing = False
+            except Exception as exc:
+                if not failing and not self._closed:
+                    log.warning("arm '%s': a heartbeat could not be sent (%s: %s); not "
+                                "raised: the next calls fail if the link is gone, and the "
+                                "server's watchdog holds the arm", self.name,
+                                type(exc).__name__, exc)
+                failing = True
 
     def _read_states(self) -> None:
         while not self._closed:
             try:
                 sample = self._subscriber.recv()
-            except Exception:  # the session closed
+            except Exception as exc:  # the session closed: no more states
+                if not self._closed:
+                    log.warning("arm '%s': the state subscription ended (%s: %s): no more "
+                                "states; calls that need one fail with the link lost",
+                                self.name, type(exc).__name__, exc)
                 return
             try:  # a state that is too big or not one is dropped (counted), never read
                 state = door.state(door.read(sample.payload, limit=door.MAX_REPLY), self.dof)
@@ -534,17 +554,26 @@ class RemoteArm:
 
     def last_state(self, max_age: float | None = None) -> ServedState:
         """The latest state the server published (waits up to ``timeout`` s for a fresh
-        one: no older than ``max_age`` s, default two watchdog times); its ``age`` says how
-        old it is (s since it arrived here)."""
+        one: no older than ``max_age`` s, default two watchdog times, and none from before
+        the end of a move this client waited for); its ``age`` says how old it is (s since
+        it arrived here)."""
         max_age = 2.0 * max(self.watchdog, 1.0 / self.rate_hz) if max_age is None else max_age
         deadline = time.monotonic() + self.timeout
-        while self._latest is None or time.monotonic() - self._latest_at > max_age:
+        while self._latest is None or time.monotonic() - self._latest_at > max_age \
+                or self._latest["seq"] < self._fresh_seq:  # no state from before a move's end
             if time.monotonic() >= deadline:
                 raise LinkLostError(f"no state from arm '{self.name}' for {self.timeout:g} s: "
                                     "the server stopped or the link is down")
             self._state_event.clear()
             self._state_event.wait(0.05)
         return ServedState.from_message(self._latest, received=self._latest_at)
+
+    def _state_after(self, seq: Any) -> None:
+        """A move ended when the server's state number was ``seq`` (None from a server
+        that does not say): the states read from now on are the ones after it (torque,
+        goal and health as the move left them)."""
+        if isinstance(seq, int) and not isinstance(seq, bool):
+            self._fresh_seq = max(self._fresh_seq, seq + 1)
 
     def list_arms(self) -> list[dict[str, Any]]:
         """Every arm this client's session sees (see :func:`list_arms`)."""
@@ -904,9 +933,9 @@ class RemoteArm:
         finally:
             self._closed = True
             self._beat_stop.set()
-            with contextlib.suppress(Exception):
-                atexit.unregister(self._atexit)
-            with contextlib.suppress(Exception):
+            atexit.unregister(self._atexit)  # never raises (an unknown callable is no error)
+            with best_effort(f"arm '{self.name}': closing the Zenoh session", log,
+                             "leaving must not fail; the arm is released already"):
                 self._session.close()
         return done
 

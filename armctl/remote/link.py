@@ -77,9 +77,10 @@ def _secured(cfg: Any, endpoints: Sequence[str]) -> bool:
     """TLS on every endpoint, or a user/password dictionary (clients must log in)."""
     if all(e.startswith(("tls/", "quic/")) for e in endpoints):
         return True
+    zenoh = zenoh_module()
     try:
         auth = json.loads(cfg.get_json("transport/auth/usrpwd")) or {}
-    except Exception:  # no such key in this Zenoh version's config: not secured
+    except (zenoh.ZError, ValueError):  # no such key in this Zenoh's config: not secured
         return False
     return bool(auth.get("dictionary_file"))
 

@@ -38,7 +38,14 @@ from typing import Any
 import numpy as np
 
 from armctl.clock import Rate
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError, RemoteError, SafetyError
+from armctl.errors import (
+    ArmctlError,
+    ConfigError,
+    MotionRefusedError,
+    RemoteError,
+    SafetyError,
+    best_effort,
+)
 from armctl.remote import codec, door, keys
 from armctl.remote.link import DEFAULT_ENDPOINT, check_listen, listen_warnings, open_session
 from armctl.remote.notes import Notes
@@ -225,15 +232,18 @@ class ArmServer:
         with self._lock:
             self._stream = None
             if self.arm.moving or self._busy():
-                with contextlib.suppress(Exception):
+                with best_effort(f"armctl serve {self.name}: holding the arm", log,
+                                 "serving ends; the arm's owner closes it (its exit policy)"):
                     self.arm.stop()
         self.arm.on_tick = self._previous_on_tick
         for entity in self._entities:
-            with contextlib.suppress(Exception):
+            with best_effort(f"armctl serve {self.name}: undeclaring {entity!r}", log,
+                             "the session is closed next, which ends it too"):
                 entity.undeclare()
         self._entities = []
         if self._session is not None:
-            with contextlib.suppress(Exception):
+            with best_effort(f"armctl serve {self.name}: closing the Zenoh session", log,
+                             "serving has ended; the process lets it go"):
                 self._session.close()
             self._session = None
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -353,7 +363,8 @@ class ArmServer:
             m.held = self.lease.tripped
             m.cancel()  # a job that moves nothing (a recording) ends too
         if running or self._stream is not None or self.arm.moving:
-            with contextlib.suppress(Exception):
+            with best_effort(f"armctl serve {self.name}: holding the arm for the watchdog", log,
+                             "the move is cancelled and the stream ended: nothing more is sent"):
                 self.arm.stop()
         self._stream = None
         self._cached_at = -1.0
@@ -375,7 +386,8 @@ class ArmServer:
             self._stream_errors.put(public_label(stream.token),
                                     dict(codec.error_to_wire(exc), n=next(self._ids)))
             self._stream = None
-            with contextlib.suppress(Exception):
+            with best_effort(f"armctl serve {self.name}: holding the arm after a stream error",
+                             log, "the client is told the stream's own error"):
                 self.arm.stop()
 
     def _solved(self, job: Job, q: np.ndarray | None, error: Exception | None) -> None:
@@ -553,7 +565,8 @@ class ArmServer:
         except Exception as exc:  # the asker gave up (timed out) or the session closed
             log.debug("armctl serve %s: a reply could not be sent: %s", self.name, exc)
         finally:
-            with contextlib.suppress(Exception):
+            with best_effort(f"armctl serve {self.name}: dropping a query", log,
+                             "its answer is sent or given up already"):
                 query.drop()
 
     def check_call(self, method: str, args: list[Any], kwargs: dict[str, Any]) -> Any:
@@ -824,4 +837,5 @@ class ArmServer:
             raise SafetyError(move.held)
         if len(move.notes) - seen > NOTES_PER_WAIT:  # more to tell before the end
             return running()
-        return {"done": result, "notes": move.notes[seen:]}
+        # the state number now: a state after it was read after the move ended
+        return {"done": result, "notes": move.notes[seen:], "seq": self._seq}
