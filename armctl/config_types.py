@@ -15,12 +15,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from armctl.units import FILE_ANGLES, FILE_LENGTHS, METRES, RADIANS, pick
+
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.chain import Chain
     from armctl.kinematics.geometry import Cylinder, Shape
 
-LENGTH_UNITS: Mapping[str, float] = MappingProxyType({"mm": 1e-3, "m": 1.0})
-ANGLE_UNITS: Mapping[str, float] = MappingProxyType({"deg": math.pi / 180.0, "rad": 1.0})
+# the units a config file may declare, metres and radians per unit (armctl.units)
+LENGTH_UNITS: Mapping[str, float] = MappingProxyType(pick(METRES, FILE_LENGTHS))
+ANGLE_UNITS: Mapping[str, float] = MappingProxyType(pick(RADIANS, FILE_ANGLES))
 
 
 class FrozenDict(dict):

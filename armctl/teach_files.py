@@ -58,6 +58,7 @@ from typing import IO, Any
 import numpy as np
 
 from armctl.errors import ConfigError
+from armctl.units import FILE_ANGLES, FILE_LENGTHS, METRES, RADIANS, pick
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -302,8 +303,8 @@ class KeyframeSequence:
     path: Path | None = None
 
 
-_LENGTH = {"mm": 1e-3, "m": 1.0}
-_ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
+_LENGTH = pick(METRES, FILE_LENGTHS)
+_ANGLE = pick(RADIANS, FILE_ANGLES)
 _KINDS = ("pose", "joints", "xyz", "gripper", "wait")
 
 

@@ -16,6 +16,7 @@ CONFIG = {"config", "config_schema", "config_types"}
 # package -> what it may import (module-level or inside functions).
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "units": set(),  # the unit tables: as errors, every package may import them
     "_version": set(),  # the version, read by pyproject without importing armctl
     "endings": {"errors"},
     "clock": {"errors"},
@@ -39,6 +40,7 @@ ALLOWED: dict[str, set[str]] = {
 }
 # the command line is the top: it may import every package (and nothing imports it)
 ALLOWED["cli"] = {*ALLOWED, "armctl"}
+EVERYWHERE = ("errors", "units")  # the bottom facts: any layer may read them
 # The named exceptions of docs/architecture.md: (importing module, imported package).
 EXCEPTIONS = {
     ("armctl.motion.sim_factory", "sim"),  # port "sim" builds a simulated bus
@@ -97,7 +99,7 @@ def _modules():
 def test_imports_follow_the_house_plan(module, package, path):
     wrong = []
     for imported, typing_only in _imports(path):
-        if imported in (package, "errors") or typing_only:
+        if imported in (package, *EVERYWHERE) or typing_only:
             continue
         if imported == "armctl":
             wrong.append("the package face `armctl` (import from the module that defines it)")

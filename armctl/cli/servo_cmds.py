@@ -9,6 +9,7 @@ EEPROM writes ask for confirmation unless ``--yes``.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -399,7 +400,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         results = session.result()
         out(f"{'joint':<16} {'zero':>6} {'range (ticks)':>15} {'deg':>7}  seam  offset")
         for r in results:
-            deg = r.span * bus.model(r.spec.servo_id).radians_per_tick * 57.29577951308232
+            deg = math.degrees(r.span * bus.model(r.spec.servo_id).radians_per_tick)
             off = "-" if r.homing_offset is None else str(r.homing_offset)
             out(f"{r.spec.name:<16} {r.zero_raw:>6} {r.range_raw[0]:>7}..{r.range_raw[1]:<6} "
                 f"{deg:>7.1f}  {'yes' if r.wrapped else 'no ':<4}  {off}")

@@ -24,9 +24,10 @@ from typing import Any
 import numpy as np
 
 from armctl.errors import ArgumentError, ConfigError
+from armctl.units import METRES, RADIANS, pick
 
-LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
-ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0}
+LENGTH_UNITS: dict[str, float] = pick(METRES, ("m", "cm", "mm"))  # metres per unit
+ANGLE_UNITS: dict[str, float] = pick(RADIANS, ("rad", "deg", "°"))
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _TOKEN = re.compile(rf"^\s*({_NUMBER})\s*(mm|cm|m|deg|rad|°)?\s*$")

@@ -202,7 +202,7 @@ def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: 
     options = []
     for name, v, lo, hi in zip(core.names, q, core.soft_lower, core.soft_upper):
         cal = core.driver.cal[name].calibration
-        x = (v - cal.offset) / cal.q_per_tick + cal.centre
+        x = cal.ticks_exact(v)
         cands = {cal.to_q(math.floor(x)), cal.to_q(math.ceil(x))}
         inside = [c for c in cands if lo - 1e-12 <= c <= hi + 1e-12]
         options.append(inside or [v])

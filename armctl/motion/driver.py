@@ -241,11 +241,8 @@ class ServoDriver:
 def _shadow_ticks(entry: Any, q: float) -> int:
     """Goal ticks of a mirrored shadow servo for joint value ``q``."""
     sh = entry.shadow
-    cal = entry.calibration
-    table = _model_table(str(sh.model))
-    centre = int(getattr(table, "centre", table.resolution // 2))
-    per_tick = int(sh.direction) * float(table.radians_per_tick) / cal.gear_ratio
-    return centre + round((q - cal.offset) / per_tick)
+    mirrored = entry.calibration.mirrored(_model_table(str(sh.model)), sh.direction)
+    return mirrored.ticks_unclamped(q)
 
 
 def _found_model_name(cfg: Any, number: int) -> str:

@@ -197,8 +197,7 @@ def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spe
     world = PhysicsWorld(spec, clock)
     for name, servo_cfg in _driven(cfg):
         cal = calibration[name].calibration
-        k = 1.0 / cal.q_per_tick
-        tick0 = cal.centre - cal.offset * k
+        tick0, k = cal.linear()
         world.attach(bus.servo(ids[name]), name, tick0, k)
         sh = servo_cfg.shadow
         if sh is not None:
@@ -206,8 +205,7 @@ def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spe
             if getattr(sh, "mode", "mirrored") == "secondary-id":
                 world.attach(shadow, name, tick0, k)  # counts as its primary (reverse bit)
             else:
-                ks = cal.gear_ratio / (int(sh.direction) * shadow.table.radians_per_tick)
-                world.attach(shadow, name, shadow.table.centre - cal.offset * ks, ks)
+                world.attach(shadow, name, *cal.mirrored(shadow.table, sh.direction).linear())
     bus.world = world
     return world
 

@@ -23,10 +23,11 @@ import logging
 import math
 import re
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from armctl.errors import ConfigError
+from armctl.units import REGISTER_UNITS, STEP_UNITS
 
 log = logging.getLogger("armctl.servos.calibration")
 
@@ -124,6 +125,26 @@ class JointCalibration:
         """Ticks for ``q`` without the limit check (for display and tests only)."""
         return self.centre + round((q - self.offset) / self.q_per_tick)
 
+    def ticks_exact(self, q: float) -> float:
+        """Ticks, not rounded nor clamped, at which the joint reads ``q`` (rad/m): where
+        ``q`` falls between two whole ticks."""
+        return (q - self.offset) / self.q_per_tick + self.centre
+
+    def linear(self) -> tuple[float, float]:
+        """This scale as ``ticks = tick0 + k * q``: ``(tick0, k)`` (ticks, ticks per
+        rad or m), for a model that drives the joint from the servo's ticks."""
+        k = 1.0 / self.q_per_tick
+        return self.centre - self.offset * k, k
+
+    def offset_for(self, ticks: float, q: float) -> float:
+        """The offset (rad/m) at which ``ticks`` read as ``q`` (a calibration's zero)."""
+        return q - (ticks - self.centre) * self.q_per_tick
+
+    def mirrored(self, model: Any, direction: int) -> JointCalibration:
+        """The calibration of a servo that mirrors this joint (a shadow, of ``model`` and
+        turning ``direction``): this offset, gear ratio and limits, no seam window."""
+        return replace(self, model=model, direction=int(direction), window_centre=None)
+
     def unwrap(self, ticks: float) -> float:
         """Ticks moved by whole turns into the window centred on ``window_centre``."""
         if self.window_centre is None:
@@ -163,21 +184,10 @@ def unit_to_si(raw: float, unit: str, radians_per_tick: float = 2 * math.pi / 40
     if not match:
         raise ValueError(f"unknown register unit {unit!r}")
     scale, name = float(match.group(1)), match.group(2)
-    factors = {
-        "rev/min": 2 * math.pi / 60.0,
-        "rev/min^2": 2 * math.pi / 3600.0,
-        "step/s": radians_per_tick,
-        "step/s^2": radians_per_tick,
-        "%": 0.01,
-        "degC": 1.0,
-        "V": 1.0,
-        "mA": 1e-3,
-        "ms": 1e-3,
-        "deg/s^2": math.pi / 180.0,
-    }
-    if name not in factors:
+    factor = radians_per_tick if name in STEP_UNITS else REGISTER_UNITS.get(name)
+    if factor is None:
         raise ValueError(f"unknown register unit {unit!r}")
-    return raw * scale * factors[name]
+    return raw * scale * factor
 
 
 @dataclass(frozen=True)

@@ -70,7 +70,7 @@ class JointRecord:
                               f"{jc.resolution - 1}) and the homing offset was not written to the "
                               "servo: a position-mode servo would take the long way round. Rerun "
                               "`armctl calibrate` and accept the EEPROM write", path=path, key=key)
-        jc.offset = self.pose_q - (self.zero_ticks - jc.centre) * jc.q_per_tick
+        jc.offset = jc.offset_for(self.zero_ticks, self.pose_q)
         lo_t, hi_t = self.range_ticks
         jc.window_centre = (lo_t + hi_t) / 2.0
         q_a, q_b = sorted(self.travel_q(jc))

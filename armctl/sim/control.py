@@ -48,10 +48,11 @@ from typing import Any
 
 from armctl.errors import ControlError
 from armctl.sim.faults import HARDWARE_ERRORS
+from armctl.units import METRES, RADIANS, pick
 
 _UNIT = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)$")
-_ANGLE = {"": 1.0, "rad": 1.0, "deg": math.pi / 180.0}
-_LENGTH = {"": 1.0, "m": 1.0, "mm": 1e-3}
+_ANGLE = {"": 1.0, **pick(RADIANS, ("rad", "deg"))}  # a bare number is SI
+_LENGTH = {"": 1.0, **pick(METRES, ("m", "mm"))}
 _KNOBS = ("drop", "corrupt", "truncate", "delay", "wrong_id", "error", "noise", "hardware_error")
 
 

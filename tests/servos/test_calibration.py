@@ -30,6 +30,26 @@ def test_ticks_to_q_to_ticks_is_exact(model, ticks, direction, gear, offset):
     assert jc.to_ticks(jc.to_q(ticks)) == ticks
 
 
+@pytest.mark.parametrize("model", MODELS)
+@given(ticks=st.integers(0, 1023), direction=st.sampled_from([1, -1]),
+       gear=st.sampled_from([1.0, 2.5, -3.0]), offset=st.floats(-3, 3))
+def test_every_form_of_the_scale_is_the_one_formula(model, ticks, direction, gear, offset):
+    """ticks_exact, linear, offset_for and mirrored (the sites that once wrote the formula
+    again: the driver's shadows, the physics attachment, the tick snap, the calibration
+    file) agree with to_q / ticks_unclamped."""
+    jc = JointCalibration(model, offset, direction, gear, (-1e6, 1e6))
+    q = jc.to_q(ticks)
+    assert jc.ticks_exact(q) == pytest.approx(ticks, abs=1e-6)
+    tick0, k = jc.linear()
+    assert tick0 + k * q == pytest.approx(ticks, abs=1e-6)
+    moved = JointCalibration(model, jc.offset_for(ticks, 0.5), direction, gear, (-1e6, 1e6))
+    assert moved.to_q(ticks) == pytest.approx(0.5, abs=1e-9)
+    shadow = jc.mirrored(get_model("STS3215"), -direction)
+    assert shadow.offset == jc.offset and shadow.gear_ratio == jc.gear_ratio
+    assert shadow.direction == -direction and shadow.resolution == 4096
+    assert shadow.to_q(shadow.ticks_unclamped(q)) == pytest.approx(q, abs=shadow.radians_per_tick)
+
+
 def test_formula_matches_the_config_contract():
     jc = JointCalibration("XL430-W250", offset=0.25, direction=-1, gear_ratio=2.0,
                           limits=(-10, 10))
