@@ -19,6 +19,7 @@ from typing import Any
 from armctl.errors import ArgumentError, ArmctlError, BusError, ConfigError
 from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
 from armctl.protocol.families import SCAN_ORDER
+from armctl.protocol.instructions import BROADCAST_ID
 
 
 # -- terminal I/O (tests replace these two) --------------------------------------------------
@@ -186,8 +187,8 @@ def run_scan(args: argparse.Namespace) -> int:
     def progress(protocol: str, baud: int, sid: int | None, found: int) -> None:
         if sid is None:
             sys.stderr.write(f"\r{protocol}: done, {found} found so far{' ' * 20}\n")
-        elif sid == 0xFE or sid % 16 == 0:
-            what = "broadcast ping" if sid == 0xFE else f"id {sid}"
+        elif sid == BROADCAST_ID or sid % 16 == 0:
+            what = "broadcast ping" if sid == BROADCAST_ID else f"id {sid}"
             sys.stderr.write(f"\r{protocol} @ {baud} bit/s: {what} ... {found} found   ")
         sys.stderr.flush()
 

@@ -18,8 +18,6 @@ from types import MappingProxyType
 
 from armctl.errors import ConfigError
 
-BROADCAST_ID = 0xFE
-
 
 @dataclass(frozen=True)
 class ProtocolFamily:
@@ -37,6 +35,7 @@ class ProtocolFamily:
     bulk_read: bool  # BULK READ (a different register per servo) ...
     bulk_read_models: tuple[str, ...] = ()  # ... only on models named so (empty: every model)
     bulk_write: bool = False
+    fast_bulk_read: bool = False  # FAST BULK READ (one combined status)
     reboot: bool = False  # REBOOT clears a latched hardware error; without it a power cycle
     clear_multi_turn: bool = False  # CLEAR instruction (multi-turn count)
     secondary_id: bool = False  # a servo can obey a second id (shadows)
@@ -109,7 +108,7 @@ FAMILIES: Mapping[str, ProtocolFamily] = MappingProxyType({f.name: f for f in (
     ProtocolFamily(
         name="dxl2", title="Dynamixel Protocol 2.0", vendor="dynamixel", framing=2,
         byte_order="little", eeprom_end=64, max_id=252, sync_read=True,
-        fast_sync_read=True, bulk_read=True, bulk_write=True, reboot=True,
+        fast_sync_read=True, bulk_read=True, bulk_write=True, fast_bulk_read=True, reboot=True,
         clear_multi_turn=True, secondary_id=True, broadcast_ping=True, status_overhead=11,
         alert_bit=0x80, error_numbers=MappingProxyType({
             1: "result_fail", 2: "instruction_error", 3: "crc_error", 4: "data_range_error",

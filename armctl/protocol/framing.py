@@ -15,8 +15,6 @@ from __future__ import annotations
 
 V1_HEADER = b"\xff\xff"
 V2_HEADER = b"\xff\xff\xfd\x00"
-BROADCAST_ID = 0xFE
-STATUS_INSTRUCTION = 0x55  # Protocol 2.0 status packets carry INST 0x55 then ERR
 
 _PATTERN = b"\xff\xff\xfd"
 
@@ -77,7 +75,7 @@ def frame_v2(servo_id: int, code: int, params: bytes = b"") -> bytes:
     """A Protocol 2.0 packet with stuffing, LEN and CRC.
 
     For an instruction ``code`` is INST and ``params`` the parameters; for a status packet
-    pass ``code=STATUS_INSTRUCTION`` and ``params = bytes([err]) + data``.
+    pass ``code=instructions.STATUS_INSTRUCTION`` and ``params = bytes([err]) + data``.
     """
     payload = stuff(bytes((code & 0xFF,)) + bytes(params))
     length = len(payload) + 2

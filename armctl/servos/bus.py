@@ -29,8 +29,9 @@ from typing import Any, ClassVar
 
 from armctl.endings import deferred
 from armctl.errors import BusError, CommError, ConfigError, IdClashError, ServoFaultError
+from armctl.protocol import instructions as inst
 from armctl.protocol import tables
-from armctl.protocol.families import BROADCAST_ID, ProtocolFamily, family
+from armctl.protocol.families import ProtocolFamily, family
 from armctl.protocol.tables import Register, RegisterError
 from armctl.servos._sdk import Layout, SdkFailure, Status, call, receive
 from armctl.servos.settings import SettingsMixin
@@ -45,10 +46,6 @@ SIGNED_DIRECTIONAL = frozenset({"goal_velocity", "goal_speed", "goal_current", "
 # Registers whose direction bit the family may name (ProtocolFamily.speed_load_sign_bit).
 _SPEED_LOAD = frozenset({"present_speed", "present_load"})
 
-INST_PING = 0x01
-INST_ACTION = 0x05
-INST_REBOOT = 0x08
-INST_BULK_READ = 0x92
 
 
 def sdk_packet(framing: int, servo_id: int, inst: int, params: Iterable[int] = ()) -> list[int]:
@@ -460,7 +457,7 @@ class ServoBus(SettingsMixin, UpkeepMixin):
 
     def _ping_v1(self, servo_id: int, model_addr: int, byte_order: str) -> tuple[int, None]:
         """PING, then READ the 2-byte model number at ``model_addr`` in ``byte_order``."""
-        packet = sdk_packet(1, servo_id, INST_PING)
+        packet = sdk_packet(1, servo_id, inst.PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
         self._rx([servo_id])
@@ -731,20 +728,20 @@ class ServoBus(SettingsMixin, UpkeepMixin):
                                attempts=tries)
         self._check(servo_id, status, name, tries, None)
 
-    def action(self, servo_id: int = BROADCAST_ID) -> None:
+    def action(self, servo_id: int = inst.BROADCAST_ID) -> None:
         """ACTION: apply the registered writes, all servos at once (broadcast, the default)
         or one. A single servo answers with a status, which is read here (SDK quirk 12:
         the 2.0 SDK leaves it in the input buffer)."""
-        packet = sdk_packet(self.family.framing, servo_id, INST_ACTION)
+        packet = sdk_packet(self.family.framing, servo_id, inst.ACTION)
 
         def once() -> None:
             self._tx(self.packet_handler.txPacket, packet)
-            if servo_id != BROADCAST_ID:
+            if servo_id != inst.BROADCAST_ID:
                 self.port_handler.setPacketTimeout(self.status_bytes(0))
                 status = self._rx([servo_id])[servo_id]
                 self._check(servo_id, status, None, 1, None)
 
-        self._attempt(once, servo_id=None if servo_id == BROADCAST_ID else servo_id,
+        self._attempt(once, servo_id=None if servo_id == inst.BROADCAST_ID else servo_id,
                       register=None, what="action", attempts=1)
 
     def reboot(self, servo_id: int) -> None:
@@ -780,13 +777,13 @@ class ServoBus(SettingsMixin, UpkeepMixin):
         Several servos answering at once collide, so the answers are not parsed: this only
         tells a scan whether an id-by-id sweep at this baud rate is worth it.
         """
-        packet = sdk_packet(1, BROADCAST_ID, INST_PING)
+        packet = sdk_packet(1, inst.BROADCAST_ID, inst.PING)
 
         def once() -> bool:
             self._tx(self.packet_handler.txPacket, packet)
             self.port_handler.setPacketTimeout(self.status_bytes(0) * 4)
             try:
-                self._rx([BROADCAST_ID], strict=False)
+                self._rx([inst.BROADCAST_ID], strict=False)
             except SdkFailure as failure:
                 return bool(failure.partial) or failure.kind != "timeout" or bool(failure.foreign)
             return True

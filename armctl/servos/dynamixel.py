@@ -22,17 +22,9 @@ from dynamixel_sdk import protocol2_packet_handler as p2
 
 from armctl.errors import BusError
 from armctl.protocol import framing, tables
+from armctl.protocol import instructions as inst
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
-from armctl.servos.bus import (
-    BROADCAST_ID,
-    INST_BULK_READ,
-    INST_PING,
-    INST_REBOOT,
-    ServoBus,
-    sdk_packet,
-)
-
-INST_CLEAR = 0x10
+from armctl.servos.bus import ServoBus, sdk_packet
 
 
 class DxlPort(PortMixin, dxl.PortHandler):
@@ -102,7 +94,7 @@ class DynamixelBus(ServoBus):
     def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
         if self.layout.version == 1:
             return super()._ping_once(servo_id)
-        packet = sdk_packet(2, servo_id, INST_PING)
+        packet = sdk_packet(2, servo_id, inst.PING)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(3))
         status = self._rx([servo_id])[servo_id]
@@ -115,7 +107,7 @@ class DynamixelBus(ServoBus):
         """Protocol 2.0 broadcast PING: ``{id: (model number, firmware)}`` of every answer."""
         if not self.family.broadcast_ping:
             raise NotImplementedError("broadcast ping needs Protocol 2.0")
-        packet = sdk_packet(2, 0xFE, INST_PING)
+        packet = sdk_packet(2, inst.BROADCAST_ID, inst.PING)
         found: dict[int, tuple[int, int]] = {}
 
         def once() -> None:
@@ -167,12 +159,12 @@ class DynamixelBus(ServoBus):
         params = [0x00]
         for sid, addr, size in items:
             params += [size, sid, addr]
-        packet = sdk_packet(1, BROADCAST_ID, INST_BULK_READ, params)
+        packet = sdk_packet(1, inst.BROADCAST_ID, inst.BULK_READ, params)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(sum(self.status_bytes(size) for _, _, size in items))
 
     def _reboot_once(self, servo_id: int) -> None:
-        packet = sdk_packet(2, servo_id, INST_REBOOT)
+        packet = sdk_packet(2, servo_id, inst.REBOOT)
         self._tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
         status = self._rx([servo_id])[servo_id]
@@ -200,7 +192,7 @@ class DynamixelBus(ServoBus):
         if not self.family.clear_multi_turn:
             raise BusError(f"{self.protocol} has no CLEAR instruction", servo_id=servo_id,
                            result="not available")
-        packet = sdk_packet(2, servo_id, INST_CLEAR, (0x01, 0x44, 0x58, 0x4C, 0x22))
+        packet = sdk_packet(2, servo_id, inst.CLEAR, (0x01, 0x44, 0x58, 0x4C, 0x22))
 
         def once() -> None:
             self._tx(self.packet_handler.txPacket, packet)
@@ -236,7 +228,7 @@ class DynamixelBus(ServoBus):
         if result != self.success:
             kind = "timeout" if result == self.timeout_code else "corrupt"
             raise SdkFailure(self._result_words(result), kind=kind)
-        if pkt[p2.PKT_ID] != 0xFE:
+        if pkt[p2.PKT_ID] != inst.BROADCAST_ID:
             raise SdkFailure(f"fast sync read answered by id {pkt[p2.PKT_ID]}, not 0xFE",
                              kind="corrupt", foreign=[pkt[p2.PKT_ID]])
         length = pkt[p2.PKT_LENGTH_L] | (pkt[p2.PKT_LENGTH_H] << 8)

@@ -12,6 +12,7 @@ from typing import Any
 from armctl.errors import BusError
 from armctl.protocol import tables
 from armctl.protocol.families import SCAN_ORDER, family
+from armctl.protocol.instructions import BROADCAST_ID
 from armctl.servos import make_bus
 from armctl.servos.bus import ServoBus, ServoInfo
 
@@ -53,7 +54,7 @@ def scan_bus(bus: ServoBus, ids: Iterable[int] | None, progress: Progress | None
     found: list[ServoInfo] = []
     if bus.family.broadcast_ping:
         if progress:
-            progress(bus.protocol, bus.baudrate, 0xFE, found_so_far)
+            progress(bus.protocol, bus.baudrate, BROADCAST_ID, found_so_far)
         answers = bus.broadcast_ping(wait_s=None if bus.port_handler.latency_ms == 0
                                      else _broadcast_wait(bus))
         found = [ServoInfo(i, n, _name(bus.protocol, n), fw, bus.baudrate, bus.protocol)

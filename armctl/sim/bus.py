@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from armctl.clock import SimClock
 from armctl.errors import ConfigError
+from armctl.protocol.families import FAMILIES, ProtocolFamily, family
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
 from armctl.sim.servo import CHECKSUM, DATA_LENGTH, DATA_RANGE, INSTRUCTION, OK, VirtualServo
@@ -38,14 +39,18 @@ _NO_BULK_READ = {"AX-12A"}
 # A Protocol 1.0 / Feetech status carries at most 253 data bytes (LEN is one byte: data + 2)
 _V1_MAX_DATA = 253  # Protocol 1.0 BULK READ is an MX-series feature
 
-# broadcast group instructions each protocol family has (others are ignored: silence)
-GROUP_INSTRUCTIONS = {
-    "dxl2": {"sync_read", "sync_write", "fast_sync_read", "bulk_read", "bulk_write",
-             "fast_bulk_read"},
-    "dxl1": {"sync_write", "bulk_read"},  # BULK READ on MX only (checked per servo)
-    "sts": {"sync_read", "sync_write"},
-    "scs": {"sync_write"},  # SYNC READ treated as unsupported on SCS (see protocol notes)
-}
+
+
+def group_instructions(fam: ProtocolFamily) -> frozenset[str]:
+    """The broadcast group instructions protocol ``fam`` has, from its record (others are
+    ignored: silence); Protocol 1.0's BULK READ is MX-only, checked per servo."""
+    has = {"sync_write": True, "sync_read": fam.sync_read, "fast_sync_read": fam.fast_sync_read,
+           "bulk_read": fam.bulk_read, "bulk_write": fam.bulk_write,
+           "fast_bulk_read": fam.fast_bulk_read}
+    return frozenset(kind for kind, there in has.items() if there)
+
+
+GROUP_INSTRUCTIONS = {name: group_instructions(fam) for name, fam in FAMILIES.items()}
 
 
 @dataclass
@@ -74,7 +79,8 @@ class SimBus:
     def __init__(self, protocol: str, *, baudrate: int = 1_000_000, clock=None,
                  wire_timing: bool = False, answer_corrupt: bool = False) -> None:
         self.protocol = normalise_protocol(protocol)
-        self.version = wire.protocol_version(self.protocol)
+        self.fam = family(self.protocol)
+        self.version = self.fam.framing
         self.baudrate = int(baudrate)
         self.clock = clock if clock is not None else SimClock()
         self.wire_timing = bool(wire_timing)
@@ -222,7 +228,7 @@ class SimBus:
         kind = wire.INSTRUCTION_NAMES.get(pkt.code)
         if not pkt.valid:
             return self._corrupt_reply(pkt, kind, servos)
-        if pkt.id == wire.BROADCAST:
+        if pkt.id == wire.BROADCAST_ID:
             return self._broadcast(pkt, kind, servos)
         addressed = [s for s in servos if s.id == pkt.id]
         shadows = [s for s in servos if s.secondary_id == pkt.id and s.id != pkt.id]
@@ -241,7 +247,7 @@ class SimBus:
                        servos: list[VirtualServo]) -> list[Reply]:
         out = []
         for s in servos:
-            if s.id == pkt.id and pkt.id != wire.BROADCAST and s.family != "feetech":
+            if s.id == pkt.id and pkt.id != wire.BROADCAST_ID and s.family != "feetech":
                 status = wire.status(self.version, s.id, s.error_byte(CHECKSUM))
                 out.append(Reply(status, s.return_delay_s))
         return [_collide(out)] if len(out) > 1 else out
@@ -307,12 +313,12 @@ class SimBus:
             result = s.action()
             if s.family == "feetech":
                 result = OK  # FEETECH status bytes carry no instruction errors
-        elif kind == "reboot" and v2:
+        elif kind == "reboot" and self.fam.reboot:
             after = s.reboot
         elif kind == "factory_reset" and s.family != "feetech":
             option = p[0] if (v2 and p) else 0xFF
             after = functools.partial(s.factory_reset, option)
-        elif kind == "clear" and v2:
+        elif kind == "clear" and self.fam.clear_multi_turn:
             result = s.clear_multi_turn(p)
         else:
             if s.family == "feetech":
@@ -324,7 +330,7 @@ class SimBus:
             return None
         status = None
         if s.answers(kind or ""):
-            sid = s.id if pkt.id == wire.BROADCAST else pkt.id  # the ID the packet was sent to
+            sid = s.id if pkt.id == wire.BROADCAST_ID else pkt.id  # the ID the packet was sent to
             status = wire.status(self.version, sid, s.error_byte(result), data)
         if after is not None:
             after()

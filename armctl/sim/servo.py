@@ -35,6 +35,7 @@ import functools
 import math
 import threading
 
+from armctl.protocol.families import family
 from armctl.protocol.tables import (
     ModelTable,
     Register,
@@ -74,7 +75,10 @@ _HW_BITS = {
 
 
 def _family(protocol: str) -> str:
-    return "feetech" if protocol in ("sts", "scs") else protocol
+    """The behaviour this servo copies: its protocol's name, or its vendor for Feetech
+    (STS and SCS servos behave alike where this module distinguishes them)."""
+    fam = family(protocol)
+    return fam.vendor if fam.vendor == "feetech" else fam.name
 
 
 def _locked(method):
@@ -100,6 +104,7 @@ class VirtualServo(MotionModel):
         self.table = model if isinstance(model, ModelTable) else get_model(model)
         self.model = self.table.name
         self.protocol = self.table.protocol
+        self.fam = family(self.protocol)  # the protocol's facts
         self.family = _family(self.protocol)
         self.physics = physics(self.model)
         self.faults = Faults(self._latch_hardware_error)
@@ -168,7 +173,7 @@ class VirtualServo(MotionModel):
         the reverse bit clear and no homing offset (CCW positive). ``position`` is what
         Present Position reads."""
         offset = self._val("homing_offset")
-        if self.family == "feetech":  # present = actual - offset
+        if self.fam.homing_offset_wraps:  # present = actual - offset, one turn
             return (self.position + offset) % self.table.resolution
         actual = self.position - offset
         return (-actual if self.reversed else actual) % self.table.resolution

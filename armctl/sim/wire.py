@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from armctl.protocol.families import family
 from armctl.protocol.framing import (
-    STATUS_INSTRUCTION,
     V1_HEADER,
     V2_HEADER,
     checksum,
@@ -25,20 +25,26 @@ from armctl.protocol.framing import (
     unstuff,
 )
 
-BROADCAST = 0xFE
-
-# instruction codes (both families share 0x01..0x06 and 0x82/0x83)
-PING, READ, WRITE, REG_WRITE, ACTION, FACTORY_RESET = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-REBOOT, CLEAR = 0x08, 0x10
-SYNC_READ, SYNC_WRITE, FAST_SYNC_READ = 0x82, 0x83, 0x8A
-BULK_READ, BULK_WRITE, FAST_BULK_READ = 0x92, 0x93, 0x9A
-
-INSTRUCTION_NAMES = {
-    PING: "ping", READ: "read", WRITE: "write", REG_WRITE: "reg_write", ACTION: "action",
-    FACTORY_RESET: "factory_reset", REBOOT: "reboot", CLEAR: "clear",
-    SYNC_READ: "sync_read", SYNC_WRITE: "sync_write", FAST_SYNC_READ: "fast_sync_read",
-    BULK_READ: "bulk_read", BULK_WRITE: "bulk_write", FAST_BULK_READ: "fast_bulk_read",
-}
+# the instruction codes this side reads: protocol/'s facts, read here as wire.PING, ...
+from armctl.protocol.instructions import (  # noqa: F401
+    ACTION,
+    BROADCAST_ID,
+    BULK_READ,
+    BULK_WRITE,
+    CLEAR,
+    FACTORY_RESET,
+    FAST_BULK_READ,
+    FAST_SYNC_READ,
+    INSTRUCTION_NAMES,
+    PING,
+    READ,
+    REBOOT,
+    REG_WRITE,
+    STATUS_INSTRUCTION,
+    SYNC_READ,
+    SYNC_WRITE,
+    WRITE,
+)
 
 # A receiver's buffer is small on real servos; more than this without a valid packet is noise.
 _MAX_BUFFER = 4096
@@ -63,8 +69,9 @@ class Packet:
 
 
 def protocol_version(protocol: str) -> int:
-    """Framing version of an armctl protocol name: 2 for "dxl2", 1 for the others."""
-    return 2 if protocol == "dxl2" else 1
+    """Framing version of an armctl protocol name (its family's ``framing``: 2 for
+    "dxl2", 1 for the others)."""
+    return family(protocol).framing
 
 
 def _try_v1(buf: bytes | bytearray, i: int) -> tuple[str, int, Packet | None]:
@@ -200,7 +207,7 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
     (the e-manual copy available to us has no section on it): see the fixture notes.
     """
     length = 1 + sum(4 + len(data) for _e, _i, data in blocks)
-    packet = bytearray(V2_HEADER + bytes((BROADCAST, length & 0xFF, length >> 8)))
+    packet = bytearray(V2_HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8)))
     packet.append(STATUS_INSTRUCTION)
     for k, (error, sid, data) in enumerate(blocks):
         packet += bytes((error & 0xFF, sid & 0xFF)) + bytes(data)
@@ -212,6 +219,6 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
         # rare: stuff the region and fix LEN (intermediate CRCs stay over unstuffed bytes)
         region = stuff(region)
         length = len(region) + 2
-        packet = bytearray(V2_HEADER + bytes((BROADCAST, length & 0xFF, length >> 8))) + region
+        packet = bytearray(V2_HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8))) + region
     crc = crc16(packet)
     return bytes(packet) + bytes((crc & 0xFF, crc >> 8))
