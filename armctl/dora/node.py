@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from armctl.config_types import ON_EXIT
-from armctl.errors import ArmctlError, ConfigError, MotionRefusedError
+from armctl.errors import ArgumentError, ArmctlError, MotionRefusedError
 from armctl.remote.watchdog import Lease, default_timeout
 
 SOURCE = "dataflow"  # the one upstream a node's lease knows
@@ -45,7 +45,7 @@ class ArmNode:
     def __init__(self, arm: Any, *, role: str = "follower", watchdog: float | None = None,
                  now: Callable[[], float] = time.monotonic) -> None:
         if role not in ("follower", "leader"):
-            raise ConfigError(f"--role must be 'follower' or 'leader', got {role!r}")
+            raise ArgumentError(f"--role must be 'follower' or 'leader', got {role!r}")
         self.arm = arm
         self.role = role
         rate = float(arm.cfg.safety.control_rate_hz)
@@ -114,7 +114,7 @@ def _parse_q(text: str | None) -> list[float] | None:
     try:
         return [float(x) for x in text.split(",")]
     except ValueError:
-        raise ConfigError(f"--sim-start: comma-separated joint values (rad), got {text!r}") \
+        raise ArgumentError(f"--sim-start: comma-separated joint values (rad), got {text!r}") \
             from None
 
 

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, MotionTimeoutError, best_effort
+from armctl.errors import ArgumentError, ConfigError, MotionTimeoutError, best_effort
 from armctl.motion.core import is_raised, solve_within_limits
 from armctl.remote import codec, door, keys
 from armctl.remote.errors import LinkLostError, RemoteError
@@ -116,7 +116,7 @@ def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
         else [str(e) for e in endpoint]
     eps = [e for e in eps if e]
     if not eps:
-        raise ConfigError("give the endpoint of a served arm, e.g. tcp/127.0.0.1:7447")
+        raise ArgumentError("give the endpoint of a served arm, e.g. tcp/127.0.0.1:7447")
     for e in eps:
         split_endpoint(e)
     return eps
@@ -372,7 +372,7 @@ class RemoteArm:
                  scout: bool = False) -> None:
         deadline = time.monotonic() + timeout  # opening the connection counts
         if not timeout > 0:
-            raise ConfigError(f"timeout must be > 0 s, got {timeout}")
+            raise ArgumentError(f"timeout must be > 0 s, got {timeout}")
         self.endpoints = _endpoints(endpoint)
         self.timeout = float(timeout)
         self._token = secrets.token_hex(16)  # the lease: sent to the server only
@@ -441,8 +441,8 @@ class RemoteArm:
         infos = [found[k] for k in sorted(found)]
         if arm is None and len(infos) > 1:
             names = sorted(str(i.get("name")) for i in infos)
-            raise ConfigError(f"{len(infos)} arms are served at {where} ({', '.join(names)}): "
-                              "name one with arm=NAME")
+            raise ArgumentError(f"{len(infos)} arms are served at {where} ({', '.join(names)}): "
+                                "name one with arm=NAME")
         info = infos[0]
         if info.get("protocol") != PROTOCOL_VERSION:
             raise RemoteError(f"the server speaks armctl remote protocol {info.get('protocol')}, "
@@ -720,8 +720,8 @@ class RemoteArm:
         is still valid (it starts at the goal held now, it keeps clear of the scene as it is
         now; else it refuses: plan again). ``on_step(note)`` here after each step."""
         if not isinstance(plan, RemotePlan) or plan.arm != self.name:
-            raise ConfigError(f"execute takes a plan made by this served arm's plan_* "
-                              f"(arm '{self.name}'), got {type(plan).__name__}", key="plan")
+            raise ArgumentError(f"execute takes a plan made by this served arm's plan_* "
+                                f"(arm '{self.name}'), got {type(plan).__name__}", key="plan")
         return self._move("execute", wait, on_note=None if on_step is None else
                           (lambda note: on_step(str(note))), plan=plan.plan_id)
 
@@ -811,7 +811,7 @@ class RemoteArm:
         try:
             target = door.target(body, self.names)
         except door.DroppedMessage as exc:
-            raise ConfigError(f"{what}: {exc}") from None
+            raise ArgumentError(f"{what}: {exc}") from None
         self._stream_seq += 1
         self._driving = True
         self._target_pub.put(codec.dumps(self._signed(dict(target.wire(),

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 
 def remote_label(arm: Any) -> str:
@@ -27,8 +27,8 @@ def open_remote_session(name: str, endpoint: str, *, rate_hz: float | None = Non
     from armctl.remote import connect
 
     if rate_hz is not None:
-        raise ConfigError("--rate: a served arm's loop rate is set where it is served "
-                          "(`armctl serve ... --rate HZ`)")
+        raise ArgumentError("--rate: a served arm's loop rate is set where it is served "
+                            "(`armctl serve ... --rate HZ`)")
     arm = connect(endpoint, arm=name, timeout=timeout, zenoh_config=zenoh_config)
     try:
         return JogSession(arm.cfg, arm, label=remote_label(arm))

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 ROOT = "armctl"
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
@@ -23,9 +23,9 @@ _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
 def check_name(name: str) -> str:
     """An arm name usable in a key expression (letters, digits, ``_ . -``), or ConfigError."""
     if not isinstance(name, str) or not _NAME.match(name):
-        raise ConfigError(f"arm name {name!r}: use 1-64 letters, digits, '_', '.' or '-' "
-                          "(it becomes part of the Zenoh key expression armctl/<name>/...)",
-                          key="name")
+        raise ArgumentError(f"arm name {name!r}: use 1-64 letters, digits, '_', '.' or '-' "
+                            "(it becomes part of the Zenoh key expression armctl/<name>/...)",
+                            key="name")
     return name
 
 

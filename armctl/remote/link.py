@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
@@ -37,15 +37,15 @@ def split_endpoint(endpoint: str) -> tuple[str, str, int | None]:
     text = str(endpoint).strip()
     proto, sep, rest = text.partition("/")
     if not sep or proto not in PROTOCOLS or not rest:
-        raise ConfigError(f"endpoint {endpoint!r}: expected PROTOCOL/HOST:PORT, e.g. "
-                          f"{DEFAULT_ENDPOINT} (protocols: {', '.join(PROTOCOLS)})")
+        raise ArgumentError(f"endpoint {endpoint!r}: expected PROTOCOL/HOST:PORT, e.g. "
+                            f"{DEFAULT_ENDPOINT} (protocols: {', '.join(PROTOCOLS)})")
     if proto == "unixsock-stream":
         return proto, rest, None
     address = rest.split("#", 1)[0].split("?", 1)[0]
     host, colon, port = address.rpartition(":")
     if not colon or not port.isdigit() or not 0 < int(port) < 65536 or not host:
-        raise ConfigError(f"endpoint {endpoint!r}: expected HOST:PORT after {proto}/, e.g. "
-                          f"{DEFAULT_ENDPOINT}")
+        raise ArgumentError(f"endpoint {endpoint!r}: expected HOST:PORT after {proto}/, e.g. "
+                            f"{DEFAULT_ENDPOINT}")
     return proto, host.strip("[]"), int(port)
 
 
@@ -65,7 +65,7 @@ def check_listen(endpoint: str, *, allow_remote: bool) -> list[str]:
     if is_loopback(endpoint):
         return []
     if not allow_remote:
-        raise ConfigError(
+        raise ArgumentError(
             f"--listen {endpoint}: that address lets other machines drive the arm. Pass "
             "--allow-remote to mean it, and protect it with TLS and a user/password in a "
             "Zenoh config file (--zenoh-config FILE, see docs/remote.md); the default "

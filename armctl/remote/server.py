@@ -39,8 +39,8 @@ import numpy as np
 
 from armctl.clock import Rate
 from armctl.errors import (
+    ArgumentError,
     ArmctlError,
-    ConfigError,
     MotionRefusedError,
     RemoteError,
     SafetyError,
@@ -141,7 +141,7 @@ class ArmServer:
         self._speed = float(getattr(arm.clock, "speed", 1.0))
         self._loop_error: str | None = None  # the control loop's last failure (logged once)
         if watchdog is not None and not watchdog > 0:
-            raise ConfigError(f"--watchdog must be > 0 s, got {watchdog}")
+            raise ArgumentError(f"--watchdog must be > 0 s, got {watchdog}")
         self.lease = Lease(watchdog if watchdog is not None else default_timeout(self.rate_hz),
                            label=public_label)
         self._zenoh_config = zenoh_config
