@@ -9,6 +9,7 @@ EEPROM writes ask for confirmation unless ``--yes``.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -18,6 +19,7 @@ from typing import Any
 from armctl.errors import ArgumentError, ArmctlError, BusError, ConfigError
 from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
 from armctl.protocol.families import SCAN_ORDER
+from armctl.protocol.instructions import BROADCAST_ID
 
 
 # -- terminal I/O (tests replace these two) --------------------------------------------------
@@ -185,8 +187,8 @@ def run_scan(args: argparse.Namespace) -> int:
     def progress(protocol: str, baud: int, sid: int | None, found: int) -> None:
         if sid is None:
             sys.stderr.write(f"\r{protocol}: done, {found} found so far{' ' * 20}\n")
-        elif sid == 0xFE or sid % 16 == 0:
-            what = "broadcast ping" if sid == 0xFE else f"id {sid}"
+        elif sid == BROADCAST_ID or sid % 16 == 0:
+            what = "broadcast ping" if sid == BROADCAST_ID else f"id {sid}"
             sys.stderr.write(f"\r{protocol} @ {baud} bit/s: {what} ... {found} found   ")
         sys.stderr.flush()
 
@@ -399,7 +401,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         results = session.result()
         out(f"{'joint':<16} {'zero':>6} {'range (ticks)':>15} {'deg':>7}  seam  offset")
         for r in results:
-            deg = r.span * bus.model(r.spec.servo_id).radians_per_tick * 57.29577951308232
+            deg = math.degrees(r.span * bus.model(r.spec.servo_id).radians_per_tick)
             off = "-" if r.homing_offset is None else str(r.homing_offset)
             out(f"{r.spec.name:<16} {r.zero_raw:>6} {r.range_raw[0]:>7}..{r.range_raw[1]:<6} "
                 f"{deg:>7.1f}  {'yes' if r.wrapped else 'no ':<4}  {off}")
