@@ -10,84 +10,15 @@ in ``packed[dof + 1]``. Only rows 0..2 of each constant are ever read as a trans
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
+from armctl.kinematics import _chain_core
+from armctl.kinematics._jit import compiled_copies
 
-@njit(cache=True)
-def _times_next(F, i, P, A):
-    """A = P · F[i] for rigid transforms (rows 0..2 of F[i] read; A's bottom row set)."""
-    for r in range(3):
-        for c in range(4):
-            A[r, c] = P[r, 0] * F[i, 0, c] + P[r, 1] * F[i, 1, c] + P[r, 2] * F[i, 2, c]
-        A[r, 3] += P[r, 3]
-    A[3, 0] = 0.0
-    A[3, 1] = 0.0
-    A[3, 2] = 0.0
-    A[3, 3] = 1.0
-
-
-@njit(cache=True)
-def _first(F, A):
-    """A = F[0] as a rigid transform (rows 0..2 read; A's bottom row set)."""
-    for r in range(3):
-        for c in range(4):
-            A[r, c] = F[0, r, c]
-    A[3, 0] = 0.0
-    A[3, 1] = 0.0
-    A[3, 2] = 0.0
-    A[3, 3] = 1.0
-
-
-@njit(cache=True)
-def _move(A, revolute, value):
-    """A = A · Rz(value) (revolute) or A · Tz(value) (prismatic), in place."""
-    if revolute:
-        cq = math.cos(value)
-        sq = math.sin(value)
-        for r in range(3):
-            x = A[r, 0]
-            y = A[r, 1]
-            A[r, 0] = x * cq + y * sq
-            A[r, 1] = y * cq - x * sq
-    else:
-        for r in range(3):
-            A[r, 3] += A[r, 2] * value
-
-
-@njit(cache=True)
-def fk_jac_into(F, rev, q, Ts, T, J):
-    """Internal joint frames into Ts (n, 4, 4), world ← TCP into T, the world Jacobian (rows
-    v then ω) into J (6, n). ``F``: rows 0..2 of the n+1 constants are read."""
-    n = q.shape[0]
-    for i in range(n):
-        if i == 0:
-            _first(F, Ts[0])
-        else:
-            _times_next(F, i, Ts[i - 1], Ts[i])
-        _move(Ts[i], rev[i], q[i])
-    _times_next(F, n, Ts[n - 1], T)
-    for i in range(n):
-        zx, zy, zz = Ts[i, 0, 2], Ts[i, 1, 2], Ts[i, 2, 2]
-        if rev[i]:
-            dx = T[0, 3] - Ts[i, 0, 3]
-            dy = T[1, 3] - Ts[i, 1, 3]
-            dz = T[2, 3] - Ts[i, 2, 3]
-            J[0, i] = zy * dz - zz * dy
-            J[1, i] = zz * dx - zx * dz
-            J[2, i] = zx * dy - zy * dx
-            J[3, i] = zx
-            J[4, i] = zy
-            J[5, i] = zz
-        else:
-            J[0, i] = zx
-            J[1, i] = zy
-            J[2, i] = zz
-            J[3, i] = 0.0
-            J[4, i] = 0.0
-            J[5, i] = 0.0
+# the fk + Jacobian loop the IK shares with CPython (one source: see _chain_core)
+_first, _times_next, _move, fk_jac_into = compiled_copies(
+    _chain_core, ["_first", "_times_next", "_move", "fk_jac_into"])
 
 
 @njit(cache=True)

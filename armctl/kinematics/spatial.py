@@ -265,10 +265,12 @@ def log3_into(R: np.ndarray, out: np.ndarray) -> float:
     """The rotation vector of ``R`` (3x3) into ``out[0:3]`` (angle in [0, π]); returns the angle.
 
     Numerically careful near 0 (first order) and near π (the axis from the symmetric part,
-    its sign from the small skew part, so angles just below π stay continuous).
+    its sign from the small skew part, so angles just below π stay continuous). Scalar code
+    on rows (``R[i][j]``): it runs on arrays, on nested lists and compiled (the IK kernel).
     """
-    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
-    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    r0, r1, r2 = R[0], R[1], R[2]
+    vx, vy, vz = r2[1] - r1[2], r0[2] - r2[0], r1[0] - r0[1]
+    c = min(1.0, max(-1.0, 0.5 * (r0[0] + r1[1] + r2[2] - 1.0)))
     s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
     angle = math.atan2(s, c)  # better conditioned than acos near 0 and π
     if angle < 1e-7:  # sin(a) ~ a: the vee of the skew part is the rotation vector
@@ -279,12 +281,13 @@ def log3_into(R: np.ndarray, out: np.ndarray) -> float:
     else:  # symmetric part = cos(a) I + (1 - cos(a)) a aᵀ: a from its largest diagonal column
         i = 0
         for j in (1, 2):
-            if R[j, j] > R[i, i]:
+            if R[j][j] > R[i][i]:
                 i = j
+        ri = R[i]
         d = 1.0 / (1.0 - c)
-        bx = (0.5 * (R[0, i] + R[i, 0]) - (c if i == 0 else 0.0)) * d
-        by = (0.5 * (R[1, i] + R[i, 1]) - (c if i == 1 else 0.0)) * d
-        bz = (0.5 * (R[2, i] + R[i, 2]) - (c if i == 2 else 0.0)) * d
+        bx = (0.5 * (r0[i] + ri[0]) - (c if i == 0 else 0.0)) * d
+        by = (0.5 * (r1[i] + ri[1]) - (c if i == 1 else 0.0)) * d
+        bz = (0.5 * (r2[i] + ri[2]) - (c if i == 2 else 0.0)) * d
         n = math.sqrt(bx * bx + by * by + bz * bz) + 1e-300
         if bx * vx + by * vy + bz * vz < 0.0:
             n = -n

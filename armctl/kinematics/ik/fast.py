@@ -1,19 +1,20 @@
-"""Optional compiled kernels (numba): LM (as ``numeric.attempt_lm``) and the hot closed forms.
+"""Optional compiled kernels (numba): the LM loop and the hot closed forms.
 
-Pure numpy spends most of an LM iteration in Python-level overhead of tiny array operations
-(about 50 µs per iteration for a 7-joint arm on a 2-core VM), so a 7-DOF pose solve from a cold
-start costs ~0.5–1 ms. This module compiles the whole attempt loop — forward kinematics, the
-geometric Jacobian, the task residual, the damped normal equations (a small Cholesky solve) and
-the adaptive damping — into one function, and runs all restarts in one call.
+The LM loop (forward kinematics, the geometric Jacobian, the task residual, the damped normal
+equations with a small Cholesky solve, the adaptive damping, all restarts in one call) is
+written once, in :mod:`._lm_core`, as scalar code that CPython runs on lists and numba
+compiles (:mod:`armctl.kinematics._scalar`): :func:`lm_multi` gives the same answer to the
+last bit in either engine, so a process that loads the kernels never changes its answers.
+Compiled it is some 20-50 times faster (no interpreter in the loop).
 
-``closed_form_yaw_planar`` / ``closed_form_spherical`` / ``closed_form_ur`` do the same for the
-closed forms' success path (see ``_cf_kernel``); a miss falls back to the numpy code, which
-also writes the failure messages.
+``closed_form_yaw_planar`` / ``closed_form_spherical`` / ``closed_form_ur`` compile the closed
+forms' success path (see ``_cf_kernel``; the numpy code is their reference, and a test holds
+both to the same branch within 1e-9); a miss falls back to the numpy code, which also writes
+the failure messages.
 
 They run once :mod:`armctl.kinematics.kernels` has loaded them (in the background, never
 in a caller's way: see there); until then, without numba (``pip install 'armctl-servos[fast]'``) or
-with ``ARMCTL_IK_NUMBA=0``, the numpy path runs, with identical semantics (limits respected
-inside the iteration, the same acceptance rules, the same deterministic restart points).
+with ``ARMCTL_IK_NUMBA=0``, CPython runs the LM and numpy the closed forms.
 ``AVAILABLE`` is read at each solve: True once the kernels are loaded.
 """
 
@@ -22,10 +23,13 @@ from __future__ import annotations
 import numpy as np
 
 from armctl.kinematics import kernels
+from armctl.kinematics.ik import _lm_core
 
 __all__ = ["lm_multi"]  # and AVAILABLE (module __getattr__)
 
 KIND = {"pose": 0, "position": 1, "position+axis": 2, "position+pitch": 3}
+_I3 = np.eye(3)
+_Z3 = np.zeros(3)
 
 
 def __getattr__(name: str):
@@ -34,23 +38,38 @@ def __getattr__(name: str):
     raise AttributeError(name)
 
 
-def lm_multi(model, task, starts: np.ndarray, prm) -> tuple:
-    """Run LM from each row of ``starts`` until one meets the tolerances.
+def lm_multi(model, task, starts: np.ndarray, prm, compiled: bool = True) -> tuple:
+    """Run LM (:mod:`._lm_core`) from each row of ``starts`` until one meets the tolerances.
 
-    Returns (q, pe, oe, total iterations, index of the last start used, success). Every array
-    goes in C-contiguous float64: the one signature the kernel is compiled for.
+    Compiled when the kernels are loaded and ``compiled`` is True, else in CPython: the very
+    same answer either way (see :mod:`armctl.kinematics._scalar`). Returns (q, pe, oe, total
+    iterations, index of the last start used, success). The kernel takes every array
+    C-contiguous float64: the one signature it is compiled for.
     """
-    c = np.ascontiguousarray
-    I3 = np.eye(3)
-    z3 = np.zeros(3)
-    return kernels.get("lm_multi")(
-        model.F, model.revolute, model.lower, model.upper, c(prm.w, dtype=float),
-        KIND[task.kind], c(task.p, dtype=float), c(task.R if task.R is not None else I3,
-                                                     dtype=float),
-        c(task.tool_axis if task.tool_axis is not None else z3, dtype=float),
-        c(task.axis if task.axis is not None else z3, dtype=float), c(task.up, dtype=float),
-        c(task.base_point, dtype=float), float(task.pitch or 0.0), float(prm.scale),
-        float(prm.tol_p), float(prm.tol_o), int(prm.max_iter), c(starts, dtype=float))
+    kernel = kernels.get("lm_multi") if compiled else None
+    R = task.R if task.R is not None else _I3
+    tool = task.tool_axis if task.tool_axis is not None else _Z3
+    axis = task.axis if task.axis is not None else _Z3
+    pitch, kind = float(task.pitch or 0.0), KIND[task.kind]
+    col = np.ones(model.dof) if prm.col is None else prm.col  # x·1.0 is x: the plain step
+    beta = 1.0 if prm.beta is None else float(prm.beta)
+    scale, tol_p, tol_o, iters = float(prm.scale), float(prm.tol_p), float(prm.tol_o), \
+        int(prm.max_iter)
+    if kernel is not None:
+        c = np.ascontiguousarray
+        return kernel(model.F, model.revolute, model.lower, model.upper, c(prm.w, dtype=float),
+                      kind, c(task.p, dtype=float), c(R, dtype=float), c(tool, dtype=float),
+                      c(axis, dtype=float), c(task.up, dtype=float),
+                      c(task.base_point, dtype=float), pitch, scale, tol_p, tol_o, iters,
+                      c(starts, dtype=float), c(col, dtype=float), beta)
+    f = np.asarray
+    q, pe, oe, total, k, ok = _lm_core.lm_multi(
+        model.F_rows, model.rev_l, model.lower_l, model.upper_l, f(prm.w, float).tolist(),
+        kind, f(task.p, float).tolist(), f(R, float).tolist(), f(tool, float).tolist(),
+        f(axis, float).tolist(), f(task.up, float).tolist(), f(task.base_point, float).tolist(),
+        pitch, scale, tol_p, tol_o, iters, f(starts, float).tolist(), f(col, float).tolist(),
+        beta)
+    return np.array(q), pe, oe, total, k, ok
 
 
 def _geo_pack(geo, attr: str, build) -> np.ndarray:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armctl.kinematics.ik import fast
 from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.ik.tasks import Task, errors, residual
 from armctl.kinematics.spatial import rotation_about
@@ -50,11 +51,6 @@ class Params:
     beta: float | None = None  # fixed step size in (0, 1]; None: each method's adaptive rule
     col: np.ndarray | None = None  # Jacobian column scales (None: all 1)
     max_step: float | None = None  # CCD: largest change of one joint per update
-
-    @property
-    def plain(self) -> bool:
-        """True when only the defaults are in use (what the compiled LM kernel implements)."""
-        return self.beta is None and self.col is None
 
 
 def unit_scales(model: KinModel, length: float) -> np.ndarray:
@@ -80,53 +76,12 @@ def _blocked(model: KinModel, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return ((q >= model.upper - 1e-12) & (dq > 0)) | ((q <= model.lower + 1e-12) & (dq < 0))
 
 
-def _dls(J: np.ndarray, e: np.ndarray, lam: float, w: np.ndarray) -> np.ndarray:
-    """argmin |e - J dq|² + lam Σ w dq² (normal equations; n <= 7 so this is cheap)."""
-    A = J.T @ J
-    A.flat[:: A.shape[0] + 1] += lam * w
-    return np.linalg.solve(A, J.T @ e)
-
-
 def attempt_lm(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:
-    """Levenberg–Marquardt with adaptive damping (step accepted only when the error drops)."""
-    T, J = model.fk_jacobian_world_vw(q)
-    e, Jr = residual(task, T, J, prm.scale)
-    col, beta = prm.col, prm.beta
-    E = float(e @ e)
-    mu = 1e-3
-    it = 0
-    pe, oe = errors(task, T)
-    while it < prm.max_iter:
-        if pe <= prm.tol_p and oe <= prm.tol_o:
-            break
-        it += 1
-        Js = Jr if col is None else Jr * col  # solve in x = dq / col
-        scale_diag = float(np.einsum("ij,ij->", Js, Js)) / model.dof + 1e-12
-        lam = mu * scale_diag + 1e-3 * E
-        dq = _dls(Js, e, lam, prm.w)
-        if col is not None:
-            dq *= col
-        blk = _blocked(model, q, dq)
-        if blk.any():
-            Jb = Js.copy()
-            Jb[:, blk] = 0.0
-            dq = _dls(Jb, e, lam, prm.w)
-            if col is not None:
-                dq *= col
-            dq[blk] = 0.0
-        qn = model.clip(q + dq if beta is None else q + beta * dq)
-        Tn, Jn = model.fk_jacobian_world_vw(qn)
-        en, Jrn = residual(task, Tn, Jn, prm.scale)
-        En = float(en @ en)
-        if En < E:
-            q, T, e, Jr, E = qn, Tn, en, Jrn, En
-            pe, oe = errors(task, T)
-            mu = max(mu * 0.2, 1e-9)
-        else:
-            mu *= 8.0
-            if mu > 1e6 or float(np.abs(qn - q).max()) < 1e-14:
-                break  # a local minimum (or a wall): a restart is the cure
-    return Attempt(q, pe, oe, it)
+    """Levenberg–Marquardt with adaptive damping (step accepted only when the error drops):
+    one start of the LM source shared by CPython and the compiled kernel (:mod:`._lm_core`,
+    the same answer in both engines), with β and the column scales of ``prm``."""
+    qa, pe, oe, its, _, _ = fast.lm_multi(model, task, np.asarray(q, float)[None, :], prm)
+    return Attempt(qa, pe, oe, its)
 
 
 def attempt_pinv(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Attempt:

@@ -14,7 +14,8 @@ Order of work for one call:
 
 ``q`` is always inside the limits; ``success`` is True only when the forward kinematics of ``q``
 meets both tolerances. With numba installed the LM loop and the hot closed forms run compiled
-(:mod:`.fast`); the numpy code is the reference and the fallback.
+(:mod:`.fast`): the LM is one source for both engines (the same answer to the bit), the
+closed forms' numpy code is their reference and fallback.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ from armctl.kinematics.ik.tasks import IKInputError, Task, errors, errors_batch,
 __all__ = ["ALL_METHODS", "IKResult", "Solver", "analytic_solutions", "solve_ik", "solver_for"]
 
 ALL_METHODS = ("auto", "analytic", *METHODS)
-USE_FAST = True  # use the compiled LM kernel when numba is installed (tests flip this)
+USE_FAST = True  # use the compiled kernels once loaded (tests flip this: the same answers)
 TWO_PI = 2.0 * math.pi
 
 
@@ -335,10 +336,12 @@ def _run_numeric(ctx: _Ctx, method: str) -> IKResult:
     restarts = DEFAULT_RESTARTS[method] if ctx.restarts is None else int(ctx.restarts)
     rng = ctx.rng_arg if isinstance(ctx.rng_arg, np.random.Generator) else \
         np.random.default_rng(0 if ctx.rng_arg is None else ctx.rng_arg)
-    if method == "lm" and fast.AVAILABLE and USE_FAST and prm.plain:
+    if method == "lm":
+        # compiled or not, the one LM source gives the same answer (see fast.lm_multi)
         starts = np.vstack([ctx.seed[None, :], model.random_q(rng, restarts)]) if restarts \
             else ctx.seed[None, :]
-        q, pe, oe, total, k, ok = fast.lm_multi(model, ctx.task, starts, prm)
+        q, pe, oe, total, k, ok = fast.lm_multi(model, ctx.task, starts, prm,
+                                                compiled=USE_FAST)
         if ok:
             note = "" if k == 0 else f" after {k} restart(s)"
             return ctx.result(q, pe, oe, total, method, f"solved ({method}){note}")
@@ -396,7 +399,7 @@ def _step_options(solver: Solver, step_size: Any, column_scale: Any, max_joint_s
         col = solver.unit_col
     else:
         col = _positive(column_scale, n, "column_scale")
-        col = None if bool(np.all(col == 1.0)) else col  # all ones: the plain (fast) path
+        col = None if bool(np.all(col == 1.0)) else col  # all ones: no scaling
     cap = None
     if max_joint_step is not None:
         cap = float(_positive([max_joint_step], 1, "max_joint_step")[0])

@@ -1,0 +1,83 @@
+"""The numeric IK answers the same with the compiled kernels as without them (issue 23, item
+11): the LM loop is one source run by CPython or by numba (armctl/kinematics/_scalar.py), so
+a long-running process never changes its answers when the kernels load. Before, the numpy
+loop and the kernel rounded differently and parted on about 1 target in 200 (koch, wx250s,
+omx, so101: up to 3.14 rad apart, both valid)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from ik_helpers import SHIPPED, random_q, shipped, target_for
+
+from armctl.kinematics import kernels
+from armctl.kinematics.ik import fast, solve_ik
+from armctl.kinematics.ik import solve as ik_solve
+
+pytest.importorskip("numba")
+pytest.importorskip("scipy")  # numba compiles numpy.linalg against SciPy's BLAS
+
+pytestmark = [
+    pytest.mark.fast_kernel,
+    pytest.mark.skipif(os.environ.get("ARMCTL_IK_NUMBA") == "0",
+                       reason="compiled IK kernels switched off by ARMCTL_IK_NUMBA=0"),
+]
+
+TASKS = ("position", "position+axis", "position+pitch", "pose")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled(kernels_compiled_once):
+    assert kernels.load()  # compiles, or loads from numba's on-disk cache
+    yield
+    kernels.unload()  # the rest of the suite runs the numpy path again
+
+
+def _targets(name: str, count: int, seed: int):
+    chain = shipped(name)
+    rng = np.random.default_rng(seed)
+    for i in range(count):
+        task = TASKS[i % len(TASKS)]
+        yield i, task, target_for(chain, random_q(chain, rng), task), random_q(chain, rng)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_lm_step_is_the_same_to_the_bit(name):
+    """2,000 targets per arm, the four tasks in turn, each from a random start (limits block
+    joints on the way) for two iterations: compiled and in CPython, the same joints, errors
+    and iteration count to the last bit. Equal steps make equal runs of any length."""
+    model = ik_solve.solver_for(shipped(name)).model
+    apart = []
+    for i, task, target, start in _targets(name, 2000, 2311):
+        ctx = ik_solve._prepare(model, target, None, task, "lm", None, 1e-4, 1e-3, 2, 0, None,
+                                0.2)
+        starts = start[None, :]
+        a = fast.lm_multi(model, ctx.task, starts, ctx.prm, compiled=True)
+        b = fast.lm_multi(model, ctx.task, starts, ctx.prm, compiled=False)
+        if not (np.array_equal(a[0], b[0]) and a[1:] == b[1:]):
+            apart.append((i, task, float(np.abs(a[0] - b[0]).max())))
+    assert not apart, f"{len(apart)} of 2000 LM runs parted: {apart[:5]}"
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_solve_ik_answers_the_same_with_and_without_the_kernels(name, monkeypatch):
+    """Whole solves with the defaults (closed form where the arm has one, LM with its
+    restarts otherwise; method lm for every task too): the same success, iterations and
+    joints (within 1e-9) from a random seed."""
+    assert fast.AVAILABLE
+    chain = shipped(name)
+    apart = []
+    for i, task, target, seed in _targets(name, 16, 17):
+        for method in ("auto", "lm"):
+            kw = {"seed": seed, "method": method, "task": task, "explain": False}
+            compiled = solve_ik(chain, target, **kw)
+            monkeypatch.setattr(ik_solve, "USE_FAST", False)
+            plain = solve_ik(chain, target, **kw)
+            monkeypatch.setattr(ik_solve, "USE_FAST", True)
+            gap = float(np.abs(compiled.q - plain.q).max())
+            if (gap > 1e-9 or compiled.success != plain.success
+                    or compiled.iterations != plain.iterations):
+                apart.append((i, task, method, gap))
+    assert not apart, f"{len(apart)} of 32 solves answered differently: {apart[:5]}"
