@@ -98,32 +98,30 @@ def residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr):
     return 6, pe, oe
 
 
-def _step(Jr, e, m, lam, w, col, blocked, dq):
-    """dq = col · argmin_x |e - Jr·diag(col) x|² + lam Σ w x² over the joints not ``blocked``
-    (1.0: blocked), by Cholesky of the normal equations (col all ones: the plain step)."""
+def _step(Js, e, m, lam, w, col, blocked, dq):
+    """dq = col · argmin_x |e - Js x|² + lam Σ w x² over the joints not ``blocked`` (1.0:
+    blocked), by Cholesky of the normal equations; ``Js`` is the residual's Jacobian with its
+    columns scaled by ``col`` (all ones: the plain step)."""
     n = len(dq)
     A = zeros2(n, n)
     b = zeros(n)
-    for i in range(n):
-        Ai = A[i]
-        if blocked[i] != 0.0:
-            Ai[i] = 1.0
-            continue
-        for j in range(i + 1):
-            if blocked[j] != 0.0:
+    for r in range(m):  # row by row: each sum still runs over r in order, from 0.0
+        Jsr = Js[r]
+        er = e[r]
+        for i in range(n):
+            if blocked[i] != 0.0:
                 continue
-            ci, cj = col[i], col[j]
-            s = 0.0
-            for r in range(m):
-                Jrr = Jr[r]
-                s += (Jrr[i] * ci) * (Jrr[j] * cj)
-            Ai[j] = s
-        Ai[i] += lam * w[i]
-        ci = col[i]
-        s = 0.0
-        for r in range(m):
-            s += (Jr[r][i] * ci) * e[r]
-        b[i] = s
+            a = Jsr[i]
+            Ai = A[i]
+            for j in range(i + 1):
+                if blocked[j] == 0.0:
+                    Ai[j] += a * Jsr[j]
+            b[i] += a * er
+    for i in range(n):
+        if blocked[i] != 0.0:
+            A[i][i] = 1.0
+        else:
+            A[i][i] += lam * w[i]
     # Cholesky A = L Lᵀ in place (lower triangle)
     for j in range(n):
         Aj = A[j]
@@ -174,6 +172,7 @@ def lm_multi(F, rev, lower, upper, w, kind, p_t, R_t, tool, axis_t, up, base, pi
     en = zeros(6)
     Jr = zeros2(6, n)
     Jrn = zeros2(6, n)
+    Js = zeros2(6, n)
     dq = zeros(n)
     q = zeros(n)
     qn = zeros(n)
@@ -202,13 +201,15 @@ def lm_multi(F, rev, lower, upper, w, kind, p_t, R_t, tool, axis_t, up, base, pi
             fro = 0.0
             for r in range(m):
                 Jrr = Jr[r]
+                Jsr = Js[r]
                 for c in range(n):
-                    x = Jrr[c] * col[c]
+                    x = Jrr[c] * col[c]  # solved in x = dq / col
+                    Jsr[c] = x
                     fro += x * x
             lam = mu * (fro / n + 1e-12) + 1e-3 * E
             for i in range(n):
                 blocked[i] = 0.0
-            _step(Jr, e, m, lam, w, col, blocked, dq)
+            _step(Js, e, m, lam, w, col, blocked, dq)
             again = False
             for i in range(n):
                 if (q[i] >= upper[i] - 1e-12 and dq[i] > 0) or \
@@ -216,7 +217,7 @@ def lm_multi(F, rev, lower, upper, w, kind, p_t, R_t, tool, axis_t, up, base, pi
                     blocked[i] = 1.0
                     again = True
             if again:
-                _step(Jr, e, m, lam, w, col, blocked, dq)
+                _step(Js, e, m, lam, w, col, blocked, dq)
             moved = 0.0
             for i in range(n):
                 qn[i] = min(max(q[i] + beta * dq[i], lower[i]), upper[i])
