@@ -509,6 +509,8 @@ class RemoteArm:
             except door.DroppedMessage:
                 self.dropped_states += 1
                 continue
+            if self._latest is not None and state["seq"] < self._latest["seq"]:
+                self._fresh_seq = 0  # the server started again: its numbers start again
             self._latest, self._latest_at = state, time.monotonic()
             self._state_event.set()
             callback = self._on_tick

@@ -266,3 +266,33 @@ def test_a_served_stepped_arm_streams_on_its_own_clock(served) -> None:
         remote.stop()
     periods = (clock.now() - t0) * server.rate_hz
     assert periods >= 1 and periods == pytest.approx(round(periods), abs=1e-6)
+
+
+def test_reads_after_a_move_are_of_a_state_after_its_end(served) -> None:
+    """A finished move's reply carries the server's state number: the next read waits for a
+    later state (a stepped move ends between two published states); a server started again
+    (its numbers start again) does not leave the client waiting."""
+    from types import SimpleNamespace
+
+    from armctl.remote import codec
+
+    server, remote = served
+    remote.move_joints(HOME + 0.1 * PAN, speed=1.0)
+    after = remote._fresh_seq
+    assert after > 0 and remote.last_state().seq >= after
+    # the state reader, fed a state numbered far below the one it waits for (a restart)
+    message = dict(server._state_message(), seq=1)
+    reader = object.__new__(type(remote))
+    vars(reader).update(_closed=False, _latest={"seq": 10 ** 6}, _fresh_seq=10 ** 6 + 1,
+                        names=remote.names, dropped_states=0, _on_tick=None, name="t",
+                        _state_event=threading.Event())
+
+    def recv() -> Any:
+        if reader._latest["seq"] == 1:
+            reader._closed = True
+            raise RuntimeError("closed")
+        return SimpleNamespace(payload=codec.dumps(message))
+
+    reader._subscriber = SimpleNamespace(recv=recv)
+    reader._read_states()
+    assert reader._latest["seq"] == 1 and reader._fresh_seq == 0
