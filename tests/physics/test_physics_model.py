@@ -173,9 +173,9 @@ def test_the_interbotix_fingers_slide_as_their_linkage_turns_the_horn(name):
     # the open gripper's pads stand its config width apart, less the pads' inset
     w.set_q(g.name, g.open)
     mujoco.mj_kinematics(w.model, w.data)
-    left, right = (w.data.geom(f"{f.name}_pad") for f in w.spec.fingers)
+    left, right = (w.data.geom(f"{f.name}_pad_0") for f in w.spec.fingers)
     gap = float(np.linalg.norm(left.xpos - right.xpos)) - 2 * w.model.geom(
-        f"{w.spec.fingers[0].name}_pad").size[1]
+        f"{w.spec.fingers[0].name}_pad_0").size[0]
     assert gap == pytest.approx(2 * (float(fingers.linkage.travel(g.open)) - fingers.pad_inset),
                                 abs=1e-4)
     assert 2 * float(fingers.linkage.travel(g.open)) <= g.width + 1e-3  # m: the config's width

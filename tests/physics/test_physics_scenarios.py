@@ -300,8 +300,7 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
 # The arms with parallel fingers pick the box up. The SO-101's and Koch's revolute jaws
 # (capsules closing at an angle) squeeze it but let it go when the arm rises: the box is
 # pressed out of their wedge (docs/sim.md); not shown yet.
-@pytest.mark.parametrize("name", [pytest.param("wx250s", marks=pytest.mark.slow),  # 6-7 s
-                                  "px100", "omx"])
+@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
 def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effort(name):
     """Grasp the box on the table and go home (a lift of 10-24 cm): the box rises with
     the tool, held where the fingers took it (its pose in the tool frame within 3 mm and
@@ -338,13 +337,12 @@ def _temperature_limit(servo) -> float:
                      else "max_temperature_limit")
 
 
-# The heat model is the same for every servo (its constants per model); two arms with
-# different fingers (a horn's linkage, a prismatic joint) show it. The WX250s holds as
-# well (9 s under load); the SO-101 holds without coming to rest (35 s) and the Koch's jaws
-# let the box go within the ten minutes. While it holds still the
-# world rests (armctl/sim/physics/world.py, REST_MOVE): the ten minutes cost MuJoCo the few
-# seconds the grasp takes to settle, not 600,000 steps.
-@pytest.mark.parametrize("name", ["px100", "omx"])
+# The heat model is the same for every servo (its constants per model); the arms with
+# parallel fingers (a horn's linkage, a prismatic joint) show it. The SO-101 holds without
+# coming to rest (35 s a test) and the Koch's jaws let the box go within the ten minutes.
+# While it holds still the world rests (armctl/sim/physics/world.py, REST_MOVE): the ten
+# minutes cost MuJoCo the few seconds the grasp takes to settle, not 600,000 steps.
+@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
 def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature_limit(name):
     """Grasp the box, hold it ten minutes on the stepped clock and read the gripper's
     Present Temperature through the bus each minute, as a user would: it warms toward the
@@ -378,7 +376,6 @@ def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature
         arm.close(policy="hold")
 
 
-@pytest.mark.slow
 def test_a_world_at_rest_is_not_stepped_and_gives_what_stepping_it_gives(monkeypatch):
     """The rest (no MuJoCo step while the held grasp is still) changes nothing measurable:
     35 s of holding (the PX100's grasp comes to rest after ~29 s), with and without it, end

@@ -63,8 +63,8 @@ class FingerSpec:
     (4x4 parent <- finger frame at travel 0, m) within ``limits`` (m), its travel tied to
     the ``horn`` joint by ``coupling`` (travel = sum c_k q^k, q the horn's rad).
 
-    ``link`` is its mass data (finger frame); ``pad`` its gripping pad, a box: centre and
-    half sizes (m, finger frame).
+    ``link`` is its mass data (finger frame); ``pad`` its gripping pad, a box (centre and
+    half sizes, m, finger frame) that touches through a sphere at each corner of its face.
     """
 
     name: str
@@ -84,7 +84,8 @@ class FingerSpec:
 # 3 um at 19 N per finger); MuJoCo's default (20 ms, 0.9-0.95) gave 4 mm
 COUPLING_SOLREF, COUPLING_SOLIMP = "0.002 1", "0.9999 0.9999 0.001"
 # the pads against a box: stiffer than MuJoCo's default contact (20 ms), which let a
-# 19 N squeeze sink 2.4 mm into the box; printed plastic on a rigid box gives far less
+# 19 N squeeze sink 2.4 mm into the box (now 0.5 mm); printed plastic on a rigid box gives
+# far less
 PAD_SOLREF, PAD_SOLIMP = "0.004 1", "0.99 0.999 0.001"
 
 
@@ -186,10 +187,16 @@ def _fingers(root: ET.Element, spec: ArmSpec, made: dict[str, ET.Element]) -> No
                       fullinertia=_vec((xx, yy, zz, xy, xz, yz)))
         ET.SubElement(el, "joint", name=f.name, type="slide", axis=_vec(f.axis),
                       range=_vec(f.limits), limited="true")
-        ET.SubElement(el, "geom", name=f"{f.name}_pad", type="box", pos=_vec(f.pad[0]),
-                      size=_vec(f.pad[1]), contype=str(_ARM), conaffinity=str(_WORLD),
-                      mass="0", friction=f"{spec.friction} 0.005 0.0001",
-                      solref=PAD_SOLREF, solimp=PAD_SOLIMP)
+        # the pad as a sphere at each corner of its face (one contact each: a box pad on a
+        # box made up to 8, and the contacts were most of a held grasp's step)
+        (cx, cy, cz), (hx, hy, hz) = f.pad
+        r = hy
+        for k, (sx, sz) in enumerate(((-1, -1), (-1, 1), (1, -1), (1, 1))):
+            ET.SubElement(el, "geom", name=f"{f.name}_pad_{k}", type="sphere", size=f"{r}",
+                          pos=_vec((cx + sx * (hx - r), cy, cz + sz * (hz - r))),
+                          contype=str(_ARM), conaffinity=str(_WORLD), mass="0",
+                          friction=f"{spec.friction} 0.005 0.0001", solref=PAD_SOLREF,
+                          solimp=PAD_SOLIMP)
         ET.SubElement(equality, "joint", joint1=f.name, joint2=f.horn,
                       polycoef=_vec((*f.coupling, 0.0, 0.0, 0.0, 0.0, 0.0)[:5]),
                       solref=COUPLING_SOLREF, solimp=COUPLING_SOLIMP)
