@@ -389,7 +389,7 @@ class Executor:
         :mod:`armctl.motion.outcome`).
         """
         stats = MotionStats()
-        self.sync(self.present if self.goal is None else None)
+        self._begin()
         limit = self.settle_timeout if settle_timeout is None else float(settle_timeout)
         t0 = self.clock.now()
         end = np.asarray(traj.end, dtype=float)
@@ -453,23 +453,38 @@ class Executor:
                     self._ended_short(stats, watch, now)
         return stats
 
+    def _begin(self) -> None:
+        """A motion begins from the goal the servos hold (a sagging joint stays held up by
+        it: starting from the present would lower it by its sag once more), or from the
+        present read now when no goal is held; at rest, counters cleared."""
+        with self.lock:
+            if self.goal is None:
+                self.sync(self.present)
+            else:
+                self._rebuild(self.goal.copy())
+
     def _ended_short(self, stats: MotionStats, watch: HeldShortWatch, now: float) -> None:
-        """The bound came before the end: hold where the arm is (a blocked joint stops
-        pushing), and say why; a rule holding the goal short is a stop (HeldShortError)."""
-        self._stop_quietly()
+        """The bound came before the end, and say why. A joint only slow or short of its
+        goal (``blocked``: sag, or an obstacle pushed within the following-error limit;
+        ``rate``) keeps the goal it was given: goal = present would let a sagging arm sink by
+        its sag at every move. A rule holding the goal short is a stop (HeldShortError): the
+        arm holds where it is."""
         stats.reason = describe(stats, self.names, self.types)
         log.warning("%s", stats.reason)
         stats.warnings.append(stats.reason)
         stopping = [n for n, r in stats.held.items() if r in STOPPING]
-        if stopping:
-            name = stopping[0]
-            i = self.names.index(name)
-            since = watch.since.get(i)
-            held_for = stats.duration if since is None else now - since
-            raise HeldShortError(
-                held_message(name, self.types[i], stats.held[name], stats.final_errors[name],
-                             held_for, watch.limit_s, watch.why),
-                joint=name, rule=stats.held[name], stats=stats)
+        if not stopping:
+            self._begin()  # the goal stays, at rest
+            return
+        self._stop_quietly()
+        name = stopping[0]
+        i = self.names.index(name)
+        since = watch.since.get(i)
+        held_for = stats.duration if since is None else now - since
+        raise HeldShortError(
+            held_message(name, self.types[i], stats.held[name], stats.final_errors[name],
+                         held_for, watch.limit_s, watch.why),
+            joint=name, rule=stats.held[name], stats=stats)
 
     def _held_short(self, stats: MotionStats, i: int, held_for: float, wanted: np.ndarray,
                     res: TickResult, end: np.ndarray, tolerance: float,

@@ -88,8 +88,12 @@ def test_a_blocked_joint_ends_at_the_bound_unsettled_and_named(open_sim, tmp_pat
     assert stats.final_errors["wrist_flex"] == pytest.approx(0.06, abs=0.01)
     assert max(v for k, v in stats.final_errors.items() if k != "wrist_flex") < 0.004
     assert any("wrist_flex" in w and "blocked" in w for w in stats.warnings)
-    _holds_where_it_is(arm)  # no longer pushing against the obstacle
+    # the goal stays where the plan ended it (goal = present would lower a sagging arm by
+    # its sag at every move); once the obstacle is gone the joint arrives
+    assert arm.motion.goal() == pytest.approx(q, abs=1e-6)
     arm.sim.bus.servo(arm.driver.cal["wrist_flex"].servo_id).unblock()
+    arm.clock.advance(0.3)
+    assert arm.joints() == pytest.approx(q, abs=0.004)
 
 
 def _near_the_pan_limit(open_sim):

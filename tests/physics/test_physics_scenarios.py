@@ -118,13 +118,13 @@ def test_torque_off_while_raised_is_refused_because_the_arm_would_fall(name):
 
 
 def test_a_sagging_arm_is_raised_by_the_goal_its_servos_hold_up():
-    """3 cm down from home the SO-101 sags from 3.4 cm over the table to 2.4 cm, under the
-    3 cm of "raised": the measured pose alone would let torque go off; the goal held
-    decides too."""
+    """3.7 cm down from home the SO-101's goal holds the tool 3.8 cm over the table and it
+    sags to 2.7 cm, under the 3 cm of "raised": the measured pose alone would let torque go
+    off; the goal held decides too."""
     arm = _open("so101")
     try:
         _settle(arm, 0.3)
-        arm.move_relative((0.0, 0.0, -0.03))
+        arm.move_relative((0.0, 0.0, -0.037))
         q = _settle(arm, 0.5)
         assert not arm.is_raised(q)  # the measured pose alone would let it drop
         assert arm.is_raised(arm.motion.goal())
@@ -285,9 +285,11 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
         grip, full = _grasp(arm)
         servo, motor = grip.servo, grip.motor
         cube = w.object_pose("cube")
-        assert cube[2, 3] == pytest.approx(table + 0.025, abs=2e-3)  # still standing, held
+        # still standing, held (the SO-101's jaws, closing at an angle, lift it 2.4 mm)
+        assert cube[2, 3] == pytest.approx(table + 0.025, abs=3e-3)
         assert servo.get("goal_position") != round(servo.position)  # stopped by the box
-        assert 0.05 * full < abs(grip.torque_nm) <= cfg.gripper.max_effort * full + 1e-9
+        # the cap, to the solver's rounding (3e-8 N m over it on the WX250s)
+        assert 0.05 * full < abs(grip.torque_nm) <= cfg.gripper.max_effort * full * (1 + 1e-6)
         # the winding's steady state at this holding current (10 minutes of it, stepped:
         # the test below)
         rise = drive.HEAT_AT_STALL_C * (grip.current_a / motor.stall_a) ** 2
@@ -411,5 +413,24 @@ def test_a_world_at_rest_is_not_stepped_and_gives_what_stepping_it_gives(monkeyp
         _settle(arm, 0.2)
         assert w.rest_steps == before  # stepped while pushed
         assert w.tool_pose()[2, 3] < z - 1e-5  # m: and it gave
+    finally:
+        arm.close(policy="hold")
+
+
+@pytest.mark.parametrize("name", ["so101", "px100"])
+def test_moves_one_after_another_never_lower_a_sagging_arm(name):
+    # a move that ends short by its sag keeps the goal it was given: goal = present would
+    # let the arm sink by one sag more at every move (the SO-101's tool went 74 -> 62 -> 50
+    # -> 40 mm over the table in three base turns)
+    arm = _open(name)
+    try:
+        q = arm.cfg.pose("home")
+        arm.move_joints(q)
+        _settle(arm, 1.0)
+        first = arm.pose()[2, 3]
+        for pan in (0.3, -0.3, 0.0, 0.3):
+            arm.move_joints(np.r_[q[0] + pan, q[1:]])
+            _settle(arm, 0.5)
+            assert arm.pose()[2, 3] == pytest.approx(first, abs=2e-3)
     finally:
         arm.close(policy="hold")
