@@ -35,11 +35,11 @@ class FrozenDict(dict):
     def _refuse(self, *args: object, **kwargs: object) -> None:
         raise TypeError("config values are read-only")
 
-    __setitem__ = __delitem__ = _refuse  # type: ignore[assignment]
+    __setitem__ = __delitem__ = _refuse
     clear = pop = popitem = setdefault = update = _refuse  # type: ignore[assignment]
     __ior__ = _refuse  # type: ignore[assignment]
 
-    def __reduce__(self):  # type: ignore[override]
+    def __reduce__(self):
         return (FrozenDict, (dict(self),))
 
     def __copy__(self) -> FrozenDict:
@@ -340,9 +340,10 @@ def base_overlap(shape: Shape, links: Sequence[LinkShapes], safety: SafetyConfig
                 return f"it overlaps link {link.name}'s {s.kind} by {-d * 1000:.1f} mm"
     k = safety.base_keepout
     if k is not None:
-        if shape.kind == "cylinder":  # judged by its bounding box (no cylinder-cylinder distance)
-            from armctl.kinematics.geometry import Box
+        from armctl.kinematics.geometry import Box, Cylinder
 
+        # a cylinder is judged by its bounding box (no cylinder-cylinder distance)
+        if isinstance(shape, Cylinder):
             shape = Box(shape.center, (2 * shape.radius, 2 * shape.radius, shape.length),
                         shape.rotation)
         d = float(shape_distance(shape, eye, k.cylinder(safety.table_z), eye))

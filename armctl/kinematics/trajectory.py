@@ -400,7 +400,7 @@ class SplineTrajectory(_Timed):
     scale: float = 1.0
     bound: tuple[str, int] | None = None
 
-    def _segment(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _segment(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
         last = self.points.shape[0] - 2
         i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, last)

@@ -82,8 +82,9 @@ def _parse_joint(el: ET.Element, source: str) -> Joint:
     rpy = _floats(origin.get("rpy") if origin is not None else None, 3, (0.0, 0.0, 0.0),
                   f"{where} origin rpy")
     axis_el = el.find("axis")
-    axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3, (1.0, 0.0, 0.0),
-                   f"{where} axis")
+    ax, ay, az = _floats(axis_el.get("xyz") if axis_el is not None else None, 3,
+                         (1.0, 0.0, 0.0), f"{where} axis")
+    axis = (ax, ay, az)
     limits = None
     kind = {"continuous": "revolute"}.get(jtype, jtype)
     if jtype in ("revolute", "prismatic"):
@@ -97,7 +98,8 @@ def _parse_joint(el: ET.Element, source: str) -> Joint:
         limits = (lo, hi)
     if kind != "fixed" and float(np.linalg.norm(axis)) < 1e-12:
         raise URDFError(f"{where}: axis must not be zero")
-    return Joint(name, kind, make_pose(xyz, rpy), axis if kind != "fixed" else (0, 0, 1), limits)
+    return Joint(name, kind, make_pose(xyz, rpy), axis if kind != "fixed" else (0.0, 0.0, 1.0),
+                 limits)
 
 
 class _Tree:

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armctl.kinematics.ik.model import KinModel
-from armctl.kinematics.ik.tasks import IKTarget, Task, make_task
+from armctl.kinematics.ik.tasks import IKTarget, Task, make_task, needed
 from armctl.kinematics.spatial import rotation_angle_of
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -120,7 +120,7 @@ def _relaxed(solver: Solver) -> Solver:
     the stroke again on both sides for a prismatic one), built once per solver."""
     from armctl.kinematics.ik.solve import Solver
 
-    r = getattr(solver, "_relaxed_solver", None)
+    r = solver._relaxed_solver
     if r is None:
         m = solver.model
         mid = 0.5 * (m.lower + m.upper)
@@ -231,11 +231,8 @@ def explain(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
         return Diagnosis("dead_zone", f"{where} is too close to the shoulder: {d * 1000:.1f} mm "
                          f"inside the dead zone (it must be at least "
                          f"{solver.reach.inner * 1000:.0f} mm away)", task.kind, distance=d)
-    if task.kind != "position":
-        pos = _sub(solver, task, p, "position", seed, prm)
-    else:
-        pos = None
-    if task.kind == "position" or not pos.success:
+    pos = _sub(solver, task, p, "position", seed, prm) if task.kind != "position" else None
+    if pos is None or not pos.success:
         lim = _limit_diag(solver, task, p, "position", seed, prm, f"{where}: ")
         if lim is not None:
             return lim
@@ -256,8 +253,9 @@ def explain(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
     if lim is not None:
         return lim
     if task.kind == "position+axis":
+        ax = needed(task.axis, task.kind, "axis")
         return Diagnosis("orientation", f"{lead}not with the tool axis along "
-                         f"({task.axis[0]:.2f}, {task.axis[1]:.2f}, {task.axis[2]:.2f}) there",
+                         f"({ax[0]:.2f}, {ax[1]:.2f}, {ax[2]:.2f}) there",
                          task.kind, part="axis", serves="position")
     return _not_converged(task, where)
 
@@ -271,7 +269,7 @@ def _not_converged(task: Task, where: str) -> Diagnosis:
 def _pitch_diag(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
                 lead: str) -> Diagnosis:
     ranges = _pitch_scan(solver, task, seed, prm)
-    asked = float(task.pitch)
+    asked = float(needed(task.pitch, task.kind, "pitch"))
     if any(a - 1e-9 <= x <= b + 1e-9 for a, b in ranges
            for x in (asked, asked + 2 * math.pi)):
         # between two grid points that work: most likely a joint limit, else a stall
@@ -303,16 +301,17 @@ def _pose_on_a_short_arm(solver: Solver, task: Task, target: Any, seed: np.ndarr
             "the full orientation there; this arm can serve task 'position'", task.kind,
             part="axis", serves="position")
     pt = make_task(model, T, "position+pitch")
-    pr = _sub(solver, pt, IKTarget(task.p, pitch=pt.pitch), "position+pitch", seed, prm)
+    pitch = needed(pt.pitch, pt.kind, "pitch")
+    pr = _sub(solver, pt, IKTarget(task.p, pitch=pitch), "position+pitch", seed, prm)
     if not pr.success:
-        d = _pitch_diag(solver, pt, IKTarget(task.p, pitch=pt.pitch), seed, prm,
+        d = _pitch_diag(solver, pt, IKTarget(task.p, pitch=pitch), seed, prm,
                         f"{where} can be reached, but ")
         if d.reason != "pitch":
             return d
-        msg = d.message.replace(f"not at approach pitch {_deg(pt.pitch)}",
-                                f"not at the approach pitch of this pose ({_deg(pt.pitch)})")
+        msg = d.message.replace(f"not at approach pitch {_deg(pitch)}",
+                                f"not at the approach pitch of this pose ({_deg(pitch)})")
         return Diagnosis("pitch", f"{msg}; this arm can serve task 'position'", task.kind,
-                         pitch=pt.pitch, pitches=d.pitches, joint=d.joint,
+                         pitch=pitch, pitches=d.pitches, joint=d.joint,
                          joint_value=d.joint_value, joint_limits=d.joint_limits,
                          serves="position")
     part, angle = _orientation_parts(model, task, pr.q)
@@ -328,10 +327,10 @@ def _pose_on_a_short_arm(solver: Solver, task: Task, target: Any, seed: np.ndarr
     else:
         what = (f"the roll about the approach axis is {_deg(angle)} off and this arm has no "
                 "wrist-roll joint")
-    msg = (f"{where}: the position and approach pitch ({_deg(pt.pitch)}) can be reached, but "
+    msg = (f"{where}: the position and approach pitch ({_deg(pitch)}) can be reached, but "
            f"this {n}-joint arm cannot also take the full orientation there: {what}; this arm "
            "can serve task 'position+pitch'")
-    return Diagnosis("orientation", msg, task.kind, pitch=pt.pitch, part=part, angle=angle,
+    return Diagnosis("orientation", msg, task.kind, pitch=pitch, part=part, angle=angle,
                      serves="position+pitch")
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from armctl.kinematics.ik import fast
 from armctl.kinematics.ik.model import KinModel
-from armctl.kinematics.ik.tasks import Task, errors, residual
+from armctl.kinematics.ik.tasks import Task, errors, needed, residual
 from armctl.kinematics.spatial import rotation_about
 
 __all__ = ["METHODS", "Attempt", "Params", "run_attempt", "unit_scales"]
@@ -199,13 +199,14 @@ def attempt_ccd(model: KinModel, task: Task, q: np.ndarray, prm: Params) -> Atte
             ts = [task.p - o]
             ws = [1.0]
             if task.kind == "pose":
+                R_t = needed(task.R, task.kind, "rotation")
                 for c in range(3):
                     vs.append(T[:3, c])
-                    ts.append(task.R[:, c])
+                    ts.append(R_t[:, c])
                     ws.append(s2)
             elif task.kind != "position":
-                vs.append(T[:3, :3] @ task.tool_axis)
-                ts.append(task.axis)
+                vs.append(T[:3, :3] @ needed(task.tool_axis, task.kind, "tool axis"))
+                ts.append(needed(task.axis, task.kind, "axis"))
                 ws.append(s2)
             k1 = k2 = k3 = 0.0
             for v, t, wk in zip(vs, ts, ws):

@@ -97,6 +97,7 @@ class Solver:
         self.unit_col = (unit_scales(self.model, self.reach.outer) if self.model._has_pri
                          else None)
         self._tasks = self._analytic_tasks()
+        self._relaxed_solver: Solver | None = None  # the limits opened (diagnose builds it)
 
     def analytic_tasks(self) -> tuple[str, ...]:
         """Tasks the closed form of this chain's family serves."""
@@ -212,6 +213,14 @@ class _Ctx:
     def model(self) -> KinModel:
         return self.solver.model
 
+    @property
+    def geometry(self) -> ArmGeometry:
+        """The chain's closed-form family (the closed forms run only on a chain that has one)."""
+        g = self.solver.geometry
+        if g is None:
+            raise IKInputError(_no_closed_form(self.solver, self.task.kind))
+        return g
+
     def result(self, q, pe, oe, iters, method, message, solutions=()):
         ok = pe <= self.prm.tol_p and oe <= self.prm.tol_o
         return IKResult(np.asarray(q, float), bool(ok), float(pe), float(oe), int(iters), method,
@@ -222,7 +231,7 @@ def _run_analytic(ctx: _Ctx, polish: bool = True, all_branches: bool = False
                   ) -> tuple[IKResult | None, str]:
     """Closed form: (result or None, words for the failure)."""
     res, why = _run_analytic_once(ctx, polish, all_branches)
-    geo, task = ctx.solver.geometry, ctx.task
+    geo, task = ctx.geometry, ctx.task
     if res is None and geo.wrist and geo.family == "yaw_planar" and task.kind != "pose" \
             and task.roll is None and not task.roll_grid:
         # nothing at the seed's wrist roll (a TCP off the roll axis moves with it, and the
@@ -238,8 +247,7 @@ def _run_analytic(ctx: _Ctx, polish: bool = True, all_branches: bool = False
 
 def _run_analytic_once(ctx: _Ctx, polish: bool, all_branches: bool
                        ) -> tuple[IKResult | None, str]:
-    model, task, geo = ctx.model, ctx.task, ctx.solver.geometry
-    assert geo is not None
+    model, task, geo = ctx.model, ctx.task, ctx.geometry
     if (fast.AVAILABLE and USE_FAST and not all_branches and geo.family == "yaw_planar"
             and geo.has_yaw and len(geo.pitch) == 3 and not task.roll_grid
             and task.kind in ("pose", "position", "position+pitch")):
@@ -345,8 +353,8 @@ def _run_numeric(ctx: _Ctx, method: str) -> IKResult:
         if ok:
             note = "" if k == 0 else f" after {k} restart(s)"
             return ctx.result(q, pe, oe, total, method, f"solved ({method}){note}")
-        best = Attempt(np.asarray(q), pe, oe, total)
-        return _numeric_failure(ctx, method, restarts, best, total)
+        closest = Attempt(np.asarray(q), pe, oe, total)
+        return _numeric_failure(ctx, method, restarts, closest, total)
     best: Attempt | None = None
     total = 0
     for k in range(restarts + 1):
@@ -518,13 +526,13 @@ def _solve(ctx: _Ctx, method: str) -> tuple[IKResult, str | None]:
             return res, None
         # non-redundant tasks: the closed form lists every solution, so none means none
         # (near-family geometry differs by < 1e-4 from its ideal: polishing covers that)
-        g = solver.geometry
+        g = ctx.geometry
         free_roll = t.roll is None and g.family == "yaw_planar" and bool(g.wrist)
         complete = t.kind == "pose" or (t.kind == "position+pitch" and not free_roll)
         if method == "analytic" or complete:
             T = model.fk(q_seed)
             pe, oe = errors(t, T)
-            name = f"analytic:{solver.geometry.family}"
+            name = f"analytic:{g.family}"
             if pe <= ctx.prm.tol_p and oe <= ctx.prm.tol_o:
                 why = "the seed already meets the target"  # a success is not told as a miss
             return ctx.result(q_seed, pe, oe, 0, name, why), None

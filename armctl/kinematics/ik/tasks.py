@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -32,6 +32,16 @@ from armctl.kinematics.ik.model import KinModel, approach_axis, rotation_angle, 
 __all__ = ["TASKS", "IKInputError", "IKTarget", "Task", "approach_axis", "make_task", "pitch_of"]
 
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
+
+_V = TypeVar("_V")
+
+
+def needed(value: _V | None, kind: str, what: str) -> _V:
+    """A part of a :class:`Task` that its kind needs (``make_task`` always sets it); a Task
+    built by hand without it gets an IKInputError naming the part."""
+    if value is None:
+        raise IKInputError(f"task {kind!r} needs its {what}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -209,7 +219,7 @@ def residual(task: Task, T: np.ndarray, J: np.ndarray, scale: float
     if task.kind == "pose":
         e = np.empty(6)
         e[:3] = dp
-        e[3:] = scale * rotation_error(task.R, T[:3, :3])
+        e[3:] = scale * rotation_error(needed(task.R, task.kind, "rotation"), T[:3, :3])
         Jr = J.copy()
         Jr[3:] *= scale
         return e, Jr
@@ -237,15 +247,17 @@ def _pitch_residual(task: Task, T: np.ndarray, J: np.ndarray, a: np.ndarray, dp:
     for the derivative; it moves slowly and LM's step acceptance absorbs it).
     """
     up = task.up
+    pitch = needed(task.pitch, task.kind, "pitch")
     ah = a - up * float(a @ up)
     nh = float(np.linalg.norm(ah))
-    h = task.axis + up * math.sin(task.pitch)  # cos(pitch)·(radial horizontal) from make_task
+    # cos(pitch)·(radial horizontal) from make_task
+    h = needed(task.axis, task.kind, "axis") + up * math.sin(pitch)
     if nh > 1e-9:
-        side = 1.0 if float(ah @ h) * math.cos(task.pitch) >= 0 else -1.0
-        hd = side * ah / nh * math.copysign(1.0, math.cos(task.pitch) or 1.0)
+        side = 1.0 if float(ah @ h) * math.cos(pitch) >= 0 else -1.0
+        hd = side * ah / nh * math.copysign(1.0, math.cos(pitch) or 1.0)
     else:
         hd = h / (np.linalg.norm(h) or 1.0)
-    a_des = abs(math.cos(task.pitch)) * hd - math.sin(task.pitch) * up
+    a_des = abs(math.cos(pitch)) * hd - math.sin(pitch) * up
     e = np.empty(6)
     e[:3] = dp
     e[3:] = scale * (a_des - a)
@@ -264,11 +276,13 @@ def errors(task: Task, T: np.ndarray) -> tuple[float, float]:
     if task.kind == "position":
         return pe, 0.0
     if task.kind == "pose":
-        return pe, rotation_angle(task.R, T[:3, :3])
+        return pe, rotation_angle(needed(task.R, task.kind, "rotation"), T[:3, :3])
+    tool = needed(task.tool_axis, task.kind, "tool axis")
     if task.kind == "position+axis":
-        a = T[:3, :3] @ task.tool_axis
-        return pe, math.atan2(float(np.linalg.norm(np.cross(a, task.axis))), float(a @ task.axis))
-    d = pitch_of(T, task.tool_axis, task.up, task.base_point) - task.pitch
+        a = T[:3, :3] @ tool
+        axis = needed(task.axis, task.kind, "axis")
+        return pe, math.atan2(float(np.linalg.norm(np.cross(a, axis))), float(a @ axis))
+    d = pitch_of(T, tool, task.up, task.base_point) - needed(task.pitch, task.kind, "pitch")
     return pe, abs(math.remainder(d, 2 * math.pi))
 
 
@@ -278,7 +292,8 @@ def errors_batch(task: Task, Ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if task.kind == "position":
         return pe, np.zeros(len(Ts))
     if task.kind == "pose":
-        Rd = np.einsum("ij,kjl->kil", task.R, Ts[:, :3, :3].transpose(0, 2, 1))
+        Rd = np.einsum("ij,kjl->kil", needed(task.R, task.kind, "rotation"),
+                       Ts[:, :3, :3].transpose(0, 2, 1))
         v = np.stack([Rd[:, 2, 1] - Rd[:, 1, 2], Rd[:, 0, 2] - Rd[:, 2, 0],
                       Rd[:, 1, 0] - Rd[:, 0, 1]], 1)
         c = 0.5 * (np.trace(Rd, axis1=1, axis2=2) - 1.0)

@@ -329,7 +329,8 @@ def _solve_spherical(geo, task, seed, out: Candidates) -> None:
     Wc = p - Rg @ (geo.tip_p - c)
     l1 = geo.pivots[1] - geo.pivots[0]
     l2 = complex(c[0], c[2]) - geo.pivots[1]
-    arm = []  # (yaw, ψ2, ψ3) of every arm branch that reaches the wrist centre
+    # (yaw, ψ2, ψ3) of every arm branch that reaches the wrist centre
+    arm: list[tuple[float, float, float]] = []
     for q1 in _yaw_options(float(Wc[0]), float(Wc[1]), float(c[1]), float(seed[0]), out):
         cq, sq = math.cos(q1), math.sin(q1)
         D = complex(cq * Wc[0] + sq * Wc[1], Wc[2]) - geo.pivots[0]
@@ -341,13 +342,13 @@ def _solve_spherical(geo, task, seed, out: Candidates) -> None:
     if not arm:
         return
     A = np.array(arm)
-    q1, a, b = A[:, 0], A[:, 1], A[:, 2]
+    yaws, a, b = A[:, 0], A[:, 1], A[:, 2]
     if geo.zyz is None:
         _spherical_general(geo, Rg, A, seed, out)
         return
     W0, Ryd, delta = geo.zyz
     # K = Ry(ψ2 + ψ3) Rz(-q1): undoes the arm's rotation (all branches at once)
-    c1, s1 = np.cos(q1), np.sin(q1)
+    c1, s1 = np.cos(yaws), np.sin(yaws)
     cp, sp = np.cos(a + b), np.sin(a + b)
     K = np.zeros((len(A), 3, 3))
     K[:, 0, 0], K[:, 0, 1], K[:, 0, 2] = cp * c1, cp * s1, sp
@@ -370,7 +371,7 @@ def _solve_spherical(geo, task, seed, out: Candidates) -> None:
     for k, (al, be, ga) in enumerate(((alpha, beta, gamma),
                                       (alpha + math.pi, -beta, gamma + math.pi))):
         rows = slice(k * len(A), (k + 1) * len(A))
-        Q[rows, 0] = q1
+        Q[rows, 0] = yaws
         Q[rows, 1] = -s2 * a
         Q[rows, 2] = -s3 * b
         Q[rows, 3] = al
