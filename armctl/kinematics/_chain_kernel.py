@@ -38,22 +38,25 @@ def fk_into(packed, q, T):
     n = packed.shape[0] - 2
     if q.shape[0] != n:
         raise ValueError("wrong number of joint values")
-    A = np.empty((4, 4))
-    _first(packed, T)
+    Fp = packed.reshape(packed.size)  # the scalar code's flat layout (views, no copies)
+    Tf = T.reshape(16)
+    A = np.empty(16)
+    _first(Fp, Tf, 0)
     for i in range(n):
-        _move(T, packed[i, 3, 0] != 0.0, q[i])
-        _times_next(packed, i + 1, T, A)
-        T[:, :] = A
+        _move(Tf, 0, packed[i, 3, 0] != 0.0, q[i])
+        _times_next(Fp, i + 1, Tf, 0, A, 0)
+        Tf[:] = A
 
 
 @njit(cache=True)
 def fk_jacobian_into(packed, q, T, J):
     """world ← TCP into T (4x4) and the world Jacobian (rows v then ω) into J (6, n)."""
     rev = _joint_types(packed, q)
-    if J.shape[1] != rev.shape[0]:
+    n = rev.shape[0]
+    if J.shape[1] != n:
         raise ValueError("wrong Jacobian shape")
-    Ts = np.empty((rev.shape[0], 4, 4))
-    fk_jac_into(packed, rev, q, Ts, T, J)
+    Ts = np.empty(16 * n)
+    fk_jac_into(packed.reshape(packed.size), rev, q, Ts, T.reshape(16), J.reshape(6 * n))
 
 
 @njit(cache=True)
@@ -62,10 +65,11 @@ def frames(packed, align, q):
     (internal frame · align[i], a 3x3 rotation), TCP."""
     rev = _joint_types(packed, q)
     n = rev.shape[0]
-    Ts = np.empty((n, 4, 4))
+    Tsf = np.empty(16 * n)
     T = np.empty((4, 4))
-    J = np.empty((6, n))
-    fk_jac_into(packed, rev, q, Ts, T, J)
+    J = np.empty(6 * n)
+    fk_jac_into(packed.reshape(packed.size), rev, q, Tsf, T.reshape(16), J)
+    Ts = Tsf.reshape((n, 4, 4))
     out = np.empty((n + 2, 4, 4))
     out[0] = packed[n + 1]
     for i in range(n):

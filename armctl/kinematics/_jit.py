@@ -24,11 +24,6 @@ def _zeros2(n, m):
     return np.zeros((n, m))
 
 
-@njit(cache=True)
-def _zeros3(n, m, k):
-    return np.zeros((n, m, k))
-
-
 def compiled_copies(module: types.ModuleType, names: list[str],
                     compiled: dict[str, Any] | None = None) -> list[Any]:
     """numba copies of the functions ``names`` of ``module`` (the module stays plain Python).
@@ -38,7 +33,7 @@ def compiled_copies(module: types.ModuleType, names: list[str],
     ``compiled`` (functions imported from other scalar modules) to the compiled functions given.
     """
     env = dict(vars(module))
-    env.update(zeros=_zeros, zeros2=_zeros2, zeros3=_zeros3)
+    env.update(zeros=_zeros, zeros2=_zeros2)
     env.update(compiled or {})
     for name in names:
         f = getattr(module, name)

@@ -14,14 +14,15 @@ Both engines then do the same IEEE operations in the same order (numba compiles 
 fast-math: no reassociation, no fused multiply-add; both call the C library's ``cos``,
 ``sin``, ``atan2``, ``sqrt``), so the two answers are the same to the last bit.
 
-Rules for code written this way: index as ``a[i][j]`` (lists have no tuple index), allocate
-with the helpers below (lists here, arrays once compiled), copy element by element, no numpy
-call and no array arithmetic.
+Rules for code written this way: keep arrays flat and compute the index (one subscript in
+CPython, no array views once compiled; nested ``a[i][j]`` works too, more slowly: lists have
+no tuple index), allocate with the helpers below (lists here, arrays once compiled), copy
+element by element, no numpy call and no array arithmetic.
 """
 
 from __future__ import annotations
 
-__all__ = ["zeros", "zeros2", "zeros3"]
+__all__ = ["zeros", "zeros2"]
 
 
 def zeros(n: int) -> list[float]:
@@ -32,8 +33,3 @@ def zeros(n: int) -> list[float]:
 def zeros2(n: int, m: int) -> list[list[float]]:
     """An n x m grid of zeros (a numpy array once compiled)."""
     return [[0.0] * m for _ in range(n)]
-
-
-def zeros3(n: int, m: int, k: int) -> list[list[list[float]]]:
-    """An n x m x k block of zeros (a numpy array once compiled)."""
-    return [[[0.0] * k for _ in range(m)] for _ in range(n)]

@@ -65,7 +65,7 @@ _SIGNATURES: dict[str, tuple[str, str, Callable[[], tuple]]] = {
     "chain_frames": ("armctl.kinematics._chain_kernel", "frames",
                      lambda: (_f(3, 4, 4), _f(1, 3, 3), _f(1))),
     "lm_multi": ("armctl.kinematics.ik._lm_kernel", "lm_multi",
-                 lambda: (_f(3, 4, 4), _b(2), _f(2), _f(2), _f(2), 0, _f(3), _f(3, 3), _f(3),
+                 lambda: (_f(48), _b(2), _f(2), _f(2), _f(2), 0, _f(3), _f(9), _f(3),
                           _f(3), _f(3), _f(3), 0.0, 0.0, 0.0, 0.0, 0, _f(1, 2), _f(2),
                           0.0)),
     "closed_form_yaw_planar": ("armctl.kinematics.ik._cf_kernel", "solve_packed",

@@ -306,12 +306,14 @@ def _pick(cands, nc, kind, p, R, pitch, tool, up, base, F, rev, lower, upper, w,
             cost += w[j] * (x - seed[j]) ** 2
         costs[c] = cost
     order = np.argsort(costs[:nc])
-    Ts = np.empty((n, 4, 4))
-    T = np.zeros((4, 4))
-    T[3, 3] = 1.0
-    J = np.empty((6, n))
+    # the shared fk and residual's flat layout (see _chain_core)
+    Ff = F.reshape(F.size)
+    Rf = np.ascontiguousarray(R).reshape(9)
+    Ts = np.empty(16 * n)
+    T = np.zeros(16)
+    J = np.empty(6 * n)
     e = np.empty(6)
-    Jr = np.empty((6, n))
+    Jr = np.empty(6 * n)
     z3 = np.zeros(3)
     kk = 1 if kind == 1 else (0 if kind == 0 else 3)
     axis_t = _pitch_axis(pitch, p, up, base) if kind == 3 else z3
@@ -320,8 +322,8 @@ def _pick(cands, nc, kind, p, R, pitch, tool, up, base, F, rev, lower, upper, w,
         if not np.isfinite(costs[c]):
             break
         q = cands[c].copy()
-        _fk_jac(F, rev, q, Ts, T, J)
-        _, pe, oe = _residual(kk, T, J, p, R, tool, axis_t, up, base, pitch, 1.0, e, Jr)
+        _fk_jac(Ff, rev, q, Ts, T, J)
+        _, pe, oe = _residual(kk, T, J, p, Rf, tool, axis_t, up, base, pitch, 1.0, e, Jr)
         if pe <= tol_p and oe <= tol_o:
             return q, pe, oe, True
     return seed.copy(), np.inf, np.inf, False

@@ -14,51 +14,45 @@ from __future__ import annotations
 import math
 
 from armctl.kinematics._chain_core import fk_jac_into
-from armctl.kinematics._scalar import zeros, zeros2, zeros3
+from armctl.kinematics._scalar import zeros, zeros2
 from armctl.kinematics.spatial import log3_into
 
 __all__ = ["lm_multi", "residual"]
 
 
 def residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr):
-    """Fill e, Jr (rows: 3 position, then 3 orientation unless kind is position).
-    Returns (number of rows, position error, orientation error)."""
-    n = len(J[0])
-    T0, T1, T2 = T[0], T[1], T[2]
-    dx = p_t[0] - T0[3]
-    dy = p_t[1] - T1[3]
-    dz = p_t[2] - T2[3]
+    """Fill e (6) and Jr (6 n, flat like J: see ``_chain_core``; rows: 3 position, then 3
+    orientation unless kind is position) from the TCP pose T (16) and the world Jacobian J;
+    ``R_t`` is the target rotation, row-major (9). Returns (rows, position error, orientation
+    error)."""
+    n = len(J) // 6
+    dx = p_t[0] - T[3]
+    dy = p_t[1] - T[7]
+    dz = p_t[2] - T[11]
     e[0], e[1], e[2] = dx, dy, dz
     pe = math.sqrt(dx * dx + dy * dy + dz * dz)
-    for r in range(3):
-        Jrr = Jr[r]
-        Jrow = J[r]
-        for c in range(n):
-            Jrr[c] = Jrow[c]
+    for k in range(3 * n):
+        Jr[k] = J[k]
     if kind == 1:
         return 3, pe, 0.0
     if kind == 0:
         # log(R_t Rᵀ), by spatial's own scalar code
         Rd = zeros2(3, 3)
         for r in range(3):
-            Rt = R_t[r]
             Rdr = Rd[r]
             for c in range(3):
-                Tc = T[c]
-                Rdr[c] = Rt[0] * Tc[0] + Rt[1] * Tc[1] + Rt[2] * Tc[2]
+                Rdr[c] = (R_t[3 * r] * T[4 * c] + R_t[3 * r + 1] * T[4 * c + 1]
+                          + R_t[3 * r + 2] * T[4 * c + 2])
         w = zeros(3)
         ang = log3_into(Rd, w)
         e[3], e[4], e[5] = scale * w[0], scale * w[1], scale * w[2]
-        for r in range(3, 6):
-            Jrr = Jr[r]
-            Jrow = J[r]
-            for c in range(n):
-                Jrr[c] = scale * Jrow[c]
+        for k in range(3 * n, 6 * n):
+            Jr[k] = scale * J[k]
         return 6, pe, ang
     # axis-type tasks: the tool axis a = R · tool
-    ax = T0[0] * tool[0] + T0[1] * tool[1] + T0[2] * tool[2]
-    ay = T1[0] * tool[0] + T1[1] * tool[1] + T1[2] * tool[2]
-    az = T2[0] * tool[0] + T2[1] * tool[1] + T2[2] * tool[2]
+    ax = T[0] * tool[0] + T[1] * tool[1] + T[2] * tool[2]
+    ay = T[4] * tool[0] + T[5] * tool[1] + T[6] * tool[2]
+    az = T[8] * tool[0] + T[9] * tool[1] + T[10] * tool[2]
     if kind == 2:
         tx, ty, tz = axis_t[0], axis_t[1], axis_t[2]
         cx = ay * tz - az * ty
@@ -70,7 +64,7 @@ def residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr):
         y = -(ax * up[0] + ay * up[1] + az * up[2])
         hx, hy, hz = ax + up[0] * y, ay + up[1] * y, az + up[2] * y
         nh = math.sqrt(hx * hx + hy * hy + hz * hz)
-        rx, ry, rz = T0[3] - base[0], T1[3] - base[1], T2[3] - base[2]
+        rx, ry, rz = T[3] - base[0], T[7] - base[1], T[11] - base[2]
         xh = nh if hx * rx + hy * ry + hz * rz >= 0.0 else -nh
         d = math.atan2(y, xh) - pitch
         oe = abs(d - 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi)))
@@ -88,65 +82,63 @@ def residual(kind, T, J, p_t, R_t, tool, axis_t, up, base, pitch, scale, e, Jr):
         ty = abs(cp) * uy - sp * up[1]
         tz = abs(cp) * uz - sp * up[2]
     e[3], e[4], e[5] = scale * (tx - ax), scale * (ty - ay), scale * (tz - az)
-    W0, W1, W2 = J[3], J[4], J[5]
-    R3, R4, R5 = Jr[3], Jr[4], Jr[5]
     for c in range(n):
-        w0, w1, w2 = W0[c], W1[c], W2[c]
-        R3[c] = scale * (az * w1 - ay * w2)
-        R4[c] = scale * (ax * w2 - az * w0)
-        R5[c] = scale * (ay * w0 - ax * w1)
+        w0, w1, w2 = J[3 * n + c], J[4 * n + c], J[5 * n + c]
+        Jr[3 * n + c] = scale * (az * w1 - ay * w2)
+        Jr[4 * n + c] = scale * (ax * w2 - az * w0)
+        Jr[5 * n + c] = scale * (ay * w0 - ax * w1)
     return 6, pe, oe
 
 
 def _step(Js, e, m, lam, w, col, blocked, dq):
     """dq = col · argmin_x |e - Js x|² + lam Σ w x² over the joints not ``blocked`` (1.0:
-    blocked), by Cholesky of the normal equations; ``Js`` is the residual's Jacobian with its
-    columns scaled by ``col`` (all ones: the plain step)."""
+    blocked), by Cholesky of the normal equations; ``Js`` (flat, 6 n) is the residual's
+    Jacobian with its columns scaled by ``col`` (all ones: the plain step)."""
     n = len(dq)
-    A = zeros2(n, n)
+    A = zeros(n * n)  # row-major, the lower triangle used
     b = zeros(n)
     for r in range(m):  # row by row: each sum still runs over r in order, from 0.0
-        Jsr = Js[r]
+        o = r * n
         er = e[r]
         for i in range(n):
             if blocked[i] != 0.0:
                 continue
-            a = Jsr[i]
-            Ai = A[i]
+            a = Js[o + i]
+            ai = i * n
             for j in range(i + 1):
                 if blocked[j] == 0.0:
-                    Ai[j] += a * Jsr[j]
+                    A[ai + j] += a * Js[o + j]
             b[i] += a * er
     for i in range(n):
         if blocked[i] != 0.0:
-            A[i][i] = 1.0
+            A[i * n + i] = 1.0
         else:
-            A[i][i] += lam * w[i]
+            A[i * n + i] += lam * w[i]
     # Cholesky A = L Lᵀ in place (lower triangle)
     for j in range(n):
-        Aj = A[j]
-        s = Aj[j]
+        jj = j * n
+        s = A[jj + j]
         for k in range(j):
-            s -= Aj[k] * Aj[k]
+            s -= A[jj + k] * A[jj + k]
         d = math.sqrt(max(s, 1e-300))
-        Aj[j] = d
+        A[jj + j] = d
         for i in range(j + 1, n):
-            Ai = A[i]
-            s = Ai[j]
+            ii = i * n
+            s = A[ii + j]
             for k in range(j):
-                s -= Ai[k] * Aj[k]
-            Ai[j] = s / d
+                s -= A[ii + k] * A[jj + k]
+            A[ii + j] = s / d
     for i in range(n):
-        Ai = A[i]
+        ii = i * n
         s = b[i]
         for k in range(i):
-            s -= Ai[k] * dq[k]
-        dq[i] = s / Ai[i]
+            s -= A[ii + k] * dq[k]
+        dq[i] = s / A[ii + i]
     for i in range(n - 1, -1, -1):
         s = dq[i]
         for k in range(i + 1, n):
-            s -= A[k][i] * dq[k]
-        dq[i] = s / A[i][i]
+            s -= A[k * n + i] * dq[k]
+        dq[i] = s / A[i * n + i]
     for i in range(n):
         dq[i] = 0.0 if blocked[i] != 0.0 else dq[i] * col[i]
 
@@ -156,23 +148,24 @@ def lm_multi(F, rev, lower, upper, w, kind, p_t, R_t, tool, axis_t, up, base, pi
     """LM from each row of ``starts`` until one meets both tolerances (or the rows run out).
 
     ``col``: Jacobian column scales (the step is solved in x = dq / col; all ones: none);
-    ``beta``: the fraction of each step taken (1.0: the adaptive rule alone).
+    ``beta``: the fraction of each step taken (1.0: the adaptive rule alone). ``F`` and
+    ``R_t`` flat (see ``_chain_core``), ``starts`` one joint vector per row.
 
     Returns (q, position error m, orientation error rad, total iterations, index of the
     last start used, success); a failure returns the attempt with the least
     ``pe + scale·oe``.
     """
     n = len(starts[0])
-    Ts = zeros3(n, 4, 4)
-    T = zeros2(4, 4)
-    Tn = zeros2(4, 4)
-    J = zeros2(6, n)
-    Jn = zeros2(6, n)
+    Ts = zeros(16 * n)
+    T = zeros(16)
+    Tn = zeros(16)
+    J = zeros(6 * n)
+    Jn = zeros(6 * n)
     e = zeros(6)
     en = zeros(6)
-    Jr = zeros2(6, n)
-    Jrn = zeros2(6, n)
-    Js = zeros2(6, n)
+    Jr = zeros(6 * n)
+    Jrn = zeros(6 * n)
+    Js = zeros(6 * n)
     dq = zeros(n)
     q = zeros(n)
     qn = zeros(n)
@@ -200,11 +193,10 @@ def lm_multi(F, rev, lower, upper, w, kind, p_t, R_t, tool, axis_t, up, base, pi
             it += 1
             fro = 0.0
             for r in range(m):
-                Jrr = Jr[r]
-                Jsr = Js[r]
+                o = r * n
                 for c in range(n):
-                    x = Jrr[c] * col[c]  # solved in x = dq / col
-                    Jsr[c] = x
+                    x = Jr[o + c] * col[c]  # solved in x = dq / col
+                    Js[o + c] = x
                     fro += x * x
             lam = mu * (fro / n + 1e-12) + 1e-3 * E
             for i in range(n):

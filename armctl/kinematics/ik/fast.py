@@ -44,7 +44,7 @@ def lm_multi(model, task, starts: np.ndarray, prm, compiled: bool = True) -> tup
     Compiled when the kernels are loaded and ``compiled`` is True, else in CPython: the very
     same answer either way (see :mod:`armctl.kinematics._scalar`). Returns (q, pe, oe, total
     iterations, index of the last start used, success). The kernel takes every array
-    C-contiguous float64: the one signature it is compiled for.
+    C-contiguous float64 (F and R flat): the one signature it is compiled for.
     """
     kernel = kernels.get("lm_multi") if compiled else None
     R = task.R if task.R is not None else _I3
@@ -57,15 +57,16 @@ def lm_multi(model, task, starts: np.ndarray, prm, compiled: bool = True) -> tup
         int(prm.max_iter)
     if kernel is not None:
         c = np.ascontiguousarray
-        return kernel(model.F, model.revolute, model.lower, model.upper, c(prm.w, dtype=float),
-                      kind, c(task.p, dtype=float), c(R, dtype=float), c(tool, dtype=float),
+        return kernel(model.F.reshape(-1), model.revolute, model.lower, model.upper,
+                      c(prm.w, dtype=float), kind, c(task.p, dtype=float),
+                      c(R, dtype=float).reshape(9), c(tool, dtype=float),
                       c(axis, dtype=float), c(task.up, dtype=float),
                       c(task.base_point, dtype=float), pitch, scale, tol_p, tol_o, iters,
                       c(starts, dtype=float), c(col, dtype=float), beta)
     f = np.asarray
     q, pe, oe, total, k, ok = _lm_core.lm_multi(
-        model.F_rows, model.rev_l, model.lower_l, model.upper_l, f(prm.w, float).tolist(),
-        kind, f(task.p, float).tolist(), f(R, float).tolist(), f(tool, float).tolist(),
+        model.F_flat, model.rev_l, model.lower_l, model.upper_l, f(prm.w, float).tolist(),
+        kind, f(task.p, float).tolist(), f(R, float).ravel().tolist(), f(tool, float).tolist(),
         f(axis, float).tolist(), f(task.up, float).tolist(), f(task.base_point, float).tolist(),
         pitch, scale, tol_p, tol_o, iters, f(starts, float).tolist(), f(col, float).tolist(),
         beta)

@@ -75,7 +75,7 @@ class KinModel(ChainModel):
         self._mid = self._compute_mid()
         self.lower_l, self.upper_l = self.lower.tolist(), self.upper.tolist()
         self.rev_l = self.revolute.tolist()
-        self.F_rows = self.F.tolist()  # the LM's CPython engine reads nested lists
+        self.F_flat = self.F.ravel().tolist()  # for the LM's CPython engine (flat floats)
         # 'up' for approach pitch: the first axis turned towards world +z (world z if it is
         # far from vertical); the approach axis is set by tasks.approach_axis on first use.
         a = self.axes0[0]
