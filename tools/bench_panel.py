@@ -22,6 +22,11 @@
 
     python3 tools/bench_panel.py                    # so101, 10 drags, ~3 s of motion
     python3 tools/bench_panel.py --arm wx250s --drags 20 --seconds 5 --dpr 1
+    python3 tools/bench_panel.py --gpu gpu          # composited as a browser with a GPU
+
+Chromium here has no GPU: it draws on SwiftShader (a CPU implementation of one), and a frame
+of the page costs it about 100 ms of CPU (the renderer's JavaScript only a few ms of that),
+so the page's frame rate and the input events that wait for a frame follow the CPU it gets.
 
 Goals (issue 24): drag to first goal packet p99 <= 50 ms on loopback; 30 frames per second
 of state on 2 cores while the control loop's p99 period stays within 1.5x nominal.
@@ -38,6 +43,14 @@ import time
 import numpy as np
 
 W, H = 800, 560  # as the browser tests: Chromium renders in software here
+# how Chromium draws (no GPU here: SwiftShader, Chromium's CPU implementation of one, either way)
+GPU_FLAGS = {
+    # as the browser tests: WebGL on SwiftShader, the page composited in software (each
+    # frame's canvas read back from the GPU process, the whole page drawn again on the CPU)
+    "software": ["--use-gl=swiftshader", "--enable-unsafe-swiftshader"],
+    # as a browser with a GPU: WebGL, raster and compositing all on the (SwiftShader) GPU
+    "gpu": ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"],
+}
 
 # in the page, before viser's code: when input events are created and handled, when a drag
 # message leaves for the websocket worker, and how long each animation frame's work takes
@@ -81,7 +94,8 @@ def _first_after(times_ms: list[float], t0_s: float) -> float | None:
     return next((t / 1e3 for t in times_ms if t / 1e3 >= t0_s - 0.0005), None)
 
 
-def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None) -> dict:
+def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None,
+          gpu: str = "software") -> dict:
     from playwright.sync_api import sync_playwright
 
     from armctl.jog.keymap import KeyAction
@@ -101,11 +115,12 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
         return drag(*args, **kw)
 
     d.drag = timed_drag
-    out: dict = {"arm": arm, "rate": c.p.rate, "parts": [[] for _ in PARTS], "lat": []}
+    out: dict = {"arm": arm, "rate": c.p.rate, "parts": [[] for _ in PARTS], "lat": [],
+                 "from_event": []}
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=chromium, args=[
-                "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
+            browser = pw.chromium.launch(executable_path=chromium,
+                                         args=["--no-sandbox", *GPU_FLAGS[gpu]])
             page = browser.new_page(viewport={"width": W, "height": H})
             page.add_init_script(PAGE_PROBE)
             t_load = time.perf_counter()
@@ -143,6 +158,7 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
                 if None not in marks:
                     for k in range(len(PARTS)):
                         out["parts"][k].append(marks[k + 1] - marks[k])
+                    out["from_event"].append(marks[-1] - marks[1])
             out["missed"] = drags - len(out["lat"])
             # a sustained move (park, then home: the arm moves whatever the browser sends):
             # scene frames out, state frames into the page, the page's frames, the loop
@@ -197,12 +213,14 @@ def main() -> None:
     ap.add_argument("--dpr", type=float, default=None,
                     help="render the page at this device pixel ratio (viser's ?fixedDpr=)")
     ap.add_argument("--chromium", default=shutil.which("chromium") or "/usr/bin/chromium")
+    ap.add_argument("--gpu", choices=sorted(GPU_FLAGS), default="software",
+                    help="how Chromium draws (see GPU_FLAGS; default: as the browser tests)")
     a = ap.parse_args()
-    r = bench(a.arm, a.drags, a.seconds, a.chromium, a.dpr)
+    r = bench(a.arm, a.drags, a.seconds, a.chromium, a.dpr, a.gpu)
     lat = np.asarray(r["lat"], dtype=float) * 1e3
     nominal = 1e3 / r["rate"]
     load = os.getloadavg()[0]
-    print(f"panel of {r['arm']} on the real-time simulator, headless Chromium (software WebGL, "
+    print(f"panel of {r['arm']} on the real-time simulator, headless Chromium (--gpu {a.gpu}, "
           f"dpr {a.dpr if a.dpr is not None else 'default'}), load average {load:.1f} on "
           f"{os.cpu_count()} cores; page loaded in {r['load_s']:.1f} s")
     print(f"drag → first goal packet:      {_pct(lat)}  (n {lat.size}, missed {r['missed']}; "
@@ -210,6 +228,9 @@ def main() -> None:
     for name, part in zip(PARTS, r["parts"]):
         print(f"  {name:<29} {_pct(np.asarray(part, dtype=float) * 1e3)}")
     print("  (reference, no browser: the jog's key → goal packet, tools/bench_jog.py)")
+    ev = np.asarray(r["from_event"], dtype=float) * 1e3
+    print(f"the page's input event → goal packet: {_pct(ev)}  (parts 2-5: what a user meets "
+          "without the test driver's part 1; the goal above counts part 1)")
     render = np.asarray(r.get("render_ms", []), dtype=float)
     print(f"while the arm moves (park ↔ home, {r['moving_s']:.1f} s): {r['fps']:.1f} scene "
           f"frames/s sent, {r['page_states']:.1f} reached the page's scene (goal 30 frames/s); "
