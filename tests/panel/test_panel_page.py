@@ -38,10 +38,15 @@ def test_the_collision_shapes_are_drawn_on_the_frames_that_carry_them(so101):
                 (link.name, names)
 
 
-def _status(panel, words: str) -> str:
-    """The status text once it has ``words`` (the page refreshes it a few times a second)."""
+def _status(panel, words: str, *, pattern: str | None = None) -> str:
+    """The status text once it has ``words`` (or matches the regular expression ``pattern``;
+    the page refreshes it a few times a second)."""
     end = time.monotonic() + 30.0  # hang guard
-    while words not in panel.page.status.content and time.monotonic() < end:
+
+    def shown(text: str) -> bool:
+        return words in text if pattern is None else re.search(pattern, text) is not None
+
+    while not shown(panel.page.status.content) and time.monotonic() < end:
         time.sleep(0.02)
     return panel.page.status.content
 
@@ -67,8 +72,10 @@ def test_an_arm_without_shapes_draws_none_and_names_no_pair():
 
 def test_the_status_line_shows_the_loop_the_joints_health_and_the_last_refusal(so101):
     c, d = so101.driver.controller, so101.driver
-    text = _status(so101, " Hz of ")
-    assert re.search(r"loop \d+ Hz of 50 \(p99 [\d.]+ ms\)", text), text
+    # the first refresh may predate the loop's first periods ("loop -- Hz"): the next has them
+    loop = r"loop \d+ Hz of 50 \(p99 [\d.]+ ms\)"
+    text = _status(so101, "", pattern=loop)
+    assert re.search(loop, text), text
     assert "°C" in text and "load" in text and "error" in text  # the joint table's columns
     assert so101.session.cfg.safety.table_z is not None
     assert re.search(r"table [\d.]+ mm below|AT TABLE", text), text  # the table distance
