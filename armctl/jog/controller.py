@@ -689,12 +689,15 @@ class JogController:
     def _read_state(self, now: float) -> None:
         # due on the read schedule, not one period after the last read: a tick's jitter then
         # never skips a read (25 Hz on a 50 Hz loop read every 2nd or 3rd tick: ~20 Hz)
+        # state_read_hz while moving (the tick's goal stream has just read the joints), the
+        # screen's rate while still (a read then costs the bus a round trip)
+        moving = self._motion is not None or self._joint_goal is not None
+        hz = self.state_read_hz if moving else min(self.state_read_hz, STATE_READ_HZ)
         early = 0.5 * self.p.period
         if now >= self._next_state_read - early:
-            self._next_state_read = max(self._next_state_read, now) + 1.0 / self.state_read_hz
+            self._next_state_read = max(self._next_state_read, now) + 1.0 / hz
             self.q_present = np.asarray(self.arm.read_joints(), dtype=float)
         # health takes several bus reads: do it on a tick without motion when one comes by
-        moving = self._motion is not None or self._joint_goal is not None
         if now >= self._next_health_read and (
                 not moving or now - self._last_health_read > HEALTH_MAX_AGE):
             self._next_health_read = now + 1.0 / HEALTH_READ_HZ

@@ -71,8 +71,8 @@ class PanelPage:
                  recording_path: str = "recording.jsonl") -> None:
         self.driver = driver
         self.loop = loop
-        # a fresh reading for every frame: the present joints read each tick (the jog's screen
-        # reads at 25 Hz, which a 30 Hz publisher would show as ~20 frames/s of motion)
+        # a fresh reading for every frame: the present joints read each tick while the arm
+        # moves (the jog's screen reads at 25 Hz: a 30 Hz publisher showed ~20 frames/s)
         c = driver.controller
         c.state_read_hz = max(float(c.state_read_hz), float(driver.p.rate))
         cfg = driver.cfg

@@ -12,7 +12,7 @@ from armctl.clock import SimClock
 from armctl.config_types import SafetyConfig
 from armctl.errors import CommError
 from armctl.jog.controller import JogController
-from armctl.jog.keymap import action_for
+from armctl.jog.keymap import KeyAction, action_for
 from armctl.kinematics.chain import Chain
 from armctl.kinematics.spatial import matrix_to_axis_angle
 
@@ -388,20 +388,27 @@ class _CountingTarget(RecordingTarget):
         return super().read_joints()
 
 
-@pytest.mark.parametrize(("read_hz", "per_s"), [(25.0, 25), (50.0, 50)])
-def test_present_reads_keep_their_rate_through_tick_jitter(read_hz, per_s):
+@pytest.mark.parametrize(("read_hz", "moving", "per_s"),
+                         [(25.0, False, 25), (25.0, True, 25), (50.0, True, 50), (50.0, False, 25)])
+def test_present_reads_keep_their_rate_through_tick_jitter(read_hz, moving, per_s):
     # 25 Hz on a 50 Hz loop is every 2nd tick, even when a tick comes a little early (reading
-    # one period after the last read made it every 2nd or 3rd tick: ~20 Hz)
+    # one period after the last read made it every 2nd or 3rd tick: ~20 Hz); a faster rate
+    # (a panel's) holds while the arm moves, the screen's rate while it stands still
     chain = six_dof_chain()
     target = _CountingTarget(Q0)
     clock = _Clock()
     c = JogController(chain, target, params_for(chain), clock=clock)
     c.state_read_hz = read_hz
+    aim = tcp(c).copy()
     rng = np.random.default_rng(3)
     t0 = clock.t
-    for i in range(1, 51):
-        c.tick(t0 + i * DT + float(rng.uniform(-0.2, 0.2)) * DT)
-    target.reads = 0
-    for i in range(51, 101):
-        c.tick(t0 + i * DT + float(rng.uniform(-0.2, 0.2)) * DT)
+    for i in range(1, 101):
+        if i == 51:
+            target.reads = 0
+        t = t0 + i * DT + float(rng.uniform(-0.2, 0.2)) * DT
+        if moving:  # a dragged handle, held a little above the tool
+            aim[2, 3] += 1e-4
+            c.press(KeyAction("aim", value=tuple(aim.ravel())), t - 1e-4)
+        c.tick(t)
+    assert (c._motion is not None) == moving
     assert target.reads == per_s
