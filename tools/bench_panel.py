@@ -89,6 +89,33 @@ PARTS = ("Playwright → input event", "event → page handler", "handler → we
          "post → panel (viser)", "panel → goal packet (armctl)")
 
 
+def _browser_cpu_s() -> float:
+    """CPU seconds used so far by this process's Chromium GPU process and renderers (Linux
+    /proc; 0 elsewhere): where a page's frame costs, since without a GPU it draws on the CPU."""
+    if not os.path.isdir("/proc"):
+        return 0.0
+    parent = {}  # pid → the fields of its /proc stat after the name (ppid first)
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                parent[int(pid)] = f.read().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+    mine, total = {os.getpid()}, 0.0
+    for _ in range(4):  # python → Playwright's driver → Chromium → its children
+        mine |= {pid for pid, st in parent.items() if int(st[1]) in mine}
+    for pid in mine - {os.getpid()}:
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read()
+        except OSError:
+            continue
+        if b"--type=gpu-process" in cmd or b"--type=renderer" in cmd:
+            st = parent[pid]  # utime, stime: fields 14 and 15 of the stat line
+            total += (int(st[11]) + int(st[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
 def _first_after(times_ms: list[float], t0_s: float) -> float | None:
     """The first page time (ms since the epoch) at or after ``t0_s`` (s), in seconds."""
     return next((t / 1e3 for t in times_ms if t / 1e3 >= t0_s - 0.0005), None)
@@ -167,6 +194,7 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
             page.evaluate("() => { __armctl.frames = []; __armctl.states = 0; }")
             moving = 0.0
             sent = states = rendered = 0
+            cpu = 0.0
             periods: list[float] = []
             for pose in ("park", "home") * 4:
                 if moving >= seconds:
@@ -177,12 +205,13 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
                 while c.busy is None and time.perf_counter() < end:
                     time.sleep(0.005)
                 stats.periods.clear()
-                f0, t0 = panel.page.scene_frames, time.perf_counter()
+                f0, t0, cpu0 = panel.page.scene_frames, time.perf_counter(), _browser_cpu_s()
                 page.evaluate("() => { __armctl.frames = []; __armctl.states = 0; }")
                 while c.busy is not None and time.perf_counter() < end:
                     time.sleep(0.01)
                 probe = page.evaluate("() => [__armctl.states, __armctl.frames]")
                 moving += time.perf_counter() - t0
+                cpu += _browser_cpu_s() - cpu0
                 sent += panel.page.scene_frames - f0
                 states += probe[0]
                 rendered += len(probe[1])
@@ -192,6 +221,7 @@ def bench(arm: str, drags: int, seconds: float, chromium: str, dpr: float | None
             out["fps"] = sent / moving
             out["page_states"] = states / moving
             out["page_fps"] = rendered / moving
+            out["frame_cpu_ms"] = 1e3 * cpu / max(rendered, 1)
             p = np.asarray(periods, dtype=float) * 1e3
             out["p50"], out["p99"] = np.percentile(p, 50), np.percentile(p, 99)
             browser.close()
@@ -234,7 +264,8 @@ def main() -> None:
     render = np.asarray(r.get("render_ms", []), dtype=float)
     print(f"while the arm moves (park ↔ home, {r['moving_s']:.1f} s): {r['fps']:.1f} scene "
           f"frames/s sent, {r['page_states']:.1f} reached the page's scene (goal 30 frames/s); "
-          f"the page rendered {r['page_fps']:.1f} frames/s, each {_pct(render)}")
+          f"the page rendered {r['page_fps']:.1f} frames/s, each {_pct(render)} of JavaScript "
+          f"and {r['frame_cpu_ms']:.0f} ms of CPU in Chromium's GPU process and renderer")
     print(f"control loop period p50 {r['p50']:.2f} ms  p99 {r['p99']:.2f} ms = "
           f"{r['p99'] / nominal:.2f}x of {nominal:.0f} ms (goal <= 1.5x)")
 
