@@ -25,7 +25,7 @@
     python3 tools/bench_panel.py --gpu gpu          # composited as a browser with a GPU
 
 Chromium here has no GPU: it draws on SwiftShader (a CPU implementation of one), and a frame
-of the page costs it about 100 ms of CPU (the renderer's JavaScript only a few ms of that),
+of the page costs it 100 ms of CPU and more (the renderer's JavaScript a few ms of that),
 so the page's frame rate and the input events that wait for a frame follow the CPU it gets.
 
 Goals (issue 24): drag to first goal packet p99 <= 50 ms on loopback; 30 frames per second
