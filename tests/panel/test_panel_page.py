@@ -60,10 +60,24 @@ def test_the_status_names_the_nearest_pair_and_its_distance(so101):
     assert float(m.group(3)) == pytest.approx(d * 1000.0, abs=0.1)
 
 
-def test_an_arm_without_shapes_draws_none_and_names_no_pair():
-    with open_panel("koch", http_port=0, clock=SimClock()) as p:
-        if p.session.cfg.collision.links:
-            pytest.skip("koch has collision shapes now: the so101 tests cover drawing them")
+def _without_shapes(name: str, folder) -> str:
+    """A shipped config with its [[link]] shapes and [collision] table left out (m)."""
+    from armctl.config import load_config
+
+    kept, skip = [], False
+    for line in load_config(name).path.read_text().splitlines():
+        if line.startswith("["):
+            skip = line.strip() in ("[[link]]", "[collision]")
+        if not skip:
+            kept.append(line)
+    path = folder / f"{name}_no_shapes.toml"
+    path.write_text("\n".join(kept) + "\n")
+    return str(path)
+
+
+def test_an_arm_without_shapes_draws_none_and_names_no_pair(tmp_path):
+    with open_panel(_without_shapes("koch", tmp_path), http_port=0, clock=SimClock()) as p:
+        assert not p.session.cfg.collision.links
         p.loop.run_for(0.05)
         text = _status(p, " Hz of ")  # the status is up (its loop rate) ...
         assert not p.page.view.shapes
