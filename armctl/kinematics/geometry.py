@@ -586,8 +586,8 @@ class CollisionModel:
         ← frame (index as each body's ``frame``), or (F, 4, 4) for one configuration.
 
         ``below`` (m, >= 0): only pairs that may be closer than it are measured exactly; every
-        other entry is a lower bound of its distance that is itself >= ``below`` (the gap of the
-        two shapes' bounding spheres, or of a sphere and a plane). Every verdict against a
+        other entry is a lower bound of its distance that is itself >= ``below`` (the prefilter
+        of :mod:`armctl.kinematics.collision_bounds`). Every verdict against a
         clearance <= ``below``, and every distance under it, is then exact; ``None`` measures
         every pair."""
         frames = np.asarray(frames, dtype=float)
@@ -667,9 +667,10 @@ class CollisionModel:
 
     def lower_bounds(self, ext: np.ndarray) -> np.ndarray:
         """(k, P) lower bounds (m) of every pair's distance, for frames ``ext`` (k, F + 1, 4, 4)
-        whose first is the identity (the fixed shapes): bounding sphere against bounding sphere,
-        or a bounding sphere against a half space's plane. A true bound of the gap whenever it
-        is >= 0 (and < 0 whenever the shapes meet)."""
+        whose first is the identity (the fixed shapes): one shape's field at the other's
+        bounding centre (:class:`~armctl.kinematics.collision_bounds.PairBounds`; exact for a
+        half space and for a sphere against a sphere, capsule or box). A true bound of the gap
+        whenever it is >= 0 (and < 0 whenever the shapes meet)."""
         return self._bounds.dense(ext)
 
     @staticmethod
