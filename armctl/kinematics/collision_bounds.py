@@ -187,6 +187,9 @@ class PairBounds:
         """(3, 4, k, S) rows 0..2 of every shape's world ← core frame, for frames ``ext``
         (k, F + 1, 4, 4), the first the identity. Coordinates first: every product and every
         sum over a coordinate then runs over whole rows, not short last axes."""
+        if ext.shape[0] <= _FEW:  # one stacked product: fewer calls (per call costs, here)
+            return np.matmul(ext.take(self.frame, axis=1)[..., :3, :],
+                             self.local).transpose(2, 3, 0, 1)
         T = ext[:, :, :3].transpose(2, 3, 0, 1).take(self.frame, axis=-1)  # (3, 4, k, S)
         L = self._local_soa  # (4, 4, 1, S)
         C = T[:, 0:1] * L[0] + T[:, 1:2] * L[1] + T[:, 2:3] * L[2]
@@ -234,6 +237,8 @@ class PairBounds:
         return out
 
 
+_FEW = 4  # configurations: up to it, numpy's stacked product poses the cores (per matrix
+# it costs more than the sums written out, per call less)
 _SPHERES_FIRST = 4096  # entries (configurations x pairs): from there on, spheres go first
 
 
