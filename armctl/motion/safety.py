@@ -520,6 +520,8 @@ def collision_bodies(cfg: Any, obstacles: Sequence[Any] = ()) -> list[Body]:
 
 
 TABLE = "table"  # the name of the table plane among the collision bodies
+_FIRST_BAR = 0.01  # m: the first bar of the compiled nearest pairs (raised fourfold ...
+_LAST_BAR = 100.0  # m: ... until n pairs are under it; past this, numpy measures them all)
 
 
 @dataclass
@@ -597,8 +599,28 @@ class CollisionGuard:
 
     def nearest(self, q: np.ndarray, n: int = 1) -> list[tuple[str, str, float]]:
         """The ``n`` closest checked pairs at ``q``: (shape, shape, signed distance m)."""
-        order, d = self.model.nearest(self._frames(q)[0], n)
+        found = self._nearest_compiled(q, n)
+        order, d = found if found is not None else self.model.nearest(self._frames(q)[0], n)
         return [(*self.model.pair_names(int(p)), float(v)) for p, v in zip(order, d)]
+
+    def _nearest_compiled(self, q: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`nearest` by the compiled check under a rising bar: once ``n`` pairs are under
+        it, they are exact and every other pair is farther than the bar (None while the kernels
+        are not loaded)."""
+        Q = np.atleast_2d(np.asarray(q, dtype=float))
+        n = min(int(n), len(self.model.pairs))
+        bar = max(self.clearance, _FIRST_BAR)
+        while n > 0 and bar < _LAST_BAR:
+            hit = self.model.compiled_at(self.chain.model, Q, bar)
+            if hit is None:
+                return None
+            d = hit[0][0]
+            under = np.flatnonzero(d < bar)
+            if under.size >= n:
+                order = under[np.argsort(d[under], kind="stable")[:n]]
+                return order, d[order]
+            bar *= 4.0
+        return None
 
     def words(self, p: int, d: float, where: str = "") -> str:
         """A refusal in words: the two shapes, how close, and where (``" at t = 1.20 s"``)."""

@@ -94,3 +94,14 @@ def test_every_kind_of_pair_on_moving_links_agrees_with_numpy(compiled):
         _agree(fast, _numpy(model.distances, frames, below), below, 50)
     exact = _numpy(model.distances, frames)
     assert np.all(fast <= exact + 1e-9)
+
+
+def test_the_nearest_pairs_compiled_are_numpys(compiled):
+    cfg = load_config("so101")
+    g = CollisionGuard.from_config(cfg, [Obstacle("block", Box((0.2, 0.05, 0.05),
+                                                                (0.08, 0.08, 0.08)))])
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    for q in lo + np.random.default_rng(2).random((40, len(lo))) * (hi - lo):
+        fast, ref = g.nearest(q, 3), _numpy(g.nearest, q, 3)
+        assert [(a, b) for a, b, _ in fast] == [(a, b) for a, b, _ in ref]
+        assert np.allclose([d for *_, d in fast], [d for *_, d in ref], atol=1e-9)
