@@ -223,8 +223,11 @@ class PairBounds:
         out = np.empty((k, self.point.size))
         if self._pt_rows.size:
             c = C[:, 3]
-            x = c.take(self._pt_i, axis=-1) - c.take(self._pt_j, axis=-1)  # (3, k, p)
-            gap = np.sqrt((x * x).sum(axis=0)) - self._pt_rho
+            # per coordinate: a gather from a (k, S) row block is several times cheaper than
+            # one from the strided (3, k, S) view
+            sq = sum((c[r].take(self._pt_i, axis=-1) - c[r].take(self._pt_j, axis=-1)) ** 2
+                     for r in range(3))
+            gap = np.sqrt(sq) - self._pt_rho
             kk, pp = np.nonzero(gap < bar)
             if kk.size:
                 i, j = self._pt_i[pp], self._pt_j[pp]
