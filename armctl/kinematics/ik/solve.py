@@ -440,6 +440,10 @@ def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orien
         if not (g and g.family == "yaw_planar" and g.wrist):
             raise IKInputError("roll is the wrist-roll joint angle of a desktop arm; this chain "
                                "has no such joint: give a full rotation (task 'pose') instead")
+    for name, value, low in (("max_iterations", max_iterations, 0), ("restarts", restarts, 0)):
+        if value is not None and not (isinstance(value, (int, np.integer))
+                                      and not isinstance(value, bool) and value >= low):
+            raise IKInputError(f"{name} must be a whole number >= {low}, got {value!r}")
     m = method if method in METHODS else "lm"
     prm = Params(tol_position, tol_orientation, orientation_scale, w,
                  DEFAULT_ITERATIONS[m] if max_iterations is None else int(max_iterations),

@@ -94,6 +94,9 @@ def test_position_out_of_reach_for_a_pose_is_named():
     ([0.2, 0.0, 0.2], {"seed": [0.0, 1.0]}, "seed must be 6"),
     ([0.2, 0.0, 0.2], {"weights": [1, 1, 1, 1, 1, -1]}, "positive"),
     (IKTarget([0.2, 0, 0.2], axis=[0, 0, 0]), {}, "zero vector"),
+    ([0.2, 0.0, 0.2], {"restarts": -1}, "restarts must be a whole number >= 0"),
+    ([0.2, 0.0, 0.2], {"restarts": 2.5}, "restarts must be a whole number"),
+    ([0.2, 0.0, 0.2], {"max_iterations": -3}, "max_iterations must be a whole number >= 0"),
 ])
 def test_bad_requests_raise_clear_errors(target, kw, match):
     with pytest.raises(IKInputError, match=match):
