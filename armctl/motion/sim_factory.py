@@ -127,6 +127,7 @@ def physics_spec(cfg: Any) -> Any:
     chain, masses from ``armctl/data/physics/<arm>.toml`` (refused naming what is missing)."""
     from armctl.errors import ConfigError
     from armctl.sim.physics.inertia import data_file, load_inertials, require
+    from armctl.sim.physics.jaws import load_jaws
     from armctl.sim.physics.linkage import load_fingers
     from armctl.sim.physics.mjcf import ArmSpec, BodySpec
     from armctl.sim.physics.world import load_mujoco
@@ -143,10 +144,12 @@ def physics_spec(cfg: Any) -> Any:
     chain = cfg.chain
     frames = chain.fk_frames(np.zeros(chain.dof))
     tool = np.linalg.inv(frames[chain.dof]) @ frames[chain.dof + 1]
-    fingers = load_fingers(path)
-    # with sliding fingers the wrist's capsule ends where their rail is: the TCP lies
-    # between the pads, where the box goes
+    fingers, jaws = load_fingers(path), load_jaws(path)
+    # with sliding fingers the wrist's capsule ends where their rail is, with jaw faces at
+    # their palm: the TCP lies between the pads, where the box goes
     wrist_end = tool[:3, 3] if fingers is None else (tool @ np.append(fingers.origin, 1.0))[:3]
+    if jaws is not None:
+        wrist_end = np.asarray(jaws.palm)
     servo_of = dict(_driven(cfg))
     bodies = []
     for i, j in enumerate(cfg.joints):
@@ -164,6 +167,16 @@ def physics_spec(cfg: Any) -> Any:
     for parent, joint in chain.branches:
         if g is None or joint.name != g.name or joint.type == "fixed":
             continue
+        armature, friction = _drive_terms([(g.servo.model, _gear(
+            g.servo.direction, g.servo.gear_ratio))])
+        if jaws is not None:  # the faces measured on the vendor's jaws, no capsules
+            into_jaw = np.linalg.inv(joint.origin)
+            pads = tuple(tuple((into_jaw @ np.append(c, 1.0))[:3]) for c in jaws.spheres(True))
+            bodies.append(BodySpec(g.name, parent, joint.origin, joint.axis, joint.type,
+                                   tuple(g.limits), links[g.name], (), armature, friction,
+                                   jaw_pads=pads, pad_radius=jaws.sphere_radius,
+                                   fixed_pads=tuple(tuple(c) for c in jaws.spheres(False))))
+            continue
         # the jaw reaches to where the tool is when closed; the fixed jaw is the moving one
         # just beyond closed (one jaw's thickness), so they meet at `closed`
         closed = np.linalg.inv(joint.origin @ joint.motion(g.closed))
@@ -173,8 +186,6 @@ def physics_spec(cfg: Any) -> Any:
         side = 1.0 if g.closed >= g.open else -1.0
         fixed = joint.origin @ joint.motion(g.closed + side * beyond)
         jaw = ((fixed @ np.array([0.0, 0.0, 0.0, 1.0]))[:3], (fixed @ np.append(tip, 1.0))[:3])
-        armature, friction = _drive_terms([(g.servo.model, _gear(
-            g.servo.direction, g.servo.gear_ratio))])
         bodies.append(BodySpec(g.name, parent, joint.origin, joint.axis, joint.type,
                                tuple(g.limits), links[g.name], (tuple(tip),), armature,
                                friction, (tuple(jaw[0]), tuple(jaw[1]))))
@@ -267,6 +278,19 @@ def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: f
                          float(np.arctan2(R[1, 0], R[0, 0])))  # faces square to the pads
     jaw = next(b for b in world.spec.bodies if b.name == g.name)
     frames = cfg.chain.fk_all(q, {g.name: g.open})
+    if jaw.fixed_pads:  # gripping faces: just clear of the fixed jaw's, square to it
+        pads = [(frames[jaw.parent] @ np.append(p, 1.0))[:3] for p in jaw.fixed_pads]
+        fixed = np.mean(pads, axis=0)
+        toward = (frames[g.name] @ np.append(np.mean(jaw.jaw_pads, axis=0), 1.0))[:3] - fixed
+        toward[2] = 0.0
+        toward /= np.linalg.norm(toward)
+        # the jaws may lean: the face's nearest point below the box's top sets where it goes
+        near = max(float((p - fixed) @ toward) for p in pads
+                   if p[2] < table + height + jaw.pad_radius)
+        c = fixed + toward * (near + side / 2 + jaw.pad_radius + 0.002)
+        return BoxObject((side, side, height), mass, (float(c[0]), float(c[1]),
+                                                      table + height / 2),
+                         float(np.arctan2(toward[1], toward[0])))
     away = (frames[g.name] @ np.append(jaw.ends[0], 1.0))[:3] - tcp
     away[2] = 0.0
     away /= np.linalg.norm(away)

@@ -179,3 +179,31 @@ def test_the_interbotix_fingers_slide_as_their_linkage_turns_the_horn(name):
     assert gap == pytest.approx(2 * (float(fingers.linkage.travel(g.open)) - fingers.pad_inset),
                                 abs=1e-4)
     assert 2 * float(fingers.linkage.travel(g.open)) <= g.width + 1e-3  # m: the config's width
+
+
+def test_the_so101_jaw_faces_stand_where_the_vendor_meshes_put_them():
+    """At the gripper's zero the faces' spheres touch the measured planes (wrist link x;
+    armctl/data/physics/so101.toml [jaws]): 23.5 mm apart where the moving jaw's long face
+    meets the fixed jaw's middle step, 19.8 mm a step lower, 17.8 mm at the tips."""
+    import mujoco
+
+    cfg = load_config("so101")
+    w = PhysicsWorld(physics_spec(cfg), SimClock())
+    w.set_q(cfg.gripper.name, 0.0)
+    mujoco.mj_kinematics(w.model, w.data)
+    wrist = w.data.body("wrist_roll")
+
+    def face_x(name: str) -> list[float]:  # the sphere's surface toward the other jaw (m)
+        out = []
+        for k in range(12):
+            g = w.data.geom(f"{name}_pad_{k}")
+            x = float((wrist.xmat.reshape(3, 3).T @ (g.xpos - wrist.xpos))[0])
+            r = float(w.model.geom(f"{name}_pad_{k}").size[0])
+            out.append(x + r if name.endswith("fixed") else x - r)
+        return out
+
+    fixed, moving = face_x("gripper_fixed"), face_x("gripper")
+    # the faces in order from the wrist to the tip: 0..3, 4..7, 8..11 on each jaw
+    assert moving[0] - fixed[4] == pytest.approx(0.0235, abs=1e-4)  # m: level with each other
+    assert moving[4] - fixed[8] == pytest.approx(0.0198, abs=1e-4)
+    assert moving[8] - fixed[8] == pytest.approx(0.0178, abs=1e-4)  # the tips

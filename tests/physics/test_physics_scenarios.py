@@ -257,6 +257,12 @@ def test_the_same_commands_give_the_same_trace_byte_for_byte(tmp_path):
     assert first.count(b"\n") > 100 and first == second
 
 
+# The SO-101's home leans its jaws' flat faces 31 deg from vertical: a standing box then
+# touches the fixed jaw along its tip's edge and pivots there (17 deg as it was lifted);
+# the wrist first turns them within 10 deg of vertical, as a user squares a gripper to a box
+SQUARE_JAWS = {"so101": ("wrist_flex", 0.4)}  # joint, rad
+
+
 # The SO-101 and Koch (revolute jaws), OMX (sliding fingers on a prismatic joint) and the
 # PX100 / WX250s (two sliding fingers driven by the gripper servo's horn through their
 # linkage: armctl/data/physics/<arm>.toml [fingers]) close on the box and squeeze it where
@@ -267,6 +273,11 @@ def _grasp(arm: Arm) -> tuple[Any, float]:
     gripper's drive, its full torque N m)."""
     cfg, w = arm.cfg, arm.sim.world
     table = cfg.safety.table_z or 0.0
+    if cfg.name in SQUARE_JAWS:
+        joint, turn = SQUARE_JAWS[cfg.name]
+        q = arm.joints()
+        q[cfg.joint_names.index(joint)] += turn
+        arm.move_joints(q)
     arm.gripper(1.0)
     arm.move_relative((0.0, 0.0, table + 0.035 - arm.pose()[2, 3]))
     w.place("cube", box_between_jaws(cfg, w, arm.joints(), 0.025, 0.05, 0.05))
@@ -299,14 +310,18 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
         arm.close(policy="hold")
 
 
-# The arms with parallel fingers pick the box up. The SO-101's and Koch's revolute jaws
-# (capsules closing at an angle) squeeze it but let it go when the arm rises: the box is
-# pressed out of their wedge (docs/sim.md); not shown yet.
-@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
+# The arms with parallel fingers and the SO-101 (flat jaw faces: armctl/data/physics/
+# so101.toml [jaws]) pick the box up. The Koch's jaws are still capsules closing at an angle:
+# they squeeze the box but let it go when the arm rises (docs/sim.md); not shown yet.
+# The SO-101's home is 8.6 cm over the table and turns the wrist back: it lifts straight up.
+LIFT_UP = {"so101": 0.08}  # m
+
+
+@pytest.mark.parametrize("name", ["so101", "wx250s", "px100", "omx"])
 def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effort(name):
-    """Grasp the box on the table and go home (a lift of 10-24 cm): the box rises with
-    the tool, held where the fingers took it (its pose in the tool frame within 3 mm and
-    10 deg), the squeeze still within max_effort all the way."""
+    """Grasp the box on the table and go home (a lift of 10-24 cm; the SO-101 8 cm straight
+    up): the box rises with the tool, held where the jaws took it (its pose in the tool frame
+    within 3 mm and 10 deg), the squeeze still within max_effort all the way."""
     arm = _open(name)
     try:
         w = arm.sim.world
@@ -314,7 +329,10 @@ def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effo
         P0, B0 = w.tool_pose(), w.object_pose("cube")
         worst = [0.0]
         arm.on_tick = lambda _res: worst.append(abs(grip.torque_nm))  # N m, every cycle
-        arm.home()
+        if name in LIFT_UP:
+            arm.move_relative((0.0, 0.0, LIFT_UP[name]))
+        else:
+            arm.home()
         _settle(arm, 0.5)
         arm.on_tick = None
         P1, B1 = w.tool_pose(), w.object_pose("cube")
@@ -340,11 +358,11 @@ def _temperature_limit(servo) -> float:
 
 
 # The heat model is the same for every servo (its constants per model); the arms with
-# parallel fingers (a horn's linkage, a prismatic joint) show it. The SO-101 holds without
-# coming to rest (35 s a test) and the Koch's jaws let the box go within the ten minutes.
+# parallel fingers (a horn's linkage, a prismatic joint) and the SO-101's flat jaw faces
+# show it. The Koch's capsule jaws let the box go within the ten minutes.
 # While it holds still the world rests (armctl/sim/physics/world.py, REST_MOVE): the ten
 # minutes cost MuJoCo the few seconds the grasp takes to settle, not 600,000 steps.
-@pytest.mark.parametrize("name", ["wx250s", "px100", "omx"])
+@pytest.mark.parametrize("name", ["so101", "wx250s", "px100", "omx"])
 def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature_limit(name):
     """Grasp the box, hold it ten minutes on the stepped clock and read the gripper's
     Present Temperature through the bus each minute, as a user would: it warms toward the
@@ -373,7 +391,9 @@ def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature
         assert temps[-1] < _temperature_limit(servo)
         assert not servo.hardware_error
         assert w.object_pose("cube")[2, 3] == pytest.approx(table + 0.025, abs=2e-3)  # held
-        assert w.rest_steps > 500_000  # most of the hold needed no MuJoCo step
+        # most of the hold needed no MuJoCo step (the SO-101 rests after ~112 s: its elbow
+        # settles into its sag through MuJoCo's soft friction, time constant ~18 s)
+        assert w.rest_steps > 450_000
     finally:
         arm.close(policy="hold")
 

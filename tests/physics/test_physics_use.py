@@ -90,7 +90,9 @@ def test_the_jog_driven_into_an_obstacle_stops_before_a_servo_overloads(name):
         P = c.snapshot.pose
         table = arm.cfg.safety.table_z or 0.0
         top = P[2, 3] - 0.01  # m: a block just under the tool
-        arm.sim.world.place("block", BoxObject((0.06, 0.06, top - table), 0.5,
+        # 2 kg: the SO-101's leaning jaw tip (a small face, stiff friction) tipped a 0.5 kg
+        # block 6.5 cm tall over and jogged past it to the table's clamp
+        arm.sim.world.place("block", BoxObject((0.06, 0.06, top - table), 2.0,
                                                (P[0, 3], P[1, 3], table + (top - table) / 2)))
         c.press(KeyAction("set_speed", value=(1.0,)))
 

@@ -21,6 +21,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,6 +93,16 @@ def check_link(name: str, link: LinkInertia, where: str) -> None:
 def data_file(arm: str) -> Path:
     """Where the shipped inertial data of arm ``arm`` live (the file may not exist)."""
     return DATA_DIR / f"{arm}.toml"
+
+
+def read_table(path: str | Path, name: str, what: str) -> Any:
+    """Table ``name`` of physics file ``path`` (None: the file has none); an unreadable
+    file is refused naming ``what`` was read from it."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8")).get(name)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read the {what} ({exc})") from exc
 
 
 def load_inertials(path: str | Path) -> dict[str, LinkInertia]:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from armctl.errors import ConfigError
-from armctl.sim.physics.inertia import tomllib
+from armctl.sim.physics.inertia import read_table
 
 # MuJoCo couples two joints by a polynomial of degree 4 at most (its joint equality)
 COUPLING_DEGREE = 4
@@ -73,10 +73,7 @@ class Fingers:
 def load_fingers(path: str | Path) -> Fingers | None:
     """The ``[fingers]`` table of physics file ``path`` (None: the file has none)."""
     p = Path(path)
-    try:
-        table = tomllib.loads(p.read_text(encoding="utf-8")).get("fingers")
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read the fingers ({exc})") from exc
+    table = read_table(p, "fingers", "fingers")
     if table is None:
         return None
     try:

@@ -55,6 +55,11 @@ class BodySpec:
     frictionloss: float = 0.0
     # a gripper's fixed jaw: a capsule (from, to) in the parent body's frame (m)
     fixed_jaw: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    # or the jaws' gripping faces (armctl.sim.physics.jaws): sphere centres of the moving
+    # jaw (this body's frame) and of the fixed jaw (the parent's), radius ``pad_radius`` m
+    jaw_pads: tuple[tuple[float, float, float], ...] = ()
+    fixed_pads: tuple[tuple[float, float, float], ...] = ()
+    pad_radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -174,6 +179,15 @@ def check_box(name: str, box: BoxObject, table_z: float | None) -> None:
                           f"z >= {table_z + box.size[2] / 2:.4f} m")
 
 
+def _pads(body: ET.Element, name: str, centres, radius: float, friction: float) -> None:
+    """Gripping-face spheres of ``radius`` m at ``centres`` (the body's frame, m)."""
+    for k, c in enumerate(centres):
+        ET.SubElement(body, "geom", name=f"{name}_pad_{k}", type="sphere", size=f"{radius}",
+                      pos=_vec(c), contype=str(_ARM), conaffinity=str(_WORLD), mass="0",
+                      friction=f"{friction} 0.005 0.0001", solref=PAD_SOLREF,
+                      solimp=PAD_SOLIMP)
+
+
 def _fingers(root: ET.Element, spec: ArmSpec, made: dict[str, ET.Element]) -> None:
     """The sliding fingers' bodies, each with its pad, tied to its horn by a joint coupling."""
     if not spec.fingers:
@@ -191,12 +205,9 @@ def _fingers(root: ET.Element, spec: ArmSpec, made: dict[str, ET.Element]) -> No
         # box made up to 8, and the contacts were most of a held grasp's step)
         (cx, cy, cz), (hx, hy, hz) = f.pad
         r = hy
-        for k, (sx, sz) in enumerate(((-1, -1), (-1, 1), (1, -1), (1, 1))):
-            ET.SubElement(el, "geom", name=f"{f.name}_pad_{k}", type="sphere", size=f"{r}",
-                          pos=_vec((cx + sx * (hx - r), cy, cz + sz * (hz - r))),
-                          contype=str(_ARM), conaffinity=str(_WORLD), mass="0",
-                          friction=f"{spec.friction} 0.005 0.0001", solref=PAD_SOLREF,
-                          solimp=PAD_SOLIMP)
+        corners = [(cx + sx * (hx - r), cy, cz + sz * (hz - r))
+                   for sx, sz in ((-1, -1), (-1, 1), (1, -1), (1, 1))]
+        _pads(el, f.name, corners, r, spec.friction)
         ET.SubElement(equality, "joint", joint1=f.name, joint2=f.horn,
                       polycoef=_vec((*f.coupling, 0.0, 0.0, 0.0, 0.0, 0.0)[:5]),
                       solref=COUPLING_SOLREF, solimp=COUPLING_SOLIMP)
@@ -235,6 +246,8 @@ def to_mjcf(spec: ArmSpec) -> str:
             ET.SubElement(parent, "geom", name=f"{b.name}_fixed_jaw", type="capsule",
                           size=f"{spec.radius}", fromto=_vec([*b.fixed_jaw[0], *b.fixed_jaw[1]]),
                           contype=str(_ARM), conaffinity=str(_WORLD), mass="0")
+        _pads(el, b.name, b.jaw_pads, b.pad_radius, spec.friction)
+        _pads(parent, f"{b.name}_fixed", b.fixed_pads, b.pad_radius, spec.friction)
         made[b.name] = el
     _fingers(root, spec, made)
     actuators = ET.SubElement(root, "actuator")
