@@ -207,3 +207,23 @@ def test_the_so101_jaw_faces_stand_where_the_vendor_meshes_put_them():
     assert moving[0] - fixed[4] == pytest.approx(0.0235, abs=1e-4)  # m: level with each other
     assert moving[4] - fixed[8] == pytest.approx(0.0198, abs=1e-4)
     assert moving[8] - fixed[8] == pytest.approx(0.0178, abs=1e-4)  # the tips
+
+
+def test_the_koch_jaw_faces_meet_at_closed_and_part_as_the_config_opens():
+    """The Koch's faces (its URDF meshes', mirrored so +q opens as the config says): 3 mm
+    apart at the tips at the joint's zero, wider at the config's open."""
+    import mujoco
+
+    cfg = load_config("koch")
+    w = PhysicsWorld(physics_spec(cfg), SimClock())
+
+    def tip_gap(q: float) -> float:  # m: between the tip faces' surfaces, wrist link x
+        w.set_q(cfg.gripper.name, q)
+        mujoco.mj_kinematics(w.model, w.data)
+        wrist = w.data.body("wrist_roll")
+        x = [float((wrist.xmat.reshape(3, 3).T @ (w.data.geom(n).xpos - wrist.xpos))[0])
+             for n in ("gripper_fixed_pad_4", "gripper_pad_4")]
+        return x[1] - x[0] - 2 * float(w.model.geom("gripper_pad_4").size[0])
+
+    assert tip_gap(0.0) == pytest.approx(0.003, abs=1e-3)
+    assert tip_gap(cfg.gripper.open) > tip_gap(0.0) + 0.02

@@ -310,18 +310,17 @@ def test_a_grasp_squeezes_no_harder_than_max_effort_and_stays_cool(name):
         arm.close(policy="hold")
 
 
-# The arms with parallel fingers and the SO-101 (flat jaw faces: armctl/data/physics/
-# so101.toml [jaws]) pick the box up. The Koch's jaws are still capsules closing at an angle:
-# they squeeze the box but let it go when the arm rises (docs/sim.md); not shown yet.
-# The SO-101's home is 8.6 cm over the table and turns the wrist back: it lifts straight up.
-LIFT_UP = {"so101": 0.08}  # m
+# The arms with parallel fingers, the SO-101 and the Koch (flat jaw faces: armctl/data/
+# physics/<arm>.toml [jaws]) pick the box up. The SO-101's home is 8.6 cm over the table and
+# turns the wrist back, the Koch's 6.2 cm: they lift straight up instead.
+LIFT_UP = {"so101": 0.08, "koch": 0.08}  # m
 
 
-@pytest.mark.parametrize("name", ["so101", "wx250s", "px100", "omx"])
+@pytest.mark.parametrize("name", DESK_ARMS)
 def test_a_grasped_box_goes_up_with_the_gripper_squeezed_no_harder_than_max_effort(name):
-    """Grasp the box on the table and go home (a lift of 10-24 cm; the SO-101 8 cm straight
-    up): the box rises with the tool, held where the jaws took it (its pose in the tool frame
-    within 3 mm and 10 deg), the squeeze still within max_effort all the way."""
+    """Grasp the box on the table and go home (a lift of 10-24 cm; the SO-101 and Koch 8 cm
+    straight up): the box rises with the tool, held where the jaws took it (its pose in the
+    tool frame within 3 mm and 10 deg), the squeeze still within max_effort all the way."""
     arm = _open(name)
     try:
         w = arm.sim.world
@@ -358,11 +357,11 @@ def _temperature_limit(servo) -> float:
 
 
 # The heat model is the same for every servo (its constants per model); the arms with
-# parallel fingers (a horn's linkage, a prismatic joint) and the SO-101's flat jaw faces
-# show it. The Koch's capsule jaws let the box go within the ten minutes.
+# parallel fingers (a horn's linkage, a prismatic joint) and the SO-101's and Koch's flat jaw
+# faces show it.
 # While it holds still the world rests (armctl/sim/physics/world.py, REST_MOVE): the ten
 # minutes cost MuJoCo the few seconds the grasp takes to settle, not 600,000 steps.
-@pytest.mark.parametrize("name", ["so101", "wx250s", "px100", "omx"])
+@pytest.mark.parametrize("name", DESK_ARMS)
 def test_ten_simulated_minutes_of_holding_keep_the_gripper_below_its_temperature_limit(name):
     """Grasp the box, hold it ten minutes on the stepped clock and read the gripper's
     Present Temperature through the bus each minute, as a user would: it warms toward the
