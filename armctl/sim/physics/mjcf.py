@@ -6,7 +6,9 @@ config's kinematics, which makes the model's forward kinematics the config's.
 
 Bodies are named after the joints that move them; the tool is the site ``tool``. Geoms are
 capsules from each joint frame to the next (no meshes): they touch the table and objects but
-not each other (self-contact is the collision layer's job, not the physics'). The table is a
+not each other (self-contact is the collision layer's job, not the physics'). Sliding fingers
+and revolute jaws with measured faces grip through small spheres at their faces' corners
+(``_pads``). The table is a
 plane at ``table_z`` in the base frame. Units SI; frames as in ``armctl.kinematics``.
 """
 
