@@ -162,14 +162,14 @@ def _press_down(arm: Arm, P: np.ndarray, table: float) -> None:
 def test_the_tool_pressed_onto_an_obstacle_stops_the_motion_naming_the_joint(name):
     """A block only the physics knows of (placed in the physics world, not in armctl's
     scene: a thing nobody told armctl about) is met on the way down: the press ends in a
-    following-error stop naming the joint, before the servo's overload trips (or, where
-    the overload is quicker, in the overload fault naming it). The path itself is one the
-    planner accepts: the block is the only thing in the way."""
+    following-error stop naming the joint, before the servo's overload trips (a tripped
+    overload would switch the servo's torque off and drop the arm). The path itself is one
+    the planner accepts: the block is the only thing in the way."""
     arm = _open(name)
     try:
         P, table, size, center = _press_setup(arm)
         arm.sim.world.place("block", BoxObject(size, 0.5, center))
-        with pytest.raises((SafetyError, ServoFaultError)) as err:
+        with pytest.raises(SafetyError) as err:
             _press_down(arm, P, table)
         msg = str(err.value)
         assert "refused" not in msg, msg  # it moved, and the block stopped it
@@ -179,11 +179,7 @@ def test_the_tool_pressed_onto_an_obstacle_stops_the_motion_naming_the_joint(nam
         assert arm.sim.world.tool_pose()[2, 3] > center[2] + size[2] / 2
         overloaded = [j for j, i in arm.sim.ids.items()
                       if arm.sim.bus.servo(i).hardware_error & (1 << 5)]
-        if isinstance(err.value, SafetyError):
-            assert "not following" in msg and not overloaded  # before the overload trips
-        else:
-            # Feetech names the overload; a Dynamixel servo raises its hardware alert
-            assert ("overload" in msg or "hardware_alert" in msg) and overloaded
+        assert "not following" in msg and not overloaded  # before the overload trips
     finally:
         arm.close(policy="hold")
 
