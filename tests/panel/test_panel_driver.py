@@ -4,6 +4,7 @@ jog (so101 on the simulator, stepped clock: the loop ticks when the test says)."
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 import numpy as np
@@ -170,7 +171,10 @@ def test_a_playback_outside_the_soft_limits_is_refused_before_anything_moves(rig
 def test_calibration_with_the_eeprom_option_writes_the_offsets_and_locks_motion(rig, tmp_path):
     """The page's "write homing offsets (EEPROM)": the servos get the offsets the file
     records, and the panel refuses motion until reopened with the new calibration."""
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
 
     from armctl.panel.calibration import CalibrationSweep
 
