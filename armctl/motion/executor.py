@@ -160,9 +160,10 @@ class Executor:
             self._rebuild(np.asarray(present, dtype=float))
         return self.present  # type: ignore[return-value]
 
-    def _rebuild(self, q: np.ndarray) -> None:
-        """Goal, filter state and counters := ``q`` at rest (after a stop or a sync)."""
-        self.present = q.copy()
+    def _rebuild(self, q: np.ndarray, present: np.ndarray | None = None) -> None:
+        """Goal, filter state and counters := ``q`` at rest (after a stop or a sync); the
+        present := ``present`` (the last read) when given, else ``q`` (just read)."""
+        self.present = (q if present is None else present).copy()
         self.goal = q.copy()
         self.filter.reset(q.copy())
         self.following.reset()
@@ -461,7 +462,7 @@ class Executor:
             if self.goal is None:
                 self.sync(self.present)
             else:
-                self._rebuild(self.goal.copy())
+                self._rebuild(self.goal.copy(), self.present)  # the present: the last read
 
     def _ended_short(self, stats: MotionStats, watch: HeldShortWatch, now: float) -> None:
         """The bound came before the end, and say why. A joint only slow or short of its
