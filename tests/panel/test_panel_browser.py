@@ -14,6 +14,7 @@ here; the tests look at the page's behaviour, and the screenshot only at its not
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -22,17 +23,20 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("viser", reason="the panel needs the [viz] extra (viser)")
-sync_api = pytest.importorskip("playwright.sync_api", reason="browser tests need playwright")
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None:
-    # CI installs Debian's chromium (.ci/run): there a missing browser is a failure, not a
-    # skip that would leave the panel untested; elsewhere the tests say what to install
+_MISSING = [why for found, why in (
+    (importlib.util.find_spec("viser") is not None, "the [viz] extra (viser)"),
+    (importlib.util.find_spec("playwright") is not None, "playwright (the test extra)"),
+    (CHROMIUM is not None, "Debian's chromium (apt-get install chromium)")) if not found]
+if _MISSING:
+    # CI installs all three (.ci/run: the test extra, and chromium with tmux): there a missing
+    # one is a failure, not a skip that would leave the panel untested; elsewhere the tests
+    # say what to install
     if os.environ.get("CI"):
-        pytest.fail("CI must install Debian's chromium for the panel's browser tests "
-                    "(.ci/run: apt-get install chromium)", pytrace=False)
-    pytest.skip("browser tests need Debian's chromium (apt-get install chromium)",
-                allow_module_level=True)
+        pytest.fail(f"CI must install {', '.join(_MISSING)} for the panel's browser tests",
+                    pytrace=False)
+    pytest.skip(f"browser tests need {', '.join(_MISSING)}", allow_module_level=True)
+from playwright import sync_api  # noqa: E402
 
 from armctl.cli.sim_cmds import control_joints  # noqa: E402
 from armctl.clock import SimClock  # noqa: E402
