@@ -186,11 +186,16 @@ class CommError(BusError):
 class ServoFaultError(BusError):
     """A servo reported a hardware error (overload, overheating, input voltage...).
 
-    ``flags`` lists the decoded error names.
+    ``flags`` lists the decoded error names; ``faults`` the flags of each servo when
+    several replied with errors (a sync or bulk read: ``{id: flags}``); ``value`` what was
+    read beside the flags (a faulted servo still answers with data), where it was.
     """
 
-    def __init__(self, message: str, *, flags: list[str] | None = None, **kw: Any):
+    def __init__(self, message: str, *, flags: list[str] | None = None,
+                 faults: dict[int, list[str]] | None = None, value: Any = None, **kw: Any):
         self.flags = list(flags or [])
+        self.faults = dict(faults or {})
+        self.value = value
         super().__init__(message, **kw)
 
 

@@ -15,16 +15,18 @@ Fixes over the SDK (see "SDK quirks and bugs" in the protocol reference):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import dynamixel_sdk as dxl
 from dynamixel_sdk import protocol2_packet_handler as p2
 
 from armctl.errors import BusError
-from armctl.protocol import framing, tables
+from armctl.protocol import framing
 from armctl.protocol import instructions as inst
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
-from armctl.servos.bus import ServoBus, sdk_packet
+from armctl.servos.bus import ServoBus
+from armctl.servos.link import Link, sdk_packet
 
 
 class DxlPort(PortMixin, dxl.PortHandler):
@@ -67,19 +69,13 @@ class Protocol2Handler(p2.Protocol2PacketHandler):
         return [*packet[:p2.PKT_LENGTH_L], new_length & 0xFF, new_length >> 8, *plain, *crc]
 
 
-class DynamixelBus(ServoBus):
-    """A Dynamixel chain: ``protocol=2`` (X series...) or ``protocol=1`` (AX, MX)."""
+class DxlLink(Link):
+    """The link over ``dynamixel_sdk``: its port and packet handlers, the 2.0 ping and
+    reboot, sync read, and the bulk read of both protocols (1.0 framed here)."""
 
     sdk_module = dxl
     success = dxl.COMM_SUCCESS
     timeout_code = dxl.COMM_RX_TIMEOUT
-
-    def __init__(self, port: Any, baudrate: int = 1_000_000, servos: dict | None = None, *,
-                 protocol: int = 2, **kw: Any):
-        if protocol not in (1, 2):
-            raise ValueError(f"Dynamixel protocol must be 1 or 2, got {protocol!r}")
-        self.protocol = f"dxl{protocol}"
-        super().__init__(port, baudrate, servos, **kw)
 
     def _open_port(self, port: Any, margin_ms: float | None, latency_ms: float | None) -> None:
         name = port if isinstance(port, str) else "port-object"
@@ -91,68 +87,31 @@ class DynamixelBus(ServoBus):
         else:
             self.packet_handler = dxl.Protocol1PacketHandler()
 
-    def _ping_once(self, servo_id: int) -> tuple[int, int | None]:
+    def ping_once(self, servo_id: int) -> tuple[int, int | None]:
         if self.layout.version == 1:
-            return super()._ping_once(servo_id)
+            return super().ping_once(servo_id)
         packet = sdk_packet(2, servo_id, inst.PING)
-        self._tx(self.packet_handler.txPacket, packet)
+        self.tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(3))
-        status = self._rx([servo_id])[servo_id]
+        status = self.rx([servo_id])[servo_id]
         if len(status.data) != 3:
             raise SdkFailure(f"ping reply carries {len(status.data)} byte(s), expected 3",
                              kind="corrupt")
         return status.data[0] | (status.data[1] << 8), status.data[2]
 
-    def broadcast_ping(self, wait_s: float | None = None) -> dict[int, tuple[int, int]]:
-        """Protocol 2.0 broadcast PING: ``{id: (model number, firmware)}`` of every answer."""
-        if not self.family.broadcast_ping:
-            raise NotImplementedError("broadcast ping needs Protocol 2.0")
-        packet = sdk_packet(2, inst.BROADCAST_ID, inst.PING)
-        found: dict[int, tuple[int, int]] = {}
+    def send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
+        self.tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids), False)
 
-        def once() -> None:
-            self._tx(self.packet_handler.txPacket, packet)
-            ph = self.port_handler
-            if wait_s is not None:
-                ph.setPacketTimeoutMillis(wait_s * 1000.0)
-            elif ph.latency_ms == 0:
-                ph.setPacketTimeout(14)  # URL port: answers come back to back, see below
-            else:
-                ph.setPacketTimeout(14 * 253)  # wire time of 253 answers plus the margins
-            # Real servos answer a broadcast ping one after another with id-dependent gaps,
-            # so the whole window is waited for. A URL port (simulator, trace) has no
-            # adapter latency: there a quiet line after the last answer ends the wait.
-            restart = (lambda: ph.setPacketTimeout(14)) if ph.latency_ms == 0 else None
-            try:
-                got = self._rx(list(range(253)), restart, strict=False)
-            except SdkFailure as failure:
-                got = failure.partial
-            for sid, st in got.items():
-                if len(st.data) == 3:
-                    found[sid] = (st.data[0] | (st.data[1] << 8), st.data[2])
-
-        self._attempt(once, servo_id=None, register=None, what="broadcast ping", attempts=1)
-        return found
-
-    def _send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
-        self._tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids), False)
-
-    def _sync_read_fallback(self, name: str, reg: tables.Register, ids: list[int]
-                            ) -> dict[int, int]:
-        if self._can_bulk_read(ids):
-            return self.bulk_read({i: name for i in ids})
-        return super()._sync_read_fallback(name, reg, ids)
-
-    def _can_bulk_read(self, ids: list[int]) -> bool:
+    def can_bulk_read(self, ids: list[int]) -> bool:
         # Protocol 1.0: BULK READ exists on the MX series only (not AX).
-        return self.family.can_bulk_read([self.model(i).name for i in ids])
+        return self.family.can_bulk_read([self.roster.model(i).name for i in ids])
 
-    def _send_bulk_read(self, items: list[tuple[int, int, int]]) -> None:
+    def send_bulk_read(self, items: list[tuple[int, int, int]]) -> None:
         if self.layout.version == 2:
             param: list[int] = []
             for sid, addr, size in items:
                 param += [sid, addr & 0xFF, addr >> 8, size & 0xFF, size >> 8]
-            self._tx(self.packet_handler.bulkReadTx, param, len(param), False)
+            self.tx(self.packet_handler.bulkReadTx, param, len(param), False)
             return
         # SDK quirk 3: GroupBulkRead/bulkReadTx crash on Protocol 1.0, so frame it here:
         # FF FF FE LEN 92 00 (L, ID, ADDR)*N CHK with LEN = 3N + 3.
@@ -160,83 +119,100 @@ class DynamixelBus(ServoBus):
         for sid, addr, size in items:
             params += [size, sid, addr]
         packet = sdk_packet(1, inst.BROADCAST_ID, inst.BULK_READ, params)
-        self._tx(self.packet_handler.txPacket, packet)
+        self.tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(sum(self.status_bytes(size) for _, _, size in items))
 
-    def _reboot_once(self, servo_id: int) -> None:
+    def reboot_once(self, servo_id: int) -> None:
         packet = sdk_packet(2, servo_id, inst.REBOOT)
-        self._tx(self.packet_handler.txPacket, packet)
+        self.tx(self.packet_handler.txPacket, packet)
         self.port_handler.setPacketTimeout(self.status_bytes(0))
-        status = self._rx([servo_id])[servo_id]
+        status = self.rx([servo_id])[servo_id]
         if status.error & ~(self.family.alert_bit or 0) & 0xFF:  # an error number, not the alert
-            raise self._fault(servo_id, None, self.error_flags(servo_id, status.error), 1)
+            raise self.fault(servo_id, None, self.roster.error_flags(servo_id, status.error), 1)
+
+
+class DynamixelBus(ServoBus):
+    """A Dynamixel chain: ``protocol=2`` (X series...) or ``protocol=1`` (AX, MX)."""
+
+    link_class = DxlLink
+
+    def __init__(self, port: Any, baudrate: int = 1_000_000,
+                 servos: Mapping[int, str] | None = None, *, protocol: int = 2, **kw: Any):
+        if protocol not in (1, 2):
+            raise ValueError(f"Dynamixel protocol must be 1 or 2, got {protocol!r}")
+        self.protocol = f"dxl{protocol}"
+        super().__init__(port, baudrate, servos, **kw)
 
     def bulk_write(self, writes: dict[int, tuple[str, int]]) -> None:
         """Protocol 2.0 BULK WRITE: a different register per id, ``{id: (name, value)}``,
         in one packet (no status packets)."""
-        if not self.family.bulk_write:
+        link, roster = self._link, self._roster
+        if not link.family.bulk_write:
             raise BusError(f"{self.protocol} has no BULK WRITE: use write() per servo",
                            result="not available")
         param: list[int] = []
         for sid, (name, value) in writes.items():
-            reg = self.register(sid, name)
-            data = self.encode(sid, name, value)
+            reg = roster.register(sid, name)
+            data = roster.encode(sid, name, value)
             param += [sid, reg.addr & 0xFF, reg.addr >> 8, reg.size & 0xFF, reg.size >> 8, *data]
-        self._attempt(lambda: self._tx(self.packet_handler.bulkWriteTxOnly, param, len(param)),
-                      servo_id=None, register=",".join(n for n, _ in writes.values()),
-                      what="bulk write", attempts=self.retry.attempts(idempotent=True,
-                                                                      read=False))
+        link.attempt(lambda: link.tx(link.packet_handler.bulkWriteTxOnly, param, len(param)),
+                     servo_id=None, register=",".join(n for n, _ in writes.values()),
+                     what="bulk write", attempts=link.retry.attempts(idempotent=True,
+                                                                     read=False))
 
     def clear_multi_turn(self, servo_id: int) -> None:
         """Protocol 2.0 CLEAR: reset the multi-turn count (only while the servo is stopped)."""
-        if not self.family.clear_multi_turn:
+        link = self._link
+        if not link.family.clear_multi_turn:
             raise BusError(f"{self.protocol} has no CLEAR instruction", servo_id=servo_id,
                            result="not available")
         packet = sdk_packet(2, servo_id, inst.CLEAR, (0x01, 0x44, 0x58, 0x4C, 0x22))
 
         def once() -> None:
-            self._tx(self.packet_handler.txPacket, packet)
-            self.port_handler.setPacketTimeout(self.status_bytes(0))
-            status = self._rx([servo_id])[servo_id]
-            self._check(servo_id, status, None, 1, None)
+            link.tx(link.packet_handler.txPacket, packet)
+            link.port_handler.setPacketTimeout(link.status_bytes(0))
+            status = link.rx([servo_id])[servo_id]
+            link.check(servo_id, status, None, 1, None)
 
-        self._attempt(once, servo_id=servo_id, register=None, what="clear", attempts=1)
+        link.attempt(once, servo_id=servo_id, register=None, what="clear", attempts=1)
 
     def fast_sync_read(self, name: str, ids: list[int]) -> dict[int, int]:
         """Protocol 2.0 FAST SYNC READ (0x8A): one combined reply (id 0xFE) carrying an
         ``ERR ID DATA CRC`` block per servo, so fewer bytes on the wire than ``sync_read``.
         Needs a firmware that has it (the X series got it in later firmware). Error bytes
         are checked per block; lost blocks are asked again within the retry budget."""
-        if not self.family.fast_sync_read:
+        link = self._link
+        if not link.family.fast_sync_read:
             raise BusError(f"{self.protocol} has no FAST SYNC READ", result="not available")
         ids = [int(i) for i in ids]
-        reg = self.common_register(name, ids)
+        reg = self._roster.common_register(name, ids)
 
         def exchange(missing: list[int]) -> dict[int, Status]:
-            self._tx(self.packet_handler.syncReadTx, reg.addr, reg.size, missing,
-                     len(missing), True)
-            return self._fast_blocks(reg.size, missing)
+            link.tx(link.packet_handler.syncReadTx, reg.addr, reg.size, missing,
+                    len(missing), True)
+            return _fast_blocks(link, reg.size, missing)
 
-        return self._read_until_all({i: self.register(i, name) for i in ids},
-                                    "fast sync read", exchange)
+        return self._group.read_until_all({i: self._roster.register(i, name) for i in ids},
+                                          "fast sync read", exchange)
 
-    def _fast_blocks(self, size: int, ids: list[int]) -> dict[int, Status]:
-        """The per-servo blocks of one combined reply, matched to the ids asked as strictly
-        as separate status packets are (:class:`ReplyMatcher`)."""
-        pkt, result = call(self.packet_handler.rxPacket, self.port_handler, True)
-        self.port_handler.is_using = False
-        if result != self.success:
-            kind = "timeout" if result == self.timeout_code else "corrupt"
-            raise SdkFailure(self._result_words(result), kind=kind)
-        if pkt[p2.PKT_ID] != inst.BROADCAST_ID:
-            raise SdkFailure(f"fast sync read answered by id {pkt[p2.PKT_ID]}, not 0xFE",
-                             kind="corrupt", foreign=[pkt[p2.PKT_ID]])
-        length = pkt[p2.PKT_LENGTH_L] | (pkt[p2.PKT_LENGTH_H] << 8)
-        # the SDK does not unstuff fast replies; the CRC was checked over the stuffed bytes
-        body = framing.unstuff(bytes(pkt[p2.PKT_INSTRUCTION:p2.PKT_INSTRUCTION + length - 2]))
-        match = ReplyMatcher(ids, on_stray=self._note_stray)
-        i = 1  # after INST 0x55; blocks are ERR ID DATA, then CRC except for the last
-        while i + 2 + size <= len(body):
-            match.offer(Status(body[i + 1], body[i], body[i + 2:i + 2 + size]))
-            i += 4 + size
-        return match.got if match.complete else match.trusted()
+
+def _fast_blocks(link: Link, size: int, ids: list[int]) -> dict[int, Status]:
+    """The per-servo blocks of one combined FAST SYNC READ reply, matched to the ids
+    asked as strictly as separate status packets are (:class:`ReplyMatcher`)."""
+    pkt, result = call(link.packet_handler.rxPacket, link.port_handler, True)
+    link.port_handler.is_using = False
+    if result != link.success:
+        kind = "timeout" if result == link.timeout_code else "corrupt"
+        raise SdkFailure(link.result_words(result), kind=kind)
+    if pkt[p2.PKT_ID] != inst.BROADCAST_ID:
+        raise SdkFailure(f"fast sync read answered by id {pkt[p2.PKT_ID]}, not 0xFE",
+                         kind="corrupt", foreign=[pkt[p2.PKT_ID]])
+    length = pkt[p2.PKT_LENGTH_L] | (pkt[p2.PKT_LENGTH_H] << 8)
+    # the SDK does not unstuff fast replies; the CRC was checked over the stuffed bytes
+    body = framing.unstuff(bytes(pkt[p2.PKT_INSTRUCTION:p2.PKT_INSTRUCTION + length - 2]))
+    match = ReplyMatcher(ids, on_stray=link.note_stray)
+    i = 1  # after INST 0x55; blocks are ERR ID DATA, then CRC except for the last
+    while i + 2 + size <= len(body):
+        match.offer(Status(body[i + 1], body[i], body[i + 2:i + 2 + size]))
+        i += 4 + size
+    return match.got if match.complete else match.trusted()

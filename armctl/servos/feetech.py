@@ -16,16 +16,17 @@ Fixes over the SDK (see "SDK quirks and bugs" in the protocol reference):
 
 from __future__ import annotations
 
-import contextlib
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import scservo_sdk as scs
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 
-from armctl.errors import CommError
 from armctl.protocol.families import FAMILIES
 from armctl.servos._sdk import PortMixin
 from armctl.servos.bus import ServoBus
+from armctl.servos.link import Link
+from armctl.servos.settings import Settings
 
 FEETECH_SERIES = tuple(f.name for f in FAMILIES.values() if f.vendor == "feetech")
 
@@ -34,23 +35,12 @@ class ScsPort(PortMixin, scs.PortHandler):
     """scservo_sdk PortHandler with armctl's port opening, input discard and timeouts."""
 
 
-class FeetechBus(ServoBus):
-    """A Feetech chain: ``series="sts"`` (STS3215...) or ``series="scs"`` (SCS0009...).
-
-    SCS has no SYNC READ (treated as unsupported): ``sync_read`` reads servo by servo.
-    Neither series has a reboot instruction in this SDK.
-    """
+class FeetechLink(Link):
+    """The link over ``scservo_sdk``: its port and packet handlers, and its SYNC READ."""
 
     sdk_module = scs
     success = scs.COMM_SUCCESS
     timeout_code = scs.COMM_RX_TIMEOUT
-
-    def __init__(self, port: Any, baudrate: int = 1_000_000, servos: dict | None = None, *,
-                 series: str = "sts", **kw: Any):
-        if series not in FEETECH_SERIES:
-            raise ValueError(f"Feetech series must be 'sts' or 'scs', got {series!r}")
-        self.protocol = series
-        super().__init__(port, baudrate, servos, **kw)
 
     def _open_port(self, port: Any, margin_ms: float | None, latency_ms: float | None) -> None:
         name = port if isinstance(port, str) else "port-object"
@@ -60,32 +50,50 @@ class FeetechBus(ServoBus):
         # Not scs.PacketHandler(...): that would set the SDK's global byte order (quirk 8).
         self.packet_handler = protocol_packet_handler()
 
-    def _send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
-        self._tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids))
+    def send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
+        self.tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids))
 
-    def _eeprom_write(self, servo_id: int, name: str, value: int,
-                      accept_ids: Any = ()) -> None:
+
+class FeetechSettings(Settings):
+    """Settings behind Feetech's EEPROM lock register: opened before, closed after."""
+
+    def eeprom_write(self, servo_id: int, name: str, value: int,
+                     accept_ids: Iterable[int] = ()) -> None:
         """Open the lock register, write, close it again (at the new id after an id change)."""
-        model = self.model(servo_id)
+        roster, io = self.roster, self.io
+        model = roster.model(servo_id)
         if not model.has("lock") or not model.register(name).eeprom:
-            super()._eeprom_write(servo_id, name, value, accept_ids)
+            super().eeprom_write(servo_id, name, value, accept_ids)
             return
-        self.write(servo_id, "lock", 0)
-        super()._eeprom_write(servo_id, name, value, accept_ids)
+        io.write(servo_id, "lock", 0)
+        super().eeprom_write(servo_id, name, value, accept_ids)
         after = int(value) if name == "id" else servo_id
-        if name == "id" and after not in self.models:
-            self.add_servo(after, model)
-        self.write(after, "lock", 1)
+        if name == "id" and after not in roster.models:
+            roster.add_servo(after, model)
+        io.write(after, "lock", 1)
 
     def change_baudrate(self, servo_id: int, baudrate: int) -> None:
         """Baud change that persists: unlock, write the code, close the lock at the new rate."""
-        model = self.model(servo_id)
-        data = self.encode(servo_id, "baud_rate", model.baud_code(baudrate))
-        if self.read(servo_id, "torque_enable"):
-            self.write(servo_id, "torque_enable", 0)
-        self.write(servo_id, "lock", 0)
-        with contextlib.suppress(CommError):  # the reply may already come at the new rate
-            self._write_bytes(servo_id, "baud_rate", data, attempts=1)
-        self.set_baudrate(baudrate)
-        self.identify(servo_id)
-        self.write(servo_id, "lock", 1)
+        data = self._baud_data(servo_id, baudrate)
+        self._torque_off(servo_id)
+        self.io.write(servo_id, "lock", 0)
+        self._switch_baud(servo_id, data, baudrate)
+        self.io.write(servo_id, "lock", 1)
+
+
+class FeetechBus(ServoBus):
+    """A Feetech chain: ``series="sts"`` (STS3215...) or ``series="scs"`` (SCS0009...).
+
+    SCS has no SYNC READ (treated as unsupported): ``sync_read`` reads servo by servo.
+    Neither series has a reboot instruction in this SDK.
+    """
+
+    link_class = FeetechLink
+    settings_class = FeetechSettings
+
+    def __init__(self, port: Any, baudrate: int = 1_000_000,
+                 servos: Mapping[int, str] | None = None, *, series: str = "sts", **kw: Any):
+        if series not in FEETECH_SERIES:
+            raise ValueError(f"Feetech series must be 'sts' or 'scs', got {series!r}")
+        self.protocol = series
+        super().__init__(port, baudrate, servos, **kw)
