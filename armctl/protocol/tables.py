@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Literal
 
 from armctl.errors import ConfigError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family
@@ -56,7 +56,7 @@ DXL2_ERROR_NAMES = family("dxl2").error_numbers
 # the usual 300 degrees of 10-bit potentiometer servos. Flagged by ModelTable.span_assumed.
 _ASSUMED_POT_SPAN_DEG = 300.0
 
-Signed = None | str | tuple  # None | "twos" | ("sm", bit)
+Signed = Literal["twos"] | tuple[Literal["sm"], int] | None  # ("sm", bit): sign bit
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from typing import Any
 from armctl.protocol.families import family
 from armctl.servos.bus import BusStats, RetryPolicy, ServoBus, ServoInfo
 from armctl.servos.health import ServoHealth
+from armctl.servos.roster import ShadowSpec
 
 __all__ = ["BusStats", "RetryPolicy", "ServoBus", "ServoHealth", "ServoInfo",
            "make_bus", "open_bus"]
@@ -36,7 +37,7 @@ def make_bus(protocol: str, port: Any, baudrate: int = 1_000_000,
 def open_bus(protocol: str, port: Any, baudrate: int = 1_000_000,
              servos: Mapping[int, str] | None = None, *, retries: int | RetryPolicy | None = None,
              timeout: float | None = None, joints: Mapping[int, str] | None = None,
-             shadows: Mapping[int, Any] | None = None, latency_ms: float | None = None
+             shadows: Mapping[int, ShadowSpec] | None = None, latency_ms: float | None = None
              ) -> ServoBus:
     """Open a servo bus on ``port`` (device path, ``sim://NAME``, ``replay://PATH``, or an
     open pyserial-like object). Nothing is sent on the wire.

@@ -52,8 +52,10 @@ class Status:
 class PortMixin:
     """Mixed into each SDK's PortHandler (MRO: PortMixin first)."""
 
+    # provided by the SDK's PortHandler the mixin is mixed into
     ser: Any
     baudrate: int
+    getCurrentTime: Callable[[], float]
     tx_time_per_byte: float
     packet_start_time: float
     packet_timeout: float

@@ -31,7 +31,7 @@ import tempfile
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -39,6 +39,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from armctl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from armctl.servos.calibration import JointCalibration
 
 SCHEMA_VERSION = 1
 
@@ -56,7 +59,8 @@ class JointRecord:
     homing_offset_written: bool = False
     wrapped: bool = False
 
-    def apply(self, jc: Any, *, servo_id: int | None = None, path: str | None = None) -> None:
+    def apply(self, jc: JointCalibration, *, servo_id: int | None = None,
+              path: str | None = None) -> None:
         """Set ``jc`` (a JointCalibration) from this record: encoder zero, window, limits."""
         key = f"joints.{jc.name}"
         if servo_id is not None and servo_id != self.servo_id:
@@ -81,12 +85,13 @@ class JointRecord:
                               path=path, key=key)
         jc.limits = (lo, hi)
 
-    def travel_q(self, jc: Any) -> tuple[float, float]:
+    def travel_q(self, jc: JointCalibration) -> tuple[float, float]:
         """The joint values (SI) at the two ends of the recorded range ``range_ticks``, in
         its order (``jc`` already set from this record)."""
         return jc.to_q(self.range_ticks[0]), jc.to_q(self.range_ticks[1])
 
-    def gripper_span(self, jc: Any, closed: float, opened: float) -> tuple[float, float]:
+    def gripper_span(self, jc: JointCalibration, closed: float, opened: float
+                     ) -> tuple[float, float]:
         """The gripper's (closed, open) joint values (SI) from this record: the recorded
         range, its end nearer the config's ``closed`` side first."""
         q_a, q_b = sorted(self.travel_q(jc))

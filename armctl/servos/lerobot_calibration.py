@@ -40,11 +40,15 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armctl.errors import ConfigError
 from armctl.protocol.families import family
 from armctl.servos.calibration_file import CalibrationFile, JointRecord, write_text_atomically
+
+if TYPE_CHECKING:
+    from armctl.servos.bus import ServoBus
+    from armctl.servos.calibration import JointCalibration
 
 FIELDS = ("id", "drive_mode", "homing_offset", "range_min", "range_max")
 REVERSE_BIT = 0x01  # Dynamixel Drive_Mode bit 0: the servo counts the other way round
@@ -196,7 +200,8 @@ class LeRobotJointRecord(JointRecord):
     gripper_closed: float | None = None  # the gripper's `closed` (SI); None for an arm joint
     gripper_open: float | None = None
 
-    def apply(self, jc: Any, *, servo_id: int | None = None, path: str | None = None) -> None:
+    def apply(self, jc: JointCalibration, *, servo_id: int | None = None,
+              path: str | None = None) -> None:
         m = self.lerobot
         assert m is not None
         self.model = str(jc.model.name)
@@ -212,7 +217,8 @@ class LeRobotJointRecord(JointRecord):
             self.pose_q = self.gripper_closed
         super().apply(jc, servo_id=servo_id, path=path)
 
-    def gripper_span(self, jc: Any, closed: float, opened: float) -> tuple[float, float]:
+    def gripper_span(self, jc: JointCalibration, closed: float, opened: float
+                     ) -> tuple[float, float]:
         """The gripper's (closed, open) joint values (SI): LeRobot's 0 % and 100 %, the
         ends of its recorded range (swapped when LeRobot's bus mirrors by drive mode)."""
         m = self.lerobot
@@ -234,13 +240,13 @@ def calibration_from_lerobot(motors: Mapping[str, LeRobotMotor], cfg: Any, *,
     joints: dict[str, JointRecord] = {}
     for motor, m in motors.items():
         joint = names[motor]
-        is_gripper = grip is not None and joint == grip.name
+        gripper = grip if grip is not None and joint == grip.name else None
         joints[joint] = LeRobotJointRecord(
             servo_id=m.id, model=models[joint], zero_ticks=m.range_min,
             range_ticks=(m.range_min, m.range_max), homing_offset=m.homing_offset,
             homing_offset_written=True, wrapped=False, lerobot=m, protocol=cfg.bus.protocol,
-            gripper_closed=float(grip.closed) if is_gripper else None,
-            gripper_open=float(grip.open) if is_gripper else None)
+            gripper_closed=float(gripper.closed) if gripper is not None else None,
+            gripper_open=float(gripper.open) if gripper is not None else None)
     p = Path(path) if path is not None else None
     return CalibrationFile(config=cfg.name, arm_id=p.stem if p else cfg.name, joints=joints,
                            path=p)
@@ -286,7 +292,7 @@ def lerobot_from_calibration(cal: CalibrationFile, cfg: Any,
     return out
 
 
-def export_for_lerobot(bus: Any, cal: CalibrationFile, cfg: Any, path: str | os.PathLike
+def export_for_lerobot(bus: ServoBus, cal: CalibrationFile, cfg: Any, path: str | os.PathLike
                        ) -> Path:
     """Write ``cal`` as a LeRobot calibration of the arm on ``bus``: the homing offset and
     drive mode are read (never written) from each servo, so LeRobot finds them matching."""
@@ -301,7 +307,7 @@ def export_for_lerobot(bus: Any, cal: CalibrationFile, cfg: Any, path: str | os.
 
 
 # ----------------------------------------------------------------- checking the arm
-def eeprom_mismatches(bus: Any, motors: Mapping[str, LeRobotMotor]) -> list[str]:
+def eeprom_mismatches(bus: ServoBus, motors: Mapping[str, LeRobotMotor]) -> list[str]:
     """Read (never write) each servo's homing offset and position limits and name every value
     that differs from the LeRobot file: such an arm was recalibrated since the file was made."""
     problems = []

@@ -259,7 +259,7 @@ class Link:
         return f"{name} ({text.rstrip('!')})" if text else name
 
     def fault(self, servo_id: int, register: str | None, flags: list[str], tries: int,
-              value: Any = None) -> ServoFaultError:
+              value: dict[str, int] | None = None) -> ServoFaultError:
         """The error for a servo whose status reports ``flags`` (with what to do)."""
         hints = []
         if "access_error" in flags:

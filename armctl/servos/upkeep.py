@@ -56,7 +56,8 @@ class Upkeep:
 
     def _health_one(self, servo_id: int) -> ServoHealth:
         model = self.roster.model(servo_id)
-        real = {n: model.resolve(n) for n in HEALTH_REGISTERS if model.has(n)}
+        # role -> the register serving it, for the roles this model has
+        real = {n: r for n in HEALTH_REGISTERS if (r := model.resolve(n)) is not None}
         names = list(real.values())
         shadow_of = self.roster.shadow_of(servo_id)
         joint = self.roster.names.get(servo_id)
