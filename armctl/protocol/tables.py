@@ -35,7 +35,7 @@ from importlib import resources
 from types import MappingProxyType
 from typing import Any, Literal
 
-from armctl.errors import ConfigError, RegisterError, UnknownModelError
+from armctl.errors import ArgumentError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family
 
 # Register roles -> the register names that fill them, in the order tried (see above).
@@ -273,7 +273,7 @@ def baud_code(model: ModelTable, baudrate: int) -> int:
         return fam.special_baud_codes[baudrate]
     code = round(base / baudrate) - 1
     if not 0 <= code <= 249 or abs(base / (code + 1) - baudrate) / baudrate > fam.baud_tolerance:
-        raise ConfigError(f"{fam.title} servos cannot run at {baudrate} bit/s")
+        raise ArgumentError(f"{fam.title} servos cannot run at {baudrate} bit/s")
     return code
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 from armctl.protocol import tables
 from armctl.servos.bus import ServoBus
 from armctl.servos.calibration_file import CalibrationFile, JointRecord
@@ -207,8 +207,8 @@ def specs_from_config(cfg: Any, pose: str = "zero") -> list[JointSpec]:
         qs = [0.0] * len(cfg.joints)
     else:
         if pose not in cfg.poses:
-            raise ConfigError(f"no pose {pose!r} in the config (poses: "
-                              f"{', '.join(sorted(cfg.poses)) or 'none'})", key="poses")
+            raise ArgumentError(f"no pose {pose!r} in the config (poses: "
+                                f"{', '.join(sorted(cfg.poses)) or 'none'})", key="poses")
         qs = [float(v) for v in cfg.poses[pose]]
     by_name = dict(zip((j.name for j in cfg.joints), qs))
     specs = [JointSpec(j.name, int(j.servo.id), j.servo.model, by_name[j.name]) for j in joints]

@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 from armctl.units import REGISTER_UNITS, STEP_UNITS
 
 log = logging.getLogger("armctl.servos.calibration")
@@ -102,7 +102,7 @@ class JointCalibration:
         """``q`` moved inside the limits, and the clamp (None when nothing changed)."""
         lo, hi = self.limits
         if not math.isfinite(q):
-            raise ConfigError(f"goal for joint {self.name} is not a finite number: {q!r}")
+            raise ArgumentError(f"goal for joint {self.name} is not a finite number: {q!r}")
         if q < lo or q > hi:
             applied = min(max(q, lo), hi)
             return applied, Clamp(self.name, float(q), applied, self.limits)
@@ -257,7 +257,7 @@ class Calibration:
         """Goal ticks for joint vector ``q`` (chain order, SI), clamped and reported."""
         values = list(q)
         if len(values) != len(self.joints):
-            raise ConfigError(f"expected {len(self.joints)} joint values, got {len(values)}")
+            raise ArgumentError(f"expected {len(self.joints)} joint values, got {len(values)}")
         clamps: list[Clamp] = []
         ticks = {j.servo_id: j.calibration.to_ticks(v, on_clamp=clamps.append)
                  for j, v in zip(self.joints, values)}

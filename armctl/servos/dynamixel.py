@@ -21,7 +21,7 @@ from typing import Any
 import dynamixel_sdk as dxl
 from dynamixel_sdk import protocol2_packet_handler as p2
 
-from armctl.errors import BusError
+from armctl.errors import ArgumentError, BusError
 from armctl.protocol import framing
 from armctl.protocol import instructions as inst
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
@@ -139,7 +139,7 @@ class DynamixelBus(ServoBus):
     def __init__(self, port: Any, baudrate: int = 1_000_000,
                  servos: Mapping[int, str] | None = None, *, protocol: int = 2, **kw: Any):
         if protocol not in (1, 2):
-            raise ValueError(f"Dynamixel protocol must be 1 or 2, got {protocol!r}")
+            raise ArgumentError(f"Dynamixel protocol must be 1 or 2, got {protocol!r}")
         self.protocol = f"dxl{protocol}"
         super().__init__(port, baudrate, servos, **kw)
 

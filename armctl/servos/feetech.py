@@ -22,6 +22,7 @@ from typing import Any
 import scservo_sdk as scs
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler
 
+from armctl.errors import ArgumentError
 from armctl.protocol.families import FAMILIES
 from armctl.servos._sdk import PortMixin
 from armctl.servos.bus import ServoBus
@@ -94,6 +95,6 @@ class FeetechBus(ServoBus):
     def __init__(self, port: Any, baudrate: int = 1_000_000,
                  servos: Mapping[int, str] | None = None, *, series: str = "sts", **kw: Any):
         if series not in FEETECH_SERIES:
-            raise ValueError(f"Feetech series must be 'sts' or 'scs', got {series!r}")
+            raise ArgumentError(f"Feetech series must be 'sts' or 'scs', got {series!r}")
         self.protocol = series
         super().__init__(port, baudrate, servos, **kw)

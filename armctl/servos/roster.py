@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from typing import Protocol
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 from armctl.protocol import tables
 from armctl.protocol.families import ProtocolFamily
 from armctl.protocol.tables import Register, RegisterError
@@ -58,20 +58,20 @@ class Roster:
         """Declare servo ``servo_id`` as ``model`` (a name as in the control tables)."""
         table = model if isinstance(model, tables.ModelTable) else tables.get_model(str(model))
         if table.protocol != self.protocol:
-            raise ConfigError(f"servo {servo_id}: model {table.name} speaks {table.protocol}, "
+            raise ArgumentError(f"servo {servo_id}: model {table.name} speaks {table.protocol}, "
                                 f"this bus is {self.protocol}")
         if int(servo_id) not in self.family.ids:
-            raise ConfigError(f"servo id {servo_id} out of range for {self.protocol}")
+            raise ArgumentError(f"servo id {servo_id} out of range for {self.protocol}")
         self.models[int(servo_id)] = table
 
     def add_shadow(self, primary: int, shadow: ShadowSpec) -> None:
         """Make ``shadow`` (``.id``, ``.model``, ``.direction``, ``.mode``) follow ``primary``."""
         mode = getattr(shadow, "mode", "mirrored")
         if mode not in ("mirrored", "secondary-id"):
-            raise ConfigError(f"shadow of servo {primary}: mode {mode!r} is not "
+            raise ArgumentError(f"shadow of servo {primary}: mode {mode!r} is not "
                                 "'mirrored' or 'secondary-id'")
         if mode == "secondary-id" and not self.family.secondary_id:
-            raise ConfigError(f"shadow of servo {primary}: the secondary-id mechanism exists "
+            raise ArgumentError(f"shadow of servo {primary}: the secondary-id mechanism exists "
                                 "only on Dynamixel Protocol 2.0; use mode = 'mirrored'")
         self.add_servo(int(shadow.id), shadow.model)
         self.shadows[int(primary)] = shadow
@@ -100,11 +100,11 @@ class Roster:
 
     # -- registers ---------------------------------------------------------------------
     def model(self, servo_id: int) -> tables.ModelTable:
-        """The control table of a declared servo (ConfigError for an undeclared id)."""
+        """The control table of a declared servo (ArgumentError for an undeclared id)."""
         try:
             return self.models[int(servo_id)]
         except KeyError:
-            raise ConfigError(f"servo id {servo_id} is not declared on this bus (declared: "
+            raise ArgumentError(f"servo id {servo_id} is not declared on this bus (declared: "
                                 f"{sorted(self.models)}); pass it in servos={{id: model}}"
                                 ) from None
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterable
 
-from armctl.errors import BusError, CommError, ConfigError
+from armctl.errors import ArgumentError, BusError, CommError
 from armctl.protocol import tables
 from armctl.protocol.tables import RegisterError
 from armctl.servos.group import GroupIO
@@ -33,8 +33,8 @@ def mode_code(model: tables.ModelTable, mode: str | int) -> int:
         return mode
     names = {v: k for k, v in model.operating_modes.items()} or dict(model.family.operating_modes)
     if mode not in names:
-        raise ConfigError(f"{model.name} has no operating mode {mode!r} "
-                          f"(known: {', '.join(sorted(names))})")
+        raise ArgumentError(f"{model.name} has no operating mode {mode!r} "
+                            f"(known: {', '.join(sorted(names))})")
     return int(names[mode])
 
 
@@ -50,11 +50,12 @@ class Settings:
         self.presence = presence
 
     def set_operating_mode(self, ids: Iterable[int], mode: str | int) -> None:
-        """Write the operating mode (EEPROM): torque is switched off first and left off."""
-        ids = [int(i) for i in ids]
-        self.group.torque(ids, False)
-        for i in ids:
-            self.io.write(i, "operating_mode", mode_code(self.roster.model(i), mode))
+        """Write the operating mode (EEPROM): torque is switched off first and left off.
+        An unknown mode is refused before the first packet."""
+        codes = {int(i): mode_code(self.roster.model(int(i)), mode) for i in ids}
+        self.group.torque(list(codes), False)
+        for i, code in codes.items():
+            self.io.write(i, "operating_mode", code)
 
     def set_profile(self, ids: Iterable[int], velocity: int | None = None,
                     acceleration: int | None = None) -> None:
@@ -109,7 +110,7 @@ class Settings:
         """Give servo ``old`` the id ``new`` (EEPROM, torque off first), then check it."""
         roster = self.roster
         if new in roster.models and new != old:
-            raise ConfigError(f"id {new} is already declared on this bus")
+            raise ArgumentError(f"id {new} is already declared on this bus")
         model = roster.model(old)
         roster.add_servo(new, model)
         self._torque_off(old)
