@@ -3,8 +3,6 @@ before a packet; a bad calibration file stays a ConfigError (it is a file, not a
 
 from __future__ import annotations
 
-import itertools
-
 import pytest
 
 from armctl.errors import ArgumentError, ArmctlError, ConfigError
@@ -14,27 +12,6 @@ from armctl.servos.calibration import Calibration, JointCalibration, JointEntry
 from armctl.servos.calibration_file import load_calibration
 from armctl.servos.dynamixel import DynamixelBus
 from armctl.servos.feetech import FeetechBus
-from armctl.sim import SimBus, register_bus, unregister_bus
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def sim_url():
-    """``sim_url(protocol, {id: model}) -> (SimBus, url)``; unregistered afterwards."""
-    made = []
-
-    def make(protocol, servos):
-        sb = SimBus(protocol)
-        for sid, model in servos.items():
-            sb.add_servo(sid, model)
-        name = f"argument-errors-{next(_names)}"
-        made.append(name)
-        return sb, register_bus(name, sb)
-
-    yield make
-    for name in made:
-        unregister_bus(name)
 
 
 def _is_argument_error(exc: BaseException) -> None:
@@ -49,8 +26,8 @@ def _is_argument_error(exc: BaseException) -> None:
     (lambda bus: bus.set_operating_mode([1], "turbo"), "no operating mode 'turbo'"),
     (lambda bus: bus.change_id(1, 2), "id 2 is already declared"),
 ], ids=["undeclared-id", "id-range", "model-protocol", "mode-name", "id-taken"])
-def test_a_bad_argument_of_a_bus_call_is_refused_before_a_packet(sim_url, call, match):
-    sb, url = sim_url("dxl2", {1: "XL430-W250", 2: "XL430-W250"})
+def test_a_bad_argument_of_a_bus_call_is_refused_before_a_packet(sim, call, match):
+    sb, url = sim("dxl2", {1: "XL430-W250", 2: "XL430-W250"})
     with open_bus("dxl2", url, servos={1: "XL430-W250", 2: "XL430-W250"}) as bus:
         bus.torque([1], True)
         before = sb.exchanges
@@ -61,8 +38,8 @@ def test_a_bad_argument_of_a_bus_call_is_refused_before_a_packet(sim_url, call, 
         assert sb.servo(1).torque
 
 
-def test_a_baud_rate_no_protocol_1_servo_runs_at_is_refused_before_a_packet(sim_url):
-    sb, url = sim_url("dxl1", {1: "AX-12A"})
+def test_a_baud_rate_no_protocol_1_servo_runs_at_is_refused_before_a_packet(sim):
+    sb, url = sim("dxl1", {1: "AX-12A"})
     with open_bus("dxl1", url, servos={1: "AX-12A"}) as bus:
         before = sb.exchanges
         with pytest.raises(ArgumentError, match="cannot run at 5000000 bit/s"):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 from types import SimpleNamespace
 
 import pytest
@@ -10,29 +9,9 @@ import pytest
 from armctl.errors import BusError, CommError, ConfigError, NotFoundError, ServoFaultError
 from armctl.protocol.tables import RegisterError, get_model
 from armctl.servos import open_bus
-from armctl.sim import SimBus, register_bus, unregister_bus
 
-_names = itertools.count()
 MODELS = ["XL330-M288", "XL330-M077", "XC330-M288", "XL430-W250", "XM430-W350", "AX-12A", "MX-28",
           "STS3215", "SCS0009"]
-
-
-@pytest.fixture
-def sim():
-    """``sim(protocol, {id: model}) -> (SimBus, url)``; unregistered afterwards."""
-    made = []
-
-    def make(protocol, servos, **kw):
-        sb = SimBus(protocol, **kw)
-        for sid, model in servos.items():
-            sb.add_servo(sid, model)
-        name = f"servos-test-{next(_names)}"
-        made.append(name)
-        return sb, register_bus(name, sb)
-
-    yield make
-    for name in made:
-        unregister_bus(name)
 
 
 @pytest.mark.parametrize("model", MODELS)
