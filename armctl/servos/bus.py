@@ -17,15 +17,16 @@ Policy owned by the bus, not by call sites:
 
 * :mod:`.roster` -- the declared servos, names, shadows, register encodings (no I/O);
 * :mod:`.link` -- the port, the retry loop, the SDK calls, failures in words;
+* :mod:`.packets` -- the instruction packets of the protocol, as its SDK sends them;
 * :mod:`.servo_io` -- reads and writes of one servo (REG WRITE, ACTION, REBOOT too);
 * :mod:`.group` -- sync write, sync read and bulk read of many servos;
 * :mod:`.presence` -- pings, scans, the broadcast pings, the model check;
 * :mod:`.settings` -- EEPROM settings, id and baud changes, modes, profiles;
 * :mod:`.upkeep` -- health and fault recovery.
 
-Backends (:mod:`.dynamixel`, :mod:`.feetech`) only say which link (SDK classes and packet
-forms) and which settings part to use. ``open_bus`` itself sends nothing: every packet
-belongs to a call.
+Backends (:mod:`.dynamixel`, :mod:`.feetech`) only say which link (the SDK's classes),
+which packets (what the protocol frames its own way) and which settings part to use.
+``open_bus`` itself sends nothing: every packet belongs to a call.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from armctl.protocol.tables import Register
 from armctl.servos.group import GroupIO
 from armctl.servos.health import ServoHealth
 from armctl.servos.link import BusStats, Link, RetryPolicy, sdk_packet
+from armctl.servos.packets import Packets
 from armctl.servos.presence import Presence, ServoInfo
 from armctl.servos.roster import DIRECTIONAL, SIGNED_DIRECTIONAL, Roster, ShadowSpec
 from armctl.servos.servo_io import NOT_IDEMPOTENT, ServoIO
@@ -63,6 +65,7 @@ class ServoBus:
 
     protocol: str = ""  # set by the backend before ServoBus.__init__; the rest follows
     link_class: ClassVar[type[Link]] = Link
+    packets_class: ClassVar[type[Packets]] = Packets
     settings_class: ClassVar[type[Settings]] = Settings
 
     def __init__(self, port: Any, baudrate: int = 1_000_000,
@@ -79,9 +82,10 @@ class ServoBus:
         link = self.link_class(roster, port, baudrate, _retry_policy(retries),
                                margin_ms=None if timeout is None else timeout * 1000.0,
                                latency_ms=latency_ms)
-        io = ServoIO(link, roster)
-        group = GroupIO(link, roster, io)
-        presence = Presence(link, roster, io)
+        packets = self.packets_class(link, roster)
+        io = ServoIO(link, packets, roster)
+        group = GroupIO(link, packets, roster, io)
+        presence = Presence(link, packets, roster, io)
         self._roster, self._link, self._io, self._group = roster, link, io, group
         self._presence = presence
         self._settings = self.settings_class(link, roster, io, group, presence)

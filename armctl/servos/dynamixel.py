@@ -27,6 +27,7 @@ from armctl.protocol import instructions as inst
 from armctl.servos._sdk import PortMixin, ReplyMatcher, SdkFailure, Status, call
 from armctl.servos.bus import ServoBus
 from armctl.servos.link import Link, sdk_packet
+from armctl.servos.packets import Packets
 
 
 class DxlPort(PortMixin, dxl.PortHandler):
@@ -70,8 +71,8 @@ class Protocol2Handler(p2.Protocol2PacketHandler):
 
 
 class DxlLink(Link):
-    """The link over ``dynamixel_sdk``: its port and packet handlers, the 2.0 ping and
-    reboot, sync read, and the bulk read of both protocols (1.0 framed here)."""
+    """The link over ``dynamixel_sdk``: its port handler, and the packet handler of the
+    protocol (armctl's stuffing-correct one for 2.0)."""
 
     sdk_module = dxl
     success = dxl.COMM_SUCCESS
@@ -87,31 +88,38 @@ class DxlLink(Link):
         else:
             self.packet_handler = dxl.Protocol1PacketHandler()
 
+
+class DxlPackets(Packets):
+    """Dynamixel's own packets: the 2.0 PING and REBOOT, SYNC READ, and the BULK READ of
+    both protocols (1.0 framed here)."""
+
     def ping_once(self, servo_id: int) -> tuple[int, int | None]:
-        if self.layout.version == 1:
+        link = self.link
+        if link.layout.version == 1:
             return super().ping_once(servo_id)
         packet = sdk_packet(2, servo_id, inst.PING)
-        self.tx(self.packet_handler.txPacket, packet)
-        self.port_handler.setPacketTimeout(self.status_bytes(3))
-        status = self.rx([servo_id])[servo_id]
+        link.tx(link.packet_handler.txPacket, packet)
+        link.port_handler.setPacketTimeout(link.status_bytes(3))
+        status = link.rx([servo_id])[servo_id]
         if len(status.data) != 3:
             raise SdkFailure(f"ping reply carries {len(status.data)} byte(s), expected 3",
                              kind="corrupt")
         return status.data[0] | (status.data[1] << 8), status.data[2]
 
     def send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
-        self.tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids), False)
+        self.link.tx(self.link.packet_handler.syncReadTx, addr, size, list(ids), len(ids), False)
 
     def can_bulk_read(self, ids: list[int]) -> bool:
         # Protocol 1.0: BULK READ exists on the MX series only (not AX).
-        return self.family.can_bulk_read([self.roster.model(i).name for i in ids])
+        return self.link.family.can_bulk_read([self.roster.model(i).name for i in ids])
 
     def send_bulk_read(self, items: list[tuple[int, int, int]]) -> None:
-        if self.layout.version == 2:
+        link = self.link
+        if link.layout.version == 2:
             param: list[int] = []
             for sid, addr, size in items:
                 param += [sid, addr & 0xFF, addr >> 8, size & 0xFF, size >> 8]
-            self.tx(self.packet_handler.bulkReadTx, param, len(param), False)
+            link.tx(link.packet_handler.bulkReadTx, param, len(param), False)
             return
         # SDK quirk 3: GroupBulkRead/bulkReadTx crash on Protocol 1.0, so frame it here:
         # FF FF FE LEN 92 00 (L, ID, ADDR)*N CHK with LEN = 3N + 3.
@@ -119,22 +127,24 @@ class DxlLink(Link):
         for sid, addr, size in items:
             params += [size, sid, addr]
         packet = sdk_packet(1, inst.BROADCAST_ID, inst.BULK_READ, params)
-        self.tx(self.packet_handler.txPacket, packet)
-        self.port_handler.setPacketTimeout(sum(self.status_bytes(size) for _, _, size in items))
+        link.tx(link.packet_handler.txPacket, packet)
+        link.port_handler.setPacketTimeout(sum(link.status_bytes(size) for _, _, size in items))
 
     def reboot_once(self, servo_id: int) -> None:
+        link = self.link
         packet = sdk_packet(2, servo_id, inst.REBOOT)
-        self.tx(self.packet_handler.txPacket, packet)
-        self.port_handler.setPacketTimeout(self.status_bytes(0))
-        status = self.rx([servo_id])[servo_id]
-        if status.error & ~(self.family.alert_bit or 0) & 0xFF:  # an error number, not the alert
-            raise self.fault(servo_id, None, self.roster.error_flags(servo_id, status.error), 1)
+        link.tx(link.packet_handler.txPacket, packet)
+        link.port_handler.setPacketTimeout(link.status_bytes(0))
+        status = link.rx([servo_id])[servo_id]
+        if status.error & ~(link.family.alert_bit or 0) & 0xFF:  # an error number, not the alert
+            raise link.fault(servo_id, None, self.roster.error_flags(servo_id, status.error), 1)
 
 
 class DynamixelBus(ServoBus):
     """A Dynamixel chain: ``protocol=2`` (X series...) or ``protocol=1`` (AX, MX)."""
 
     link_class = DxlLink
+    packets_class = DxlPackets
 
     def __init__(self, port: Any, baudrate: int = 1_000_000,
                  servos: Mapping[int, str] | None = None, *, protocol: int = 2, **kw: Any):

@@ -27,6 +27,7 @@ from armctl.protocol.families import FAMILIES
 from armctl.servos._sdk import PortMixin
 from armctl.servos.bus import ServoBus
 from armctl.servos.link import Link
+from armctl.servos.packets import Packets
 from armctl.servos.settings import Settings
 
 FEETECH_SERIES = tuple(f.name for f in FAMILIES.values() if f.vendor == "feetech")
@@ -37,7 +38,7 @@ class ScsPort(PortMixin, scs.PortHandler):
 
 
 class FeetechLink(Link):
-    """The link over ``scservo_sdk``: its port and packet handlers, and its SYNC READ."""
+    """The link over ``scservo_sdk``: its port and packet handlers."""
 
     sdk_module = scs
     success = scs.COMM_SUCCESS
@@ -51,8 +52,12 @@ class FeetechLink(Link):
         # Not scs.PacketHandler(...): that would set the SDK's global byte order (quirk 8).
         self.packet_handler = protocol_packet_handler()
 
+
+class FeetechPackets(Packets):
+    """Feetech's SYNC READ (scservo_sdk's call takes no "fast" flag)."""
+
     def send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
-        self.tx(self.packet_handler.syncReadTx, addr, size, list(ids), len(ids))
+        self.link.tx(self.link.packet_handler.syncReadTx, addr, size, list(ids), len(ids))
 
 
 class FeetechSettings(Settings):
@@ -90,6 +95,7 @@ class FeetechBus(ServoBus):
     """
 
     link_class = FeetechLink
+    packets_class = FeetechPackets
     settings_class = FeetechSettings
 
     def __init__(self, port: Any, baudrate: int = 1_000_000,

@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable, Mapping
 from armctl.protocol.tables import Register
 from armctl.servos._sdk import SdkFailure, Status
 from armctl.servos.link import Link
+from armctl.servos.packets import Packets
 from armctl.servos.roster import Roster
 from armctl.servos.servo_io import ServoIO
 
@@ -23,8 +24,9 @@ Exchange = Callable[[list[int]], Mapping[int, Status]]
 class GroupIO:
     """One register of many servos per packet (or a register per id, bulk)."""
 
-    def __init__(self, link: Link, roster: Roster, io: ServoIO) -> None:
+    def __init__(self, link: Link, packets: Packets, roster: Roster, io: ServoIO) -> None:
         self.link = link
+        self.packets = packets
         self.roster = roster
         self.io = io
 
@@ -47,7 +49,7 @@ class GroupIO:
             param.append(sid)
             param.extend(roster.encode(sid, name, value))
         tries = link.retry.attempts(idempotent=True, read=False)
-        link.attempt(lambda: link.send_sync_write(reg.addr, reg.size, param), servo_id=None,
+        link.attempt(lambda: self.packets.send_sync_write(reg.addr, reg.size, param), servo_id=None,
                      register=name, what="sync write", attempts=tries)
         if name == "torque_enable":
             roster.torque.update({sid: bool(v) for sid, v in values.items()})
@@ -69,12 +71,12 @@ class GroupIO:
         link = self.link
         reg = self.roster.common_register(name, ids)
         if not link.family.sync_read:
-            if link.can_bulk_read(ids):
+            if self.packets.can_bulk_read(ids):
                 return self.bulk_read({i: name for i in ids})
             return {i: self.io.read(i, name) for i in ids}
 
         def exchange(missing: list[int]) -> dict[int, Status]:
-            link.send_sync_read(reg.addr, reg.size, missing)
+            self.packets.send_sync_read(reg.addr, reg.size, missing)
             return link.rx(missing)
 
         return self.read_until_all({i: self.roster.register(i, name) for i in ids},
@@ -85,12 +87,12 @@ class GroupIO:
         one read per id. ``{id: register name}`` -> ``{id: value}``."""
         link = self.link
         reqs = {int(k): v for k, v in requests.items()}
-        if not link.can_bulk_read(list(reqs)):
+        if not self.packets.can_bulk_read(list(reqs)):
             return {i: self.io.read(i, n) for i, n in reqs.items()}
         regs = {i: self.roster.register(i, n) for i, n in reqs.items()}
 
         def exchange(missing: list[int]) -> dict[int, Status]:
-            link.send_bulk_read([(i, regs[i].addr, regs[i].size) for i in missing])
+            self.packets.send_bulk_read([(i, regs[i].addr, regs[i].size) for i in missing])
             return link.rx(missing)
 
         return self.read_until_all(regs, "bulk read", exchange)

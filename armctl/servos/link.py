@@ -7,8 +7,9 @@ each try, retried as the caller's :class:`RetryPolicy` budget says, counted in
 :class:`BusStats`, and a failure turned into a :class:`~armctl.errors.BusError` subclass
 naming the joint, servo id, register, the SDK result in words and the number of tries.
 
-The packet forms a protocol lacks or frames its own way (sync and bulk read, the 2.0
-ping, reboot) are the backends' (:mod:`.dynamixel`, :mod:`.feetech` subclass the link).
+A backend (:mod:`.dynamixel`, :mod:`.feetech`) subclasses the link to name its SDK: the
+port and packet handler classes and the result codes. The instruction packets themselves
+are :mod:`.packets`'.
 """
 
 from __future__ import annotations
@@ -21,8 +22,6 @@ from typing import Any, ClassVar, TypeVar
 
 from armctl.endings import deferred
 from armctl.errors import CommError, IdClashError, ServoFaultError
-from armctl.protocol import instructions as inst
-from armctl.protocol import tables
 from armctl.servos._sdk import Layout, SdkFailure, Status, call, receive
 from armctl.servos.roster import Roster
 
@@ -205,49 +204,6 @@ class Link:
     def status_bytes(self, data_len: int) -> int:
         """Bytes of a status packet carrying ``data_len`` data bytes."""
         return data_len + self.family.status_overhead
-
-    # -- packet forms (a backend adds or overrides what its protocol frames its way) -------
-    def send_read(self, servo_id: int, addr: int, size: int) -> None:
-        self.tx(self.packet_handler.readTx, servo_id, addr, size)
-
-    def send_write(self, servo_id: int, addr: int, data: bytes) -> None:
-        self.tx(self.packet_handler.writeTxOnly, servo_id, addr, len(data), list(data))
-        self.port_handler.setPacketTimeout(self.status_bytes(0))
-
-    def send_sync_write(self, addr: int, size: int, param: list[int]) -> None:
-        self.tx(self.packet_handler.syncWriteTxOnly, addr, size, param, len(param))
-
-    def send_sync_read(self, addr: int, size: int, ids: list[int]) -> None:
-        raise NotImplementedError
-
-    def can_bulk_read(self, ids: list[int]) -> bool:
-        """Whether one BULK READ can ask all ``ids`` (a model and protocol fact)."""
-        return False
-
-    def send_bulk_read(self, items: list[tuple[int, int, int]]) -> None:
-        raise NotImplementedError
-
-    def ping_once(self, servo_id: int) -> tuple[int, int | None]:
-        """Protocol 1.0 framing (Dynamixel 1.0, Feetech): PING (no data), then READ the
-        model number -- two exchanges, as the SDKs' ping() makes (a 2.0 backend
-        overrides this: its PING reply carries the number)."""
-        return self.ping_v1(servo_id, self.family.model_number_addr, self.family.byte_order)
-
-    def ping_v1(self, servo_id: int, model_addr: int, byte_order: str) -> tuple[int, None]:
-        """PING, then READ the 2-byte model number at ``model_addr`` in ``byte_order``."""
-        packet = sdk_packet(1, servo_id, inst.PING)
-        self.tx(self.packet_handler.txPacket, packet)
-        self.port_handler.setPacketTimeout(self.status_bytes(0))
-        self.rx([servo_id])
-        self.send_read(servo_id, model_addr, 2)
-        status = self.rx([servo_id])[servo_id]
-        if len(status.data) != 2:
-            raise SdkFailure(f"model number reply carries {len(status.data)} byte(s)",
-                             kind="corrupt")
-        return tables.unpack(status.data, byte_order), None
-
-    def reboot_once(self, servo_id: int) -> None:
-        raise NotImplementedError
 
     # -- failures in words ---------------------------------------------------------------
     def result_words(self, code: int) -> str:

@@ -17,6 +17,7 @@ from armctl.protocol import instructions as inst
 from armctl.protocol import tables
 from armctl.servos._sdk import SdkFailure, Status
 from armctl.servos.link import Link, sdk_packet
+from armctl.servos.packets import Packets
 from armctl.servos.roster import Roster
 from armctl.servos.servo_io import ServoIO
 
@@ -38,8 +39,9 @@ class ServoInfo:
 class Presence:
     """Pings, scans and the model check of a bus."""
 
-    def __init__(self, link: Link, roster: Roster, io: ServoIO) -> None:
+    def __init__(self, link: Link, packets: Packets, roster: Roster, io: ServoIO) -> None:
         self.link = link
+        self.packets = packets
         self.roster = roster
         self.io = io
 
@@ -55,7 +57,7 @@ class Presence:
         """Ping ``servo_id``: model number, model name, firmware (where the ping gives it)."""
         link = self.link
         tries = attempts or link.retry.attempts(idempotent=True, read=True)
-        number, firmware = link.attempt(lambda: link.ping_once(servo_id), servo_id=servo_id,
+        number, firmware = link.attempt(lambda: self.packets.ping_once(servo_id), servo_id=servo_id,
                                         register=None, what="ping", attempts=tries)
         return self._info(servo_id, number, firmware)
 

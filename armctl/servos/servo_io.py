@@ -14,6 +14,7 @@ from armctl.errors import BusError
 from armctl.protocol import instructions as inst
 from armctl.servos._sdk import SdkFailure, Status
 from armctl.servos.link import Link, sdk_packet
+from armctl.servos.packets import Packets
 from armctl.servos.roster import Roster
 
 # Registers whose write changes how the servo is addressed: never retried blindly.
@@ -23,8 +24,9 @@ NOT_IDEMPOTENT = frozenset({"id", "baud_rate"})
 class ServoIO:
     """Register reads and writes addressed to one servo."""
 
-    def __init__(self, link: Link, roster: Roster) -> None:
+    def __init__(self, link: Link, packets: Packets, roster: Roster) -> None:
         self.link = link
+        self.packets = packets
         self.roster = roster
 
     def _write_tries(self, name: str) -> int:
@@ -39,7 +41,7 @@ class ServoIO:
         tries = attempts or link.retry.attempts(idempotent=True, read=True)
 
         def once() -> Status:
-            link.send_read(servo_id, addr, size)
+            self.packets.send_read(servo_id, addr, size)
             status = link.rx([servo_id])[servo_id]
             if len(status.data) != size and not status.error:
                 raise SdkFailure(f"status packet carries {len(status.data)} data byte(s), "
@@ -117,7 +119,7 @@ class ServoIO:
         reg = self.roster.register(servo_id, name)
 
         def once() -> Status:
-            link.send_write(servo_id, reg.addr, data)
+            self.packets.send_write(servo_id, reg.addr, data)
             return link.rx_one_of([servo_id, *accept_ids])
 
         return link.attempt(once, servo_id=servo_id, register=name, what="write",
@@ -174,6 +176,6 @@ class ServoIO:
             raise BusError(f"{self.roster.who(servo_id)}: {self.roster.protocol} has no reboot "
                            "instruction (power-cycle the servo)", servo_id=servo_id,
                            result="not available")
-        link.attempt(lambda: link.reboot_once(servo_id), servo_id=servo_id, register=None,
+        link.attempt(lambda: self.packets.reboot_once(servo_id), servo_id=servo_id, register=None,
                      what="reboot", attempts=1)
         self.roster.torque[int(servo_id)] = False
