@@ -31,7 +31,7 @@ class SdkFailure(Exception):
     """A transmit or receive that did not complete (internal; the bus turns it into CommError)."""
 
     def __init__(self, words: str, *, kind: str = "comm", foreign: Iterable[int] = (),
-                 partial: dict | None = None, clash: Iterable[int] = ()):
+                 partial: dict[int, Status] | None = None, clash: Iterable[int] = ()):
         self.words = words
         self.kind = kind  # "timeout" | "corrupt" | "tx" | "port" | "sdk" | "clash"
         self.foreign = sorted(set(foreign))

@@ -110,7 +110,8 @@ class CalibrationFile:
     path: Path | None = None
 
 
-def _require(table: dict, key: str, kind: type | tuple, path: str, where: str) -> Any:
+def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], path: str,
+             where: str) -> Any:
     if key not in table:
         raise ConfigError("missing", path=path, key=f"{where}{key}")
     value = table[key]
@@ -121,7 +122,7 @@ def _require(table: dict, key: str, kind: type | tuple, path: str, where: str) -
     return value
 
 
-def load_calibration(path: str | os.PathLike, cfg: Any = None) -> CalibrationFile:
+def load_calibration(path: str | os.PathLike[str], cfg: Any = None) -> CalibrationFile:
     """Read and check a calibration file; every problem is a ConfigError naming file and key.
 
     A LeRobot calibration (JSON, told apart by its content) is read too; it needs the arm
@@ -211,14 +212,14 @@ def dumps_calibration(cal: CalibrationFile) -> str:
     return "\n".join(lines) + "\n"
 
 
-def save_calibration(cal: CalibrationFile, path: str | os.PathLike) -> Path:
+def save_calibration(cal: CalibrationFile, path: str | os.PathLike[str]) -> Path:
     """Write ``cal`` to ``path`` atomically (temp file + fsync + rename); returns the path."""
     p = write_text_atomically(path, dumps_calibration(cal))
     cal.path = p
     return p
 
 
-def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` through a temp file in the same folder, fsync and rename,
     so a crash never leaves half a file; the folder is created when missing."""
     p = Path(path)

@@ -126,7 +126,7 @@ def parse_lerobot_calibration(text: str, path: str = "<string>") -> dict[str, Le
     return motors
 
 
-def load_lerobot_calibration(path: str | os.PathLike) -> dict[str, LeRobotMotor]:
+def load_lerobot_calibration(path: str | os.PathLike[str]) -> dict[str, LeRobotMotor]:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -141,7 +141,7 @@ def dumps_lerobot_calibration(motors: Mapping[str, LeRobotMotor]) -> str:
     return json.dumps(data, indent=4)
 
 
-def save_lerobot_calibration(motors: Mapping[str, LeRobotMotor], path: str | os.PathLike
+def save_lerobot_calibration(motors: Mapping[str, LeRobotMotor], path: str | os.PathLike[str]
                              ) -> Path:
     """Write ``motors`` to ``path`` atomically (temp file + fsync + rename)."""
     return write_text_atomically(path, dumps_lerobot_calibration(motors))
@@ -231,7 +231,7 @@ class LeRobotJointRecord(JointRecord):
 
 
 def calibration_from_lerobot(motors: Mapping[str, LeRobotMotor], cfg: Any, *,
-                             path: str | os.PathLike | None = None) -> CalibrationFile:
+                             path: str | os.PathLike[str] | None = None) -> CalibrationFile:
     """An armctl :class:`CalibrationFile` (joints by name) for a LeRobot file of ``cfg``'s arm."""
     where = str(path) if path is not None else "<string>"
     names = joint_for_motors(motors, cfg, where)
@@ -292,7 +292,7 @@ def lerobot_from_calibration(cal: CalibrationFile, cfg: Any,
     return out
 
 
-def export_for_lerobot(bus: ServoBus, cal: CalibrationFile, cfg: Any, path: str | os.PathLike
+def export_for_lerobot(bus: ServoBus, cal: CalibrationFile, cfg: Any, path: str | os.PathLike[str]
                        ) -> Path:
     """Write ``cal`` as a LeRobot calibration of the arm on ``bus``: the homing offset and
     drive mode are read (never written) from each servo, so LeRobot finds them matching."""

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from armctl.errors import CommError, ConfigError, NotFoundError, ServoFaultError
 from armctl.protocol import instructions as inst
 from armctl.protocol import tables
-from armctl.servos._sdk import SdkFailure, Status
+from armctl.servos._sdk import SdkFailure
 from armctl.servos.link import Link, sdk_packet
 from armctl.servos.packets import Packets
 from armctl.servos.roster import Roster
@@ -123,7 +123,6 @@ class Presence:
             # so the whole window is waited for. A URL port (simulator, trace) has no
             # adapter latency: there a quiet line after the last answer ends the wait.
             restart = (lambda: ph.setPacketTimeout(each)) if ph.latency_ms == 0 else None
-            got: dict[int, Status]
             try:
                 got = link.rx(list(range(_BROADCAST_PING_IDS)), restart, strict=False)
             except SdkFailure as failure:
