@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Literal
 
-from armctl.errors import ConfigError, RegisterError, UnknownModelError
+from armctl.errors import ArgumentError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family
 
 # Register roles -> the register names that fill them, in the order tried (see above).
@@ -56,7 +56,7 @@ DXL2_ERROR_NAMES = family("dxl2").error_numbers
 # the usual 300 degrees of 10-bit potentiometer servos. Flagged by ModelTable.span_assumed.
 _ASSUMED_POT_SPAN_DEG = 300.0
 
-Signed = None | str | tuple  # None | "twos" | ("sm", bit)
+Signed = Literal["twos"] | tuple[Literal["sm"], int] | None  # ("sm", bit): sign bit
 
 
 @dataclass(frozen=True)
@@ -273,7 +273,7 @@ def baud_code(model: ModelTable, baudrate: int) -> int:
         return fam.special_baud_codes[baudrate]
     code = round(base / baudrate) - 1
     if not 0 <= code <= 249 or abs(base / (code + 1) - baudrate) / baudrate > fam.baud_tolerance:
-        raise ConfigError(f"{fam.title} servos cannot run at {baudrate} bit/s")
+        raise ArgumentError(f"{fam.title} servos cannot run at {baudrate} bit/s")
     return code
 
 

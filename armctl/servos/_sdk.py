@@ -31,7 +31,7 @@ class SdkFailure(Exception):
     """A transmit or receive that did not complete (internal; the bus turns it into CommError)."""
 
     def __init__(self, words: str, *, kind: str = "comm", foreign: Iterable[int] = (),
-                 partial: dict | None = None, clash: Iterable[int] = ()):
+                 partial: dict[int, Status] | None = None, clash: Iterable[int] = ()):
         self.words = words
         self.kind = kind  # "timeout" | "corrupt" | "tx" | "port" | "sdk" | "clash"
         self.foreign = sorted(set(foreign))
@@ -52,8 +52,10 @@ class Status:
 class PortMixin:
     """Mixed into each SDK's PortHandler (MRO: PortMixin first)."""
 
+    # provided by the SDK's PortHandler the mixin is mixed into
     ser: Any
     baudrate: int
+    getCurrentTime: Callable[[], float]
     tx_time_per_byte: float
     packet_start_time: float
     packet_timeout: float

@@ -31,7 +31,7 @@ import tempfile
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -39,6 +39,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from armctl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from armctl.servos.calibration import JointCalibration
 
 SCHEMA_VERSION = 1
 
@@ -56,7 +59,8 @@ class JointRecord:
     homing_offset_written: bool = False
     wrapped: bool = False
 
-    def apply(self, jc: Any, *, servo_id: int | None = None, path: str | None = None) -> None:
+    def apply(self, jc: JointCalibration, *, servo_id: int | None = None,
+              path: str | None = None) -> None:
         """Set ``jc`` (a JointCalibration) from this record: encoder zero, window, limits."""
         key = f"joints.{jc.name}"
         if servo_id is not None and servo_id != self.servo_id:
@@ -81,12 +85,13 @@ class JointRecord:
                               path=path, key=key)
         jc.limits = (lo, hi)
 
-    def travel_q(self, jc: Any) -> tuple[float, float]:
+    def travel_q(self, jc: JointCalibration) -> tuple[float, float]:
         """The joint values (SI) at the two ends of the recorded range ``range_ticks``, in
         its order (``jc`` already set from this record)."""
         return jc.to_q(self.range_ticks[0]), jc.to_q(self.range_ticks[1])
 
-    def gripper_span(self, jc: Any, closed: float, opened: float) -> tuple[float, float]:
+    def gripper_span(self, jc: JointCalibration, closed: float, opened: float
+                     ) -> tuple[float, float]:
         """The gripper's (closed, open) joint values (SI) from this record: the recorded
         range, its end nearer the config's ``closed`` side first."""
         q_a, q_b = sorted(self.travel_q(jc))
@@ -105,7 +110,8 @@ class CalibrationFile:
     path: Path | None = None
 
 
-def _require(table: dict, key: str, kind: type | tuple, path: str, where: str) -> Any:
+def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], path: str,
+             where: str) -> Any:
     if key not in table:
         raise ConfigError("missing", path=path, key=f"{where}{key}")
     value = table[key]
@@ -116,7 +122,7 @@ def _require(table: dict, key: str, kind: type | tuple, path: str, where: str) -
     return value
 
 
-def load_calibration(path: str | os.PathLike, cfg: Any = None) -> CalibrationFile:
+def load_calibration(path: str | os.PathLike[str], cfg: Any = None) -> CalibrationFile:
     """Read and check a calibration file; every problem is a ConfigError naming file and key.
 
     A LeRobot calibration (JSON, told apart by its content) is read too; it needs the arm
@@ -206,14 +212,14 @@ def dumps_calibration(cal: CalibrationFile) -> str:
     return "\n".join(lines) + "\n"
 
 
-def save_calibration(cal: CalibrationFile, path: str | os.PathLike) -> Path:
+def save_calibration(cal: CalibrationFile, path: str | os.PathLike[str]) -> Path:
     """Write ``cal`` to ``path`` atomically (temp file + fsync + rename); returns the path."""
     p = write_text_atomically(path, dumps_calibration(cal))
     cal.path = p
     return p
 
 
-def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` through a temp file in the same folder, fsync and rename,
     so a crash never leaves half a file; the folder is created when missing."""
     p = Path(path)
