@@ -10,8 +10,8 @@ the tests hang is noticed); mutants not run yet ("not checked") are left out.
 The run happens in a scratch copy of the repository (``--workdir``, kept so a second run only
 re-tests what changed), never in the working tree, with the numpy IK path (``ARMCTL_IK_NUMBA=0``).
 
-    python3 -m venv mutvenv && mutvenv/bin/pip install mutmut==3.8.1 numpy pytest hypothesis \
-        pydantic pyserial dynamixel-sdk feetech-servo-sdk
+    python3 -m venv mutvenv && mutvenv/bin/pip install mutmut==3.8.1 numpy pytest \
+        pytest-xdist hypothesis pydantic pyserial dynamixel-sdk feetech-servo-sdk
     mutvenv/bin/python tools/mutation.py    # numeric.py, _lm_core.py, solve.py, trajectory.py
     mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
     mutvenv/bin/python tools/mutation.py --rerun-survivors   # after adding tests
@@ -49,7 +49,9 @@ def _write_setup_cfg(work: Path, files: list[str], tests: list[str]) -> None:
         "source_paths = armctl\n"
         f"only_mutate =\n    {only}\n"
         f"pytest_add_cli_args_test_selection =\n    {sel}\n"
-        "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -q\n"
+        # pyproject's addopts spread the suite over every core (-n auto); mutmut runs each
+        # mutant's tests in one process, so xdist is turned off again here
+        "pytest_add_cli_args =\n    -n\n    0\n    -p\n    no:cacheprovider\n    -q\n"
         "use_git_change_detection = false\n")
 
 
