@@ -20,10 +20,10 @@ import difflib
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence, Sized
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from pydantic import ValidationError
@@ -57,6 +57,11 @@ from armctl.kinematics.geometry import Box, Capsule, Cylinder, Shape, Sphere, ch
 from armctl.kinematics.spatial import make_pose, rpy_to_matrix
 from armctl.protocol.families import PROTOCOLS, family
 
+if TYPE_CHECKING:  # pragma: no cover
+    from pydantic_core import ErrorDetails
+
+    from armctl.protocol.tables import ModelTable
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on 3.10 only
@@ -89,7 +94,9 @@ _REPO_CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 def _bundled_dirs() -> list[Path]:
     dirs: list[Path] = []
     try:
-        pkg = resources.files("armctl").joinpath(*_PACKAGE_CONFIGS)
+        pkg = resources.files("armctl")
+        for part in _PACKAGE_CONFIGS:  # one part at a time: Traversable.joinpath takes one
+            pkg = pkg.joinpath(part)
         if pkg.is_dir():
             dirs.append(Path(str(pkg)))
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):  # pragma: no cover
@@ -160,7 +167,7 @@ def parse_config(text: str, *, path: str | os.PathLike[str] = "<string>",
 
 
 # -------------------------------------------------------------------- error wording
-def _keypath(loc: Sequence[Any]) -> str:
+def _keypath(loc: Sequence[int | str]) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):
@@ -170,7 +177,7 @@ def _keypath(loc: Sequence[Any]) -> str:
     return out
 
 
-def _type_name(value: Any) -> str:
+def _type_name(value: object) -> str:
     return {bool: "boolean", int: "integer", float: "number", str: "string", list: "array",
             dict: "table"}.get(type(value), type(value).__name__)
 
@@ -182,11 +189,11 @@ _EXPECTED = {
 }
 
 
-def _pydantic_message(err: dict[str, Any]) -> tuple[str, str]:
+def _pydantic_message(err: ErrorDetails) -> tuple[str, str]:
     """(key path, rule) for one pydantic error, in config-file words."""
-    loc = tuple(err.get("loc", ()))
-    etype = err.get("type", "")
-    value = err.get("input")
+    loc = tuple(err["loc"])
+    etype = err["type"]
+    value = err["input"]
     if etype == "missing":
         return _keypath(loc), "missing required key"
     if etype == "extra_forbidden":
@@ -200,21 +207,28 @@ def _pydantic_message(err: dict[str, Any]) -> tuple[str, str]:
     if etype in ("too_short", "too_long"):
         ctx = err.get("ctx", {})
         n = ctx.get("min_length") if etype == "too_short" else ctx.get("max_length")
-        got = len(value) if hasattr(value, "__len__") else "?"
+        got = len(value) if isinstance(value, Sized) else "?"
         return _keypath(loc), f"expected {n} values, got {got}"
     return _keypath(loc), str(err.get("msg", "invalid value"))
 
 
-# [safety] fields whose value needs no unit conversion (s, Hz, °C, V, counts, names)
-_UNIT_FREE_SAFETY = ("on_exit", "park_timeout", "settle_timeout", "command_timeout",
-                     "control_rate_hz", "warn_temperature_c", "max_temperature_c", "read_retries",
-                     "max_consecutive_failures")
+_T = TypeVar("_T")
+# the moving joints of the serial path: (index in [[joints]], the row as written)
+_MovingRows = list[tuple[int, S.JointRaw]]
 
 
-def _with_defaults(raw, defaults, names: tuple[str, ...]):
-    """``raw`` with each of ``names`` left unset (None) filled from the SI config ``defaults``."""
-    unset = {n: getattr(defaults, n) for n in names if getattr(raw, n) is None}
-    return raw.model_copy(update=unset) if unset else raw
+def _given(value: _T | None, default: _T) -> _T:
+    """A key's value, or when the file leaves it unset (None) the SI config's ``default``
+    (a value that needs no unit conversion: s, Hz, °C, counts, fractions, names)."""
+    return default if value is None else value
+
+
+def _vec3(v: Sequence[float], scale: float | None = None) -> tuple[float, float, float]:
+    """A 3-vector of the file (schema: exactly three numbers) as a tuple, times ``scale``
+    (SI per file unit) when given; without it the numbers are kept as written."""
+    if scale is None:
+        return (v[0], v[1], v[2])
+    return (v[0] * scale, v[1] * scale, v[2] * scale)
 
 
 def _fmt(value: float, unit: str) -> str:
@@ -354,7 +368,8 @@ class _Builder:
         return (lim.min * scale, lim.max * scale)
 
     # -- joints
-    def _joints(self, raw_joints: list[S.JointRaw]):
+    def _joints(self, raw_joints: list[S.JointRaw]
+                ) -> tuple[list[JointConfig], list[JointGeometry], list[Joint], _MovingRows]:
         names: dict[str, int] = {}
         joints: list[JointConfig] = []
         geometry: list[JointGeometry] = []
@@ -430,13 +445,12 @@ class _Builder:
                                     "part of q and is not driven; describe a driven gripper "
                                     "in [gripper]")
                 origin = self._pose(f"{key}.origin", j.origin)
-                axis = tuple(j.axis) if j.axis is not None else (0.0, 0.0, 1.0)
+                axis = _vec3(j.axis) if j.axis is not None else (0.0, 0.0, 1.0)
                 parent = j.parent
                 o = j.origin or S.PoseRaw()
                 geometry.append(JointGeometry(
                     j.name, jtype,
-                    origin=(tuple(v * self.to_metres for v in o.xyz),
-                            tuple(v * self.to_radians for v in o.rpy)),
+                    origin=(_vec3(o.xyz, self.to_metres), _vec3(o.rpy, self.to_radians)),
                     axis=axis if moving else None, parent=parent))
             limits = None
             if moving:
@@ -480,7 +494,7 @@ class _Builder:
         return ServoConfig(s.id, model, s.direction, s.offset * self.units.joint_scale(jtype),
                            float(s.gear_ratio), shadow)
 
-    def _model(self, key: str, name: str, get_model) -> str:
+    def _model(self, key: str, name: str, get_model: Callable[[str], ModelTable]) -> str:
         from armctl.protocol.tables import UnknownModelError
 
         try:
@@ -493,12 +507,13 @@ class _Builder:
             raise self.fail(key, f"unknown servo model {name!r} (known: "
                             f"{', '.join(model_names())}{extra})") from None
 
-    def _check_servos(self, moving_raw, gripper_raw: S.GripperRaw | None, bus: BusConfig) -> None:
+    def _check_servos(self, moving_raw: _MovingRows, gripper_raw: S.GripperRaw | None,
+                      bus: BusConfig) -> None:
         """Unique ids across joints, shadows and gripper; protocol, baud rate, servo range."""
         from armctl.protocol.tables import get_model
 
         seen: dict[int, str] = {}
-        entries: list[tuple[str, S.ServoRaw, str, tuple[float, float] | None]] = []
+        entries: list[tuple[str, S.ServoRaw, str, S.LimitsRaw | None]] = []
         for i, j in moving_raw:
             if j.servo is not None:
                 entries.append((f"joints[{i}].servo", j.servo, j.type, j.limits))
@@ -528,7 +543,7 @@ class _Builder:
                 self._check_servo_range(key, s, jtype, lim, get_model(s.model))
 
     def _check_servo_range(self, key: str, s: S.ServoRaw, jtype: str, lim: S.LimitsRaw,
-                           model: Any) -> None:
+                           model: ModelTable) -> None:
         """Both joint limits must map to ticks the servo can reach in position mode."""
         scale = self.units.joint_scale(jtype)
         unit = self.units.joint_unit(jtype)
@@ -544,7 +559,8 @@ class _Builder:
                                 f"offset, gear_ratio or the limits)")
 
     # -- gripper
-    def _gripper(self, g: S.GripperRaw | None, bus: BusConfig):
+    def _gripper(self, g: S.GripperRaw | None, bus: BusConfig
+                 ) -> tuple[GripperConfig | None, Joint | None]:
         if g is None:
             return None, None
         key = "gripper"
@@ -579,37 +595,45 @@ class _Builder:
             names = {j.name for j in self.raw.joints} | {"base", "flange", "tool"}
             if parent not in names:
                 raise self.fail(f"{key}.parent", f"unknown frame {parent!r}")
-            joint = Joint(g.name, jtype, self._pose(f"{key}.origin", g.origin), tuple(g.axis),
+            joint = Joint(g.name, jtype, self._pose(f"{key}.origin", g.origin), _vec3(g.axis),
                           limits, parent)
         return cfg, joint
 
     # -- safety, soft limits, poses, jog
     def _safety(self, s: S.SafetyRaw) -> SafetyConfig:
         d = SafetyConfig()
-        s = _with_defaults(s, d, _UNIT_FREE_SAFETY)
         ang, lng = self.units.angle, self.units.length
-        self._choice("safety.on_exit", s.on_exit, ON_EXIT, "on_exit action")
-        checks = [("park_timeout", s.park_timeout, "s"), ("settle_timeout", s.settle_timeout, "s"),
+        on_exit = self._choice("safety.on_exit", _given(s.on_exit, d.on_exit), ON_EXIT,
+                               "on_exit action")
+        park_timeout = _given(s.park_timeout, d.park_timeout)
+        settle_timeout = _given(s.settle_timeout, d.settle_timeout)
+        command_timeout = _given(s.command_timeout, d.command_timeout)
+        control_rate_hz = _given(s.control_rate_hz, d.control_rate_hz)
+        warn_c = _given(s.warn_temperature_c, d.warn_temperature_c)
+        max_c = _given(s.max_temperature_c, d.max_temperature_c)
+        read_retries = _given(s.read_retries, d.read_retries)
+        max_failures = _given(s.max_consecutive_failures, d.max_consecutive_failures)
+        checks = [("park_timeout", park_timeout, "s"), ("settle_timeout", settle_timeout, "s"),
                   ("max_tool_speed", s.max_tool_speed,
                   f"{lng}/s"), ("max_step_per_tick", s.max_step_per_tick, ang),
                   ("following_error", s.following_error, ang),
-                  ("command_timeout", s.command_timeout, "s"),
-                  ("control_rate_hz", s.control_rate_hz, "Hz")]
+                  ("command_timeout", command_timeout, "s"),
+                  ("control_rate_hz", control_rate_hz, "Hz")]
         for name, value, unit in checks:
             self._positive(f"safety.{name}", value, unit)
         self._positive("safety.soft_margin", s.soft_margin, ang, allow_zero=True)
-        if s.warn_temperature_c >= s.max_temperature_c:
-            raise self.fail("safety.warn_temperature_c", f"({s.warn_temperature_c:g} °C) must "
-                            f"be below max_temperature_c ({s.max_temperature_c:g} °C)")
+        if warn_c >= max_c:
+            raise self.fail("safety.warn_temperature_c", f"({warn_c:g} °C) must "
+                            f"be below max_temperature_c ({max_c:g} °C)")
         if (s.min_voltage_v is not None and s.max_voltage_v is not None
                 and s.min_voltage_v >= s.max_voltage_v):
             raise self.fail("safety.min_voltage_v", f"({s.min_voltage_v:g} V) must be below "
                             f"max_voltage_v ({s.max_voltage_v:g} V)")
-        if s.read_retries < 0:
-            raise self.fail("safety.read_retries", f"must be >= 0, got {s.read_retries}")
-        if s.max_consecutive_failures < 1:
+        if read_retries < 0:
+            raise self.fail("safety.read_retries", f"must be >= 0, got {read_retries}")
+        if max_failures < 1:
             raise self.fail("safety.max_consecutive_failures", f"must be >= 1, got "
-                            f"{s.max_consecutive_failures}")
+                            f"{max_failures}")
         workspace = None
         if s.workspace is not None:
             lo, hi = s.workspace.min, s.workspace.max
@@ -617,8 +641,7 @@ class _Builder:
                 if not a < b:
                     raise self.fail("safety.workspace", f"min {axis} ({_fmt(a, lng)}) must be "
                                     f"below max {axis} ({_fmt(b, lng)})")
-            workspace = (tuple(v * self.to_metres for v in lo),
-                         tuple(v * self.to_metres for v in hi))
+            workspace = (_vec3(lo, self.to_metres), _vec3(hi, self.to_metres))
 
         table_z = None if s.table_z is None else s.table_z * self.to_metres
         keepout = None
@@ -628,7 +651,7 @@ class _Builder:
                 raise self.fail("safety.base_keepout.radius", f"must be > 0, got "
                                 f"{_fmt(k.radius, lng)}")
             top = k.top * self.to_metres
-            if table_z is not None and not top > table_z:
+            if s.table_z is not None and not top > s.table_z * self.to_metres:
                 raise self.fail("safety.base_keepout.top", f"({_fmt(k.top, lng)}) must be above "
                                 f"table_z ({_fmt(s.table_z, lng)})")
             keepout = KeepOut((k.center[0] * self.to_metres, k.center[1] * self.to_metres),
@@ -638,21 +661,21 @@ class _Builder:
             return default if value is None else value * scale
 
         return SafetyConfig(
-            on_exit=s.on_exit, park_timeout=s.park_timeout, settle_timeout=s.settle_timeout,
+            on_exit=on_exit, park_timeout=park_timeout, settle_timeout=settle_timeout,
             soft_margin=opt(s.soft_margin, self.to_radians, d.soft_margin),
             max_tool_speed=opt(s.max_tool_speed, self.to_metres, d.max_tool_speed),
             max_step_per_tick=opt(s.max_step_per_tick, self.to_radians, d.max_step_per_tick),
             workspace=workspace,
             table_z=table_z, base_keepout=keepout,
             following_error=opt(s.following_error, self.to_radians, d.following_error),
-            command_timeout=s.command_timeout, control_rate_hz=s.control_rate_hz,
-            warn_temperature_c=s.warn_temperature_c, max_temperature_c=s.max_temperature_c,
+            command_timeout=command_timeout, control_rate_hz=control_rate_hz,
+            warn_temperature_c=warn_c, max_temperature_c=max_c,
             min_voltage_v=s.min_voltage_v, max_voltage_v=s.max_voltage_v,
-            read_retries=s.read_retries, max_consecutive_failures=s.max_consecutive_failures,
+            read_retries=read_retries, max_consecutive_failures=max_failures,
         )
 
-    def _soft_limits(self, joints: list[JointConfig], moving_raw, default_margin: float
-                     ) -> list[JointConfig]:
+    def _soft_limits(self, joints: list[JointConfig], moving_raw: _MovingRows,
+                     default_margin: float) -> list[JointConfig]:
         out = []
         for jc, (i, j) in zip(joints, moving_raw):
             scale = self.units.joint_scale(jc.type)
@@ -715,10 +738,8 @@ class _Builder:
     # -- collision shapes, allowed pairs, obstacles (metres and radians: fixed by the schema)
     def _shape(self, key: str, r: S.ShapeRaw, *, fixed: bool) -> Shape:
         given = [k for k in ("capsule", "sphere", "box", "cylinder") if getattr(r, k) is not None]
-        kinds = "capsule, sphere, box" + (", cylinder" if fixed else "")
         if len(given) != 1:
-            raise self.fail(key, f"give exactly one shape ({kinds}), got "
-                            f"{', '.join(given) or 'none'}")
+            raise self._not_one_shape(key, given, fixed=fixed)
         kind = given[0]
         if kind == "cylinder" and not fixed:
             raise self.fail(f"{key}.cylinder", "a link carries capsules, spheres and boxes "
@@ -732,15 +753,19 @@ class _Builder:
         if needs_radius and (r.center is not None or r.rpy is not None):
             raise self.fail(key, f"a {kind} is placed by its own points (no center or rpy)")
         rot = tuple(map(tuple, rpy_to_matrix(*(r.rpy or (0.0, 0.0, 0.0)))))
-        center = tuple(r.center or (0.0, 0.0, 0.0))
-        if kind == "capsule":
-            shape: Shape = Capsule(tuple(r.capsule[0]), tuple(r.capsule[1]), r.radius)
-        elif kind == "sphere":
-            shape = Sphere(tuple(r.sphere), r.radius)
-        elif kind == "box":
-            shape = Box(center, tuple(r.box), rot)
-        else:
+        center = _vec3(r.center or (0.0, 0.0, 0.0))
+        # exactly one shape is given (checked above), and a radius with a capsule or a sphere
+        shape: Shape
+        if r.capsule is not None and r.radius is not None:
+            shape = Capsule(_vec3(r.capsule[0]), _vec3(r.capsule[1]), r.radius)
+        elif r.sphere is not None and r.radius is not None:
+            shape = Sphere(_vec3(r.sphere), r.radius)
+        elif r.box is not None:
+            shape = Box(center, _vec3(r.box), rot)
+        elif r.cylinder is not None:
             shape = Cylinder(center, r.cylinder[0], r.cylinder[1], rot)
+        else:
+            raise self._not_one_shape(key, given, fixed=fixed)
         try:
             check_shape(shape)
         except KinematicsError as exc:
@@ -751,6 +776,11 @@ class _Builder:
         if not np.all(np.isfinite(r.rpy or (0.0, 0.0, 0.0))):
             raise self.fail(f"{key}.rpy", "must be finite numbers")
         return shape
+
+    def _not_one_shape(self, key: str, given: list[str], *, fixed: bool) -> ConfigError:
+        kinds = "capsule, sphere, box" + (", cylinder" if fixed else "")
+        return self.fail(key, f"give exactly one shape ({kinds}), got "
+                         f"{', '.join(given) or 'none'}")
 
     def _collision(self, raw: S.ConfigRaw, chain: Chain, safety: SafetyConfig) -> CollisionConfig:
         frames = ("base", *chain.joint_names, "tool")
@@ -801,21 +831,23 @@ class _Builder:
 
     def _jog(self, j: S.JogRaw) -> JogConfig:
         d = JogConfig()
-        j = _with_defaults(j, d, ("initial_speed", "speed_cap", "default_frame"))
-        for name in ("initial_speed", "speed_cap"):
-            v = getattr(j, name)
+        initial = _given(j.initial_speed, d.initial_speed)
+        cap = _given(j.speed_cap, d.speed_cap)
+        for name, v in (("initial_speed", initial), ("speed_cap", cap)):
             if not 0.0 < v <= 1.0:
                 raise self.fail(f"jog.{name}", f"must be a fraction in (0, 1], got {v:g}")
-        if j.initial_speed > j.speed_cap:
-            raise self.fail("jog.initial_speed", f"({j.initial_speed:g}) must not exceed "
-                            f"speed_cap ({j.speed_cap:g})")
+        if initial > cap:
+            raise self.fail("jog.initial_speed", f"({initial:g}) must not exceed "
+                            f"speed_cap ({cap:g})")
         lng, ang = self.units.length, self.units.angle
         self._positive("jog.linear_speed", j.linear_speed, f"{lng}/s")
         self._positive("jog.angular_speed", j.angular_speed, f"{ang}/s")
         self._positive("jog.joint_speed", j.joint_speed, f"{ang}/s")
-        self._choice("jog.default_frame", j.default_frame, JOG_FRAMES, "jog frame")
+        frame = self._choice("jog.default_frame", _given(j.default_frame, d.default_frame),
+                             JOG_FRAMES, "jog frame")
 
-        def steps(key: str, values: list[float] | None, scale: float, default, unit: str):
+        def steps(key: str, values: list[float] | None, scale: float,
+                  default: tuple[float, ...], unit: str) -> tuple[float, ...]:
             if values is None:
                 return default
             if not values:
@@ -825,7 +857,7 @@ class _Builder:
             return tuple(v * scale for v in values)
 
         return JogConfig(
-            initial_speed=j.initial_speed, speed_cap=j.speed_cap,
+            initial_speed=initial, speed_cap=cap,
             linear_speed=(d.linear_speed if j.linear_speed is None
                           else j.linear_speed * self.to_metres),
             angular_speed=(d.angular_speed if j.angular_speed is None
@@ -836,5 +868,5 @@ class _Builder:
                                d.linear_steps, lng),
             angular_steps=steps("jog.angular_steps", j.angular_steps, self.to_radians,
                                 d.angular_steps, ang),
-            default_frame=j.default_frame,
+            default_frame=frame,
         )
