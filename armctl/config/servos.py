@@ -1,0 +1,128 @@
+"""``[bus]`` and the ``servo`` tables of the joints and the gripper: models, directions,
+offsets, shadows; then across the arm: unique ids, the bus's protocol and baud rate, and
+joint limits the servo can reach."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from typing import TYPE_CHECKING
+
+from armctl import config_schema as S
+from armctl.config.reader import Keys, MovingRows, Reader, fmt
+from armctl.config_types import BusConfig, ServoConfig, ShadowConfig
+from armctl.protocol.families import PROTOCOLS, family
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.protocol.tables import ModelTable
+
+SHADOW_MODES = ("secondary-id", "mirrored")
+
+
+def read_bus(keys: Keys, b: S.BusRaw) -> BusConfig:
+    keys.choice("bus.protocol", b.protocol, PROTOCOLS, "protocol")
+    if b.baudrate <= 0:
+        raise keys.fail("bus.baudrate", f"must be a positive number of bit/s, got "
+                        f"{b.baudrate}")
+    return BusConfig(b.protocol, b.baudrate)
+
+
+def read_servo(rd: Reader, key: str, s: S.ServoRaw, jtype: str) -> ServoConfig:
+    """One ``servo`` table (``key``) of a joint of type ``jtype``; its offset in SI."""
+    model = model_name(rd, f"{key}.model", s.model)
+    if s.direction not in (1, -1):
+        raise rd.fail(f"{key}.direction", f"must be 1 or -1, got {s.direction}")
+    if not (math.isfinite(s.gear_ratio) and s.gear_ratio > 0):
+        raise rd.fail(f"{key}.gear_ratio", f"must be > 0, got {s.gear_ratio:g}")
+    shadow = None
+    if s.shadow is not None:
+        sh = s.shadow
+        sh_model = model_name(rd, f"{key}.shadow.model", sh.model or model)
+        if sh.direction not in (1, -1):
+            raise rd.fail(f"{key}.shadow.direction", f"must be 1 or -1, got "
+                          f"{sh.direction}")
+        rd.choice(f"{key}.shadow.mode", sh.mode, SHADOW_MODES, "shadow mode")
+        shadow = ShadowConfig(sh.id, sh_model, sh.direction, sh.mode)
+    return ServoConfig(s.id, model, s.direction, s.offset * rd.units.joint_scale(jtype),
+                       float(s.gear_ratio), shadow)
+
+
+def model_name(keys: Keys, key: str, name: str) -> str:
+    """The control table's spelling of servo model ``name``; else the known names."""
+    from armctl.protocol.tables import UnknownModelError, get_model
+
+    try:
+        return get_model(name).name
+    except UnknownModelError:
+        from armctl.protocol.tables import model_names
+
+        hint = difflib.get_close_matches(name.upper(), model_names(), n=1)
+        extra = f"; did you mean {hint[0]!r}?" if hint else ""
+        raise keys.fail(key, f"unknown servo model {name!r} (known: "
+                        f"{', '.join(model_names())}{extra})") from None
+
+
+# one servo table to check across the arm: (its key, the table, joint type, joint limits)
+_Entry = tuple[str, S.ServoRaw, str, S.LimitsRaw | None]
+
+
+def check_servos(rd: Reader, moving: MovingRows, gripper_raw: S.GripperRaw | None,
+                 bus: BusConfig) -> None:
+    """Unique ids across joints, shadows and gripper; protocol, baud rate, servo range."""
+    from armctl.protocol.tables import get_model
+
+    seen: dict[int, str] = {}
+    for key, s, jtype, lim in _entries(moving, gripper_raw):
+        ids = [(f"{key}.id", s.id, s.model)]
+        if s.shadow is not None:
+            ids.append((f"{key}.shadow.id", s.shadow.id, s.shadow.model or s.model))
+        for id_key, sid, name in ids:
+            _check_id(rd, id_key, sid, get_model(name), bus, seen)
+        if lim is not None:
+            _check_servo_range(rd, key, s, jtype, lim, get_model(s.model))
+
+
+def _entries(moving: MovingRows, gripper_raw: S.GripperRaw | None) -> list[_Entry]:
+    entries: list[_Entry] = []
+    for i, j in moving:
+        if j.servo is not None:
+            entries.append((f"joints[{i}].servo", j.servo, j.type, j.limits))
+    if gripper_raw is not None:
+        entries.append(("gripper.servo", gripper_raw.servo, gripper_raw.type,
+                        gripper_raw.limits))
+    return entries
+
+
+def _check_id(keys: Keys, id_key: str, sid: int, model: ModelTable, bus: BusConfig,
+              seen: dict[int, str]) -> None:
+    """Servo id ``sid`` (of ``model``) on ``bus``: in range, not ``seen`` (noted there)."""
+    limit = family(bus.protocol).max_id
+    if not 0 <= sid <= limit:
+        raise keys.fail(id_key, f"servo id {sid} is outside 0..{limit}")
+    if sid in seen:
+        raise keys.fail(id_key, f"duplicate servo id {sid} (also {seen[sid]})")
+    seen[sid] = id_key
+    if model.protocol != bus.protocol:
+        raise keys.fail(f"{id_key[:-3]}.model", f"{model.name} speaks protocol "
+                        f"{model.protocol!r} but bus.protocol is {bus.protocol!r}")
+    if model.baud_rates and bus.baudrate not in set(model.baud_rates.values()):
+        rates = ", ".join(str(r) for r in sorted(set(model.baud_rates.values())))
+        raise keys.fail("bus.baudrate", f"{bus.baudrate} bit/s is not a baud rate "
+                        f"of {model.name} (supported: {rates})")
+
+
+def _check_servo_range(rd: Reader, key: str, s: S.ServoRaw, jtype: str, lim: S.LimitsRaw,
+                       model: ModelTable) -> None:
+    """Both joint limits must map to ticks the servo can reach in position mode."""
+    scale = rd.units.joint_scale(jtype)
+    unit = rd.units.joint_unit(jtype)
+    top = model.resolution - 1
+    for side in ("min", "max"):
+        q = getattr(lim, side)
+        ticks = model.centre + s.direction * (q - s.offset) * scale * s.gear_ratio \
+            / model.radians_per_tick
+        # one tick of slack: ±180° on a 4096-step servo lands on tick 0 or 4096
+        if ticks < -1.0 - 1e-6 or ticks > top + 1.0 + 1e-6:
+            raise rd.fail(key, f"joint limit {side} ({fmt(q, unit)}) is tick "
+                          f"{ticks:.0f}, outside the {model.name}'s 0..{top} (change "
+                          f"offset, gear_ratio or the limits)")
