@@ -25,7 +25,7 @@ ALLOWED: dict[str, set[str]] = {
     "kinematics": {"errors"},
     "servos": {"errors", "endings", "protocol"},
     "sim": {"errors", "protocol", "clock"},
-    "config": {"errors", "kinematics", "protocol", "config_schema", "config_types"},
+    "config": {"errors", "kinematics", "protocol", "servos", "config_schema", "config_types"},
     "config_schema": {"errors", "kinematics", "protocol", "config_types"},
     "config_types": {"errors", "kinematics", "protocol"},
     "motion": {"errors", "endings", "clock", "protocol", "teach_files", "kinematics", "servos",

@@ -34,7 +34,7 @@ def build_config(data: dict[str, Any], path: Path, where: str) -> ArmConfig:
     rows = read_joints(rd, raw.joints, convention)
     gripper, gripper_joint = read_gripper(rd, raw.gripper, [j.name for j in raw.joints])
     chain_joints = rows.chain if gripper_joint is None else [*rows.chain, gripper_joint]
-    check_servos(rd, rows.moving, raw.gripper, bus)
+    check_servos(rd, rows.moving, rows.joints, raw.gripper, gripper, bus)
     base = rd.pose("kinematics.base", raw.kinematics.base)
     tool = rd.pose("kinematics.tool", raw.kinematics.tool)
     try:

@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import difflib
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from armctl import config_schema as S
 from armctl.config.reader import Keys, MovingRows, Reader, fmt
-from armctl.config_types import BusConfig, ServoConfig, ShadowConfig
+from armctl.config_types import BusConfig, GripperConfig, JointConfig, ServoConfig, ShadowConfig
 from armctl.protocol.families import PROTOCOLS, family
+from armctl.servos.calibration import JointCalibration
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.protocol.tables import ModelTable
@@ -62,35 +64,49 @@ def model_name(keys: Keys, key: str, name: str) -> str:
                         f"{', '.join(model_names())}{extra})") from None
 
 
-# one servo table to check across the arm: (its key, the table, joint type, joint limits)
-_Entry = tuple[str, S.ServoRaw, str, S.LimitsRaw | None]
+@dataclass(frozen=True)
+class _Driven:
+    """A servo table to check across the arm: its ``key`` ("joints[2].servo"), the table as
+    written (``raw``: ids, model names) and as read (``servo``, SI), the joint's type and
+    its ``limits`` as written (file units)."""
+
+    key: str
+    raw: S.ServoRaw
+    servo: ServoConfig
+    jtype: str
+    limits: S.LimitsRaw
 
 
-def check_servos(rd: Reader, moving: MovingRows, gripper_raw: S.GripperRaw | None,
+def check_servos(rd: Reader, moving: MovingRows, joints: list[JointConfig],
+                 gripper_raw: S.GripperRaw | None, gripper: GripperConfig | None,
                  bus: BusConfig) -> None:
-    """Unique ids across joints, shadows and gripper; protocol, baud rate, servo range."""
+    """Unique ids across joints, shadows and gripper; protocol, baud rate, servo range.
+
+    ``moving`` and ``joints``: the moving joints of the serial path as written and as read
+    (the same order); ``gripper_raw`` and ``gripper`` likewise."""
     from armctl.protocol.tables import get_model
 
     seen: dict[int, str] = {}
-    for key, s, jtype, lim in _entries(moving, gripper_raw):
-        ids = [(f"{key}.id", s.id, s.model)]
+    for d in _driven(moving, joints, gripper_raw, gripper):
+        s = d.raw
+        ids = [(f"{d.key}.id", s.id, s.model)]
         if s.shadow is not None:
-            ids.append((f"{key}.shadow.id", s.shadow.id, s.shadow.model or s.model))
+            ids.append((f"{d.key}.shadow.id", s.shadow.id, s.shadow.model or s.model))
         for id_key, sid, name in ids:
             _check_id(rd, id_key, sid, get_model(name), bus, seen)
-        if lim is not None:
-            _check_servo_range(rd, key, s, jtype, lim, get_model(s.model))
+        _check_servo_range(rd, d, get_model(s.model))
 
 
-def _entries(moving: MovingRows, gripper_raw: S.GripperRaw | None) -> list[_Entry]:
-    entries: list[_Entry] = []
-    for i, j in moving:
-        if j.servo is not None:
-            entries.append((f"joints[{i}].servo", j.servo, j.type, j.limits))
-    if gripper_raw is not None:
-        entries.append(("gripper.servo", gripper_raw.servo, gripper_raw.type,
-                        gripper_raw.limits))
-    return entries
+def _driven(moving: MovingRows, joints: list[JointConfig], gripper_raw: S.GripperRaw | None,
+            gripper: GripperConfig | None) -> list[_Driven]:
+    out: list[_Driven] = []
+    for (i, j), jc in zip(moving, joints):
+        if j.servo is not None and jc.servo is not None and j.limits is not None:
+            out.append(_Driven(f"joints[{i}].servo", j.servo, jc.servo, j.type, j.limits))
+    if gripper_raw is not None and gripper is not None:
+        out.append(_Driven("gripper.servo", gripper_raw.servo, gripper.servo, gripper.type,
+                           gripper_raw.limits))
+    return out
 
 
 def _check_id(keys: Keys, id_key: str, sid: int, model: ModelTable, bus: BusConfig,
@@ -111,18 +127,19 @@ def _check_id(keys: Keys, id_key: str, sid: int, model: ModelTable, bus: BusConf
                         f"of {model.name} (supported: {rates})")
 
 
-def _check_servo_range(rd: Reader, key: str, s: S.ServoRaw, jtype: str, lim: S.LimitsRaw,
-                       model: ModelTable) -> None:
-    """Both joint limits must map to ticks the servo can reach in position mode."""
-    scale = rd.units.joint_scale(jtype)
-    unit = rd.units.joint_unit(jtype)
-    top = model.resolution - 1
+def _check_servo_range(rd: Reader, d: _Driven, model: ModelTable) -> None:
+    """Both joint limits must map to ticks the servo can reach in position mode (the
+    joint <-> ticks scale of :class:`~armctl.servos.calibration.JointCalibration`)."""
+    scale = rd.units.joint_scale(d.jtype)
+    unit = rd.units.joint_unit(d.jtype)
+    cal = JointCalibration(model, d.servo.offset, d.servo.direction, d.servo.gear_ratio,
+                           name=d.key)
+    top = cal.resolution - 1
     for side in ("min", "max"):
-        q = getattr(lim, side)
-        ticks = model.centre + s.direction * (q - s.offset) * scale * s.gear_ratio \
-            / model.radians_per_tick
+        q = getattr(d.limits, side)
+        ticks = cal.ticks_exact(q * scale)
         # one tick of slack: ±180° on a 4096-step servo lands on tick 0 or 4096
         if ticks < -1.0 - 1e-6 or ticks > top + 1.0 + 1e-6:
-            raise rd.fail(key, f"joint limit {side} ({fmt(q, unit)}) is tick "
+            raise rd.fail(d.key, f"joint limit {side} ({fmt(q, unit)}) is tick "
                           f"{ticks:.0f}, outside the {model.name}'s 0..{top} (change "
                           f"offset, gear_ratio or the limits)")
