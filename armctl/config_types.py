@@ -318,13 +318,15 @@ class ArmConfig:
         return tuple(ids)
 
     def pose(self, name: str) -> np.ndarray:
-        """A named joint vector (SI copy); raises ConfigError naming the known poses."""
-        from armctl.errors import ConfigError
+        """A named joint vector (SI copy); a ``name`` the config does not have raises
+        ArgumentError (a ConfigError: the caller's name, not the file, is wrong) naming the
+        known poses."""
+        from armctl.errors import ArgumentError
 
         if name not in self.poses:
             known = ", ".join(sorted(self.poses)) or "none"
-            raise ConfigError(f"no pose named {name!r} (known: {known})", path=str(self.path),
-                              key="poses")
+            raise ArgumentError(f"no pose named {name!r} (known: {known})",
+                                path=str(self.path), key="poses")
         return np.array(self.poses[name], dtype=float)
 
 

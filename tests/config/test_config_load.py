@@ -10,7 +10,7 @@ import pytest
 from cfg_text import VALID, load_text, variant
 
 from armctl.config import bundled_config_names, load_config, resolve_config_path
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 BUNDLED = bundled_config_names()
 
@@ -122,6 +122,16 @@ def test_pose_lookup_names_the_known_poses():
     cfg = load_text(VALID)
     with pytest.raises(ConfigError, match=r"no pose named 'ready' .known: home, park"):
         cfg.pose("ready")
+
+
+def test_an_unknown_pose_name_is_a_bad_argument_not_a_bad_file():
+    # ArgumentError: the caller's name is wrong; still a ConfigError (except ConfigError
+    # written before the two were told apart keeps working), exit code 2
+    cfg = load_text(VALID)
+    with pytest.raises(ArgumentError) as info:
+        cfg.pose("ready")
+    assert isinstance(info.value, ConfigError) and info.value.exit_code == 2
+    assert str(info.value).endswith("poses: no pose named 'ready' (known: home, park)")
 
 
 def test_every_documented_arm_is_bundled():
