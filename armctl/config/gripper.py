@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from armctl import config_schema as S
 from armctl.config.limits import read_limits
 from armctl.config.reader import FRAMES, Reader, fmt, vec3
@@ -55,6 +57,9 @@ def _placed(rd: Reader, g: S.GripperRaw, jtype: str, limits: tuple[float, float]
     if g.axis is None:
         raise rd.fail(f"{KEY}.axis", "missing required key (origin given: the "
                       "gripper joint also needs axis = [x, y, z])")
+    rd.finite(f"{KEY}.axis", g.axis)
+    if float(np.linalg.norm(g.axis)) < 1e-12:
+        raise rd.fail(f"{KEY}.axis", "must not be the zero vector")
     parent = g.parent or "flange"
     if parent not in {*joint_names, *FRAMES}:
         raise rd.fail(f"{KEY}.parent", f"unknown frame {parent!r}")

@@ -126,6 +126,8 @@ def _dh_row(rd: Reader, key: str, j: S.JointRaw, jtype: str, convention: str
     if j.dh is None:
         raise rd.fail(f"{key}.dh", f"missing required key (convention "
                       f"{convention!r} needs dh = {{ a, alpha, d, theta }})")
+    for name in ("a", "alpha", "d", "theta"):
+        rd.finite(f"{key}.dh.{name}", [getattr(j.dh, name)])
     row = DHRow(j.dh.a * rd.to_metres, j.dh.alpha * rd.to_radians,
                 j.dh.d * rd.to_metres, j.dh.theta * rd.to_radians, jtype)
     geometry = JointGeometry(j.name, jtype, dh=(row.a, row.alpha, row.d, row.theta))
@@ -142,6 +144,8 @@ def _check_axis_row(rd: Reader, key: str, j: S.JointRaw, *, moving: bool,
     if moving and j.axis is None:
         raise rd.fail(f"{key}.axis", "missing required key (a moving joint "
                       "needs axis = [x, y, z])")
+    if j.axis is not None and moving:
+        rd.finite(f"{key}.axis", j.axis)
     if j.axis is not None and moving and float(np.linalg.norm(j.axis)) < 1e-12:
         raise rd.fail(f"{key}.axis", "must not be the zero vector")
     if j.parent is not None and j.parent not in names and j.parent not in FRAMES:

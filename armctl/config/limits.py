@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-import math
-
 from armctl import config_schema as S
 from armctl.config.reader import MovingRows, Reader, fmt
 from armctl.config_types import JointConfig
@@ -14,8 +12,7 @@ def read_limits(rd: Reader, key: str, lim: S.LimitsRaw, scale: float, unit: str
                 ) -> tuple[float, float]:
     """``lim`` (file units) as SI (``scale``: SI per file unit): finite, min below max."""
     for side in ("min", "max"):
-        if not math.isfinite(getattr(lim, side)):
-            raise rd.fail(f"{key}.{side}", "must be a finite number")
+        rd.finite(f"{key}.{side}", [getattr(lim, side)])
     if not lim.min < lim.max:
         raise rd.fail(key, f"min ({fmt(lim.min, unit)}) must be below max "
                       f"({fmt(lim.max, unit)})")

@@ -63,6 +63,13 @@ class Keys:
             raise self.fail(key, f"unknown {what} {value!r} (use {opts})")
         return value
 
+    def finite(self, key: str, values: Sequence[float]) -> None:
+        """Every number of ``values`` finite: nan and inf are refused by name, before they
+        reach a transform (where inf raises, and nan passes every comparison)."""
+        if not all(math.isfinite(v) for v in values):
+            raise self.fail(key, "must be a finite number" if len(values) == 1
+                            else "must be finite numbers")
+
     def positive(self, key: str, value: float | None, unit: str, *, allow_zero: bool = False
                  ) -> None:
         """A finite ``value`` above 0 (or at 0 with ``allow_zero``); None is not given."""
@@ -93,4 +100,6 @@ class Reader(Keys):
         """A fixed transform of the file (xyz, rpy) as a 4x4 (m); identity when not given."""
         if p is None:
             return np.eye(4)
+        self.finite(f"{key}.xyz", p.xyz)
+        self.finite(f"{key}.rpy", p.rpy)
         return make_pose(np.array(p.xyz) * self.to_metres, np.array(p.rpy) * self.to_radians)

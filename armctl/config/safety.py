@@ -49,7 +49,7 @@ def read_safety(rd: Reader, s: S.SafetyRaw) -> SafetyConfig:
         max_tool_speed=given_si(s.max_tool_speed, rd.to_metres, d.max_tool_speed),
         max_step_per_tick=given_si(s.max_step_per_tick, rd.to_radians, d.max_step_per_tick),
         workspace=_workspace(rd, s.workspace),
-        table_z=None if s.table_z is None else s.table_z * rd.to_metres,
+        table_z=_table_z(rd, s.table_z),
         base_keepout=_keepout(rd, s.base_keepout, s.table_z),
         following_error=given_si(s.following_error, rd.to_radians, d.following_error),
         command_timeout=command_timeout, control_rate_hz=control_rate_hz,
@@ -72,11 +72,21 @@ def _workspace(rd: Reader, w: S.WorkspaceRaw | None
     return (vec3(w.min, rd.to_metres), vec3(w.max, rd.to_metres))
 
 
+def _table_z(rd: Reader, table_z: float | None) -> float | None:
+    """The table plane's height (base frame, m), when given."""
+    if table_z is None:
+        return None
+    rd.finite("safety.table_z", [table_z])
+    return table_z * rd.to_metres
+
+
 def _keepout(rd: Reader, k: S.KeepOutRaw | None, table_z: float | None) -> KeepOut | None:
     """The cylinder around the base (m), its top above the table (``table_z``, file unit)."""
     if k is None:
         return None
     lng = rd.units.length
+    rd.finite("safety.base_keepout.center", k.center)
+    rd.finite("safety.base_keepout.top", [k.top])
     if not k.radius > 0:
         raise rd.fail("safety.base_keepout.radius", f"must be > 0, got "
                       f"{fmt(k.radius, lng)}")

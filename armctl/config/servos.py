@@ -36,6 +36,7 @@ def read_servo(rd: Reader, key: str, s: S.ServoRaw, jtype: str) -> ServoConfig:
         raise rd.fail(f"{key}.direction", f"must be 1 or -1, got {s.direction}")
     if not (math.isfinite(s.gear_ratio) and s.gear_ratio > 0):
         raise rd.fail(f"{key}.gear_ratio", f"must be > 0, got {s.gear_ratio:g}")
+    rd.finite(f"{key}.offset", [s.offset])
     shadow = None
     if s.shadow is not None:
         sh = s.shadow

@@ -18,7 +18,11 @@ _KINDS = ("capsule", "sphere", "box", "cylinder")
 def read_shape(keys: Keys, key: str, r: S.ShapeRaw, *, fixed: bool) -> Shape:
     """The one shape ``r`` gives (``fixed``: a scene obstacle, which may be a cylinder)."""
     kind = _kind(keys, key, r, fixed=fixed)
-    rot = tuple(map(tuple, rpy_to_matrix(*(r.rpy or (0.0, 0.0, 0.0)))))
+    rpy = r.rpy or (0.0, 0.0, 0.0)
+    finite = bool(np.all(np.isfinite(rpy)))
+    # an angle that is not finite has no rotation (math.cos(inf) raises): refused below,
+    # after the shape's own numbers, as a nan angle always was
+    rot = tuple(map(tuple, rpy_to_matrix(*rpy) if finite else np.eye(3)))
     center = vec3(r.center or (0.0, 0.0, 0.0))
     # exactly one shape is given (checked above), and a radius with a capsule or a sphere
     shape: Shape
@@ -39,8 +43,7 @@ def read_shape(keys: Keys, key: str, r: S.ShapeRaw, *, fixed: bool) -> Shape:
         field_name = what.split(" ", 1)[0]
         sub = {"size": kind, "a": kind, "b": kind, "length": kind}.get(field_name, field_name)
         raise keys.fail(f"{key}.{sub}", what) from None
-    if not np.all(np.isfinite(r.rpy or (0.0, 0.0, 0.0))):
-        raise keys.fail(f"{key}.rpy", "must be finite numbers")
+    keys.finite(f"{key}.rpy", rpy)
     return shape
 
 

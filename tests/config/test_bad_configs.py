@@ -123,6 +123,25 @@ CASES = {
         ("[bus]", "[bus"),
         None,
     ),
+    # nan and inf (TOML has both) are refused by name before they reach a transform: an
+    # inf angle raised a math domain error, a nan length made a chain of nan silently
+    "infinite angle of the base": (
+        ("base = { xyz = [0, 0, 50], rpy = [0, 0, 0] }",
+         "base = { xyz = [0, 0, 50], rpy = [0, inf, 0] }"),
+        f"{F}: kinematics.base.rpy: must be finite numbers",
+    ),
+    "nan position of the tool": (
+        ("tool = { xyz = [0, 0, 10]", "tool = { xyz = [0, nan, 10]"),
+        f"{F}: kinematics.tool.xyz: must be finite numbers",
+    ),
+    "nan DH length": (
+        ("dh = { a = 80,", "dh = { a = nan,"),
+        f"{F}: joints[1].dh.a: must be a finite number",
+    ),
+    "nan servo offset": (
+        ("direction = -1, offset = 10 }", "direction = -1, offset = nan }"),
+        f"{F}: joints[1].servo.offset: must be a finite number",
+    ),
 }
 
 
@@ -145,18 +164,36 @@ def test_toml_syntax_error_is_a_config_error():
         load_text(variant("[bus]", "[bus"), F)
 
 
-def test_safety_rules_are_checked():
-    text = VALID + '\n[safety]\non_exit = "explode"\n'
-    with pytest.raises(ConfigError, match=r"safety.on_exit: unknown on_exit action 'explode'"):
-        load_text(text, F)
-    text = VALID + "\n[safety]\nwarn_temperature_c = 70\n"
-    with pytest.raises(ConfigError, match=r"safety.warn_temperature_c: .* must be below"):
-        load_text(text, F)
-    text = VALID + "\n[safety]\nworkspace = { min = [0, 0, 0], max = [100, -1, 100] }\n"
-    with pytest.raises(ConfigError, match=r"safety.workspace: min y \(0 mm\) must be below max y"):
-        load_text(text, F)
+@pytest.mark.parametrize("safety, pattern", [
+    ('on_exit = "explode"', r"safety.on_exit: unknown on_exit action 'explode'"),
+    ("warn_temperature_c = 70", r"safety.warn_temperature_c: .* must be below"),
+    ("workspace = { min = [0, 0, 0], max = [100, -1, 100] }",
+     r"safety.workspace: min y \(0 mm\) must be below max y"),
+    ("table_z = inf", r"safety.table_z: must be a finite number$"),
+    ("base_keepout = { radius = 30, top = 20, center = [nan, 0] }",
+     r"safety.base_keepout.center: must be finite numbers$"),
+])
+def test_safety_rules_are_checked(safety, pattern):
+    with pytest.raises(ConfigError, match=pattern):
+        load_text(VALID + f"\n[safety]\n{safety}\n", F)
 
 
 def test_missing_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="no such config file"):
         load_config(tmp_path / "absent.toml")
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("axis = [0, 0, 1]", "axis = [0, nan, 1]", "joints[0].axis: must be finite numbers"),
+    ("axis = [0, -1, 0]", "axis = [0, -inf, 0]", "gripper.axis: must be finite numbers"),
+    ("axis = [0, -1, 0]", "axis = [0, 0, 0]", "gripper.axis: must not be the zero vector"),
+])
+def test_an_axis_that_has_no_direction_is_refused(old, new, expected):
+    # an axis-position arm (koch): a joint's or the gripper's axis must be a direction
+    from armctl.config import parse_config, resolve_config_path
+
+    text = resolve_config_path("koch").read_text(encoding="utf-8")
+    assert old in text
+    with pytest.raises(ConfigError) as info:
+        parse_config(text.replace(old, new, 1), path=F)
+    assert str(info.value) == f"{F}: {expected}"

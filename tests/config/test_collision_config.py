@@ -82,6 +82,11 @@ BAD = {
                            None),
     "negative clearance": (("clearance = 0.004", "clearance = -0.004"),
                            f"{F}: collision.clearance: must be >= 0 m, got -0.004"),
+    # an infinite angle has no rotation: refused by name (it was a math domain error)
+    "infinite rpy": (("rpy = [0, 0, 0.5]", "rpy = [0, inf, 0.5]"),
+                     f"{F}: link[1].collision[1].rpy: must be finite numbers"),
+    "nan rpy": (("rpy = [0, 0, 0.5]", "rpy = [nan, 0, 0.5]"),
+                f"{F}: link[1].collision[1].rpy: must be finite numbers"),
 }
 
 
