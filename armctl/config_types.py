@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -25,12 +25,15 @@ if TYPE_CHECKING:  # pragma: no cover
 LENGTH_UNITS: Mapping[str, float] = MappingProxyType(pick(METRES, FILE_LENGTHS))
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType(pick(RADIANS, FILE_ANGLES))
 
+_K = TypeVar("_K")
+_V = TypeVar("_V")
 
-class FrozenDict(dict):
+
+class FrozenDict(dict[_K, _V]):
     """A dict that refuses changes (config poses); unlike MappingProxyType it pickles."""
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(self, data: Mapping[_K, _V] | None = None, /) -> None:
+        super().__init__(data or {})
         for v in self.values():  # numpy values (joint vectors) are frozen too
             if isinstance(v, np.ndarray):
                 v.setflags(write=False)
@@ -42,13 +45,13 @@ class FrozenDict(dict):
     clear = pop = popitem = setdefault = update = _refuse  # type: ignore[assignment]
     __ior__ = _refuse  # type: ignore[assignment]
 
-    def __reduce__(self) -> tuple[type[FrozenDict], tuple[dict[object, object]]]:
+    def __reduce__(self) -> tuple[type[FrozenDict[_K, _V]], tuple[dict[_K, _V]]]:
         return (FrozenDict, (dict(self),))
 
-    def __copy__(self) -> FrozenDict:
+    def __copy__(self) -> FrozenDict[_K, _V]:
         return self
 
-    def __deepcopy__(self, memo: dict[int, object]) -> FrozenDict:
+    def __deepcopy__(self, memo: dict[int, object]) -> FrozenDict[_K, _V]:
         return FrozenDict({k: v.copy() if isinstance(v, np.ndarray) else v
                            for k, v in self.items()})
 
