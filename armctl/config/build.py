@@ -3,8 +3,8 @@ checked in SI → the chain → one frozen :class:`~armctl.config_types.ArmConfi
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 from armctl.config.collision import read_collision
 from armctl.config.file_units import check_size, read_units
@@ -22,7 +22,7 @@ from armctl.config_types import ArmConfig, FrozenDict
 from armctl.kinematics.chain import Chain
 
 
-def build_config(data: dict[str, Any], path: Path, where: str) -> ArmConfig:
+def build_config(data: Mapping[str, object], path: Path, where: str) -> ArmConfig:
     """Parsed TOML ``data`` as an ArmConfig (``path`` becomes ``cfg.path``; ``where`` names
     the file in messages); the first problem found raises its ConfigError."""
     keys = Keys(where)

@@ -4,8 +4,8 @@ each failure told in config-file words: the key path and the rule."""
 from __future__ import annotations
 
 import difflib
-from collections.abc import Sequence, Sized
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping, Sequence, Sized
+from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
@@ -24,7 +24,7 @@ _EXPECTED = {
 }
 
 
-def validated(keys: Keys, data: dict[str, Any]) -> S.ConfigRaw:
+def validated(keys: Keys, data: Mapping[str, object]) -> S.ConfigRaw:
     """The parsed TOML ``data`` as the raw schema (file units), or the first problem."""
     version = data.get("schema_version")
     if version is None:
