@@ -45,6 +45,8 @@ class _Motion:
 
 
 def read_joints(rd: Reader, rows: list[S.JointRaw], convention: str) -> JointRows:
+    """Every ``[[joints]]`` row in order, placed by ``convention`` ("dh-standard": each row's
+    fixed part is carried to the next joint, the last one is the flange)."""
     out = JointRows()
     names: dict[str, int] = {}
     carry = np.eye(4)  # standard DH: the previous row's fixed part
