@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn, TypeVar
 
 import numpy as np
 
@@ -25,30 +25,33 @@ if TYPE_CHECKING:  # pragma: no cover
 LENGTH_UNITS: Mapping[str, float] = MappingProxyType(pick(METRES, FILE_LENGTHS))
 ANGLE_UNITS: Mapping[str, float] = MappingProxyType(pick(RADIANS, FILE_ANGLES))
 
+_K = TypeVar("_K")
+_V = TypeVar("_V")
 
-class FrozenDict(dict):
+
+class FrozenDict(dict[_K, _V]):
     """A dict that refuses changes (config poses); unlike MappingProxyType it pickles."""
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(self, data: Mapping[_K, _V] | None = None, /) -> None:
+        super().__init__(data or {})
         for v in self.values():  # numpy values (joint vectors) are frozen too
             if isinstance(v, np.ndarray):
                 v.setflags(write=False)
 
-    def _refuse(self, *args: object, **kwargs: object) -> None:
+    def _refuse(self, *args: object, **kwargs: object) -> NoReturn:
         raise TypeError("config values are read-only")
 
     __setitem__ = __delitem__ = _refuse
-    clear = pop = popitem = setdefault = update = _refuse  # type: ignore[assignment]
-    __ior__ = _refuse  # type: ignore[assignment]
+    clear = pop = popitem = setdefault = update = _refuse
+    __ior__ = _refuse
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[FrozenDict[_K, _V]], tuple[dict[_K, _V]]]:
         return (FrozenDict, (dict(self),))
 
-    def __copy__(self) -> FrozenDict:
+    def __copy__(self) -> FrozenDict[_K, _V]:
         return self
 
-    def __deepcopy__(self, memo: dict) -> FrozenDict:
+    def __deepcopy__(self, memo: dict[int, object]) -> FrozenDict[_K, _V]:
         return FrozenDict({k: v.copy() if isinstance(v, np.ndarray) else v
                            for k, v in self.items()})
 
@@ -318,13 +321,15 @@ class ArmConfig:
         return tuple(ids)
 
     def pose(self, name: str) -> np.ndarray:
-        """A named joint vector (SI copy); raises ConfigError naming the known poses."""
-        from armctl.errors import ConfigError
+        """A named joint vector (SI copy); a ``name`` the config does not have raises
+        ArgumentError (a ConfigError: the caller's name, not the file, is wrong) naming the
+        known poses."""
+        from armctl.errors import ArgumentError
 
         if name not in self.poses:
             known = ", ".join(sorted(self.poses)) or "none"
-            raise ConfigError(f"no pose named {name!r} (known: {known})", path=str(self.path),
-                              key="poses")
+            raise ArgumentError(f"no pose named {name!r} (known: {known})",
+                                path=str(self.path), key="poses")
         return np.array(self.poses[name], dtype=float)
 
 
