@@ -592,8 +592,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     try:
         from armctl.cli.plot_cmds import add_teach_plot
     except ImportError:  # the pictures extra is optional
-        add_teach_plot = None
-    if add_teach_plot is not None:
+        pass
+    else:
         add_teach_plot(teach_sub)
 
     f = subparsers.add_parser(

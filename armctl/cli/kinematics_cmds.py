@@ -185,12 +185,12 @@ def run_info(args: argparse.Namespace) -> int:
     for line in _table(rows):
         print(line)
     if cfg.gripper is not None:
-        g = cfg.gripper
-        unit = u.joint_unit(g.type)
-        lo, hi = (u.to_file(v, g.type) for v in g.limits)
-        print(f"\n  gripper     {g.name} ({g.type}) [{lo:g}, {hi:g}] {unit}, open "
-              f"{u.to_file(g.open, g.type):g} {unit}, closed {u.to_file(g.closed, g.type):g} "
-              f"{unit}, servo {_servo_text(g.servo)}")
+        grip = cfg.gripper
+        unit = u.joint_unit(grip.type)
+        lo, hi = (u.to_file(v, grip.type) for v in grip.limits)
+        print(f"\n  gripper     {grip.name} ({grip.type}) [{lo:g}, {hi:g}] {unit}, open "
+              f"{u.to_file(grip.open, grip.type):g} {unit}, closed "
+              f"{u.to_file(grip.closed, grip.type):g} {unit}, servo {_servo_text(grip.servo)}")
     if cfg.poses:
         print()
         for name, q in cfg.poses.items():

@@ -259,7 +259,7 @@ def run_teach_plot(args) -> int:
     elif rec.xyz is None:
         raise ArgumentError("the recording names no arm and has no xyz: give --config CONFIG",
                             path=str(args.recording))
-    if chain is not None and chain.dof != rec.q.shape[1]:
+    if cfg is not None and chain is not None and chain.dof != rec.q.shape[1]:
         raise ConfigError(f"recording has {rec.q.shape[1]} joints, config {cfg.name} has "
                             f"{chain.dof}", path=str(args.recording))
     title = (f"planned motion of {cfg.name}: {Path(args.recording).name} ({rec.duration:.2f} s)"

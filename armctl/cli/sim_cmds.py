@@ -156,8 +156,12 @@ def run_serve(args: argparse.Namespace) -> int:
             server.stop()
         sim.close()
         raise
-    bridge.on_output_flush = lambda n: n == 1 and print(_FLUSH_NOTE, file=sys.stderr,
-                                                         flush=True)
+
+    def flushed(n: int) -> None:  # said once: the first flush
+        if n == 1:
+            print(_FLUSH_NOTE, file=sys.stderr, flush=True)
+
+    bridge.on_output_flush = flushed
     print(bridge.path, flush=True)
     servos = ", ".join(f"{s.id}:{s.model}" for s in sim.bus.all_servos())
     print(f"serving {cfg.name} ({sim.bus.protocol} at {sim.bus.baudrate} bit/s; servos "
@@ -240,7 +244,7 @@ def _sdk(protocol: str):
 def run_record(args: argparse.Namespace) -> int:
     import serial
 
-    from armctl.protocol.tables import UnknownModelError, model_by_number
+    from armctl.protocol.tables import ModelTable, UnknownModelError, model_by_number
     from armctl.sim import sdk_port_handler
     from armctl.sim.trace import load_exchanges
 
@@ -253,7 +257,7 @@ def run_record(args: argparse.Namespace) -> int:
         from armctl.errors import CommError
 
         raise CommError(f"cannot open {args.port}: {exc}", result="port open failed") from None
-    found: dict[int, object] = {}
+    found: dict[int, ModelTable] = {}
     try:
         for sid in ids:
             number, result, _err = ph.ping(port, sid)

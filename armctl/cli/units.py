@@ -65,7 +65,7 @@ def token(text: str) -> Token:
 
 def accept_negative_units(parser: argparse.ArgumentParser) -> None:
     """Let ``parser`` read ``-50mm`` / ``-90deg`` as values, as it reads ``-50``."""
-    parser._negative_number_matcher = _NEGATIVE  # type: ignore[attr-defined]
+    parser._negative_number_matcher = _NEGATIVE
 
 
 def add_unit_switches(parser: argparse.ArgumentParser, *, mm: bool = True, deg: bool = True,

@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from typing import ClassVar
 
+from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.events import Key
@@ -81,7 +82,7 @@ class JogApp(App[int]):
         sys.setswitchinterval(min(self._switch, GIL_SWITCH_INTERVAL))
         if not self.loop.alive and not self.controller.finished:
             self.loop.start()
-        self._last: dict[str, object] = {}
+        self._last: dict[str, Text | str] = {}
         self._next_header = 0.0
         self.refresh_view()
         self.set_interval(1.0 / REFRESH_HZ, self.refresh_view)
@@ -89,7 +90,7 @@ class JogApp(App[int]):
     def on_unmount(self) -> None:
         sys.setswitchinterval(self._switch)
 
-    def _show(self, widget: Static, content: object) -> None:
+    def _show(self, widget: Static, content: Text | str) -> None:
         """Update ``widget`` only when its content changed (each update costs a re-render)."""
         key = widget.id or ""
         if self._last.get(key) != content:

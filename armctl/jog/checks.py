@@ -57,9 +57,9 @@ class Guard:
         self.p = params
         self.lo = params.soft_limits[:, 0]
         self.hi = params.soft_limits[:, 1]
-        self.policy = LimitPolicy(SoftLimits(params.joint_names, self.lo, self.hi,
-                                             chain.joint_types),
-                                  Workspace.from_safety(params.safety), params.scene)
+        limits = SoftLimits(params.joint_names, self.lo.tolist(), self.hi.tolist(),
+                            chain.joint_types)
+        self.policy = LimitPolicy(limits, Workspace.from_safety(params.safety), params.scene)
         self._L = max(0.5 * float(chain.reach()), 0.05)  # m, scales angular Jacobian rows
         self._cache: tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray]] | None = None
 

@@ -14,12 +14,31 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from typing import Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
 from armctl.clock import Rate, WallClock
-from armctl.jog.controller import JogController
+from armctl.jog.params import JogParams
+
+
+class Ticked(Protocol):
+    """What the loop ticks: a :class:`~armctl.jog.controller.JogController`, or the panel's
+    driver in front of one."""
+
+    wake: Callable[[], None] | None  # the loop sets it: called to tick early
+
+    @property
+    def p(self) -> JogParams: ...  # the rate: ``p.rate`` (Hz)
+
+    @property
+    def finished(self) -> bool: ...
+
+    @property
+    def wants_tick_now(self) -> bool: ...
+
+    def tick(self) -> Any: ...
 
 
 class LoopStats:
@@ -51,7 +70,7 @@ class JogLoop:
     finished (the rate lives in one place, :attr:`JogParams.rate`, since each tick's increment is
     speed × period). With a stepped ``clock`` (tests) there is no thread: :meth:`run_for` ticks."""
 
-    def __init__(self, controller: JogController, clock: Any = None) -> None:
+    def __init__(self, controller: Ticked, clock: Any = None) -> None:
         self.controller = controller
         # a stepped clock (``clock.stepped``) runs no thread: :meth:`run_for` ticks and advances
         self.clock = clock if clock is not None and getattr(clock, "stepped", False) else None

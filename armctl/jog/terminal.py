@@ -69,11 +69,12 @@ def guarded_driver(base: type, on_gone: Callable[[], None]) -> type:
     """Textual's driver ``base`` (the app's ``driver_class``), writing through
     :class:`SafeOutput`."""
 
-    class GuardedDriver(base):  # type: ignore[misc, valid-type]
+    class GuardedDriver(base):
         def __init__(self, *args: Any, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
-            if getattr(self, "_file", None) is not None:
-                self._file = SafeOutput(self._file, on_gone)
+            out = getattr(self, "_file", None)  # Textual's output stream
+            if out is not None:
+                self._file = SafeOutput(out, on_gone)
 
     return GuardedDriver
 

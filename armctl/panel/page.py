@@ -141,8 +141,7 @@ class PanelPage:
                     lambda who, e: d.gripper(who, e.target.value / 100)))
             for pose in ("home", "park"):
                 if pose in d.p.poses:
-                    b = gui.add_button(pose)
-                    b.on_click(self._wrap(lambda who, _e, pose=pose: d.go(who, pose)))
+                    gui.add_button(pose).on_click(self._wrap(self._go_to(pose)))
             self.holding = gui.add_checkbox("I am holding the arm", False,
                                             hint="allows torque off while the arm is raised")
             on = gui.add_button("torque on")
@@ -246,6 +245,10 @@ class PanelPage:
                 raise
 
         await self._wrap(drag)(event)
+
+    def _go_to(self, pose: str) -> Callable[[str, Any], None]:
+        """The click of the ``pose`` button (home, park)."""
+        return lambda who, _e: self.driver.go(who, pose)
 
     def _on_slider(self, who: str, _event: Any) -> None:
         self._slider_moved = time.monotonic()

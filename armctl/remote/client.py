@@ -57,6 +57,10 @@ DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
 OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
 
 
+# the state's field ``time`` hides the module inside its class body
+_monotonic = time.monotonic
+
+
 @dataclass
 class ServedState:
     """The state a server publishes at its loop rate (SI; pose 4x4 in the world frame).
@@ -94,7 +98,7 @@ class ServedState:
     tick: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
     stale: int = 0
-    received: float = field(default_factory=time.monotonic)
+    received: float = field(default_factory=_monotonic)
 
     @property
     def age(self) -> float:
@@ -207,9 +211,11 @@ class RemoteMoveHandle:
         if isinstance(reply, BaseException):
             self._done, self._error = True, reply
             return
-        for note in reply.get("notes") or () if self._on_note is not None else ():
-            self.notes.append(note)
-            self._on_note(note)
+        on_note = self._on_note
+        if on_note is not None:
+            for note in reply.get("notes") or ():
+                self.notes.append(note)
+                on_note(note)
         if "done" in reply:
             self._done, self._result = True, reply["done"]
             self._arm._state_after(reply.get("seq"))
@@ -634,7 +640,7 @@ class RemoteArm:
 
     def state(self) -> ArmState:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
-        return self._call("state")  # type: ignore[no-any-return]
+        return self._call("state")
 
     def read_gripper(self) -> float | None:
         """The served gripper's present position (its joint unit, rad or m), read on the

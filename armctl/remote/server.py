@@ -514,9 +514,10 @@ class ArmServer:
                 return
             seed = None if stream is None else stream.q
             n = next(self._ids)
-            going_on = stream is not None and stream.target.kind != "joints"
             # a Cartesian stream going on takes any newer result; a new one only its own
-            self._stream = _Stream(token, target, seed, n, stream.solved if going_on else n - 1)
+            going_on = stream is not None and stream.target.kind != "joints"
+            solved = stream.solved if stream is not None and going_on else n - 1
+            self._stream = _Stream(token, target, seed, n, solved)
             if self._solver is not None:
                 self._solver.submit(Job(token, n, target, seed))
 

@@ -10,10 +10,21 @@ no compiled ``model``) is evaluated with a plain loop: slower, always right.
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 import numpy as np
 
 from armctl.errors import KinematicsError
 from armctl.kinematics.model import ChainModel
+
+
+class FramesChain(Protocol):
+    """What :class:`BatchFK` needs of a chain: its joint count and its frames (world, m)."""
+
+    @property
+    def dof(self) -> int: ...
+
+    def fk_frames(self, q: Any) -> Any: ...
 
 
 class BatchFK:
@@ -24,7 +35,7 @@ class BatchFK:
     path runs (a Chain), False for the plain loop.
     """
 
-    def __init__(self, chain):
+    def __init__(self, chain: FramesChain) -> None:
         self.chain = chain
         self.dof = int(chain.dof)
         model = getattr(chain, "model", None)

@@ -188,8 +188,9 @@ def _add_sliders(view: LiveView, arm) -> list:
         for i, name in enumerate(arm.names):
             lo, hi = soft[i]
             scale = 1000.0 if arm.types[i] == "prismatic" else 180.0 / np.pi
+            at = 0.0 if view.q is None else float(view.q[i])  # rad / m; no reading yet: 0
             s = view.server.gui.add_slider(name, min=float(lo * scale), max=float(hi * scale),
-                                           step=0.5, initial_value=float(view.q[i] * scale))
+                                           step=0.5, initial_value=at * scale)
             sliders.append((s, scale))
 
     def on_change(_event) -> None:

@@ -30,8 +30,8 @@ def _occupancy(ax, grid: Grid, *, cmap: str | None, gid: str, flat: str | None =
                         interpolation="nearest", aspect="equal", zorder=1)
     else:
         # holes closed by the morphology are shown at the lowest shade, not left blank
-        shade = np.where(grid.occupied, np.maximum(np.log1p(grid.counts), np.log1p(1.0)), 0.0)
-        img = ax.imshow(np.ma.masked_equal(shade.T, 0.0), origin="lower", extent=extent,
+        level = np.where(grid.occupied, np.maximum(np.log1p(grid.counts), np.log1p(1.0)), 0.0)
+        img = ax.imshow(np.ma.masked_equal(level.T, 0.0), origin="lower", extent=extent,
                         cmap=cmap, interpolation="nearest", aspect="equal", zorder=1)
     img.set_gid(gid)
     if boundary and grid.occupied.any():
@@ -145,7 +145,7 @@ def draw_workspace(ws: Workspace, *, title: str | None = None, target=None,
     ax_side.legend(loc="upper right", fontsize=7, framealpha=0.8)
 
     sub = f"{len(ws.points)} samples"
-    if has_task:
+    if ws.pitch is not None:  # has_task
         sub = (f"approach pitch {np.degrees(ws.pitch):.0f}° ± {np.degrees(ws.pitch_tol):.0f}°: "
                f"{len(ws.task_points)} of {ws.drawn} joint samples "
                f"({100 * ws.task_fraction:.1f} %) — colour: reachable at this pitch, grey: "
