@@ -1,6 +1,8 @@
 """Keyboard jog for armctl: a pure controller, a fixed-rate loop thread and a Textual UI.
 
-* :mod:`armctl.jog.controller` — key intents → limited joint goals (no UI, no thread);
+* :mod:`armctl.jog.controller` — key intents → limited joint goals (no UI, no thread); its
+  parts :mod:`~armctl.jog.inbox`, :mod:`~armctl.jog.settings`, :mod:`~armctl.jog.latch`,
+  :mod:`~armctl.jog.reads` and :mod:`~armctl.jog.status`;
 * :mod:`armctl.jog.checks` — the limits every goal passes; :mod:`armctl.jog.state` — snapshots;
 * :mod:`armctl.jog.loop` — the fixed-rate control thread and its timing statistics;
 * :mod:`armctl.jog.jogged_arm` — the small interface the controller drives (:class:`JoggedArm`);

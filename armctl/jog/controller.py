@@ -22,12 +22,19 @@ Front ends without keys send the same intents with values (:class:`KeyAction` ``
 pose to follow, as a dragged handle gives; ``joints``: a joint goal, as sliders give). An aim
 is a glide toward that pose: the same speeds, ramp, IK, checks and deadman as a held key (it
 ends ``command_timeout`` after the last aim, or at once on ``aim_end``).
+
+Its parts, one job each: :class:`~armctl.jog.inbox.Inbox` (intents and the exit, across
+threads), :class:`~armctl.jog.settings.JogSettings` (mode, frame, speed, step),
+:class:`~armctl.jog.latch.SafetyLatch` (the latched stop, torque, the tripped key),
+:class:`~armctl.jog.checks.Guard` (the limits), :class:`~armctl.jog.reads.PresentReads` (the
+read schedule and what it read) and :class:`~armctl.jog.status.JogStatus` (the status line and
+counters). The controller itself keeps the goal: the last goal sent, the Cartesian reference,
+the motion held, a joint goal (home / park / sliders) and the gripper's.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -38,33 +45,33 @@ import numpy as np
 from armctl.clock import as_clock
 from armctl.errors import ArmctlError, BusError, MotionRefusedError
 from armctl.jog.checks import Guard, fmt_joint
-from armctl.jog.frames import FRAMES, azimuth, frame_rotation, next_frame
+from armctl.jog.frames import azimuth, frame_rotation
+from armctl.jog.inbox import Inbox
 from armctl.jog.jogged_arm import JoggedArm, JointHealth
 from armctl.jog.keymap import AXIS_NAMES, KeyAction, arrow_joint_sign
+from armctl.jog.latch import MotionKey, SafetyLatch
 from armctl.jog.params import JogParams
+from armctl.jog.reads import PresentReads
+from armctl.jog.settings import SPEED_MIN, JogSettings
 from armctl.jog.solver import JogRef, JogSolver, served_axes, unserved_hint
 from armctl.jog.state import JogSnapshot, Refusal
+from armctl.jog.status import JogStatus
 from armctl.kinematics.chain import Chain
 from armctl.kinematics.spatial import inv_pose
 
-SPEED_STEP = 0.1  # +/- change the speed fraction by this much
-SPEED_MIN = 0.05
 GRIPPER_STEP = 0.1  # fraction of the gripper range per z/x event (coarse: 2.5x)
 JUMP_LIMIT = math.radians(20)  # an IK answer farther than this from the last goal is a branch jump
-STATE_READ_HZ = 25.0  # present-position reads for the screen
 # a goal may lead the measured joint by this share of the following-error bound, no more: a
 # joint held back (an obstacle, a load it cannot lift) stops the jog there, pressing with
 # what that lead asks of its servo, instead of winding the goal on until a servo overloads
 MAX_LEAD_SHARE = 0.5
-HEALTH_READ_HZ = 1.0  # temperature / load / error reads (several bus reads each)
-HEALTH_MAX_AGE = 3.0  # s: while jogging, health waits for an idle tick up to this long
 
 
 @dataclass
 class _Motion:
     """The motion key currently held (or the step it started)."""
 
-    key: tuple[str, int, int, bool]  # (space "cart"|"joint", axis or joint, sign, coarse)
+    key: MotionKey
     kind: str  # "step" | "glide"
     remaining: float  # step distance still to go (m or rad); unused while gliding
     last_event: float
@@ -87,73 +94,133 @@ class JogController:
         self._base_inv = inv_pose(np.asarray(chain.base, dtype=float))
         self._served = served_axes(chain.dof)
         self.guard = Guard(chain, params)
-        self._lock = threading.Lock()
         self.wake: Callable[[], None] | None = None  # set by the loop: call to tick early
-        self._events: deque[tuple[float, KeyAction]] = deque()
-        # settings
-        self.mode = "cartesian"
-        self.frame = params.jog.default_frame if params.jog.default_frame in FRAMES else "base"
-        self.speed = min(params.jog.initial_speed, params.jog.speed_cap)
-        self.continuous = True
-        self.step_index = min(1, len(params.jog.linear_steps) - 1)
-        self.selected_joint = 0
-        # state
+        self.inbox = Inbox()
+        self.settings = JogSettings(params)
+        self.latch = SafetyLatch(params.safety.command_timeout)
+        self.figures = JogStatus(self.clock)
+        # the goal
         q0 = np.asarray(arm.read_joints(), dtype=float)
-        self.q_present = q0.copy()
+        self.reads = PresentReads(q0, chain.dof)
         self.q_goal = q0.copy()
         self._ref: JogRef | None = None  # Cartesian reference, set when a Cartesian motion starts
         self._motion: _Motion | None = None
-        self._joint_goal: np.ndarray | None = None  # home / park target
-        self.busy: str | None = None
-        self.stopped = False
-        self._stop_reason = ("STOPPED", "")
-        # (key, time of its last event) of a motion that tripped a safety stop
-        self._tripped: tuple[tuple[str, int, int, bool], float] | None = None
+        self._joint_goal: np.ndarray | None = None  # home / park / slider target
+        self.busy: str | None = None  # what the joint goal is, in words
         self._aim: np.ndarray | None = None  # base-frame TCP pose an aim follows
-        self.torque_on = True
-        self.confirm: str | None = None
+        self.confirm: str | None = None  # the question waiting for y
         self.gripper: float | None = 1.0 if params.has_gripper else None
         self._gripper_dirty = False
-        self.status = "OK"
-        self.status_message = ""
-        self.last_refusal: Refusal | None = None
-        self.health: tuple[JointHealth, ...] = tuple(JointHealth() for _ in range(chain.dof))
-        self.goals_sent = 0
-        self.latencies: deque[float] = deque(maxlen=4096)  # key event → goal sent, s
-        self._unserved_event: float | None = None
-        # present-position reads per second (the screen's; a panel publishing faster raises it)
-        self.state_read_hz = STATE_READ_HZ
-        self._next_state_read = 0.0
-        self._next_health_read = 0.0
-        self._last_health_read = -math.inf
-        self._exit_requested = False
-        self._abort = threading.Event()
-        self.exit_done = False
-        self.exit_message = ""
-        self.tick_count = 0
         if any(self._served):
             self.solver.warm_up(q0, self._fk_base(q0))
         self.snapshot = self._make_snapshot(self.clock.now())
 
-    # ------------------------------------------------------------ UI thread side
-
+    # ------------------------------------------- the public names of the parts' figures
     @property
     def target(self) -> JoggedArm:
         """Old name of :attr:`arm` (the jogged arm)."""
         return self.arm
 
+    @property
+    def mode(self) -> str:
+        return self.settings.mode
+
+    @property
+    def frame(self) -> str:
+        return self.settings.frame
+
+    @property
+    def speed(self) -> float:
+        """The speed fraction (of the configured jog speeds)."""
+        return self.settings.speed
+
+    @speed.setter
+    def speed(self, fraction: float) -> None:
+        self.settings.speed = float(fraction)
+
+    @property
+    def continuous(self) -> bool:
+        return self.settings.continuous
+
+    @property
+    def step_index(self) -> int:
+        return self.settings.step_index
+
+    @property
+    def selected_joint(self) -> int:
+        return self.settings.selected_joint
+
+    @property
+    def stopped(self) -> bool:
+        return self.latch.stopped
+
+    @property
+    def torque_on(self) -> bool:
+        return self.latch.torque_on
+
+    @property
+    def q_present(self) -> np.ndarray:
+        """The present joints last read (rad / m)."""
+        return self.reads.q
+
+    @property
+    def health(self) -> tuple[JointHealth, ...]:
+        return self.reads.health
+
+    @property
+    def state_read_hz(self) -> float:
+        """Present-position reads per second while moving (a panel publishing faster raises
+        it; while still, at most the screen's)."""
+        return self.reads.hz
+
+    @state_read_hz.setter
+    def state_read_hz(self, hz: float) -> None:
+        self.reads.hz = float(hz)
+
+    @property
+    def status(self) -> str:
+        """The status code (``OK``, ``CONFIRM``, a refusal's code ...)."""
+        return self.figures.code
+
+    @property
+    def status_message(self) -> str:
+        return self.figures.message
+
+    @property
+    def last_refusal(self) -> Refusal | None:
+        return self.figures.last_refusal
+
+    @property
+    def goals_sent(self) -> int:
+        return self.figures.goals_sent
+
+    @property
+    def latencies(self) -> deque[float]:
+        """Key event -> goal sent (s), the last few thousand."""
+        return self.figures.latencies
+
+    @property
+    def tick_count(self) -> int:
+        return self.figures.ticks
+
+    @property
+    def exit_done(self) -> bool:
+        return self.inbox.exit_done
+
+    @property
+    def exit_message(self) -> str:
+        return self.inbox.exit_message
+
+    # ------------------------------------------------------------ UI thread side
     def press(self, action: KeyAction, t: float | None = None) -> None:
         """Queue one key intent (from any thread); it takes effect at the next tick."""
-        with self._lock:
-            self._events.append((self.clock.now() if t is None else t, action))
+        self.inbox.put(self.clock.now() if t is None else t, action)
         if self.wake is not None:
             self.wake()
 
     def request_exit(self) -> None:
         """Stop motion and run the exit policy at the next tick; a second call aborts a park."""
-        if self._exit_requested:
-            self._abort.set()
-        self._exit_requested = True
+        self.inbox.request_exit()
         if self.wake is not None:
             self.wake()
 
@@ -161,30 +228,26 @@ class JogController:
     def wants_tick_now(self) -> bool:
         """Queued input that should not wait for the next scheduled tick: STOP or quit always,
         any key while nothing moves (during a glide the fixed rate serves autorepeats)."""
-        if self._exit_requested and not self.exit_done:
+        if self.inbox.exit_pending:
             return True
-        with self._lock:
-            if not self._events:
-                return False
-            if any(a.kind == "stop" for _t, a in self._events):
-                return True
-        return self._motion is None and self._joint_goal is None
+        urgent = self.inbox.urgency()
+        if urgent is None:
+            return False
+        return urgent or (self._motion is None and self._joint_goal is None)
 
     @property
     def finished(self) -> bool:
         """True once the exit policy has run: the loop may end."""
-        return self.exit_done
+        return self.inbox.exit_done
 
     # ----------------------------------------------------------- loop thread side
     def tick(self, now: float | None = None) -> JogSnapshot:
         """One control step (loop thread only). Returns and publishes the new snapshot."""
         now = self.clock.now() if now is None else now
-        self.tick_count += 1
-        with self._lock:
-            events = list(self._events)
-            self._events.clear()
+        self.figures.ticks += 1
+        events = self.inbox.take()
         try:
-            if self._exit_requested and not self.exit_done:
+            if self.inbox.exit_pending:
                 self._run_exit()
             else:
                 sent = self.goals_sent
@@ -193,7 +256,8 @@ class JogController:
                 self._advance(now)
                 if self.goals_sent == sent and not self.stopped and self.torque_on:
                     self.arm.idle()
-                self._read_state(now)
+                moving = self._motion is not None or self._joint_goal is not None
+                self.reads.tick(self.arm, now, moving=moving, period=self.p.period)
         except ArmctlError as exc:
             # a bus fault, or the Arm's own safety stop (following error, overheating...): it
             # holds already; latch the stop, say why, keep the UI alive
@@ -202,13 +266,9 @@ class JogController:
             if code == "SAFETY_STOP" and m is not None:
                 # This key pushed into what stopped us: holding it on after `r` must not push
                 # again; only a fresh press of it (or another key) moves (see _motion_event).
-                self._tripped = (m.key, m.last_event)
-            self._motion = None
-            self._joint_goal = None
-            self.busy = None
-            self.stopped = True
-            self._stop_reason = (code, f"{exc} — press r to resume")
-            self._refuse(*self._stop_reason)
+                self.latch.trip(m.key, m.last_event)
+            self._cancel_goal()
+            self._refuse(*self.latch.latch(code, f"{exc} — press r to resume"))
         self.snapshot = self._make_snapshot(now)
         return self.snapshot
 
@@ -224,6 +284,7 @@ class JogController:
             else:
                 self._set_status("OK", f"{pending.replace('_', ' ')} cancelled")
             return
+        s = self.settings
         if a.is_motion:
             self._motion_event(a, t)
         elif a.kind == "aim":
@@ -236,7 +297,7 @@ class JogController:
         elif a.kind == "halt":
             self._halt()
         elif a.kind == "set_speed" and a.value:
-            self.speed = min(max(float(a.value[0]), SPEED_MIN), self.p.jog.speed_cap)
+            s.set_speed(a.value[0])
         elif a.kind == "set_gripper" and a.value:
             if self.gripper is None:
                 self._refuse("NO_GRIPPER", "this arm has no gripper in its config")
@@ -245,31 +306,21 @@ class JogController:
                 self._gripper_dirty = True
         elif a.kind == "select":
             if a.axis < self.chain.dof:
-                self.selected_joint = a.axis
                 self._clear_motion()
-                self.mode = "joint"
-                self._set_status("OK", f"joint mode: {self.p.joint_names[a.axis]}")
+                self._set_status("OK", s.select(a.axis))
         elif a.kind == "mode":
             self._clear_motion()
-            self.mode = "joint" if self.mode == "cartesian" else "cartesian"
-            self._set_status("OK", f"{self.mode} mode")
+            self._set_status("OK", s.toggle_mode())
         elif a.kind == "frame":
             self._clear_motion()
-            self.frame = next_frame(self.frame)
-            self._set_status("OK", f"frame {self.frame}")
+            self._set_status("OK", s.cycle_frame())
         elif a.kind == "stepmode":
             self._clear_motion()
-            self.continuous = not self.continuous
-            self._set_status("OK", "continuous: tap = step, hold = glide" if self.continuous
-                             else "step mode: one step per key press")
+            self._set_status("OK", s.toggle_continuous())
         elif a.kind == "speed":
-            s = round(self.speed + a.sign * SPEED_STEP, 3)
-            self.speed = min(max(s, SPEED_MIN), self.p.jog.speed_cap)
-            capped = a.sign > 0 and self.speed >= self.p.jog.speed_cap
-            self._set_status("OK", f"speed {self.speed:.0%}" + (" (config cap)" if capped else ""))
+            self._set_status("OK", s.nudge_speed(a.sign))
         elif a.kind == "stepsize":
-            n = len(self.p.jog.linear_steps)
-            self.step_index = min(max(self.step_index + a.sign, 0), n - 1)
+            s.nudge_step(a.sign)
         elif a.kind == "gripper":
             self._gripper_event(a)
         elif a.kind in ("home", "park"):
@@ -298,8 +349,7 @@ class JogController:
         if m is not None and m.key[0] == "aim":
             m.last_event = t
             return
-        self._start_motion(("aim", 0, 1, False), t)
-        self._motion.kind = "glide"  # type: ignore[union-attr]
+        self._start_motion(("aim", 0, 1, False), t).kind = "glide"
 
     def _joints_event(self, a: KeyAction) -> None:
         """A joint goal (sliders): moved to as home is, clipped to the soft limits."""
@@ -339,31 +389,23 @@ class JogController:
 
     def _blocked(self) -> bool:
         """Refuse motion while stopped or with torque off (and say why)."""
-        if self.stopped:
-            self._refuse(*self._stop_reason)
-            return True
-        if not self.torque_on:
-            self._refuse("TORQUE_OFF", "torque is off: press ! to turn it on")
-            return True
-        return False
+        why = self.latch.blocked()
+        if why is not None:
+            self._refuse(*why)
+        return why is not None
 
     def _do_stop(self) -> None:
-        self._clear_motion()
-        self._joint_goal = None
-        self.busy = None
+        self._cancel_goal()
         self.confirm = None
-        self.stopped = True
-        self._stop_reason = ("STOPPED", "STOP: holding position, press r to resume")
+        reason = self.latch.latch("STOPPED", "STOP: holding position, press r to resume")
         self.arm.stop()
         self._resync()
-        self._set_status(*self._stop_reason)
+        self._set_status(*reason)
 
     def _halt(self) -> None:
         """Hold where the arm is, unlatched (the driving page left, or something else moved
         the arm meanwhile): motion cleared, goal and reference from the present."""
-        self._clear_motion()
-        self._joint_goal = None
-        self.busy = None
+        self._cancel_goal()
         if self.torque_on:
             self.arm.stop()
         self._resync()
@@ -375,15 +417,13 @@ class JogController:
         # first goal after `r` is where the arm is (never the goal from before the stop).
         self.arm.stop()
         self._resync()
-        self.stopped = False
+        self.latch.stopped = False
         self._set_status("OK", "resumed")
 
     def _torque(self, on: bool) -> None:
-        self._clear_motion()
-        self._joint_goal = None
-        self.busy = None
+        self._cancel_goal()
         self.arm.set_torque(on)
-        self.torque_on = on
+        self.latch.torque_on = on
         self._resync()
         if on:
             self._set_status("OK", "torque on (holding the present position)")
@@ -392,9 +432,7 @@ class JogController:
 
     def _resync(self) -> None:
         """Goal and reference := where the arm is now (after stop, torque, resume)."""
-        q = np.asarray(self.arm.read_joints(), dtype=float)
-        self.q_present = q.copy()
-        self.q_goal = q.copy()
+        self.q_goal = self.reads.read_now(self.arm)
         self._ref = None
 
     def _gripper_event(self, a: KeyAction) -> None:
@@ -409,7 +447,13 @@ class JogController:
 
     def _clear_motion(self) -> None:
         self._motion = None
-        self._unserved_event = None
+        self.figures.awaiting(None)
+
+    def _cancel_goal(self) -> None:
+        """No motion, no joint goal: nothing more is sent until a new intent."""
+        self._clear_motion()
+        self._joint_goal = None
+        self.busy = None
 
     def _motion_event(self, a: KeyAction, t: float) -> None:
         if self.busy is not None:  # any motion key cancels a home/park move
@@ -417,9 +461,11 @@ class JogController:
             self.busy = None
             self._set_status("OK", "move cancelled")
             return
-        if self.mode == "joint":
+        s = self.settings
+        key: MotionKey
+        if s.mode == "joint":
             sign = arrow_joint_sign(a) if a.kind == "arrow" else a.sign
-            joint = self.selected_joint if a.kind == "arrow" else a.axis
+            joint = s.selected_joint if a.kind == "arrow" else a.axis
             if joint >= self.chain.dof:
                 self._refuse("DISABLED", f"this arm has {self.chain.dof} joints")
                 return
@@ -429,7 +475,10 @@ class JogController:
                 self._refuse("DISABLED", unserved_hint(a.axis, self.chain.dof))
                 return
             key = ("cart", a.axis, a.sign, a.coarse)
-        if self._still_held_after_trip(key, t):
+        if self.latch.still_held(key, t):
+            if not self.stopped:
+                self._refuse("SAFETY_STOP", "release the key that caused the stop, then press "
+                             "it again to move that way")
             return
         if self._blocked():
             return
@@ -437,40 +486,21 @@ class JogController:
         if m is not None and m.key == key:
             gap = t - m.last_event
             m.last_event = t
-            if self.continuous:
+            if s.continuous:
                 if gap <= self.p.safety.command_timeout:
                     m.kind = "glide"  # an autorepeat: the key is being held
                 else:
                     # a deliberate new tap of the same key: one more step (never more than 2 queued)
                     m.kind = "step"
-                    m.remaining = min(m.remaining + self._step(key), 2 * self._step(key))
+                    m.remaining = min(m.remaining + s.step(key), 2 * s.step(key))
             elif m.remaining <= 0.0:  # step mode: a new step once the last one is done
                 m.kind = "step"
-                m.remaining = self._step(key)
+                m.remaining = s.step(key)
             return
         self._start_motion(key, t)
 
-    def _still_held_after_trip(self, key: tuple[str, int, int, bool], t: float) -> bool:
-        """Whether this motion event is the key that tripped a safety stop, still held
-        (autorepeat, no gap longer than ``command_timeout``): then it is ignored, before
-        and after `r`, until the key is released and pressed again."""
-        if self._tripped is None:
-            return False
-        tripped_key, last = self._tripped
-        if key != tripped_key:
-            self._tripped = None  # another key: a deliberate new motion
-            return False
-        if t - last > self.p.safety.command_timeout:
-            self._tripped = None  # released and pressed again: a fresh press
-            return False
-        self._tripped = (key, t)
-        if not self.stopped:
-            self._refuse("SAFETY_STOP", "release the key that caused the stop, then press it "
-                         "again to move that way")
-        return True
-
-    def _start_motion(self, key: tuple[str, int, int, bool], t: float) -> None:
-        m = _Motion(key=key, kind="step", remaining=self._step(key), last_event=t)
+    def _start_motion(self, key: MotionKey, t: float) -> _Motion:
+        m = _Motion(key=key, kind="step", remaining=self.settings.step(key), last_event=t)
         if key[0] == "aim":
             T = self._fk_base(self.q_goal)
             self._ref = self.solver.ref_at(self.q_goal, T)
@@ -478,26 +508,10 @@ class JogController:
             # a new motion starts from where the goal is (discarding any earlier reference error)
             T = self._fk_base(self.q_goal)
             self._ref = self.solver.ref_at(self.q_goal, T)
-            m.R_frame = frame_rotation(self.frame, T, azimuth(T))
+            m.R_frame = frame_rotation(self.settings.frame, T, azimuth(T))
         self._motion = m
-        self._unserved_event = t
-
-    def _step(self, key: tuple[str, int, int, bool]) -> float:
-        space, axis, _sign, coarse = key
-        i = len(self.p.jog.linear_steps) - 1 if coarse else self.step_index
-        if space == "cart" and axis < 3:
-            return self.p.jog.linear_steps[i]
-        steps = self.p.jog.angular_steps
-        return steps[min(i, len(steps) - 1)]
-
-    def _speed_for(self, key: tuple[str, int, int, bool]) -> float:
-        space, axis, _sign, coarse = key
-        if space == "aim":
-            return self.speed * self.p.jog.linear_speed
-        frac = min(self.speed * (2.0 if coarse else 1.0), self.p.jog.speed_cap)
-        if space == "joint":
-            return frac * min(self.p.jog.joint_speed, float(self.p.max_velocity[axis]))
-        return frac * (self.p.jog.linear_speed if axis < 3 else self.p.jog.angular_speed)
+        self.figures.awaiting(t)
+        return m
 
     # ------------------------------------------------------------------ motion
     def _advance(self, now: float) -> None:
@@ -522,7 +536,7 @@ class JogController:
             if now - m.last_event > self.p.safety.command_timeout:
                 self._motion = None
             return
-        v_set = self._speed_for(m.key)
+        v_set = self.settings.speed_for(m.key)
         m.speed = min(v_set, m.speed + v_set * dt / self.p.ramp_time)
         mag = m.speed * dt
         if m.kind == "step":
@@ -562,7 +576,7 @@ class JogController:
         d = np.zeros(6)
         d[axis] = sign * mag
         swing_angle = 0.0
-        if self.frame == "arm" and axis == 1 and self.chain.dof < 6:
+        if self.settings.frame == "arm" and axis == 1 and self.chain.dof < 6:
             # lateral motion of a yaw-plus-planar arm is a swing about base z: move the tool along
             # the arc at the set linear speed
             r = max(math.hypot(ref.T[0, 3], ref.T[1, 3]), 0.02)
@@ -606,8 +620,8 @@ class JogController:
             verdict = self._check_candidate(cand, what, slowdowns=_attempt == 0)
             if isinstance(verdict, Refusal) and verdict.code == "BLOCKED":
                 self._do_stop()  # latched, holding where it is: it no longer presses
-                self._stop_reason = (verdict.code, f"{verdict.message} — press r to resume")
-                self._refuse(*self._stop_reason)
+                self._refuse(*self.latch.latch(verdict.code,
+                                               f"{verdict.message} — press r to resume"))
                 return None
             if isinstance(verdict, Refusal):
                 self._refusal(verdict)
@@ -662,7 +676,7 @@ class JogController:
         goal = self._joint_goal
         assert goal is not None
         dq = goal - self.q_goal
-        v = np.maximum(self.p.max_velocity * max(self.speed, SPEED_MIN), 1e-6)
+        v = np.maximum(self.p.max_velocity * max(self.settings.speed, SPEED_MIN), 1e-6)
         step = np.minimum(v * self.p.period, self.p.safety.max_step_per_tick)
         r = float(np.max(np.abs(dq) / step))
         if r <= 1.0:
@@ -678,43 +692,21 @@ class JogController:
         # last line of defence: never a goal further outside a soft limit than the last one
         q = self.guard.clip_goal(self.q_goal, q)
         self.arm.send_goal(q)
-        self.goals_sent += 1
-        if self._unserved_event is not None:
-            self.latencies.append(self.clock.now() - self._unserved_event)
-            self._unserved_event = None
+        self.figures.sent()
         self.q_goal = q
         self._ref = None if asked is None else self.solver.followed(asked, self._fk_base(q))
 
     # ------------------------------------------------------------------ state
-    def _read_state(self, now: float) -> None:
-        # due on the read schedule, not one period after the last read: a tick's jitter then
-        # never skips a read (25 Hz on a 50 Hz loop read every 2nd or 3rd tick: ~20 Hz)
-        # state_read_hz while moving (the tick's goal stream has just read the joints), the
-        # screen's rate while still (a read then costs the bus a round trip)
-        moving = self._motion is not None or self._joint_goal is not None
-        hz = self.state_read_hz if moving else min(self.state_read_hz, STATE_READ_HZ)
-        early = 0.5 * self.p.period
-        if now >= self._next_state_read - early:
-            self._next_state_read = max(self._next_state_read, now) + 1.0 / hz
-            self.q_present = np.asarray(self.arm.read_joints(), dtype=float)
-        # health takes several bus reads: do it on a tick without motion when one comes by
-        if now >= self._next_health_read and (
-                not moving or now - self._last_health_read > HEALTH_MAX_AGE):
-            self._next_health_read = now + 1.0 / HEALTH_READ_HZ
-            self._last_health_read = now
-            self.health = tuple(self.arm.read_health())
-
     def _run_exit(self) -> None:
-        self._clear_motion()
-        self._joint_goal = None
-        self.busy = None
+        self._cancel_goal()
         self.snapshot = replace(self.snapshot, exiting=True)
+        inbox = self.inbox
         try:
-            self.exit_message = self.arm.run_exit_policy(self._abort)
+            inbox.exit_message = self.arm.run_exit_policy(inbox.abort)
         except ArmctlError as exc:
-            self.exit_message = f"exit policy failed: {exc}"
+            inbox.exit_message = f"exit policy failed: {exc}"
         finally:
-            self.exit_done = True
+            inbox.exit_done = True
 
     def _approach_pitch(self) -> float | None:
         """Approach pitch of the present pose (rad) on arms jogged by position + pitch."""
@@ -726,34 +718,32 @@ class JogController:
         return self._base_inv @ self.chain.fk(q)
 
     def _set_status(self, code: str, message: str) -> None:
-        self.status = code
-        self.status_message = message
+        self.figures.set(code, message)
 
     def _refuse(self, code: str, message: str) -> None:
-        self._refusal(Refusal(code, message, self.clock.now()))
+        self.figures.refuse(code, message)
 
     def _refusal(self, r: Refusal) -> None:
-        self.last_refusal = r
-        self._set_status(r.code, r.message)
+        self.figures.refusal(r)
 
     def _make_snapshot(self, now: float) -> JogSnapshot:
-        i = self.step_index
-        pose = self._fk_base(self.q_present)
+        s, f = self.settings, self.figures
+        q = self.q_present
+        pose = self._fk_base(q)
         table_z = self.p.safety.table_z
         return JogSnapshot(
             t=now, label=self.arm.label, joint_names=self.p.joint_names,
-            soft_limits=self.p.soft_limits, q=self.q_present.copy(), q_goal=self.q_goal.copy(),
-            pose=pose, mode=self.mode, frame=self.frame, speed=self.speed,
-            continuous=self.continuous, linear_step=self.p.jog.linear_steps[i],
-            angular_step=self.p.jog.angular_steps[min(i, len(self.p.jog.angular_steps) - 1)],
-            selected_joint=self.selected_joint, served=self._served, stopped=self.stopped,
-            torque_on=self.torque_on, status=self.status, status_message=self.status_message,
-            last_refusal=self.last_refusal, confirm=self.confirm, busy=self.busy,
-            gripper=self.gripper, health=self.health, goals_sent=self.goals_sent,
+            soft_limits=self.p.soft_limits, q=q.copy(), q_goal=self.q_goal.copy(),
+            pose=pose, mode=s.mode, frame=s.frame, speed=s.speed,
+            continuous=s.continuous, linear_step=s.linear_step, angular_step=s.angular_step,
+            selected_joint=s.selected_joint, served=self._served, stopped=self.stopped,
+            torque_on=self.torque_on, status=f.code, status_message=f.message,
+            last_refusal=f.last_refusal, confirm=self.confirm, busy=self.busy,
+            gripper=self.gripper, health=self.health, goals_sent=f.goals_sent,
             warn_temperature_c=float(self.p.safety.warn_temperature_c),
             approach_pitch=self._approach_pitch(),
             table_clearance=None if table_z is None else float(pose[2, 3] - table_z),
-            nearest=self.guard.nearest(self.q_present),
-            exiting=self._exit_requested, exit_done=self.exit_done, exit_message=self.exit_message,
+            nearest=self.guard.nearest(q),
+            exiting=self.inbox.exit_requested, exit_done=self.exit_done,
+            exit_message=self.exit_message,
         )
-
