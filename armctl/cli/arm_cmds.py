@@ -294,7 +294,7 @@ def run_move(args: argparse.Namespace) -> int:
 
 def _check_number(value: float | None, flag: str, *, low: float | None = None,
                   high: float | None = None, low_open: bool = False, unit: str = "") -> None:
-    """A command-line number is finite and in range, or a ConfigError naming the flag."""
+    """A command-line number is finite and in range, or an ArgumentError naming the flag."""
     if value is None:
         return
     u = f" {unit}" if unit else ""

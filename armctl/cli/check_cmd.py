@@ -17,7 +17,7 @@ from typing import Any
 
 from armctl.cli.kinematics_cmds import _check_limits, _joint_vector, add_joint_source
 from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 EXIT_COLLIDES = 3
 
@@ -48,7 +48,7 @@ def run_check(args: argparse.Namespace) -> int:
         raise ConfigError(f"{cfg.name} declares no collision shapes ([[link]] in its config): "
                           "nothing to check", key="link")
     if args.top < 1:
-        raise ConfigError(f"--top must be >= 1, got {args.top}")
+        raise ArgumentError(f"--top must be >= 1, got {args.top}")
     g = scene.guard
     pairs = g.nearest(q, args.top)
     clear = g.violation(q) is None

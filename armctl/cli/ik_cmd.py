@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = solve_ik(chain, target, seed=seed, task=args.task, method=args.method)
     except IKInputError as exc:
-        raise ConfigError(str(exc)) from exc
+        raise ArgumentError(str(exc)) from exc
 
     if args.plot:
         _plot(chain, target, res, args.plot, seed)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from armctl.cli import units
-from armctl.errors import ConfigError, JointLimitError
+from armctl.errors import ArgumentError, ConfigError, JointLimitError
 
 
 def register(subparsers: Any) -> None:
@@ -69,7 +69,7 @@ def _joint_vector(cfg: Any, args: argparse.Namespace) -> tuple[np.ndarray, list[
     values = list(args.joints)
     if len(values) != cfg.dof:
         names = ", ".join(cfg.joint_names)
-        raise ConfigError(f"--joints: {cfg.name} has {cfg.dof} joints ({names}), got "
+        raise ArgumentError(f"--joints: {cfg.name} has {cfg.dof} joints ({names}), got "
                           f"{len(values)} value(s)")
     q, typed = units.joints(values, types, d)
     units.check_plausible_joints(q, values, types, cfg.joint_names, cfg.chain.limits, d)

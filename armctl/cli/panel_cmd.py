@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from armctl.config_types import ON_EXIT
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 
 PASSWORD_ENV = "ARMCTL_PANEL_PASSWORD"
 
@@ -26,10 +26,10 @@ def _password(args: argparse.Namespace) -> str | None:
         try:
             text = Path(args.password_file).read_text(encoding="utf-8")
         except OSError as exc:
-            raise ConfigError(f"--password-file {args.password_file}: {exc.strerror}") from None
+            raise ArgumentError(f"--password-file {args.password_file}: {exc.strerror}") from None
         first = text.splitlines()[0].strip() if text.strip() else ""
         if not first:
-            raise ConfigError(f"--password-file {args.password_file} is empty")
+            raise ArgumentError(f"--password-file {args.password_file} is empty")
         return first
     return os.environ.get(PASSWORD_ENV) or None
 
@@ -44,13 +44,13 @@ def run(args: argparse.Namespace) -> int:
     password = _password(args)
     check_host(args.host, allow_remote=args.allow_remote, password=password)
     if not 0 <= args.http_port <= 65535:
-        raise ConfigError(f"--http-port must be 0..65535, got {args.http_port}")
+        raise ArgumentError(f"--http-port must be 0..65535, got {args.http_port}")
     if args.duration is not None and not args.duration > 0:
-        raise ConfigError(f"--duration must be > 0 s, got {args.duration:g}")
+        raise ArgumentError(f"--duration must be > 0 s, got {args.duration:g}")
     if args.remote and (args.on_exit or args.calibration or args.physics):
-        raise ConfigError("--on-exit, --calibration and --physics belong where the arm is "
-                          "served (`armctl serve ... --on-exit ... --calibration ...`; "
-                          "`armctl sim serve CONFIG --physics`), not --remote")
+        raise ArgumentError("--on-exit, --calibration and --physics belong where the arm is "
+                            "served (`armctl serve ... --on-exit ... --calibration ...`; "
+                            "`armctl sim serve CONFIG --physics`), not --remote")
     kwargs = {} if args.remote else {"on_exit": args.on_exit, "physics": args.physics}
     # Ctrl-C, SIGTERM and SIGHUP (a closed terminal) come as armctl's one handler raises them
     # (armctl.endings): they unwind to panel.close(), so the exit policy runs

@@ -15,7 +15,7 @@ import argparse
 import sys
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError, ConfigError
 
 
 def register(subparsers: Any) -> None:
@@ -37,7 +37,7 @@ def run_shapes(args: argparse.Namespace) -> int:
     from armctl.kinematics.urdf_collision import shapes_from_urdf, shapes_toml
 
     if args.most < 1:
-        raise ConfigError(f"--most must be >= 1, got {args.most}")
+        raise ArgumentError(f"--most must be >= 1, got {args.most}")
     imported = shapes_from_urdf(args.urdf, joints=args.joints, mesh_dirs=args.mesh_dir,
                                 most=args.most)
     for link, why in imported.lacking:

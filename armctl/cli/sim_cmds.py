@@ -214,7 +214,7 @@ def run_control(args: argparse.Namespace) -> int:
 
 
 def parse_ids(text: str) -> list[int]:
-    """"1-6" / "1,3,7" / "1-3,9" -> sorted unique IDs (ConfigError naming the bad part)."""
+    """"1-6" / "1,3,7" / "1-3,9" -> sorted unique IDs (ArgumentError naming the bad part)."""
     ids: set[int] = set()
     for part in text.split(","):
         part = part.strip()

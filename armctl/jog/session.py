@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 from armctl.jog.controller import JogController
 from armctl.jog.live_arm import LiveArm
 from armctl.jog.loop import JogLoop
@@ -30,8 +30,8 @@ def _with_rate(cfg: Any, rate_hz: float | None) -> Any:
     if rate_hz is None:
         return cfg
     if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
-        raise ConfigError(f"--rate must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, "
-                          f"got {rate_hz:g}")
+        raise ArgumentError(f"--rate must be between {MIN_RATE_HZ:g} and {MAX_RATE_HZ:g} Hz, "
+                            f"got {rate_hz:g}")
     safety = dataclasses.replace(cfg.safety, control_rate_hz=float(rate_hz))
     return dataclasses.replace(cfg, safety=safety)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 from armctl.viz.live import LOOPBACK, require_viser
 
 
@@ -21,12 +21,12 @@ def check_host(host: str, *, allow_remote: bool, password: str | None) -> list[s
     if host in LOOPBACK:
         return []
     if not allow_remote:
-        raise ConfigError(f"--host {host} can be reached from other machines: the panel moves "
-                          "the arm, so this needs --allow-remote and a password (--password-file; "
-                          "or stay on 127.0.0.1 and use an SSH tunnel)")
+        raise ArgumentError(f"--host {host} can be reached from other machines: the panel "
+                            "moves the arm, so this needs --allow-remote and a password "
+                            "(--password-file; or stay on 127.0.0.1 and use an SSH tunnel)")
     if not password:
-        raise ConfigError("--allow-remote needs a password (--password-file): pages must "
-                          "enter it to drive")
+        raise ArgumentError("--allow-remote needs a password (--password-file): pages must "
+                            "enter it to drive")
     return [f"serving the panel on {host}: anyone who can reach it can watch the arm; "
             "driving needs the password (the page is plain HTTP: use a trusted network)"]
 

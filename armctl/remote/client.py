@@ -359,8 +359,8 @@ def _file_text(value: Any, what: str, load: Callable[[Path], Any]) -> str:
     read here after ``load`` checked it (so a bad file is refused here, naming it)."""
     path = value if isinstance(value, (str, os.PathLike)) else getattr(value, "path", None)
     if path is None:
-        raise ConfigError(f"a served arm takes the {what} as a file: give its path (or one "
-                          f"loaded from a file)", key=what)
+        raise ArgumentError(f"a served arm takes the {what} as a file: give its path (or one "
+                            f"loaded from a file)", key=what)
     load(Path(path))
     return Path(path).read_text(encoding="utf-8")
 

@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from armctl.errors import ArmctlError, ConfigError
+from armctl.errors import ArgumentError, ArmctlError, ConfigError
 
 DEFAULT_SIZE = (1200, 700)  # pixels
 DEFAULT_DPI = 100
@@ -31,14 +31,14 @@ def require_matplotlib():
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"1200x700"`` → (1200, 700) pixels; a clear ConfigError otherwise."""
+    """``"1200x700"`` → (1200, 700) pixels; a clear ArgumentError otherwise."""
     parts = text.lower().replace("×", "x").split("x")
     try:
         w, h = (int(p) for p in parts)
     except ValueError:
-        raise ConfigError(f"--size: expected WIDTHxHEIGHT in pixels, got {text!r}") from None
+        raise ArgumentError(f"--size: expected WIDTHxHEIGHT in pixels, got {text!r}") from None
     if not (100 <= w <= 8000 and 100 <= h <= 8000):
-        raise ConfigError(f"--size: {w}x{h} px is outside 100..8000 px per side")
+        raise ArgumentError(f"--size: {w}x{h} px is outside 100..8000 px per side")
     return w, h
 
 
