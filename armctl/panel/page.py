@@ -3,7 +3,8 @@
 Every control calls one :class:`~armctl.panel.driver.PanelDriver` request with the page
 that sent it (``page N``); a refusal or a dropped message is told to that page (a
 notification) and shown to every page in the status. The scene and the status follow the
-jog's snapshot, published by a thread at :data:`PUBLISH_HZ` (never the control loop's).
+jog's snapshot, published by a thread at :data:`PUBLISH_HZ` (never the control loop's), paced
+by :class:`armctl.clock.Rate` on the arm's clock (see :func:`publish_rate`).
 
 The 3D view is :class:`armctl.viz.live.LiveView` (links, joint frames coloured by limit
 status, the tool frame, the goal ghost, the table). World frame, metres; the page shows
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.clock import Rate, WallClock, as_clock
 from armctl.errors import ArmctlError, PageInputError
 from armctl.jog import view as jog_view
 from armctl.jog.solver import served_axes
@@ -38,6 +40,20 @@ TEXT_HZ = 10.0  # the status text's and sliders' refreshes per second (they chan
 SLIDER_QUIET_S = 1.0  # sliders follow the arm once nobody has moved them for this long
 PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
 HANDLE_REACHES = 0.3  # the tool handle's arrows are this many reaches long
+
+
+def publish_rate(arm_clock: Any) -> tuple[Rate, float]:
+    """The page publisher's pacing: a :class:`~armctl.clock.Rate` on the arm's clock giving
+    :data:`PUBLISH_HZ` frames per wall second, and that clock's seconds per wall second.
+
+    A simulator run faster or slower (a ``RealTimeClock`` with a ``speed``) keeps the pages'
+    frame rate: the rate is scaled by the speed. A stepped clock belongs to whoever advances it
+    (the jog's loop): the page must not advance it, so it publishes on the wall clock."""
+    clock = as_clock(arm_clock)
+    if clock.stepped:
+        clock = WallClock()
+    speed = float(getattr(clock, "speed", 1.0))
+    return Rate(PUBLISH_HZ * speed, clock), speed
 
 
 def _unit(jtype: str) -> tuple[float, str]:
@@ -334,17 +350,17 @@ class PanelPage:
 
     # ------------------------------------------------------------------ publishing
     def _publish_loop(self) -> None:
-        period = 1.0 / PUBLISH_HZ
-        next_t = time.perf_counter()
+        rate, speed = publish_rate(getattr(self.driver.arm, "clock", None))
+
+        def wait(seconds: float) -> bool:  # seconds of the rate's clock; True: closing
+            return self._stop.wait(seconds / speed)
+
         while not self._stop.is_set():
             try:
                 self.publish()
             except Exception as exc:  # the page must keep updating: show it, go on
                 self.driver.notice = f"panel: page update failed: {type(exc).__name__}: {exc}"
-            next_t += period
-            now = time.perf_counter()
-            next_t = max(next_t, now)
-            self._stop.wait(next_t - now)
+            rate.sleep(wait)
 
     def present(self) -> np.ndarray:
         """The joints to draw: the activity's reading while one runs, else the jog's."""

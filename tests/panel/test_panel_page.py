@@ -154,3 +154,27 @@ def test_the_calibration_view_marks_a_sweep_across_the_encoder_seam():
 def test_a_panel_opened_with_a_password_asks_pages_for_it():
     with open_panel("so101", http_port=0, clock=SimClock(), password="sesame") as p:
         assert p.page.password == "sesame" and not p.page._authed
+
+
+def test_the_publisher_is_paced_on_the_arms_clock_at_the_pages_frame_rate():
+    """A Rate on the arm's clock, scaled by a simulator's speed (the pages get PUBLISH_HZ
+    frames per wall second either way); a stepped clock is the jog loop's to advance."""
+    from armctl.clock import RealTimeClock, WallClock
+    from armctl.panel.page import PUBLISH_HZ, publish_rate
+
+    fast = RealTimeClock(speed=4.0)
+    rate, speed = publish_rate(fast)
+    assert rate.clock is fast and speed == 4.0 and rate.hz == pytest.approx(4.0 * PUBLISH_HZ)
+    for stepped_or_none in (SimClock(), None):
+        rate, speed = publish_rate(stepped_or_none)
+        assert isinstance(rate.clock, WallClock) and speed == 1.0 and rate.hz == PUBLISH_HZ
+
+
+def test_the_publisher_never_advances_a_stepped_arm_clock(so101):
+    clock = so101.session.arm.clock
+    t0, frames = clock.now(), so101.page.frames
+    end = time.monotonic() + 30.0  # hang guard
+    while so101.page.frames < frames + 3 and time.monotonic() < end:
+        time.sleep(0.02)
+    assert so101.page.frames >= frames + 3  # the pages were sent frames ...
+    assert clock.now() == t0  # ... and the arm's time stood still
