@@ -18,6 +18,7 @@ from typing import Any
 
 from armctl.errors import MotionRefusedError
 from armctl.servos.calibrate import CalibrationSession, calibration_file, specs_from_config
+from armctl.servos.calibration import JointCalibration
 from armctl.servos.calibration_file import load_calibration, save_calibration
 from armctl.servos.lerobot_calibration import export_for_lerobot
 from armctl.teach_files import check_writable
@@ -120,14 +121,23 @@ class CalibrationSweep:
 
     # --------------------------------------------------------------- what the page draws
     def rows(self) -> list[tuple[str, float, int, int, int, int]]:
-        """Per joint: (name, degrees from the zero pose, then present, min and max in
-        unwrapped encoder ticks, and the ticks of one turn). A min below 0 or a max at or
-        above one turn is a sweep across the encoder's seam."""
+        """Per joint: (name, degrees the servo turned from the zero pose, then present, min
+        and max in unwrapped encoder ticks, and the ticks of one turn). A min below 0 or a max
+        at or above one turn is a sweep across the encoder's seam."""
         out = []
         for s in self.session.sweeps:
             if s.spec.name not in self.live:
                 continue
             present, lo, hi = self.live[s.spec.name]
-            deg = math.degrees((present - s.zero_raw) * s.table.radians_per_tick)
-            out.append((s.spec.name, deg, present, lo, hi, int(s.table.resolution)))
+            turned = self._from_zero(s).to_q(present)  # rad of the servo, unwrapped ticks
+            out.append((s.spec.name, math.degrees(turned), present, lo, hi,
+                        int(s.table.resolution)))
         return out
+
+    @staticmethod
+    def _from_zero(sweep: Any) -> JointCalibration:
+        """The servo's own scale (no direction, gear or seam window: nothing is calibrated
+        yet), zero where the sweep's zero pose read ``zero_raw``."""
+        scale = JointCalibration(sweep.table, name=sweep.spec.name)
+        scale.offset = scale.offset_for(sweep.zero_raw, 0.0)
+        return scale

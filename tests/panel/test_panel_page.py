@@ -178,3 +178,27 @@ def test_the_publisher_never_advances_a_stepped_arm_clock(so101):
         time.sleep(0.02)
     assert so101.page.frames >= frames + 3  # the pages were sent frames ...
     assert clock.now() == t0  # ... and the arm's time stood still
+
+
+def test_the_sweep_rows_turn_ticks_into_degrees_from_the_zero_pose():
+    """The servo's degrees from the zero pose come from JointCalibration (the one ticks <->
+    joint value scale), ticks shown as sampled (unwrapped past the seam)."""
+    import math
+    from types import SimpleNamespace
+
+    from armctl.panel.calibration import CalibrationSweep
+    from armctl.protocol.tables import get_model
+
+    table = get_model("sts3215")
+    step = math.degrees(table.radians_per_tick)
+    sweep = object.__new__(CalibrationSweep)  # no arm: only what rows() reads
+    sweep.session = SimpleNamespace(sweeps=[
+        SimpleNamespace(spec=SimpleNamespace(name="pan"), table=table, zero_raw=4000),
+        SimpleNamespace(spec=SimpleNamespace(name="lift"), table=table, zero_raw=2048),
+        SimpleNamespace(spec=SimpleNamespace(name="not sampled"), table=table, zero_raw=0)])
+    sweep.live = {"pan": (4100, 3900, 4200), "lift": (1948, 1900, 2300)}
+    rows = sweep.rows()
+    assert [r[0] for r in rows] == ["pan", "lift"]
+    (_n, pan, *pan_ticks), (_m, lift, *lift_ticks) = rows
+    assert pan == pytest.approx(100 * step) and pan_ticks == [4100, 3900, 4200, 4096]
+    assert lift == pytest.approx(-100 * step) and lift_ticks == [1948, 1900, 2300, 4096]
