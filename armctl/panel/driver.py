@@ -232,13 +232,18 @@ class PanelDriver:
             return
 
         def off() -> None:
-            if c.torque_on and not supported and self.arm.is_raised():
-                raise MotionRefusedError(
-                    "torque off refused: the arm is raised and would fall. Park it first, or "
-                    "support it and tick 'I am holding the arm'")
+            self._may_go_limp("torque off", supported)
             self.torque_off_now()
 
         self.run_on_loop(off)
+
+    def _may_go_limp(self, what: str, supported: bool) -> None:
+        """Refuse ``what`` (it turns torque off; loop thread) while the arm is raised, where
+        it would fall, unless the user says they support it (``supported``)."""
+        if self.controller.torque_on and not supported and self.arm.is_raised():
+            raise MotionRefusedError(
+                f"{what} refused: the arm is raised and would fall. Park it first, or "
+                "support it and tick 'I am holding the arm'")
 
     def torque_off_now(self) -> None:
         """Torque off through the jog (loop thread, after the user's confirmation)."""
@@ -248,10 +253,12 @@ class PanelDriver:
             c.press(KeyAction("confirm"))
 
     def start(self, client: str, make: Callable[[], Activity], *,
-              torque_off: bool = False) -> None:
+              torque_off: bool = False, supported: bool = False) -> None:
         """Start an activity built on the loop thread by ``make`` (which may refuse).
         ``torque_off``: the activity moves by hand; the user has been warned and confirmed,
-        so torque goes off through the jog first (the jog then knows it is off)."""
+        so torque goes off through the jog first (the jog then knows it is off), refused as
+        the torque-off button is while the arm is raised, unless ``supported`` (the user
+        ticked 'I am holding the arm')."""
         self.claim(client)
 
         def begin() -> None:
@@ -260,6 +267,7 @@ class PanelDriver:
             self.notice = ""
             activity = make()  # may refuse: then nothing changed
             if torque_off:
+                self._may_go_limp(activity.name, supported)  # refused: nothing changed
                 self.torque_off_now()
                 self.controller.tick()  # applied now, before the activity takes the ticks
             self.activity = activity

@@ -159,7 +159,8 @@ class PanelPage:
                 if pose in d.p.poses:
                     gui.add_button(pose).on_click(self._wrap(self._go_to(pose)))
             self.holding = gui.add_checkbox("I am holding the arm", False,
-                                            hint="allows torque off while the arm is raised")
+                                            hint="allows torque off while the arm is raised "
+                                                 "(the button, a recording, a calibration)")
             on = gui.add_button("torque on")
             on.on_click(self._wrap(lambda who, _e: d.torque(who, True)))
             off = gui.add_button("torque off", color="orange")
@@ -324,7 +325,8 @@ class PanelPage:
         lerobot = str(Path(path).with_suffix(".json")) if self.cal_lerobot.value else None
         eeprom = bool(self.cal_eeprom.value)
         d.start(who, lambda: CalibrationSweep(d.arm, d.cfg, path, lerobot=lerobot,
-                                              eeprom=eeprom), torque_off=True)
+                                              eeprom=eeprom),
+                torque_off=True, supported=bool(self.holding.value))
 
     def _calibration(self, step: str) -> None:
         act = self.driver.activity
@@ -335,7 +337,8 @@ class PanelPage:
     def _start_recording(self, who: str) -> None:
         d = self.driver
         path = self.rec_path.value
-        d.start(who, lambda: HandRecording(d.arm, path), torque_off=True)
+        d.start(who, lambda: HandRecording(d.arm, path), torque_off=True,
+                supported=bool(self.holding.value))
 
     def _end_recording(self) -> None:
         act = self.driver.activity

@@ -109,6 +109,7 @@ def _ready(panel) -> None:
         c.press(KeyAction("resume"))
     if not c.torque_on:
         c.press(KeyAction("torque"))
+    panel.page.holding.value = False  # "I am holding the arm" unticked
     _tick(panel, 0.1)
     assert not c.stopped and c.torque_on and c.busy is None, c.status_message
 
@@ -218,6 +219,7 @@ def test_the_calibration_sweep_with_the_simulators_hand(panel, page):
     page.get_by_text("calibrate", exact=True).click()  # open the folder
     panel.page.cal_path.value = str(out)  # the page's fields, as a user fills them
     panel.page.cal_lerobot.value = True
+    panel.page.holding.value = True  # so101 starts raised: unticked, torque off is refused
     page.get_by_role("button", name="start calibration (torque OFF)").click()
     page.get_by_role("button", name="I hold the arm: torque off").click()  # the warning
     ticking_until(panel, lambda: getattr(panel.driver.activity,

@@ -121,7 +121,7 @@ def test_record_by_hand_then_play_back_planned_as_teach_play(rig, tmp_path):
             rec.stop()
 
     rec._sample = sample
-    d.start("page 1", lambda: rec, torque_off=True)
+    d.start("page 1", lambda: rec, torque_off=True, supported=True)  # "I am holding the arm"
     s.loop.run_for(0.02)  # the recording runs (on the stepped clock) until stopped
     assert d.activity is None and "recorded" in d.activity_done, d.activity_done
     act = rec
@@ -183,7 +183,7 @@ def test_calibration_with_the_eeprom_option_writes_the_offsets_and_locks_motion(
     names = [j.name for j in s.cfg.joints]
     out = tmp_path / "cal.toml"
     sweep = CalibrationSweep(d.arm, s.cfg, out, eeprom=True)
-    d.start("page 1", lambda: sweep, torque_off=True)
+    d.start("page 1", lambda: sweep, torque_off=True, supported=True)
     s.loop.run_for(0.04)
     for n in names:
         assert hand.execute(f"hand {n} 0deg").startswith("ok")
@@ -210,3 +210,39 @@ def test_calibration_with_the_eeprom_option_writes_the_offsets_and_locks_motion(
         d.go("page 1", "home")
     s.loop.run_for(0.2)
     assert d.controller.goals_sent == sent
+
+
+def _short_recording(d, folder):
+    rec = HandRecording(d.arm, folder / "hand.jsonl")
+    rec._sample = lambda _k, _t, _q: rec.stop()  # one sample, then "stop recording"
+    return rec
+
+
+def _calibration(d, folder):
+    from armctl.panel.calibration import CalibrationSweep
+
+    return CalibrationSweep(d.arm, d.cfg, folder / "cal.toml")
+
+
+@pytest.mark.parametrize("make", [_short_recording, _calibration],
+                         ids=["record by hand", "calibration"])
+def test_an_activity_by_hand_is_refused_while_the_arm_is_raised(rig, tmp_path, make):
+    """As the torque-off button: a raised arm would fall, so recording or calibrating by
+    hand (torque off) is refused, torque stays on and nothing is written, unless the user
+    ticked 'I am holding the arm'. At its park pose (it rests there) no tick is needed."""
+    s, d = rig
+    assert d.arm.is_raised()  # so101's simulator starts raised
+    d.start("page 1", lambda: make(d, tmp_path), torque_off=True)
+    s.loop.run_for(0.1)
+    assert d.activity is None and "raised and would fall" in d.notice, d.notice
+    assert "I am holding the arm" in d.notice
+    assert d.controller.torque_on and d.arm.torque_enabled
+    assert not list(tmp_path.iterdir())  # nothing written
+    d.go("page 1", "park")
+    s.loop.run_for(8.0)
+    assert not d.arm.is_raised(), d.controller.status_message
+    d.start("page 1", lambda: make(d, tmp_path), torque_off=True)
+    s.loop.run_for(0.04)
+    assert not d.controller.torque_on and "refused" not in d.notice, d.notice
+    d.stop("page 1")
+    s.loop.run_for(0.1)
