@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from armctl.clock import as_clock
-from armctl.errors import ArmctlError, BusError, MotionRefusedError
+from armctl.errors import ArgumentError, ArmctlError, BusError, MotionRefusedError
 from armctl.jog.checks import Guard, fmt_joint
 from armctl.jog.frames import azimuth, frame_rotation
 from armctl.jog.inbox import Inbox
@@ -85,7 +85,8 @@ class JogController:
     def __init__(self, chain: Chain, arm: JoggedArm, params: JogParams, *,
                  solver: JogSolver | None = None, clock: Any = None) -> None:
         if chain.dof != params.dof:
-            raise ValueError(f"chain has {chain.dof} joints but the jog params {params.dof}")
+            raise ArgumentError(f"chain has {chain.dof} joints but the jog params "
+                                f"{params.dof}")
         self.chain = chain
         self.arm = arm
         self.p = params

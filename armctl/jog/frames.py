@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from armctl.errors import ArgumentError
 from armctl.kinematics.spatial import axis_angle_to_matrix, rotz
 
 FRAMES = ("base", "arm", "tool")
@@ -47,7 +48,7 @@ def frame_rotation(frame: str, T: np.ndarray, arm_yaw: float) -> np.ndarray:
         return rotz(arm_yaw)
     if frame == "tool":
         return np.asarray(T[:3, :3], dtype=float)
-    raise ValueError(f"unknown jog frame {frame!r}; expected one of {FRAMES}")
+    raise ArgumentError(f"unknown jog frame {frame!r}; expected one of {FRAMES}")
 
 
 def apply_increment(T: np.ndarray, d: np.ndarray, R_frame: np.ndarray) -> np.ndarray:

@@ -812,7 +812,7 @@ class RemoteArm:
         return is_raised(self.cfg, self.fk, self.joints() if q is None else q)
 
     def _publish_target(self, body: dict[str, Any], what: str) -> Any:
-        """Check the target as the server will (a refusal here is a ConfigError naming
+        """Check the target as the server will (a refusal here is an ArgumentError naming
         ``what``), then send it."""
         if self._closed:
             raise RemoteError("this remote arm is closed")
@@ -853,7 +853,7 @@ class RemoteArm:
         approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves each new
         one once within the soft limits (an unreachable one is refused, said in
         ``refused``, and the arm keeps the last good goal). Not finite, a pitch that is not
-        a number or a pose that is no rigid transform: ConfigError here, nothing sent."""
+        a number or a pose that is no rigid transform: ArgumentError here, nothing sent."""
         if pose is not None:
             return self._publish_target({"pose": pose, "speed": speed}, "stream_pose")
         return self._publish_target({"position": position, "pitch": pitch, "speed": speed},

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from armctl.errors import ArgumentError
 from armctl.viz import artists
 from armctl.viz.geometry import (
     arm_pose,
@@ -64,7 +65,7 @@ def _target(chain, target) -> _Target:
         return _Target(to_base(chain, arr[:3, 3]), base_R @ arr[:3, :3] @ out_axis, "pose")
     if arr.size == 3:
         return _Target(to_base(chain, arr.reshape(3)), None, "position")
-    raise ValueError(f"cannot draw an IK target of shape {arr.shape}")
+    raise ArgumentError(f"cannot draw an IK target of shape {arr.shape}")
 
 
 def _result_lines(result, target: _Target, tool: np.ndarray) -> list[str]:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from armctl.errors import ArgumentError
 from armctl.viz.batch_fk import BatchFK
 from armctl.viz.geometry import (
     ORIGIN_XY,
@@ -242,7 +243,7 @@ def sample_workspace(chain, n: int = DEFAULT_SAMPLES, *, pitch: float | None = N
     approaching at that pitch ± ``pitch_tol``; up to ``n`` of those are collected.
     """
     if n < 1:
-        raise ValueError("n must be at least 1")
+        raise ArgumentError(f"n (samples) must be at least 1, got {n}")
     fk = batch or BatchFK(chain)
     lim = np.asarray(chain.limits, dtype=float)
     rng = np.random.default_rng(seed)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from armctl.errors import ArgumentError
 from armctl.viz.artists import draw_table_side
 from armctl.viz.batch_fk import BatchFK
 from armctl.viz.geometry import ORIGIN_XY, axis_centre, frames_in_base, radial
@@ -22,7 +23,7 @@ def tool_path(rec, chain=None) -> np.ndarray:
     if rec.xyz is not None:
         return np.asarray(rec.xyz, dtype=float)
     if chain is None:
-        raise ValueError("the recording has no xyz and no chain was given to compute it")
+        raise ArgumentError("the recording has no xyz and no chain was given to compute it")
     return frames_in_base(chain, BatchFK(chain).tool(rec.q))[:, :3, 3]
 
 

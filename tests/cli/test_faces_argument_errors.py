@@ -1,15 +1,20 @@
 """A bad flag or argument of the faces (panel, jog, pictures, ik, check, shapes, the remote
-client) is an ArgumentError (issue 23 item 6), still a ConfigError with exit code 2, so the
-CLI's words and exit codes stay; a problem of a file stays a plain ConfigError."""
+client) is an ArgumentError (issue 23 item 6): still a ConfigError with exit code 2, so the
+CLI's words and exit codes stay, and a ValueError, as the plain ValueErrors it replaces. A
+problem of a file stays a plain ConfigError."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from armctl.cli.main import build_parser
+from armctl.config import load_config
 from armctl.errors import ArgumentError, ConfigError
+from armctl.jog.frames import frame_rotation
 from armctl.jog.session import _with_rate
 from armctl.viz.render import parse_size
+from armctl.viz.sampling import sample_workspace
 
 
 def _run(argv: list[str]) -> None:
@@ -45,6 +50,8 @@ def test_an_empty_password_file_is_an_argument_error(tmp_path):
     (lambda: parse_size("big"), "--size"),
     (lambda: parse_size("50x50"), "100..8000"),
     (lambda: _with_rate(None, 1e6), "--rate"),
+    (lambda: frame_rotation("elbow", np.eye(4), 0.0), "unknown jog frame"),
+    (lambda: sample_workspace(load_config("koch").chain, 0), "at least 1"),
 ])
 def test_a_bad_argument_of_the_faces_is_an_argument_error(call, words):
     with pytest.raises(ArgumentError, match=words):
@@ -53,8 +60,6 @@ def test_a_bad_argument_of_the_faces_is_an_argument_error(call, words):
 
 def test_a_config_without_shapes_stays_a_config_error(tmp_path):
     """`check` on a config that declares no collision shapes: the file's problem."""
-    from armctl.config import load_config
-
     kept, skip = [], False
     for line in load_config("koch").path.read_text().splitlines():
         if line.startswith("["):
