@@ -294,7 +294,7 @@ def run_move(args: argparse.Namespace) -> int:
 
 def _check_number(value: float | None, flag: str, *, low: float | None = None,
                   high: float | None = None, low_open: bool = False, unit: str = "") -> None:
-    """A command-line number is finite and in range, or a ConfigError naming the flag."""
+    """A command-line number is finite and in range, or an ArgumentError naming the flag."""
     if value is None:
         return
     u = f" {unit}" if unit else ""
@@ -592,8 +592,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     try:
         from armctl.cli.plot_cmds import add_teach_plot
     except ImportError:  # the pictures extra is optional
-        add_teach_plot = None
-    if add_teach_plot is not None:
+        pass
+    else:
         add_teach_plot(teach_sub)
 
     f = subparsers.add_parser(

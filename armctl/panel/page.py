@@ -3,7 +3,8 @@
 Every control calls one :class:`~armctl.panel.driver.PanelDriver` request with the page
 that sent it (``page N``); a refusal or a dropped message is told to that page (a
 notification) and shown to every page in the status. The scene and the status follow the
-jog's snapshot, published by a thread at :data:`PUBLISH_HZ` (never the control loop's).
+jog's snapshot, published by a thread at :data:`PUBLISH_HZ` (never the control loop's), paced
+by :class:`armctl.clock.Rate` on the arm's clock (see :func:`publish_rate`).
 
 The 3D view is :class:`armctl.viz.live.LiveView` (links, joint frames coloured by limit
 status, the tool frame, the goal ghost, the table). World frame, metres; the page shows
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from armctl.clock import Rate, WallClock, as_clock
 from armctl.errors import ArmctlError, PageInputError
 from armctl.jog import view as jog_view
 from armctl.jog.solver import served_axes
@@ -38,6 +40,20 @@ TEXT_HZ = 10.0  # the status text's and sliders' refreshes per second (they chan
 SLIDER_QUIET_S = 1.0  # sliders follow the arm once nobody has moved them for this long
 PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
 HANDLE_REACHES = 0.3  # the tool handle's arrows are this many reaches long
+
+
+def publish_rate(arm_clock: Any) -> tuple[Rate, float]:
+    """The page publisher's pacing: a :class:`~armctl.clock.Rate` on the arm's clock giving
+    :data:`PUBLISH_HZ` frames per wall second, and that clock's seconds per wall second.
+
+    A simulator run faster or slower (a ``RealTimeClock`` with a ``speed``) keeps the pages'
+    frame rate: the rate is scaled by the speed. A stepped clock belongs to whoever advances it
+    (the jog's loop): the page must not advance it, so it publishes on the wall clock."""
+    clock = as_clock(arm_clock)
+    if clock.stepped:
+        clock = WallClock()
+    speed = float(getattr(clock, "speed", 1.0))
+    return Rate(PUBLISH_HZ * speed, clock), speed
 
 
 def _unit(jtype: str) -> tuple[float, str]:
@@ -141,10 +157,10 @@ class PanelPage:
                     lambda who, e: d.gripper(who, e.target.value / 100)))
             for pose in ("home", "park"):
                 if pose in d.p.poses:
-                    b = gui.add_button(pose)
-                    b.on_click(self._wrap(lambda who, _e, pose=pose: d.go(who, pose)))
+                    gui.add_button(pose).on_click(self._wrap(self._go_to(pose)))
             self.holding = gui.add_checkbox("I am holding the arm", False,
-                                            hint="allows torque off while the arm is raised")
+                                            hint="allows torque off while the arm is raised "
+                                                 "(the button, a recording, a calibration)")
             on = gui.add_button("torque on")
             on.on_click(self._wrap(lambda who, _e: d.torque(who, True)))
             off = gui.add_button("torque off", color="orange")
@@ -247,6 +263,10 @@ class PanelPage:
 
         await self._wrap(drag)(event)
 
+    def _go_to(self, pose: str) -> Callable[[str, Any], None]:
+        """The click of the ``pose`` button (home, park)."""
+        return lambda who, _e: self.driver.go(who, pose)
+
     def _on_slider(self, who: str, _event: Any) -> None:
         self._slider_moved = time.monotonic()
         self.driver.joints(who, [s.value / k for s, k in self.sliders])
@@ -305,7 +325,8 @@ class PanelPage:
         lerobot = str(Path(path).with_suffix(".json")) if self.cal_lerobot.value else None
         eeprom = bool(self.cal_eeprom.value)
         d.start(who, lambda: CalibrationSweep(d.arm, d.cfg, path, lerobot=lerobot,
-                                              eeprom=eeprom), torque_off=True)
+                                              eeprom=eeprom),
+                torque_off=True, supported=bool(self.holding.value))
 
     def _calibration(self, step: str) -> None:
         act = self.driver.activity
@@ -316,7 +337,8 @@ class PanelPage:
     def _start_recording(self, who: str) -> None:
         d = self.driver
         path = self.rec_path.value
-        d.start(who, lambda: HandRecording(d.arm, path), torque_off=True)
+        d.start(who, lambda: HandRecording(d.arm, path), torque_off=True,
+                supported=bool(self.holding.value))
 
     def _end_recording(self) -> None:
         act = self.driver.activity
@@ -331,17 +353,17 @@ class PanelPage:
 
     # ------------------------------------------------------------------ publishing
     def _publish_loop(self) -> None:
-        period = 1.0 / PUBLISH_HZ
-        next_t = time.perf_counter()
+        rate, speed = publish_rate(getattr(self.driver.arm, "clock", None))
+
+        def wait(seconds: float) -> bool:  # seconds of the rate's clock; True: closing
+            return self._stop.wait(seconds / speed)
+
         while not self._stop.is_set():
             try:
                 self.publish()
             except Exception as exc:  # the page must keep updating: show it, go on
                 self.driver.notice = f"panel: page update failed: {type(exc).__name__}: {exc}"
-            next_t += period
-            now = time.perf_counter()
-            next_t = max(next_t, now)
-            self._stop.wait(next_t - now)
+            rate.sleep(wait)
 
     def present(self) -> np.ndarray:
         """The joints to draw: the activity's reading while one runs, else the jog's."""

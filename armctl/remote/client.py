@@ -57,6 +57,10 @@ DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
 OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
 
 
+# the state's field ``time`` hides the module inside its class body
+_monotonic = time.monotonic
+
+
 @dataclass
 class ServedState:
     """The state a server publishes at its loop rate (SI; pose 4x4 in the world frame).
@@ -94,7 +98,7 @@ class ServedState:
     tick: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
     stale: int = 0
-    received: float = field(default_factory=time.monotonic)
+    received: float = field(default_factory=_monotonic)
 
     @property
     def age(self) -> float:
@@ -207,9 +211,11 @@ class RemoteMoveHandle:
         if isinstance(reply, BaseException):
             self._done, self._error = True, reply
             return
-        for note in reply.get("notes") or () if self._on_note is not None else ():
-            self.notes.append(note)
-            self._on_note(note)
+        on_note = self._on_note
+        if on_note is not None:
+            for note in reply.get("notes") or ():
+                self.notes.append(note)
+                on_note(note)
         if "done" in reply:
             self._done, self._result = True, reply["done"]
             self._arm._state_after(reply.get("seq"))
@@ -353,8 +359,8 @@ def _file_text(value: Any, what: str, load: Callable[[Path], Any]) -> str:
     read here after ``load`` checked it (so a bad file is refused here, naming it)."""
     path = value if isinstance(value, (str, os.PathLike)) else getattr(value, "path", None)
     if path is None:
-        raise ConfigError(f"a served arm takes the {what} as a file: give its path (or one "
-                          f"loaded from a file)", key=what)
+        raise ArgumentError(f"a served arm takes the {what} as a file: give its path (or one "
+                            f"loaded from a file)", key=what)
     load(Path(path))
     return Path(path).read_text(encoding="utf-8")
 
@@ -634,7 +640,7 @@ class RemoteArm:
 
     def state(self) -> ArmState:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
-        return self._call("state")  # type: ignore[no-any-return]
+        return self._call("state")
 
     def read_gripper(self) -> float | None:
         """The served gripper's present position (its joint unit, rad or m), read on the
@@ -806,7 +812,7 @@ class RemoteArm:
         return is_raised(self.cfg, self.fk, self.joints() if q is None else q)
 
     def _publish_target(self, body: dict[str, Any], what: str) -> Any:
-        """Check the target as the server will (a refusal here is a ConfigError naming
+        """Check the target as the server will (a refusal here is an ArgumentError naming
         ``what``), then send it."""
         if self._closed:
             raise RemoteError("this remote arm is closed")
@@ -847,7 +853,7 @@ class RemoteArm:
         approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves each new
         one once within the soft limits (an unreachable one is refused, said in
         ``refused``, and the arm keeps the last good goal). Not finite, a pitch that is not
-        a number or a pose that is no rigid transform: ConfigError here, nothing sent."""
+        a number or a pose that is no rigid transform: ArgumentError here, nothing sent."""
         if pose is not None:
             return self._publish_target({"pose": pose, "speed": speed}, "stream_pose")
         return self._publish_target({"position": position, "pitch": pitch, "speed": speed},

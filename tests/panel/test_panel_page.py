@@ -154,3 +154,51 @@ def test_the_calibration_view_marks_a_sweep_across_the_encoder_seam():
 def test_a_panel_opened_with_a_password_asks_pages_for_it():
     with open_panel("so101", http_port=0, clock=SimClock(), password="sesame") as p:
         assert p.page.password == "sesame" and not p.page._authed
+
+
+def test_the_publisher_is_paced_on_the_arms_clock_at_the_pages_frame_rate():
+    """A Rate on the arm's clock, scaled by a simulator's speed (the pages get PUBLISH_HZ
+    frames per wall second either way); a stepped clock is the jog loop's to advance."""
+    from armctl.clock import RealTimeClock, WallClock
+    from armctl.panel.page import PUBLISH_HZ, publish_rate
+
+    fast = RealTimeClock(speed=4.0)
+    rate, speed = publish_rate(fast)
+    assert rate.clock is fast and speed == 4.0 and rate.hz == pytest.approx(4.0 * PUBLISH_HZ)
+    for stepped_or_none in (SimClock(), None):
+        rate, speed = publish_rate(stepped_or_none)
+        assert isinstance(rate.clock, WallClock) and speed == 1.0 and rate.hz == PUBLISH_HZ
+
+
+def test_the_publisher_never_advances_a_stepped_arm_clock(so101):
+    clock = so101.session.arm.clock
+    t0, frames = clock.now(), so101.page.frames
+    end = time.monotonic() + 30.0  # hang guard
+    while so101.page.frames < frames + 3 and time.monotonic() < end:
+        time.sleep(0.02)
+    assert so101.page.frames >= frames + 3  # the pages were sent frames ...
+    assert clock.now() == t0  # ... and the arm's time stood still
+
+
+def test_the_sweep_rows_turn_ticks_into_degrees_from_the_zero_pose():
+    """The servo's degrees from the zero pose come from JointCalibration (the one ticks <->
+    joint value scale), ticks shown as sampled (unwrapped past the seam)."""
+    import math
+    from types import SimpleNamespace
+
+    from armctl.panel.calibration import CalibrationSweep
+    from armctl.protocol.tables import get_model
+
+    table = get_model("sts3215")
+    step = math.degrees(table.radians_per_tick)
+    sweep = object.__new__(CalibrationSweep)  # no arm: only what rows() reads
+    sweep.session = SimpleNamespace(sweeps=[
+        SimpleNamespace(spec=SimpleNamespace(name="pan"), table=table, zero_raw=4000),
+        SimpleNamespace(spec=SimpleNamespace(name="lift"), table=table, zero_raw=2048),
+        SimpleNamespace(spec=SimpleNamespace(name="not sampled"), table=table, zero_raw=0)])
+    sweep.live = {"pan": (4100, 3900, 4200), "lift": (1948, 1900, 2300)}
+    rows = sweep.rows()
+    assert [r[0] for r in rows] == ["pan", "lift"]
+    (_n, pan, *pan_ticks), (_m, lift, *lift_ticks) = rows
+    assert pan == pytest.approx(100 * step) and pan_ticks == [4100, 3900, 4200, 4096]
+    assert lift == pytest.approx(-100 * step) and lift_ticks == [1948, 1900, 2300, 4096]
