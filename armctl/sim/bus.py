@@ -25,6 +25,7 @@ import functools
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 from armctl.clock import SimClock
 from armctl.errors import ConfigError
@@ -463,25 +464,26 @@ def _apply_faults(s: VirtualServo, kind: str, status: bytes, version: int) -> Re
         return Reply(status, delay)
     if "drop" in knobs:
         return None
+    # each knob's value is what its Faults method stored (see armctl.sim.faults)
     if "error" in knobs:
-        error_byte, keep_data = knobs["error"]
+        error_byte, keep_data = cast("tuple[int, bool]", knobs["error"])
         sid, err, data = _split_status(status, version)
         status = wire.status(version, sid, error_byte, data if keep_data else b"")
     if "wrong_id" in knobs:
         _sid, err, data = _split_status(status, version)
-        status = wire.status(version, int(knobs["wrong_id"]), err, data)
+        status = wire.status(version, cast(int, knobs["wrong_id"]), err, data)
     if "corrupt" in knobs:
-        index, xor = knobs["corrupt"]
+        index, xor = cast("tuple[int, int]", knobs["corrupt"])
         buf = bytearray(status)
         buf[index] ^= xor
         status = bytes(buf)
     if "truncate" in knobs:
-        status = status[:max(0, len(status) - int(knobs["truncate"]))]
+        status = status[:max(0, len(status) - cast(int, knobs["truncate"]))]
     if "noise" in knobs:
-        status = bytes(knobs["noise"]) + status
+        status = cast(bytes, knobs["noise"]) + status
     late = "delay" in knobs
     if late:
-        delay += float(knobs["delay"])
+        delay += cast(float, knobs["delay"])
     return Reply(status, delay, late=late)
 
 

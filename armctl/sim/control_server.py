@@ -27,6 +27,8 @@ def serve_lines(control: Any, lines_in: TextIO, lines_out: TextIO) -> None:
 
 
 class _Handler(socketserver.StreamRequestHandler):
+    server: _Server
+
     def handle(self) -> None:
         for raw in self.rfile:
             line = raw.decode("utf-8", "replace")

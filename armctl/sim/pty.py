@@ -225,21 +225,23 @@ class PtyBridge:
         timing = self.bus.wire_timing
         while self._tx:
             tx = self._tx[0]
-            if tx.end is None:
+            end = tx.end
+            if end is None:
                 byte_t = self.bus.byte_time(tx.baud) if timing else 0.0
                 start = max(tx.t_rx, self._line_free) if timing else tx.t_rx
-                tx.end = start + len(tx.data) * byte_t
-                self._line_free = max(self._line_free, tx.end)
+                end = tx.end = start + len(tx.data) * byte_t
+                self._line_free = max(self._line_free, end)
                 if self._stepped:
-                    self.bus.clock.advance_to(tx.end)
-            if tx.end > self._now():
+                    self.bus.clock.advance_to(end)
+            if end > self._now():
                 break
             self._tx.popleft()
-            self._deliver(tx)
+            self._deliver(tx, end)
         self._flush_due()
 
-    def _deliver(self, tx: _Transmission) -> None:
-        """The last byte of ``tx`` has reached the servos: they act, replies are scheduled."""
+    def _deliver(self, tx: _Transmission, end: float) -> None:
+        """The last byte of ``tx`` reached the servos at ``end`` (clock s): they act,
+        replies are scheduled."""
         timing = self.bus.wire_timing
         if tx.fresh:
             self.bus.reset_receiver()
@@ -247,7 +249,7 @@ class PtyBridge:
         self.exchanges += 1
         byte_t = self.bus.byte_time(tx.baud) if timing else 0.0
         for r in replies:
-            arrives = tx.end + (r.offset if (timing or r.late) else 0.0) + len(r.data) * byte_t
+            arrives = end + (r.offset if (timing or r.late) else 0.0) + len(r.data) * byte_t
             if not r.late:
                 self._line_free = max(self._line_free, arrives)
                 if self._stepped:

@@ -72,19 +72,26 @@ class ReplaySerial(UrlSerialBase):
     def remaining(self) -> int:
         return len(self.trace.exchanges) - self._next if self.trace else 0
 
+    def _loaded(self) -> Trace:
+        """The trace being played (the port is open)."""
+        if self.trace is None:
+            raise PortNotOpenError()
+        return self.trace
+
     def _where(self) -> str:
-        total = len(self.trace.exchanges)
-        return f"{self.trace.source}: exchange {self._next + 1} of {total}"
+        trace = self._loaded()
+        return f"{trace.source}: exchange {self._next + 1} of {len(trace.exchanges)}"
 
     def _mismatch(self, actual: bytes) -> TraceMismatchError:
         self._failed = True
-        version = self.trace.version
-        if self._next >= len(self.trace.exchanges):
+        trace = self._loaded()
+        version = trace.version
+        if self._next >= len(trace.exchanges):
             return TraceMismatchError(
-                f"{self.trace.source}: the driver wrote more than was recorded "
-                f"({len(self.trace.exchanges)} exchange(s), all played)\n"
+                f"{trace.source}: the driver wrote more than was recorded "
+                f"({len(trace.exchanges)} exchange(s), all played)\n"
                 f"  actual:   {describe(actual, version)}")
-        expected = self.trace.exchanges[self._next].tx
+        expected = trace.exchanges[self._next].tx
         return TraceMismatchError(
             f"{self._where()}: the driver sent different bytes\n"
             f"  expected: {describe(expected, version)}\n"
@@ -94,11 +101,12 @@ class ReplaySerial(UrlSerialBase):
         if not self.is_open:
             raise PortNotOpenError()
         data = bytes(data)
+        exchanges = self._loaded().exchanges
         pos = 0
         while pos < len(data):
-            if self._next >= len(self.trace.exchanges):
+            if self._next >= len(exchanges):
                 raise self._mismatch(bytes(self._sent) + data[pos:])
-            expected = self.trace.exchanges[self._next].tx
+            expected = exchanges[self._next].tx
             need = len(expected) - len(self._sent)
             piece = data[pos:pos + need]
             if expected[len(self._sent):len(self._sent) + len(piece)] != piece:
@@ -106,7 +114,7 @@ class ReplaySerial(UrlSerialBase):
             self._sent += piece
             pos += len(piece)
             if len(self._sent) == len(expected):
-                rx = self.trace.exchanges[self._next].rx
+                rx = exchanges[self._next].rx
                 if rx:
                     self._rx += rx
                 self._sent.clear()

@@ -14,6 +14,8 @@ from serial import SerialBase
 class UrlSerialBase(SerialBase):
     """A pyserial port without modem lines or output buffering."""
 
+    is_open: bool  # SerialBase's (pyserial ships no type hints)
+
     def _reconfigure_port(self) -> None:
         """Settings are read on every call; nothing to push anywhere."""
 

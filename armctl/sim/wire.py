@@ -153,7 +153,7 @@ class PacketReader:
                 del buf[:len(buf) - keep]
                 break
             status, end, pkt = self._try(buf, i)
-            if status == "ok" or (status == "corrupt" and self.keep_corrupt):
+            if pkt is not None and (status == "ok" or (status == "corrupt" and self.keep_corrupt)):
                 out.append(pkt)
                 i = end
                 continue
@@ -212,7 +212,7 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
     for k, (error, sid, data) in enumerate(blocks):
         packet += bytes((error & 0xFF, sid & 0xFF)) + bytes(data)
         if k < len(blocks) - 1:
-            crc = crc16(packet)
+            crc = crc16(bytes(packet))
             packet += bytes((crc & 0xFF, crc >> 8))
     region = bytes(packet[7:])
     if b"\xff\xff\xfd" in region:
@@ -220,5 +220,5 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
         region = stuff(region)
         length = len(region) + 2
         packet = bytearray(V2_HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8))) + region
-    crc = crc16(packet)
+    crc = crc16(bytes(packet))
     return bytes(packet) + bytes((crc & 0xFF, crc >> 8))

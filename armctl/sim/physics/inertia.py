@@ -115,14 +115,16 @@ def load_inertials(path: str | Path) -> dict[str, LinkInertia]:
     out: dict[str, LinkInertia] = {}
     for name, table in (data.get("links") or {}).items():
         try:
-            com, inertia = tuple(table["com"]), tuple(table["inertia"])
-            link = LinkInertia(float(table["mass"]), (float(com[0]), float(com[1]),
-                               float(com[2])), tuple(float(v) for v in inertia))  # type: ignore[arg-type]
+            com = tuple(table["com"])
+            mass, com3 = float(table["mass"]), (float(com[0]), float(com[1]), float(com[2]))
+            inertia = tuple(float(v) for v in table["inertia"])
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise ConfigError(f"{p}: link {name!r} needs mass (kg), com [x, y, z] (m) and "
                               "inertia [ixx, iyy, izz, ixy, ixz, iyz] (kg m^2)") from exc
         if len(inertia) != 6:
             raise ConfigError(f"{p}: link {name!r} inertia needs 6 numbers, got {len(inertia)}")
+        ixx, iyy, izz, ixy, ixz, iyz = inertia
+        link = LinkInertia(mass, com3, (ixx, iyy, izz, ixy, ixz, iyz))
         check_link(name, link, str(p))
         out[name] = link
     return out
@@ -170,9 +172,10 @@ def _origin(el: ET.Element | None) -> np.ndarray:
 
 def _link_inertial(link: ET.Element) -> LinkInertia | None:
     el = link.find("inertial")
-    if el is None or el.find("mass") is None:
+    mass_el = el.find("mass") if el is not None else None
+    if el is None or mass_el is None:
         return None
-    mass = float(el.find("mass").get("value", "0"))  # type: ignore[union-attr]
+    mass = float(mass_el.get("value", "0"))
     i = el.find("inertia")
     g = (lambda k: float(i.get(k, "0"))) if i is not None else (lambda k: 0.0)
     body = LinkInertia(mass, (0.0, 0.0, 0.0), (g("ixx"), g("iyy"), g("izz"), g("ixy"),
@@ -180,6 +183,14 @@ def _link_inertial(link: ET.Element) -> LinkInertia | None:
     if mass <= 0 or max(body.inertia[:3]) > mass * _MAX_GYRATION_M ** 2:
         return None  # a placeholder (no mass, or a dummy inertia)
     return body.moved(_origin(el.find("origin")))
+
+
+def _link_of(joint: ET.Element, tag: str) -> str:
+    """The link a URDF joint's <parent> / <child> names (ConfigError when it names none)."""
+    link = el.get("link") if (el := joint.find(tag)) is not None else None
+    if not link:
+        raise ConfigError(f"URDF joint {joint.get('name')!r} has no <{tag} link=...>")
+    return link
 
 
 def urdf_inertials(text: str, joints: Mapping[str, str]) -> dict[str, LinkInertia]:
@@ -197,14 +208,14 @@ def urdf_inertials(text: str, joints: Mapping[str, str]) -> dict[str, LinkInerti
     by_name = {el.get("name"): el for el in root.findall("joint")}
     below: dict[str, list[ET.Element]] = {}
     for el in root.findall("joint"):
-        below.setdefault(el.find("parent").get("link"), []).append(el)  # type: ignore[union-attr]
+        below.setdefault(_link_of(el, "parent"), []).append(el)
     driven = set(joints.values())
     unknown = sorted(driven - set(by_name))
     if unknown:
         raise ConfigError(f"URDF has no joint named {', '.join(unknown)}")
     out: dict[str, LinkInertia] = {}
     for name, urdf_joint in joints.items():
-        child = by_name[urdf_joint].find("child").get("link")  # type: ignore[union-attr]
+        child = _link_of(by_name[urdf_joint], "child")
         total: LinkInertia | None = None
         todo = [(child, np.eye(4))]
         while todo:
@@ -215,8 +226,7 @@ def urdf_inertials(text: str, joints: Mapping[str, str]) -> dict[str, LinkInerti
                 total = body if total is None else total.plus(body)
             for j in below.get(link, []):
                 if j.get("name") not in driven:
-                    todo.append((j.find("child").get("link"),  # type: ignore[union-attr]
-                                 T @ _origin(j.find("origin"))))
+                    todo.append((_link_of(j, "child"), T @ _origin(j.find("origin"))))
         if total is None:
             raise ConfigError(f"URDF joint {urdf_joint!r} moves no link with an <inertial>")
         out[name] = total
