@@ -248,7 +248,8 @@ class SimBus:
                        servos: list[VirtualServo]) -> list[Reply]:
         out = []
         for s in servos:
-            if s.id == pkt.id and pkt.id != wire.BROADCAST_ID and s.family != "feetech":
+            if s.id == pkt.id and pkt.id != wire.BROADCAST_ID \
+                    and s.fam.reports_instruction_errors:
                 status = wire.status(self.version, s.id, s.error_byte(CHECKSUM))
                 out.append(Reply(status, s.return_delay_s))
         return [_collide(out)] if len(out) > 1 else out
@@ -296,7 +297,7 @@ class SimBus:
             else:
                 addr, length = _addr_len(p, v2)
                 if not v2 and length > _V1_MAX_DATA:
-                    if s.family == "feetech":
+                    if not s.fam.reports_instruction_errors:
                         return None  # an answer it cannot frame: silence
                     result = DATA_RANGE
                 else:
@@ -311,18 +312,16 @@ class SimBus:
                 op = s.write if kind == "write" else s.reg_write
                 result = op(addr, payload)
         elif kind == "action":
-            result = s.action()
-            if s.family == "feetech":
-                result = OK  # FEETECH status bytes carry no instruction errors
+            result = s.action()  # (FEETECH status bytes carry no instruction errors)
         elif kind == "reboot" and self.fam.reboot:
             after = s.reboot
-        elif kind == "factory_reset" and s.family != "feetech":
+        elif kind == "factory_reset" and s.fam.factory_reset:
             option = p[0] if (v2 and p) else 0xFF
             after = functools.partial(s.factory_reset, option)
         elif kind == "clear" and self.fam.clear_multi_turn:
             result = s.clear_multi_turn(p)
         else:
-            if s.family == "feetech":
+            if not s.fam.reports_instruction_errors:
                 return None  # FEETECH firmware ignores what it does not know
             result = INSTRUCTION
         if silent:

@@ -20,9 +20,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-_X_VEL_UNIT_RPM = 0.229
-_X_ACC_UNIT_RPM2 = 214.577
-_MX_ACC_UNIT_DEG_S2 = 8.583
+from armctl.protocol.tables import Register
+from armctl.sim.register_units import from_ticks, to_ticks
+
 _HOLD_LOAD_PCT = 2.0
 _THERMAL_TAU_S = 600.0
 _HEAT_AT_FULL_LOAD_C = 45.0
@@ -49,22 +49,27 @@ class MotionModel:
         self._accel = 0.0
         self._target = self.position
 
+    def _mode(self) -> int:
+        """Operating Mode (its factory value where the table has none)."""
+        return self._val("operating_mode", self.fam.default_operating_mode)
+
     def _is_wheel(self) -> bool:
-        if self.family == "dxl2":
-            return self._val("operating_mode", 3) in (0, 1, 16)
-        if self.family == "dxl1":
+        """The horn turns instead of holding a goal position."""
+        if self.fam.angle_limits:  # both angle limits 0: wheel mode
             return self._val("cw_angle_limit") == 0 and self._val("ccw_angle_limit") == 0
-        return self._val("operating_mode", 0) == 1
+        return self._mode() in self.fam.turning_modes
 
     def _limits(self) -> tuple[float, float] | None:
-        if self.family == "dxl2":
-            if self._val("operating_mode", 3) in (4, 5):
-                return None
-            return float(self._val("min_position_limit")), float(self._val("max_position_limit"))
-        if self.family == "dxl1":
+        """The goal's (low, high) ticks, or None without limits."""
+        fam = self.fam
+        if fam.angle_limits:
             return float(self._val("cw_angle_limit")), float(self._val("ccw_angle_limit"))
+        if self._mode() in fam.multi_turn_modes:
+            return None
         lo, hi = self._val("min_position_limit"), self._val("max_position_limit")
-        return (float(lo), float(hi)) if hi > lo else None
+        if fam.position_limits_optional and not hi > lo:
+            return None
+        return float(lo), float(hi)
 
     def _max_speed(self) -> float:
         return self.physics.max_speed_rpm / 60.0 * self._ticks_per_rev
@@ -101,34 +106,32 @@ class MotionModel:
         if self._profile is not None:
             return self._profile
         tpr = self._ticks_per_rev
-        if self.family == "dxl2":
-            pv, pa = self._val("profile_velocity"), self._val("profile_acceleration")
-            v = pv * _X_VEL_UNIT_RPM / 60.0 * tpr if pv else vcap
-            a = pa * _X_ACC_UNIT_RPM2 / 3600.0 * tpr if pa else acap
-        elif self.family == "dxl1":
-            unit = 0.111 if self.table.resolution == 1024 else 0.114
-            ms = self._val("moving_speed") & 0x3FF
-            ga = self._val("goal_acceleration")
-            v = ms * unit / 60.0 * tpr if ms else vcap
-            a = ga * _MX_ACC_UNIT_DEG_S2 / 360.0 * tpr if ga else acap
-        else:
-            gs, acc = abs(self._val("goal_speed")), self._val("acceleration")
-            v = float(gs) if gs else vcap
-            a = acc * 100.0 if acc else acap
+        speed_reg, accel_reg = self._reg("profile_speed"), self._reg("profile_accel")
+        speed = self._val(speed_reg.name) if speed_reg is not None else 0
+        bit = self.fam.speed_load_sign_bit  # the speed below the direction bit (1.0)
+        speed = speed & ((1 << bit) - 1) if bit is not None else abs(speed)
+        accel = self._val(accel_reg.name) if accel_reg is not None else 0
+        v = to_ticks(speed, speed_reg, tpr) if speed else vcap
+        a = to_ticks(accel, accel_reg, tpr) if accel else acap
         return min(v, vcap), min(a, acap) if a > 0 else acap
 
+    def _reg(self, role: str) -> Register | None:
+        """The model's register for ``role`` (see armctl.protocol.tables.ROLES), or None."""
+        name = self.table.resolve(role)
+        return self._regs[name] if name is not None else None
+
     def _wheel_velocity(self) -> float:
-        tpr = self._ticks_per_rev
-        if self.family == "dxl2":
-            if self._val("operating_mode", 3) != 1:
-                return 0.0
-            return self._val("goal_velocity") * _X_VEL_UNIT_RPM / 60.0 * tpr
-        if self.family == "dxl1":
-            raw = self._val("moving_speed")
-            unit = 0.111 if self.table.resolution == 1024 else 0.114
-            mag = (raw & 0x3FF) * unit / 60.0 * tpr
-            return -mag if raw & 0x400 else mag
-        return float(self._val("goal_speed"))
+        """The turning modes' goal velocity, ticks/s."""
+        fam = self.fam
+        if fam.velocity_mode is not None and self._mode() != fam.velocity_mode:
+            return 0.0
+        reg = self._regs.get(fam.wheel_speed_register)
+        raw = self._val(fam.wheel_speed_register)
+        bit = fam.speed_load_sign_bit  # sign-magnitude where the table names no sign (1.0)
+        if bit is None:
+            return to_ticks(raw, reg, self._ticks_per_rev)
+        mag = to_ticks(raw & ((1 << bit) - 1), reg, self._ticks_per_rev)
+        return -mag if raw & (1 << bit) else mag
 
     def update_to(self, now: float) -> None:
         """Integrate the motion model up to time ``now`` (seconds)."""
@@ -275,9 +278,8 @@ class MotionModel:
         load's share of the current limit (a kinematic stand-in)."""
         if self.drive is not None:
             return self.drive.current_a * 1000.0 / self.drive.current_unit_ma
-        if self.family == "feetech":
-            return load / 100.0 * 400.0
-        cap = self._val("current_limit", 1000) or 1000
+        full = self.fam.full_load_current
+        cap = self._val("current_limit", full) or full
         return load / 100.0 * cap
 
     # ---- present-value registers -----------------------------------------------------------
@@ -288,52 +290,53 @@ class MotionModel:
         return abs(self.velocity) > 1e-6 or abs(self._target - self.position) > 0.5
 
     def _refresh(self) -> None:
-        """Write the motion state into the present-value registers (lazily)."""
+        """Write the motion state into the present-value registers (lazily); a register the
+        model lacks is skipped."""
         if not self._dirty:
             return
         self._dirty = False
-        fam = self.family
+        fam = self.fam
         pos, vel, load = self.position, self.velocity, self._load_pct()
-        tpr = self._ticks_per_rev
         volts = self.supply_voltage - 0.003 * abs(load)
         res = self.table.resolution
-        if fam == "dxl2":
-            self._store("present_position", pos)
-            self._store("position_trajectory", self._target if self.torque else pos)
-            vunits = vel / tpr * 60.0 / _X_VEL_UNIT_RPM
-            self._store("present_velocity", vunits)
-            self._store("velocity_trajectory", vunits)
-            if "present_load" in self._regs:
-                self._store("present_load", load * 10.0)
-            else:
-                self._store("present_current", self._current_units(load))
-            self._store("present_pwm", load / 100.0 * 885)
-            self._store("present_input_voltage", volts * 10.0)
-            self._store("realtime_tick", int(self._t * 1000) % 32768)
-            moving = self.moving
-            self._store("moving", int(moving))
-            in_pos = abs(self._target - pos) <= 0.5
-            self._store("moving_status", (1 if in_pos else 0) | (2 if moving else 0))
-        elif fam == "dxl1":
-            self._store("present_position", min(max(pos, 0), res - 1))
-            unit = 0.111 if res == 1024 else 0.114
-            speed = min(1023, round(abs(vel) / tpr * 60.0 / unit))
-            self._store("present_speed", speed | (0x400 if vel < 0 else 0))
-            mag = min(1023, round(abs(load) * 10.23))
-            self._store("present_load", mag | (0x400 if load < 0 else 0))
-            self._store("present_voltage", volts * 10.0)
-            self._store("moving", int(self.moving))
-            self._store("realtime_tick", int(self._t * 1000) % 32768)
+        if fam.angle_limits:  # one turn: 0..resolution-1
+            present = min(max(pos, 0), res - 1)
+        elif fam.present_wraps_in_mode is not None and \
+                self._val("operating_mode") == fam.present_wraps_in_mode:
+            present = pos % res
         else:
-            self._store("present_position", pos % res if self._val("operating_mode") == 0 else pos)
-            speed = round(vel)
-            reg = self._regs["present_speed"]
-            lim = (1 << 15) - 1
-            raw = min(abs(speed), lim) | (0x8000 if speed < 0 else 0)
-            self._put(reg, raw)
-            lmag = min(1000, round(abs(load) * 10.0))
-            self._put(self._regs["present_load"], lmag | (0x400 if load < 0 else 0))
-            self._store("present_current", self._current_units(load))
-            self._store("present_voltage", volts * 10.0)
-            self._store("moving", int(self.moving))
+            present = pos
+        self._store("present_position", present)
+        self._store("position_trajectory", self._target if self.torque else pos)
+        speed = from_ticks(vel, self._reg("profile_speed"), self._ticks_per_rev)
+        self._store("present_velocity", speed)
+        self._store("velocity_trajectory", speed)
+        if fam.present_speed_whole:
+            speed = round(speed)
+        self._store_present("present_speed", speed, fam.present_speed_sign_bit, None)
+        self._store_present("present_load", load * (fam.present_load_full_scale / 100.0),
+                            fam.present_load_sign_bit, fam.present_load_full_scale)
+        self._store("present_current", self._current_units(load))
+        self._store("present_pwm", load / 100.0 * fam.loop_full_output)
+        self._store("present_input_voltage", volts * 10.0)
+        self._store("present_voltage", volts * 10.0)
+        self._store("realtime_tick", int(self._t * 1000) % 32768)
+        moving = self.moving
+        self._store("moving", int(moving))
+        in_pos = abs(self._target - pos) <= 0.5
+        self._store("moving_status", (1 if in_pos else 0) | (2 if moving else 0))
         self._store("present_temperature", self.temperature)
+
+    def _store_present(self, name: str, value: float, sign_bit: int | None,
+                       cap: int | None) -> None:
+        """A present value the firmware writes sign-magnitude with ``sign_bit`` (the
+        direction of ``value`` even where its magnitude rounds to 0; at most ``cap``, else
+        all bits below the sign), or as the table encodes it when ``sign_bit`` is None."""
+        reg = self._regs.get(name)
+        if reg is None:
+            return
+        if sign_bit is None:
+            self._store(name, value)
+            return
+        top = (1 << sign_bit) - 1 if cap is None else cap
+        self._put(reg, min(top, round(abs(value))) | ((1 << sign_bit) if value < 0 else 0))

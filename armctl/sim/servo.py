@@ -35,6 +35,7 @@ import functools
 import math
 import threading
 
+from armctl.errors import ArgumentError
 from armctl.protocol.families import family
 from armctl.protocol.tables import (
     ModelTable,
@@ -47,7 +48,8 @@ from armctl.sim.faults import Faults
 from armctl.sim.motion import MotionModel
 from armctl.sim.physics import physics
 
-# results of a register operation, mapped to an error byte per family by error_byte()
+# results of a register operation, the kinds of error the family record maps to a status
+# ERR value (ProtocolFamily.status_errors, asked by error_byte())
 OK = "ok"
 ACCESS = "access"
 DATA_LIMIT = "data_limit"
@@ -56,29 +58,7 @@ DATA_RANGE = "data_range"
 ANGLE_LIMIT = "angle_limit"
 INSTRUCTION = "instruction"
 RESULT_FAIL = "result_fail"
-CHECKSUM = "checksum"
-
-_DXL2_ERROR = {OK: 0, RESULT_FAIL: 1, INSTRUCTION: 2, CHECKSUM: 3, DATA_RANGE: 4,
-               DATA_LENGTH: 5, DATA_LIMIT: 6, ANGLE_LIMIT: 6, ACCESS: 7}
-_DXL1_ERROR = {OK: 0, ANGLE_LIMIT: 0x02, DATA_LIMIT: 0x08, DATA_RANGE: 0x08, DATA_LENGTH: 0x08,
-               ACCESS: 0x08, RESULT_FAIL: 0x08, CHECKSUM: 0x10, INSTRUCTION: 0x40}
-
-# hardware error name -> bit, per family
-_HW_BITS = {
-    "dxl2": {"input_voltage": 0, "overheating": 2, "motor_encoder": 3, "electrical_shock": 4,
-             "overload": 5},
-    "dxl1": {"input_voltage": 0, "overheating": 2, "overload": 5},
-    "feetech": {"input_voltage": 0, "angle_sensor": 1, "motor_encoder": 1, "overheating": 2,
-                "overcurrent": 3, "overload": 5},
-}
-
-
-
-def _family(protocol: str) -> str:
-    """The behaviour this servo copies: its protocol's name, or its vendor for Feetech
-    (STS and SCS servos behave alike where this module distinguishes them)."""
-    fam = family(protocol)
-    return fam.vendor if fam.vendor == "feetech" else fam.name
+CHECKSUM = "crc"  # a packet whose checksum / CRC is wrong
 
 
 def _locked(method):
@@ -104,8 +84,7 @@ class VirtualServo(MotionModel):
         self.table = model if isinstance(model, ModelTable) else get_model(model)
         self.model = self.table.name
         self.protocol = self.table.protocol
-        self.fam = family(self.protocol)  # the protocol's facts
-        self.family = _family(self.protocol)
+        self.fam = family(self.protocol)  # the protocol's facts: what this servo does
         self.physics = physics(self.model)
         self.faults = Faults(self._latch_hardware_error)
         self.supply_voltage = self.physics.voltage_v
@@ -229,7 +208,8 @@ class VirtualServo(MotionModel):
         self._store("id", servo_id)
         if baud_code is not None:
             self._store("baud_rate", baud_code)
-        if self.family == "feetech" and self._regs.get("max_position_limit") is not None \
+        # optional limits with no factory upper one: the servo shows the whole turn
+        if self.fam.position_limits_optional and "max_position_limit" in self._regs \
                 and self._val("max_position_limit") == 0:
             self._store("max_position_limit", self.table.resolution - 1)
 
@@ -358,21 +338,16 @@ class VirtualServo(MotionModel):
     # ---- errors -------------------------------------------------------------------------
     def _latch_hardware_error(self, kind: str) -> None:
         self.generation += 1
-        bits = _HW_BITS[self.family]
+        bits = self.fam.hardware_error_bits
         if kind not in bits:
-            raise ValueError(f"{self.model} has no hardware error {kind!r} "
-                             f"(it reports: {', '.join(sorted(bits))})")
+            raise ArgumentError(f"{self.model} has no hardware error {kind!r} "
+                                f"(it reports: {', '.join(sorted(bits))})")
         bit = 1 << bits[kind]
         self._hw_bits |= bit
-        if self.family == "dxl2":
-            self._store("hardware_error_status", self._val("hardware_error_status") | bit)
-            mask = self._val("shutdown", 52)
-        elif self.family == "dxl1":
-            mask = self._val("shutdown", 36)
-        else:
-            self._store("status", self._val("status") | bit)
-            mask = self._val("unloading_condition", 44)
-        if mask & bit:
+        shown_in = self.table.resolve("error_status")  # none on Protocol 1.0: status only
+        if shown_in is not None:
+            self._store(shown_in, self._val(shown_in) | bit)
+        if self._val(*self.fam.shutdown_mask) & bit:
             self._torque_off()
         self._dirty = True
 
@@ -383,11 +358,9 @@ class VirtualServo(MotionModel):
 
     def error_byte(self, result: str = OK) -> int:
         """The status packet's error byte for an operation ``result``."""
-        if self.family == "dxl2":
-            return _DXL2_ERROR[result] | (0x80 if self._hw_bits else 0)
-        if self.family == "dxl1":
-            return _DXL1_ERROR[result] | self._hw_bits
-        return self._hw_bits
+        alert = self.fam.alert_bit  # None: one flag per latched error
+        hardware = self._hw_bits if alert is None else (alert if self._hw_bits else 0)
+        return self.fam.status_error(result) | hardware
 
     def answers(self, kind: str) -> bool:
         """Whether the status return level lets this servo answer instruction ``kind``."""
@@ -395,20 +368,18 @@ class VirtualServo(MotionModel):
             return True
         level = self._val("status_return_level", 2)
         is_read = kind in ("read", "sync_read", "bulk_read", "fast_sync_read", "fast_bulk_read")
-        if self.family == "feetech":
-            return is_read or level >= 1
-        return level >= 2 or (level == 1 and is_read)
+        return level >= (self.fam.read_answer_level if is_read else self.fam.all_answer_level)
 
     # ---- READ -----------------------------------------------------------------------------
     def read(self, addr: int, length: int) -> tuple[str, bytes | None]:
         """Bytes at ``addr``..``addr+length`` (result, data or None on error)."""
         if length <= 0 or addr + length > len(self.mem):
-            if self.family == "feetech":
+            if not self.fam.checks_access:
                 # zero-padded, but never more than one status packet can carry (LEN <= 255)
                 length = min(max(length, 0), 253)
                 data = bytes(self.mem[addr:addr + length])
                 return OK, data + bytes(length - len(data))
-            return (DATA_LENGTH if self.family == "dxl2" and length <= 0 else ACCESS), None
+            return (DATA_LENGTH if length <= 0 else ACCESS), None
         self._refresh()
         return OK, bytes(self.mem[addr:addr + length])
 
@@ -417,21 +388,21 @@ class VirtualServo(MotionModel):
         """Validate a write without applying it: (result, [(register, raw value)])."""
         end = addr + len(data)
         if not data:
-            return (DATA_LENGTH if self.family == "dxl2" else DATA_RANGE), []
+            return DATA_LENGTH, []
         plan: list[tuple[Register, int]] = []
         pos = addr
         while pos < end:
             reg = self.table.covering(pos)
             if reg is None or not reg.writable:
-                if self.family == "feetech":
+                if not self.fam.checks_access:
                     pos += 1
                     continue
                 return ACCESS, []
             if reg.addr < pos or reg.end > end:
-                if self.family == "feetech":
+                if not self.fam.checks_access:
                     pos = reg.end
                     continue
-                return (DATA_LENGTH if self.family == "dxl2" else DATA_RANGE), []
+                return DATA_LENGTH, []
             raw = int.from_bytes(data[reg.addr - addr:reg.end - addr], self._order)
             plan.append((reg, raw))
             pos = reg.end
@@ -439,7 +410,7 @@ class VirtualServo(MotionModel):
             result = self._check_value(reg, raw, plan)
             if result != OK:
                 return result, []
-        if self.family == "feetech":
+        if not self.fam.checks_access:
             # FEETECH firmware reports no range errors; an impossible ID or baud code is
             # simply not taken (keeps a fuzzed write from turning a servo into ID 254)
             plan = [(reg, raw) for reg, raw in plan
@@ -449,24 +420,24 @@ class VirtualServo(MotionModel):
 
     def _check_value(self, reg: Register, raw: int, plan: list[tuple[Register, int]]) -> str:
         value = decode_value(reg, raw)
+        fam = self.fam
         if reg.eeprom:
-            if self.family == "dxl2" and self.torque:
+            if fam.eeprom_needs_torque_off and self.torque:
                 return ACCESS
-            if self.family == "dxl1" and self._val("lock"):
+            if fam.lock_refuses_eeprom and self._val("lock"):
                 return ACCESS
-        if self.family == "feetech":
+        if not fam.checks_access:
             return OK
-        if reg.name == "torque_enable" and value and self._hw_bits and self.family == "dxl2":
+        if reg.name == "torque_enable" and value and self._hw_bits and fam.alert_refuses_torque:
             return RESULT_FAIL
         if reg.name == "goal_position":
             return self._check_goal(value, plan)
-        if self.family == "dxl2" and reg.name in ("goal_velocity", "goal_current", "goal_pwm"):
-            limit = {"goal_velocity": "velocity_limit", "goal_current": "current_limit",
-                     "goal_pwm": "pwm_limit"}[reg.name]
+        limit = fam.goal_limits.get(reg.name)
+        if limit is not None:
             cap = self._val(limit, 1 << 30) if limit in self._regs else 1 << 30
             return OK if abs(value) <= cap else DATA_LIMIT
         if reg.range is not None and not reg.range[0] <= value <= reg.range[1]:
-            return DATA_LIMIT if self.family == "dxl2" else DATA_RANGE
+            return DATA_LIMIT
         return OK
 
     def _planned(self, plan: list[tuple[Register, int]], name: str) -> int:
@@ -476,20 +447,21 @@ class VirtualServo(MotionModel):
         return self._val(name)
 
     def _check_goal(self, value: int, plan: list[tuple[Register, int]]) -> str:
-        if self.family == "dxl2":
-            mode = self._planned(plan, "operating_mode")
-            if mode in (4, 5):
-                return OK if -1048575 <= value <= 1048575 else DATA_LIMIT
-            lo = self._planned(plan, "min_position_limit")
-            hi = self._planned(plan, "max_position_limit")
-            return OK if lo <= value <= hi else DATA_LIMIT
-        # Protocol 1.0: outside the CW/CCW angle limits is an angle limit error
-        cw, ccw = self._planned(plan, "cw_angle_limit"), self._planned(plan, "ccw_angle_limit")
-        if cw == 0 and ccw == 0:  # wheel mode: goal position is unused
-            return OK
-        if not 0 <= value <= self.table.resolution - 1:
-            return DATA_RANGE
-        return OK if cw <= value <= ccw else ANGLE_LIMIT
+        fam = self.fam
+        if fam.angle_limits:  # outside the CW/CCW angle limits is an angle limit error
+            cw = self._planned(plan, "cw_angle_limit")
+            ccw = self._planned(plan, "ccw_angle_limit")
+            if cw == 0 and ccw == 0:  # wheel mode: goal position is unused
+                return OK
+            if not 0 <= value <= self.table.resolution - 1:
+                return DATA_RANGE
+            return OK if cw <= value <= ccw else ANGLE_LIMIT
+        if self._planned(plan, "operating_mode") in fam.multi_turn_modes:
+            reach = fam.multi_turn_goal_limit
+            return OK if -reach <= value <= reach else DATA_LIMIT
+        lo = self._planned(plan, "min_position_limit")
+        hi = self._planned(plan, "max_position_limit")
+        return OK if lo <= value <= hi else DATA_LIMIT
 
     def write(self, addr: int, data: bytes) -> str:
         """The WRITE instruction: validate, then apply every register or none."""
@@ -518,9 +490,10 @@ class VirtualServo(MotionModel):
                     self._torque_off()
             elif name == "homing_offset":
                 delta = decode_value(reg, raw) - decode_value(reg, old)
-                self.position += delta if self.family != "feetech" else -delta
-                if self.family == "feetech":
-                    self.position %= self.table.resolution
+                if self.fam.homing_offset_wraps:  # present = actual - offset, one turn
+                    self.position = (self.position - delta) % self.table.resolution
+                else:
+                    self.position += delta
                 self._target = self.position
             elif name == "operating_mode":
                 self._into_one_turn()
@@ -528,7 +501,7 @@ class VirtualServo(MotionModel):
                 self.velocity = 0.0
             elif name == "drive_mode" and (raw ^ old) & self._reverse_mask:
                 self._count_the_other_way()
-        if persist and not (self.family == "feetech" and self._val("lock")):
+        if persist and not (self.fam.lock_keeps_eeprom_volatile and self._val("lock")):
             self._stored_eeprom = bytes(self.mem[:self.table.eeprom_end])
         if any(reg.name in ("goal_position", "profile_velocity", "profile_acceleration")
                for reg, _ in plan):
@@ -548,7 +521,8 @@ class VirtualServo(MotionModel):
         """Dynamixel X in Position Control Mode: Present Position resets to the absolute
         position within one turn, plus the homing offset (e-manual: when torque goes on,
         when the mode becomes Position Control, and after a change of direction here)."""
-        if self.family != "dxl2" or self._val("operating_mode", 3) != 3:
+        mode = self.fam.one_turn_mode
+        if mode is None or self._val("operating_mode", self.fam.default_operating_mode) != mode:
             return
         offset = self._val("homing_offset")
         self.position = (self.position - offset) % self.table.resolution + offset

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from armctl.errors import ConfigError
+from armctl.protocol.families import FAMILIES
 from armctl.protocol.framing import from_hex, to_hex
 from armctl.sim.decode import guess_version
 
@@ -56,10 +57,9 @@ class Trace:
 
     @property
     def version(self) -> int:
-        if self.protocol == "dxl2":
-            return 2
-        if self.protocol in ("dxl1", "sts", "scs"):
-            return 1
+        fam = FAMILIES.get(self.protocol or "")
+        if fam is not None:
+            return fam.framing
         return guess_version(self.exchanges[0].tx) if self.exchanges else 1
 
 

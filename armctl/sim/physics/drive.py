@@ -41,17 +41,16 @@ Units: ticks, ticks/s and the servo's registers inside; N m, rad, A, degC at the
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from typing import Any
 
 from armctl.errors import ConfigError
+from armctl.sim.register_units import register_unit
 
 GEAR_FRICTION = 0.03  # Coulomb friction at the horn, fraction of stall torque (assumed)
 ROTOR_TAU_S = 0.01  # mechanical time constant of the motor at the horn (assumed)
 HEAT_AT_STALL_C = 120.0  # winding temperature rise held at stall current (assumed)
 THERMAL_TAU_S = 300.0  # winding -> ambient time constant (assumed)
-_FULL_PWM = 885.0
 _SATURATED = 0.98  # output at this fraction of its limit counts as "held at the limit"
 
 
@@ -99,12 +98,6 @@ class Motor:
     def torque(self, duty: float, speed: float, supply_v: float) -> float:
         """Horn torque (N m) at ``duty`` (-1..1) turning at ``speed`` rad/s."""
         return self.stall_nm * (duty * supply_v / self.volts - speed / self.no_load_rad_s)
-
-
-def register_unit(reg: Any) -> float:
-    """The number in a register's unit text ("2.69 mA" -> 2.69), 1.0 when none."""
-    m = re.match(r"~?\s*([0-9.]+)", str(getattr(reg, "unit", "") or ""))
-    return float(m.group(1)) if m else 1.0
 
 
 class ServoDrive:
@@ -183,38 +176,33 @@ class ServoDrive:
             return False
         self._generation = s.generation
         v = s._val
-        fam = s.family
-        ff1 = ff2 = ki = kd = 0.0
+        fam = s.fam
+        full = fam.loop_full_output
+        scale = 1.0 / full
+        gains = {term: v(reg) / divisor for term, (reg, divisor) in fam.position_loop.items()}
+        kp = gains["p"] if gains else 4.0 * full / s.table.resolution  # 1/4 turn: full output
+        ki, kd = gains.get("i", 0.0), gains.get("d", 0.0)
+        ff1, ff2 = gains.get("ff1", 0.0), gains.get("ff2", 0.0)
         amp_cap = amp_full = math.inf
-        if fam == "dxl2":
-            kp, ki, kd = (v("position_p_gain") / 128.0, v("position_i_gain") / 65536.0,
-                          v("position_d_gain") / 16.0)
-            ff1, ff2 = v("feedforward_1st_gain") / 4.0, v("feedforward_2nd_gain") / 4.0
-            pwm_cap = v("pwm_limit", 885) or 885
-            duty_cap = min(abs(v("goal_pwm", 885)), pwm_cap) / _FULL_PWM
-            full_duty = pwm_cap / _FULL_PWM
+        limit = fam.torque_limit_full
+        if limit is None:  # PWM Limit / Goal PWM, Current Limit / Goal Current
+            pwm_cap = v("pwm_limit", full) or full
+            duty_cap = min(abs(v("goal_pwm", full)), pwm_cap) / full
+            full_duty = pwm_cap / full
             unit = register_unit(s._regs.get("current_limit")) / 1000.0  # A per unit
             amp_full = v("current_limit") * unit if "current_limit" in s._regs else math.inf
             amp_cap = amp_full
-            if v("operating_mode", 3) == 5 and "goal_current" in s._regs:
+            if s._mode() == fam.current_based_mode and "goal_current" in s._regs:
                 amp_cap = min(amp_cap, abs(v("goal_current")) * unit)
-            scale = 1.0 / _FULL_PWM
-        elif fam == "feetech":
-            kp, kd, ki = v("p_coefficient"), v("d_coefficient"), v("i_coefficient")
-            scale = 1.0 / 4096.0
-            duty_cap = min(v("torque_limit", 1000), 1000) / 1000.0
-            full_duty = 1.0
-        else:  # Protocol 1.0: full torque at 1/4 turn of error (assumed)
-            kp = 4.0 * _FULL_PWM / s.table.resolution
-            scale = 1.0 / _FULL_PWM
-            duty_cap = min(v("torque_limit", 1023), 1023) / 1023.0
-            full_duty = min(v("max_torque", 1023) or 1023, 1023) / 1023.0
+        else:  # Torque Limit (and Max Torque, 1.0) of full torque
+            duty_cap = min(v("torque_limit", limit), limit) / float(limit)
+            full_duty = min(v("max_torque", limit) or limit, limit) / float(limit)
         self._gains = (kp * scale, ki * scale, kd * scale, ff1 * scale, ff2 * scale)
         # overload is the output held at the servo's own maximum (PWM Limit, Current Limit),
         # not at a lower goal the host set (a gripper's effort cap)
         self._duty_cap, self._amp_cap = duty_cap, amp_cap
         self._full_duty, self._amp_full = full_duty, amp_full
-        if fam == "feetech":  # overload: above Overload Torque % for Protection Time x 10 ms
+        if fam.overload_registers:  # above Overload Torque % for Protection Time x 10 ms
             self._over_nm = v("overload_torque", 80) / 100.0 * self.motor.stall_nm
             self._over_s = v("protection_time", 200) * 0.01
         else:  # the output held at its limit
