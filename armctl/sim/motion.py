@@ -18,10 +18,17 @@ Present-value registers are rewritten lazily, only when the state changed.
 from __future__ import annotations
 
 import math
-from typing import Any
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
-from armctl.protocol.tables import Register
+from armctl.protocol.families import ProtocolFamily
+from armctl.protocol.tables import ModelTable, Register
 from armctl.sim.register_units import from_ticks, to_ticks
+
+if TYPE_CHECKING:
+    from armctl.sim.physics.drive import ServoDrive
+    from armctl.sim.physics.models import ModelPhysics
 
 _HOLD_LOAD_PCT = 2.0
 _THERMAL_TAU_S = 600.0
@@ -30,17 +37,60 @@ _MAX_SUBSTEPS = 4000
 _SUBSTEP_S = 0.002
 
 
-class MotionModel:
+class MotionModel(ABC):
     """Motion state (``position`` ticks, ``velocity`` ticks/s, ``temperature`` degC) and its
     integration; uses the register helpers of ``VirtualServo``."""
 
     STALL_OVERLOAD_S = 1.0  # s at full load against an obstacle before an overload error
     obstacle: tuple[float | None, float | None] | None = None
     # with physics: the ServoDrive that moves this servo (armctl.sim.physics.drive)
-    drive: Any = None
+    drive: ServoDrive | None = None
+    # the servo's model and state (set by VirtualServo)
+    table: ModelTable
+    fam: ProtocolFamily
+    physics: ModelPhysics
+    _regs: Mapping[str, Register]
+    _ticks_per_rev: float
+    position: float  # ticks, as Present Position reads
+    velocity: float  # ticks/s
+    temperature: float  # degC
+    supply_voltage: float  # V
+    _accel: float  # ticks/s^2 used in the last step
+    _t: float  # s, the time the state is at
+    _target: float  # ticks, the clamped goal
+    _profile: tuple[float, float] | None  # time-based profile (ticks/s, ticks/s^2)
+    _dirty: bool  # present-value registers not yet rewritten
+    _hw_bits: int  # latched hardware error bits
     generation = 0  # bumped by every change of the registers the motion reads
     _stall = 0.0  # -1 / +1 while pushing against an obstacle
     _stall_s = 0.0
+
+    # ---- the register memory (VirtualServo) -----------------------------------------------
+    @abstractmethod
+    def _val(self, name: str, default: int = 0) -> int:
+        """Decoded value of register ``name`` (``default`` where the model has none)."""
+
+    @abstractmethod
+    def _store(self, name: str, value: float) -> None:
+        """Write a decoded value, clamped into the register (skipped where it has none)."""
+
+    @abstractmethod
+    def _put(self, reg: Register, raw: int) -> None:
+        """Write a raw register value."""
+
+    @abstractmethod
+    def _latch_hardware_error(self, kind: str) -> None:
+        """Latch hardware error ``kind`` (armctl.sim.faults.HARDWARE_ERRORS)."""
+
+    @property
+    @abstractmethod
+    def torque(self) -> bool:
+        """Torque Enable is on."""
+
+    @property
+    @abstractmethod
+    def hardware_error(self) -> int:
+        """Latched hardware error bits."""
 
     def _torque_off(self) -> None:
         self.generation += 1
@@ -151,7 +201,7 @@ class MotionModel:
             return
         self._integrate(dt)
         if self.obstacle is not None:
-            self._hit_obstacle(dt)
+            self._hit_obstacle(dt, *self.obstacle)
 
     # ---- an obstacle in the way: the joint stalls ---------------------------------------
     def block(self, lo: float | None = None, hi: float | None = None) -> None:
@@ -170,8 +220,7 @@ class MotionModel:
         self._stall_s = 0.0
         self._dirty = True
 
-    def _hit_obstacle(self, dt: float) -> None:
-        lo, hi = self.obstacle
+    def _hit_obstacle(self, dt: float, lo: float | None, hi: float | None) -> None:
         pushing = 0.0
         if lo is not None and self.position < lo:
             self.position, pushing = float(lo), -1.0

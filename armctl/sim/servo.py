@@ -34,6 +34,8 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from collections.abc import Callable
+from typing import Concatenate, Literal, ParamSpec, TypeVar
 
 from armctl.errors import ArgumentError
 from armctl.protocol.families import family
@@ -61,10 +63,15 @@ RESULT_FAIL = "result_fail"
 CHECKSUM = "crc"  # a packet whose checksum / CRC is wrong
 
 
-def _locked(method):
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _locked(method: Callable[Concatenate[VirtualServo, _P], _R],
+            ) -> Callable[Concatenate[VirtualServo, _P], _R]:
     """Run a test-backdoor method under the bus lock (a control loop may be mid-exchange)."""
     @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
+    def wrapper(self: VirtualServo, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
         with self._lock:
             return method(self, *args, **kwargs)
     return wrapper
@@ -90,7 +97,8 @@ class VirtualServo(MotionModel):
         self.supply_voltage = self.physics.voltage_v
         self._regs = self.table.registers
         self._reverse_mask = self.table.drive_mode_mask("reverse")
-        self._order = "big" if self.table.byte_order == "big" else "little"
+        self._order: Literal["little", "big"] = \
+            "big" if self.table.byte_order == "big" else "little"
         self.mem = bytearray(self.table.memory_size)
         self._ticks_per_rev = 2 * math.pi / self.table.radians_per_tick
         self._power_on_eeprom(servo_id, baud_code)
@@ -183,7 +191,7 @@ class VirtualServo(MotionModel):
             v = min(max(v, 0), (1 << bits) - 1)
         elif reg.signed == "twos":
             v = min(max(v, -(1 << (bits - 1))), (1 << (bits - 1)) - 1)
-        else:
+        elif isinstance(reg.signed, tuple):  # ("sm", bit): sign-magnitude
             lim = (1 << reg.signed[1]) - 1
             v = min(max(v, -lim), lim)
         self._put(reg, encode_value(reg, v))
@@ -195,8 +203,8 @@ class VirtualServo(MotionModel):
             if reg.eeprom == eeprom and reg.default is not None:
                 values[reg.name] = reg.default
         for name, value in self.physics.power_on.items():
-            reg = self._regs.get(name)
-            if reg is not None and reg.eeprom == eeprom:
+            known = self._regs.get(name)
+            if known is not None and known.eeprom == eeprom:
                 values[name] = value
         return values
 
