@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import cast
 
 from armctl.clock import SimClock
-from armctl.errors import ConfigError
+from armctl.errors import ArgumentError
 from armctl.protocol.families import FAMILIES, ProtocolFamily, family
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
@@ -107,13 +107,13 @@ class SimBus:
         """
         table = get_model(model)
         if table.protocol != self.protocol:
-            raise ConfigError(
+            raise ArgumentError(
                 f"servo {servo_id}: {table.name} speaks {table.protocol}, but this simulated "
                 f"bus is {self.protocol}"
             )
         limit = 253 if self.version == 1 else 252
         if not 0 <= int(servo_id) <= limit:
-            raise ConfigError(f"servo id {servo_id} outside 0..{limit} for {self.protocol}")
+            raise ArgumentError(f"servo id {servo_id} outside 0..{limit} for {self.protocol}")
         code = table.baud_code(baudrate or self.baudrate)
         with self._lock:
             servo = VirtualServo(table, int(servo_id), position=position, baud_code=code,

@@ -23,6 +23,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from armctl.errors import ArgumentError
+
 INSTRUCTIONS = (
     "ping", "read", "write", "reg_write", "action", "factory_reset", "reboot", "clear",
     "sync_read", "sync_write", "fast_sync_read", "bulk_read", "bulk_write", "fast_bulk_read",
@@ -52,7 +54,7 @@ def _names(instruction: str | Iterable[str] | None) -> frozenset[str] | None:
     names = {instruction} if isinstance(instruction, str) else set(instruction)
     unknown = names - set(INSTRUCTIONS)
     if unknown:
-        raise ValueError(
+        raise ArgumentError(
             f"unknown instruction name(s) {sorted(unknown)} (known: {', '.join(INSTRUCTIONS)})"
         )
     return frozenset(names)
@@ -70,7 +72,7 @@ class Faults:
     # ---- knobs ------------------------------------------------------------------------
     def _add(self, kind: str, instruction, count: int | None, value=None) -> FaultRule:
         if count is not None and count < 1:
-            raise ValueError(f"fault count must be >= 1 or None, got {count}")
+            raise ArgumentError(f"fault count must be >= 1 or None, got {count}")
         rule = FaultRule(kind, _names(instruction), count, value)
         self._rules.append(rule)
         return rule
@@ -84,7 +86,7 @@ class Faults:
         """The status packet arrives with one byte flipped (default: the last checksum /
         CRC byte, XOR 0xFF); ``byte`` is an index into the packet (negative from the end)."""
         if not 0 < xor <= 0xFF:
-            raise ValueError(f"corrupt: xor must be 1..255, got {xor}")
+            raise ArgumentError(f"corrupt: xor must be 1..255, got {xor}")
         return self._add("corrupt", instruction, count, (int(byte), int(xor)))
 
     def error(self, error_byte: int, instruction=None, count: int | None = None, *,
@@ -95,25 +97,25 @@ class Faults:
         error byte with bit 7 set on Protocol 1.0): receiver robustness tests.
         """
         if not 0 <= error_byte <= 0xFF:
-            raise ValueError(f"error: error byte must be 0..255, got {error_byte}")
+            raise ArgumentError(f"error: error byte must be 0..255, got {error_byte}")
         return self._add("error", instruction, count, (int(error_byte), bool(keep_data)))
 
     def noise(self, prefix: bytes, instruction=None, count: int | None = None) -> FaultRule:
         """Line noise: ``prefix`` bytes arrive just before the status packet."""
         if not prefix:
-            raise ValueError("noise: prefix must be at least one byte")
+            raise ArgumentError("noise: prefix must be at least one byte")
         return self._add("noise", instruction, count, bytes(prefix))
 
     def truncate(self, nbytes: int = 2, instruction=None, count: int | None = None) -> FaultRule:
         """The last ``nbytes`` bytes of the status packet never arrive."""
         if nbytes < 1:
-            raise ValueError(f"truncate: nbytes must be >= 1, got {nbytes}")
+            raise ArgumentError(f"truncate: nbytes must be >= 1, got {nbytes}")
         return self._add("truncate", instruction, count, int(nbytes))
 
     def delay(self, seconds: float = 0.1, instruction=None, count: int | None = None) -> FaultRule:
         """The status packet arrives ``seconds`` late (simulated time)."""
         if seconds <= 0:
-            raise ValueError(f"delay: seconds must be > 0, got {seconds}")
+            raise ArgumentError(f"delay: seconds must be > 0, got {seconds}")
         return self._add("delay", instruction, count, float(seconds))
 
     def wrong_id(self, servo_id: int, instruction=None, count: int | None = None) -> FaultRule:
@@ -129,7 +131,7 @@ class Faults:
         """
         if kind not in HARDWARE_ERRORS:
             known = ", ".join(HARDWARE_ERRORS)
-            raise ValueError(f"unknown hardware error {kind!r} (known: {known})")
+            raise ArgumentError(f"unknown hardware error {kind!r} (known: {known})")
         rule = FaultRule("hardware_error", _names(instruction), 1, kind)
         if rule.instructions is None:
             self._on_hw(kind)

@@ -28,6 +28,7 @@ from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException
 
+from armctl.errors import ArgumentError
 from armctl.sim.bus import SimBus
 from armctl.sim.serialbase import UrlSerialBase
 
@@ -38,7 +39,7 @@ _REG_LOCK = threading.Lock()
 def register_bus(name: str, bus: SimBus) -> str:
     """Make ``bus`` reachable as ``sim://<name>``; returns the URL."""
     if not name or "/" in name or "?" in name:
-        raise ValueError(f"sim bus name {name!r}: must be non-empty, without '/' or '?'")
+        raise ArgumentError(f"sim bus name {name!r}: must be non-empty, without '/' or '?'")
     with _REG_LOCK:
         _BUSES[name] = bus
     return f"sim://{name}"

@@ -19,6 +19,8 @@ from typing import Any
 
 import serial
 
+from armctl.errors import ArgumentError
+
 _CLASS_CACHE: dict[int, type] = {}
 
 
@@ -51,7 +53,8 @@ def sdk_port_handler(sdk_module: ModuleType, url: str, baudrate: int = 1_000_000
     """A PortHandler of ``sdk_module`` (``dynamixel_sdk`` or ``scservo_sdk``) on ``url``.
 
     Opened at ``baudrate`` unless ``open_port`` is False. Raises ``serial.SerialException``
-    when the URL cannot be opened, ValueError when the SDK refuses the baud rate.
+    when the URL cannot be opened, ArgumentError (a ValueError) when the SDK refuses the
+    baud rate.
     """
     import armctl.sim  # noqa: F401  (registers the sim:// and replay:// URL handlers)
 
@@ -59,5 +62,5 @@ def sdk_port_handler(sdk_module: ModuleType, url: str, baudrate: int = 1_000_000
     if open_port:
         handler.baudrate = baudrate
         if not handler.openPort():
-            raise ValueError(f"{sdk_module.__name__}.PortHandler refuses {baudrate} bit/s")
+            raise ArgumentError(f"{sdk_module.__name__}.PortHandler refuses {baudrate} bit/s")
     return handler

@@ -286,7 +286,7 @@ class VirtualServo(MotionModel):
         Present values stay as poked until the motion model next moves the servo.
         """
         if addr < 0 or addr + len(data) > len(self.mem):
-            raise ValueError(f"poke: bytes {addr}..{addr + len(data) - 1} outside the "
+            raise ArgumentError(f"poke: bytes {addr}..{addr + len(data) - 1} outside the "
                              f"{self.model} control table (0..{len(self.mem) - 1})")
         self.generation += 1
         self._refresh()

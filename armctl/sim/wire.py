@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from armctl.errors import ArgumentError
 from armctl.protocol.families import family
 from armctl.protocol.framing import (
     V1_HEADER,
@@ -122,7 +123,7 @@ class PacketReader:
 
     def __init__(self, version: int, *, keep_corrupt: bool = False) -> None:
         if version not in (1, 2):
-            raise ValueError(f"framing version must be 1 or 2, got {version}")
+            raise ArgumentError(f"framing version must be 1 or 2, got {version}")
         self.version = version
         self.keep_corrupt = keep_corrupt
         self._header = V2_HEADER[:3] if version == 2 else V1_HEADER

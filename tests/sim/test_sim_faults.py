@@ -6,6 +6,7 @@ import dynamixel_sdk as dxl
 import pytest
 import scservo_sdk as scs
 
+from armctl.errors import ArgumentError
 from armctl.sim import SimBus, sdk_port_handler
 
 
@@ -147,12 +148,17 @@ def test_wrong_baud_is_silent_until_the_host_matches(sim_url):
 def test_fault_knob_validation():
     bus = SimBus("dxl2")
     faults = bus.add_servo(1, "XL430-W250").faults
-    with pytest.raises(ValueError, match="unknown instruction"):
+    # bad arguments of a knob: ArgumentError (a ValueError)
+    with pytest.raises(ArgumentError, match="unknown instruction"):
         faults.drop("jump")
-    with pytest.raises(ValueError, match="unknown hardware error"):
+    with pytest.raises(ArgumentError, match="unknown hardware error"):
         faults.hardware_error("gremlins")
-    with pytest.raises(ValueError, match="angle_sensor"):
+    with pytest.raises(ArgumentError, match="angle_sensor"):
         faults.hardware_error("angle_sensor")  # an X-series servo has no such bit
+    with pytest.raises(ArgumentError, match="count must be >= 1"):
+        faults.drop(count=0)
+    with pytest.raises(ValueError, match=r"xor must be 1\.\.255"):
+        faults.corrupt(xor=0)
     faults.drop()
     faults.clear()
     assert faults.active == []

@@ -312,13 +312,14 @@ def test_corrupt_packets_can_be_answered_with_a_checksum_error_when_asked():
 
 
 def test_building_a_bus_wrongly_is_a_config_error():
-    from armctl.errors import ConfigError
+    from armctl.errors import ArgumentError, ConfigError
     from armctl.protocol.tables import RegisterError
 
     bus = SimBus("dxl2")
-    with pytest.raises(ConfigError, match="STS3215 speaks sts"):
+    # a bad argument of add_servo (an ArgumentError is a ConfigError and a ValueError)
+    with pytest.raises(ArgumentError, match="STS3215 speaks sts"):
         bus.add_servo(1, "STS3215")
-    with pytest.raises(ConfigError, match=r"outside 0\.\.252"):
+    with pytest.raises(ArgumentError, match=r"outside 0\.\.252"):
         bus.add_servo(253, "XL430-W250")
     with pytest.raises(ConfigError, match="unknown servo model"):
         bus.add_servo(1, "XL999")

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, PhysicsError
+from armctl.errors import ArgumentError, ConfigError, PhysicsError
 from armctl.sim.physics.drive import ServoDrive
 from armctl.sim.physics.mjcf import (
     IDLE_PLAN_STEPS,
@@ -291,11 +291,11 @@ class PhysicsWorld:
         mass) for ``duration`` s from now."""
         f = np.asarray(force, dtype=float).reshape(-1)
         if f.shape != (3,) or not np.isfinite(f).all():
-            raise ConfigError(f"push: force must be 3 finite numbers (N), got {force!r}")
+            raise ArgumentError(f"push: force must be 3 finite numbers (N), got {force!r}")
         if not (math.isfinite(duration) and duration > 0):
-            raise ConfigError(f"push: duration must be > 0 s, got {duration!r}")
+            raise ArgumentError(f"push: duration must be > 0 s, got {duration!r}")
         if joint not in self._body_ids:
-            raise ConfigError(f"push: no link {joint!r}; links: {', '.join(self._body_ids)}")
+            raise ArgumentError(f"push: no link {joint!r}; links: {', '.join(self._body_ids)}")
         self.advance_to(self.clock.now())
         steps = max(1, round(float(duration) / TIMESTEP_S))
         self._pushes.append((self._body_ids[joint], f, self._step + steps))
@@ -311,20 +311,20 @@ class PhysicsWorld:
         """Take box ``name`` out of the world."""
         if name not in self.spec.objects:
             known = ", ".join(self.spec.objects) or "none"
-            raise ConfigError(f"no object named {name!r} (objects: {known})")
+            raise ArgumentError(f"no object named {name!r} (objects: {known})")
         self._rebuild(replace(self.spec, objects={k: v for k, v in self.spec.objects.items()
                                                   if k != name}))
 
     def set_payload(self, kg: float) -> None:
         """A point mass of ``kg`` at the tool (0 takes it away)."""
         if not (math.isfinite(kg) and kg >= 0):
-            raise ConfigError(f"payload must be a finite mass >= 0 kg, got {kg!r}")
+            raise ArgumentError(f"payload must be a finite mass >= 0 kg, got {kg!r}")
         self._rebuild(replace(self.spec, payload_kg=float(kg)))
 
     def object_pose(self, name: str) -> np.ndarray:
         """4x4 world <- box ``name`` now."""
         if name not in self.spec.objects:
-            raise ConfigError(f"no object named {name!r}")
+            raise ArgumentError(f"no object named {name!r}")
         b = self.data.body(f"object:{name}")
         T = np.eye(4)
         T[:3, :3] = np.asarray(b.xmat).reshape(3, 3)
