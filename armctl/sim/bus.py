@@ -25,7 +25,7 @@ import functools
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 from armctl.clock import SimClock
 from armctl.errors import ArgumentError
@@ -33,6 +33,9 @@ from armctl.protocol.families import FAMILIES, ProtocolFamily, family
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
 from armctl.sim.servo import CHECKSUM, DATA_LENGTH, DATA_RANGE, INSTRUCTION, OK, VirtualServo
+
+if TYPE_CHECKING:
+    from armctl.sim.physics.world import PhysicsWorld
 
 _BAUD_TOLERANCE = 0.03
 
@@ -94,7 +97,7 @@ class SimBus:
         self._lock = threading.RLock()
         self.exchanges = 0
         # the PhysicsWorld that moves the servos (armctl.sim.physics.world), None: kinematic
-        self.world = None
+        self.world: PhysicsWorld | None = None
 
     # ---- servos ---------------------------------------------------------------------
     def add_servo(self, servo_id: int, model: str, *, position: float | None = None,

@@ -44,16 +44,30 @@ import re
 import shlex
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from armctl.errors import ControlError
-from armctl.sim.faults import HARDWARE_ERRORS
+from armctl.sim.faults import HARDWARE_ERRORS, FaultRule
 from armctl.units import METRES, RADIANS, pick
+
+if TYPE_CHECKING:
+    from armctl.sim.bus import SimBus
+    from armctl.sim.physics.world import PhysicsWorld
+    from armctl.sim.servo import VirtualServo
 
 _UNIT = re.compile(r"^([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)$")
 _ANGLE = {"": 1.0, **pick(RADIANS, ("rad", "deg"))}  # a bare number is SI
 _LENGTH = {"": 1.0, **pick(METRES, ("m", "mm"))}
 _KNOBS = ("drop", "corrupt", "truncate", "delay", "wrong_id", "error", "noise", "hardware_error")
+
+
+class JointTicks(Protocol):
+    """What the hand needs of a joint calibration (armctl.servos.calibration's
+    JointCalibration): joint value (rad or m) <-> present ticks."""
+
+    def ticks_unclamped(self, q: float) -> int: ...
+
+    def to_q(self, ticks: float) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -66,14 +80,14 @@ class ControlJoint:
 
     name: str
     servo_id: int
-    calibration: Any = None
+    calibration: JointTicks | None = None
     prismatic: bool = False
 
 
 class SimControl:
     """Parses and runs hand commands on ``bus`` (see module doc). Thread-safe."""
 
-    def __init__(self, bus: Any, joints: Iterable[ControlJoint] = ()) -> None:
+    def __init__(self, bus: SimBus, joints: Iterable[ControlJoint] = ()) -> None:
         self.bus = bus
         self.joints = list(joints)
         self._by_name = {j.name: j for j in self.joints}
@@ -101,7 +115,7 @@ class SimControl:
             return f"error: {exc.args[0] if exc.args else exc}"
 
     # ---- naming ---------------------------------------------------------------------
-    def _servo(self, ref: str) -> tuple[Any, ControlJoint | None]:
+    def _servo(self, ref: str) -> tuple[VirtualServo, ControlJoint | None]:
         joint = self._by_name.get(ref)
         if joint is None and ref.isdigit():
             joint = self._by_id.get(int(ref))
@@ -295,8 +309,8 @@ class SimControl:
 
 
     # ---- the physics world (armctl sim serve --physics) ----------------------------------
-    def _world(self, verb: str) -> Any:
-        world = getattr(self.bus, "world", None)
+    def _world(self, verb: str) -> PhysicsWorld:
+        world = self.bus.world
         if world is None:
             raise ControlError(f"{verb}: the simulator has no physics (serve with --physics)")
         return world
@@ -349,7 +363,7 @@ def _required(arg: str | None, usage: str) -> str:
     return arg
 
 
-def _rule_text(rule: Any) -> str:
+def _rule_text(rule: FaultRule) -> str:
     on = "" if rule.instructions is None else " on " + ",".join(sorted(rule.instructions))
     left = "" if rule.remaining is None else f" x{rule.remaining}"
     return f"{rule.kind}{on}{left}"

@@ -15,10 +15,13 @@ import socket
 import socketserver
 import threading
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:
+    from armctl.sim.control import SimControl
 
 
-def serve_lines(control: Any, lines_in: TextIO, lines_out: TextIO) -> None:
+def serve_lines(control: SimControl, lines_in: TextIO, lines_out: TextIO) -> None:
     """Answer every command line of ``lines_in`` on ``lines_out`` until it ends."""
     for line in lines_in:
         if line.strip():
@@ -39,13 +42,13 @@ class _Handler(socketserver.StreamRequestHandler):
 
 class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
     daemon_threads = True
-    control: Any
+    control: SimControl
 
 
 class ControlServer:
     """Hand commands on a unix-domain socket at ``path`` (see module doc)."""
 
-    def __init__(self, control: Any, path: str | os.PathLike) -> None:
+    def __init__(self, control: SimControl, path: str | os.PathLike) -> None:
         self.path = Path(path)
         if self.path.is_socket():
             self.path.unlink()  # left over from a server that was killed

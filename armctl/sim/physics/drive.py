@@ -42,10 +42,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import ConfigError
 from armctl.sim.register_units import register_unit
+
+if TYPE_CHECKING:
+    from armctl.sim.physics.models import ModelPhysics
+    from armctl.sim.physics.world import PhysicsWorld
+    from armctl.sim.servo import VirtualServo
 
 GEAR_FRICTION = 0.03  # Coulomb friction at the horn, fraction of stall torque (assumed)
 ROTOR_TAU_S = 0.01  # mechanical time constant of the motor at the horn (assumed)
@@ -82,7 +87,7 @@ class Motor:
     volts: float
 
     @classmethod
-    def of(cls, facts: Any, model: str) -> Motor:
+    def of(cls, facts: ModelPhysics, model: str) -> Motor:
         """From a model's datasheet facts (:class:`armctl.sim.physics.models.ModelPhysics`)."""
         if not facts.stall_torque_nm > 0 or not facts.stall_current_a > 0:
             raise ConfigError(f"servo model {model}: no stall torque / current in the "
@@ -108,8 +113,8 @@ class ServoDrive:
     rad per joint unit.
     """
 
-    def __init__(self, servo: Any, joint: str, dof: int, qpos_adr: int, tick0: float,
-                 k: float) -> None:
+    def __init__(self, servo: VirtualServo, joint: str, dof: int, qpos_adr: int, tick0: float,
+                 k: float, world: PhysicsWorld) -> None:
         self.servo = servo
         self.joint = joint
         self.dof = dof
@@ -132,7 +137,7 @@ class ServoDrive:
         self.resting = False  # the last plan holds still on the goal (no trajectory)
         self._torque_on = False
         self._full_duty, self._amp_full = 1.0, math.inf
-        self.world: Any = None  # set by PhysicsWorld.attach
+        self.world = world
         reg = servo._regs.get("present_current")
         self.current_unit_ma = register_unit(reg) if reg is not None else 1.0
         servo.drive = self
@@ -186,8 +191,9 @@ class ServoDrive:
         amp_cap = amp_full = math.inf
         limit = fam.torque_limit_full
         if limit is None:  # PWM Limit / Goal PWM, Current Limit / Goal Current
-            pwm_cap = v("pwm_limit", full) or full
-            duty_cap = min(abs(v("goal_pwm", full)), pwm_cap) / full
+            pwm_full = round(full)  # the factory PWM Limit: full output
+            pwm_cap = v("pwm_limit", pwm_full) or pwm_full
+            duty_cap = min(abs(v("goal_pwm", pwm_full)), pwm_cap) / full
             full_duty = pwm_cap / full
             unit = register_unit(s._regs.get("current_limit")) / 1000.0  # A per unit
             amp_full = v("current_limit") * unit if "current_limit" in s._regs else math.inf

@@ -18,10 +18,11 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from armctl.clock import Clock
 from armctl.errors import ArgumentError, ConfigError, PhysicsError
 from armctl.sim.physics.drive import ServoDrive
 from armctl.sim.physics.mjcf import (
@@ -33,6 +34,9 @@ from armctl.sim.physics.mjcf import (
     check_box,
     to_mjcf,
 )
+
+if TYPE_CHECKING:
+    from armctl.sim.servo import VirtualServo
 
 # the world is at rest when a whole idle period (IDLE_PLAN_STEPS, 0.1 s) stepped by MuJoCo
 # moved no coordinate more than REST_MOVE (m or rad, quaternion parts too) and left no speed
@@ -68,7 +72,7 @@ def load_mujoco() -> Any:
 class PhysicsWorld:
     """MuJoCo model + data of one arm, stepped on ``clock`` (see module doc)."""
 
-    def __init__(self, spec: ArmSpec, clock: Any) -> None:
+    def __init__(self, spec: ArmSpec, clock: Clock) -> None:
         self.mujoco = load_mujoco()
         self.spec = spec
         self.clock = clock
@@ -167,14 +171,13 @@ class PhysicsWorld:
         return T
 
     # ---- servos ---------------------------------------------------------------------------
-    def attach(self, servo: Any, joint: str, tick0: float, k: float) -> ServoDrive:
+    def attach(self, servo: VirtualServo, joint: str, tick0: float, k: float) -> ServoDrive:
         """Let ``servo`` drive ``joint``: it counts ``ticks = tick0 + k q``. The joint starts
         where the servo's present position says."""
         if joint not in self._body_ids:
             raise ConfigError(f"{self.spec.name}: no joint {joint!r} in the physics model")
         j = self.model.joint(joint)
-        drive = ServoDrive(servo, joint, int(j.dofadr[0]), int(j.qposadr[0]), tick0, k)
-        drive.world = self
+        drive = ServoDrive(servo, joint, int(j.dofadr[0]), int(j.qposadr[0]), tick0, k, self)
         self.set_q(joint, drive.q_of(servo.position))
         servo._t = self._t
         self.drives.append(drive)
