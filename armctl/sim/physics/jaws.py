@@ -11,6 +11,7 @@ a sphere at each corner, set into the jaw by its radius so its surface is the fa
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,11 +53,11 @@ class Jaws:
         return out
 
 
-def _face(value: object) -> Face:
-    corners = tuple(tuple(float(v) for v in p) for p in value)  # type: ignore[attr-defined]
+def _face(value: Iterable[Iterable[float]]) -> Face:
+    corners = [tuple(float(v) for v in p) for p in value]
     if len(corners) != 4 or any(len(p) != 3 for p in corners):
         raise ValueError("a face is 4 corners [x, y, z]")
-    return corners  # type: ignore[return-value]
+    return tuple((x, y, z) for x, y, z in corners)
 
 
 def load_jaws(path: str | Path) -> Jaws | None:

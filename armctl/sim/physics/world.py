@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from armctl.clock import Clock
 from armctl.errors import ArgumentError, ConfigError, PhysicsError
-from armctl.sim.physics.drive import ServoDrive
+from armctl.sim.physics.drive import Plan, ServoDrive
 from armctl.sim.physics.mjcf import (
     IDLE_PLAN_STEPS,
     PLAN_STEPS,
@@ -87,7 +88,7 @@ class PhysicsWorld:
         self._pushed = False  # forces are on the bodies (cleared when the last push ends)
         self._rest = False  # nothing moves: the periods run the loops' bookkeeping only
         self._rest_qpos: np.ndarray | None = None  # the state at the last plan
-        self._laws: list[Any] = []  # the loops' laws planned last
+        self._laws: list[Plan | None] = []  # the loops' laws planned last
         self.rest_steps = 0  # steps not stepped by MuJoCo because the world was at rest
         self._compile(None)
 
@@ -242,7 +243,7 @@ class PhysicsWorld:
         period = PLAN_STEPS * TIMESTEP_S
         act, ctrl, qpos = self._act, self._ctrl, self.data.qpos
         gainprm, biasprm, forcerange, damping = self._mj_arrays
-        laws: list[Any] = []
+        laws: list[Plan | None] = []
         for a, adr, dof, qadr, drives in self._actuators:
             q = float(qpos[qadr])
             gain = bias = damp = limit = emf = pos = slope = 0.0
@@ -267,7 +268,7 @@ class PhysicsWorld:
         self._period = self._plan_left = IDLE_PLAN_STEPS if idle else PLAN_STEPS
         self._replan = False
 
-    def _still(self, idle: bool, laws: list[Any]) -> bool:
+    def _still(self, idle: bool, laws: list[Plan | None]) -> bool:
         """Whether the next period may be skipped: idle, every loop's law the very one of
         the period before (no register, hand or world change), and that period, stepped by
         MuJoCo, left the state where it found it (REST_MOVE, REST_SPEED)."""
@@ -289,7 +290,7 @@ class PhysicsWorld:
             d.servo.faults.unplugged = True
 
     # ---- the world's things (checked first: a refusal changes nothing) ---------------------
-    def push(self, joint: str, force: Any, duration: float) -> None:
+    def push(self, joint: str, force: Sequence[float] | np.ndarray, duration: float) -> None:
         """Push the body moved by ``joint`` with ``force`` (N, world frame, at its centre of
         mass) for ``duration`` s from now."""
         f = np.asarray(force, dtype=float).reshape(-1)
