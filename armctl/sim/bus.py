@@ -398,7 +398,8 @@ def _addr_len(p: bytes, v2: bool) -> tuple[int, int]:
     return p[0], p[1]
 
 
-def _parse_group_read(pkt: wire.Packet, kind: str, version: int):
+def _parse_group_read(pkt: wire.Packet, kind: str,
+                      version: int) -> list[tuple[int, int, int]] | None:
     """[(id, addr, length)] of a sync/bulk read, or None when malformed."""
     p = pkt.params
     if kind in ("sync_read", "fast_sync_read"):
@@ -423,10 +424,11 @@ def _parse_group_read(pkt: wire.Packet, kind: str, version: int):
     return [(p[i + 1], p[i + 2], p[i]) for i in range(1, len(p), 3)]
 
 
-def _parse_group_write(pkt: wire.Packet, kind: str, version: int):
+def _parse_group_write(pkt: wire.Packet, kind: str,
+                       version: int) -> list[tuple[int, int, bytes]] | None:
     """[(id, addr, data)] of a sync/bulk write, or None when malformed."""
     p = pkt.params
-    out = []
+    out: list[tuple[int, int, bytes]] = []
     if kind == "sync_write":
         if version == 2:
             if len(p) < 4:

@@ -30,6 +30,9 @@ INSTRUCTIONS = (
     "sync_read", "sync_write", "fast_sync_read", "bulk_read", "bulk_write", "fast_bulk_read",
 )
 
+# the instructions a knob applies to: one name, several, or None for all
+Instructions = str | Iterable[str] | None
+
 # names accepted by hardware_error(); mapped to bits per protocol family by the servo
 HARDWARE_ERRORS = ("input_voltage", "overheating", "overload", "motor_encoder",
                    "electrical_shock", "angle_sensor", "overcurrent")
@@ -48,7 +51,7 @@ class FaultRule:
         return self.instructions is None or instruction in self.instructions
 
 
-def _names(instruction: str | Iterable[str] | None) -> frozenset[str] | None:
+def _names(instruction: Instructions) -> frozenset[str] | None:
     if instruction is None:
         return None
     names = {instruction} if isinstance(instruction, str) else set(instruction)
@@ -70,18 +73,19 @@ class Faults:
         self.unplugged = False
 
     # ---- knobs ------------------------------------------------------------------------
-    def _add(self, kind: str, instruction, count: int | None, value=None) -> FaultRule:
+    def _add(self, kind: str, instruction: Instructions, count: int | None,
+             value: object = None) -> FaultRule:
         if count is not None and count < 1:
             raise ArgumentError(f"fault count must be >= 1 or None, got {count}")
         rule = FaultRule(kind, _names(instruction), count, value)
         self._rules.append(rule)
         return rule
 
-    def drop(self, instruction=None, count: int | None = None) -> FaultRule:
+    def drop(self, instruction: Instructions = None, count: int | None = None) -> FaultRule:
         """The instruction is executed but its status packet never arrives."""
         return self._add("drop", instruction, count)
 
-    def corrupt(self, instruction=None, count: int | None = None, *, byte: int = -1,
+    def corrupt(self, instruction: Instructions = None, count: int | None = None, *, byte: int = -1,
                 xor: int = 0xFF) -> FaultRule:
         """The status packet arrives with one byte flipped (default: the last checksum /
         CRC byte, XOR 0xFF); ``byte`` is an index into the packet (negative from the end)."""
@@ -89,7 +93,7 @@ class Faults:
             raise ArgumentError(f"corrupt: xor must be 1..255, got {xor}")
         return self._add("corrupt", instruction, count, (int(byte), int(xor)))
 
-    def error(self, error_byte: int, instruction=None, count: int | None = None, *,
+    def error(self, error_byte: int, instruction: Instructions = None, count: int | None = None, *,
               keep_data: bool = False) -> FaultRule:
         """Answer with this raw status error byte (and no data unless ``keep_data``).
 
@@ -100,29 +104,33 @@ class Faults:
             raise ArgumentError(f"error: error byte must be 0..255, got {error_byte}")
         return self._add("error", instruction, count, (int(error_byte), bool(keep_data)))
 
-    def noise(self, prefix: bytes, instruction=None, count: int | None = None) -> FaultRule:
+    def noise(self, prefix: bytes, instruction: Instructions = None,
+              count: int | None = None) -> FaultRule:
         """Line noise: ``prefix`` bytes arrive just before the status packet."""
         if not prefix:
             raise ArgumentError("noise: prefix must be at least one byte")
         return self._add("noise", instruction, count, bytes(prefix))
 
-    def truncate(self, nbytes: int = 2, instruction=None, count: int | None = None) -> FaultRule:
+    def truncate(self, nbytes: int = 2, instruction: Instructions = None,
+                 count: int | None = None) -> FaultRule:
         """The last ``nbytes`` bytes of the status packet never arrive."""
         if nbytes < 1:
             raise ArgumentError(f"truncate: nbytes must be >= 1, got {nbytes}")
         return self._add("truncate", instruction, count, int(nbytes))
 
-    def delay(self, seconds: float = 0.1, instruction=None, count: int | None = None) -> FaultRule:
+    def delay(self, seconds: float = 0.1, instruction: Instructions = None,
+              count: int | None = None) -> FaultRule:
         """The status packet arrives ``seconds`` late (simulated time)."""
         if seconds <= 0:
             raise ArgumentError(f"delay: seconds must be > 0, got {seconds}")
         return self._add("delay", instruction, count, float(seconds))
 
-    def wrong_id(self, servo_id: int, instruction=None, count: int | None = None) -> FaultRule:
+    def wrong_id(self, servo_id: int, instruction: Instructions = None,
+                 count: int | None = None) -> FaultRule:
         """A well-formed status packet, but carrying ``servo_id`` instead of the servo's ID."""
         return self._add("wrong_id", instruction, count, int(servo_id))
 
-    def hardware_error(self, kind: str = "overload", instruction=None) -> FaultRule:
+    def hardware_error(self, kind: str = "overload", instruction: Instructions = None) -> FaultRule:
         """Latch a hardware error now, or when ``instruction`` next arrives.
 
         Sets the alert bit (Protocol 2.0) / status error bit (1.0, Feetech) and the

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException
@@ -105,7 +106,7 @@ class _Chunk:
 class SimSerial(UrlSerialBase):
     """pyserial ``SerialBase`` implementation talking to a registered ``SimBus``."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # pyserial's
         self._bus: SimBus | None = None
         self._rx = bytearray()
         self._chunks: list[_Chunk] = []
@@ -162,7 +163,7 @@ class SimSerial(UrlSerialBase):
         return self.bus.wire_timing if self._timing is None else self._timing
 
     # ---- data ------------------------------------------------------------------------
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         if not self.is_open:
             raise PortNotOpenError()
         data = bytes(data)

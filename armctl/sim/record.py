@@ -9,6 +9,7 @@ URL, it works wherever armctl (or any pyserial program) takes a port:
 
 from __future__ import annotations
 
+from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 import serial
@@ -33,7 +34,7 @@ def parse_record_url(url: str) -> tuple[str, str, str | None]:
 class RecordSerial(UrlSerialBase):
     """A pyserial port that forwards to an inner port through a ``TraceRecorder``."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # pyserial's
         self._rec: TraceRecorder | None = None
         super().__init__(*args, **kwargs)
 
@@ -55,7 +56,7 @@ class RecordSerial(UrlSerialBase):
             raise PortNotOpenError()
         return self._rec
 
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         return self._live().write(data)
 
     def read(self, size: int = 1) -> bytes:

@@ -13,6 +13,7 @@ URLs: ``replay://trace.jsonl``, ``replay:///abs/path/trace.jsonl?partial=1``,
 
 from __future__ import annotations
 
+from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException
@@ -41,7 +42,7 @@ def parse_replay_url(url: str) -> tuple[str, bool, str | None]:
 class ReplaySerial(UrlSerialBase):
     """pyserial port serving a ``Trace`` (see module doc)."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # pyserial's
         self.trace: Trace | None = None
         self.partial = False
         self._next = 0
@@ -97,7 +98,7 @@ class ReplaySerial(UrlSerialBase):
             f"  expected: {describe(expected, version)}\n"
             f"  actual:   {describe(actual, version)}")
 
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         if not self.is_open:
             raise PortNotOpenError()
         data = bytes(data)

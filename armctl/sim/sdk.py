@@ -30,7 +30,7 @@ def _url_port_handler_class(sdk_module: ModuleType) -> type:
     if cls is not None:
         return cls
 
-    def setupPort(self, cflag_baud):  # the SDK's method name
+    def setupPort(self: Any, cflag_baud: int) -> bool:  # the SDK's method name, on its class
         if self.is_open:
             self.closePort()
         self.ser = serial.serial_for_url(self.port_name, baudrate=self.baudrate,

@@ -127,7 +127,7 @@ class TraceRecorder:
             self._port.read(waiting)
 
     # ---- the port interface --------------------------------------------------------
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         data = bytes(data)
         self._flush_exchange()
         self._header(data)

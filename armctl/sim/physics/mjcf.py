@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -145,7 +146,7 @@ def _quat(R: np.ndarray) -> str:
     return " ".join(f"{c:.17g}" for c in q)
 
 
-def _vec(v) -> str:
+def _vec(v: Iterable[float]) -> str:
     return " ".join(f"{float(c):.17g}" for c in v)
 
 
@@ -154,7 +155,7 @@ def _place(el: ET.Element, T: np.ndarray) -> None:
     el.set("quat", _quat(T[:3, :3]))
 
 
-def _capsules(body: ET.Element, ends, radius: float) -> None:
+def _capsules(body: ET.Element, ends: Iterable[Iterable[float]], radius: float) -> None:
     for k, end in enumerate(ends):
         p = np.asarray(end, dtype=float)
         kind, size = ("capsule", f"{radius}") if np.linalg.norm(p) > 1e-4 else ("sphere",
@@ -181,7 +182,8 @@ def check_box(name: str, box: BoxObject, table_z: float | None) -> None:
                           f"z >= {table_z + box.size[2] / 2:.4f} m")
 
 
-def _pads(body: ET.Element, name: str, centres, radius: float, friction: float) -> None:
+def _pads(body: ET.Element, name: str, centres: Iterable[Iterable[float]], radius: float,
+          friction: float) -> None:
     """Gripping-face spheres of ``radius`` m at ``centres`` (the body's frame, m)."""
     for k, c in enumerate(centres):
         ET.SubElement(body, "geom", name=f"{name}_pad_{k}", type="sphere", size=f"{radius}",
