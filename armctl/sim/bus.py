@@ -27,7 +27,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, cast
 
-from armctl.clock import SimClock
+from armctl.clock import Clock, SimClock
 from armctl.errors import ArgumentError
 from armctl.protocol.families import FAMILIES, ProtocolFamily, family
 from armctl.protocol.tables import get_model, normalise_protocol
@@ -80,7 +80,7 @@ class SimBus:
     instead of staying silent.
     """
 
-    def __init__(self, protocol: str, *, baudrate: int = 1_000_000, clock=None,
+    def __init__(self, protocol: str, *, baudrate: int = 1_000_000, clock: Clock | None = None,
                  wire_timing: bool = False, answer_corrupt: bool = False) -> None:
         self.protocol = normalise_protocol(protocol)
         self.fam = family(self.protocol)
@@ -163,11 +163,17 @@ class SimBus:
     def step(self, dt: float) -> None:
         """Advance a stepped clock by ``dt`` seconds and move the servos accordingly."""
         with self._lock:
-            if getattr(self.clock, "stepped", False):
+            if isinstance(self.clock, SimClock):  # the one stepped clock
                 self.clock.advance(dt)
             else:
                 self.clock.sleep(dt)
             self._advance()
+
+    def wait_until(self, t: float) -> None:
+        """The host waits for bytes on the line until clock time ``t`` (s): a stepped clock
+        moves on to it; a real clock gets there by itself."""
+        if isinstance(self.clock, SimClock):
+            self.clock.advance_to(t)
 
     def _advance(self) -> None:
         now = self.clock.now()

@@ -177,8 +177,8 @@ class SimSerial(UrlSerialBase):
         # its replies done), and the servos act on the packet once it has fully arrived
         start = max(now, self._line_free) if timing else now
         tx_end = start + len(data) * byte_t
-        if timing and getattr(clock, "stepped", False):
-            clock.advance_to(tx_end)
+        if timing:
+            bus.wait_until(tx_end)
         replies = bus.exchange(data, baudrate=baud)
         self._line_free = tx_end
         for r in replies:
@@ -198,7 +198,7 @@ class SimSerial(UrlSerialBase):
         if getattr(clock, "stepped", False):
             on_time = [c.end for c in self._chunks if not c.late]
             if on_time:
-                clock.advance_to(max(on_time))  # the host waits for what is on its way
+                self.bus.wait_until(max(on_time))  # the host waits for what is on its way
         now = clock.now()
         keep: list[_Chunk] = []
         for c in self._chunks:

@@ -231,8 +231,7 @@ class PtyBridge:
                 start = max(tx.t_rx, self._line_free) if timing else tx.t_rx
                 end = tx.end = start + len(tx.data) * byte_t
                 self._line_free = max(self._line_free, end)
-                if self._stepped:
-                    self.bus.clock.advance_to(end)
+                self.bus.wait_until(end)
             if end > self._now():
                 break
             self._tx.popleft()
@@ -252,8 +251,7 @@ class PtyBridge:
             arrives = end + (r.offset if (timing or r.late) else 0.0) + len(r.data) * byte_t
             if not r.late:
                 self._line_free = max(self._line_free, arrives)
-                if self._stepped:
-                    self.bus.clock.advance_to(arrives)  # the host waits for it
+                self.bus.wait_until(arrives)  # the host waits for it
             self._seq += 1
             heapq.heappush(self._out, (arrives, self._seq, r.data))
 
