@@ -3,8 +3,11 @@
 Every fact that differs between Dynamixel Protocol 1.0 (``"dxl1"``), Dynamixel Protocol 2.0
 (``"dxl2"``), Feetech STS/SMS (``"sts"``) and Feetech SCS (``"scs"``) lives in one
 :class:`ProtocolFamily` here: framing, byte order, where EEPROM ends, the highest id, baud
-codes, which instructions exist, how a latched fault is cleared, the SDK that speaks it.
-Code asks the record (``family(protocol).sync_read``), never compares protocol strings.
+codes, which instructions exist, how a latched fault is cleared, the SDK that speaks it,
+and what the firmware does that the simulator copies (status errors, locks, modes, present
+value encodings, the position loop). Code asks the record (``family(protocol).sync_read``),
+never compares protocol strings (tests/sim/test_sim_asks_the_family.py holds armctl.sim
+to it).
 
 Sources: the protocol reference of the project (ROBOTIS e-manual, FEETECH memory tables);
 see ``control_tables.json`` for the per-model facts.
