@@ -25,13 +25,17 @@ import functools
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
-from armctl.clock import SimClock
-from armctl.errors import ConfigError
+from armctl.clock import Clock, SimClock
+from armctl.errors import ArgumentError
 from armctl.protocol.families import FAMILIES, ProtocolFamily, family
 from armctl.protocol.tables import get_model, normalise_protocol
 from armctl.sim import wire
 from armctl.sim.servo import CHECKSUM, DATA_LENGTH, DATA_RANGE, INSTRUCTION, OK, VirtualServo
+
+if TYPE_CHECKING:
+    from armctl.sim.physics.world import PhysicsWorld
 
 _BAUD_TOLERANCE = 0.03
 
@@ -76,7 +80,7 @@ class SimBus:
     instead of staying silent.
     """
 
-    def __init__(self, protocol: str, *, baudrate: int = 1_000_000, clock=None,
+    def __init__(self, protocol: str, *, baudrate: int = 1_000_000, clock: Clock | None = None,
                  wire_timing: bool = False, answer_corrupt: bool = False) -> None:
         self.protocol = normalise_protocol(protocol)
         self.fam = family(self.protocol)
@@ -93,7 +97,7 @@ class SimBus:
         self._lock = threading.RLock()
         self.exchanges = 0
         # the PhysicsWorld that moves the servos (armctl.sim.physics.world), None: kinematic
-        self.world = None
+        self.world: PhysicsWorld | None = None
 
     # ---- servos ---------------------------------------------------------------------
     def add_servo(self, servo_id: int, model: str, *, position: float | None = None,
@@ -106,13 +110,13 @@ class SimBus:
         """
         table = get_model(model)
         if table.protocol != self.protocol:
-            raise ConfigError(
+            raise ArgumentError(
                 f"servo {servo_id}: {table.name} speaks {table.protocol}, but this simulated "
                 f"bus is {self.protocol}"
             )
         limit = 253 if self.version == 1 else 252
         if not 0 <= int(servo_id) <= limit:
-            raise ConfigError(f"servo id {servo_id} outside 0..{limit} for {self.protocol}")
+            raise ArgumentError(f"servo id {servo_id} outside 0..{limit} for {self.protocol}")
         code = table.baud_code(baudrate or self.baudrate)
         with self._lock:
             servo = VirtualServo(table, int(servo_id), position=position, baud_code=code,
@@ -159,11 +163,17 @@ class SimBus:
     def step(self, dt: float) -> None:
         """Advance a stepped clock by ``dt`` seconds and move the servos accordingly."""
         with self._lock:
-            if getattr(self.clock, "stepped", False):
+            if isinstance(self.clock, SimClock):  # the one stepped clock
                 self.clock.advance(dt)
             else:
                 self.clock.sleep(dt)
             self._advance()
+
+    def wait_until(self, t: float) -> None:
+        """The host waits for bytes on the line until clock time ``t`` (s): a stepped clock
+        moves on to it; a real clock gets there by itself."""
+        if isinstance(self.clock, SimClock):
+            self.clock.advance_to(t)
 
     def _advance(self) -> None:
         now = self.clock.now()
@@ -247,7 +257,8 @@ class SimBus:
                        servos: list[VirtualServo]) -> list[Reply]:
         out = []
         for s in servos:
-            if s.id == pkt.id and pkt.id != wire.BROADCAST_ID and s.family != "feetech":
+            if s.id == pkt.id and pkt.id != wire.BROADCAST_ID \
+                    and s.fam.reports_instruction_errors:
                 status = wire.status(self.version, s.id, s.error_byte(CHECKSUM))
                 out.append(Reply(status, s.return_delay_s))
         return [_collide(out)] if len(out) > 1 else out
@@ -295,7 +306,7 @@ class SimBus:
             else:
                 addr, length = _addr_len(p, v2)
                 if not v2 and length > _V1_MAX_DATA:
-                    if s.family == "feetech":
+                    if not s.fam.reports_instruction_errors:
                         return None  # an answer it cannot frame: silence
                     result = DATA_RANGE
                 else:
@@ -310,18 +321,16 @@ class SimBus:
                 op = s.write if kind == "write" else s.reg_write
                 result = op(addr, payload)
         elif kind == "action":
-            result = s.action()
-            if s.family == "feetech":
-                result = OK  # FEETECH status bytes carry no instruction errors
+            result = s.action()  # (FEETECH status bytes carry no instruction errors)
         elif kind == "reboot" and self.fam.reboot:
             after = s.reboot
-        elif kind == "factory_reset" and s.family != "feetech":
+        elif kind == "factory_reset" and s.fam.factory_reset:
             option = p[0] if (v2 and p) else 0xFF
             after = functools.partial(s.factory_reset, option)
         elif kind == "clear" and self.fam.clear_multi_turn:
             result = s.clear_multi_turn(p)
         else:
-            if s.family == "feetech":
+            if not s.fam.reports_instruction_errors:
                 return None  # FEETECH firmware ignores what it does not know
             result = INSTRUCTION
         if silent:
@@ -395,7 +404,8 @@ def _addr_len(p: bytes, v2: bool) -> tuple[int, int]:
     return p[0], p[1]
 
 
-def _parse_group_read(pkt: wire.Packet, kind: str, version: int):
+def _parse_group_read(pkt: wire.Packet, kind: str,
+                      version: int) -> list[tuple[int, int, int]] | None:
     """[(id, addr, length)] of a sync/bulk read, or None when malformed."""
     p = pkt.params
     if kind in ("sync_read", "fast_sync_read"):
@@ -420,10 +430,11 @@ def _parse_group_read(pkt: wire.Packet, kind: str, version: int):
     return [(p[i + 1], p[i + 2], p[i]) for i in range(1, len(p), 3)]
 
 
-def _parse_group_write(pkt: wire.Packet, kind: str, version: int):
+def _parse_group_write(pkt: wire.Packet, kind: str,
+                       version: int) -> list[tuple[int, int, bytes]] | None:
     """[(id, addr, data)] of a sync/bulk write, or None when malformed."""
     p = pkt.params
-    out = []
+    out: list[tuple[int, int, bytes]] = []
     if kind == "sync_write":
         if version == 2:
             if len(p) < 4:
@@ -463,25 +474,26 @@ def _apply_faults(s: VirtualServo, kind: str, status: bytes, version: int) -> Re
         return Reply(status, delay)
     if "drop" in knobs:
         return None
+    # each knob's value is what its Faults method stored (see armctl.sim.faults)
     if "error" in knobs:
-        error_byte, keep_data = knobs["error"]
+        error_byte, keep_data = cast("tuple[int, bool]", knobs["error"])
         sid, err, data = _split_status(status, version)
         status = wire.status(version, sid, error_byte, data if keep_data else b"")
     if "wrong_id" in knobs:
         _sid, err, data = _split_status(status, version)
-        status = wire.status(version, int(knobs["wrong_id"]), err, data)
+        status = wire.status(version, cast(int, knobs["wrong_id"]), err, data)
     if "corrupt" in knobs:
-        index, xor = knobs["corrupt"]
+        index, xor = cast("tuple[int, int]", knobs["corrupt"])
         buf = bytearray(status)
         buf[index] ^= xor
         status = bytes(buf)
     if "truncate" in knobs:
-        status = status[:max(0, len(status) - int(knobs["truncate"]))]
+        status = status[:max(0, len(status) - cast(int, knobs["truncate"]))]
     if "noise" in knobs:
-        status = bytes(knobs["noise"]) + status
+        status = cast(bytes, knobs["noise"]) + status
     late = "delay" in knobs
     if late:
-        delay += float(knobs["delay"])
+        delay += cast(float, knobs["delay"])
     return Reply(status, delay, late=late)
 
 

@@ -24,10 +24,12 @@ from __future__ import annotations
 import math
 import threading
 import time
+from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException
 
+from armctl.errors import ArgumentError
 from armctl.sim.bus import SimBus
 from armctl.sim.serialbase import UrlSerialBase
 
@@ -38,7 +40,7 @@ _REG_LOCK = threading.Lock()
 def register_bus(name: str, bus: SimBus) -> str:
     """Make ``bus`` reachable as ``sim://<name>``; returns the URL."""
     if not name or "/" in name or "?" in name:
-        raise ValueError(f"sim bus name {name!r}: must be non-empty, without '/' or '?'")
+        raise ArgumentError(f"sim bus name {name!r}: must be non-empty, without '/' or '?'")
     with _REG_LOCK:
         _BUSES[name] = bus
     return f"sim://{name}"
@@ -104,7 +106,7 @@ class _Chunk:
 class SimSerial(UrlSerialBase):
     """pyserial ``SerialBase`` implementation talking to a registered ``SimBus``."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # pyserial's
         self._bus: SimBus | None = None
         self._rx = bytearray()
         self._chunks: list[_Chunk] = []
@@ -161,7 +163,7 @@ class SimSerial(UrlSerialBase):
         return self.bus.wire_timing if self._timing is None else self._timing
 
     # ---- data ------------------------------------------------------------------------
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         if not self.is_open:
             raise PortNotOpenError()
         data = bytes(data)
@@ -175,8 +177,8 @@ class SimSerial(UrlSerialBase):
         # its replies done), and the servos act on the packet once it has fully arrived
         start = max(now, self._line_free) if timing else now
         tx_end = start + len(data) * byte_t
-        if timing and getattr(clock, "stepped", False):
-            clock.advance_to(tx_end)
+        if timing:
+            bus.wait_until(tx_end)
         replies = bus.exchange(data, baudrate=baud)
         self._line_free = tx_end
         for r in replies:
@@ -196,7 +198,7 @@ class SimSerial(UrlSerialBase):
         if getattr(clock, "stepped", False):
             on_time = [c.end for c in self._chunks if not c.late]
             if on_time:
-                clock.advance_to(max(on_time))  # the host waits for what is on its way
+                self.bus.wait_until(max(on_time))  # the host waits for what is on its way
         now = clock.now()
         keep: list[_Chunk] = []
         for c in self._chunks:

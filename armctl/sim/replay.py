@@ -13,6 +13,7 @@ URLs: ``replay://trace.jsonl``, ``replay:///abs/path/trace.jsonl?partial=1``,
 
 from __future__ import annotations
 
+from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException
@@ -41,7 +42,7 @@ def parse_replay_url(url: str) -> tuple[str, bool, str | None]:
 class ReplaySerial(UrlSerialBase):
     """pyserial port serving a ``Trace`` (see module doc)."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # pyserial's
         self.trace: Trace | None = None
         self.partial = False
         self._next = 0
@@ -72,33 +73,41 @@ class ReplaySerial(UrlSerialBase):
     def remaining(self) -> int:
         return len(self.trace.exchanges) - self._next if self.trace else 0
 
+    def _loaded(self) -> Trace:
+        """The trace being played (the port is open)."""
+        if self.trace is None:
+            raise PortNotOpenError()
+        return self.trace
+
     def _where(self) -> str:
-        total = len(self.trace.exchanges)
-        return f"{self.trace.source}: exchange {self._next + 1} of {total}"
+        trace = self._loaded()
+        return f"{trace.source}: exchange {self._next + 1} of {len(trace.exchanges)}"
 
     def _mismatch(self, actual: bytes) -> TraceMismatchError:
         self._failed = True
-        version = self.trace.version
-        if self._next >= len(self.trace.exchanges):
+        trace = self._loaded()
+        version = trace.version
+        if self._next >= len(trace.exchanges):
             return TraceMismatchError(
-                f"{self.trace.source}: the driver wrote more than was recorded "
-                f"({len(self.trace.exchanges)} exchange(s), all played)\n"
+                f"{trace.source}: the driver wrote more than was recorded "
+                f"({len(trace.exchanges)} exchange(s), all played)\n"
                 f"  actual:   {describe(actual, version)}")
-        expected = self.trace.exchanges[self._next].tx
+        expected = trace.exchanges[self._next].tx
         return TraceMismatchError(
             f"{self._where()}: the driver sent different bytes\n"
             f"  expected: {describe(expected, version)}\n"
             f"  actual:   {describe(actual, version)}")
 
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray | memoryview) -> int:
         if not self.is_open:
             raise PortNotOpenError()
         data = bytes(data)
+        exchanges = self._loaded().exchanges
         pos = 0
         while pos < len(data):
-            if self._next >= len(self.trace.exchanges):
+            if self._next >= len(exchanges):
                 raise self._mismatch(bytes(self._sent) + data[pos:])
-            expected = self.trace.exchanges[self._next].tx
+            expected = exchanges[self._next].tx
             need = len(expected) - len(self._sent)
             piece = data[pos:pos + need]
             if expected[len(self._sent):len(self._sent) + len(piece)] != piece:
@@ -106,7 +115,7 @@ class ReplaySerial(UrlSerialBase):
             self._sent += piece
             pos += len(piece)
             if len(self._sent) == len(expected):
-                rx = self.trace.exchanges[self._next].rx
+                rx = exchanges[self._next].rx
                 if rx:
                     self._rx += rx
                 self._sent.clear()

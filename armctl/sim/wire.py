@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from armctl.errors import ArgumentError
 from armctl.protocol.families import family
 from armctl.protocol.framing import (
     V1_HEADER,
@@ -122,7 +123,7 @@ class PacketReader:
 
     def __init__(self, version: int, *, keep_corrupt: bool = False) -> None:
         if version not in (1, 2):
-            raise ValueError(f"framing version must be 1 or 2, got {version}")
+            raise ArgumentError(f"framing version must be 1 or 2, got {version}")
         self.version = version
         self.keep_corrupt = keep_corrupt
         self._header = V2_HEADER[:3] if version == 2 else V1_HEADER
@@ -153,7 +154,7 @@ class PacketReader:
                 del buf[:len(buf) - keep]
                 break
             status, end, pkt = self._try(buf, i)
-            if status == "ok" or (status == "corrupt" and self.keep_corrupt):
+            if pkt is not None and (status == "ok" or (status == "corrupt" and self.keep_corrupt)):
                 out.append(pkt)
                 i = end
                 continue
@@ -212,7 +213,7 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
     for k, (error, sid, data) in enumerate(blocks):
         packet += bytes((error & 0xFF, sid & 0xFF)) + bytes(data)
         if k < len(blocks) - 1:
-            crc = crc16(packet)
+            crc = crc16(bytes(packet))
             packet += bytes((crc & 0xFF, crc >> 8))
     region = bytes(packet[7:])
     if b"\xff\xff\xfd" in region:
@@ -220,5 +221,5 @@ def fast_status_v2(blocks: list[tuple[int, int, bytes]]) -> bytes:
         region = stuff(region)
         length = len(region) + 2
         packet = bytearray(V2_HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8))) + region
-    crc = crc16(packet)
+    crc = crc16(bytes(packet))
     return bytes(packet) + bytes((crc & 0xFF, crc >> 8))

@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.errors import ConfigError, PhysicsError
-from armctl.sim.physics.drive import ServoDrive
+from armctl.clock import Clock
+from armctl.errors import ArgumentError, ConfigError, PhysicsError
+from armctl.sim.physics.drive import Plan, ServoDrive
 from armctl.sim.physics.mjcf import (
     IDLE_PLAN_STEPS,
     PLAN_STEPS,
@@ -33,6 +35,9 @@ from armctl.sim.physics.mjcf import (
     check_box,
     to_mjcf,
 )
+
+if TYPE_CHECKING:
+    from armctl.sim.servo import VirtualServo
 
 # the world is at rest when a whole idle period (IDLE_PLAN_STEPS, 0.1 s) stepped by MuJoCo
 # moved no coordinate more than REST_MOVE (m or rad, quaternion parts too) and left no speed
@@ -68,7 +73,7 @@ def load_mujoco() -> Any:
 class PhysicsWorld:
     """MuJoCo model + data of one arm, stepped on ``clock`` (see module doc)."""
 
-    def __init__(self, spec: ArmSpec, clock: Any) -> None:
+    def __init__(self, spec: ArmSpec, clock: Clock) -> None:
         self.mujoco = load_mujoco()
         self.spec = spec
         self.clock = clock
@@ -83,7 +88,7 @@ class PhysicsWorld:
         self._pushed = False  # forces are on the bodies (cleared when the last push ends)
         self._rest = False  # nothing moves: the periods run the loops' bookkeeping only
         self._rest_qpos: np.ndarray | None = None  # the state at the last plan
-        self._laws: list[Any] = []  # the loops' laws planned last
+        self._laws: list[Plan | None] = []  # the loops' laws planned last
         self.rest_steps = 0  # steps not stepped by MuJoCo because the world was at rest
         self._compile(None)
 
@@ -167,14 +172,13 @@ class PhysicsWorld:
         return T
 
     # ---- servos ---------------------------------------------------------------------------
-    def attach(self, servo: Any, joint: str, tick0: float, k: float) -> ServoDrive:
+    def attach(self, servo: VirtualServo, joint: str, tick0: float, k: float) -> ServoDrive:
         """Let ``servo`` drive ``joint``: it counts ``ticks = tick0 + k q``. The joint starts
         where the servo's present position says."""
         if joint not in self._body_ids:
             raise ConfigError(f"{self.spec.name}: no joint {joint!r} in the physics model")
         j = self.model.joint(joint)
-        drive = ServoDrive(servo, joint, int(j.dofadr[0]), int(j.qposadr[0]), tick0, k)
-        drive.world = self
+        drive = ServoDrive(servo, joint, int(j.dofadr[0]), int(j.qposadr[0]), tick0, k, self)
         self.set_q(joint, drive.q_of(servo.position))
         servo._t = self._t
         self.drives.append(drive)
@@ -239,7 +243,7 @@ class PhysicsWorld:
         period = PLAN_STEPS * TIMESTEP_S
         act, ctrl, qpos = self._act, self._ctrl, self.data.qpos
         gainprm, biasprm, forcerange, damping = self._mj_arrays
-        laws: list[Any] = []
+        laws: list[Plan | None] = []
         for a, adr, dof, qadr, drives in self._actuators:
             q = float(qpos[qadr])
             gain = bias = damp = limit = emf = pos = slope = 0.0
@@ -264,7 +268,7 @@ class PhysicsWorld:
         self._period = self._plan_left = IDLE_PLAN_STEPS if idle else PLAN_STEPS
         self._replan = False
 
-    def _still(self, idle: bool, laws: list[Any]) -> bool:
+    def _still(self, idle: bool, laws: list[Plan | None]) -> bool:
         """Whether the next period may be skipped: idle, every loop's law the very one of
         the period before (no register, hand or world change), and that period, stepped by
         MuJoCo, left the state where it found it (REST_MOVE, REST_SPEED)."""
@@ -286,16 +290,16 @@ class PhysicsWorld:
             d.servo.faults.unplugged = True
 
     # ---- the world's things (checked first: a refusal changes nothing) ---------------------
-    def push(self, joint: str, force: Any, duration: float) -> None:
+    def push(self, joint: str, force: Sequence[float] | np.ndarray, duration: float) -> None:
         """Push the body moved by ``joint`` with ``force`` (N, world frame, at its centre of
         mass) for ``duration`` s from now."""
         f = np.asarray(force, dtype=float).reshape(-1)
         if f.shape != (3,) or not np.isfinite(f).all():
-            raise ConfigError(f"push: force must be 3 finite numbers (N), got {force!r}")
+            raise ArgumentError(f"push: force must be 3 finite numbers (N), got {force!r}")
         if not (math.isfinite(duration) and duration > 0):
-            raise ConfigError(f"push: duration must be > 0 s, got {duration!r}")
+            raise ArgumentError(f"push: duration must be > 0 s, got {duration!r}")
         if joint not in self._body_ids:
-            raise ConfigError(f"push: no link {joint!r}; links: {', '.join(self._body_ids)}")
+            raise ArgumentError(f"push: no link {joint!r}; links: {', '.join(self._body_ids)}")
         self.advance_to(self.clock.now())
         steps = max(1, round(float(duration) / TIMESTEP_S))
         self._pushes.append((self._body_ids[joint], f, self._step + steps))
@@ -311,20 +315,20 @@ class PhysicsWorld:
         """Take box ``name`` out of the world."""
         if name not in self.spec.objects:
             known = ", ".join(self.spec.objects) or "none"
-            raise ConfigError(f"no object named {name!r} (objects: {known})")
+            raise ArgumentError(f"no object named {name!r} (objects: {known})")
         self._rebuild(replace(self.spec, objects={k: v for k, v in self.spec.objects.items()
                                                   if k != name}))
 
     def set_payload(self, kg: float) -> None:
         """A point mass of ``kg`` at the tool (0 takes it away)."""
         if not (math.isfinite(kg) and kg >= 0):
-            raise ConfigError(f"payload must be a finite mass >= 0 kg, got {kg!r}")
+            raise ArgumentError(f"payload must be a finite mass >= 0 kg, got {kg!r}")
         self._rebuild(replace(self.spec, payload_kg=float(kg)))
 
     def object_pose(self, name: str) -> np.ndarray:
         """4x4 world <- box ``name`` now."""
         if name not in self.spec.objects:
-            raise ConfigError(f"no object named {name!r}")
+            raise ArgumentError(f"no object named {name!r}")
         b = self.data.body(f"object:{name}")
         T = np.eye(4)
         T[:3, :3] = np.asarray(b.xmat).reshape(3, 3)
