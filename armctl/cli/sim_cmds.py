@@ -146,7 +146,7 @@ def run_serve(args: argparse.Namespace) -> int:
         hand = SimControl(sim.bus, control_joints(cfg, sim))
     server = None
     try:
-        if sockets:
+        if hand is not None and sockets:
             from armctl.sim.control_server import ControlServer
 
             server = ControlServer(hand, sockets[0]).start()
@@ -173,7 +173,7 @@ def run_serve(args: argparse.Namespace) -> int:
     # Ctrl-C stops it (exit 0); SIGTERM and SIGHUP too, through the same cleanup (the
     # command's signal handler, armctl.endings: exit 143, 129)
     try:
-        if "-" in args.control:
+        if hand is not None and "-" in args.control:
             from armctl.sim.control_server import serve_lines
 
             bridge.start()
