@@ -12,6 +12,7 @@ the model's radians per tick. This module imports nothing of armctl: every layer
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping
 from types import MappingProxyType
 
@@ -33,6 +34,17 @@ REGISTER_UNITS: Mapping[str, float] = MappingProxyType({
     "deg/s^2": DEGREE,
 })
 STEP_UNITS = ("step/s", "step/s^2")  # per encoder tick: times the model's rad per tick
+
+# a register's unit text as control_tables.json writes it: "0.229 rev/min", "~0.1 %",
+# "1 step/s", "~0.111 rev/min (joint mode)" (what follows the unit's name is a remark)
+_REGISTER_UNIT = re.compile(r"\s*~?\s*([0-9.]+)\s*([A-Za-z/%^0-9]+)")
+
+
+def split_register_unit(text: str) -> tuple[float, str] | None:
+    """A register's unit text as (its number, the unit's name): ``"0.229 rev/min"`` ->
+    ``(0.229, "rev/min")``; None when the text is not of that form."""
+    match = _REGISTER_UNIT.match(text)
+    return (float(match.group(1)), match.group(2)) if match else None
 
 
 def pick(table: Mapping[str, float], names: Iterable[str]) -> dict[str, float]:

@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import logging
 import math
-import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 from armctl.errors import ArgumentError, ConfigError
-from armctl.units import REGISTER_UNITS, STEP_UNITS
+from armctl.units import REGISTER_UNITS, STEP_UNITS, split_register_unit
 
 log = logging.getLogger("armctl.servos.calibration")
 
@@ -171,19 +170,15 @@ class JointCalibration:
         return round(abs(velocity) * self.gear_ratio / per_unit)
 
 
-# Unit strings as written in control_tables.json ("0.229 rev/min", "~0.1 %", "1 step/s").
-_UNIT_RE = re.compile(r"^\s*~?\s*([0-9.]+)\s*([A-Za-z/%^0-9]+)")
-
-
 def unit_to_si(raw: float, unit: str, radians_per_tick: float = 2 * math.pi / 4096) -> float:
     """Convert ``raw`` register units to SI: rad/s, rad/s^2, fraction (of 1), degC, V, A, s.
 
     ``unit`` is the control table's unit string; ``radians_per_tick`` scales step-based units.
     """
-    match = _UNIT_RE.match(unit or "")
-    if not match:
+    parts = split_register_unit(unit or "")
+    if parts is None:
         raise ValueError(f"unknown register unit {unit!r}")
-    scale, name = float(match.group(1)), match.group(2)
+    scale, name = parts
     factor = radians_per_tick if name in STEP_UNITS else REGISTER_UNITS.get(name)
     if factor is None:
         raise ValueError(f"unknown register unit {unit!r}")

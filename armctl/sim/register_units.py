@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import functools
 import math
-import re
 
 from armctl.errors import ConfigError
 from armctl.protocol.tables import Register
-from armctl.units import REGISTER_UNITS, STEP_UNITS
-
-_UNIT = re.compile(r"~?\s*([0-9.]+)\s*(\S*)")
+from armctl.units import REGISTER_UNITS, STEP_UNITS, split_register_unit
 
 
 def _text(reg: Register | None) -> str:
@@ -24,8 +21,8 @@ def _text(reg: Register | None) -> str:
 
 def register_unit(reg: Register | None) -> float:
     """The number in a register's unit text ("2.69 mA" -> 2.69), 1.0 when none."""
-    m = _UNIT.match(_text(reg))
-    return float(m.group(1)) if m else 1.0
+    parts = split_register_unit(_text(reg))
+    return parts[0] if parts else 1.0
 
 
 @functools.cache
@@ -33,17 +30,17 @@ def _rate(reg: Register | None) -> tuple[float, float, bool]:
     """(number, units of a turn per s (s^2), counted in turns) of a speed / acceleration
     register; a register without a unit counts ticks (Feetech SCS: steps/s)."""
     text = _text(reg)
-    m = _UNIT.match(text)
-    if reg is None or m is None:
+    parts = split_register_unit(text)
+    if reg is None or parts is None:
         return 1.0, 1.0, False
-    name = m.group(2)
+    number, name = parts
     if name in STEP_UNITS:
-        return float(m.group(1)), 1.0, False
+        return number, 1.0, False
     si = REGISTER_UNITS.get(name) if name.startswith(("rev/", "deg/")) else None
     if si is None:
         raise ConfigError(f"register {reg.name}: unit {text!r} is not a speed or "
                           f"acceleration (rev/min, rev/min^2, deg/s^2, {', '.join(STEP_UNITS)})")
-    return float(m.group(1)), 2 * math.pi / si, True  # per turn and s: 60, 3600, 360
+    return number, 2 * math.pi / si, True  # per turn and s: 60, 3600, 360
 
 
 def to_ticks(value: float, reg: Register | None, ticks_per_rev: float) -> float:
