@@ -49,7 +49,7 @@ from armctl.endings import SignalGuard
 from armctl.errors import ArgumentError, BusError, ConfigError, SafetyError, best_effort
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
-from armctl.motion.executor import MotionStats, TickResult
+from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -57,6 +57,7 @@ from armctl.motion.safety import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
+    from armctl.servos.bus import ServoBus
 
 log = logging.getLogger(__name__)
 
@@ -93,12 +94,12 @@ class Arm:
     """A connected arm. Make one with :meth:`Arm.open`; use it as a context manager."""
 
     # ------------------------------------------------------------------ opening, closing
-    def __init__(self, cfg: Any, bus: Any, driver: ServoDriver, clock: Any, *, port: str,
+    def __init__(self, cfg: Any, bus: ServoBus, driver: ServoDriver, clock: Any, *, port: str,
                  sim: Any = None, lock: PortLock | None = None, on_exit: str | None = None):
         self.cfg = cfg
         self.chain = cfg.chain
-        self.bus = bus
-        self.driver = driver
+        self._bus = bus
+        self._driver = driver
         self.clock = clock
         self.port = port
         self.sim = sim
@@ -113,7 +114,7 @@ class Arm:
         self.soft_lower, self.soft_upper = m.soft_lower, m.soft_upper
         self.v_max, self.a_max = m.v_max, m.a_max
         self.ik_chain = m.ik_chain
-        self.executor = m.executor
+        self._executor = m.executor
         self._signals = SignalGuard()  # Ctrl-C, SIGTERM, SIGHUP unwind to the exit policy
         self._signals.install()
         self.warnings: list[str] = []
@@ -195,7 +196,7 @@ class Arm:
             if sim is not None:
                 sim.close()
             raise
-        arm.executor.sync(present)
+        arm._executor.sync(present)
         if cfg.safety.max_tool_speed < 0.01:
             arm.warnings.append(
                 f"safety.max_tool_speed is {cfg.safety.max_tool_speed * 1000:.2f} mm/s: every "
@@ -248,7 +249,7 @@ class Arm:
         self._signals.remove()
         with best_effort("closing the bus", log, "the arm is closed either way (a lost port "
                          "cannot be closed twice)"):
-            self.bus.close()
+            self._bus.close()
         if self._port_lock is not None:
             self._port_lock.release()
         if self.sim is not None:
@@ -263,6 +264,30 @@ class Arm:
 
         return run_exit_policy(self.motion, abort, policy=policy or self.on_exit)
 
+    # ------------------------------------------------------------------ parts (read-only)
+    @property
+    def bus(self) -> ServoBus:
+        """The servo bus this arm talks through (:class:`~armctl.servos.bus.ServoBus`, raw
+        registers, ids): for diagnostics, register reads and settings. Not for motion: a goal
+        written here bypasses the limits, the rate limiter and the collision checks, and the
+        control loop overwrites it; move through the Arm. Read-only (the Arm owns it)."""
+        return self._bus
+
+    @property
+    def driver(self) -> ServoDriver:
+        """The joint-level view of the bus (:class:`~armctl.motion.driver.ServoDriver`: SI
+        joint values to and from ticks, the calibration, joint names by servo id): for reading
+        and converting. Motion goes through the Arm; read-only (the Arm owns it)."""
+        return self._driver
+
+    @property
+    def executor(self) -> Executor:
+        """The control loop (:class:`~armctl.motion.executor.Executor`: the goal held, the
+        per-tick limits, the workspace, the scene): for looking at its state. Motion goes
+        through the Arm (``move_*``, ``execute``, ``stream_goal``), which keeps the loop's
+        lock and torque state right; read-only (the Arm owns it)."""
+        return self._executor
+
     # ------------------------------------------------------------------ reading
     @property
     def dof(self) -> int:
@@ -273,18 +298,18 @@ class Arm:
         """Called after every control cycle with its TickResult (goal written, present
         read, clamps): to log or plot what the arm really did. Runs in the control loop:
         keep it short."""
-        return self.executor.on_tick
+        return self._executor.on_tick
 
     @on_tick.setter
     def on_tick(self, callback: Callable[[TickResult], None] | None) -> None:
-        self.executor.on_tick = callback
+        self._executor.on_tick = callback
 
     @property
     def scene(self) -> Scene:
         """The obstacles around this arm (base frame, m) and its own collision shapes:
         ``arm.scene.add_box("monitor", size=(0.4, 0.1, 0.3), center=(0.3, 0.0, 0.15))``.
         Every motion planned, and every tick, afterwards keeps clear of them."""
-        return self.executor.scene
+        return self._executor.scene
 
     @property
     def closed(self) -> bool:
@@ -324,23 +349,23 @@ class Arm:
             if self.moving:
                 q, flags = self.joints(), {}
             else:
-                q, flags = self.driver.read_q_lenient()
+                q, flags = self._driver.read_q_lenient()
             try:
-                health = self.bus.health(list(self.driver.all_ids))
+                health = self._bus.health(list(self._driver.all_ids))
             except BusError as exc:  # the whole bus is gone
                 health = {}
                 flags.setdefault(exc.servo_id, [str(exc)])
             grip = None
             with contextlib.suppress(BusError):
-                grip = self.driver.read_gripper()
+                grip = self._driver.read_gripper()
         errors: dict[str, str] = {}
         for sid, h in health.items():
             problems = list(h.errors) if h.reachable else ["no answer"]
             if problems:
-                errors[self.driver.name_of(sid)] = ", ".join(problems)
+                errors[self._driver.name_of(sid)] = ", ".join(problems)
         for sid, f in flags.items():
-            errors.setdefault(self.driver.name_of(sid), ", ".join(f))
-        by_name = {self.driver.name_of(i): h for i, h in health.items() if h.reachable}
+            errors.setdefault(self._driver.name_of(sid), ", ".join(f))
+        by_name = {self._driver.name_of(i): h for i, h in health.items() if h.reachable}
         return ArmState(
             time=self.clock.now(), joints=q, pose=self.fk(q), goal=self.motion.goal(),
             torque=self.motion.torque_on, moving=self.moving,
@@ -662,7 +687,7 @@ class Arm:
         ServoFaultError if a servo stays faulted."""
         self.motion.cancel()
         with self.motion.lock:
-            report = self.bus.recover(list(self.driver.all_ids))
+            report = self._bus.recover(list(self._driver.all_ids))
         if self.motion.torque_on:
             self.motion.torque_on_hold()
         return report
@@ -676,7 +701,7 @@ class Arm:
         """The gripper's present position, read now (SI: its joint unit, rad or m); None
         when the config has no gripper. Raises a BusError when it does not answer."""
         with self.motion.lock:
-            return self.driver.read_gripper()
+            return self._driver.read_gripper()
 
     # ------------------------------------------------------------------ streaming (jog)
     def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0,

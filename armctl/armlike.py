@@ -34,6 +34,11 @@ LOCAL_ONLY = {
     "remote": "makes a RemoteArm",
     "plan_line": "returns a live trajectory object of the motion layer, not data "
                  "(plan_move_to(..., path='line') is the interface's straight line)",
+    "bus": "the local servo bus (read-only accessor, diagnostics); a served arm's bus is "
+           "the server's",
+    "driver": "the local joint-level view of the bus (read-only accessor)",
+    "executor": "the local control loop (read-only accessor); a served arm's runs on "
+                "the server",
 }
 # Public names of RemoteArm beyond the interface: the link's own.
 REMOTE_ONLY = ("last_state", "list_arms", "stream_pose")
