@@ -446,7 +446,7 @@ class Arm:
     def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
                      speed: float | None = None) -> Plan:
         """The checked plan of :meth:`gripper`, without moving."""
-        step = self.motion.gripper_step(fraction, width=width, speed=speed)
+        step = self.motion.gripper.step(fraction, width=width, speed=speed)
         return Plan([step], self.motion.start())
 
     @overload
@@ -646,8 +646,10 @@ class Arm:
             from armctl.errors import MotionRefusedError
 
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
-        step = self.motion.gripper_step(fraction, width=width, speed=speed)
-        return self.motion.move_gripper(step, wait)  # type: ignore[return-value]
+        step = self.motion.gripper.step(fraction, width=width, speed=speed)
+        # wait=True: the goal it ended at (None only if no cycle ever wrote one, which a
+        # move that was not cancelled cannot end with)
+        return self.motion.gripper.move(step, wait)  # type: ignore[return-value]
 
     # ------------------------------------------------------------------ stop, torque
     def stop(self) -> None:

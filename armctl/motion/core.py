@@ -22,13 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from armctl.clock import Rate
 from armctl.errors import (
     ArgumentError,
     ArmctlError,
-    ConfigError,
     IKInputError,
-    JointLimitError,
     MotionRefusedError,
     SafetyError,
     UnreachableError,
@@ -36,6 +33,7 @@ from armctl.errors import (
 )
 from armctl.kinematics.trajectory import PROFILES, plan_joint_move
 from armctl.motion.executor import Executor, MotionStats, TickResult
+from armctl.motion.gripper_motion import GripperMotion
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.safety import format_joints
@@ -173,8 +171,10 @@ class MotionCore:
         self.executor = Executor(driver, cfg, clock, fk=self.base_pose_of, lock=self.lock)
         self._torque_on = False
         self._closed = False
-        self._move: MoveHandle | None = None
-        self._gripper_move: MoveHandle | None = None
+        self._move: MoveHandle[MotionStats] | None = None
+        # the gripper's planning and moves, a part of its own
+        self.gripper = GripperMotion(cfg, driver, self.executor, clock, self.lock,
+                                     speed=self.speed, ready=self._gripper_ready)
         self._last_stream: float | None = None
 
     # ------------------------------------------------------------------ state
@@ -285,12 +285,6 @@ class MotionCore:
         """Indices of the joints of ``q`` outside their soft limits."""
         return list(self.executor.soft.violations(q, tol=tol))
 
-    @property
-    def gripper_axis(self) -> Any:
-        """The executor's gripper axis (:mod:`armctl.motion.gripper_axis`), None without
-        a gripper."""
-        return self.executor.gripper
-
     def check_workspace(self, qs: np.ndarray, what: str,
                         where: Callable[[int], str] | None = None) -> None:
         """Every joint vector of ``qs`` keeps the tool in the workspace and above the table;
@@ -317,6 +311,11 @@ class MotionCore:
     def describe_joints(self, q: np.ndarray) -> str:
         """Joint values (SI) as the user reads them (deg, mm)."""
         return format_joints(self.types, q)
+
+    def _gripper_ready(self) -> None:
+        """A gripper move needs the arm open with torque on (the arm may move meanwhile)."""
+        if self._closed or not self._torque_on:
+            raise MotionRefusedError("torque is off: call arm.torque(True) first")
 
     def require_torque(self) -> None:
         """Refuse unless this arm is open, has torque on and runs no background move."""
@@ -453,61 +452,6 @@ class MotionCore:
                                 f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
         return np.asarray(poses[name], dtype=float)
 
-    # ------------------------------------------------------------------ gripper planning
-    def gripper_q(self, fraction: float | None, width: float | None) -> float:
-        """The gripper joint value (SI) for an opening ``fraction`` (0 closed .. 1 open)
-        or a ``width`` (m), checked."""
-        g = self.cfg.gripper
-        if g is None or self.driver.gripper_entry is None:
-            raise ConfigError("this arm has no gripper in its config", key="gripper")
-        if width is not None:
-            width = finite_number(width, "gripper width")
-            if not g.width:
-                raise ConfigError("the config gives no gripper width: use a fraction 0..1",
-                                  key="gripper.width")
-            if not 0.0 <= width <= g.width + 1e-9:
-                raise JointLimitError(f"gripper width {width * 1000:.1f} mm outside 0.."
-                                      f"{g.width * 1000:.1f} mm", joint=g.name, value=width)
-            fraction = width / g.width
-        f = None if fraction is None else finite_number(fraction, "gripper opening")
-        if f is None or not 0.0 <= f <= 1.0:
-            raise JointLimitError(f"gripper opening is a fraction 0 (closed) .. 1 (open), got "
-                                  f"{fraction}", joint=g.name, value=fraction)
-        return self.gripper_at(f)
-
-    def gripper_at(self, fraction: float) -> float:
-        """The gripper joint value (SI) at opening ``fraction``: 0 and 1 are the ends of
-        its calibrated range (the config's ``closed`` / ``open`` without a calibration)."""
-        closed, opened = self.driver.gripper_span
-        return float(closed + (opened - closed) * fraction)
-
-    def gripper_step(self, fraction: float | None = None, *, width: float | None = None,
-                     speed: float | None = None) -> Step:
-        """A checked gripper move to ``fraction`` (or ``width``), no faster than its
-        ``max_velocity`` times ``speed`` (default 1); timed from where it is when it runs."""
-        target = self.gripper_q(fraction, width)
-        s = 1.0 if speed is None else self.speed(speed)
-        return Step("gripper", gripper=target, speed=s)
-
-    def gripper_traj(self, step: Step) -> Any:
-        """The 1-D trajectory of a gripper step from where the gripper is now (a read)."""
-        g = self.cfg.gripper
-        with self.lock:
-            start = self.driver.read_gripper()
-        v = g.max_velocity * step.speed
-        a = (g.max_acceleration or 4.0 * g.max_velocity) * step.speed
-        return plan_joint_move([start], [step.gripper], [v], [a])
-
-    def gripper_fraction(self) -> float | None:
-        """Present gripper opening, 0 closed .. 1 open (None without a gripper)."""
-        g = self.cfg.gripper
-        if g is None or self.driver.gripper_entry is None:
-            return None
-        q = self.driver.read_gripper()
-        closed, opened = self.driver.gripper_span
-        span = opened - closed
-        return None if q is None or span == 0 else float((q - closed) / span)
-
     # ------------------------------------------------------------------ executing
     def execute(self, plan: Plan, wait: bool = True, *,
                 on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
@@ -587,7 +531,7 @@ class MotionCore:
                     runs += 1
                     total = st if runs == 1 else _merge(total, st)
                 elif step.kind == "gripper":
-                    self.run_gripper(step, cancel)
+                    self.gripper.run(step, cancel)
                 else:
                     self.clock.sleep(step.seconds)
             finally:
@@ -599,62 +543,9 @@ class MotionCore:
         total.changes = plan.changes
         return total
 
-    def run_gripper(self, step: Step, cancel: threading.Event | None = None) -> float | None:
-        """Run a gripper step as an axis of the executor; returns the goal it ended at
-        (SI; a :class:`~armctl.motion.gripper_axis.GripperResult` saying how it ended).
-        Whoever ticks the executor (a move, the jog's stream) advances it; when nothing
-        does for 1.5 periods, this loop runs gripper-only cycles. Bounded like a joint
-        motion: after its duration plus ``safety.settle_timeout`` it ends where it is."""
-        axis = self.executor.gripper
-        if axis is None:
-            raise ConfigError("this arm has no gripper in its config", key="gripper")
-        traj = self.gripper_traj(step)
-        t0 = self.clock.now()
-        axis.aim(traj, t0)
-        deadline = t0 + float(traj.duration) + self.executor.settle_timeout
-        ex = self.executor
-        rate = Rate(ex.rate_hz, self.clock)  # gripper-only cycles at the control rate
-        mine: float | None = None  # clock time of this loop's own last cycle
-        while axis.active:
-            if cancel is not None and cancel.is_set():
-                axis.finish()  # a cancel ends it where its goal is
-                break
-            if self.clock.now() > deadline:  # its cycles kept failing: end where it is
-                axis.finish()
-                break
-            # Tick unless someone else does: nobody ticked since our own last cycle, or
-            # nothing ticked at all for 1.5 periods.
-            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * rate.period:
-                ex.tick_gripper()
-                mine = ex.last_tick_at
-            if axis.active:
-                rate.sleep()
-        return axis.result
-
-    def move_gripper(self, step: Step, wait: bool) -> float | MoveHandle | None:
-        """Run a planned gripper step (see :meth:`run_gripper`); a new one replaces one
-        still running. ``wait=False`` returns a MoveHandle at once."""
-        if self._closed or not self._torque_on:
-            raise MotionRefusedError("torque is off: call arm.torque(True) first")
-        self.cancel_gripper()
-        if wait:
-            return self.run_gripper(step)
-        self._gripper_move = MoveHandle(lambda cancel: self.run_gripper(step, cancel),
-                                        name="armctl-gripper")
-        return self._gripper_move
-
-    def cancel_gripper(self) -> None:
-        h = self._gripper_move
-        if h is not None and not h.done:
-            h.cancel()
-            with best_effort("the cancelled gripper move", log, "it was cancelled: its "
-                             "error is no longer the caller's"):
-                h.wait(5.0)
-        self._gripper_move = None
-
     def cancel(self) -> None:
         """Stop every background motion (joints and gripper) and wait for it to end."""
-        self.cancel_gripper()
+        self.gripper.cancel()
         if self._move is not None and not self._move.done:
             self._move.cancel()
             with best_effort("the cancelled move", log, "it was cancelled: its error is no "

@@ -83,7 +83,7 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
                 break
             with core.lock:
                 q = core.driver.read_q()
-                grip = core.gripper_fraction()
+                grip = core.gripper.fraction()
             xyz, rpy = pose_to_xyz_rpy(core.base_pose_of(q))
             writer.add(t, q, xyz=xyz, rpy=rpy, gripper=grip)
             if on_sample is not None:
@@ -158,7 +158,7 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
 
     core.check_workspace(traj.sample(ts), named, near)
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
-                  after=core.gripper_axis.finish if core.gripper_axis else None,
+                  after=core.gripper.axis.finish if core.gripper.axis else None,
                   changes=() if slowed is None else (slowed,))
     return core.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
                              [message] if message else []))
@@ -190,7 +190,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     """Per-tick gripper goals replaying the recorded opening through the executor's
     gripper axis (at most its max velocity per tick); None when there is nothing to replay."""
     g = core.cfg.gripper
-    axis = core.gripper_axis
+    axis = core.gripper.axis
     if rec.gripper is None or g is None or axis is None:
         return None
     ok = ~np.isnan(rec.gripper)
@@ -199,7 +199,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     t_ok, frac = times[ok], np.clip(rec.gripper[ok], 0.0, 1.0)
 
     def each_tick(t: float) -> None:
-        axis.track(core.gripper_at(float(np.interp(t, t_ok, frac))))
+        axis.track(core.gripper.q_at(float(np.interp(t, t_ok, frac))))
 
     return each_tick
 
@@ -552,7 +552,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "gripper":
-            gstep = _named(_label(core, kf), lambda kf=kf: core.gripper_step(kf.gripper))
+            gstep = _named(_label(core, kf), lambda kf=kf: core.gripper.step(kf.gripper))
             gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
             steps.append(gstep)
         else:

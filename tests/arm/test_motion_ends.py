@@ -182,7 +182,7 @@ def test_the_gripper_on_an_object_ends_with_its_plan_and_says_so(open_sim):
     at, start = cal.ticks_unclamped(obj), cal.ticks_unclamped(here)
     servo = arm.sim.bus.servo(sid)
     servo.block(hi=at) if at > start else servo.block(lo=at)
-    traj = arm.motion.gripper_traj(arm.motion.gripper_step(0.0))
+    traj = arm.motion.gripper.traj(arm.motion.gripper.step(0.0))
     t0 = arm.clock.now()
     result = arm.gripper(0.0)
     took = arm.clock.now() - t0

@@ -54,9 +54,9 @@ def test_lerobot_gripper_percent_is_armctl_opening_times_100(wide_gripper):
             assert lerobot_percent(present, m, apply_drive_mode=True) == pytest.approx(
                 100 * opening, abs=1.0)
             assert space.gripper_percent(goal) == pytest.approx(100 * opening, abs=1e-9)
-            assert arm.motion.gripper_fraction() == pytest.approx(opening, abs=0.01)
+            assert arm.motion.gripper.fraction() == pytest.approx(opening, abs=0.01)
         space_q = space.gripper_q(100.0)  # LeRobot's 100 % is armctl's open, not a clamp
-        assert arm.motion.gripper_at(1.0) == pytest.approx(space_q)
+        assert arm.motion.gripper.q_at(1.0) == pytest.approx(space_q)
 
 
 def test_without_a_calibration_the_config_closed_and_open_span_it():

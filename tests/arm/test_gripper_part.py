@@ -1,0 +1,44 @@
+"""The gripper is a part of the motion core of its own (``arm.motion.gripper``, issue 23,
+item 5): the Arm's gripper calls go through it, and a gripper call that cannot fit the arm
+(no gripper, a width the config does not give) is the caller's ArgumentError."""
+
+from __future__ import annotations
+
+import pytest
+
+from armctl.errors import ArgumentError
+from armctl.motion.core import MotionCore
+from armctl.motion.gripper_motion import GripperMotion
+
+GRIPPER_JOBS = ("q_for", "q_at", "step", "traj", "fraction", "run", "move", "cancel", "axis")
+
+
+def test_the_gripper_jobs_left_the_core_for_its_own_part(open_sim):
+    arm, _ = open_sim("so101")
+    assert isinstance(arm.motion.gripper, GripperMotion)
+    assert all(hasattr(GripperMotion, name) for name in GRIPPER_JOBS)
+    public = [n for n in vars(MotionCore) if not n.startswith("_")]
+    assert not [n for n in public if "gripper" in n], "gripper methods belong in GripperMotion"
+    assert len(public) <= 43  # 52 before the split
+
+
+def test_the_arm_s_gripper_goes_through_the_part(open_sim):
+    arm, _ = open_sim("so101")
+    goal = arm.gripper(0.5)
+    assert goal == pytest.approx(arm.motion.gripper.q_at(0.5), abs=1e-9)
+    assert arm.motion.gripper.fraction() == pytest.approx(0.5, abs=0.05)
+    plan = arm.plan_gripper(1.0)
+    assert plan.steps[0].gripper == pytest.approx(arm.motion.gripper.q_at(1.0))
+
+
+@pytest.mark.parametrize("config, call", [
+    ("ur5", lambda arm: arm.gripper(0.5)),
+    ("ur5", lambda arm: arm.plan_gripper(0.5)),
+    ("so101", lambda arm: arm.gripper(width=0.02)),  # the SO-101's config gives no width
+], ids=["no-gripper", "plan-no-gripper", "no-width"])
+def test_a_gripper_call_that_does_not_fit_the_arm_is_an_argument_error(open_sim, config, call):
+    arm, tap = open_sim(config)
+    before = len(tap.writes())
+    with pytest.raises(ArgumentError):
+        call(arm)
+    assert len(tap.writes()) == before
