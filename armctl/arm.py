@@ -346,10 +346,12 @@ class Arm:
         A few ms on a real bus (positions plus the bus's health reads).
         """
         with self.motion.lock:
+            flags: dict[int | None, list[str]] = {}  # by servo id (None: the whole bus)
             if self.moving:
-                q, flags = self.joints(), {}
+                q = self.joints()
             else:
-                q, flags = self._driver.read_q_lenient()
+                q, lenient = self._driver.read_q_lenient()
+                flags.update(lenient.items())
             try:
                 health = self._bus.health(list(self._driver.all_ids))
             except BusError as exc:  # the whole bus is gone
@@ -363,8 +365,8 @@ class Arm:
             problems = list(h.errors) if h.reachable else ["no answer"]
             if problems:
                 errors[self._driver.name_of(sid)] = ", ".join(problems)
-        for sid, f in flags.items():
-            errors.setdefault(self._driver.name_of(sid), ", ".join(f))
+        for bad, f in flags.items():
+            errors.setdefault(self._driver.name_of(bad), ", ".join(f))
         by_name = {self._driver.name_of(i): h for i, h in health.items() if h.reachable}
         return ArmState(
             time=self.clock.now(), joints=q, pose=self.fk(q), goal=self.motion.goal(),
@@ -527,6 +529,9 @@ class Arm:
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | MoveHandle:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
+        return self._go(name, speed, wait)
+
+    def _go(self, name: str, speed: float | None, wait: bool) -> MotionStats | MoveHandle:
         plan = self.plan_go(name, speed=speed)
         self.motion.require_torque()
         return self.motion.execute(plan, wait)
@@ -540,7 +545,7 @@ class Arm:
 
     def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``home`` pose."""
-        return self.go("home", speed=speed, wait=wait)  # type: ignore[call-overload]
+        return self._go("home", speed, wait)
 
     @overload
     def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
@@ -551,7 +556,7 @@ class Arm:
 
     def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``park`` pose."""
-        return self.go("park", speed=speed, wait=wait)  # type: ignore[call-overload]
+        return self._go("park", speed, wait)
 
     # ------------------------------------------------------------------ Cartesian moves
     @overload

@@ -164,7 +164,8 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
     core.check_points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
     targets = []
     for k, P in enumerate(poses):
-        pk = None if pitch is None else pitch0 + (pitch - pitch0) * k / max(n - 1, 1)
+        pk = (None if pitch is None or pitch0 is None
+              else pitch0 + (pitch - pitch0) * k / max(n - 1, 1))
         targets.append(core.ik_target(P, rotation=rotation, pitch=pk, axis=axis))
     qs = solve_line(core, targets, q0, base_pts, line)
     qs[-1] = snap_to_ticks(core, qs[-1], Tw, rotation=rotation)
@@ -222,9 +223,10 @@ def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: 
 def approach_pitch(core: Any, T: np.ndarray) -> float:
     """Approach pitch (rad) of tool pose T, measured exactly as the IK's position+pitch task."""
     from armctl.kinematics.ik.solve import solver_for
-    from armctl.kinematics.ik.tasks import make_task
+    from armctl.kinematics.ik.tasks import make_task, needed
 
-    return float(make_task(solver_for(core.ik_chain).model, T, "position+pitch").pitch)
+    task = make_task(solver_for(core.ik_chain).model, T, "position+pitch")
+    return float(needed(task.pitch, task.kind, "pitch"))
 
 
 def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, points: np.ndarray,

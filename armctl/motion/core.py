@@ -390,8 +390,8 @@ class MotionCore:
             by_tool = True
             traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s,
                                    duration=traj.duration * ratio * 1.02, profile=profile)
-        if duration is None or traj.duration <= duration + 1e-9:
-            return traj, None
+        if duration is None or traj.duration <= duration + 1e-9 or traj.bound is None:
+            return traj, None  # (no bound: nothing moves, nothing was lengthened)
         if by_tool:
             return traj, PlanChange("duration_lengthened", what, duration, traj.duration,
                                     "tool speed", None, cap, "m/s", s)

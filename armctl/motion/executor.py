@@ -157,8 +157,9 @@ class Executor:
         with self.lock:
             if present is None:
                 present = self.driver.read_q()
-            self._rebuild(np.asarray(present, dtype=float))
-        return self.present  # type: ignore[return-value]
+            q = np.asarray(present, dtype=float)
+            self._rebuild(q)
+        return q.copy()
 
     def _rebuild(self, q: np.ndarray, present: np.ndarray | None = None) -> None:
         """Goal, filter state and counters := ``q`` at rest (after a stop or a sync); the
@@ -216,7 +217,8 @@ class Executor:
         if self.goal is None:
             self.sync()
         with self.lock:
-            prev = self.filter.last.copy()
+            last = self.filter.last
+            prev = self.sync() if last is None else last.copy()  # None only before a goal
             prev_v = self.filter.rate.velocity.copy()
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
             refused = refused_rule = None

@@ -55,12 +55,12 @@ def _fmt(joint_type: str, value: float) -> str:
     return f"{math.degrees(value):.1f} deg"
 
 
-def format_joints(types: Sequence[str], q: Sequence[float]) -> str:
+def format_joints(types: Sequence[str], q: Sequence[float] | np.ndarray) -> str:
     """Joint values (SI) as the user reads them: ``(5.7 deg, -90.0 deg, 12.0 mm)``."""
     return "(" + ", ".join(_fmt(t, float(v)) for t, v in zip(types, q)) + ")"
 
 
-def format_mm(p: Sequence[float]) -> str:
+def format_mm(p: Sequence[float] | np.ndarray) -> str:
     """A position (m) in millimetres: ``(200.0, 0.0, -57.8) mm``."""
     return "(" + ", ".join(f"{float(v) * 1000.0:.1f}" for v in p) + ") mm"
 
@@ -68,8 +68,8 @@ def format_mm(p: Sequence[float]) -> str:
 class SoftLimits:
     """Per-joint soft limits (SI) with clamping that is reported, never silent."""
 
-    def __init__(self, names: Sequence[str], lower: Sequence[float], upper: Sequence[float],
-                 types: Sequence[str] | None = None):
+    def __init__(self, names: Sequence[str], lower: Sequence[float] | np.ndarray,
+                 upper: Sequence[float] | np.ndarray, types: Sequence[str] | None = None):
         self.names = tuple(names)
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
@@ -152,8 +152,8 @@ class RateLimiter:
     (v <= sqrt(2 a d)), so a far target is approached smoothly and not overshot.
     """
 
-    def __init__(self, names: Sequence[str], v_max: Sequence[float], a_max: Sequence[float],
-                 dt: float):
+    def __init__(self, names: Sequence[str], v_max: Sequence[float] | np.ndarray,
+                 a_max: Sequence[float] | np.ndarray, dt: float):
         self.names = tuple(names)
         self.v_max = np.asarray(v_max, dtype=float)
         self.a_max = np.asarray(a_max, dtype=float)
@@ -279,17 +279,20 @@ class Workspace:
         return int(bad[0]) if bad.size else None
 
     def _words(self, rule: int, p: np.ndarray) -> str:
-        if rule == 0:
+        # a rule has an excess only when it is set (see excess)
+        table, keepout, box = self.table_z, self.keepout, self.box
+        if rule == 0 and table is not None:
             return (f"tool at z = {p[2] * 1000:.1f} mm is below the table plane "
-                    f"z = {self.table_z * 1000:.1f} mm")
-        if rule == 7:
-            k = self.keepout
-            r = math.hypot(p[0] - k.center[0], p[1] - k.center[1])
+                    f"z = {table * 1000:.1f} mm")
+        if rule == 7 and keepout is not None:
+            r = math.hypot(p[0] - keepout.center[0], p[1] - keepout.center[1])
             return (f"tool {r * 1000:.1f} mm from the base axis at z = {p[2] * 1000:.1f} mm is "
-                    f"inside the keep-out around the base (radius {k.radius * 1000:.1f} mm, up "
-                    f"to z = {k.top * 1000:.1f} mm)")
+                    f"inside the keep-out around the base (radius {keepout.radius * 1000:.1f} "
+                    f"mm, up to z = {keepout.top * 1000:.1f} mm)")
+        if box is None:
+            return f"tool at {format_mm(p)} breaks the workspace rule {self.RULES[rule]}"
         k = (rule - 1) % 3
-        lo, hi = (np.asarray(b, dtype=float) for b in self.box)
+        lo, hi = (np.asarray(b, dtype=float) for b in box)
         return (f"tool {'xyz'[k]} = {p[k] * 1000:.1f} mm is outside the workspace box "
                 f"({'xyz'[k]} bound [{lo[k] * 1000:.1f}, {hi[k] * 1000:.1f}] mm)")
 
@@ -797,7 +800,7 @@ def _vec3(v: Sequence[float]) -> tuple[float, float, float]:
         raise ConfigError(f"expected 3 numbers (m), got {v!r}", key="scene") from None
     if len(out) != 3:
         raise ConfigError(f"expected 3 numbers (m), got {len(out)}", key="scene")
-    return out  # type: ignore[return-value]
+    return out
 
 
 def _rotation(rpy: Sequence[float]) -> tuple[tuple[float, ...], ...]:

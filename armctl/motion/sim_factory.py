@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,7 +53,8 @@ def start_pose(cfg: Any) -> np.ndarray:
     return np.array([(j.soft_limits[0] + j.soft_limits[1]) / 2.0 for j in cfg.joints])
 
 
-def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *, start: np.ndarray | None = None,
+def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *,
+                  start: Sequence[float] | np.ndarray | None = None,
                   wire_timing: bool = False, physics: bool = False) -> SimArm:
     """Create and register the simulated servos of ``cfg`` (see module doc); with
     ``physics`` their motion comes from a MuJoCo world of the arm (refused, before anything
@@ -151,7 +153,7 @@ def physics_spec(cfg: Any) -> Any:
     if jaws is not None:
         wrist_end = np.asarray(jaws.palm)
     servo_of = dict(_driven(cfg))
-    bodies = []
+    bodies: list[BodySpec] = []
     for i, j in enumerate(cfg.joints):
         ends = [chain.origins[i + 1][:3, 3] if i + 1 < chain.dof else wrist_end]
         sv = servo_of.get(j.name)

@@ -13,6 +13,7 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,7 +40,7 @@ from armctl.teach_files import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.arm import Arm
+    from armctl.armlike import ArmLike
     from armctl.motion.core import MotionCore
 
 log = logging.getLogger("armctl.arm")
@@ -85,7 +86,7 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
                 q = core.driver.read_q()
                 grip = core.gripper.fraction()
             xyz, rpy = pose_to_xyz_rpy(core.base_pose_of(q))
-            writer.add(t, q, xyz=xyz, rpy=rpy, gripper=grip)
+            writer.add(t, q, xyz=xyz.tolist(), rpy=rpy.tolist(), gripper=grip)
             if on_sample is not None:
                 on_sample(k, t, q)
             k += 1
@@ -239,7 +240,7 @@ def same_kinematics(a: Any, b: Any, samples: int = 5, tol: float = 1e-3) -> bool
     return True
 
 
-def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
+def joint_map(leader: ArmLike, follower: Any, mapping: str = "auto"
               ) -> Callable[[np.ndarray], np.ndarray]:
     """Leader joints -> follower joints.
 
@@ -284,7 +285,7 @@ def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
     return through_pose
 
 
-def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
+def plan_follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
                 approach_speed: float = 0.25, mapping: str = "auto"
                 ) -> tuple[Plan, Callable[[np.ndarray], np.ndarray]]:
     """Check a leader-follower session and plan its approach (reads only):
@@ -316,7 +317,7 @@ def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
     return target, mapping_fn
 
 
-def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
+def follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
            stop: threading.Event | None = None, approach_speed: float = 0.25,
            on_status: Callable[[FollowStatus], None] | None = None,
            mapping: str = "auto") -> FollowStatus:
@@ -351,7 +352,7 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
 
 
 def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
-                hold: Callable[[], None], *, rate_hz: float, clock: Any,
+                hold: Callable[[], object], *, rate_hz: float, clock: Any,
                 duration: float | None = None, stop: threading.Event | None = None,
                 on_status: Callable[[FollowStatus], None] | None = None,
                 held: Callable[[], dict[str, str]] | None = None) -> FollowStatus:
@@ -505,8 +506,8 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             knots = np.vstack([at, np.array(qs)])
             times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
             span = f"keyframes {run[0].index}..{run[-1].index}"
-            traj = _named(f"keyframe[{run[0].index}]", lambda knots=knots, times=times:
-                          plan_keyframes(knots, times, core.v_max * s, core.a_max * s))
+            traj = _named(f"keyframe[{run[0].index}]", partial(
+                plan_keyframes, knots, times, core.v_max * s, core.a_max * s))
             ts = np.linspace(0, traj.duration, 100)
 
             def between(i: int, run: list[Any] = run, traj: Any = traj, ts: np.ndarray = ts
@@ -527,19 +528,18 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
         elif tool_spline(kf):
             span = (f"keyframes {run[0].index}..{run[-1].index}" if len(run) > 1
                     else f"keyframe {kf.index}")
-            step = _named(f"keyframe[{kf.index}]", lambda run=run, at=at, span=span:
-                          _spline_run(core, run, at, span, s))
+            step = _named(f"keyframe[{kf.index}]", partial(_spline_run, core, run, at, span, s))
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
             q = _keyframe_q(core, kf, at)
-            step = _named(f"keyframe[{kf.index}]", lambda kf=kf, q=q, at=at: core.joint_step(
-                q, start=at, speed=kf.speed or s, what=_label(core, kf), target_named=True,
-                note=f"keyframe {kf.index}: joint move"))
+            step = _named(f"keyframe[{kf.index}]", partial(
+                core.joint_step, q, start=at, speed=kf.speed or s, what=_label(core, kf),
+                target_named=True, note=f"keyframe {kf.index}: joint move"))
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "cartesian":
-            mm = np.round(kf.xyz * 1000, 1).tolist()
+            mm = np.round(np.asarray(kf.xyz, dtype=float) * 1000, 1).tolist()
 
             def line(kf: Any = kf, mm: Any = mm, at: np.ndarray = at) -> Step:
                 Tw, rotation, pitch, axis = pose_target(core, kf.xyz, kf.rpy, pitch=kf.pitch,
@@ -552,7 +552,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "gripper":
-            gstep = _named(_label(core, kf), lambda kf=kf: core.gripper.step(kf.gripper))
+            gstep = _named(_label(core, kf), partial(core.gripper.step, kf.gripper))
             gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
             steps.append(gstep)
         else:

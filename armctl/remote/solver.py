@@ -18,11 +18,14 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from armctl.errors import ArmctlError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.remote.door import Target
 
 log = logging.getLogger("armctl.remote")
 
@@ -35,7 +38,7 @@ class Job:
 
     token: str
     n: int
-    target: Any  # a door.Target
+    target: Target
     seed: np.ndarray | None
 
 
@@ -70,9 +73,10 @@ class TargetSolver:
             with self._wake:
                 while self._job is None and not self._closed:
                     self._wake.wait()
-                if self._closed:
+                job = self._job
+                if self._closed or job is None:  # woken by close()
                     return
-                job, self._job = self._job, None
+                self._job = None
             try:
                 q = self._solve(job.target.ik_target(), job.seed)
             except Exception as exc:  # a refusal, or a bug (logged): both reach the client
