@@ -250,12 +250,11 @@ def segment_cylinder(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray,
     lo = np.zeros((*shape, 1))
     width = np.ones((*shape, 1))
     steps = np.linspace(0.0, 1.0, _GRID)
-    best = None
+    best = np.full((*shape, 1), np.inf)
     for _ in range(_ROUNDS):
         t = lo + width * steps  # (..., G)
         f = point_cylinder(p0g + t[..., None] * d, radius, half_length)
-        fmin = f.min(axis=-1, keepdims=True)
-        best = fmin if best is None else np.minimum(best, fmin)
+        best = np.minimum(best, f.min(axis=-1, keepdims=True))
         tk = lo + width * steps[np.argmin(f, axis=-1)][..., None]
         step = width / (_GRID - 1)
         lo = np.clip(tk - step, 0.0, 1.0)
@@ -412,7 +411,7 @@ def posed(shape: Shape, T: np.ndarray) -> Shape:
     R, p = T[:3, :3], T[:3, 3]
 
     def at(x: Sequence[float]) -> tuple[float, float, float]:
-        return tuple(float(v) for v in R @ np.asarray(x, float) + p)
+        return _three(R @ np.asarray(x, float) + p)
 
     if isinstance(shape, Sphere):
         return Sphere(at(shape.center), shape.radius)
@@ -424,7 +423,13 @@ def posed(shape: Shape, T: np.ndarray) -> Shape:
             return Box(at(shape.center), shape.size, rot)
         return Cylinder(at(shape.center), shape.radius, shape.length, rot)
     W = _as_world(shape, T)
-    return HalfSpace(tuple(float(v) for v in W["n"]), float(W["o"]))
+    return HalfSpace(_three(W["n"]), float(W["o"]))
+
+
+def _three(v: np.ndarray) -> tuple[float, float, float]:
+    """A 3-vector as three plain floats (a shape's numbers)."""
+    x, y, z = (float(c) for c in v)
+    return x, y, z
 
 
 def shape_points(shape: Shape, T: np.ndarray, n: int = 12) -> np.ndarray:
@@ -475,6 +480,10 @@ class _Group:
     rows: list[int] = field(default_factory=list)  # index into the model's pair list
     ia: list[int] = field(default_factory=list)
     ib: list[int] = field(default_factory=list)
+    # the three lists as index arrays, once the model is built (its shapes per family)
+    rows_a: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    ia_a: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    ib_a: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 class CollisionModel:
@@ -513,10 +522,10 @@ class CollisionModel:
         pairs: list[Pair] = []
         for i in range(len(shapes)):
             for j in range(i + 1, len(shapes)):
-                bi, bj = self.bodies[owner[i]], self.bodies[owner[j]]
-                if bi is bj or (bi.frame is None and bj.frame is None):
+                body_i, body_j = self.bodies[owner[i]], self.bodies[owner[j]]
+                if body_i is body_j or (body_i.frame is None and body_j.frame is None):
                     continue
-                if frozenset((bi.name, bj.name)) in self.allowed:
+                if frozenset((body_i.name, body_j.name)) in self.allowed:
                     continue
                 pairs.append(Pair(i, j))
         self.pairs = tuple(pairs)
@@ -698,13 +707,14 @@ class CollisionModel:
             return world[f]
 
         for g in self._groups:
+            kk: slice | np.ndarray
             if need is None:
                 kk, ia, ib, rows = slice(None), g.ia_a, g.ib_a, g.rows_a
             else:
-                kk, pp = np.nonzero(need[:, g.rows_a])
-                if not kk.size:
+                hit, pp = np.nonzero(need[:, g.rows_a])
+                if not hit.size:
                     continue
-                ia, ib, rows = g.ia_a[pp], g.ib_a[pp], g.rows_a[pp]
+                kk, ia, ib, rows = hit, g.ia_a[pp], g.ib_a[pp], g.rows_a[pp]
             A = {key: v[kk, ia] if v.ndim > 1 else v[ia] for key, v in posed_family(g.fa).items()}
             B = {key: v[kk, ib] if v.ndim > 1 else v[ib] for key, v in posed_family(g.fb).items()}
             out[kk, rows] = _pair_distance(g.fa, A, g.fb, B)
@@ -714,24 +724,31 @@ class CollisionModel:
         fam = _family(self.shapes[idx[0]].kind)
         frame = self._frame_of[list(idx)] + 1  # 0: the identity put first by distances()
         pack: dict[str, Any] = {"frame": frame, "fam": fam}
+        # one family's shapes, by their classes (each list is all of them or empty)
+        group = [self.shapes[i] for i in idx]
+        rounds = [s for s in group if isinstance(s, Sphere | Capsule)]
+        solids = [s for s in group if isinstance(s, Box | Cylinder)]
+        boxes = [s for s in solids if isinstance(s, Box)]
+        cylinders = [s for s in solids if isinstance(s, Cylinder)]
+        planes = [s for s in group if isinstance(s, HalfSpace)]
         if fam == "round":
-            pack["a"] = np.array([s.center if s.kind == "sphere" else s.a
-                                  for s in (self.shapes[i] for i in idx)], float)
-            pack["b"] = np.array([s.center if s.kind == "sphere" else s.b
-                                  for s in (self.shapes[i] for i in idx)], float)
-            pack["r"] = np.array([self.shapes[i].radius for i in idx], float)
+            pack["a"] = np.array([s.center if isinstance(s, Sphere) else s.a for s in rounds],
+                                 float)
+            pack["b"] = np.array([s.center if isinstance(s, Sphere) else s.b for s in rounds],
+                                 float)
+            pack["r"] = np.array([s.radius for s in rounds], float)
         elif fam in ("box", "cylinder"):
-            pack["c"] = np.array([self.shapes[i].center for i in idx], float)
-            pack["R"] = np.array([self.shapes[i].rotation for i in idx], float)
+            pack["c"] = np.array([s.center for s in solids], float)
+            pack["R"] = np.array([s.rotation for s in solids], float)
             if fam == "box":
-                pack["h"] = 0.5 * np.array([self.shapes[i].size for i in idx], float)
+                pack["h"] = 0.5 * np.array([s.size for s in boxes], float)
             else:
-                pack["r"] = np.array([self.shapes[i].radius for i in idx], float)
-                pack["hl"] = 0.5 * np.array([self.shapes[i].length for i in idx], float)
+                pack["r"] = np.array([s.radius for s in cylinders], float)
+                pack["hl"] = 0.5 * np.array([s.length for s in cylinders], float)
         else:
-            n = np.array([self.shapes[i].normal for i in idx], float)
+            n = np.array([s.normal for s in planes], float)
             pack["n"] = n / np.linalg.norm(n, axis=1, keepdims=True)
-            pack["o"] = np.array([self.shapes[i].offset for i in idx], float)
+            pack["o"] = np.array([s.offset for s in planes], float)
         return pack
 
     @staticmethod
