@@ -104,8 +104,11 @@ class Arm:
         self.port = port
         self.sim = sim
         self._port_lock = lock
+        if on_exit and on_exit not in ON_EXIT:  # the caller's argument
+            raise ArgumentError(f"on_exit must be one of {ON_EXIT}, got {on_exit!r}",
+                                key="on_exit")
         self.on_exit = on_exit or cfg.safety.on_exit
-        if self.on_exit not in ON_EXIT:
+        if self.on_exit not in ON_EXIT:  # a config built by hand, past the file's checks
             raise ConfigError(f"on_exit must be one of {ON_EXIT}, got {self.on_exit!r}",
                               key="safety.on_exit")
         self.motion = MotionCore(cfg, driver, clock)  # the motion machinery's own surface
@@ -510,7 +513,7 @@ class Arm:
         arriving together, at ``speed`` (fraction of the limits, default 0.5) or taking
         ``duration`` s (lengthened if that would break a limit). Refuses targets outside
         the soft limits (JointLimitError), paths leaving the workspace (SafetyError) and
-        numbers that are not finite (ConfigError), before anything is written.
+        numbers that are not finite (ArgumentError), before anything is written.
 
         Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once.
         """

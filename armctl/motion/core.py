@@ -124,7 +124,7 @@ STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal hel
 
 
 def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
-    """``values`` as ``n`` finite floats, or a ConfigError saying what is wrong."""
+    """``values`` as ``n`` finite floats, or an ArgumentError saying what is wrong."""
     try:
         v = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -137,7 +137,7 @@ def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
 
 
 def finite_number(value: Any, what: str) -> float:
-    """``value`` as a finite float, or a ConfigError."""
+    """``value`` as a finite float, or an ArgumentError."""
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -256,7 +256,7 @@ class MotionCore:
 
     # ------------------------------------------------------------------ checks
     def speed(self, speed: float | None) -> float:
-        """A speed fraction in (0, 1] (default 0.5), or a ConfigError."""
+        """A speed fraction in (0, 1] (default 0.5), or an ArgumentError."""
         s = DEFAULT_SPEED if speed is None else finite_number(speed, "speed")
         if not 0.0 < s <= 1.0:
             raise ArgumentError(f"speed is a fraction of the configured limits in (0, 1], got "
@@ -445,7 +445,7 @@ class MotionCore:
         return self.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def named_pose(self, name: str) -> np.ndarray:
-        """The config's pose ``name`` (rad/m), or a ConfigError listing the ones there are."""
+        """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
         poses = self.cfg.poses or {}
         if name not in poses:
             raise ArgumentError(f"no pose named {name!r} in the config (has: "

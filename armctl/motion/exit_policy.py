@@ -21,7 +21,7 @@ import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import deferred
-from armctl.errors import ConfigError, HeldShortError
+from armctl.errors import ArgumentError, HeldShortError
 from armctl.motion.core import is_raised
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -39,7 +39,8 @@ def run_exit_policy(core: MotionCore, abort: threading.Event | None = None, *,
     of what was done. The bus stays open.
     """
     if policy not in ON_EXIT:
-        raise ConfigError(f"exit policy must be one of {ON_EXIT}, got {policy!r}")
+        raise ArgumentError(f"exit policy must be one of {ON_EXIT}, got {policy!r}",
+                            key="policy")
     abort = abort or threading.Event()
     with deferred(abort):
         return _run(core, abort, policy)

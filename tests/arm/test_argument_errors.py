@@ -51,3 +51,21 @@ def test_a_bad_command_line_value_is_an_argument_error():
     cfg = load_config("so101")
     with pytest.raises(ArgumentError, match="--joints"):
         joints_from_args(cfg, ["0", "0"], None, units.Defaults())
+
+
+@pytest.mark.parametrize("call", [
+    lambda arm: arm.run_exit_policy(policy="drop"),
+    lambda arm: arm.close(policy="drop"),
+    lambda arm: arm.gripper(width=0.02),  # the SO-101's config gives no gripper width
+], ids=["exit-policy", "close-policy", "gripper-width"])
+def test_a_bad_argument_of_the_arm_s_own_calls_is_an_argument_error(open_sim, call):
+    arm, tap = open_sim("so101")
+    before = len(tap.writes())
+    with pytest.raises(ArgumentError):
+        call(arm)
+    assert len(tap.writes()) == before  # (a close refused still closes the bus: finally)
+
+
+def test_an_unknown_exit_policy_passed_to_open_is_an_argument_error(open_sim):
+    with pytest.raises(ArgumentError, match="on_exit"):
+        open_sim("so101", on_exit="drop")

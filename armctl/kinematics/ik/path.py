@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.errors import MotionRefusedError, UnreachableError
+from armctl.errors import IKInputError, MotionRefusedError, UnreachableError
 from armctl.kinematics.ik.solve import IKResult, solve_ik, solver_for
 from armctl.kinematics.trajectory import (
     PathTrajectory,
@@ -185,12 +185,12 @@ def _spline_targets(spline: ToolSpline, task: str, pitches: Sequence[float] | No
     if task == "position":
         return [T[:3, 3].copy() for T in poses]
     if task != "position+pitch":
-        raise ValueError(f"tool spline task must be 'pose', 'position' or 'position+pitch', "
-                         f"got {task!r}")
+        raise IKInputError(f"tool spline task must be 'pose', 'position' or 'position+pitch', "
+                           f"got {task!r}")
     pk = np.asarray(pitches, dtype=float).reshape(-1)
     if pk.shape != (len(spline.knots),) or not np.all(np.isfinite(pk)):
-        raise ValueError(f"tool spline: {len(spline.knots)} finite pitches needed, one per "
-                         f"keyframe, got {pitches!r}")
+        raise IKInputError(f"tool spline: {len(spline.knots)} finite pitches needed, one per "
+                           f"keyframe, got {pitches!r}")
     # pitch along the path: linear in path length between the keyframes' pitches
     at = np.interp(spline.lengths, spline.lengths[spline.knots], pk)
     return [IKTarget(T[:3, 3].copy(), pitch=float(a)) for T, a in zip(poses, at)]

@@ -147,3 +147,15 @@ def test_an_unreachable_keyframe_is_refused_before_sampling_and_named():
         plan_tool_spline(chain, keys, q0, v_max=np.ones(2), a_max=np.ones(2),
                          task="position")
     assert e.value.reason == "out_of_reach"
+
+
+@pytest.mark.parametrize("kw", [{"task": "axis"}, {"task": "position+pitch", "pitches": [0.1]}],
+                         ids=["task", "pitches"])
+def test_a_bad_spline_request_is_an_ik_input_error(kw):
+    from armctl.errors import IKInputError
+
+    chain = two_link()
+    keys = [_planar(0.25, 0.1), _planar(0.2, 0.2)]
+    q0 = solve_ik(chain, keys[0][:3, 3]).q
+    with pytest.raises(IKInputError):  # a ValueError and an ArmctlError, as before
+        plan_tool_spline(chain, keys, q0, v_max=np.ones(2), a_max=np.ones(2), **kw)
