@@ -204,7 +204,7 @@ class Arm:
             arm.warnings.append(
                 f"safety.max_tool_speed is {cfg.safety.max_tool_speed * 1000:.2f} mm/s: every "
                 "move will crawl (is the number in the file's length unit?)")
-        outside = arm.motion.outside_soft_limits(present, tol=1e-6)
+        outside = arm.motion.checks.outside_soft(present, tol=1e-6)
         if outside:
             arm.warnings.append(
                 "started outside the soft limits: " + ", ".join(arm.names[i] for i in outside)
@@ -402,7 +402,7 @@ class Arm:
                                                 axis=axis, frame=frame)
         step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
                          frame: str = "base", speed: float | None = None) -> Plan:
@@ -410,7 +410,7 @@ class Arm:
         from armctl.motion.cartesian import spline_step
 
         step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -423,7 +423,7 @@ class Arm:
         T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
         step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
@@ -484,7 +484,7 @@ class Arm:
         from armctl.motion.cartesian import plan_line
 
         traj = plan_line(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
-        self.motion.check_trajectory(traj, "tool line")
+        self.motion.checks.trajectory(traj, "tool line")
         return traj
 
     def pose_at_goal(self) -> np.ndarray:

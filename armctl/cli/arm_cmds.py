@@ -192,7 +192,7 @@ def _planned(args: argparse.Namespace, plan: Callable[[Any], Any]) -> Iterator[t
         planned = plan(arm)
         # the collision check of every tick sample, before torque (execute checks it again
         # for a plan run later, after the scene may have changed)
-        arm.motion.check_collisions(planned)
+        arm.motion.checks.collisions(planned)
     except BaseException:
         arm.close()  # torque untouched: the exit policy has nothing to do, nothing is written
         raise

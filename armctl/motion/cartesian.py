@@ -116,7 +116,7 @@ def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float 
     if path == "joint":
         asked = f"target {format_mm(base_point(core, Tw))}"
         q0 = core.start() if start is None else np.asarray(start, dtype=float)
-        core.check_tool_target(base_point(core, Tw), q0, asked)  # before the IK: what was asked
+        core.checks.tool_target(base_point(core, Tw), q0, asked)  # before the IK: what was asked
         q = core.solve(core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis),
                        seed=start)
         q = snap_to_ticks(core, q, Tw, rotation=rotation)
@@ -155,13 +155,13 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
         raise MotionRefusedError(
             f"{line} refused before moving: {dist:.3g} m long is far beyond this arm "
             "(are the numbers in metres?)")
-    core.check_tool_target(base_point(core, Tw), q0, f"target {format_mm(base_point(core, Tw))}")
+    core.checks.tool_target(base_point(core, Tw), q0, f"target {format_mm(base_point(core, Tw))}")
     end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
     _solve_end(core, end_target, q0, line, _along(n_end, n_end, base_point(core, Tw)))
     poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
     base_pts = np.array([base_point(core, P) for P in poses])
     n = len(poses)
-    core.check_points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
+    core.checks.points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
     targets = []
     for k, P in enumerate(poses):
         pk = (None if pitch is None or pitch0 is None
@@ -327,14 +327,14 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
     path = f"tool spline through {format_mm(ends[0])}" + (
         f" .. {format_mm(ends[-1])} ({k} keyframes)" if k > 1 else "")
     for i, p in enumerate(ends):  # the positions asked for first, then the path between
-        core.check_tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
+        core.checks.tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
 
     def check(poses: np.ndarray) -> None:
         if len(poses) > MAX_LINE_SAMPLES:
             raise MotionRefusedError(f"{path} refused before moving: it is far beyond this "
                                      "arm (are the numbers in metres?)")
         base_pts = np.array([base_point(core, T) for T in poses])
-        core.check_points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
+        core.checks.points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
                           f"{format_mm(base_pts[j])}")
 
     plan = plan_tool_spline(core.ik_chain, keys, q0, v_max=core.v_max * s,

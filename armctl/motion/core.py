@@ -3,9 +3,13 @@ torque state and execution, owned by the :class:`~armctl.arm.Arm`.
 
 The Arm is a facade over this object; :mod:`armctl.motion.cartesian`,
 :mod:`armctl.motion.teach_ops` and :mod:`armctl.motion.exit_policy` take a
-:class:`MotionCore` and use only its public members. It keeps the rule of
-:mod:`armctl.motion.plan`: every ``plan_*`` method validates and plans with reads only,
-and only :meth:`MotionCore.execute` (and the streaming and torque methods) write.
+:class:`MotionCore` and use only its public members. Two jobs are parts of their own:
+``core.checks`` (:class:`~armctl.motion.plan_checks.PlanChecks`: soft limits, workspace,
+collisions, a plan still fresh) and ``core.gripper``
+(:class:`~armctl.motion.gripper_motion.GripperMotion`: the gripper's goals and moves).
+It keeps the rule of :mod:`armctl.motion.plan`: every ``plan_*`` method validates and
+plans with reads only, and only :meth:`MotionCore.execute` (and the streaming and torque
+methods) write.
 
 Units: SI (rad, m for prismatic joints, s); poses are 4x4 arrays in the world frame,
 ``base_pose_of`` gives the tool pose in the arm's base frame (where the workspace box
@@ -36,7 +40,7 @@ from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.gripper_motion import GripperMotion
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, PlanChange, Step
-from armctl.motion.safety import format_joints
+from armctl.motion.plan_checks import PlanChecks
 
 log = logging.getLogger(__name__)
 
@@ -85,21 +89,6 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
                       "or move the obstacle")
 
 
-def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Indices of the tick samples ``qs`` (n, dof) to check: the first, the last, and each one
-    where some joint has moved a full control step (``step``, per joint) since the last kept
-    one, so no two checked samples are more than one fast tick apart (a slow move needs few)."""
-    keep = [0]
-    ref = qs[0]
-    for k in range(1, len(qs) - 1):
-        if np.any(np.abs(qs[k] - ref) >= step):
-            keep.append(k)
-            ref = qs[k]
-    if len(qs) > 1:
-        keep.append(len(qs) - 1)
-    return np.array(keep, dtype=int)
-
-
 def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
     """Whether torque off at ``q`` would let the arm fall: the tool more than
     :data:`RAISED_MARGIN` above the table (``safety.table_z``; without one, above its height
@@ -120,7 +109,6 @@ def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -
 
 
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
-STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal held, no more
 
 
 def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
@@ -172,7 +160,10 @@ class MotionCore:
         self._torque_on = False
         self._closed = False
         self._move: MoveHandle[MotionStats] | None = None
-        # the gripper's planning and moves, a part of its own
+        # the checks every plan passes (reads only), and the gripper's planning and moves:
+        # parts of their own
+        self.checks = PlanChecks(self.executor, self.names, self.types,
+                                 base_pose_of=self.base_pose_of, start=self.start)
         self.gripper = GripperMotion(cfg, driver, self.executor, clock, self.lock,
                                      speed=self.speed, ready=self._gripper_ready)
         self._last_stream: float | None = None
@@ -262,55 +253,6 @@ class MotionCore:
             raise ArgumentError(f"speed is a fraction of the configured limits in (0, 1], got "
                                 f"{speed}", key="speed")
         return s
-
-    def check_joints(self, q: Any, what: str) -> np.ndarray:
-        """``q`` as dof finite joint values inside the soft limits, or a refusal."""
-        try:
-            v = np.asarray(q, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArgumentError(f"{what}: expected {self.dof} joint values, got {q!r}") from None
-        if v.shape != (self.dof,):
-            raise ArgumentError(f"{what}: expected {self.dof} joint values "
-                                f"({', '.join(self.names)}), got {v.size}")
-        if not np.all(np.isfinite(v)):
-            raise ArgumentError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
-        self.check_soft(v, what)
-        return v
-
-    def check_soft(self, q: np.ndarray, what: str) -> None:
-        """``q`` inside the soft limits, or a JointLimitError naming the joint."""
-        self.executor.soft.check(q, what)
-
-    def outside_soft_limits(self, q: np.ndarray, tol: float = 1e-9) -> list[int]:
-        """Indices of the joints of ``q`` outside their soft limits."""
-        return list(self.executor.soft.violations(q, tol=tol))
-
-    def check_workspace(self, qs: np.ndarray, what: str,
-                        where: Callable[[int], str] | None = None) -> None:
-        """Every joint vector of ``qs`` keeps the tool in the workspace and above the table;
-        a refusal names ``what`` (the user's input) first, then ``where(k)`` the point."""
-        ws = self.executor.workspace
-        if not ws.active:
-            return
-        ws.check_points(np.array([self.base_pose_of(q)[:3, 3] for q in qs]), what, where)
-
-    def check_points(self, base_points: np.ndarray, what: str,
-                     where: Callable[[int], str] | None = None) -> None:
-        """Tool points (m, base frame) in the workspace and above the table (see
-        :meth:`check_workspace`)."""
-        self.executor.workspace.check_points(base_points, what, where)
-
-    def check_tool_target(self, p: np.ndarray, start: np.ndarray, what: str) -> None:
-        """The tool target ``p`` (m, base frame) of a motion starting at joints ``start`` is
-        in the workspace (no further out than the start, if that is out), else a refusal
-        naming ``what``, the user's target, first."""
-        ws = self.executor.workspace
-        if ws.active:
-            ws.check_target(p, self.base_pose_of(start)[:3, 3], what)
-
-    def describe_joints(self, q: np.ndarray) -> str:
-        """Joint values (SI) as the user reads them (deg, mm)."""
-        return format_joints(self.types, q)
 
     def _gripper_ready(self) -> None:
         """A gripper move needs the arm open with torque on (the arm may move meanwhile)."""
@@ -425,15 +367,15 @@ class MotionCore:
         every speed limit, and the tool in the workspace at the target and all along. A
         refusal names ``what`` and the joint values asked first (``target_named``: ``what``
         names the target already, e.g. a tool position)."""
-        q = self.check_joints(q, what)
-        asked = what if target_named else f"{what} {self.describe_joints(q)}"
+        q = self.checks.joints(q, what)
+        asked = what if target_named else f"{what} {self.checks.describe(q)}"
         from_q = self.start() if start is None else np.asarray(start, dtype=float)
-        self.check_tool_target(self.base_pose_of(q)[:3, 3], from_q, asked)
+        self.checks.tool_target(self.base_pose_of(q)[:3, 3], from_q, asked)
         traj, change = self.timed_joint_move(q, start=start, speed=speed, duration=duration,
                                              profile=profile, what=f"joint move ({what})")
         n = max(2, min(200, int(traj.duration * 50) + 2))
         ts = np.linspace(0, traj.duration, n)
-        self.check_workspace(traj.sample(ts), f"joint move to {asked}",
+        self.checks.workspace(traj.sample(ts), f"joint move to {asked}",
                              lambda k: f"{100.0 * k / (n - 1):.0f} % of the way "
                              f"(t = {ts[k]:.2f} s)")
         return Step("joints", traj, note=note, changes=() if change is None else (change,))
@@ -442,7 +384,7 @@ class MotionCore:
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
-        return self.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def named_pose(self, name: str) -> np.ndarray:
         """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
@@ -460,62 +402,13 @@ class MotionCore:
         A plan made before the arm moved elsewhere (it starts more than a few control
         steps away from the goal held now) is refused: plan it again."""
         self.require_torque()
-        self._check_fresh(plan)
-        self.check_collisions(plan)
+        self.checks.fresh(plan)
+        self.checks.collisions(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
         self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step),
                                 changes=plan.changes)
         return self._move
-
-    def checked(self, plan: Plan) -> Plan:
-        """``plan``, once :meth:`check_collisions` has passed it: every planner returns its
-        plan through here, so a plan in hand is clear of the arm itself and its scene."""
-        self.check_collisions(plan)
-        return plan
-
-    def check_collisions(self, plan: Plan) -> None:
-        """Every control-tick sample of every joint step of ``plan`` keeps the arm clear of
-        itself and the scene (a SafetyError naming the two shapes and the time otherwise).
-        Not again for a plan already checked against the scene as it is now."""
-        guard = self.executor.scene.guard
-        if guard is None or plan.checked_against is guard:
-            return
-        t0 = 0.0
-        for step in plan.steps:
-            if step.kind == "wait":
-                t0 += step.seconds
-            if step.kind != "joints":
-                continue
-            self.check_trajectory(step.traj, step.note or "planned motion", t0)
-            t0 += float(step.traj.duration)
-        plan.checked_against = guard
-
-    def check_trajectory(self, traj: Any, what: str, t0: float = 0.0) -> None:
-        """:meth:`check_collisions` for one joint trajectory whose time 0 is ``t0`` (s) of its
-        plan: its control-tick samples, one kept wherever some joint has moved a full step."""
-        guard = self.executor.scene.guard
-        if guard is None:
-            return
-        duration = float(traj.duration)
-        ts = np.append(np.arange(0.0, duration, self.dt), duration)
-        qs = np.asarray(traj.sample(ts), dtype=float).reshape(len(ts), -1)
-        keep = _every_step(qs, self.executor.step_limit)
-        guard.check_path(qs[keep], what, times=t0 + ts[keep])
-
-    def _check_fresh(self, plan: Plan) -> None:
-        first = next((s for s in plan.steps if s.kind == "joints"), None)
-        if first is None:
-            return
-        begin = np.asarray(first.traj.sample(0.0), dtype=float)
-        now = self.start()
-        off = np.abs(begin - now) > STALE_STEPS * self.executor.step_limit
-        if np.any(off):
-            j = int(np.flatnonzero(off)[0])
-            raise MotionRefusedError(
-                f"this plan starts {math.degrees(abs(begin[j] - now[j])):.1f} deg (joint "
-                f"{self.names[j]}) away from where the arm is held now: it was planned before "
-                "the arm moved; plan it again")
 
     def _run_plan(self, plan: Plan, cancel: threading.Event,
                   on_step: Callable[[str], None] | None) -> MotionStats:

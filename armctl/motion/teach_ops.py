@@ -149,7 +149,7 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
     # the recorded samples first (what the user made), then the fitted path between them
     t_rec = rec.t - rec.t[0]
     named = f"recording {rec.path.name}" if rec.path is not None else "recording"
-    core.check_workspace(rec.q, named, lambda k: f"sample {k} of {len(rec)} "
+    core.checks.workspace(rec.q, named, lambda k: f"sample {k} of {len(rec)} "
                          f"(t = {t_rec[k]:.2f} s)")
     ts = np.linspace(0, traj.duration, 200)
 
@@ -157,11 +157,11 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
         j = int(np.argmin(np.abs(times - ts[k])))
         return f"its fitted path at t = {t_rec[j]:.2f} s, near sample {j} of {len(rec)}"
 
-    core.check_workspace(traj.sample(ts), named, near)
+    core.checks.workspace(traj.sample(ts), named, near)
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
                   after=core.gripper.axis.finish if core.gripper.axis else None,
                   changes=() if slowed is None else (slowed,))
-    return core.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
+    return core.checks.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
                              [message] if message else []))
 
 
@@ -177,7 +177,7 @@ def run_play(core: MotionCore, plan: Plan) -> MotionStats:
     """Run a plan from :func:`plan_play`; returns the stats of the replay itself (the
     approach is only getting there)."""
     steps = plan.steps
-    core.check_collisions(plan)  # the replay too, before the approach writes anything
+    core.checks.collisions(plan)  # the replay too, before the approach writes anything
     core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end),
                       checked_against=plan.checked_against))
     stats = core.execute(Plan(steps[1:], plan.end, plan.warnings,
@@ -292,7 +292,7 @@ def plan_follow(core: MotionCore, leader: ArmLike, *, duration: float | None = N
     ``(approach plan, leader joints -> follower joints)``."""
     target, mapping_fn = follow_target(core, leader, duration=duration, mapping=mapping)
     approach = core.joint_step(target, speed=approach_speed, what="leader pose")
-    return core.checked(Plan([approach], target)), mapping_fn
+    return core.checks.checked(Plan([approach], target)), mapping_fn
 
 
 def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
@@ -436,7 +436,7 @@ def _label(core: MotionCore, kf: Any) -> str:
     if kf.kind == "pose":
         asked = f"pose {kf.pose!r}"
     elif kf.kind == "joints":
-        asked = f"joints {core.describe_joints(kf.joints)}"
+        asked = f"joints {core.checks.describe(kf.joints)}"
     elif kf.kind == "cartesian":
         asked = f"xyz {format_mm(kf.xyz)}"
     elif kf.kind == "gripper":
@@ -471,7 +471,7 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
         target: Any = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
         q = _named(label, lambda: core.solve(target, seed=seed))
-    core.check_soft(q, label)
+    core.checks.soft(q, label)
     return q
 
 
@@ -501,7 +501,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             seed = at
             for k in run:
                 seed = _keyframe_q(core, k, seed)
-                core.check_tool_target(core.base_pose_of(seed)[:3, 3], at, _label(core, k))
+                core.checks.tool_target(core.base_pose_of(seed)[:3, 3], at, _label(core, k))
                 qs.append(seed)
             knots = np.vstack([at, np.array(qs)])
             times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
@@ -517,7 +517,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
                 return (f"t = {ts[i]:.2f} s of the spline through them, between {before} and "
                         f"keyframe[{run[seg - 1].index}]")
 
-            core.check_workspace(traj.sample(ts), span, between)
+            core.checks.workspace(traj.sample(ts), span, between)
             note = (f" (slowed x{traj.scale:.2f} to stay within limits)"
                     if traj.scale > 1 else "")
             slowed = () if traj.bound is None else (core.limit_change(
@@ -591,7 +591,7 @@ def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None
     if seq.repeat > 1:
         again, end = _plan_runs(core, seq, s, end)  # every later pass starts where it ends
         steps += again * (seq.repeat - 1)
-    return core.checked(Plan(steps, end))
+    return core.checks.checked(Plan(steps, end))
 
 
 def run_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None,

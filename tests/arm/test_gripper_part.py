@@ -1,6 +1,7 @@
-"""The gripper is a part of the motion core of its own (``arm.motion.gripper``, issue 23,
-item 5): the Arm's gripper calls go through it, and a gripper call that cannot fit the arm
-(no gripper, a width the config does not give) is the caller's ArgumentError."""
+"""The motion core's jobs have parts of their own (issue 23, item 5): the gripper
+(``arm.motion.gripper``) and the checks of every plan (``arm.motion.checks``). The Arm's
+gripper calls go through the first, and a gripper call that cannot fit the arm (no gripper,
+a width the config does not give) is the caller's ArgumentError."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pytest
 from armctl.errors import ArgumentError
 from armctl.motion.core import MotionCore
 from armctl.motion.gripper_motion import GripperMotion
+from armctl.motion.plan_checks import PlanChecks
 
 GRIPPER_JOBS = ("q_for", "q_at", "step", "traj", "fraction", "run", "move", "cancel", "axis")
 
@@ -19,7 +21,16 @@ def test_the_gripper_jobs_left_the_core_for_its_own_part(open_sim):
     assert all(hasattr(GripperMotion, name) for name in GRIPPER_JOBS)
     public = [n for n in vars(MotionCore) if not n.startswith("_")]
     assert not [n for n in public if "gripper" in n], "gripper methods belong in GripperMotion"
-    assert len(public) <= 43  # 52 before the split
+    assert len(public) <= 33  # 52 before the gripper and the checks had parts of their own
+
+
+def test_the_plan_checks_left_the_core_for_their_own_part(open_sim):
+    arm, _ = open_sim("so101")
+    assert isinstance(arm.motion.checks, PlanChecks)
+    public = [n for n in vars(MotionCore) if not n.startswith("_")]
+    assert not [n for n in public if n.startswith("check") or n == "describe_joints"]
+    plan = arm.plan_go("home")
+    assert plan.checked_against is arm.motion.executor.scene.guard  # passed through checks
 
 
 def test_the_arm_s_gripper_goes_through_the_part(open_sim):
