@@ -57,6 +57,8 @@ from armctl.motion.safety import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
     from armctl.servos.bus import ServoBus
 
 log = logging.getLogger(__name__)
@@ -94,8 +96,9 @@ class Arm:
     """A connected arm. Make one with :meth:`Arm.open`; use it as a context manager."""
 
     # ------------------------------------------------------------------ opening, closing
-    def __init__(self, cfg: Any, bus: ServoBus, driver: ServoDriver, clock: Any, *, port: str,
-                 sim: Any = None, lock: PortLock | None = None, on_exit: str | None = None):
+    def __init__(self, cfg: ArmConfig, bus: ServoBus, driver: ServoDriver, clock: Clock, *,
+                 port: str, sim: Any = None, lock: PortLock | None = None,
+                 on_exit: str | None = None):
         self.cfg = cfg
         self.chain = cfg.chain
         self._bus = bus

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -136,6 +137,21 @@ def minimum_profile(
     v = min((a_max * T - math.sqrt(disc)) / 2.0, v_max)
     a = v * v / (v * T - 1.0) if v * T - 1.0 > 1e-12 else a_max
     return Profile("trapezoid", T, v_peak=v, accel=min(a, a_max) if a > 0 else a_max)
+
+
+class Trajectory(Protocol):
+    """What every timed joint motion here offers the loop that follows it
+    (:class:`JointMove`, :class:`PathTrajectory`, :class:`SplineTrajectory`): ``duration``
+    (s), ``end`` (the joint values it ends at, rad/m) and ``sample(t)`` (the joint values at
+    ``t`` s; an array of times gives one row each)."""
+
+    @property
+    def duration(self) -> float: ...
+
+    @property
+    def end(self) -> np.ndarray: ...
+
+    def sample(self, t: float | np.ndarray) -> np.ndarray: ...
 
 
 # --------------------------------------------------------------------------- joint move
@@ -396,7 +412,7 @@ class SplineTrajectory(_Timed):
     ``bound`` then names the limit that set it: ``("velocity" | "acceleration", joint index)``.
     """
 
-    moments: np.ndarray = None  # type: ignore[assignment]
+    moments: np.ndarray
     scale: float = 1.0
     bound: tuple[str, int] | None = None
 

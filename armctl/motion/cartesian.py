@@ -21,7 +21,12 @@ import numpy as np
 
 from armctl.errors import ArgumentError, MotionRefusedError, UnreachableError
 from armctl.kinematics.spatial import rotation_angle_of
-from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
+from armctl.kinematics.trajectory import (
+    PathTrajectory,
+    line_poses,
+    rotation_angle,
+    time_parameterize_path,
+)
 from armctl.motion.core import finite_number, finite_vector
 from armctl.motion.plan import Step
 from armctl.motion.safety import format_mm
@@ -135,7 +140,7 @@ def base_point(core: MotionCore, Tw: np.ndarray) -> np.ndarray:
 
 def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
               pitch: float | None = None, axis: Any = None, speed: float | None = None,
-              start: np.ndarray | None = None) -> Any:
+              start: np.ndarray | None = None) -> PathTrajectory:
     """Plan a straight tool line from ``start`` (default the held goal) to world pose
     ``Tw``; every point solved within the soft limits with no jump, in the workspace, or
     a refusal naming the first bad point. Returns the timed joint trajectory."""

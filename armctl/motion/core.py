@@ -22,7 +22,7 @@ import logging
 import math
 import threading
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,12 +35,17 @@ from armctl.errors import (
     UnreachableError,
     best_effort,
 )
-from armctl.kinematics.trajectory import PROFILES, plan_joint_move
+from armctl.kinematics.trajectory import PROFILES, JointMove, Trajectory, plan_joint_move
 from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.gripper_motion import GripperMotion
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.plan_checks import PlanChecks
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.motion.driver import ServoDriver
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +147,7 @@ class MotionCore:
     ``clock``: the one clock (:mod:`armctl.clock`) of the control loop.
     """
 
-    def __init__(self, cfg: Any, driver: Any, clock: Any) -> None:
+    def __init__(self, cfg: ArmConfig, driver: ServoDriver, clock: Clock) -> None:
         self.cfg = cfg
         self.chain = cfg.chain
         self.driver = driver
@@ -297,7 +302,7 @@ class MotionCore:
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,
                     speed: float | None = None, duration: float | None = None,
-                    profile: str = "minjerk") -> Any:
+                    profile: str = "minjerk") -> JointMove:
         """A timed joint move from ``start`` (default: the held goal) to ``q`` within the
         joint limits times ``speed`` and the tool speed limit; ``duration`` (s) slows it."""
         return self.timed_joint_move(q, start=start, speed=speed, duration=duration,
@@ -306,7 +311,7 @@ class MotionCore:
     def timed_joint_move(self, q: np.ndarray, *, start: np.ndarray | None = None,
                          speed: float | None = None, duration: float | None = None,
                          profile: str = "minjerk", what: str = "joint move"
-                         ) -> tuple[Any, PlanChange | None]:
+                         ) -> tuple[JointMove, PlanChange | None]:
         """:meth:`plan_joints` and what it changed: a ``duration`` too short for the
         limits is lengthened, told as a :class:`PlanChange` naming the limit (else None)."""
         s = self.speed(speed)
@@ -351,7 +356,7 @@ class MotionCore:
         return PlanChange(kind, what, float(asked), float(planned), limit, self.names[j],
                           float(value * speed), unit, float(speed))
 
-    def tool_speed(self, traj: Any, n: int = 100) -> float:
+    def tool_speed(self, traj: Trajectory, n: int = 100) -> float:
         """Largest tool speed (m/s) along a joint trajectory, from ``n`` samples."""
         if traj.duration <= 0:
             return 0.0
@@ -457,7 +462,7 @@ class MotionCore:
         """Goal = present for every joint (never raises)."""
         self.executor.hold()
 
-    def run(self, traj: Any, *, cancel: threading.Event | None = None,
+    def run(self, traj: Trajectory, *, cancel: threading.Event | None = None,
             each_tick: Callable[[float], None] | None = None,
             settle_timeout: float | None = None) -> MotionStats:
         """Follow a planned trajectory now (blocking; see Executor.run), never longer than

@@ -147,7 +147,7 @@ class ServoDriver:
                 flags[e.servo_id] = list(f)
         return q, flags
 
-    def goal_ticks(self, q: Sequence[float]) -> tuple[dict[int, int], list[Any]]:
+    def goal_ticks(self, q: Sequence[float] | np.ndarray) -> tuple[dict[int, int], list[Any]]:
         """Ticks for joint goals (clamped to the calibrated limits, clamps returned)."""
         clamps: list[Any] = []
         out: dict[int, int] = {}
@@ -157,7 +157,7 @@ class ServoDriver:
             out[s.id] = _shadow_ticks(e, float(np.clip(q[s.index], *e.calibration.limits)))
         return out, clamps
 
-    def write_q(self, q: Sequence[float]) -> list[Any]:
+    def write_q(self, q: Sequence[float] | np.ndarray) -> list[Any]:
         """One sync write of goal positions for every joint (and mirrored shadow)."""
         ticks, clamps = self.goal_ticks(q)
         self.bus.sync_write("goal_position", ticks)

@@ -22,7 +22,7 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,6 +42,12 @@ from armctl.motion.safety import (
     StepLimiter,
     Workspace,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.kinematics.trajectory import Trajectory
+    from armctl.motion.driver import ServoDriver
 
 log = logging.getLogger("armctl.arm")
 
@@ -97,7 +103,8 @@ class Executor:
     threads (``Arm.state()`` while a move runs in the background).
     """
 
-    def __init__(self, driver: Any, cfg: Any, clock: Any, *, fk: Callable[[np.ndarray], Any],
+    def __init__(self, driver: ServoDriver, cfg: ArmConfig, clock: Clock, *,
+                 fk: Callable[[np.ndarray], np.ndarray],
                  lock: threading.RLock | None = None):
         self.driver = driver
         self.cfg = cfg
@@ -372,7 +379,7 @@ class Executor:
         return out
 
     # -- a whole motion -----------------------------------------------------------------
-    def run(self, traj: Any, *, cancel: threading.Event | None = None,
+    def run(self, traj: Trajectory, *, cancel: threading.Event | None = None,
             settle_tolerance: float = 0.004, settle_timeout: float | None = None,
             each_tick: Callable[[float], None] | None = None) -> MotionStats:
         """Follow ``traj`` (``duration``, ``sample(t)``, ``end``) until arrived and settled,

@@ -17,9 +17,12 @@ unit (rad, or m if prismatic).
 from __future__ import annotations
 
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.trajectory import Trajectory
 
 
 class GripperResult(float):
@@ -67,7 +70,7 @@ class GripperAxis:
         self.goal: float | None = None  # last goal written (SI)
         self.present: float | None = None  # last present read (SI)
         self.result: GripperResult | None = None  # where the last motion ended (SI)
-        self._traj: Any = None
+        self._traj: Trajectory | None = None
         self._t0 = 0.0
         self._tracked: float | None = None
         self._done = threading.Event()
@@ -78,7 +81,7 @@ class GripperAxis:
         """Whether a gripper motion is under way (planned or tracked)."""
         return not self._done.is_set()
 
-    def aim(self, traj: Any, t0: float) -> None:
+    def aim(self, traj: Trajectory, t0: float) -> None:
         """Follow the 1-D trajectory ``traj`` from clock time ``t0``."""
         self._traj, self._t0, self._tracked = traj, float(t0), None
         self.result = None

@@ -21,6 +21,8 @@ from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Step
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig, GripperConfig
     from armctl.motion.driver import ServoDriver
     from armctl.motion.executor import Executor
     from armctl.motion.gripper_axis import GripperAxis
@@ -43,7 +45,7 @@ class GripperMotion:
     ``ready()``: raises unless the arm is open with torque on. ``lock``: the one bus lock.
     """
 
-    def __init__(self, cfg: Any, driver: ServoDriver, executor: Executor, clock: Any,
+    def __init__(self, cfg: ArmConfig, driver: ServoDriver, executor: Executor, clock: Clock,
                  lock: threading.RLock, *, speed: Callable[[float | None], float],
                  ready: Callable[[], None]) -> None:
         self.cfg = cfg
@@ -61,7 +63,7 @@ class GripperMotion:
         a gripper."""
         return self.executor.gripper
 
-    def _config(self) -> Any:
+    def _config(self) -> GripperConfig:
         """The config's gripper, or an ArgumentError: a gripper call on an arm without one."""
         g = self.cfg.gripper
         if g is None or self.driver.gripper_entry is None:

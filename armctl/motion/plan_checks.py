@@ -21,6 +21,7 @@ from armctl.motion.plan import Plan
 from armctl.motion.safety import format_joints
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.trajectory import Trajectory
     from armctl.motion.executor import Executor
 
 STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal held, no more
@@ -132,7 +133,7 @@ class PlanChecks:
             t0 += float(step.traj.duration)
         plan.checked_against = guard
 
-    def trajectory(self, traj: Any, what: str, t0: float = 0.0) -> None:
+    def trajectory(self, traj: Trajectory, what: str, t0: float = 0.0) -> None:
         """:meth:`collisions` for one joint trajectory whose time 0 is ``t0`` (s) of its plan:
         its control-tick samples, one kept wherever some joint has moved a full step."""
         guard = self.executor.scene.guard
