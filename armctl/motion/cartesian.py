@@ -48,7 +48,8 @@ def _frame(frame: str) -> str:
     return frame
 
 
-def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float] | None, *,
+def pose_target(core: MotionCore, position: Sequence[float] | np.ndarray,
+                rpy: Sequence[float] | np.ndarray | None, *,
                 pitch: float | None, axis: Sequence[float] | None, frame: str,
                 start: np.ndarray | None = None
                 ) -> tuple[np.ndarray, bool, float | None, Any]:

@@ -15,13 +15,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from armctl.clock import Rate
 from armctl.errors import ArgumentError, ArmctlError, ConfigError, MotionRefusedError, best_effort
-from armctl.kinematics.trajectory import plan_keyframes
+from armctl.kinematics.trajectory import SplineTrajectory, plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
 from armctl.motion.outcome import RULES, HeldShortWatch
@@ -29,6 +29,7 @@ from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.playback import plan_playback
 from armctl.motion.safety import format_mm
 from armctl.teach_files import (
+    Keyframe,
     KeyframeSequence,
     Recording,
     RecordingWriter,
@@ -41,9 +42,12 @@ from armctl.teach_files import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
+    from armctl.clock import Clock
     from armctl.motion.core import MotionCore
 
 log = logging.getLogger("armctl.arm")
+
+_V = TypeVar("_V")
 
 
 # --------------------------------------------------------------------------- record
@@ -352,7 +356,7 @@ def follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
 
 
 def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
-                hold: Callable[[], object], *, rate_hz: float, clock: Any,
+                hold: Callable[[], object], *, rate_hz: float, clock: Clock,
                 duration: float | None = None, stop: threading.Event | None = None,
                 on_status: Callable[[FollowStatus], None] | None = None,
                 held: Callable[[], dict[str, str]] | None = None) -> FollowStatus:
@@ -430,14 +434,14 @@ def _time_lag(history: list[tuple[float, np.ndarray]], present: np.ndarray) -> f
 # --------------------------------------------------------------------------- keyframes
 
 
-def _label(core: MotionCore, kf: Any) -> str:
+def _label(core: MotionCore, kf: Keyframe) -> str:
     """A keyframe as the user wrote it, to name it first in a refusal: its index and what it
     asks for (``keyframe[3] (xyz (200.0, 0.0, -57.8) mm)``)."""
     if kf.kind == "pose":
         asked = f"pose {kf.pose!r}"
-    elif kf.kind == "joints":
+    elif kf.kind == "joints" and kf.joints is not None:
         asked = f"joints {core.checks.describe(kf.joints)}"
-    elif kf.kind == "cartesian":
+    elif kf.kind == "cartesian" and kf.xyz is not None:
         asked = f"xyz {format_mm(kf.xyz)}"
     elif kf.kind == "gripper":
         asked = f"gripper {kf.gripper:g}"
@@ -446,7 +450,7 @@ def _label(core: MotionCore, kf: Any) -> str:
     return f"keyframe[{kf.index}] ({asked})"
 
 
-def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
+def _keyframe_q(core: MotionCore, kf: Keyframe, seed: np.ndarray) -> np.ndarray:
     from armctl.kinematics.ik import IKTarget
     from armctl.kinematics.spatial import rpy_to_matrix
 
@@ -454,17 +458,18 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
     label = _label(core, kf)
     if kf.kind == "pose":
         poses = core.cfg.poses or {}
-        if kf.pose not in poses:
-            raise ConfigError(f"no pose named {kf.pose!r} in the arm config (has: "
+        name = _given(kf.pose, where, "pose")
+        if name not in poses:
+            raise ConfigError(f"no pose named {name!r} in the arm config (has: "
                               f"{', '.join(sorted(poses)) or 'none'})", key=f"{where}.pose")
-        q = np.asarray(poses[kf.pose], dtype=float)
+        q = np.asarray(poses[name], dtype=float)
     elif kf.kind == "joints":
-        if kf.joints.size != core.dof:
+        q = _given(kf.joints, where, "joints")
+        if q.size != core.dof:
             raise ConfigError(f"expected {core.dof} joint values", key=f"{where}.joints")
-        q = kf.joints
     else:
         T = np.eye(4)
-        T[:3, 3] = kf.xyz
+        T[:3, 3] = _given(kf.xyz, where, "xyz")
         if kf.rpy is not None:
             T[:3, :3] = rpy_to_matrix(*kf.rpy)
         Tw = core.chain.base @ T
@@ -473,6 +478,14 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
         q = _named(label, lambda: core.solve(target, seed=seed))
     core.checks.soft(q, label)
     return q
+
+
+def _given(value: _V | None, where: str, part: str) -> _V:
+    """A part a keyframe of its kind has (``load_sequence`` always sets it); a keyframe built
+    by hand without it is refused naming the part."""
+    if value is None:
+        raise ConfigError(f"this keyframe needs its {part}", key=f"{where}.{part}")
+    return value
 
 
 def _named(where: str, fn: Callable[[], Any]) -> Any:
@@ -510,7 +523,8 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
                 plan_keyframes, knots, times, core.v_max * s, core.a_max * s))
             ts = np.linspace(0, traj.duration, 100)
 
-            def between(i: int, run: list[Any] = run, traj: Any = traj, ts: np.ndarray = ts
+            def between(i: int, run: list[Keyframe] = run, traj: SplineTrajectory = traj,
+                        ts: np.ndarray = ts
                         ) -> str:
                 seg = min(int(np.searchsorted(traj.times, ts[i], side="right")), len(run))
                 before = "the start" if seg <= 1 else f"keyframe[{run[seg - 2].index}]"
@@ -541,8 +555,9 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
         elif kf.kind == "cartesian":
             mm = np.round(np.asarray(kf.xyz, dtype=float) * 1000, 1).tolist()
 
-            def line(kf: Any = kf, mm: Any = mm, at: np.ndarray = at) -> Step:
-                Tw, rotation, pitch, axis = pose_target(core, kf.xyz, kf.rpy, pitch=kf.pitch,
+            def line(kf: Keyframe = kf, mm: list[float] = mm, at: np.ndarray = at) -> Step:
+                xyz = _given(kf.xyz, f"keyframe[{kf.index}]", "xyz")
+                Tw, rotation, pitch, axis = pose_target(core, xyz, kf.rpy, pitch=kf.pitch,
                                                         axis=None, frame="base", start=at)
                 return pose_step(core, Tw, rotation=rotation, pitch=pitch, axis=axis,
                                  path="line", speed=kf.speed or s, start=at,
@@ -561,7 +576,8 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
     return steps, at
 
 
-def _spline_run(core: MotionCore, run: list[Any], at: np.ndarray, span: str, s: float) -> Step:
+def _spline_run(core: MotionCore, run: list[Keyframe], at: np.ndarray, span: str, s: float
+                ) -> Step:
     """One tool spline through a run of ``path = "spline"`` keyframes (base frame)."""
     from armctl.motion.cartesian import spline_step
 

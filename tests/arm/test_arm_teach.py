@@ -249,3 +249,16 @@ def test_a_recording_after_a_stall_has_no_burst_of_samples(open_sim, tmp_path):
     gaps = np.diff(rec.t)
     assert gaps.min() >= 0.02 - 1e-9  # never closer than the rate's period
     assert gaps.max() == pytest.approx(0.5, abs=1e-6)  # the stall shows as one gap
+
+
+@pytest.mark.parametrize("kind", ["pose", "joints", "cartesian"])
+def test_a_hand_built_keyframe_without_its_part_is_refused_naming_it(open_sim, kind):
+    from armctl.errors import ConfigError
+    from armctl.teach_files import Keyframe, KeyframeSequence
+
+    arm, tap = open_sim("so101")
+    before = len(tap.writes())
+    part = {"pose": "pose", "joints": "joints", "cartesian": "xyz"}[kind]
+    with pytest.raises(ConfigError, match=rf"keyframe\[0\]\.{part}: this keyframe needs"):
+        arm.plan_sequence(KeyframeSequence((Keyframe(kind, 0),)))
+    assert len(tap.writes()) == before
