@@ -13,12 +13,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from armctl.errors import BusError, ConfigError, NotFoundError, UnknownModelError
 from armctl.servos.health import ServoHealth
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.config_types import ArmConfig
+    from armctl.servos.bus import ServoBus
+    from armctl.servos.calibration import Calibration
+    from armctl.servos.calibration import Clamp as TickClamp  # the servo layer's clamp
 
 
 @dataclass(frozen=True)
@@ -45,7 +51,7 @@ class ServoDriver:
     Calibration (joints and, if any, the gripper as its last entry).
     """
 
-    def __init__(self, bus: Any, cfg: Any, calibration: Any):
+    def __init__(self, bus: ServoBus, cfg: ArmConfig, calibration: Calibration) -> None:
         self.bus = bus
         self.cfg = cfg
         self.cal = calibration
@@ -147,9 +153,10 @@ class ServoDriver:
                 flags[e.servo_id] = list(f)
         return q, flags
 
-    def goal_ticks(self, q: Sequence[float] | np.ndarray) -> tuple[dict[int, int], list[Any]]:
+    def goal_ticks(self, q: Sequence[float] | np.ndarray
+                   ) -> tuple[dict[int, int], list[TickClamp]]:
         """Ticks for joint goals (clamped to the calibrated limits, clamps returned)."""
-        clamps: list[Any] = []
+        clamps: list[TickClamp] = []
         out: dict[int, int] = {}
         for e, v in zip(self._joint_entries, q):
             out[e.servo_id] = e.calibration.to_ticks(float(v), on_clamp=clamps.append)
@@ -157,7 +164,7 @@ class ServoDriver:
             out[s.id] = _shadow_ticks(e, float(np.clip(q[s.index], *e.calibration.limits)))
         return out, clamps
 
-    def write_q(self, q: Sequence[float] | np.ndarray) -> list[Any]:
+    def write_q(self, q: Sequence[float] | np.ndarray) -> list[TickClamp]:
         """One sync write of goal positions for every joint (and mirrored shadow)."""
         ticks, clamps = self.goal_ticks(q)
         self.bus.sync_write("goal_position", ticks)
@@ -184,11 +191,11 @@ class ServoDriver:
         """Cap the gripper servo's output at ``max_effort`` of its full torque, in the
         register its firmware limits the output by: Goal PWM (Dynamixel X, of PWM Limit),
         Torque Limit (Protocol 1.0 of 1023, Feetech of 1000)."""
-        e = self.gripper_entry
-        if e is None:
+        e, g = self.gripper_entry, self.cfg.gripper
+        if e is None or g is None:  # (an entry is made only for a configured gripper)
             return
         table = _model_table(str(e.model))
-        effort = float(self.cfg.gripper.max_effort)
+        effort = float(g.max_effort)
         # the full output is the top of the limit register's range (885, 1000 or 1023)
         for goal, full in (("goal_pwm", "pwm_limit"), ("torque_limit", "torque_limit")):
             reg = table.registers.get(full)
@@ -210,11 +217,11 @@ class ServoDriver:
             return None
         return float(e.calibration.to_q(self.bus.read(e.servo_id, "present_position")))
 
-    def write_gripper(self, q: float) -> list[Any]:
+    def write_gripper(self, q: float) -> list[TickClamp]:
         e = self.gripper_entry
         if e is None:
             raise ConfigError("this arm has no gripper in its config", key="gripper")
-        clamps: list[Any] = []
+        clamps: list[TickClamp] = []
         ticks = e.calibration.to_ticks(q, on_clamp=clamps.append)
         self.bus.write(e.servo_id, "goal_position", ticks)
         return clamps

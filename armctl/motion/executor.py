@@ -22,7 +22,7 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +48,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.config_types import ArmConfig
     from armctl.kinematics.trajectory import Trajectory
     from armctl.motion.driver import ServoDriver
+    from armctl.motion.plan import PlanChange
+    from armctl.servos.calibration import Clamp as TickClamp  # the servo layer's clamp
 
 log = logging.getLogger("armctl.arm")
 
@@ -86,8 +88,7 @@ class MotionStats:
     settled: bool = False
     final_error: float = 0.0
     warnings: list[str] = field(default_factory=list)
-    # what the planner changed of what was asked (armctl.motion.plan.PlanChange)
-    changes: tuple[Any, ...] = ()
+    changes: tuple[PlanChange, ...] = ()  # what the planner changed of what was asked
     bound: float = 0.0
     final_errors: dict[str, float] = field(default_factory=dict)
     held: dict[str, str] = field(default_factory=dict)
@@ -313,7 +314,7 @@ class Executor:
         self.gripper_failures = 0
         g.wrote(goal, present, now)
 
-    def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[Any]) -> np.ndarray:
+    def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[TickClamp]) -> np.ndarray:
         """The servo layer clamped some goals to its calibrated limits (a joint that
         started outside them): what was written is the goal now, at rest there."""
         goal = goal.copy()
