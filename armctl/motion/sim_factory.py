@@ -13,9 +13,18 @@ import itertools
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.servos.calibration import Calibration
+    from armctl.sim.bus import SimBus
+    from armctl.sim.physics.mjcf import BoxObject
+    from armctl.sim.physics.world import PhysicsWorld
+    from armctl.sim.servo import VirtualServo
 
 _counter = itertools.count(1)
 
@@ -28,14 +37,14 @@ class SimArm:
     (push, place, remove, set_payload), else None.
     """
 
-    bus: Any
+    bus: SimBus
     name: str
     url: str
-    clock: Any
+    clock: Clock
     ids: dict[str, int]  # joint (or "<joint> (shadow)", gripper name) -> servo id
-    world: Any = None
+    world: PhysicsWorld | None = None
 
-    def servo(self, joint: str) -> Any:
+    def servo(self, joint: str) -> VirtualServo:
         """The VirtualServo driving ``joint`` (test backdoor: faults, hand moves)."""
         return self.bus.servo(self.ids[joint])
 
@@ -45,7 +54,7 @@ class SimArm:
         unregister_bus(self.name)
 
 
-def start_pose(cfg: Any) -> np.ndarray:
+def start_pose(cfg: ArmConfig) -> np.ndarray:
     """Where the simulated arm starts: the ``home`` pose, else mid soft limits (SI)."""
     poses = getattr(cfg, "poses", {}) or {}
     if "home" in poses:
@@ -53,7 +62,7 @@ def start_pose(cfg: Any) -> np.ndarray:
     return np.array([(j.soft_limits[0] + j.soft_limits[1]) / 2.0 for j in cfg.joints])
 
 
-def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *,
+def build_sim_arm(cfg: ArmConfig, calibration: Calibration, clock: Clock, *,
                   start: Sequence[float] | np.ndarray | None = None,
                   wire_timing: bool = False, physics: bool = False) -> SimArm:
     """Create and register the simulated servos of ``cfg`` (see module doc); with
@@ -97,7 +106,7 @@ def build_sim_arm(cfg: Any, calibration: Any, clock: Any, *,
 
 
 # ---- physics: the config's kinematics and the arm's mass data as a MuJoCo world ----------
-def _driven(cfg: Any) -> list[tuple[str, Any]]:
+def _driven(cfg: ArmConfig) -> list[tuple[str, Any]]:
     """(joint or gripper name, its ServoConfig) of every servo-driven axis."""
     out = [(j.name, j.servo) for j in cfg.joints if j.servo is not None]
     g = getattr(cfg, "gripper", None)
@@ -124,7 +133,7 @@ def _gear(direction: int, gear_ratio: float) -> float:
     return gear_ratio / direction  # q_per_tick = direction * rad_per_tick / gear_ratio
 
 
-def physics_spec(cfg: Any) -> Any:
+def physics_spec(cfg: ArmConfig) -> Any:
     """The :class:`armctl.sim.physics.mjcf.ArmSpec` of ``cfg``: joint frames from its
     chain, masses from ``armctl/data/physics/<arm>.toml`` (refused naming what is missing)."""
     from armctl.errors import ConfigError
@@ -262,8 +271,8 @@ def _set_secondary(servo: Any, primary: int, *, reverse: bool) -> None:
         servo.set("drive_mode", servo.get("drive_mode") | 1)
 
 
-def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: float,
-                     mass: float) -> Any:
+def box_between_jaws(cfg: ArmConfig, world: PhysicsWorld, q: np.ndarray, side: float,
+                     height: float, mass: float) -> BoxObject:
     """A box of ``side`` x ``side`` x ``height`` m and ``mass`` kg standing on the table
     between the open jaws of the arm at joints ``q``, as a
     :class:`armctl.sim.physics.mjcf.BoxObject` for ``world.place``: beside the closed tip,
@@ -271,6 +280,10 @@ def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: f
     from armctl.sim.physics.mjcf import BoxObject
 
     g = cfg.gripper
+    if g is None:
+        from armctl.errors import ArgumentError
+
+        raise ArgumentError(f"box_between_jaws: {cfg.name} has no gripper in its config")
     tcp = cfg.chain.fk(q)[:3, 3]
     table = cfg.safety.table_z or 0.0
     if world.spec.fingers:  # sliding fingers close on the TCP from both sides
@@ -281,7 +294,8 @@ def box_between_jaws(cfg: Any, world: Any, q: np.ndarray, side: float, height: f
     jaw = next(b for b in world.spec.bodies if b.name == g.name)
     frames = cfg.chain.fk_all(q, {g.name: g.open})
     if jaw.fixed_pads:  # gripping faces: just clear of the fixed jaw's, square to it
-        pads = [(frames[jaw.parent] @ np.append(p, 1.0))[:3] for p in jaw.fixed_pads]
+        carrier = frames[jaw.parent or "base"]  # the body the fixed jaw is part of
+        pads = [(carrier @ np.append(p, 1.0))[:3] for p in jaw.fixed_pads]
         fixed = np.mean(pads, axis=0)
         toward = (frames[g.name] @ np.append(np.mean(jaw.jaw_pads, axis=0), 1.0))[:3] - fixed
         toward[2] = 0.0

@@ -69,3 +69,13 @@ def test_a_bad_argument_of_the_arm_s_own_calls_is_an_argument_error(open_sim, ca
 def test_an_unknown_exit_policy_passed_to_open_is_an_argument_error(open_sim):
     with pytest.raises(ArgumentError, match="on_exit"):
         open_sim("so101", on_exit="drop")
+
+
+def test_a_box_between_the_jaws_of_an_arm_without_a_gripper_is_an_argument_error():
+    import numpy as np
+
+    from armctl.motion.sim_factory import box_between_jaws
+
+    cfg = load_config("ur5")  # no gripper: refused before the world is looked at
+    with pytest.raises(ArgumentError, match="no gripper"):
+        box_between_jaws(cfg, None, np.zeros(cfg.dof), 0.025, 0.05, 0.05)
