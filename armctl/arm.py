@@ -59,6 +59,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
+    from armctl.motion.sim_factory import SimArm
     from armctl.servos.bus import ServoBus
 
 log = logging.getLogger(__name__)
@@ -84,7 +85,7 @@ class ArmState:
     gripper: float | None = None
 
 
-def _load(config: Any) -> Any:
+def _load(config: Any) -> ArmConfig:
     if hasattr(config, "joints") and hasattr(config, "chain"):
         return config
     from armctl.config import load_config
@@ -97,7 +98,7 @@ class Arm:
 
     # ------------------------------------------------------------------ opening, closing
     def __init__(self, cfg: ArmConfig, bus: ServoBus, driver: ServoDriver, clock: Clock, *,
-                 port: str, sim: Any = None, lock: PortLock | None = None,
+                 port: str, sim: SimArm | None = None, lock: PortLock | None = None,
                  on_exit: str | None = None):
         self.cfg = cfg
         self.chain = cfg.chain
@@ -133,7 +134,7 @@ class Arm:
              sim_speed: float = 1.0, clock: Any = None, torque: bool = True,
              on_exit: str | None = None, baudrate: int | None = None,
              sim_start: Sequence[float] | None = None, retries: int | None = None,
-             sim_setup: Callable[[Any], None] | None = None,
+             sim_setup: Callable[[SimArm], None] | None = None,
              trace: str | Path | None = None, physics: bool = False) -> Arm:
         """Connect to an arm and make it ready to move (see module doc).
 
