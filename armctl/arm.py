@@ -49,7 +49,7 @@ from armctl.endings import SignalGuard
 from armctl.errors import ArgumentError, BusError, ConfigError, SafetyError, best_effort
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
-from armctl.motion.executor import MotionStats, TickResult
+from armctl.motion.executor import Executor, MotionStats, TickResult
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -57,6 +57,10 @@ from armctl.motion.safety import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.motion.sim_factory import SimArm
+    from armctl.servos.bus import ServoBus
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +85,7 @@ class ArmState:
     gripper: float | None = None
 
 
-def _load(config: Any) -> Any:
+def _load(config: Any) -> ArmConfig:
     if hasattr(config, "joints") and hasattr(config, "chain"):
         return config
     from armctl.config import load_config
@@ -93,18 +97,22 @@ class Arm:
     """A connected arm. Make one with :meth:`Arm.open`; use it as a context manager."""
 
     # ------------------------------------------------------------------ opening, closing
-    def __init__(self, cfg: Any, bus: Any, driver: ServoDriver, clock: Any, *, port: str,
-                 sim: Any = None, lock: PortLock | None = None, on_exit: str | None = None):
+    def __init__(self, cfg: ArmConfig, bus: ServoBus, driver: ServoDriver, clock: Clock, *,
+                 port: str, sim: SimArm | None = None, lock: PortLock | None = None,
+                 on_exit: str | None = None):
         self.cfg = cfg
         self.chain = cfg.chain
-        self.bus = bus
-        self.driver = driver
+        self._bus = bus
+        self._driver = driver
         self.clock = clock
         self.port = port
         self.sim = sim
         self._port_lock = lock
+        if on_exit and on_exit not in ON_EXIT:  # the caller's argument
+            raise ArgumentError(f"on_exit must be one of {ON_EXIT}, got {on_exit!r}",
+                                key="on_exit")
         self.on_exit = on_exit or cfg.safety.on_exit
-        if self.on_exit not in ON_EXIT:
+        if self.on_exit not in ON_EXIT:  # a config built by hand, past the file's checks
             raise ConfigError(f"on_exit must be one of {ON_EXIT}, got {self.on_exit!r}",
                               key="safety.on_exit")
         self.motion = MotionCore(cfg, driver, clock)  # the motion machinery's own surface
@@ -113,7 +121,7 @@ class Arm:
         self.soft_lower, self.soft_upper = m.soft_lower, m.soft_upper
         self.v_max, self.a_max = m.v_max, m.a_max
         self.ik_chain = m.ik_chain
-        self.executor = m.executor
+        self._executor = m.executor
         self._signals = SignalGuard()  # Ctrl-C, SIGTERM, SIGHUP unwind to the exit policy
         self._signals.install()
         self.warnings: list[str] = []
@@ -126,7 +134,7 @@ class Arm:
              sim_speed: float = 1.0, clock: Any = None, torque: bool = True,
              on_exit: str | None = None, baudrate: int | None = None,
              sim_start: Sequence[float] | None = None, retries: int | None = None,
-             sim_setup: Callable[[Any], None] | None = None,
+             sim_setup: Callable[[SimArm], None] | None = None,
              trace: str | Path | None = None, physics: bool = False) -> Arm:
         """Connect to an arm and make it ready to move (see module doc).
 
@@ -195,12 +203,12 @@ class Arm:
             if sim is not None:
                 sim.close()
             raise
-        arm.executor.sync(present)
+        arm._executor.sync(present)
         if cfg.safety.max_tool_speed < 0.01:
             arm.warnings.append(
                 f"safety.max_tool_speed is {cfg.safety.max_tool_speed * 1000:.2f} mm/s: every "
                 "move will crawl (is the number in the file's length unit?)")
-        outside = arm.motion.outside_soft_limits(present, tol=1e-6)
+        outside = arm.motion.checks.outside_soft(present, tol=1e-6)
         if outside:
             arm.warnings.append(
                 "started outside the soft limits: " + ", ".join(arm.names[i] for i in outside)
@@ -248,7 +256,7 @@ class Arm:
         self._signals.remove()
         with best_effort("closing the bus", log, "the arm is closed either way (a lost port "
                          "cannot be closed twice)"):
-            self.bus.close()
+            self._bus.close()
         if self._port_lock is not None:
             self._port_lock.release()
         if self.sim is not None:
@@ -263,6 +271,30 @@ class Arm:
 
         return run_exit_policy(self.motion, abort, policy=policy or self.on_exit)
 
+    # ------------------------------------------------------------------ parts (read-only)
+    @property
+    def bus(self) -> ServoBus:
+        """The servo bus this arm talks through (:class:`~armctl.servos.bus.ServoBus`, raw
+        registers, ids): for diagnostics, register reads and settings. Not for motion: a goal
+        written here bypasses the limits, the rate limiter and the collision checks, and the
+        control loop overwrites it; move through the Arm. Read-only (the Arm owns it)."""
+        return self._bus
+
+    @property
+    def driver(self) -> ServoDriver:
+        """The joint-level view of the bus (:class:`~armctl.motion.driver.ServoDriver`: SI
+        joint values to and from ticks, the calibration, joint names by servo id): for reading
+        and converting. Motion goes through the Arm; read-only (the Arm owns it)."""
+        return self._driver
+
+    @property
+    def executor(self) -> Executor:
+        """The control loop (:class:`~armctl.motion.executor.Executor`: the goal held, the
+        per-tick limits, the workspace, the scene): for looking at its state. Motion goes
+        through the Arm (``move_*``, ``execute``, ``stream_goal``), which keeps the loop's
+        lock and torque state right; read-only (the Arm owns it)."""
+        return self._executor
+
     # ------------------------------------------------------------------ reading
     @property
     def dof(self) -> int:
@@ -273,18 +305,18 @@ class Arm:
         """Called after every control cycle with its TickResult (goal written, present
         read, clamps): to log or plot what the arm really did. Runs in the control loop:
         keep it short."""
-        return self.executor.on_tick
+        return self._executor.on_tick
 
     @on_tick.setter
     def on_tick(self, callback: Callable[[TickResult], None] | None) -> None:
-        self.executor.on_tick = callback
+        self._executor.on_tick = callback
 
     @property
     def scene(self) -> Scene:
         """The obstacles around this arm (base frame, m) and its own collision shapes:
         ``arm.scene.add_box("monitor", size=(0.4, 0.1, 0.3), center=(0.3, 0.0, 0.15))``.
         Every motion planned, and every tick, afterwards keeps clear of them."""
-        return self.executor.scene
+        return self._executor.scene
 
     @property
     def closed(self) -> bool:
@@ -321,26 +353,28 @@ class Arm:
         A few ms on a real bus (positions plus the bus's health reads).
         """
         with self.motion.lock:
+            flags: dict[int | None, list[str]] = {}  # by servo id (None: the whole bus)
             if self.moving:
-                q, flags = self.joints(), {}
+                q = self.joints()
             else:
-                q, flags = self.driver.read_q_lenient()
+                q, lenient = self._driver.read_q_lenient()
+                flags.update(lenient.items())
             try:
-                health = self.bus.health(list(self.driver.all_ids))
+                health = self._bus.health(list(self._driver.all_ids))
             except BusError as exc:  # the whole bus is gone
                 health = {}
                 flags.setdefault(exc.servo_id, [str(exc)])
             grip = None
             with contextlib.suppress(BusError):
-                grip = self.driver.read_gripper()
+                grip = self._driver.read_gripper()
         errors: dict[str, str] = {}
         for sid, h in health.items():
             problems = list(h.errors) if h.reachable else ["no answer"]
             if problems:
-                errors[self.driver.name_of(sid)] = ", ".join(problems)
-        for sid, f in flags.items():
-            errors.setdefault(self.driver.name_of(sid), ", ".join(f))
-        by_name = {self.driver.name_of(i): h for i, h in health.items() if h.reachable}
+                errors[self._driver.name_of(sid)] = ", ".join(problems)
+        for bad, f in flags.items():
+            errors.setdefault(self._driver.name_of(bad), ", ".join(f))
+        by_name = {self._driver.name_of(i): h for i, h in health.items() if h.reachable}
         return ArmState(
             time=self.clock.now(), joints=q, pose=self.fk(q), goal=self.motion.goal(),
             torque=self.motion.torque_on, moving=self.moving,
@@ -372,7 +406,7 @@ class Arm:
                                                 axis=axis, frame=frame)
         step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
                          frame: str = "base", speed: float | None = None) -> Plan:
@@ -380,7 +414,7 @@ class Arm:
         from armctl.motion.cartesian import spline_step
 
         step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -393,7 +427,7 @@ class Arm:
         T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
         step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
@@ -421,7 +455,7 @@ class Arm:
     def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
                      speed: float | None = None) -> Plan:
         """The checked plan of :meth:`gripper`, without moving."""
-        step = self.motion.gripper_step(fraction, width=width, speed=speed)
+        step = self.motion.gripper.step(fraction, width=width, speed=speed)
         return Plan([step], self.motion.start())
 
     @overload
@@ -454,7 +488,7 @@ class Arm:
         from armctl.motion.cartesian import plan_line
 
         traj = plan_line(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, speed=speed)
-        self.motion.check_trajectory(traj, "tool line")
+        self.motion.checks.trajectory(traj, "tool line")
         return traj
 
     def pose_at_goal(self) -> np.ndarray:
@@ -483,7 +517,7 @@ class Arm:
         arriving together, at ``speed`` (fraction of the limits, default 0.5) or taking
         ``duration`` s (lengthened if that would break a limit). Refuses targets outside
         the soft limits (JointLimitError), paths leaving the workspace (SafetyError) and
-        numbers that are not finite (ConfigError), before anything is written.
+        numbers that are not finite (ArgumentError), before anything is written.
 
         Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle at once.
         """
@@ -502,6 +536,9 @@ class Arm:
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | MoveHandle:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
+        return self._go(name, speed, wait)
+
+    def _go(self, name: str, speed: float | None, wait: bool) -> MotionStats | MoveHandle:
         plan = self.plan_go(name, speed=speed)
         self.motion.require_torque()
         return self.motion.execute(plan, wait)
@@ -515,7 +552,7 @@ class Arm:
 
     def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``home`` pose."""
-        return self.go("home", speed=speed, wait=wait)  # type: ignore[call-overload]
+        return self._go("home", speed, wait)
 
     @overload
     def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
@@ -526,7 +563,7 @@ class Arm:
 
     def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
         """Move to the config's ``park`` pose."""
-        return self.go("park", speed=speed, wait=wait)  # type: ignore[call-overload]
+        return self._go("park", speed, wait)
 
     # ------------------------------------------------------------------ Cartesian moves
     @overload
@@ -621,8 +658,10 @@ class Arm:
             from armctl.errors import MotionRefusedError
 
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
-        step = self.motion.gripper_step(fraction, width=width, speed=speed)
-        return self.motion.move_gripper(step, wait)  # type: ignore[return-value]
+        step = self.motion.gripper.step(fraction, width=width, speed=speed)
+        # wait=True: the goal it ended at (None only if no cycle ever wrote one, which a
+        # move that was not cancelled cannot end with)
+        return self.motion.gripper.move(step, wait)  # type: ignore[return-value]
 
     # ------------------------------------------------------------------ stop, torque
     def stop(self) -> None:
@@ -662,7 +701,7 @@ class Arm:
         ServoFaultError if a servo stays faulted."""
         self.motion.cancel()
         with self.motion.lock:
-            report = self.bus.recover(list(self.driver.all_ids))
+            report = self._bus.recover(list(self._driver.all_ids))
         if self.motion.torque_on:
             self.motion.torque_on_hold()
         return report
@@ -676,7 +715,7 @@ class Arm:
         """The gripper's present position, read now (SI: its joint unit, rad or m); None
         when the config has no gripper. Raises a BusError when it does not answer."""
         with self.motion.lock:
-            return self.driver.read_gripper()
+            return self._driver.read_gripper()
 
     # ------------------------------------------------------------------ streaming (jog)
     def stream_goal(self, q: Sequence[float] | np.ndarray, *, speed: float = 1.0,

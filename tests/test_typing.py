@@ -20,11 +20,14 @@ def test_the_package_ships_py_typed():
     assert "py.typed" in PYPROJECT["tool"]["setuptools"]["package-data"]["armctl"]
 
 
-def test_the_baseline_names_only_modules_that_exist_and_the_face_is_strict():
+def test_no_module_is_left_out_and_the_face_is_strict():
+    """The checker sees all of armctl: no override turns its errors off (the baseline the
+    checker came in with is gone), and the strict modules exist."""
     overrides = PYPROJECT["tool"]["mypy"]["overrides"]
-    baseline = next(o["module"] for o in overrides if o.get("ignore_errors"))
+    silenced = [o["module"] for o in overrides if o.get("ignore_errors")]
+    assert not silenced, f"mypy's errors are turned off for {silenced}"
     strict = next(o for o in overrides if o.get("disallow_untyped_defs"))
-    gone = [m for m in baseline if importlib.util.find_spec(m) is None]
-    assert not gone, f"left the code but not the mypy baseline: {gone}"
-    assert {"armctl.clock", "armctl.errors"} <= set(strict["module"])
-    assert not set(strict["module"]) & set(baseline)
+    assert {"armctl", "armctl.clock", "armctl.errors"} <= set(strict["module"])
+    gone = [m for m in strict["module"] if not m.endswith(".*")
+            and importlib.util.find_spec(m) is None]
+    assert not gone, f"strict modules that are not in the code: {gone}"

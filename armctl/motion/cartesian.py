@@ -21,7 +21,12 @@ import numpy as np
 
 from armctl.errors import ArgumentError, MotionRefusedError, UnreachableError
 from armctl.kinematics.spatial import rotation_angle_of
-from armctl.kinematics.trajectory import line_poses, rotation_angle, time_parameterize_path
+from armctl.kinematics.trajectory import (
+    PathTrajectory,
+    line_poses,
+    rotation_angle,
+    time_parameterize_path,
+)
 from armctl.motion.core import finite_number, finite_vector
 from armctl.motion.plan import Step
 from armctl.motion.safety import format_mm
@@ -43,7 +48,8 @@ def _frame(frame: str) -> str:
     return frame
 
 
-def pose_target(core: MotionCore, position: Sequence[float], rpy: Sequence[float] | None, *,
+def pose_target(core: MotionCore, position: Sequence[float] | np.ndarray,
+                rpy: Sequence[float] | np.ndarray | None, *,
                 pitch: float | None, axis: Sequence[float] | None, frame: str,
                 start: np.ndarray | None = None
                 ) -> tuple[np.ndarray, bool, float | None, Any]:
@@ -116,7 +122,7 @@ def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float 
     if path == "joint":
         asked = f"target {format_mm(base_point(core, Tw))}"
         q0 = core.start() if start is None else np.asarray(start, dtype=float)
-        core.check_tool_target(base_point(core, Tw), q0, asked)  # before the IK: what was asked
+        core.checks.tool_target(base_point(core, Tw), q0, asked)  # before the IK: what was asked
         q = core.solve(core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis),
                        seed=start)
         q = snap_to_ticks(core, q, Tw, rotation=rotation)
@@ -135,7 +141,7 @@ def base_point(core: MotionCore, Tw: np.ndarray) -> np.ndarray:
 
 def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
               pitch: float | None = None, axis: Any = None, speed: float | None = None,
-              start: np.ndarray | None = None) -> Any:
+              start: np.ndarray | None = None) -> PathTrajectory:
     """Plan a straight tool line from ``start`` (default the held goal) to world pose
     ``Tw``; every point solved within the soft limits with no jump, in the workspace, or
     a refusal naming the first bad point. Returns the timed joint trajectory."""
@@ -155,16 +161,17 @@ def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
         raise MotionRefusedError(
             f"{line} refused before moving: {dist:.3g} m long is far beyond this arm "
             "(are the numbers in metres?)")
-    core.check_tool_target(base_point(core, Tw), q0, f"target {format_mm(base_point(core, Tw))}")
+    core.checks.tool_target(base_point(core, Tw), q0, f"target {format_mm(base_point(core, Tw))}")
     end_target = core.ik_target(Tw, rotation=rotation, pitch=pitch, axis=axis)
     _solve_end(core, end_target, q0, line, _along(n_end, n_end, base_point(core, Tw)))
     poses, lengths = line_poses(T0, Tw, max_step=LINE_STEP, max_angle_step=LINE_ANGLE_STEP)
     base_pts = np.array([base_point(core, P) for P in poses])
     n = len(poses)
-    core.check_points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
+    core.checks.points(base_pts, line, lambda k: _along(k, n - 1, base_pts[k]))
     targets = []
     for k, P in enumerate(poses):
-        pk = None if pitch is None else pitch0 + (pitch - pitch0) * k / max(n - 1, 1)
+        pk = (None if pitch is None or pitch0 is None
+              else pitch0 + (pitch - pitch0) * k / max(n - 1, 1))
         targets.append(core.ik_target(P, rotation=rotation, pitch=pk, axis=axis))
     qs = solve_line(core, targets, q0, base_pts, line)
     qs[-1] = snap_to_ticks(core, qs[-1], Tw, rotation=rotation)
@@ -222,9 +229,10 @@ def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: 
 def approach_pitch(core: Any, T: np.ndarray) -> float:
     """Approach pitch (rad) of tool pose T, measured exactly as the IK's position+pitch task."""
     from armctl.kinematics.ik.solve import solver_for
-    from armctl.kinematics.ik.tasks import make_task
+    from armctl.kinematics.ik.tasks import make_task, needed
 
-    return float(make_task(solver_for(core.ik_chain).model, T, "position+pitch").pitch)
+    task = make_task(solver_for(core.ik_chain).model, T, "position+pitch")
+    return float(needed(task.pitch, task.kind, "pitch"))
 
 
 def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, points: np.ndarray,
@@ -325,14 +333,14 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
     path = f"tool spline through {format_mm(ends[0])}" + (
         f" .. {format_mm(ends[-1])} ({k} keyframes)" if k > 1 else "")
     for i, p in enumerate(ends):  # the positions asked for first, then the path between
-        core.check_tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
+        core.checks.tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
 
     def check(poses: np.ndarray) -> None:
         if len(poses) > MAX_LINE_SAMPLES:
             raise MotionRefusedError(f"{path} refused before moving: it is far beyond this "
                                      "arm (are the numbers in metres?)")
         base_pts = np.array([base_point(core, T) for T in poses])
-        core.check_points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
+        core.checks.points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
                           f"{format_mm(base_pts[j])}")
 
     plan = plan_tool_spline(core.ik_chain, keys, q0, v_max=core.v_max * s,

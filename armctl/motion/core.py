@@ -3,9 +3,13 @@ torque state and execution, owned by the :class:`~armctl.arm.Arm`.
 
 The Arm is a facade over this object; :mod:`armctl.motion.cartesian`,
 :mod:`armctl.motion.teach_ops` and :mod:`armctl.motion.exit_policy` take a
-:class:`MotionCore` and use only its public members. It keeps the rule of
-:mod:`armctl.motion.plan`: every ``plan_*`` method validates and plans with reads only,
-and only :meth:`MotionCore.execute` (and the streaming and torque methods) write.
+:class:`MotionCore` and use only its public members. Two jobs are parts of their own:
+``core.checks`` (:class:`~armctl.motion.plan_checks.PlanChecks`: soft limits, workspace,
+collisions, a plan still fresh) and ``core.gripper``
+(:class:`~armctl.motion.gripper_motion.GripperMotion`: the gripper's goals and moves).
+It keeps the rule of :mod:`armctl.motion.plan`: every ``plan_*`` method validates and
+plans with reads only, and only :meth:`MotionCore.execute` (and the streaming and torque
+methods) write.
 
 Units: SI (rad, m for prismatic joints, s); poses are 4x4 arrays in the world frame,
 ``base_pose_of`` gives the tool pose in the arm's base frame (where the workspace box
@@ -18,27 +22,30 @@ import logging
 import math
 import threading
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armctl.clock import Rate
 from armctl.errors import (
     ArgumentError,
     ArmctlError,
-    ConfigError,
     IKInputError,
-    JointLimitError,
     MotionRefusedError,
     SafetyError,
     UnreachableError,
     best_effort,
 )
-from armctl.kinematics.trajectory import PROFILES, plan_joint_move
+from armctl.kinematics.trajectory import PROFILES, JointMove, Trajectory, plan_joint_move
 from armctl.motion.executor import Executor, MotionStats, TickResult
+from armctl.motion.gripper_motion import GripperMotion
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan, PlanChange, Step
-from armctl.motion.safety import format_joints
+from armctl.motion.plan_checks import PlanChecks
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.motion.driver import ServoDriver
 
 log = logging.getLogger(__name__)
 
@@ -87,21 +94,6 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
                       "or move the obstacle")
 
 
-def _every_step(qs: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Indices of the tick samples ``qs`` (n, dof) to check: the first, the last, and each one
-    where some joint has moved a full control step (``step``, per joint) since the last kept
-    one, so no two checked samples are more than one fast tick apart (a slow move needs few)."""
-    keep = [0]
-    ref = qs[0]
-    for k in range(1, len(qs) - 1):
-        if np.any(np.abs(qs[k] - ref) >= step):
-            keep.append(k)
-            ref = qs[k]
-    if len(qs) > 1:
-        keep.append(len(qs) - 1)
-    return np.array(keep, dtype=int)
-
-
 def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
     """Whether torque off at ``q`` would let the arm fall: the tool more than
     :data:`RAISED_MARGIN` above the table (``safety.table_z``; without one, above its height
@@ -122,11 +114,10 @@ def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -
 
 
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
-STALE_STEPS = 3.0  # a plan may start this many per-tick steps from the goal held, no more
 
 
 def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
-    """``values`` as ``n`` finite floats, or a ConfigError saying what is wrong."""
+    """``values`` as ``n`` finite floats, or an ArgumentError saying what is wrong."""
     try:
         v = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -139,7 +130,7 @@ def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
 
 
 def finite_number(value: Any, what: str) -> float:
-    """``value`` as a finite float, or a ConfigError."""
+    """``value`` as a finite float, or an ArgumentError."""
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -156,7 +147,7 @@ class MotionCore:
     ``clock``: the one clock (:mod:`armctl.clock`) of the control loop.
     """
 
-    def __init__(self, cfg: Any, driver: Any, clock: Any) -> None:
+    def __init__(self, cfg: ArmConfig, driver: ServoDriver, clock: Clock) -> None:
         self.cfg = cfg
         self.chain = cfg.chain
         self.driver = driver
@@ -173,8 +164,13 @@ class MotionCore:
         self.executor = Executor(driver, cfg, clock, fk=self.base_pose_of, lock=self.lock)
         self._torque_on = False
         self._closed = False
-        self._move: MoveHandle | None = None
-        self._gripper_move: MoveHandle | None = None
+        self._move: MoveHandle[MotionStats] | None = None
+        # the checks every plan passes (reads only), and the gripper's planning and moves:
+        # parts of their own
+        self.checks = PlanChecks(self.executor, self.names, self.types,
+                                 base_pose_of=self.base_pose_of, start=self.start)
+        self.gripper = GripperMotion(cfg, driver, self.executor, clock, self.lock,
+                                     speed=self.speed, ready=self._gripper_ready)
         self._last_stream: float | None = None
 
     # ------------------------------------------------------------------ state
@@ -256,67 +252,17 @@ class MotionCore:
 
     # ------------------------------------------------------------------ checks
     def speed(self, speed: float | None) -> float:
-        """A speed fraction in (0, 1] (default 0.5), or a ConfigError."""
+        """A speed fraction in (0, 1] (default 0.5), or an ArgumentError."""
         s = DEFAULT_SPEED if speed is None else finite_number(speed, "speed")
         if not 0.0 < s <= 1.0:
             raise ArgumentError(f"speed is a fraction of the configured limits in (0, 1], got "
                                 f"{speed}", key="speed")
         return s
 
-    def check_joints(self, q: Any, what: str) -> np.ndarray:
-        """``q`` as dof finite joint values inside the soft limits, or a refusal."""
-        try:
-            v = np.asarray(q, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArgumentError(f"{what}: expected {self.dof} joint values, got {q!r}") from None
-        if v.shape != (self.dof,):
-            raise ArgumentError(f"{what}: expected {self.dof} joint values "
-                                f"({', '.join(self.names)}), got {v.size}")
-        if not np.all(np.isfinite(v)):
-            raise ArgumentError(f"{what}: joint values must be finite numbers, got {v.tolist()}")
-        self.check_soft(v, what)
-        return v
-
-    def check_soft(self, q: np.ndarray, what: str) -> None:
-        """``q`` inside the soft limits, or a JointLimitError naming the joint."""
-        self.executor.soft.check(q, what)
-
-    def outside_soft_limits(self, q: np.ndarray, tol: float = 1e-9) -> list[int]:
-        """Indices of the joints of ``q`` outside their soft limits."""
-        return list(self.executor.soft.violations(q, tol=tol))
-
-    @property
-    def gripper_axis(self) -> Any:
-        """The executor's gripper axis (:mod:`armctl.motion.gripper_axis`), None without
-        a gripper."""
-        return self.executor.gripper
-
-    def check_workspace(self, qs: np.ndarray, what: str,
-                        where: Callable[[int], str] | None = None) -> None:
-        """Every joint vector of ``qs`` keeps the tool in the workspace and above the table;
-        a refusal names ``what`` (the user's input) first, then ``where(k)`` the point."""
-        ws = self.executor.workspace
-        if not ws.active:
-            return
-        ws.check_points(np.array([self.base_pose_of(q)[:3, 3] for q in qs]), what, where)
-
-    def check_points(self, base_points: np.ndarray, what: str,
-                     where: Callable[[int], str] | None = None) -> None:
-        """Tool points (m, base frame) in the workspace and above the table (see
-        :meth:`check_workspace`)."""
-        self.executor.workspace.check_points(base_points, what, where)
-
-    def check_tool_target(self, p: np.ndarray, start: np.ndarray, what: str) -> None:
-        """The tool target ``p`` (m, base frame) of a motion starting at joints ``start`` is
-        in the workspace (no further out than the start, if that is out), else a refusal
-        naming ``what``, the user's target, first."""
-        ws = self.executor.workspace
-        if ws.active:
-            ws.check_target(p, self.base_pose_of(start)[:3, 3], what)
-
-    def describe_joints(self, q: np.ndarray) -> str:
-        """Joint values (SI) as the user reads them (deg, mm)."""
-        return format_joints(self.types, q)
+    def _gripper_ready(self) -> None:
+        """A gripper move needs the arm open with torque on (the arm may move meanwhile)."""
+        if self._closed or not self._torque_on:
+            raise MotionRefusedError("torque is off: call arm.torque(True) first")
 
     def require_torque(self) -> None:
         """Refuse unless this arm is open, has torque on and runs no background move."""
@@ -356,7 +302,7 @@ class MotionCore:
     # ------------------------------------------------------------------ planning
     def plan_joints(self, q: np.ndarray, *, start: np.ndarray | None = None,
                     speed: float | None = None, duration: float | None = None,
-                    profile: str = "minjerk") -> Any:
+                    profile: str = "minjerk") -> JointMove:
         """A timed joint move from ``start`` (default: the held goal) to ``q`` within the
         joint limits times ``speed`` and the tool speed limit; ``duration`` (s) slows it."""
         return self.timed_joint_move(q, start=start, speed=speed, duration=duration,
@@ -365,7 +311,7 @@ class MotionCore:
     def timed_joint_move(self, q: np.ndarray, *, start: np.ndarray | None = None,
                          speed: float | None = None, duration: float | None = None,
                          profile: str = "minjerk", what: str = "joint move"
-                         ) -> tuple[Any, PlanChange | None]:
+                         ) -> tuple[JointMove, PlanChange | None]:
         """:meth:`plan_joints` and what it changed: a ``duration`` too short for the
         limits is lengthened, told as a :class:`PlanChange` naming the limit (else None)."""
         s = self.speed(speed)
@@ -391,8 +337,8 @@ class MotionCore:
             by_tool = True
             traj = plan_joint_move(start, q, self.v_max * s, self.a_max * s,
                                    duration=traj.duration * ratio * 1.02, profile=profile)
-        if duration is None or traj.duration <= duration + 1e-9:
-            return traj, None
+        if duration is None or traj.duration <= duration + 1e-9 or traj.bound is None:
+            return traj, None  # (no bound: nothing moves, nothing was lengthened)
         if by_tool:
             return traj, PlanChange("duration_lengthened", what, duration, traj.duration,
                                     "tool speed", None, cap, "m/s", s)
@@ -410,7 +356,7 @@ class MotionCore:
         return PlanChange(kind, what, float(asked), float(planned), limit, self.names[j],
                           float(value * speed), unit, float(speed))
 
-    def tool_speed(self, traj: Any, n: int = 100) -> float:
+    def tool_speed(self, traj: Trajectory, n: int = 100) -> float:
         """Largest tool speed (m/s) along a joint trajectory, from ``n`` samples."""
         if traj.duration <= 0:
             return 0.0
@@ -426,15 +372,15 @@ class MotionCore:
         every speed limit, and the tool in the workspace at the target and all along. A
         refusal names ``what`` and the joint values asked first (``target_named``: ``what``
         names the target already, e.g. a tool position)."""
-        q = self.check_joints(q, what)
-        asked = what if target_named else f"{what} {self.describe_joints(q)}"
+        q = self.checks.joints(q, what)
+        asked = what if target_named else f"{what} {self.checks.describe(q)}"
         from_q = self.start() if start is None else np.asarray(start, dtype=float)
-        self.check_tool_target(self.base_pose_of(q)[:3, 3], from_q, asked)
+        self.checks.tool_target(self.base_pose_of(q)[:3, 3], from_q, asked)
         traj, change = self.timed_joint_move(q, start=start, speed=speed, duration=duration,
                                              profile=profile, what=f"joint move ({what})")
         n = max(2, min(200, int(traj.duration * 50) + 2))
         ts = np.linspace(0, traj.duration, n)
-        self.check_workspace(traj.sample(ts), f"joint move to {asked}",
+        self.checks.workspace(traj.sample(ts), f"joint move to {asked}",
                              lambda k: f"{100.0 * k / (n - 1):.0f} % of the way "
                              f"(t = {ts[k]:.2f} s)")
         return Step("joints", traj, note=note, changes=() if change is None else (change,))
@@ -443,70 +389,15 @@ class MotionCore:
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
-        return self.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
     def named_pose(self, name: str) -> np.ndarray:
-        """The config's pose ``name`` (rad/m), or a ConfigError listing the ones there are."""
+        """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
         poses = self.cfg.poses or {}
         if name not in poses:
             raise ArgumentError(f"no pose named {name!r} in the config (has: "
                                 f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
         return np.asarray(poses[name], dtype=float)
-
-    # ------------------------------------------------------------------ gripper planning
-    def gripper_q(self, fraction: float | None, width: float | None) -> float:
-        """The gripper joint value (SI) for an opening ``fraction`` (0 closed .. 1 open)
-        or a ``width`` (m), checked."""
-        g = self.cfg.gripper
-        if g is None or self.driver.gripper_entry is None:
-            raise ConfigError("this arm has no gripper in its config", key="gripper")
-        if width is not None:
-            width = finite_number(width, "gripper width")
-            if not g.width:
-                raise ConfigError("the config gives no gripper width: use a fraction 0..1",
-                                  key="gripper.width")
-            if not 0.0 <= width <= g.width + 1e-9:
-                raise JointLimitError(f"gripper width {width * 1000:.1f} mm outside 0.."
-                                      f"{g.width * 1000:.1f} mm", joint=g.name, value=width)
-            fraction = width / g.width
-        f = None if fraction is None else finite_number(fraction, "gripper opening")
-        if f is None or not 0.0 <= f <= 1.0:
-            raise JointLimitError(f"gripper opening is a fraction 0 (closed) .. 1 (open), got "
-                                  f"{fraction}", joint=g.name, value=fraction)
-        return self.gripper_at(f)
-
-    def gripper_at(self, fraction: float) -> float:
-        """The gripper joint value (SI) at opening ``fraction``: 0 and 1 are the ends of
-        its calibrated range (the config's ``closed`` / ``open`` without a calibration)."""
-        closed, opened = self.driver.gripper_span
-        return float(closed + (opened - closed) * fraction)
-
-    def gripper_step(self, fraction: float | None = None, *, width: float | None = None,
-                     speed: float | None = None) -> Step:
-        """A checked gripper move to ``fraction`` (or ``width``), no faster than its
-        ``max_velocity`` times ``speed`` (default 1); timed from where it is when it runs."""
-        target = self.gripper_q(fraction, width)
-        s = 1.0 if speed is None else self.speed(speed)
-        return Step("gripper", gripper=target, speed=s)
-
-    def gripper_traj(self, step: Step) -> Any:
-        """The 1-D trajectory of a gripper step from where the gripper is now (a read)."""
-        g = self.cfg.gripper
-        with self.lock:
-            start = self.driver.read_gripper()
-        v = g.max_velocity * step.speed
-        a = (g.max_acceleration or 4.0 * g.max_velocity) * step.speed
-        return plan_joint_move([start], [step.gripper], [v], [a])
-
-    def gripper_fraction(self) -> float | None:
-        """Present gripper opening, 0 closed .. 1 open (None without a gripper)."""
-        g = self.cfg.gripper
-        if g is None or self.driver.gripper_entry is None:
-            return None
-        q = self.driver.read_gripper()
-        closed, opened = self.driver.gripper_span
-        span = opened - closed
-        return None if q is None or span == 0 else float((q - closed) / span)
 
     # ------------------------------------------------------------------ executing
     def execute(self, plan: Plan, wait: bool = True, *,
@@ -516,62 +407,13 @@ class MotionCore:
         A plan made before the arm moved elsewhere (it starts more than a few control
         steps away from the goal held now) is refused: plan it again."""
         self.require_torque()
-        self._check_fresh(plan)
-        self.check_collisions(plan)
+        self.checks.fresh(plan)
+        self.checks.collisions(plan)
         if wait:
             return self._run_plan(plan, threading.Event(), on_step)
         self._move = MoveHandle(lambda cancel: self._run_plan(plan, cancel, on_step),
                                 changes=plan.changes)
         return self._move
-
-    def checked(self, plan: Plan) -> Plan:
-        """``plan``, once :meth:`check_collisions` has passed it: every planner returns its
-        plan through here, so a plan in hand is clear of the arm itself and its scene."""
-        self.check_collisions(plan)
-        return plan
-
-    def check_collisions(self, plan: Plan) -> None:
-        """Every control-tick sample of every joint step of ``plan`` keeps the arm clear of
-        itself and the scene (a SafetyError naming the two shapes and the time otherwise).
-        Not again for a plan already checked against the scene as it is now."""
-        guard = self.executor.scene.guard
-        if guard is None or plan.checked_against is guard:
-            return
-        t0 = 0.0
-        for step in plan.steps:
-            if step.kind == "wait":
-                t0 += step.seconds
-            if step.kind != "joints":
-                continue
-            self.check_trajectory(step.traj, step.note or "planned motion", t0)
-            t0 += float(step.traj.duration)
-        plan.checked_against = guard
-
-    def check_trajectory(self, traj: Any, what: str, t0: float = 0.0) -> None:
-        """:meth:`check_collisions` for one joint trajectory whose time 0 is ``t0`` (s) of its
-        plan: its control-tick samples, one kept wherever some joint has moved a full step."""
-        guard = self.executor.scene.guard
-        if guard is None:
-            return
-        duration = float(traj.duration)
-        ts = np.append(np.arange(0.0, duration, self.dt), duration)
-        qs = np.asarray(traj.sample(ts), dtype=float).reshape(len(ts), -1)
-        keep = _every_step(qs, self.executor.step_limit)
-        guard.check_path(qs[keep], what, times=t0 + ts[keep])
-
-    def _check_fresh(self, plan: Plan) -> None:
-        first = next((s for s in plan.steps if s.kind == "joints"), None)
-        if first is None:
-            return
-        begin = np.asarray(first.traj.sample(0.0), dtype=float)
-        now = self.start()
-        off = np.abs(begin - now) > STALE_STEPS * self.executor.step_limit
-        if np.any(off):
-            j = int(np.flatnonzero(off)[0])
-            raise MotionRefusedError(
-                f"this plan starts {math.degrees(abs(begin[j] - now[j])):.1f} deg (joint "
-                f"{self.names[j]}) away from where the arm is held now: it was planned before "
-                "the arm moved; plan it again")
 
     def _run_plan(self, plan: Plan, cancel: threading.Event,
                   on_step: Callable[[str], None] | None) -> MotionStats:
@@ -587,7 +429,7 @@ class MotionCore:
                     runs += 1
                     total = st if runs == 1 else _merge(total, st)
                 elif step.kind == "gripper":
-                    self.run_gripper(step, cancel)
+                    self.gripper.run(step, cancel)
                 else:
                     self.clock.sleep(step.seconds)
             finally:
@@ -599,62 +441,9 @@ class MotionCore:
         total.changes = plan.changes
         return total
 
-    def run_gripper(self, step: Step, cancel: threading.Event | None = None) -> float | None:
-        """Run a gripper step as an axis of the executor; returns the goal it ended at
-        (SI; a :class:`~armctl.motion.gripper_axis.GripperResult` saying how it ended).
-        Whoever ticks the executor (a move, the jog's stream) advances it; when nothing
-        does for 1.5 periods, this loop runs gripper-only cycles. Bounded like a joint
-        motion: after its duration plus ``safety.settle_timeout`` it ends where it is."""
-        axis = self.executor.gripper
-        if axis is None:
-            raise ConfigError("this arm has no gripper in its config", key="gripper")
-        traj = self.gripper_traj(step)
-        t0 = self.clock.now()
-        axis.aim(traj, t0)
-        deadline = t0 + float(traj.duration) + self.executor.settle_timeout
-        ex = self.executor
-        rate = Rate(ex.rate_hz, self.clock)  # gripper-only cycles at the control rate
-        mine: float | None = None  # clock time of this loop's own last cycle
-        while axis.active:
-            if cancel is not None and cancel.is_set():
-                axis.finish()  # a cancel ends it where its goal is
-                break
-            if self.clock.now() > deadline:  # its cycles kept failing: end where it is
-                axis.finish()
-                break
-            # Tick unless someone else does: nobody ticked since our own last cycle, or
-            # nothing ticked at all for 1.5 periods.
-            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * rate.period:
-                ex.tick_gripper()
-                mine = ex.last_tick_at
-            if axis.active:
-                rate.sleep()
-        return axis.result
-
-    def move_gripper(self, step: Step, wait: bool) -> float | MoveHandle | None:
-        """Run a planned gripper step (see :meth:`run_gripper`); a new one replaces one
-        still running. ``wait=False`` returns a MoveHandle at once."""
-        if self._closed or not self._torque_on:
-            raise MotionRefusedError("torque is off: call arm.torque(True) first")
-        self.cancel_gripper()
-        if wait:
-            return self.run_gripper(step)
-        self._gripper_move = MoveHandle(lambda cancel: self.run_gripper(step, cancel),
-                                        name="armctl-gripper")
-        return self._gripper_move
-
-    def cancel_gripper(self) -> None:
-        h = self._gripper_move
-        if h is not None and not h.done:
-            h.cancel()
-            with best_effort("the cancelled gripper move", log, "it was cancelled: its "
-                             "error is no longer the caller's"):
-                h.wait(5.0)
-        self._gripper_move = None
-
     def cancel(self) -> None:
         """Stop every background motion (joints and gripper) and wait for it to end."""
-        self.cancel_gripper()
+        self.gripper.cancel()
         if self._move is not None and not self._move.done:
             self._move.cancel()
             with best_effort("the cancelled move", log, "it was cancelled: its error is no "
@@ -673,7 +462,7 @@ class MotionCore:
         """Goal = present for every joint (never raises)."""
         self.executor.hold()
 
-    def run(self, traj: Any, *, cancel: threading.Event | None = None,
+    def run(self, traj: Trajectory, *, cancel: threading.Event | None = None,
             each_tick: Callable[[float], None] | None = None,
             settle_timeout: float | None = None) -> MotionStats:
         """Follow a planned trajectory now (blocking; see Executor.run), never longer than

@@ -22,7 +22,7 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +42,14 @@ from armctl.motion.safety import (
     StepLimiter,
     Workspace,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
+    from armctl.kinematics.trajectory import Trajectory
+    from armctl.motion.driver import ServoDriver
+    from armctl.motion.plan import PlanChange
+    from armctl.servos.calibration import Clamp as TickClamp  # the servo layer's clamp
 
 log = logging.getLogger("armctl.arm")
 
@@ -80,8 +88,7 @@ class MotionStats:
     settled: bool = False
     final_error: float = 0.0
     warnings: list[str] = field(default_factory=list)
-    # what the planner changed of what was asked (armctl.motion.plan.PlanChange)
-    changes: tuple[Any, ...] = ()
+    changes: tuple[PlanChange, ...] = ()  # what the planner changed of what was asked
     bound: float = 0.0
     final_errors: dict[str, float] = field(default_factory=dict)
     held: dict[str, str] = field(default_factory=dict)
@@ -97,7 +104,8 @@ class Executor:
     threads (``Arm.state()`` while a move runs in the background).
     """
 
-    def __init__(self, driver: Any, cfg: Any, clock: Any, *, fk: Callable[[np.ndarray], Any],
+    def __init__(self, driver: ServoDriver, cfg: ArmConfig, clock: Clock, *,
+                 fk: Callable[[np.ndarray], np.ndarray],
                  lock: threading.RLock | None = None):
         self.driver = driver
         self.cfg = cfg
@@ -157,8 +165,9 @@ class Executor:
         with self.lock:
             if present is None:
                 present = self.driver.read_q()
-            self._rebuild(np.asarray(present, dtype=float))
-        return self.present  # type: ignore[return-value]
+            q = np.asarray(present, dtype=float)
+            self._rebuild(q)
+        return q.copy()
 
     def _rebuild(self, q: np.ndarray, present: np.ndarray | None = None) -> None:
         """Goal, filter state and counters := ``q`` at rest (after a stop or a sync); the
@@ -216,7 +225,8 @@ class Executor:
         if self.goal is None:
             self.sync()
         with self.lock:
-            prev = self.filter.last.copy()
+            last = self.filter.last
+            prev = self.sync() if last is None else last.copy()  # None only before a goal
             prev_v = self.filter.rate.velocity.copy()
             goal, clamps = self.filter.filter(np.asarray(wanted, dtype=float), scale, brake=brake)
             refused = refused_rule = None
@@ -304,7 +314,7 @@ class Executor:
         self.gripper_failures = 0
         g.wrote(goal, present, now)
 
-    def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[Any]) -> np.ndarray:
+    def _apply_servo_clamps(self, goal: np.ndarray, clamps: list[TickClamp]) -> np.ndarray:
         """The servo layer clamped some goals to its calibrated limits (a joint that
         started outside them): what was written is the goal now, at rest there."""
         goal = goal.copy()
@@ -370,7 +380,7 @@ class Executor:
         return out
 
     # -- a whole motion -----------------------------------------------------------------
-    def run(self, traj: Any, *, cancel: threading.Event | None = None,
+    def run(self, traj: Trajectory, *, cancel: threading.Event | None = None,
             settle_tolerance: float = 0.004, settle_timeout: float | None = None,
             each_tick: Callable[[float], None] | None = None) -> MotionStats:
         """Follow ``traj`` (``duration``, ``sample(t)``, ``end``) until arrived and settled,

@@ -13,14 +13,15 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from armctl.clock import Rate
 from armctl.errors import ArgumentError, ArmctlError, ConfigError, MotionRefusedError, best_effort
-from armctl.kinematics.trajectory import plan_keyframes
+from armctl.kinematics.trajectory import SplineTrajectory, plan_keyframes
 from armctl.motion.core import finite_number
 from armctl.motion.executor import MotionStats
 from armctl.motion.outcome import RULES, HeldShortWatch
@@ -28,6 +29,7 @@ from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.playback import plan_playback
 from armctl.motion.safety import format_mm
 from armctl.teach_files import (
+    Keyframe,
     KeyframeSequence,
     Recording,
     RecordingWriter,
@@ -39,10 +41,13 @@ from armctl.teach_files import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.arm import Arm
+    from armctl.armlike import ArmLike
+    from armctl.clock import Clock
     from armctl.motion.core import MotionCore
 
 log = logging.getLogger("armctl.arm")
+
+_V = TypeVar("_V")
 
 
 # --------------------------------------------------------------------------- record
@@ -83,9 +88,9 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
                 break
             with core.lock:
                 q = core.driver.read_q()
-                grip = core.gripper_fraction()
+                grip = core.gripper.fraction()
             xyz, rpy = pose_to_xyz_rpy(core.base_pose_of(q))
-            writer.add(t, q, xyz=xyz, rpy=rpy, gripper=grip)
+            writer.add(t, q, xyz=xyz.tolist(), rpy=rpy.tolist(), gripper=grip)
             if on_sample is not None:
                 on_sample(k, t, q)
             k += 1
@@ -148,7 +153,7 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
     # the recorded samples first (what the user made), then the fitted path between them
     t_rec = rec.t - rec.t[0]
     named = f"recording {rec.path.name}" if rec.path is not None else "recording"
-    core.check_workspace(rec.q, named, lambda k: f"sample {k} of {len(rec)} "
+    core.checks.workspace(rec.q, named, lambda k: f"sample {k} of {len(rec)} "
                          f"(t = {t_rec[k]:.2f} s)")
     ts = np.linspace(0, traj.duration, 200)
 
@@ -156,11 +161,11 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
         j = int(np.argmin(np.abs(times - ts[k])))
         return f"its fitted path at t = {t_rec[j]:.2f} s, near sample {j} of {len(rec)}"
 
-    core.check_workspace(traj.sample(ts), named, near)
+    core.checks.workspace(traj.sample(ts), named, near)
     replay = Step("joints", traj, each_tick=_gripper_track(core, rec, times),
-                  after=core.gripper_axis.finish if core.gripper_axis else None,
+                  after=core.gripper.axis.finish if core.gripper.axis else None,
                   changes=() if slowed is None else (slowed,))
-    return core.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
+    return core.checks.checked(Plan([approach, replay], np.asarray(traj.end, dtype=float),
                              [message] if message else []))
 
 
@@ -176,7 +181,7 @@ def run_play(core: MotionCore, plan: Plan) -> MotionStats:
     """Run a plan from :func:`plan_play`; returns the stats of the replay itself (the
     approach is only getting there)."""
     steps = plan.steps
-    core.check_collisions(plan)  # the replay too, before the approach writes anything
+    core.checks.collisions(plan)  # the replay too, before the approach writes anything
     core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end),
                       checked_against=plan.checked_against))
     stats = core.execute(Plan(steps[1:], plan.end, plan.warnings,
@@ -190,7 +195,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     """Per-tick gripper goals replaying the recorded opening through the executor's
     gripper axis (at most its max velocity per tick); None when there is nothing to replay."""
     g = core.cfg.gripper
-    axis = core.gripper_axis
+    axis = core.gripper.axis
     if rec.gripper is None or g is None or axis is None:
         return None
     ok = ~np.isnan(rec.gripper)
@@ -199,7 +204,7 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
     t_ok, frac = times[ok], np.clip(rec.gripper[ok], 0.0, 1.0)
 
     def each_tick(t: float) -> None:
-        axis.track(core.gripper_at(float(np.interp(t, t_ok, frac))))
+        axis.track(core.gripper.q_at(float(np.interp(t, t_ok, frac))))
 
     return each_tick
 
@@ -239,7 +244,7 @@ def same_kinematics(a: Any, b: Any, samples: int = 5, tol: float = 1e-3) -> bool
     return True
 
 
-def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
+def joint_map(leader: ArmLike, follower: Any, mapping: str = "auto"
               ) -> Callable[[np.ndarray], np.ndarray]:
     """Leader joints -> follower joints.
 
@@ -284,14 +289,14 @@ def joint_map(leader: Arm, follower: Any, mapping: str = "auto"
     return through_pose
 
 
-def plan_follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
+def plan_follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
                 approach_speed: float = 0.25, mapping: str = "auto"
                 ) -> tuple[Plan, Callable[[np.ndarray], np.ndarray]]:
     """Check a leader-follower session and plan its approach (reads only):
     ``(approach plan, leader joints -> follower joints)``."""
     target, mapping_fn = follow_target(core, leader, duration=duration, mapping=mapping)
     approach = core.joint_step(target, speed=approach_speed, what="leader pose")
-    return core.checked(Plan([approach], target)), mapping_fn
+    return core.checks.checked(Plan([approach], target)), mapping_fn
 
 
 def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
@@ -316,7 +321,7 @@ def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
     return target, mapping_fn
 
 
-def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
+def follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
            stop: threading.Event | None = None, approach_speed: float = 0.25,
            on_status: Callable[[FollowStatus], None] | None = None,
            mapping: str = "auto") -> FollowStatus:
@@ -351,7 +356,7 @@ def follow(core: MotionCore, leader: Arm, *, duration: float | None = None,
 
 
 def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
-                hold: Callable[[], None], *, rate_hz: float, clock: Any,
+                hold: Callable[[], object], *, rate_hz: float, clock: Clock,
                 duration: float | None = None, stop: threading.Event | None = None,
                 on_status: Callable[[FollowStatus], None] | None = None,
                 held: Callable[[], dict[str, str]] | None = None) -> FollowStatus:
@@ -429,14 +434,14 @@ def _time_lag(history: list[tuple[float, np.ndarray]], present: np.ndarray) -> f
 # --------------------------------------------------------------------------- keyframes
 
 
-def _label(core: MotionCore, kf: Any) -> str:
+def _label(core: MotionCore, kf: Keyframe) -> str:
     """A keyframe as the user wrote it, to name it first in a refusal: its index and what it
     asks for (``keyframe[3] (xyz (200.0, 0.0, -57.8) mm)``)."""
     if kf.kind == "pose":
         asked = f"pose {kf.pose!r}"
-    elif kf.kind == "joints":
-        asked = f"joints {core.describe_joints(kf.joints)}"
-    elif kf.kind == "cartesian":
+    elif kf.kind == "joints" and kf.joints is not None:
+        asked = f"joints {core.checks.describe(kf.joints)}"
+    elif kf.kind == "cartesian" and kf.xyz is not None:
         asked = f"xyz {format_mm(kf.xyz)}"
     elif kf.kind == "gripper":
         asked = f"gripper {kf.gripper:g}"
@@ -445,7 +450,7 @@ def _label(core: MotionCore, kf: Any) -> str:
     return f"keyframe[{kf.index}] ({asked})"
 
 
-def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
+def _keyframe_q(core: MotionCore, kf: Keyframe, seed: np.ndarray) -> np.ndarray:
     from armctl.kinematics.ik import IKTarget
     from armctl.kinematics.spatial import rpy_to_matrix
 
@@ -453,25 +458,34 @@ def _keyframe_q(core: MotionCore, kf: Any, seed: np.ndarray) -> np.ndarray:
     label = _label(core, kf)
     if kf.kind == "pose":
         poses = core.cfg.poses or {}
-        if kf.pose not in poses:
-            raise ConfigError(f"no pose named {kf.pose!r} in the arm config (has: "
+        name = _given(kf.pose, where, "pose")
+        if name not in poses:
+            raise ConfigError(f"no pose named {name!r} in the arm config (has: "
                               f"{', '.join(sorted(poses)) or 'none'})", key=f"{where}.pose")
-        q = np.asarray(poses[kf.pose], dtype=float)
+        q = np.asarray(poses[name], dtype=float)
     elif kf.kind == "joints":
-        if kf.joints.size != core.dof:
+        q = _given(kf.joints, where, "joints")
+        if q.size != core.dof:
             raise ConfigError(f"expected {core.dof} joint values", key=f"{where}.joints")
-        q = kf.joints
     else:
         T = np.eye(4)
-        T[:3, 3] = kf.xyz
+        T[:3, 3] = _given(kf.xyz, where, "xyz")
         if kf.rpy is not None:
             T[:3, :3] = rpy_to_matrix(*kf.rpy)
         Tw = core.chain.base @ T
         target: Any = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
         q = _named(label, lambda: core.solve(target, seed=seed))
-    core.check_soft(q, label)
+    core.checks.soft(q, label)
     return q
+
+
+def _given(value: _V | None, where: str, part: str) -> _V:
+    """A part a keyframe of its kind has (``load_sequence`` always sets it); a keyframe built
+    by hand without it is refused naming the part."""
+    if value is None:
+        raise ConfigError(f"this keyframe needs its {part}", key=f"{where}.{part}")
+    return value
 
 
 def _named(where: str, fn: Callable[[], Any]) -> Any:
@@ -500,23 +514,24 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             seed = at
             for k in run:
                 seed = _keyframe_q(core, k, seed)
-                core.check_tool_target(core.base_pose_of(seed)[:3, 3], at, _label(core, k))
+                core.checks.tool_target(core.base_pose_of(seed)[:3, 3], at, _label(core, k))
                 qs.append(seed)
             knots = np.vstack([at, np.array(qs)])
             times = np.concatenate([[0.0], np.cumsum([k.time for k in run])])
             span = f"keyframes {run[0].index}..{run[-1].index}"
-            traj = _named(f"keyframe[{run[0].index}]", lambda knots=knots, times=times:
-                          plan_keyframes(knots, times, core.v_max * s, core.a_max * s))
+            traj = _named(f"keyframe[{run[0].index}]", partial(
+                plan_keyframes, knots, times, core.v_max * s, core.a_max * s))
             ts = np.linspace(0, traj.duration, 100)
 
-            def between(i: int, run: list[Any] = run, traj: Any = traj, ts: np.ndarray = ts
+            def between(i: int, run: list[Keyframe] = run, traj: SplineTrajectory = traj,
+                        ts: np.ndarray = ts
                         ) -> str:
                 seg = min(int(np.searchsorted(traj.times, ts[i], side="right")), len(run))
                 before = "the start" if seg <= 1 else f"keyframe[{run[seg - 2].index}]"
                 return (f"t = {ts[i]:.2f} s of the spline through them, between {before} and "
                         f"keyframe[{run[seg - 1].index}]")
 
-            core.check_workspace(traj.sample(ts), span, between)
+            core.checks.workspace(traj.sample(ts), span, between)
             note = (f" (slowed x{traj.scale:.2f} to stay within limits)"
                     if traj.scale > 1 else "")
             slowed = () if traj.bound is None else (core.limit_change(
@@ -527,22 +542,22 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
         elif tool_spline(kf):
             span = (f"keyframes {run[0].index}..{run[-1].index}" if len(run) > 1
                     else f"keyframe {kf.index}")
-            step = _named(f"keyframe[{kf.index}]", lambda run=run, at=at, span=span:
-                          _spline_run(core, run, at, span, s))
+            step = _named(f"keyframe[{kf.index}]", partial(_spline_run, core, run, at, span, s))
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
             q = _keyframe_q(core, kf, at)
-            step = _named(f"keyframe[{kf.index}]", lambda kf=kf, q=q, at=at: core.joint_step(
-                q, start=at, speed=kf.speed or s, what=_label(core, kf), target_named=True,
-                note=f"keyframe {kf.index}: joint move"))
+            step = _named(f"keyframe[{kf.index}]", partial(
+                core.joint_step, q, start=at, speed=kf.speed or s, what=_label(core, kf),
+                target_named=True, note=f"keyframe {kf.index}: joint move"))
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "cartesian":
-            mm = np.round(kf.xyz * 1000, 1).tolist()
+            mm = np.round(np.asarray(kf.xyz, dtype=float) * 1000, 1).tolist()
 
-            def line(kf: Any = kf, mm: Any = mm, at: np.ndarray = at) -> Step:
-                Tw, rotation, pitch, axis = pose_target(core, kf.xyz, kf.rpy, pitch=kf.pitch,
+            def line(kf: Keyframe = kf, mm: list[float] = mm, at: np.ndarray = at) -> Step:
+                xyz = _given(kf.xyz, f"keyframe[{kf.index}]", "xyz")
+                Tw, rotation, pitch, axis = pose_target(core, xyz, kf.rpy, pitch=kf.pitch,
                                                         axis=None, frame="base", start=at)
                 return pose_step(core, Tw, rotation=rotation, pitch=pitch, axis=axis,
                                  path="line", speed=kf.speed or s, start=at,
@@ -552,7 +567,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
             steps.append(step)
             at = np.asarray(step.traj.end, dtype=float)
         elif kf.kind == "gripper":
-            gstep = _named(_label(core, kf), lambda kf=kf: core.gripper_step(kf.gripper))
+            gstep = _named(_label(core, kf), partial(core.gripper.step, kf.gripper))
             gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
             steps.append(gstep)
         else:
@@ -561,7 +576,8 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
     return steps, at
 
 
-def _spline_run(core: MotionCore, run: list[Any], at: np.ndarray, span: str, s: float) -> Step:
+def _spline_run(core: MotionCore, run: list[Keyframe], at: np.ndarray, span: str, s: float
+                ) -> Step:
     """One tool spline through a run of ``path = "spline"`` keyframes (base frame)."""
     from armctl.motion.cartesian import spline_step
 
@@ -591,7 +607,7 @@ def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None
     if seq.repeat > 1:
         again, end = _plan_runs(core, seq, s, end)  # every later pass starts where it ends
         steps += again * (seq.repeat - 1)
-    return core.checked(Plan(steps, end))
+    return core.checks.checked(Plan(steps, end))
 
 
 def run_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None,
