@@ -689,10 +689,15 @@ class Arm:
             self.motion.torque_on_hold()
             return
         self.motion.cancel()
-        if self.motion.torque_on and not force and self.is_raised():
-            raise SafetyError("torque off refused: the arm is raised and would fall. Park it "
-                              "first (arm.park()), or support it and pass force=True")
+        self._refuse_dropping("torque off", force=force)
         self.motion.torque_off()
+
+    def _refuse_dropping(self, what: str, *, force: bool) -> None:
+        """SafetyError when ``what`` switches torque off under a raised arm (see
+        :meth:`is_raised`) without ``force``: the arm would fall. Nothing is written."""
+        if self.motion.torque_on and not force and self.is_raised():
+            raise SafetyError(f"{what} refused: the arm is raised and would fall. Park it "
+                              "first (arm.park()), or support it and pass force=True")
 
     def recover(self) -> dict[int, str]:
         """Clear latched servo faults after a ServoFaultError: reboot (Protocol 2.0) or
@@ -739,16 +744,22 @@ class Arm:
     # ------------------------------------------------------------------ teach, follow, run
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
                stop: threading.Event | None = None,
-               on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Any:
+               on_sample: Callable[[int, float, np.ndarray], None] | None = None,
+               force: bool = False) -> Any:
         """Record hand-guided motion to ``path`` (JSONL): torque off, sample joints and the
         tool pose at ``rate_hz``, each sample written and flushed at once. Ends after
         ``duration`` s, when ``stop`` is set, or on Ctrl-C (the file stays complete).
         The file is created first: a path that cannot be written is refused before
-        torque changes. Torque stays off afterwards. Returns the loaded Recording."""
+        torque changes. Torque stays off afterwards. Returns the loaded Recording.
+
+        As :meth:`torque` off: with torque on and the arm raised (see :meth:`is_raised`)
+        it is refused (SafetyError, nothing written) unless ``force=True``, given when a
+        hand holds the arm; an arm opened with ``torque=False`` or parked needs nothing."""
         from armctl.motion.teach_ops import record
 
         return record(self.motion, path, rate_hz=rate_hz, duration=duration, stop=stop,
-                      on_sample=on_sample)
+                      on_sample=on_sample, may_drop=lambda: self._refuse_dropping(
+                          "record (it turns torque off)", force=force))
 
     def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats:

@@ -241,7 +241,8 @@ class ArmLike(Protocol):
     # -- teach, follow, run
     def record(self, path: str | Path, *, rate_hz: float = 50.0,
                duration: float | None = None, stop: threading.Event | None = None,
-               on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Any: ...
+               on_sample: Callable[[int, float, np.ndarray], None] | None = None,
+               force: bool = False) -> Any: ...
 
     def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats: ...

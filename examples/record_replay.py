@@ -37,7 +37,8 @@ def record_and_replay(arm: Arm, path: Path, seconds: float = 3.0) -> float:
                 arm.sim.bus.move_by_hand(j.servo_id, j.calibration.ticks_unclamped(float(v)))
 
     print(f"recording {seconds:.0f} s to {path} (torque off: move the arm by hand)")
-    rec = arm.record(path, rate_hz=50, duration=seconds, on_sample=simulated_hand)
+    # force: your hand (here the simulated one) holds the raised arm as torque goes off
+    rec = arm.record(path, rate_hz=50, duration=seconds, on_sample=simulated_hand, force=True)
     print(f"recorded {len(rec)} samples; replaying")
     arm.torque(True)                       # goal = present first: nothing jumps
     arm.home()                             # start elsewhere: play approaches slowly

@@ -34,6 +34,7 @@ from armctl.teach_files import (
     Recording,
     RecordingWriter,
     blendable,
+    check_writable,
     group_keyframes,
     load_recording,
     load_sequence,
@@ -55,9 +56,12 @@ _V = TypeVar("_V")
 
 def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
            duration: float | None = None, stop: threading.Event | None = None,
-           on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Recording:
+           on_sample: Callable[[int, float, np.ndarray], None] | None = None,
+           may_drop: Callable[[], None] | None = None) -> Recording:
     """See :meth:`armctl.arm.Arm.record`. The file is created (its folder checked)
-    before torque changes: a bad path refuses with nothing written to the bus."""
+    before torque changes: a bad path refuses with nothing written to the bus.
+    ``may_drop`` raises when torque may not go off (a raised arm), after the arguments are
+    checked and before the file is created."""
     from armctl.kinematics.spatial import pose_to_xyz_rpy
 
     rate_hz = finite_number(rate_hz, "record rate (Hz)")
@@ -68,6 +72,9 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
         if duration < 0:
             raise ArgumentError(f"record duration is a time in seconds >= 0, got {duration:g} s",
                                 key="duration")
+    check_writable(path)
+    if may_drop is not None:
+        may_drop()
     writer = RecordingWriter(path, arm=core.cfg.name, joints=core.names,
                              joint_types=core.types, rate_hz=rate_hz)
     try:

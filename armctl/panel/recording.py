@@ -53,8 +53,9 @@ class HandRecording:
 
     def tick(self, now: float) -> bool:
         # Arm.record samples at its own rate until the stop event (this tick lasts as long)
+        # force: the page refused a raised arm unless its user ticked "I am holding the arm"
         rec = self.arm.record(self.path, rate_hz=self.rate_hz, stop=self._stop,
-                              on_sample=self._sample)
+                              on_sample=self._sample, force=True)
         self.status = f"recorded {len(rec)} samples ({rec.duration:.1f} s) to {self.path}"
         return False
 

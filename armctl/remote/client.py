@@ -872,18 +872,21 @@ class RemoteArm:
 
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
                stop: threading.Event | None = None,
-               on_sample: Callable[[int, float, np.ndarray], None] | None = None) -> Any:
+               on_sample: Callable[[int, float, np.ndarray], None] | None = None,
+               force: bool = False) -> Any:
         """As :meth:`armctl.arm.Arm.record`: the served arm records (torque off there,
         moved by hand there) and ``path`` is written here. The path is checked before
         torque changes; ``on_sample(k, t, q)`` runs here as samples arrive (a few times a
-        second); ``stop`` or Ctrl-C end it, keeping what was recorded. Returns the Recording."""
+        second); ``stop`` or Ctrl-C end it, keeping what was recorded. A raised arm with
+        torque on is refused there unless ``force=True`` (a hand holds it). Returns the
+        Recording."""
         from armctl.teach_files import check_writable, load_recording
 
         target = check_writable(path)
         note = None if on_sample is None else \
             (lambda n: on_sample(int(n[0]), float(n[1]), np.asarray(n[2], dtype=float)))
         handle = self._move("record", False, on_note=note or (lambda n: None),
-                            rate_hz=rate_hz, duration=duration)
+                            rate_hz=rate_hz, duration=duration, force=force)
         try:
             while True:
                 if stop is not None and stop.is_set() and not handle.cancelled:

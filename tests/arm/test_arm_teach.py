@@ -29,7 +29,8 @@ def _record_demo(arm, path, duration=2.5):
         for e, v in zip(entries, target):
             arm.sim.bus.move_by_hand(e.servo_id, e.calibration.ticks_unclamped(float(v)))
 
-    return arm.record(path, rate_hz=50, duration=duration, on_sample=move_hand)
+    # force: the simulated hand holds the raised arm as torque goes off
+    return arm.record(path, rate_hz=50, duration=duration, on_sample=move_hand, force=True)
 
 
 def test_record_writes_samples_with_pose_and_torque_off(open_sim, tmp_path):
@@ -245,7 +246,8 @@ def test_a_recording_after_a_stall_has_no_burst_of_samples(open_sim, tmp_path):
         if k == 10:
             arm.clock.advance(0.5)  # half a second in which no sample could be taken
 
-    rec = arm.record(tmp_path / "stall.jsonl", rate_hz=50, duration=1.0, on_sample=stall_once)
+    rec = arm.record(tmp_path / "stall.jsonl", rate_hz=50, duration=1.0, on_sample=stall_once,
+                     force=True)
     gaps = np.diff(rec.t)
     assert gaps.min() >= 0.02 - 1e-9  # never closer than the rate's period
     assert gaps.max() == pytest.approx(0.5, abs=1e-6)  # the stall shows as one gap

@@ -57,6 +57,8 @@ REFUSALS = {
                                                                 duration=0.1),
     "record under a file": lambda arm, tmp: arm.record(_bad_sequence(tmp, "x") / "take.jsonl",
                                                        duration=0.1),
+    # torque would go off under the raised arm (so101 opens at home): it would fall
+    "record a raised arm": lambda arm, tmp: arm.record(tmp / "take.jsonl", duration=0.1),
 }
 
 GUARDED = {

@@ -19,6 +19,7 @@ import pytest
 from armctl import Arm, ConfigError, MotionRefusedError
 from armctl.armlike import ArmLike
 from armctl.clock import SimClock
+from armctl.errors import SafetyError
 from armctl.motion.executor import MotionStats, TickResult
 from armctl.remote import ArmServer
 from armctl.remote.client import RemotePlan
@@ -166,7 +167,10 @@ def test_a_recording_is_made_there_written_here_and_played(served, tmp_path) -> 
     remote.home(speed=1.0)
     samples: list[tuple[int, float, np.ndarray]] = []
     path = tmp_path / "take.jsonl"
-    rec = remote.record(path, rate_hz=20.0, duration=0.3,
+    with pytest.raises(SafetyError, match="raised and would fall"):  # as the Arm refuses
+        remote.record(path, rate_hz=20.0, duration=0.3)
+    assert remote.torque_enabled and server.arm.torque_enabled and not path.exists()
+    rec = remote.record(path, rate_hz=20.0, duration=0.3, force=True,  # a hand holds it
                         on_sample=lambda k, t, q: samples.append((k, t, q)))
     assert path.is_file() and len(rec) == len(samples) >= 4  # 0.3 s at 20 Hz
     assert [k for k, _, _ in samples] == list(range(len(samples)))
@@ -186,7 +190,8 @@ def test_record_ends_when_asked(served, tmp_path) -> None:
     stop = threading.Event()
     timer = threading.Timer(0.3, stop.set)
     timer.start()
-    rec = remote.record(tmp_path / "open.jsonl", rate_hz=20.0, stop=stop)  # no duration
+    rec = remote.record(tmp_path / "open.jsonl", rate_hz=20.0, stop=stop,  # no duration
+                        force=True)
     timer.join()
     assert len(rec) >= 1 and stop.is_set()
     remote.torque(True)
