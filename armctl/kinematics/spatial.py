@@ -46,6 +46,7 @@ __all__ = [
     "pose_to_xyz_rpy",
     "quat_multiply",
     "quat_to_matrix",
+    "rotation_vector",
     "rotx",
     "roty",
     "rotz",
@@ -325,6 +326,14 @@ def log3(R: np.ndarray) -> np.ndarray:
     out = np.empty(3)
     log3_into(np.asarray(R, dtype=float)[:3, :3], out)
     return out
+
+
+def rotation_vector(pose: np.ndarray) -> np.ndarray:
+    """The orientation of ``pose`` as a rotation vector (rad): axis times angle, the angle
+    in [0, π], in the axes of the frame the pose is given in (an Arm's ``pose()``: world ←
+    tool, so world axes). ``pose`` is a 4x4 pose or a 3x3 rotation. Taking it back:
+    :func:`exp3`."""
+    return log3(pose)
 
 
 def _left_jacobian3(w: np.ndarray, theta: float) -> np.ndarray:

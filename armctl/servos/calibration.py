@@ -21,12 +21,17 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armctl.errors import ArgumentError, ConfigError
 from armctl.units import REGISTER_UNITS, STEP_UNITS, split_register_unit
+
+if TYPE_CHECKING:
+    from armctl.config_types import ArmConfig
+    from armctl.servos.calibration_file import CalibrationFile
 
 log = logging.getLogger("armctl.servos.calibration")
 
@@ -322,3 +327,23 @@ class Calibration:
                               "since?): " + "; ".join(problems) + ". Use the arm's current "
                               "file, or let LeRobot write this one to the motors",
                               path=str(self.source.path) if self.source.path else None)
+
+
+def gripper_span(config: ArmConfig,
+                 calibration: str | os.PathLike[str] | CalibrationFile | None = None
+                 ) -> tuple[float, float]:
+    """The gripper's joint values at opening 0 (closed) and 1 (open), SI (rad; m for a
+    sliding gripper): what ``Arm.gripper(fraction)``, the jog's z/x and ``stream_goal``'s
+    ``gripper`` mean for arm config ``config`` under ``calibration``.
+
+    ``calibration``: armctl's calibration file (TOML), LeRobot's (JSON, as LeRobot wrote it)
+    or one already loaded; None: the config's ``closed`` and ``open``. A file's recorded
+    gripper range spans it (LeRobot's 0 % and 100 %, so 100 times armctl's opening is
+    LeRobot's gripper number). Nothing is opened but the file. Raises ArgumentError for a
+    config without a gripper servo and ConfigError for a file that cannot be read.
+    """
+    gripper = config.gripper
+    if gripper is None or gripper.servo is None:
+        raise ArgumentError(f"arm config {config.name!r} has no gripper servo, so no gripper "
+                            f"span: give a config with a [gripper] table and its servo")
+    return Calibration.from_config(config, calibration).gripper_span(gripper)
