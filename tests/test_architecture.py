@@ -75,14 +75,8 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 
 
 INTEGRATIONS = ROOT.parent / "integrations"
-# What a plugin outside the package may import: the public face and the errors. The named
-# exceptions of docs/architecture.md (still to move behind the face) are listed with why.
+# What a plugin outside the package may import: the public face and the errors, no exception
 PUBLIC = {"armctl", "errors"}
-INTEGRATION_EXCEPTIONS = {
-    ("lerobot_teleoperator_armctl.keyboard", "jog"),  # the jog's controller, loop and keys
-    ("lerobot_robot_armctl.space", "kinematics"),  # the tool's axis-angle for observations
-    ("lerobot_robot_armctl.space", "servos"),  # LeRobot calibration files <-> armctl's
-}
 
 
 def _modules():
@@ -133,8 +127,7 @@ def _plugin_modules():
 def test_the_plugins_use_only_the_public_api(module, path):
     """integrations/ (the LeRobot plugins) reach armctl through ``armctl`` and
     ``armctl.errors`` only, as any program outside the package should."""
-    wrong = sorted({imported for imported, _t in _imports(path) if imported not in PUBLIC
-                    and (module, imported) not in INTEGRATION_EXCEPTIONS})
+    wrong = sorted({imported for imported, _t in _imports(path) if imported not in PUBLIC})
     assert not wrong, f"{module} imports armctl.{wrong}: not the public API"
 
 

@@ -68,11 +68,11 @@ def test_keyboard_jogs_the_tool_in_x_through_ik(follower):
         before = jog.get_action()  # attaches to the live follower, starts at its pose
         assert before == pytest.approx(follower.send_action(before))
         start = follower.arm.fk(follower.arm.joints())[:3, 3]
-        step = jog.controller.p.jog.linear_steps[jog.controller.step_index]
+        step, _angular = jog.jog.steps  # one tap of the armctl.KeyJog underneath (m)
         for _ in range(5):  # five taps of q: +X, one step each
             assert jog.press("q")
             for _ in range(20):
-                jog.controller.tick()
+                jog.jog.tick()
                 follower.send_action(jog.get_action())
                 follower.streamer.step()
                 clock.advance(follower.streamer.dt)
@@ -84,7 +84,7 @@ def test_keyboard_jogs_the_tool_in_x_through_ik(follower):
         assert np.abs(end[1:] - start[1:]).max() < 0.5e-3
         assert not jog.press("ctrl+c") and not jog.press("F13")
         assert jog.press("z")  # the gripper (open at the start) closes one step of 10 %
-        jog.controller.tick()
+        jog.jog.tick()
         # the jog's opening is LeRobot's 0..100 over 100: one step is 10 LeRobot %
         assert jog.get_action()["gripper.pos"] == pytest.approx(before["gripper.pos"] - 10.0,
                                                                 abs=0.1)

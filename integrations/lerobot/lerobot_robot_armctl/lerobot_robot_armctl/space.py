@@ -7,12 +7,13 @@ LeRobot robots speak flat dicts of floats. For an armctl arm:
   which for a LeRobot calibration is LeRobot's degree value, see
   :mod:`armctl.servos.lerobot_calibration`), prismatic joints in metres;
 * ``<gripper>.pos`` 0..100 as LeRobot's grippers: 100 times armctl's gripper opening (0 closed,
-  1 open), whose span is the calibration's (:meth:`armctl.servos.calibration.Calibration.
-  gripper_span`). With a LeRobot calibration that is LeRobot's recorded range, so the number is
-  the one LeRobot shows (drive mode included); with armctl's calibration its recorded range;
-  without one the config's ``closed`` .. ``open``;
+  1 open), whose span is the calibration's (:func:`armctl.gripper_span`). With a LeRobot
+  calibration that is LeRobot's recorded range, so the number is the one LeRobot shows (drive
+  mode included); with armctl's calibration its recorded range; without one the config's
+  ``closed`` .. ``open``;
 * observations add the tool pose in the world frame: ``ee.x``, ``ee.y``, ``ee.z`` (m) and the
-  rotation vector ``ee.wx``, ``ee.wy``, ``ee.wz`` (rad), LeRobot's end-effector names.
+  rotation vector ``ee.wx``, ``ee.wy``, ``ee.wz`` (rad, :func:`armctl.rotation_vector`),
+  LeRobot's end-effector names.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from armctl.kinematics.spatial import matrix_to_axis_angle
+from armctl import rotation_vector
 
 POSE_KEYS = ("ee.x", "ee.y", "ee.z", "ee.wx", "ee.wy", "ee.wz")
 
@@ -32,8 +33,7 @@ class MotorSpace:
     """Joint vectors (SI) <-> LeRobot action/observation dicts for one arm config."""
 
     def __init__(self, cfg: Any, calibration: Any = None) -> None:
-        from armctl.servos.calibration import Calibration
-        from armctl.servos.calibration_file import CalibrationFile, load_calibration
+        from armctl import gripper_span  # the calibration files' reader, when needed
 
         self.cfg = cfg
         motor_of = {joint: motor for motor, joint in (cfg.lerobot_motors or {}).items()}
@@ -46,12 +46,9 @@ class MotorSpace:
         self.gripper_range: tuple[float, float] | None = None  # q at 0 % and at 100 %
         if self.gripper_key is None:
             return
-        cal_file = calibration
-        if calibration is not None and not isinstance(calibration, CalibrationFile):
-            cal_file = load_calibration(calibration, cfg)
         # armctl's gripper opening 0..1 spans exactly LeRobot's 0..100 (one rule: the
-        # calibration's span, see Calibration.gripper_span)
-        self.gripper_range = Calibration.from_config(cfg, cal_file).gripper_span(g)
+        # calibration's span, armctl.gripper_span)
+        self.gripper_range = gripper_span(cfg, calibration)
 
     # -- features
     @property
@@ -111,7 +108,7 @@ class MotorSpace:
         obs = self.to_action(q, gripper_q)
         if self.gripper_key and gripper_q is None:
             obs[self.gripper_key] = float("nan")
-        w = matrix_to_axis_angle(pose[:3, :3])
+        w = rotation_vector(pose)
         for key, value in zip(POSE_KEYS, (*pose[:3, 3], *w)):
             obs[key] = float(value)
         return obs

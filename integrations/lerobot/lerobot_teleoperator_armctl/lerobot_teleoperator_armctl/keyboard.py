@@ -2,8 +2,8 @@
 turned into joint actions through armctl's IK.
 
 It jogs the arm of the ``armctl`` robot that runs in the same LeRobot command: armctl's jog
-controller (:class:`armctl.jog.controller.JogController`, the one ``armctl jog`` uses) runs at
-the arm's control rate on its own loop, starting from the follower's present pose; each key
+(:class:`armctl.KeyJog`, the controller and loop ``armctl jog`` uses) runs at the arm's
+control rate on its own loop, starting from the follower's present pose; each key
 moves a Cartesian reference (or one joint, in joint mode: Tab), IK warm-started from the last
 goal turns it into joints, and every refusal (unreachable, a limit, a branch jump) is the
 jog's own. ``get_action`` returns the latest goal in LeRobot's units. The keys are armctl's jog
@@ -14,16 +14,20 @@ gripper; h/p then y: home/park; +/-: speed; space: stop; r: resume), read from t
 from __future__ import annotations
 
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from armctl import JointHealth
 from armctl.errors import ConfigError, MotionRefusedError
-from armctl.jog.jogged_arm import JointHealth
+
+if TYPE_CHECKING:
+    from armctl import KeyJog
 
 
 class _FollowerView:
-    """The jog controller's JoggedArm: reads the live follower, keeps the goal it is sent."""
+    """The jog's :class:`armctl.JoggedArm`: reads the live follower, keeps the goal it is
+    sent."""
 
     label = "LeRobot"
 
@@ -74,8 +78,7 @@ class ArmctlKeyboardJog:
         self.cfg = load_config(arm)
         self.read_terminal = read_terminal
         self.view: _FollowerView | None = None
-        self.controller: Any = None
-        self.loop: Any = None
+        self.jog: KeyJog | None = None  # attached to the follower at the first get_action
         self.keys: Any = None
         self._connected = False
 
@@ -102,9 +105,7 @@ class ArmctlKeyboardJog:
     def _attach(self) -> None:
         from lerobot_robot_armctl.follower import live_follower
 
-        from armctl.jog.controller import JogController
-        from armctl.jog.loop import JogLoop
-        from armctl.jog.params import JogParams
+        from armctl import KeyJog
 
         follower = live_follower(self.cfg.name)
         if follower is None:
@@ -113,30 +114,24 @@ class ArmctlKeyboardJog:
         self.follower = follower
         self.space = follower.space
         view = _FollowerView(follower, self.cfg)
-        clock = follower.arm.clock
-        stepped = bool(getattr(clock, "stepped", False))  # the jog follows a stepped sim clock
-        controller = JogController(follower.arm.chain, view, JogParams.from_config(self.cfg),
-                                   **({"clock": clock} if stepped else {}))
         grip = follower.streamer.latest().gripper
+        opening = None
         if grip is not None and self.space.gripper_key:  # the opening is LeRobot's % / 100
-            controller.gripper = self.space.gripper_percent(grip) / 100.0
-        self.view, self.controller = view, controller
-        # on a stepped clock (tests) the loop runs no thread: the caller ticks the controller
-        self.loop = JogLoop(controller, clock=clock if stepped else None).start()
+            opening = self.space.gripper_percent(grip) / 100.0
+        # on a stepped clock (tests) the jog follows it and runs no thread: the caller ticks
+        self.view = view
+        self.jog = KeyJog(self.cfg, view, clock=follower.arm.clock, gripper=opening).start()
 
     def press(self, key: str) -> bool:
-        """One key by its jog name; False when the key means nothing to the jog."""
-        from armctl.jog.keymap import action_for
-
-        action = action_for(key)
-        if self.controller is None or action is None or action.kind in ("quit", "help", "torque"):
-            return False  # LeRobot's Ctrl+C ends the command; torque is the robot's
-        self.controller.press(action)
-        return True
+        """One key by its jog name; False when the key means nothing to the jog (LeRobot's
+        Ctrl+C ends the command; torque is the robot's)."""
+        return self.jog is not None and self.jog.press(key)
 
     @property
     def status(self) -> str:
-        return f"{self.controller.status}: {self.controller.status_message}"
+        if self.jog is None:
+            return "not attached: the first get_action attaches to the armctl robot"
+        return self.jog.status
 
     def get_action(self) -> dict[str, float]:
         if self.view is None:
@@ -154,7 +149,6 @@ class ArmctlKeyboardJog:
         if self.keys is not None:
             self.keys.stop()
             self.keys = None
-        if self.loop is not None:
-            self.loop.stop()
-            self.loop = None
+        if self.jog is not None:
+            self.jog.stop()  # kept: a stopped jog only queues keys, nothing moves
         self._connected = False
