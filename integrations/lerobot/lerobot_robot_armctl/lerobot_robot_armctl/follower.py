@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from lerobot_robot_armctl.space import MotorSpace
-from lerobot_robot_armctl.streaming import ArmStreamer
+from lerobot_robot_armctl.streaming import ArmStreamer, Snapshot
 
 log = logging.getLogger("lerobot_robot_armctl")
 
@@ -114,6 +114,13 @@ class ArmctlFollower:
                                   "before get_observation() or send_action()")
         return self.streamer
 
+    def latest(self) -> Snapshot:
+        """The stream's latest cycle (present and goal joints, gripper, arm time), for the
+        keyboard teleoperator; raises the loop's fault, or ConnectionError before connect."""
+        if self.streamer is None:
+            raise ConnectionError("the armctl follower is not connected: call connect() first")
+        return self.streamer.latest()
+
     def get_observation(self) -> dict[str, float]:
         snap = self._connected().latest()
         return self.space.observation(snap.present, snap.gripper, self.arm.fk(snap.present))
@@ -121,8 +128,9 @@ class ArmctlFollower:
     def send_action(self, action: Mapping[str, Any]) -> dict[str, float]:
         """Set the target; returns the action as it will be applied (clamped to the soft
         limits and the gripper's 0..100), which is what LeRobot records."""
-        snap = self._connected().latest()
-        q, grip = self.space.from_action(action, snap.present, self.streamer.gripper_target)
+        streamer = self._connected()
+        snap = streamer.latest()
+        q, grip = self.space.from_action(action, snap.present, streamer.gripper_target)
         lo, hi = self.arm.soft_lower, self.arm.soft_upper
         applied = np.clip(q, lo, hi)
         clamped = [self.arm.names[i] for i in np.flatnonzero(applied != q)]
@@ -134,5 +142,5 @@ class ArmctlFollower:
         if snap.refused and "workspace" not in self._warned:
             self._warned.add("workspace")
             log.warning("armctl held the arm at the workspace boundary: %s", snap.refused)
-        self.streamer.set_target(applied, grip)
+        streamer.set_target(applied, grip)
         return self.space.to_action(applied, grip)

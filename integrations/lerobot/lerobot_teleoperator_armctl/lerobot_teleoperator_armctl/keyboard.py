@@ -39,7 +39,7 @@ class _FollowerView:
         self.gripper_fraction: float | None = None
 
     def read_joints(self) -> np.ndarray:
-        return np.asarray(self.follower.streamer.latest().present, dtype=float).copy()
+        return np.asarray(self.follower.latest().present, dtype=float).copy()
 
     def send_goal(self, q: np.ndarray) -> None:
         with self._lock:
@@ -114,7 +114,7 @@ class ArmctlKeyboardJog:
         self.follower = follower
         self.space = follower.space
         view = _FollowerView(follower, self.cfg)
-        grip = follower.streamer.latest().gripper
+        grip = follower.latest().gripper
         opening = None
         if grip is not None and self.space.gripper_key:  # the opening is LeRobot's % / 100
             opening = self.space.gripper_percent(grip) / 100.0
@@ -141,7 +141,7 @@ class ArmctlKeyboardJog:
         frac = self.view.gripper_fraction
         grip = None
         if self.space.gripper_key:
-            grip = (self.follower.streamer.latest().gripper if frac is None
+            grip = (self.follower.latest().gripper if frac is None
                     else self.space.gripper_q(100.0 * frac))
         return self.space.to_action(q, grip)
 

@@ -14,6 +14,7 @@ import select
 import sys
 import threading
 from collections.abc import Callable
+from typing import Any
 
 log = logging.getLogger("lerobot_teleoperator_armctl")
 
@@ -52,12 +53,12 @@ def decode_keys(data: bytes) -> list[str]:
 class TerminalKeys:
     """Reads the controlling terminal's keys on a thread, passing each name to ``on_key``."""
 
-    def __init__(self, on_key: Callable[[str], None], fd: int | None = None) -> None:
+    def __init__(self, on_key: Callable[[str], object], fd: int | None = None) -> None:
         self.on_key = on_key
         self.fd = sys.stdin.fileno() if fd is None else fd
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._saved = None
+        self._saved: list[Any] | None = None  # termios attributes to restore
 
     @staticmethod
     def available() -> bool:
