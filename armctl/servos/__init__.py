@@ -10,7 +10,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any  # a port: a device path/URL or an open pyserial object (untyped)
 
 from armctl.protocol.families import family
 from armctl.servos.bus import BusStats, RetryPolicy, ServoBus, ServoInfo

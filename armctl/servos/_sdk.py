@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any  # the vendor SDKs (dynamixel_sdk, scservo_sdk) and pyserial have no types
 
 import serial
 
@@ -114,7 +114,7 @@ class PortMixin:
                 break
             ser.read(waiting)
 
-    def writePort(self, packet: Any) -> int:
+    def writePort(self, packet: list[int]) -> int:
         self._last_tx = len(packet)
         return self.ser.write(bytes(packet))
 

@@ -32,7 +32,7 @@ which packets (what the protocol frames its own way) and which settings part to 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar  # Any: pyserial's port and the SDK's PortHandler (untyped)
 
 from armctl.protocol import instructions as inst
 from armctl.protocol import tables

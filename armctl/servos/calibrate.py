@@ -19,12 +19,15 @@ Homing offset conventions: Dynamixel X ``present = actual + offset``; Feetech ST
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import ArgumentError
 from armctl.protocol import tables
 from armctl.servos.bus import ServoBus
 from armctl.servos.calibration_file import CalibrationFile, JointRecord
+
+if TYPE_CHECKING:  # servos sits below config: the type only, never the import
+    from armctl.config_types import ArmConfig
 
 MIN_SWEEP_TICKS = 8  # a joint that moved less than this was probably not swept
 
@@ -199,10 +202,10 @@ def _offset_for(table: tables.ModelTable, old: int, shift: int, problems: list[s
     return value, shift
 
 
-def specs_from_config(cfg: Any, pose: str = "zero") -> list[JointSpec]:
+def specs_from_config(cfg: ArmConfig, pose: str = "zero") -> list[JointSpec]:
     """The joints (and gripper) of an ArmConfig, with their joint value at ``pose``
     ("zero" = every joint at 0, or a named pose of the config)."""
-    joints = [j for j in cfg.joints if j.servo is not None]
+    driven = [(j.name, j.servo) for j in cfg.joints if j.servo is not None]
     if pose == "zero":
         qs = [0.0] * len(cfg.joints)
     else:
@@ -211,7 +214,7 @@ def specs_from_config(cfg: Any, pose: str = "zero") -> list[JointSpec]:
                                 f"{', '.join(sorted(cfg.poses)) or 'none'})", key="poses")
         qs = [float(v) for v in cfg.poses[pose]]
     by_name = dict(zip((j.name for j in cfg.joints), qs))
-    specs = [JointSpec(j.name, int(j.servo.id), j.servo.model, by_name[j.name]) for j in joints]
+    specs = [JointSpec(name, int(s.id), s.model, by_name[name]) for name, s in driven]
     g = getattr(cfg, "gripper", None)
     if g is not None and g.servo is not None:
         q = 0.0 if g.limits[0] <= 0.0 <= g.limits[1] else float(g.closed)

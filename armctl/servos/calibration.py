@@ -24,10 +24,18 @@ import math
 import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import ArgumentError, ConfigError
 from armctl.units import REGISTER_UNITS, STEP_UNITS
+
+if TYPE_CHECKING:  # servos sits below config: the types only, never the import
+    import os
+
+    from armctl.config_types import ArmConfig, GripperConfig, ShadowConfig
+    from armctl.protocol.tables import ModelTable
+    from armctl.servos.bus import ServoBus
+    from armctl.servos.calibration_file import CalibrationFile
 
 log = logging.getLogger("armctl.servos.calibration")
 
@@ -46,7 +54,7 @@ class Clamp:
                 f"(limits {self.limits[0]:.6g} .. {self.limits[1]:.6g})")
 
 
-def _model(model: Any) -> Any:
+def _model(model: ModelTable | str) -> ModelTable:
     """Accept a ModelTable or a model name (resolved through armctl.protocol.tables)."""
     if isinstance(model, str):
         from armctl.protocol.tables import get_model
@@ -64,7 +72,7 @@ class JointCalibration:
     calibrated encoder range, used to unwrap ticks across the encoder seam.
     """
 
-    model: Any
+    model: ModelTable  # a model name is accepted too: __post_init__ looks it up
     offset: float = 0.0
     direction: int = 1
     gear_ratio: float = 1.0
@@ -140,10 +148,10 @@ class JointCalibration:
         """The offset (rad/m) at which ``ticks`` read as ``q`` (a calibration's zero)."""
         return q - (ticks - self.centre) * self.q_per_tick
 
-    def mirrored(self, model: Any, direction: int) -> JointCalibration:
+    def mirrored(self, model: ModelTable | str, direction: int) -> JointCalibration:
         """The calibration of a servo that mirrors this joint (a shadow, of ``model`` and
         turning ``direction``): this offset, gear ratio and limits, no seam window."""
-        return replace(self, model=model, direction=int(direction), window_centre=None)
+        return replace(self, model=_model(model), direction=int(direction), window_centre=None)
 
     def unwrap(self, ticks: float) -> float:
         """Ticks moved by whole turns into the window centred on ``window_centre``."""
@@ -206,7 +214,13 @@ class JointEntry:
     servo_id: int
     model: str
     calibration: JointCalibration
-    shadow: Any = None
+    shadow: ShadowConfig | None = None
+
+
+def _pair(limits: Iterable[float]) -> tuple[float, float]:
+    """(low, high) of a joint's limits, as the tuple a JointCalibration holds."""
+    low, high = limits
+    return low, high
 
 
 class Calibration:
@@ -216,7 +230,7 @@ class Calibration:
     ``to_q`` work on joint vectors in chain order (SI), the way the Arm uses them.
     """
 
-    def __init__(self, joints: Iterable[JointEntry], source: Any = None):
+    def __init__(self, joints: Iterable[JointEntry], source: CalibrationFile | None = None):
         self.joints: tuple[JointEntry, ...] = tuple(joints)
         self.source = source  # the CalibrationFile it was made from, if any
         ids = [j.servo_id for j in self.joints]
@@ -268,8 +282,9 @@ class Calibration:
         return [j.calibration.to_q(ticks[j.servo_id]) for j in self.joints]
 
     @classmethod
-    def from_config(cls, cfg: Any, calibration: Any = None, *, include_gripper: bool = True
-                    ) -> Calibration:
+    def from_config(cls, cfg: ArmConfig,
+                    calibration: CalibrationFile | str | os.PathLike[str] | None = None, *,
+                    include_gripper: bool = True) -> Calibration:
         """From an ArmConfig (``cfg.joints``, ``cfg.gripper``) and an optional calibration file.
 
         ``calibration`` is a path (armctl's TOML or a LeRobot JSON) or a loaded
@@ -280,28 +295,30 @@ class Calibration:
         """
         from armctl.servos.calibration_file import CalibrationFile, load_calibration
 
-        cal_file = calibration
-        if calibration is not None and not isinstance(calibration, CalibrationFile):
+        cal_file: CalibrationFile | None
+        if calibration is None or isinstance(calibration, CalibrationFile):
+            cal_file = calibration
+        else:
             cal_file = load_calibration(calibration, cfg)
-        specs = [(j.name, j.servo, tuple(j.soft_limits)) for j in cfg.joints if j.servo]
+        specs = [(j.name, j.servo, _pair(j.soft_limits)) for j in cfg.joints if j.servo]
         gripper = getattr(cfg, "gripper", None)
         if include_gripper and gripper is not None and gripper.servo is not None:
-            specs.append((gripper.name, gripper.servo, tuple(gripper.limits)))
+            specs.append((gripper.name, gripper.servo, _pair(gripper.limits)))
         entries = []
         for name, servo, limits in specs:
-            jc = JointCalibration(servo.model, servo.offset, servo.direction, servo.gear_ratio,
-                                  limits, name=name)
+            jc = JointCalibration(_model(servo.model), servo.offset, servo.direction,
+                                  servo.gear_ratio, limits, name=name)
             if cal_file is not None and name in cal_file.joints:
                 record = cal_file.joints[name]
                 record.apply(jc, servo_id=servo.id)
                 if gripper is not None and name == gripper.name:
-                    jc.limits = tuple(sorted(record.gripper_span(jc, gripper.closed,
+                    jc.limits = _pair(sorted(record.gripper_span(jc, gripper.closed,
                                                                  gripper.open)))
             entries.append(JointEntry(name, int(servo.id), str(servo.model), jc,
                                       getattr(servo, "shadow", None)))
         return cls(entries, cal_file)
 
-    def gripper_span(self, gripper: Any) -> tuple[float, float]:
+    def gripper_span(self, gripper: GripperConfig) -> tuple[float, float]:
         """The gripper's (closed, open) joint values (SI): what its opening 0 and 1 mean.
 
         From the calibration file when it has the gripper (its recorded range; a LeRobot
@@ -314,7 +331,7 @@ class Calibration:
         closed, opened = record.gripper_span(jc, float(gripper.closed), float(gripper.open))
         return float(closed), float(opened)
 
-    def check_servos(self, bus: Any) -> None:
+    def check_servos(self, bus: ServoBus) -> None:
         """Refuse (read only, nothing written) an arm whose servos no longer hold the
         calibration's EEPROM values; checked for LeRobot calibrations, which LeRobot wrote
         into the servos (see :mod:`armctl.servos.lerobot_calibration`)."""
@@ -326,4 +343,5 @@ class Calibration:
             raise ConfigError("the servos do not hold this LeRobot calibration (recalibrated "
                               "since?): " + "; ".join(problems) + ". Use the arm's current "
                               "file, or let LeRobot write this one to the motors",
-                              path=str(self.source.path) if self.source.path else None)
+                              path=str(self.source.path) if self.source is not None
+                              and self.source.path else None)

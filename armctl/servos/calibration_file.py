@@ -40,7 +40,8 @@ else:  # pragma: no cover
 
 from armctl.errors import ConfigError
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # servos sits below config: the type only, never the import
+    from armctl.config_types import ArmConfig
     from armctl.servos.calibration import JointCalibration
 
 SCHEMA_VERSION = 1
@@ -111,7 +112,7 @@ class CalibrationFile:
 
 
 def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], path: str,
-             where: str) -> Any:
+             where: str) -> Any:  # a TOML value, of the type ``kind`` checks at run time
     if key not in table:
         raise ConfigError("missing", path=path, key=f"{where}{key}")
     value = table[key]
@@ -122,7 +123,7 @@ def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], pat
     return value
 
 
-def load_calibration(path: str | os.PathLike[str], cfg: Any = None) -> CalibrationFile:
+def load_calibration(path: str | os.PathLike[str], cfg: ArmConfig | None = None) -> CalibrationFile:
     """Read and check a calibration file; every problem is a ConfigError naming file and key.
 
     A LeRobot calibration (JSON, told apart by its content) is read too; it needs the arm

@@ -14,13 +14,16 @@ import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import BusError, IdClashError
 from armctl.servos import make_bus
 from armctl.servos.bus import ServoBus
 from armctl.servos.ports import is_url, latency_fix, permission_fix, read_latency_timer
 from armctl.servos.scan import baud_rates
+
+if TYPE_CHECKING:  # servos sits below config: the type only, never the import
+    from armctl.config_types import SafetyConfig
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ def check_port(port: str) -> Iterator[Finding]:
             yield Finding("ok", f"{port}: USB latency timer {latency} ms")
 
 
-def check_servos(bus: ServoBus, expected: dict[int, str], safety: Any = None
+def check_servos(bus: ServoBus, expected: dict[int, str], safety: SafetyConfig | None = None
                  ) -> Iterator[Finding]:
     """Every configured servo: answers, model, return delay, voltage, temperature, errors."""
     answering = []
@@ -173,7 +176,8 @@ def _stray_replies(bus: ServoBus) -> Iterator[Finding]:
 
 
 def run_doctor(port: str, protocol: str, baudrate: int, expected: dict[int, str],
-               names: dict[int, str] | None = None, safety: Any = None) -> list[Finding]:
+               names: dict[int, str] | None = None,
+               safety: SafetyConfig | None = None) -> list[Finding]:
     """All checks for ``port``; never raises for a bus problem (it becomes a finding)."""
     findings = list(check_port(port))
     if any(f.level == "fail" for f in findings):

@@ -16,7 +16,7 @@ Fixes over the SDK (see "SDK quirks and bugs" in the protocol reference):
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any  # Any: pyserial's port and dynamixel_sdk's objects (untyped)
 
 import dynamixel_sdk as dxl
 from dynamixel_sdk import protocol2_packet_handler as p2

@@ -17,7 +17,7 @@ Fixes over the SDK (see "SDK quirks and bugs" in the protocol reference):
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any  # Any: pyserial's port and scservo_sdk's objects (untyped)
 
 import scservo_sdk as scs
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler

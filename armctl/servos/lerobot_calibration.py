@@ -40,13 +40,14 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import ConfigError
 from armctl.protocol.families import family
 from armctl.servos.calibration_file import CalibrationFile, JointRecord, write_text_atomically
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # servos sits below config: the types only, never the import
+    from armctl.config_types import ArmConfig, ServoConfig
     from armctl.servos.bus import ServoBus
     from armctl.servos.calibration import JointCalibration
 
@@ -148,7 +149,7 @@ def save_lerobot_calibration(motors: Mapping[str, LeRobotMotor], path: str | os.
 
 
 # ----------------------------------------------------------------- names and servos
-def _driven(cfg: Any) -> list[tuple[str, Any, bool]]:
+def _driven(cfg: ArmConfig) -> list[tuple[str, ServoConfig, bool]]:
     """(name, servo, is_gripper) of every servo-driven joint and the gripper."""
     out = [(j.name, j.servo, False) for j in cfg.joints if j.servo is not None]
     g = getattr(cfg, "gripper", None)
@@ -157,7 +158,7 @@ def _driven(cfg: Any) -> list[tuple[str, Any, bool]]:
     return out
 
 
-def joint_for_motors(motors: Mapping[str, LeRobotMotor], cfg: Any, path: str = "<string>"
+def joint_for_motors(motors: Mapping[str, LeRobotMotor], cfg: ArmConfig, path: str = "<string>"
                      ) -> dict[str, str]:
     """LeRobot motor name -> joint name: the config's ``[lerobot].motors``, else the same name,
     else the joint driven by the motor's servo id. Refuses a motor that fits no joint."""
@@ -230,7 +231,7 @@ class LeRobotJointRecord(JointRecord):
         return q0, q100
 
 
-def calibration_from_lerobot(motors: Mapping[str, LeRobotMotor], cfg: Any, *,
+def calibration_from_lerobot(motors: Mapping[str, LeRobotMotor], cfg: ArmConfig, *,
                              path: str | os.PathLike[str] | None = None) -> CalibrationFile:
     """An armctl :class:`CalibrationFile` (joints by name) for a LeRobot file of ``cfg``'s arm."""
     where = str(path) if path is not None else "<string>"
@@ -260,7 +261,7 @@ def lerobot_motors_of(cal: CalibrationFile) -> dict[str, LeRobotMotor] | None:
 
 
 # --------------------------------------------------------------- writing for LeRobot
-def lerobot_from_calibration(cal: CalibrationFile, cfg: Any,
+def lerobot_from_calibration(cal: CalibrationFile, cfg: ArmConfig,
                              eeprom: Mapping[int, Mapping[str, int]] | None = None,
                              resolution: Mapping[int, int] | None = None
                              ) -> dict[str, LeRobotMotor]:
@@ -292,7 +293,8 @@ def lerobot_from_calibration(cal: CalibrationFile, cfg: Any,
     return out
 
 
-def export_for_lerobot(bus: ServoBus, cal: CalibrationFile, cfg: Any, path: str | os.PathLike[str]
+def export_for_lerobot(bus: ServoBus, cal: CalibrationFile, cfg: ArmConfig,
+                       path: str | os.PathLike[str]
                        ) -> Path:
     """Write ``cal`` as a LeRobot calibration of the arm on ``bus``: the homing offset and
     drive mode are read (never written) from each servo, so LeRobot finds them matching."""

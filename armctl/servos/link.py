@@ -18,7 +18,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar  # Any: the vendor SDKs and pyserial (untyped)
 
 from armctl.endings import deferred
 from armctl.errors import CommError, IdClashError, ServoFaultError

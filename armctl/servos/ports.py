@@ -14,7 +14,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any  # Any: pyserial's Serial and ListPortInfo (untyped)
 
 import serial
 

@@ -7,7 +7,7 @@ Protocol 1.0 and Feetech ping id by id (their answers to a broadcast would colli
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any  # Any: a port, a device path or an open pyserial object (untyped)
 
 from armctl.errors import BusError
 from armctl.protocol import tables
