@@ -6,7 +6,7 @@ Imported only by the kernel modules, when numba is installed.
 from __future__ import annotations
 
 import types
-from typing import Any
+from typing import Any  # Any: numba's compiled functions (numba has no types)
 
 import numpy as np
 from numba import njit

@@ -25,11 +25,13 @@ the IK, batch FK and the compiled kernels share.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.errors import ChainError, KinematicsError
 from armctl.kinematics.model import ChainModel
@@ -38,10 +40,10 @@ from armctl.kinematics.spatial import exp3_into, rotx, rotz
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
 DH_CONVENTIONS = ("dh-standard", "dh-modified")
 
-__all__ = ["DH_CONVENTIONS", "JOINT_TYPES", "Chain", "DHRow", "Joint", "dh_transform"]
+__all__ = ["DH_CONVENTIONS", "JOINT_TYPES", "Chain", "ChainLike", "DHRow", "Joint", "dh_transform"]
 
 
-def _as_pose(T: Any, what: str) -> np.ndarray:
+def _as_pose(T: ArrayLike | None, what: str) -> np.ndarray:
     if T is None:
         return np.eye(4)
     A = np.array(T, dtype=float)
@@ -133,13 +135,37 @@ def dh_transform(row: DHRow, q: float, convention: str) -> np.ndarray:
     raise ChainError(f"convention must be one of {DH_CONVENTIONS}, got {convention!r}")
 
 
-def _as_dh_row(row: Any) -> DHRow:
+# A DH row as given: a DHRow, a table with a/alpha/d/theta[/type] (TOML-like values, checked
+# by DHRow), or a 4-sequence (a, alpha, d, theta).
+DHRowLike = DHRow | Mapping[str, Any] | Sequence[float]
+
+
+def _as_dh_row(row: DHRowLike) -> DHRow:
     if isinstance(row, DHRow):
         return row
     if isinstance(row, Mapping):
         return DHRow(**{k: row[k] for k in ("a", "alpha", "d", "theta", "type") if k in row})
     a, alpha, d, theta = (float(v) for v in row)
     return DHRow(a, alpha, d, theta)
+
+
+class ChainLike(Protocol):
+    """What IK, the reach and the viewers read of a chain: a :class:`Chain`, or any object
+    honouring its contract (limits (dof, 2) in rad / m; ``axes`` (dof, 3) in joint frames;
+    poses world ← frame, m)."""
+
+    @property
+    def dof(self) -> int: ...
+    @property
+    def limits(self) -> np.ndarray: ...
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
+    @property
+    def joint_types(self) -> tuple[str, ...]: ...
+    @property
+    def axes(self) -> np.ndarray: ...
+    def fk(self, q: ArrayLike) -> np.ndarray: ...
+    def fk_frames(self, q: ArrayLike) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -161,10 +187,10 @@ class Chain:
     def __init__(
         self,
         joints: Sequence[Joint],
-        base: Any = None,
-        tool: Any = None,
+        base: ArrayLike | None = None,
+        tool: ArrayLike | None = None,
         *,
-        flange: Any = None,
+        flange: ArrayLike | None = None,
         name: str = "chain",
     ) -> None:
         self.name = name
@@ -272,26 +298,26 @@ class Chain:
 
     # -------------------------------------------------------------- kinematics
     # (the maths is ChainModel's: see armctl.kinematics.model)
-    def _check_q(self, q: Any) -> np.ndarray:
+    def _check_q(self, q: ArrayLike) -> np.ndarray:
         return self.model.check_q(q)
 
-    def fk(self, q: Any) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> np.ndarray:
         """4x4 world ← TCP at joint vector ``q`` (rad / m)."""
         return self.model.fk(q)
 
-    def fk_into(self, q: Any, out: np.ndarray) -> np.ndarray:
+    def fk_into(self, q: ArrayLike, out: np.ndarray) -> np.ndarray:
         """:meth:`fk` written into ``out`` (a (4, 4) float64 array, returned): for tight loops
         that keep their own buffer (no allocation per call)."""
         return self.model.fk_into(q, out)
 
-    def fk_frames(self, q: Any) -> np.ndarray:
+    def fk_frames(self, q: ArrayLike) -> np.ndarray:
         """(dof+2, 4, 4) world-frame poses: [base, joint 1 .. joint N (after motion), TCP].
 
         Joint frame i has its origin on joint i's axis; its world axis is ``R_i @ axes[i]``.
         """
         return self.model.frames(q)
 
-    def jacobian(self, q: Any) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """(6, dof) geometric Jacobian of the TCP in world axes, rows (vx, vy, vz, wx, wy, wz):
         the TCP's linear velocity, then the angular velocity (Pinocchio's LOCAL_WORLD_ALIGNED).
 
@@ -300,11 +326,12 @@ class Chain:
         """
         return self.model.jacobian_world_vw(q)
 
-    def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+    def fk_jacobian(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(fk(q), jacobian(q))`` from one pass over the chain (for IK loops)."""
         return self.model.fk_jacobian_world_vw(q)
 
-    def fk_all(self, q: Any, branch_q: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    def fk_all(self, q: ArrayLike, branch_q: Mapping[str, float] | None = None
+               ) -> dict[str, np.ndarray]:
         """World pose of every named frame: base, each joint, flange, tool and every branch frame.
 
         ``branch_q`` gives values for moving branch joints (e.g. gripper fingers; default 0 —
@@ -344,16 +371,17 @@ class Chain:
         """Middle of the joint limits (rad / m)."""
         return self.limits.mean(axis=1)
 
-    def clip(self, q: Any) -> np.ndarray:
+    def clip(self, q: ArrayLike) -> np.ndarray:
         """``q`` clipped into the joint limits (a new array)."""
         return np.clip(self._check_q(q), self.limits[:, 0], self.limits[:, 1])
 
-    def within_limits(self, q: Any, tol: float = 1e-9) -> bool:
+    def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> bool:
         """True if every joint value lies within its limits, ``tol`` of slack."""
         qa = self._check_q(q)
         return bool(np.all(qa >= self.limits[:, 0] - tol) and np.all(qa <= self.limits[:, 1] + tol))
 
-    def limit_violations(self, q: Any, tol: float = 1e-9) -> list[tuple[str, float, float, float]]:
+    def limit_violations(self, q: ArrayLike, tol: float = 1e-9
+                         ) -> list[tuple[str, float, float, float]]:
         """``(joint name, value, min, max)`` for every joint outside its limits."""
         qa = self._check_q(q)
         out = []
@@ -378,18 +406,18 @@ class Chain:
         return total
 
     # ------------------------------------------------------------ derived copies
-    def _rebuilt(self, base: Any, tool: Any) -> Chain:
+    def _rebuilt(self, base: ArrayLike | None, tool: ArrayLike | None) -> Chain:
         return Chain(self._joints_in, base=base, tool=tool, flange=self._flange_in, name=self.name)
 
-    def with_tool(self, T: Any) -> Chain:
+    def with_tool(self, T: ArrayLike | None) -> Chain:
         """A copy with a different flange ← TCP transform."""
         return self._rebuilt(self._base, T)
 
-    def with_base(self, T: Any) -> Chain:
+    def with_base(self, T: ArrayLike | None) -> Chain:
         """A copy with a different world ← base transform."""
         return self._rebuilt(T, self._tool)
 
-    def with_limits(self, limits: Any) -> Chain:
+    def with_limits(self, limits: ArrayLike) -> Chain:
         """A copy with other (dof, 2) joint limits (rad / m)."""
         lim = np.asarray(limits, dtype=float).reshape(self.dof, 2)
         new = {nm: (float(lo), float(hi)) for nm, (lo, hi) in zip(self.joint_names, lim)}
@@ -405,11 +433,11 @@ class Chain:
     @classmethod
     def from_dh(
         cls,
-        rows: Sequence[Any],
+        rows: Sequence[DHRowLike],
         convention: str = "dh-standard",
-        base: Any = None,
-        tool: Any = None,
-        limits: Any = None,
+        base: ArrayLike | None = None,
+        tool: ArrayLike | None = None,
+        limits: Sequence[Sequence[float] | None] | None = None,
         names: Sequence[str] | None = None,
         *,
         name: str = "chain",
@@ -429,7 +457,8 @@ class Chain:
         names = list(names) if names is not None else [f"joint{i + 1}" for i in range(n)]
         if len(names) != n:
             raise ChainError(f"{len(names)} names for {n} DH rows")
-        lim = [None] * n if limits is None else [None if v is None else tuple(v) for v in limits]
+        lim = [None] * n if limits is None else [
+            None if v is None else cast("tuple[float, float]", tuple(v)) for v in limits]
         if len(lim) != n:
             raise ChainError(f"{len(lim)} limits for {n} DH rows")
         joints: list[Joint] = []
@@ -449,7 +478,7 @@ class Chain:
 
     @classmethod
     def from_urdf(
-        cls, path: Any, base_link: str | None = None, tip_link: str | None = None
+        cls, path: str | os.PathLike[str], base_link: str | None = None, tip_link: str | None = None
     ) -> Chain:
         """A chain from a URDF file's serial path ``base_link`` → ``tip_link``.
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -33,38 +33,46 @@ from armctl.kinematics._collision_codes import (
 )
 from armctl.kinematics.spatial import frame_from_z
 
+if TYPE_CHECKING:  # geometry imports this module: the types only
+    from armctl.kinematics.geometry import Box, Capsule, Cylinder, HalfSpace, Shape, Sphere
+
 __all__ = ["PairBounds", "core_of"]
 
 
-def core_of(shape: Any) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
+def core_of(shape: Shape) -> tuple[np.ndarray, np.ndarray, float, float, bool]:
     """A shape's core: its frame (4x4, shape frame ← core), half extents ``h`` (3,), radius
     ``r``, bounding radius ``rho`` (all m) and whether ``point_box - r`` is its exact field."""
     T = np.eye(4)
     h = np.zeros(3)
-    kind = shape.kind
+    kind = shape.kind  # each shape class names its kind: the casts below only tell mypy
     if kind == "sphere":
-        T[:3, 3] = shape.center
-        return T, h, float(shape.radius), float(shape.radius), True
+        sphere = cast("Sphere", shape)
+        T[:3, 3] = sphere.center
+        return T, h, float(sphere.radius), float(sphere.radius), True
     if kind == "capsule":
-        a, b = np.asarray(shape.a, float), np.asarray(shape.b, float)
+        capsule = cast("Capsule", shape)
+        a, b = np.asarray(capsule.a, float), np.asarray(capsule.b, float)
         half = 0.5 * float(np.linalg.norm(b - a))
         if half > 0.0:
             T = frame_from_z(b - a)
             h[2] = half
         T[:3, 3] = 0.5 * (a + b)
-        return T, h, float(shape.radius), half + float(shape.radius), True
+        return T, h, float(capsule.radius), half + float(capsule.radius), True
     if kind in ("box", "cylinder"):
-        T[:3, :3] = np.asarray(shape.rotation, float)
-        T[:3, 3] = shape.center
+        solid = cast("Box | Cylinder", shape)
+        T[:3, :3] = np.asarray(solid.rotation, float)
+        T[:3, 3] = solid.center
         if kind == "box":
-            h[:] = 0.5 * np.asarray(shape.size, float)
+            h[:] = 0.5 * np.asarray(cast("Box", solid).size, float)
             return T, h, 0.0, float(np.linalg.norm(h)), True
-        h[:] = (shape.radius, shape.radius, 0.5 * shape.length)
-        return T, h, 0.0, math.hypot(shape.radius, 0.5 * shape.length), False
+        cyl = cast("Cylinder", solid)
+        h[:] = (cyl.radius, cyl.radius, 0.5 * cyl.length)
+        return T, h, 0.0, math.hypot(cyl.radius, 0.5 * cyl.length), False
     # a half space: z along its normal, through its plane (its own bound)
-    n = np.asarray(shape.normal, float)
+    plane = cast("HalfSpace", shape)
+    n = np.asarray(plane.normal, float)
     n = n / np.linalg.norm(n)
-    return frame_from_z(n, float(shape.offset) * n), h, 0.0, 0.0, True
+    return frame_from_z(n, float(plane.offset) * n), h, 0.0, 0.0, True
 
 
 class PairBounds:
@@ -76,7 +84,7 @@ class PairBounds:
     ``exact`` (P,) whether its bound is its exact distance; and per shape ``local`` (S, 4, 4),
     ``h`` (S, 3), ``r``, ``rho`` (S,) (see :func:`core_of`)."""
 
-    def __init__(self, shapes: Sequence[Any], frame_of: np.ndarray,
+    def __init__(self, shapes: Sequence[Shape], frame_of: np.ndarray,
                  pairs: Sequence[tuple[int, int]], owner: np.ndarray | None = None) -> None:
         cores = [core_of(s) for s in shapes]
         S = len(shapes)
@@ -103,10 +111,11 @@ class PairBounds:
         # the rows of each kind, and their constants
         self._pl_rows = np.flatnonzero(self.plane)
         self._pl_shape = self.point[self._pl_rows]
-        normals = np.array([np.asarray(shapes[k].normal, float) if is_plane[k] else np.zeros(3)
+        planes = [cast("HalfSpace", s) for s in shapes]  # read only where is_plane says so
+        normals = np.array([np.asarray(planes[k].normal, float) if is_plane[k] else np.zeros(3)
                             for k in range(S)]).reshape(S, 3)
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-        offsets = np.array([float(shapes[k].offset) if is_plane[k] else 0.0 for k in range(S)])
+        offsets = np.array([float(planes[k].offset) if is_plane[k] else 0.0 for k in range(S)])
         pl = self.body[self._pl_rows]
         self._pl_n = normals[pl]
         self._pl_h = self.h[self._pl_shape]

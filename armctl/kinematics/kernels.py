@@ -32,7 +32,7 @@ import subprocess
 import sys
 import threading
 from collections.abc import Callable
-from typing import Any
+from typing import Any  # Any: numba's compiled kernels (numba has no types)
 
 import numpy as np
 

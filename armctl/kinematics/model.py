@@ -29,9 +29,9 @@ Units: metres and radians. Thread-safe: a call changes no shared state.
 from __future__ import annotations
 
 import threading
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.errors import KinematicsError
 from armctl.kinematics import kernels
@@ -86,7 +86,8 @@ class ChainModel:
         name: used in messages.
     """
 
-    def __init__(self, F: np.ndarray, prismatic: Any, *, base: Any = None, align: Any = None,
+    def __init__(self, F: np.ndarray, prismatic: ArrayLike, *, base: ArrayLike | None = None,
+                 align: ArrayLike | None = None,
                  name: str = "chain"):
         self.F = np.ascontiguousarray(F, dtype=float)
         n = self.F.shape[0] - 1
@@ -129,8 +130,8 @@ class ChainModel:
         self._tls = threading.local()
 
     @classmethod
-    def from_joints(cls, origins: np.ndarray, axes: np.ndarray, prismatic: Any, base: Any,
-                    tip: Any, name: str = "chain") -> ChainModel:
+    def from_joints(cls, origins: np.ndarray, axes: np.ndarray, prismatic: ArrayLike,
+                    base: ArrayLike, tip: ArrayLike, name: str = "chain") -> ChainModel:
         """Compile folded joints: ``origins[i]`` (4x4, previous joint frame ← joint frame
         before the motion), unit ``axes[i]`` in the joint frame, the world ← base pose and the
         last joint frame ← TCP ``tip`` (flange and tool)."""
@@ -148,17 +149,17 @@ class ChainModel:
         F[n] = carry @ np.asarray(tip, dtype=float)
         return cls(F, prismatic, base=base, align=align, name=name)
 
-    def __getstate__(self) -> dict[str, Any]:
+    def __getstate__(self) -> dict[str, object]:
         state = self.__dict__.copy()  # the per-thread scratch buffers are not state
         del state["_tls"]
         return state
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
+    def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self._tls = threading.local()
 
     # ------------------------------------------------------------------ input
-    def check_q(self, q: Any) -> np.ndarray:
+    def check_q(self, q: ArrayLike) -> np.ndarray:
         """``q`` as a (dof,) float array; KinematicsError naming the chain when it is not."""
         qa = np.asarray(q, dtype=float)
         if qa.shape != (self.dof,):
@@ -228,7 +229,7 @@ class ChainModel:
         return self._frames4(q).frames4.copy()
 
     # ------------------------------------------------------------------ kinematics
-    def fk(self, q: Any) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> np.ndarray:
         """4x4 world ← TCP at joint vector ``q`` (rad / m)."""
         kernel = _COMPILED.get("chain_fk")
         if kernel is not None:
@@ -240,7 +241,7 @@ class ChainModel:
                 pass
         return self._fk_numpy(self.check_q(q))
 
-    def fk_into(self, q: Any, out: np.ndarray) -> np.ndarray:
+    def fk_into(self, q: ArrayLike, out: np.ndarray) -> np.ndarray:
         """:meth:`fk` written into ``out`` (a (4, 4) float64 array, returned): no allocation,
         for tight loops that keep their own buffer."""
         kernel = _COMPILED.get("chain_fk")
@@ -253,7 +254,7 @@ class ChainModel:
         out[...] = self._fk_numpy(self.check_q(q))
         return out
 
-    def fk_jacobian_world_vw(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+    def fk_jacobian_world_vw(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(fk(q), jacobian_world_vw(q))`` from one pass over the chain."""
         kernel = _COMPILED.get("chain_fk_jacobian")
         if kernel is not None:
@@ -266,7 +267,7 @@ class ChainModel:
         F6 = self._frames6(self.check_q(q))
         return F6[-1, 2:6].copy(), self._jac(F6)
 
-    def jacobian_world_vw(self, q: Any) -> np.ndarray:
+    def jacobian_world_vw(self, q: ArrayLike) -> np.ndarray:
         """(6, dof) geometric Jacobian of the TCP in world axes, rows (vx, vy, vz, wx, wy, wz).
 
         Revolute column ``[a × (p_tcp − p_joint); a]``, prismatic column ``[a; 0]``, with ``a``
@@ -275,7 +276,7 @@ class ChainModel:
         return self.fk_jacobian_world_vw(q)[1]
 
 
-    def frames(self, q: Any) -> np.ndarray:
+    def frames(self, q: ArrayLike) -> np.ndarray:
         """(dof+2, 4, 4) world poses: [base, joint 1 .. joint N (after motion, each in its own
         orientation), TCP]."""
         kernel = _COMPILED.get("chain_frames")
@@ -290,7 +291,7 @@ class ChainModel:
             F[1:-1] = F[1:-1] @ self.align
         return F
 
-    def joint_frames(self, q: Any) -> np.ndarray:
+    def joint_frames(self, q: ArrayLike) -> np.ndarray:
         """(dof, 4, 4) internal world frames of the joints after their motion (z = axis)."""
         return self._internal_numpy(self.check_q(q))[1:-1]
 
@@ -305,7 +306,7 @@ class ChainModel:
         coef[:, :, 0, 3] = Q * (1.0 - self._rev)
         return np.matmul(coef, self._basis).reshape(Q.shape[0], self.dof, 4, 4)
 
-    def frames_batch(self, Q: Any) -> np.ndarray:
+    def frames_batch(self, Q: ArrayLike) -> np.ndarray:
         """(k, dof+2, 4, 4): :meth:`frames` for every row of ``Q`` (k, dof), vectorised."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         if Q.shape[1] != self.dof:
@@ -324,7 +325,7 @@ class ChainModel:
             out[:, 1:-1] = out[:, 1:-1] @ self.align
         return out
 
-    def fk_batch(self, Q: Any) -> np.ndarray:
+    def fk_batch(self, Q: ArrayLike) -> np.ndarray:
         """(k, 4, 4) world ← TCP for every row of ``Q`` (k, dof), vectorised."""
         Q = np.asarray(Q, dtype=float).reshape(-1, self.dof)
         L = self._locals_batch(Q)

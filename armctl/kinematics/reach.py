@@ -16,9 +16,13 @@ from __future__ import annotations
 
 import contextlib
 import weakref
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from armctl.kinematics.chain import ChainLike
 
 __all__ = ["arm_reach"]
 
@@ -26,10 +30,10 @@ SAMPLES = 1024  # seeded random joint vectors inside the limits
 REFINED = 6  # the farthest samples are then pushed outward joint by joint
 STEP_FLOOR = 1e-5  # rad / m: the ascent stops when its steps are this small
 
-_cache: weakref.WeakKeyDictionary[Any, float] = weakref.WeakKeyDictionary()
+_cache: weakref.WeakKeyDictionary[ChainLike, float] = weakref.WeakKeyDictionary()
 
 
-def arm_reach(chain: Any) -> float:
+def arm_reach(chain: ChainLike) -> float:
     """The reach of ``chain`` (m, see module doc): largest shoulder-to-TCP distance within
     the joint limits."""
     try:
@@ -42,7 +46,7 @@ def arm_reach(chain: Any) -> float:
     return value
 
 
-def _search(chain: Any) -> float:
+def _search(chain: ChainLike) -> float:
     from armctl.kinematics.ik.model import KinModel
     from armctl.kinematics.ik.reach import Reach
 
@@ -62,7 +66,8 @@ def _search(chain: Any) -> float:
     return best
 
 
-def _ascend(distance: Any, q: np.ndarray, f: float, lo: np.ndarray, hi: np.ndarray) -> float:
+def _ascend(distance: Callable[[np.ndarray], float], q: np.ndarray, f: float, lo: np.ndarray,
+            hi: np.ndarray) -> float:
     """Coordinate ascent of ``distance`` from ``q`` inside [lo, hi]; the best value found."""
     step = 0.1 * (hi - lo)
     while float(step.max()) > STEP_FLOOR:

@@ -28,13 +28,17 @@ from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.ik.tasks import IKTarget, Task, make_task, needed
 from armctl.kinematics.spatial import rotation_angle_of
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.chain import ChainLike
+    from armctl.kinematics.ik.numeric import Params
     from armctl.kinematics.ik.solve import IKResult, Solver
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 __all__ = ["REASONS", "Diagnosis", "diagnose"]
 
@@ -106,7 +110,7 @@ def pitch_ranges_words(ranges: tuple[tuple[float, float], ...]) -> str:
 
 
 # ------------------------------------------------------------------------ checks
-def _sub(solver: Solver, task: Task, target: Any, kind: str, seed: np.ndarray, prm: Any,
+def _sub(solver: Solver, task: Task, target: IKTargetLike, kind: str, seed: np.ndarray, prm: Params,
          relaxed: bool = False) -> IKResult:
     """One plain solve (no diagnosis) of ``target`` as task ``kind``, same seed and weights."""
     from armctl.kinematics.ik.solve import solve_plain
@@ -157,8 +161,8 @@ def _worst_joint(model: KinModel, q: np.ndarray) -> tuple[int, float, float]:
     return best
 
 
-def _limit_diag(solver: Solver, task: Task, target: Any, kind: str, seed: np.ndarray, prm: Any,
-                lead: str) -> Diagnosis | None:
+def _limit_diag(solver: Solver, task: Task, target: IKTargetLike, kind: str, seed: np.ndarray,
+                prm: Params, lead: str) -> Diagnosis | None:
     """A joint-limit diagnosis when the target solves with the limits opened, else None."""
     r = _sub(solver, task, target, kind, seed, prm, relaxed=True)
     if not r.success:
@@ -174,7 +178,7 @@ def _limit_diag(solver: Solver, task: Task, target: Any, kind: str, seed: np.nda
                      joint_limits=(lo, hi), pitch=task.pitch)
 
 
-def _pitch_scan(solver: Solver, task: Task, seed: np.ndarray, prm: Any
+def _pitch_scan(solver: Solver, task: Task, seed: np.ndarray, prm: Params
                 ) -> tuple[tuple[float, float], ...]:
     """Approach pitches (rad) that solve at the task's position, as merged ranges.
 
@@ -214,7 +218,7 @@ def _orientation_parts(model: KinModel, task: Task, q: np.ndarray) -> tuple[str,
 
 
 # ------------------------------------------------------------------------ public
-def explain(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
+def explain(solver: Solver, task: Task, target: IKTargetLike, seed: np.ndarray, prm: Params,
             reach_why: str | None = None) -> Diagnosis:
     """The diagnosis of a failed solve of ``target`` (resolved as ``task``)."""
     model, p = solver.model, task.p
@@ -266,7 +270,7 @@ def _not_converged(task: Task, where: str) -> Diagnosis:
                      "or more restarts", task.kind)
 
 
-def _pitch_diag(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
+def _pitch_diag(solver: Solver, task: Task, target: IKTargetLike, seed: np.ndarray, prm: Params,
                 lead: str) -> Diagnosis:
     ranges = _pitch_scan(solver, task, seed, prm)
     asked = float(needed(task.pitch, task.kind, "pitch"))
@@ -287,8 +291,8 @@ def _pitch_diag(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: 
                      joint_limits=lim.joint_limits if lim else None)
 
 
-def _pose_on_a_short_arm(solver: Solver, task: Task, target: Any, seed: np.ndarray, prm: Any,
-                         where: str) -> Diagnosis:
+def _pose_on_a_short_arm(solver: Solver, task: Task, target: IKTargetLike, seed: np.ndarray,
+                         prm: Params, where: str) -> Diagnosis:
     """A pose an arm with < 6 joints cannot take at a position it reaches: the pitch of the
     pose first (and the pitches that work there), then which part of the rotation is left."""
     model, n = solver.model, solver.model.dof
@@ -334,8 +338,8 @@ def _pose_on_a_short_arm(solver: Solver, task: Task, target: Any, seed: np.ndarr
                      serves="position+pitch")
 
 
-def diagnose(chain: Any, target: Any, *, task: str = "auto", seed: Any = None,
-             weights: Any = None) -> Diagnosis | None:
+def diagnose(chain: ChainLike | KinModel | Solver, target: IKTargetLike, *, task: str = "auto",
+             seed: ArrayLike | None = None, weights: ArrayLike | None = None) -> Diagnosis | None:
     """Why ``target`` cannot be reached (None when it can): see the module doc.
 
     Same arguments as :func:`armctl.kinematics.ik.solve_ik`; this is what a failed

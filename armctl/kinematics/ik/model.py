@@ -13,13 +13,17 @@ Units: metres and radians; world frame = the chain's world frame (base included,
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from armctl.errors import ChainError
 from armctl.kinematics.model import ChainModel
 from armctl.kinematics.spatial import frame_from_z, log3, log3_into
+
+if TYPE_CHECKING:
+    from armctl.kinematics.chain import ChainLike
 
 __all__ = ["KinModel", "approach_axis", "rotation_angle", "rotation_error"]
 
@@ -99,7 +103,7 @@ class KinModel(ChainModel):
         return cls(F, prismatic, limits, names)
 
     @classmethod
-    def from_chain(cls, chain: Any) -> KinModel:
+    def from_chain(cls, chain: ChainLike) -> KinModel:
         """The IK model of a Chain (its own compiled form), or of any object honouring the
         Chain contract (compiled from its frames at q = 0, checked against its ``fk``)."""
         own = getattr(chain, "model", None)
@@ -121,7 +125,7 @@ class KinModel(ChainModel):
         model.check_against(chain.fk)
         return model
 
-    def check_against(self, fk: Any, samples: int = 3) -> None:
+    def check_against(self, fk: Callable[[np.ndarray], np.ndarray], samples: int = 3) -> None:
         """Raise ChainError when this model and ``fk`` disagree (a chain breaking the contract)."""
         rng = np.random.default_rng(12345)
         lo = np.where(np.isfinite(self.lower), self.lower, -math.pi)

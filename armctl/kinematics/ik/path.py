@@ -13,9 +13,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.errors import MotionRefusedError, UnreachableError
 from armctl.kinematics.ik.solve import IKResult, solve_ik, solver_for
@@ -25,6 +26,12 @@ from armctl.kinematics.trajectory import (
     spline_poses,
     time_parameterize_path,
 )
+
+if TYPE_CHECKING:
+    from armctl.kinematics.chain import ChainLike
+    from armctl.kinematics.ik.model import KinModel
+    from armctl.kinematics.ik.solve import Solver
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 __all__ = ["Discontinuity", "PathResult", "SplinePlan", "plan_tool_spline", "solve_path"]
 
@@ -58,7 +65,8 @@ class PathResult:
         return self.discontinuities[0].index if self.discontinuities else None
 
 
-def solve_path(chain: Any, targets: Sequence[Any], seed: Any = None, *, max_jump: float = 0.35,
+def solve_path(chain: ChainLike | KinModel | Solver, targets: Sequence[IKTargetLike],
+               seed: ArrayLike | None = None, *, max_jump: float = 0.35,
                **kwargs: Any) -> PathResult:
     """Solve ``targets`` in order, each warm-started from the previous answer.
 
@@ -109,8 +117,10 @@ class SplinePlan:
     q: np.ndarray
 
 
-def plan_tool_spline(chain: Any, keyframes: Sequence[np.ndarray] | np.ndarray, seed: Any, *,
-                     v_max: Any, a_max: Any, tool_speed: float | None = None,
+def plan_tool_spline(chain: ChainLike | KinModel | Solver,
+                     keyframes: Sequence[np.ndarray] | np.ndarray, seed: ArrayLike, *,
+                     v_max: Sequence[float] | np.ndarray, a_max: Sequence[float] | np.ndarray,
+                     tool_speed: float | None = None,
                      task: str = "pose", pitches: Sequence[float] | None = None,
                      check: Callable[[np.ndarray], None] | None = None,
                      max_jump: float = math.radians(15.0), max_step: float = 0.002,
@@ -175,7 +185,7 @@ def plan_tool_spline(chain: Any, keyframes: Sequence[np.ndarray] | np.ndarray, s
 
 
 def _spline_targets(spline: ToolSpline, task: str, pitches: Sequence[float] | None
-                    ) -> list[Any]:
+                    ) -> list[IKTargetLike]:
     """The IK target of every sample of ``spline`` for ``task`` (see plan_tool_spline)."""
     from armctl.kinematics.ik.tasks import IKTarget
 

@@ -24,9 +24,10 @@ import dataclasses
 import math
 import weakref
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.kinematics.ik import fast
 from armctl.kinematics.ik.analytic.families import solve_family
@@ -43,6 +44,11 @@ from armctl.kinematics.ik.numeric import (
 )
 from armctl.kinematics.ik.reach import Reach
 from armctl.kinematics.ik.tasks import IKInputError, Task, errors, errors_batch, make_task
+
+if TYPE_CHECKING:
+    from armctl.kinematics.chain import ChainLike
+    from armctl.kinematics.ik.diagnose import Diagnosis
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 __all__ = ["ALL_METHODS", "IKResult", "Solver", "analytic_solutions", "solve_ik", "solver_for"]
 
@@ -79,7 +85,7 @@ class IKResult:
     message: str
     task: str = ""
     solutions: tuple[np.ndarray, ...] = field(default=(), repr=False)
-    diagnosis: Any = None
+    diagnosis: Diagnosis | None = None
 
     def __bool__(self) -> bool:  # pragma: no cover - convenience
         return self.success
@@ -88,7 +94,7 @@ class IKResult:
 class Solver:
     """Everything IK precomputes for one chain: the compiled model, its family, its reach."""
 
-    def __init__(self, chain: Any):
+    def __init__(self, chain: ChainLike | KinModel):
         self.model = chain if isinstance(chain, KinModel) else KinModel.from_chain(chain)
         self.chain = None if isinstance(chain, KinModel) else chain  # for the reach figure
         self.geometry: ArmGeometry | None = detect_geometry(self.model)
@@ -120,10 +126,10 @@ class Solver:
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_ID_CACHE: dict[int, tuple[Any, Solver]] = {}
+_ID_CACHE: dict[int, tuple[object, Solver]] = {}  # kept by identity only
 
 
-def solver_for(chain: Any) -> Solver:
+def solver_for(chain: ChainLike | KinModel | Solver) -> Solver:
     """The (cached) :class:`Solver` of a chain."""
     if isinstance(chain, Solver):
         return chain
@@ -206,8 +212,8 @@ class _Ctx:
     seed: np.ndarray
     prm: Params
     restarts: int | None
-    rng_arg: Any
-    target: Any = None
+    rng_arg: int | np.random.Generator | None
+    target: IKTargetLike | None = None
 
     @property
     def model(self) -> KinModel:
@@ -379,7 +385,7 @@ def _numeric_failure(ctx: _Ctx, method: str, restarts: int, best: Attempt, total
     return ctx.result(best.q, best.pe, best.oe, total, method, msg)
 
 
-def _positive(x: Any, n: int, what: str) -> np.ndarray:
+def _positive(x: ArrayLike, n: int, what: str) -> np.ndarray:
     try:
         v = np.asarray(x, float).reshape(-1)
     except (TypeError, ValueError):
@@ -389,7 +395,8 @@ def _positive(x: Any, n: int, what: str) -> np.ndarray:
     return v
 
 
-def _step_options(solver: Solver, step_size: Any, column_scale: Any, max_joint_step: Any
+def _step_options(solver: Solver, step_size: float | str | None, column_scale: ArrayLike | None,
+                  max_joint_step: float | None
                   ) -> dict[str, Any]:
     """β, column scales and the CCD step cap, checked (see :func:`solve_ik`)."""
     n = solver.model.dof
@@ -453,21 +460,21 @@ def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orien
 
 # ------------------------------------------------------------------------ public
 def solve_ik(
-    chain: Any,
-    target: Any,
+    chain: ChainLike | KinModel | Solver,
+    target: IKTargetLike,
     *,
-    seed: Any = None,
+    seed: ArrayLike | None = None,
     task: str = "auto",
     method: str = "auto",
-    weights: Any = None,
+    weights: ArrayLike | None = None,
     tol_position: float = 1e-4,
     tol_orientation: float = 1e-3,
     max_iterations: int | None = None,
     restarts: int | None = None,
-    rng: Any = None,
+    rng: int | np.random.Generator | None = None,
     orientation_scale: float = 0.2,
     step_size: float | str = "adaptive",
-    column_scale: Any = None,
+    column_scale: ArrayLike | None = None,
     max_joint_step: float | None = None,
     explain: bool = True,
 ) -> IKResult:
@@ -560,7 +567,7 @@ def _explain(ctx: _Ctx, res: IKResult, reach_why: str | None) -> None:
     res.message = f"{diag.message}; {closest}"
 
 
-def solve_plain(solver: Solver, target: Any, kind: str, seed: np.ndarray, prm: Params,
+def solve_plain(solver: Solver, target: IKTargetLike, kind: str, seed: np.ndarray, prm: Params,
                 restarts: int) -> IKResult:
     """One solve of ``target`` as task ``kind`` with the adaptive defaults, no diagnosis
     (what the diagnosis uses to try the parts of a target one by one)."""
@@ -600,8 +607,9 @@ def _no_closed_form(solver: Solver, kind: str) -> str:
             f"not {kind!r}; use method 'lm'")
 
 
-def analytic_solutions(chain: Any, target: Any, *, task: str = "auto", seed: Any = None,
-                       weights: Any = None, tol_position: float = 1e-4,
+def analytic_solutions(chain: ChainLike | KinModel | Solver, target: IKTargetLike, *,
+                       task: str = "auto", seed: ArrayLike | None = None,
+                       weights: ArrayLike | None = None, tol_position: float = 1e-4,
                        tol_orientation: float = 1e-3) -> list[np.ndarray]:
     """Every closed-form solution inside the limits (verified by fk), nearest the seed first."""
     ctx = _prepare(chain, target, seed, task, "analytic", weights, tol_position, tol_orientation,

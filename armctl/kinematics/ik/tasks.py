@@ -22,14 +22,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import TypeAlias, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.errors import IKInputError
 from armctl.kinematics.ik.model import KinModel, approach_axis, rotation_angle, rotation_error
 
-__all__ = ["TASKS", "IKInputError", "IKTarget", "Task", "approach_axis", "make_task", "pitch_of"]
+__all__ = ["TASKS", "IKInputError", "IKTarget", "IKTargetLike", "Task", "approach_axis",
+           "make_task", "pitch_of"]
 
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
 
@@ -56,11 +58,16 @@ class IKTarget:
         rotation: 3x3 rotation of the TCP; task pose.
     """
 
-    position: Any
+    position: ArrayLike
     pitch: float | None = None
-    axis: Any = None
+    axis: ArrayLike | None = None
     roll: float | None = None
-    rotation: Any = None
+    rotation: ArrayLike | None = None
+
+
+# What an IK call takes as its target: a 4x4 world ← TCP pose, a 3-vector position (m) or an
+# IKTarget (anything else is refused with an IKInputError by make_task).
+IKTargetLike: TypeAlias = "IKTarget | ArrayLike"
 
 
 @dataclass
@@ -109,7 +116,7 @@ def pitch_of(T: np.ndarray, tool_axis: np.ndarray, up: np.ndarray, base_point: n
     return math.atan2(y, x)
 
 
-def _vec(x: Any, n: int, what: str) -> np.ndarray:
+def _vec(x: ArrayLike, n: int, what: str) -> np.ndarray:
     try:
         v = np.asarray(x, float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -119,7 +126,7 @@ def _vec(x: Any, n: int, what: str) -> np.ndarray:
     return v
 
 
-def _rotation(x: Any) -> np.ndarray:
+def _rotation(x: ArrayLike) -> np.ndarray:
     R = np.asarray(x, float)
     if R.shape != (3, 3):
         raise IKInputError("IK target: rotation must be a 3x3 matrix")
@@ -135,7 +142,7 @@ def _rotation(x: Any) -> np.ndarray:
     return R
 
 
-def make_task(model: KinModel, target: Any, task: str) -> Task:
+def make_task(model: KinModel, target: IKTargetLike, task: str) -> Task:
     """Resolve (target, task) into a :class:`Task`; raise IKInputError for a bad request."""
     if task not in TASKS:
         raise IKInputError(f"unknown IK task {task!r}; choose one of {', '.join(TASKS)}")
