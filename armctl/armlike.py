@@ -24,7 +24,8 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.arm import ArmState
-    from armctl.config_types import Obstacle
+    from armctl.config_types import ArmConfig, Obstacle
+    from armctl.kinematics.chain import Chain
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
 
@@ -97,9 +98,9 @@ class SceneLike(Protocol):
 class ArmLike(Protocol):
     """An arm with the Arm's API (see module doc); every method as on :class:`armctl.arm.Arm`."""
 
-    cfg: Any
-    chain: Any
-    ik_chain: Any
+    cfg: ArmConfig
+    chain: Chain
+    ik_chain: Chain  # the chain with the soft limits: what IK solves on
     names: tuple[str, ...]
     types: tuple[str, ...]
     soft_lower: np.ndarray

@@ -28,7 +28,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,13 +36,16 @@ from armctl.config_types import ON_EXIT
 from armctl.errors import ArgumentError, ArmctlError, MotionRefusedError
 from armctl.remote.watchdog import Lease, default_timeout
 
+if TYPE_CHECKING:
+    from armctl.arm import Arm
+
 SOURCE = "dataflow"  # the one upstream a node's lease knows
 
 
 class ArmNode:
     """The node's logic on an open ``arm``, without dora (see module doc)."""
 
-    def __init__(self, arm: Any, *, role: str = "follower", watchdog: float | None = None,
+    def __init__(self, arm: Arm, *, role: str = "follower", watchdog: float | None = None,
                  now: Callable[[], float] = time.monotonic) -> None:
         if role not in ("follower", "leader"):
             raise ArgumentError(f"--role must be 'follower' or 'leader', got {role!r}")
@@ -86,7 +89,7 @@ class ArmNode:
         raise MotionRefusedError(f"input {input_id!r} with {v.size} values: expected joints "
                                  f"({self.arm.dof}), position (3 or 4) or pose (16)")
 
-    def tick(self) -> dict[str, Any]:
+    def tick(self) -> dict[str, np.ndarray | str]:
         """One control cycle: watchdog, stream the target, report. Returns the outputs."""
         self.ticks += 1
         if self.lease.expired() is not None:
