@@ -13,13 +13,18 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import json
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from armctl import errors as arm_errors
 from armctl.remote import errors as link_errors
 from armctl.remote.errors import RemoteError
+
+# A JSON value, as :func:`dumps` writes one (what ``_to_wire`` makes of a value).
+JSON: TypeAlias = "bool | int | float | str | list[JSON] | dict[str, JSON] | None"
+# A value read back (:func:`loads`): JSON with its arrays and armctl dataclasses rebuilt, of
+# no one shape; it stays Any here and its reader checks it (remote/door.py).
 
 # dataclass name -> module: the only classes a reply may rebuild
 _DATACLASSES = {
@@ -36,7 +41,7 @@ _DATACLASSES = {
 _BUILTIN_ERRORS = {e.__name__: e for e in (ValueError, TypeError, TimeoutError, KeyError)}
 
 
-def _to_wire(obj: Any) -> Any:
+def _to_wire(obj: object) -> JSON:
     if isinstance(obj, np.ndarray):
         return {"__nd__": obj.tolist()}
     if isinstance(obj, np.generic):
@@ -45,7 +50,7 @@ def _to_wire(obj: Any) -> Any:
         name = type(obj).__name__
         if name not in _DATACLASSES:
             raise TypeError(f"cannot send a {name} over the link")
-        out = {"__dc__": name}
+        out: dict[str, JSON] = {"__dc__": name}
         out.update({f.name: _to_wire(getattr(obj, f.name)) for f in dataclasses.fields(obj)})
         return out
     if isinstance(obj, dict):
@@ -86,7 +91,7 @@ def from_wire(obj: Any) -> Any:
     return {k: from_wire(v) for k, v in obj.items()}
 
 
-def dumps(obj: Any) -> bytes:
+def dumps(obj: object) -> bytes:
     """``obj`` as UTF-8 JSON bytes (arrays and armctl dataclasses tagged)."""
     return json.dumps(_to_wire(obj), separators=(",", ":"), allow_nan=True).encode()
 
@@ -102,9 +107,9 @@ def loads(data: bytes | bytearray | memoryview | None) -> Any:
 
 
 # --------------------------------------------------------------------------- errors
-def error_to_wire(exc: BaseException) -> dict[str, Any]:
+def error_to_wire(exc: BaseException) -> dict[str, JSON]:
     """Type name, message and every field of ``exc`` that can travel."""
-    fields: dict[str, Any] = {}
+    fields: dict[str, JSON] = {}
     for key, value in vars(exc).items():
         try:
             fields[key] = _to_wire(value)
@@ -136,7 +141,7 @@ def error_from_wire(data: dict[str, Any]) -> BaseException:
     return exc
 
 
-def reply_ok(value: Any) -> bytes:
+def reply_ok(value: object) -> bytes:
     return dumps({"ok": value})
 
 

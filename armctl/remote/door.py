@@ -16,14 +16,20 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from armctl.errors import ConfigError, DroppedMessage, RemoteError
 from armctl.motion.core import finite_number
 from armctl.remote import codec
+
+if TYPE_CHECKING:  # zenoh (an optional extra) ships its types
+    from zenoh import ZBytes
+
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 MAX_MESSAGE = 64 * 1024  # bytes: the largest message a served arm reads (a command is < 1 KB)
 MAX_UPLOAD = 1024 * 1024  # bytes: a command that sends a file's text (a 2-minute recording)
@@ -34,18 +40,24 @@ _TOKEN = re.compile(rf"^[\x21-\x7e]{{1,{MAX_TOKEN}}}$")  # printable ASCII, no s
 _POSE_TOL = 1e-6  # how far a pose's rotation may be from orthonormal, its last row from 0 0 0 1
 
 
+_Msg = TypeVar("_Msg", bound=Mapping[str, object])  # a checker hands back what it was given
+
+
 def short(text: str, limit: int = MAX_TEXT) -> str:
     """``text`` cut to ``limit`` characters (a refusal in the state or a log stays small)."""
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def read(payload: Any, *, limit: int = MAX_MESSAGE) -> dict[str, Any]:
+# A message, decoded: a JSON object with its tagged arrays rebuilt (codec). Its values are
+# Any on purpose: the readers below check each field they take before anyone uses it.
+def read(payload: ZBytes | bytes | bytearray | memoryview | None, *, limit: int = MAX_MESSAGE
+         ) -> dict[str, Any]:
     """The JSON object in ``payload`` (Zenoh bytes, bytes or None; empty: ``{}``), tagged
     arrays decoded, or DroppedMessage. The size is checked before anything is read."""
     size = 0 if payload is None else len(payload)
     if size > limit:
         raise DroppedMessage(f"a message of {size} bytes: the limit is {limit} bytes")
-    if size == 0:
+    if payload is None or size == 0:
         return {}
     data = payload.to_bytes() if hasattr(payload, "to_bytes") else bytes(payload)
     try:
@@ -67,7 +79,7 @@ QUERY_FIELDS = (*SIGNED, "args", "kwargs")
 TARGET_FIELDS = (*SIGNED, "seq", "speed", "joints", "position", "pitch", "pose", "gripper")
 
 
-def fields(msg: dict[str, Any], allowed: tuple[str, ...], what: str) -> dict[str, Any]:
+def fields(msg: _Msg, allowed: tuple[str, ...], what: str) -> _Msg:
     """``msg`` if it has no field but ``allowed`` (a message of another kind, sent to the
     wrong key, is refused rather than half read), else DroppedMessage."""
     extra = [k for k in msg if k not in allowed]
@@ -77,7 +89,7 @@ def fields(msg: dict[str, Any], allowed: tuple[str, ...], what: str) -> dict[str
     return msg
 
 
-def token(msg: dict[str, Any], *, required: bool = False) -> str:
+def token(msg: Mapping[str, object], *, required: bool = False) -> str:
     """The client's token: ``lease``, else (the old form) ``client``; "" when neither (a
     reading client need not give one). DroppedMessage when it is not 1-64 printable
     ASCII characters, or missing where ``required``."""
@@ -92,8 +104,9 @@ def token(msg: dict[str, Any], *, required: bool = False) -> str:
     return value
 
 
-def call(msg: dict[str, Any]) -> tuple[str, list[Any], dict[str, Any]]:
-    """A query's ``(token, args, kwargs)``: ``args`` a list, ``kwargs`` an object."""
+def call(msg: Mapping[str, object]) -> tuple[str, list[Any], dict[str, Any]]:
+    """A query's ``(token, args, kwargs)``: ``args`` a list, ``kwargs`` an object (their
+    values stay Any: they go to an Arm method, which checks its own arguments)."""
     fields(msg, QUERY_FIELDS, "a command")
     args = msg.get("args") if msg.get("args") is not None else []
     kwargs = msg.get("kwargs") if msg.get("kwargs") is not None else {}
@@ -104,7 +117,7 @@ def call(msg: dict[str, Any]) -> tuple[str, list[Any], dict[str, Any]]:
     return token(msg), args, kwargs
 
 
-def integer(kwargs: dict[str, Any], key: str) -> int:
+def integer(kwargs: Mapping[str, object], key: str) -> int:
     """``kwargs[key]`` as an int (a JSON integer, not a bool), or DroppedMessage."""
     value = kwargs.get(key)
     if isinstance(value, bool) or not isinstance(value, int):
@@ -112,7 +125,7 @@ def integer(kwargs: dict[str, Any], key: str) -> int:
     return value
 
 
-def number(kwargs: dict[str, Any], key: str, default: float) -> float:
+def number(kwargs: Mapping[str, object], key: str, default: float) -> float:
     """``kwargs[key]`` (default ``default``) as a finite float, or DroppedMessage."""
     value = kwargs.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
@@ -121,7 +134,7 @@ def number(kwargs: dict[str, Any], key: str, default: float) -> float:
     return float(value)
 
 
-def text(kwargs: dict[str, Any], key: str) -> str:
+def text(kwargs: Mapping[str, object], key: str) -> str:
     """``kwargs[key]`` as the text of a file the client sent (a string), or DroppedMessage."""
     value = kwargs.get(key)
     if not isinstance(value, str) or not value.strip():
@@ -145,7 +158,7 @@ class Target:
     speed: float = 1.0
     gripper: float | None = None
 
-    def ik_target(self) -> Any:
+    def ik_target(self) -> IKTargetLike:
         """What :meth:`armctl.arm.Arm.solve` takes for a Cartesian target."""
         from armctl.kinematics.ik import IKTarget
 
@@ -158,9 +171,9 @@ class Target:
         return (other is not None and other.kind == self.kind and other.pitch == self.pitch
                 and np.array_equal(other.value, self.value))
 
-    def wire(self) -> dict[str, Any]:
+    def wire(self) -> dict[str, object]:
         """The target as the client sends it."""
-        body: dict[str, Any] = {self.kind: self.value, "speed": self.speed}
+        body: dict[str, object] = {self.kind: self.value, "speed": self.speed}
         if self.kind == "position":
             body["pitch"] = self.pitch
         if self.gripper is not None:
@@ -168,7 +181,7 @@ class Target:
         return body
 
 
-def _numbers(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+def _numbers(value: object, shape: tuple[int, ...], what: str) -> np.ndarray:
     """``value`` as finite floats of ``shape``, or DroppedMessage saying what is wrong."""
     if isinstance(value, str) or value is None:
         raise DroppedMessage(f"{what}: expected {math.prod(shape)} numbers, got "
@@ -185,7 +198,7 @@ def _numbers(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
     return v
 
 
-def target(msg: dict[str, Any], names: tuple[str, ...] | list[str]) -> Target:
+def target(msg: Mapping[str, object], names: tuple[str, ...] | list[str]) -> Target:
     """The streaming target in ``msg`` for an arm with joints ``names``: exactly one of
     ``joints``, ``position`` (with an optional ``pitch``) or ``pose``; a finite ``speed``
     (default 1, kept within [0.001, 1]). DroppedMessage when anything is off."""
@@ -239,7 +252,7 @@ _STATE_OPTIONAL: dict[str, tuple[type, ...]] = {
     "errors": (dict,), "dropped": (dict,), "stale": (int,)}
 
 
-def state(msg: dict[str, Any], n: int) -> dict[str, Any]:
+def state(msg: _Msg, n: int) -> _Msg:
     """A state message from a server, checked enough that reading it cannot fail: every
     field of its type (``seq`` an integer, flags booleans, ...), ``joints`` (and ``goal``
     unless null) ``n`` finite numbers, ``pose`` 4x4."""

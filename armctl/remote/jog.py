@@ -5,12 +5,17 @@ this jog goes silent (watchdog)."""
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from armctl.errors import ArgumentError
 
+if TYPE_CHECKING:
+    from armctl.armlike import ArmLike
+    from armctl.jog.session import JogSession
 
-def remote_label(arm: Any) -> str:
+
+def remote_label(arm: ArmLike) -> str:
     """What the jog screen calls a served arm: REMOTE, where it is served (``name@endpoint``)
     and, when the server drives its simulator, that (never just SIMULATED: the keys move
     whatever is served there)."""
@@ -20,7 +25,8 @@ def remote_label(arm: Any) -> str:
 
 
 def open_remote_session(name: str, endpoint: str, *, rate_hz: float | None = None,
-                        zenoh_config: Any = None, timeout: float = 2.0) -> Any:
+                        zenoh_config: str | Path | None = None, timeout: float = 2.0
+                        ) -> JogSession:
     """A :class:`~armctl.jog.session.JogSession` on the arm served as ``name`` at
     ``endpoint``; closing it releases the arm (it holds, still served)."""
     from armctl.jog.session import JogSession

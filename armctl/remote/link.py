@@ -14,7 +14,10 @@ import ipaddress
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # zenoh is an optional extra, imported when a session opens; it ships types
+    import zenoh
 
 from armctl.errors import ArgumentError, ConfigError
 
@@ -24,7 +27,8 @@ INSTALL_HINT = "the remote link needs Eclipse Zenoh: pip install 'armctl-servos[
 
 
 def zenoh_module() -> Any:
-    """The ``zenoh`` package, or a ConfigError that says how to install it."""
+    """The ``zenoh`` package, or a ConfigError that says how to install it (the module, as
+    Any: its attributes are zenoh's own types once read)."""
     try:
         import zenoh
     except ImportError:
@@ -73,7 +77,7 @@ def check_listen(endpoint: str, *, allow_remote: bool) -> list[str]:
     return []
 
 
-def _secured(cfg: Any, endpoints: Sequence[str]) -> bool:
+def _secured(cfg: zenoh.Config, endpoints: Sequence[str]) -> bool:
     """TLS on every endpoint, or a user/password dictionary (clients must log in)."""
     if all(e.startswith(("tls/", "quic/")) for e in endpoints):
         return True
@@ -87,7 +91,7 @@ def _secured(cfg: Any, endpoints: Sequence[str]) -> bool:
 
 def session_config(*, listen: Sequence[str] = (), connect: Sequence[str] = (),
                    config_file: str | Path | None = None, scout: bool = False,
-                   wait: float | None = None) -> Any:
+                   wait: float | None = None) -> zenoh.Config:
     """A Zenoh config: a peer listening on ``listen`` and connecting to ``connect`` only;
     TLS and authentication (and anything else) from the Zenoh ``config_file`` (JSON5),
     whose endpoints and scouting are overridden by these arguments. ``wait``: the longest
@@ -130,7 +134,7 @@ def listen_warnings(listen: Sequence[str], config_file: str | Path | None) -> li
 
 def open_session(*, listen: Sequence[str] = (), connect: Sequence[str] = (),
                  config_file: str | Path | None = None, scout: bool = False,
-                 wait: float | None = None) -> Any:
+                 wait: float | None = None) -> zenoh.Session:
     """An open Zenoh session (see :func:`session_config`)."""
     zenoh = zenoh_module()
     cfg = session_config(listen=listen, connect=connect, config_file=config_file, scout=scout,
