@@ -87,8 +87,7 @@ class ChainModel:
     """
 
     def __init__(self, F: np.ndarray, prismatic: ArrayLike, *, base: ArrayLike | None = None,
-                 align: ArrayLike | None = None,
-                 name: str = "chain"):
+                 align: ArrayLike | None = None, name: str = "chain"):
         self.F = np.ascontiguousarray(F, dtype=float)
         n = self.F.shape[0] - 1
         self.dof = n

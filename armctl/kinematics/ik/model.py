@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armctl.errors import ChainError
 from armctl.kinematics.model import ChainModel
@@ -65,8 +66,9 @@ class KinModel(ChainModel):
     """
 
     def __init__(self, F: np.ndarray, prismatic: np.ndarray, limits: np.ndarray,
-                 names: tuple[str, ...] | None = None, **compiled: Any):
-        super().__init__(F, prismatic, **compiled)
+                 names: tuple[str, ...] | None = None, *, base: ArrayLike | None = None,
+                 align: ArrayLike | None = None, name: str = "chain"):
+        super().__init__(F, prismatic, base=base, align=align, name=name)
         self.limits = np.asarray(limits, float).reshape(self.dof, 2)
         self.lower = self.limits[:, 0].copy()
         self.upper = self.limits[:, 1].copy()
