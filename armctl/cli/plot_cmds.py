@@ -214,7 +214,9 @@ def _ik_verdict(chain, target_base: np.ndarray, pitch: float | None) -> str:
 
     p = (np.asarray(chain.base) @ np.append(target_base, 1.0))[:3]
     res = solve_ik(chain, p if pitch is None else IKTarget(p, pitch=pitch))
-    return "solved (reachable)" if res.success else res.diagnosis.message
+    if res.success:
+        return "solved (reachable)"
+    return res.diagnosis.message if res.diagnosis is not None else res.message
 
 
 # ----------------------------------------------------------------------------- teach plot

@@ -58,11 +58,12 @@ class ServoDriver:
         self.joint_names = tuple(j.name for j in cfg.joints)
         self._joint_entries = [calibration[name] for name in self.joint_names]
         self.joint_ids = tuple(e.servo_id for e in self._joint_entries)
-        g = getattr(cfg, "gripper", None)
-        self.gripper_entry = calibration[g.name] if g is not None and g.servo is not None else None
+        g = cfg.gripper
+        has_servo = g is not None and g.servo is not None
+        self.gripper_entry = calibration[g.name] if g is not None and has_servo else None
         # (closed, open) SI: the gripper's opening 0 and 1 (the calibrated range, if any)
         self.gripper_span: tuple[float, float] | None = (
-            None if self.gripper_entry is None else calibration.gripper_span(g))
+            calibration.gripper_span(g) if g is not None and has_servo else None)
         self.servos: list[ServoRef] = []
         for i, (name, e) in enumerate(zip(self.joint_names, self._joint_entries)):
             self.servos.append(ServoRef(e.servo_id, e.model, name, "joint", i))
