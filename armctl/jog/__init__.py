@@ -7,6 +7,8 @@
 * :mod:`armctl.jog.loop` — the fixed-rate control thread and its timing statistics;
 * :mod:`armctl.jog.jogged_arm` — the small interface the controller drives (:class:`JoggedArm`);
 * :mod:`armctl.jog.live_arm` — that interface on an :class:`armctl.arm.Arm`;
+* :mod:`armctl.jog.keyjog` — :class:`KeyJog`, the controller and loop without a screen, for
+  programs of their own (``armctl.KeyJog``: the LeRobot keyboard teleoperator);
 * :mod:`armctl.jog.app` / :mod:`armctl.jog.view` — the Textual screen (needs the ``[tui]`` extra).
 
 Textual is imported only by ``app`` and ``view``, so the controller works without it.
@@ -14,6 +16,7 @@ Textual is imported only by ``app`` and ``view``, so the controller works withou
 
 from armctl.jog.controller import JogController
 from armctl.jog.jogged_arm import JoggedArm, JointHealth
+from armctl.jog.keyjog import KeyJog
 from armctl.jog.keymap import KEYMAP, KeyAction, action_for
 from armctl.jog.loop import JogLoop, LoopStats
 from armctl.jog.params import JogParams
@@ -28,6 +31,7 @@ __all__ = [
     "JoggedArm",
     "JointHealth",
     "KeyAction",
+    "KeyJog",
     "LoopStats",
     "Refusal",
     "action_for",
