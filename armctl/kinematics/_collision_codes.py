@@ -12,3 +12,12 @@ OTHER = 4  # a box against a box or a cylinder: bounded there, measured by numpy
 # the kernel's per-shape table: its frame, the core frame's rows 0..2 (12), the core's half
 # extents (3), the radius and the bounding radius
 SHAPE_COLUMNS = 18
+
+# the compiled kernel's one flat table (float64; see PairBounds.kernel_table): a header of
+# HEADER numbers (the counts of shapes, pairs and groups, then where the shapes, the pairs, the
+# groups and the chain start; the chain's start is -1 in a table without one), then those
+# blocks: SHAPE_COLUMNS per shape, PAIR_COLUMNS per pair, GROUP_COLUMNS per pair of bodies, and
+# the chain (its number of joints, its packed (dof + 2) 4x4 numbers, its dof 3x3 aligns)
+HEADER = 8
+PAIR_COLUMNS = 7
+GROUP_COLUMNS = 17

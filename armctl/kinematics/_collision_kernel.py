@@ -20,9 +20,17 @@ import math
 import numpy as np
 from numba import njit
 
-from armctl.kinematics._chain_kernel import frames as chain_frames
+from armctl.kinematics._chain_kernel import _first, _move, _times_next
 from armctl.kinematics._collision_codes import EPS as _EPS
-from armctl.kinematics._collision_codes import OTHER, PLANE, ROUND, ROUND_BOX
+from armctl.kinematics._collision_codes import (
+    GROUP_COLUMNS,
+    OTHER,
+    PAIR_COLUMNS,
+    PLANE,
+    ROUND,
+    ROUND_BOX,
+    SHAPE_COLUMNS,
+)
 
 _GRID = 17  # as geometry.segment_cylinder
 _ROUNDS = 9
@@ -169,161 +177,333 @@ def _segment_cylinder(p0, d, r, hl):
     return best
 
 
-@njit(cache=True)
-def _ends(C, shapes, s, a, b):
-    """a, b = the world ends of shape s's core segment (along its core z)."""
-    for r in range(3):
-        a[r] = C[s, r, 3] - shapes[s, 15] * C[s, r, 2]
-        b[r] = C[s, r, 3] + shapes[s, 15] * C[s, r, 2]
+# The work array of one call (one allocation): per shape its bounding centre (3, world), its
+# core frame's rows 0..2 (12, world: posed only when a pair needs them) and whether it is
+# posed; a gap per shape (of one group's second body); then scratch for the exact kernels
+# (30 + 12) and the chain's product (32).
+_CORE = 3  # x S: where the cores start
+_POSED = 15  # x S: the posed flags
+_GAPS = 16  # x S: the shapes' gaps to the other body of a group
+_SCRATCH = 17  # x S: the scratch
 
 
 @njit(cache=True)
-def _in_core(C, s, p, out):
-    """out = p (world) in shape s's core frame."""
-    x, y, z = p[0] - C[s, 0, 3], p[1] - C[s, 1, 3], p[2] - C[s, 2, 3]
-    for r in range(3):
-        out[r] = C[s, 0, r] * x + C[s, 1, r] * y + C[s, 2, r] * z
+def _work(t):
+    return np.empty(_SCRATCH * int(t[0]) + 74)
 
 
 @njit(cache=True)
-def _pose_core(frames, c, shapes, s, C):
-    """C[s] = world ← shape s's core at configuration c (rows 0..2)."""
-    f = int(shapes[s, 0])
+def _pose(t, frames, c, s, w):
+    """Shape s's core frame (world, rows 0..2) into the work array, once per configuration."""
+    S = int(t[0])
+    if w[_POSED * S + s] != 0.0:
+        return
+    w[_POSED * S + s] = 1.0
+    b = int(t[3]) + SHAPE_COLUMNS * s
+    o = _CORE * S + 12 * s
+    f = int(t[b])
     for r in range(3):
         for q in range(4):
-            v = shapes[s, 1 + 4 * r + q]
+            v = t[b + 1 + 4 * r + q]
             if f >= 0:
-                v = (frames[c, f, r, 0] * shapes[s, 1 + q] + frames[c, f, r, 1] * shapes[s, 5 + q]
-                     + frames[c, f, r, 2] * shapes[s, 9 + q])
+                v = (frames[c, f, r, 0] * t[b + 1 + q] + frames[c, f, r, 1] * t[b + 5 + q]
+                     + frames[c, f, r, 2] * t[b + 9 + q])
                 if q == 3:
                     v += frames[c, f, r, 3]
-            C[s, r, q] = v
+            w[o + 4 * r + q] = v
 
 
 @njit(cache=True)
-def _posed_point(frames, c, f, table, g, k, out):
-    """out = the point table[g, k:k + 3] carried by frame f (-1: already in the world)."""
+def _ends(t, w, s, a, b):
+    """a, b = the world ends of shape s's core segment (along its core z)."""
+    S = int(t[0])
+    o = _CORE * S + 12 * s
+    hz = t[int(t[3]) + SHAPE_COLUMNS * s + 15]
     for r in range(3):
-        v = table[g, k + r]
-        if f >= 0:
-            v = (frames[c, f, r, 0] * table[g, k] + frames[c, f, r, 1] * table[g, k + 1]
-                 + frames[c, f, r, 2] * table[g, k + 2] + frames[c, f, r, 3])
-        out[r] = v
+        a[r] = w[o + 4 * r + 3] - hz * w[o + 4 * r + 2]
+        b[r] = w[o + 4 * r + 3] + hz * w[o + 4 * r + 2]
 
 
 @njit(cache=True)
-def _exact(C, shapes, pairs, p, scratch):
-    """The exact distance (m) of the near pair p of a round shape (posed in C)."""
-    kd = int(pairs[p, 4])
-    ei = int(pairs[p, 2])
-    ej = int(pairs[p, 3])
-    a0 = np.empty(3)
-    a1 = np.empty(3)
-    b0 = np.empty(3)
-    b1 = np.empty(3)
-    _ends(C, shapes, ei, a0, a1)
+def _in_core(t, w, s, p, out):
+    """out = p (world) in shape s's core frame."""
+    o = _CORE * int(t[0]) + 12 * s
+    x, y, z = p[0] - w[o + 3], p[1] - w[o + 7], p[2] - w[o + 11]
+    for r in range(3):
+        out[r] = w[o + r] * x + w[o + 4 + r] * y + w[o + 8 + r] * z
+
+
+@njit(cache=True)
+def _exact(t, w, pb):
+    """The exact distance (m) of the near pair of a round shape at t[pb] (its two cores
+    posed)."""
+    S = int(t[0])
+    osh = int(t[3])
+    kd = int(t[pb + 4])
+    ei = int(t[pb + 2])
+    ej = int(t[pb + 3])
+    sc = _SCRATCH * S
+    scratch = w[sc:sc + 30]
+    a0 = w[sc + 30:sc + 33]
+    a1 = w[sc + 33:sc + 36]
+    b0 = w[sc + 36:sc + 39]
+    b1 = w[sc + 39:sc + 42]
+    ri = t[osh + SHAPE_COLUMNS * ei + 16]
+    bj = osh + SHAPE_COLUMNS * ej
+    _ends(t, w, ei, a0, a1)
     if kd == ROUND:
-        _ends(C, shapes, ej, b0, b1)
-        return _segment_segment(a0, a1, b0, b1) - shapes[ei, 16] - shapes[ej, 16]
-    _in_core(C, ej, a0, b0)
-    _in_core(C, ej, a1, b1)
+        _ends(t, w, ej, b0, b1)
+        return _segment_segment(a0, a1, b0, b1) - ri - t[bj + 16]
+    _in_core(t, w, ej, a0, b0)
+    _in_core(t, w, ej, a1, b1)
     for r in range(3):
         a0[r] = b1[r] - b0[r]
     if kd == ROUND_BOX:
-        return _segment_box(b0, a0, shapes[ej, 13:16], scratch) - shapes[ei, 16]
-    return _segment_cylinder(b0, a0, shapes[ej, 13], shapes[ej, 15]) - shapes[ei, 16]
+        return _segment_box(b0, a0, t[bj + 13:bj + 16], scratch) - ri
+    return _segment_cylinder(b0, a0, t[bj + 13], t[bj + 15]) - ri
 
 
 @njit(cache=True)
-def distances_below(frames, shapes, pairs, groups, below, out, need):
-    """Fill ``out`` (k, P): exact distances (m) of near pairs, bounds elsewhere; ``need``
-    (k, P) True where a near pair is a box against a box or a cylinder (numpy measures it).
-    Returns how many entries are under ``below`` and how many of them numpy must measure.
-
-    ``frames`` (k, F, 4, 4); ``shapes`` (S, 18), per shape: its frame (an index into
-    ``frames``; -1 for a fixed shape, whose core frame is the world's), its core frame's rows
-    0..2 (12, local), the core's half extents (3), its radius and its bounding radius (see
-    :func:`armctl.kinematics.collision_bounds.core_of`; a half space's core frame has z along
-    its normal, through its plane); ``pairs`` (P, 7): the point side, the body side (a half
-    space second), the two shapes in the order round, box, cylinder, the kind (:data:`PLANE`
-    ...), 1 where the bound is exact, and (a column of its own) the pairs' indices grouped by
-    their bodies; ``groups`` (G, 13): per pair of bodies their bounding spheres (frame, local
-    centre, radius; a half space: -1, its normal and offset), 1 when the second is a half
-    space, and its range of that column (see
-    :meth:`armctl.kinematics.collision_bounds.PairBounds._body_pairs`). A pair of bodies
-    whose spheres are ``below`` apart gives every pair of theirs that gap (a lower bound);
-    ``below``: the bar (m, >= 0). Few arguments: numba checks each one's type on every call."""
-    S = shapes.shape[0]
-    C = np.empty((S, 3, 4))  # world ← core, rows 0..2
-    ca = np.empty(3)
-    cb = np.empty(3)
-    scratch = np.empty(30)
+def _check(t, frames, c, below, out, need, write, w):
+    """Configuration c: with ``write``, every pair's value into ``out[c]`` (exact under
+    ``below``, a lower bound >= it elsewhere) and ``need[c]`` (True where numpy must measure a
+    near box pair), returning how many values are under ``below`` and how many of them numpy
+    must measure; without, it writes nothing and returns at the first such pair."""
+    S = int(t[0])
+    osh = int(t[3])
+    opa = int(t[4])
+    ogr = int(t[5])
+    core = _CORE * S
+    # every shape's bounding centre (its core frame's origin), and no core posed yet
+    for s in range(S):
+        b = osh + SHAPE_COLUMNS * s
+        f = int(t[b])
+        for r in range(3):
+            v = t[b + 4 + 4 * r]
+            if f >= 0:
+                v = (frames[c, f, r, 0] * t[b + 4] + frames[c, f, r, 1] * t[b + 8]
+                     + frames[c, f, r, 2] * t[b + 12] + frames[c, f, r, 3])
+            w[3 * s + r] = v
+        w[_POSED * S + s] = 0.0
     near = 0
     needs = 0
-    for c in range(frames.shape[0]):
-        for s in range(S):
-            _pose_core(frames, c, shapes, s, C)
-        for g in range(groups.shape[0]):
-            _posed_point(frames, c, int(groups[g, 0]), groups, g, 1, ca)
-            if groups[g, 10] > 0.0:
-                lb = (ca[0] * groups[g, 6] + ca[1] * groups[g, 7] + ca[2] * groups[g, 8]
-                      - groups[g, 9] - groups[g, 4])
-            else:
-                _posed_point(frames, c, int(groups[g, 5]), groups, g, 6, cb)
-                gx, gy, gz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
-                lb = math.sqrt(gx * gx + gy * gy + gz * gz) - groups[g, 4] - groups[g, 9]
-            for pos in range(int(groups[g, 11]), int(groups[g, 12])):
-                p = int(pairs[pos, 6])
-                need[c, p] = False
-                if lb >= below:
+    gaps = _GAPS * S
+    for g in range(int(t[2])):
+        gb = ogr + GROUP_COLUMNS * g
+        start = int(t[gb + 11])
+        plane = t[gb + 10] > 0.0
+        # the two bodies' bounding spheres (or the first's against a half space)
+        ax, ay, az = _point(frames, c, t, gb)
+        bx, by, bz = _point(frames, c, t, gb + 5)
+        if plane:
+            lb = ax * bx + ay * by + az * bz - t[gb + 9] - t[gb + 4]
+        else:
+            gx, gy, gz = ax - bx, ay - by, az - bz
+            lb = math.sqrt(gx * gx + gy * gy + gz * gz) - t[gb + 4] - t[gb + 9]
+        if lb >= below:
+            if write:
+                for pos in range(start, int(t[gb + 12])):
+                    p = int(t[opa + PAIR_COLUMNS * pos + 6])
                     out[c, p] = lb
+                    need[c, p] = False
+            continue
+        # then each shape's bounding sphere against the other body's: a bound of its row (the
+        # first body's shapes) or column (the second's; nothing to add against a half space)
+        a0 = int(t[gb + 13])
+        b0 = int(t[gb + 15])
+        nb = int(t[gb + 16])
+        for k in range(nb):
+            s = b0 + k
+            v = -np.inf
+            if not plane:
+                x, y, z = w[3 * s] - ax, w[3 * s + 1] - ay, w[3 * s + 2] - az
+                v = math.sqrt(x * x + y * y + z * z) - t[osh + SHAPE_COLUMNS * s + 17] - t[gb + 4]
+            w[gaps + k] = v
+        for row in range(int(t[gb + 14])):
+            s = a0 + row
+            x, y, z = w[3 * s], w[3 * s + 1], w[3 * s + 2]
+            if plane:
+                va = x * bx + y * by + z * bz - t[gb + 9]
+            else:
+                x, y, z = x - bx, y - by, z - bz
+                va = math.sqrt(x * x + y * y + z * z) - t[gb + 9]
+            va -= t[osh + SHAPE_COLUMNS * s + 17]
+            for col in range(nb):
+                pb = opa + PAIR_COLUMNS * (start + row * nb + col)
+                p = int(t[pb + 6])
+                lb = max(va, w[gaps + col])
+                if lb >= below:
+                    if write:
+                        out[c, p] = lb
+                        need[c, p] = False
                     continue
-                i = int(pairs[p, 0])
-                j = int(pairs[p, 1])
-                kd = int(pairs[p, 4])
+                i = int(t[pb])
+                j = int(t[pb + 1])
+                kd = int(t[pb + 4])
+                bi = osh + SHAPE_COLUMNS * i
+                bj = osh + SHAPE_COLUMNS * j
+                flag = False
                 if kd == PLANE:
-                    # the plane's normal is its core z, through its core centre: the height
-                    # of the shape's core centre less the core's spread along the normal
-                    d = -shapes[i, 16]
+                    # the plane's normal is its core z, through its core centre: the height of
+                    # the shape's core centre less the core's spread along the normal
+                    _pose(t, frames, c, i, w)
+                    _pose(t, frames, c, j, w)
+                    ci = core + 12 * i
+                    cj = core + 12 * j
+                    d = -t[bi + 16]
                     for r in range(3):
-                        d += (C[i, r, 3] - C[j, r, 3]) * C[j, r, 2]
-                        na = (C[i, 0, r] * C[j, 0, 2] + C[i, 1, r] * C[j, 1, 2]
-                              + C[i, 2, r] * C[j, 2, 2])
-                        d -= shapes[i, 13 + r] * abs(na)
+                        d += (w[ci + 4 * r + 3] - w[cj + 4 * r + 3]) * w[cj + 4 * r + 2]
+                        na = (w[ci + r] * w[cj + 2] + w[ci + 4 + r] * w[cj + 6]
+                              + w[ci + 8 + r] * w[cj + 10])
+                        d -= t[bi + 13 + r] * abs(na)
                 else:
-                    # the bounding spheres first (the cheaper bound), then the body side's
-                    # field at the point side's centre, less that centre's bounding radius
-                    x = C[i, 0, 3] - C[j, 0, 3]
-                    y = C[i, 1, 3] - C[j, 1, 3]
-                    z = C[i, 2, 3] - C[j, 2, 3]
-                    d = math.sqrt(x * x + y * y + z * z) - shapes[i, 17] - shapes[j, 17]
+                    # the bounding spheres first (the cheaper bound), then the body side's field
+                    # at the point side's centre, less that centre's bounding radius
+                    x = w[3 * i] - w[3 * j]
+                    y = w[3 * i + 1] - w[3 * j + 1]
+                    z = w[3 * i + 2] - w[3 * j + 2]
+                    d = math.sqrt(x * x + y * y + z * z) - t[bi + 17] - t[bj + 17]
                     if d < below:
+                        _pose(t, frames, c, j, w)
+                        cj = core + 12 * j
                         q2 = 0.0
                         inside = -np.inf
                         for r in range(3):
-                            qr = (abs(C[j, 0, r] * x + C[j, 1, r] * y + C[j, 2, r] * z)
-                                  - shapes[j, 13 + r])
+                            qr = (abs(w[cj + r] * x + w[cj + 4 + r] * y + w[cj + 8 + r] * z)
+                                  - t[bj + 13 + r])
                             inside = max(inside, qr)
                             if qr > 0.0:
                                 q2 += qr * qr
-                        d = math.sqrt(q2) + min(inside, 0.0) - shapes[j, 16] - shapes[i, 17]
-                        if d < below and pairs[p, 5] == 0.0:
+                        d = math.sqrt(q2) + min(inside, 0.0) - t[bj + 16] - t[bi + 17]
+                        if d < below and t[pb + 5] == 0.0:
                             if kd == OTHER:
-                                need[c, p] = True
-                                needs += 1
+                                flag = True
                             else:
-                                d = _exact(C, shapes, pairs, p, scratch)
-                out[c, p] = d
+                                _pose(t, frames, c, i, w)
+                                d = _exact(t, w, pb)
+                if write:
+                    out[c, p] = d
+                    need[c, p] = flag
+                if flag:
+                    needs += 1
                 if d < below:
                     near += 1
+                    if not write:
+                        return near, needs
     return near, needs
 
 
 @njit(cache=True)
-def distances_below_at(packed, align, Q, shapes, pairs, groups, below, frames, out, need):
-    """:func:`distances_below` at the joint vectors ``Q`` (k, dof) of a chain (its ``packed``
-    numbers and ``align``, as :func:`armctl.kinematics._chain_kernel.frames`): the frames are
-    written into ``frames`` (k, dof + 2, 4, 4) on the way (for the pairs numpy measures)."""
+def _point(frames, c, t, k):
+    """The point t[k + 1:k + 4] carried by frame t[k] (-1: already in the world)."""
+    f = int(t[k])
+    if f < 0:
+        return t[k + 1], t[k + 2], t[k + 3]
+    x, y, z = t[k + 1], t[k + 2], t[k + 3]
+    return (frames[c, f, 0, 0] * x + frames[c, f, 0, 1] * y + frames[c, f, 0, 2] * z
+            + frames[c, f, 0, 3],
+            frames[c, f, 1, 0] * x + frames[c, f, 1, 1] * y + frames[c, f, 1, 2] * z
+            + frames[c, f, 1, 3],
+            frames[c, f, 2, 0] * x + frames[c, f, 2, 1] * y + frames[c, f, 2, 2] * z
+            + frames[c, f, 2, 3])
+
+
+@njit(cache=True)
+def _frames_at(t, q, frames, c, w):
+    """frames[c] = the chain's frames at the joint vector q (as
+    :func:`armctl.kinematics._chain_kernel.frames`: base, each joint's frame after its motion
+    in its own orientation, TCP), from the chain block of the table."""
+    och = int(t[6])
+    if och < 0 or q.shape[0] != int(t[och]):
+        raise ValueError("no chain in the table, or a wrong number of joint values")
+    n = int(t[och])
+    Fp = t[och + 1:och + 1 + 16 * (n + 2)]
+    al = och + 1 + 16 * (n + 2)
+    o = _SCRATCH * int(t[0]) + 42
+    T = w[o:o + 16]
+    A = w[o + 16:o + 32]
+    _first(Fp, T, 0)
+    for i in range(n):
+        _move(T, 0, Fp[16 * i + 12] != 0.0, q[i])
+        a = al + 9 * i
+        for r in range(3):
+            for k in range(3):
+                frames[c, i + 1, r, k] = (T[4 * r] * t[a + k] + T[4 * r + 1] * t[a + 3 + k]
+                                          + T[4 * r + 2] * t[a + 6 + k])
+            frames[c, i + 1, r, 3] = T[4 * r + 3]
+        for k in range(4):
+            frames[c, i + 1, 3, k] = T[12 + k]
+        _times_next(Fp, i + 1, T, 0, A, 0)
+        T[:] = A
+    for k in range(16):
+        frames[c, 0, k // 4, k % 4] = Fp[16 * (n + 1) + k]
+        frames[c, n + 1, k // 4, k % 4] = T[k]
+
+
+@njit(cache=True)
+def distances_below(t, frames, below, out, need):
+    """Fill ``out`` (k, P): exact distances (m) of near pairs, bounds elsewhere; ``need``
+    (k, P) True where a near pair is a box against a box or a cylinder (numpy measures it).
+    Returns how many entries are under ``below`` and how many of them numpy must measure.
+
+    ``t``: the model's table (:meth:`armctl.kinematics.collision_bounds.PairBounds.kernel_table`;
+    the layout is in :mod:`armctl.kinematics._collision_codes`). Per shape: its frame (an index
+    into ``frames``; -1 for a fixed shape, whose core frame is the world's), its core frame's
+    rows 0..2 (12, local), the core's half extents (3), its radius and its bounding radius (see
+    :func:`armctl.kinematics.collision_bounds.core_of`; a half space's core frame has z along
+    its normal, through its plane). Per pair, in the groups' order: the point side, the body
+    side (a half space second), the two shapes in the order round, box, cylinder, the kind
+    (:data:`PLANE` ...), 1 where the bound is exact, and the pair's index (its column of
+    ``out``). Per pair of bodies (a group): their bounding spheres (frame, local centre,
+    radius; a half space: -1, its normal and offset), 1 when the second is a half space, its
+    range of pair rows, and each body's first shape and number of shapes (see
+    :meth:`armctl.kinematics.collision_bounds.PairBounds._body_pairs`).
+
+    Bounds, cheapest first: a pair of bodies whose spheres are ``below`` apart gives every pair
+    of theirs that gap; then one shape's sphere against the other body's bounds a row or a
+    column of the group; then the two shapes' spheres, then the field (the bounds of
+    :mod:`armctl.kinematics.collision_bounds`), then the exact distance. ``frames`` (k, F, 4,
+    4); ``below``: the bar (m, < 0 counts as 0). Few
+    arguments: numba checks each one's type on every call."""
+    below = max(below, 0.0)
+    w = _work(t)
+    near = 0
+    needs = 0
+    for c in range(frames.shape[0]):
+        a, b = _check(t, frames, c, below, out, need, True, w)
+        near += a
+        needs += b
+    return near, needs
+
+
+@njit(cache=True)
+def distances_below_at(t, Q, below, frames, out, need):
+    """:func:`distances_below` at the joint vectors ``Q`` (k, dof) of the chain in the table:
+    the frames are written into ``frames`` (k, dof + 2, 4, 4) on the way (for the pairs numpy
+    measures)."""
+    below = max(below, 0.0)
+    w = _work(t)
+    near = 0
+    needs = 0
     for c in range(Q.shape[0]):
-        frames[c] = chain_frames(packed, align, Q[c])
-    return distances_below(frames, shapes, pairs, groups, below, out, need)
+        _frames_at(t, Q[c], frames, c, w)
+        a, b = _check(t, frames, c, below, out, need, True, w)
+        near += a
+        needs += b
+    return near, needs
+
+
+@njit(cache=True)
+def clear_at(t, q, below):
+    """Whether every pair is at least ``below`` (m) apart at the joint vector ``q`` (dof,) of
+    the chain in the table: :func:`distances_below_at` with no value under the bar (False too
+    when a near pair is numpy's to measure). Writes nothing: it stops at the first near pair."""
+    below = max(below, 0.0)
+    if int(t[6]) < 0:
+        raise ValueError("no chain in the table")
+    w = _work(t)
+    frames = np.empty((1, int(t[int(t[6])]) + 2, 4, 4))
+    _frames_at(t, q, frames, 0, w)
+    near, needs = _check(t, frames, 0, below, np.empty((0, 0)),
+                         np.empty((0, 0), dtype=np.bool_), False, w)
+    return near == 0 and needs == 0

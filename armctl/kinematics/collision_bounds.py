@@ -24,7 +24,10 @@ from typing import Any
 import numpy as np
 
 from armctl.kinematics._collision_codes import (
+    GROUP_COLUMNS,
+    HEADER,
     OTHER,
+    PAIR_COLUMNS,
     PLANE,
     ROUND,
     ROUND_BOX,
@@ -129,43 +132,56 @@ class PairBounds:
     def _body_pairs(self, owner: np.ndarray, is_plane: np.ndarray, normals: np.ndarray,
                     offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The bodies' bounding spheres (each holding its shapes' own) and the pairs grouped by
-        their two bodies: ``groups`` (G, 13): per pair of bodies frame, local centre (3) and
+        their two bodies: ``groups`` (G, 17): per pair of bodies frame, local centre (3) and
         radius of the first, then of the second (a half space: its frame -1, normal (3) and
-        offset), 1 when the second is a half space, and the range [start, end) of its pairs
-        in ``order`` (P,), the pairs' indices grouped."""
+        offset), 1 when the second is a half space, the range [start, end) of its pairs in
+        ``order`` (P,) (the pairs' indices grouped), and the first shape and the number of
+        shapes of each of the two bodies. A group's pairs are every shape of the first body
+        against every shape of the second, in that order (the first's shape major): the
+        shape against the other body's sphere is a bound of a whole row or column."""
+        first: dict[int, tuple[int, int]] = {}
         sphere: dict[int, tuple[int, np.ndarray, float]] = {}
         for b in np.unique(owner):
             ks = np.flatnonzero(owner == b)
+            if ks[-1] - ks[0] != len(ks) - 1:
+                raise ValueError("the shapes of a body must be numbered in one run")
+            first[int(b)] = int(ks[0]), len(ks)
             cs = self.local[ks, :3, 3]
             c = cs.mean(axis=0)
             radius = float(np.max(np.linalg.norm(cs - c, axis=1) + self.rho[ks]))
             sphere[int(b)] = int(self.frame[ks[0]]) - 1, c, radius
-        members: dict[tuple[int, int], list[int]] = {}
+        members: dict[tuple[int, int], dict[tuple[int, int], int]] = {}
         for p, (i, j) in enumerate(zip(self.point, self.body)):
             a, b = int(owner[i]), int(owner[j])
-            key = (a, b) if self.plane[p] else (min(a, b), max(a, b))
-            members.setdefault(key, []).append(p)
+            if not self.plane[p] and a > b:
+                a, b, i, j = b, a, j, i
+            members.setdefault((a, b), {})[(int(i) - first[a][0], int(j) - first[b][0])] = p
         groups: list[list[float]] = []
         order: list[int] = []
         for (a, b), ps in members.items():
+            (a0, na), (b0, nb) = first[a], first[b]
+            if len(ps) != na * nb:
+                raise ValueError("a pair of bodies checks every pair of their shapes")
             fa, ca, ra = sphere[a]
-            if self.plane[ps[0]]:
-                plane_shape = int(self.body[ps[0]])
+            if self.plane[next(iter(ps.values()))]:
+                plane_shape = int(self.body[next(iter(ps.values()))])
                 second = [-1.0, *normals[plane_shape], float(offsets[plane_shape]), 1.0]
             else:
                 fb, cb, rb = sphere[b]
                 second = [float(fb), *cb, rb, 0.0]
-            groups.append([float(fa), *ca, ra, *second, len(order), len(order) + len(ps)])
-            order += ps
-        return (np.array(groups, dtype=float).reshape(-1, 13),
-                np.array(order, dtype=float))
+            groups.append([float(fa), *ca, ra, *second, len(order), len(order) + len(ps),
+                           a0, na, b0, nb])
+            order += [ps[(x, y)] for x in range(na) for y in range(nb)]
+        return (np.array(groups, dtype=float).reshape(-1, GROUP_COLUMNS),
+                np.array(order, dtype=int))
 
-    def kernel_tables(self, families: Sequence[str]
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``shapes`` (S, 18), ``pairs`` (P, 7) and ``groups`` (G, 13) of
-        :func:`armctl.kinematics._collision_kernel.distances_below` (C-contiguous float64: the
-        one compiled signature), for the shapes' ``families`` (round, box, cylinder,
-        halfspace)."""
+    def kernel_table(self, families: Sequence[str]) -> np.ndarray:
+        """The one flat table (C-contiguous float64: the one compiled signature) of
+        :func:`armctl.kinematics._collision_kernel.distances_below`: the header, then
+        ``shapes`` (S, 18), ``pairs`` (P, 7, in the groups' order) and ``groups`` (G, 17), no
+        chain (layout in :mod:`armctl.kinematics._collision_codes`), for the shapes'
+        ``families`` (round, box, cylinder, halfspace). One argument, not four: numba checks
+        each one on every call."""
         S = self.frame.size
         shapes = np.column_stack([self.frame - 1, self.local[:, :3, :].reshape(S, 12), self.h,
                                   self.r, self.rho]).reshape(S, SHAPE_COLUMNS)
@@ -173,15 +189,27 @@ class PairBounds:
         kinds = {("round", "round"): ROUND, ("round", "box"): ROUND_BOX,
                  ("round", "cylinder"): ROUND_CYLINDER}
         rows = []
-        for p, (i, j) in enumerate(zip(self.point, self.body)):
-            ei, ej = sorted((int(i), int(j)), key=lambda k: order[families[k]])
+        for p in self._order:  # in the groups' order, each row naming its pair
+            i, j = int(self.point[p]), int(self.body[p])
+            ei, ej = sorted((i, j), key=lambda k: order[families[k]])
             kind = (PLANE if self.plane[p]
                     else kinds.get((families[ei], families[ej]), OTHER))
-            rows.append((i, j, ei, ej, kind, float(self.exact[p]), self._order[p]))
-        pairs = np.array(rows, dtype=float).reshape(-1, 7)
-        return (np.ascontiguousarray(shapes, dtype=float),
-                np.ascontiguousarray(pairs, dtype=float),
-                np.ascontiguousarray(self._groups, dtype=float))
+            rows.append((i, j, ei, ej, kind, float(self.exact[p]), p))
+        pairs = np.array(rows, dtype=float).reshape(-1, PAIR_COLUMNS)
+        blocks = [shapes.ravel(), pairs.ravel(), self._groups.ravel()]
+        starts = np.cumsum([HEADER] + [b.size for b in blocks])
+        head = np.full(HEADER, -1.0)
+        head[:6] = [S, len(pairs), len(self._groups), *starts[:3]]
+        return np.ascontiguousarray(np.concatenate([head, *blocks]), dtype=float)
+
+    @staticmethod
+    def with_chain(table: np.ndarray, packed: np.ndarray, align3: np.ndarray) -> np.ndarray:
+        """``table`` (:meth:`kernel_table`) with a chain's numbers after it: its ``packed``
+        (dof + 2, 4, 4) and ``align3`` (dof, 3, 3) of
+        :class:`~armctl.kinematics.model.ChainModel`, for the kernels that run FK too."""
+        out = np.concatenate([table, [float(len(align3))], np.ravel(packed), np.ravel(align3)])
+        out[6] = table.size  # where the chain starts
+        return np.ascontiguousarray(out, dtype=float)
 
     def _cores(self, ext: np.ndarray) -> np.ndarray:
         """(3, 4, k, S) rows 0..2 of every shape's world ← core frame, for frames ``ext``

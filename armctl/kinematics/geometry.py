@@ -542,7 +542,16 @@ class CollisionModel:
         self._bounds = PairBounds(self.shapes, self._frame_of, [(p.i, p.j) for p in self.pairs],
                                   self.owner)
         self._inexact = ~self._bounds.exact
-        self._kernel_args = self._bounds.kernel_tables([_family(s.kind) for s in self.shapes])
+        self._table = self._bounds.kernel_table([_family(s.kind) for s in self.shapes])
+        self._joined: tuple[Any, np.ndarray] | None = None  # (chain, table with its numbers)
+
+    def _table_at(self, chain: Any) -> np.ndarray:
+        """The kernel table with ``chain``'s numbers (made once per chain: a model serves one)."""
+        joined = self._joined
+        if joined is None or joined[0] is not chain:
+            joined = (chain, PairBounds.with_chain(self._table, chain.packed, chain.align3))
+            self._joined = joined
+        return joined[1]
 
     def _label(self, k: int) -> str:
         """``"<body> <kind>"``, numbered when the body has more than one shape."""
@@ -617,7 +626,7 @@ class CollisionModel:
         out = np.empty((frames.shape[0], len(self.pairs)))
         need = np.empty(out.shape, dtype=bool)
         try:
-            _, needs = kernel(frames, *self._kernel_args, below, out, need)
+            _, needs = kernel(self._table, frames, below, out, need)
         except (TypeError, ValueError):
             return None
         if needs:
@@ -638,14 +647,28 @@ class CollisionModel:
         out = np.empty((Q.shape[0], len(self.pairs)))
         need = np.empty(out.shape, dtype=bool)
         try:
-            near, needs = kernel(chain.packed, chain.align3, Q, *self._kernel_args,
-                                 max(float(below), 0.0), frames, out, need)
+            near, needs = kernel(self._table_at(chain), Q, max(float(below), 0.0), frames, out,
+                                 need)
         except (TypeError, ValueError):
             return None
         if needs:
             self._measure(self._extended(frames)[0], need, out)
             near = int(np.count_nonzero(out < below))
         return out, near > 0
+
+    def clear_at(self, chain: Any, q: np.ndarray, below: float) -> bool:
+        """True when the compiled kernel finds every pair at least ``below`` (m) apart at the
+        joint vector ``q`` (dof, float64) of ``chain`` (as :meth:`compiled_at`): the common
+        tick, answered without a distance array. False when some pair is nearer, and while the
+        kernels are not loaded (or for other argument types): then ask :meth:`compiled_at` or
+        :meth:`distances`."""
+        kernel = kernels.get("collision_clear_at")
+        if kernel is None:
+            return False
+        try:
+            return bool(kernel(self._table_at(chain), q, below))
+        except (TypeError, ValueError):
+            return False
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices

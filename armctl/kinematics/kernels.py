@@ -75,12 +75,12 @@ _SIGNATURES: dict[str, tuple[str, str, Callable[[], tuple]]] = {
     "closed_form_ur": ("armctl.kinematics.ik._cf_kernel", "solve_ur_packed",
                        lambda: (_f(40), _f(3, 4, 4), _b(2), _f(4, 2), _f(14))),
     "collision_below": ("armctl.kinematics._collision_kernel", "distances_below",
-                        lambda: (_f(1, 1, 4, 4), _f(2, 18), _f(1, 7), _f(1, 13), 0.0, _f(1, 1),
-                                 _b(1).reshape(1, 1))),
+                        lambda: (_f(9), _f(1, 1, 4, 4), 0.0, _f(1, 1), _b(1).reshape(1, 1))),
     "collision_below_at": ("armctl.kinematics._collision_kernel", "distances_below_at",
-                           lambda: (_f(3, 4, 4), _f(1, 3, 3), _f(1, 1), _f(2, 18), _f(1, 7),
-                                    _f(1, 13), 0.0, _f(1, 3, 4, 4), _f(1, 1),
+                           lambda: (_f(9), _f(1, 1), 0.0, _f(1, 3, 4, 4), _f(1, 1),
                                     _b(1).reshape(1, 1))),
+    "collision_clear_at": ("armctl.kinematics._collision_kernel", "clear_at",
+                           lambda: (_f(9), _f(1), 0.0)),
 }
 
 _lock = threading.Lock()

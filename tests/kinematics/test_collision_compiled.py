@@ -105,3 +105,28 @@ def test_the_nearest_pairs_compiled_are_numpys(compiled):
         fast, ref = g.nearest(q, 3), _numpy(g.nearest, q, 3)
         assert [(a, b) for a, b, _ in fast] == [(a, b) for a, b, _ in ref]
         assert np.allclose([d for *_, d in fast], [d for *_, d in ref], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["so101", "koch", "wx250s", "panda"])
+def test_a_clear_configuration_is_told_without_distances(compiled, name):
+    """``clear_at`` (the tick's early answer) says clear exactly where no distance is under the
+    bar, compiled or numpy; other argument types are never called clear."""
+    cfg = load_config(name)
+    g = CollisionGuard.from_config(cfg, [Obstacle("block", Box((0.3, 0.2, 0.05),
+                                                                (0.06, 0.06, 0.06))),
+                                         Obstacle("post", Cylinder((0.25, -0.25, 0.1), 0.02,
+                                                                   0.2))])
+    chain = cfg.chain.model
+    lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
+    Q = lo + np.random.default_rng(5).random((1500, len(lo))) * (hi - lo)
+    for below in (0.0, 0.001, 0.002):
+        near = g.distances(Q, below).min(axis=1) < below
+        assert np.array_equal(near, _numpy(g.distances, Q, below).min(axis=1) < below)
+        assert 0.05 < near.mean() < 0.98, near.mean()
+        clear = np.array([g.model.clear_at(chain, q, below) for q in Q])
+        assert np.array_equal(clear, ~near)
+    q = Q[np.flatnonzero(~near)[0]]
+    assert g.model.clear_at(chain, q, 0.002)
+    for other in (q[:-1], list(q), q.astype(np.float32), q[None]):
+        assert not g.model.clear_at(chain, other, 0.002)
+    assert g.violation(list(q)) is None
