@@ -114,6 +114,7 @@ class PairBounds:
         self._pl_n = normals[pl]
         self._pl_h = self.h[self._pl_shape]
         self._pl_off = offsets[pl] + self.r[self._pl_shape]
+        self._pl_sphere = offsets[pl] + self.rho[self._pl_shape]  # a bounding sphere's lowest
         self._pt_rows = np.flatnonzero(~self.plane)
         self._pt_i = self.point[self._pt_rows]
         self._pt_j = self.body[self._pt_rows]
@@ -241,36 +242,97 @@ class PairBounds:
 
     def below(self, ext: np.ndarray, bar: float) -> np.ndarray:
         """(k, P) bounds (m) as :meth:`dense` under the bar ``bar`` (m); elsewhere a lower bound
-        >= ``bar``. Many configurations at once (a path) first take the gap of the two
-        bounding spheres, then the field only where that gap is under the bar (on a path most
-        pairs are far: measuring them all would cost more than the spheres save)."""
+        >= ``bar``. Many configurations at once (a path) first take the shapes' bounding
+        spheres (:meth:`_path_gaps`; a sphere's height over a half space), then the field or
+        the support only where that is under the bar: on a path most pairs are far, and posing
+        every core and measuring every pair would cost more than the spheres save."""
         k = ext.shape[0]
         if k * self.point.size <= _SPHERES_FIRST:
             return self.dense(ext)
-        C = self._cores(ext)
+        c = self._centres(ext)
         out = np.empty((k, self.point.size))
         if self._pt_rows.size:
-            c = C[:, 3]
-            # per coordinate: a gather from a (k, S) row block is several times cheaper than
-            # one from the strided (3, k, S) view
-            sq = sum((c[r].take(self._pt_i, axis=-1) - c[r].take(self._pt_j, axis=-1)) ** 2
-                     for r in range(3))
-            gap = np.sqrt(sq) - self._pt_rho
+            gap = self._path_gaps(c, bar)
             kk, pp = np.nonzero(gap < bar)
             if kk.size:
                 i, j = self._pt_i[pp], self._pt_j[pp]
-                gap[kk, pp] = _field(c[:, kk, i], C[:, :, kk, j], self.h[j].T,
+                gap[kk, pp] = _field(c[:, kk, i], self._cores_at(ext, kk, j), self.h[j].T,
                                      self.r[j] + self.rho[i])
             out[:, self._pt_rows] = gap
         if self._pl_rows.size:
-            out[:, self._pl_rows] = _support(C.take(self._pl_shape, axis=-1), self._pl_n,
-                                             self._pl_h, self._pl_off)
+            s = self._pl_shape
+            n = self._pl_n[:, 0]  # (3, p)
+            height = (c[0].take(s, axis=1) * n[0] + c[1].take(s, axis=1) * n[1]
+                      + c[2].take(s, axis=1) * n[2]) - self._pl_sphere
+            kk, pp = np.nonzero(height < bar)
+            if kk.size:
+                height[kk, pp] = _support(self._cores_at(ext, kk, s[pp]), n[:, pp],
+                                          self._pl_h[:, 0, pp], self._pl_off[pp])
+            out[:, self._pl_rows] = height
         return out
 
+    def _path_gaps(self, c: np.ndarray, bar: float) -> np.ndarray:
+        """(k, p) lower bounds (m) of the pairs without a half space along a path, from the
+        centres ``c`` (3, k, S) of its configurations in order: the two bounding spheres' gap
+        wherever it is under ``bar``, and >= ``bar`` elsewhere.
+
+        A path's samples come close together, so the gap is taken at the first sample of each
+        window of :data:`_WINDOW`, less how far each of the two centres strays from there
+        within the window (the gap cannot shrink by more); only the windows where that falls
+        under the bar take the gap at each of their samples. When most windows do (a path
+        that moves fast between samples) every sample takes it."""
+        k = c.shape[1]
+        first = np.arange(0, k, _WINDOW)
+        runs = np.diff(np.append(first, k)).astype(np.intp)
+        stray = np.sqrt(((c - c[:, np.repeat(first, runs)]) ** 2).sum(axis=0))  # (k, S)
+        reach = np.maximum.reduceat(stray, first, axis=0) + _SLACK  # (W, S)
+        i, j = self._pt_i, self._pt_j
+        c0 = c[:, first]
+        lb = (_sphere_gap(c0.take(i, axis=-1), c0.take(j, axis=-1), self._pt_rho)
+              - reach.take(i, axis=1) - reach.take(j, axis=1))
+        ww, pp = np.nonzero(lb < bar)
+        if ww.size > _EVERY_SAMPLE * lb.size:
+            return _sphere_gap(c.take(i, axis=-1), c.take(j, axis=-1), self._pt_rho)
+        gap = np.repeat(lb, runs, axis=0)
+        if ww.size:
+            kk = (first[ww, None] + np.arange(_WINDOW)).ravel()
+            pp = np.repeat(pp, _WINDOW)
+            keep = kk < k
+            kk, pp = kk[keep], pp[keep]
+            gap[kk, pp] = _sphere_gap(c[:, kk, i[pp]], c[:, kk, j[pp]], self._pt_rho[pp])
+        return gap
+
+    def _centres(self, ext: np.ndarray) -> np.ndarray:
+        """(3, k, S) every shape's bounding centre (world, m) for frames ``ext`` (k, F + 1, 4,
+        4), the first the identity: the translation of :meth:`_cores`, per coordinate from
+        (k, S) gathers (small arrays, not the (3, 4, k, S) of every core)."""
+        lc = self.local[:, :3, 3]
+        c = np.empty((3, ext.shape[0], self.frame.size))
+        for r in range(3):
+            row = ext[:, :, r]  # (k, F + 1, 4)
+            c[r] = (row[:, :, 0].take(self.frame, axis=1) * lc[:, 0]
+                    + row[:, :, 1].take(self.frame, axis=1) * lc[:, 1]
+                    + row[:, :, 2].take(self.frame, axis=1) * lc[:, 2]
+                    + row[:, :, 3].take(self.frame, axis=1))
+        return c
+
+    def _cores_at(self, ext: np.ndarray, kk: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """(3, 4, n) rows 0..2 of shapes ``s``' world ← core frames at configurations ``kk``
+        (both (n,)), for frames ``ext`` as :meth:`_cores`: the few entries a path measures."""
+        return np.matmul(ext[kk, self.frame[s], :3], self.local[s]).transpose(1, 2, 0)
 
 _FEW = 4  # configurations: up to it, numpy's stacked product poses the cores (per matrix
 # it costs more than the sums written out, per call less)
 _SPHERES_FIRST = 4096  # entries (configurations x pairs): from there on, spheres go first
+_WINDOW = 8  # samples of a path whose spheres' gap is bounded from the first's
+_EVERY_SAMPLE = 0.3  # past this share of windows under the bar, every sample takes the gap
+_SLACK = 1e-12  # m: added to how far a centre strays, for the rounding of the bound
+
+
+def _sphere_gap(ci: np.ndarray, cj: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """The gap (m) of two bounding spheres of centres ``ci``, ``cj`` (3, ...) and radii summing
+    to ``rho``."""
+    return np.sqrt(((ci - cj) ** 2).sum(axis=0)) - rho
 
 
 def _field(c: np.ndarray, C: np.ndarray, h: np.ndarray, minus: np.ndarray) -> np.ndarray:

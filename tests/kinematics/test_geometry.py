@@ -166,6 +166,22 @@ def test_the_prefilter_measures_exactly_under_the_bar_and_bounds_the_rest(below)
     assert np.array_equal(fast < below, near)
 
 
+@pytest.mark.parametrize("samples", [203, 40, 12])
+def test_a_path_is_measured_exactly_under_the_bar_and_bounded_over_it(samples):
+    # smooth paths through near contact (most windows bounded from their first sample; 203 is
+    # no whole number of windows) and faster ones (12 samples a segment: every sample)
+    g, Q = _so101_scene_guard()
+    way = np.concatenate([np.linspace(Q[a], Q[a + 1], samples) for a in range(0, 8, 2)])
+    exact = g.distances(way)
+    for below in (0.0, 0.001, 0.02):
+        fast = g.distances(way, below)
+        near = exact < below
+        assert near.any() and (~near).any()
+        assert np.max(np.abs(fast[near] - exact[near])) <= 1e-12
+        assert np.all(fast[~near] >= below) and np.all(fast[~near] <= exact[~near] + 1e-12)
+        assert np.array_equal(fast < below, near)
+
+
 def test_the_nearest_pairs_are_the_least_exact_distances():
     g, Q = _so101_scene_guard()
     exact = g.distances(Q[:30])
