@@ -18,7 +18,7 @@ to the lowest point of the core, ``n · c - sum_k h_k |n · axis_k| - offset - r
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -284,7 +284,10 @@ class PairBounds:
         k = c.shape[1]
         first = np.arange(0, k, _WINDOW)
         runs = np.diff(np.append(first, k)).astype(np.intp)
-        stray = np.sqrt(((c - c[:, np.repeat(first, runs)]) ** 2).sum(axis=0))  # (k, S)
+        at = np.repeat(first, runs)  # each sample's window's first
+        # per coordinate: (k, S) arrays, not (3, k, S) ones (each large temporary costs its
+        # page faults: glibc hands such memory back to the OS when it is freed)
+        stray = np.sqrt(sum((c[r] - c[r].take(at, axis=0)) ** 2 for r in range(3)))  # (k, S)
         reach = np.maximum.reduceat(stray, first, axis=0) + _SLACK  # (W, S)
         i, j = self._pt_i, self._pt_j
         c0 = c[:, first]
@@ -292,7 +295,8 @@ class PairBounds:
               - reach.take(i, axis=1) - reach.take(j, axis=1))
         ww, pp = np.nonzero(lb < bar)
         if ww.size > _EVERY_SAMPLE * lb.size:
-            return _sphere_gap(c.take(i, axis=-1), c.take(j, axis=-1), self._pt_rho)
+            return _sphere_gap((x.take(i, axis=-1) for x in c), (x.take(j, axis=-1) for x in c),
+                               self._pt_rho)
         gap = np.repeat(lb, runs, axis=0)
         if ww.size:
             kk = (first[ww, None] + np.arange(_WINDOW)).ravel()
@@ -329,10 +333,12 @@ _EVERY_SAMPLE = 0.3  # past this share of windows under the bar, every sample ta
 _SLACK = 1e-12  # m: added to how far a centre strays, for the rounding of the bound
 
 
-def _sphere_gap(ci: np.ndarray, cj: np.ndarray, rho: np.ndarray) -> np.ndarray:
-    """The gap (m) of two bounding spheres of centres ``ci``, ``cj`` (3, ...) and radii summing
-    to ``rho``."""
-    return np.sqrt(((ci - cj) ** 2).sum(axis=0)) - rho
+def _sphere_gap(ci: Iterable[np.ndarray], cj: Iterable[np.ndarray], rho: np.ndarray
+                ) -> np.ndarray:
+    """The gap (m) of two bounding spheres of centres ``ci``, ``cj`` (their three coordinates:
+    (3, ...) arrays, or one coordinate at a time so that no (3, ...) temporary is made) and
+    radii summing to ``rho``."""
+    return np.sqrt(sum((a - b) ** 2 for a, b in zip(ci, cj))) - rho
 
 
 def _field(c: np.ndarray, C: np.ndarray, h: np.ndarray, minus: np.ndarray) -> np.ndarray:
