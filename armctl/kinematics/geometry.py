@@ -713,6 +713,13 @@ class CollisionModel:
         """Exact distances into ``out`` (k, P) where ``need`` (k, P) is True (every entry when
         None): each family's shapes posed once (when some pair needs them), then each kind of
         pair in one call."""
+        if need is not None:
+            rows = np.flatnonzero(need.any(axis=1))
+            if rows.size < need.shape[0]:  # only the configurations that need one (a path)
+                part = out[rows]
+                self._measure(ext[rows], need[rows], part)
+                out[rows] = part
+                return
         world: dict[str, dict[str, np.ndarray]] = {}
 
         def posed_family(f: str) -> dict[str, np.ndarray]:
