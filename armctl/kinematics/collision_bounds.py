@@ -116,6 +116,8 @@ class PairBounds:
         self._pl_off = offsets[pl] + self.r[self._pl_shape]
         self._pl_sphere = offsets[pl] + self.rho[self._pl_shape]  # a bounding sphere's lowest
         self._pt_rows = np.flatnonzero(~self.plane)
+        self._pt_of = np.full(self.point.size, -1)  # pair -> its place in the _pt_ arrays
+        self._pt_of[self._pt_rows] = np.arange(self._pt_rows.size)
         self._pt_i = self.point[self._pt_rows]
         self._pt_j = self.body[self._pt_rows]
         self._pt_h = self.h[self._pt_j]
@@ -243,22 +245,21 @@ class PairBounds:
     def below(self, ext: np.ndarray, bar: float) -> np.ndarray:
         """(k, P) bounds (m) as :meth:`dense` under the bar ``bar`` (m); elsewhere a lower bound
         >= ``bar``. Many configurations at once (a path) first take the shapes' bounding
-        spheres (:meth:`_path_gaps`; a sphere's height over a half space), then the field or
+        spheres (:meth:`_path_bounds`; a sphere's height over a half space), then the field or
         the support only where that is under the bar: on a path most pairs are far, and posing
         every core and measuring every pair would cost more than the spheres save."""
         k = ext.shape[0]
         if k * self.point.size <= _SPHERES_FIRST:
             return self.dense(ext)
         c = self._centres(ext)
-        out = np.empty((k, self.point.size))
+        out = self._path_bounds(c, bar)
         if self._pt_rows.size:
-            gap = self._path_gaps(c, bar)
-            kk, pp = np.nonzero(gap < bar)
+            kk, pp = np.nonzero(out < bar)  # the half space rows are +inf here
             if kk.size:
-                i, j = self._pt_i[pp], self._pt_j[pp]
-                gap[kk, pp] = _field(c[:, kk, i], self._cores_at(ext, kk, j), self.h[j].T,
+                q = self._pt_of[pp]
+                i, j = self._pt_i[q], self._pt_j[q]
+                out[kk, pp] = _field(c[:, kk, i], self._cores_at(ext, kk, j), self.h[j].T,
                                      self.r[j] + self.rho[i])
-            out[:, self._pt_rows] = gap
         if self._pl_rows.size:
             s = self._pl_shape
             n = self._pl_n[:, 0]  # (3, p)
@@ -271,40 +272,44 @@ class PairBounds:
             out[:, self._pl_rows] = height
         return out
 
-    def _path_gaps(self, c: np.ndarray, bar: float) -> np.ndarray:
-        """(k, p) lower bounds (m) of the pairs without a half space along a path, from the
-        centres ``c`` (3, k, S) of its configurations in order: the two bounding spheres' gap
-        wherever it is under ``bar``, and >= ``bar`` elsewhere.
+    def _path_bounds(self, c: np.ndarray, bar: float) -> np.ndarray:
+        """(k, P) lower bounds (m) of the pairs without a half space along a path (+inf in the
+        half space rows), from the centres ``c`` (3, k, S) of its configurations in order: the
+        two bounding spheres' gap wherever it is under ``bar``, and >= ``bar`` elsewhere.
 
         A path's samples come close together, so the gap is taken at the first sample of each
         window of :data:`_WINDOW`, less how far each of the two centres strays from there
         within the window (the gap cannot shrink by more); only the windows where that falls
         under the bar take the gap at each of their samples. When most windows do (a path
-        that moves fast between samples) every sample takes it."""
+        that moves fast between samples) every sample takes it. The result is the one (k, P)
+        array made (a gather of the windows' rows): each large temporary costs its page faults,
+        as glibc hands such memory back to the OS when it is freed."""
         k = c.shape[1]
         first = np.arange(0, k, _WINDOW)
         runs = np.diff(np.append(first, k)).astype(np.intp)
-        at = np.repeat(first, runs)  # each sample's window's first
-        # per coordinate: (k, S) arrays, not (3, k, S) ones (each large temporary costs its
-        # page faults: glibc hands such memory back to the OS when it is freed)
-        stray = np.sqrt(sum((c[r] - c[r].take(at, axis=0)) ** 2 for r in range(3)))  # (k, S)
+        window = np.repeat(np.arange(first.size), runs)  # each sample's window
+        # per coordinate: (k, S) arrays, not (3, k, S) ones
+        stray = np.sqrt(sum((c[r] - c[r].take(first[window], axis=0)) ** 2 for r in range(3)))
         reach = np.maximum.reduceat(stray, first, axis=0) + _SLACK  # (W, S)
         i, j = self._pt_i, self._pt_j
         c0 = c[:, first]
         lb = (_sphere_gap(c0.take(i, axis=-1), c0.take(j, axis=-1), self._pt_rho)
               - reach.take(i, axis=1) - reach.take(j, axis=1))
+        rows = np.full((first.size, self.point.size), np.inf)
+        rows[:, self._pt_rows] = lb
+        out = rows.take(window, axis=0)
         ww, pp = np.nonzero(lb < bar)
         if ww.size > _EVERY_SAMPLE * lb.size:
-            return _sphere_gap((x.take(i, axis=-1) for x in c), (x.take(j, axis=-1) for x in c),
-                               self._pt_rho)
-        gap = np.repeat(lb, runs, axis=0)
-        if ww.size:
+            out[:, self._pt_rows] = _sphere_gap((x.take(i, axis=-1) for x in c),
+                                                (x.take(j, axis=-1) for x in c), self._pt_rho)
+        elif ww.size:
             kk = (first[ww, None] + np.arange(_WINDOW)).ravel()
             pp = np.repeat(pp, _WINDOW)
             keep = kk < k
             kk, pp = kk[keep], pp[keep]
-            gap[kk, pp] = _sphere_gap(c[:, kk, i[pp]], c[:, kk, j[pp]], self._pt_rho[pp])
-        return gap
+            out[kk, self._pt_rows[pp]] = _sphere_gap(c[:, kk, i[pp]], c[:, kk, j[pp]],
+                                                     self._pt_rho[pp])
+        return out
 
     def _centres(self, ext: np.ndarray) -> np.ndarray:
         """(3, k, S) every shape's bounding centre (world, m) for frames ``ext`` (k, F + 1, 4,
