@@ -641,6 +641,10 @@ class CollisionGuard:
         if not near:
             return None  # clear: where it started does not matter (the common tick)
         d = D[0]
+        if start is None:
+            p = int(np.argmin(d))  # the nearest pair is under the clearance (near), and the
+            if d[p] < self.clearance:  # first of the nearest, as the general rule below picks
+                return p, float(d[p])
         close = d < self.clearance
         if start is None:
             bad = np.flatnonzero(close)

@@ -182,6 +182,18 @@ def test_a_path_is_measured_exactly_under_the_bar_and_bounded_over_it(samples):
         assert np.array_equal(fast < below, near)
 
 
+def test_the_refused_pair_is_the_first_nearest_under_the_clearance():
+    g, Q = _so101_scene_guard()
+    D = g.distances(Q, g.clearance)
+    refused = 0
+    for q, d in zip(Q, D):
+        bad = np.flatnonzero(d < g.clearance)
+        want = None if not bad.size else (int(bad[np.argmin(d[bad])]), float(d[bad].min()))
+        assert g.refused_pair(q) == want
+        refused += want is not None
+    assert 0 < refused < len(Q)
+
+
 def test_the_nearest_pairs_are_the_least_exact_distances():
     g, Q = _so101_scene_guard()
     exact = g.distances(Q[:30])
