@@ -1,6 +1,7 @@
 """Collision checking speed for a shipped arm with its scene (the table, a box, a cylinder):
-one configuration, one control tick, a 200-sample path, per configuration in a batch, and the
-jog's tick period with the per-tick guard on. Prints numbers; it is never a test.
+one configuration (at home, clear; and one within the clearance, refused), one control tick, a
+200-sample path, per configuration in a batch, and the jog's tick period with the per-tick guard
+on. Prints numbers; it is never a test.
 
     python3 tools/bench_collision.py [--arm so101] [--repeat 2000] [--jog-seconds 3]
 
@@ -51,15 +52,20 @@ def _scene() -> list[Obstacle]:
             Obstacle("post", Cylinder((0.25, -0.15, 0.1), 0.02, 0.2))]
 
 
-def _figures(g: CollisionGuard, cfg, repeat: int) -> dict[str, float]:
+def _figures(g: CollisionGuard, cfg, repeat: int) -> dict[str, float | None]:
     """Seconds per call of each figure, on whichever path is on now."""
     q = cfg.pose("home")
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
     batch = lo + np.random.default_rng(0).random((5000, len(lo))) * (hi - lo)
     frames = cfg.chain.fk_frames(q)
     way = np.linspace(q, cfg.pose("park") if "park" in cfg.poses else q, 200)
+    # the first of the batch with a pair within the clearance (refused): no early answer
+    near = np.flatnonzero(~g.clear_mask(batch[:500]))
+    q_near = batch[near[0]] if near.size else None
     return {
         "one configuration (FK + check)": _per_call(lambda: g.violation(q), repeat),
+        "one configuration near contact": (None if q_near is None else
+                                           _per_call(lambda: g.violation(q_near), repeat)),
         "  of which the check alone": _per_call(
             lambda: g.model.distances(frames, g.clearance), repeat),
         "one control tick (goal and start)": _per_call(lambda: g.violation(q, start=q), repeat),
