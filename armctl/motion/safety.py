@@ -638,10 +638,16 @@ class CollisionGuard:
                      ) -> tuple[int, float] | None:
         """The closest pair (index, signed distance m) that refuses joints ``q`` (strict, or
         may only move away from ``start``), else None."""
+        if self.model.clear_at(self.chain.model, q, self.clearance):
+            return None  # the common tick, compiled: nothing near, no distances made
         D, near = self._near(q, self.clearance)
         if not near:
             return None  # clear: where it started does not matter (the common tick)
         d = D[0]
+        if start is None:
+            p = int(np.argmin(d))  # the nearest pair is under the clearance (near), and the
+            if d[p] < self.clearance:  # first of the nearest, as the general rule below picks
+                return p, float(d[p])
         close = d < self.clearance
         if start is None:
             bad = np.flatnonzero(close)

@@ -166,6 +166,34 @@ def test_the_prefilter_measures_exactly_under_the_bar_and_bounds_the_rest(below)
     assert np.array_equal(fast < below, near)
 
 
+@pytest.mark.parametrize("samples", [203, 40, 12])
+def test_a_path_is_measured_exactly_under_the_bar_and_bounded_over_it(samples):
+    # smooth paths through near contact (most windows bounded from their first sample; 203 is
+    # no whole number of windows) and faster ones (12 samples a segment: every sample)
+    g, Q = _so101_scene_guard()
+    way = np.concatenate([np.linspace(Q[a], Q[a + 1], samples) for a in range(0, 8, 2)])
+    exact = g.distances(way)
+    for below in (0.0, 0.001, 0.02):
+        fast = g.distances(way, below)
+        near = exact < below
+        assert near.any() and (~near).any()
+        assert np.max(np.abs(fast[near] - exact[near])) <= 1e-12
+        assert np.all(fast[~near] >= below) and np.all(fast[~near] <= exact[~near] + 1e-12)
+        assert np.array_equal(fast < below, near)
+
+
+def test_the_refused_pair_is_the_first_nearest_under_the_clearance():
+    g, Q = _so101_scene_guard()
+    D = g.distances(Q, g.clearance)
+    refused = 0
+    for q, d in zip(Q, D):
+        bad = np.flatnonzero(d < g.clearance)
+        want = None if not bad.size else (int(bad[np.argmin(d[bad])]), float(d[bad].min()))
+        assert g.refused_pair(q) == want
+        refused += want is not None
+    assert 0 < refused < len(Q)
+
+
 def test_the_nearest_pairs_are_the_least_exact_distances():
     g, Q = _so101_scene_guard()
     exact = g.distances(Q[:30])
