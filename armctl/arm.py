@@ -56,11 +56,18 @@ from armctl.motion.portlock import PortLock
 from armctl.motion.safety import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.armlike import ArmLike
+    from types import TracebackType
+
+    from numpy.typing import ArrayLike
+
+    from armctl.armlike import ArmLike, PlanLike, RecordingSource, SequenceSource
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.sim_factory import SimArm
+    from armctl.motion.teach_ops import FollowStatus
     from armctl.servos.bus import ServoBus
+    from armctl.teach_files import Recording
 
 log = logging.getLogger(__name__)
 
@@ -235,7 +242,8 @@ class Arm:
     def __enter__(self) -> Arm:
         return self
 
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         self.close()
 
     def close(self, policy: str | None = None) -> str:
@@ -408,8 +416,9 @@ class Arm:
                          speed=speed)
         return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
-    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                         frame: str = "base", speed: float | None = None) -> Plan:
+    def plan_move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                         pitch: ArrayLike | None = None, frame: str = "base",
+                         speed: float | None = None) -> Plan:
         """The checked plan of :meth:`move_spline`, without moving (reads only)."""
         from armctl.motion.cartesian import spline_step
 
@@ -429,14 +438,14 @@ class Arm:
                          speed=speed)
         return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
 
-    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> Plan:
+    def plan_sequence(self, sequence: SequenceSource, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
         every move checked (a refusal names the keyframe), without moving."""
         from armctl.motion.teach_ops import plan_sequence
 
         return plan_sequence(self.motion, sequence, speed=speed)
 
-    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def plan_play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
                   approach_speed: float = 0.25) -> Plan:
         """The checked plan of :meth:`play`, without moving."""
         from armctl.motion.teach_ops import plan_play
@@ -459,17 +468,28 @@ class Arm:
         return Plan([step], self.motion.start())
 
     @overload
-    def execute(self, plan: Plan, wait: Literal[True] = ..., *,
+    def execute(self, plan: PlanLike, wait: Literal[True] = ..., *,
                 on_step: Callable[[str], None] | None = ...) -> MotionStats: ...
 
     @overload
-    def execute(self, plan: Plan, wait: Literal[False], *,
+    def execute(self, plan: PlanLike, wait: Literal[False], *,
                 on_step: Callable[[str], None] | None = ...) -> MoveHandle[MotionStats]: ...
 
-    def execute(self, plan: Plan, wait: bool = True, *,
-                on_step: Callable[[str], None] | None = None) -> MotionStats | MoveHandle:
+    @overload
+    def execute(self, plan: PlanLike, wait: bool = ..., *,
+                on_step: Callable[[str], None] | None = ...
+                ) -> MotionStats | MoveHandle[MotionStats]: ...
+
+    def execute(self, plan: PlanLike, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None
+                ) -> MotionStats | MoveHandle[MotionStats]:
         """Run a plan from ``plan_*`` (torque must be on). ``on_step(note)`` after each
-        step. Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle."""
+        step. Blocks and returns MotionStats; ``wait=False`` returns a MoveHandle. A plan
+        that is no :class:`~armctl.motion.plan.Plan` (a served arm's) is refused
+        (ArgumentError, nothing written), as :meth:`RemoteArm.execute` refuses this one's."""
+        if not isinstance(plan, Plan):
+            raise ArgumentError(f"execute takes a plan made by this arm's plan_*, got "
+                                f"{type(plan).__name__}", key="plan")
         return self.motion.execute(plan, wait, on_step=on_step)
 
     def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
@@ -495,7 +515,7 @@ class Arm:
         """Tool pose (world) of the goal now held: where the arm is commanded to be."""
         return self.fk(self.motion.start())
 
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
         return self.motion.solve(target, seed=seed)
 
@@ -510,9 +530,14 @@ class Arm:
                     duration: float | None = ..., *, wait: Literal[False],
                     profile: str = ...) -> MoveHandle[MotionStats]: ...
 
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: bool = ..., *,
+                    profile: str = ...) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
-                    profile: str = "minjerk") -> MotionStats | MoveHandle:
+                    profile: str = "minjerk") -> MotionStats | MoveHandle[MotionStats]:
         """Move to joints ``q`` (rad/m) along a straight joint-space line, all joints
         arriving together, at ``speed`` (fraction of the limits, default 0.5) or taking
         ``duration`` s (lengthened if that would break a limit). Refuses targets outside
@@ -533,12 +558,17 @@ class Arm:
     def go(self, name: str, speed: float | None = ..., *, wait: Literal[False]
            ) -> MoveHandle[MotionStats]: ...
 
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: bool = ...
+           ) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def go(self, name: str, speed: float | None = None, wait: bool = True
-           ) -> MotionStats | MoveHandle:
+           ) -> MotionStats | MoveHandle[MotionStats]:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
         return self._go(name, speed, wait)
 
-    def _go(self, name: str, speed: float | None, wait: bool) -> MotionStats | MoveHandle:
+    def _go(self, name: str, speed: float | None, wait: bool
+            ) -> MotionStats | MoveHandle[MotionStats]:
         plan = self.plan_go(name, speed=speed)
         self.motion.require_torque()
         return self.motion.execute(plan, wait)
@@ -550,7 +580,12 @@ class Arm:
     def home(self, speed: float | None = ..., *, wait: Literal[False]
              ) -> MoveHandle[MotionStats]: ...
 
-    def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
+    @overload
+    def home(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | MoveHandle[MotionStats]: ...
+
+    def home(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | MoveHandle[MotionStats]:
         """Move to the config's ``home`` pose."""
         return self._go("home", speed, wait)
 
@@ -561,7 +596,12 @@ class Arm:
     def park(self, speed: float | None = ..., *, wait: Literal[False]
              ) -> MoveHandle[MotionStats]: ...
 
-    def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveHandle:
+    @overload
+    def park(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | MoveHandle[MotionStats]: ...
+
+    def park(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | MoveHandle[MotionStats]:
         """Move to the config's ``park`` pose."""
         return self._go("park", speed, wait)
 
@@ -578,10 +618,16 @@ class Arm:
                 frame: str = ..., path: str = ..., speed: float | None = ...,
                 wait: Literal[False]) -> MoveHandle[MotionStats]: ...
 
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: bool = ...) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
-                wait: bool = True) -> MotionStats | MoveHandle:
+                wait: bool = True) -> MotionStats | MoveHandle[MotionStats]:
         """Move the tool to ``position`` (m) in ``frame`` ("base" | "world" | "tool").
 
         Orientation: ``rpy`` (rad, full pose), or ``pitch`` (approach pitch, rad: 0
@@ -608,10 +654,15 @@ class Arm:
                       *, frame: str = ..., path: str = ..., speed: float | None = ...,
                       wait: Literal[False]) -> MoveHandle[MotionStats]: ...
 
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: bool = ...) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
-                      wait: bool = True) -> MotionStats | MoveHandle:
+                      wait: bool = True) -> MotionStats | MoveHandle[MotionStats]:
         """Move the tool by ``dxyz`` (m) and rotate by ``drpy`` (rad), in the base frame
         (axes of the base, about the tool point) or the tool frame; a straight line by
         default. On arms with fewer than 6 joints a rotation keeps what the arm can do
@@ -620,9 +671,10 @@ class Arm:
         plan = self.plan_move_relative(dxyz, drpy, frame=frame, path=path, speed=speed)
         return self.motion.execute(plan, wait)
 
-    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                    frame: str = "base", speed: float | None = None,
-                    wait: bool = True) -> MotionStats | MoveHandle:
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                    pitch: ArrayLike | None = None, frame: str = "base",
+                    speed: float | None = None, wait: bool = True
+                    ) -> MotionStats | MoveHandle[MotionStats]:
         """Move the tool on a smooth path from where it is through ``positions`` (K x 3, m,
         in ``frame``: "base" or "world"), without stopping at them: a C2 position spline,
         the orientation interpolated smoothly (SQUAD), timed under
@@ -644,8 +696,14 @@ class Arm:
     def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
                 wait: Literal[False], speed: float | None = ...) -> MoveHandle[float | None]: ...
 
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: bool = ..., speed: float | None = ...
+                ) -> float | MoveHandle[float | None]: ...
+
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
-                wait: bool = True, speed: float | None = None) -> float | MoveHandle:
+                wait: bool = True, speed: float | None = None
+                ) -> float | MoveHandle[float | None]:
         """Open the gripper to ``fraction`` (0 closed .. 1 open), or to ``width`` (m) when
         the config gives the full-open width, never faster than the gripper's
         ``max_velocity`` times ``speed`` (default 1). The gripper is an axis of the
@@ -745,7 +803,7 @@ class Arm:
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
                stop: threading.Event | None = None,
                on_sample: Callable[[int, float, np.ndarray], None] | None = None,
-               force: bool = False) -> Any:
+               force: bool = False) -> Recording:
         """Record hand-guided motion to ``path`` (JSONL): torque off, sample joints and the
         tool pose at ``rate_hz``, each sample written and flushed at once. Ends after
         ``duration`` s, when ``stop`` is set, or on Ctrl-C (the file stays complete).
@@ -761,7 +819,7 @@ class Arm:
                       on_sample=on_sample, may_drop=lambda: self._refuse_dropping(
                           "record (it turns torque off)", force=force))
 
-    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats:
         """Replay a recording (path or Recording): move slowly to its start, then follow it
         with its timing (``speed`` x).
@@ -780,7 +838,8 @@ class Arm:
 
     def follow(self, leader: ArmLike, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,
-               on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any:
+               on_status: Callable[[FollowStatus], None] | None = None,
+               mapping: str = "auto") -> FollowStatus:
         """Mirror a hand-moved ``leader`` arm (opened with ``torque=False``) live: a slow
         approach to its pose first, then one goal per control tick within this arm's
         limits. ``mapping``: "joints" (joint to joint), "pose" (leader fk -> this arm's
@@ -791,7 +850,7 @@ class Arm:
         return follow(self.motion, leader, duration=duration, stop=stop,
                       approach_speed=approach_speed, on_status=on_status, mapping=mapping)
 
-    def run_sequence(self, sequence: Any, *, speed: float | None = None,
+    def run_sequence(self, sequence: SequenceSource, *, speed: float | None = None,
                      on_step: Callable[[str], None] | None = None) -> list[str]:
         """Run a keyframe sequence (path or KeyframeSequence); returns one line per step.
         Every keyframe is solved and every move checked before the arm moves."""

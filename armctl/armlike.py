@@ -15,19 +15,35 @@ Units: SI (m, rad, s); poses 4x4 in the world frame unless named otherwise.
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from types import TracebackType
+from typing import TYPE_CHECKING, Protocol, TypeAlias, TypeVar, runtime_checkable
 
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import ArrayLike
+    from typing_extensions import Self
+
     from armctl.arm import ArmState
     from armctl.config_types import ArmConfig, Obstacle
     from armctl.kinematics.chain import Chain
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
+    from armctl.motion.teach_ops import FollowStatus
+    from armctl.teach_files import KeyframeSequence, Recording
+
+# A recording or a keyframe sequence: loaded, or the path of its file (a served arm reads
+# the file here and sends its text, so a loaded one needs the path it was loaded from).
+RecordingSource: TypeAlias = "Recording | str | os.PathLike[str]"
+SequenceSource: TypeAlias = "KeyframeSequence | str | os.PathLike[str]"
+
+# what a running move's wait returns: MotionStats for a move, the goal (SI) for the gripper
+T_co = TypeVar("T_co", covariant=True)
 
 # Public names of Arm that are not part of the interface, and why (the test reads this).
 LOCAL_ONLY = {
@@ -62,8 +78,9 @@ class PlanLike(Protocol):
 
 
 @runtime_checkable
-class MoveLike(Protocol):
-    """A move running in the background (``wait=False``)."""
+class MoveLike(Protocol[T_co]):
+    """A move running in the background (``wait=False``); ``wait`` returns what the
+    blocking call returns (MotionStats for a move, the goal for the gripper)."""
 
     @property
     def done(self) -> bool: ...
@@ -73,7 +90,7 @@ class MoveLike(Protocol):
 
     def cancel(self) -> None: ...
 
-    def wait(self, timeout: float | None = None) -> Any: ...
+    def wait(self, timeout: float | None = None) -> T_co: ...
 
 
 @runtime_checkable
@@ -115,9 +132,10 @@ class ArmLike(Protocol):
     warnings: list[str]
 
     # -- life
-    def __enter__(self) -> Any: ...
+    def __enter__(self) -> Self: ...
 
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None: ...
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None: ...
 
     def close(self, policy: str | None = None) -> str: ...
 
@@ -161,7 +179,7 @@ class ArmLike(Protocol):
 
     def state(self) -> ArmState: ...
 
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray: ...
+    def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray: ...
 
     def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
                       ) -> np.ndarray: ...
@@ -180,16 +198,18 @@ class ArmLike(Protocol):
                      frame: str = "base", path: str = "joint",
                      speed: float | None = None) -> PlanLike: ...
 
-    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                         frame: str = "base", speed: float | None = None) -> PlanLike: ...
+    def plan_move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                         pitch: ArrayLike | None = None, frame: str = "base",
+                         speed: float | None = None) -> PlanLike: ...
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
                            path: str = "line", speed: float | None = None) -> PlanLike: ...
 
-    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> PlanLike: ...
+    def plan_sequence(self, sequence: SequenceSource, *, speed: float | None = None
+                      ) -> PlanLike: ...
 
-    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def plan_play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
                   approach_speed: float = 0.25) -> PlanLike: ...
 
     def plan_follow(self, leader: ArmLike, *, duration: float | None = None,
@@ -199,36 +219,41 @@ class ArmLike(Protocol):
                      speed: float | None = None) -> PlanLike: ...
 
     def execute(self, plan: PlanLike, wait: bool = True, *,
-                on_step: Callable[[str], None] | None = None) -> MotionStats | MoveLike: ...
+                on_step: Callable[[str], None] | None = None
+                ) -> MotionStats | MoveLike[MotionStats]: ...
 
     # -- moving
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
-                    profile: str = "minjerk") -> MotionStats | MoveLike: ...
+                    profile: str = "minjerk") -> MotionStats | MoveLike[MotionStats]: ...
 
     def go(self, name: str, speed: float | None = None, wait: bool = True
-           ) -> MotionStats | MoveLike: ...
+           ) -> MotionStats | MoveLike[MotionStats]: ...
 
-    def home(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveLike: ...
+    def home(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | MoveLike[MotionStats]: ...
 
-    def park(self, speed: float | None = None, wait: bool = True) -> MotionStats | MoveLike: ...
+    def park(self, speed: float | None = None, wait: bool = True
+             ) -> MotionStats | MoveLike[MotionStats]: ...
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
-                wait: bool = True) -> MotionStats | MoveLike: ...
+                wait: bool = True) -> MotionStats | MoveLike[MotionStats]: ...
 
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
-                      wait: bool = True) -> MotionStats | MoveLike: ...
+                      wait: bool = True) -> MotionStats | MoveLike[MotionStats]: ...
 
-    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                    frame: str = "base", speed: float | None = None,
-                    wait: bool = True) -> MotionStats | MoveLike: ...
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                    pitch: ArrayLike | None = None, frame: str = "base",
+                    speed: float | None = None, wait: bool = True
+                    ) -> MotionStats | MoveLike[MotionStats]: ...
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
-                wait: bool = True, speed: float | None = None) -> float | MoveLike: ...
+                wait: bool = True, speed: float | None = None
+                ) -> float | MoveLike[float | None]: ...
 
     def stop(self) -> None: ...
 
@@ -243,14 +268,40 @@ class ArmLike(Protocol):
     def record(self, path: str | Path, *, rate_hz: float = 50.0,
                duration: float | None = None, stop: threading.Event | None = None,
                on_sample: Callable[[int, float, np.ndarray], None] | None = None,
-               force: bool = False) -> Any: ...
+               force: bool = False) -> Recording: ...
 
-    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats: ...
 
     def follow(self, leader: ArmLike, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,
-               on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any: ...
+               on_status: Callable[[FollowStatus], None] | None = None,
+               mapping: str = "auto") -> FollowStatus: ...
 
-    def run_sequence(self, sequence: Any, *, speed: float | None = None,
+    def run_sequence(self, sequence: SequenceSource, *, speed: float | None = None,
                      on_step: Callable[[str], None] | None = None) -> list[str]: ...
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    # The type checker's half of the conformance (tests/test_armlike.py compares the text):
+    # each side, and each of its results, is what the interface says, or `python3 -m mypy`
+    # fails here naming the member that differs. Never run.
+    from armctl.arm import Arm
+    from armctl.motion.handle import MoveHandle
+    from armctl.motion.plan import Plan
+    from armctl.motion.safety import Scene
+    from armctl.remote.client import RemoteArm, RemoteMoveHandle, RemotePlan, RemoteScene
+
+    def _local(arm: Arm) -> ArmLike:
+        return arm
+
+    def _remote(arm: RemoteArm) -> ArmLike:
+        return arm
+
+    def _local_results(plan: Plan, move: MoveHandle[MotionStats], scene: Scene
+                       ) -> tuple[PlanLike, MoveLike[MotionStats], SceneLike]:
+        return plan, move, scene
+
+    def _remote_results(plan: RemotePlan, move: RemoteMoveHandle[MotionStats],
+                        scene: RemoteScene) -> tuple[PlanLike, MoveLike[MotionStats], SceneLike]:
+        return plan, move, scene

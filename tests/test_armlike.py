@@ -6,11 +6,15 @@ one side only, a renamed parameter or a changed default fails here."""
 from __future__ import annotations
 
 import inspect
+import re
 
+import numpy as np
 import pytest
 
 from armctl import armlike
 from armctl.arm import Arm
+from armctl.clock import SimClock
+from armctl.errors import ArgumentError
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.safety import Scene
@@ -20,8 +24,9 @@ from armctl.remote.client import RemoteArm, RemoteMoveHandle, RemotePlan, Remote
 COUNTERPARTS = {"Plan": "PlanLike", "RemotePlan": "PlanLike",
                 "MoveHandle": "MoveLike", "RemoteMoveHandle": "MoveLike",
                 "Scene": "SceneLike", "RemoteScene": "SceneLike",
-                "Arm": "Any", "RemoteArm": "Any",
-                "T": "Any"}  # MoveHandle[T]: what its move returns
+                "Arm": "Self", "RemoteArm": "Self",  # __enter__
+                "T": "T_co"}  # MoveHandle[T]: what its move returns
+_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9.]*")
 RESULTS = [(armlike.PlanLike, Plan), (armlike.PlanLike, RemotePlan),
            (armlike.MoveLike, MoveHandle), (armlike.MoveLike, RemoteMoveHandle),
            (armlike.SceneLike, Scene), (armlike.SceneLike, RemoteScene)]
@@ -32,9 +37,8 @@ def _normal(annotation: object) -> str:
     text = annotation if isinstance(annotation, str) else inspect.formatannotation(annotation)
     if text is inspect.Parameter.empty or text == "inspect._empty":
         return ""
-    for concrete, shared in COUNTERPARTS.items():
-        text = " | ".join(shared if part == concrete else part for part in text.split(" | "))
-    return text
+    # whole names only, also inside brackets (MoveHandle[MotionStats] -> MoveLike[MotionStats])
+    return _NAME.sub(lambda m: COUNTERPARTS.get(m.group(), m.group()), text)
 
 
 def _shape(fn: object) -> list[tuple[str, str, str, str]] | str:
@@ -105,3 +109,29 @@ def test_the_comparison_fails_on_drift() -> None:
     Drifted.pose_at_goal = None  # type: ignore[assignment,misc]
     wrong = "\n".join(_compare(armlike.ArmLike, Drifted))
     assert "stream_goal" in wrong and "solve" in wrong and "pose_at_goal" in wrong
+
+
+def test_the_interface_names_its_types() -> None:
+    """No ``Any`` in what the interface takes or returns: plans, recordings, sequences,
+    follow statuses and the context manager are named (the type checker holds them)."""
+    anys = [f"{protocol.__name__}.{name}: {shape}"
+            for protocol in (armlike.ArmLike, armlike.PlanLike, armlike.MoveLike,
+                             armlike.SceneLike)
+            for name, member in _members(protocol).items()
+            for shape in [_shape(member.fget if isinstance(member, property) else member)]
+            if any(re.search(r"\bAny\b", annotation) for *_, annotation in shape)]
+    assert not anys, "\n".join(anys)
+
+
+def test_an_arm_refuses_a_plan_it_did_not_make_as_the_remote_does() -> None:
+    """A plan of a served arm given to a local Arm: an ArgumentError naming it, nothing
+    written (a local plan given to a served arm: tests/remote/test_armlike_remote.py)."""
+    with Arm.open("so101", port="sim", clock=SimClock()) as arm:
+        before = arm.joints()
+        foreign = RemotePlan(1, "so101", before.copy(), 1.0)
+        with pytest.raises(ArgumentError, match="made by this arm's plan_") as info:
+            arm.execute(foreign)
+        assert info.value.key == "plan" and "RemotePlan" in str(info.value)
+        with pytest.raises(ArgumentError):
+            arm.execute(foreign, wait=False)
+        np.testing.assert_allclose(arm.joints(), before, atol=1e-9)  # nothing moved

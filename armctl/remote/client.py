@@ -32,7 +32,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
@@ -45,17 +45,26 @@ from armctl.remote.server import PROTOCOL_VERSION, WAIT_SLICE
 from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT, public_label
 
 if TYPE_CHECKING:  # pragma: no cover
+    from types import TracebackType
+
+    from numpy.typing import ArrayLike
+
     from armctl.arm import ArmState
-    from armctl.armlike import ArmLike
+    from armctl.armlike import ArmLike, PlanLike, RecordingSource, SequenceSource
     from armctl.config_types import Obstacle
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
+    from armctl.motion.teach_ops import FollowStatus
+    from armctl.teach_files import Recording
 
 log = logging.getLogger("armctl.remote")
 
 DEFAULT_TIMEOUT = 2.0  # s a query may take before the server counts as gone
 OPEN_WAIT = 0.5  # s opening a session waits at most for its connections (Zenoh's default)
 
+
+T = TypeVar("T")  # what a move's wait returns (MotionStats; the gripper: its goal)
 
 # the state's field ``time`` hides the module inside its class body
 _monotonic = time.monotonic
@@ -175,7 +184,7 @@ def _poll(deadline: float) -> float:
     return max(0.01, min(0.5, deadline - time.monotonic()))
 
 
-class RemoteMoveHandle:
+class RemoteMoveHandle(Generic[T]):
     """A move running on the server (like :class:`armctl.motion.handle.MoveHandle`)."""
 
     def __init__(self, arm: RemoteArm, move_id: int,
@@ -220,7 +229,7 @@ class RemoteMoveHandle:
             self._done, self._result = True, reply["done"]
             self._arm._state_after(reply.get("seq"))
 
-    def wait(self, timeout: float | None = None) -> Any:
+    def wait(self, timeout: float | None = None) -> T:
         """Wait for the end (``timeout`` s, None = as long as it runs); returns the move's
         stats (the gripper: its goal), raises its error; LinkLostError if the server goes."""
         deadline = None if timeout is None else time.monotonic() + timeout
@@ -240,7 +249,8 @@ class RemoteMoveHandle:
             raise self._error
         if self._error is not None:
             raise self._error
-        return self._result
+        result: T = self._result  # decoded by the codec: MotionStats, a float, ...
+        return result
 
     def __repr__(self) -> str:
         return f"<RemoteMoveHandle {self.move_id} {'done' if self._done else 'running'}>"
@@ -554,7 +564,7 @@ class RemoteArm:
               **kwargs: Any) -> Any:
         self._driving = True
         started = self._call(method, **kwargs)
-        handle = RemoteMoveHandle(self, int(started["move"]), on_note)
+        handle: RemoteMoveHandle[Any] = RemoteMoveHandle(self, int(started["move"]), on_note)
         return handle.wait() if wait else handle
 
     def _plan(self, method: str, **kwargs: Any) -> RemotePlan:
@@ -679,8 +689,9 @@ class RemoteArm:
                           pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
                           frame=frame, path=path, speed=speed)
 
-    def plan_move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                         frame: str = "base", speed: float | None = None) -> RemotePlan:
+    def plan_move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                         pitch: ArrayLike | None = None, frame: str = "base",
+                         speed: float | None = None) -> RemotePlan:
         return self._plan("plan_move_spline", positions=_array(positions), rpys=_array(rpys),
                           pitch=_array(pitch), frame=frame, speed=speed)
 
@@ -691,7 +702,8 @@ class RemoteArm:
                           drpy=None if drpy is None else np.asarray(drpy, dtype=float),
                           frame=frame, path=path, speed=speed)
 
-    def plan_sequence(self, sequence: Any, *, speed: float | None = None) -> RemotePlan:
+    def plan_sequence(self, sequence: SequenceSource, *, speed: float | None = None
+                      ) -> RemotePlan:
         """A keyframe sequence file (a path here), checked here as a file and planned on
         the server (its text travels)."""
         from armctl.teach_files import load_sequence
@@ -700,7 +712,7 @@ class RemoteArm:
                           lambda p: load_sequence(p, dof=self.dof, joint_types=self.types))
         return self._plan("plan_sequence", sequence=text, speed=speed)
 
-    def plan_play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def plan_play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
                   approach_speed: float = 0.25) -> RemotePlan:
         """A recording file (a path here), checked here as a file and planned on the
         server (its text travels, up to 1 MiB: about two minutes at 50 Hz)."""
@@ -722,8 +734,9 @@ class RemoteArm:
                      speed: float | None = None) -> RemotePlan:
         return self._plan("plan_gripper", fraction=fraction, width=width, speed=speed)
 
-    def execute(self, plan: RemotePlan, wait: bool = True, *,
-                on_step: Callable[[str], None] | None = None) -> MotionStats | RemoteMoveHandle:
+    def execute(self, plan: PlanLike, wait: bool = True, *,
+                on_step: Callable[[str], None] | None = None
+                ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """Run a plan this client made on this server: the server runs its own copy if it
         is still valid (it starts at the goal held now, it keeps clear of the scene as it is
         now; else it refuses: plan again). ``on_step(note)`` here after each step."""
@@ -733,7 +746,7 @@ class RemoteArm:
         return self._move("execute", wait, on_note=None if on_step is None else
                           (lambda note: on_step(str(note))), plan=plan.plan_id)
 
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits (computed here, seeded at ``seed`` or the present
         goal); UnreachableError if none."""
         if seed is None:
@@ -744,28 +757,28 @@ class RemoteArm:
 
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
-                    profile: str = "minjerk") -> MotionStats | RemoteMoveHandle:
+                    profile: str = "minjerk") -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_joints`, on the server."""
         return self._move("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
                           duration=duration, profile=profile)
 
     def go(self, name: str, speed: float | None = None, wait: bool = True
-           ) -> MotionStats | RemoteMoveHandle:
+           ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
         return self._move("go", wait, name=name, speed=speed)
 
     def home(self, speed: float | None = None, wait: bool = True
-             ) -> MotionStats | RemoteMoveHandle:
+             ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         return self._move("home", wait, speed=speed)
 
     def park(self, speed: float | None = None, wait: bool = True
-             ) -> MotionStats | RemoteMoveHandle:
+             ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         return self._move("park", wait, speed=speed)
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
-                wait: bool = True) -> MotionStats | RemoteMoveHandle:
+                wait: bool = True) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_to`, on the server."""
         return self._move("move_to", wait, position=np.asarray(position, dtype=float),
                           rpy=None if rpy is None else np.asarray(rpy, dtype=float),
@@ -775,21 +788,23 @@ class RemoteArm:
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
-                      wait: bool = True) -> MotionStats | RemoteMoveHandle:
+                      wait: bool = True) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_relative`, on the server."""
         return self._move("move_relative", wait, dxyz=np.asarray(dxyz, dtype=float),
                           drpy=None if drpy is None else np.asarray(drpy, dtype=float),
                           frame=frame, path=path, speed=speed)
 
-    def move_spline(self, positions: Any, rpys: Any = None, *, pitch: Any = None,
-                    frame: str = "base", speed: float | None = None,
-                    wait: bool = True) -> MotionStats | RemoteMoveHandle:
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
+                    pitch: ArrayLike | None = None, frame: str = "base",
+                    speed: float | None = None, wait: bool = True
+                    ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_spline`, on the server."""
         return self._move("move_spline", wait, positions=_array(positions), rpys=_array(rpys),
                           pitch=_array(pitch), frame=frame, speed=speed)
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
-                wait: bool = True, speed: float | None = None) -> float | RemoteMoveHandle:
+                wait: bool = True, speed: float | None = None
+                ) -> float | RemoteMoveHandle[float | None]:
         """As :meth:`armctl.arm.Arm.gripper`, on the server."""
         return self._move("gripper", wait, fraction=fraction, width=width, speed=speed)
 
@@ -861,7 +876,8 @@ class RemoteArm:
 
     def follow(self, leader: ArmLike, *, duration: float | None = None,
                stop: threading.Event | None = None, approach_speed: float = 0.25,
-               on_status: Callable[[Any], None] | None = None, mapping: str = "auto") -> Any:
+               on_status: Callable[[FollowStatus], None] | None = None,
+               mapping: str = "auto") -> FollowStatus:
         """This served arm mirrors ``leader`` (a local or remote arm, torque off), as
         :meth:`armctl.arm.Arm.follow`; the targets stream over the link."""
         from armctl.remote.follow import follow_remote
@@ -873,7 +889,7 @@ class RemoteArm:
     def record(self, path: str | Path, *, rate_hz: float = 50.0, duration: float | None = None,
                stop: threading.Event | None = None,
                on_sample: Callable[[int, float, np.ndarray], None] | None = None,
-               force: bool = False) -> Any:
+               force: bool = False) -> Recording:
         """As :meth:`armctl.arm.Arm.record`: the served arm records (torque off there,
         moved by hand there) and ``path`` is written here. The path is checked before
         torque changes; ``on_sample(k, t, q)`` runs here as samples arrive (a few times a
@@ -900,14 +916,14 @@ class RemoteArm:
         target.write_text(result["text"], encoding="utf-8")
         return load_recording(target)
 
-    def play(self, recording: Any, speed: float = 1.0, *, on_limit: str = "slow",
+    def play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
              approach_speed: float = 0.25) -> MotionStats:
         """As :meth:`armctl.arm.Arm.play` (a recording file here), planned and run on the
         server; the stats are the whole plan's (the approach included)."""
         plan = self.plan_play(recording, speed, on_limit=on_limit, approach_speed=approach_speed)
         return self.execute(plan)  # type: ignore[return-value]
 
-    def run_sequence(self, sequence: Any, *, speed: float | None = None,
+    def run_sequence(self, sequence: SequenceSource, *, speed: float | None = None,
                      on_step: Callable[[str], None] | None = None) -> list[str]:
         """As :meth:`armctl.arm.Arm.run_sequence` (a sequence file here): every keyframe
         solved and every move checked on the server before the arm moves."""
@@ -953,7 +969,8 @@ class RemoteArm:
     def __enter__(self) -> RemoteArm:
         return self
 
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         self.close()
 
     def __repr__(self) -> str:
