@@ -64,8 +64,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
     from armctl.kinematics.ik.tasks import IKTargetLike
+    from armctl.kinematics.trajectory import PathTrajectory
     from armctl.motion.sim_factory import SimArm
     from armctl.motion.teach_ops import FollowStatus
+    from armctl.remote.client import RemoteArm
     from armctl.servos.bus import ServoBus
     from armctl.teach_files import Recording
 
@@ -230,7 +232,7 @@ class Arm:
 
     @staticmethod
     def remote(endpoint: str | Sequence[str], *, arm: str | None = None,
-               timeout: float = 2.0, zenoh_config: str | Path | None = None) -> Any:
+               timeout: float = 2.0, zenoh_config: str | Path | None = None) -> RemoteArm:
         """The arm served as ``arm`` by ``armctl serve`` at Zenoh ``endpoint``
         (``"tcp/127.0.0.1:7447"``): an object with this class's API whose calls run on the
         server; a server gone raises LinkLostError within ``timeout`` s. Needs the
@@ -501,7 +503,8 @@ class Arm:
         return snap_to_ticks(self.motion, q, Tw, rotation=rotation)
 
     def plan_line(self, Tw: np.ndarray, *, rotation: bool = True, pitch: float | None = None,
-                  axis: Any = None, speed: float | None = None) -> Any:
+                  axis: Sequence[float] | None = None, speed: float | None = None
+                  ) -> PathTrajectory:
         """Plan a straight tool line from the held goal to world pose ``Tw``: every point
         solved within the soft limits with no jump and in the workspace, or a refusal
         naming the first bad point (see :func:`armctl.motion.cartesian.plan_line`)."""

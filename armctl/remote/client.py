@@ -826,7 +826,7 @@ class RemoteArm:
         """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
         return is_raised(self.cfg, self.fk, self.joints() if q is None else q)
 
-    def _publish_target(self, body: dict[str, Any], what: str) -> Any:
+    def _publish_target(self, body: dict[str, Any], what: str) -> TickResult:
         """Check the target as the server will (a refusal here is an ArgumentError naming
         ``what``), then send it."""
         if self._closed:
@@ -863,7 +863,7 @@ class RemoteArm:
         return self._publish_target(body, "stream_goal")
 
     def stream_pose(self, position: Sequence[float], *, pitch: float | None = None,
-                    pose: np.ndarray | None = None, speed: float = 1.0) -> Any:
+                    pose: np.ndarray | None = None, speed: float = 1.0) -> TickResult:
         """A Cartesian streaming target: a tool ``position`` (m, world) with an optional
         approach ``pitch`` (rad), or a full 4x4 world ``pose``; the server solves each new
         one once within the soft limits (an unreachable one is refused, said in
