@@ -5,10 +5,12 @@ results and exceptions.
 Code that drives "an arm" (the jog, leader-follower, a script) takes an :class:`ArmLike`
 and works with either. ``tests/test_armlike.py`` compares every public method and property
 of both classes with this protocol (names, parameters, defaults, return annotations) and
-fails on drift. A result that cannot be the same object on both sides (a plan holds live
-trajectories on the server; a running move is a thread there) is described by a protocol
-of its own here (:class:`PlanLike`, :class:`MoveLike`, :class:`SceneLike`), which the local
-and the remote class both fill.
+fails on drift; the type checker (``python3 -m mypy``) checks at the bottom of this module
+that each class, and each of its results, is what the protocol says (types, overloads).
+A result that cannot be the same object on both sides (a plan holds live trajectories on
+the server; a running move is a thread there) is described by a protocol of its own here
+(:class:`PlanLike`, :class:`MoveLike`, :class:`SceneLike`), which the local and the remote
+class both fill.
 
 Units: SI (m, rad, s); poses 4x4 in the world frame unless named otherwise.
 """
