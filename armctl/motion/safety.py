@@ -717,7 +717,7 @@ class Scene:
     planned afterwards, and every tick, is checked against what is here then.
 
     An obstacle inside the arm's base (overlapping a shape carried by the base, or the base
-    keep-out) or with a bad size is refused with a :class:`~armctl.errors.ConfigError`."""
+    keep-out) or with a bad size is refused with a :class:`~armctl.errors.ArgumentError`."""
 
     def __init__(self, cfg: Any) -> None:
         self.cfg = cfg
@@ -743,20 +743,20 @@ class Scene:
     def add(self, name: str, shape: Any) -> None:
         """Add (or replace) obstacle ``name``: a geometry shape in the base frame (m)."""
         from armctl.config_types import Obstacle, base_overlap
-        from armctl.errors import ConfigError, KinematicsError
+        from armctl.errors import ArgumentError, KinematicsError
         from armctl.kinematics.geometry import check_shape
 
         links = {lk.name for lk in self.cfg.collision.links}
         if not isinstance(name, str) or not name or name in links | {TABLE}:
-            raise ConfigError(f"obstacle name {name!r}: give a name that is not a link's or "
+            raise ArgumentError(f"obstacle name {name!r}: give a name that is not a link's or "
                               "'table'", key="scene")
         try:
             check_shape(shape)
         except KinematicsError as exc:
-            raise ConfigError(f"obstacle {name!r}: {exc}", key="scene") from None
+            raise ArgumentError(f"obstacle {name!r}: {exc}", key="scene") from None
         why = base_overlap(shape, self.cfg.collision.links, self.cfg.safety)
         if why:
-            raise ConfigError(f"obstacle {name!r} is inside the base ({why}): move it away "
+            raise ArgumentError(f"obstacle {name!r} is inside the base ({why}): move it away "
                               "from the arm's base", key="scene")
         self._obstacles[name] = Obstacle(name, shape)
         self._rebuild()
@@ -782,11 +782,11 @@ class Scene:
         self.add(name, Sphere(_vec3(center), float(radius)))
 
     def remove(self, name: str) -> None:
-        """Take obstacle ``name`` out (a ConfigError naming the known ones if absent)."""
-        from armctl.errors import ConfigError
+        """Take obstacle ``name`` out (an ArgumentError naming the known ones if absent)."""
+        from armctl.errors import ArgumentError
 
         if name not in self._obstacles:
-            raise ConfigError(f"no obstacle named {name!r} (known: "
+            raise ArgumentError(f"no obstacle named {name!r} (known: "
                               f"{', '.join(self._obstacles) or 'none'})", key="scene")
         del self._obstacles[name]
         self._rebuild()
@@ -798,14 +798,14 @@ class Scene:
 
 
 def _vec3(v: Sequence[float]) -> tuple[float, float, float]:
-    from armctl.errors import ConfigError
+    from armctl.errors import ArgumentError
 
     try:
         out = tuple(float(x) for x in v)
     except (TypeError, ValueError):
-        raise ConfigError(f"expected 3 numbers (m), got {v!r}", key="scene") from None
+        raise ArgumentError(f"expected 3 numbers (m), got {v!r}", key="scene") from None
     if len(out) != 3:
-        raise ConfigError(f"expected 3 numbers (m), got {len(out)}", key="scene")
+        raise ArgumentError(f"expected 3 numbers (m), got {len(out)}", key="scene")
     return out
 
 
@@ -814,7 +814,7 @@ def _rotation(rpy: Sequence[float]) -> tuple[tuple[float, ...], ...]:
 
     r = _vec3(rpy)
     if not all(math.isfinite(x) for x in r):
-        from armctl.errors import ConfigError
+        from armctl.errors import ArgumentError
 
-        raise ConfigError(f"rpy must be finite numbers (rad), got {list(r)}", key="scene")
+        raise ArgumentError(f"rpy must be finite numbers (rad), got {list(r)}", key="scene")
     return tuple(map(tuple, rpy_to_matrix(*r)))

@@ -11,7 +11,7 @@ import pytest
 
 from armctl.config import load_config
 from armctl.config_types import Obstacle
-from armctl.errors import ConfigError, SafetyError
+from armctl.errors import ArgumentError, SafetyError
 from armctl.kinematics.geometry import Sphere
 from armctl.motion.safety import CollisionGuard, Workspace
 
@@ -117,12 +117,14 @@ def test_a_path_that_starts_in_contact_may_only_move_away(monkeypatch):
 
 def test_obstacles_inside_the_base_or_with_bad_sizes_are_refused(open_sim):
     arm, _ = open_sim("so101")
-    with pytest.raises(ConfigError, match="inside the base"):
+    with pytest.raises(ArgumentError, match="inside the base"):
         arm.scene.add_box("in_base", size=(0.05, 0.05, 0.05), center=(0.02, 0.0, 0.03))
-    with pytest.raises(ConfigError, match="radius must be > 0"):
+    with pytest.raises(ArgumentError, match="radius must be > 0"):
         arm.scene.add_sphere("ball", -0.01, (0.3, 0, 0.1))
-    with pytest.raises(ConfigError, match="not a link's or 'table'"):
+    with pytest.raises(ArgumentError, match="not a link's or 'table'"):
         arm.scene.add_sphere("table", 0.01, (0.3, 0, 0.1))
+    with pytest.raises(ArgumentError, match="no obstacle named 'ghost'"):
+        arm.scene.remove("ghost")
     assert arm.scene.obstacles == ()
 
 
