@@ -277,6 +277,8 @@ class Keyframe:
     """One step of a sequence, in SI units.
 
     ``kind`` is "pose" (named pose), "joints", "cartesian", "gripper" or "wait".
+    ``pose`` names a named pose of the config (a joint vector, not a tool pose); ``path``
+    is the motion kind ("joint", "line" or "spline"), by the file's key, not a file path.
     ``time`` (s) is how long to take from the previous keyframe (None: timed by limits
     at ``speed``); for "wait" it is the pause.
     """
@@ -390,10 +392,10 @@ def parse_sequence(data: dict[str, Any], *, path: Path | None = None, dof: int |
         if speed is not None and not 0 < speed <= 1:
             raise ConfigError(f"speed is a fraction in (0, 1], got {speed}", path=p,
                               key=f"{where}.speed")
-        path_kind = kf.get("path", "joint")
-        if path_kind not in ("joint", "line", "spline"):
+        motion_kind = kf.get("path", "joint")
+        if motion_kind not in ("joint", "line", "spline"):
             raise ConfigError(f"path must be \"joint\", \"line\" or \"spline\", got "
-                              f"{path_kind!r}", path=p, key=f"{where}.path")
+                              f"{motion_kind!r}", path=p, key=f"{where}.path")
         if kind == "pose":
             if not isinstance(kf["pose"], str):
                 raise ConfigError("pose must be the name of a pose of the config", path=p,
@@ -410,7 +412,7 @@ def parse_sequence(data: dict[str, Any], *, path: Path | None = None, dof: int |
             pitch = _num(kf["pitch"], f"{where}.pitch", p) * A if "pitch" in kf else None
             if rpy is not None and pitch is not None:
                 raise ConfigError("give rpy or pitch, not both", path=p, key=where)
-            frames.append(Keyframe("cartesian", i, xyz=xyz, rpy=rpy, pitch=pitch, path=path_kind,
+            frames.append(Keyframe("cartesian", i, xyz=xyz, rpy=rpy, pitch=pitch, path=motion_kind,
                                    time=t, speed=speed))
         elif kind == "gripper":
             g = _num(kf["gripper"], f"{where}.gripper", p)

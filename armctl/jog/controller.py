@@ -88,7 +88,7 @@ class JogController:
             raise ArgumentError(f"chain has {chain.dof} joints but the jog params "
                                 f"{params.dof}")
         self.chain = chain
-        self.arm = arm
+        self.jogged = arm
         self.p = params
         self.solver = solver or JogSolver(chain)
         self.clock = as_clock(clock)  # the one clock interface
@@ -119,8 +119,13 @@ class JogController:
     # ------------------------------------------- the public names of the parts' figures
     @property
     def target(self) -> JoggedArm:
-        """Old name of :attr:`arm` (the jogged arm)."""
-        return self.arm
+        """Old name of :attr:`jogged` (the jogged arm)."""
+        return self.jogged
+
+    @property
+    def arm(self) -> JoggedArm:
+        """Old name of :attr:`jogged`: the :class:`JoggedArm` adapter, not an Arm."""
+        return self.jogged
 
     @property
     def mode(self) -> str:
@@ -256,9 +261,9 @@ class JogController:
                     self._handle(action, t_ev)
                 self._advance(now)
                 if self.goals_sent == sent and not self.stopped and self.torque_on:
-                    self.arm.idle()
+                    self.jogged.idle()
                 moving = self._motion is not None or self._joint_goal is not None
-                self.reads.tick(self.arm, now, moving=moving, period=self.p.period)
+                self.reads.tick(self.jogged, now, moving=moving, period=self.p.period)
         except ArmctlError as exc:
             # a bus fault, or the Arm's own safety stop (following error, overheating...): it
             # holds already; latch the stop, say why, keep the UI alive
@@ -399,7 +404,7 @@ class JogController:
         self._cancel_goal()
         self.confirm = None
         reason = self.latch.latch("STOPPED", "STOP: holding position, press r to resume")
-        self.arm.stop()
+        self.jogged.stop()
         self._resync()
         self._set_status(*reason)
 
@@ -408,7 +413,7 @@ class JogController:
         the arm meanwhile): motion cleared, goal and reference from the present."""
         self._cancel_goal()
         if self.torque_on:
-            self.arm.stop()
+            self.jogged.stop()
         self._resync()
 
     def _resume(self) -> None:
@@ -416,14 +421,14 @@ class JogController:
             return
         # Drop whatever the arm still meant to send and hold at the present, so the
         # first goal after `r` is where the arm is (never the goal from before the stop).
-        self.arm.stop()
+        self.jogged.stop()
         self._resync()
         self.latch.stopped = False
         self._set_status("OK", "resumed")
 
     def _torque(self, on: bool) -> None:
         self._cancel_goal()
-        self.arm.set_torque(on)
+        self.jogged.set_torque(on)
         self.latch.torque_on = on
         self._resync()
         if on:
@@ -433,7 +438,7 @@ class JogController:
 
     def _resync(self) -> None:
         """Goal and reference := where the arm is now (after stop, torque, resume)."""
-        self.q_goal = self.reads.read_now(self.arm)
+        self.q_goal = self.reads.read_now(self.jogged)
         self._ref = None
 
     def _gripper_event(self, a: KeyAction) -> None:
@@ -519,7 +524,7 @@ class JogController:
         if self._gripper_dirty and self.gripper is not None:
             self._gripper_dirty = False
             try:
-                self.arm.set_gripper(self.gripper)
+                self.jogged.set_gripper(self.gripper)
             except MotionRefusedError as exc:  # e.g. torque off: say so, nothing to stop
                 self._refuse("REFUSED", f"gripper: {exc}")
         if self._joint_goal is not None:
@@ -692,7 +697,7 @@ class JogController:
         """Send one goal; move the Cartesian reference along (``asked``: what was solved for)."""
         # last line of defence: never a goal further outside a soft limit than the last one
         q = self.guard.clip_goal(self.q_goal, q)
-        self.arm.send_goal(q)
+        self.jogged.send_goal(q)
         self.figures.sent()
         self.q_goal = q
         self._ref = None if asked is None else self.solver.followed(asked, self._fk_base(q))
@@ -703,7 +708,7 @@ class JogController:
         self.snapshot = replace(self.snapshot, exiting=True)
         inbox = self.inbox
         try:
-            inbox.exit_message = self.arm.run_exit_policy(inbox.abort)
+            inbox.exit_message = self.jogged.run_exit_policy(inbox.abort)
         except ArmctlError as exc:
             inbox.exit_message = f"exit policy failed: {exc}"
         finally:
@@ -733,7 +738,7 @@ class JogController:
         pose = self._fk_base(q)
         table_z = self.p.safety.table_z
         return JogSnapshot(
-            t=now, label=self.arm.label, joint_names=self.p.joint_names,
+            t=now, label=self.jogged.label, joint_names=self.p.joint_names,
             soft_limits=self.p.soft_limits, q=q.copy(), q_goal=self.q_goal.copy(),
             pose=pose, mode=s.mode, frame=s.frame, speed=s.speed,
             continuous=s.continuous, linear_step=s.linear_step, angular_step=s.angular_step,

@@ -330,17 +330,17 @@ def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
         task, pitches = "position+pitch", [approach_pitch(core, T0), *pk.tolist()]
 
     ends = [base_point(core, T) for T in keys[1:]]
-    path = f"tool spline through {format_mm(ends[0])}" + (
+    what = f"tool spline through {format_mm(ends[0])}" + (
         f" .. {format_mm(ends[-1])} ({k} keyframes)" if k > 1 else "")
     for i, p in enumerate(ends):  # the positions asked for first, then the path between
         core.checks.tool_target(p, q0, f"tool spline keyframe {i + 1} of {k} at {format_mm(p)}")
 
     def check(poses: np.ndarray) -> None:
         if len(poses) > MAX_LINE_SAMPLES:
-            raise MotionRefusedError(f"{path} refused before moving: it is far beyond this "
+            raise MotionRefusedError(f"{what} refused before moving: it is far beyond this "
                                      "arm (are the numbers in metres?)")
         base_pts = np.array([base_point(core, T) for T in poses])
-        core.checks.points(base_pts, path, lambda j: f"point {j} of {len(poses) - 1} at "
+        core.checks.points(base_pts, what, lambda j: f"point {j} of {len(poses) - 1} at "
                           f"{format_mm(base_pts[j])}")
 
     plan = plan_tool_spline(core.ik_chain, keys, q0, v_max=core.v_max * s,

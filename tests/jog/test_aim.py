@@ -84,7 +84,7 @@ def test_an_aim_below_the_table_is_refused_by_the_one_policy():
         # the arm's shapes to meet the table stops it, with the table's refusal
         assert c.snapshot.pose[2, 3] >= table - 1e-3, c.snapshot.pose[2, 3]
         guard = c.p.scene.guard
-        gap = guard.table_distance(c.arm.read_joints())[0]
+        gap = guard.table_distance(c.jogged.read_joints())[0]
         assert 0.0 <= gap < guard.clearance + 0.005, gap
         assert c.last_refusal is not None and c.last_refusal.code == "WORKSPACE_CLAMP"
         assert "table" in c.last_refusal.message
