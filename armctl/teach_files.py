@@ -228,10 +228,10 @@ def _read_recording(lines: list[tuple[int, str]], p: Path | None) -> Recording:
     if header.get("version") != VERSION:
         raise ConfigError(f"recording version {header.get('version')!r} is not supported "
                           f"(this armctl reads version {VERSION})", path=where, key="line 1")
-    joints = header.get("joints")
-    if not isinstance(joints, list) or not joints:
+    names = header.get("joints")  # the joint names, by the header's key
+    if not isinstance(names, list) or not names:
         raise ConfigError("header has no \"joints\" list", path=where, key="line 1")
-    ndof = len(joints)
+    ndof = len(names)
     ts: list[float] = []
     qs: list[list[float]] = []
     xyzs: list[list[float] | None] = []

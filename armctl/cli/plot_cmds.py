@@ -83,14 +83,14 @@ def joints_from_args(cfg, joints: list | None, pose: str | None,
         units.check_plausible_joints(q, joints, chain.joint_types, chain.joint_names,
                                      chain.limits, d)
         return q
-    poses = getattr(cfg, "poses", {}) or {}
+    named = getattr(cfg, "poses", {}) or {}
     if pose is not None:
-        if pose not in poses:
-            known = ", ".join(sorted(poses)) or "none"
+        if pose not in named:
+            known = ", ".join(sorted(named)) or "none"
             raise ArgumentError(f"--pose: {cfg.name} has no pose {pose!r} (known: {known})")
-        return np.asarray(poses[pose], dtype=float)
-    if "home" in poses:
-        return np.asarray(poses["home"], dtype=float)
+        return np.asarray(named[pose], dtype=float)
+    if "home" in named:
+        return np.asarray(named["home"], dtype=float)
     return np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
 
 

@@ -548,13 +548,13 @@ class JogController:
         if m.kind == "step":
             mag = min(mag, m.remaining)
         if m.key[0] == "aim":
-            self._aim_tick(m)
+            self._aim_cycle(m)
             return
-        done = self._joint_tick(m, mag) if m.key[0] == "joint" else self._cart_tick(m, mag)
+        done = self._joint_cycle(m, mag) if m.key[0] == "joint" else self._cart_cycle(m, mag)
         if m.kind == "step":
             m.remaining = 0.0 if done is None else m.remaining - done
 
-    def _joint_tick(self, m: _Motion, mag: float) -> float | None:
+    def _joint_cycle(self, m: _Motion, mag: float) -> float | None:
         _space, j, sign, _coarse = m.key
         lo, hi = self.p.soft_limits[j]
         name = self.p.joint_names[j]
@@ -575,7 +575,7 @@ class JogController:
             self._set_status("OK", "")
         return moved
 
-    def _cart_tick(self, m: _Motion, mag: float) -> float | None:
+    def _cart_cycle(self, m: _Motion, mag: float) -> float | None:
         _space, axis, sign, _coarse = m.key
         ref = self._ref
         assert ref is not None
@@ -596,7 +596,7 @@ class JogController:
         scale = self._try_increment(candidate, f"{'+' if sign > 0 else '-'}{AXIS_NAMES[axis]}")
         return None if scale is None else mag * scale
 
-    def _aim_tick(self, m: _Motion) -> None:
+    def _aim_cycle(self, m: _Motion) -> None:
         """One tick of an aim: the reference moves toward the aimed pose at the set speed."""
         ref, aim = self._ref, self._aim
         assert ref is not None and aim is not None

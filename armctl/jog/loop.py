@@ -89,19 +89,19 @@ class JogLoop:
         return self
 
     def run_for(self, seconds: float) -> int:
-        """Stepped clock only: run ``seconds`` of control ticks, advancing the clock one period
-        after each (deterministic, whatever the machine's speed). Returns the ticks run."""
+        """Stepped clock only: run ``seconds`` of control cycles, advancing the clock one period
+        after each (deterministic, whatever the machine's speed). Returns the cycles run."""
         if self.clock is None:
             raise RuntimeError("run_for needs a stepped clock (the loop thread runs itself)")
-        ticks = max(1, round(seconds * self.rate_hz))
+        cycles = max(1, round(seconds * self.rate_hz))
         rate = Rate(self.rate_hz, self.clock)
-        for _ in range(ticks):
+        for _ in range(cycles):
             if self.controller.finished:
                 break
             self.controller.tick()
             self.stats.add(self.period)
             rate.sleep()
-        return ticks
+        return cycles
 
     def stop(self, timeout: float = 2.0) -> None:
         """Ask the loop to end and wait for it (the current tick always completes)."""

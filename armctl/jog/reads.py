@@ -34,18 +34,18 @@ class PresentReads:
         self._next_health = 0.0
         self._last_health = -math.inf
 
-    def tick(self, arm: JoggedArm, now: float, *, moving: bool, period: float) -> None:
+    def tick(self, jogged: JoggedArm, now: float, *, moving: bool, period: float) -> None:
         """The reads due at ``now`` (s); ``period``: the loop's (s), half of it is early enough."""
         hz = self.hz if moving else min(self.hz, STATE_READ_HZ)
         if now >= self._next_q - 0.5 * period:
             self._next_q = max(self._next_q, now) + 1.0 / hz
-            self.q = np.asarray(arm.read_joints(), dtype=float)
+            self.q = np.asarray(jogged.read_joints(), dtype=float)
         if now >= self._next_health and (not moving or now - self._last_health > HEALTH_MAX_AGE):
             self._next_health = now + 1.0 / HEALTH_READ_HZ
             self._last_health = now
-            self.health = tuple(arm.read_health())
+            self.health = tuple(jogged.read_health())
 
-    def read_now(self, arm: JoggedArm) -> np.ndarray:
+    def read_now(self, jogged: JoggedArm) -> np.ndarray:
         """Read the present joints at once (off the schedule: after a stop, torque, resume)."""
-        self.q = np.asarray(arm.read_joints(), dtype=float)
+        self.q = np.asarray(jogged.read_joints(), dtype=float)
         return self.q.copy()

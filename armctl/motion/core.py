@@ -393,11 +393,11 @@ class MotionCore:
 
     def named_pose(self, name: str) -> np.ndarray:
         """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
-        poses = self.cfg.poses or {}
-        if name not in poses:
+        named = self.cfg.poses or {}
+        if name not in named:
             raise ArgumentError(f"no pose named {name!r} in the config (has: "
-                                f"{', '.join(sorted(poses)) or 'none'})", key=f"poses.{name}")
-        return np.asarray(poses[name], dtype=float)
+                                f"{', '.join(sorted(named)) or 'none'})", key=f"poses.{name}")
+        return np.asarray(named[name], dtype=float)
 
     # ------------------------------------------------------------------ executing
     def execute(self, plan: Plan, wait: bool = True, *,

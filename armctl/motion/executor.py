@@ -69,7 +69,8 @@ class TickResult:
 
 @dataclass
 class MotionStats:
-    """Summary of one executed motion (times in s, errors in rad/m).
+    """Summary of one executed motion (times in s, errors in rad/m). ``ticks``: the control
+    cycles run (a loop tick, by the field's historic name; not encoder steps).
 
     How it ended (see :mod:`armctl.motion.outcome`): ``settled`` (every joint within the
     settle tolerance of the end), ``final_error`` (the largest, rad/m) and ``final_errors``
@@ -143,8 +144,8 @@ class Executor:
         self.present: np.ndarray | None = None
         self.failures = 0
         self.gripper_failures = 0  # the gripper's own run of failed cycles
-        self._tick_count = 0
-        self.last_tick_at = -float("inf")  # clock time of the last control cycle
+        self._cycle_count = 0
+        self.last_cycle_at = -float("inf")  # clock time of the last control cycle
         # s past a motion's planned end (and the longest a rule may hold a goal short)
         self.settle_timeout = float(getattr(s, "settle_timeout", 1.0))
         # clock time by which the motion now running ends if each cycle left comes on time
@@ -269,8 +270,8 @@ class Executor:
                     raise SafetyError(msg)
             self._gripper_cycle()
             warnings = self._health_check()
-            self._tick_count += 1
-            self.last_tick_at = self.clock.now()
+            self._cycle_count += 1
+            self.last_cycle_at = self.clock.now()
         grip = self.gripper.present if self.gripper is not None else None
         result = TickResult(goal.copy(), np.asarray(present).copy(), clamps, refused, warnings,
                             refused_rule, grip)
@@ -284,13 +285,13 @@ class Executor:
         with self.lock:
             self._gripper_cycle()
             warnings = self._health_check()
-            self._tick_count += 1
-            self.last_tick_at = self.clock.now()
+            self._cycle_count += 1
+            self.last_cycle_at = self.clock.now()
         return warnings
 
     def idle_for(self) -> float:
         """Seconds since the last control cycle (of any kind)."""
-        return self.clock.now() - self.last_tick_at
+        return self.clock.now() - self.last_cycle_at
 
     def _gripper_cycle(self) -> None:
         g = self.gripper
@@ -351,10 +352,10 @@ class Executor:
             self.gripper.forget()
 
     def _health_check(self) -> list[str]:
-        if self._tick_count % self.health_every:
+        if self._cycle_count % self.health_every:
             return []
         # Alternate temperature and voltage so one cycle never carries both reads.
-        kind = "temperature" if (self._tick_count // self.health_every) % 2 == 0 else "voltage"
+        kind = "temperature" if (self._cycle_count // self.health_every) % 2 == 0 else "voltage"
         try:
             values = self.driver.read_si("present_temperature" if kind == "temperature"
                                          else "supply_voltage", self.driver.all_ids)

@@ -158,9 +158,9 @@ class GripperMotion:
                 break
             # Tick unless someone else does: nobody ticked since our own last cycle, or
             # nothing ticked at all for 1.5 periods.
-            if ex.last_tick_at == mine or ex.idle_for() > 1.5 * rate.period:
+            if ex.last_cycle_at == mine or ex.idle_for() > 1.5 * rate.period:
                 ex.tick_gripper()
-                mine = ex.last_tick_at
+                mine = ex.last_cycle_at
             if axis.active:
                 rate.sleep()
         return axis.result

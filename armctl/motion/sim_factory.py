@@ -54,11 +54,11 @@ class SimArm:
         unregister_bus(self.name)
 
 
-def start_pose(cfg: ArmConfig) -> np.ndarray:
-    """Where the simulated arm starts: the ``home`` pose, else mid soft limits (SI)."""
-    poses = getattr(cfg, "poses", {}) or {}
-    if "home" in poses:
-        return np.asarray(poses["home"], dtype=float)
+def start_q(cfg: ArmConfig) -> np.ndarray:
+    """Where the simulated arm starts (q, SI): the named pose ``home``, else mid soft limits."""
+    named = getattr(cfg, "poses", {}) or {}
+    if "home" in named:
+        return np.asarray(named["home"], dtype=float)
     return np.array([(j.soft_limits[0] + j.soft_limits[1]) / 2.0 for j in cfg.joints])
 
 
@@ -72,7 +72,7 @@ def build_sim_arm(cfg: ArmConfig, calibration: Calibration, clock: Clock, *,
     from armctl.sim import SimBus, register_bus
 
     spec = physics_spec(cfg) if physics else None
-    q0 = start_pose(cfg) if start is None else np.asarray(start, dtype=float)
+    q0 = start_q(cfg) if start is None else np.asarray(start, dtype=float)
     bus = SimBus(cfg.bus.protocol, baudrate=int(cfg.bus.baudrate), clock=clock,
                  wire_timing=wire_timing)
     ids: dict[str, int] = {}

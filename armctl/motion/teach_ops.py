@@ -221,7 +221,8 @@ def _gripper_track(core: MotionCore, rec: Recording, times: np.ndarray
 
 @dataclass
 class FollowStatus:
-    """Live numbers of a leader-follower session (rate in Hz, lag in s and rad).
+    """Live numbers of a leader-follower session (rate in Hz, lag in s and rad). ``ticks``:
+    the control cycles run (the field's historic name; not encoder steps).
 
     ``held``: follower joint -> the rule (:mod:`armctl.motion.outcome`) that has held its
     goal short of the leader for longer than ``safety.settle_timeout``."""
@@ -375,7 +376,7 @@ def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], A
     times a second; ``held()`` names the joints held short (the local follower's watch)."""
     rate = Rate(rate_hz, clock)
     t0 = rate.start
-    ticks = 0
+    cycles = 0
     status = FollowStatus(0.0, 0, 0.0, 0.0, 0.0)
     report_every = max(1, round(rate_hz / 5))
     history: list[tuple[float, np.ndarray]] = []  # (t, wanted): for the time lag
@@ -386,14 +387,14 @@ def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], A
                 break
             goal = wanted()
             res = send(goal)
-            ticks += 1
+            cycles += 1
             history.append((t, goal))
             if len(history) > 200:
                 del history[:100]
-            if ticks % report_every == 0:
+            if cycles % report_every == 0:
                 elapsed = max(clock.now() - t0, 1e-9)
                 lag = float(np.max(np.abs(goal - res.present)))
-                status = FollowStatus(t, ticks, (ticks - 1) / elapsed, lag,
+                status = FollowStatus(t, cycles, (cycles - 1) / elapsed, lag,
                                       _time_lag(history, res.present),
                                       sorted({c.joint for c in res.clamps if c.rule != "rate"}),
                                       dict(held() if held is not None else {}))
@@ -407,8 +408,8 @@ def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], A
                          "stopped the arm, or the link is gone)"):
             hold()
     elapsed = max(clock.now() - t0, 1e-9)
-    status.ticks = ticks
-    status.rate_hz = ticks / elapsed
+    status.ticks = cycles
+    status.rate_hz = cycles / elapsed
     status.t = elapsed
     status.held = dict(held() if held is not None else {})
     return status
@@ -464,12 +465,12 @@ def _keyframe_q(core: MotionCore, kf: Keyframe, seed: np.ndarray) -> np.ndarray:
     where = f"keyframe[{kf.index}]"
     label = _label(core, kf)
     if kf.kind == "pose":
-        poses = core.cfg.poses or {}
+        named = core.cfg.poses or {}
         name = _given(kf.pose, where, "pose")
-        if name not in poses:
+        if name not in named:
             raise ConfigError(f"no pose named {name!r} in the arm config (has: "
-                              f"{', '.join(sorted(poses)) or 'none'})", key=f"{where}.pose")
-        q = np.asarray(poses[name], dtype=float)
+                              f"{', '.join(sorted(named)) or 'none'})", key=f"{where}.pose")
+        q = np.asarray(named[name], dtype=float)
     elif kf.kind == "joints":
         q = _given(kf.joints, where, "joints")
         if q.size != core.dof:

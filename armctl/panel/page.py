@@ -155,9 +155,9 @@ class PanelPage:
                                               initial_value=100.0)
                 self.gripper.on_update(self._wrap(
                     lambda who, e: d.gripper(who, e.target.value / 100)))
-            for pose in ("home", "park"):
-                if pose in d.p.poses:
-                    gui.add_button(pose).on_click(self._wrap(self._go_to(pose)))
+            for name in ("home", "park"):  # named poses (joint vectors) of the config
+                if name in d.p.poses:
+                    gui.add_button(name).on_click(self._wrap(self._go_to(name)))
             self.holding = gui.add_checkbox("I am holding the arm", False,
                                             hint="allows torque off while the arm is raised "
                                                  "(the button, a recording, a calibration)")

@@ -77,7 +77,7 @@ class Playback:
         self.handle: Any = None
         self.present: np.ndarray | None = None
         self.status = f"playback of {path}: planning"
-        self._ticks = 0
+        self._cycles = 0
         self._cancel = False
 
     def tick(self, now: float) -> bool:
@@ -94,8 +94,8 @@ class Playback:
             self.status = (f"playing {self.recording.path} ({self.recording.duration:.1f} s "
                            f"recorded, x{self.speed:g})" + "".join(
                                f"; {w}" for w in plan.warnings))
-        self._ticks += 1
-        if self._ticks % VIEW_EVERY == 0:
+        self._cycles += 1
+        if self._cycles % VIEW_EVERY == 0:
             self.present = np.asarray(self.arm.joints(), dtype=float)
         if not self.handle.done:
             return True

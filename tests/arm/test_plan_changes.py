@@ -95,9 +95,9 @@ def test_plan_changes_cross_the_remote_link():
 def test_the_cli_tells_a_lengthened_move_and_puts_it_in_json(capsys):
     from armctl.cli.main import main
     from armctl.config import load_config
-    from armctl.motion.sim_factory import start_pose
+    from armctl.motion.sim_factory import start_q
 
-    start = start_pose(load_config("so101"))  # where the simulator starts
+    start = start_q(load_config("so101"))  # where the simulator starts
     target = [f"{v:.6f}" for v in start + 1.5 * ROLL]
     argv = ["move", "so101", "--joints", *target, "--duration", "0.01", "--sim-speed", "max",
             "--json"]
