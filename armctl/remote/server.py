@@ -162,9 +162,9 @@ class ArmServer:
         self._pending = 0  # queries waiting for or running in the pool
         self._pending_lock = threading.Lock()
         self._last_tick: Any = None
-        self._ticks = 0
-        self._loop_ticks = 0  # control periods run by the loop (the state's ``tick``)
-        self._published_ticks = 0
+        self._cycles = 0
+        self._loop_cycles = 0  # control periods run by the loop (the state's ``tick``)
+        self._published_cycles = 0
         self._cached: dict[str, Any] = {}
         self._cached_at = -1.0
         self._was_moving = False
@@ -262,7 +262,7 @@ class ArmServer:
     # ------------------------------------------------------------------ control loop
     def _on_tick(self, result: Any) -> None:
         self._last_tick = result
-        self._ticks += 1
+        self._cycles += 1
         if self._previous_on_tick is not None:
             self._previous_on_tick(result)
 
@@ -278,18 +278,18 @@ class ArmServer:
         clock = self.arm.clock
         rate = Rate(self.rate_hz, clock)
         while not self._stop.is_set():
-            self._loop_ticks += 1
+            self._loop_cycles += 1
             if not self._guarded("control tick", self._tick):
                 rate.reset()  # a failed tick: the next one a whole period later
             if not clock.stepped:
-                rate.sleep(self._between_ticks)
+                rate.sleep(self._between_cycles)
                 continue
             with self._lock:  # a move is registered under the lock: none begins meanwhile
                 if self.arm.moving or self._busy():
                     rate.reset()  # the move's own loop advances the clock
                 else:
                     rate.sleep()  # advances the stepped clock to the next tick
-            self._between_ticks(self.period)  # a stepped clock has no speed: a wall period
+            self._between_cycles(self.period)  # a stepped clock has no speed: a wall period
 
     def _guarded(self, what: str, step: Callable[[], dict[str, Any] | None]) -> bool:
         """Run one step of the loop and hand its state to the publisher; False when it
@@ -308,7 +308,7 @@ class ArmServer:
         self._loop_error = None
         return True
 
-    def _between_ticks(self, seconds: float) -> bool:
+    def _between_cycles(self, seconds: float) -> bool:
         """Wait ``seconds`` of the arm's clock for the next tick (the rate's ``wait``); the
         moment the driver's silence passes the watchdog time (monotonic, as the client's
         messages), hold the arm and publish that. True when serving ends meanwhile."""
@@ -420,11 +420,11 @@ class ArmServer:
         now = time.monotonic()
         tick = self._last_tick
         if (self._was_moving and not moving) or now - self._cached_at > HEALTH_PERIOD:
-            ticks = self._ticks
+            cycles = self._cycles
             q = self._refresh()  # newer than any tick before it (a hold resets the goal)
-            self._published_ticks = ticks
-        elif self._ticks != self._published_ticks and tick is not None:
-            self._published_ticks = self._ticks
+            self._published_cycles = cycles
+        elif self._cycles != self._published_cycles and tick is not None:
+            self._published_cycles = self._cycles
             q = np.asarray(tick.present, dtype=float)
             self._cached["goal"] = np.asarray(tick.goal, dtype=float)
         else:
@@ -441,7 +441,7 @@ class ArmServer:
             "pose": pose.tolist(), "torque": bool(self.arm.torque_enabled),
             "moving": moving, "streaming": self._stream is not None,
             "driver": self.lease.owner_label, "watchdog_s": self.lease.timeout,
-            "held": self.lease.tripped, "rate_hz": self.rate_hz, "tick": self._loop_ticks,
+            "held": self.lease.tripped, "rate_hz": self.rate_hz, "tick": self._loop_cycles,
             "gripper": self._cached.get("gripper"),
             "temperatures": self._cached.get("temperatures", {}),
             "loads": self._cached.get("loads", {}), "voltages": self._cached.get("voltages", {}),

@@ -208,16 +208,16 @@ def test_malformed_targets_are_dropped_and_counted_and_control_never_fails(hoste
     server, raw = hosted
     caplog.set_level(logging.ERROR, logger="armctl.remote")
     before = server._dropped["target"]
-    ticks0 = server._loop_ticks
+    cycles0 = server._loop_cycles
     for payload in BAD_TARGETS:
         put(raw, keys.target("so101"), payload)
     until(lambda: server._dropped["target"] >= before + len(BAD_TARGETS),
           f"not every bad target was dropped: {server._dropped}")
-    until(lambda: server._loop_ticks > ticks0 + 5, "the control loop stopped")
+    until(lambda: server._loop_cycles > cycles0 + 5, "the control loop stopped")
     assert server._dropped["target"] == before + len(BAD_TARGETS)
     assert server._stream is None and server.lease.owner is None  # nothing was taken
     assert not [r for r in caplog.records if "control tick failed" in r.getMessage()]
-    states = [s for s in server._publisher.states if s["tick"] > ticks0]
+    states = [s for s in server._publisher.states if s["tick"] > cycles0]
     assert every_period_told(server, states), "a control period passed without a state"
     until(lambda: server._publisher.states[-1]["dropped"]["target"] == server._dropped["target"],
           "the state does not count the dropped targets")
@@ -548,14 +548,14 @@ def test_a_stalled_network_never_stops_the_control_tick(hosted) -> None:
     server._publisher = stalled
     try:
         until(stalled.waiting.is_set, "no state was sent")
-        ticks0, stale0 = server._loop_ticks, server._outbox.stale
-        until(lambda: server._loop_ticks >= ticks0 + 10, "the control tick waited on the network")
+        cycles0, stale0 = server._loop_cycles, server._outbox.stale
+        until(lambda: server._loop_cycles >= cycles0 + 10, "the control tick waited on the network")
         assert server._outbox.stale - stale0 >= 8  # each tick's state replaced the one before
         assert server._outbox._slot is not None  # one state waits: the newest, not a queue
     finally:
         stalled.go.set()
         server._publisher = recorder
-    until(lambda: recorder.states and recorder.states[-1]["tick"] >= ticks0 + 10,
+    until(lambda: recorder.states and recorder.states[-1]["tick"] >= cycles0 + 10,
           "the newest state never went out")
     assert recorder.states[-1]["stale"] >= server._outbox.stale - 2  # the state tells
 
