@@ -24,12 +24,9 @@ CITED = [
     ("armctl.motion.executor", "Executor.tick"),
     ("armctl.clock", "Rate.next_tick"),
     ("armctl.jog.controller", "JogController.tick_count"),
-    ("armctl.jog.controller", "JogController.arm"),
-    ("armctl.jog.controller", "JogController.target"),
     ("armctl.jog.controller", "JogController._joint_cycle"),
     ("armctl.jog.controller", "JogController._cart_cycle"),
     ("armctl.jog.controller", "JogController._aim_cycle"),
-    ("armctl.jog.session", "JogSession.target"),
     ("armctl.jog.loop", "JogLoop.run_for"),
 ]
 # (module, dataclass, field) the glossary cites
@@ -88,4 +85,5 @@ def test_the_controller_jogs_its_jogged_arm_by_every_name():
 
     jogged = Still()
     c = JogController(cfg.chain, jogged, JogParams.from_config(cfg))
-    assert c.jogged is jogged and c.arm is jogged and c.target is jogged
+    assert c.jogged is jogged
+    assert not hasattr(c, "target") and not hasattr(c, "arm")  # no old names (unreleased)

@@ -118,16 +118,6 @@ class JogController:
 
     # ------------------------------------------- the public names of the parts' figures
     @property
-    def target(self) -> JoggedArm:
-        """Old name of :attr:`jogged` (the jogged arm)."""
-        return self.jogged
-
-    @property
-    def arm(self) -> JoggedArm:
-        """Old name of :attr:`jogged`: the :class:`JoggedArm` adapter, not an Arm."""
-        return self.jogged
-
-    @property
     def mode(self) -> str:
         return self.settings.mode
 

@@ -55,12 +55,6 @@ class JogSession:
             self.loop = JogLoop(self.controller)
         self.exit_message = ""
 
-
-    @property
-    def target(self) -> LiveArm:
-        """Old name of :attr:`jogged` (the jogged arm)."""
-        return self.jogged
-
     def close(self) -> str:
         """Stop the loop, then close the Arm in the configured exit state (see module doc)."""
         self.loop.stop(timeout=float(self.cfg.safety.park_timeout) + 2.0)
