@@ -25,7 +25,7 @@ import math
 import sys
 import threading
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -33,6 +33,16 @@ from armctl.cli import units
 from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
 from armctl.config_types import ON_EXIT
 from armctl.errors import ArgumentError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from pathlib import Path
+
+    from armctl.arm import Arm
+    from armctl.armlike import ArmLike, PlanLike
+    from armctl.clock import Clock
+    from armctl.motion.executor import MotionStats
+    from armctl.motion.plan import Plan
+    from armctl.motion.teach_ops import FollowStatus
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -84,8 +94,8 @@ def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _open(args: argparse.Namespace, config: str | None = None, port: str | None = None, *,
-          clock: Any = None, torque: bool = True, calibration: Any = None,
-          trace: Any = "args") -> Any:
+          clock: Clock | None = None, torque: bool = True, calibration: str | None = None,
+          trace: str | Path | None = "args") -> Arm:
     from armctl.arm import Arm
 
     if trace == "args":
@@ -107,11 +117,11 @@ def _open(args: argparse.Namespace, config: str | None = None, port: str | None 
     return arm
 
 
-def _label(arm: Any) -> str:
+def _label(arm: ArmLike) -> str:
     return "SIMULATED" if arm.simulated else str(arm.port)
 
 
-def format_pose(arm: Any) -> str:
+def format_pose(arm: ArmLike) -> str:
     """``X .. Y .. Z .. mm  rpy .. .. .. deg`` of the tool in the base frame (roll-pitch-yaw
     about fixed x y z; not the approach pitch)."""
     from armctl.kinematics.spatial import pose_to_xyz_rpy
@@ -123,7 +133,7 @@ def format_pose(arm: Any) -> str:
     return (f"X {x:.1f} Y {y:.1f} Z {z:.1f} mm  rpy roll {r:.1f} pitch {p:.1f} yaw {w:.1f} deg")
 
 
-def format_joints(arm: Any, q: np.ndarray | None = None) -> str:
+def format_joints(arm: ArmLike, q: np.ndarray | None = None) -> str:
     q = arm.joints() if q is None else q
     parts = []
     for name, kind, v in zip(arm.names, arm.types, q):
@@ -132,23 +142,24 @@ def format_joints(arm: Any, q: np.ndarray | None = None) -> str:
     return ", ".join(parts)
 
 
-def _finish(arm: Any, policy: str | None = None, out: Any = None) -> None:
+def _finish(arm: ArmLike, policy: str | None = None, out: TextIO | None = None) -> None:
     done = arm.close(policy=policy)
     print(f"exit policy: {done}", file=out or sys.stdout)
 
 
-def _text(args: argparse.Namespace) -> Any:
+def _text(args: argparse.Namespace) -> TextIO:
     """Where a command's text lines go: stdout, or stderr when ``--json`` owns stdout."""
     return sys.stderr if getattr(args, "json", False) else sys.stdout
 
 
-def _tell_changes(args: argparse.Namespace, plan: Any) -> None:
+def _tell_changes(args: argparse.Namespace, plan: PlanLike) -> None:
     """Say, before anything moves, every change the planner made to what was asked."""
     for change in plan.changes:
         print(f"planned: {change}", file=_text(args), flush=True)
 
 
-def _print_json(args: argparse.Namespace, arm: Any, plan: Any, stats: Any) -> None:
+def _print_json(args: argparse.Namespace, arm: ArmLike, plan: PlanLike, stats: MotionStats
+                ) -> None:
     """``--json``: the command's outcome in SI on stdout (joints rad/m, tool position m and
     rpy rad in the base frame, durations s) with ``changes``, the planner's
     (:meth:`armctl.motion.plan.PlanChange.as_dict`)."""
@@ -181,7 +192,8 @@ def _check_outputs(args: argparse.Namespace, *names: str) -> None:
 
 
 @contextlib.contextmanager
-def _planned(args: argparse.Namespace, plan: Callable[[Any], Any]) -> Iterator[tuple[Any, Any]]:
+def _planned(args: argparse.Namespace, plan: Callable[[Arm], Plan]
+             ) -> Iterator[tuple[Arm, Plan]]:
     """Open the arm of ``args`` without touching torque, build the command's whole plan
     with ``plan(arm)`` (reads only), and only then switch torque on (goal = present) and
     hand over ``(arm, plan)``; the arm is closed with its exit policy however the command
@@ -269,7 +281,7 @@ def run_move(args: argparse.Namespace) -> int:
                             "not with --joints or --line")
     target = _move_target(args)
 
-    def plan(arm: Any) -> Any:
+    def plan(arm: Arm) -> Plan:
         with _asked_first(args):
             if args.joints is not None:
                 return arm.plan_move_joints(target["joints"], speed=args.speed,
@@ -408,7 +420,7 @@ def run_play(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- follow
-def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> Any:
+def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> ArmLike:
     """The leader or follower: served elsewhere (``--leader-remote`` / ``--follower-remote``:
     the positional is then the served name) or opened here on its ``--*-port``."""
     endpoint = getattr(args, f"{which}_remote", None)
@@ -457,7 +469,7 @@ def run_follow(args: argparse.Namespace) -> int:
         stop = threading.Event()
         _enter_stops(stop)
 
-        def show(st: Any) -> None:
+        def show(st: FollowStatus) -> None:
             clamped = f"  clamped: {', '.join(st.clamped)}" if st.clamped else ""
             print(f"\r  {st.t:6.1f} s  rate {st.rate_hz:5.1f} Hz  lag {st.lag_s * 1000:4.0f} ms "
                   f"({math.degrees(st.lag_rad):4.1f} deg){clamped}   ", end="", file=sys.stderr,
