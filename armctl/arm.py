@@ -40,7 +40,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, overload
+from typing import TYPE_CHECKING, Any, Literal, cast, overload
 
 import numpy as np
 
@@ -56,6 +56,7 @@ from armctl.motion.portlock import PortLock
 from armctl.motion.safety import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
+    import os
     from types import TracebackType
 
     from numpy.typing import ArrayLike
@@ -69,6 +70,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.motion.teach_ops import FollowStatus
     from armctl.remote.client import RemoteArm
     from armctl.servos.bus import ServoBus
+    from armctl.servos.calibration_file import CalibrationFile
     from armctl.teach_files import Recording
 
 log = logging.getLogger(__name__)
@@ -94,9 +96,9 @@ class ArmState:
     gripper: float | None = None
 
 
-def _load(config: Any) -> ArmConfig:
+def _load(config: ArmConfig | str | os.PathLike[str]) -> ArmConfig:
     if hasattr(config, "joints") and hasattr(config, "chain"):
-        return config
+        return cast("ArmConfig", config)  # an ArmConfig, or one built alike by hand
     from armctl.config import load_config
 
     return load_config(config)
@@ -139,8 +141,9 @@ class Arm:
         atexit.register(self._atexit)
 
     @classmethod
-    def open(cls, config: Any, port: str = "sim", *, calibration: Any = None,
-             sim_speed: float = 1.0, clock: Any = None, torque: bool = True,
+    def open(cls, config: ArmConfig | str | os.PathLike[str], port: str = "sim", *,
+             calibration: CalibrationFile | str | os.PathLike[str] | None = None,
+             sim_speed: float = 1.0, clock: Clock | None = None, torque: bool = True,
              on_exit: str | None = None, baudrate: int | None = None,
              sim_start: Sequence[float] | None = None, retries: int | None = None,
              sim_setup: Callable[[SimArm], None] | None = None,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 from armctl.errors import ArgumentError
 
@@ -120,12 +120,12 @@ class WallClock:
         return "WallClock()"
 
 
-def as_clock(clock: Any) -> Clock:
+def as_clock(clock: Clock | None) -> Clock:
     """``clock`` as a :class:`Clock`: a clock as it is, None as a WallClock."""
     if clock is None:
         return WallClock()
     if hasattr(clock, "now") and hasattr(clock, "sleep"):
-        return clock  # type: ignore[no-any-return]
+        return clock
     raise ArgumentError(f"a clock needs now() and sleep(dt), got {clock!r}")
 
 
@@ -145,7 +145,7 @@ class Rate:
     :meth:`sleep` advances it, so the loop runs deterministically in tests.
     """
 
-    def __init__(self, hz: float, clock: Any = None) -> None:
+    def __init__(self, hz: float, clock: Clock | None = None) -> None:
         hz = float(hz)
         if not (math.isfinite(hz) and hz > 0):
             raise ArgumentError(f"a loop rate must be a frequency > 0 Hz, got {hz:g} Hz")
