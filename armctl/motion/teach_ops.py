@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -42,9 +42,12 @@ from armctl.teach_files import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.armlike import ArmLike
+    from armctl.armlike import ArmLike, RecordingSource, SequenceSource
     from armctl.clock import Clock
+    from armctl.kinematics.ik.tasks import IKTargetLike
+    from armctl.kinematics.recording_fit import FittedRecording
     from armctl.motion.core import MotionCore
+    from armctl.motion.executor import TickResult
 
 log = logging.getLogger("armctl.arm")
 
@@ -115,7 +118,7 @@ def record(core: MotionCore, path: str | Path, *, rate_hz: float = 50.0,
 
 def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
                       on_limit: str = "slow"
-                      ) -> tuple[Any, np.ndarray, PlanChange | None, str | None]:
+                      ) -> tuple[FittedRecording, np.ndarray, PlanChange | None, str | None]:
     """The one place a recording's samples become the joint trajectory to play
     (fitted and timed by :func:`armctl.motion.playback.plan_playback`):
     ``(trajectory, sample_times, slowed, message)`` where ``sample_times`` are the
@@ -149,8 +152,8 @@ def replay_trajectory(core: MotionCore, rec: Recording, *, speed: float = 1.0,
     return plan.trajectory, times, slowed, plan.message if plan.slowdown > 1.0 else None
 
 
-def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
-              approach_speed: float = 0.25) -> Plan:
+def plan_play(core: MotionCore, recording: RecordingSource, *, speed: float = 1.0,
+              on_limit: str = "slow", approach_speed: float = 0.25) -> Plan:
     """Plan a replay: a slow approach to the start of the fitted recording, then the
     recording with its timing (and its gripper, if recorded). Checks everything
     before the arm moves."""
@@ -176,8 +179,8 @@ def plan_play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit:
                              [message] if message else []))
 
 
-def play(core: MotionCore, recording: Any, *, speed: float = 1.0, on_limit: str = "slow",
-         approach_speed: float = 0.25) -> MotionStats:
+def play(core: MotionCore, recording: RecordingSource, *, speed: float = 1.0,
+         on_limit: str = "slow", approach_speed: float = 0.25) -> MotionStats:
     """See :meth:`armctl.arm.Arm.play`."""
     plan = plan_play(core, recording, speed=speed, on_limit=on_limit,
                      approach_speed=approach_speed)
@@ -239,7 +242,8 @@ class FollowStatus:
 MAPPINGS = ("auto", "joints", "pose")
 
 
-def same_kinematics(a: Any, b: Any, samples: int = 5, tol: float = 1e-3) -> bool:
+def same_kinematics(a: MotionCore | ArmLike, b: MotionCore | ArmLike, samples: int = 5,
+                    tol: float = 1e-3) -> bool:
     """Whether two arms have the same joints and the same fk (within ``tol`` m)."""
     if a.dof != b.dof or a.types != b.types:
         return False
@@ -252,7 +256,7 @@ def same_kinematics(a: Any, b: Any, samples: int = 5, tol: float = 1e-3) -> bool
     return True
 
 
-def joint_map(leader: ArmLike, follower: Any, mapping: str = "auto"
+def joint_map(leader: ArmLike, follower: MotionCore | ArmLike, mapping: str = "auto"
               ) -> Callable[[np.ndarray], np.ndarray]:
     """Leader joints -> follower joints.
 
@@ -283,7 +287,7 @@ def joint_map(leader: ArmLike, follower: Any, mapping: str = "auto"
     def through_pose(q: np.ndarray) -> np.ndarray:
         T = leader.fk(q)
         if follower.dof >= 6:
-            targets: list[Any] = [T, T[:3, 3]]
+            targets: list[IKTargetLike] = [T, T[:3, 3]]
         else:
             targets = [IKTarget(position=T[:3, 3], pitch=approach_pitch(leader, T)), T[:3, 3]]
         for target in targets:
@@ -307,7 +311,7 @@ def plan_follow(core: MotionCore, leader: ArmLike, *, duration: float | None = N
     return core.checks.checked(Plan([approach], target)), mapping_fn
 
 
-def follow_target(follower: Any, leader: Any, *, duration: float | None = None,
+def follow_target(follower: MotionCore | ArmLike, leader: ArmLike, *, duration: float | None = None,
                   mapping: str = "auto") -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
     """Check a leader-follower session (``follower``: a MotionCore or a served arm, anything
     with ``soft_lower``/``soft_upper``): ``(where the follower goes first, leader joints ->
@@ -350,7 +354,7 @@ def follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
     watch = HeldShortWatch(core.names, ex.step_limit, ex.dt, ex.settle_timeout)
     held: dict[str, str] = {}
 
-    def send(wanted: np.ndarray) -> Any:
+    def send(wanted: np.ndarray) -> TickResult:
         nonlocal held
         res = ex.tick(wanted, brake=True)
         now = core.clock.now()
@@ -363,7 +367,7 @@ def follow(core: MotionCore, leader: ArmLike, *, duration: float | None = None,
                        on_status=on_status, held=lambda: held)
 
 
-def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], Any],
+def follow_loop(wanted: Callable[[], np.ndarray], send: Callable[[np.ndarray], TickResult],
                 hold: Callable[[], object], *, rate_hz: float, clock: Clock,
                 duration: float | None = None, stop: threading.Event | None = None,
                 on_status: Callable[[FollowStatus], None] | None = None,
@@ -481,7 +485,7 @@ def _keyframe_q(core: MotionCore, kf: Keyframe, seed: np.ndarray) -> np.ndarray:
         if kf.rpy is not None:
             T[:3, :3] = rpy_to_matrix(*kf.rpy)
         Tw = core.chain.base @ T
-        target: Any = Tw if kf.rpy is not None else (
+        target: IKTargetLike = Tw if kf.rpy is not None else (
             IKTarget(position=Tw[:3, 3], pitch=kf.pitch) if kf.pitch is not None else Tw[:3, 3])
         q = _named(label, lambda: core.solve(target, seed=seed))
     core.checks.soft(q, label)
@@ -496,7 +500,7 @@ def _given(value: _V | None, where: str, part: str) -> _V:
     return value
 
 
-def _named(where: str, fn: Callable[[], Any]) -> Any:
+def _named(where: str, fn: Callable[[], _V]) -> _V:
     """Run ``fn``; a refusal it raises names the keyframe it is about first."""
     try:
         return fn()
@@ -603,7 +607,8 @@ def _spline_run(core: MotionCore, run: list[Keyframe], at: np.ndarray, span: str
     return step
 
 
-def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None) -> Plan:
+def plan_sequence(core: MotionCore, sequence: SequenceSource, *, speed: float | None = None
+                  ) -> Plan:
     """Plan a whole keyframe sequence (path or KeyframeSequence) from the held goal:
     parsed, every keyframe solved and every move checked, before anything moves. A
     refusal names the keyframe. Repeats are planned from where the previous pass ends."""
@@ -618,7 +623,7 @@ def plan_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None
     return core.checks.checked(Plan(steps, end))
 
 
-def run_sequence(core: MotionCore, sequence: Any, *, speed: float | None = None,
+def run_sequence(core: MotionCore, sequence: SequenceSource, *, speed: float | None = None,
                  on_step: Callable[[str], None] | None = None) -> list[str]:
     """See :meth:`armctl.arm.Arm.run_sequence`. Every keyframe is resolved (IK
     included) and every move planned and checked before the arm moves."""

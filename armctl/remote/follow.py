@@ -12,17 +12,21 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armctl.clock import WallClock
 from armctl.motion.teach_ops import FollowStatus, follow_loop, follow_target
 
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import ArmLike
+    from armctl.remote.client import RemoteArm, RemotePlan
 
-def plan_follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
+
+def plan_follow_remote(follower: RemoteArm, leader: ArmLike, *, duration: float | None = None,
                        approach_speed: float = 0.25, mapping: str = "auto"
-                       ) -> tuple[Any, Callable[[np.ndarray], np.ndarray]]:
+                       ) -> tuple[RemotePlan, Callable[[np.ndarray], np.ndarray]]:
     """Check a session of ``follower`` (a RemoteArm) mirroring ``leader`` and plan its
     approach on the server (reads only): ``(approach plan, leader joints -> follower
     joints)``."""
@@ -30,7 +34,7 @@ def plan_follow_remote(follower: Any, leader: Any, *, duration: float | None = N
     return follower.plan_move_joints(target, speed=approach_speed), mapping_fn
 
 
-def follow_remote(follower: Any, leader: Any, *, duration: float | None = None,
+def follow_remote(follower: RemoteArm, leader: ArmLike, *, duration: float | None = None,
                   stop: threading.Event | None = None, approach_speed: float = 0.25,
                   on_status: Callable[[FollowStatus], None] | None = None,
                   mapping: str = "auto") -> FollowStatus:
