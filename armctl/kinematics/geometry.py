@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from armctl.kinematics import kernels
 from armctl.kinematics._collision_codes import EPS as _EPS
 from armctl.kinematics.collision_bounds import PairBounds
 from armctl.kinematics.kernels import note_numpy_calls
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.model import ChainModel
 
 __all__ = ["Box", "Capsule", "CollisionModel", "Cylinder", "HalfSpace", "Pair", "Sphere",
            "box_box", "box_cylinder", "point_box", "point_cylinder", "posed", "segment_box",
@@ -552,9 +555,9 @@ class CollisionModel:
                                   self.owner)
         self._inexact = ~self._bounds.exact
         self._table = self._bounds.kernel_table([_family(s.kind) for s in self.shapes])
-        self._joined: tuple[Any, np.ndarray] | None = None  # (chain, table with its numbers)
+        self._joined: tuple[ChainModel, np.ndarray] | None = None  # (chain, table with its numbers)
 
-    def _table_at(self, chain: Any) -> np.ndarray:
+    def _table_at(self, chain: ChainModel) -> np.ndarray:
         """The kernel table with ``chain``'s numbers (made once per chain: a model serves one)."""
         joined = self._joined
         if joined is None or joined[0] is not chain:
@@ -642,7 +645,7 @@ class CollisionModel:
             self._measure(self._extended(frames)[0], need, out)
         return out
 
-    def compiled_at(self, chain: Any, Q: np.ndarray, below: float
+    def compiled_at(self, chain: ChainModel, Q: np.ndarray, below: float
                     ) -> tuple[np.ndarray, bool] | None:
         """(k, P) :meth:`distances` under the bar ``below`` (m) at joint vectors ``Q`` (k, dof,
         float64) of ``chain`` (a :class:`~armctl.kinematics.model.ChainModel` whose frames
@@ -665,7 +668,7 @@ class CollisionModel:
             near = int(np.count_nonzero(out < below))
         return out, near > 0
 
-    def clear_at(self, chain: Any, q: np.ndarray, below: float) -> bool:
+    def clear_at(self, chain: ChainModel, q: np.ndarray, below: float) -> bool:
         """True when the compiled kernel finds every pair at least ``below`` (m) apart at the
         joint vector ``q`` (dof, float64) of ``chain`` (as :meth:`compiled_at`): the common
         tick, answered without a distance array. False when some pair is nearer, and while the

@@ -32,6 +32,7 @@ from armctl.motion.plan import Step
 from armctl.motion.safety import format_mm
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import ArmLike
     from armctl.motion.core import MotionCore
 
 JUMP_LIMIT = math.radians(15.0)  # largest joint change between two samples of a line
@@ -226,7 +227,7 @@ def snap_to_ticks(core: MotionCore, q: np.ndarray, Tw: np.ndarray, *, rotation: 
     return best
 
 
-def approach_pitch(core: Any, T: np.ndarray) -> float:
+def approach_pitch(core: MotionCore | ArmLike, T: np.ndarray) -> float:
     """Approach pitch (rad) of tool pose T, measured exactly as the IK's position+pitch task."""
     from armctl.kinematics.ik.solve import solver_for
     from armctl.kinematics.ik.tasks import make_task, needed

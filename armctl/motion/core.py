@@ -45,15 +45,18 @@ from armctl.motion.plan_checks import PlanChecks
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
+    from armctl.kinematics.chain import Chain
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.driver import ServoDriver
+    from armctl.motion.safety import CollisionGuard
 
 log = logging.getLogger(__name__)
 
 RAISED_MARGIN = 0.03  # m of tool height over the table (or park, without one): "raised"
 
 
-def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
-                        guard: Any = None,
+def solve_within_limits(ik_chain: Chain, target: IKTargetLike, seed: np.ndarray,
+                        guard: CollisionGuard | None = None,
                         tool_ok: Callable[[np.ndarray], bool] | None = None) -> np.ndarray:
     """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
     or UnreachableError saying why and how close the best pose came.
@@ -94,7 +97,7 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
                       "or move the obstacle")
 
 
-def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
+def is_raised(cfg: ArmConfig, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
     """Whether torque off at ``q`` would let the arm fall: the tool more than
     :data:`RAISED_MARGIN` above the table (``safety.table_z``; without one, above its height
     in the ``park`` pose), unless ``q`` is within 5 deg of ``park`` (the rest it is built
@@ -277,7 +280,7 @@ class MotionCore:
 
     # ------------------------------------------------------------------ IK
     def ik_target(self, T: np.ndarray, *, rotation: bool, pitch: float | None,
-                  axis: Any) -> Any:
+                  axis: object) -> IKTargetLike:
         """The IK target for world pose ``T``: full pose, position + approach pitch,
         position + tool axis, or position only."""
         from armctl.kinematics.ik import IKTarget
@@ -291,7 +294,7 @@ class MotionCore:
             return IKTarget(position=p, axis=np.asarray(T[:3, :3] @ [0, 0, 1.0]))
         return p
 
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
         ws = self.executor.workspace
         return solve_within_limits(self.ik_chain, target,

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -21,9 +21,10 @@ from armctl.errors import BusError, ConfigError, NotFoundError, UnknownModelErro
 from armctl.servos.health import ServoHealth
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.config_types import ArmConfig
+    from armctl.config_types import ArmConfig, ShadowConfig
+    from armctl.protocol.tables import ModelTable
     from armctl.servos.bus import ServoBus
-    from armctl.servos.calibration import Calibration
+    from armctl.servos.calibration import Calibration, JointEntry
     from armctl.servos.calibration import Clamp as TickClamp  # the servo layer's clamp
 
 
@@ -38,7 +39,7 @@ class ServoRef:
     index: int  # joint index for joint/shadow, -1 for the gripper
 
 
-def _model_table(name: str) -> Any:
+def _model_table(name: str) -> ModelTable:
     from armctl.protocol.tables import get_model
 
     return get_model(name)
@@ -246,14 +247,14 @@ class ServoDriver:
         return self.bus.health(list(self.all_ids if ids is None else ids))
 
 
-def _shadow_ticks(entry: Any, q: float) -> int:
+def _shadow_ticks(entry: JointEntry, q: float) -> int:
     """Goal ticks of a mirrored shadow servo for joint value ``q``."""
-    sh = entry.shadow
+    sh = cast("ShadowConfig", entry.shadow)  # called for a joint with a shadow only
     mirrored = entry.calibration.mirrored(_model_table(str(sh.model)), sh.direction)
     return mirrored.ticks_unclamped(q)
 
 
-def _found_model_name(cfg: Any, number: int) -> str:
+def _found_model_name(cfg: ArmConfig, number: int) -> str:
     from armctl.protocol.tables import model_by_number
 
     try:

@@ -17,12 +17,14 @@ unit (rad, or m if prismatic).
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.config_types import GripperConfig
     from armctl.kinematics.trajectory import Trajectory
+    from armctl.motion.driver import ServoDriver
 
 
 class GripperResult(float):
@@ -61,10 +63,12 @@ class GripperAxis:
     ``max_velocity`` per second; ``cancel()`` ends the motion where it is.
     """
 
-    def __init__(self, driver: Any, gripper: Any, dt: float, following_error: float) -> None:
+    def __init__(self, driver: ServoDriver, gripper: GripperConfig, dt: float,
+                 following_error: float) -> None:
         self.driver = driver
         self.name = str(gripper.name)
-        self.lower, self.upper = sorted(driver.gripper_span)
+        # made for an arm whose gripper has a servo, so the span is set
+        self.lower, self.upper = sorted(cast("tuple[float, float]", driver.gripper_span))
         self.max_step = float(gripper.max_velocity) * dt
         self.following_error = float(following_error)
         self.goal: float | None = None  # last goal written (SI)

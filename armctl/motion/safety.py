@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,7 +33,9 @@ from armctl.errors import JointLimitError, SafetyError, ServoFaultError
 from armctl.kinematics.geometry import Body, CollisionModel, HalfSpace, posed
 
 if TYPE_CHECKING:
-    from armctl.config_types import KeepOut, Obstacle
+    from armctl.config_types import ArmConfig, KeepOut, Obstacle, SafetyConfig
+    from armctl.kinematics.chain import Chain
+    from armctl.kinematics.geometry import Shape
 
 
 @dataclass(frozen=True)
@@ -229,7 +231,7 @@ class Workspace:
     keepout: KeepOut | None = None
 
     @classmethod
-    def from_safety(cls, safety: Any) -> Workspace:
+    def from_safety(cls, safety: SafetyConfig) -> Workspace:
         """The workspace of a config's ``[safety]`` (:class:`~armctl.config_types.SafetyConfig`)."""
         box = getattr(safety, "workspace", None)
         return cls((np.asarray(box[0], float), np.asarray(box[1], float)) if box is not None
@@ -504,7 +506,7 @@ class GoalFilter:
 
 
 # ----------------------------------------------------------------------------- collisions
-def collision_bodies(cfg: Any, obstacles: Sequence[Any] = ()) -> list[Body]:
+def collision_bodies(cfg: ArmConfig, obstacles: Sequence[Obstacle] = ()) -> list[Body]:
     """The bodies of an arm and its scene (world frame): the config's ``[[link]]`` shapes, each
     on its joint's frame (index into ``Chain.fk_frames``: 0 base, 1.. joints, last the TCP), the
     table (a half space at ``[safety].table_z``, base frame) and ``obstacles`` (base frame)."""
@@ -538,7 +540,7 @@ class CollisionGuard:
     not enter it)."""
 
     model: CollisionModel
-    chain: Any
+    chain: Chain
     clearance: float
 
     def __post_init__(self) -> None:
@@ -556,7 +558,8 @@ class CollisionGuard:
         return np.minimum.reduceat(d[:, self._order], self._starts, axis=1)
 
     @classmethod
-    def from_config(cls, cfg: Any, obstacles: Sequence[Any] | None = None) -> CollisionGuard | None:
+    def from_config(cls, cfg: ArmConfig, obstacles: Sequence[Obstacle] | None = None
+                    ) -> CollisionGuard | None:
         """The guard of a config (its ``[[obstacle]]`` unless ``obstacles`` given); None when
         the config declares no link shapes."""
         obs = cfg.collision.obstacles if obstacles is None else obstacles
@@ -719,7 +722,7 @@ class Scene:
     An obstacle inside the arm's base (overlapping a shape carried by the base, or the base
     keep-out) or with a bad size is refused with a :class:`~armctl.errors.ArgumentError`."""
 
-    def __init__(self, cfg: Any) -> None:
+    def __init__(self, cfg: ArmConfig) -> None:
         self.cfg = cfg
         col = getattr(cfg, "collision", None)
         self._obstacles: dict[str, Obstacle] = {o.name: o for o in getattr(col, "obstacles", ())}
@@ -740,7 +743,7 @@ class Scene:
         if getattr(getattr(self.cfg, "collision", None), "links", ()):
             self.guard = CollisionGuard.from_config(self.cfg, self.obstacles)
 
-    def add(self, name: str, shape: Any) -> None:
+    def add(self, name: str, shape: Shape) -> None:
         """Add (or replace) obstacle ``name``: a geometry shape in the base frame (m)."""
         from armctl.config_types import Obstacle, base_overlap
         from armctl.errors import ArgumentError, KinematicsError

@@ -19,10 +19,11 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.clock import Clock
-    from armctl.config_types import ArmConfig
+    from armctl.config_types import ArmConfig, ServoConfig
+    from armctl.kinematics.chain import Chain
     from armctl.servos.calibration import Calibration
     from armctl.sim.bus import SimBus
-    from armctl.sim.physics.mjcf import BoxObject
+    from armctl.sim.physics.mjcf import ArmSpec, BoxObject
     from armctl.sim.physics.world import PhysicsWorld
     from armctl.sim.servo import VirtualServo
 
@@ -106,7 +107,7 @@ def build_sim_arm(cfg: ArmConfig, calibration: Calibration, clock: Clock, *,
 
 
 # ---- physics: the config's kinematics and the arm's mass data as a MuJoCo world ----------
-def _driven(cfg: ArmConfig) -> list[tuple[str, Any]]:
+def _driven(cfg: ArmConfig) -> list[tuple[str, ServoConfig]]:
     """(joint or gripper name, its ServoConfig) of every servo-driven axis."""
     out = [(j.name, j.servo) for j in cfg.joints if j.servo is not None]
     g = getattr(cfg, "gripper", None)
@@ -133,7 +134,7 @@ def _gear(direction: int, gear_ratio: float) -> float:
     return gear_ratio / direction  # q_per_tick = direction * rad_per_tick / gear_ratio
 
 
-def physics_spec(cfg: ArmConfig) -> Any:
+def physics_spec(cfg: ArmConfig) -> ArmSpec:
     """The :class:`armctl.sim.physics.mjcf.ArmSpec` of ``cfg``: joint frames from its
     chain, masses from ``armctl/data/physics/<arm>.toml`` (refused naming what is missing)."""
     from armctl.errors import ConfigError
@@ -237,13 +238,13 @@ def _finger_specs(fingers: Any, links: Any, parent: str, tool: np.ndarray,
     return tuple(out)
 
 
-def _radius(chain: Any) -> float:
+def _radius(chain: Chain) -> float:
     """The links' capsule radius (m): 3 % of the reach, 8..20 mm."""
     return float(min(0.02, max(0.008, 0.03 * chain.reach())))
 
 
-def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spec: Any,
-                  clock: Any) -> Any:
+def _attach_world(cfg: ArmConfig, calibration: Calibration, bus: SimBus, ids: dict[str, int],
+                  spec: ArmSpec, clock: Clock) -> PhysicsWorld:
     """Build the world and let every servo (shadows too) drive its joint."""
     from armctl.sim.physics.world import PhysicsWorld
 
@@ -263,7 +264,7 @@ def _attach_world(cfg: Any, calibration: Any, bus: Any, ids: dict[str, int], spe
     return world
 
 
-def _set_secondary(servo: Any, primary: int, *, reverse: bool) -> None:
+def _set_secondary(servo: VirtualServo, primary: int, *, reverse: bool) -> None:
     """Make a shadow listen to its primary's id (Dynamixel Secondary ID), turning the
     other way (Drive Mode bit 0) when it is mounted mirrored - as the arm's setup does."""
     servo.set("secondary_id", int(primary))
