@@ -38,7 +38,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -58,6 +58,9 @@ from armctl.jog.state import JogSnapshot, Refusal
 from armctl.jog.status import JogStatus
 from armctl.kinematics.chain import Chain
 from armctl.kinematics.spatial import inv_pose
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
 
 GRIPPER_STEP = 0.1  # fraction of the gripper range per z/x event (coarse: 2.5x)
 JUMP_LIMIT = math.radians(20)  # an IK answer farther than this from the last goal is a branch jump
@@ -83,7 +86,7 @@ class JogController:
     """Turns key intents into limited joint goals for one arm (see the module docstring)."""
 
     def __init__(self, chain: Chain, arm: JoggedArm, params: JogParams, *,
-                 solver: JogSolver | None = None, clock: Any = None) -> None:
+                 solver: JogSolver | None = None, clock: Clock | None = None) -> None:
         if chain.dof != params.dof:
             raise ArgumentError(f"chain has {chain.dof} joints but the jog params "
                                 f"{params.dof}")

@@ -9,11 +9,15 @@ second, independent line of defence. Every call comes from the jog loop thread.
 from __future__ import annotations
 
 import threading
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armctl.jog.jogged_arm import SIMULATED_LABEL, JointHealth
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import ArmLike
+    from armctl.motion.executor import TickResult
 
 SETTLE_TOLERANCE = 1e-5  # rad: the Arm's filtered goal counts as arrived within this
 
@@ -22,12 +26,12 @@ class LiveArm:
     """Drive ``arm`` from the jog loop (see module doc). ``label``: what the header calls the
     arm (default: SIMULATED for the simulator, else the port)."""
 
-    def __init__(self, arm: Any, label: str | None = None) -> None:
+    def __init__(self, arm: ArmLike, label: str | None = None) -> None:
         self.arm = arm
         self.label = label or (SIMULATED_LABEL if arm.simulated else str(arm.port))
         self._present: np.ndarray | None = None
         self._wanted: np.ndarray | None = None  # last goal the controller asked for
-        self.last_tick: Any = None  # the Arm's TickResult of the last stream cycle
+        self.last_tick: TickResult | None = None  # the Arm's TickResult of the last stream cycle
 
     def read_joints(self) -> np.ndarray:
         if self._present is not None:  # the last stream cycle just read it
@@ -50,7 +54,7 @@ class LiveArm:
             return
         self._stream()
         after = self.last_tick
-        if before is not None and np.array_equal(after.goal, before.goal):
+        if before is not None and after is not None and np.array_equal(after.goal, before.goal):
             self._wanted = None  # no progress (the Arm clamped it): nothing more to stream
 
     def _stream(self) -> None:

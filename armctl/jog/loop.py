@@ -15,12 +15,15 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from armctl.clock import Rate, WallClock
 from armctl.jog.params import JogParams
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
 
 
 class Ticked(Protocol):
@@ -38,7 +41,7 @@ class Ticked(Protocol):
     @property
     def wants_tick_now(self) -> bool: ...
 
-    def tick(self) -> Any: ...
+    def tick(self) -> object: ...  # what it returns is not read here
 
 
 class LoopStats:
@@ -70,7 +73,7 @@ class JogLoop:
     finished (the rate lives in one place, :attr:`JogParams.rate`, since each tick's increment is
     speed × period). With a stepped ``clock`` (tests) there is no thread: :meth:`run_for` ticks."""
 
-    def __init__(self, controller: Ticked, clock: Any = None) -> None:
+    def __init__(self, controller: Ticked, clock: Clock | None = None) -> None:
         self.controller = controller
         # a stepped clock (``clock.stepped``) runs no thread: :meth:`run_for` ticks and advances
         self.clock = clock if clock is not None and getattr(clock, "stepped", False) else None

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armctl.config_types import JogConfig, SafetyConfig
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.config_types import ArmConfig
+    from armctl.motion.safety import Scene
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ class JogParams:
     poses: Mapping[str, np.ndarray] = field(default_factory=dict)
     has_gripper: bool = False
     ramp_time: float = 0.1  # s from standstill to the set speed (bounds the acceleration)
-    scene: Any = None  # the arm's collision scene (armctl.motion.safety.Scene), shared with it
+    scene: Scene | None = None  # the arm's collision scene, shared with it
 
     @property
     def dof(self) -> int:
@@ -51,8 +55,8 @@ class JogParams:
         return 1.0 / self.rate
 
     @classmethod
-    def from_config(cls, cfg: Any, *, rate_hz: float | None = None, scene: Any = None
-                    ) -> JogParams:
+    def from_config(cls, cfg: ArmConfig, *, rate_hz: float | None = None,
+                    scene: Scene | None = None) -> JogParams:
         """The jog-relevant parts of an ArmConfig (see the config contract); ``scene``: the
         Arm's collision scene (default: the config's own, obstacles from ``[[obstacle]]``)."""
         if scene is None:

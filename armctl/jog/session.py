@@ -12,7 +12,7 @@ crashed loop, a closed terminal — the configured policy runs now.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from armctl.errors import ArgumentError
 from armctl.jog.controller import JogController
@@ -20,11 +20,18 @@ from armctl.jog.live_arm import LiveArm
 from armctl.jog.loop import JogLoop
 from armctl.jog.params import JogParams
 
+if TYPE_CHECKING:  # pragma: no cover
+    import os
+
+    from armctl.armlike import ArmLike
+    from armctl.config_types import ArmConfig
+    from armctl.servos.calibration_file import CalibrationFile
+
 MIN_RATE_HZ = 5.0
 MAX_RATE_HZ = 500.0
 
 
-def _with_rate(cfg: Any, rate_hz: float | None) -> Any:
+def _with_rate(cfg: ArmConfig, rate_hz: float | None) -> ArmConfig:
     """``cfg`` with ``safety.control_rate_hz = rate_hz``, so the Arm's rate limiter uses the
     jog's real tick period (its per-tick limits are velocity × period)."""
     if rate_hz is None:
@@ -40,7 +47,7 @@ class JogSession:
     """An open arm with its jog controller and (not yet started) control loop. ``label``:
     what the screen calls the arm (default: see :class:`LiveArm`)."""
 
-    def __init__(self, cfg: Any, arm: Any, *, label: str | None = None) -> None:
+    def __init__(self, cfg: ArmConfig, arm: ArmLike, *, label: str | None = None) -> None:
         self.cfg = cfg
         self.arm = arm
         self.jogged = LiveArm(arm, label)
@@ -72,15 +79,17 @@ class JogSession:
         self.close()
 
 
-def open_session(config: Any = "so101", port: str = "sim", *, rate_hz: float | None = None,
-                 calibration: Any = None, **arm_kwargs: Any) -> JogSession:
+def open_session(config: ArmConfig | str | os.PathLike[str] = "so101", port: str = "sim", *,
+                 rate_hz: float | None = None,
+                 calibration: CalibrationFile | str | os.PathLike[str] | None = None,
+                 **arm_kwargs: Any) -> JogSession:
     """Load ``config`` (a path or a bundled name), open the Arm on ``port`` ("sim" = the
     simulator of this config) and build the jog controller and loop at ``rate_hz``
     (default the config's ``safety.control_rate_hz``)."""
     from armctl.arm import Arm
     from armctl.config import load_config
 
-    cfg = config if hasattr(config, "chain") else load_config(config)
+    cfg = cast("ArmConfig", config) if hasattr(config, "chain") else load_config(config)
     cfg = _with_rate(cfg, rate_hz)
     arm = Arm.open(cfg, port=port, calibration=calibration, **arm_kwargs)
     try:
