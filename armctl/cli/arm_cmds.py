@@ -25,7 +25,7 @@ import math
 import sys
 import threading
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
 
@@ -40,6 +40,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.arm import Arm
     from armctl.armlike import ArmLike, PlanLike
     from armctl.clock import Clock
+    from armctl.config_types import ArmConfig
     from armctl.motion.executor import MotionStats
     from armctl.motion.plan import Plan
     from armctl.motion.teach_ops import FollowStatus
@@ -93,7 +94,8 @@ def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return {"sim_speed": value}
 
 
-def _open(args: argparse.Namespace, config: str | None = None, port: str | None = None, *,
+def _open(args: argparse.Namespace, config: ArmConfig | str | None = None,
+          port: str | None = None, *,
           clock: Clock | None = None, torque: bool = True, calibration: str | None = None,
           trace: str | Path | None = "args") -> Arm:
     from armctl.arm import Arm
@@ -105,7 +107,8 @@ def _open(args: argparse.Namespace, config: str | None = None, port: str | None 
         from armctl.config import load_config
         from armctl.motion.safety import Scene
 
-        apply_obstacles(Scene(load_config(config or args.config)), args)
+        # a name or path: `serve`, the one caller that passes an ArmConfig, has no --obstacle
+        apply_obstacles(Scene(load_config(cast("str", config or args.config))), args)
     arm = Arm.open(config or args.config, port=port or args.port,
                    calibration=calibration if calibration is not None else
                    getattr(args, "calibration", None),
