@@ -10,10 +10,18 @@ pages must enter it before they drive (anyone who reaches the address can watch)
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armctl.errors import ArgumentError
 from armctl.viz.live import LOOPBACK, require_viser
+
+if TYPE_CHECKING:  # pragma: no cover
+    import os
+    from pathlib import Path
+
+    from armctl.config_types import ArmConfig
+    from armctl.jog.session import JogSession
+    from armctl.servos.calibration_file import CalibrationFile
 
 
 def check_host(host: str, *, allow_remote: bool, password: str | None) -> list[str]:
@@ -35,7 +43,7 @@ class Panel:
     """A running panel (see module doc): ``session`` (the jog session), ``driver``,
     ``page``, ``url``. ``close()`` stops the page and the loop and runs the exit policy."""
 
-    def __init__(self, session: Any, *, host: str = "127.0.0.1", http_port: int = 8080,
+    def __init__(self, session: JogSession, *, host: str = "127.0.0.1", http_port: int = 8080,
                  password: str | None = None, calibration_path: str | None = None,
                  recording_path: str | None = None) -> None:
         from armctl.jog.loop import JogLoop
@@ -80,10 +88,12 @@ class Panel:
         self.close()
 
 
-def open_panel(config: Any = "so101", port: str = "sim", *, remote: str | None = None,
+def open_panel(config: ArmConfig | str | os.PathLike[str] = "so101", port: str = "sim", *,
+               remote: str | None = None,
                host: str = "127.0.0.1", http_port: int = 8080, allow_remote: bool = False,
-               password: str | None = None, zenoh_config: Any = None,
-               calibration: Any = None, **arm_kwargs: Any) -> Panel:
+               password: str | None = None, zenoh_config: str | Path | None = None,
+               calibration: CalibrationFile | str | os.PathLike[str] | None = None,
+               **arm_kwargs: Any) -> Panel:
     """Check everything, open the arm (``port``; or the arm served as ``config`` at the Zenoh
     endpoint ``remote``) and serve its panel on ``host:http_port`` (0: a free port)."""
     require_viser()

@@ -14,14 +14,24 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import MotionRefusedError
-from armctl.servos.calibrate import CalibrationSession, calibration_file, specs_from_config
+from armctl.servos.calibrate import (
+    CalibrationSession,
+    JointResult,
+    JointSweep,
+    calibration_file,
+    specs_from_config,
+)
 from armctl.servos.calibration import JointCalibration
 from armctl.servos.calibration_file import load_calibration, save_calibration
 from armctl.servos.lerobot_calibration import export_for_lerobot
 from armctl.teach_files import check_writable
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.arm import Arm
+    from armctl.config_types import ArmConfig
 
 
 class CalibrationSweep:
@@ -34,7 +44,7 @@ class CalibrationSweep:
 
     name = "calibration"
 
-    def __init__(self, arm: Any, cfg: Any, path: str | Path, *, pose: str = "zero",
+    def __init__(self, arm: Arm, cfg: ArmConfig, path: str | Path, *, pose: str = "zero",
                  lerobot: str | Path | None = None, eeprom: bool = False,
                  arm_id: str | None = None) -> None:
         bus = getattr(arm, "bus", None)
@@ -50,7 +60,7 @@ class CalibrationSweep:
         self.pose = pose
         self.stage = "start"  # start -> zero (waiting for the pose) -> sweep -> done
         self.live: dict[str, tuple[int, int, int]] = {}  # name -> (present, min, max) ticks
-        self.results: list[Any] = []
+        self.results: list[JointResult] = []
         self.written: list[Path] = []
         self.reopen = False  # EEPROM written: the open arm's calibration is stale
         self.status = "calibration: starting (torque goes off)"
@@ -135,7 +145,7 @@ class CalibrationSweep:
         return out
 
     @staticmethod
-    def _from_zero(sweep: Any) -> JointCalibration:
+    def _from_zero(sweep: JointSweep) -> JointCalibration:
         """The servo's own scale (no direction, gear or seam window: nothing is calibrated
         yet), zero where the sweep's zero pose read ``zero_raw``."""
         scale = JointCalibration(sweep.table, name=sweep.spec.name)

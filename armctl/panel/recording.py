@@ -10,18 +10,22 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from armctl.errors import MotionRefusedError
 from armctl.teach_files import check_writable, load_recording
 
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import ArmLike, MoveLike
+    from armctl.motion.executor import MotionStats
+
 RECORD_RATE_HZ = 50.0
 VIEW_EVERY = 3  # loop ticks between present-joint reads for the 3D view during a playback
 
 
-def _local(arm: Any, what: str) -> None:
+def _local(arm: ArmLike, what: str) -> None:
     if not hasattr(arm, "motion"):
         raise MotionRefusedError(f"{what} needs the arm on this machine: run the panel where "
                                  "the arm is plugged in")
@@ -33,7 +37,7 @@ class HandRecording:
 
     name = "recording"
 
-    def __init__(self, arm: Any, path: str | Path, *, rate_hz: float = RECORD_RATE_HZ) -> None:
+    def __init__(self, arm: ArmLike, path: str | Path, *, rate_hz: float = RECORD_RATE_HZ) -> None:
         _local(arm, "recording")
         self.arm = arm
         self.path = check_writable(path)
@@ -69,12 +73,12 @@ class Playback:
 
     name = "playback"
 
-    def __init__(self, arm: Any, path: str | Path, *, speed: float = 1.0) -> None:
+    def __init__(self, arm: ArmLike, path: str | Path, *, speed: float = 1.0) -> None:
         _local(arm, "playback")
         self.arm = arm
         self.recording = load_recording(path)
         self.speed = float(speed)
-        self.handle: Any = None
+        self.handle: MoveLike[MotionStats] | None = None
         self.present: np.ndarray | None = None
         self.status = f"playback of {path}: planning"
         self._cycles = 0
@@ -90,7 +94,7 @@ class Playback:
             if not self.arm.torque_enabled:
                 raise MotionRefusedError("torque is off: turn it on before a playback")
             plan = self.arm.plan_play(self.recording, speed=self.speed)  # may refuse
-            self.handle = self.arm.execute(plan, wait=False)
+            self.handle = cast("MoveLike[MotionStats]", self.arm.execute(plan, wait=False))
             self.status = (f"playing {self.recording.path} ({self.recording.duration:.1f} s "
                            f"recorded, x{self.speed:g})" + "".join(
                                f"; {w}" for w in plan.warnings))
