@@ -9,16 +9,19 @@ and the tool path of the plan, in SI units, without moving anything.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armctl.teach_files import Recording
 
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.motion.plan import Plan
+
 __all__ = ["plan_recording"]
 
 
-def plan_recording(plan: Any, start: np.ndarray, *, arm: str, joints: Sequence[str],
+def plan_recording(plan: Plan, start: np.ndarray, *, arm: str, joints: Sequence[str],
                    joint_types: Sequence[str], rate_hz: float = 50.0) -> Recording:
     """Samples (every 1/``rate_hz`` s, and each step's last point) of ``plan``'s joint
     trajectories from ``start`` (rad / m); gripper steps take no time here."""
