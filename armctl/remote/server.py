@@ -33,7 +33,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -52,6 +52,12 @@ from armctl.remote.notes import Notes
 from armctl.remote.outbox import Outbox
 from armctl.remote.solver import Job, TargetSolver
 from armctl.remote.watchdog import Lease, default_timeout, public_label
+
+if TYPE_CHECKING:  # pragma: no cover  (zenoh: an optional extra that ships its types)
+    import zenoh
+
+    from armctl.arm import Arm
+    from armctl.motion.executor import TickResult
 
 log = logging.getLogger("armctl.remote")
 
@@ -127,7 +133,7 @@ class ArmServer:
     :func:`~armctl.remote.watchdog.default_timeout`). ``start()`` opens the session;
     ``close()`` stops serving (the arm itself stays open: its owner closes it)."""
 
-    def __init__(self, arm: Any, *, name: str | None = None, listen: str = DEFAULT_ENDPOINT,
+    def __init__(self, arm: Arm, *, name: str | None = None, listen: str = DEFAULT_ENDPOINT,
                  allow_remote: bool = False, watchdog: float | None = None,
                  zenoh_config: str | Path | None = None, scout: bool = False,
                  connect: tuple[str, ...] = ()) -> None:
@@ -161,7 +167,7 @@ class ArmServer:
         self._dropped_logged = 0.0
         self._pending = 0  # queries waiting for or running in the pool
         self._pending_lock = threading.Lock()
-        self._last_tick: Any = None
+        self._last_tick: TickResult | None = None
         self._cycles = 0
         self._loop_cycles = 0  # control periods run by the loop (the state's ``tick``)
         self._published_cycles = 0
@@ -169,7 +175,8 @@ class ArmServer:
         self._cached_at = -1.0
         self._was_moving = False
         self._seq = 0
-        self._session: Any = None
+        self._session: zenoh.Session | None = None
+        # a zenoh.Publisher once started, read at each send (a test or the bench may wrap it)
         self._publisher: Any = None
         self._outbox: Outbox | None = None
         self._entities: list[Any] = []
@@ -183,7 +190,7 @@ class ArmServer:
         self._signatures.update({m: inspect.Signature(  # the link's own: keywords only
             [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None) for k in names])
             for m, names in OTHERS.items()})
-        self._previous_on_tick: Any = None
+        self._previous_on_tick: Callable[[TickResult], None] | None = None
         # the control loop's latest read: (monotonic s, joints, pose, moves begun, moving)
         self._read: tuple[float, np.ndarray, np.ndarray, int, bool] = (
             -1.0, np.zeros(0), np.eye(4), 0, False)
@@ -260,7 +267,7 @@ class ArmServer:
                 f"(loop {self.rate_hz:g} Hz, watchdog {self.watchdog:.2f} s); Ctrl-C to stop")
 
     # ------------------------------------------------------------------ control loop
-    def _on_tick(self, result: Any) -> None:
+    def _on_tick(self, result: TickResult) -> None:
         self._last_tick = result
         self._cycles += 1
         if self._previous_on_tick is not None:
@@ -477,7 +484,7 @@ class ArmServer:
             log.warning("armctl serve %s: dropped a message on %s: %s (dropped so far: %s)",
                         self.name, kind, door.short(str(exc)), dict(self._dropped))
 
-    def _on_alive(self, sample: Any) -> None:
+    def _on_alive(self, sample: zenoh.Sample) -> None:
         try:
             msg = door.fields(door.read(sample.payload), door.SIGNED, "a heartbeat")
             token = door.token(msg, required=True)
@@ -486,7 +493,7 @@ class ArmServer:
             return
         self.lease.seen(token)
 
-    def _on_target(self, sample: Any) -> None:
+    def _on_target(self, sample: zenoh.Sample) -> None:
         try:
             msg = door.read(sample.payload)
             token = door.token(msg, required=True)
@@ -521,7 +528,7 @@ class ArmServer:
             if self._solver is not None:
                 self._solver.submit(Job(token, n, target, seed))
 
-    def _on_query(self, query: Any) -> None:
+    def _on_query(self, query: zenoh.Query) -> None:
         """Check the query at the door (in Zenoh's thread: cheap, bounded by the size
         limit); answer a refused one at once, hand the rest to the pool (a full pool is
         a refusal too: every query gets an answer, even when this code has a bug)."""
@@ -532,7 +539,7 @@ class ArmServer:
             self._reply(query, codec.reply_error(RemoteError(
                 f"the server failed on this query: {type(exc).__name__}: {door.short(str(exc))}")))
 
-    def _take_query(self, query: Any) -> None:
+    def _take_query(self, query: zenoh.Query) -> None:
         try:
             key = str(query.key_expr)
             method = "info" if key == keys.info(self.name) else keys.method_of(key)
@@ -560,7 +567,7 @@ class ArmServer:
         with self._pending_lock:
             self._pending -= 1
 
-    def _reply(self, query: Any, body: bytes) -> None:
+    def _reply(self, query: zenoh.Query, body: bytes) -> None:
         try:
             query.reply(query.key_expr, body)
         except Exception as exc:  # the asker gave up (timed out) or the session closed
@@ -570,7 +577,8 @@ class ArmServer:
                              "its answer is sent or given up already"):
                 query.drop()
 
-    def check_call(self, method: str, args: list[Any], kwargs: dict[str, Any]) -> Any:
+    def check_call(self, method: str, args: list[Any], kwargs: dict[str, Any]
+                   ) -> inspect.BoundArguments:
         """The command ``method(*args, **kwargs)`` checked before it may run: an Arm method
         bound to the Arm's own signature (a move gets ``wait=False``), one of the link's
         own with its keyword arguments only (move ids integers, times finite); a
@@ -603,7 +611,8 @@ class ArmServer:
             door.number(kwargs, "timeout", WAIT_SLICE)
         return call
 
-    def _answer(self, query: Any, method: str, token: str, call: Any) -> None:
+    def _answer(self, query: zenoh.Query, method: str, token: str,
+                call: inspect.BoundArguments) -> None:
         try:
             self.lease.seen(token)
             try:
@@ -614,7 +623,7 @@ class ArmServer:
         finally:
             self._done_pending()
 
-    def _dispatch(self, method: str, token: str, call: Any) -> Any:
+    def _dispatch(self, method: str, token: str, call: inspect.BoundArguments) -> Any:
         """Run a checked command (see :meth:`check_call`) for the client with ``token``."""
         arm = self.arm
         kwargs = call.arguments
@@ -703,8 +712,8 @@ class ArmServer:
             raise
         return {"move": move_id}
 
-    def _plan(self, move_id: int, move: _Move, method: str, call: Any, took: bool,
-              tripped: str | None) -> None:
+    def _plan(self, move_id: int, move: _Move, method: str, call: inspect.BoundArguments,
+              took: bool, tripped: str | None) -> None:
         try:
             # not under the server lock: the control loop keeps publishing and watching
             # (it streams nothing while a move is being planned)
@@ -729,7 +738,7 @@ class ArmServer:
             move.planned.set()
 
     # ------------------------------------------------------------------ plans, files, jobs
-    def _make_plan(self, method: str, token: str, call: Any) -> dict[str, Any]:
+    def _make_plan(self, method: str, token: str, call: inspect.BoundArguments) -> dict[str, Any]:
         """Plan on the arm (its limits, scene and held goal are here), keep the plan for an
         ``execute`` by the same client, and describe it: what the client's RemotePlan holds."""
         arm = self.arm
@@ -765,7 +774,7 @@ class ArmServer:
             return parse_recording(text)
         return sequence_from_text(text, dof=self.arm.dof, joint_types=self.arm.types)
 
-    def _start(self, method: str, move: _Move, call: Any) -> Any:
+    def _start(self, method: str, move: _Move, call: inspect.BoundArguments) -> Any:
         """Start a checked move or job (in the background); its notes (the steps run, the
         samples recorded) go to ``move.notes`` for the client's ``wait``."""
         if method == "execute":
@@ -779,7 +788,7 @@ class ArmServer:
 
         folder = Path(tempfile.mkdtemp(prefix="armctl-record-"))
         path = folder / "recording.jsonl"
-        kwargs = dict(call.arguments, path=path)
+        kwargs: dict[str, Any] = dict(call.arguments, path=path)  # bound to record's signature
 
         def record(cancel: threading.Event) -> dict[str, Any]:
             try:
