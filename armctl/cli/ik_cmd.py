@@ -15,10 +15,20 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armctl.cli import units
 from armctl.errors import ArgumentError, ConfigError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Sequence
+
+    import numpy as np
+
+    from armctl.config_types import ArmConfig
+    from armctl.kinematics.chain import Chain
+    from armctl.kinematics.ik import IKResult
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 METHODS = ("auto", "analytic", "lm", "pinv", "jt", "ccd")
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
@@ -75,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
                             key="--roll")
     if args.rpy is not None:
         r, p_, y = units.angles(args.rpy, d, "--rpy")
-        target: Any = IKTarget(pos, rotation=rpy_to_matrix(r, p_, y))
+        target: IKTargetLike = IKTarget(pos, rotation=rpy_to_matrix(r, p_, y))
     elif args.pitch is not None:
         pitch = units.angle(args.pitch, d, "--pitch")
         roll = units.angle(args.roll, d, "--roll") if args.roll is not None else None
@@ -117,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_plausible(cfg: Any, chain: Any, pos: Any, toks: Any, d: Any) -> None:
+def _check_plausible(cfg: ArmConfig, chain: Chain, pos: np.ndarray,
+                     toks: Sequence[units.Token], d: units.Defaults) -> None:
     """A position whose numbers look like the wrong unit is refused with a hint."""
     import numpy as np
 
@@ -131,7 +142,7 @@ def _check_plausible(cfg: Any, chain: Any, pos: Any, toks: Any, d: Any) -> None:
               file=sys.stderr)
 
 
-def _print_human(cfg: Any, chain: Any, res: Any, deg: bool) -> None:
+def _print_human(cfg: ArmConfig, chain: Chain, res: IKResult, deg: bool) -> None:
     state = "solved" if res.success else "NOT solved (closest found)"
     print(f"{cfg.name}: {state} by {res.method} ({res.task}), {res.iterations} iteration(s)")
     for name, jt, v in zip(chain.joint_names, chain.joint_types, res.q):
@@ -147,7 +158,8 @@ def _print_human(cfg: Any, chain: Any, res: Any, deg: bool) -> None:
         print(f"  {res.message}")
 
 
-def _plot(chain: Any, target: Any, res: Any, path: str, seed: Any) -> None:
+def _plot(chain: Chain, target: IKTargetLike, res: IKResult, path: str,
+          seed: np.ndarray | None) -> None:
     try:
         from armctl.viz import draw_ik
     except ImportError as exc:  # the pictures module or matplotlib (the [plot] extra) is missing

@@ -13,12 +13,15 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from armctl.cli import units
 from armctl.errors import ArgumentError, ConfigError, JointLimitError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.config_types import ArmConfig, JointGeometry, ServoConfig
 
 
 def register(subparsers: Any) -> None:
@@ -60,7 +63,7 @@ def add_joint_source(p: argparse.ArgumentParser,
     units.add_unit_switches(p, deg_help="bare revolute joint values in degrees", mm_help=mm_help)
 
 
-def _joint_vector(cfg: Any, args: argparse.Namespace) -> tuple[np.ndarray, list[str]]:
+def _joint_vector(cfg: ArmConfig, args: argparse.Namespace) -> tuple[np.ndarray, list[str]]:
     """The joints (SI) and the unit each is reported in: the unit typed, else the default."""
     d = units.Defaults.of(args)
     types = [j.type for j in cfg.joints]
@@ -76,7 +79,7 @@ def _joint_vector(cfg: Any, args: argparse.Namespace) -> tuple[np.ndarray, list[
     return q, typed
 
 
-def _check_limits(cfg: Any, q: np.ndarray, typed: list[str], strict: bool) -> None:
+def _check_limits(cfg: ArmConfig, q: np.ndarray, typed: list[str], strict: bool) -> None:
     """Warn (or with ``strict`` refuse) a joint outside its limits, in the unit it was typed."""
     for name, value, lo, hi in cfg.chain.limit_violations(q):
         unit = typed[cfg.joint_names.index(name)]
@@ -116,7 +119,7 @@ def run_fk(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- info
-def _geometry_text(cfg: Any, g: Any) -> str:
+def _geometry_text(cfg: ArmConfig, g: JointGeometry) -> str:
     u = cfg.units
     L = u.length_scale
     A = u.angle_scale
@@ -124,7 +127,8 @@ def _geometry_text(cfg: Any, g: Any) -> str:
         a, alpha, d, theta = g.dh
         return (f"a={a / L:g} {u.length} alpha={alpha / A:g} {u.angle} d={d / L:g} {u.length} "
                 f"theta={theta / A:g} {u.angle}")
-    (xyz, rpy) = g.origin
+    # a joint's geometry is given by its DH row or by its origin: no DH row, so an origin
+    (xyz, rpy) = cast("tuple[tuple[float, ...], tuple[float, ...]]", g.origin)
     text = (f"xyz=({', '.join(f'{v / L:g}' for v in xyz)}) {u.length} "
             f"rpy=({', '.join(f'{v / A:g}' for v in rpy)}) {u.angle}")
     if g.axis is not None:
@@ -144,7 +148,7 @@ def _table(rows: list[list[str]]) -> list[str]:
     return lines
 
 
-def _servo_text(s: Any) -> str:
+def _servo_text(s: ServoConfig | None) -> str:
     if s is None:
         return "-"
     text = f"{s.id} {s.model}"

@@ -14,12 +14,18 @@ import sys
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from armctl.errors import ArgumentError, ArmctlError, BusError, ConfigError
 from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
 from armctl.protocol.families import SCAN_ORDER
 from armctl.protocol.instructions import BROADCAST_ID
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.config_types import ArmConfig
+    from armctl.servos.bus import ServoBus
+    from armctl.servos.calibrate import CalibrationSession
+    from armctl.servos.calibration import Calibration
 
 
 # -- terminal I/O (tests replace these two) --------------------------------------------------
@@ -208,7 +214,7 @@ def run_scan(args: argparse.Namespace) -> int:
 
 
 # -- servo read/write/set-id/set-baud --------------------------------------------------------
-def _open_one(args: argparse.Namespace, stack: ExitStack) -> Any:
+def _open_one(args: argparse.Namespace, stack: ExitStack) -> ServoBus:
     """Open the bus and declare ``--id`` as the model it answers with."""
     from armctl.protocol.tables import model_by_number
     from armctl.servos import make_bus
@@ -243,7 +249,7 @@ def run_servo_read(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eeprom_guard(bus: Any, sid: int, name: str, what: str, yes: bool) -> bool:
+def _eeprom_guard(bus: ServoBus, sid: int, name: str, what: str, yes: bool) -> bool:
     reg = bus.register(sid, name)
     if not reg.eeprom:
         return True
@@ -298,7 +304,8 @@ def run_set_baud(args: argparse.Namespace) -> int:
 
 
 # -- config-based commands -------------------------------------------------------------------
-def _config_bus(cfg: Any, port: str, stack: ExitStack) -> tuple[Any, Any, str]:
+def _config_bus(cfg: ArmConfig, port: str, stack: ExitStack
+                ) -> tuple[Calibration, ServoBus, str]:
     """(calibration, open bus, url) for a config; ``port == "sim"`` builds its simulator."""
     from armctl.servos import open_bus
     from armctl.servos.calibration import Calibration
@@ -360,7 +367,7 @@ def run_doctor(args: argparse.Namespace) -> int:
     return 4 if fails else 0
 
 
-def _sweep(session: Any, poll: Callable[[float], bool]) -> None:
+def _sweep(session: CalibrationSession, poll: Callable[[float], bool]) -> None:
     """Sample until Enter, showing live present/min/max per joint on one line."""
     last = 0.0
     while True:

@@ -19,12 +19,16 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from armctl.errors import ArgumentError, ConfigError
 from armctl.units import METRES, RADIANS, pick
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.chain import Chain
+    from armctl.teach_files import KeyframeSequence
 
 LENGTH_UNITS: dict[str, float] = pick(METRES, ("m", "cm", "mm"))  # metres per unit
 ANGLE_UNITS: dict[str, float] = pick(RADIANS, ("rad", "deg", "°"))
@@ -174,7 +178,7 @@ def fmt_joint(value: float, jtype: str, d: Defaults, digits: int | None = None) 
 
 
 # ---------------------------------------------------------------------------- plausibility
-def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Any, d: Defaults,
+def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Chain, d: Defaults,
                              name: str, what: str = "--xyz") -> None:
     """Refuse a target whose numbers look like the wrong unit for the arm ``chain``.
 
@@ -233,7 +237,7 @@ def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[s
                                 f"{fixed} (a unit on each value) or add --deg")
 
 
-def check_plausible_sequence(seq: Any, chain: Any, name: str) -> None:
+def check_plausible_sequence(seq: KeyframeSequence, chain: Chain, name: str) -> None:
     """Refuse a sequence whose tool positions are implausibly far for the arm (a file written
     in millimetres that declares metres), naming the keyframe."""
     size = float(chain.reach())  # the sum of the link lengths, as check_plausible_position
@@ -287,7 +291,7 @@ def check_duration(value: float | None, what: str, *, long: bool = False,
                             f"for {of}: add --long if you mean it{ms}")
 
 
-def check_sequence_times(seq: Any, *, long: bool = False) -> None:
+def check_sequence_times(seq: KeyframeSequence, *, long: bool = False) -> None:
     """Every keyframe's ``time`` (a move's duration or a wait's pause) by :func:`check_duration`,
     and the whole run (all repeats) too, naming the keyframe."""
     total = 0.0
