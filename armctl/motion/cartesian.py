@@ -33,6 +33,7 @@ from armctl.motion.safety import format_mm
 
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.armlike import ArmLike
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.core import MotionCore
 
 JUMP_LIMIT = math.radians(15.0)  # largest joint change between two samples of a line
@@ -53,7 +54,7 @@ def pose_target(core: MotionCore, position: Sequence[float] | np.ndarray,
                 rpy: Sequence[float] | np.ndarray | None, *,
                 pitch: float | None, axis: Sequence[float] | None, frame: str,
                 start: np.ndarray | None = None
-                ) -> tuple[np.ndarray, bool, float | None, Any]:
+                ) -> tuple[np.ndarray, bool, float | None, Sequence[float] | None]:
     """The world pose a ``move_to`` asks for, checked at the door (finite numbers, a
     non-zero axis, a known frame): ``(Tw, rotation, pitch, axis)`` where ``rotation`` says the
     orientation is part of the target. ``start``: the joints the move starts from
@@ -93,7 +94,7 @@ def pose_target(core: MotionCore, position: Sequence[float] | np.ndarray,
 
 def relative_target(core: MotionCore, T0: np.ndarray, dxyz: Sequence[float],
                     drpy: Sequence[float] | None, frame: str
-                    ) -> tuple[np.ndarray, bool, Any]:
+                    ) -> tuple[np.ndarray, bool, np.ndarray | None]:
     """The world pose ``T0`` moved by ``dxyz`` (m) and rotated by ``drpy`` (rad) in
     ``frame``, checked at the door: ``(T1, rotation, axis)``."""
     from armctl.kinematics.spatial import rpy_to_matrix
@@ -115,8 +116,8 @@ def relative_target(core: MotionCore, T0: np.ndarray, dxyz: Sequence[float],
 
 
 def pose_step(core: MotionCore, Tw: np.ndarray, *, rotation: bool, pitch: float | None,
-              axis: Any, path: str, speed: float | None, start: np.ndarray | None = None,
-              note: str = "") -> Step:
+              axis: Sequence[float] | np.ndarray | None, path: str, speed: float | None,
+              start: np.ndarray | None = None, note: str = "") -> Step:
     """A checked, planned move of the tool to world pose ``Tw``: ``path="joint"`` solves
     the end and moves in joint space, ``path="line"`` plans a straight tool line."""
     s = core.speed(speed)
@@ -141,7 +142,8 @@ def base_point(core: MotionCore, Tw: np.ndarray) -> np.ndarray:
 
 
 def plan_line(core: MotionCore, Tw: np.ndarray, *, rotation: bool = True,
-              pitch: float | None = None, axis: Any = None, speed: float | None = None,
+              pitch: float | None = None, axis: Sequence[float] | np.ndarray | None = None,
+              speed: float | None = None,
               start: np.ndarray | None = None) -> PathTrajectory:
     """Plan a straight tool line from ``start`` (default the held goal) to world pose
     ``Tw``; every point solved within the soft limits with no jump, in the workspace, or
@@ -185,7 +187,8 @@ def _along(k: int, n: int, p: np.ndarray) -> str:
     return f"point {k} of {n} at {format_mm(p)} ({100.0 * k / max(n, 1):.0f}% along the line)"
 
 
-def _solve_end(core: MotionCore, target: Any, q0: np.ndarray, line: str, where: str) -> None:
+def _solve_end(core: MotionCore, target: IKTargetLike, q0: np.ndarray, line: str, where: str
+               ) -> None:
     from armctl.kinematics.ik import solve_ik
 
     end = solve_ik(core.ik_chain, target, seed=q0)
@@ -236,7 +239,7 @@ def approach_pitch(core: MotionCore | ArmLike, T: np.ndarray) -> float:
     return float(needed(task.pitch, task.kind, "pitch"))
 
 
-def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, points: np.ndarray,
+def solve_line(core: MotionCore, targets: list[IKTargetLike], q0: np.ndarray, points: np.ndarray,
                line: str = "straight line") -> np.ndarray:
     """IK for every sample of a line (solve_path, warm-started); refuse at the first
     unreachable point or joint jump, naming the ``line`` (its target) and where the point is
@@ -275,6 +278,8 @@ def solve_line(core: MotionCore, targets: list[Any], q0: np.ndarray, points: np.
         "split the move or use path='joint'")
 
 
+# positions, rpys, pitch stay Any: a keyframe run passes lists of its keyframes' fields, typed
+# Optional in KeyframeSequence although the loader set them (ArrayLike would refuse those lists)
 def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
                 pitch: Any = None, frame: str = "base", speed: float | None = None,
                 start: np.ndarray | None = None, note: str = "") -> Step:

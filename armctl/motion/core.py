@@ -43,6 +43,8 @@ from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.plan_checks import PlanChecks
 
 if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import ArrayLike
+
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
     from armctl.kinematics.chain import Chain
@@ -280,7 +282,7 @@ class MotionCore:
 
     # ------------------------------------------------------------------ IK
     def ik_target(self, T: np.ndarray, *, rotation: bool, pitch: float | None,
-                  axis: object) -> IKTargetLike:
+                  axis: ArrayLike | None) -> IKTargetLike:
         """The IK target for world pose ``T``: full pose, position + approach pitch,
         position + tool axis, or position only."""
         from armctl.kinematics.ik import IKTarget
@@ -367,7 +369,8 @@ class MotionCore:
         p = np.array([self.fk(q)[:3, 3] for q in traj.sample(ts)])
         return float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1)) / (ts[1] - ts[0]))
 
-    def joint_step(self, q: Any, *, start: np.ndarray | None = None, speed: float | None = None,
+    def joint_step(self, q: ArrayLike, *, start: np.ndarray | None = None,
+                   speed: float | None = None,
                    duration: float | None = None, profile: str = "minjerk",
                    what: str = "move_joints target", note: str = "",
                    target_named: bool = False) -> Step:
@@ -388,7 +391,7 @@ class MotionCore:
                              f"(t = {ts[k]:.2f} s)")
         return Step("joints", traj, note=note, changes=() if change is None else (change,))
 
-    def plan_move_joints(self, q: Any, *, speed: float | None = None,
+    def plan_move_joints(self, q: ArrayLike, *, speed: float | None = None,
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
@@ -474,7 +477,7 @@ class MotionCore:
                                  settle_timeout=settle_timeout)
 
     # ------------------------------------------------------------------ streaming
-    def stream(self, q: Any, speed: float = 1.0, gripper: float | None = None) -> TickResult:
+    def stream(self, q: ArrayLike, speed: float = 1.0, gripper: float | None = None) -> TickResult:
         """One control cycle toward joints ``q`` and, when given, the gripper toward
         ``gripper`` (see :meth:`armctl.arm.Arm.stream_goal`)."""
         self.require_torque()
