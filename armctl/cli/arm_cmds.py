@@ -24,7 +24,7 @@ import json
 import math
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, TextIO, cast
 
 import numpy as np
@@ -246,7 +246,7 @@ def _move_target(args: argparse.Namespace) -> dict[str, Any]:
     return {"xyz": xyz, "rpy": rpy, "pitch": pitch, "via": vias}
 
 
-def _typed(flag: str, toks: Any, unit: str) -> str:
+def _typed(flag: str, toks: Sequence[units.Typed], unit: str) -> str:
     """An option as the user typed it, with the unit its bare numbers were read in."""
     bare = any(not (isinstance(t, units.Token) and t.unit is not None) for t in toks)
     return f"{flag} {' '.join(str(t) for t in toks)}" + (f" ({unit})" if bare else "")

@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_plausible(cfg: ArmConfig, chain: Chain, pos: np.ndarray,
-                     toks: Sequence[units.Token], d: units.Defaults) -> None:
+                     toks: Sequence[units.Typed], d: units.Defaults) -> None:
     """A position whose numbers look like the wrong unit is refused with a hint."""
     import numpy as np
 

@@ -19,7 +19,7 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -52,6 +52,9 @@ class Token:
 
     def __str__(self) -> str:
         return self.text
+
+
+Typed = Token | float | str  # one value as typed (a Token), or a number or text given in code
 
 
 def token(text: str) -> Token:
@@ -137,17 +140,17 @@ def angle(tok: Token | float | str, d: Defaults, what: str = "angle") -> float:
     return _value(tok, "angle", d, what)[0]
 
 
-def lengths(toks: Sequence[Any], d: Defaults, what: str = "position") -> np.ndarray:
+def lengths(toks: Sequence[Typed], d: Defaults, what: str = "position") -> np.ndarray:
     """Several lengths in metres (e.g. x y z)."""
     return np.array([length(t, d, what) for t in toks], dtype=float)
 
 
-def angles(toks: Sequence[Any], d: Defaults, what: str = "angles") -> np.ndarray:
+def angles(toks: Sequence[Typed], d: Defaults, what: str = "angles") -> np.ndarray:
     """Several angles in radians (e.g. roll pitch yaw)."""
     return np.array([angle(t, d, what) for t in toks], dtype=float)
 
 
-def joints(toks: Sequence[Any], types: Sequence[str], d: Defaults, what: str = "--joints"
+def joints(toks: Sequence[Typed], types: Sequence[str], d: Defaults, what: str = "--joints"
            ) -> tuple[np.ndarray, list[str]]:
     """Joint values in SI (rad, m for prismatic) and the unit each was typed in."""
     q, units = [], []
@@ -178,7 +181,7 @@ def fmt_joint(value: float, jtype: str, d: Defaults, digits: int | None = None) 
 
 
 # ---------------------------------------------------------------------------- plausibility
-def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Chain, d: Defaults,
+def check_plausible_position(p: np.ndarray, toks: Sequence[Typed], chain: Chain, d: Defaults,
                              name: str, what: str = "--xyz") -> None:
     """Refuse a target whose numbers look like the wrong unit for the arm ``chain``.
 
@@ -214,7 +217,7 @@ def check_plausible_position(p: np.ndarray, toks: Sequence[Any], chain: Chain, d
                             f"{arm_reach(chain):.3f} m): {hint}")
 
 
-def check_plausible_joints(q: np.ndarray, toks: Sequence[Any], types: Sequence[str],
+def check_plausible_joints(q: np.ndarray, toks: Sequence[Typed], types: Sequence[str],
                            names: Sequence[str], limits: np.ndarray, d: Defaults,
                            what: str = "--joints") -> None:
     """Refuse bare radians that are out of their limits but would fit as degrees, with a hint
