@@ -13,7 +13,7 @@ import itertools
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,7 +23,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.chain import Chain
     from armctl.servos.calibration import Calibration
     from armctl.sim.bus import SimBus
-    from armctl.sim.physics.mjcf import ArmSpec, BoxObject
+    from armctl.sim.physics.inertia import LinkInertia
+    from armctl.sim.physics.linkage import Fingers
+    from armctl.sim.physics.mjcf import ArmSpec, BoxObject, FingerSpec
     from armctl.sim.physics.world import PhysicsWorld
     from armctl.sim.servo import VirtualServo
 
@@ -214,8 +216,8 @@ def physics_spec(cfg: ArmConfig) -> ArmSpec:
                    cfg.safety.table_z, _radius(chain), fingers=finger_specs)
 
 
-def _finger_specs(fingers: Any, links: Any, parent: str, tool: np.ndarray,
-                  horn_range: tuple[float, float], where: str) -> tuple[Any, ...]:
+def _finger_specs(fingers: Fingers, links: dict[str, LinkInertia], parent: str, tool: np.ndarray,
+                  horn_range: tuple[float, float], where: str) -> tuple[FingerSpec, ...]:
     """The two sliding fingers of ``fingers`` (a :class:`armctl.sim.physics.linkage.Fingers`)
     on body ``parent``: their frame at ``tool`` @ origin (the tool's axes), the first finger
     sliding along +y, the second along -y, both tied to the horn over ``horn_range`` rad."""
