@@ -43,17 +43,22 @@ from armctl.motion.plan import Plan, PlanChange, Step
 from armctl.motion.plan_checks import PlanChecks
 
 if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import ArrayLike
+
     from armctl.clock import Clock
     from armctl.config_types import ArmConfig
+    from armctl.kinematics.chain import Chain
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.driver import ServoDriver
+    from armctl.motion.safety import CollisionGuard
 
 log = logging.getLogger(__name__)
 
 RAISED_MARGIN = 0.03  # m of tool height over the table (or park, without one): "raised"
 
 
-def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
-                        guard: Any = None,
+def solve_within_limits(ik_chain: Chain, target: IKTargetLike, seed: np.ndarray,
+                        guard: CollisionGuard | None = None,
                         tool_ok: Callable[[np.ndarray], bool] | None = None) -> np.ndarray:
     """IK for ``target`` on ``ik_chain`` (soft limits) seeded at ``seed``; the joint vector,
     or UnreachableError saying why and how close the best pose came.
@@ -94,7 +99,7 @@ def solve_within_limits(ik_chain: Any, target: Any, seed: np.ndarray,
                       "or move the obstacle")
 
 
-def is_raised(cfg: Any, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
+def is_raised(cfg: ArmConfig, fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> bool:
     """Whether torque off at ``q`` would let the arm fall: the tool more than
     :data:`RAISED_MARGIN` above the table (``safety.table_z``; without one, above its height
     in the ``park`` pose), unless ``q`` is within 5 deg of ``park`` (the rest it is built
@@ -277,7 +282,7 @@ class MotionCore:
 
     # ------------------------------------------------------------------ IK
     def ik_target(self, T: np.ndarray, *, rotation: bool, pitch: float | None,
-                  axis: Any) -> Any:
+                  axis: ArrayLike | None) -> IKTargetLike:
         """The IK target for world pose ``T``: full pose, position + approach pitch,
         position + tool axis, or position only."""
         from armctl.kinematics.ik import IKTarget
@@ -291,7 +296,7 @@ class MotionCore:
             return IKTarget(position=p, axis=np.asarray(T[:3, :3] @ [0, 0, 1.0]))
         return p
 
-    def solve(self, target: Any, seed: np.ndarray | None = None) -> np.ndarray:
+    def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits, seeded at the held goal; UnreachableError if none."""
         ws = self.executor.workspace
         return solve_within_limits(self.ik_chain, target,
@@ -364,7 +369,8 @@ class MotionCore:
         p = np.array([self.fk(q)[:3, 3] for q in traj.sample(ts)])
         return float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1)) / (ts[1] - ts[0]))
 
-    def joint_step(self, q: Any, *, start: np.ndarray | None = None, speed: float | None = None,
+    def joint_step(self, q: ArrayLike, *, start: np.ndarray | None = None,
+                   speed: float | None = None,
                    duration: float | None = None, profile: str = "minjerk",
                    what: str = "move_joints target", note: str = "",
                    target_named: bool = False) -> Step:
@@ -385,7 +391,7 @@ class MotionCore:
                              f"(t = {ts[k]:.2f} s)")
         return Step("joints", traj, note=note, changes=() if change is None else (change,))
 
-    def plan_move_joints(self, q: Any, *, speed: float | None = None,
+    def plan_move_joints(self, q: ArrayLike, *, speed: float | None = None,
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
@@ -471,7 +477,7 @@ class MotionCore:
                                  settle_timeout=settle_timeout)
 
     # ------------------------------------------------------------------ streaming
-    def stream(self, q: Any, speed: float = 1.0, gripper: float | None = None) -> TickResult:
+    def stream(self, q: ArrayLike, speed: float = 1.0, gripper: float | None = None) -> TickResult:
         """One control cycle toward joints ``q`` and, when given, the gripper toward
         ``gripper`` (see :meth:`armctl.arm.Arm.stream_goal`)."""
         self.require_torque()
