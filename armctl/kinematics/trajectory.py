@@ -213,7 +213,7 @@ def plan_joint_move(
     ``duration`` (s) asks for a slower move; a duration shorter than the limits allow
     is lengthened and the result has ``limited=True``.
     """
-    q0 = np.asarray(q0, dtype=float).reshape(-1)
+    q0 = _as_vector(q0, int(np.size(q0)), "start joints")
     n = q0.size
     q1 = _as_vector(q1, n, "target joints")
     vmax = _as_vector(v_max, n, "v_max")
@@ -311,6 +311,8 @@ def time_parameterize_path(
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[0] < 2:
         raise TrajectoryError(f"a path needs at least 2 points of shape (N, dof), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise TrajectoryError("path points must be finite (a NaN or inf joint value)")
     n = pts.shape[1]
     vmax = _as_vector(v_max, n, "v_max")
     amax = _as_vector(a_max, n, "a_max")
@@ -321,6 +323,8 @@ def time_parameterize_path(
         s = np.asarray(path_lengths, dtype=float).reshape(-1)
         if s.shape != (pts.shape[0],) or np.any(np.diff(s) < 0):
             raise TrajectoryError("path_lengths must be non-decreasing, one per point")
+        if not np.all(np.isfinite(s)):
+            raise TrajectoryError("path_lengths must be finite (m)")
     ds = np.diff(s)
     dq = np.diff(pts, axis=0)
     # A repeated point (no joint motion, no path progress) is no segment: it would read as a
@@ -454,6 +458,8 @@ def plan_keyframes(
     t = np.asarray(knot_times, dtype=float).reshape(-1)
     if y.ndim != 2 or y.shape[0] != t.size or t.size < 2:
         raise TrajectoryError("keyframes: need >= 2 knots of shape (M, dof) and M knot times")
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(t))):
+        raise TrajectoryError("keyframes and their times must be finite")
     if abs(t[0]) > 1e-12 or np.any(np.diff(t) <= 0):
         raise TrajectoryError(f"keyframe times must start at 0 and increase, got {t.tolist()}")
     n = y.shape[1]
