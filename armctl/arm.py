@@ -240,7 +240,7 @@ class Arm:
         (``"tcp/127.0.0.1:7447"``): an object with this class's API whose calls run on the
         server; a server gone raises LinkLostError within ``timeout`` s. Needs the
         ``[remote]`` extra; see :mod:`armctl.remote` and docs/remote.md."""
-        from armctl.remote import connect
+        from armctl.remote.client import connect
 
         return connect(endpoint, arm=arm, timeout=timeout, zenoh_config=zenoh_config)
 

@@ -168,7 +168,7 @@ class Executor:
                 present = self.driver.read_q()
             q = np.asarray(present, dtype=float)
             self._rebuild(q)
-        return q.copy()
+        return np.copy(q, order="C")  # ndarray.copy() is typed Any by numpy's stubs
 
     def _rebuild(self, q: np.ndarray, present: np.ndarray | None = None) -> None:
         """Goal, filter state and counters := ``q`` at rest (after a stop or a sync); the

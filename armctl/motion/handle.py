@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 from armctl.errors import MotionTimeoutError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.motion.plan import PlanChange
 
 T = TypeVar("T")
 
@@ -21,11 +24,12 @@ class MoveHandle(Generic[T]):
     of what was asked (:class:`armctl.motion.plan.PlanChange`, as ``Plan.changes``).
     """
 
+    _result: T  # set by the thread before it ends without an error: wait() reads it then
+
     def __init__(self, target: Callable[[threading.Event], T], name: str = "armctl-move", *,
-                 changes: tuple[Any, ...] = ()):
+                 changes: tuple[PlanChange, ...] = ()):
         self.changes = tuple(changes)
         self._cancel = threading.Event()
-        self._result: Any = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=(target,), name=name, daemon=True)
         self._thread.start()
