@@ -567,6 +567,13 @@ class RemoteArm:
         handle: RemoteMoveHandle[Any] = RemoteMoveHandle(self, int(started["move"]), on_note)
         return handle.wait() if wait else handle
 
+    def _motion(self, method: str, wait: bool, on_note: Callable[[Any], None] | None = None,
+                **kwargs: Any) -> MotionStats | RemoteMoveHandle[MotionStats]:
+        """:meth:`_move` for a move that ends in the server's MotionStats (decoded)."""
+        moved: MotionStats | RemoteMoveHandle[MotionStats] = self._move(method, wait, on_note,
+                                                                         **kwargs)
+        return moved
+
     def _plan(self, method: str, **kwargs: Any) -> RemotePlan:
         return RemotePlan.from_reply(self.name, self._call(method, **kwargs))
 
@@ -650,7 +657,8 @@ class RemoteArm:
 
     def state(self) -> ArmState:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
-        return self._call("state")
+        state: ArmState = self._call("state")  # the codec decodes the server's ArmState
+        return state
 
     def read_gripper(self) -> float | None:
         """The served gripper's present position (its joint unit, rad or m), read on the
@@ -743,8 +751,8 @@ class RemoteArm:
         if not isinstance(plan, RemotePlan) or plan.arm != self.name:
             raise ArgumentError(f"execute takes a plan made by this served arm's plan_* "
                                 f"(arm '{self.name}'), got {type(plan).__name__}", key="plan")
-        return self._move("execute", wait, on_note=None if on_step is None else
-                          (lambda note: on_step(str(note))), plan=plan.plan_id)
+        return self._motion("execute", wait, on_note=None if on_step is None else
+                            (lambda note: on_step(str(note))), plan=plan.plan_id)
 
     def solve(self, target: IKTargetLike, seed: np.ndarray | None = None) -> np.ndarray:
         """IK within the soft limits (computed here, seeded at ``seed`` or the present
@@ -759,54 +767,57 @@ class RemoteArm:
                     duration: float | None = None, wait: bool = True, *,
                     profile: str = "minjerk") -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_joints`, on the server."""
-        return self._move("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
-                          duration=duration, profile=profile)
+        return self._motion("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
+                            duration=duration, profile=profile)
 
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
-        return self._move("go", wait, name=name, speed=speed)
+        return self._motion("go", wait, name=name, speed=speed)
 
     def home(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | RemoteMoveHandle[MotionStats]:
-        return self._move("home", wait, speed=speed)
+        return self._motion("home", wait, speed=speed)
 
     def park(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | RemoteMoveHandle[MotionStats]:
-        return self._move("park", wait, speed=speed)
+        return self._motion("park", wait, speed=speed)
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
                 wait: bool = True) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_to`, on the server."""
-        return self._move("move_to", wait, position=np.asarray(position, dtype=float),
-                          rpy=None if rpy is None else np.asarray(rpy, dtype=float),
-                          pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
-                          frame=frame, path=path, speed=speed)
+        return self._motion("move_to", wait, position=np.asarray(position, dtype=float),
+                            rpy=None if rpy is None else np.asarray(rpy, dtype=float),
+                            pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
+                            frame=frame, path=path, speed=speed)
 
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
                       wait: bool = True) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_relative`, on the server."""
-        return self._move("move_relative", wait, dxyz=np.asarray(dxyz, dtype=float),
-                          drpy=None if drpy is None else np.asarray(drpy, dtype=float),
-                          frame=frame, path=path, speed=speed)
+        return self._motion("move_relative", wait, dxyz=np.asarray(dxyz, dtype=float),
+                            drpy=None if drpy is None else np.asarray(drpy, dtype=float),
+                            frame=frame, path=path, speed=speed)
 
     def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                     pitch: ArrayLike | None = None, frame: str = "base",
                     speed: float | None = None, wait: bool = True
                     ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """As :meth:`armctl.arm.Arm.move_spline`, on the server."""
-        return self._move("move_spline", wait, positions=_array(positions), rpys=_array(rpys),
-                          pitch=_array(pitch), frame=frame, speed=speed)
+        return self._motion("move_spline", wait, positions=_array(positions), rpys=_array(rpys),
+                            pitch=_array(pitch), frame=frame, speed=speed)
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
                 wait: bool = True, speed: float | None = None
                 ) -> float | RemoteMoveHandle[float | None]:
         """As :meth:`armctl.arm.Arm.gripper`, on the server."""
-        return self._move("gripper", wait, fraction=fraction, width=width, speed=speed)
+        # wait=True: the goal width (m) the server's gripper ended at
+        moved: float | RemoteMoveHandle[float | None] = self._move(
+            "gripper", wait, fraction=fraction, width=width, speed=speed)
+        return moved
 
     def stop(self) -> None:
         """Hold where the arm is, now (any client may stop an arm)."""
