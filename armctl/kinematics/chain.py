@@ -259,17 +259,17 @@ class Chain:
     @property
     def base(self) -> np.ndarray:
         """4x4 world ← base (copy)."""
-        return self._base.copy()
+        return np.copy(self._base, order="C")  # ndarray.copy() is typed Any
 
     @property
     def tool(self) -> np.ndarray:
         """4x4 flange ← TCP (copy)."""
-        return self._tool.copy()
+        return np.copy(self._tool, order="C")  # ndarray.copy() is typed Any
 
     @property
     def flange(self) -> np.ndarray:
         """4x4 last joint frame ← flange: the fixed joints after the last moving one (copy)."""
-        return self._flange.copy()
+        return np.copy(self._flange, order="C")  # ndarray.copy() is typed Any
 
     @property
     def joints(self) -> tuple[Joint, ...]:
@@ -369,11 +369,13 @@ class Chain:
     # ------------------------------------------------------------------ limits
     def mid(self) -> np.ndarray:
         """Middle of the joint limits (rad / m)."""
-        return self.limits.mean(axis=1)
+        middle: np.ndarray = self.limits.mean(axis=1)
+        return middle
 
     def clip(self, q: ArrayLike) -> np.ndarray:
         """``q`` clipped into the joint limits (a new array)."""
-        return np.clip(self._check_q(q), self.limits[:, 0], self.limits[:, 1])
+        clipped: np.ndarray = np.clip(self._check_q(q), self.limits[:, 0], self.limits[:, 1])
+        return clipped
 
     def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> bool:
         """True if every joint value lies within its limits, ``tol`` of slack."""

@@ -228,7 +228,8 @@ def slerp(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
     """Rotation a fraction ``s`` (0..1) of the way from ``R0`` to ``R1`` along the shortest arc."""
     R0 = np.asarray(R0, dtype=float)[:3, :3]
     R1 = np.asarray(R1, dtype=float)[:3, :3]
-    return exp3(log3(R1 @ R0.T) * float(s)) @ R0
+    R: np.ndarray = exp3(log3(R1 @ R0.T) * float(s)) @ R0
+    return R
 
 
 def interpolate_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
@@ -339,7 +340,9 @@ def rotation_vector(pose: np.ndarray) -> np.ndarray:
 def _left_jacobian3(w: np.ndarray, theta: float) -> np.ndarray:
     """G(θ) = I θ + (1 − cos θ)[ω] + (θ − sin θ)[ω]² for a unit ω (MR eq. 3.87)."""
     K = skew(w)
-    return np.eye(3) * theta + (1.0 - math.cos(theta)) * K + (theta - math.sin(theta)) * (K @ K)
+    G: np.ndarray = (np.eye(3) * theta + (1.0 - math.cos(theta)) * K
+                     + (theta - math.sin(theta)) * (K @ K))
+    return G
 
 
 def exp6(twist_theta: ArrayLike) -> np.ndarray:
