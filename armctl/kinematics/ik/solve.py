@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -125,7 +126,7 @@ class Solver:
         return ("pose",)
 
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary[ChainLike | KinModel, Solver] = weakref.WeakKeyDictionary()
 _ID_CACHE: dict[int, tuple[object, Solver]] = {}  # kept by identity only
 
 
@@ -227,7 +228,9 @@ class _Ctx:
             raise IKInputError(_no_closed_form(self.solver, self.task.kind))
         return g
 
-    def result(self, q, pe, oe, iters, method, message, solutions=()):
+    def result(self, q: ArrayLike, pe: float, oe: float, iters: int, method: str, message: str,
+               solutions: Sequence[np.ndarray] = ()) -> IKResult:
+        """The :class:`IKResult` of joints ``q`` whose errors are ``pe`` m and ``oe`` rad."""
         ok = pe <= self.prm.tol_p and oe <= self.prm.tol_o
         return IKResult(np.asarray(q, float), bool(ok), float(pe), float(oe), int(iters), method,
                         message, self.task.kind, tuple(solutions))
@@ -421,9 +424,13 @@ def _step_options(solver: Solver, step_size: float | str | None, column_scale: A
     return {"beta": beta, "col": col, "max_step": cap}
 
 
-def _prepare(chain, target, seed, task, method, weights, tol_position, tol_orientation,
-             max_iterations, restarts, rng, orientation_scale, step_size=None,
-             column_scale=None, max_joint_step=None) -> _Ctx:
+def _prepare(chain: ChainLike | KinModel | Solver, target: IKTargetLike,
+             seed: ArrayLike | None, task: str, method: str, weights: ArrayLike | None,
+             tol_position: float, tol_orientation: float, max_iterations: int | None,
+             restarts: int | None, rng: int | np.random.Generator | None,
+             orientation_scale: float, step_size: float | str | None = None,
+             column_scale: ArrayLike | None = None, max_joint_step: float | None = None
+             ) -> _Ctx:
     """Check and resolve every argument of :func:`solve_ik` into a :class:`_Ctx`."""
     solver = solver_for(chain)
     model = solver.model
