@@ -31,3 +31,13 @@ def test_no_module_is_left_out_and_the_face_is_strict():
     gone = [m for m in strict["module"] if not m.endswith(".*")
             and importlib.util.find_spec(m) is None]
     assert not gone, f"strict modules that are not in the code: {gone}"
+
+
+def test_every_module_of_the_public_names_is_strict():
+    """What ``armctl`` exports (its lazy table) is defined in strict modules (issue 23, item 4)."""
+    import armctl
+
+    overrides = PYPROJECT["tool"]["mypy"]["overrides"]
+    strict = set(next(o for o in overrides if o.get("disallow_untyped_defs"))["module"])
+    loose = sorted(set(armctl._LAZY.values()) - strict)
+    assert not loose, f"public names come from modules mypy does not check strictly: {loose}"
