@@ -9,10 +9,16 @@ and every ``armctl`` subprocess would compile armctl and pytest would rewrite ev
 again (about 1.5 s of CPU per Python start, 15 s per collection). The suite keeps it instead in
 a cache of its own outside the source tree (``PYTHONPYCACHEPREFIX``), so the tree stays as
 clean as the setting asks and what is run is the same code.
+
+Hang-ups: a suite started under ``nohup`` inherits SIGHUP ignored, and armctl rightly keeps
+an ignored SIGHUP ignored, so every test of how a closed terminal ends a command would see a
+terminal that never hangs up. The suite puts SIGHUP back to its default (in each process,
+and so in each process it starts), as a terminal session has it.
 """
 
 import hashlib
 import os
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -25,6 +31,9 @@ except ImportError:  # Windows: the workers may compile side by side
     fcntl = None
 
 os.environ.setdefault("ARMCTL_IK_NUMBA", "manual")
+
+if hasattr(signal, "SIGHUP") and signal.getsignal(signal.SIGHUP) == signal.SIG_IGN:
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
 
 if sys.dont_write_bytecode and not sys.pycache_prefix:
     sys.pycache_prefix = str(Path(tempfile.gettempdir()) / "armctl-test-pycache")
