@@ -28,16 +28,7 @@ import sys
 from pathlib import Path
 
 from armctl.config.build import build_config
-
-# the file's rules (`as`: named here too, where armctl.config named them before the split)
-from armctl.config.file_units import MAX_ARM_SIZE as MAX_ARM_SIZE
-from armctl.config.file_units import MIN_ARM_SIZE as MIN_ARM_SIZE
-from armctl.config.jog import JOG_FRAMES as JOG_FRAMES
-from armctl.config.joints import CONVENTIONS as CONVENTIONS
-from armctl.config.joints import JOINT_TYPES as JOINT_TYPES
 from armctl.config.locate import bundled_config_names, display_path, resolve_config_path
-from armctl.config.servos import SHADOW_MODES as SHADOW_MODES
-from armctl.config.validate import SCHEMA_VERSION as SCHEMA_VERSION
 from armctl.config_types import ArmConfig
 from armctl.errors import ConfigError
 
