@@ -17,6 +17,7 @@ and so in each process it starts), as a terminal session has it.
 """
 
 import hashlib
+import itertools
 import os
 import signal
 import sys
@@ -54,3 +55,27 @@ def kernels_compiled_once() -> bool:
         if fcntl is not None:
             fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
         return kernels.load()
+
+
+_sim_names = itertools.count()
+
+
+@pytest.fixture
+def sim():
+    """``sim(protocol, {id: model}, **kw) -> (SimBus, url)``: a simulated bus registered under
+    a fresh name (its ``sim://`` URL), unregistered afterwards."""
+    from armctl.sim import SimBus, register_bus, unregister_bus
+
+    made = []
+
+    def make(protocol, servos, **kw):
+        sb = SimBus(protocol, **kw)
+        for sid, model in servos.items():
+            sb.add_servo(sid, model)
+        name = f"test-bus-{next(_sim_names)}"
+        made.append(name)
+        return sb, register_bus(name, sb)
+
+    yield make
+    for name in made:
+        unregister_bus(name)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import sys
 
 import pytest
@@ -16,26 +15,6 @@ from armctl.cli import servo_cmds
 from armctl.cli.main import main
 from armctl.config import load_config
 from armctl.servos.calibration import Calibration
-from armctl.sim import SimBus, register_bus, unregister_bus
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def sim():
-    made = []
-
-    def make(protocol, servos):
-        sb = SimBus(protocol)
-        for sid, model in servos.items():
-            sb.add_servo(sid, model)
-        name = f"cli-servo-{next(_names)}"
-        made.append(name)
-        return sb, register_bus(name, sb)
-
-    yield make
-    for name in made:
-        unregister_bus(name)
 
 
 def test_port_is_never_guessed(capsys):

@@ -1,16 +1,12 @@
-"""Fixtures for servo-layer tests: golden packet cases, scripted ports, simulated buses."""
+"""Fixtures for servo-layer tests: golden packet cases, scripted ports (simulated buses:
+``sim`` in tests/conftest.py)."""
 
 from __future__ import annotations
-
-import itertools
 
 import pytest
 from servo_helpers import ScriptedPort
 
 from armctl.servos import open_bus
-from armctl.sim import SimBus, register_bus, unregister_bus
-
-_names = itertools.count()
 
 
 @pytest.fixture
@@ -28,21 +24,3 @@ def scripted():
     yield make
     for bus, _port in made:
         bus.close()
-
-
-@pytest.fixture
-def sim():
-    """``sim(protocol, {id: model}) -> (SimBus, url)``; unregistered afterwards."""
-    made = []
-
-    def make(protocol, servos, **kw):
-        sb = SimBus(protocol, **kw)
-        for sid, model in servos.items():
-            sb.add_servo(sid, model)
-        name = f"servos-test-{next(_names)}"
-        made.append(name)
-        return sb, register_bus(name, sb)
-
-    yield make
-    for name in made:
-        unregister_bus(name)
