@@ -25,7 +25,7 @@ import math
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any, TextIO, cast
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -105,10 +105,12 @@ def _open(args: argparse.Namespace, config: ArmConfig | str | None = None,
     kw = {"clock": clock} if clock is not None else _clock_kwargs(args)
     if getattr(args, "obstacle", None):  # checked before the port is opened (nothing written)
         from armctl.config import load_config
+        from armctl.config_types import ArmConfig as Loaded
         from armctl.motion.safety import Scene
 
-        # a name or path: `serve`, the one caller that passes an ArmConfig, has no --obstacle
-        apply_obstacles(Scene(load_config(cast("str", config or args.config))), args)
+        source = config or args.config
+        apply_obstacles(Scene(source if isinstance(source, Loaded) else load_config(source)),
+                        args)
     arm = Arm.open(config or args.config, port=port or args.port,
                    calibration=calibration if calibration is not None else
                    getattr(args, "calibration", None),
