@@ -47,13 +47,16 @@ def publish_rate(arm_clock: Any) -> tuple[Rate, float]:
     :data:`PUBLISH_HZ` frames per wall second, and that clock's seconds per wall second.
 
     A simulator run faster or slower (a ``RealTimeClock`` with a ``speed``) keeps the pages'
-    frame rate: the rate is scaled by the speed. A stepped clock belongs to whoever advances it
-    (the jog's loop): the page must not advance it, so it publishes on the wall clock."""
+    frame rate: the rate (per second of that clock) is divided by the speed. A stepped clock
+    belongs to whoever advances it (the jog's loop): the page must not advance it, so it
+    publishes on the wall clock."""
     clock = as_clock(arm_clock)
     if clock.stepped:
         clock = WallClock()
     speed = float(getattr(clock, "speed", 1.0))
-    return Rate(PUBLISH_HZ * speed, clock), speed
+    # clock seconds pass `speed` times as fast as wall seconds: PUBLISH_HZ / speed per clock
+    # second is PUBLISH_HZ per wall second
+    return Rate(PUBLISH_HZ / speed, clock), speed
 
 
 def _unit(jtype: str) -> tuple[float, str]:

@@ -164,7 +164,9 @@ def test_the_publisher_is_paced_on_the_arms_clock_at_the_pages_frame_rate():
 
     fast = RealTimeClock(speed=4.0)
     rate, speed = publish_rate(fast)
-    assert rate.clock is fast and speed == 4.0 and rate.hz == pytest.approx(4.0 * PUBLISH_HZ)
+    # 4 clock seconds a wall second: PUBLISH_HZ / 4 per clock second is PUBLISH_HZ per wall one
+    assert rate.clock is fast and speed == 4.0 and rate.hz == pytest.approx(PUBLISH_HZ / 4.0)
+    assert rate.hz * speed == pytest.approx(PUBLISH_HZ)
     for stepped_or_none in (SimClock(), None):
         rate, speed = publish_rate(stepped_or_none)
         assert isinstance(rate.clock, WallClock) and speed == 1.0 and rate.hz == PUBLISH_HZ
