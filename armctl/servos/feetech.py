@@ -63,16 +63,17 @@ class FeetechPackets(Packets):
 class FeetechSettings(Settings):
     """Settings behind Feetech's EEPROM lock register: opened before, closed after."""
 
-    def eeprom_write(self, servo_id: int, name: str, value: int,
+    def eeprom_write(self, servo_id: int, name: str, value: int, data: bytes,
                      accept_ids: Iterable[int] = ()) -> None:
-        """Open the lock register, write, close it again (at the new id after an id change)."""
+        """Open the lock register, write, close it again (at the new id after an id change);
+        ``data`` was encoded before the lock opened, so a bad value never leaves it open."""
         roster, io = self.roster, self.io
         model = roster.model(servo_id)
         if not model.has("lock") or not model.register(name).eeprom:
-            super().eeprom_write(servo_id, name, value, accept_ids)
+            super().eeprom_write(servo_id, name, value, data, accept_ids)
             return
         io.write(servo_id, "lock", 0)
-        super().eeprom_write(servo_id, name, value, accept_ids)
+        super().eeprom_write(servo_id, name, value, data, accept_ids)
         after = int(value) if name == "id" else servo_id
         if name == "id" and after not in roster.models:
             roster.add_servo(after, model)

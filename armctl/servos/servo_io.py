@@ -95,12 +95,14 @@ class ServoIO:
         follows the joint direction) in its own packet.
         """
         roster = self.roster
-        self.write_bytes(servo_id, name, roster.encode(servo_id, name, value))
+        data = roster.encode(servo_id, name, value)
         shadow = roster.mirrored_shadow(servo_id)
-        if shadow is not None:
-            sid = int(shadow.id)
-            self.write_bytes(sid, name, roster.encode(sid, name,
-                                                      roster.mirror(servo_id, name, value)))
+        # both encoded before either is written: a value the shadow refuses moves neither
+        mirrored = None if shadow is None else roster.encode(
+            int(shadow.id), name, roster.mirror(servo_id, name, value))
+        self.write_bytes(servo_id, name, data)
+        if shadow is not None and mirrored is not None:
+            self.write_bytes(int(shadow.id), name, mirrored)
         if name == "torque_enable":
             roster.torque[int(servo_id)] = bool(value)
 

@@ -29,9 +29,14 @@ def mode_code(model: tables.ModelTable, mode: str | int) -> int:
 
     Names come from the model's table (Dynamixel X), else from its protocol family
     (Feetech STS register note: 0 position, 1 constant speed, 2 PWM, 3 step)."""
-    if isinstance(mode, int):
-        return mode
     names = {v: k for k, v in model.operating_modes.items()} or dict(model.family.operating_modes)
+    if isinstance(mode, int):
+        if names and mode not in names.values():
+            raise ArgumentError(f"{model.name} has no operating mode {mode} (known: "
+                                + ", ".join(f"{c} {n}" for n, c in sorted(names.items(),
+                                                                           key=lambda e: e[1]))
+                                + ")")
+        return mode
     if mode not in names:
         raise ArgumentError(f"{model.name} has no operating mode {mode!r} "
                             f"(known: {', '.join(sorted(names))})")
@@ -53,6 +58,8 @@ class Settings:
         """Write the operating mode (EEPROM): torque is switched off first and left off.
         An unknown mode is refused before the first packet."""
         codes = {int(i): mode_code(self.roster.model(int(i)), mode) for i in ids}
+        for i, code in codes.items():  # a servo without the register: refused here too
+            self.roster.encode(i, "operating_mode", code)
         self.group.torque(list(codes), False)
         for i, code in codes.items():
             self.io.write(i, "operating_mode", code)
@@ -86,6 +93,7 @@ class Settings:
         """Write an EEPROM register so it persists: torque must be off (or ``torque_off``
         switches it off), Feetech's lock register is opened and closed around the write."""
         reg = self.roster.register(servo_id, name)
+        data = self.roster.encode(servo_id, name, value)  # out of range: refused before torque
         if reg.eeprom and self.io.read(servo_id, "torque_enable"):
             if not torque_off:
                 raise BusError(f"{self.roster.who(servo_id)}: torque is on; {name} is in EEPROM "
@@ -93,13 +101,13 @@ class Settings:
                                register=name, result="torque on",
                                joint=self.roster.names.get(servo_id))
             self.io.write(servo_id, "torque_enable", 0)
-        self.eeprom_write(servo_id, name, value)
+        self.eeprom_write(servo_id, name, value, data)
 
-    def eeprom_write(self, servo_id: int, name: str, value: int,
+    def eeprom_write(self, servo_id: int, name: str, value: int, data: bytes,
                      accept_ids: Iterable[int] = ()) -> None:
-        """The WRITE of an EEPROM register (torque already off)."""
-        self.io.write_bytes(servo_id, name, self.roster.encode(servo_id, name, value),
-                            accept_ids=accept_ids)
+        """The WRITE of an EEPROM register (torque already off): ``data``, the encoded
+        ``value``, encoded by the caller before anything was written."""
+        self.io.write_bytes(servo_id, name, data, accept_ids=accept_ids)
 
     def _torque_off(self, servo_id: int) -> None:
         """Torque off before an EEPROM write (one READ; a WRITE only when it was on)."""
@@ -112,9 +120,10 @@ class Settings:
         if new in roster.models and new != old:
             raise ArgumentError(f"id {new} is already declared on this bus")
         model = roster.model(old)
+        data = roster.encode(old, "id", new)  # an id out of range: refused before torque
         roster.add_servo(new, model)
         self._torque_off(old)
-        self.eeprom_write(old, "id", new, accept_ids=[new])
+        self.eeprom_write(old, "id", new, data, accept_ids=[new])
         roster.models.pop(old, None)
         number = self.presence.identify(new).model_number
         if number != model.model_number:

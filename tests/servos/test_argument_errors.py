@@ -77,3 +77,27 @@ def test_a_calibration_file_that_is_wrong_stays_a_config_error(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_calibration(tmp_path / "missing.toml")
     assert not isinstance(err.value, ArgumentError)
+
+
+@pytest.mark.parametrize("protocol, model, call", [
+    ("dxl2", "XL430-W250", lambda bus: bus.set_operating_mode([1], 99)),
+    ("dxl2", "XL430-W250",
+     lambda bus: bus.write_eeprom(1, "max_position_limit", 99_999, torque_off=True)),
+    ("dxl2", "XL430-W250", lambda bus: bus.change_id(1, 300)),
+    ("sts", "STS3215",
+     lambda bus: bus.write_eeprom(1, "max_position_limit", 99_999, torque_off=True)),
+], ids=["mode-code", "eeprom-value", "id-value", "feetech-eeprom-value"])
+def test_a_value_a_servo_cannot_hold_is_refused_before_torque_or_a_lock_changes(
+        sim, protocol, model, call):
+    """Torque off and Feetech's EEPROM lock come before an EEPROM write: a value out of the
+    register's range (or a mode the model does not have) is refused before either."""
+    sb, url = sim(protocol, {1: model})
+    with open_bus(protocol, url, servos={1: model}) as bus:
+        bus.torque([1], True)
+        before = sb.exchanges
+        with pytest.raises(ArmctlError):
+            call(bus)
+        assert sb.exchanges == before  # nothing sent: torque on, the lock (if any) closed
+        assert sb.servo(1).torque
+        if protocol == "sts":
+            assert bus.read(1, "lock") == 1
