@@ -8,6 +8,7 @@ import ast
 import inspect
 import math
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -238,3 +239,26 @@ def test_on_wall_time_the_jog_runs_its_own_thread_until_stopped():
     finally:
         jog.stop()
     assert not any(t.name == "armctl-jog-loop" and t.is_alive() for t in threading.enumerate())
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
+def test_a_jog_whose_loop_died_says_so_and_refuses_keys():
+    """An exception of the program's own JoggedArm ends the loop's thread: the jog keeps it
+    (error) and the next key raises it, instead of taking keys that reach nothing."""
+    cfg = load_config("so101")
+
+    class Broken(_Arm):
+        def send_goal(self, q: np.ndarray) -> None:
+            raise RuntimeError("the program's arm broke")
+
+    jog = KeyJog(cfg, Broken(cfg.poses["home"])).start()
+    try:
+        jog.press("q")  # a goal to send: the first send raises in the loop's thread
+        end = time.monotonic() + 30.0  # a hang guard, not a speed bound
+        while jog.error is None and time.monotonic() < end:
+            time.sleep(0.01)
+        assert isinstance(jog.error, RuntimeError)
+        with pytest.raises(RuntimeError, match="arm broke"):
+            jog.press("q")
+    finally:
+        jog.stop()

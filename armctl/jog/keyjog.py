@@ -68,7 +68,9 @@ class KeyJog:
         """One key by its jog name (``"q"``, ``"shift+up"``, ``"space"``: the names of
         :mod:`armctl.jog.keymap`, docs/jog.md's keys); it takes effect at the next control
         cycle. False when the key means nothing to this jog (unbound, or the program's: quit,
-        help, torque)."""
+        help, torque). Raises what ended the loop's thread, once one did (:attr:`error`)."""
+        if self._loop.error is not None:  # the loop's thread died: no key reaches the arm
+            raise self._loop.error
         action = action_for(key)
         if action is None or action.kind in PROGRAM_KINDS:
             return False
@@ -83,6 +85,12 @@ class KeyJog:
             raise ArgumentError("KeyJog.tick() is for a stepped clock: on wall time the jog's "
                                 "own thread runs the cycles (start() it, then press keys)")
         self._controller.tick()
+
+    @property
+    def error(self) -> BaseException | None:
+        """What ended the control loop's thread, if something did (then :meth:`press`
+        raises it): the program's own exit policy is then due."""
+        return self._loop.error
 
     @property
     def status(self) -> str:
