@@ -444,8 +444,6 @@ def plan_keyframes(
     knot_times: Sequence[float] | np.ndarray,
     v_max: Sequence[float] | np.ndarray,
     a_max: Sequence[float] | np.ndarray,
-    *,
-    samples_per_second: float = 200.0,
 ) -> SplineTrajectory:
     """A smooth spline through keyframes, stretched in time until it respects the limits.
 
@@ -467,31 +465,46 @@ def plan_keyframes(
     amax = _as_vector(a_max, n, "a_max")
     _check_limits(vmax, amax)
     spline = SplineTrajectory(t, y, _clamped_spline_moments(t, y))
-    ratio_v, ratio_a, jv, ja = _limit_ratios(spline, vmax, amax, samples_per_second)
+    ratio_v, ratio_a, jv, ja = _limit_ratios(spline, vmax, amax)
     k = max(1.0, ratio_v, math.sqrt(ratio_a))
     if k > 1.0 + 1e-9:
-        k *= 1.001  # margin against sampling between checks
+        k *= 1.0 + 1e-9  # the peaks are exact: a margin for rounding only
         ts = t * k
         bound = ("velocity", jv) if ratio_v >= math.sqrt(ratio_a) else ("acceleration", ja)
         spline = SplineTrajectory(ts, y, _clamped_spline_moments(ts, y), scale=k, bound=bound)
     return spline
 
 
-def _limit_ratios(spline: SplineTrajectory, vmax: np.ndarray, amax: np.ndarray,
-                  rate: float) -> tuple[float, float, int, int]:
-    """Worst |velocity| / v_max (sampled ``rate`` times a second) and |acceleration| / a_max
-    of a keyframe spline, and the joints where they are. The acceleration is exact: linear
-    in time on each cubic, it is largest at a keyframe, where it is the moment (sampling
-    would miss the end peaks)."""
+def _limit_ratios(spline: SplineTrajectory, vmax: np.ndarray,
+                  amax: np.ndarray) -> tuple[float, float, int, int]:
+    """Worst |velocity| / v_max and |acceleration| / a_max of a keyframe spline, and the
+    joints where they are, both exact (no sampling: a short spline's peak speed falls
+    between any samples). On each cubic the acceleration is linear in time, so it is
+    largest at a keyframe (the moment), and the velocity is quadratic, so it is largest at a
+    keyframe or where the acceleration crosses zero inside the piece."""
     per_joint_a = np.max(np.abs(spline.moments) / amax, axis=0)
-    T = spline.duration
-    n = max(int(T * rate), 8)
-    ts = np.linspace(0.0, T, n + 1)
-    q = spline.sample(ts)
-    per_joint_v = [limit_ratios(ts, q[:, j:j + 1], vmax[j:j + 1], amax[j:j + 1])[0]
-                   for j in range(q.shape[1])]
+    per_joint_v = np.max(np.abs(spline_velocity_extremes(spline)), axis=0) / vmax
     jv, ja = int(np.argmax(per_joint_v)), int(np.argmax(per_joint_a))
     return float(per_joint_v[jv]), float(per_joint_a[ja]), jv, ja
+
+
+def spline_velocity_extremes(spline: SplineTrajectory) -> np.ndarray:
+    """Joint velocities (rad/s or m/s) at every place a keyframe spline's velocity can peak,
+    shape (3 (M - 1), dof): each piece's start, end, and the instant inside it where the
+    acceleration is zero (the start's value again where there is none)."""
+    h = np.diff(spline.times)[:, None]
+    y, m = spline.points, spline.moments
+    m0, m1 = m[:-1], m[1:]
+    chord = np.diff(y, axis=0) / h
+    v_start = chord - h * (2.0 * m0 + m1) / 6.0
+    v_end = chord + h * (m0 + 2.0 * m1) / 6.0
+    # y'' = a m0 + (1 - a) m1 with a = (t1 - t) / h: zero at a = m1 / (m1 - m0), inside the
+    # piece only where the moments have opposite signs
+    inside = m0 * m1 < 0.0
+    a = np.where(inside, m1 / np.where(inside, m1 - m0, 1.0), 1.0)
+    b = 1.0 - a
+    v_mid = chord + h * (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) / 6.0
+    return np.concatenate([v_start, v_end, np.where(inside, v_mid, v_start)])
 
 
 def limit_ratios(

@@ -121,8 +121,8 @@ def test_a_slowed_keyframe_spline_names_the_limit_and_joint_that_slowed_it(
         v_max, a_max, bound, scale):
     spline = plan_keyframes([[0.0, 0.0, 0.0], [0.1, 0.1, 1.0]], [0.0, 1.0], v_max, a_max)
     assert spline.bound == bound
-    # 0.1 % margin; checked at 200 samples/s the speed peak is found to 5e-5.
-    assert spline.scale == pytest.approx(1.001 * scale, rel=5e-5)
+    # the peaks are exact: stretched by just the ratio (a 1e-9 margin for rounding)
+    assert spline.scale == pytest.approx(scale, rel=2e-9)
     np.testing.assert_allclose(spline.times, [0.0, spline.scale], rtol=1e-15)
 
 
@@ -133,7 +133,7 @@ def test_each_joint_s_speed_is_held_to_its_own_limit(q1, v_max, joint):
     # joint at 0.15 x its own: the slow joint binds, whichever its index.
     spline = plan_keyframes([[0.0, 0.0], q1], [0.0, 1.0], v_max, 1e3)
     assert spline.bound == ("velocity", joint)
-    assert spline.scale == pytest.approx(1.001 * 1.5, rel=5e-5)
+    assert spline.scale == pytest.approx(1.5, rel=2e-9)
 
 
 # --------------------------------------------------------------------------- paths
