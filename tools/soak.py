@@ -648,11 +648,7 @@ class Soak:
         a, r = self.arm, self.block_rng
         i = self._block_joint % a.dof
         name, sid = a.names[i], a.driver.joint_ids[i]
-        q = np.array([r.uniform(lo, hi) for lo, hi in zip(a.soft_lower, a.soft_upper)])
-        if a.motion.goal() is not None:  # that joint alone, up to 0.6 rad: rarely refused
-            q = a.motion.start()
-            q[i] = np.clip(q[i] + r.choice([-1, 1]) * r.uniform(0.2, 0.6), a.soft_lower[i],
-                           a.soft_upper[i])
+        q = self._clear_target(i)
         speed = r.uniform(0.5, 1.0)
         k = r.randint(2, 40)
         ahead = r.uniform(2.0, 80.0)  # ticks ahead of the horn
@@ -676,6 +672,25 @@ class Soak:
                 servo.unblock()
         return (f"move_joints({np.round(q, 3).tolist()}, speed={speed:.2f}) with {name} "
                 f"blocked {ahead:.0f} ticks ahead after {k} ticks"), run
+
+    def _clear_target(self, i: int, tries: int = 20) -> np.ndarray:
+        """A blocked move's target: anywhere in the soft limits, or (once a goal is held) joint
+        ``i`` alone moved 0.2-0.6 rad; of up to ``tries`` draws the first whose straight joint
+        path the collision shapes clear (a move refused before it starts blocks nothing)."""
+        a, r = self.arm, self.block_rng
+        guard = a.scene.guard
+        q = np.zeros(a.dof)
+        for _ in range(tries):
+            q = np.array([r.uniform(lo, hi) for lo, hi in zip(a.soft_lower, a.soft_upper)])
+            start = a.motion.start() if a.motion.goal() is not None else None
+            if start is not None:
+                q = start.copy()
+                q[i] = np.clip(q[i] + r.choice([-1, 1]) * r.uniform(0.2, 0.6), a.soft_lower[i],
+                               a.soft_upper[i])
+            path = [q] if start is None else np.linspace(start, q, 12)
+            if guard is None or all(guard.violation(p) is None for p in path):
+                break
+        return q
 
     def c_torque(self) -> tuple[str, Callable[[], Any]]:
         r = self.rng
