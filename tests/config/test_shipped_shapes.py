@@ -15,17 +15,19 @@ from armctl.motion.safety import CollisionGuard
 SHAPED = [n for n in bundled_config_names() if load_config(n).collision.links]
 
 # (arm, joints (rad), the two links that must be reported within the clearance): found from the
-# shapes by a seeded search (the pair named is the closest pair of its configuration)
+# shapes by a seeded search (the pair named is the closest pair of its configuration; the Koch's
+# forearm never is when it reaches the plate, its hand being lower: there it is within 1 mm of
+# the closest)
 SELF_COLLISIONS = [
     ("so101", [1.11, -0.93, 1.65, 1.62, 0.69], ("upper_arm", "wrist")),  # wrist folded in
     ("so101", [-1.36, -1.49, 1.65, 1.6, -0.04], ("upper_arm", "wrist")),
     ("so101", [0.21, -0.26, 1.38, 1.16, -1.49], ("shoulder", "gripper")),  # gripper at shoulder
     ("so101", [0.71, -0.55, 1.41, 1.17, -1.02], ("shoulder", "gripper")),
     ("panda", [0, 0, 0, -0.0698, 0, 0, 0.7854], ("panda_link5", "panda_hand")),  # its "zero"
-    ("koch", [1.81, 1.43, -1.0, 0.54, 1.42], ("base", "forearm")),  # elbow down on the plate
-    ("koch", [1.85, 1.41, -0.9, -0.23, -0.77], ("base", "forearm")),
-    ("koch", [0.05, 1.54, -1.39, 1.53, -0.97], ("base", "wrist")),  # the wrist into the base
-    ("koch", [-1.37, 1.42, -1.35, 0.88, -0.97], ("base", "wrist")),
+    ("koch", [-1.65, 1.65, -1.06, 0.68, 0.62], ("base", "forearm")),  # elbow down on the plate
+    ("koch", [1.99, 1.69, -1.08, 0.86, -0.12], ("base", "forearm")),
+    ("koch", [-1.98, 1.52, -1.43, 1.48, 0.01], ("base", "wrist")),  # the wrist into the base
+    ("koch", [-1.85, 1.67, -1.32, 1.51, -1.19], ("base", "wrist")),
 ]
 
 
