@@ -1,5 +1,6 @@
 """tools/step_edges.py (the STEP reader the Koch's shapes were fitted with) on a small hand-made
-file: a line, a quarter arc and its other three quarters, and an assembly placing one part."""
+file: a line, a quarter arc and its other three quarters, and an assembly placing one part.
+At the top of tests/: it reads tools/, which the installed wheel's test run has not."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-TOOL = Path(__file__).resolve().parents[2] / "tools" / "step_edges.py"
+TOOL = Path(__file__).resolve().parents[1] / "tools" / "step_edges.py"
 spec = importlib.util.spec_from_file_location("armctl_step_edges", TOOL)
 se = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(se)
