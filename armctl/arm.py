@@ -46,7 +46,14 @@ import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import SignalGuard
-from armctl.errors import ArgumentError, BusError, ConfigError, SafetyError, best_effort
+from armctl.errors import (
+    ArgumentError,
+    BusError,
+    ConfigError,
+    MotionRefusedError,
+    SafetyError,
+    best_effort,
+)
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import Executor, MotionStats, TickResult
@@ -419,7 +426,7 @@ class Arm:
                                                 axis=axis, frame=frame)
         step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                          pitch: ArrayLike | None = None, frame: str = "base",
@@ -428,7 +435,7 @@ class Arm:
         from armctl.motion.cartesian import spline_step
 
         step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -441,7 +448,7 @@ class Arm:
         T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
         step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_sequence(self, sequence: SequenceSource, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
@@ -719,13 +726,13 @@ class Arm:
         at once (a new gripper command replaces one still running). The arm may move
         meanwhile."""
         if self.motion.closed or not self.motion.torque_on:
-            from armctl.errors import MotionRefusedError
-
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
         step = self.motion.gripper.step(fraction, width=width, speed=speed)
-        # wait=True: the goal it ended at (None only if no cycle ever wrote one, which a
-        # move that was not cancelled cannot end with)
-        return self.motion.gripper.move(step, wait)  # type: ignore[return-value]
+        moved = self.motion.gripper.move(step, wait)
+        if moved is None:  # wait=True, and no cycle wrote a goal: a stop came first
+            raise MotionRefusedError("the gripper did not move: the arm was stopped before "
+                                     "its first control cycle; command the gripper again")
+        return moved
 
     # ------------------------------------------------------------------ stop, torque
     def stop(self) -> None:

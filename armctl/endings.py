@@ -155,7 +155,8 @@ class SignalGuard:
     """
 
     _users = 0
-    _previous: dict[int, object] = {}  # noqa: RUF012 - the one shared record, by design
+    # signal number -> the handler it had (None: one not set from Python)
+    _previous: dict[int, Callable[[int, FrameType | None], object] | int | None] = {}  # noqa: RUF012 - the one shared record, by design
     _lock = threading.Lock()
 
     def __init__(self) -> None:
@@ -184,8 +185,10 @@ class SignalGuard:
             cls._users -= 1
             if cls._users == 0 and threading.current_thread() is threading.main_thread():
                 for signum, previous in cls._previous.items():
+                    if previous is None:  # not set from Python: nothing here can put it back
+                        continue
                     with contextlib.suppress(ValueError, TypeError):
-                        signal.signal(signum, previous)  # type: ignore[arg-type]
+                        signal.signal(signum, previous)
                 cls._previous = {}
 
 

@@ -253,7 +253,7 @@ def interpolate_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
 # function (numba compiles it there); the wrappers below give arrays.
 
 
-def exp3_into(axis: np.ndarray, angle: float, out: np.ndarray) -> None:
+def exp3_into(axis: ArrayLike, angle: float, out: np.ndarray) -> None:
     """Rodrigues' formula: ``out[:3, :3] = exp([axis] angle)`` for a unit ``axis``."""
     x, y, z = axis[0], axis[1], axis[2]
     c, s = math.cos(angle), math.sin(angle)
@@ -301,7 +301,7 @@ def rotation_about(axis: ArrayLike, angle: float) -> np.ndarray:
     """3x3 rotation by ``angle`` (rad) about the unit ``axis`` (not normalised: the hot
     paths pass unit axes): :func:`exp3_into`, the one Rodrigues formula."""
     R = np.empty((3, 3))
-    exp3_into(axis, float(angle), R)  # type: ignore[arg-type]
+    exp3_into(axis, float(angle), R)
     return R
 
 

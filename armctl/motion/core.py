@@ -395,7 +395,7 @@ class MotionCore:
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
-        return self.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.checks.checked(Plan.of_step(step))
 
     def named_pose(self, name: str) -> np.ndarray:
         """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
@@ -431,7 +431,7 @@ class MotionCore:
                 break
             try:
                 if step.kind == "joints":
-                    st = self.executor.run(step.traj, cancel=cancel, each_tick=step.each_tick)
+                    st = self.executor.run(step.trajectory, cancel=cancel, each_tick=step.each_tick)
                     runs += 1
                     total = st if runs == 1 else _merge(total, st)
                 elif step.kind == "gripper":

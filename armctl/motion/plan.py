@@ -12,9 +12,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.trajectory import Trajectory
+    from armctl.motion.safety import CollisionGuard
 
 
 @dataclass(frozen=True)
@@ -40,7 +44,7 @@ class PlanChange:
     limit_unit: str
     speed: float = 1.0
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, str | float | None]:
         """The change as JSON-ready numbers (SI)."""
         return asdict(self)
 
@@ -78,7 +82,7 @@ class Step:
     """
 
     kind: str
-    traj: Any = None
+    traj: Trajectory | None = None
     seconds: float = 0.0
     note: str = ""
     each_tick: Callable[[float], None] | None = None
@@ -86,6 +90,14 @@ class Step:
     gripper: float | None = None
     speed: float = 1.0
     changes: tuple[PlanChange, ...] = ()
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The timed joint trajectory a ``"joints"`` step follows (ValueError for a step
+        that has none: a gripper or wait step)."""
+        if self.traj is None:
+            raise ValueError(f"a {self.kind!r} step has no joint trajectory")
+        return self.traj
 
 
 @dataclass
@@ -97,7 +109,12 @@ class Plan:
     warnings: list[str] = field(default_factory=list)
     # the collision guard (the scene as it was) every sample was checked against; None: not
     # yet. A plan checked when it was made is not checked again unless the scene changed.
-    checked_against: Any = field(default=None, repr=False, compare=False)
+    checked_against: CollisionGuard | None = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def of_step(cls, step: Step) -> Plan:
+        """The plan of one joint step: it ends where the step's trajectory does."""
+        return cls([step], np.asarray(step.trajectory.end, dtype=float))
 
     @property
     def changes(self) -> tuple[PlanChange, ...]:
@@ -108,5 +125,5 @@ class Plan:
     @property
     def duration(self) -> float:
         """Planned time (s) of the joint moves and waits (gripper steps are timed when they run)."""
-        return float(sum(s.seconds if s.kind == "wait" else float(s.traj.duration)
+        return float(sum(s.seconds if s.kind == "wait" else float(s.trajectory.duration)
                          for s in self.steps if s.kind != "gripper"))

@@ -129,8 +129,8 @@ class PlanChecks:
                 t0 += step.seconds
             if step.kind != "joints":
                 continue
-            self.trajectory(step.traj, step.note or "planned motion", t0)
-            t0 += float(step.traj.duration)
+            self.trajectory(step.trajectory, step.note or "planned motion", t0)
+            t0 += float(step.trajectory.duration)
         plan.checked_against = guard
 
     def trajectory(self, traj: Trajectory, what: str, t0: float = 0.0) -> None:
@@ -152,7 +152,7 @@ class PlanChecks:
         first = next((s for s in plan.steps if s.kind == "joints"), None)
         if first is None:
             return
-        begin = np.asarray(first.traj.sample(0.0), dtype=float)
+        begin = np.asarray(first.trajectory.sample(0.0), dtype=float)
         now = self._start()
         off = np.abs(begin - now) > STALE_STEPS * self.executor.step_limit
         if np.any(off):

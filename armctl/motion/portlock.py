@@ -15,15 +15,16 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import sys
 import tempfile
 from pathlib import Path
 
 from armctl.errors import PortBusyError
 
-try:
+if sys.platform == "win32":  # pragma: no cover - no fcntl there
+    fcntl = None
+else:
     import fcntl
-except ImportError:  # pragma: no cover - Windows
-    fcntl = None  # type: ignore[assignment]
 
 
 def lock_dir() -> Path:

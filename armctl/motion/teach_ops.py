@@ -192,7 +192,7 @@ def run_play(core: MotionCore, plan: Plan) -> MotionStats:
     approach is only getting there)."""
     steps = plan.steps
     core.checks.collisions(plan)  # the replay too, before the approach writes anything
-    core.execute(Plan(steps[:1], np.asarray(steps[0].traj.end),
+    core.execute(Plan(steps[:1], np.asarray(steps[0].trajectory.end),
                       checked_against=plan.checked_against))
     stats = core.execute(Plan(steps[1:], plan.end, plan.warnings,
                               checked_against=plan.checked_against))
@@ -556,14 +556,14 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
                     else f"keyframe {kf.index}")
             step = _named(f"keyframe[{kf.index}]", partial(_spline_run, core, run, at, span, s))
             steps.append(step)
-            at = np.asarray(step.traj.end, dtype=float)
+            at = np.asarray(step.trajectory.end, dtype=float)
         elif kf.kind in ("pose", "joints") or (kf.kind == "cartesian" and kf.path == "joint"):
             q = _keyframe_q(core, kf, at)
             step = _named(f"keyframe[{kf.index}]", partial(
                 core.joint_step, q, start=at, speed=kf.speed or s, what=_label(core, kf),
                 target_named=True, note=f"keyframe {kf.index}: joint move"))
             steps.append(step)
-            at = np.asarray(step.traj.end, dtype=float)
+            at = np.asarray(step.trajectory.end, dtype=float)
         elif kf.kind == "cartesian":
             mm = np.round(np.asarray(kf.xyz, dtype=float) * 1000, 1).tolist()
 
@@ -577,7 +577,7 @@ def _plan_runs(core: MotionCore, seq: KeyframeSequence, s: float, start: np.ndar
 
             step = _named(_label(core, kf), line)
             steps.append(step)
-            at = np.asarray(step.traj.end, dtype=float)
+            at = np.asarray(step.trajectory.end, dtype=float)
         elif kf.kind == "gripper":
             gstep = _named(_label(core, kf), partial(core.gripper.step, kf.gripper))
             gstep.note = f"keyframe {kf.index}: gripper {kf.gripper:.2f}"
@@ -603,7 +603,8 @@ def _spline_run(core: MotionCore, run: list[Keyframe], at: np.ndarray, span: str
     speed = min((k.speed for k in run if k.speed is not None), default=s)
     step = spline_step(core, [k.xyz for k in run], rpys, pitch=pitch, frame="base",
                        speed=speed, start=at)
-    step.note = f"{span}: tool spline through {len(run)} keyframe(s) in {step.traj.duration:.2f} s"
+    step.note = (f"{span}: tool spline through {len(run)} keyframe(s) in "
+                 f"{step.trajectory.duration:.2f} s")
     return step
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from armctl.errors import ArgumentError
+from armctl.errors import ArgumentError, MotionRefusedError
 from armctl.motion.core import MotionCore
 from armctl.motion.gripper_motion import GripperMotion
 from armctl.motion.plan_checks import PlanChecks
@@ -53,3 +53,21 @@ def test_a_gripper_call_that_does_not_fit_the_arm_is_an_argument_error(open_sim,
     with pytest.raises(ArgumentError):
         call(arm)
     assert len(tap.writes()) == before
+
+
+def test_a_gripper_move_no_cycle_wrote_is_a_refusal_not_none(open_sim, monkeypatch):
+    """wait=True returns the goal it ended at (a float); a move stopped before any control
+    cycle wrote a goal has none: a MotionRefusedError saying so, never None."""
+    arm, _ = open_sim("so101")
+    monkeypatch.setattr(arm.motion.gripper, "run", lambda step, cancel=None: None)
+    with pytest.raises(MotionRefusedError, match="did not move"):
+        arm.gripper(0.5)
+
+
+def test_a_step_without_a_trajectory_says_so(open_sim):
+    arm, _ = open_sim("so101")
+    plan = arm.plan_gripper(0.5)
+    with pytest.raises(ValueError, match="'gripper' step has no joint trajectory"):
+        plan.steps[0].trajectory  # noqa: B018 - the property raises
+    joint = arm.plan_go("home").steps[0]
+    assert joint.trajectory is joint.traj
