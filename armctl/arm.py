@@ -684,6 +684,23 @@ class Arm:
         plan = self.plan_move_relative(dxyz, drpy, frame=frame, path=path, speed=speed)
         return self.motion.execute(plan, wait)
 
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[False]
+                    ) -> MoveHandle[MotionStats]: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: bool = ...
+                    ) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                     pitch: ArrayLike | None = None, frame: str = "base",
                     speed: float | None = None, wait: bool = True

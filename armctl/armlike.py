@@ -6,7 +6,8 @@ Code that drives "an arm" (the jog, leader-follower, a script) takes an :class:`
 and works with either. ``tests/test_armlike.py`` compares every public method and property
 of both classes with this protocol (names, parameters, defaults, return annotations) and
 fails on drift; the type checker (``python3 -m mypy``) checks at the bottom of this module
-that each class, and each of its results, is what the protocol says (types, overloads).
+that each class, and each of its results, is what the protocol says (types, overloads:
+``move_joints(q, wait=False)`` is a running move on all three, ``wait=True`` the stats).
 A result that cannot be the same object on both sides (a plan holds live trajectories on
 the server; a running move is a thread there) is described by a protocol of its own here
 (:class:`PlanLike`, :class:`MoveLike`, :class:`SceneLike`), which the local and the remote
@@ -22,7 +23,7 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Protocol, TypeAlias, TypeVar, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, TypeAlias, TypeVar, overload, runtime_checkable
 
 import numpy as np
 
@@ -220,38 +221,163 @@ class ArmLike(Protocol):
     def plan_gripper(self, fraction: float | None = None, *, width: float | None = None,
                      speed: float | None = None) -> PlanLike: ...
 
+    @overload
+    def execute(self, plan: PlanLike, wait: Literal[True] = ..., *,
+                on_step: Callable[[str], None] | None = ...) -> MotionStats: ...
+
+    @overload
+    def execute(self, plan: PlanLike, wait: Literal[False], *,
+                on_step: Callable[[str], None] | None = ...) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def execute(self, plan: PlanLike, wait: bool = ..., *,
+                on_step: Callable[[str], None] | None = ...
+                ) -> MotionStats | MoveLike[MotionStats]: ...
+
     def execute(self, plan: PlanLike, wait: bool = True, *,
                 on_step: Callable[[str], None] | None = None
                 ) -> MotionStats | MoveLike[MotionStats]: ...
 
     # -- moving
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: Literal[True] = ..., *,
+                    profile: str = ...) -> MotionStats: ...
+
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., *, wait: Literal[False],
+                    profile: str = ...) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: bool = ..., *,
+                    profile: str = ...) -> MotionStats | MoveLike[MotionStats]: ...
+
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
                     profile: str = "minjerk") -> MotionStats | MoveLike[MotionStats]: ...
 
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: Literal[True] = ...
+           ) -> MotionStats: ...
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., *, wait: Literal[False]
+           ) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: bool = ...
+           ) -> MotionStats | MoveLike[MotionStats]: ...
+
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | MoveLike[MotionStats]: ...
+
+    @overload
+    def home(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def home(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def home(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | MoveLike[MotionStats]: ...
 
     def home(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | MoveLike[MotionStats]: ...
 
+    @overload
+    def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def park(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def park(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | MoveLike[MotionStats]: ...
+
     def park(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | MoveLike[MotionStats]: ...
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[False]) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: bool = ...) -> MotionStats | MoveLike[MotionStats]: ...
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
                 frame: str = "base", path: str = "joint", speed: float | None = None,
                 wait: bool = True) -> MotionStats | MoveLike[MotionStats]: ...
 
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[False]) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: bool = ...) -> MotionStats | MoveLike[MotionStats]: ...
+
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
                       wait: bool = True) -> MotionStats | MoveLike[MotionStats]: ...
 
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[False]
+                    ) -> MoveLike[MotionStats]: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: bool = ...
+                    ) -> MotionStats | MoveLike[MotionStats]: ...
+
     def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                     pitch: ArrayLike | None = None, frame: str = "base",
                     speed: float | None = None, wait: bool = True
                     ) -> MotionStats | MoveLike[MotionStats]: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[True] = ..., speed: float | None = ...) -> float: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[False], speed: float | None = ...) -> MoveLike[float | None]: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: bool = ..., speed: float | None = ...
+                ) -> float | MoveLike[float | None]: ...
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
                 wait: bool = True, speed: float | None = None
@@ -288,6 +414,8 @@ if TYPE_CHECKING:  # pragma: no cover
     # The type checker's half of the conformance (tests/test_armlike.py compares the text):
     # each side, and each of its results, is what the interface says, or `python3 -m mypy`
     # fails here naming the member that differs. Never run.
+    from typing_extensions import assert_type
+
     from armctl.arm import Arm
     from armctl.motion.handle import MoveHandle
     from armctl.motion.plan import Plan
@@ -307,3 +435,61 @@ if TYPE_CHECKING:  # pragma: no cover
     def _remote_results(plan: RemotePlan, move: RemoteMoveHandle[MotionStats],
                         scene: RemoteScene) -> tuple[PlanLike, MoveLike[MotionStats], SceneLike]:
         return plan, move, scene
+
+
+    # The same overloads on the interface (a), the Arm (b) and the RemoteArm (c): wait=True
+    # (the default) gives the result, wait=False each side's running move, a bool either.
+    _Stats: TypeAlias = "tuple[MotionStats, MotionStats, MotionStats]"
+    _Moves: TypeAlias = ("tuple[MoveLike[MotionStats], MoveHandle[MotionStats], "
+                         "RemoteMoveHandle[MotionStats]]")
+    _Either: TypeAlias = ("tuple[MotionStats | MoveLike[MotionStats], MotionStats | "
+                          "MoveHandle[MotionStats], MotionStats | RemoteMoveHandle[MotionStats]]")
+    _Goals: TypeAlias = "tuple[float, float, float]"
+    _Grips: TypeAlias = ("tuple[MoveLike[float | None], MoveHandle[float | None], "
+                         "RemoteMoveHandle[float | None]]")
+    _EitherGrip: TypeAlias = ("tuple[float | MoveLike[float | None], float | MoveHandle[float | "
+                              "None], float | RemoteMoveHandle[float | None]]")
+
+    def _waits(a: ArmLike, b: Arm, c: RemoteArm, plan: PlanLike, q: np.ndarray, p: list[float],
+               flag: bool) -> None:
+        assert_type((a.execute(plan), b.execute(plan), c.execute(plan)), _Stats)
+        assert_type((a.execute(plan, wait=False), b.execute(plan, wait=False),
+                     c.execute(plan, wait=False)), _Moves)
+        assert_type((a.execute(plan, wait=flag), b.execute(plan, wait=flag),
+                     c.execute(plan, wait=flag)), _Either)
+        assert_type((a.move_joints(q), b.move_joints(q), c.move_joints(q)), _Stats)
+        assert_type((a.move_joints(q, wait=False), b.move_joints(q, wait=False),
+                     c.move_joints(q, wait=False)), _Moves)
+        assert_type((a.move_joints(q, wait=flag), b.move_joints(q, wait=flag),
+                     c.move_joints(q, wait=flag)), _Either)
+        assert_type((a.go("home"), b.go("home"), c.go("home")), _Stats)
+        assert_type((a.go("home", wait=False), b.go("home", wait=False),
+                     c.go("home", wait=False)), _Moves)
+        assert_type((a.go("home", wait=flag), b.go("home", wait=flag),
+                     c.go("home", wait=flag)), _Either)
+        assert_type((a.home(), b.home(), c.home()), _Stats)
+        assert_type((a.home(wait=False), b.home(wait=False), c.home(wait=False)), _Moves)
+        assert_type((a.home(wait=flag), b.home(wait=flag), c.home(wait=flag)), _Either)
+        assert_type((a.park(), b.park(), c.park()), _Stats)
+        assert_type((a.park(wait=False), b.park(wait=False), c.park(wait=False)), _Moves)
+        assert_type((a.park(wait=flag), b.park(wait=flag), c.park(wait=flag)), _Either)
+        assert_type((a.move_to(p), b.move_to(p), c.move_to(p)), _Stats)
+        assert_type((a.move_to(p, wait=False), b.move_to(p, wait=False),
+                     c.move_to(p, wait=False)), _Moves)
+        assert_type((a.move_to(p, wait=flag), b.move_to(p, wait=flag),
+                     c.move_to(p, wait=flag)), _Either)
+        assert_type((a.move_relative(p), b.move_relative(p), c.move_relative(p)), _Stats)
+        assert_type((a.move_relative(p, wait=False), b.move_relative(p, wait=False),
+                     c.move_relative(p, wait=False)), _Moves)
+        assert_type((a.move_relative(p, wait=flag), b.move_relative(p, wait=flag),
+                     c.move_relative(p, wait=flag)), _Either)
+        assert_type((a.move_spline([p]), b.move_spline([p]), c.move_spline([p])), _Stats)
+        assert_type((a.move_spline([p], wait=False), b.move_spline([p], wait=False),
+                     c.move_spline([p], wait=False)), _Moves)
+        assert_type((a.move_spline([p], wait=flag), b.move_spline([p], wait=flag),
+                     c.move_spline([p], wait=flag)), _Either)
+        assert_type((a.gripper(0.5), b.gripper(0.5), c.gripper(0.5)), _Goals)
+        assert_type((a.gripper(0.5, wait=False), b.gripper(0.5, wait=False),
+                     c.gripper(0.5, wait=False)), _Grips)
+        assert_type((a.gripper(0.5, wait=flag), b.gripper(0.5, wait=flag),
+                     c.gripper(0.5, wait=flag)), _EitherGrip)

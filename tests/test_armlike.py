@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import inspect
 import re
+import sys
+import typing
 
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from armctl import armlike
 from armctl.arm import Arm
 from armctl.clock import SimClock
 from armctl.errors import ArgumentError
+from armctl.motion.executor import MotionStats
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.safety import Scene
@@ -49,6 +52,13 @@ def _shape(fn: object) -> list[tuple[str, str, str, str]] | str:
     return [*params, ("->", "", "", _normal(sig.return_annotation))]
 
 
+def _overloads(fn: object) -> list[list[tuple[str, str, str, str]] | str]:
+    """The shapes of a method's ``@overload`` variants, in order (Python 3.11+ keeps them;
+    3.10 has no registry: [] on both sides)."""
+    get = getattr(typing, "get_overloads", None)
+    return [] if get is None or not callable(fn) else [_shape(o) for o in get(fn)]
+
+
 def _members(protocol: type) -> dict[str, object]:
     """What a protocol declares: its methods and properties (data attributes apart)."""
     return {name: value for name, value in vars(protocol).items()
@@ -74,6 +84,9 @@ def _compare(protocol: type, cls: type) -> list[str]:
         elif _shape(have) != _shape(declared):
             wrong.append(f"{cls.__name__}.{name}:\n  has      {_shape(have)}\n  protocol "
                          f"{_shape(declared)}")
+        elif _overloads(have) != _overloads(declared):  # wait=False -> a handle, ...
+            wrong.append(f"{cls.__name__}.{name}'s overloads:\n  has      "
+                         f"{_overloads(have)}\n  protocol {_overloads(declared)}")
     return wrong
 
 
@@ -111,6 +124,44 @@ def test_the_comparison_fails_on_drift() -> None:
     assert "stream_goal" in wrong and "solve" in wrong and "pose_at_goal" in wrong
 
 
+@pytest.mark.skipif(sys.version_info < (3, 11), reason="typing.get_overloads is 3.11+")
+def test_the_comparison_fails_on_a_missing_or_different_overload() -> None:
+    """One side without the ``wait`` overloads (mypy would infer a union for
+    ``move_joints(q, wait=False)`` there), or with one that returns another type, is found;
+    ``python3 -m mypy`` checks the same at the bottom of armctl/armlike.py (assert_type)."""
+    waits = [n for n, m in _members(armlike.ArmLike).items() if _overloads(m)]
+    assert {"execute", "move_joints", "go", "home", "park", "move_to", "move_relative",
+            "move_spline", "gripper"} == set(waits)
+    for cls in (Arm, RemoteArm):
+        for name in waits:
+            assert len(_overloads(getattr(cls, name))) == 3, f"{cls.__name__}.{name}"
+
+    class Drifted(RemoteArm):
+        def go(self, name: str, speed: float | None = None, wait: bool = True
+               ) -> MotionStats | RemoteMoveHandle[MotionStats]:  # no overloads
+            raise NotImplementedError
+
+        @typing.overload
+        def home(self, speed: float | None = ..., wait: typing.Literal[True] = ...
+                 ) -> MotionStats: ...
+
+        @typing.overload
+        def home(self, speed: float | None = ..., *, wait: typing.Literal[False]
+                 ) -> MotionStats: ...  # the handle's overload returns the stats
+
+        @typing.overload
+        def home(self, speed: float | None = ..., wait: bool = ...
+                 ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
+        def home(self, speed: float | None = None, wait: bool = True
+                 ) -> MotionStats | RemoteMoveHandle[MotionStats]:
+            raise NotImplementedError
+
+    wrong = _compare(armlike.ArmLike, Drifted)
+    assert [w.split(":")[0] for w in wrong] == ["Drifted.go's overloads",
+                                                "Drifted.home's overloads"], wrong
+
+
 def test_the_interface_names_its_types() -> None:
     """No ``Any`` in what the interface takes or returns: plans, recordings, sequences,
     follow statuses and the context manager are named (the type checker holds them)."""
@@ -118,7 +169,8 @@ def test_the_interface_names_its_types() -> None:
             for protocol in (armlike.ArmLike, armlike.PlanLike, armlike.MoveLike,
                              armlike.SceneLike)
             for name, member in _members(protocol).items()
-            for shape in [_shape(member.fget if isinstance(member, property) else member)]
+            for shape in [_shape(member.fget if isinstance(member, property) else member),
+                          *_overloads(member)]
             if any(re.search(r"\bAny\b", annotation) for *_, annotation in shape)]
     assert not anys, "\n".join(anys)
 

@@ -32,7 +32,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, Literal, TypeVar, overload
 
 import numpy as np
 
@@ -742,6 +742,19 @@ class RemoteArm:
                      speed: float | None = None) -> RemotePlan:
         return self._plan("plan_gripper", fraction=fraction, width=width, speed=speed)
 
+    @overload
+    def execute(self, plan: PlanLike, wait: Literal[True] = ..., *,
+                on_step: Callable[[str], None] | None = ...) -> MotionStats: ...
+
+    @overload
+    def execute(self, plan: PlanLike, wait: Literal[False], *,
+                on_step: Callable[[str], None] | None = ...) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def execute(self, plan: PlanLike, wait: bool = ..., *,
+                on_step: Callable[[str], None] | None = ...
+                ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def execute(self, plan: PlanLike, wait: bool = True, *,
                 on_step: Callable[[str], None] | None = None
                 ) -> MotionStats | RemoteMoveHandle[MotionStats]:
@@ -763,6 +776,21 @@ class RemoteArm:
         return solve_within_limits(self.ik_chain, target,
                                    np.clip(seed, self.soft_lower, self.soft_upper))
 
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: Literal[True] = ..., *,
+                    profile: str = ...) -> MotionStats: ...
+
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., *, wait: Literal[False],
+                    profile: str = ...) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = ...,
+                    duration: float | None = ..., wait: bool = ..., *,
+                    profile: str = ...) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
                     duration: float | None = None, wait: bool = True, *,
                     profile: str = "minjerk") -> MotionStats | RemoteMoveHandle[MotionStats]:
@@ -770,18 +798,70 @@ class RemoteArm:
         return self._motion("move_joints", wait, q=np.asarray(q, dtype=float), speed=speed,
                             duration=duration, profile=profile)
 
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: Literal[True] = ...
+           ) -> MotionStats: ...
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., *, wait: Literal[False]
+           ) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def go(self, name: str, speed: float | None = ..., wait: bool = ...
+           ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def go(self, name: str, speed: float | None = None, wait: bool = True
            ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         """Move to the named pose ``name`` of the config (``home``, ``park``, ...)."""
         return self._motion("go", wait, name=name, speed=speed)
 
+    @overload
+    def home(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def home(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def home(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def home(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         return self._motion("home", wait, speed=speed)
 
+    @overload
+    def park(self, speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def park(self, speed: float | None = ..., *, wait: Literal[False]
+             ) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def park(self, speed: float | None = ..., wait: bool = ...
+             ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def park(self, speed: float | None = None, wait: bool = True
              ) -> MotionStats | RemoteMoveHandle[MotionStats]:
         return self._motion("park", wait, speed=speed)
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: Literal[False]) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = ..., *,
+                pitch: float | None = ..., axis: Sequence[float] | None = ...,
+                frame: str = ..., path: str = ..., speed: float | None = ...,
+                wait: bool = ...) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
 
     def move_to(self, position: Sequence[float], rpy: Sequence[float] | None = None, *,
                 pitch: float | None = None, axis: Sequence[float] | None = None,
@@ -793,6 +873,21 @@ class RemoteArm:
                             pitch=pitch, axis=None if axis is None else np.asarray(axis, float),
                             frame=frame, path=path, speed=speed)
 
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: Literal[False]) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def move_relative(self, dxyz: Sequence[float] = ..., drpy: Sequence[float] | None = ...,
+                      *, frame: str = ..., path: str = ..., speed: float | None = ...,
+                      wait: bool = ...) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                       drpy: Sequence[float] | None = None, *, frame: str = "base",
                       path: str = "line", speed: float | None = None,
@@ -802,6 +897,23 @@ class RemoteArm:
                             drpy=None if drpy is None else np.asarray(drpy, dtype=float),
                             frame=frame, path=path, speed=speed)
 
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[False]
+                    ) -> RemoteMoveHandle[MotionStats]: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: bool = ...
+                    ) -> MotionStats | RemoteMoveHandle[MotionStats]: ...
+
     def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                     pitch: ArrayLike | None = None, frame: str = "base",
                     speed: float | None = None, wait: bool = True
@@ -809,6 +921,20 @@ class RemoteArm:
         """As :meth:`armctl.arm.Arm.move_spline`, on the server."""
         return self._motion("move_spline", wait, positions=_array(positions), rpys=_array(rpys),
                             pitch=_array(pitch), frame=frame, speed=speed)
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[True] = ..., speed: float | None = ...) -> float: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: Literal[False], speed: float | None = ...
+                ) -> RemoteMoveHandle[float | None]: ...
+
+    @overload
+    def gripper(self, fraction: float | None = ..., *, width: float | None = ...,
+                wait: bool = ..., speed: float | None = ...
+                ) -> float | RemoteMoveHandle[float | None]: ...
 
     def gripper(self, fraction: float | None = None, *, width: float | None = None,
                 wait: bool = True, speed: float | None = None
@@ -932,7 +1058,7 @@ class RemoteArm:
         """As :meth:`armctl.arm.Arm.play` (a recording file here), planned and run on the
         server; the stats are the whole plan's (the approach included)."""
         plan = self.plan_play(recording, speed, on_limit=on_limit, approach_speed=approach_speed)
-        return self.execute(plan)  # type: ignore[return-value]
+        return self.execute(plan)
 
     def run_sequence(self, sequence: SequenceSource, *, speed: float | None = None,
                      on_step: Callable[[str], None] | None = None) -> list[str]:
