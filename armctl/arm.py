@@ -57,6 +57,7 @@ from armctl.errors import (
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import Executor, MotionStats, TickResult
+from armctl.motion.gripper_motion import ended_at
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -746,10 +747,7 @@ class Arm:
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
         step = self.motion.gripper.step(fraction, width=width, speed=speed)
         moved = self.motion.gripper.move(step, wait)
-        if moved is None:  # wait=True, and no cycle wrote a goal: a stop came first
-            raise MotionRefusedError("the gripper did not move: the arm was stopped before "
-                                     "its first control cycle; command the gripper again")
-        return moved
+        return moved if isinstance(moved, MoveHandle) else ended_at(moved)
 
     # ------------------------------------------------------------------ stop, torque
     def stop(self) -> None:

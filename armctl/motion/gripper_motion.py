@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from armctl.clock import Rate
-from armctl.errors import ArgumentError, JointLimitError, best_effort
+from armctl.errors import ArgumentError, JointLimitError, MotionRefusedError, best_effort
 from armctl.kinematics.trajectory import JointMove, plan_joint_move
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Step
@@ -30,6 +30,15 @@ if TYPE_CHECKING:  # pragma: no cover
 log = logging.getLogger(__name__)
 
 NO_GRIPPER = "this arm has no gripper in its config"
+
+
+def ended_at(goal: float | None) -> float:
+    """What a waited gripper move returns: the goal it ended at (SI). None means no control
+    cycle wrote one (a stop came before its first cycle): nothing moved, a refusal."""
+    if goal is None:
+        raise MotionRefusedError("the gripper did not move: the arm was stopped before its "
+                                 "first control cycle; command the gripper again")
+    return goal
 
 
 def _number(value: Any, what: str) -> float:

@@ -29,16 +29,17 @@ import secrets
 import threading
 import time
 import weakref
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Generic, Literal, TypeVar, overload
+from typing import TYPE_CHECKING, Generic, Literal, TypeVar, overload
 
 import numpy as np
 
 from armctl.errors import ArgumentError, ConfigError, MotionTimeoutError, best_effort
 from armctl.motion.core import is_raised, solve_within_limits
-from armctl.remote import codec, door, keys
+from armctl.motion.gripper_motion import ended_at
+from armctl.remote import codec, door, keys, replies
 from armctl.remote.errors import LinkLostError, RemoteError
 from armctl.remote.link import open_session, split_endpoint
 from armctl.remote.server import PROTOCOL_VERSION, WAIT_SLICE
@@ -47,6 +48,7 @@ from armctl.remote.watchdog import HEARTBEATS_PER_TIMEOUT, public_label
 if TYPE_CHECKING:  # pragma: no cover
     from types import TracebackType
 
+    import zenoh
     from numpy.typing import ArrayLike
 
     from armctl.arm import ArmState
@@ -55,6 +57,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
+    from armctl.motion.safety import CollisionGuard, Scene
     from armctl.motion.teach_ops import FollowStatus
     from armctl.teach_files import Recording
 
@@ -103,7 +106,7 @@ class ServedState:
     voltages: dict[str, float] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
-    stream_errors: dict[str, Any] = field(default_factory=dict)
+    stream_errors: dict[str, dict[str, object]] = field(default_factory=dict)
     tick: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
     stale: int = 0
@@ -115,13 +118,21 @@ class ServedState:
         return time.monotonic() - self.received
 
     @classmethod
-    def from_message(cls, m: dict[str, Any], received: float | None = None) -> ServedState:
-        names = set(cls.__dataclass_fields__) - {"received"}
-        kw = {k: v for k, v in m.items() if k in names}
-        kw["joints"] = np.asarray(m["joints"], dtype=float)
-        kw["goal"] = None if m.get("goal") is None else np.asarray(m["goal"], dtype=float)
-        kw["pose"] = np.asarray(m["pose"], dtype=float)
-        return cls(**kw, received=time.monotonic() if received is None else received)
+    def from_message(cls, m: door.StateMessage, received: float | None = None) -> ServedState:
+        """The state in a message :func:`armctl.remote.door.state` checked."""
+        goal = m.get("goal")
+        return cls(
+            name=m["name"], seq=m["seq"], time=float(m["time"]), stamp=float(m["stamp"]),
+            joints=np.asarray(m["joints"], dtype=float),
+            goal=None if goal is None else np.asarray(goal, dtype=float),
+            pose=np.asarray(m["pose"], dtype=float), torque=m["torque"], moving=m["moving"],
+            streaming=m["streaming"], driver=m["driver"], watchdog_s=float(m["watchdog_s"]),
+            held=m["held"], rate_hz=float(m["rate_hz"]), gripper=m.get("gripper"),
+            temperatures=dict(m.get("temperatures", {})), loads=dict(m.get("loads", {})),
+            voltages=dict(m.get("voltages", {})), errors=dict(m.get("errors", {})),
+            notes=dict(m.get("notes", {})), stream_errors=dict(m.get("stream_errors", {})),
+            tick=m.get("tick", 0), dropped=dict(m.get("dropped", {})), stale=m.get("stale", 0),
+            received=time.monotonic() if received is None else received)
 
 
 def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
@@ -135,7 +146,8 @@ def _endpoints(endpoint: str | Sequence[str]) -> list[str]:
     return eps
 
 
-def _get(session: Any, key: str, payload: bytes, timeout: float) -> list[Any]:
+def _get(session: zenoh.Session, key: str, payload: bytes, timeout: float
+         ) -> list[dict[str, object]]:
     """The readable replies to a query (a reply too big or not JSON is left out)."""
     out = []
     for r in session.get(key, payload=payload, timeout=timeout):
@@ -145,30 +157,31 @@ def _get(session: Any, key: str, payload: bytes, timeout: float) -> list[Any]:
     return out
 
 
-def _infos(session: Any, key: str, timeout: float) -> list[dict[str, Any]]:
+def _infos(session: zenoh.Session, key: str, timeout: float) -> list[replies.ServedInfo]:
     out = []
     for reply in _get(session, key, b"{}", timeout):
         with best_effort("reading a served arm's info", log, "that arm is left out of the "
                          "list (it answered with an error, or with no info)"):
-            out.append(dict(codec.unwrap(reply)))
+            out.append(replies.info(codec.unwrap(reply)))
     return out
 
 
 def list_arms(endpoint: str | Sequence[str], *, timeout: float = DEFAULT_TIMEOUT,
-              zenoh_config: Any = None, session: Any = None) -> list[dict[str, Any]]:
+              zenoh_config: str | Path | None = None, session: zenoh.Session | None = None
+              ) -> list[replies.ServedInfo]:
     """The arms served at ``endpoint`` (one or more, comma-separated or a list): one
     ``info`` dict each (name, config, names, rate_hz, watchdog_s, simulated, endpoint),
     sorted by name. Waits up to ``timeout`` s for the connections to come up."""
     deadline = time.monotonic() + timeout  # opening the connections counts
     own = session is None
-    if own:
-        session = open_session(connect=_endpoints(endpoint), config_file=zenoh_config,
-                               wait=min(OPEN_WAIT, 0.5 * timeout))
+    seen = session if session is not None else open_session(
+        connect=_endpoints(endpoint), config_file=zenoh_config,
+        wait=min(OPEN_WAIT, 0.5 * timeout))
     try:
-        found: dict[str, dict[str, Any]] = {}
+        found: dict[str, replies.ServedInfo] = {}
         want = len(_endpoints(endpoint))
         while True:
-            for info in _infos(session, keys.ALL_INFO, _poll(deadline)):
+            for info in _infos(seen, keys.ALL_INFO, _poll(deadline)):
                 found[str(info.get("name"))] = info
             if len(found) >= want or time.monotonic() >= deadline:
                 break
@@ -176,7 +189,7 @@ def list_arms(endpoint: str | Sequence[str], *, timeout: float = DEFAULT_TIMEOUT
         return [found[k] for k in sorted(found)]
     finally:
         if own:
-            session.close()
+            seen.close()
 
 
 def _poll(deadline: float) -> float:
@@ -185,17 +198,21 @@ def _poll(deadline: float) -> float:
 
 
 class RemoteMoveHandle(Generic[T]):
-    """A move running on the server (like :class:`armctl.motion.handle.MoveHandle`)."""
+    """A move running on the server (like :class:`armctl.motion.handle.MoveHandle`);
+    ``read`` narrows the server's decoded result to what ``wait`` returns (a RemoteError
+    when it is something else)."""
 
-    def __init__(self, arm: RemoteArm, move_id: int,
-                 on_note: Callable[[Any], None] | None = None) -> None:
+    _result: T  # set by _poll once the move ended without an error: wait() reads it then
+
+    def __init__(self, arm: RemoteArm, move_id: int, read: Callable[[object], T],
+                 on_note: Callable[[object], None] | None = None) -> None:
         self._arm = arm
         self.move_id = move_id
-        self.notes: list[Any] = []  # what the move told so far (steps run, samples recorded)
+        self.notes: list[object] = []  # what the move told so far (steps run, samples recorded)
+        self._read = read
         self._on_note = on_note
         self._done = False
         self._cancelled = False
-        self._result: Any = None
         self._error: BaseException | None = None
 
     @property
@@ -220,14 +237,21 @@ class RemoteMoveHandle(Generic[T]):
         if isinstance(reply, BaseException):
             self._done, self._error = True, reply
             return
+        try:
+            waited = replies.waited(reply)
+            if "done" in waited:
+                self._result = self._read(waited["done"])
+        except RemoteError as exc:  # a reply this client cannot read
+            self._done, self._error = True, exc
+            return
         on_note = self._on_note
         if on_note is not None:
-            for note in reply.get("notes") or ():
+            for note in waited.get("notes", []):
                 self.notes.append(note)
                 on_note(note)
-        if "done" in reply:
-            self._done, self._result = True, reply["done"]
-            self._arm._state_after(reply.get("seq"))
+        if "done" in waited:
+            self._done = True
+            self._arm._state_after(waited.get("seq"))
 
     def wait(self, timeout: float | None = None) -> T:
         """Wait for the end (``timeout`` s, None = as long as it runs); returns the move's
@@ -249,8 +273,7 @@ class RemoteMoveHandle(Generic[T]):
             raise self._error
         if self._error is not None:
             raise self._error
-        result: T = self._result  # decoded by the codec: MotionStats, a float, ...
-        return result
+        return self._result
 
     def __repr__(self) -> str:
         return f"<RemoteMoveHandle {self.move_id} {'done' if self._done else 'running'}>"
@@ -283,10 +306,9 @@ class RemotePlan:
         return self.made
 
     @classmethod
-    def from_reply(cls, arm: str, r: dict[str, Any]) -> RemotePlan:
-        return cls(int(r["plan"]), arm, np.asarray(r["end"], dtype=float), float(r["duration"]),
-                   tuple(r.get("changes") or ()), list(r.get("warnings") or ()),
-                   [(str(k), str(n)) for k, n in r.get("steps") or ()])
+    def from_reply(cls, arm: str, r: replies.PlanReply) -> RemotePlan:
+        return cls(r["plan"], arm, r["end"], r["duration"], r["changes"], r["warnings"],
+                   r["steps"])
 
 
 class RemoteScene:
@@ -296,10 +318,10 @@ class RemoteScene:
 
     def __init__(self, arm: RemoteArm) -> None:
         self._arm = arm
-        self._local: Any = None  # a Scene here with the server's obstacles (see guard)
+        self._local: Scene | None = None  # a Scene here with the server's obstacles (see guard)
 
     @property
-    def guard(self) -> Any:
+    def guard(self) -> CollisionGuard | None:
         """A collision guard here over the server's obstacles as they were when first
         asked (for a jog's advisory checks: the server checks every plan and tick itself)."""
         if self._local is None:
@@ -311,27 +333,18 @@ class RemoteScene:
             self._local = local
         return self._local.guard
 
-    def _changed(self, method: str, **kwargs: Any) -> None:
+    def _changed(self, method: str, **kwargs: object) -> None:
         self._local = None
-        self._arm._call(method, **kwargs)
+        self._arm._query(method, (), kwargs)
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
-        from armctl.config_types import Obstacle
-        from armctl.kinematics import geometry
-
-        shapes = {"box": geometry.Box, "cylinder": geometry.Cylinder,
-                  "sphere": geometry.Sphere, "capsule": geometry.Capsule}
-        out = []
-        for o in self._arm._call("scene")["obstacles"]:
-            o = dict(o)
-            name, cls = o.pop("name"), shapes[o.pop("kind")]
-            out.append(Obstacle(name, cls(**{k: _tuples(v) for k, v in o.items()})))
-        return tuple(out)
+        scene = replies.scene(self._arm._call("scene"))
+        return tuple(replies.obstacle(o) for o in scene["obstacles"])
 
     @property
     def active(self) -> bool:
-        return bool(self._arm._call("scene")["active"])
+        return replies.scene(self._arm._call("scene"))["active"]
 
     def add_box(self, name: str, size: Sequence[float], center: Sequence[float],
                 rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
@@ -353,18 +366,14 @@ class RemoteScene:
         self._changed("scene_clear")
 
 
-def _floats(v: Any) -> Any:
+def _floats(v: Sequence[float]) -> object:
     """A vector as a list of floats when it is one (else as given: the server refuses it)."""
     with contextlib.suppress(TypeError, ValueError):
         return [float(x) for x in v]
     return v
 
 
-def _tuples(v: Any) -> Any:
-    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
-
-
-def _file_text(value: Any, what: str, load: Callable[[Path], Any]) -> str:
+def _file_text(value: object, what: str, load: Callable[[Path], object]) -> str:
     """The text of the file ``value`` names (a path, or a loaded object with its ``path``),
     read here after ``load`` checked it (so a bad file is refused here, naming it)."""
     path = value if isinstance(value, (str, os.PathLike)) else getattr(value, "path", None)
@@ -384,7 +393,7 @@ class RemoteArm:
     server; ``zenoh_config``: a Zenoh config file (TLS, user/password)."""
 
     def __init__(self, endpoint: str | Sequence[str], *, arm: str | None = None,
-                 timeout: float = DEFAULT_TIMEOUT, zenoh_config: Any = None,
+                 timeout: float = DEFAULT_TIMEOUT, zenoh_config: str | Path | None = None,
                  scout: bool = False) -> None:
         deadline = time.monotonic() + timeout  # opening the connection counts
         if not timeout > 0:
@@ -394,7 +403,7 @@ class RemoteArm:
         self._token = secrets.token_hex(16)  # the lease: sent to the server only
         self.client_id = public_label(self._token)  # what the server's state shows of us
         self._closed = False
-        self._latest: dict[str, Any] | None = None
+        self._latest: door.StateMessage | None = None
         self._fresh_seq = 0  # the first state number read after the latest move ended
         self._latest_at = 0.0
         self._state_event = threading.Event()
@@ -408,7 +417,8 @@ class RemoteArm:
                                      scout=scout, wait=min(OPEN_WAIT, 0.5 * self.timeout))
         try:
             self._info = self._find(arm, deadline)
-            self.name = str(self._info["name"])
+            replies.require(self._info, "name", "names", "rate_hz", "watchdog_s")
+            self.name = self._info["name"]
             self._setup_config()
             zenoh = __import__("zenoh")
             # the latest state only (a ring of one), read by a daemon thread of ours: zenoh's
@@ -435,12 +445,12 @@ class RemoteArm:
         atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ connecting
-    def _find(self, arm: str | None, deadline: float) -> dict[str, Any]:
+    def _find(self, arm: str | None, deadline: float) -> replies.ServedInfo:
         where = ", ".join(self.endpoints)
         if arm is not None:
             keys.check_name(arm)
         key = keys.info(arm) if arm is not None else keys.ALL_INFO
-        found: dict[str, dict[str, Any]] = {}
+        found: dict[str, replies.ServedInfo] = {}
         while True:
             for info in _infos(self._session, key, _poll(deadline)):
                 found[str(info.get("name"))] = info
@@ -475,6 +485,7 @@ class RemoteArm:
             with contextlib.suppress(ConfigError, OSError):
                 cfg = parse_config(text, path=info.get("config_path") or "<served>")
         if cfg is None:
+            replies.require(info, "config")
             cfg = load_config(info["config"])  # a bundled config of the same name
         self.cfg = cfg
         self.chain = cfg.chain
@@ -534,48 +545,57 @@ class RemoteArm:
                 callback(_tick_of(ServedState.from_message(state, self._latest_at)))
 
     # ------------------------------------------------------------------ calls
-    def _signed(self, body: dict[str, Any]) -> dict[str, Any]:
+    def _signed(self, body: dict[str, object]) -> dict[str, object]:
         """``body`` with this client's label and token (the token is the lease: the server
         alone gets it; ``client`` is what older servers read)."""
         return dict(body, client=self.client_id, lease=self._token)
 
-    def _call(self, method: str, *args: Any, _timeout: float | None = None,
-              _raise: bool = True, **kwargs: Any) -> Any:
+    def _call(self, method: str, *args: object, _timeout: float | None = None,
+              _raise: bool = True, **kwargs: object) -> object:
+        """The server's answer to ``method(*args, **kwargs)``, decoded (``object``: the
+        caller narrows it, see :mod:`armctl.remote.replies`); its error raised, or returned
+        when not ``_raise``."""
+        return self._query(method, args, kwargs, _timeout, _raise)
+
+    def _query(self, method: str, args: Sequence[object], kwargs: Mapping[str, object],
+               timeout: float | None = None, raise_: bool = True) -> object:
+        """:meth:`_call` with the arguments as given (a caller's forwarded keywords)."""
         if self._closed:
             raise RemoteError("this remote arm is closed")
-        body = codec.dumps(self._signed({"args": list(args), "kwargs": kwargs}))
-        timeout = self.timeout if _timeout is None else _timeout
-        replies = _get(self._session, keys.command(self.name, method), body, timeout)
-        if not replies:
+        body = codec.dumps(self._signed({"args": list(args), "kwargs": dict(kwargs)}))
+        timeout = self.timeout if timeout is None else timeout
+        answers = _get(self._session, keys.command(self.name, method), body, timeout)
+        if not answers:
             error = LinkLostError(
                 f"arm '{self.name}' at {', '.join(self.endpoints)} did not answer `{method}` "
                 f"within {timeout:g} s: the server stopped or the link is down")
-            if _raise:
+            if raise_:
                 raise error
             return error
         try:
-            return codec.unwrap(replies[0])
+            return codec.unwrap(answers[0])
         except BaseException as exc:
-            if _raise:
+            if raise_:
                 raise
             return exc
 
-    def _move(self, method: str, wait: bool, on_note: Callable[[Any], None] | None = None,
-              **kwargs: Any) -> Any:
+    def _start(self, method: str, read: Callable[[object], T],
+               on_note: Callable[[object], None] | None = None, **kwargs: object
+               ) -> RemoteMoveHandle[T]:
+        """Start a move (or a job) on the server; ``read`` narrows its result."""
         self._driving = True
-        started = self._call(method, **kwargs)
-        handle: RemoteMoveHandle[Any] = RemoteMoveHandle(self, int(started["move"]), on_note)
+        move_id = replies.started(self._query(method, (), kwargs), f"`{method}`")
+        return RemoteMoveHandle(self, move_id, read, on_note)
+
+    def _motion(self, method: str, wait: bool, on_note: Callable[[object], None] | None = None,
+                **kwargs: object) -> MotionStats | RemoteMoveHandle[MotionStats]:
+        """A move that ends in the server's MotionStats: waited for, or its handle."""
+        handle = self._start(method, replies.motion_stats, on_note, **kwargs)
         return handle.wait() if wait else handle
 
-    def _motion(self, method: str, wait: bool, on_note: Callable[[Any], None] | None = None,
-                **kwargs: Any) -> MotionStats | RemoteMoveHandle[MotionStats]:
-        """:meth:`_move` for a move that ends in the server's MotionStats (decoded)."""
-        moved: MotionStats | RemoteMoveHandle[MotionStats] = self._move(method, wait, on_note,
-                                                                         **kwargs)
-        return moved
-
-    def _plan(self, method: str, **kwargs: Any) -> RemotePlan:
-        return RemotePlan.from_reply(self.name, self._call(method, **kwargs))
+    def _plan(self, method: str, **kwargs: object) -> RemotePlan:
+        return RemotePlan.from_reply(self.name, replies.plan(self._query(method, (), kwargs),
+                                                             f"`{method}`"))
 
     def last_state(self, max_age: float | None = None) -> ServedState:
         """The latest state the server published (waits up to ``timeout`` s for a fresh
@@ -593,14 +613,14 @@ class RemoteArm:
             self._state_event.wait(0.05)
         return ServedState.from_message(self._latest, received=self._latest_at)
 
-    def _state_after(self, seq: Any) -> None:
+    def _state_after(self, seq: int | None) -> None:
         """A move ended when the server's state number was ``seq`` (None from a server
         that does not say): the states read from now on are the ones after it (torque,
         goal and health as the move left them)."""
-        if isinstance(seq, int) and not isinstance(seq, bool):
+        if seq is not None:
             self._fresh_seq = max(self._fresh_seq, seq + 1)
 
-    def list_arms(self) -> list[dict[str, Any]]:
+    def list_arms(self) -> list[replies.ServedInfo]:
         """Every arm this client's session sees (see :func:`list_arms`)."""
         return list_arms(self.endpoints, timeout=self.timeout, session=self._session)
 
@@ -645,7 +665,7 @@ class RemoteArm:
     def joints(self) -> np.ndarray:
         """Present joint values (rad, m): the served arm's control loop reads them every
         period, and this is its latest read (at most two periods old)."""
-        return np.asarray(self._call("joints"), dtype=float)
+        return replies.array(self._call("joints"), "`joints`")
 
     def fk(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Tool pose (4x4, world frame) at joints ``q`` (computed here)."""
@@ -653,29 +673,30 @@ class RemoteArm:
 
     def pose(self) -> np.ndarray:
         """Present tool pose (4x4, m, world frame), from the control loop's latest read."""
-        return np.asarray(self._call("pose"), dtype=float)
+        return replies.array(self._call("pose"), "`pose`")
 
     def state(self) -> ArmState:
         """An :class:`~armctl.arm.ArmState` read on the server now."""
-        state: ArmState = self._call("state")  # the codec decodes the server's ArmState
-        return state
+        from armctl.arm import ArmState
+
+        return replies.instance(self._call("state"), ArmState, "`state`")
 
     def read_gripper(self) -> float | None:
         """The served gripper's present position (its joint unit, rad or m), read on the
         server now; None when the arm has no gripper."""
         value = self._call("read_gripper")
-        return None if value is None else float(value)
+        return None if value is None else replies.number(value, "`read_gripper`")
 
     def pose_at_goal(self) -> np.ndarray:
         """Tool pose (world) of the goal the server holds now."""
-        return np.asarray(self._call("pose_at_goal"), dtype=float)
+        return replies.array(self._call("pose_at_goal"), "`pose_at_goal`")
 
     def snap_to_ticks(self, q: np.ndarray, Tw: np.ndarray, *, rotation: bool = False
                       ) -> np.ndarray:
         """As :meth:`armctl.arm.Arm.snap_to_ticks`, on the server (it knows the servos' grid)."""
-        return np.asarray(self._call("snap_to_ticks", q=np.asarray(q, dtype=float),
-                                     Tw=np.asarray(Tw, dtype=float), rotation=bool(rotation)),
-                          dtype=float)
+        return replies.array(self._call("snap_to_ticks", q=np.asarray(q, dtype=float),
+                                        Tw=np.asarray(Tw, dtype=float), rotation=bool(rotation)),
+                             "`snap_to_ticks`")
 
     # ------------------------------------------------------------------ planning, on the server
     def plan_move_joints(self, q: Sequence[float] | np.ndarray, speed: float | None = None,
@@ -941,9 +962,9 @@ class RemoteArm:
                 ) -> float | RemoteMoveHandle[float | None]:
         """As :meth:`armctl.arm.Arm.gripper`, on the server."""
         # wait=True: the goal width (m) the server's gripper ended at
-        moved: float | RemoteMoveHandle[float | None] = self._move(
-            "gripper", wait, fraction=fraction, width=width, speed=speed)
-        return moved
+        handle = self._start("gripper", replies.goal, fraction=fraction, width=width,
+                             speed=speed)
+        return ended_at(handle.wait()) if wait else handle
 
     def stop(self) -> None:
         """Hold where the arm is, now (any client may stop an arm)."""
@@ -957,13 +978,13 @@ class RemoteArm:
     def recover(self) -> dict[int, str]:
         """As :meth:`armctl.arm.Arm.recover`, on the server."""
         self._driving = True
-        return {int(k): v for k, v in self._call("recover").items()}
+        return replies.recovered(self._call("recover"))
 
     def is_raised(self, q: np.ndarray | None = None) -> bool:
         """Whether torque off would let the arm fall (see :meth:`armctl.arm.Arm.is_raised`)."""
         return is_raised(self.cfg, self.fk, self.joints() if q is None else q)
 
-    def _publish_target(self, body: dict[str, Any], what: str) -> TickResult:
+    def _publish_target(self, body: dict[str, object], what: str) -> TickResult:
         """Check the target as the server will (a refusal here is an ArgumentError naming
         ``what``), then send it."""
         if self._closed:
@@ -981,8 +1002,9 @@ class RemoteArm:
     def _stream_result(self) -> TickResult:
         st = self.last_state()
         err = st.stream_errors.get(self.client_id)
-        if err is not None and err.get("n") != self._raised_stream_error:
-            self._raised_stream_error = err.get("n")  # each error is raised once
+        n = None if err is None else err.get("n")
+        if err is not None and n != self._raised_stream_error:
+            self._raised_stream_error = n if isinstance(n, int) else None  # raised once
             raise codec.error_from_wire(err)
         return _tick_of(st, refused=st.notes.get(self.client_id))
 
@@ -994,7 +1016,7 @@ class RemoteArm:
         as :meth:`armctl.arm.Arm.stream_goal`'s. Returns a TickResult from the latest
         published state (``refused``: why the server did not take the target, e.g.
         another client drives)."""
-        body: dict[str, Any] = {"joints": q, "speed": speed}
+        body: dict[str, object] = {"joints": q, "speed": speed}
         if gripper is not None:
             body["gripper"] = gripper
         return self._publish_target(body, "stream_goal")
@@ -1036,10 +1058,9 @@ class RemoteArm:
         from armctl.teach_files import check_writable, load_recording
 
         target = check_writable(path)
-        note = None if on_sample is None else \
-            (lambda n: on_sample(int(n[0]), float(n[1]), np.asarray(n[2], dtype=float)))
-        handle = self._move("record", False, on_note=note or (lambda n: None),
-                            rate_hz=rate_hz, duration=duration, force=force)
+        note = None if on_sample is None else (lambda n: on_sample(*replies.sample(n)))
+        handle = self._start("record", replies.recording, note or (lambda n: None),
+                             rate_hz=rate_hz, duration=duration, force=force)
         try:
             while True:
                 if stop is not None and stop.is_set() and not handle.cancelled:
@@ -1050,7 +1071,7 @@ class RemoteArm:
         except KeyboardInterrupt:  # Ctrl-C ends a recording: what was recorded is kept
             handle.cancel()
             result = handle.wait()
-        target.write_text(result["text"], encoding="utf-8")
+        target.write_text(result, encoding="utf-8")
         return load_recording(target)
 
     def play(self, recording: RecordingSource, speed: float = 1.0, *, on_limit: str = "slow",
@@ -1123,7 +1144,7 @@ def _tick_of(st: ServedState, refused: str | None = None) -> TickResult:
     return TickResult(goal=goal, present=st.joints, clamps=[], refused=refused)
 
 
-def _array(v: Any) -> Any:
+def _array(v: ArrayLike | None) -> object:
     """Numbers as a float array (None, and what is no array of numbers, as given: the
     server's planner says what is wrong with it)."""
     if v is None:
@@ -1135,7 +1156,7 @@ def _array(v: Any) -> Any:
 
 
 def connect(endpoint: str | Sequence[str], *, arm: str | None = None,
-            timeout: float = DEFAULT_TIMEOUT, zenoh_config: Any = None,
+            timeout: float = DEFAULT_TIMEOUT, zenoh_config: str | Path | None = None,
             scout: bool = False) -> RemoteArm:
     """A :class:`RemoteArm` for the arm served as ``arm`` at ``endpoint``."""
     return RemoteArm(endpoint, arm=arm, timeout=timeout, zenoh_config=zenoh_config,

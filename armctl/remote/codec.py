@@ -13,7 +13,8 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import json
-from typing import Any, TypeAlias
+from collections.abc import Mapping
+from typing import TypeAlias
 
 import numpy as np
 
@@ -23,8 +24,9 @@ from armctl.remote.errors import RemoteError
 
 # A JSON value, as :func:`dumps` writes one (what ``_to_wire`` makes of a value).
 JSON: TypeAlias = "bool | int | float | str | list[JSON] | dict[str, JSON] | None"
-# A value read back (:func:`loads`): JSON with its arrays and armctl dataclasses rebuilt, of
-# no one shape; it stays Any here and its reader checks it (remote/door.py).
+# A value read back (:func:`loads`, :func:`from_wire`): JSON with its arrays and armctl
+# dataclasses rebuilt, of no one shape: ``object``, which its reader narrows (remote/door.py
+# for what a server reads, remote/replies.py for what a client reads).
 
 # dataclass name -> module: the only classes a reply may rebuild
 _DATACLASSES = {
@@ -62,7 +64,7 @@ def _to_wire(obj: object) -> JSON:
     raise TypeError(f"cannot send a {type(obj).__name__} over the link")
 
 
-def from_wire(obj: Any) -> Any:
+def from_wire(obj: object) -> object:
     """Inverse of the tagging in :func:`dumps` on a decoded JSON value."""
     if isinstance(obj, list):
         return [from_wire(v) for v in obj]
@@ -72,7 +74,7 @@ def from_wire(obj: Any) -> Any:
         return np.asarray(obj["__nd__"], dtype=float)
     if "__dc__" in obj:
         name = obj["__dc__"]
-        module = _DATACLASSES.get(name)
+        module = _DATACLASSES.get(name) if isinstance(name, str) else None
         if module is None:
             raise RemoteError(f"the server sent an unknown type {name!r}: are client and "
                               "server the same armctl version?")
@@ -80,15 +82,24 @@ def from_wire(obj: Any) -> Any:
         names = {f.name for f in dataclasses.fields(cls)}
         kwargs = {k: from_wire(v) for k, v in obj.items() if k in names}
         if name == "MotionStats" and "changes" in kwargs:
-            kwargs["changes"] = tuple(kwargs["changes"])
+            kwargs["changes"] = _tuple(kwargs["changes"])
         if name == "IKResult" and "solutions" in kwargs:
-            kwargs["solutions"] = tuple(kwargs["solutions"])
+            kwargs["solutions"] = _tuple(kwargs["solutions"])
         if name == "Diagnosis":  # JSON lists back to the tuples it holds
-            kwargs["pitches"] = tuple(tuple(r) for r in kwargs.get("pitches") or ())
+            kwargs["pitches"] = tuple(_tuple(r) for r in _tuple(kwargs.get("pitches") or ()))
             if kwargs.get("joint_limits") is not None:
-                kwargs["joint_limits"] = tuple(kwargs["joint_limits"])
-        return cls(**kwargs)
+                kwargs["joint_limits"] = _tuple(kwargs["joint_limits"])
+        # a field of the wrong type is the class's TypeError (the readers count it dropped)
+        built: object = cls(**kwargs)
+        return built
     return {k: from_wire(v) for k, v in obj.items()}
+
+
+def _tuple(value: object) -> tuple[object, ...]:
+    """A JSON list (or tuple) as a tuple, else a TypeError saying what came instead."""
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(f"expected a list, got a {type(value).__name__}")
+    return tuple(value)
 
 
 def dumps(obj: object) -> bytes:
@@ -96,7 +107,7 @@ def dumps(obj: object) -> bytes:
     return json.dumps(_to_wire(obj), separators=(",", ":"), allow_nan=True).encode()
 
 
-def loads(data: bytes | bytearray | memoryview | None) -> Any:
+def loads(data: bytes | bytearray | memoryview | None) -> object:
     """Inverse of :func:`dumps` (empty payload -> ``{}``)."""
     if not data:
         return {}
@@ -126,7 +137,7 @@ def _error_class(name: str) -> type[BaseException] | None:
     return _BUILTIN_ERRORS.get(name)
 
 
-def error_from_wire(data: dict[str, Any]) -> BaseException:
+def error_from_wire(data: Mapping[str, object]) -> BaseException:
     """The exception described by :func:`error_to_wire`, as its own armctl type (a
     :class:`RemoteError` naming the type when it is not one of armctl's)."""
     name = str(data.get("type", "Exception"))
@@ -136,8 +147,9 @@ def error_from_wire(data: dict[str, Any]) -> BaseException:
         return RemoteError(f"{name} on the server: {message}", remote_type=name)
     exc = cls.__new__(cls)
     Exception.__init__(exc, message)  # the message as the server wrote it, prefixes included
-    for key, value in (data.get("fields") or {}).items():
-        setattr(exc, key, from_wire(value))
+    fields = data.get("fields")
+    for key, value in (fields.items() if isinstance(fields, dict) else ()):
+        setattr(exc, str(key), from_wire(value))
     return exc
 
 
@@ -149,10 +161,14 @@ def reply_error(exc: BaseException) -> bytes:
     return json.dumps({"error": error_to_wire(exc)}, separators=(",", ":")).encode()
 
 
-def unwrap(reply: dict[str, Any]) -> Any:
+def unwrap(reply: Mapping[str, object]) -> object:
     """The value of a reply, or raise the error it carries."""
+    error = reply.get("error")
+    if isinstance(error, dict):
+        raise error_from_wire(error)
     if "error" in reply:
-        raise error_from_wire(reply["error"])
+        raise RemoteError(f"the server's reply has an error that is no object: "
+                          f"{str(error)[:80]!r}")
     if "ok" not in reply:
         raise RemoteError("the server's reply has neither a value nor an error")
     return reply["ok"]

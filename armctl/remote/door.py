@@ -13,12 +13,15 @@ Client tokens: the ``lease`` field (or, the old form, ``client``) is a client's 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
+import types
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, TypedDict, TypeVar, cast
 
 import numpy as np
 
@@ -49,9 +52,9 @@ def short(text: str, limit: int = MAX_TEXT) -> str:
 
 
 # A message, decoded: a JSON object with its tagged arrays rebuilt (codec). Its values are
-# Any on purpose: the readers below check each field they take before anyone uses it.
+# ``object``: the readers below check each field they take before anyone uses it.
 def read(payload: ZBytes | bytes | bytearray | memoryview | None, *, limit: int = MAX_MESSAGE
-         ) -> dict[str, Any]:
+         ) -> dict[str, object]:
     """The JSON object in ``payload`` (Zenoh bytes, bytes or None; empty: ``{}``), tagged
     arrays decoded, or DroppedMessage. The size is checked before anything is read."""
     size = 0 if payload is None else len(payload)
@@ -69,9 +72,12 @@ def read(payload: ZBytes | bytes | bytearray | memoryview | None, *, limit: int 
     if b'"__' not in data:  # no tagged value anywhere: nothing to decode
         return raw
     try:
-        return dict(codec.from_wire(raw))
+        decoded = codec.from_wire(raw)
     except (TypeError, ValueError, RecursionError, RemoteError) as exc:
         raise DroppedMessage(short(f"unreadable values in the message: {exc}")) from None
+    if not isinstance(decoded, dict):  # a tagged value where the object should be
+        raise DroppedMessage(f"a message is a JSON object, got a {type(decoded).__name__}")
+    return decoded
 
 
 SIGNED = ("client", "lease")  # who sends: every message may carry them
@@ -104,9 +110,9 @@ def token(msg: Mapping[str, object], *, required: bool = False) -> str:
     return value
 
 
-def call(msg: Mapping[str, object]) -> tuple[str, list[Any], dict[str, Any]]:
+def call(msg: Mapping[str, object]) -> tuple[str, list[object], dict[str, object]]:
     """A query's ``(token, args, kwargs)``: ``args`` a list, ``kwargs`` an object (their
-    values stay Any: they go to an Arm method, which checks its own arguments)."""
+    values stay unchecked here: they go to an Arm method, which checks its own arguments)."""
     fields(msg, QUERY_FIELDS, "a command")
     args = msg.get("args") if msg.get("args") is not None else []
     kwargs = msg.get("kwargs") if msg.get("kwargs") is not None else {}
@@ -242,33 +248,127 @@ def target(msg: Mapping[str, object], names: tuple[str, ...] | list[str]) -> Tar
 
 
 # --------------------------------------------------------------------------- the state
-_STATE_FIELDS: dict[str, tuple[type, ...]] = {  # what every state carries, and as what
-    "name": (str,), "seq": (int,), "time": (int, float), "stamp": (int, float),
-    "torque": (bool,), "moving": (bool,), "streaming": (bool,), "driver": (str, type(None)),
-    "watchdog_s": (int, float), "held": (str, type(None)), "rate_hz": (int, float)}
-_STATE_OPTIONAL: dict[str, tuple[type, ...]] = {
-    "gripper": (int, float, type(None)), "tick": (int,), "notes": (dict,),
-    "stream_errors": (dict,), "temperatures": (dict,), "loads": (dict,), "voltages": (dict,),
-    "errors": (dict,), "dropped": (dict,), "stale": (int,)}
+class _StateRequired(TypedDict):
+    name: str
+    seq: int
+    time: float
+    stamp: float
+    joints: object  # n finite numbers (a list, or an array when tagged): checked by state()
+    pose: object  # 4x4 finite numbers
+    torque: bool
+    moving: bool
+    streaming: bool
+    driver: str | None
+    watchdog_s: float
+    held: str | None
+    rate_hz: float
 
 
-def state(msg: _Msg, n: int) -> _Msg:
+class StateMessage(_StateRequired, total=False):
+    """A server's state as :func:`state` passed it (see :class:`armctl.remote.client.ServedState`
+    for what each field means)."""
+
+    goal: object  # None, or n finite numbers
+    gripper: float | None
+    tick: int
+    notes: dict[str, str]
+    stream_errors: dict[str, dict[str, object]]  # an error as codec.error_to_wire writes it
+    temperatures: dict[str, float]
+    loads: dict[str, float]
+    voltages: dict[str, float]
+    errors: dict[str, str]
+    dropped: dict[str, int]
+    stale: int
+
+
+def _kinds(hint: object) -> tuple[type, ...] | None:
+    """The JSON types a value typed ``hint`` may be (None: any, its reader checks it)."""
+    if hint is object:
+        return None
+    if hint is float:
+        return (int, float)  # JSON writes 1.0 as 1
+    if isinstance(hint, type):
+        return (hint,)
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        kinds: tuple[type, ...] = ()
+        for arg in typing.get_args(hint):
+            more = _kinds(arg)
+            if more is None:
+                return None
+            kinds += more
+        return kinds
+    if isinstance(origin, type):  # dict[str, X], list[X]
+        return (origin,)
+    raise TypeError(f"no JSON check for {hint!r}")
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """What one value is checked for: its JSON ``kinds`` (None: any, its reader checks it)
+    and the rule of its ``entries`` (an object's values, a list's items; None: unchecked)."""
+
+    kinds: tuple[type, ...] | None
+    entries: _Rule | None
+
+    @classmethod
+    def of(cls, hint: object) -> _Rule:
+        args = typing.get_args(hint)
+        origin = typing.get_origin(hint)
+        entries = args[1] if origin is dict else args[0] if origin is list else None
+        inner = None if entries is None or entries is object else cls.of(entries)
+        return cls(_kinds(hint), inner)
+
+    def fits(self, value: object) -> bool:
+        kinds = self.kinds
+        return kinds is None or (isinstance(value, kinds)
+                                 and not (isinstance(value, bool) and bool not in kinds))
+
+    def check(self, value: object, where: str, key: str) -> None:
+        """DroppedMessage naming ``where``'s ``key`` unless ``value`` fits (its text is
+        made only then: a state is checked at the loop rate)."""
+        if not self.fits(value):
+            raise DroppedMessage(f"{where}'s {key} is a {self.told()}")
+        inner = self.entries
+        if inner is None:
+            return
+        entries = value.items() if isinstance(value, dict) else \
+            enumerate(value) if isinstance(value, list) else ()
+        for k, entry in entries:
+            if not inner.fits(entry) or inner.entries is not None:
+                inner.check(entry, f"{where}'s {key}", short(repr(k), 40))
+
+    def told(self) -> str:
+        return " or ".join(t.__name__ for t in self.kinds or (object,))
+
+
+@functools.cache
+def _rules(shape: type) -> tuple[tuple[str, _Rule, bool], ...]:
+    """A TypedDict's fields: (name, rule, required)."""
+    required: frozenset[str] = getattr(shape, "__required_keys__", frozenset())
+    return tuple((k, _Rule.of(hint), k in required)
+                 for k, hint in typing.get_type_hints(shape).items())
+
+
+def check_typed(msg: Mapping[str, object], shape: type, what: str) -> None:
+    """``msg`` has every required field of the TypedDict ``shape``, and each of its fields
+    there the JSON types ``shape`` gives it (a bool is no number; an object's values and a
+    list's items too); else DroppedMessage naming ``what`` and the field."""
+    for key, rule, required in _rules(shape):
+        if key not in msg:
+            if required:
+                raise DroppedMessage(f"{what} has a {key}")
+            continue
+        rule.check(msg[key], what, key)
+
+
+def state(msg: Mapping[str, object], n: int) -> StateMessage:
     """A state message from a server, checked enough that reading it cannot fail: every
-    field of its type (``seq`` an integer, flags booleans, ...), ``joints`` (and ``goal``
-    unless null) ``n`` finite numbers, ``pose`` 4x4."""
-    for fields, required in ((_STATE_FIELDS, True), (_STATE_OPTIONAL, False)):
-        for key, types in fields.items():
-            if key not in msg:
-                if required:
-                    raise DroppedMessage(f"a state has a {key}")
-                continue
-            value = msg[key]
-            wrong_bool = isinstance(value, bool) and bool not in types
-            if wrong_bool or not isinstance(value, types):
-                kinds = " or ".join(t.__name__ for t in types)
-                raise DroppedMessage(f"a state's {key} is a {kinds}")
+    field of its type (``seq`` an integer, flags booleans, the values of its objects of
+    theirs, ...), ``joints`` (and ``goal`` unless null) ``n`` finite numbers, ``pose`` 4x4."""
+    check_typed(msg, StateMessage, "a state")
     _numbers(msg.get("joints"), (n,), "a state's joints")
     if msg.get("goal") is not None:
         _numbers(msg["goal"], (n,), "a state's goal")
     _numbers(msg.get("pose"), (4, 4), "a state's pose")
-    return msg
+    return cast("StateMessage", msg)  # narrowed: every field was checked above
