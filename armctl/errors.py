@@ -20,7 +20,14 @@ from __future__ import annotations
 import contextlib
 import logging
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, TypedDict
+
+if TYPE_CHECKING:  # pragma: no cover
+    from typing_extensions import Unpack
+
+    from armctl.kinematics.ik.diagnose import Diagnosis
+    from armctl.kinematics.ik.solve import IKResult
+    from armctl.motion.executor import MotionStats
 
 
 class ArmctlError(Exception):
@@ -113,7 +120,8 @@ class UnreachableError(MotionRefusedError):
     ``joint`` (name), ``pitches`` ((min, max) rad ranges that work) and ``part``.
     """
 
-    def __init__(self, message: str, *, result: Any = None, diagnosis: Any = None):
+    def __init__(self, message: str, *, result: IKResult | None = None,
+                 diagnosis: Diagnosis | None = None):
         self.result = result
         self.diagnosis = diagnosis if diagnosis is not None else getattr(result, "diagnosis",
                                                                          None)
@@ -152,7 +160,7 @@ class HeldShortError(SafetyError):
     """
 
     def __init__(self, message: str, *, joint: str | None = None, rule: str | None = None,
-                 stats: Any = None):
+                 stats: MotionStats | None = None):
         self.joint = joint
         self.rule = rule
         self.stats = stats
@@ -179,6 +187,24 @@ class BusError(ArmctlError):
         super().__init__(message)
 
 
+class _BusFields(TypedDict, total=False):
+    """The fields every BusError takes (see :class:`BusError`), for its subclasses' ``**kw``."""
+
+    joint: str | None
+    servo_id: int | None
+    register: str | None
+    result: str | None
+    tries: int | None
+
+
+class _FaultFields(_BusFields, total=False):
+    """:class:`_BusFields` and those of a :class:`ServoFaultError`."""
+
+    flags: list[str] | None
+    faults: dict[int, list[str]] | None
+    value: object
+
+
 class CommError(BusError):
     """No answer, a corrupt answer, or the port failed (timeout, bad CRC, truncated)."""
 
@@ -192,7 +218,8 @@ class ServoFaultError(BusError):
     """
 
     def __init__(self, message: str, *, flags: list[str] | None = None,
-                 faults: dict[int, list[str]] | None = None, value: Any = None, **kw: Any):
+                 faults: dict[int, list[str]] | None = None, value: object = None,
+                 **kw: Unpack[_BusFields]):
         self.flags = list(flags or [])
         self.faults = dict(faults or {})
         self.value = value
@@ -207,7 +234,8 @@ class IdClashError(ServoFaultError):
     ``ids`` lists the ids claimed twice or out of turn.
     """
 
-    def __init__(self, message: str, *, ids: list[int] | None = None, **kw: Any):
+    def __init__(self, message: str, *, ids: list[int] | None = None,
+                 **kw: Unpack[_FaultFields]):
         self.ids = sorted(set(ids or []))
         kw.setdefault("flags", ["id_clash"])
         super().__init__(message, **kw)
@@ -216,7 +244,8 @@ class IdClashError(ServoFaultError):
 class NotFoundError(BusError):
     """Configured servos did not answer a ping (``missing`` lists their ids)."""
 
-    def __init__(self, message: str, *, missing: list[int] | None = None, **kw: Any):
+    def __init__(self, message: str, *, missing: list[int] | None = None,
+                 **kw: Unpack[_BusFields]):
         self.missing = list(missing or [])
         super().__init__(message, **kw)
 

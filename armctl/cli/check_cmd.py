@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
 
 from armctl.cli.kinematics_cmds import _check_limits, _joint_vector, add_joint_source
 from armctl.cli.scene_args import add_obstacle_arg, apply_obstacles
@@ -22,7 +21,7 @@ from armctl.errors import ArgumentError, ConfigError
 EXIT_COLLIDES = 3
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("check", help="collision check: nearest pairs of shapes at joints",
                               description="The nearest pairs of the arm's collision shapes "
                               "(itself, the table, obstacles) at a joint vector, with their gaps "

@@ -15,7 +15,7 @@ import argparse
 import json
 import math
 import sys
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from armctl.cli import units
 from armctl.errors import ArgumentError, ConfigError
@@ -34,7 +34,7 @@ METHODS = ("auto", "analytic", "lm", "pinv", "jt", "ccd")
 TASKS = ("auto", "pose", "position", "position+pitch", "position+axis")
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "ik", help="inverse kinematics: joint values for a tool position / pose",
         description="Joint values (inside the limits) that put the tool at a target, or an "

@@ -13,7 +13,7 @@ import argparse
 import json
 import math
 import sys
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.config_types import ArmConfig, JointGeometry, ServoConfig
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("info", help="show an arm config: joints, limits, servos, reach",
                               description="Show an arm config as a table (values in the "
                               "config's own units), its DOF and its reach.")

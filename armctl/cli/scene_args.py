@@ -12,10 +12,13 @@ config's ``[[obstacle]]`` (sizes, not inside the base) before anything is writte
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.cli import units
 from armctl.errors import ArgumentError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import SceneLike
 
 #: how many lengths each kind takes after its name
 _COUNTS = {"box": 6, "cylinder": 5, "sphere": 4}
@@ -29,7 +32,7 @@ def add_obstacle_arg(parser: argparse.ArgumentParser) -> None:
                         "(repeatable; lengths in m unless --mm or a unit)")
 
 
-def apply_obstacles(scene: Any, args: argparse.Namespace) -> None:
+def apply_obstacles(scene: SceneLike, args: argparse.Namespace) -> None:
     """Add every ``--obstacle`` of ``args`` to ``scene`` (a ConfigError on a bad one)."""
     d = units.Defaults.of(args)
     for words in getattr(args, "obstacle", []) or []:

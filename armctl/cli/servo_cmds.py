@@ -14,7 +14,7 @@ import sys
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from armctl.errors import ArgumentError, ArmctlError, BusError, ConfigError
 from armctl.protocol.families import PROTOCOLS as PROTOCOL_CHOICES
@@ -92,7 +92,7 @@ def _add_bus_opts(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", type=int, required=True, dest="servo_id", help="servo id")
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("ports", help="list serial ports (VID:PID, adapter, latency, "
                               "permission)")
     p.set_defaults(func=run_ports)

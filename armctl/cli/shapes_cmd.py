@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
 from armctl.errors import ArgumentError, ConfigError
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("shapes", help="import a URDF's collision shapes as [[link]] TOML",
                               description="Print a URDF's <collision> geometry as armctl "
                               "[[link]] collision shapes; meshes become covering capsules.")

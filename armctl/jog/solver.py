@@ -9,13 +9,16 @@ must never jump to another IK branch, so a warm-started failure is an honest "un
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any  # Any: armctl.kinematics.ik, a module loaded lazily
 
 import numpy as np
 
 from armctl.jog.frames import apply_increment, swing
 from armctl.kinematics.chain import Chain
 from armctl.kinematics.spatial import exp3, inv_pose, log3
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.ik.tasks import IKTargetLike
 
 
 def default_task(dof: int) -> str:
@@ -98,7 +101,8 @@ class JogSolver:
         self.roll_joint: int | None = chain.dof - 1 if self.task == "position+pitch" and \
             chain.dof == 5 else None
         self._ik: Any = None  # armctl.kinematics.ik, imported on first use
-        self._why_cache: dict[Any, str] = {}  # target -> the IK's diagnosis (see _why)
+        # target (position, pitch, roll) -> the IK's diagnosis (see _why)
+        self._why_cache: dict[tuple[tuple[float, ...], object, object], str] = {}
         self._pitch_args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _load(self) -> None:
@@ -212,7 +216,7 @@ class JogSolver:
             self._load()
         T_world = self._base @ ref.T
         if self.task == "pose":
-            target: Any = T_world
+            target: IKTargetLike = T_world
         elif self.task == "position+pitch":
             target = self._ik.IKTarget(position=T_world[:3, 3].copy(), pitch=ref.pitch,
                                        roll=ref.roll)
@@ -229,7 +233,7 @@ class JogSolver:
         return Solution(np.asarray(res.q, dtype=float), bool(res.success), message,
                         float(res.position_error), float(res.orientation_error))
 
-    def _why(self, target: Any, seed: np.ndarray) -> str:
+    def _why(self, target: IKTargetLike, seed: np.ndarray) -> str:
         """The IK's diagnosis of a refused target, for the status line. It costs a few solves,
         so it is remembered for the last targets: a key held against a boundary (the same
         few candidates every tick) pays for it once."""

@@ -22,7 +22,7 @@ import logging
 import math
 import threading
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, SupportsFloat, SupportsIndex
 
 import numpy as np
 
@@ -121,7 +121,7 @@ def is_raised(cfg: ArmConfig, fk: Callable[[np.ndarray], np.ndarray], q: np.ndar
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
 
 
-def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
+def finite_vector(values: object, n: int, what: str) -> np.ndarray:
     """``values`` as ``n`` finite floats, or an ArgumentError saying what is wrong."""
     try:
         v = np.asarray(values, dtype=float).reshape(-1)
@@ -134,9 +134,12 @@ def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
     return v
 
 
-def finite_number(value: Any, what: str) -> float:
-    """``value`` as a finite float, or an ArgumentError."""
+def finite_number(value: object, what: str) -> float:
+    """``value`` (a user's or a message's, of any type) as a finite float, or an
+    ArgumentError."""
     try:
+        if not isinstance(value, (SupportsFloat, SupportsIndex, str, bytes)):
+            raise TypeError
         x = float(value)
     except (TypeError, ValueError):
         raise ArgumentError(f"{what} must be a number, got {value!r}") from None

@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from armctl.clock import Rate
 from armctl.errors import ArgumentError, JointLimitError, MotionRefusedError, best_effort
@@ -41,7 +41,7 @@ def ended_at(goal: float | None) -> float:
     return goal
 
 
-def _number(value: Any, what: str) -> float:
+def _number(value: object, what: str) -> float:
     from armctl.motion.core import finite_number  # core imports this module
 
     return finite_number(value, what)

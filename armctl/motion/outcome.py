@@ -20,9 +20,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.motion.executor import MotionStats, TickResult
 
 RULES = {
     "soft_limit": "its soft limit (joints[].soft_limits)",
@@ -77,7 +80,7 @@ class HeldShortWatch:
         self.rule: dict[int, str] = {}  # joint -> the last rule that touched it
         self.why: str = ""  # the workspace's words for its last refusal
 
-    def update(self, now: float, wanted: np.ndarray, res: Any) -> None:
+    def update(self, now: float, wanted: np.ndarray, res: TickResult) -> None:
         """Feed one tick: ``wanted`` (what the plan asked), ``res`` (a TickResult)."""
         index = {n: i for i, n in enumerate(self.names)}
         rules: dict[int, str] = {}
@@ -110,7 +113,8 @@ class HeldShortWatch:
         return min(late) if late else None
 
 
-def judge(stats: Any, names: Sequence[str], end: np.ndarray, res: Any, tolerance: float,
+def judge(stats: MotionStats, names: Sequence[str], end: np.ndarray, res: TickResult,
+          tolerance: float,
           watch: HeldShortWatch, now: float) -> None:
     """Fill ``stats`` (a MotionStats) with how the motion ended at clock time ``now``, its
     last tick ``res``: ``final_errors`` per joint, and for each joint short of ``end`` by
@@ -130,7 +134,7 @@ def judge(stats: Any, names: Sequence[str], end: np.ndarray, res: Any, tolerance
     stats.held = held
 
 
-def describe(stats: Any, names: Sequence[str], types: Sequence[str]) -> str:
+def describe(stats: MotionStats, names: Sequence[str], types: Sequence[str]) -> str:
     """One sentence: which joints ended short of the end, by how much and why."""
     parts = []
     for name, rule in stats.held.items():

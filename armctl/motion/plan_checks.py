@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -58,7 +58,7 @@ class PlanChecks:
         self._start = start
 
     # ------------------------------------------------------------------ joints
-    def joints(self, q: Any, what: str) -> np.ndarray:
+    def joints(self, q: object, what: str) -> np.ndarray:
         """``q`` as dof finite joint values inside the soft limits, or a refusal."""
         dof = len(self.names)
         try:

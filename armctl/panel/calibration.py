@@ -30,7 +30,7 @@ from armctl.servos.lerobot_calibration import export_for_lerobot
 from armctl.teach_files import check_writable
 
 if TYPE_CHECKING:  # pragma: no cover
-    from armctl.arm import Arm
+    from armctl.armlike import ArmLike
     from armctl.config_types import ArmConfig
 
 
@@ -44,14 +44,17 @@ class CalibrationSweep:
 
     name = "calibration"
 
-    def __init__(self, arm: Arm, cfg: ArmConfig, path: str | Path, *, pose: str = "zero",
+    def __init__(self, arm: ArmLike, cfg: ArmConfig, path: str | Path, *, pose: str = "zero",
                  lerobot: str | Path | None = None, eeprom: bool = False,
                  arm_id: str | None = None) -> None:
-        bus = getattr(arm, "bus", None)
-        if bus is None or not hasattr(arm, "motion"):
+        from armctl.arm import Arm
+
+        if not isinstance(arm, Arm):  # a served arm: its bus is the server's
             raise MotionRefusedError("calibration needs the arm on this machine (its bus): "
                                      "run the panel where the arm is plugged in")
-        self.arm, self.cfg = arm, cfg
+        bus = arm.bus
+        self.arm: Arm = arm
+        self.cfg = cfg
         self.path = check_writable(path)
         self.lerobot = None if lerobot is None else check_writable(lerobot)
         self.eeprom = eeprom

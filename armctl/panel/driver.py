@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 from collections import Counter, deque
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -28,6 +28,11 @@ from armctl.errors import ArmctlError, MotionRefusedError, PageInputError
 from armctl.jog.keymap import KeyAction
 from armctl.panel import inputs
 from armctl.remote.watchdog import Lease
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.jog.params import JogParams
+    from armctl.jog.session import JogSession
+    from armctl.jog.state import JogSnapshot
 
 LEASE_S = 2.0  # s of silence after which another page may take over driving
 
@@ -51,7 +56,7 @@ class PanelDriver:
     ``session``: a :class:`armctl.jog.session.JogSession`. ``lease_s``: see :data:`LEASE_S`.
     """
 
-    def __init__(self, session: Any, *, lease_s: float = LEASE_S) -> None:
+    def __init__(self, session: JogSession, *, lease_s: float = LEASE_S) -> None:
         self.session = session
         self.controller = session.controller
         self.arm = session.arm
@@ -72,7 +77,7 @@ class PanelDriver:
 
     # ----------------------------------------------------- what the jog loop needs
     @property
-    def p(self) -> Any:
+    def p(self) -> JogParams:
         return self.controller.p
 
     @property
@@ -101,7 +106,7 @@ class PanelDriver:
             act.stop()
         self.controller.request_exit()
 
-    def tick(self) -> Any:
+    def tick(self) -> JogSnapshot:
         """One loop tick (loop thread): queued jobs, then the activity or the jog."""
         with self._lock:
             jobs = list(self._jobs)
@@ -162,7 +167,7 @@ class PanelDriver:
         self.dropped.add(kind, str(exc))
         raise exc
 
-    def drag(self, client: str, position: Any, wxyz: Any) -> None:
+    def drag(self, client: str, position: object, wxyz: object) -> None:
         """The tool handle was dragged to this world pose (m, quaternion w x y z)."""
         try:
             T = inputs.world_pose(position, wxyz, self.base, self.reach)
@@ -176,7 +181,7 @@ class PanelDriver:
         if self.lease.owner == client:
             self.controller.press(KeyAction("aim_end"))
 
-    def joints(self, client: str, q: Any) -> None:
+    def joints(self, client: str, q: object) -> None:
         """Move to joint goal ``q`` (rad / m, chain order) at the set speed."""
         try:
             goal = inputs.joint_goal(q, self.hard_limits, self.arm.chain.joint_names)
@@ -185,7 +190,7 @@ class PanelDriver:
         self.claim(client)
         self.controller.press(KeyAction("joints", value=tuple(goal)))
 
-    def speed(self, client: str, value: Any) -> None:
+    def speed(self, client: str, value: object) -> None:
         try:
             f = inputs.fraction(value, "speed")
         except PageInputError as exc:
@@ -193,7 +198,7 @@ class PanelDriver:
         self.claim(client)
         self.controller.press(KeyAction("set_speed", value=(f,)))
 
-    def gripper(self, client: str, value: Any) -> None:
+    def gripper(self, client: str, value: object) -> None:
         try:
             f = inputs.fraction(value, "gripper")
         except PageInputError as exc:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import threading
 from collections import Counter
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
@@ -24,7 +23,7 @@ REACH_MARGIN = 1.5  # a dragged tool farther than this many reaches from the bas
 QUAT_NORM_TOL = 0.05  # a quaternion whose norm is off by more than this is malformed
 
 
-def finite_vector(value: Any, n: int, what: str) -> np.ndarray:
+def finite_vector(value: object, n: int, what: str) -> np.ndarray:
     """``value`` as ``n`` finite floats (the motion core's one check), or PageInputError."""
     try:
         return core_finite_vector(value, n, what)
@@ -32,7 +31,7 @@ def finite_vector(value: Any, n: int, what: str) -> np.ndarray:
         raise PageInputError(str(exc)) from None
 
 
-def fraction(value: Any, what: str) -> float:
+def fraction(value: object, what: str) -> float:
     """A number in 0..1, or PageInputError."""
     try:
         f = finite_number(value, what)
@@ -43,7 +42,7 @@ def fraction(value: Any, what: str) -> float:
     return f
 
 
-def world_pose(position: Any, wxyz: Any, base: np.ndarray, reach: float) -> np.ndarray:
+def world_pose(position: object, wxyz: object, base: np.ndarray, reach: float) -> np.ndarray:
     """A dragged handle's world pose (m, unit quaternion w x y z) as a 4x4 base-frame pose;
     PageInputError when malformed or farther than ``REACH_MARGIN`` reaches from the base."""
     p = finite_vector(position, 3, "handle position")
@@ -62,7 +61,7 @@ def world_pose(position: Any, wxyz: Any, base: np.ndarray, reach: float) -> np.n
     return T_base
 
 
-def joint_goal(value: Any, limits: np.ndarray, names: Sequence[str]) -> np.ndarray:
+def joint_goal(value: object, limits: np.ndarray, names: Sequence[str]) -> np.ndarray:
     """A joint vector inside the joints' hard ``limits`` ((dof, 2), rad / m), or PageInputError."""
     q = finite_vector(value, len(names), "joint goal")
     for i, name in enumerate(names):

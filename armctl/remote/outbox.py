@@ -13,7 +13,6 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
-from typing import Any
 
 from armctl.remote import codec
 
@@ -25,11 +24,11 @@ class Outbox:
     on that thread (named ``name``); ``encode`` turns a state into bytes (there too)."""
 
     def __init__(self, send: Callable[[bytes], None], *, name: str = "armctl-remote-publish",
-                 encode: Callable[[Any], bytes] = codec.dumps) -> None:
+                 encode: Callable[[object], bytes] = codec.dumps) -> None:
         self._send = send
         self._encode = encode
         self._ready = threading.Condition()
-        self._slot: Any = None
+        self._slot: object = None
         self._closed = False
         self.offered = 0  # states handed over by the control thread
         self.sent = 0  # states put on the link
@@ -37,7 +36,7 @@ class Outbox:
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
-    def offer(self, state: Any) -> None:
+    def offer(self, state: object) -> None:
         """Publish ``state`` soon (never blocks: a state still waiting is dropped, counted)."""
         with self._ready:
             if self._slot is not None:
@@ -53,7 +52,7 @@ class Outbox:
             self._ready.notify()
         self._thread.join(timeout)
 
-    def _take(self) -> Any:
+    def _take(self) -> object:
         with self._ready:
             while self._slot is None and not self._closed:
                 self._ready.wait()

@@ -18,13 +18,14 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armctl.errors import ArmctlError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.remote.door import Target
 
 log = logging.getLogger("armctl.remote")
@@ -46,7 +47,7 @@ class TargetSolver:
     """Solves :class:`Job` s with ``solve(ik_target, seed)`` on a daemon thread and calls
     ``done(job, q, error)`` with the joints or the exception it raised."""
 
-    def __init__(self, solve: Callable[[Any, np.ndarray | None], np.ndarray],
+    def __init__(self, solve: Callable[[IKTargetLike, np.ndarray | None], np.ndarray],
                  done: Callable[[Job, np.ndarray | None, Exception | None], None]) -> None:
         self._solve = solve
         self._done = done
