@@ -23,7 +23,7 @@ through the ``TYPE_CHECKING`` imports below (the same modules as the lazy table)
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from armctl._version import __version__
 from armctl.errors import (
@@ -155,7 +155,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'armctl' has no attribute {name!r}")

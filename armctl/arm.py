@@ -40,7 +40,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast, overload
+from typing import TYPE_CHECKING, Literal, cast, overload
 
 import numpy as np
 
@@ -203,11 +203,10 @@ class Arm:
             if sim is not None and sim_setup is not None:
                 sim_setup(sim)
             lock.acquire()
-            kwargs: dict[str, Any] = {
-                "baudrate": int(baudrate or cfg.bus.baudrate), "servos": cal.servo_models(),
-                "joints": cal.joint_names_by_id(),  # errors then name the joint
-                "retries": int(cfg.safety.read_retries if retries is None else retries)}
-            bus = open_bus(cfg.bus.protocol, url, **kwargs)
+            bus = open_bus(cfg.bus.protocol, url, int(baudrate or cfg.bus.baudrate),
+                           cal.servo_models(),
+                           joints=cal.joint_names_by_id(),  # errors then name the joint
+                           retries=int(cfg.safety.read_retries if retries is None else retries))
             driver = ServoDriver(bus, cfg, cal)
             present = driver.handshake()  # no write before this succeeded
             if sim is None:  # the simulator is built from the calibration itself

@@ -25,7 +25,7 @@ import math
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, TextIO, TypedDict
 
 import numpy as np
 
@@ -36,6 +36,8 @@ from armctl.errors import ArgumentError
 
 if TYPE_CHECKING:  # pragma: no cover
     from pathlib import Path
+
+    from typing_extensions import Unpack
 
     from armctl.arm import Arm
     from armctl.armlike import ArmLike, PlanLike
@@ -79,7 +81,34 @@ def add_physics_arg(p: argparse.ArgumentParser) -> None:
                    "gravity, table, contact, heat; needs the [physics] extra)")
 
 
-def _clock_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+class _ClockChoice(TypedDict, total=False):
+    """How Arm.open keeps time: a given ``clock``, or the simulator at ``sim_speed`` x."""
+
+    clock: Clock
+    sim_speed: float
+
+
+class _OpenOptions(TypedDict, total=False):
+    """What :func:`_open` takes beside the config and port."""
+
+    clock: Clock | None
+    torque: bool
+    calibration: str | None
+    trace: str | Path | None
+
+
+class _MoveTarget(TypedDict, total=False):
+    """`armctl move`'s target in SI: ``joints`` (rad/m), or the tool at ``xyz`` (m) with
+    ``rpy`` or ``pitch`` (rad), through the ``via`` points (m)."""
+
+    joints: np.ndarray
+    xyz: np.ndarray
+    rpy: np.ndarray | None
+    pitch: float | None
+    via: list[np.ndarray]
+
+
+def _clock_kwargs(args: argparse.Namespace) -> _ClockChoice:
     speed = str(getattr(args, "sim_speed", "1"))
     if speed == "max":
         from armctl.clock import SimClock
@@ -102,7 +131,7 @@ def _open(args: argparse.Namespace, config: ArmConfig | str | None = None,
 
     if trace == "args":
         trace = getattr(args, "trace", None)
-    kw = {"clock": clock} if clock is not None else _clock_kwargs(args)
+    kw: _ClockChoice = {"clock": clock} if clock is not None else _clock_kwargs(args)
     if getattr(args, "obstacle", None):  # checked before the port is opened (nothing written)
         from armctl.config import load_config
         from armctl.config_types import ArmConfig as Loaded
@@ -222,7 +251,7 @@ def _planned(args: argparse.Namespace, plan: Callable[[Arm], Plan]
 
 
 # ----------------------------------------------------------------------------- move / home / park
-def _move_target(args: argparse.Namespace) -> dict[str, Any]:
+def _move_target(args: argparse.Namespace) -> _MoveTarget:
     """The move's numbers in SI, checked against the arm's size before anything opens."""
     from armctl.config import load_config
 
@@ -296,7 +325,10 @@ def run_move(args: argparse.Namespace) -> int:
                 rpys = None if target["rpy"] is None else [target["rpy"]] * len(points)
                 return arm.plan_move_spline(points, rpys, pitch=target["pitch"],
                                             speed=args.speed)
-            return arm.plan_move_to(target["xyz"], rpy=target["rpy"], pitch=target["pitch"],
+            rpy = target["rpy"]
+            return arm.plan_move_to(target["xyz"].tolist(),
+                                    rpy=None if rpy is None else rpy.tolist(),
+                                    pitch=target["pitch"],
                                     path="line" if args.line else "joint", speed=args.speed)
 
     with _planned(args, plan) as (arm, p):
@@ -425,7 +457,8 @@ def run_play(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- follow
-def _remote_or_open(args: argparse.Namespace, which: str, **kw: Any) -> ArmLike:
+def _remote_or_open(args: argparse.Namespace, which: str, **kw: Unpack[_OpenOptions]
+                    ) -> ArmLike:
     """The leader or follower: served elsewhere (``--leader-remote`` / ``--follower-remote``:
     the positional is then the served name) or opened here on its ``--*-port``."""
     endpoint = getattr(args, f"{which}_remote", None)

@@ -22,10 +22,9 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -283,13 +282,16 @@ def _origin(parent: ET.Element, T: np.ndarray) -> None:
 
 
 def _add_joint(robot: ET.Element, name: str, jtype: str, parent: str, child: str, T: np.ndarray,
-               axis: Any = None, limits: tuple[float, float] | None = None,
+               axis: Sequence[float] | np.ndarray | None = None,
+               limits: tuple[float, float] | None = None,
                velocity: float | None = None, effort: float | None = None) -> None:
     el = ET.SubElement(robot, "joint", name=name, type=jtype)
     ET.SubElement(el, "parent", link=parent)
     ET.SubElement(el, "child", link=child)
     _origin(el, T)
     if jtype != "fixed":
+        if axis is None:
+            raise URDFError(f"joint {name}: a {jtype} joint needs its axis")
         ET.SubElement(el, "axis", xyz=" ".join(_num(v) for v in axis))
         lo, hi = limits if limits is not None else (-math.pi, math.pi)
         ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi),

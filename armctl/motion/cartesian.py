@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -278,10 +278,10 @@ def solve_line(core: MotionCore, targets: list[IKTargetLike], q0: np.ndarray, po
         "split the move or use path='joint'")
 
 
-# positions, rpys, pitch stay Any: a keyframe run passes lists of its keyframes' fields, typed
-# Optional in KeyframeSequence although the loader set them (ArrayLike would refuse those lists)
-def spline_step(core: MotionCore, positions: Any, rpys: Any = None, *,
-                pitch: Any = None, frame: str = "base", speed: float | None = None,
+# positions, rpys, pitch are object: a user's input (checked here) or a keyframe run's lists
+# of its keyframes' fields (typed Optional in KeyframeSequence although the loader set them)
+def spline_step(core: MotionCore, positions: object, rpys: object = None, *,
+                pitch: object = None, frame: str = "base", speed: float | None = None,
                 start: np.ndarray | None = None, note: str = "") -> Step:
     """A checked, planned smooth tool path from ``start`` (default the held goal) through
     ``positions`` (K x 3, m, in ``frame``: "base" or "world"): a C2 position spline with

@@ -18,7 +18,19 @@ and the server.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what the lazy table gives, for the type checker (one name, one module)
+    # (each "as" itself: a re-export, though the lazy table serves it)
+    from armctl.remote.client import RemoteArm as RemoteArm
+    from armctl.remote.client import RemoteMoveHandle as RemoteMoveHandle
+    from armctl.remote.client import ServedState as ServedState
+    from armctl.remote.client import connect as connect
+    from armctl.remote.client import list_arms as list_arms
+    from armctl.remote.errors import LinkLostError as LinkLostError
+    from armctl.remote.errors import RemoteError as RemoteError
+    from armctl.remote.link import DEFAULT_ENDPOINT as DEFAULT_ENDPOINT
+    from armctl.remote.server import ArmServer as ArmServer
 
 # public name -> module that defines it
 _LAZY = {
@@ -36,7 +48,7 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'armctl.remote' has no attribute {name!r}")

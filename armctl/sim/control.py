@@ -44,7 +44,7 @@ import re
 import shlex
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from armctl.errors import ControlError
 from armctl.sim.faults import HARDWARE_ERRORS, FaultRule
@@ -289,12 +289,13 @@ class SimControl:
         self.bus.step(0.0)  # bring the motion state up to now
         servos = [self._servo(args[0])] if args else [
             (s, self._by_id.get(s.id)) for s in self.bus.all_servos()]
-        out: dict[str, Any] = {}
+        out: dict[str, object] = {}
         for s, joint in servos:
-            entry: dict[str, Any] = {"id": s.id, "model": s.model, "ticks": round(s.position, 1),
-                                     "torque": s.torque, "unplugged": s.unplugged,
-                                     "hardware_error": s.hardware_error,
-                                     "faults": [_rule_text(r) for r in s.faults.active]}
+            entry: dict[str, object] = {
+                "id": s.id, "model": s.model, "ticks": round(s.position, 1),
+                "torque": s.torque, "unplugged": s.unplugged,
+                "hardware_error": s.hardware_error,
+                "faults": [_rule_text(r) for r in s.faults.active]}
             if joint is not None and joint.calibration is not None:
                 q = joint.calibration.to_q(s.position)
                 if joint.prismatic:

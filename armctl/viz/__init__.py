@@ -16,11 +16,20 @@ the ``[plot]`` extra: it is imported only when a drawing function is first used,
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING
 
 from armctl.viz.batch_fk import BatchFK
 from armctl.viz.geometry import approach_pitch, arm_pose, limit_status, to_arm_plane
 from armctl.viz.sampling import Workspace, sample_workspace
+
+if TYPE_CHECKING:  # what the lazy table gives, for the type checker (one name, one module)
+    # (each "as" itself: a re-export, though the lazy table serves it)
+    from armctl.viz.ik import draw_ik as draw_ik
+    from armctl.viz.pose import draw_pose as draw_pose
+    from armctl.viz.render import new_figure as new_figure
+    from armctl.viz.render import save as save
+    from armctl.viz.teach import draw_teach as draw_teach
+    from armctl.viz.workspace import draw_workspace as draw_workspace
 
 _LAZY = {
     "draw_pose": "armctl.viz.pose",
@@ -47,7 +56,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'armctl.viz' has no attribute {name!r}")
