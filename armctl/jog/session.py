@@ -12,7 +12,7 @@ crashed loop, a closed terminal — the configured policy runs now.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, cast  # Any: Arm.open's keywords, passed on as given
 
 from armctl.errors import ArgumentError
 from armctl.jog.controller import JogController

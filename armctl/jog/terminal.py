@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import IO, Any
+from typing import IO, Any  # Any: Textual's driver arguments and the wrapped stream's attributes
 
 from armctl.endings import gone_fds
 

@@ -18,7 +18,11 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.motion.sim_factory import SimArm
+    from armctl.sim.bus import Reply
 
 
 class GoalTap:
@@ -32,7 +36,7 @@ class GoalTap:
         self.times: list[float] = []
         self._lock = threading.Lock()
 
-    def attach(self, sim_arm: Any) -> None:
+    def attach(self, sim_arm: SimArm) -> None:
         """``sim_setup`` hook for :meth:`armctl.arm.Arm.open`: tap ``sim_arm.bus``."""
         from armctl.sim import wire
 
@@ -43,16 +47,16 @@ class GoalTap:
         inner = bus.exchange
         v2 = bus.version == 2
 
-        def exchange(data: bytes, **kw: Any) -> Any:
+        def exchange(data: bytes, *, baudrate: int | None = None) -> list[Reply]:
             for pkt in reader.feed(bytes(data)):
                 if pkt.name in ("sync_write", "write") and len(pkt.params) >= 2:
                     start = pkt.params[0] | (pkt.params[1] << 8) if v2 else pkt.params[0]
                     if start == addr:
                         with self._lock:
                             self.times.append(self.clock())
-            return inner(data, **kw)
+            return inner(data, baudrate=baudrate)
 
-        bus.exchange = exchange
+        vars(bus)["exchange"] = exchange  # the tap: an instance attribute over the method
 
     def count(self) -> int:
         with self._lock:

@@ -28,7 +28,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, cast
+from typing import Any, Protocol, cast  # Any: a DH row's TOML values (DHRow checks)
 
 import numpy as np
 from numpy.typing import ArrayLike

@@ -15,7 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any  # Any: trimesh's loaded mesh (typed as any Geometry)
 
 import numpy as np
 

@@ -10,7 +10,7 @@ pages must enter it before they drive (anyone who reaches the address can watch)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any  # Any: Arm.open's keywords, passed on as given
 
 from armctl.errors import ArgumentError
 from armctl.viz.live import LOOPBACK, require_viser

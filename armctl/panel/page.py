@@ -19,7 +19,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any  # Any: viser's clients, events and handles (untyped)
 
 import numpy as np
 
@@ -34,6 +34,11 @@ from armctl.panel.driver import PanelDriver
 from armctl.panel.recording import HandRecording, Playback
 from armctl.viz.live import LiveView, _wxyz
 
+if TYPE_CHECKING:  # pragma: no cover
+    from armctl.clock import Clock
+    from armctl.jog.loop import JogLoop
+    from armctl.jog.state import JogSnapshot
+
 PUBLISH_HZ = 30.0  # state frames per second to the pages
 TEXT_HZ = 10.0  # the status text's and sliders' refreshes per second (they change every frame;
 # each change re-lays out the page's control panel, which costs a software renderer dearly)
@@ -42,7 +47,7 @@ PLOT_EVERY_S = 0.5  # the recording's plot is redrawn this often
 HANDLE_REACHES = 0.3  # the tool handle's arrows are this many reaches long
 
 
-def publish_rate(arm_clock: Any) -> tuple[Rate, float]:
+def publish_rate(arm_clock: Clock | None) -> tuple[Rate, float]:
     """The page publisher's pacing: a :class:`~armctl.clock.Rate` on the arm's clock giving
     :data:`PUBLISH_HZ` frames per wall second, and that clock's seconds per wall second.
 
@@ -84,7 +89,7 @@ class PanelPage:
     ``calibration_path`` / ``recording_path``: the files the page offers to write.
     """
 
-    def __init__(self, driver: PanelDriver, loop: Any, *, host: str = "127.0.0.1",
+    def __init__(self, driver: PanelDriver, loop: JogLoop, *, host: str = "127.0.0.1",
                  port: int = 8080, title: str = "armctl panel", password: str | None = None,
                  calibration_path: str = "calibration.toml",
                  recording_path: str = "recording.jsonl") -> None:
@@ -417,14 +422,14 @@ class PanelPage:
             self._texts[key] = text
             handle.content = text
 
-    def _head_text(self, snap: Any) -> str:
+    def _head_text(self, snap: JogSnapshot) -> str:
         d = self.driver
         driver = d.lease.owner or "nobody"
         state = " · **STOPPED** (resume to move)" if snap.stopped else ""
         return (f"**armctl panel** · {d.cfg.name} · `{snap.label}` · driven by {driver}"
                 f"{state}")
 
-    def _status_text(self, snap: Any) -> str:
+    def _status_text(self, snap: JogSnapshot) -> str:
         d, stats = self.driver, self.loop.stats
         lines = [jog_view.header(snap, d.cfg.name, stats.rate_hz, stats.percentile(99) * 1e3,
                                  d.p.rate).plain,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any  # Any: Playwright's page and viser's camera and handles (untyped here)
 
 import numpy as np
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any, Literal  # Any: the bundled tables' JSON, checked where built
 
 from armctl.errors import ArgumentError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family

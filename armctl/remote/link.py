@@ -14,7 +14,7 @@ import ipaddress
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any  # Any: the zenoh module, imported when needed
 
 if TYPE_CHECKING:  # zenoh is an optional extra, imported when a session opens; it ships types
     import zenoh

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from typing import Any
+from typing import Any  # Any: what a note holds (a text, an error's fields, a plan)
 
 from armctl.remote.door import short
 

@@ -33,7 +33,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -57,9 +57,25 @@ if TYPE_CHECKING:  # pragma: no cover  (zenoh: an optional extra that ships its 
     import zenoh
 
     from armctl.arm import Arm
+    from armctl.armlike import MoveLike
+    from armctl.config_types import Obstacle
     from armctl.motion.executor import TickResult
+    from armctl.motion.plan import Plan
+    from armctl.teach_files import KeyframeSequence, Recording
 
 log = logging.getLogger("armctl.remote")
+
+
+class _Sender(Protocol):
+    """What the state is published through (a zenoh.Publisher; a test or the bench wraps it)."""
+
+    def put(self, payload: bytes) -> object: ...
+
+
+class _Declared(Protocol):
+    """A Zenoh entity the server declared (publisher, queryable, subscriber)."""
+
+    def undeclare(self) -> None: ...
 
 PROTOCOL_VERSION = 1
 READS = ("joints", "pose", "state", "pose_at_goal", "snap_to_ticks", "read_gripper")
@@ -98,12 +114,12 @@ class _Move:
     (registered in ``_moves``) only once it is planned; a refused plan leaves its error."""
 
     token: str
-    handle: Any = None
+    handle: MoveLike[object] | None = None
     error: BaseException | None = None  # the planning refused it
     planned: threading.Event = field(default_factory=threading.Event)
     held: str | None = None  # why the watchdog cancelled it, if it did
     cancelled: bool = False  # a client cancelled it (maybe before it was planned)
-    notes: list[Any] = field(default_factory=list)  # steps run, samples recorded (for wait)
+    notes: list[object] = field(default_factory=list)  # steps run, samples recorded (for wait)
 
     @property
     def done(self) -> bool:
@@ -171,15 +187,15 @@ class ArmServer:
         self._cycles = 0
         self._loop_cycles = 0  # control periods run by the loop (the state's ``tick``)
         self._published_cycles = 0
-        self._cached: dict[str, Any] = {}
+        self._cached: dict[str, object] = {}  # the latest health read's fields (ArmState's)
         self._cached_at = -1.0
         self._was_moving = False
         self._seq = 0
         self._session: zenoh.Session | None = None
         # a zenoh.Publisher once started, read at each send (a test or the bench may wrap it)
-        self._publisher: Any = None
+        self._publisher: _Sender | None = None
         self._outbox: Outbox | None = None
-        self._entities: list[Any] = []
+        self._entities: list[_Declared] = []
         self._thread: threading.Thread | None = None
         self._pool = ThreadPoolExecutor(max_workers=8, thread_name_prefix="armctl-remote")
         self._solver: TargetSolver | None = None
@@ -218,7 +234,7 @@ class ArmServer:
         ]
         self._solver = TargetSolver(self.arm.solve, self._solved)
         # the publisher is looked up at each send (a test or the bench may wrap it)
-        self._outbox = Outbox(lambda message: self._publisher.put(message))
+        self._outbox = Outbox(self._publish)
         self._previous_on_tick = self.arm.on_tick
         self.arm.on_tick = self._on_tick
         self._refresh()
@@ -226,6 +242,10 @@ class ArmServer:
                                         daemon=True)
         self._thread.start()
         return self
+
+    def _publish(self, message: bytes) -> None:
+        if self._publisher is not None:  # set before the outbox starts
+            self._publisher.put(message)
 
     def close(self) -> None:
         """Stop serving: hold any motion started over the link, close the session."""
@@ -298,7 +318,7 @@ class ArmServer:
                     rate.sleep()  # advances the stepped clock to the next tick
             self._between_cycles(self.period)  # a stepped clock has no speed: a wall period
 
-    def _guarded(self, what: str, step: Callable[[], dict[str, Any] | None]) -> bool:
+    def _guarded(self, what: str, step: Callable[[], dict[str, object] | None]) -> bool:
         """Run one step of the loop and hand its state to the publisher; False when it
         failed. A failure must not end serving: it is logged (once while it repeats)."""
         try:
@@ -343,13 +363,13 @@ class ArmServer:
         state = self._watch()
         return None if state is None else codec.dumps(state)
 
-    def _tick(self) -> dict[str, Any]:
+    def _tick(self) -> dict[str, object]:
         with self._lock:
             self._watchdog()
             self._stream_step()
             return self._state_message()
 
-    def _watch(self) -> dict[str, Any] | None:
+    def _watch(self) -> dict[str, object] | None:
         with self._lock:
             return self._state_message() if self._watchdog() else None
 
@@ -422,7 +442,7 @@ class ArmServer:
         self._cached_at = time.monotonic()
         return np.asarray(st.joints, dtype=float)
 
-    def _state_message(self) -> dict[str, Any]:
+    def _state_message(self) -> dict[str, object]:
         moving = self.arm.moving
         now = time.monotonic()
         tick = self._last_tick
@@ -444,7 +464,7 @@ class ArmServer:
         return {
             "name": self.name, "seq": self._seq, "time": float(self.arm.clock.now()),
             "stamp": time.time(), "joints": q.tolist(),
-            "goal": None if goal is None else goal.tolist(),
+            "goal": goal.tolist() if isinstance(goal, np.ndarray) else None,
             "pose": pose.tolist(), "torque": bool(self.arm.torque_enabled),
             "moving": moving, "streaming": self._stream is not None,
             "driver": self.lease.owner_label, "watchdog_s": self.lease.timeout,
@@ -457,7 +477,7 @@ class ArmServer:
             "dropped": dict(self._dropped),
             "stale": 0 if self._outbox is None else self._outbox.stale}
 
-    def info(self) -> dict[str, Any]:
+    def info(self) -> dict[str, object]:
         cfg = self.arm.cfg
         path = getattr(cfg, "path", None)
         text = None
@@ -577,7 +597,7 @@ class ArmServer:
                              "its answer is sent or given up already"):
                 query.drop()
 
-    def check_call(self, method: str, args: list[Any], kwargs: dict[str, Any]
+    def check_call(self, method: str, args: list[object], kwargs: dict[str, object]
                    ) -> inspect.BoundArguments:
         """The command ``method(*args, **kwargs)`` checked before it may run: an Arm method
         bound to the Arm's own signature (a move gets ``wait=False``), one of the link's
@@ -623,7 +643,7 @@ class ArmServer:
         finally:
             self._done_pending()
 
-    def _dispatch(self, method: str, token: str, call: inspect.BoundArguments) -> Any:
+    def _dispatch(self, method: str, token: str, call: inspect.BoundArguments) -> object:
         """Run a checked command (see :meth:`check_call`) for the client with ``token``."""
         arm = self.arm
         kwargs = call.arguments
@@ -738,7 +758,8 @@ class ArmServer:
             move.planned.set()
 
     # ------------------------------------------------------------------ plans, files, jobs
-    def _make_plan(self, method: str, token: str, call: inspect.BoundArguments) -> dict[str, Any]:
+    def _make_plan(self, method: str, token: str, call: inspect.BoundArguments
+                   ) -> dict[str, object]:
         """Plan on the arm (its limits, scene and held goal are here), keep the plan for an
         ``execute`` by the same client, and describe it: what the client's RemotePlan holds."""
         arm = self.arm
@@ -752,7 +773,7 @@ class ArmServer:
                 "duration": plan.duration, "changes": list(plan.changes),
                 "warnings": list(plan.warnings), "steps": [[st.kind, st.note] for st in plan.steps]}
 
-    def _stored_plan(self, plan_id: int, token: str) -> Any:
+    def _stored_plan(self, plan_id: int, token: str) -> Plan:
         """The plan ``plan_id`` this client made here (executing it checks it is still
         valid: it starts at the goal held now and keeps clear of the scene as it is now)."""
         kept = self._plans.get(str(plan_id))
@@ -765,7 +786,7 @@ class ArmServer:
             raise MotionRefusedError(f"plan {plan_id} was made by another client: plan it here")
         return plan
 
-    def _parse_file(self, method: str, text: str) -> Any:
+    def _parse_file(self, method: str, text: str) -> Recording | KeyframeSequence:
         """A sequence (TOML) or recording (JSONL) sent as its text, read as the Arm reads
         its files (every error names the key or line)."""
         from armctl.teach_files import parse_recording, sequence_from_text
@@ -774,7 +795,8 @@ class ArmServer:
             return parse_recording(text)
         return sequence_from_text(text, dof=self.arm.dof, joint_types=self.arm.types)
 
-    def _start(self, method: str, move: _Move, call: inspect.BoundArguments) -> Any:
+    def _start(self, method: str, move: _Move, call: inspect.BoundArguments
+               ) -> MoveLike[object]:
         """Start a checked move or job (in the background); its notes (the steps run, the
         samples recorded) go to ``move.notes`` for the client's ``wait``."""
         if method == "execute":
@@ -788,11 +810,12 @@ class ArmServer:
 
         folder = Path(tempfile.mkdtemp(prefix="armctl-record-"))
         path = folder / "recording.jsonl"
-        kwargs: dict[str, Any] = dict(call.arguments, path=path)  # bound to record's signature
+        kwargs = dict(call.arguments)  # bound to record's signature (its values: inspect's Any)
+        kwargs.pop("path", None)
 
-        def record(cancel: threading.Event) -> dict[str, Any]:
+        def record(cancel: threading.Event) -> dict[str, object]:
             try:
-                self.arm.record(**kwargs, stop=cancel,
+                self.arm.record(path, **kwargs, stop=cancel,
                                 on_sample=lambda k, t, q: move.notes.append([k, t, q]))
                 return {"text": path.read_text(encoding="utf-8")}
             finally:
@@ -809,7 +832,7 @@ class ArmServer:
                                      f"arm: only the driver may {what}")
 
     @staticmethod
-    def _obstacle(obstacle: Any) -> dict[str, Any]:
+    def _obstacle(obstacle: Obstacle) -> dict[str, object]:
         """An obstacle of the scene as data: name, shape kind and its fields (m, base frame)."""
         import dataclasses
 
@@ -817,7 +840,7 @@ class ArmServer:
         return {"name": obstacle.name, "kind": shape.kind,
                 **{f.name: getattr(shape, f.name) for f in dataclasses.fields(shape)}}
 
-    def _wait(self, move_id: int, timeout: float, seen: int = 0) -> dict[str, Any]:
+    def _wait(self, move_id: int, timeout: float, seen: int = 0) -> dict[str, object]:
         """Wait up to ``timeout`` s (at most WAIT_SLICE) for move ``move_id``; the reply
         carries its notes from number ``seen`` on (steps run, samples recorded), at most
         NOTES_PER_WAIT of them: a move counts as done once the client has every note."""
@@ -827,7 +850,7 @@ class ArmServer:
             raise MotionRefusedError(f"no move {move_id} on this server (finished long ago?)")
         t_end = time.monotonic() + min(max(timeout, 0.0), WAIT_SLICE)
 
-        def running() -> dict[str, Any]:
+        def running() -> dict[str, object]:
             return {"running": True, "notes": move.notes[seen:seen + NOTES_PER_WAIT]}
 
         if not move.planned.wait(max(0.0, t_end - time.monotonic())):

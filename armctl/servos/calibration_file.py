@@ -28,10 +28,11 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, TypeVar
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,6 +44,8 @@ from armctl.errors import ConfigError
 if TYPE_CHECKING:  # servos sits below config: the type only, never the import
     from armctl.config_types import ArmConfig
     from armctl.servos.calibration import JointCalibration
+
+T = TypeVar("T")  # the type a TOML value is checked to be
 
 SCHEMA_VERSION = 1
 
@@ -111,8 +114,10 @@ class CalibrationFile:
     path: Path | None = None
 
 
-def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], path: str,
-             where: str) -> Any:  # a TOML value, of the type ``kind`` checks at run time
+def _require(table: Mapping[str, object], key: str, kind: type[T], path: str,
+             where: str) -> T:
+    """The TOML value ``table[key]`` when it is a ``kind`` (a bool is no number), else a
+    ConfigError naming the file and the key."""
     if key not in table:
         raise ConfigError("missing", path=path, key=f"{where}{key}")
     value = table[key]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from typing import Any
+from typing import Any  # Any: pyserial's constructor arguments (untyped)
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException

@@ -9,7 +9,7 @@ URL, it works wherever armctl (or any pyserial program) takes a port:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any  # Any: pyserial's constructor arguments (untyped)
 from urllib.parse import parse_qs, urlsplit
 
 import serial

@@ -13,7 +13,7 @@ URLs: ``replay://trace.jsonl``, ``replay:///abs/path/trace.jsonl?partial=1``,
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any  # Any: pyserial's constructor arguments (untyped)
 from urllib.parse import parse_qs, urlsplit
 
 from serial import PortNotOpenError, SerialException

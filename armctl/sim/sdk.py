@@ -15,7 +15,7 @@ For programs you cannot change (the SDKs' example scripts), use the pty bridge i
 from __future__ import annotations
 
 from types import ModuleType
-from typing import Any
+from typing import Any  # Any: the vendor SDKs' PortHandler and modules (untyped)
 
 import serial
 

@@ -22,7 +22,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any  # Any: the wrapped pyserial port and its attributes (untyped)
 
 from armctl.errors import ConfigError
 from armctl.protocol.families import FAMILIES

@@ -10,12 +10,15 @@ no compiled ``model``) is evaluated with a plain loop: slower, always right.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from armctl.errors import KinematicsError
 from armctl.kinematics.model import ChainModel
+
+if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import ArrayLike
 
 
 class FramesChain(Protocol):
@@ -24,7 +27,7 @@ class FramesChain(Protocol):
     @property
     def dof(self) -> int: ...
 
-    def fk_frames(self, q: Any) -> Any: ...
+    def fk_frames(self, q: ArrayLike) -> np.ndarray: ...
 
 
 class BatchFK:

@@ -10,7 +10,7 @@ software.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any  # Any: viser's scene and the handles it returns (untyped)
 
 import numpy as np
 
