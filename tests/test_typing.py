@@ -41,3 +41,12 @@ def test_every_module_of_the_public_names_is_strict():
     strict = set(next(o for o in overrides if o.get("disallow_untyped_defs"))["module"])
     loose = sorted(set(armctl._LAZY.values()) - strict)
     assert not loose, f"public names come from modules mypy does not check strictly: {loose}"
+
+
+def test_what_reads_the_network_is_strict():
+    """A served arm's replies and states are untrusted JSON: the modules that decode and
+    narrow them (issue 23, item 4) are checked strictly, so no Any slips out of them."""
+    overrides = PYPROJECT["tool"]["mypy"]["overrides"]
+    strict = set(next(o for o in overrides if o.get("disallow_untyped_defs"))["module"])
+    assert {"armctl.remote.codec", "armctl.remote.door", "armctl.remote.replies",
+            "armctl.remote.client"} <= strict

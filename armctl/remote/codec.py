@@ -47,7 +47,7 @@ def _to_wire(obj: object) -> JSON:
     if isinstance(obj, np.ndarray):
         return {"__nd__": obj.tolist()}
     if isinstance(obj, np.generic):
-        return obj.item()
+        return _to_wire(obj.item())  # numpy's scalar as Python's (numpy types it Any)
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         name = type(obj).__name__
         if name not in _DATACLASSES:
