@@ -23,7 +23,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any  # Any: a config's collision entry (TOML values)
+from typing import TypedDict
 
 import numpy as np
 
@@ -35,7 +35,18 @@ from armctl.kinematics.urdf import _floats, _Tree
 __all__ = ["ImportedShapes", "capsule_entries", "geometry_shapes", "link_collisions",
            "mesh_triangles", "shape_entry", "shapes_from_urdf", "shapes_toml"]
 
-Shape = dict[str, Any]  # one entry of a [[link]] collision list, as the config writes it
+class Shape(TypedDict, total=False):
+    """One entry of a ``[[link]]`` collision list, as the config writes it (m, rad): a
+    ``capsule`` (two points) or ``sphere`` (a centre) with its ``radius``, or a ``box``
+    (sizes) at ``center`` turned by ``rpy``; ``mesh``: the file it was fitted to."""
+
+    capsule: list[list[float]]
+    sphere: list[float]
+    box: list[float]
+    radius: float
+    center: list[float]
+    rpy: list[float]
+    mesh: str
 
 
 @dataclass

@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from typing import Any  # Any: what a note holds (a text, an error's fields, a plan)
 
 from armctl.remote.door import short
 
@@ -25,9 +24,9 @@ class Notes:
         self.limit = int(limit)
         self.ttl = float(ttl)
         self._now = now
-        self._items: OrderedDict[str, tuple[float, Any]] = OrderedDict()
+        self._items: OrderedDict[str, tuple[float, object]] = OrderedDict()
 
-    def put(self, label: str, value: Any) -> None:
+    def put(self, label: str, value: object) -> None:
         """Note ``value`` (a text, or a dict whose ``message`` is cut) for ``label``."""
         if isinstance(value, str):
             value = short(value)
@@ -41,12 +40,12 @@ class Notes:
     def pop(self, label: str) -> None:
         self._items.pop(label, None)
 
-    def get(self, label: str) -> Any:
+    def get(self, label: str) -> object:
         self._expire()
         item = self._items.get(label)
         return None if item is None else item[1]
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, object]:
         """The live notes, by label (for the state message)."""
         self._expire()
         return {label: value for label, (_, value) in self._items.items()}

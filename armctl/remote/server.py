@@ -776,13 +776,15 @@ class ArmServer:
     def _stored_plan(self, plan_id: int, token: str) -> Plan:
         """The plan ``plan_id`` this client made here (executing it checks it is still
         valid: it starts at the goal held now and keeps clear of the scene as it is now)."""
+        from armctl.motion.plan import Plan
+
         kept = self._plans.get(str(plan_id))
-        if kept is None:
+        if not isinstance(kept, tuple):  # None: gone (what _make_plan keeps is a tuple)
             raise MotionRefusedError(
                 f"no plan {plan_id} on this server (a plan is kept {PLAN_TTL:g} s, the latest "
                 f"{KEPT_PLANS}): plan it again")
         maker, plan = kept
-        if maker != token:
+        if maker != token or not isinstance(plan, Plan):
             raise MotionRefusedError(f"plan {plan_id} was made by another client: plan it here")
         return plan
 
