@@ -49,11 +49,11 @@ import json
 import math
 import os
 import sys
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Any  # Any: a file's JSON/TOML values, checked where read
+from typing import IO, Any  # Any: a recording's header, its file's JSON (Recording.header)
 
 import numpy as np
 
@@ -133,7 +133,7 @@ class RecordingWriter:
 
     def __init__(self, path: str | os.PathLike[str], *, arm: str, joints: Sequence[str],
                  joint_types: Sequence[str] | None = None, rate_hz: float | None = None,
-                 extra: dict[str, Any] | None = None):
+                 extra: Mapping[str, object] | None = None):
         self.path = Path(path)
         self._fh: IO[str] = _open_for_writing(self.path)
         self._ndof = len(joints)
@@ -155,7 +155,7 @@ class RecordingWriter:
         self.header = header
         self._write(header, sync=True)
 
-    def _write(self, obj: dict[str, Any], sync: bool = False) -> None:
+    def _write(self, obj: Mapping[str, object], sync: bool = False) -> None:
         self._fh.write(json.dumps(obj, separators=(",", ":")) + "\n")
         self._fh.flush()
         if sync:
@@ -167,7 +167,7 @@ class RecordingWriter:
         q = [float(v) for v in np.asarray(q, dtype=float).reshape(-1)]
         if len(q) != self._ndof:
             raise ValueError(f"sample has {len(q)} joint values, recording has {self._ndof}")
-        sample: dict[str, Any] = {"t": round(float(t), 6), "q": [round(v, 7) for v in q]}
+        sample: dict[str, object] = {"t": round(float(t), 6), "q": [round(v, 7) for v in q]}
         if xyz is not None:
             sample["xyz"] = [round(float(v), 7) for v in xyz]
         if rpy is not None:
@@ -331,20 +331,20 @@ def sequence_from_text(text: str, *, path: Path | None = None, dof: int | None =
     return parse_sequence(data, path=path, dof=dof, joint_types=joint_types)
 
 
-def _num(v: Any, where: str, p: str) -> float:
+def _num(v: object, where: str, p: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ConfigError(f"expected a number, got {v!r}", path=p, key=where)
     return float(v)
 
 
-def _vec(v: Any, n: int | None, where: str, p: str) -> np.ndarray:
+def _vec(v: object, n: int | None, where: str, p: str) -> np.ndarray:
     if not isinstance(v, list) or (n is not None and len(v) != n):
         raise ConfigError(f"expected a list of {n if n is not None else 'N'} numbers, got {v!r}",
                           path=p, key=where)
     return np.array([_num(x, where, p) for x in v])
 
 
-def parse_sequence(data: dict[str, Any], *, path: Path | None = None, dof: int | None = None,
+def parse_sequence(data: Mapping[str, object], *, path: Path | None = None, dof: int | None = None,
                    joint_types: Sequence[str] | None = None) -> KeyframeSequence:
     """Validate a parsed TOML mapping into a :class:`KeyframeSequence` (SI units)."""
     p = str(path) if path else "<sequence>"

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from types import MappingProxyType
-from typing import Any, Literal  # Any: the bundled tables' JSON, checked where built
+from typing import Any, Literal  # Any: the bundled tables' JSON (package data), checked where built
 
 from armctl.errors import ArgumentError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family
@@ -186,7 +186,7 @@ class ModelTable:
 # sign encodings
 
 
-def _parse_signed(spec: Any) -> Signed:
+def _parse_signed(spec: object) -> Signed:
     if spec is None:
         return None
     text = str(spec).strip().lower()

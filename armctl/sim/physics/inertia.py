@@ -21,7 +21,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any  # Any: a bundled TOML table, checked where read
+from typing import Any  # Any: a bundled TOML table, read by its loaders in try/except (ConfigError)
 
 import numpy as np
 
