@@ -40,16 +40,24 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast, overload
+from typing import TYPE_CHECKING, Literal, cast, overload
 
 import numpy as np
 
 from armctl.config_types import ON_EXIT
 from armctl.endings import SignalGuard
-from armctl.errors import ArgumentError, BusError, ConfigError, SafetyError, best_effort
+from armctl.errors import (
+    ArgumentError,
+    BusError,
+    ConfigError,
+    MotionRefusedError,
+    SafetyError,
+    best_effort,
+)
 from armctl.motion.core import DEFAULT_SPEED, MotionCore, is_raised
 from armctl.motion.driver import ServoDriver
 from armctl.motion.executor import Executor, MotionStats, TickResult
+from armctl.motion.gripper_motion import ended_at
 from armctl.motion.handle import MoveHandle
 from armctl.motion.plan import Plan
 from armctl.motion.portlock import PortLock
@@ -195,11 +203,10 @@ class Arm:
             if sim is not None and sim_setup is not None:
                 sim_setup(sim)
             lock.acquire()
-            kwargs: dict[str, Any] = {
-                "baudrate": int(baudrate or cfg.bus.baudrate), "servos": cal.servo_models(),
-                "joints": cal.joint_names_by_id(),  # errors then name the joint
-                "retries": int(cfg.safety.read_retries if retries is None else retries)}
-            bus = open_bus(cfg.bus.protocol, url, **kwargs)
+            bus = open_bus(cfg.bus.protocol, url, int(baudrate or cfg.bus.baudrate),
+                           cal.servo_models(),
+                           joints=cal.joint_names_by_id(),  # errors then name the joint
+                           retries=int(cfg.safety.read_retries if retries is None else retries))
             driver = ServoDriver(bus, cfg, cal)
             present = driver.handshake()  # no write before this succeeded
             if sim is None:  # the simulator is built from the calibration itself
@@ -419,7 +426,7 @@ class Arm:
                                                 axis=axis, frame=frame)
         step = pose_step(self.motion, Tw, rotation=rotation, pitch=pitch, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                          pitch: ArrayLike | None = None, frame: str = "base",
@@ -428,7 +435,7 @@ class Arm:
         from armctl.motion.cartesian import spline_step
 
         step = spline_step(self.motion, positions, rpys, pitch=pitch, frame=frame, speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_move_relative(self, dxyz: Sequence[float] = (0.0, 0.0, 0.0),
                            drpy: Sequence[float] | None = None, *, frame: str = "base",
@@ -441,7 +448,7 @@ class Arm:
         T1, rotation, axis = relative_target(self.motion, self.pose(), dxyz, drpy, frame)
         step = pose_step(self.motion, T1, rotation=rotation, pitch=None, axis=axis, path=path,
                          speed=speed)
-        return self.motion.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.motion.checks.checked(Plan.of_step(step))
 
     def plan_sequence(self, sequence: SequenceSource, *, speed: float | None = None) -> Plan:
         """The checked plan of :meth:`run_sequence`: parsed, every keyframe solved and
@@ -677,6 +684,23 @@ class Arm:
         plan = self.plan_move_relative(dxyz, drpy, frame=frame, path=path, speed=speed)
         return self.motion.execute(plan, wait)
 
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[True] = ...) -> MotionStats: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: Literal[False]
+                    ) -> MoveHandle[MotionStats]: ...
+
+    @overload
+    def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = ..., *,
+                    pitch: ArrayLike | None = ..., frame: str = ...,
+                    speed: float | None = ..., wait: bool = ...
+                    ) -> MotionStats | MoveHandle[MotionStats]: ...
+
     def move_spline(self, positions: ArrayLike, rpys: ArrayLike | None = None, *,
                     pitch: ArrayLike | None = None, frame: str = "base",
                     speed: float | None = None, wait: bool = True
@@ -719,13 +743,10 @@ class Arm:
         at once (a new gripper command replaces one still running). The arm may move
         meanwhile."""
         if self.motion.closed or not self.motion.torque_on:
-            from armctl.errors import MotionRefusedError
-
             raise MotionRefusedError("torque is off: call arm.torque(True) first")
         step = self.motion.gripper.step(fraction, width=width, speed=speed)
-        # wait=True: the goal it ended at (None only if no cycle ever wrote one, which a
-        # move that was not cancelled cannot end with)
-        return self.motion.gripper.move(step, wait)  # type: ignore[return-value]
+        moved = self.motion.gripper.move(step, wait)
+        return moved if isinstance(moved, MoveHandle) else ended_at(moved)
 
     # ------------------------------------------------------------------ stop, torque
     def stop(self) -> None:

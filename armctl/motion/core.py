@@ -22,7 +22,7 @@ import logging
 import math
 import threading
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, SupportsFloat, SupportsIndex
 
 import numpy as np
 
@@ -121,7 +121,7 @@ def is_raised(cfg: ArmConfig, fk: Callable[[np.ndarray], np.ndarray], q: np.ndar
 DEFAULT_SPEED = 0.5  # fraction of the configured joint limits when a move gives none
 
 
-def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
+def finite_vector(values: object, n: int, what: str) -> np.ndarray:
     """``values`` as ``n`` finite floats, or an ArgumentError saying what is wrong."""
     try:
         v = np.asarray(values, dtype=float).reshape(-1)
@@ -134,9 +134,12 @@ def finite_vector(values: Any, n: int, what: str) -> np.ndarray:
     return v
 
 
-def finite_number(value: Any, what: str) -> float:
-    """``value`` as a finite float, or an ArgumentError."""
+def finite_number(value: object, what: str) -> float:
+    """``value`` (a user's or a message's, of any type) as a finite float, or an
+    ArgumentError."""
     try:
+        if not isinstance(value, (SupportsFloat, SupportsIndex, str, bytes)):
+            raise TypeError
         x = float(value)
     except (TypeError, ValueError):
         raise ArgumentError(f"{what} must be a number, got {value!r}") from None
@@ -395,7 +398,7 @@ class MotionCore:
                          duration: float | None = None, profile: str = "minjerk",
                          what: str = "move_joints target") -> Plan:
         step = self.joint_step(q, speed=speed, duration=duration, profile=profile, what=what)
-        return self.checks.checked(Plan([step], np.asarray(step.traj.end, dtype=float)))
+        return self.checks.checked(Plan.of_step(step))
 
     def named_pose(self, name: str) -> np.ndarray:
         """The config's pose ``name`` (rad/m), or an ArgumentError listing the ones there are."""
@@ -431,7 +434,7 @@ class MotionCore:
                 break
             try:
                 if step.kind == "joints":
-                    st = self.executor.run(step.traj, cancel=cancel, each_tick=step.each_tick)
+                    st = self.executor.run(step.trajectory, cancel=cancel, each_tick=step.each_tick)
                     runs += 1
                     total = st if runs == 1 else _merge(total, st)
                 elif step.kind == "gripper":
