@@ -254,13 +254,17 @@ def interpolate_pose(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
 
 
 def exp3_into(axis: np.ndarray, angle: float, out: np.ndarray) -> None:
-    """Rodrigues' formula: ``out[:3, :3] = exp([axis] angle)`` for a unit ``axis``."""
+    """Rodrigues' formula: ``out[:3, :3] = exp([axis] angle)`` for a unit ``axis``.
+
+    Scalar code on rows (``out[i][j]``): it runs on arrays, on nested lists and compiled (the
+    closed forms' core, :mod:`armctl.kinematics.ik._cf_core`)."""
     x, y, z = axis[0], axis[1], axis[2]
     c, s = math.cos(angle), math.sin(angle)
     C = 1.0 - c
-    out[0, 0], out[0, 1], out[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-    out[1, 0], out[1, 1], out[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-    out[2, 0], out[2, 1], out[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+    o0, o1, o2 = out[0], out[1], out[2]
+    o0[0], o0[1], o0[2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+    o1[0], o1[1], o1[2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+    o2[0], o2[1], o2[2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
 
 
 def log3_into(R: np.ndarray, out: np.ndarray) -> float:
