@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from armctl.kinematics import kernels
-from armctl.kinematics.ik import _lm_core
+from armctl.kinematics.ik import _cf_core, _lm_core
+from armctl.kinematics.ik.analytic.packing import packed
 
 __all__ = ["lm_multi"]  # and AVAILABLE (module __getattr__)
 
@@ -73,20 +74,20 @@ def lm_multi(model, task, starts: np.ndarray, prm, compiled: bool = True) -> tup
     return np.array(q), pe, oe, total, k, ok
 
 
-def _geo_pack(geo, attr: str, build) -> np.ndarray:
-    """The family geometry packed into one float vector, built once and kept on ``geo``."""
-    G = getattr(geo, attr, None)
-    if G is None:
-        G = np.concatenate(build()).astype(float)
-        setattr(geo, attr, G)
-    return G
-
-
-def _joint_pack(model, prm, seed: np.ndarray) -> np.ndarray:
-    """Rows: lower limits, upper limits, joint weights, seed (rad / m)."""
-    Jp = np.empty((4, model.dof))
-    Jp[0], Jp[1], Jp[2], Jp[3] = model.lower, model.upper, prm.w, seed
-    return Jp
+def _run(name: str, core, G: tuple, model, prm, seed: np.ndarray, Tp: np.ndarray,
+         compiled: bool, *extra) -> tuple:
+    """The core function ``core`` compiled (kernel ``name``) when the kernels are loaded and
+    ``compiled`` is True, else in CPython on lists: the same (q, pe, oe, found) to the last
+    bit."""
+    kernel = kernels.get(name) if compiled else None
+    if kernel is not None:
+        Jp = np.concatenate((model.lower, model.upper, np.asarray(prm.w, float),
+                             np.asarray(seed, float)))
+        return kernel(G[0], model.F.reshape(-1), model.revolute, Jp, Tp, *extra)
+    Jp_l = model.lower_l + model.upper_l + np.asarray(prm.w, float).tolist() \
+        + np.asarray(seed, float).tolist()
+    q, pe, oe, found = core(G[1], model.F_flat, model.rev_l, Jp_l, Tp.tolist(), *extra)
+    return np.array(q), pe, oe, found
 
 
 def _pose_pack(task, prm) -> np.ndarray:
@@ -98,52 +99,32 @@ def _pose_pack(task, prm) -> np.ndarray:
     return Tp
 
 
-def closed_form_yaw_planar(model, geo, task, seed: np.ndarray, prm) -> tuple:
-    """The compiled yaw-planar closed form (see ``_cf_kernel``): (q, pe, oe, found)."""
-    def build():
-        roll_j = geo.wrist[0] if geo.wrist else -1
-        u5 = geo.wrist_axes[0] if geo.wrist else np.zeros(3)
-        c5 = geo.wrist_points[0] if geo.wrist else np.zeros(3)
-        return [geo.S.ravel(), [c.real for c in geo.pivots], [c.imag for c in geo.pivots],
-                np.asarray(geo.signs, float), [roll_j], u5, c5, geo.tip_p, geo.tip_R.ravel(),
-                [1.0 if geo.exact else 0.0], model.approach, model.up, model.points0[0],
-                [geo.up_sign(model.up)]]
-
-    G = _geo_pack(geo, "_cf_pack", build)
+def closed_form_yaw_planar(model, geo, task, seed: np.ndarray, prm,
+                           compiled: bool = True) -> tuple:
+    """The yaw-planar closed form (:func:`._cf_core.solve_yaw_planar`): (q, pe, oe, found)."""
+    G = packed(geo, model)
     Tp = np.empty(16)
     Tp[0:3] = task.p
     Tp[3:12] = (task.R if task.R is not None else np.eye(3)).ravel()
     Tp[12] = task.pitch or 0.0
     Tp[13] = np.nan if task.roll is None else task.roll
     Tp[14], Tp[15] = prm.tol_p, prm.tol_o
-    return kernels.get("closed_form_yaw_planar")(G, model.F, model.revolute,
-                                                 _joint_pack(model, prm, seed), Tp,
-                                                 KIND[task.kind])
+    return _run("closed_form_yaw_planar", _cf_core.solve_yaw_planar, G, model, prm, seed, Tp,
+                compiled, KIND[task.kind])
 
 
-def closed_form_spherical(model, geo, task, seed: np.ndarray, prm) -> tuple:
-    """The compiled spherical-wrist closed form (perpendicular wrist axes): (q, pe, oe, found)."""
-    def build():
-        W0, Ryd, delta = geo.zyz
-        c0, c1 = geo.pivots[0], geo.pivots[1]
-        return [geo.S.ravel(), [c0.real, c0.imag, c1.real, c1.imag],
-                np.asarray(geo.signs, float), geo.centre, geo.tip_p, geo.tip_R.ravel(),
-                W0.ravel(), Ryd.ravel(), [delta, 1.0 if geo.exact else 0.0]]
-
-    G = _geo_pack(geo, "_sph_pack", build)
-    return kernels.get("closed_form_spherical")(G, model.F, model.revolute,
-                                                _joint_pack(model, prm, seed),
-                                                _pose_pack(task, prm))
+def closed_form_spherical(model, geo, task, seed: np.ndarray, prm,
+                          compiled: bool = True) -> tuple:
+    """The spherical-wrist closed form, perpendicular wrist axes
+    (:func:`._cf_core.solve_spherical`): (q, pe, oe, found)."""
+    G = packed(geo, model)
+    return _run("closed_form_spherical", _cf_core.solve_spherical, G, model, prm, seed,
+                _pose_pack(task, prm), compiled)
 
 
-def closed_form_ur(model, geo, task, seed: np.ndarray, prm) -> tuple:
-    """The compiled UR-family closed form: (q, pe, oe, found)."""
-    def build():
-        C = geo.pivots
-        return [geo.S.ravel(), [C[0].real, C[0].imag, C[1].real, C[1].imag, C[2].real, C[2].imag],
-                np.asarray(geo.signs, float), geo.centre, geo.tip_p, geo.tip_R.ravel(),
-                geo.wrist_axes[0], geo.wrist_axes[1], [1.0 if geo.exact else 0.0]]
-
-    G = _geo_pack(geo, "_ur_pack", build)
-    return kernels.get("closed_form_ur")(G, model.F, model.revolute,
-                                         _joint_pack(model, prm, seed), _pose_pack(task, prm))
+def closed_form_ur(model, geo, task, seed: np.ndarray, prm,
+                   compiled: bool = True) -> tuple:
+    """The UR-family closed form (:func:`._cf_core.solve_ur`): (q, pe, oe, found)."""
+    G = packed(geo, model)
+    return _run("closed_form_ur", _cf_core.solve_ur, G, model, prm, seed, _pose_pack(task, prm),
+                compiled)

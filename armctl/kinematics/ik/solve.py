@@ -170,32 +170,6 @@ def _fit_limits(Q: np.ndarray, seed: np.ndarray, model: KinModel
     return Qw, np.ones(len(Q), bool)
 
 
-def _nearest_inside(rows: list[list[float]], seed: list[float], model: KinModel,
-                    w: list[float]) -> list[tuple[float, list[float]]]:
-    """Candidates wrapped into the limits (2πk nearest the seed), sorted by weighted distance."""
-    out = []
-    joints = list(zip(seed, model.lower_l, model.upper_l, w, model.rev_l))
-    for row in rows:
-        cost = 0.0
-        wrapped = []
-        for v, (s, lo, hi, wi, r) in zip(row, joints):
-            if r:
-                v = s + (v - s + math.pi) % TWO_PI - math.pi
-                if v > hi + 1e-9:
-                    v -= TWO_PI
-                elif v < lo - 1e-9:
-                    v += TWO_PI
-            if v < lo - 1e-9 or v > hi + 1e-9:
-                break
-            v = hi if v > hi else lo if v < lo else v
-            cost += wi * (v - s) * (v - s)
-            wrapped.append(v)
-        else:
-            out.append((cost, wrapped))
-    out.sort(key=lambda t: t[0])
-    return out
-
-
 def _limit_words(q: np.ndarray, model: KinModel) -> str:
     """Name the worst limit violation of an out-of-limits closed-form branch."""
     over = np.maximum(q - model.upper, model.lower - q)
@@ -257,18 +231,20 @@ def _run_analytic(ctx: _Ctx, polish: bool = True, all_branches: bool = False
 def _run_analytic_once(ctx: _Ctx, polish: bool, all_branches: bool
                        ) -> tuple[IKResult | None, str]:
     model, task, geo = ctx.model, ctx.task, ctx.geometry
-    if (fast.AVAILABLE and USE_FAST and not all_branches and geo.family == "yaw_planar"
-            and geo.has_yaw and len(geo.pitch) == 3 and not task.roll_grid
+    if (not all_branches and geo.family == "yaw_planar" and geo.has_yaw
+            and len(geo.pitch) == 3 and not task.roll_grid
             and task.kind in ("pose", "position", "position+pitch")):
-        # compiled hot path (numba installed); anything unusual falls through to numpy below
-        q, pe, oe, found = fast.closed_form_yaw_planar(model, geo, task, ctx.seed, ctx.prm)
+        # the closed forms' core (compiled once the kernels are loaded, else CPython: the same
+        # answer); anything unusual falls through to the numpy code below, with its messages
+        q, pe, oe, found = fast.closed_form_yaw_planar(model, geo, task, ctx.seed, ctx.prm,
+                                                       compiled=USE_FAST)
         if found:
             return ctx.result(q, pe, oe, 0, f"analytic:{geo.family}",
                               f"solved in closed form ({geo.family})"), ""
-    if (fast.AVAILABLE and USE_FAST and not all_branches and task.kind == "pose"
-            and (geo.family == "ur" or (geo.family == "spherical" and geo.zyz is not None))):
-        kernel = fast.closed_form_ur if geo.family == "ur" else fast.closed_form_spherical
-        q, pe, oe, found = kernel(model, geo, task, ctx.seed, ctx.prm)
+    if not all_branches and task.kind == "pose" and (
+            geo.family == "ur" or (geo.family == "spherical" and geo.zyz is not None)):
+        core = fast.closed_form_ur if geo.family == "ur" else fast.closed_form_spherical
+        q, pe, oe, found = core(model, geo, task, ctx.seed, ctx.prm, compiled=USE_FAST)
         if found:
             return ctx.result(q, pe, oe, 0, f"analytic:{geo.family}",
                               f"solved in closed form ({geo.family})"), ""
@@ -281,8 +257,7 @@ def _run_analytic_once(ctx: _Ctx, polish: bool, all_branches: bool
     if not all_branches:
         # hot path, in plain floats: wrap into the limits nearest the seed, sort by weighted
         # distance, verify with fk nearest-first and return the first that holds
-        for _, row in _nearest_inside(cands.as_lists(), ctx.seed.tolist(), model,
-                                      ctx.prm.w.tolist()):
+        for row in cands.nearest_inside(ctx.seed.tolist(), model, ctx.prm.w.tolist()):
             q = np.array(row)
             pe_i, oe_i = errors(task, model.fk(q))
             if pe_i <= ctx.prm.tol_p and oe_i <= ctx.prm.tol_o:

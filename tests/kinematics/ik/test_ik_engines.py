@@ -2,7 +2,9 @@
 11): the LM loop is one source run by CPython or by numba (armctl/kinematics/_scalar.py), so
 a long-running process never changes its answers when the kernels load. Before, the numpy
 loop and the kernel rounded differently and parted on about 1 target in 200 (koch, wx250s,
-omx, so101: up to 3.14 rad apart, both valid)."""
+omx, so101: up to 3.14 rad apart, both valid). The closed forms likewise (items 2 and 11):
+their common path is one source too (armctl/kinematics/ik/_cf_core.py); before, numpy and
+the kernel each wrote the formulas and were held together only to 1e-9."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import pytest
 from ik_helpers import SHIPPED, random_q, shipped, target_for
 
 from armctl.kinematics import kernels
-from armctl.kinematics.ik import fast, solve_ik
+from armctl.kinematics.ik import IKTarget, fast, solve_ik
 from armctl.kinematics.ik import solve as ik_solve
 
 pytest.importorskip("numba")
@@ -81,3 +83,55 @@ def test_solve_ik_answers_the_same_with_and_without_the_kernels(name, monkeypatc
                     or compiled.iterations != plain.iterations):
                 apart.append((i, task, method, gap))
     assert not apart, f"{len(apart)} of 32 solves answered differently: {apart[:5]}"
+
+
+# arm -> the tasks its closed-form core serves
+CASES = {name: ("position", "position+pitch", "pose") for name in ("so101", "koch", "px100",
+                                                                   "omx")}
+CASES.update({name: ("pose",) for name in ("wx250s", "puma560", "ur5")})
+COUNT = 2000
+
+
+def _far(target, task: str):
+    """The target moved 3 times as far from the origin: out of every arm's reach."""
+    if task == "pose":
+        T = target.copy()
+        T[:3, 3] *= 3.0
+        return T
+    if task == "position":
+        return 3.0 * target
+    return IKTarget(3.0 * np.asarray(target.position), pitch=target.pitch)
+
+
+def _core(geo):
+    if geo.family == "yaw_planar":
+        return fast.closed_form_yaw_planar
+    return fast.closed_form_ur if geo.family == "ur" else fast.closed_form_spherical
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_every_closed_form_is_the_same_to_the_bit(name):
+    """2,000 targets per arm, its tasks in turn (fk of random joints inside the limits; one
+    in ten moved out of reach), each from a random seed: compiled and in CPython, the same
+    found, joints and errors to the last bit."""
+    chain = shipped(name)
+    solver = ik_solve.solver_for(chain)
+    model, geo = solver.model, solver.geometry
+    core = _core(geo)
+    tasks = CASES[name]
+    rng = np.random.default_rng(2311)
+    apart, found = [], 0
+    for i in range(COUNT):
+        task = tasks[i % len(tasks)]
+        target = target_for(chain, random_q(chain, rng), task)
+        if i % 10 == 9:
+            target = _far(target, task)
+        ctx = ik_solve._prepare(model, target, random_q(chain, rng), task, "auto", None, 1e-4,
+                                1e-3, None, None, None, 0.2)
+        a = core(model, geo, ctx.task, ctx.seed, ctx.prm, compiled=True)
+        b = core(model, geo, ctx.task, ctx.seed, ctx.prm, compiled=False)
+        found += bool(a[3])
+        if not (np.array_equal(a[0], b[0]) and a[1:] == b[1:]):
+            apart.append((i, task, float(np.abs(a[0] - b[0]).max())))
+    assert not apart, f"{len(apart)} of {COUNT} closed forms parted: {apart[:5]}"
+    assert found > COUNT // 2  # the core itself answers most reachable targets

@@ -13,8 +13,11 @@ import math
 
 import numpy as np
 
+from armctl.kinematics.ik import _cf_core
 from armctl.kinematics.ik.analytic.geometry import ArmGeometry
+from armctl.kinematics.ik.analytic.packing import packed
 from armctl.kinematics.ik.analytic.subproblems import pk1, pk2, two_link, two_link_margin
+from armctl.kinematics.ik.model import KinModel
 from armctl.kinematics.spatial import rotation_about
 
 __all__ = ["Candidates", "solve_family"]
@@ -44,6 +47,19 @@ class Candidates:
             out.extend(b.tolist())
         return out
 
+    def nearest_inside(self, seed: list[float], model: KinModel, w: list[float]
+                       ) -> list[list[float]]:
+        """The candidates wrapped into the limits (2πk nearest the seed), sorted by weighted
+        distance, the rows outside dropped: the closed forms' own choice
+        (:func:`.._cf_core.fit_sort`)."""
+        rows = self.as_lists()
+        n, k = len(seed), len(rows)
+        flat = [v for row in rows for v in row]
+        costs, order = [0.0] * k, [0.0] * k
+        inside = _cf_core.fit_sort(flat, k, model.rev_l, model.lower_l, model.upper_l, w, seed,
+                                   costs, order)
+        return [flat[n * int(c):n * int(c) + n] for c in order[:inside]]
+
     def matrix(self) -> np.ndarray:
         """All candidates as one (k, dof) array."""
         parts = list(self.blocks)
@@ -59,16 +75,13 @@ class Candidates:
 def _yaw_options(x: float, y: float, lateral: float, seed_yaw: float, out: Candidates
                  ) -> list[float]:
     """Base yaw angles putting a point (x, y in S) on the arm's plane at offset ``lateral``."""
+    q1s = [0.0, 0.0]
+    k = _cf_core.yaws(x, y, lateral, seed_yaw, q1s)
     r = math.hypot(x, y)
-    if r < 1e-12:
-        return [seed_yaw, seed_yaw + math.pi] if abs(lateral) < 1e-9 else []
-    if abs(lateral) > r:
+    if not k and r >= 1e-12:
         out.fail(f"the target is {r:.4f} m from the base axis, closer than the arm's sideways "
                  f"offset of {abs(lateral):.4f} m")
-        return []
-    phi0 = math.atan2(y, x)
-    d = math.asin(lateral / r)
-    return [phi0 - d, phi0 - (math.pi - d)]
+    return q1s[:k]
 
 
 def _to_arm(p: np.ndarray, yaw: float) -> np.ndarray:
@@ -109,48 +122,29 @@ class _Planar:
         D = target - self.C0
         sols = two_link(D, self.l1, l2, self.slack)
         if not sols:
-            m = two_link_margin(D, self.l1, l2)
-            inner = abs(D) < abs(abs(self.l1) - abs(l2))
-            out.fail(f"the {what} is {m:.4f} m " + ("too close to the shoulder (inside the "
-                     "arm's dead zone)" if inner else "beyond the arm's reach"))
+            out.fail(_reach_words(what, D, self.l1, l2))
         return sols
 
 
 # ---------------------------------------------------------------------------- yaw + planar
 def _roll_setup(geo: ArmGeometry, q5: float, tool_axis: np.ndarray | None):
-    """TCP point and approach vector with the roll joint at q5 and the pitch joints at 0."""
-    if geo.wrist:
-        u, c = geo.wrist_axes[0], geo.wrist_points[0]
-        Rr = rotation_about(u, q5)
-        t = c + Rr @ (geo.tip_p - c)
-        v = Rr @ geo.tip_R @ tool_axis if tool_axis is not None else None
-    else:
-        t = geo.tip_p
-        v = geo.tip_R @ tool_axis if tool_axis is not None else None
-    return t, v
+    """TCP point and approach vector (None without a tool axis) with the roll joint at q5 and
+    the pitch joints at 0 (:func:`.._cf_core.roll_setup`)."""
+    has_roll = bool(geo.wrist)
+    u = geo.wrist_axes[0].tolist() if has_roll else [0.0] * 3
+    c = geo.wrist_points[0].tolist() if has_roll else [0.0] * 3
+    tool = [0.0] * 3 if tool_axis is None else np.asarray(tool_axis, float).tolist()
+    t, v = [0.0] * 3, [0.0] * 3
+    _cf_core.roll_setup(has_roll, u, c, geo.tip_p.tolist(), geo.tip_R.ravel().tolist(), tool,
+                        float(q5), t, v)
+    return t, (None if tool_axis is None else v)
 
 
 def _yaw_planar_pitch(pitch, up_sign, X, t, v):
-    """Tool planar angles Ψ that give approach ``pitch`` (see tasks.pitch_of), arm frame.
-
-    The approach is a = (ρ cos α, v_y, ρ sin α) with α = Ψ + arg(v): its vertical component
-    fixes sin α, its facing (away from / towards the base) picks among the two α.
-    """
-    vc = complex(v[0], v[2])
-    rho, beta = abs(vc), cmath.phase(vc)
-    if rho < 1e-9:
-        return []
-    s = -up_sign * math.sin(pitch) / rho
-    if abs(s) > 1.0 + 1e-12:
-        return []
-    a1 = math.asin(max(-1.0, min(1.0, s)))
-    cphi = math.cos(pitch)
-    out = []
-    for alpha in (a1, math.pi - a1):
-        facing = X[0] * rho * math.cos(alpha) + t[1] * v[1]  # a_h · (TCP's horizontal offset)
-        if abs(cphi) < 1e-12 or facing * cphi > 0:
-            out.append(alpha - beta)
-    return out
+    """Tool planar angles Ψ that give approach ``pitch`` (see tasks.pitch_of), arm frame
+    (:func:`.._cf_core.pitch_psis`)."""
+    psis = [0.0, 0.0]
+    return psis[:_cf_core.pitch_psis(float(pitch), up_sign, float(X[0]), float(t[1]), v, psis)]
 
 
 def _solve_yaw_planar(geo, task, seed, out: Candidates) -> None:
@@ -190,20 +184,19 @@ def _solve_yaw_planar(geo, task, seed, out: Candidates) -> None:
         if roll_j is not None:
             u = geo.wrist_axes[0]
             beta5 = math.atan2(-u[2], u[0])
-        M0 = R @ geo.tip_R.T @ _ry(beta5)
-        cp = math.hypot(M0[1, 0], M0[0, 0])
+        M0 = [0.0] * 9  # row-major
+        _cf_core.pose_frame(R.ravel().tolist(), geo.tip_R.ravel().tolist(), beta5, M0)
+        cp = math.hypot(M0[3], M0[0])
         q1s = []
         if cp > 1e-9 or not geo.has_yaw:
-            y0 = math.atan2(M0[1, 0], M0[0, 0]) if geo.has_yaw else 0.0
+            y0 = math.atan2(M0[3], M0[0]) if geo.has_yaw else 0.0
             q1s = [y0, y0 + math.pi] if geo.has_yaw else [0.0]
         if geo.has_yaw and cp < 1e-3:
             # tool (nearly) along the yaw axis: yaw and roll are (nearly) coupled and the
             # orientation pins the yaw badly; the position pins it well: offer those too
             q1s += yaws(_roll_setup(geo, seed[roll_j] if roll_j is not None else 0.0, None)[0])
         for q1 in q1s:
-            Mq = _rz(-q1) @ M0
-            q5 = math.atan2(-Mq[1, 2], Mq[1, 1])
-            pitch = math.atan2(-Mq[2, 0], Mq[0, 0])
+            q5, pitch = _cf_core.pose_roll_pitch(M0, q1)
             if roll_j is None:
                 q5 = 0.0
             t, _ = _roll_setup(geo, q5, None)
@@ -254,130 +247,75 @@ def _yaw_planar_free(geo, task, seed, q5, out, yaws, emit, planar_for_psi, pl, p
 def _search_psi(geo, task, seed, q1s, Xs, t, out: Candidates) -> tuple[int, float] | None:
     """(yaw branch, tool planar angle Ψ) whose solution moves least from the seed.
 
-    A 73-point grid (5°) over every Ψ for all yaw and elbow branches at once, refined by a
-    parabola through the best point and its neighbours; the distance is weighted like the final
-    choice. A 721-point grid looks for narrow windows when the coarse one finds none.
+    The core's search (:func:`.._cf_core.search_psi`): a 73-point grid (5°) over every Ψ for
+    all yaw and elbow branches at once, refined by a parabola; the distance is weighted like
+    the final choice. A 721-point grid looks for narrow windows when the coarse one finds none.
     """
     C = geo.pivots
-    signs = geo.signs
-    l1, l2 = C[1] - C[0], C[2] - C[1]
-    L1, L2 = abs(l1), abs(l2)
-    off = cmath.phase(l2) - cmath.phase(l1)
-    w0 = complex(t[0], t[2]) - C[-1]
     j = geo.pitch
-    lo, hi, w = task.lower[j][:, None], task.upper[j][:, None], task.weights
-    sq = seed[j][:, None]
-    Psi_seed = float((-signs * seed[j]).sum())
-    Xc = np.array([complex(X[0], X[2]) for X in Xs])[:, None]  # (branches, 1)
-    yaw_cost = np.zeros((len(q1s), 1))
-    if geo.has_yaw:  # the yaw's own motion and limits count too (inf: that branch is out)
-        for i, q1 in enumerate(q1s):
-            d = math.remainder(q1 - seed[0], 2 * math.pi)
-            v = seed[0] + d
-            if v > task.upper[0] + 1e-9:
-                v -= 2 * math.pi
-            elif v < task.lower[0] - 1e-9:
-                v += 2 * math.pi
-            inside = task.lower[0] - 1e-9 <= v <= task.upper[0] + 1e-9
-            yaw_cost[i, 0] = w[0] * (v - seed[0]) ** 2 if inside else np.inf
-    wj = w[j][:, None]
-
-    def evaluate(Psi: np.ndarray):
-        D = (Xc - C[0]) - np.exp(1j * Psi)[None, :] * w0  # (branches, grid)
-        c = (D.real ** 2 + D.imag ** 2 - (L1 * L1 + L2 * L2)) / (2 * L1 * L2)
-        ok = np.abs(c) <= 1.0
-        g = np.arccos(np.clip(c, -1.0, 1.0))
-        b = np.stack([g, -g]) - off  # (2 elbows, branches, grid)
-        a = np.angle(D)[None] - np.angle(l1 + np.exp(1j * b) * l2)
-        psis = np.stack([a, b, Psi - a - b])  # (3 joints, 2, branches, grid)
-        qs = -signs[:, None, None, None] * psis
-        d = np.remainder(qs - sq[:, :, None, None] + math.pi, 2 * math.pi) - math.pi
-        qq = sq[:, :, None, None] + d
-        inside = ok[None] & np.all((qq >= lo[:, :, None, None] - 1e-9)
-                                   & (qq <= hi[:, :, None, None] + 1e-9), axis=0)
-        cost = (wj[:, :, None, None] * d * d).sum(0) + yaw_cost[None]
-        cost = np.where(inside, cost, np.inf)
-        k = int(np.argmin(cost))
-        e, br, gi = np.unravel_index(k, cost.shape)
-        return cost[e, br], int(br), int(gi), bool(ok.any())
-
-    grid = Psi_seed + np.linspace(-math.pi, math.pi, 73)  # 5° steps, every branch at once
-    cost, br, gi, any_ok = evaluate(grid)
-    if not np.isfinite(cost[gi]) and any_ok:
+    w = task.weights
+    # the yaw's own motion and limits count too (inf: that branch is out)
+    yaw_costs = [_cf_core.yaw_cost(q1, float(seed[0]), float(task.lower[0]),
+                                   float(task.upper[0]), float(w[0])) if geo.has_yaw else 0.0
+                 for q1 in q1s]
+    args = ([float(X[0]) for X in Xs], len(q1s), float(Xs[0][2]), float(t[0]), float(t[2]),
+            [c.real for c in C], [c.imag for c in C], geo.signs.tolist(), seed[j].tolist(),
+            task.lower[j].tolist(), task.upper[j].tolist(), w[j].tolist(), yaw_costs)
+    res = [0.0] * 3
+    _cf_core.search_psi(73, *args, res)
+    if res[0] < 0.0 and res[2]:
         # reachable, but not inside the limits on this grid: look for a narrow window
-        grid = Psi_seed + np.linspace(-math.pi, math.pi, 721)
-        cost, br, gi, any_ok = evaluate(grid)
-    if not np.isfinite(cost[gi]):
-        out.fail("the target is beyond the arm's reach at every tool angle" if not any_ok else
+        _cf_core.search_psi(721, *args, res)
+    if res[0] < 0.0:
+        out.fail("the target is beyond the arm's reach at every tool angle" if not res[2] else
                  "the target is reachable only with joints outside their limits")
         return None
-    psi = float(grid[gi])
-    # parabola through the best grid point and its neighbours: sub-grid least motion
-    if 0 < gi < len(grid) - 1 and np.isfinite(cost[gi - 1:gi + 2]).all():
-        y0, y1, y2 = cost[gi - 1], cost[gi], cost[gi + 1]
-        den = y0 - 2 * y1 + y2
-        if den > 0:
-            psi += 0.5 * (y0 - y2) / den * float(grid[1] - grid[0])
-    return br, psi
+    return int(res[0]), res[1]
 
 
 # ---------------------------------------------------------------------------- spherical wrist
+def _local_lists(task) -> tuple[list[float], list[float]]:
+    """The task's S-frame position (3) and rotation (9, row-major) as lists, for the core."""
+    return task.local_p.tolist(), task.local_R.ravel().tolist()
+
+
+def _reach_words(what: str, D: complex, l1: complex, l2: complex) -> str:
+    """Why the two links cannot reach the point D (relative to the first pivot)."""
+    inner = abs(D) < abs(abs(l1) - abs(l2))
+    return (f"the {what} is {two_link_margin(D, l1, l2):.4f} m " + (
+        "too close to the shoulder (inside the arm's dead zone)" if inner
+        else "beyond the arm's reach"))
+
+
+def _yaw_words(x: float, y: float, lateral: float, out: Candidates) -> None:
+    """The words for no yaw option (see :func:`_yaw_options`)."""
+    _yaw_options(x, y, lateral, 0.0, out)
+
+
 def _solve_spherical(geo, task, seed, out: Candidates) -> None:
-    p, R = task.local_p, task.local_R
+    ps, Rs = _local_lists(task)
+    G = packed(geo)[1]
+    seed_l = seed.tolist()
+    Wc, why = [0.0] * 3, [0.0] * 4
     c = geo.centre
-    Rg = R @ geo.tip_R.T
-    Wc = p - Rg @ (geo.tip_p - c)
     l1 = geo.pivots[1] - geo.pivots[0]
     l2 = complex(c[0], c[2]) - geo.pivots[1]
-    # (yaw, ψ2, ψ3) of every arm branch that reaches the wrist centre
-    arm: list[tuple[float, float, float]] = []
-    for q1 in _yaw_options(float(Wc[0]), float(Wc[1]), float(c[1]), float(seed[0]), out):
-        cq, sq = math.cos(q1), math.sin(q1)
-        D = complex(cq * Wc[0] + sq * Wc[1], Wc[2]) - geo.pivots[0]
-        sols = two_link(D, l1, l2, 1e-9 if geo.exact else 1e-4)
-        if not sols:
-            out.fail(f"the wrist centre is {two_link_margin(D, l1, l2):.4f} m beyond the arm's "
-                     "reach")
-        arm.extend((q1, a, b) for a, b in sols)
-    if not arm:
-        return
-    A = np.array(arm)
-    yaws, a, b = A[:, 0], A[:, 1], A[:, 2]
-    if geo.zyz is None:
-        _spherical_general(geo, Rg, A, seed, out)
-        return
-    W0, Ryd, delta = geo.zyz
-    # K = Ry(ψ2 + ψ3) Rz(-q1): undoes the arm's rotation (all branches at once)
-    c1, s1 = np.cos(yaws), np.sin(yaws)
-    cp, sp = np.cos(a + b), np.sin(a + b)
-    K = np.zeros((len(A), 3, 3))
-    K[:, 0, 0], K[:, 0, 1], K[:, 0, 2] = cp * c1, cp * s1, sp
-    K[:, 1, 0], K[:, 1, 1] = -s1, c1
-    K[:, 2, 0], K[:, 2, 1], K[:, 2, 2] = -sp * c1, -sp * s1, cp
-    M = W0.T @ K @ (Rg @ W0 @ Ryd)  # = Rz(q4) Ry(q5 + δ) Rz(q6) per branch
-    sb = np.hypot(M[:, 0, 2], M[:, 1, 2])
-    beta = np.arctan2(sb, M[:, 2, 2])
-    alpha = np.arctan2(M[:, 1, 2], M[:, 0, 2])
-    gamma = np.arctan2(M[:, 2, 1], -M[:, 2, 0])
-    sing = sb < 1e-9
-    if sing.any():  # q5 at its singularity: only q4 + q6 (or q4 - q6) is fixed; keep q4
-        a4 = float(seed[3])
-        up = M[:, 2, 2] > 0
-        alpha = np.where(sing, a4, alpha)
-        gamma = np.where(sing & up, np.arctan2(M[:, 1, 0], M[:, 0, 0]) - a4, gamma)
-        gamma = np.where(sing & ~up, a4 - np.arctan2(-M[:, 0, 1], -M[:, 0, 0]), gamma)
-    s2, s3 = geo.signs
-    Q = np.empty((2 * len(A), 6))
-    for k, (al, be, ga) in enumerate(((alpha, beta, gamma),
-                                      (alpha + math.pi, -beta, gamma + math.pi))):
-        rows = slice(k * len(A), (k + 1) * len(A))
-        Q[rows, 0] = yaws
-        Q[rows, 1] = -s2 * a
-        Q[rows, 2] = -s3 * b
-        Q[rows, 3] = al
-        Q[rows, 4] = be - delta
-        Q[rows, 5] = ga
-    out.add_rows(Q)
+    if geo.zyz is not None:  # the core's closed form, every branch
+        n = len(seed_l)
+        cands = [0.0] * (8 * n)
+        nc = _cf_core.spherical_cands(G, ps, Rs, seed_l, cands, Wc, why)
+        if nc:
+            out.add_rows(np.array(cands[:nc * n]).reshape(nc, n))
+    else:  # the arm from the core, the wrist by Paden–Kahan below
+        Rg = [0.0] * 9
+        arm = [0.0] * 12
+        na = _cf_core.spherical_arm(G, ps, Rs, seed_l[0], Rg, Wc, arm, why)
+        _spherical_general(geo, np.array(Rg).reshape(3, 3), np.array(arm[:3 * na]).reshape(na, 3),
+                           seed, out)
+    if not why[0]:
+        _yaw_words(Wc[0], Wc[1], float(c[1]), out)
+    if why[1]:
+        out.fail(_reach_words("wrist centre", complex(why[2], why[3]), l1, l2))
 
 
 def _spherical_general(geo, Rg, A, seed, out: Candidates) -> None:
@@ -397,20 +335,6 @@ def _spherical_general(geo, Rg, A, seed, out: Candidates) -> None:
             out.add(np.array([q1, -s2 * a, -s3 * b, t4, t5, t6]))
 
 
-def _zyz(M: list, alpha_seed: float) -> list[tuple[float, float, float]]:
-    """Both (α, β, γ) with Rz(α) Ry(β) Rz(γ) = M; one (α = seed) at the singularity sin β = 0."""
-    s = math.hypot(M[0][2], M[1][2])
-    if s < 1e-9:
-        a = alpha_seed
-        if M[2][2] > 0:
-            return [(a, 0.0, math.atan2(M[1][0], M[0][0]) - a)]
-        return [(a, math.pi, a - math.atan2(-M[0][1], -M[0][0]))]
-    b = math.atan2(s, M[2][2])
-    a = math.atan2(M[1][2], M[0][2])
-    g = math.atan2(M[2][1], -M[2][0])
-    return [(a, b, g), (a + math.pi, -b, g + math.pi)]
-
-
 def _perp(u: np.ndarray) -> np.ndarray:
     h = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = h - u * float(h @ u)
@@ -418,52 +342,21 @@ def _perp(u: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- UR family
-def _dot3(a, b) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 def _solve_ur(geo, task, seed, out: Candidates) -> None:
-    p, R = task.local_p, task.local_R
-    pl = _Planar(geo)
-    c = geo.centre
-    Rg = R @ geo.tip_R.T
-    P56 = (p - Rg @ (geo.tip_p - c)).tolist()
-    g0, g1, _ = Rg.tolist()
-    u5, u6 = (tuple(map(float, u)) for u in geo.wrist_axes)
-    j5, j6 = geo.wrist
-    A = u6[1]
-    B = u5[2] * u6[0] - u5[0] * u6[2]  # (u5 × u6)_y
-    rho = math.hypot(A, B)
-    base = math.atan2(B, A)
-    l2 = geo.pivots[2] - geo.pivots[1]
-    rel = complex(c[0], c[2]) - geo.pivots[2]
-    seed_l = seed.tolist()
-    for q1 in _yaw_options(P56[0], P56[1], float(c[1]), seed_l[0], out):
-        cq, sq = math.cos(q1), math.sin(q1)
-        # rows of Rarm = Rz(-q1) Rg
-        r0 = (cq * g0[0] + sq * g1[0], cq * g0[1] + sq * g1[1], cq * g0[2] + sq * g1[2])
-        r1 = (cq * g1[0] - sq * g0[0], cq * g1[1] - sq * g0[1], cq * g1[2] - sq * g0[2])
-        z6y = _dot3(r1, u6)
-        if abs(z6y) > rho + 1e-12:
-            out.fail("the wrist cannot reach that orientation")
-            continue
-        d = math.acos(max(-1.0, min(1.0, z6y / rho)))
-        Xc = complex(cq * P56[0] + sq * P56[1], P56[2])
-        for q5 in (base + d, base - d):
-            R5 = rotation_about(u5, q5).tolist()
-            q6 = pk1(u6, r1, R5[1], seed_l[j6])
-            R6 = rotation_about(u6, q6).tolist()
-            cols6 = tuple(zip(*R6))
-            # M = Rarm (R5 R6)ᵀ = Ry(θ): θ from M[0, 2] and M[0, 0]
-            w0 = tuple(_dot3(R5[0], col) for col in cols6)  # row 0 of R5 R6
-            w2 = tuple(_dot3(R5[2], col) for col in cols6)  # row 2 of R5 R6
-            Psi = -math.atan2(_dot3(r0, w2), _dot3(r0, w0))
-            C4 = Xc - cmath.exp(1j * Psi) * rel
-            for a, b in pl.solve(C4, l2, out, "wrist"):
-                q = seed_l.copy()
-                q[0], q[j5], q[j6] = q1, q5, q6
-                pl.assign(q, [a, b, Psi - a - b])
-                out.add(q)
+    ps, Rs = _local_lists(task)
+    n = len(seed)
+    cands = [0.0] * (8 * n)
+    P56, why = [0.0] * 3, [0.0] * 5
+    nc = _cf_core.ur_cands(packed(geo)[1], ps, Rs, seed.tolist(), cands, P56, why)
+    if nc:
+        out.add_rows(np.array(cands[:nc * n]).reshape(nc, n))
+    if not why[0]:
+        _yaw_words(P56[0], P56[1], float(geo.centre[1]), out)
+    if why[1]:
+        out.fail("the wrist cannot reach that orientation")
+    if why[2]:
+        C = geo.pivots
+        out.fail(_reach_words("wrist", complex(why[3], why[4]), C[1] - C[0], C[2] - C[1]))
 
 
 _SOLVERS = {

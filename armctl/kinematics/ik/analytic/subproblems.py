@@ -7,23 +7,17 @@ Planar vectors are complex numbers ``x + i z`` in the arm's vertical plane; a ro
 
 from __future__ import annotations
 
-import cmath
 import math
 
+from armctl.kinematics.ik import _cf_core
+from armctl.kinematics.ik._cf_core import wrap
+
 __all__ = ["pk1", "pk2", "two_link", "two_link_margin", "wrap"]
-
-TWO_PI = 2.0 * math.pi
-
-
-def wrap(a: float) -> float:
-    """Angle wrapped into (-π, π]."""
-    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
 
 
 def two_link_margin(D: complex, l1: complex, l2: complex) -> float:
     """How far (m) the point D lies outside the annulus the two links can reach (<= 0: inside)."""
-    r, L1, L2 = abs(D), abs(l1), abs(l2)
-    return max(r - (L1 + L2), abs(L1 - L2) - r)
+    return _cf_core.two_link_margin(abs(D), abs(l1), abs(l2))
 
 
 def two_link(D: complex, l1: complex, l2: complex, slack: float = 1e-9
@@ -33,26 +27,11 @@ def two_link(D: complex, l1: complex, l2: complex, slack: float = 1e-9
     ``l1`` and ``l2`` are the two link vectors at zero joint angles (any direction, so link
     offsets such as an L-shaped upper arm are handled exactly). Returns [] when |D| is outside
     the reachable annulus by more than ``slack`` metres; on the boundary both branches coincide.
+    The closed forms' core computes it (:func:`armctl.kinematics.ik._cf_core.two_link`).
     """
-    L1, L2 = abs(l1), abs(l2)
-    r2 = D.real * D.real + D.imag * D.imag
-    denom = 2.0 * L1 * L2
-    if denom < 1e-15:
-        return []
-    c = (r2 - L1 * L1 - L2 * L2) / denom
-    if c > 1.0 or c < -1.0:
-        if two_link_margin(D, l1, l2) > slack:
-            return []
-        c = 1.0 if c > 0 else -1.0
-    g = math.acos(c)
-    off = cmath.phase(l2) - cmath.phase(l1)
-    argD = cmath.phase(D)
-    out = []
-    for gamma in (g, -g):
-        psi_b = gamma - off
-        psi_a = argD - cmath.phase(l1 + cmath.exp(1j * psi_b) * l2)
-        out.append((psi_a, psi_b))
-    return out
+    out = [0.0] * 4
+    k = _cf_core.two_link(D.real, D.imag, l1.real, l1.imag, l2.real, l2.imag, slack, out)
+    return [(out[2 * i], out[2 * i + 1]) for i in range(k)]
 
 
 # Small-vector maths in plain floats: numpy's per-call cost dwarfs 3-element arithmetic.
@@ -68,14 +47,10 @@ def pk1(w, p, q, default: float = 0.0) -> float:
     """Paden–Kahan subproblem 1: the angle θ with ``rotation_about(w, θ) p ≈ q`` (least squares).
 
     When p (or q) is parallel to w every θ fits; ``default`` is returned then (the caller
-    passes the seed's value, so a singular wrist keeps its current angle).
+    passes the seed's value, so a singular wrist keeps its current angle). The closed forms'
+    core computes it (:func:`armctl.kinematics.ik._cf_core.pk1`).
     """
-    wp, wq = _dot(w, p), _dot(w, q)
-    pp = (p[0] - w[0] * wp, p[1] - w[1] * wp, p[2] - w[2] * wp)
-    qq = (q[0] - w[0] * wq, q[1] - w[1] * wq, q[2] - w[2] * wq)
-    if _dot(pp, pp) < 1e-18 or _dot(qq, qq) < 1e-18:
-        return default
-    return math.atan2(_dot(w, _cross(pp, qq)), _dot(pp, qq))
+    return _cf_core.pk1(w, p, q, default)
 
 
 def pk2(w1, w2, p, q, defaults: tuple[float, float] = (0.0, 0.0)) -> list[tuple[float, float]]:
