@@ -12,7 +12,7 @@ re-tests what changed), never in the working tree, with the numpy IK path (``ARM
 
     python3 -m venv mutvenv && mutvenv/bin/pip install mutmut==3.8.1 numpy pytest \
         pytest-xdist hypothesis pydantic pyserial dynamixel-sdk feetech-servo-sdk
-    mutvenv/bin/python tools/mutation.py    # numeric.py, _lm_core.py, solve.py, trajectory.py
+    mutvenv/bin/python tools/mutation.py    # numeric, _lm_core, _cf_core, solve, trajectory
     mutvenv/bin/python tools/mutation.py --files ik/numeric.py --jobs 1 --survivors out.txt
     mutvenv/bin/python tools/mutation.py --rerun-survivors   # after adding tests
     mutvenv/bin/python tools/mutation.py --rerun-survivors '*trajectory*'   # only those
@@ -35,7 +35,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_FILES = ("ik/numeric.py", "ik/_lm_core.py", "ik/solve.py", "trajectory.py")
+DEFAULT_FILES = ("ik/numeric.py", "ik/_lm_core.py", "ik/_cf_core.py", "ik/solve.py",
+                 "trajectory.py")
 # the tests that exercise armctl/kinematics quickly (the CLI / Arm layers are out of scope)
 DEFAULT_TESTS = ("tests/kinematics", "tests/arm/test_trajectory.py")
 KILLED = ("killed", "timeout")

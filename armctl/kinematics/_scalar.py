@@ -4,8 +4,9 @@ The numeric IK must give the same answer whether or not the compiled kernels are
 long-running process must not change its answers when they load). Two implementations of
 one algorithm cannot: their rounding differs in the last bits, and an iteration that accepts
 a step when the error drops turns such a difference into another solution on some targets.
-So the LM loop (and the chain's fk + Jacobian under it) is written once, in modules that
-never import numba (:mod:`armctl.kinematics._chain_core`, :mod:`armctl.kinematics.ik._lm_core`):
+So the LM loop (and the chain's fk + Jacobian under it) and the closed forms' common path are
+written once, in modules that never import numba (:mod:`armctl.kinematics._chain_core`,
+:mod:`armctl.kinematics.ik._lm_core`, :mod:`armctl.kinematics.ik._cf_core`):
 
 * CPython runs them on nested lists of floats (fast element access, no numpy scalars);
 * :func:`armctl.kinematics._jit.compiled_copies` compiles them with numba for arrays.

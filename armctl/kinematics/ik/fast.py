@@ -1,20 +1,22 @@
-"""Optional compiled kernels (numba): the LM loop and the hot closed forms.
+"""Optional compiled kernels (numba): the LM loop and the closed forms' common path.
 
-The LM loop (forward kinematics, the geometric Jacobian, the task residual, the damped normal
-equations with a small Cholesky solve, the adaptive damping, all restarts in one call) is
-written once, in :mod:`._lm_core`, as scalar code that CPython runs on lists and numba
-compiles (:mod:`armctl.kinematics._scalar`): :func:`lm_multi` gives the same answer to the
-last bit in either engine, so a process that loads the kernels never changes its answers.
-Compiled it is some 20-50 times faster (no interpreter in the loop).
+Both are written once, as scalar code that CPython runs on lists and numba compiles
+(:mod:`armctl.kinematics._scalar`), and each function here runs it compiled when the kernels
+are loaded, else in CPython: the same answer to the last bit either way, so a process that
+loads the kernels never changes its answers.
 
-``closed_form_yaw_planar`` / ``closed_form_spherical`` / ``closed_form_ur`` compile the closed
-forms' success path (see ``_cf_kernel``; the numpy code is their reference, and a test holds
-both to the same branch within 1e-9); a miss falls back to the numpy code, which also writes
-the failure messages.
+* :func:`lm_multi`: the LM loop of :mod:`._lm_core` (forward kinematics, the geometric
+  Jacobian, the task residual, the damped normal equations with a small Cholesky solve, the
+  adaptive damping, all restarts in one call). Compiled it is some 20-50 times faster (no
+  interpreter in the loop).
+* ``closed_form_yaw_planar`` / ``closed_form_spherical`` / ``closed_form_ur``: the closed
+  forms of :mod:`._cf_core` (every branch of the family, wrapped into the limits nearest the
+  seed, verified nearest first). A miss (``found`` False) leaves the target to the numpy code
+  of :mod:`.analytic`, which also writes the failure messages.
 
-They run once :mod:`armctl.kinematics.kernels` has loaded them (in the background, never
-in a caller's way: see there); until then, without numba (``pip install 'armctl-servos[fast]'``) or
-with ``ARMCTL_IK_NUMBA=0``, CPython runs the LM and numpy the closed forms.
+The kernels run once :mod:`armctl.kinematics.kernels` has loaded them (in the background,
+never in a caller's way: see there); until then, without numba (``pip install
+'armctl-servos[fast]'``) or with ``ARMCTL_IK_NUMBA=0``, CPython runs both.
 ``AVAILABLE`` is read at each solve: True once the kernels are loaded.
 """
 
