@@ -53,26 +53,43 @@ def two_link(Dx, Dz, l1x, l1z, l2x, l2z, slack, out):
     ψa, ψb); returns their count (0 when D lies more than ``slack`` m outside the annulus)."""
     L1 = math.sqrt(l1x * l1x + l1z * l1z)
     L2 = math.sqrt(l2x * l2x + l2z * l2z)
+    off = math.atan2(l2z, l2x) - math.atan2(l1z, l1x)
+    return two_link_at(Dx, Dz, l1x, l1z, l2x, l2z, L1, L2, off, slack, out)
+
+
+def two_link_at(Dx, Dz, l1x, l1z, l2x, l2z, L1, L2, off, slack, out):
+    """:func:`two_link` with the links' lengths and relative angle given (a search over
+    many points D hoists them)."""
+    g = elbow_angle(Dx, Dz, L1, L2, slack)
+    if g < 0.0:
+        return 0
+    argD = math.atan2(Dz, Dx)
+    for k in range(2):
+        pb = (g if k == 0 else -g) - off
+        out[2 * k] = shoulder_angle(argD, pb, l1x, l1z, l2x, l2z)
+        out[2 * k + 1] = pb
+    return 2
+
+
+def elbow_angle(Dx, Dz, L1, L2, slack):
+    """The inner angle g >= 0 between the links that puts their end at distance |D| (the
+    elbows are ψb = ±g - off); -1 when D lies more than ``slack`` m outside the annulus."""
     denom = 2.0 * L1 * L2
     if denom < 1e-15:
-        return 0
+        return -1.0
     r2 = Dx * Dx + Dz * Dz
     c = (r2 - L1 * L1 - L2 * L2) / denom
     if c > 1.0 or c < -1.0:
         if two_link_margin(math.sqrt(r2), L1, L2) > slack:
-            return 0
+            return -1.0
         c = 1.0 if c > 0 else -1.0
-    g = math.acos(c)
-    off = math.atan2(l2z, l2x) - math.atan2(l1z, l1x)
-    argD = math.atan2(Dz, Dx)
-    for k in range(2):
-        pb = (g if k == 0 else -g) - off
-        cb, sb = math.cos(pb), math.sin(pb)
-        cx = l1x + cb * l2x - sb * l2z
-        cz = l1z + sb * l2x + cb * l2z
-        out[2 * k] = argD - math.atan2(cz, cx)
-        out[2 * k + 1] = pb
-    return 2
+    return math.acos(c)
+
+
+def shoulder_angle(argD, pb, l1x, l1z, l2x, l2z):
+    """ψa of the elbow ψb: the first link's angle that turns l1 + e^{iψb} l2 onto D."""
+    cb, sb = math.cos(pb), math.sin(pb)
+    return argD - math.atan2(l1z + sb * l2x + cb * l2z, l1x + cb * l2x - sb * l2z)
 
 
 def yaws(x, y, lateral, seed_yaw, out):
@@ -202,14 +219,20 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
     """
     l1x, l1z = Cx[1] - Cx[0], Cz[1] - Cz[0]
     l2x, l2z = Cx[2] - Cx[1], Cz[2] - Cz[1]
+    L1 = math.sqrt(l1x * l1x + l1z * l1z)
+    L2 = math.sqrt(l2x * l2x + l2z * l2z)
+    off = math.atan2(l2z, l2x) - math.atan2(l1z, l1x)
     w0x, w0z = tx - Cx[2], tz - Cz[2]
-    psi_seed = -(signs[0] * sq[0] + signs[1] * sq[1] + signs[2] * sq[2])
+    s0, s1, s2 = signs[0], signs[1], signs[2]
+    q0, q1, q2 = sq[0], sq[1], sq[2]
+    lo0, lo1, lo2 = lo[0] - 1e-9, lo[1] - 1e-9, lo[2] - 1e-9
+    hi0, hi1, hi2 = hi[0] + 1e-9, hi[1] + 1e-9, hi[2] + 1e-9
+    psi_seed = -(s0 * q0 + s1 * q1 + s2 * q2)
     step = TWO_PI / (N - 1)
     M = ny * N  # costs: flat (elbow, branch, grid point)
     costs = zeros(2 * M)
     for i in range(2 * M):
         costs[i] = INF
-    sols = zeros(4)
     reach = 0.0
     for br in range(ny):
         if not math.isfinite(yaw_costs[br]):
@@ -219,22 +242,27 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
             cp, sp = math.cos(Psi), math.sin(Psi)
             Dx = Xxs[br] - (cp * w0x - sp * w0z) - Cx[0]
             Dz = Xz - (sp * w0x + cp * w0z) - Cz[0]
-            k = two_link(Dx, Dz, l1x, l1z, l2x, l2z, 0.0, sols)
-            if k > 0:
-                reach = 1.0
-            for i in range(k):
-                a, b = sols[2 * i], sols[2 * i + 1]
-                cost = yaw_costs[br]
-                for j in range(3):
-                    psi = a if j == 0 else (b if j == 1 else Psi - a - b)
-                    s = sq[j]
-                    d = (-signs[j] * psi - s + math.pi) % TWO_PI - math.pi
-                    x = s + d
-                    if x < lo[j] - 1e-9 or x > hi[j] + 1e-9:
-                        cost = INF
-                        break
-                    cost += wj[j] * d * d
-                costs[i * M + br * N + g] = cost
+            eg = elbow_angle(Dx, Dz, L1, L2, 0.0)
+            if eg < 0.0:
+                continue
+            reach = 1.0
+            argD = math.atan2(Dz, Dx)
+            for i in range(2):
+                # each pitch joint's motion from the seed, wrapped nearest; out of the limits:
+                # that elbow is out (the elbow first: it needs no shoulder angle)
+                b = (eg if i == 0 else -eg) - off
+                d1 = (-s1 * b - q1 + math.pi) % TWO_PI - math.pi
+                if q1 + d1 < lo1 or q1 + d1 > hi1:
+                    continue
+                a = shoulder_angle(argD, b, l1x, l1z, l2x, l2z)
+                d0 = (-s0 * a - q0 + math.pi) % TWO_PI - math.pi
+                if q0 + d0 < lo0 or q0 + d0 > hi0:
+                    continue
+                d2 = (-s2 * (Psi - a - b) - q2 + math.pi) % TWO_PI - math.pi
+                if q2 + d2 < lo2 or q2 + d2 > hi2:
+                    continue
+                costs[i * M + br * N + g] = (yaw_costs[br] + wj[0] * d0 * d0 + wj[1] * d1 * d1
+                                             + wj[2] * d2 * d2)
     best = 0
     for i in range(1, 2 * M):
         if costs[i] < costs[best]:
@@ -287,16 +315,20 @@ def fit_sort(cands, nc, rev, lower, upper, w, seed, costs, order):
         for j in range(n):
             x = cands[o + j]
             s = seed[j]
+            lo, hi = lower[j], upper[j]
             if rev[j]:
                 x = s + (x - s + math.pi) % TWO_PI - math.pi
-                if x > upper[j] + 1e-9:
+                if x > hi + 1e-9:
                     x -= TWO_PI
-                elif x < lower[j] - 1e-9:
+                elif x < lo - 1e-9:
                     x += TWO_PI
-            if x < lower[j] - 1e-9 or x > upper[j] + 1e-9:
+            if x < lo - 1e-9 or x > hi + 1e-9:
                 cost = INF
                 break
-            x = min(max(x, lower[j]), upper[j])
+            if x < lo:
+                x = lo
+            elif x > hi:
+                x = hi
             cands[o + j] = x
             cost += w[j] * (x - s) * (x - s)
         costs[c] = cost
@@ -430,13 +462,15 @@ def solve_yaw_planar(G, F, rev, Jp, Tp, kind):
 def _mul3(A, B, out, at, bt):
     """out = op(A) · op(B) for flat 3x3 (op: transposed when ``at`` / ``bt``)."""
     for i in range(3):
+        if at:
+            a0, a1, a2 = A[i], A[3 + i], A[6 + i]
+        else:
+            a0, a1, a2 = A[3 * i], A[3 * i + 1], A[3 * i + 2]
         for j in range(3):
-            s = 0.0
-            for k in range(3):
-                a = A[3 * k + i] if at else A[3 * i + k]
-                b = B[3 * j + k] if bt else B[3 * k + j]
-                s += a * b
-            out[3 * i + j] = s
+            if bt:
+                out[3 * i + j] = a0 * B[3 * j] + a1 * B[3 * j + 1] + a2 * B[3 * j + 2]
+            else:
+                out[3 * i + j] = a0 * B[j] + a1 * B[3 + j] + a2 * B[6 + j]
 
 
 def _wrist_centre(ps, Rs, tip_p, tip_R, ctr, Rg, Wc):
