@@ -538,20 +538,18 @@ def spherical_cands(G, ps, Rs, seed, cands, Wc, why):
         _mul3(W0, K, A, True, False)
         _mul3(A, Gm, M, False, False)  # = Rz(q4) Ry(q5 + δ) Rz(q6)
         sb = math.sqrt(M[2] * M[2] + M[5] * M[5])
-        if sb < 1e-9:  # wrist singularity: only q4 ± q6 is fixed; keep q4, one solution
+        if sb < 1e-9:  # wrist singularity: only q4 ± q6 is fixed; keep q4
             al = seed[3]
             be = 0.0 if M[8] > 0 else math.pi
             if M[8] > 0:
                 ga = math.atan2(M[3], M[0]) - al
             else:
                 ga = al - math.atan2(-M[1], -M[0])
-            branches = 1
         else:
             al = math.atan2(M[5], M[2])
             be = math.atan2(sb, M[8])
             ga = math.atan2(M[7], -M[6])
-            branches = 2
-        for f in range(branches):
+        for f in range(2):  # (α, β, γ) and (α + π, -β, γ + π): the same wrist rotation
             o = nc * n
             cands[o] = q1
             cands[o + 1] = -s2 * a

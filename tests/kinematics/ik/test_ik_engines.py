@@ -8,6 +8,7 @@ the kernel each wrote the formulas and were held together only to 1e-9."""
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -66,8 +67,9 @@ def test_every_lm_step_is_the_same_to_the_bit(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_solve_ik_answers_the_same_with_and_without_the_kernels(name, monkeypatch):
     """Whole solves with the defaults (closed form where the arm has one, LM with its
-    restarts otherwise; method lm for every task too): the same success, iterations and
-    joints (within 1e-9) from a random seed."""
+    restarts otherwise; method lm for every task too): the same success, iterations,
+    joints and errors to the last bit from a random seed (both the LM and the closed forms
+    are one source each; the numpy family code a miss falls to is the same in either)."""
     assert fast.AVAILABLE
     chain = shipped(name)
     apart = []
@@ -79,8 +81,10 @@ def test_solve_ik_answers_the_same_with_and_without_the_kernels(name, monkeypatc
             plain = solve_ik(chain, target, **kw)
             monkeypatch.setattr(ik_solve, "USE_FAST", True)
             gap = float(np.abs(compiled.q - plain.q).max())
-            if (gap > 1e-9 or compiled.success != plain.success
-                    or compiled.iterations != plain.iterations):
+            if not (np.array_equal(compiled.q, plain.q) and compiled.success == plain.success
+                    and compiled.iterations == plain.iterations
+                    and compiled.position_error == plain.position_error
+                    and compiled.orientation_error == plain.orientation_error):
                 apart.append((i, task, method, gap))
     assert not apart, f"{len(apart)} of 32 solves answered differently: {apart[:5]}"
 
@@ -135,3 +139,32 @@ def test_every_closed_form_is_the_same_to_the_bit(name):
             apart.append((i, task, float(np.abs(a[0] - b[0]).max())))
     assert not apart, f"{len(apart)} of {COUNT} closed forms parted: {apart[:5]}"
     assert found > COUNT // 2  # the core itself answers most reachable targets
+
+
+@pytest.mark.parametrize("name", ["puma560", "wx250s"])
+def test_a_straight_spherical_wrist_keeps_the_seeds_q4_in_both_engines(name):
+    """q5 + δ = 0: the wrist's first and last axes line up and only q4 + q6 is fixed; the core
+    keeps the seed's q4 (or q4 + π: both wrist branches are offered), and the two engines
+    answer the same to the bit."""
+    chain = shipped(name)
+    solver = ik_solve.solver_for(chain)
+    model, geo = solver.model, solver.geometry
+    delta = geo.zyz[2]
+    rng = np.random.default_rng(4)
+    straight = 0
+    for _ in range(40):
+        q = random_q(chain, rng)
+        q[4] = -delta
+        seed = random_q(chain, rng)
+        ctx = ik_solve._prepare(model, chain.fk(q), seed, "pose", "auto", None, 1e-4, 1e-3,
+                                None, None, None, 0.2)
+        a = fast.closed_form_spherical(model, geo, ctx.task, ctx.seed, ctx.prm, compiled=True)
+        b = fast.closed_form_spherical(model, geo, ctx.task, ctx.seed, ctx.prm,
+                                       compiled=False)
+        assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+        assert solve_ik(chain, chain.fk(q), seed=seed).success
+        if a[3] and abs(np.sin(a[0][4] + delta)) < 1e-9:  # this answer has the straight wrist
+            straight += 1
+            turn = abs(math.remainder(a[0][3] - ctx.seed[3], 2 * math.pi))
+            assert min(turn, abs(turn - math.pi)) < 1e-9
+    assert straight >= 5

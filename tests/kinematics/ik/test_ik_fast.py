@@ -110,7 +110,8 @@ CLOSED_FORM_CASES = ([(name, "position", 1000) for name in ("so101", "koch", "px
 @pytest.mark.parametrize(("name", "task", "count"), CLOSED_FORM_CASES)
 def test_compiled_closed_forms_return_the_numpy_answer(name, task, count, monkeypatch):
     """A long-running process must not change its answers when the kernels load: the same
-    branch, to 1e-9, from the default seed, on every target (the least-motion tool angle of
+    branch, to 1e-9, from the default seed, on every target, compiled and in CPython (see
+    test_ik_engines.py for the same to the bit; the least-motion tool angle of
     a position task was once chosen per yaw branch by the kernel and over all branches by
     numpy: koch answered 0.15 rad apart)."""
     from armctl.kinematics.ik import solve as ik_solve
