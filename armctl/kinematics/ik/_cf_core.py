@@ -234,8 +234,12 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
     for i in range(2 * M):
         costs[i] = INF
     reach = 0.0
-    for br in range(ny):
-        if not math.isfinite(yaw_costs[br]):
+    least = INF
+    for k in range(ny):
+        # the cheaper yaw first: a branch whose yaw motion alone costs more than the least
+        # found cannot win (nor tie), so it is not searched
+        br = 1 - k if ny == 2 and yaw_costs[1] < yaw_costs[0] else k
+        if not math.isfinite(yaw_costs[br]) or yaw_costs[br] > least:
             continue
         for g in range(N):
             Psi = psi_seed - math.pi + g * step
@@ -261,8 +265,9 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
                 d2 = (-s2 * (Psi - a - b) - q2 + math.pi) % TWO_PI - math.pi
                 if q2 + d2 < lo2 or q2 + d2 > hi2:
                     continue
-                costs[i * M + br * N + g] = (yaw_costs[br] + wj[0] * d0 * d0 + wj[1] * d1 * d1
-                                             + wj[2] * d2 * d2)
+                cost = yaw_costs[br] + wj[0] * d0 * d0 + wj[1] * d1 * d1 + wj[2] * d2 * d2
+                costs[i * M + br * N + g] = cost
+                least = min(least, cost)
     best = 0
     for i in range(1, 2 * M):
         if costs[i] < costs[best]:
