@@ -28,10 +28,10 @@ from armctl.kinematics._scalar import zeros, zeros2
 from armctl.kinematics.ik._lm_core import residual
 from armctl.kinematics.spatial import exp3_into
 
-__all__ = ["fit_sort", "pick", "pitch_psis", "pk1", "pose_frame", "pose_roll_pitch",
-           "roll_setup", "search_psi", "solve_spherical", "solve_ur", "solve_yaw_planar",
-           "spherical_arm", "spherical_cands", "two_link", "two_link_margin", "ur_cands", "wrap",
-           "yaw_cost", "yaws"]
+__all__ = ["fit", "fit_sort", "least_motion_psi", "pick", "pitch_psis", "pk1", "pose_frame",
+           "pose_roll_pitch", "roll_setup", "search_psi", "solve_spherical", "solve_ur",
+           "solve_yaw_planar", "spherical_arm", "spherical_cands", "two_link", "two_link_margin",
+           "ur_cands", "wrap", "yaw_cost", "yaws"]
 
 TWO_PI = 2.0 * math.pi
 INF = math.inf
@@ -286,6 +286,14 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
     res[0], res[1] = float((best % M) // N), psi
 
 
+def least_motion_psi(Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs, res):
+    """:func:`search_psi` on a 73-point grid (5°), then, when that one finds the target
+    reachable but nothing inside the limits, on a 721-point grid (a narrow window)."""
+    search_psi(73, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs, res)
+    if res[0] < 0.0 and res[2] > 0.0:
+        search_psi(721, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs, res)
+
+
 def yaw_cost(q1, s, lower, upper, w):
     """The yaw's own weighted motion from the seed's s to q1 (wrapped nearest, inside the
     limits; inf: no turn brings it inside)."""
@@ -308,10 +316,10 @@ def to_s(S, p, R, ps, Rs):
             Rs[3 * i + j] = S[i] * R[j] + S[4 + i] * R[3 + j] + S[8 + i] * R[6 + j]
 
 
-def fit_sort(cands, nc, rev, lower, upper, w, seed, costs, order):
-    """Wrap each candidate row (flat, n a row) into the limits nearest the seed in place,
-    its weighted squared distance into costs (inf: a joint outside its limits), the row
-    indices sorted by cost into order (ties keep their order); returns how many are inside."""
+def fit(cands, nc, rev, lower, upper, w, seed, costs):
+    """Wrap each candidate row (flat, n a row) into the limits nearest the seed in place, its
+    weighted squared distance into costs (inf: a joint outside its limits); returns how many
+    are inside."""
     n = len(seed)
     inside = 0
     for c in range(nc):
@@ -339,7 +347,16 @@ def fit_sort(cands, nc, rev, lower, upper, w, seed, costs, order):
         costs[c] = cost
         if cost < INF:
             inside += 1
-        k = c  # insertion sort: a handful of rows
+    return inside
+
+
+def fit_sort(cands, nc, rev, lower, upper, w, seed, costs, order):
+    """:func:`fit`, and the row indices sorted by cost into order (a stable sort: ties keep
+    their order); returns how many are inside."""
+    inside = fit(cands, nc, rev, lower, upper, w, seed, costs)
+    for c in range(nc):  # insertion sort: a handful of rows
+        cost = costs[c]
+        k = c
         while k > 0 and costs[int(order[k - 1])] > cost:
             order[k] = order[k - 1]
             k -= 1
@@ -455,9 +472,9 @@ def solve_yaw_planar(G, F, rev, Jp, Tp, kind):
         for k in range(ny):
             ycost[k] = yaw_cost(q1s[k], seed[0], lower[0], upper[0], w[0])
         res = zeros(3)
-        search_psi(73, Xxs, ny, ps[2], t[0], t[2], Cx, Cz, signs, seed[1:4], lower[1:4],
-                   upper[1:4], w[1:4], ycost, res)
-        if res[0] >= 0.0:  # else: nothing inside the limits on this grid (numpy: a finer one)
+        least_motion_psi(Xxs, ny, ps[2], t[0], t[2], Cx, Cz, signs, seed[1:4], lower[1:4],
+                         upper[1:4], w[1:4], ycost, res)
+        if res[0] >= 0.0:
             br = int(res[0])
             nc = planar(Xxs[br], ps[2], t[0], t[2], res[1], Cx, Cz, slack, q1s[br], q5, signs,
                         seed, roll_j, cands, nc)

@@ -51,14 +51,15 @@ class Candidates:
                        ) -> list[list[float]]:
         """The candidates wrapped into the limits (2πk nearest the seed), sorted by weighted
         distance, the rows outside dropped: the closed forms' own choice
-        (:func:`.._cf_core.fit_sort`)."""
+        (:func:`.._cf_core.fit_sort`; Python's sort is stable too, and takes a roll grid's
+        hundreds of rows in n log n)."""
         rows = self.as_lists()
         n, k = len(seed), len(rows)
         flat = [v for row in rows for v in row]
-        costs, order = [0.0] * k, [0.0] * k
-        inside = _cf_core.fit_sort(flat, k, model.rev_l, model.lower_l, model.upper_l, w, seed,
-                                   costs, order)
-        return [flat[n * int(c):n * int(c) + n] for c in order[:inside]]
+        costs = [0.0] * k
+        inside = _cf_core.fit(flat, k, model.rev_l, model.lower_l, model.upper_l, w, seed, costs)
+        order = sorted(range(k), key=costs.__getitem__)[:inside]
+        return [flat[n * c:n * c + n] for c in order]
 
     def matrix(self) -> np.ndarray:
         """All candidates as one (k, dof) array."""
@@ -247,9 +248,10 @@ def _yaw_planar_free(geo, task, seed, q5, out, yaws, emit, planar_for_psi, pl, p
 def _search_psi(geo, task, seed, q1s, Xs, t, out: Candidates) -> tuple[int, float] | None:
     """(yaw branch, tool planar angle Ψ) whose solution moves least from the seed.
 
-    The core's search (:func:`.._cf_core.search_psi`): a 73-point grid (5°) over every Ψ for
-    all yaw and elbow branches at once, refined by a parabola; the distance is weighted like
-    the final choice. A 721-point grid looks for narrow windows when the coarse one finds none.
+    The core's search (:func:`.._cf_core.least_motion_psi`): a 73-point grid (5°) over every
+    Ψ for all yaw and elbow branches at once, refined by a parabola; the distance is weighted
+    like the final choice. A 721-point grid looks for narrow windows when the coarse one finds
+    none.
     """
     C = geo.pivots
     j = geo.pitch
@@ -262,10 +264,7 @@ def _search_psi(geo, task, seed, q1s, Xs, t, out: Candidates) -> tuple[int, floa
             [c.real for c in C], [c.imag for c in C], geo.signs.tolist(), seed[j].tolist(),
             task.lower[j].tolist(), task.upper[j].tolist(), w[j].tolist(), yaw_costs)
     res = [0.0] * 3
-    _cf_core.search_psi(73, *args, res)
-    if res[0] < 0.0 and res[2]:
-        # reachable, but not inside the limits on this grid: look for a narrow window
-        _cf_core.search_psi(721, *args, res)
+    _cf_core.least_motion_psi(*args, res)
     if res[0] < 0.0:
         out.fail("the target is beyond the arm's reach at every tool angle" if not res[2] else
                  "the target is reachable only with joints outside their limits")
