@@ -10,10 +10,14 @@ pose / position+pitch / position at the given or the seed's wrist roll
 (:func:`solve_spherical`); the UR family (:func:`solve_ur`). Each finishes with the same
 choice (:func:`pick`): wrap every branch into the limits nearest the seed, sort by weighted
 distance, verify each with the chain's fk and the LM's task residual, return the first that
-meets the tolerances. Anything else (no branch holds, a roll grid is needed, near-family
-polishing) returns ``found = False``; the numpy code of :mod:`.analytic` then runs, with its
-messages, built from the pieces here (:func:`two_link`, :func:`yaws`, :func:`pitch_psis`,
-:func:`search_psi`, :func:`pk1`, :func:`fit_sort`, ...).
+meets the tolerances. Anything else (no branch holds, a tool nearly along the yaw axis, a
+roll grid is needed, near-family polishing) returns ``found = False``; the numpy code of
+:mod:`.analytic` then runs, with its messages, built from the pieces here (:func:`two_link`,
+:func:`yaws`, :func:`pitch_psis`, :func:`least_motion_psi`, :func:`pk1`, :func:`fit`,
+:func:`spherical_cands`, :func:`ur_cands`, ...).
+
+Frames and units: S is the shoulder frame (world ← S in ``G[0:16]``); positions in m,
+angles in rad; the joint values are the chain's (rad for revolute joints).
 
 Layout: every vector flat (a 3x3 rotation row-major in 9), the joint rows ``Jp`` one flat
 vector lower, upper, weights, seed (4 n). Units: m, rad.
@@ -438,7 +442,7 @@ def solve_yaw_planar(G, F, rev, Jp, Tp, kind):
         beta5 = math.atan2(-u5[2], u5[0]) if has_roll else 0.0
         M0 = zeros(9)
         pose_frame(Rs, tip_R, beta5, M0)
-        if math.sqrt(M0[3] * M0[3] + M0[0] * M0[0]) < 1e-3:
+        if math.sqrt(M0[3] * M0[3] + M0[0] * M0[0]) < 1e-3:  # tool ~ along the yaw axis
             return pick(cands, 0, kind, p, R, pitch, tool, up, base, F, rev, Jp, -1.0, -1.0)
         y0 = math.atan2(M0[3], M0[0])
         for k in range(2):
