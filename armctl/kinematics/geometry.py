@@ -34,6 +34,7 @@ from armctl.errors import KinematicsError
 from armctl.kinematics import kernels
 from armctl.kinematics._collision_codes import EPS as _EPS
 from armctl.kinematics.collision_bounds import PairBounds
+from armctl.kinematics.collision_screen import ClearScreen
 from armctl.kinematics.kernels import note_numpy_calls
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -556,6 +557,7 @@ class CollisionModel:
         self._inexact = ~self._bounds.exact
         self._table = self._bounds.kernel_table([_family(s.kind) for s in self.shapes])
         self._joined: tuple[ChainModel, np.ndarray] | None = None  # (chain, table with its numbers)
+        self._screen: tuple[ChainModel, ClearScreen] | None = None  # (chain, its screen)
 
     def _table_at(self, chain: ChainModel) -> np.ndarray:
         """The kernel table with ``chain``'s numbers (made once per chain: a model serves one)."""
@@ -674,13 +676,38 @@ class CollisionModel:
         tick, answered without a distance array. False when some pair is nearer, and while the
         kernels are not loaded (or for other argument types): then ask :meth:`compiled_at` or
         :meth:`distances`."""
+        return bool(self._clear_compiled(chain, q, below))
+
+    def _clear_compiled(self, chain: ChainModel, q: np.ndarray, below: float) -> bool | None:
+        """:meth:`clear_at`'s answer, None while the kernel is not loaded (or for other
+        argument types)."""
         kernel = kernels.get("collision_clear_at")
         if kernel is None:
-            return False
+            return None
         try:
             return bool(kernel(self._table_at(chain), q, below))
         except (TypeError, ValueError):
-            return False
+            return None
+
+    def proved_clear(self, chain: ChainModel, q: np.ndarray, below: float) -> bool:
+        """True when every pair is at least ``below`` (m) apart at the joint vector ``q`` (dof)
+        of ``chain``: :meth:`clear_at` once the kernels are loaded, else the numpy screen
+        (:class:`~armctl.kinematics.collision_screen.ClearScreen`: a few calls, no pair
+        measured). False when some pair is nearer or may be (the screen's bounds are not the
+        distances): then ask :meth:`distances`."""
+        compiled = self._clear_compiled(chain, q, below)
+        if compiled is not None:
+            return compiled
+        return self._screen_at(chain).clear(chain.internal_frames(q), max(float(below), 0.0))
+
+    def _screen_at(self, chain: ChainModel) -> ClearScreen:
+        """The numpy screen for ``chain``'s internal frames (made once per chain)."""
+        screen = self._screen
+        if screen is None or screen[0] is not chain:
+            solid = np.array([s.kind in ("box", "cylinder") for s in self.shapes], bool)
+            screen = (chain, ClearScreen(self._bounds, solid, chain.base, chain.align))
+            self._screen = screen
+        return screen[1]
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices

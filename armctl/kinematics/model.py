@@ -290,6 +290,13 @@ class ChainModel:
             F[1:-1] = F[1:-1] @ self.align
         return F
 
+    def internal_frames(self, q: ArrayLike) -> np.ndarray:
+        """(dof+2, 4, 4) the internal world frames at ``q``: the identity, joints 1..n after
+        their motion with z along each axis (:meth:`frames` is ``base``, then these times
+        ``align``, then the TCP), the TCP. numpy, and this thread's scratch array: read it
+        before the next kinematics call of this thread, never keep or change it."""
+        return self._frames4(self.check_q(q)).frames4
+
     def joint_frames(self, q: ArrayLike) -> np.ndarray:
         """(dof, 4, 4) internal world frames of the joints after their motion (z = axis)."""
         return self._internal_numpy(self.check_q(q))[1:-1]

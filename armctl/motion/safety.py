@@ -641,8 +641,8 @@ class CollisionGuard:
                      ) -> tuple[int, float] | None:
         """The closest pair (index, signed distance m) that refuses joints ``q`` (strict, or
         may only move away from ``start``), else None."""
-        if self.model.clear_at(self.chain.model, q, self.clearance):
-            return None  # the common tick, compiled: nothing near, no distances made
+        if self.model.proved_clear(self.chain.model, q, self.clearance):
+            return None  # the common tick: nothing near, no distances made
         D, near = self._near(q, self.clearance)
         if not near:
             return None  # clear: where it started does not matter (the common tick)
