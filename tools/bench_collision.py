@@ -11,8 +11,18 @@ reference, coal (the independent checker, when installed) on the same pairs, one
 time from Python. Also printed: one small numpy operation (``a + a`` on 3 floats), so figures
 from a loaded machine can be read against an idle one.
 
+The rows: ``violation`` at home (clear) and at the first random configuration within the
+clearance (refused, every pair near it measured); "of which the check alone" is
+``CollisionModel.distances`` under the clearance on frames made beforehand (the distance array
+a refusal needs; a clear tick on the numpy path never makes it: the screen of
+``armctl.kinematics.collision_screen`` proves it clear first, and "of which FK" is the share of
+the numpy FK it runs on); a tick (goal and start); ``check_path`` on 200 samples; and
+``clear_mask`` per configuration of a batch.
+
 Budgets (issue 22): one configuration of a 6-link arm with its scene <= 20 us numpy, <= 5 us
-compiled; a 200-sample path <= 3 ms; the jog's tick period p99 within 1.5x at 100 Hz.
+compiled; a 200-sample path <= 3 ms; the jog's tick period p99 within 1.5x at 100 Hz. Not met
+on the numpy path: numpy costs ~1 us per call whatever the size and its FK alone is ~10 calls
+(~10 us); the screen is ~15 more (docs/arm.md has the figures and the load they were taken at).
 """
 
 from __future__ import annotations
@@ -68,6 +78,8 @@ def _figures(g: CollisionGuard, cfg, repeat: int) -> dict[str, float | None]:
                                            _per_call(lambda: g.violation(q_near), repeat)),
         "  of which the check alone": _per_call(
             lambda: g.model.distances(frames, g.clearance), repeat),
+        "  of which FK": (None if kernels.get("chain_frames") is not None else
+                          _per_call(lambda: g.chain.model.internal_frames(q), repeat)),
         "one control tick (goal and start)": _per_call(lambda: g.violation(q, start=q), repeat),
         "a 200-sample path (FK + check)": _per_call(
             lambda: g.check_path(way, "bench"), max(5, repeat // 50)),

@@ -139,9 +139,9 @@ class ClearScreen:
             r, c = np.array(at, dtype=np.intp).reshape(-1, 2).T
             return (r[None] + xyz) * N + c[None]
 
-        self._pairs = np.stack([flat([e[0] for e in ends]), flat([e[1] for e in ends])])
+        self._one, self._other = flat([e[0] for e in ends]), flat([e[1] for e in ends])
         self._H = np.array(H, float).reshape(-1, 3).T.copy()  # (3, E)
-        self._rad = np.array(rad, float)
+        self._rad = np.array(rad, float)  # (E,)
         hr, hc = np.array(h_at, dtype=np.intp).reshape(-1, 2).T
         self._heights = hr * N + hc
         self._h_minus = np.array(h_minus, float)
@@ -190,16 +190,18 @@ class ClearScreen:
         if len(self._M):
             np.dot(self._M, buf[:4], out=buf[4:])
         flat = buf.reshape(-1)
-        if np.count_nonzero(~(flat[self._heights] >= height)):  # ~(>=): a NaN is not clear
+        # counted where proved (>=): a NaN never is
+        if np.count_nonzero(flat[self._heights] >= height) < height.size:
             return False
-        d = flat[self._pairs[0]] - flat[self._pairs[1]]
+        d = flat[self._one] - flat[self._other]
         np.abs(d, out=d)
         d -= self._H
         np.maximum(d, 0.0, out=d)
         d *= d
-        near = ~(d[0] + d[1] + d[2] >= gap2)
-        if not np.count_nonzero(near):
+        ok = d[0] + d[1] + d[2] >= gap2
+        if np.count_nonzero(ok) == ok.size:
             return True
+        near = ~ok
         # a second look at the pairs not proved: each must have a capsule (else it may be near)
         rows = self._twice_of[near]
         if np.count_nonzero(rows < 0):
@@ -209,7 +211,8 @@ class ClearScreen:
         d -= self._bead_H[:, rows]
         np.maximum(d, 0.0, out=d)
         d *= d
-        return not np.count_nonzero(~(d[0] + d[1] + d[2] >= bead2[rows]))
+        ok = d[0] + d[1] + d[2] >= bead2[rows]
+        return np.count_nonzero(ok) == ok.size
 
 
 def _beads(half: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
