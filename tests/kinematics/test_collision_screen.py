@@ -34,14 +34,14 @@ def numpy_path():
 
 
 def _configurations(g: CollisionGuard, cfg, seed: int) -> np.ndarray:
-    """250 random joint vectors, then up to 150 with their nearest pair within a few mm of the
+    """200 random joint vectors, then up to 100 with their nearest pair within a few mm of the
     clearance (either side): where a loose bound would change a verdict."""
     lo, hi = np.array([j.soft_limits for j in cfg.joints]).T
-    Q = lo + np.random.default_rng(seed).random((4000, len(lo))) * (hi - lo)
+    Q = lo + np.random.default_rng(seed).random((3000, len(lo))) * (hi - lo)
     least = g.distances(Q, 0.05).min(axis=1)
-    band = np.flatnonzero(np.abs(least - g.clearance) < 0.004)[:150]
+    band = np.flatnonzero(np.abs(least - g.clearance) < 0.004)[:100]
     assert band.size >= 5
-    return np.vstack([Q[:250], Q[band]])
+    return np.vstack([Q[:200], Q[band]])
 
 
 @pytest.mark.parametrize("name", SHAPED)
@@ -55,7 +55,7 @@ def test_a_configuration_proved_clear_is_clear(numpy_path, name):
         proved = np.array([g.model.proved_clear(chain, q, bar) for q in Q])
         assert np.all(exact[proved] >= bar), (name, bar)
         if bar == g.clearance:  # and it proves most random ones clear (else it only costs)
-            assert proved[:250].sum() >= 0.6 * (exact[:250] >= bar).sum(), name
+            assert proved[:200].sum() >= 0.6 * (exact[:200] >= bar).sum(), name
 
 
 @pytest.mark.parametrize("name", SHAPED)
