@@ -695,10 +695,20 @@ class CollisionModel:
         (:class:`~armctl.kinematics.collision_screen.ClearScreen`: a few calls, no pair
         measured). False when some pair is nearer or may be (the screen's bounds are not the
         distances): then ask :meth:`distances`."""
+        return self.screened(chain, q, below)[0]
+
+    def screened(self, chain: ChainModel, q: np.ndarray, below: float
+                 ) -> tuple[bool, np.ndarray | None]:
+        """:meth:`proved_clear`, and when the numpy screen could not prove it, ``chain``'s
+        frames at ``q`` (1, F, 4, 4) from the FK it ran on, for :meth:`distances` (None after
+        the compiled kernel: then :meth:`compiled_at`)."""
         compiled = self._clear_compiled(chain, q, below)
         if compiled is not None:
-            return compiled
-        return self._screen_at(chain).clear(chain.internal_frames(q), max(float(below), 0.0))
+            return compiled, None
+        internal = chain.internal_frames(q)
+        if self._screen_at(chain).clear(internal, max(float(below), 0.0)):
+            return True, None
+        return False, chain.frames_of_internal(internal)[None]
 
     def _screen_at(self, chain: ChainModel) -> ClearScreen:
         """The numpy screen for ``chain``'s internal frames (made once per chain)."""

@@ -284,7 +284,12 @@ class ChainModel:
                 return kernel(self.packed, self.align3, q)
             except (TypeError, ValueError):
                 pass
-        F = self._internal_numpy(self.check_q(q))
+        return self.frames_of_internal(self._frames4(self.check_q(q)).frames4)
+
+    def frames_of_internal(self, internal: np.ndarray) -> np.ndarray:
+        """(dof+2, 4, 4) :meth:`frames` (a new array) from the internal frames ``internal`` of
+        :meth:`internal_frames` at the same joints: no FK again."""
+        F = internal.copy()
         F[0] = self.base
         if not self._aligned:  # back from the internal z-aligned frames to the joints' own
             F[1:-1] = F[1:-1] @ self.align

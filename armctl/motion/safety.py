@@ -581,14 +581,16 @@ class CollisionGuard:
         (:meth:`CollisionModel.distances`)."""
         return self._near(qs, below)[0]
 
-    def _near(self, qs: np.ndarray, below: float | None) -> tuple[np.ndarray, bool]:
-        """:meth:`distances`, and whether any is under ``below`` (always True without one)."""
+    def _near(self, qs: np.ndarray, below: float | None, frames: np.ndarray | None = None
+              ) -> tuple[np.ndarray, bool]:
+        """:meth:`distances`, and whether any is under ``below`` (always True without one);
+        ``frames``: the chain's at ``qs`` when made already (the numpy screen's)."""
         Q = np.atleast_2d(np.asarray(qs, dtype=float))
-        if below is not None:  # FK and the check in one compiled call, once loaded
+        if below is not None and frames is None:  # FK and check in one compiled call, loaded
             hit = self.model.compiled_at(self.chain.model, Q, below)
             if hit is not None:
                 return hit
-        d = self.model.distances(self._frames(Q), below)
+        d = self.model.distances(self._frames(Q) if frames is None else frames, below)
         return d, below is None or bool(np.any(d < below))
 
     def _frames(self, qs: np.ndarray) -> np.ndarray:
@@ -641,9 +643,10 @@ class CollisionGuard:
                      ) -> tuple[int, float] | None:
         """The closest pair (index, signed distance m) that refuses joints ``q`` (strict, or
         may only move away from ``start``), else None."""
-        if self.model.proved_clear(self.chain.model, q, self.clearance):
+        proved, frames = self.model.screened(self.chain.model, q, self.clearance)
+        if proved:
             return None  # the common tick: nothing near, no distances made
-        D, near = self._near(q, self.clearance)
+        D, near = self._near(q, self.clearance, frames)
         if not near:
             return None  # clear: where it started does not matter (the common tick)
         d = D[0]
