@@ -36,10 +36,12 @@ from armctl.kinematics.spatial import inv_pose
 if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.collision_bounds import PairBounds
 
-__all__ = ["BEADS", "BEAD_LOSS", "SLACK", "ClearScreen"]
+__all__ = ["BEADS", "BEAD_LOSS", "LOOK_AGAIN", "SLACK", "ClearScreen"]
 
 BEADS = 8  # the most spheres a capsule is seen as, at the second look ...
 BEAD_LOSS = 0.0025  # m: ... each at most this much (or a BEADS-th of its half length) bigger
+LOOK_AGAIN = 12  # pairs at most: more not proved at first, and the configuration is measured
+# (near contact many pairs are, and beads for all of them would cost more than they save)
 SLACK = 1e-9  # m: added to the bar, for the rounding of frames posed another way than the
 # pairs' own (the internal frames, the shapes' numbers moved into them)
 
@@ -160,10 +162,11 @@ class ClearScreen:
             both.append([r for _, _, r in row])
             box.append(bounds.h[b] if b in row_of_solid else np.zeros(3))
         n = len(twice)
-        self._beads = np.stack([np.stack(one, axis=1) if n else np.zeros((3, 0, 1), np.intp),
-                                np.stack(other, axis=1) if n else np.zeros((3, 0, 1), np.intp)])
+        # row first (n, 2, 3, width): the rows a look takes then lie whole in memory
+        self._beads = np.array([[a, b] for a, b in zip(one, other)],
+                               dtype=np.intp).reshape(n, 2, 3, width)
         self._bead_rad = np.array(both, float).reshape(n, width)
-        self._bead_H = np.array(box, float).reshape(n, 3).T[:, :, None].copy()  # (3, n, 1)
+        self._bead_H = np.array(box, float).reshape(n, 3, 1)
         self._bars: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _thresholds(self, bar: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -204,14 +207,14 @@ class ClearScreen:
         near = ~ok
         # a second look at the pairs not proved: each must have a capsule (else it may be near)
         rows = self._twice_of[near]
-        if np.count_nonzero(rows < 0):
+        if rows.size > LOOK_AGAIN or np.count_nonzero(rows < 0):
             return False
-        ends = flat[self._beads[:, :, rows]]
-        d = np.abs(ends[0] - ends[1])
-        d -= self._bead_H[:, rows]
+        ends = flat[self._beads[rows]]
+        d = np.abs(ends[:, 0] - ends[:, 1])
+        d -= self._bead_H[rows]
         np.maximum(d, 0.0, out=d)
         d *= d
-        ok = d[0] + d[1] + d[2] >= bead2[rows]
+        ok = d[:, 0] + d[:, 1] + d[:, 2] >= bead2[rows]
         return np.count_nonzero(ok) == ok.size
 
 
