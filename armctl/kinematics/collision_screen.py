@@ -17,6 +17,11 @@ vectorised test of three kinds:
 * a shape against a half space: the height of its core's lowest corner, less its radius
   (exact: a sphere's centre, a capsule's two ends, a box's eight corners).
 
+A capsule's bounding sphere is loose along its length, so the pairs with a capsule that this
+does not prove (at most :data:`LOOK_AGAIN`) get a second look, each capsule seen as up to
+:data:`BEADS` smaller spheres along it (:func:`_beads`), against the other shape's (or the
+still box's field).
+
 Each is a lower bound of the pair's distance. When every bound is at least the bar (plus
 :data:`SLACK` for rounding) the configuration is clear and nothing is measured; otherwise the
 answer is "not proved" and the caller measures the pairs
