@@ -676,18 +676,13 @@ class CollisionModel:
         tick, answered without a distance array. False when some pair is nearer, and while the
         kernels are not loaded (or for other argument types): then ask :meth:`compiled_at` or
         :meth:`distances`."""
-        return bool(self._clear_compiled(chain, q, below))
-
-    def _clear_compiled(self, chain: ChainModel, q: np.ndarray, below: float) -> bool | None:
-        """:meth:`clear_at`'s answer, None while the kernel is not loaded (or for other
-        argument types)."""
         kernel = kernels.get("collision_clear_at")
         if kernel is None:
-            return None
+            return False
         try:
             return bool(kernel(self._table_at(chain), q, below))
         except (TypeError, ValueError):
-            return None
+            return False
 
     def proved_clear(self, chain: ChainModel, q: np.ndarray, below: float) -> bool:
         """True when every pair is at least ``below`` (m) apart at the joint vector ``q`` (dof)
@@ -700,11 +695,10 @@ class CollisionModel:
     def screened(self, chain: ChainModel, q: np.ndarray, below: float
                  ) -> tuple[bool, np.ndarray | None]:
         """:meth:`proved_clear`, and when the numpy screen could not prove it, ``chain``'s
-        frames at ``q`` (1, F, 4, 4) from the FK it ran on, for :meth:`distances` (None after
-        the compiled kernel: then :meth:`compiled_at`)."""
-        compiled = self._clear_compiled(chain, q, below)
-        if compiled is not None:
-            return compiled, None
+        frames at ``q`` (1, F, 4, 4) from the FK it ran on, for :meth:`distances` (None once
+        the kernels are loaded: then :meth:`compiled_at`, as for any argument type)."""
+        if kernels.get("collision_clear_at") is not None:
+            return self.clear_at(chain, q, below), None
         internal = chain.internal_frames(q)
         if self._screen_at(chain).clear(internal, max(float(below), 0.0)):
             return True, None
