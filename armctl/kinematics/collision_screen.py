@@ -156,22 +156,26 @@ class ClearScreen:
         # of one shape against every bead of the other, repeated up to the longest row
         self._twice_of = np.full(len(rad), -1, dtype=np.intp)
         self._twice_of[[e for e, _, _ in twice]] = np.arange(len(twice))
-        one, other, both, box = [], [], [], []
         width = max((len(beads[a][0]) * len(beads[b][0]) for _, a, b in twice), default=1)
-        for _, a, b in twice:
-            row0 = row_of_solid.get(b, 0)  # the beads of a in the still box's axes, or world
-            row = [(x, y, ra + rb) for x, ra in zip(*beads[a]) for y, rb in zip(*beads[b])]
-            row += row[:1] * (width - len(row))
-            one.append(flat([(row0, x) for x, _, _ in row]))
-            other.append(flat([(0, y) for _, y, _ in row]))
-            both.append([r for _, _, r in row])
-            box.append(bounds.h[b] if b in row_of_solid else np.zeros(3))
         n = len(twice)
+        pair_cols = np.zeros((n, 2, width), dtype=np.intp)  # per row: the beads' columns
+        self._bead_rad = np.zeros((n, width))
+        row0 = np.zeros(n, dtype=np.intp)  # the beads of the first in the still box's axes
+        self._bead_H = np.zeros((n, 3, 1))
+        for r, (_, a, b) in enumerate(twice):
+            (ca, ra), (cb, rb) = beads[a], beads[b]
+            m = len(ca) * len(cb)
+            pair_cols[r, 0, :m], pair_cols[r, 1, :m] = np.repeat(ca, len(cb)), np.tile(cb, len(ca))
+            self._bead_rad[r, :m] = np.add.outer(ra, rb).ravel()
+            pair_cols[r, :, m:] = pair_cols[r, :, :1]  # the first pair again, up to the longest row
+            self._bead_rad[r, m:] = self._bead_rad[r, 0]
+            if b in row_of_solid:
+                row0[r] = row_of_solid[b]
+                self._bead_H[r, :, 0] = bounds.h[b]
         # row first (n, 2, 3, width): the rows a look takes then lie whole in memory
-        self._beads = np.array([[a, b] for a, b in zip(one, other)],
-                               dtype=np.intp).reshape(n, 2, 3, width)
-        self._bead_rad = np.array(both, float).reshape(n, width)
-        self._bead_H = np.array(box, float).reshape(n, 3, 1)
+        rows0 = np.stack([row0, np.zeros(n, dtype=np.intp)], axis=1)  # (n, 2)
+        self._beads = ((rows0[:, :, None, None] + np.arange(3)[None, None, :, None]) * N
+                       + pair_cols[:, :, None, :])
         self._bars: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _thresholds(self, bar: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:

@@ -700,12 +700,13 @@ class CollisionModel:
         if kernels.get("collision_clear_at") is not None:
             return self.clear_at(chain, q, below), None
         internal = chain.internal_frames(q)
-        if self._screen_at(chain).clear(internal, max(float(below), 0.0)):
+        if self.screen_at(chain).clear(internal, max(float(below), 0.0)):
             return True, None
         return False, chain.frames_of_internal(internal)[None]
 
-    def _screen_at(self, chain: ChainModel) -> ClearScreen:
-        """The numpy screen for ``chain``'s internal frames (made once per chain)."""
+    def screen_at(self, chain: ChainModel) -> ClearScreen:
+        """The numpy screen for ``chain``'s internal frames (made once per chain, some ms for
+        hundreds of pairs: a guard makes it when it is made, not on its first tick)."""
         screen = self._screen
         if screen is None or screen[0] is not chain:
             solid = np.array([s.kind in ("box", "cylinder") for s in self.shapes], bool)

@@ -552,6 +552,7 @@ class CollisionGuard:
         self._order = np.argsort(bp, kind="stable")
         self._starts = np.flatnonzero(np.r_[True, np.diff(bp[self._order]) != 0])
         self._body_pair = bp
+        self.model.screen_at(self.chain.model)  # now, not on the first tick
 
     def _by_bodies(self, d: np.ndarray) -> np.ndarray:
         """(k, B) the least distance of each pair of bodies, from (k, P) pair distances."""
