@@ -677,8 +677,10 @@ class CollisionModel:
         kernels are not loaded (or for other argument types): then ask :meth:`compiled_at` or
         :meth:`distances`."""
         kernel = kernels.get("collision_clear_at")
-        if kernel is None:
-            return False
+        return kernel is not None and self._clear_by(kernel, chain, q, below)
+
+    def _clear_by(self, kernel: Any, chain: ChainModel, q: np.ndarray, below: float) -> bool:
+        """:meth:`clear_at` by the loaded ``kernel`` (False for other argument types)."""
         try:
             return bool(kernel(self._table_at(chain), q, below))
         except (TypeError, ValueError):
@@ -697,8 +699,9 @@ class CollisionModel:
         """:meth:`proved_clear`, and when the numpy screen could not prove it, ``chain``'s
         frames at ``q`` (1, F, 4, 4) from the FK it ran on, for :meth:`distances` (None once
         the kernels are loaded: then :meth:`compiled_at`, as for any argument type)."""
-        if kernels.get("collision_clear_at") is not None:
-            return self.clear_at(chain, q, below), None
+        kernel = kernels.get("collision_clear_at")
+        if kernel is not None:
+            return self._clear_by(kernel, chain, q, below), None
         internal = chain.internal_frames(q)
         if self.screen_at(chain).clear(internal, max(float(below), 0.0)):
             return True, None
