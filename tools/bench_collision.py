@@ -21,8 +21,9 @@ the numpy FK it runs on); a tick (goal and start); ``check_path`` on 200 samples
 
 Budgets (issue 22): one configuration of a 6-link arm with its scene <= 20 us numpy, <= 5 us
 compiled; a 200-sample path <= 3 ms; the jog's tick period p99 within 1.5x at 100 Hz. Not met
-on the numpy path: numpy costs ~1 us per call whatever the size and its FK alone is ~10 calls
-(~10 us); the screen is ~15 more (docs/arm.md has the figures and the load they were taken at).
+on the numpy path: numpy costs ~1 us per call (more on arrays of thousands of numbers), its FK
+alone is ~10 calls (~12 us) and the screen 15-25 more (~40 us on so101's 409 pairs; docs/arm.md
+has the figures and the load they were taken at).
 """
 
 from __future__ import annotations
