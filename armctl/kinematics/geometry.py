@@ -34,6 +34,7 @@ from armctl.errors import KinematicsError
 from armctl.kinematics import kernels
 from armctl.kinematics._collision_codes import EPS as _EPS
 from armctl.kinematics.collision_bounds import PairBounds
+from armctl.kinematics.collision_screen import ClearScreen
 from armctl.kinematics.kernels import note_numpy_calls
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -556,6 +557,7 @@ class CollisionModel:
         self._inexact = ~self._bounds.exact
         self._table = self._bounds.kernel_table([_family(s.kind) for s in self.shapes])
         self._joined: tuple[ChainModel, np.ndarray] | None = None  # (chain, table with its numbers)
+        self._screen: tuple[ChainModel, ClearScreen] | None = None  # (chain, its screen)
 
     def _table_at(self, chain: ChainModel) -> np.ndarray:
         """The kernel table with ``chain``'s numbers (made once per chain: a model serves one)."""
@@ -675,12 +677,45 @@ class CollisionModel:
         kernels are not loaded (or for other argument types): then ask :meth:`compiled_at` or
         :meth:`distances`."""
         kernel = kernels.get("collision_clear_at")
-        if kernel is None:
-            return False
+        return kernel is not None and self._clear_by(kernel, chain, q, below)
+
+    def _clear_by(self, kernel: Any, chain: ChainModel, q: np.ndarray, below: float) -> bool:
+        """:meth:`clear_at` by the loaded ``kernel`` (False for other argument types)."""
         try:
             return bool(kernel(self._table_at(chain), q, below))
         except (TypeError, ValueError):
             return False
+
+    def proved_clear(self, chain: ChainModel, q: np.ndarray, below: float) -> bool:
+        """True when every pair is at least ``below`` (m) apart at the joint vector ``q`` (dof)
+        of ``chain``: :meth:`clear_at` once the kernels are loaded, else the numpy screen
+        (:class:`~armctl.kinematics.collision_screen.ClearScreen`: a few calls, no pair
+        measured). False when some pair is nearer or may be (the screen's bounds are not the
+        distances): then ask :meth:`distances`."""
+        return self.screened(chain, q, below)[0]
+
+    def screened(self, chain: ChainModel, q: np.ndarray, below: float
+                 ) -> tuple[bool, np.ndarray | None]:
+        """:meth:`proved_clear`, and when the numpy screen could not prove it, ``chain``'s
+        frames at ``q`` (1, F, 4, 4) from the FK it ran on, for :meth:`distances` (None once
+        the kernels are loaded: then :meth:`compiled_at`, as for any argument type)."""
+        kernel = kernels.get("collision_clear_at")
+        if kernel is not None:
+            return self._clear_by(kernel, chain, q, below), None
+        internal = chain.internal_frames(q)
+        if self.screen_at(chain).clear(internal, max(float(below), 0.0)):
+            return True, None
+        return False, chain.frames_of_internal(internal)[None]
+
+    def screen_at(self, chain: ChainModel) -> ClearScreen:
+        """The numpy screen for ``chain``'s internal frames (made once per chain, some ms for
+        hundreds of pairs: a guard makes it when it is made, not on its first tick)."""
+        screen = self._screen
+        if screen is None or screen[0] is not chain:
+            solid = np.array([s.kind in ("box", "cylinder") for s in self.shapes], bool)
+            screen = (chain, ClearScreen(self._bounds, solid, chain.base, chain.align))
+            self._screen = screen
+        return screen[1]
 
     def nearest(self, frames: np.ndarray, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The ``n`` nearest pairs at one configuration (``frames`` (F, 4, 4)): their indices

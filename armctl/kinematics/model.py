@@ -284,11 +284,23 @@ class ChainModel:
                 return kernel(self.packed, self.align3, q)
             except (TypeError, ValueError):
                 pass
-        F = self._internal_numpy(self.check_q(q))
+        return self.frames_of_internal(self._frames4(self.check_q(q)).frames4)
+
+    def frames_of_internal(self, internal: np.ndarray) -> np.ndarray:
+        """(dof+2, 4, 4) :meth:`frames` (a new array) from the internal frames ``internal`` of
+        :meth:`internal_frames` at the same joints: no FK again."""
+        F = internal.copy()
         F[0] = self.base
         if not self._aligned:  # back from the internal z-aligned frames to the joints' own
             F[1:-1] = F[1:-1] @ self.align
         return F
+
+    def internal_frames(self, q: ArrayLike) -> np.ndarray:
+        """(dof+2, 4, 4) the internal world frames at ``q``: the identity, joints 1..n after
+        their motion with z along each axis (:meth:`frames` is ``base``, then these times
+        ``align``, then the TCP), the TCP. numpy, and this thread's scratch array: read it
+        before the next kinematics call of this thread, never keep or change it."""
+        return self._frames4(self.check_q(q)).frames4
 
     def joint_frames(self, q: ArrayLike) -> np.ndarray:
         """(dof, 4, 4) internal world frames of the joints after their motion (z = axis)."""
