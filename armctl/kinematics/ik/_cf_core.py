@@ -185,14 +185,21 @@ def pose_roll_pitch(M0, q1):
     return math.atan2(-m12, m11), math.atan2(-M0[6], m00)
 
 
+def wrist_point(Xx: float, Xz: float, tx: float, tz: float, Psi: float, cx: float,
+                cz: float) -> tuple[float, float]:
+    """The last pitch pivot W (x, z in the arm plane, m) when the tool point reaches X at
+    tool planar angle Ψ (rad): X less the tool's offset t - C (at Ψ = 0) turned by Ψ.
+    (:func:`search_psi` inlines it: its grid loop runs it a thousand times.)"""
+    w0x, w0z = tx - cx, tz - cz
+    cp, sp = math.cos(Psi), math.sin(Psi)
+    return Xx - (cp * w0x - sp * w0z), Xz - (sp * w0x + cp * w0z)
+
+
 def planar(Xx, Xz, tx, tz, Psi, Cx, Cz, slack, q1, q5, signs, seed, roll_j, cands, nc):
     """Append both elbow solutions for tool planar angle Ψ to ``cands`` (flat, n a row; the
     pitch joints are 1..3); returns the new count."""
     n = len(seed)
-    w0x, w0z = tx - Cx[2], tz - Cz[2]
-    cp, sp = math.cos(Psi), math.sin(Psi)
-    Wx = Xx - (cp * w0x - sp * w0z)
-    Wz = Xz - (sp * w0x + cp * w0z)
+    Wx, Wz = wrist_point(Xx, Xz, tx, tz, Psi, Cx[2], Cz[2])
     sols = zeros(4)
     k = two_link(Wx - Cx[0], Wz - Cz[0], Cx[1] - Cx[0], Cz[1] - Cz[0], Cx[2] - Cx[1],
                  Cz[2] - Cz[1], slack, sols)
@@ -248,6 +255,7 @@ def search_psi(N, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs,
         for g in range(N):
             Psi = psi_seed - math.pi + g * step
             cp, sp = math.cos(Psi), math.sin(Psi)
+            # wrist_point, inlined (w0 hoisted): this loop is the search's whole cost
             Dx = Xxs[br] - (cp * w0x - sp * w0z) - Cx[0]
             Dz = Xz - (sp * w0x + cp * w0z) - Cz[0]
             eg = elbow_angle(Dx, Dz, L1, L2, 0.0)
@@ -298,14 +306,26 @@ def least_motion_psi(Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_cos
         search_psi(721, Xxs, ny, Xz, tx, tz, Cx, Cz, signs, sq, lo, hi, wj, yaw_costs, res)
 
 
+def wrap_near(x: float, s: float, lower: float, upper: float) -> float:
+    """The angle x (rad) turned by 2πk to the value nearest s, or one turn the other way
+    where the nearest lies outside [lower, upper] (1e-9 slack) and that one inside; the
+    nearest is kept when neither is (the value a failure message names)."""
+    x = s + (x - s + math.pi) % TWO_PI - math.pi
+    if x > upper + 1e-9:
+        t = x - TWO_PI
+        if lower - 1e-9 <= t <= upper + 1e-9:
+            return t
+    elif x < lower - 1e-9:
+        t = x + TWO_PI
+        if lower - 1e-9 <= t <= upper + 1e-9:
+            return t
+    return x
+
+
 def yaw_cost(q1, s, lower, upper, w):
     """The yaw's own weighted motion from the seed's s to q1 (wrapped nearest, inside the
     limits; inf: no turn brings it inside)."""
-    x = s + (q1 - s + math.pi) % TWO_PI - math.pi
-    if x > upper + 1e-9:
-        x -= TWO_PI
-    elif x < lower - 1e-9:
-        x += TWO_PI
+    x = wrap_near(q1, s, lower, upper)
     if x < lower - 1e-9 or x > upper + 1e-9:
         return INF
     return w * (x - s) * (x - s)
@@ -334,11 +354,7 @@ def fit(cands, nc, rev, lower, upper, w, seed, costs):
             s = seed[j]
             lo, hi = lower[j], upper[j]
             if rev[j]:
-                x = s + (x - s + math.pi) % TWO_PI - math.pi
-                if x > hi + 1e-9:
-                    x -= TWO_PI
-                elif x < lo - 1e-9:
-                    x += TWO_PI
+                x = wrap_near(x, s, lo, hi)
             if x < lo - 1e-9 or x > hi + 1e-9:
                 cost = INF
                 break

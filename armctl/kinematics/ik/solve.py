@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armctl.kinematics.ik import fast
+from armctl.kinematics.ik import _cf_core, fast
 from armctl.kinematics.ik.analytic.families import solve_family
 from armctl.kinematics.ik.analytic.geometry import ArmGeometry, detect_geometry
 from armctl.kinematics.ik.model import KinModel
@@ -55,7 +55,6 @@ __all__ = ["ALL_METHODS", "IKResult", "Solver", "analytic_solutions", "solve_ik"
 
 ALL_METHODS = ("auto", "analytic", *METHODS)
 USE_FAST = True  # use the compiled kernels once loaded (tests flip this: the same answers)
-TWO_PI = 2.0 * math.pi
 
 
 @dataclass
@@ -154,20 +153,14 @@ def _fit_limits(Q: np.ndarray, seed: np.ndarray, model: KinModel
     """Shift revolute angles by 2πk into the limits, nearest the seed; (Q', inside mask).
 
     A joint that no turn brings inside keeps its value nearest the seed (the one a failure
-    message names: "would be at 1.400", not the same angle a turn further away)."""
-    lo, hi = model.lower, model.upper
-    d = np.remainder(Q - seed + math.pi, TWO_PI) - math.pi  # nearest representative
-    if model._has_pri:
-        d = np.where(model.revolute, d, Q - seed)
-    Qw = seed + d
-    over, under = Qw > hi + 1e-9, Qw < lo - 1e-9
-    if over.any() or under.any():  # the nearest one is outside: try one turn the other way
-        rev = model.revolute
-        turned = Qw - TWO_PI * (over & rev) + TWO_PI * (under & rev)
-        fits = (turned >= lo - 1e-9) & (turned <= hi + 1e-9)
-        Qw = np.where(fits, turned, Qw)
-        return Qw, fits.all(axis=1)
-    return Qw, np.ones(len(Q), bool)
+    message names: "would be at 1.400", not the same angle a turn further away). The wrap is
+    the closed forms' own (:func:`._cf_core.wrap_near`)."""
+    lo, hi, rev, s = model.lower_l, model.upper_l, model.rev_l, seed.tolist()
+    rows = [[_cf_core.wrap_near(x, s[j], lo[j], hi[j]) if rev[j] else x
+             for j, x in enumerate(row)] for row in Q.tolist()]
+    Qw = np.array(rows, dtype=float).reshape(Q.shape)
+    inside = ((Qw >= model.lower - 1e-9) & (Qw <= model.upper + 1e-9)).all(axis=1)
+    return Qw, inside
 
 
 def _limit_words(q: np.ndarray, model: KinModel) -> str:

@@ -8,7 +8,6 @@ All maths happens in the shoulder frame S (see :mod:`.geometry`), planar parts a
 
 from __future__ import annotations
 
-import cmath
 import math
 
 import numpy as np
@@ -167,8 +166,8 @@ def _solve_yaw_planar(geo, task, seed, out: Candidates) -> None:
         out.add(q)
 
     def planar_for_psi(X, t, Psi, q1, q5):
-        w0 = complex(t[0], t[2]) - geo.pivots[-1]
-        W = complex(X[0], X[2]) - cmath.exp(1j * Psi) * w0
+        C = geo.pivots[-1]
+        W = complex(*_cf_core.wrist_point(X[0], X[2], t[0], t[2], Psi, C.real, C.imag))
         for a, b in pl.solve(W, geo.pivots[2] - geo.pivots[1], out, "wrist"):
             emit(q1, q5, [a, b, Psi - a - b])
 
