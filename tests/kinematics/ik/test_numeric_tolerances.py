@@ -1,5 +1,6 @@
 """The numpy methods of ``ik/numeric.py`` take their tolerances inclusively, block only an
-outward step within 1e-12 of a limit, and CCD names what a hand-built pitch task lacks.
+outward step within 1e-12 of a limit, the pseudo-inverse drops singular values below 1e-4 of
+the largest, and CCD names what a hand-built pitch task lacks.
 
 A start exactly on a position target (the model's own fk) has errors of exactly 0 m and
 0 rad, so it meets zero tolerances: no iteration, and the attempt is a success. Milliseconds.
@@ -11,7 +12,7 @@ import re
 
 import numpy as np
 import pytest
-from ik_helpers import shipped
+from ik_helpers import shipped, two_link
 
 from armctl.kinematics.ik import numeric
 from armctl.kinematics.ik.solve import solver_for
@@ -74,3 +75,20 @@ def test_a_joint_within_1e_12_of_its_limit_is_held_and_one_on_it_may_step_inward
     res = numeric.METHODS[method](model, Task(kind="position", p=model.fk(inside)[:3, 3]), on,
                                   _one_step(model))
     assert out * (limit - res.q[j]) > 0.01  # moved inwards
+
+
+@pytest.mark.parametrize("elbow", [1e-3, 3e-4])  # σ2/σ1 = 2.1e-4 (kept), 6.2e-5 (dropped)
+def test_pinv_drops_the_singular_values_below_1e_4_of_the_largest(elbow):
+    """A nearly straight planar 2R arm (σ1 = 0.54 m): its small singular value is kept above
+    1e-4·σ1 (the step along it is long and capped at 0.5 rad) and dropped below it; the
+    fixed step size (β = 1) takes the step with no line search."""
+    chain = two_link()
+    model = solver_for(chain).model
+    seed = np.array([0.4, elbow])
+    p = chain.fk(seed)[:3, 3] + np.array([0.01, 0.02, 0.0])
+    e, J = p - chain.fk(seed)[:3, 3], chain.jacobian(seed)[:3]
+    step = np.linalg.pinv(J, rcond=1e-4) @ e  # numpy drops S <= 1e-4·S.max()
+    step *= min(1.0, 0.5 / np.abs(step).max())
+    prm = numeric.Params(tol_p=1e-9, tol_o=1e-9, scale=0.2, w=np.ones(2), max_iter=1, beta=1.0)
+    got = numeric.attempt_pinv(model, Task(kind="position", p=p), seed, prm).q
+    np.testing.assert_allclose(got, seed + step, rtol=0, atol=1e-9)
