@@ -414,6 +414,18 @@ def test_a_heavy_joint_does_not_take_a_partial_move_the_long_way_round():
     assert np.allclose(got, _ccd_sweep(chain, seed, p, w=[1.0, 4.0]), atol=1e-6, rtol=0)
 
 
+def test_a_heavy_joint_takes_a_partial_move_the_short_way_with_the_tool_far_along_its_axis():
+    # the forearm rises 30 cm above a 5 cm elbow link: the part of the objective that the
+    # elbow cannot change (along its axis) is 36 times the part it can, and must not count
+    chain = Chain.from_dh([DHRow(0.3), DHRow(0.05, 0.0, 0.3)], limits=[(-3.0, 3.0)] * 2,
+                          name="2r-tall")
+    seed = np.array([0.4, 0.2])
+    p = chain.fk([0.4, 1.0])[:3, 3]
+    got = _one(chain, p, seed, "ccd", weights=[1.0, 4.0]).q
+    assert np.allclose(got, _ccd_sweep(chain, seed, p, w=[1.0, 4.0]), atol=1e-6, rtol=0)
+    assert got[1] == pytest.approx(0.2 + 0.8 / 4, abs=1e-9)  # a quarter of the way
+
+
 @pytest.mark.parametrize(("name", "task"), [("so101", "position"), ("ur5", "pose"),
                                             ("koch", "position")])
 def test_a_ccd_sweep_in_narrow_limits_stops_each_joint_at_its_better_limit(name, task):
