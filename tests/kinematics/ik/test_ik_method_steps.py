@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from ik_helpers import shipped
+from ik_helpers import shipped, two_link
 
 from armctl.kinematics.chain import Chain, DHRow
 from armctl.kinematics.ik import IKTarget, solve_ik
@@ -412,6 +412,21 @@ def test_a_heavy_joint_does_not_take_a_partial_move_the_long_way_round():
     assert got[1] == 0.5
     assert _error(chain, got, p) <= _error(chain, seed, p)
     assert np.allclose(got, _ccd_sweep(chain, seed, p, w=[1.0, 4.0]), atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("turn", [math.pi, math.pi / 2])
+def test_a_ccd_joint_whose_best_turn_has_a_zero_sine_or_cosine_still_turns(turn):
+    # the target straight behind the elbow (k3 = 0) or square to its link (k2 - k1 = 0): one
+    # coefficient of the objective vanishes, the joint still changes it
+    chain = two_link()
+    seed = np.array([0.3, 0.6])
+    o = 0.3 * np.array([math.cos(0.3), math.sin(0.3), 0.0])
+    v = chain.fk(seed)[:3, 3] - o
+    c, s = math.cos(turn), math.sin(turn)
+    p = o + 2.0 * np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], 0.0])
+    got = _one(chain, p, seed, "ccd").q
+    assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0), got
+    assert abs(math.remainder(got[1] - seed[1] - turn, 2 * math.pi)) < 1e-9
 
 
 def test_a_heavy_joint_takes_a_partial_move_the_short_way_with_the_tool_far_along_its_axis():
