@@ -462,6 +462,20 @@ def test_ccd_stops_a_joint_at_the_better_limit_when_its_best_angle_is_outside():
         assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0)
 
 
+@pytest.mark.parametrize(("limits2", "best", "want"), [((-2.0, 1.5), 2.8, 1.5),
+                                                      ((-1.5, 2.0), -2.8, -1.5)])
+def test_ccd_picks_the_better_limit_by_the_objective_when_a_limit_lies_past_a_quarter_turn(
+        limits2, best, want):
+    # the best elbow angle is out of reach either way round; the nearer limit in angle (1.3
+    # rad off, against 1.48 the other way) wins, although the other limit is past π/2
+    chain = _planar(limits2)
+    seed = np.array([0.1, 0.0])
+    p = chain.fk([0.1, best])[:3, 3]
+    got = _one(chain, p, seed, "ccd").q
+    assert got[1] == pytest.approx(want, abs=1e-12)
+    assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0)
+
+
 def _polar() -> Chain:
     """A yaw joint carrying a horizontal telescope (prismatic, m) 10 cm off its axis (so how
     far it slides changes where the yaw has to point)."""
