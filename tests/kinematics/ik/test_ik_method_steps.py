@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from ik_helpers import shipped
+from ik_helpers import shipped, two_link
 
 from armctl.kinematics.chain import Chain, DHRow
 from armctl.kinematics.ik import IKTarget, solve_ik
@@ -414,6 +414,33 @@ def test_a_heavy_joint_does_not_take_a_partial_move_the_long_way_round():
     assert np.allclose(got, _ccd_sweep(chain, seed, p, w=[1.0, 4.0]), atol=1e-6, rtol=0)
 
 
+@pytest.mark.parametrize("turn", [math.pi, math.pi / 2])
+def test_a_ccd_joint_whose_best_turn_has_a_zero_sine_or_cosine_still_turns(turn):
+    # the target straight behind the elbow (k3 = 0) or square to its link (k2 - k1 = 0): one
+    # coefficient of the objective vanishes, the joint still changes it
+    chain = two_link()
+    seed = np.array([0.3, 0.6])
+    o = 0.3 * np.array([math.cos(0.3), math.sin(0.3), 0.0])
+    v = chain.fk(seed)[:3, 3] - o
+    c, s = math.cos(turn), math.sin(turn)
+    p = o + 2.0 * np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], 0.0])
+    got = _one(chain, p, seed, "ccd").q
+    assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0), got
+    assert abs(math.remainder(got[1] - seed[1] - turn, 2 * math.pi)) < 1e-9
+
+
+def test_a_heavy_joint_takes_a_partial_move_the_short_way_with_the_tool_far_along_its_axis():
+    # the forearm rises 30 cm above a 5 cm elbow link: the part of the objective that the
+    # elbow cannot change (along its axis) is 36 times the part it can, and must not count
+    chain = Chain.from_dh([DHRow(0.3), DHRow(0.05, 0.0, 0.3)], limits=[(-3.0, 3.0)] * 2,
+                          name="2r-tall")
+    seed = np.array([0.4, 0.2])
+    p = chain.fk([0.4, 1.0])[:3, 3]
+    got = _one(chain, p, seed, "ccd", weights=[1.0, 4.0]).q
+    assert np.allclose(got, _ccd_sweep(chain, seed, p, w=[1.0, 4.0]), atol=1e-6, rtol=0)
+    assert got[1] == pytest.approx(0.2 + 0.8 / 4, abs=1e-9)  # a quarter of the way
+
+
 @pytest.mark.parametrize(("name", "task"), [("so101", "position"), ("ur5", "pose"),
                                             ("koch", "position")])
 def test_a_ccd_sweep_in_narrow_limits_stops_each_joint_at_its_better_limit(name, task):
@@ -433,6 +460,20 @@ def test_ccd_stops_a_joint_at_the_better_limit_when_its_best_angle_is_outside():
         got = _one(chain, p, seed, "ccd").q
         assert got[1] == pytest.approx(0.5 if want_elbow > 0 else -0.5, abs=1e-12)
         assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize(("limits2", "best", "want"), [((-2.0, 1.5), 2.8, 1.5),
+                                                      ((-1.5, 2.0), -2.8, -1.5)])
+def test_ccd_picks_the_better_limit_by_the_objective_when_a_limit_lies_past_a_quarter_turn(
+        limits2, best, want):
+    # the best elbow angle is out of reach either way round; the nearer limit in angle (1.3
+    # rad off, against 1.48 the other way) wins, although the other limit is past π/2
+    chain = _planar(limits2)
+    seed = np.array([0.1, 0.0])
+    p = chain.fk([0.1, best])[:3, 3]
+    got = _one(chain, p, seed, "ccd").q
+    assert got[1] == pytest.approx(want, abs=1e-12)
+    assert np.allclose(got, _ccd_sweep(chain, seed, p), atol=1e-6, rtol=0)
 
 
 def _polar() -> Chain:
