@@ -24,9 +24,9 @@ a refusal) is the safety policy's to decide (:mod:`armctl.motion.safety`).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -679,8 +679,10 @@ class CollisionModel:
         kernel = kernels.get("collision_clear_at")
         return kernel is not None and self._clear_by(kernel, chain, q, below)
 
-    def _clear_by(self, kernel: Any, chain: ChainModel, q: np.ndarray, below: float) -> bool:
-        """:meth:`clear_at` by the loaded ``kernel`` (False for other argument types)."""
+    def _clear_by(self, kernel: Callable[[np.ndarray, np.ndarray, float], object],
+                  chain: ChainModel, q: np.ndarray, below: float) -> bool:
+        """:meth:`clear_at` by the loaded ``kernel`` (a compiled function of the pair table,
+        the joints and the clearance; False for other argument types)."""
         try:
             return bool(kernel(self._table_at(chain), q, below))
         except (TypeError, ValueError):
@@ -771,7 +773,7 @@ class CollisionModel:
 
         def posed_family(f: str) -> dict[str, np.ndarray]:
             if f not in world:
-                world[f] = self._posed(ext, self._packs[f])
+                world[f] = self._posed(ext, f, self._packs[f])
             return world[f]
 
         for g in self._groups:
@@ -791,7 +793,7 @@ class CollisionModel:
         """Local numbers of shapes ``idx`` (all one family) as stacked arrays."""
         fam = _family(self.shapes[idx[0]].kind)
         frame = self._frame_of[list(idx)] + 1  # 0: the identity put first by distances()
-        pack: dict[str, Any] = {"frame": frame, "fam": fam}
+        pack = {"frame": frame}
         # one family's shapes, by their classes (each list is all of them or empty)
         group = [self.shapes[i] for i in idx]
         rounds = [s for s in group if isinstance(s, Sphere | Capsule)]
@@ -820,10 +822,11 @@ class CollisionModel:
         return pack
 
     @staticmethod
-    def _posed(frames: np.ndarray, pack: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """World numbers (k, m, ...) of a pack for frames (k, F + 1, 4, 4), the first one the
-        identity that carries the fixed shapes."""
-        fam, frame = pack["fam"], pack["frame"]
+    def _posed(frames: np.ndarray, fam: str, pack: dict[str, np.ndarray]
+               ) -> dict[str, np.ndarray]:
+        """World numbers (k, m, ...) of family ``fam``'s pack for frames (k, F + 1, 4, 4), the
+        first one the identity that carries the fixed shapes."""
+        frame = pack["frame"]
 
         def at(x: np.ndarray, w: float = 1.0) -> np.ndarray:
             return _moved(frames, x, frame, w)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,12 +28,32 @@ from armctl.kinematics.trajectory import (
 )
 
 if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
     from armctl.kinematics.chain import ChainLike
     from armctl.kinematics.ik.model import KinModel
     from armctl.kinematics.ik.solve import Solver
     from armctl.kinematics.ik.tasks import IKTargetLike
 
 __all__ = ["Discontinuity", "PathResult", "SplinePlan", "plan_tool_spline", "solve_path"]
+
+
+class SolveOptions(TypedDict, total=False):
+    """The keywords of :func:`solve_ik` that :func:`solve_path` passes on (each as there)."""
+
+    task: str
+    method: str
+    weights: ArrayLike | None
+    tol_position: float
+    tol_orientation: float
+    max_iterations: int | None
+    restarts: int | None
+    rng: int | np.random.Generator | None
+    orientation_scale: float
+    step_size: float | str
+    column_scale: ArrayLike | None
+    max_joint_step: float | None
+    explain: bool
 
 
 @dataclass(frozen=True)
@@ -67,7 +87,7 @@ class PathResult:
 
 def solve_path(chain: ChainLike | KinModel | Solver, targets: Sequence[IKTargetLike],
                seed: ArrayLike | None = None, *, max_jump: float = 0.35,
-               **kwargs: Any) -> PathResult:
+               **kwargs: Unpack[SolveOptions]) -> PathResult:
     """Solve ``targets`` in order, each warm-started from the previous answer.
 
     Args:
@@ -85,11 +105,13 @@ def solve_path(chain: ChainLike | KinModel | Solver, targets: Sequence[IKTargetL
     q_prev = solver.model.mid() if seed is None else np.asarray(seed, float)
     qs, results, breaks = [], [], []
     for i, target in enumerate(targets):
-        res = solve_ik(solver, target, seed=q_prev, **{"explain": False, **kwargs})
+        once: SolveOptions = {"explain": False, **kwargs}
+        res = solve_ik(solver, target, seed=q_prev, **once)
         if not res.success and kwargs.get("restarts") == 0:
             # a local solver may have stalled; a second try with restarts tells "unreachable"
             # apart from "stalled", and the jump check below reports any branch change.
-            res = solve_ik(solver, target, seed=q_prev, **{**kwargs, "restarts": 20})
+            again: SolveOptions = {**kwargs, "restarts": 20}
+            res = solve_ik(solver, target, seed=q_prev, **again)
         jump = float(np.abs(res.q - q_prev).max())
         if not res.success:
             breaks.append(Discontinuity(i, "unreachable", f"target {i}: {res.message}", jump))

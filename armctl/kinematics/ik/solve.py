@@ -25,7 +25,7 @@ import math
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -373,9 +373,17 @@ def _positive(x: ArrayLike, n: int, what: str) -> np.ndarray:
     return v
 
 
+class _StepOptions(TypedDict):
+    """The step keywords of :class:`~armctl.kinematics.ik.numeric.Params`, checked."""
+
+    beta: float | None
+    col: np.ndarray | None
+    max_step: float | None
+
+
 def _step_options(solver: Solver, step_size: float | str | None, column_scale: ArrayLike | None,
                   max_joint_step: float | None
-                  ) -> dict[str, Any]:
+                  ) -> _StepOptions:
     """β, column scales and the CCD step cap, checked (see :func:`solve_ik`)."""
     n = solver.model.dof
     if step_size is None or step_size == "adaptive":
