@@ -25,10 +25,11 @@ the IK, batch FK and the compiled kernels share.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, cast  # Any: a DH row's TOML values (DHRow checks)
+from typing import Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -136,17 +137,29 @@ def dh_transform(row: DHRow, q: float, convention: str) -> np.ndarray:
 
 
 # A DH row as given: a DHRow, a table with a/alpha/d/theta[/type] (TOML-like values, checked
-# by DHRow), or a 4-sequence (a, alpha, d, theta).
-DHRowLike = DHRow | Mapping[str, Any] | Sequence[float]
+# in _as_dh_row), or a 4-sequence (a, alpha, d, theta).
+DHRowLike = DHRow | Mapping[str, object] | Sequence[float]
 
 
 def _as_dh_row(row: DHRowLike) -> DHRow:
     if isinstance(row, DHRow):
         return row
     if isinstance(row, Mapping):
-        return DHRow(**{k: row[k] for k in ("a", "alpha", "d", "theta", "type") if k in row})
+        a, alpha, d, theta = (_dh_number(row, k) for k in ("a", "alpha", "d", "theta"))
+        kind = row.get("type", "revolute")
+        if not isinstance(kind, str):
+            raise ChainError(f"a DH row's type must be one of {JOINT_TYPES}, got {kind!r}")
+        return DHRow(a, alpha, d, theta, kind)
     a, alpha, d, theta = (float(v) for v in row)
     return DHRow(a, alpha, d, theta)
+
+
+def _dh_number(row: Mapping[str, object], key: str) -> float:
+    """A DH table's ``key`` (m or rad; 0 when absent) as a float, or a ChainError."""
+    v = row.get(key, 0.0)
+    if not isinstance(v, numbers.Real) or isinstance(v, bool):
+        raise ChainError(f"a DH row's {key} must be a number (m or rad), got {v!r}")
+    return float(v)
 
 
 class ChainLike(Protocol):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from kin_helpers import numeric_jacobian, random_q
 
+from armctl.errors import ChainError
 from armctl.kinematics.chain import Chain, DHRow, Joint, dh_transform
 from armctl.kinematics.spatial import make_pose, transl
 
@@ -325,6 +326,23 @@ def test_fixed_dh_rows_are_constant_transforms(convention):
     T = T @ dh_transform(rows[2], q[1], convention)
     assert np.allclose(chain.fk(q), T, atol=1e-12)
     assert np.allclose(chain.jacobian(q), numeric_jacobian(chain, q), atol=1e-8)
+
+
+def test_dh_rows_as_tables_are_the_rows_and_bad_values_are_refused():
+    tables = [{"a": 0.1, "alpha": 0.5, "d": 0.2, "theta": 0.1},
+              {"a": 0.05, "alpha": -0.3, "d": 0.01, "theta": 0.7, "type": "fixed"},
+              {"a": np.float32(0.2), "alpha": 1}]  # absent: 0; numpy and int numbers are numbers
+    rows = [DHRow(0.1, 0.5, 0.2, 0.1), DHRow(0.05, -0.3, 0.01, 0.7, "fixed"),
+            DHRow(float(np.float32(0.2)), 1.0)]
+    q = np.array([0.4, -0.9])
+    lim = [(-3, 3), None, (-3, 3)]
+    assert np.allclose(Chain.from_dh(tables, limits=lim).fk(q),
+                       Chain.from_dh(rows, limits=lim).fk(q))
+    for bad, words in (({"a": "0.1"}, "a DH row's a must be a number"),
+                       ({"theta": True}, "a DH row's theta must be a number"),
+                       ({"type": 1}, "a DH row's type must be one of")):
+        with pytest.raises(ChainError, match=words):
+            Chain.from_dh([bad])
 
 
 def test_with_limits_narrows_and_keeps_the_geometry():
