@@ -37,6 +37,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from armctl.kinematics.ik.tasks import IKTargetLike
     from armctl.motion.executor import MotionStats, TickResult
     from armctl.motion.plan import PlanChange
+    from armctl.motion.safety import CollisionGuard
     from armctl.motion.teach_ops import FollowStatus
     from armctl.teach_files import KeyframeSequence, Recording
 
@@ -97,7 +98,15 @@ class MoveLike(Protocol[T_co]):
 
 
 @runtime_checkable
-class SceneLike(Protocol):
+class GuardedScene(Protocol):
+    """What advisory checks (a jog's) read of a scene: a collision guard here over its
+    obstacles (None: the arm declares no link shapes, nothing is checked)."""
+
+    @property
+    def guard(self) -> CollisionGuard | None: ...
+
+
+class SceneLike(GuardedScene, Protocol):
     """The obstacles around the arm (base frame, m) that every plan and tick keeps clear of."""
 
     @property

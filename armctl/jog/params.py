@@ -16,8 +16,8 @@ import numpy as np
 from armctl.config_types import JogConfig, SafetyConfig
 
 if TYPE_CHECKING:  # pragma: no cover
+    from armctl.armlike import GuardedScene
     from armctl.config_types import ArmConfig
-    from armctl.motion.safety import Scene
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class JogParams:
     poses: Mapping[str, np.ndarray] = field(default_factory=dict)
     has_gripper: bool = False
     ramp_time: float = 0.1  # s from standstill to the set speed (bounds the acceleration)
-    scene: Scene | None = None  # the arm's collision scene, shared with it
+    scene: GuardedScene | None = None  # the arm's collision scene (a served one too), shared
 
     @property
     def dof(self) -> int:
@@ -56,7 +56,7 @@ class JogParams:
 
     @classmethod
     def from_config(cls, cfg: ArmConfig, *, rate_hz: float | None = None,
-                    scene: Scene | None = None) -> JogParams:
+                    scene: GuardedScene | None = None) -> JogParams:
         """The jog-relevant parts of an ArmConfig (see the config contract); ``scene``: the
         Arm's collision scene (default: the config's own, obstacles from ``[[obstacle]]``)."""
         if scene is None:

@@ -33,6 +33,7 @@ from armctl.errors import JointLimitError, SafetyError, ServoFaultError
 from armctl.kinematics.geometry import Body, CollisionModel, HalfSpace, posed
 
 if TYPE_CHECKING:
+    from armctl.armlike import GuardedScene
     from armctl.config_types import ArmConfig, KeepOut, Obstacle, SafetyConfig
     from armctl.kinematics.chain import Chain
     from armctl.kinematics.geometry import Shape
@@ -343,7 +344,7 @@ class LimitPolicy:
 
     soft: SoftLimits
     workspace: Workspace
-    scene: Scene | None = None  # the arm against itself and its obstacles (None: not checked)
+    scene: GuardedScene | None = None  # the arm against itself and its obstacles (None: unchecked)
 
     def joint_violation(self, q: np.ndarray, start: np.ndarray | None = None) -> int | None:
         """The first joint of ``q`` that breaks the soft limits (see the modes), else None."""
