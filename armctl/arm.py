@@ -40,7 +40,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal, cast, overload
+from typing import TYPE_CHECKING, Literal, TypedDict, cast, overload
 
 import numpy as np
 
@@ -110,6 +110,23 @@ def _load(config: ArmConfig | str | os.PathLike[str]) -> ArmConfig:
     from armctl.config import load_config
 
     return load_config(config)
+
+
+class OpenOptions(TypedDict, total=False):
+    """The keywords of :meth:`Arm.open` after ``calibration``, each as there: what a caller
+    that opens the arm for you (a jog session, the panel) passes on (tests/test_typing.py
+    holds the two lists equal)."""
+
+    sim_speed: float
+    clock: Clock | None
+    torque: bool
+    on_exit: str | None
+    baudrate: int | None
+    sim_start: Sequence[float] | None
+    retries: int | None
+    sim_setup: Callable[[SimArm], None] | None
+    trace: str | Path | None
+    physics: bool
 
 
 class Arm:

@@ -50,3 +50,19 @@ def test_what_reads_the_network_is_strict():
     strict = set(next(o for o in overrides if o.get("disallow_untyped_defs"))["module"])
     assert {"armctl.remote.codec", "armctl.remote.door", "armctl.remote.replies",
             "armctl.remote.client"} <= strict
+
+
+def test_the_keywords_passed_on_to_arm_open_are_its_own():
+    """``OpenOptions`` (what a jog session and the panel pass on to ``Arm.open``) names
+    Arm.open's keywords after ``calibration`` with their annotations: one added or changed
+    there fails here."""
+    import inspect
+
+    from armctl.arm import Arm, OpenOptions
+
+    params = inspect.signature(Arm.open).parameters
+    kept = {name: p.annotation for name, p in params.items()
+            if p.kind is p.KEYWORD_ONLY and name != "calibration"}
+    given = {name: getattr(a, "__forward_arg__", a)  # a string there, a ForwardRef here
+             for name, a in OpenOptions.__annotations__.items()}
+    assert given == kept

@@ -12,7 +12,7 @@ crashed loop, a closed terminal — the configured policy runs now.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, cast  # Any: Arm.open's keywords, passed on as given
+from typing import TYPE_CHECKING, cast
 
 from armctl.errors import ArgumentError
 from armctl.jog.controller import JogController
@@ -23,6 +23,9 @@ from armctl.jog.params import JogParams
 if TYPE_CHECKING:  # pragma: no cover
     import os
 
+    from typing_extensions import Unpack
+
+    from armctl.arm import OpenOptions
     from armctl.armlike import ArmLike
     from armctl.config_types import ArmConfig
     from armctl.servos.calibration_file import CalibrationFile
@@ -51,7 +54,7 @@ class JogSession:
         self.cfg = cfg
         self.arm = arm
         self.jogged = LiveArm(arm, label)
-        self.params = JogParams.from_config(cfg, scene=getattr(arm, "scene", None))
+        self.params = JogParams.from_config(cfg, scene=arm.scene)
         clock = getattr(arm, "clock", None)
         if getattr(clock, "stepped", False):  # the jog's times follow the Arm's stepped clock
             self.controller = JogController(arm.chain, self.jogged, self.params,
@@ -82,7 +85,7 @@ class JogSession:
 def open_session(config: ArmConfig | str | os.PathLike[str] = "so101", port: str = "sim", *,
                  rate_hz: float | None = None,
                  calibration: CalibrationFile | str | os.PathLike[str] | None = None,
-                 **arm_kwargs: Any) -> JogSession:
+                 **arm_kwargs: Unpack[OpenOptions]) -> JogSession:
     """Load ``config`` (a path or a bundled name), open the Arm on ``port`` ("sim" = the
     simulator of this config) and build the jog controller and loop at ``rate_hz``
     (default the config's ``safety.control_rate_hz``)."""

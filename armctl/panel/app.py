@@ -10,7 +10,7 @@ pages must enter it before they drive (anyone who reaches the address can watch)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any  # Any: Arm.open's keywords, passed on as given
+from typing import TYPE_CHECKING
 
 from armctl.errors import ArgumentError
 from armctl.viz.live import LOOPBACK, require_viser
@@ -19,6 +19,9 @@ if TYPE_CHECKING:  # pragma: no cover
     import os
     from pathlib import Path
 
+    from typing_extensions import Unpack
+
+    from armctl.arm import OpenOptions
     from armctl.config_types import ArmConfig
     from armctl.jog.session import JogSession
     from armctl.servos.calibration_file import CalibrationFile
@@ -93,7 +96,7 @@ def open_panel(config: ArmConfig | str | os.PathLike[str] = "so101", port: str =
                host: str = "127.0.0.1", http_port: int = 8080, allow_remote: bool = False,
                password: str | None = None, zenoh_config: str | Path | None = None,
                calibration: CalibrationFile | str | os.PathLike[str] | None = None,
-               **arm_kwargs: Any) -> Panel:
+               **arm_kwargs: Unpack[OpenOptions]) -> Panel:
     """Check everything, open the arm (``port``; or the arm served as ``config`` at the Zenoh
     endpoint ``remote``) and serve its panel on ``host:http_port`` (0: a free port)."""
     require_viser()
