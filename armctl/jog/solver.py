@@ -9,7 +9,7 @@ must never jump to another IK branch, so a warm-started failure is an honest "un
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any  # Any: armctl.kinematics.ik, a module loaded lazily
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -100,15 +100,15 @@ class JogSolver:
         # the wrist-roll joint of a 5-DOF yaw-plus-planar arm is its last joint
         self.roll_joint: int | None = chain.dof - 1 if self.task == "position+pitch" and \
             chain.dof == 5 else None
-        self._ik: Any = None  # armctl.kinematics.ik, imported on first use
+        self._loaded = False  # armctl.kinematics.ik: imported on first use (see _load)
         # target (position, pitch, roll) -> the IK's diagnosis (see _why)
         self._why_cache: dict[tuple[tuple[float, ...], object, object], str] = {}
         self._pitch_args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _load(self) -> None:
-        from armctl.kinematics import ik
+        import armctl.kinematics.ik  # noqa: F401  (the methods below take its names from here)
 
-        self._ik = ik
+        self._loaded = True
         if self.task == "position+pitch":
             # the IK's own definition of approach pitch: its approach axis (TCP frame), its 'up'
             # and the base axis point, read from its compiled model of this chain
@@ -133,10 +133,12 @@ class JogSolver:
 
     def pitch_of(self, T_base: np.ndarray) -> float:
         """Approach pitch (rad) of a base-frame TCP pose, as the IK defines it."""
-        if self._ik is None:
+        if not self._loaded:
             self._load()
+        from armctl.kinematics.ik import pitch_of
+
         assert self._pitch_args is not None
-        return float(self._ik.pitch_of(self._base @ T_base, *self._pitch_args))
+        return float(pitch_of(self._base @ T_base, *self._pitch_args))
 
     def ref_at(self, q: np.ndarray, T_base: np.ndarray) -> JogRef:
         """The reference of the arm standing at joints ``q`` with TCP pose ``T_base``."""
@@ -212,21 +214,21 @@ class JogSolver:
 
     def solve(self, ref: JogRef, seed: np.ndarray) -> Solution:
         """Joints that reach ``ref``, warm-started from ``seed`` (no restarts: no branch jumps)."""
-        if self._ik is None:
+        if not self._loaded:
             self._load()
+        from armctl.kinematics.ik import IKTarget, solve_ik
+
         T_world = self._base @ ref.T
         if self.task == "pose":
             target: IKTargetLike = T_world
         elif self.task == "position+pitch":
-            target = self._ik.IKTarget(position=T_world[:3, 3].copy(), pitch=ref.pitch,
-                                       roll=ref.roll)
+            target = IKTarget(position=T_world[:3, 3].copy(), pitch=ref.pitch, roll=ref.roll)
         else:
             target = T_world[:3, 3].copy()
         try:
-            res = self._ik.solve_ik(self.chain, target, seed=seed, task=self.task,
-                                    tol_position=self.tol_position,
-                                    tol_orientation=self.tol_orientation, restarts=0,
-                                    explain=False)
+            res = solve_ik(self.chain, target, seed=seed, task=self.task,
+                           tol_position=self.tol_position, tol_orientation=self.tol_orientation,
+                           restarts=0, explain=False)
             message = str(res.message or "") if res.success else self._why(target, seed)
         except (ValueError, ArithmeticError) as exc:  # a malformed target: refuse, never crash
             return Solution(np.asarray(seed, dtype=float), False, str(exc))
@@ -242,7 +244,9 @@ class JogSolver:
                getattr(target, "pitch", None), getattr(target, "roll", None))
         why = self._why_cache.get(key)
         if why is None:
-            diag = self._ik.diagnose(self.chain, target, task=self.task, seed=seed)
+            from armctl.kinematics.ik import diagnose
+
+            diag = diagnose(self.chain, target, task=self.task, seed=seed)
             why = diag.message if diag is not None else "no IK solution from here"
             if len(self._why_cache) >= 16:
                 self._why_cache.clear()
