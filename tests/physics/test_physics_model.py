@@ -227,3 +227,29 @@ def test_the_koch_jaw_faces_meet_at_closed_and_part_as_the_config_opens():
 
     assert tip_gap(0.0) == pytest.approx(0.003, abs=1e-3)
     assert tip_gap(cfg.gripper.open) > tip_gap(0.0) + 0.02
+
+
+@pytest.mark.parametrize("arm, edit, words", [
+    ("so101", ("palm = [0.0, 0.0, -0.03]", 'palm = ["0.0", 0.0, -0.03]'), r"\[jaws\] needs"),
+    ("so101", ("sphere_radius = 0.002", "sphere_radius = true"), r"\[jaws\] needs"),
+    ("px100", ("pad_inset = 0.009", 'pad_inset = "0.009"'), r"\[fingers\] needs"),
+    ("px100", ("[fingers]", "[x]"), r"\[fingers\] must be a table"),
+])
+def test_a_gripper_table_takes_numbers_not_strings_or_bools(tmp_path, arm, edit, words):
+    """The [jaws] and [fingers] tables of a physics file are read value by value: a number
+    written as a string, or a bool, is refused naming what the table needs (float() took
+    them before); a [fingers] that is no table too."""
+    from armctl.sim.physics.jaws import load_jaws
+    from armctl.sim.physics.linkage import load_fingers
+
+    text = data_file(arm).read_text(encoding="utf-8")
+    assert edit[0] in text
+    text = text.replace(*edit)
+    if edit[1] == "[x]":
+        text = "fingers = 3\n" + text
+    path = tmp_path / f"{arm}.toml"
+    path.write_text(text, encoding="utf-8")
+    load = load_jaws if arm == "so101" else load_fingers
+    assert load(data_file(arm)) is not None  # the shipped file reads
+    with pytest.raises(ConfigError, match=words):
+        load(path)

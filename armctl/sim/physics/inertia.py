@@ -21,7 +21,6 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any  # Any: a bundled TOML table, read by its loaders in try/except (ConfigError)
 
 import numpy as np
 
@@ -95,14 +94,42 @@ def data_file(arm: str) -> Path:
     return DATA_DIR / f"{arm}.toml"
 
 
-def read_table(path: str | Path, name: str, what: str) -> Any:
+def read_table(path: str | Path, name: str, what: str) -> Mapping[str, object] | None:
     """Table ``name`` of physics file ``path`` (None: the file has none); an unreadable
-    file is refused naming ``what`` was read from it."""
+    file, or a ``name`` that is no table, is refused naming ``what`` was read from it. Its
+    values are the file's: the loaders read them with :func:`toml_number` and
+    :func:`toml_list` (a TypeError or ValueError for a wrong one, which they turn into a
+    ConfigError saying what is wanted)."""
     p = Path(path)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8")).get(name)
+        table: object = tomllib.loads(p.read_text(encoding="utf-8")).get(name)
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{p}: cannot read the {what} ({exc})") from exc
+    if table is not None and not isinstance(table, dict):
+        raise ConfigError(f"{p}: [{name}] must be a table, got {table!r}")
+    return table
+
+
+def toml_number(value: object) -> float:
+    """A TOML number (int or float) as a float; TypeError for anything else (a string, a
+    bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{value!r} is no number")
+    return float(value)
+
+
+def toml_list(value: object, size: int | None = None) -> list[object]:
+    """A TOML array (of ``size`` items when given); TypeError / ValueError otherwise."""
+    if not isinstance(value, list):
+        raise TypeError(f"{value!r} is no list")
+    if size is not None and len(value) != size:
+        raise ValueError(f"{value!r} has {len(value)} items, not {size}")
+    return value
+
+
+def toml_numbers(value: object, size: int) -> tuple[float, ...]:
+    """A TOML array of ``size`` numbers as floats (see :func:`toml_number`)."""
+    return tuple(toml_number(v) for v in toml_list(value, size))
 
 
 def load_inertials(path: str | Path) -> dict[str, LinkInertia]:

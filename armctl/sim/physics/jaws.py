@@ -11,14 +11,13 @@ a sphere at each corner, set into the jaw by its radius so its surface is the fa
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from armctl.errors import ConfigError
-from armctl.sim.physics.inertia import read_table
+from armctl.sim.physics.inertia import read_table, toml_list, toml_number, toml_numbers
 
 Face = tuple[tuple[float, float, float], ...]
 
@@ -53,10 +52,11 @@ class Jaws:
         return out
 
 
-def _face(value: Iterable[Iterable[float]]) -> Face:
-    corners = [tuple(float(v) for v in p) for p in value]
-    if len(corners) != 4 or any(len(p) != 3 for p in corners):
-        raise ValueError("a face is 4 corners [x, y, z]")
+def _face(value: object) -> Face:
+    try:
+        corners = [toml_numbers(p, 3) for p in toml_list(value, 4)]
+    except ValueError:
+        raise ValueError("a face is 4 corners [x, y, z]") from None
     return tuple((x, y, z) for x, y, z in corners)
 
 
@@ -67,10 +67,10 @@ def load_jaws(path: str | Path) -> Jaws | None:
     if table is None:
         return None
     try:
-        px, py, pz = (float(v) for v in table["palm"])
-        out = Jaws(tuple(_face(f) for f in table["fixed"]),
-                   tuple(_face(f) for f in table["moving"]),
-                   float(table["sphere_radius"]), (px, py, pz))
+        px, py, pz = toml_numbers(table["palm"], 3)
+        out = Jaws(tuple(_face(f) for f in toml_list(table["fixed"])),
+                   tuple(_face(f) for f in toml_list(table["moving"])),
+                   toml_number(table["sphere_radius"]), (px, py, pz))
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(f"{p}: [jaws] needs fixed and moving (lists of faces, each 4 "
                           "corners [x, y, z] m), sphere_radius m and palm [x, y, z] m "

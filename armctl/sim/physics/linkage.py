@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from armctl.errors import ConfigError
-from armctl.sim.physics.inertia import read_table
+from armctl.sim.physics.inertia import read_table, toml_list, toml_number, toml_numbers
 
 # MuJoCo couples two joints by a polynomial of degree 4 at most (its joint equality)
 COUPLING_DEGREE = 4
@@ -77,14 +77,14 @@ def load_fingers(path: str | Path) -> Fingers | None:
     if table is None:
         return None
     try:
-        left, right = (str(n) for n in table["names"])
-        ox, oy, oz = (float(v) for v in table["origin"])
-        lo, hi = (float(v) for v in table["travel"])
-        x0, x1 = (float(v) for v in table["pad_x"])
+        left, right = (str(n) for n in toml_list(table["names"], 2))
+        ox, oy, oz = toml_numbers(table["origin"], 3)
+        lo, hi = toml_numbers(table["travel"], 2)
+        x0, x1 = toml_numbers(table["pad_x"], 2)
         out = Fingers(str(table["horn"]), (left, right), (ox, oy, oz),
-                      Linkage(float(table["horn_radius"]), float(table["arm_length"])),
-                      (lo, hi), (x0, x1), float(table["pad_inset"]),
-                      float(table["pad_height"]), float(table["pad_thickness"]))
+                      Linkage(toml_number(table["horn_radius"]), toml_number(table["arm_length"])),
+                      (lo, hi), (x0, x1), toml_number(table["pad_inset"]),
+                      toml_number(table["pad_height"]), toml_number(table["pad_thickness"]))
     except (KeyError, TypeError, ValueError) as exc:
         raise ConfigError(f"{p}: [fingers] needs horn, names (2), origin [x, y, z] m, "
                           "horn_radius m, arm_length m, travel [lo, hi] m, pad_x [x0, x1] m, "
