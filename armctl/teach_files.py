@@ -53,7 +53,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Any  # Any: a recording's header, its file's JSON (Recording.header)
+from typing import IO
 
 import numpy as np
 
@@ -75,9 +75,11 @@ _FSYNC_PERIOD_S = 1.0  # fsync at most once a second: flush() every sample alrea
 
 @dataclass
 class Recording:
-    """A loaded recording: header fields plus samples as arrays (SI)."""
+    """A loaded recording: header fields plus samples as arrays (SI). ``header`` is the
+    file's JSON header as read (any keys; ``joints`` checked to be names): the typed
+    properties below read its known fields."""
 
-    header: dict[str, Any]
+    header: dict[str, object]
     t: np.ndarray  # (N,) s
     q: np.ndarray  # (N, dof) rad / m
     xyz: np.ndarray | None = None  # (N, 3) m
@@ -88,7 +90,23 @@ class Recording:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return tuple(self.header.get("joints", ()))
+        return _names(self.header.get("joints"))
+
+    @property
+    def joint_types(self) -> tuple[str, ...]:
+        """Each joint's type as the header says ("revolute" for all when it says none)."""
+        return _names(self.header.get("joint_types")) or ("revolute",) * len(self.joint_names)
+
+    @property
+    def arm(self) -> str:
+        """The arm the header names ("" when none)."""
+        arm = self.header.get("arm")
+        return arm if isinstance(arm, str) else ""
+
+    @property
+    def planned(self) -> bool:
+        """Whether this is a plan sampled as a recording (not motion recorded on an arm)."""
+        return self.header.get("planned") is True
 
     @property
     def duration(self) -> float:
@@ -96,6 +114,13 @@ class Recording:
 
     def __len__(self) -> int:
         return int(self.t.size)
+
+
+def _names(value: object) -> tuple[str, ...]:
+    """A header's list of names (joints, joint types), () when it holds no such list."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(n, str) for n in value):
+        return ()
+    return tuple(value)
 
 
 def check_writable(path: str | os.PathLike[str]) -> Path:
@@ -231,6 +256,9 @@ def _read_recording(lines: list[tuple[int, str]], p: Path | None) -> Recording:
     names = header.get("joints")  # the joint names, by the header's key
     if not isinstance(names, list) or not names:
         raise ConfigError("header has no \"joints\" list", path=where, key="line 1")
+    if not all(isinstance(n, str) for n in names):
+        raise ConfigError(f"header's \"joints\" must be joint names (strings), got {names!r}",
+                          path=where, key="line 1")
     ndof = len(names)
     ts: list[float] = []
     qs: list[list[float]] = []

@@ -248,7 +248,7 @@ def run_teach_plot(args) -> int:
         rec = _planned_sequence(args.recording, args.config)
     else:
         rec = load_recording(args.recording)
-    name = args.config or rec.header.get("arm")
+    name = args.config or rec.arm
     chain = cfg = None
     if name:
         try:
@@ -265,7 +265,7 @@ def run_teach_plot(args) -> int:
         raise ConfigError(f"recording has {rec.q.shape[1]} joints, config {cfg.name} has "
                             f"{chain.dof}", path=str(args.recording))
     title = (f"planned motion of {cfg.name}: {Path(args.recording).name} ({rec.duration:.2f} s)"
-             if rec.header.get("planned") and cfg is not None else None)
+             if rec.planned and cfg is not None else None)
     fig = draw_teach(rec, chain, title=title,
                      table_z=_table_z(cfg) if cfg is not None else 0.0,
                      size=_size(args, TEACH_SIZE), window=_window(args))

@@ -46,7 +46,7 @@ def draw_teach(rec, chain=None, *, title: str | None = None, table_z: float | No
     q = np.asarray(rec.q, dtype=float)
     dof = q.shape[1]
     names = list(rec.joint_names) or [f"j{i + 1}" for i in range(dof)]
-    kinds = list(rec.header.get("joint_types") or ["revolute"] * dof)
+    kinds = list(rec.joint_types) or ["revolute"] * dof
     limits = np.asarray(chain.limits, dtype=float) if chain is not None else None
     path = tool_path(rec, chain)
 
@@ -128,7 +128,7 @@ def draw_teach(rec, chain=None, *, title: str | None = None, table_z: float | No
         ax_side.autoscale_view()
         draw_table_side(ax_side, table_z)
 
-    arm = rec.header.get("arm", "")
+    arm = rec.arm
     cut = " (last line cut short)" if getattr(rec, "truncated", False) else ""
     fig.suptitle(title or f"recording of {arm}: {len(t)} samples over {t[-1]:.2f} s{cut}",
                  fontsize=11)

@@ -36,6 +36,8 @@ def test_round_trip(tmp_path):
     assert rec.q[10, 0] == pytest.approx(0.5 * math.sin(0.2))
     assert rec.xyz.shape == (50, 3) and rec.gripper[3] == 0.5
     assert rec.header["rate_hz"] == 50.0
+    assert rec.arm == "test" and rec.joint_types == ("revolute", "revolute")
+    assert not rec.planned
 
 
 def test_samples_are_on_disk_before_close(tmp_path):
@@ -66,6 +68,9 @@ def test_cut_off_last_line_is_ignored(tmp_path):
          "line 2.*1 values"),
         ('{"format": "armctl-recording", "version": 1, "joints": ["a"]}\n'
          '{"t": 1, "q": [1]}\n{"t": 0.5, "q": [1]}\n', "line 3.*backwards"),
+        # joint names that are no strings were let through (joint_names then held numbers)
+        ('{"format": "armctl-recording", "version": 1, "joints": ["a", 2]}\n'
+         '{"t": 0, "q": [1, 2]}\n', "joints.*must be joint names"),
     ],
 )
 def test_bad_recordings_name_file_and_line(tmp_path, content, match):
