@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from types import MappingProxyType
-from typing import Any, Literal  # Any: the bundled tables' JSON (package data), checked where built
+from typing import Literal, TypeVar
 
 from armctl.errors import ArgumentError, RegisterError, UnknownModelError
 from armctl.protocol.families import ProtocolFamily, family
@@ -281,17 +281,62 @@ def _snake(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "_", text.strip().lower()).strip("_")
 
 
-def _bits(spec: Mapping[str, str] | None) -> dict[int, str]:
+# The data file is package data, read as JSON objects: each value is checked to the type its
+# field needs where it is read (a wrong one is a ValueError naming it: a bug in the file).
+_T = TypeVar("_T")
+
+
+def _table(value: object, what: str) -> Mapping[str, object]:
+    """``value`` as a JSON object (``what``: whose, for the error)."""
+    if not isinstance(value, dict):
+        raise ValueError(f"control table data: {what} must be an object, got {value!r}")
+    return value
+
+
+def _get(spec: Mapping[str, object], key: str, kind: type[_T]) -> _T:
+    """``spec[key]``, of type ``kind``."""
+    value = spec[key]
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        words = {int: "whole number", str: "text", list: "list"}.get(kind, kind.__name__)
+        raise ValueError(f"control table data: {key} must be a {words}, got {value!r}")
+    return value
+
+
+def _opt(spec: Mapping[str, object], key: str, kind: type[_T]) -> _T | None:
+    """``spec[key]`` of type ``kind``, None when absent or null."""
+    return None if spec.get(key) is None else _get(spec, key, kind)
+
+
+def _number(spec: Mapping[str, object], key: str) -> float:
+    value = spec[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"control table data: {key} must be a number, got {value!r}")
+    return float(value)
+
+
+def _texts(spec: Mapping[str, object]) -> dict[str, str]:
+    """A JSON object of strings (key -> text)."""
+    return {key: _get(spec, key, str) for key in spec}
+
+
+def _notes(value: object) -> tuple[str, ...]:
+    """A model's notes: a list of strings (a tuple once resolved)."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(n, str) for n in value):
+        raise ValueError(f"control table data: notes must be a list of texts, got {value!r}")
+    return tuple(value)
+
+
+def _bits(spec: Mapping[str, object] | None) -> dict[int, str]:
     out: dict[int, str] = {}
-    for key, name in (spec or {}).items():
+    for key, name in _texts(spec or {}).items():
         match = re.fullmatch(r"bit(\d+)", key)
         if match:
             out[int(match.group(1))] = _snake(name)
     return out
 
 
-def _baud_rates(spec: Mapping[str, Any], fam: ProtocolFamily) -> dict[int, int]:
-    rates = {int(k): int(v) for k, v in spec.items() if k.isdigit()}
+def _baud_rates(spec: Mapping[str, object], fam: ProtocolFamily) -> dict[int, int]:
+    rates = {int(k): _get(spec, k, int) for k in spec if k.isdigit()}
     if fam.baud_formula_base is not None and "formula" in spec:
         # Protocol 1.0 baud register: bps = 2,000,000 / (value + 1) for every code 1..249
         # (the table lists the common ones; MX adds 250..252 as special high rates).
@@ -300,68 +345,80 @@ def _baud_rates(spec: Mapping[str, Any], fam: ProtocolFamily) -> dict[int, int]:
     return rates
 
 
-def _build_model(name: str, raw: Mapping[str, Any]) -> ModelTable:
-    fam = family(raw["protocol"])
+def _sub_table(raw: Mapping[str, object], key: str) -> Mapping[str, object] | None:
+    value = raw.get(key)
+    return None if not value else _table(value, key)
+
+
+def _register(name: str, r: Mapping[str, object], eeprom_end: int) -> Register:
+    rng = _opt(r, "range", list)
+    if rng and (len(rng) != 2 or not all(isinstance(v, int) for v in rng)):
+        raise ValueError(f"control table data: register {name}'s range must be 2 whole "
+                         f"numbers, got {rng!r}")
+    addr = _get(r, "addr", int)
+    return Register(
+        name=name,
+        addr=addr,
+        size=_get(r, "size", int),
+        access=_get(r, "access", str),
+        signed=_parse_signed(r.get("signed")),
+        range=(int(rng[0]), int(rng[1])) if rng else None,
+        default=_opt(r, "default", int),
+        eeprom=addr < eeprom_end,
+        unit=_opt(r, "unit", str),
+        note=_opt(r, "note", str),
+    )
+
+
+def _build_model(name: str, raw: Mapping[str, object]) -> ModelTable:
+    fam = family(_get(raw, "protocol", str))
     protocol = fam.name
     eeprom_end = fam.eeprom_end
-    registers: dict[str, Register] = {}
-    for reg_name, r in raw["registers"].items():
-        rng = r.get("range")
-        registers[reg_name] = Register(
-            name=reg_name,
-            addr=int(r["addr"]),
-            size=int(r["size"]),
-            access=str(r["access"]),
-            signed=_parse_signed(r.get("signed")),
-            range=(int(rng[0]), int(rng[1])) if rng else None,
-            default=int(r["default"]) if r.get("default") is not None else None,
-            eeprom=int(r["addr"]) < eeprom_end,
-            unit=r.get("unit"),
-            note=r.get("note"),
-        )
-    resolution = int(raw["resolution_ticks"])
+    registers = {reg_name: _register(reg_name, _table(r, f"{name}'s {reg_name}"), eeprom_end)
+                 for reg_name, r in _table(raw["registers"], f"{name}'s registers").items()}
+    resolution = _get(raw, "resolution_ticks", int)
     span_assumed = False
     if raw.get("span_degrees"):
-        rad_per_tick = math.radians(float(raw["span_degrees"])) / resolution
+        rad_per_tick = math.radians(_number(raw, "span_degrees")) / resolution
     elif raw.get("degrees_per_tick") and resolution >= 4096:
         # magnetic encoders: a full turn over the resolution (0.088 deg is 360/4096 rounded)
         rad_per_tick = 2 * math.pi / resolution
     elif raw.get("degrees_per_tick"):
-        rad_per_tick = math.radians(float(raw["degrees_per_tick"]))
+        rad_per_tick = math.radians(_number(raw, "degrees_per_tick"))
     else:
         rad_per_tick = math.radians(_ASSUMED_POT_SPAN_DEG) / resolution
         span_assumed = True
-    error_bits = _bits(raw.get("error_bits") or raw.get("status_error_bits")
-                       or raw.get("hardware_error_bits"))
+    error_bits = _bits(_sub_table(raw, "error_bits") or _sub_table(raw, "status_error_bits")
+                       or _sub_table(raw, "hardware_error_bits"))
+    modes = _texts(_sub_table(raw, "operating_modes") or {})
+    drive = _texts(_sub_table(raw, "drive_mode_bits") or {})
     return ModelTable(
         name=name,
-        model_number=int(raw["model_number"]),
+        model_number=_get(raw, "model_number", int),
         protocol=protocol,
         resolution=resolution,
         radians_per_tick=rad_per_tick,
         centre=resolution // 2,
-        byte_order=str(raw.get("byte_order", "little")),
+        byte_order=_opt(raw, "byte_order", str) or "little",
         registers=MappingProxyType(registers),
-        baud_rates=MappingProxyType(_baud_rates(raw.get("baud_rates", {}), fam)),
+        baud_rates=MappingProxyType(_baud_rates(_sub_table(raw, "baud_rates") or {}, fam)),
         error_bits=MappingProxyType(error_bits),
         eeprom_end=eeprom_end,
-        hardware_error_bits=MappingProxyType(_bits(raw.get("hardware_error_bits"))),
-        operating_modes=MappingProxyType(
-            {int(k): v for k, v in (raw.get("operating_modes") or {}).items()}
-        ),
+        hardware_error_bits=MappingProxyType(_bits(_sub_table(raw, "hardware_error_bits"))),
+        operating_modes=MappingProxyType({int(k): v for k, v in modes.items()}),
         drive_mode_bits=MappingProxyType(
-            {int(k[3:]): str(v) for k, v in (raw.get("drive_mode_bits") or {}).items()
-             if re.fullmatch(r"bit\d+", k)}
+            {int(k[3:]): v for k, v in drive.items() if re.fullmatch(r"bit\d+", k)}
         ),
         span_assumed=span_assumed,
-        notes=tuple(raw.get("notes", ())),
+        notes=_notes(raw.get("notes", ())),
     )
 
 
-def load_raw() -> dict[str, Any]:
-    """The package data file, parsed (for the agreement test and tools)."""
+def load_raw() -> dict[str, object]:
+    """The package data file, parsed (for the agreement test and tools): one JSON object,
+    its values checked where a model's table is built."""
     text = resources.files("armctl").joinpath("data/control_tables.json").read_text("utf-8")
-    return json.loads(text)
+    return dict(_table(json.loads(text), "the control table file"))
 
 
 # A model entry may name another model whose control table it shares ("control_table_of"):
@@ -369,23 +426,23 @@ def load_raw() -> dict[str, Any]:
 SHARED_TABLE_KEY = "control_table_of"
 
 
-def resolve_entry(raw: Mapping[str, Any], name: str) -> dict[str, Any]:
+def resolve_entry(raw: Mapping[str, object], name: str) -> dict[str, object]:
     """Model ``name``'s entry of the data file with a shared control table filled in: the
     named model's entry, overlaid by this one's keys; the Model Number register's default
     is this model's number."""
-    spec = dict(raw[name])
+    spec = dict(_table(raw[name], name))
     base_name = spec.pop(SHARED_TABLE_KEY, None)
     if base_name is None:
         return spec
-    base = raw.get(base_name)
-    if base is None or SHARED_TABLE_KEY in base:
+    base = raw.get(base_name) if isinstance(base_name, str) else None
+    if not isinstance(base, dict) or SHARED_TABLE_KEY in base:
         raise ValueError(f"control table of {name}: {base_name!r} is not a model with its "
                          f"own control table")
-    merged = {**base, "notes": (), **spec}
-    registers = dict(merged["registers"])
+    merged: dict[str, object] = {**base, "notes": (), **spec}
+    registers = dict(_table(merged["registers"], f"{name}'s registers"))
     if "model_number" in registers:
-        registers["model_number"] = {**registers["model_number"],
-                                     "default": int(merged["model_number"])}
+        registers["model_number"] = {**_table(registers["model_number"], "model_number"),
+                                     "default": _get(merged, "model_number", int)}
     merged["registers"] = registers
     return merged
 

@@ -64,6 +64,23 @@ def test_a_shared_control_table_must_be_a_model_with_its_own():
         tables.resolve_entry({"A": {"control_table_of": "Z"}}, "A")
 
 
+@pytest.mark.parametrize("edit, words", [
+    (lambda e: e["registers"]["goal_position"].update(addr="116"), "addr must be a whole number"),
+    (lambda e: e.update(resolution_ticks=True), "resolution_ticks must be a whole number"),
+    (lambda e: e["registers"]["goal_position"].update(range=[0, "4095"]), "range must be 2"),
+    (lambda e: e.update(notes="one"), "notes must be a list of texts"),
+])
+def test_a_wrong_value_in_the_table_data_is_named(edit, words):
+    """The bundled tables are JSON read value by value: a value of the wrong type (which
+    int() or tuple() took before) is a ValueError naming its key."""
+    raw = tables.load_raw()
+    entry = json.loads(json.dumps(tables.resolve_entry(raw, "XL430-W250")))
+    assert tables._build_model("XL430-W250", entry) == get_model("XL430-W250")
+    edit(entry)
+    with pytest.raises(ValueError, match=words):
+        tables._build_model("XL430-W250", entry)
+
+
 def test_every_model_loads_with_its_protocol_and_number():
     expected = {"XL330-M288": ("dxl2", 1200), "XL330-M077": ("dxl2", 1190),
                 "XC330-M288": ("dxl2", 1240),
