@@ -287,9 +287,9 @@ def _kinds(hint: object) -> tuple[type, ...] | None:
         return None
     if hint is float:
         return (int, float)  # JSON writes 1.0 as 1
-    if isinstance(hint, type):
-        return (hint,)
     origin = typing.get_origin(hint)
+    if origin is None and isinstance(hint, type):  # 3.10 calls dict[str, X] a type too
+        return (hint,)
     if origin in (typing.Union, types.UnionType):
         kinds: tuple[type, ...] = ()
         for arg in typing.get_args(hint):
